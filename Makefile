@@ -1,0 +1,31 @@
+# Quick start: `make demo` runs the main job, `make test` runs the test suite.
+# Each target bootstraps .venv with the pinned dependencies on first use.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+$(STAMP): requirements.lock pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps -e .
+	touch $(STAMP)
+
+.PHONY: venv demo test validate bench clean
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m auvsim.demo --out out/demo
+
+test: $(STAMP)
+	$(PY) -m pytest tests
+
+validate: $(STAMP)
+	$(PY) -m auvsim.validate remus100_fossen
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_dynamics.py
+
+clean:
+	rm -rf $(VENV) out

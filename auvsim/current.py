@@ -1,0 +1,63 @@
+"""Ocean current in NED: constant, or slowly varying as a first-order Gauss–Markov process.
+
+The current is horizontal (no vertical component) and held constant over each
+simulation step (the hydrodynamics treat it as irrotational and constant in NED
+within a step). Velocities are NED [m/s], one row per vehicle.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class CurrentConfig:
+    """Mean speed [m/s] and direction the current flows towards [deg from north],
+    plus Gauss–Markov deviation σ [m/s] per horizontal axis and correlation time τ [s]
+    (σ = 0 gives a constant current)."""
+
+    speed_mps: float = 0.0
+    direction_deg: float = 0.0
+    sigma_mps: float = 0.0
+    tau_s: float = 600.0
+
+    def __post_init__(self):
+        for name in ("speed_mps", "sigma_mps"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise ValueError(f"current.{name} must be a finite number >= 0, got {v}")
+        if not np.isfinite(self.tau_s) or self.tau_s <= 0:
+            raise ValueError(f"current.tau_s must be > 0, got {self.tau_s}")
+        if not np.isfinite(self.direction_deg):
+            raise ValueError(f"current.direction_deg must be finite, got {self.direction_deg}")
+
+
+class OceanCurrent:
+    """Current velocity v_c [N, 3] in NED [m/s] for N vehicles, advanced with `step(dt)`."""
+
+    def __init__(self, configs: list[CurrentConfig], seed: int | np.random.SeedSequence = 0):
+        self.configs = list(configs)
+        n = len(self.configs)
+        psi = np.deg2rad([c.direction_deg for c in self.configs])
+        spd = np.array([c.speed_mps for c in self.configs])
+        self.mean_ned = np.zeros((n, 3))
+        self.mean_ned[:, 0] = spd * np.cos(psi)
+        self.mean_ned[:, 1] = spd * np.sin(psi)
+        self.sigma = np.array([c.sigma_mps for c in self.configs])
+        self.tau = np.array([c.tau_s for c in self.configs])
+        self.rng = np.random.default_rng(seed)
+        self.v_ned = self.mean_ned.copy()
+        self._varying = bool(np.any(self.sigma > 0))
+        if self._varying:  # start from the stationary distribution
+            self.v_ned[:, :2] += self.sigma[:, None] * self.rng.standard_normal((n, 2))
+
+    def step(self, dt: float) -> None:
+        """Advance the Gauss–Markov deviation by dt [s] (exact discretisation)."""
+        if not self._varying:
+            return
+        phi = np.exp(-dt / self.tau)
+        dev = self.v_ned[:, :2] - self.mean_ned[:, :2]
+        noise = self.rng.standard_normal(dev.shape)
+        self.v_ned[:, :2] = (self.mean_ned[:, :2] + phi[:, None] * dev
+                             + (self.sigma * np.sqrt(1 - phi ** 2))[:, None] * noise)
