@@ -42,9 +42,9 @@ def kernel_params(hm: HydroModel):
 
 
 @numba.njit(cache=True, fastmath=False)
-def forcing(qpos, qvel, act, vc_ned, P, strip_x, d_lin, d_quad, M_rb, M_a, M_inv, munk,
+def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M_a, M_inv, munk,
             qfrc, nu_dot_out, C_out, vb_out, wb_out, vcb_out):
-    """For N vehicles: add the wrench τ_rb to qfrc (MuJoCo free-joint coordinates) and
+    """For N vehicles (tau_ext [N,6]: extra wrench FRD at CO): add the wrench τ_rb to qfrc (MuJoCo free-joint coordinates) and
     write ν̇ [N,6] FRD, C_nb [N,3,3], v_b, w_b, v_c_b [N,3] FRD into the *_out arrays."""
     n = vc_ned.shape[0]
     ns = strip_x.shape[0]
@@ -189,6 +189,8 @@ def forcing(qpos, qvel, act, vc_ned, P, strip_x, d_lin, d_quad, M_rb, M_a, M_inv
         rhs[3] += P[P_ROLL] * Q_p
         rhs[4] += -P[P_XS] * Z_s + cf * Mc
         rhs[5] += P[P_XR] * Y_r - cf * Nc
+        for a in range(6):
+            rhs[a] += tau_ext[i, a]
         # M_A ν̇_c with ν̇_c = [−ω × v_c,b, 0]
         cx, cy, cz = vcb_out[i, 0], vcb_out[i, 1], vcb_out[i, 2]
         ncx = -(q * cz - r * cy)

@@ -185,12 +185,13 @@ class HydroModel:
         return (C @ nu[:, :, None])[:, :, 0]
 
     # --------------------------------------------------------------- dynamics
-    def accelerations(self, C_nb, v_b, w_b, v_c_b, act):
+    def accelerations(self, C_nb, v_b, w_b, v_c_b, act, tau_ext=None):
         """Exact body accelerations.
 
         C_nb [N,3,3] body FRD -> NED; v_b [N,3] ground velocity, FRD [m/s];
         w_b [N,3] angular rate, FRD [rad/s]; v_c_b [N,3] current in FRD [m/s];
-        act [N,3] actuator states (rudder [rad], stern planes [rad], propeller [rpm]).
+        act [N,3] actuator states (rudder [rad], stern planes [rad], propeller [rpm]);
+        tau_ext [N,6] optional extra wrench at CO, FRD [N, N m] (disturbances, tests).
         Returns (nu_dot [N,6]: d/dt of [v_b, w_b] in FRD [m/s^2, rad/s^2],
                  tau_rb [N,6]: wrench at CO, FRD, that a rigid body M_RB needs
                  to move with nu_dot [N, N m]).
@@ -205,6 +206,8 @@ class HydroModel:
         rhs = (self.external_forces(nu_r, act) - c_rb
                - self.coriolis(self.M_a_T, self._E_a_flat, nu_r)
                - self.damping(nu_r) - self.restoring(C_nb))
+        if tau_ext is not None:
+            rhs += tau_ext
         # M_A ν̇_r = M_A ν̇ − M_A ν̇_c with ν̇_c = [−ω × v_c, 0]
         nu_c_dot = np.zeros((N, 6))
         nu_c_dot[:, :3] = -cross(w_b, v_c_b)

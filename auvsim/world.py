@@ -110,6 +110,8 @@ class World:
         self.current = OceanCurrent(currents, seed=current_seed)
         self.hydro_enabled = hydro
         self._kparams = kernel_params(self.hydro_model)
+        #: extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests
+        self.external_wrench_b = np.zeros((self.n, 6))
         self._alloc_outputs()
         self.last_eval: Evaluation | None = None
         self._capture = False
@@ -233,6 +235,7 @@ class World:
             return
         act = d.act
         forcing(d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], act, self.current.v_ned,
+                self.external_wrench_b,
                 *self._kparams, d.qfrc_passive[self._qvel_slice], *self._out)
         if self._capture:
             nu_dot, C_nb, v_b, w_b, v_c_b = (x.copy() for x in self._out)
