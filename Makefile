@@ -19,7 +19,7 @@ demo: $(STAMP)
 	$(PY) -m auvsim.demo --out out/demo
 
 test: $(STAMP)
-	$(PY) -m pytest tests
+	$(PY) -m pytest -q tests
 
 validate: $(STAMP)
 	$(PY) -m auvsim.validate remus100_fossen

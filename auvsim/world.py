@@ -223,6 +223,17 @@ class World:
         w_b = qvel[:, 3:] * frames.FLIP
         return (frames.mj_to_ned(qpos[:, :3]), frames.quat_mj_to_nb(q_mj), C_nb, v_b, w_b)
 
+    def mujoco_nu_dot(self) -> np.ndarray:
+        """ν̇ [N, 6] FRD as MuJoCo's own rigid-body solve produced it (from qacc, after
+        mj_forward or a step): v̇_b = C_nbᵀ a_NED − ω × v_b, ω̇_b. For cross-checks."""
+        qacc = self.data.qacc[self._qvel_slice].reshape(self.n, 6)
+        _, _, C_nb, v_b, w_b = self.kinematics()
+        a_ned = frames.mj_to_ned(qacc[:, :3])
+        out = np.empty((self.n, 6))
+        out[:, :3] = (a_ned[:, None, :] @ C_nb)[:, 0, :] - frames.cross(w_b, v_b)
+        out[:, 3:] = qacc[:, 3:] * frames.FLIP
+        return out
+
     # ------------------------------------------------------------ dynamics
     def _alloc_outputs(self):
         n = self.n
