@@ -1,0 +1,61 @@
+"""Ground truth: accelerations come from the dynamics and agree with differentiated motion."""
+import numpy as np
+import pytest
+
+from auvsim import frames
+from auvsim.current import CurrentConfig
+from auvsim.maneuvers import MissionController, random_mission
+from auvsim.simulate import run
+from auvsim.truth import FIELDS
+from auvsim.world import World
+
+
+@pytest.fixture(scope="module")
+def truth():
+    missions = [random_mission(s, 120, segment_s=(20, 40)) for s in range(3)]
+    w = World("remus100_fossen", n=3, currents=CurrentConfig(speed_mps=0.2, direction_deg=40, sigma_mps=0.02, tau_s=60))
+    MissionController.initial_state(w, missions)
+    return run(w, 120.0, MissionController(w, missions, 0.1), control_every=10, record_every=1)
+
+
+def test_rate_and_fields(truth):
+    assert np.allclose(np.diff(truth.time_s), 0.01)  # 100 Hz
+    for name, (shape, unit, frame, _d) in FIELDS.items():
+        assert getattr(truth, name).shape == (len(truth.time_s), 3) + shape
+        assert unit and frame
+
+
+def test_body_acceleration_matches_differentiated_velocity(truth):
+    """vdot_b from the dynamics vs central differences of v_b (error O(dt²))."""
+    t, v, a = truth.time_s, truth.v_b_mps, truth.vdot_b_mps2
+    fd = (v[2:] - v[:-2]) / (t[2:] - t[:-2])[:, None, None]
+    err = np.abs(fd - a[1:-1])
+    # the autopilot changes fin commands every 0.1 s; away from those kinks FD is O(dt²)
+    print(f"vdot_b: rms {np.sqrt((a ** 2).mean()):.3e}, max |FD − dynamics| {err.max():.2e} m/s^2")
+    assert np.percentile(err, 99) < 2e-3
+    assert np.sqrt((a ** 2).mean()) > 0.01  # the missions do accelerate
+
+
+def test_inertial_acceleration_is_derivative_of_ned_velocity(truth):
+    t, C = truth.time_s, frames.quat_to_rotmat(truth.q_nb)
+    v_ned = np.einsum("knij,knj->kni", C, truth.v_b_mps)
+    fd = (v_ned[2:] - v_ned[:-2]) / (t[2:] - t[:-2])[:, None, None]
+    fd_b = np.einsum("knji,knj->kni", C[1:-1], fd)
+    err = np.abs(fd_b - truth.a_inertial_b_mps2[1:-1])
+    assert np.percentile(err, 99) < 2e-3
+    # and it differs from vdot_b by ω × v (large in turns)
+    diff = truth.a_inertial_b_mps2 - truth.vdot_b_mps2
+    np.testing.assert_allclose(diff, np.cross(truth.w_b_radps, truth.v_b_mps), atol=1e-12)
+
+
+def test_specific_force_at_rest_is_minus_g():
+    w = World("remus100_fossen", n=2)
+    w.set_state(pos_ned=[0, 0, 5])
+    tr = run(w, 1.0)
+    np.testing.assert_allclose(tr.specific_force_b_mps2[-1], [[0, 0, -9.81]] * 2, atol=1e-12)
+
+
+def test_water_velocity_is_ground_minus_current(truth):
+    C = frames.quat_to_rotmat(truth.q_nb)
+    cur_b = np.einsum("knji,knj->kni", C, truth.current_ned_mps)
+    np.testing.assert_allclose(truth.v_water_b_mps, truth.v_b_mps - cur_b, atol=1e-12)
