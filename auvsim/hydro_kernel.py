@@ -218,3 +218,21 @@ def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M
         qfrc[6 * i + 3] += tau[3]
         qfrc[6 * i + 4] += -tau[4]
         qfrc[6 * i + 5] += -tau[5]
+
+
+@numba.njit(cache=True)
+def first_bad_vehicle(qpos, qvel, max_speed2, max_rate2):
+    """Index of the first vehicle whose state is non-finite or beyond the speed/rate
+    limits (squared, MuJoCo free-joint coordinates), or -1 when all are sane."""
+    n = qvel.shape[0] // 6
+    for i in range(n):
+        s2 = qvel[6 * i] ** 2 + qvel[6 * i + 1] ** 2 + qvel[6 * i + 2] ** 2
+        r2 = qvel[6 * i + 3] ** 2 + qvel[6 * i + 4] ** 2 + qvel[6 * i + 5] ** 2
+        ok = s2 <= max_speed2 and r2 <= max_rate2  # False for NaN
+        for j in range(7):
+            x = qpos[7 * i + j]
+            if not (x == x) or x == np.inf or x == -np.inf:
+                ok = False
+        if not ok:
+            return i
+    return -1

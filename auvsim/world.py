@@ -25,7 +25,7 @@ import numpy as np
 
 from . import frames
 from .current import CurrentConfig, OceanCurrent
-from .hydro_kernel import forcing, kernel_params
+from .hydro_kernel import first_bad_vehicle, forcing, kernel_params
 from .hydrodynamics import HydroModel
 from .vehicle import Vehicle, load_vehicle
 
@@ -273,14 +273,9 @@ class World:
                 self._check()
 
     def _check(self):
-        qvel = self.data.qvel[self._qvel_slice].reshape(self.n, 6)
-        qpos = self.data.qpos[self._qpos_slice]
-        speed2 = (qvel[:, :3] ** 2).sum(1)
-        rate2 = (qvel[:, 3:] ** 2).sum(1)
-        bad = ~(np.isfinite(speed2) & np.isfinite(rate2)) | (speed2 > self.max_speed_mps ** 2) \
-            | (rate2 > self.max_rate_rps ** 2)
-        if bad.any() or not np.all(np.isfinite(qpos)):
-            i = int(np.argmax(bad)) if bad.any() else int(np.argmax(~np.isfinite(qpos.reshape(self.n, 7)).all(1)))
+        i = first_bad_vehicle(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice],
+                              self.max_speed_mps ** 2, self.max_rate_rps ** 2)
+        if i >= 0:
             pos, _, C, v_b, w_b = self.kinematics()
             eul = np.rad2deg(frames.rotmat_to_euler(C[i]))
             raise SimulationDiverged(
