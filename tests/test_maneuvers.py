@@ -1,5 +1,8 @@
 """Maneuver library: missions as data, validation errors, seeded random missions, behaviour."""
-import tomllib
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
 
 import numpy as np
 import pytest
