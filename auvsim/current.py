@@ -10,6 +10,8 @@ import dataclasses
 
 import numpy as np
 
+from .rng import BlockNormals, generators, vehicle_seeds
+
 
 @dataclasses.dataclass(frozen=True)
 class CurrentConfig:
@@ -34,9 +36,12 @@ class CurrentConfig:
 
 
 class OceanCurrent:
-    """Current velocity v_c [N, 3] in NED [m/s] for N vehicles, advanced with `step(dt)`."""
+    """Current velocity v_c [N, 3] in NED [m/s] for N vehicles, advanced with `step(dt)`.
 
-    def __init__(self, configs: list[CurrentConfig], seed: int | np.random.SeedSequence = 0):
+    seeds: one seed per vehicle (its stream does not depend on the batch), or one
+    seed from which per-vehicle seeds are derived."""
+
+    def __init__(self, configs: list[CurrentConfig], seeds=0):
         self.configs = list(configs)
         n = len(self.configs)
         psi = np.deg2rad([c.direction_deg for c in self.configs])
@@ -46,11 +51,16 @@ class OceanCurrent:
         self.mean_ned[:, 1] = spd * np.sin(psi)
         self.sigma = np.array([c.sigma_mps for c in self.configs])
         self.tau = np.array([c.tau_s for c in self.configs])
-        self.rng = np.random.default_rng(seed)
+        if np.isscalar(seeds) or isinstance(seeds, np.random.SeedSequence):
+            seeds = vehicle_seeds(seeds, n)
+        if len(seeds) != n:
+            raise ValueError(f"need one current seed per vehicle ({n}), got {len(seeds)}")
         self.v_ned = self.mean_ned.copy()
         self._varying = bool(np.any(self.sigma > 0))
-        if self._varying:  # start from the stationary distribution
-            self.v_ned[:, :2] += self.sigma[:, None] * self.rng.standard_normal((n, 2))
+        if self._varying:
+            self._normals = BlockNormals(generators(seeds, purpose=1), 2)
+            # start from the stationary distribution
+            self.v_ned[:, :2] += self.sigma[:, None] * self._normals()
 
     def step(self, dt: float) -> None:
         """Advance the Gauss–Markov deviation by dt [s] (exact discretisation)."""
@@ -58,6 +68,6 @@ class OceanCurrent:
             return
         phi = np.exp(-dt / self.tau)
         dev = self.v_ned[:, :2] - self.mean_ned[:, :2]
-        noise = self.rng.standard_normal(dev.shape)
+        noise = self._normals()
         self.v_ned[:, :2] = (self.mean_ned[:, :2] + phi[:, None] * dev
                              + (self.sigma * np.sqrt(1 - phi ** 2))[:, None] * noise)

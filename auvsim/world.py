@@ -78,7 +78,8 @@ class World:
 
     vehicle: a Vehicle or a name in models_xml/; n: number of vehicles;
     dt: step [s]; integrator: 'RK4' (default) or 'Euler'; currents: one
-    CurrentConfig per vehicle (or one for all); scene_xml: extra MJCF
+    CurrentConfig per vehicle (or one for all); current_seed: one seed, or one per
+    vehicle (a vehicle's current then does not depend on the batch); scene_xml: extra MJCF
     worldbody children (terrain), which never collide with the vehicles.
     """
 
@@ -87,7 +88,7 @@ class World:
 
     def __init__(self, vehicle: Vehicle | str, n: int = 1, dt: float = 0.01,
                  integrator: str = "RK4", currents: list[CurrentConfig] | CurrentConfig | None = None,
-                 current_seed: int = 0, scene_xml: str = "", hydro: bool = True):
+                 current_seed=0, scene_xml: str = "", hydro: bool = True):
         if isinstance(vehicle, str):
             vehicle = load_vehicle(vehicle)
         if int(n) < 1:
@@ -107,7 +108,7 @@ class World:
             currents = [currents] * self.n
         if len(currents) != self.n:
             raise ValueError(f"need one current per vehicle ({self.n}), got {len(currents)}")
-        self.current = OceanCurrent(currents, seed=current_seed)
+        self.current = OceanCurrent(currents, seeds=current_seed)
         self.hydro_enabled = hydro
         self._kparams = kernel_params(self.hydro_model)
         #: extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests

@@ -4,6 +4,7 @@ import pytest
 
 from auvsim import frames
 from auvsim.current import CurrentConfig
+from auvsim.rng import vehicle_seeds
 from auvsim.world import SimulationDiverged, World
 from tests.test_hydrodynamics import fossen_gvect
 
@@ -58,10 +59,11 @@ def _spread_states(n, seed):
 def test_vehicle_alone_equals_vehicle_in_batch_of_64():
     n, k = 64, 37
     pos, q, v_b, w_b, ctrl, currents = _spread_states(n, 3)
-    batch = World("remus100_fossen", n=n, currents=[CurrentConfig(c.speed_mps, c.direction_deg) for c in currents])
+    seeds = vehicle_seeds(11, n)  # Gauss–Markov currents, one stream per vehicle
+    batch = World("remus100_fossen", n=n, currents=currents, current_seed=seeds)
     batch.set_state(pos, q, v_b, w_b)
     batch.set_controls(*ctrl.T)
-    alone = World("remus100_fossen", n=1, currents=CurrentConfig(currents[k].speed_mps, currents[k].direction_deg))
+    alone = World("remus100_fossen", n=1, currents=currents[k], current_seed=[seeds[k]])
     alone.set_state(pos[k:k + 1], q[k:k + 1], v_b[k:k + 1], w_b[k:k + 1])
     alone.set_controls(*ctrl[k])
     for _ in range(30):  # 30 s, changing controls every second
