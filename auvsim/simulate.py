@@ -18,28 +18,41 @@ Controller = Callable[[float, World], None]
 
 
 def run(world: World, duration_s: float, controller: Controller | None = None,
-        control_every: int = 10, record_every: int = 1) -> GroundTruth:
+        control_every: int = 10, record_every: int = 1, sensors=()) -> GroundTruth:
     """Simulate duration_s [s]; controller every `control_every` steps; truth every
-    `record_every` steps (1 = the simulation rate). Raises SimulationDiverged."""
+    `record_every` steps (1 = the simulation rate); each sensor (dvl.DVL, imu.IMU,
+    imu.DepthSensor) samples at its own steps and keeps its record (sensor.result()).
+    Raises SimulationDiverged."""
     if not np.isfinite(duration_s) or duration_s <= 0:
         raise ValueError(f"duration_s must be > 0, got {duration_s}")
     n_steps = int(round(duration_s / world.dt))
     if control_every < 1 or record_every < 1:
         raise ValueError("control_every and record_every must be >= 1")
-    rec = TruthRecorder(n_steps // record_every + 1, world.n, world.vehicle.hydro["hydro_gravity"])
-    for k in range(n_steps):
+    rec = TruthRecorder(n_steps // record_every + 1, world.n, world.vehicle.hydro["hydro_gravity"], world.seabed)
+    due = np.zeros(n_steps + 1, bool)
+    due[::record_every] = True
+    sensor_steps = []
+    for s in sensors:
+        ks = s.steps(world.dt, n_steps)
+        ks = ks[ks <= n_steps]
+        sensor_steps.append(set(int(k) for k in ks))
+        due[ks] = True
+    for k in range(n_steps + 1):
         if controller is not None and k % control_every == 0:
             controller(world.time, world)
-        if k % record_every == 0:
+        if due[k]:
             pos, q, *_ = world.kinematics()
             commands = world.controls
-            world.step(capture=True)
-            rec.record(pos, q, world.last_eval, commands)
-        else:
+            if k < n_steps:
+                world.step(capture=True)
+                ev = world.last_eval
+            else:
+                ev = world.evaluate()
+            if k % record_every == 0:
+                rec.record(pos, q, ev, commands)
+            for s, ks in zip(sensors, sensor_steps):
+                if k in ks:
+                    s.sample(k, world, ev, pos, q)
+        elif k < n_steps:
             world.step()
-    if n_steps % record_every == 0:
-        if controller is not None:
-            controller(world.time, world)
-        pos, q, *_ = world.kinematics()
-        rec.record(pos, q, world.evaluate(), world.controls)
     return rec.result()

@@ -27,6 +27,7 @@ FIELDS = {
     "current_ned_mps": ((3,), "m/s", "NED", "ocean current"),
     "actuators": ((3,), "rad, rad, rpm", "-", "actuator states: rudder, stern planes, propeller"),
     "commands": ((3,), "rad, rad, rpm", "-", "actuator commands before saturation"),
+    "altitude_m": ((), "m", "-", "vertical distance from CO down to the seabed (NaN: no seabed below)"),
 }
 
 
@@ -53,9 +54,10 @@ class GroundTruth:
 class TruthRecorder:
     """Preallocated buffers filled one sample at a time from a World."""
 
-    def __init__(self, n_samples: int, n_vehicles: int, gravity: float):
+    def __init__(self, n_samples: int, n_vehicles: int, gravity: float, seabed=None):
         self.k = 0
         self.g = gravity
+        self.seabed = seabed
         self.time_s = np.empty(n_samples)
         self.arrays = {name: np.empty((n_samples, n_vehicles) + shape) for name, (shape, *_r) in FIELDS.items()}
 
@@ -79,6 +81,7 @@ class TruthRecorder:
         a["current_ned_mps"][k] = (ev.C_nb @ ev.v_c_b[:, :, None])[:, :, 0]
         a["actuators"][k] = ev.act
         a["commands"][k] = commands
+        a["altitude_m"][k] = self.seabed.altitude(pos_ned) if self.seabed is not None else np.nan
         self.k += 1
 
     def result(self) -> GroundTruth:

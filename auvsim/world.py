@@ -27,6 +27,7 @@ from . import frames
 from .current import CurrentConfig, OceanCurrent
 from .hydro_kernel import first_bad_vehicle, forcing, kernel_params
 from .hydrodynamics import HydroModel
+from .terrain import Seabed, SeabedConfig
 from .vehicle import Vehicle, load_vehicle
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
@@ -79,8 +80,9 @@ class World:
     vehicle: a Vehicle or a name in models_xml/; n: number of vehicles;
     dt: step [s]; integrator: 'RK4' (default) or 'Euler'; currents: one
     CurrentConfig per vehicle (or one for all); current_seed: one seed, or one per
-    vehicle (a vehicle's current then does not depend on the batch); scene_xml: extra MJCF
-    worldbody children (terrain), which never collide with the vehicles.
+    vehicle (a vehicle's current then does not depend on the batch); seabed: a
+    terrain.Seabed or SeabedConfig placed in the scene (for ray casting; vehicles
+    never collide with it); hydro=False turns the forcing off (benchmarks).
     """
 
     max_speed_mps = 30.0
@@ -88,7 +90,7 @@ class World:
 
     def __init__(self, vehicle: Vehicle | str, n: int = 1, dt: float = 0.01,
                  integrator: str = "RK4", currents: list[CurrentConfig] | CurrentConfig | None = None,
-                 current_seed=0, scene_xml: str = "", hydro: bool = True):
+                 current_seed=0, seabed=None, hydro: bool = True):
         if isinstance(vehicle, str):
             vehicle = load_vehicle(vehicle)
         if int(n) < 1:
@@ -99,7 +101,14 @@ class World:
         self.n = int(n)
         self.dt = float(dt)
         self.hydro_model = HydroModel(vehicle)
-        self.model = mujoco.MjModel.from_xml_string(self._build_xml(integrator, scene_xml))
+        if isinstance(seabed, SeabedConfig):
+            seabed = Seabed(seabed)
+        self.seabed: Seabed | None = seabed
+        self.model = mujoco.MjModel.from_xml_string(self._build_xml(integrator))
+        self.seabed_geom = -1
+        if seabed is not None:
+            self.seabed_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "seabed")
+            self.model.hfield_data[:] = seabed.normalized_elevation()
         self.data = mujoco.MjData(self.model)
         _WORLDS[self.model._address] = self
         if currents is None:
@@ -123,7 +132,7 @@ class World:
         self.set_state()
 
     # ------------------------------------------------------------ building
-    def _build_xml(self, integrator: str, scene_xml: str) -> str:
+    def _build_xml(self, integrator: str) -> str:
         if integrator not in ("RK4", "Euler"):
             raise ValueError(f"integrator must be 'RK4' or 'Euler', got {integrator!r}")
         v = self.vehicle
@@ -132,9 +141,10 @@ class World:
         ET.SubElement(root, "option", timestep=repr(self.dt), integrator=integrator, gravity="0 0 0")
         ET.SubElement(root.find("option"), "flag", contact="disable")
         wb = ET.SubElement(root, "worldbody")
-        if scene_xml:
-            for el in ET.fromstring(f"<w>{scene_xml}</w>"):
-                wb.append(el)
+        if self.seabed is not None:
+            asset_xml, geom_xml = self.seabed.mjcf()
+            ET.SubElement(root, "asset").append(ET.fromstring(asset_xml))
+            wb.append(ET.fromstring(geom_xml))
         act = ET.SubElement(root, "actuator")
         template = ET.fromstring(v.body_xml)
         h = v.hydro

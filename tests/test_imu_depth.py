@@ -1,0 +1,104 @@
+"""IMU and depth sensor: noise levels, biases, the at-rest reading, bad input."""
+import math
+
+import numpy as np
+import pytest
+
+from auvsim.imu import IMU, IMU_PRESETS, MG, DepthSensor, DepthSensorConfig, IMUConfig
+from auvsim.rng import vehicle_seeds
+from auvsim.sensors import SensorConfigError
+from auvsim.simulate import run
+from auvsim.world import World
+
+
+def at_rest(n, duration, sensors):
+    w = World("remus100_fossen", n=n)
+    w.set_state(pos_ned=[0, 0, 10])
+    run(w, duration, record_every=1000, sensors=sensors)
+
+
+def test_noise_free_imu_at_rest_reads_minus_g():
+    imu = IMU(IMUConfig(ideal=True), vehicle_seeds(0, 2))
+    at_rest(2, 1.0, [imu])
+    r = imu.result()
+    np.testing.assert_allclose(r["specific_force_mps2"], np.broadcast_to([0, 0, -9.81], r["specific_force_mps2"].shape), atol=1e-12)
+    np.testing.assert_allclose(r["angular_rate_radps"], 0, atol=1e-15)
+    assert len(r["time_s"]) == 101  # 100 Hz, both ends
+
+
+def test_white_noise_levels_match_arw_and_vrw():
+    cfg = IMUConfig(gyro_arw_deg_rth=0.1, accel_vrw_mps_rth=0.05, gyro_bias_instability_degph=0,
+                    gyro_turn_on_bias_degph=0, accel_bias_instability_mg=0, accel_turn_on_bias_mg=0)
+    imu = IMU(cfg, vehicle_seeds(1, 10))
+    at_rest(10, 20.0, [imu])
+    r = imu.result()
+    eg = (r["angular_rate_radps"] - r["true_angular_rate_radps"]).reshape(-1)
+    ea = (r["specific_force_mps2"] - r["true_specific_force_mps2"]).reshape(-1)
+    n = eg.size
+    tol = 4.5 / math.sqrt(2 * n)
+    assert n >= 60_000
+    assert eg.std() == pytest.approx(0.1 * math.pi / 180 / 60 / math.sqrt(0.01), rel=tol)
+    assert ea.std() == pytest.approx(0.05 / 60 / math.sqrt(0.01), rel=tol)
+
+
+def test_turn_on_bias_is_constant_and_spread_across_units():
+    cfg = IMUConfig(gyro_arw_deg_rth=0, accel_vrw_mps_rth=0, gyro_bias_instability_degph=0,
+                    accel_bias_instability_mg=0, accel_turn_on_bias_mg=1.0, gyro_turn_on_bias_degph=5.0)
+    n = 400
+    imu = IMU(cfg, vehicle_seeds(2, n))
+    at_rest(n, 1.0, [imu])
+    r = imu.result()
+    ba = r["specific_force_mps2"] - r["true_specific_force_mps2"]
+    assert np.ptp(ba, axis=0).max() < 1e-12            # constant over the run
+    tol = 4.5 / math.sqrt(2 * 3 * n)
+    assert ba[0].std() == pytest.approx(1.0 * MG, rel=tol)
+    bg = r["angular_rate_radps"] - r["true_angular_rate_radps"]
+    assert bg[0].std() == pytest.approx(5.0 * math.pi / 180 / 3600, rel=tol)
+
+
+def test_bias_instability_is_gauss_markov():
+    cfg = IMUConfig(rate_hz=10.0, gyro_arw_deg_rth=0, accel_vrw_mps_rth=0, gyro_turn_on_bias_degph=0,
+                    accel_turn_on_bias_mg=0, accel_bias_instability_mg=0.1, bias_correlation_s=5.0)
+    imu = IMU(cfg, vehicle_seeds(3, 50))
+    at_rest(50, 200.0, [imu])
+    r = imu.result()
+    b = (r["specific_force_mps2"] - r["true_specific_force_mps2"])
+    # 2001 samples x 150 series, correlation 50 samples: ~ 6000 effective samples
+    assert b.std() == pytest.approx(0.1 * MG, rel=0.06)
+    x = b.reshape(b.shape[0], -1)
+    rho = (x[1:] * x[:-1]).mean() / (x * x).mean()
+    assert rho == pytest.approx(math.exp(-0.1 / 5.0), abs=0.01)
+
+
+def test_presets_are_ordered_by_grade():
+    g = [IMU_PRESETS[k] for k in ("navigation_fog", "tactical", "consumer_mems")]
+    for f in ("gyro_arw_deg_rth", "gyro_bias_instability_degph", "accel_turn_on_bias_mg"):
+        vals = [getattr(c, f) for c in g]
+        assert vals == sorted(vals) and vals[0] < vals[-1]
+
+
+def test_depth_sensor_noise_and_bias():
+    dep = DepthSensor(DepthSensorConfig(rate_hz=10.0, noise_m=0.05, bias_m=0.2), vehicle_seeds(4, 20))
+    at_rest(20, 100.0, [dep])
+    r = dep.result()
+    e = r["depth_m"] - r["true_depth_m"]
+    n = e.size
+    assert e.std() == pytest.approx(0.05, rel=4.5 / math.sqrt(2 * n))
+    assert e.mean() == pytest.approx(0.2, abs=4.5 * 0.05 / math.sqrt(n))
+    np.testing.assert_allclose(r["true_depth_m"], 10.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("make,field", [
+    (lambda: IMU(IMUConfig(gyro_arw_deg_rth=-1), [0]), "imu.gyro_arw_deg_rth"),
+    (lambda: IMU(IMUConfig(rate_hz=0), [0]), "imu.rate_hz"),
+    (lambda: DepthSensor(DepthSensorConfig(noise_m=-0.1), [0]), "depth.noise_m"),
+])
+def test_bad_config_names_the_field(make, field):
+    with pytest.raises(SensorConfigError, match=field):
+        make()
+
+
+def test_rate_must_divide_the_simulation_step():
+    w = World("remus100_fossen", n=1)
+    with pytest.raises(SensorConfigError, match="imu.rate_hz"):
+        run(w, 1.0, sensors=[IMU(IMUConfig(rate_hz=30.0), [0])])
