@@ -201,3 +201,21 @@ def test_dvl_needs_a_seabed():
     w = World("remus100_fossen", n=1)
     with pytest.raises(SensorConfigError, match="no seabed"):
         run(w, 2.0, sensors=[DVL(DVLConfig(), [0])])
+
+
+def test_scale_bias_and_misalignment_closed_forms():
+    # scale factor only: every beam scales, so does the solution
+    rec, _ = cruise(2, 5.0, DVLConfig(beam_noise_mps=0.0, scale_factor=0.01))
+    np.testing.assert_allclose(rec["velocity_dvl_mps"], 1.01 * rec["true_velocity_dvl_mps"], atol=1e-12)
+    # equal bias on all beams looks like vertical velocity b / cos θ
+    rec, _ = cruise(2, 5.0, DVLConfig(beam_noise_mps=0.0, bias_mps=0.01))
+    d = rec["velocity_dvl_mps"] - rec["true_velocity_dvl_mps"]
+    np.testing.assert_allclose(d, np.broadcast_to([0, 0, 0.01 / math.cos(math.radians(30))], d.shape), atol=1e-12)
+    # misalignment: the instrument measures in its true frame; rotating with the nominal
+    # mounting leaves an error C_bd,nom v_d − v_b = (R(mis)ᵀ − I) v_b for zero lever arm
+    mis = (0.0, 0.0, 2.0)
+    rec, _ = cruise(1, 5.0, DVLConfig(beam_noise_mps=0.0, misalignment_rpy_deg=mis))
+    from auvsim.dvl import rotation_rpy
+    v_b = rec["v_b_mps"][0, 0]
+    np.testing.assert_allclose(rec["velocity_body_mps"][0, 0], rotation_rpy(mis).T @ v_b, atol=1e-12)
+    assert np.linalg.norm(rec["velocity_body_mps"][0, 0] - v_b) > 0.03
