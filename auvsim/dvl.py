@@ -236,10 +236,12 @@ class DVL:
         c, n, nb = self.config, self.n, self.nb
         C_nb = ev.C_nb
         v_point = ev.v_b + frames.cross(ev.w_b, np.broadcast_to(self.r_dvl, ev.v_b.shape))
-        v_d = v_point @ self.C_bd_true            # C_bdᵀ v for each row
-        beam_true = v_d @ self.H.T                 # [N, nb]
-        origin_ned = pos_ned + C_nb @ self.r_dvl
-        dirs_ned = np.einsum("nij,jk,bk->nbi", C_nb, self.C_bd_true, self.H)  # [N, nb, 3]
+        # elementwise products throughout: a vehicle's numbers never depend on its batch
+        v_d = frames.apply_T(np.broadcast_to(self.C_bd_true, C_nb.shape), v_point)
+        beam_true = np.stack([v_d[:, 0] * h[0] + v_d[:, 1] * h[1] + v_d[:, 2] * h[2] for h in self.H], axis=1)
+        origin_ned = pos_ned + frames.apply(C_nb, np.broadcast_to(self.r_dvl, pos_ned.shape))
+        beams_b = self.H @ self.C_bd_true.T       # [nb, 3] beam directions in body FRD (constant)
+        dirs_ned = np.stack([frames.apply(C_nb, np.broadcast_to(bb, pos_ned.shape)) for bb in beams_b], axis=1)
         ranges = np.full((n, nb), np.nan)
         incid = np.full((n, nb), np.nan)
         m, d, gid = world.model, world.data, world.seabed_geom
@@ -293,7 +295,8 @@ class DVL:
         return {
             "time_s": np.full(n, stamp), "measured_at_s": np.full(n, t_meas),
             "beam_velocity_mps": np.where(valid, y, np.nan), "beam_range_m": np.where(valid, ranges, np.nan),
-            "beam_valid": valid, "velocity_dvl_mps": v_hat, "velocity_body_mps": v_hat @ self.C_bd_nominal.T,
+            "beam_valid": valid, "velocity_dvl_mps": v_hat,
+            "velocity_body_mps": frames.apply(np.broadcast_to(self.C_bd_nominal, C_nb.shape), v_hat),
             "bottom_lock": valid.sum(1) >= 3, "error_velocity_mps": err,
             "true_velocity_dvl_mps": v_d, "altitude_m": altitude,
         }

@@ -112,6 +112,19 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R v for stacks R [..., 3, 3], v [..., 3], written elementwise so that each
+    vehicle's result never depends on how many vehicles share the array."""
+    return np.stack([R[..., i, 0] * v[..., 0] + R[..., i, 1] * v[..., 1] + R[..., i, 2] * v[..., 2]
+                     for i in range(3)], axis=-1)
+
+
+def apply_T(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rᵀ v for stacks R [..., 3, 3], v [..., 3] (elementwise, batch-independent)."""
+    return np.stack([R[..., 0, i] * v[..., 0] + R[..., 1, i] * v[..., 1] + R[..., 2, i] * v[..., 2]
+                     for i in range(3)], axis=-1)
+
+
 def wrap_angle(a):
     """Wrap angle(s) [rad] to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

@@ -150,7 +150,7 @@ class DepthSensor:
         return periodic_steps(self.config.rate_hz, dt, n_steps, "depth.rate_hz")
 
     def sample(self, k, world, ev, pos_ned, q_nb) -> None:
-        z_true = pos_ned[:, 2] + ev.C_nb[:, 2, :] @ self.r
+        z_true = pos_ned[:, 2] + (ev.C_nb[:, 2, :] * self.r).sum(axis=1)
         self._t.append(ev.time_s)
         self._z_true.append(z_true)
         self._z.append(z_true + self.bias + self.sigma * self.normals()[:, 0])

@@ -251,14 +251,18 @@ class MissionController:
         self.targets = np.zeros((world.n, 4))
 
     @staticmethod
-    def initial_state(world: World, missions: list[dict], autopilot: Autopilot | None = None):
-        """Put each vehicle at its mission start: depth, heading, speed, trimmed propeller."""
+    def initial_state(world: World, missions: list[dict], autopilot: Autopilot | None = None,
+                      origin_ne_m=None):
+        """Put each vehicle at its mission start: depth, heading, speed, trimmed propeller,
+        at horizontal NED positions origin_ne_m [N, 2] (default: the origin)."""
         ms = [validate_mission(m)["start"] for m in missions]
         depth = np.array([m["depth_m"] for m in ms])
         yaw = np.deg2rad([m["heading_deg"] for m in ms])
         speed = np.array([m["speed_mps"] for m in ms])
         ap = autopilot or Autopilot(world.vehicle, world.n, 0.1)
         pos = np.zeros((world.n, 3))
+        if origin_ne_m is not None:
+            pos[:, :2] = origin_ne_m
         pos[:, 2] = depth
         q = frames.euler_to_quat(np.zeros_like(yaw), np.zeros_like(yaw), yaw)
         act = np.zeros((world.n, 3))

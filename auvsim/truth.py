@@ -78,7 +78,7 @@ class TruthRecorder:
         a["a_inertial_b_mps2"][k] = acc
         a["specific_force_b_mps2"][k] = acc - self.g * ev.C_nb[:, 2, :]
         a["wdot_b_radps2"][k] = ev.nu_dot[:, 3:]
-        a["current_ned_mps"][k] = (ev.C_nb @ ev.v_c_b[:, :, None])[:, :, 0]
+        a["current_ned_mps"][k] = frames.apply(ev.C_nb, ev.v_c_b)
         a["actuators"][k] = ev.act
         a["commands"][k] = commands
         a["altitude_m"][k] = self.seabed.altitude(pos_ned) if self.seabed is not None else np.nan

@@ -198,7 +198,7 @@ class World:
         qpos[:, :3] = frames.ned_to_mj(pos)
         qpos[:, 3:] = frames.quat_nb_to_mj(q)
         C_nb = frames.quat_to_rotmat(q)
-        qvel[:, :3] = frames.ned_to_mj(np.einsum("nij,nj->ni", C_nb, vb))
+        qvel[:, :3] = frames.ned_to_mj(frames.apply(C_nb, vb))
         qvel[:, 3:] = frames.ned_to_mj(wb)
         d.act[:] = np.asarray(a, float).reshape(-1)
         d.ctrl[:] = d.act
@@ -230,7 +230,7 @@ class World:
         q_mj = qpos[:, 3:]
         R_mj = frames.quat_to_rotmat(q_mj)
         C_nb = R_mj * _SIGN_33
-        v_b = (qvel[:, None, :3] @ R_mj)[:, 0, :] * frames.FLIP
+        v_b = frames.apply_T(R_mj, qvel[:, :3]) * frames.FLIP
         w_b = qvel[:, 3:] * frames.FLIP
         return (frames.mj_to_ned(qpos[:, :3]), frames.quat_mj_to_nb(q_mj), C_nb, v_b, w_b)
 
@@ -241,7 +241,7 @@ class World:
         _, _, C_nb, v_b, w_b = self.kinematics()
         a_ned = frames.mj_to_ned(qacc[:, :3])
         out = np.empty((self.n, 6))
-        out[:, :3] = (a_ned[:, None, :] @ C_nb)[:, 0, :] - frames.cross(w_b, v_b)
+        out[:, :3] = frames.apply_T(C_nb, a_ned) - frames.cross(w_b, v_b)
         out[:, 3:] = qacc[:, 3:] * frames.FLIP
         return out
 

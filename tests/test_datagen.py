@@ -1,0 +1,196 @@
+"""generate.py and auvsim.datagen: reproducible, safe, resumable HDF5 datasets."""
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from auvsim import datagen
+from auvsim.cli_generate import main as generate_main
+from auvsim.config import ConfigError, load_preset, validate_config
+from auvsim.dataset import DatasetError, make_windows, open_dataset, window_tensor
+
+
+def tiny(**dataset):
+    cfg = load_preset("quick")
+    cfg["dataset"].update({"trajectories": 4, "duration_s": 20.0, "batch_size": 2, **dataset})
+    return cfg
+
+
+def arrays(path):
+    out = {}
+    with h5py.File(path, "r") as f:
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                out[name] = obj[()]
+        f.visititems(visit)
+    return out
+
+
+def assert_same(a, b):
+    assert a.keys() == b.keys()
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    p = tmp_path_factory.mktemp("ref") / "ref.h5"
+    datagen.generate(tiny(), p, workers=1, progress=False)
+    return p
+
+
+def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path):
+    p = tmp_path / "w2.h5"
+    datagen.generate(tiny(batch_size=1), p, workers=2, progress=False)
+    assert_same(arrays(reference), arrays(p))
+
+
+def test_format_attributes_units_and_compression(reference):
+    with h5py.File(reference, "r") as f:
+        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 1
+        assert f.attrs["complete"] and f.attrs["n_trajectories"] == 4
+        cfg = json.loads(f.attrs["config"])
+        assert cfg["dataset"]["trajectories"] == 4 and f.attrs["seed"] == 0 and "created" in f.attrs
+        g = f["trajectories/000000"]
+        for key in ("vehicle", "mission", "seed", "duration_s", "split", "complete"):
+            assert key in g.attrs
+        assert set(g) == {"truth", "dvl", "imu", "depth"}
+        n = 0
+        def visit(name, obj):
+            nonlocal n
+            if isinstance(obj, h5py.Dataset):
+                n += 1
+                assert obj.attrs["units"] and obj.attrs["frame"], name
+                if obj.size > 64:
+                    assert obj.compression == "gzip", name
+        f.visititems(visit)
+        assert n > 40
+        # the DVL group carries both acceleration labels at its stamps
+        assert g["dvl/vdot_b_mps2"].shape == g["dvl/a_inertial_b_mps2"].shape == (21, 3)
+        splits = [f[f"trajectories/{k}"].attrs["split"] for k in f["trajectories"]]
+        assert sorted(splits) == sorted(["train", "train", "val", "test"])
+
+
+def test_resume_keeps_finished_trajectories(reference, tmp_path, monkeypatch):
+    p = tmp_path / "r.h5"
+    real = datagen.simulate_batch
+    calls = []
+
+    def flaky(cfg, specs):
+        calls.append(len(specs))
+        if len(calls) == 2:
+            raise KeyboardInterrupt("simulated interruption")
+        return real(cfg, specs)
+
+    monkeypatch.setattr(datagen, "simulate_batch", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        datagen.generate(tiny(), p, progress=False)
+    assert not p.exists()                       # nothing that looks complete
+    partial = p.with_name(p.name + ".partial")
+    with h5py.File(partial, "r") as f:
+        assert not f.attrs["complete"] and len(f["trajectories"]) == 2
+    with pytest.raises(DatasetError, match="not an auvsim dataset|incomplete"):
+        open_dataset(partial)
+    with pytest.raises(ConfigError, match="pass --resume"):
+        datagen.generate(tiny(), p, progress=False)
+    with pytest.raises(ConfigError, match="another configuration"):
+        datagen.generate(tiny(seed=5), p, resume=True, progress=False)
+    monkeypatch.setattr(datagen, "simulate_batch", real)
+    summary = datagen.generate(tiny(), p, resume=True, progress=False)
+    assert summary["resumed_kept"] == 2 and summary["simulated_now"] == 2
+    assert_same(arrays(reference), arrays(p))
+
+
+def test_existing_output_is_not_overwritten(reference):
+    with pytest.raises(ConfigError, match="exists; pass --overwrite"):
+        datagen.generate(tiny(), reference, progress=False)
+
+
+def test_truncated_or_corrupted_files_raise_clear_errors(reference, tmp_path):
+    data = reference.read_bytes()
+    cut = tmp_path / "cut.h5"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(DatasetError, match="truncated or corrupted"):
+        ds = open_dataset(cut)
+        for _tid, _arrays in ds:  # a truncation that keeps the header fails on reading
+            pass
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(1000))
+    with pytest.raises(DatasetError, match="truncated or corrupted"):
+        open_dataset(junk)
+    with pytest.raises(DatasetError, match="no such file"):
+        open_dataset(tmp_path / "missing.h5")
+
+
+@pytest.mark.parametrize("section,key,value,message", [
+    ("dataset", "trajectoriez", 3, "dataset: unknown key(s) ['trajectoriez']"),
+    ("dataset", "duration_s", "long", "dataset.duration_s: expected float"),
+    ("dataset", "trajectories", 0, "dataset.trajectories: 0 is outside"),
+    ("dvl", "loss_probability", 1.5, "dvl.loss_probability: 1.5 is outside [0, 1]"),
+    ("dvl", "horizontal_noise_mps", -0.1, "dvl.horizontal_noise_mps"),
+    ("dvl", "outages", [{"start_s": 500.0, "end_s": 600.0}], "dvl.outages[0]: starts at 500.0 s, after the run ends"),
+    ("dvl", "beam_azimuths_deg", [0.0, 90.0], "dvl.beam_azimuths_deg: need at least 3 beams"),
+    ("imu", "preset", "quantum", "imu.preset: unknown 'quantum'"),
+    ("mission", "depth_m", [5.0, 80.0], "mission.depth_m: deepest mission depth"),
+    ("seabed", "kind", "mountain", "seabed.kind"),
+])
+def test_config_errors_name_the_key_before_simulating(tmp_path, section, key, value, message):
+    cfg = tiny()
+    cfg.setdefault(section, {})[key] = value
+    out = tmp_path / "x.h5"
+    with pytest.raises(ConfigError) as exc:
+        datagen.generate(cfg, out, progress=False)
+    assert message in str(exc.value)
+    assert not out.exists() and not out.with_name("x.h5.partial").exists()
+
+
+def test_cli_overrides_and_errors(tmp_path, capsys):
+    out = tmp_path / "cli.h5"
+    rc = generate_main(["--preset", "quick", "--out", str(out), "--trajectories", "2", "--duration", "10",
+                        "--set", "dvl.loss_probability=0.1", "--set", "dataset.batch_size=2", "--quiet"])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["trajectories"] == 2 and summary["bytes_per_trajectory"] > 0
+    with open_dataset(out) as ds:
+        assert ds.config["dvl"]["loss_probability"] == 0.1
+    rc = generate_main(["--preset", "quick", "--out", str(tmp_path / "bad.h5"), "--set", "dvl.rate_hz=-1"])
+    assert rc == 2 and "dvl.rate_hz" in capsys.readouterr().err
+    rc = generate_main(["--preset", "nope", "--out", str(tmp_path / "bad.h5")])
+    assert rc == 2 and "unknown preset 'nope'" in capsys.readouterr().err
+
+
+def test_presets_validate():
+    for name in ("paper", "quick", "stress"):
+        cfg = validate_config(load_preset(name))
+        assert cfg["dataset"]["vehicle"] == "snapir_a18d"
+    assert validate_config(load_preset("paper"))["dvl"]["horizontal_noise_mps"] == 0.02
+
+
+def test_windows_policies_and_labels(reference):
+    with open_dataset(reference) as ds:
+        w = make_windows(ds, split="train", window=5, label="vdot_b")
+        assert w.X.shape[1:] == (5, 3) and w.y.shape[1] == 3 and len(w.y) > 0
+        assert np.isfinite(w.X).all() and w.valid.all()
+        tid, ping = w.trajectory[3], w.ping[3]
+        d = ds.load(tid, groups=("dvl",))["dvl"]
+        np.testing.assert_array_equal(w.X[3], d["velocity_body_mps"][ping - 4: ping + 1])
+        np.testing.assert_array_equal(w.y[3], d["vdot_b_mps2"][ping])
+        wi = make_windows(ds, split="train", window=5, label="a_inertial_b")
+        np.testing.assert_array_equal(wi.y[3], d["a_inertial_b_mps2"][ping])
+        x = window_tensor(w)
+        assert x.shape == (len(w.y), 3, 5) and x.dtype == np.float32
+
+
+def test_mask_policy_keeps_windows_with_gaps(tmp_path):
+    cfg = tiny()
+    cfg["dvl"]["outages"] = [{"start_s": 5.0, "end_s": 8.0}]
+    p = tmp_path / "gaps.h5"
+    datagen.generate(cfg, p, progress=False)
+    with open_dataset(p) as ds:
+        drop = make_windows(ds, split=None, window=4)
+        mask = make_windows(ds, split=None, window=4, invalid="mask")
+        assert len(mask.y) > len(drop.y) and not mask.valid.all()
+        x = window_tensor(mask, mask_channel=True)
+        assert x.shape[1] == 4 and np.isfinite(x).all()
+        np.testing.assert_array_equal(x[:, 3, :], mask.valid)
