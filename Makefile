@@ -26,6 +26,7 @@ validate: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_dynamics.py
+	$(PY) benchmarks/bench_generate.py
 
 clean:
 	rm -rf $(VENV) out

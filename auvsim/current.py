@@ -66,8 +66,12 @@ class OceanCurrent:
         """Advance the Gauss–Markov deviation by dt [s] (exact discretisation)."""
         if not self._varying:
             return
-        phi = np.exp(-dt / self.tau)
-        dev = self.v_ned[:, :2] - self.mean_ned[:, :2]
-        noise = self._normals()
-        self.v_ned[:, :2] = (self.mean_ned[:, :2] + phi[:, None] * dev
-                             + (self.sigma * np.sqrt(1 - phi ** 2))[:, None] * noise)
+        if dt != getattr(self, "_dt", None):
+            self._dt = dt
+            self._phi = np.exp(-dt / self.tau)[:, None]
+            self._kick = (self.sigma * np.sqrt(1 - np.exp(-2 * dt / self.tau)))[:, None]
+            self._base = (1 - self._phi) * self.mean_ned[:, :2]
+        h = self.v_ned[:, :2]
+        h *= self._phi
+        h += self._base
+        h += self._kick * self._normals()

@@ -156,7 +156,7 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
             v = np.asarray(v)
             if v.dtype == bool:
                 v = v.astype(np.uint8)
-            kw = dict(compression="gzip", compression_opts=4, shuffle=True) if v.size > 64 else {}
+            kw = dict(compression="gzip", compression_opts=1, shuffle=True) if v.size > 64 else {}
             d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
             unit, frame, desc = FIELD_DOCS.get(gname, {}).get(k, ("-", "-", ""))
             d.attrs["units"], d.attrs["frame"], d.attrs["description"] = unit, frame, desc

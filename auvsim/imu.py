@@ -83,37 +83,50 @@ class IMU:
         self.bi_gyro = on * c.gyro_bias_instability_degph * d2r / 3600       # rad/s
         self.bi_acc = on * c.accel_bias_instability_mg * MG                  # m/s²
         self.phi = np.exp(-dt / c.bias_correlation_s)
-        self.normals = BlockNormals(generators(seeds, purpose=3), 12)
+        self.rngs = generators(seeds, purpose=3)
         z = np.stack([g.standard_normal(12) for g in generators(seeds, purpose=4)])
         self.turn_on_gyro = on * c.gyro_turn_on_bias_degph * d2r / 3600 * z[:, :3]
         self.turn_on_acc = on * c.accel_turn_on_bias_mg * MG * z[:, 3:6]
-        self.b_gyro = self.bi_gyro * z[:, 6:9]   # start in the stationary distribution
-        self.b_acc = self.bi_acc * z[:, 9:12]
-        self._t, self._f, self._w, self._f_true, self._w_true = [], [], [], [], []
+        self.b0_gyro = self.bi_gyro * z[:, 6:9]   # start in the stationary distribution
+        self.b0_acc = self.bi_acc * z[:, 9:12]
+        self._t, self._nu_dot, self._v, self._w, self._down = [], [], [], [], []
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
         return periodic_steps(self.config.rate_hz, dt, n_steps, "imu.rate_hz")
 
     def sample(self, k, world, ev, pos_ned, q_nb) -> None:
-        w, wd = ev.w_b, ev.nu_dot[:, 3:]
-        r = np.broadcast_to(self.r, w.shape)
-        acc = ev.nu_dot[:, :3] + frames.cross(w, ev.v_b) + frames.cross(wd, r) + frames.cross(w, frames.cross(w, r))
-        f_true = acc - self.g * ev.C_nb[:, 2, :]
-        z = self.normals()
-        s = np.sqrt(1 - self.phi ** 2)
-        self.b_gyro = self.phi * self.b_gyro + self.bi_gyro * s * z[:, 6:9]
-        self.b_acc = self.phi * self.b_acc + self.bi_acc * s * z[:, 9:12]
+        """Keep the true motion; errors are added for all samples at once in result()."""
         self._t.append(ev.time_s)
-        self._f_true.append(f_true)
-        self._w_true.append(w.copy())
-        self._f.append(f_true + self.turn_on_acc + self.b_acc + self.sig_acc * z[:, 3:6])
-        self._w.append(w + self.turn_on_gyro + self.b_gyro + self.sig_gyro * z[:, :3])
+        self._nu_dot.append(ev.nu_dot.copy())
+        self._v.append(ev.v_b.copy())
+        self._w.append(ev.w_b.copy())
+        self._down.append(ev.C_nb[:, 2, :].copy())
+
+    def _gauss_markov(self, z: np.ndarray, b0: np.ndarray, sigma: float) -> np.ndarray:
+        """b_k = φ b_(k−1) + σ √(1−φ²) z_k along axis 0, from b0 [N, 3]."""
+        from scipy.signal import lfilter
+        if sigma == 0:
+            return np.zeros_like(z)
+        u = sigma * np.sqrt(1 - self.phi ** 2) * z
+        zi = (self.phi * b0)[None]
+        return lfilter([1.0], [1.0, -self.phi], u, axis=0, zi=zi)[0]
 
     def result(self) -> dict:
         """time_s [K]; specific_force_mps2, angular_rate_radps and their true values [K, N, 3], body FRD."""
-        return {"time_s": np.array(self._t), "specific_force_mps2": np.array(self._f),
-                "angular_rate_radps": np.array(self._w), "true_specific_force_mps2": np.array(self._f_true),
-                "true_angular_rate_radps": np.array(self._w_true)}
+        nu_dot, v, w, down = (np.array(x) for x in (self._nu_dot, self._v, self._w, self._down))
+        K = len(self._t)
+        r = np.broadcast_to(self.r, w.shape)
+        wd = nu_dot[..., 3:]
+        acc = nu_dot[..., :3] + frames.cross(w, v) + frames.cross(wd, r) + frames.cross(w, frames.cross(w, r))
+        f_true = acc - self.g * down
+        # each vehicle's noise from its own stream, drawn in one block
+        z = np.stack([g.standard_normal((K, 12)) for g in self.rngs], axis=1)  # [K, N, 12]
+        b_gyro = self._gauss_markov(z[..., 6:9], self.b0_gyro, self.bi_gyro)
+        b_acc = self._gauss_markov(z[..., 9:12], self.b0_acc, self.bi_acc)
+        return {"time_s": np.array(self._t),
+                "specific_force_mps2": f_true + self.turn_on_acc + b_acc + self.sig_acc * z[..., 3:6],
+                "angular_rate_radps": w + self.turn_on_gyro + b_gyro + self.sig_gyro * z[..., :3],
+                "true_specific_force_mps2": f_true, "true_angular_rate_radps": w}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -41,7 +41,7 @@ def run(world: World, duration_s: float, controller: Controller | None = None,
         if controller is not None and k % control_every == 0:
             controller(world.time, world)
         if due[k]:
-            pos, q, *_ = world.kinematics()
+            pos, q = world.pose()
             commands = world.controls
             if k < n_steps:
                 world.step(capture=True)

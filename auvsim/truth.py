@@ -52,38 +52,51 @@ class GroundTruth:
 
 
 class TruthRecorder:
-    """Preallocated buffers filled one sample at a time from a World."""
+    """Preallocated buffers filled one sample at a time from a World.
+
+    Per sample it copies only the raw state and ν̇; the derived fields (Euler
+    angles, both accelerations, specific force, current in NED, altitude) are
+    computed for all samples at once in `result()`."""
+
+    RAW = {"pos_ned_m": 3, "q_nb": 4, "v_b_mps": 3, "w_b_radps": 3, "v_c_b": 3, "nu_dot": 6,
+           "actuators": 3, "commands": 3}
 
     def __init__(self, n_samples: int, n_vehicles: int, gravity: float, seabed=None):
         self.k = 0
         self.g = gravity
         self.seabed = seabed
         self.time_s = np.empty(n_samples)
-        self.arrays = {name: np.empty((n_samples, n_vehicles) + shape) for name, (shape, *_r) in FIELDS.items()}
+        self.raw = {name: np.empty((n_samples, n_vehicles, d)) for name, d in self.RAW.items()}
 
     def record(self, pos_ned, q_nb, ev, commands):
         """Store one sample: position/attitude and the Evaluation `ev` at the same instant."""
-        k = self.k
-        a = self.arrays
+        k, r = self.k, self.raw
         self.time_s[k] = ev.time_s
-        a["pos_ned_m"][k] = pos_ned
-        a["q_nb"][k] = q_nb
-        a["euler_rad"][k] = frames.rotmat_to_euler(ev.C_nb)
-        a["v_b_mps"][k] = ev.v_b
-        a["v_water_b_mps"][k] = ev.v_b - ev.v_c_b
-        a["w_b_radps"][k] = ev.w_b
-        vdot = ev.nu_dot[:, :3]
-        a["vdot_b_mps2"][k] = vdot
-        acc = vdot + frames.cross(ev.w_b, ev.v_b)
-        a["a_inertial_b_mps2"][k] = acc
-        a["specific_force_b_mps2"][k] = acc - self.g * ev.C_nb[:, 2, :]
-        a["wdot_b_radps2"][k] = ev.nu_dot[:, 3:]
-        a["current_ned_mps"][k] = frames.apply(ev.C_nb, ev.v_c_b)
-        a["actuators"][k] = ev.act
-        a["commands"][k] = commands
-        a["altitude_m"][k] = self.seabed.altitude(pos_ned) if self.seabed is not None else np.nan
+        r["pos_ned_m"][k] = pos_ned
+        r["q_nb"][k] = q_nb
+        r["v_b_mps"][k] = ev.v_b
+        r["w_b_radps"][k] = ev.w_b
+        r["v_c_b"][k] = ev.v_c_b
+        r["nu_dot"][k] = ev.nu_dot
+        r["actuators"][k] = ev.act
+        r["commands"][k] = commands
         self.k += 1
 
     def result(self) -> GroundTruth:
         k = self.k
-        return GroundTruth(self.time_s[:k].copy(), {n: v[:k].copy() for n, v in self.arrays.items()})
+        r = {n: v[:k] for n, v in self.raw.items()}
+        C = frames.quat_to_rotmat(r["q_nb"])
+        v_b, w_b, nu_dot = r["v_b_mps"], r["w_b_radps"], r["nu_dot"]
+        vdot = nu_dot[..., :3]
+        acc = vdot + frames.cross(w_b, v_b)
+        pos = r["pos_ned_m"]
+        a = {
+            "pos_ned_m": pos.copy(), "q_nb": r["q_nb"].copy(), "euler_rad": frames.rotmat_to_euler(C),
+            "v_b_mps": v_b.copy(), "v_water_b_mps": v_b - r["v_c_b"], "w_b_radps": w_b.copy(),
+            "vdot_b_mps2": vdot.copy(), "a_inertial_b_mps2": acc,
+            "specific_force_b_mps2": acc - self.g * C[..., 2, :], "wdot_b_radps2": nu_dot[..., 3:].copy(),
+            "current_ned_mps": frames.apply(C, r["v_c_b"]), "actuators": r["actuators"].copy(),
+            "commands": r["commands"].copy(),
+            "altitude_m": self.seabed.altitude(pos) if self.seabed is not None else np.full(pos.shape[:2], np.nan),
+        }
+        return GroundTruth(self.time_s[:k].copy(), a)

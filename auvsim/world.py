@@ -223,6 +223,11 @@ class World:
         """Actuator states [N, 3]: rudder [rad], stern planes [rad], propeller [rpm]."""
         return self.data.act.reshape(self.n, 3).copy()
 
+    def pose(self):
+        """(pos_ned [N,3] m, q_nb [N,4]) — cheaper than kinematics()."""
+        qpos = self.data.qpos[self._qpos_slice].reshape(self.n, 7)
+        return frames.mj_to_ned(qpos[:, :3]), frames.quat_mj_to_nb(qpos[:, 3:])
+
     def kinematics(self):
         """(pos_ned [N,3] m, q_nb [N,4], C_nb [N,3,3], v_b FRD [N,3] m/s, w_b FRD [N,3] rad/s)."""
         qpos = self.data.qpos[self._qpos_slice].reshape(self.n, 7)
