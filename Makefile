@@ -16,7 +16,7 @@ $(STAMP): requirements.lock pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m auvsim.demo --out out/demo
+	$(PY) -m train.pipeline --out out/pipeline
 
 test: $(STAMP)
 	$(PY) -m pytest -q tests

@@ -61,9 +61,13 @@ class CNNLSTMEstimator:
     """A CNN-LSTM with its normalisation, behind the estimator interface."""
 
     def __init__(self, cfg: CNNLSTMConfig, model: CNNLSTM | None = None, x_mean=None, x_std=None,
-                 y_mean=None, y_std=None, name: str = "cnn_lstm"):
+                 y_mean=None, y_std=None, name: str = "cnn_lstm", seed: int = 0):
         self.cfg = cfg
-        self.model = model or CNNLSTM(cfg)
+        if model is None:  # seeded initialisation, without touching the global generator
+            with torch.random.fork_rng():
+                torch.manual_seed(seed)
+                model = CNNLSTM(cfg)
+        self.model = model
         self.window = cfg.window
         self.name = name
         self.x_mean = np.zeros(3) if x_mean is None else np.asarray(x_mean, float)

@@ -115,7 +115,8 @@ def load_estimator(spec):
             obj = getattr(importlib.import_module(mod), attr)
         except (ImportError, AttributeError) as exc:
             raise ValueError(f"cannot import estimator {s!r}: {exc}") from None
-        est = obj() if callable(obj) and not hasattr(obj, "predict") else obj
+        # a class or a factory is called; an instance is used as it is
+        est = obj() if isinstance(obj, type) or (callable(obj) and not hasattr(obj, "predict")) else obj
         if not hasattr(est, "predict"):
             raise ValueError(f"{s!r} did not give an object with predict(X, t, valid)")
         if not hasattr(est, "window"):

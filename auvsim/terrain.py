@@ -97,9 +97,10 @@ class Seabed:
         lo, hi = float(h.min()), float(h.max())
         top = max(hi - lo, 1e-3)
         n = h.shape[0]
+        half, top = float(self.half), float(top)
         asset = (f'<hfield name="seabed" nrow="{n}" ncol="{n}" '
-                 f'size="{self.half!r} {self.half!r} {top!r} 1.0"/>')
-        z = lo - self.config.depth_m  # MuJoCo z (up) of the lowest point
+                 f'size="{half!r} {half!r} {top!r} 1.0"/>')
+        z = float(lo - self.config.depth_m)  # MuJoCo z (up) of the lowest point
         body = (f'<geom name="seabed" type="hfield" hfield="seabed" pos="0 0 {z!r}" '
                 f'group="{SEABED_GROUP}" contype="0" conaffinity="0" rgba="0.45 0.4 0.3 1"/>')
         return asset, body

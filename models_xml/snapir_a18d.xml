@@ -22,15 +22,22 @@
   - Quadratic roll damping 20 N m s^2 (fins and appendages; REMUS has none).
   - Hull lift/drag and cross-flow: REMUS formulas on the scaled hull
     (S = 0.7 L D, CD0 = 0.42 pi b^2 / S, Hoerner 1.1977, 20 strips).
-  - Fins: REMUS fin areas scaled by (5.5/1.6)^2 (2 x 0.0786 m^2 per pair) at
-    x = -L/2, same lift slopes, +-15 deg, slower actuators (T = 0.2 s).
+  - Fins: REMUS lift slopes at x = -L/2, +-25 deg, slower actuators (T = 0.2 s).
+    Areas are NOT simply scaled: REMUS fins scaled by (5.5/1.6)^2 (2 x 0.0786 m^2
+    per pair) let this hull turn at only 2-3 deg/s, while the Snapir sea data
+    show U-turns at 12-15 deg/s with the speed falling from 2.7 to about
+    1.3 m/s. The rudder area is therefore 6x the scaled value (0.943 m^2 per
+    pair; the stern planes keep the scaled 0.157 m^2): an effective control authority
+    that reproduces the observed turn rates (full rudder from 2.5 m/s: peak
+    15.5 deg/s, settling at 8.7 deg/s and 1.8 m/s), lumping whatever the real
+    vehicle uses to turn that tightly into the rudder.
   - Propeller: REMUS Wageningen fit on a 0.35 m propeller; 712 rpm gives a
     steady level speed of 2.80 m/s, the top speed seen in the Snapir sea data
     (tests/test_validation.py checks this figure); T_n = 2 s.
 -->
 <mujoco model="snapir_a18d">
   <custom>
-    <text name="description" data="Snapir-class AUV (A18D-like): 5.5 m x 0.53 m spheroid model, 2.8 m/s top speed"/>
+    <text name="description" data="Snapir-class AUV (A18D-like): 5.5 m x 0.53 m spheroid model, 2.8 m/s top speed, turns at up to 15 deg/s"/>
     <numeric name="hydro_rho" data="1026"/>
     <numeric name="hydro_gravity" data="9.81"/>
     <numeric name="hydro_buoyancy" data="8166.3944305600135"/>
@@ -54,9 +61,9 @@
     <numeric name="hydro_hull_oswald" data="0.7"/>
     <numeric name="hydro_crossflow_cd" data="1.1977"/>
     <numeric name="hydro_crossflow_strips" data="20"/>
-    <numeric name="hydro_rudder" data="0.157158203125 0.5 -2.75"/>
+    <numeric name="hydro_rudder" data="0.94294921875 0.5 -2.75"/>
     <numeric name="hydro_stern_planes" data="0.157158203125 0.7 -2.75"/>
-    <numeric name="hydro_fin_max_deg" data="15"/>
+    <numeric name="hydro_fin_max_deg" data="25"/>
     <numeric name="hydro_fin_time_constant" data="0.2"/>
     <numeric name="hydro_prop_diameter" data="0.35"/>
     <numeric name="hydro_prop_thrust_deduction" data="0.1"/>

@@ -35,7 +35,7 @@ def _common(p):
 
 def run_pretrain(args) -> dict:
     cfg = CNNLSTMConfig(window=args.window, filters=args.filters)
-    est = CNNLSTMEstimator(cfg, name=Path(args.out).name)
+    est = CNNLSTMEstimator(cfg, name=Path(args.out).name, seed=args.seed)
     with open_dataset(args.data) as ds:
         tr, va = train_val(ds, cfg.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed)
     hist = fit(est, tr, va, TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed), args.out,
@@ -77,7 +77,8 @@ def main(argv=None) -> int:
     p.add_argument("--init", required=True, help="checkpoint .pt to start from")
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--freeze", action="store_true", help="freeze the convolution and the first LSTM layer")
-    p.add_argument("--renormalise", action="store_true", help="recompute the normalisation on the new data")
+    p.add_argument("--keep-normalisation", dest="renormalise", action="store_false",
+                   help="keep the checkpoint's input/label normalisation (default: recompute it on the new data)")
     p = sub.add_parser("evaluate", help="table of RMSE for zero, least squares and the given models")
     p.add_argument("--model", action="append", default=[], help="checkpoint .pt, ls:N, zero or module:callable")
     p.add_argument("--data", required=True)

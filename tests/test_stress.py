@@ -1,0 +1,91 @@
+"""The stress-test harness on a small grid: metrics, abstention accounting, outputs, reproducibility."""
+import csv
+
+import numpy as np
+import pytest
+
+from auvsim.stress import GridError, load_grid, main, plan_simulations
+
+
+BASE = {"name": '"test"', "seed": "1", "vehicles_per_scenario": "2", "duration_s": "100.0", "window": "6",
+        "maneuvers": '["straight", "turns"]', "currents_mps": "[0.0]", "noise_mps": "[0.02]",
+        "conditions": '["nominal", "two_beams", "random_p20", "outage_5", "outage_30", "near_max_range"]',
+        "outage_start_s": "40.0", "after_outage_s": "10.0"}
+
+
+def small_grid(tmp_path, **over):
+    p = tmp_path / "grid.toml"
+    p.write_text("\n".join(f"{k} = {v}" for k, v in {**BASE, **over}.items()) + "\n")
+    return p
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    d = tmp_path_factory.mktemp("stress")
+    grid = small_grid(d)
+    out = d / "out"
+    assert main(["--grid", str(grid), "--out", str(out), "--estimator", "tests.helpers_estimator:Crashes",
+                 "--estimator", "tests.helpers_estimator:SilentNaN"]) == 0
+    with open(out / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return out, rows, grid
+
+
+def _row(rows, scen_part, est):
+    return next(r for r in rows if scen_part in r["scenario"] and r["estimator"] == est)
+
+
+def test_outputs_exist(result):
+    out, rows, _ = result
+    for name in ("results.csv", "results.json", "report.md", "heatmap.png", "outage.png", "timeseries.png"):
+        assert (out / name).exists(), name
+    assert len({r["scenario"] for r in rows}) == 2 * 6
+    assert "python -m auvsim.stress" in (out / "report.md").read_text()
+
+
+def test_abstention_and_failure_accounting(result):
+    _, rows, _ = result
+    for r in rows:
+        assert int(r["estimates"]) + int(r["abstentions"]) + int(r["silent_nan"]) == int(r["windows"])
+    crash = _row(rows, "straight/nominal", "crashes")
+    assert crash["crashes"] == "1" and float(crash["availability"]) == 0.0
+    silent = _row(rows, "straight/outage_30", "silent_nan")
+    assert int(silent["silent_nan"]) > 0        # counted, and never scored
+    assert np.isfinite(float(silent["rmse"]))
+    zero = _row(rows, "straight/outage_30", "zero")
+    assert float(zero["availability"]) == 1.0
+    # least squares abstains when fewer than two samples in its window are valid
+    ls2 = _row(rows, "straight/outage_30", "ls2")
+    per_vehicle = int(ls2["windows"]) / 2
+    # 30 pings without lock, and the first ping after has only one valid sample in its window
+    assert float(ls2["availability"]) == pytest.approx(1 - 31 / per_vehicle)
+    assert np.isfinite(float(ls2["rmse_after_outage"]))
+    # two beams lost for the whole run: no bottom lock, nothing but the zero predictor estimates
+    assert float(_row(rows, "straight/two_beams", "ls4")["availability"]) == 0.0
+    # near the maximum range the lock comes and goes with the bottom relief
+    assert float(_row(rows, "turns/near_max_range", "ls4")["availability"]) < 1.0
+
+
+def test_least_squares_beats_zero_when_turning(result):
+    _, rows, _ = result
+    assert float(_row(rows, "turns/nominal", "ls4")["rmse"]) < float(_row(rows, "turns/nominal", "zero")["rmse"])
+
+
+def test_reproducible_from_seed(result, tmp_path):
+    out, rows, grid = result
+    assert main(["--grid", str(grid), "--out", str(tmp_path / "again"), "--estimator", "tests.helpers_estimator:Crashes",
+                 "--estimator", "tests.helpers_estimator:SilentNaN"]) == 0
+    with open(tmp_path / "again" / "results.csv") as fh:
+        again = list(csv.DictReader(fh))
+    assert again == rows
+
+
+def test_default_grid_plan_and_bad_grids(tmp_path):
+    grid = load_grid()
+    sims = plan_simulations(grid)
+    assert len(sims) == 6 * 4  # per maneuver: nominal, deep and canyon seabeds, plus the second current
+    assert sum(len(s["dvls"]) for s in sims) == 6 * (11 + 2 + 1)
+    with pytest.raises(GridError, match="grid.conditions: unknown"):
+        load_grid(small_grid(tmp_path, conditions='["nominal", "sunny"]'))
+    with pytest.raises(GridError, match="does not fit"):
+        load_grid(small_grid(tmp_path, conditions='["outage_120"]'))

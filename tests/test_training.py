@@ -1,0 +1,124 @@
+"""Training, augmentation, evaluation and the train CLI on a small generated dataset."""
+import json
+
+import numpy as np
+import pytest
+
+from auvsim import datagen
+from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.config import load_preset
+from auvsim.dataset import open_dataset
+from train.cli import main as train_main
+from train.data import Augmentation, Split, train_val
+from train.evaluate import evaluate, table
+from train.loop import TrainConfig, fit
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    p = tmp_path_factory.mktemp("train") / "small.h5"
+    cfg = load_preset("quick")
+    cfg["dataset"].update(trajectories=8, duration_s=120.0, batch_size=8,
+                          split={"train": 0.5, "val": 0.25, "test": 0.25})
+    datagen.generate(cfg, p, progress=False)
+    return p
+
+
+def ramp_split(M, N=10, seed=0):
+    """Windows of velocity ramps with noise; the label is the ramp slope (body FRD)."""
+    rng = np.random.default_rng(seed)
+    t = np.tile(np.arange(N, dtype=float), (M, 1))
+    slope = rng.normal(0, 0.05, (M, 3))
+    X = 1.0 + slope[:, None, :] * t[..., None] + rng.normal(0, 0.002, (M, N, 3))
+    return Split(X, t, np.ones((M, N), bool), slope, np.zeros(M, object), np.arange(M))
+
+
+def test_training_learns_and_keeps_the_best_checkpoint(tmp_path):
+    est = CNNLSTMEstimator(CNNLSTMConfig())
+    hist = fit(est, ramp_split(2000), ramp_split(300, seed=1), TrainConfig(epochs=12, batch=32), tmp_path,
+               progress=False)
+    assert (tmp_path / "model.pt").exists() and (tmp_path / "loss.png").exists()
+    assert hist["val_loss"][-1] < 0.2 * hist["val_loss"][0]      # normalised MSE: zero predictor = 1
+    best = int(np.argmin(hist["val_loss"]))
+    assert hist["best_epoch"] == best + 1
+    back = CNNLSTMEstimator.load(tmp_path / "model.pt")
+    va = ramp_split(300, seed=1)
+    a, _ = back.predict(va.X, va.t, va.valid)
+    mse_norm = np.mean(((a - va.y) / back.y_std) ** 2)
+    assert mse_norm == pytest.approx(hist["val_loss"][best], rel=1e-4)
+
+
+def test_training_is_seeded(tmp_path):
+    runs = []
+    for k in range(2):
+        est = CNNLSTMEstimator(CNNLSTMConfig())
+        runs.append(fit(est, ramp_split(300), ramp_split(100, seed=1), TrainConfig(epochs=2, seed=5), progress=False)["val_loss"])
+    assert runs[0] == runs[1]
+
+
+def test_augmentation_adds_noisy_copies_with_unchanged_labels(small):
+    with open_dataset(small) as ds:
+        tr0, va0 = train_val(ds, 5, "vdot_b")
+        tr1, va1 = train_val(ds, 5, "vdot_b", augmentation=Augmentation(copies=2), seed=1)
+    assert len(tr1) == 3 * len(tr0) and len(va1) == len(va0)
+    for tid in set(tr0.tid):
+        y0, x0 = tr0.y[tr0.tid == tid], tr0.X[tr0.tid == tid]
+        y1, x1 = tr1.y[tr1.tid == tid], tr1.X[tr1.tid == tid]
+        m = len(y0)
+        np.testing.assert_array_equal(y1, np.concatenate([y0, y0, y0]))   # labels unchanged
+        np.testing.assert_array_equal(x1[:m], x0)                         # the original first
+        d = x1[m:] - np.concatenate([x0, x0])
+        assert 0.015 < d.std() < 0.08   # 0.02 m/s noise plus per-copy scale (1 %) and bias (0.01 m/s)
+
+
+def test_sea_style_validation_has_no_shared_pings(small):
+    with open_dataset(small) as ds:
+        tids = ds.trajectories("train")
+        tr, va = train_val(ds, 5, "vdot_b", trajectories=tids)   # no val split given: carve 20 %
+    for tid in tids:
+        last_train = tr.ping[tr.tid == tid].max()
+        first_val_window_start = va.ping[va.tid == tid].min() - 4
+        assert last_train < first_val_window_start
+
+
+def test_evaluate_scores_everyone_on_identical_windows(small, tmp_path):
+    est = CNNLSTMEstimator(CNNLSTMConfig(window=6))
+    with open_dataset(small) as ds:
+        tr, va = train_val(ds, 6, "vdot_b")
+        fit(est, tr, va, TrainConfig(epochs=2), progress=False)
+        res = evaluate(ds, [est, "ls:3", "tests.helpers_estimator:LastDifference"], "test", "vdot_b",
+                       names=["cnn", "ls3", "user"])
+    rows = res["results"]
+    assert set(rows) >= {"zero", "cnn", "ls3", "user"} and any(k.startswith("least squares") for k in rows)
+    assert len({r["windows"] for r in rows.values()}) == 1            # identical windows
+    assert res["window_length"] == 10                                  # the LS candidates reach 10
+    z = np.sqrt(np.mean(np.sum(res["_test"].y ** 2, 1)))
+    assert rows["zero"]["rmse"] == pytest.approx(z)
+    assert "label vdot_b (d/dt of body velocity)" in table(res)
+
+
+def test_evaluate_refuses_silent_nans(small):
+    class Bad:
+        name, window = "bad", 1
+
+        def predict(self, X, t, valid):
+            return np.full((len(X), 3), np.nan), np.ones(len(X), bool)
+
+    with open_dataset(small) as ds, pytest.raises(ValueError, match="returned NaN without abstaining"):
+        evaluate(ds, [Bad()], "test")
+
+
+def test_cli_pretrain_finetune_evaluate(small, tmp_path, capsys):
+    pre, ft, ev = tmp_path / "pre", tmp_path / "ft", tmp_path / "ev"
+    assert train_main(["pretrain", "--data", str(small), "--out", str(pre), "--epochs", "2", "--window", "5",
+                       "--quiet"]) == 0
+    assert train_main(["finetune", "--init", str(pre / "model.pt"), "--data", str(small), "--out", str(ft),
+                       "--epochs", "2", "--freeze", "--augment", "1", "--quiet"]) == 0
+    capsys.readouterr()
+    assert train_main(["evaluate", "--model", str(pre / "model.pt"), "--model", str(ft / "model.pt"),
+                       "--data", str(small), "--out", str(ev)]) == 0
+    out = capsys.readouterr().out
+    assert "zero" in out and "least squares" in out and "ft" in out
+    res = json.loads((ev / "results.json").read_text())
+    assert res["label"] == "vdot_b" and (ev / "prediction.png").exists() and (ev / "errors.png").exists()
+    assert train_main(["evaluate", "--data", str(tmp_path / "none.h5")]) == 2
