@@ -27,6 +27,7 @@ validate: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/bench_dynamics.py
 	$(PY) benchmarks/bench_generate.py
+	$(PY) benchmarks/bench_training.py
 
 clean:
 	rm -rf $(VENV) out

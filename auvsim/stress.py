@@ -2,7 +2,8 @@
 
     python -m auvsim.stress --out out/stress [--grid FILE.toml] [--estimator SPEC ...] [--workers 2]
 
-The grid (TOML; default auvsim/presets/stress_grid.toml) lists maneuvers, DVL
+The grid (TOML; packaged: `default` = auvsim/presets/stress_grid.toml, a few
+minutes on 2 cores, and `overnight` = stress_grid_overnight.toml) lists maneuvers, DVL
 conditions, noise levels and currents. Each maneuver × current × seabed is
 simulated once (seeded); every DVL condition × noise level on that seabed is
 a separate DVL on the same motion with the same noise streams, so conditions
@@ -59,10 +60,15 @@ class GridError(ValueError):
     """A stress grid that cannot be run; the message names the key."""
 
 
+PACKAGED_GRIDS = {"default": "stress_grid.toml", "overnight": "stress_grid_overnight.toml"}
+
+
 def load_grid(path=None) -> dict:
-    if path is None:
+    """A validated grid from a TOML file, or a packaged grid by name (default, overnight)."""
+    if path is None or path in PACKAGED_GRIDS:
         from importlib import resources
-        grid = tomllib.loads(resources.files("auvsim.presets").joinpath("stress_grid.toml").read_text())
+        name = PACKAGED_GRIDS[path or "default"]
+        grid = tomllib.loads(resources.files("auvsim.presets").joinpath(name).read_text())
     else:
         p = Path(path)
         if not p.exists():
@@ -366,7 +372,8 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m auvsim.stress", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/stress")
-    ap.add_argument("--grid", help="grid TOML (default: the embedded default grid)")
+    ap.add_argument("--grid", help="grid TOML file, or a packaged grid: default (a few minutes on 2 cores) "
+                                    "or overnight (full grid)")
     ap.add_argument("--estimator", action="append", default=[],
                     help="extra estimator: checkpoint .pt, ls:N, zero or module:callable (repeatable)")
     ap.add_argument("--seed", type=int, help="override the grid's seed")

@@ -89,3 +89,12 @@ def test_default_grid_plan_and_bad_grids(tmp_path):
         load_grid(small_grid(tmp_path, conditions='["nominal", "sunny"]'))
     with pytest.raises(GridError, match="does not fit"):
         load_grid(small_grid(tmp_path, conditions='["outage_120"]'))
+
+
+def test_overnight_grid_is_the_full_product():
+    grid = load_grid("overnight")
+    sims = plan_simulations(grid)
+    # per maneuver and current: nominal, deep and canyon seabeds; every condition x noise level
+    assert len(sims) == 6 * 3 * 3
+    assert sum(len(s["dvls"]) for s in sims) == 6 * 3 * 11 * 3
+    assert load_grid("default")["name"] == "default"

@@ -12,7 +12,7 @@ Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
      rate chosen by validation loss), and evaluate both and the pre-trained
      model on 8–10;
   5. print the tables and write OUT/report.md and OUT/report.json.
-About 5 minutes on 2 CPU cores.
+About 2 minutes on 2 CPU cores.
 """
 from __future__ import annotations
 
