@@ -260,7 +260,7 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
     return rows, preds
 
 
-def write_outputs(rows, preds, grid, out: Path, wall_s: float) -> str:
+def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -> str:
     out.mkdir(parents=True, exist_ok=True)
     keys = list(rows[0])
     with open(out / "results.csv", "w", newline="") as fh:
@@ -300,21 +300,25 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float) -> str:
         fig.tight_layout()
         fig.savefig(out / "outage.png", dpi=90)
         plt.close(fig)
-        scen = next((s for s in scens if "/outage_30/" in s), None)
+        around = [s for s in scens if "/outage_30/" in s]  # prefer a maneuvering scenario
+        scen = next((s for s in around if not s.startswith("straight/")), around[0] if around else None)
         if scen:
             t0 = float(grid.get("outage_start_s", 150.0))
-            fig, ax = plt.subplots(figsize=(10, 4))
-            first = True
-            for e in ests:
-                stamp, a, ok, Y, veh = preds[(scen, e)]
-                sel = (veh == 0) & (stamp > t0 - 40) & (stamp < t0 + 70)
-                if first:
-                    ax.plot(stamp[sel], Y[sel, 0], "k", lw=2, label="truth")
-                    first = False
-                ax.plot(stamp[sel], np.where(ok[sel], a[sel, 0], np.nan), lw=1, label=e)
-            ax.axvspan(t0, t0 + 30, color="0.85", label="outage")
-            ax.set(xlabel="t [s]", ylabel="a_x [m/s²]", title=f"{scen}, vehicle 0")
-            ax.legend(fontsize=8)
+            fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+            for i, axis in enumerate("xy"):
+                first = True
+                for e in ests:
+                    stamp, a, ok, Y, veh = preds[(scen, e)]
+                    sel = (veh == 0) & (stamp > t0 - 40) & (stamp < t0 + 70)
+                    if first:
+                        ax[i].plot(stamp[sel], Y[sel, i], "k", lw=2, label="truth")
+                        first = False
+                    ax[i].plot(stamp[sel], np.where(ok[sel], a[sel, i], np.nan), lw=1, label=e)
+                ax[i].axvspan(t0, t0 + 30, color="0.85", label="outage")
+                ax[i].set(ylabel=f"a_{axis} [m/s²] (body FRD)")
+            ax[0].set(title=f"{scen}, vehicle 0 (gaps: estimator abstains)")
+            ax[1].set(xlabel="t [s]")
+            ax[0].legend(fontsize=7, ncol=4)
             fig.tight_layout()
             fig.savefig(out / "timeseries.png", dpi=90)
             plt.close(fig)
@@ -324,8 +328,8 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float) -> str:
         f"# auvsim stress test\n\nGrid `{grid.get('name', 'custom')}`, seed {grid.get('seed', 0)}, label "
         f"{grid.get('label', 'vdot_b')}, {grid.get('vehicles_per_scenario', 3)} vehicles × "
         f"{grid.get('duration_s', 300.0):g} s per scenario, {wall_s:.0f} s wall.\n\n"
-        f"Reproduce: `python -m auvsim.stress --out OUT --seed {grid.get('seed', 0)}` with the same grid and "
-        f"estimators.\n\n{figs}\n\n```\n{text}\n```\n")
+        f"Reproduce: `python -m auvsim.stress --out OUT --grid GRID --seed {grid.get('seed', 0)}"
+        f"{''.join(f' --estimator {e}' for e in extra_specs)}` with this grid (results.json holds it).\n\n{figs}\n\n```\n{text}\n```\n")
     return text
 
 
@@ -364,7 +368,8 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
             print(f"\r  simulated {i + 1}/{len(sims)}", end="", file=sys.stderr, flush=True)
         print(file=sys.stderr)
     rows, preds = evaluate_scenarios(records, estimators, grid)
-    text = write_outputs(rows, preds, grid, out, time.perf_counter() - t0)
+    extra = [str(s) for s in estimator_specs if str(s) not in DEFAULT_ESTIMATORS]
+    text = write_outputs(rows, preds, grid, out, time.perf_counter() - t0, extra)
     print(text)
     return rows
 
