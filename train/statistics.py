@@ -5,7 +5,9 @@
 Used to check that the synthetic preset covers the sea data's motion. Per
 dataset, over all trajectories, at the DVL stamps: surge speed (m/s), the two
 acceleration labels per axis (m/s², body FRD) and the yaw rate (deg/s, from
-the truth Euler angles), each as mean, std and 5/50/95th percentiles.
+the truth Euler angles), each as mean, std and 5/50/95th percentiles; and where the acceleration's
+power lies: the fraction of its Welch spectrum (d/dt of body velocity, per
+axis, averaged over trajectories) in bands of period.
 """
 from __future__ import annotations
 
@@ -13,12 +15,39 @@ import json
 import sys
 
 import numpy as np
+from scipy.signal import welch
 
 from auvsim.dataset import open_dataset
 
+PERIOD_BANDS_S = ((60.0, np.inf), (20.0, 60.0), (8.0, 20.0), (4.0, 8.0), (2.0, 4.0))
+
+
+def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: int = 128) -> np.ndarray:
+    """Fraction of the Welch power of each column in each band of period (s).
+
+    series: list of [T_k, A] arrays sampled at rate_hz (for example accelerations in
+    m/s², body FRD, one array per trajectory); NaN samples are filled by linear
+    interpolation. Returns [len(bands), A]; the spectra of the arrays are averaged."""
+    total = 0.0
+    for x in series:
+        x = np.array(x, dtype=float)
+        for j in range(x.shape[1]):
+            bad = ~np.isfinite(x[:, j])
+            if bad.all():
+                raise ValueError("a series is NaN throughout")
+            if bad.any():
+                idx = np.arange(len(x))
+                x[bad, j] = np.interp(idx[bad], idx[~bad], x[~bad, j])
+        f, p = welch(x - x.mean(0), fs=rate_hz, nperseg=min(nperseg, len(x)), axis=0)
+        total = total + p
+    with np.errstate(divide="ignore"):
+        period = 1.0 / f
+    frac = np.array([total[(period >= lo) & (period < hi)].sum(0) for lo, hi in bands])
+    return frac / total[f > 0].sum(0)
+
 
 def motion_statistics(path) -> dict:
-    sp, vd, ai, yr, dep = [], [], [], [], []
+    sp, vd, ai, yr, dep, rates = [], [], [], [], [], []
     with open_dataset(path) as ds:
         for tid in ds.trajectories():
             d = ds.load(tid, groups=("truth", "dvl"))
@@ -30,26 +59,33 @@ def motion_statistics(path) -> dict:
             vd.append(dv["vdot_b_mps2"])
             ai.append(dv["a_inertial_b_mps2"])
             dep.append(np.interp(dv["time_s"], t, tr["pos_ned_m"][:, 2]))
+            rates.append(1.0 / np.median(np.diff(dv["time_s"])))
     def summ(x):
         x = np.asarray(x)
         return {"mean": float(np.mean(x)), "std": float(np.std(x)),
                 "p5": float(np.percentile(x, 5)), "p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95))}
+    bands = band_power_fractions(vd, float(np.median(rates)))
     vd, ai = np.concatenate(vd), np.concatenate(ai)
     out = {"surge_mps": summ(np.concatenate(sp)), "depth_m": summ(np.concatenate(dep)),
            "yaw_rate_degps_abs": summ(np.abs(np.concatenate(yr)))}
     for i, a in enumerate("xyz"):
         out[f"vdot_b_{a}"] = summ(vd[:, i])
         out[f"a_inertial_b_{a}"] = summ(ai[:, i])
+    out["vdot_b_power_fraction"] = {f"{lo:g}-{hi:g} s": frac.tolist() for (lo, hi), frac in zip(PERIOD_BANDS_S, bands)}
     return out
 
 
 def compare(paths) -> str:
     stats = {str(p): motion_statistics(p) for p in paths}
-    keys = list(next(iter(stats.values())))
+    keys = [k for k in next(iter(stats.values())) if k != "vdot_b_power_fraction"]
     lines = [f"{'quantity':<22}" + "".join(f"{p[-28:]:>30}" for p in stats)]
     for k in keys:
         lines.append(f"{k:<22}" + "".join(
             f"{s[k]['mean']:>9.3f} ±{s[k]['std']:>6.3f} [{s[k]['p5']:>6.2f},{s[k]['p95']:>6.2f}]" for s in stats.values()))
+    lines.append("fraction of vdot_b power (x / y / z) by period band:")
+    for band in next(iter(stats.values()))["vdot_b_power_fraction"]:
+        lines.append(f"  {band:<20}" + "".join(
+            f"{' / '.join(f'{v:.2f}' for v in s['vdot_b_power_fraction'][band]):>30}" for s in stats.values()))
     return "\n".join(lines)
 
 
