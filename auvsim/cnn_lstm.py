@@ -11,6 +11,7 @@ input/label normalisation.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -118,7 +119,14 @@ class CNNLSTMEstimator:
 
     @classmethod
     def load(cls, path) -> "CNNLSTMEstimator":
-        ck = torch.load(path, map_location="cpu", weights_only=False)
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"checkpoint {path} does not exist")
+        try:
+            ck = torch.load(path, map_location="cpu", weights_only=False)
+        except Exception as exc:  # a truncated file, or something else than a torch checkpoint
+            raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
+        if not isinstance(ck, dict):
+            raise ValueError(f"{path}: not a CNN-LSTM checkpoint (a {type(ck).__name__})")
         for key in ("config", "state_dict", "x_mean", "x_std", "y_mean", "y_std"):
             if key not in ck:
                 raise ValueError(f"{path}: not a CNN-LSTM checkpoint (missing {key!r})")

@@ -49,7 +49,8 @@ CURRENT = {"speed_mps": (list, [0.0, 0.3], 0.0, 5.0), "sigma_mps": (float, 0.02,
 
 def load_preset(name: str) -> dict:
     """The TOML preset shipped in auvsim/presets/NAME.toml, as a dict."""
-    names = sorted(p.name[:-5] for p in resources.files("auvsim.presets").iterdir() if p.name.endswith(".toml"))
+    names = sorted(p.name[:-5] for p in resources.files("auvsim.presets").iterdir()
+                   if p.name.endswith(".toml") and not p.name.startswith("stress_grid"))  # those are stress grids
     if name not in names:
         raise ConfigError(f"unknown preset {name!r} (known: {names})")
     return tomllib.loads(resources.files("auvsim.presets").joinpath(f"{name}.toml").read_text())

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from .simulate import run
-from .vehicle import load_vehicle
+from .vehicle import VehicleConfigError, load_vehicle
 from .world import World
 
 
@@ -74,7 +74,11 @@ def main(argv=None) -> int:
     ap.add_argument("vehicle", help="vehicle name in models_xml/ or path to an MJCF file")
     ap.add_argument("--rpm", type=float, default=None, help="propeller command [rpm]")
     args = ap.parse_args(argv)
-    figures, _ = validation_runs(args.vehicle, args.rpm)
+    try:
+        figures, _ = validation_runs(args.vehicle, args.rpm)
+    except (VehicleConfigError, FileNotFoundError) as exc:
+        print(f"validate: error: {exc}", file=sys.stderr)
+        return 2
     json.dump(figures, sys.stdout, indent=2)
     print()
     return 0

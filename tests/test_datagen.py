@@ -194,3 +194,9 @@ def test_mask_policy_keeps_windows_with_gaps(tmp_path):
         x = window_tensor(mask, mask_channel=True)
         assert x.shape[1] == 4 and np.isfinite(x).all()
         np.testing.assert_array_equal(x[:, 3, :], mask.valid)
+
+
+def test_unknown_preset_lists_dataset_presets_only():
+    from auvsim.config import ConfigError, load_preset
+    with pytest.raises(ConfigError, match=r"known: \['paper', 'quick', 'stress'\]"):
+        load_preset("nope")

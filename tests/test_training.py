@@ -122,3 +122,25 @@ def test_cli_pretrain_finetune_evaluate(small, tmp_path, capsys):
     res = json.loads((ev / "results.json").read_text())
     assert res["label"] == "vdot_b" and (ev / "prediction.png").exists() and (ev / "errors.png").exists()
     assert train_main(["evaluate", "--data", str(tmp_path / "none.h5")]) == 2
+
+
+def test_bad_inputs_give_clear_errors(tmp_path, capsys):
+    from train.experiments import main as experiments_main
+    from train.pipeline import main as pipeline_main
+    from train.statistics import main as statistics_main
+
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable checkpoint"):
+        CNNLSTMEstimator.load(junk)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        CNNLSTMEstimator.load(tmp_path / "missing.pt")
+    missing = str(tmp_path / "missing.h5")
+    assert experiments_main(["run", "--synthetic", missing, "--sea", missing, "--out", str(tmp_path / "e")]) == 2
+    assert "missing.h5: no such file" in capsys.readouterr().err
+    assert statistics_main([missing]) == 2
+    assert "missing.h5: no such file" in capsys.readouterr().err
+    # a bad override stops the main job before it simulates anything
+    assert pipeline_main(["--trajectories", "0", "--out", str(tmp_path / "p")]) == 2
+    assert "dataset.trajectories" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()

@@ -83,3 +83,9 @@ def test_validate_cli_prints_json(capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) >= {"steady_surge_mps", "steady_roll_deg", "steady_yaw_rate_degps",
                         "turning_diameter_m", "steady_pitch_deg"}
+
+
+def test_unknown_vehicle_is_a_clear_error(capsys):
+    from auvsim.validate import main
+    assert main(["no_such_vehicle"]) == 2
+    assert "unknown vehicle 'no_such_vehicle'" in capsys.readouterr().err

@@ -23,12 +23,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.dataset import open_dataset
+from auvsim.dataset import DatasetError, open_dataset
 
 from .data import Augmentation, train_val
 from .evaluate import evaluate
@@ -139,8 +140,13 @@ def main(argv=None):
     p = sub.add_parser("report")
     p.add_argument("--out", required=True)
     args = ap.parse_args(argv)
-    run(args) if args.cmd == "run" else report(args)
+    try:
+        run(args) if args.cmd == "run" else report(args)
+    except (DatasetError, FileNotFoundError, ValueError) as exc:
+        print(f"experiments: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -37,7 +37,8 @@ def fit(est: CNNLSTMEstimator, train: Split, val: Split, cfg: TrainConfig, out: 
         progress: bool = True, normalise: bool = True, extra: dict | None = None) -> dict:
     """Train `est` in place; returns the history. Writes model.pt, history.json, loss.png to out."""
     if len(train) == 0 or len(val) == 0:
-        raise ValueError(f"need training and validation windows, got {len(train)} and {len(val)}")
+        raise ValueError(f"need training and validation windows, got {len(train)} and {len(val)} "
+                         f"(a window of {est.window} needs at least {est.window} consecutive valid DVL pings)")
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)

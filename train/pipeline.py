@@ -24,9 +24,9 @@ from pathlib import Path
 
 from auvsim import demo
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.config import load_preset
+from auvsim.config import load_preset, validate_config
 from auvsim.datagen import generate
-from auvsim.dataset import open_dataset
+from auvsim.dataset import DatasetError, open_dataset
 from auvsim.seadata import import_snapir
 
 from .data import Augmentation, train_val
@@ -47,6 +47,17 @@ def main(argv=None) -> int:
     ap.add_argument("--label", default="vdot_b", choices=["vdot_b", "a_inertial_b"])
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
+    try:
+        return run(args)
+    except (DatasetError, FileNotFoundError, ValueError) as exc:
+        print(f"pipeline: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def run(args) -> int:
+    cfg = load_preset("paper")
+    cfg["dataset"].update(trajectories=args.trajectories, duration_s=args.duration)
+    validate_config(cfg)  # bad overrides stop here, before anything runs
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -57,8 +68,6 @@ def main(argv=None) -> int:
     demo.main(["--out", str(out / "mission")])
 
     print("== 1. synthetic dataset (paper preset)", flush=True)
-    cfg = load_preset("paper")
-    cfg["dataset"].update(trajectories=args.trajectories, duration_s=args.duration)
     syn_path = out / "synthetic.h5"
     report["generate"] = generate(cfg, syn_path, workers=args.workers, overwrite=True)
     print(json.dumps(report["generate"]), flush=True)

@@ -17,7 +17,7 @@ import sys
 import numpy as np
 from scipy.signal import welch
 
-from auvsim.dataset import open_dataset
+from auvsim.dataset import DatasetError, open_dataset
 
 PERIOD_BANDS_S = ((60.0, np.inf), (20.0, 60.0), (8.0, 20.0), (4.0, 8.0), (2.0, 4.0))
 
@@ -89,5 +89,18 @@ def compare(paths) -> str:
     return "\n".join(lines)
 
 
+def main(argv=None) -> int:
+    paths = sys.argv[1:] if argv is None else argv
+    if not paths:
+        print("usage: python -m train.statistics DATASET.h5 [DATASET.h5 ...]", file=sys.stderr)
+        return 2
+    try:
+        print(compare(paths))
+    except (DatasetError, FileNotFoundError, KeyError, ValueError) as exc:
+        print(f"statistics: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
 if __name__ == "__main__":
-    print(compare(sys.argv[1:]))
+    sys.exit(main())
