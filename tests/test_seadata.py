@@ -130,3 +130,13 @@ def test_heading_rotates_body_velocity(tmp_path):
     d = import_csv(dvl, gt, SNAPIR_MAPPING)
     np.testing.assert_allclose(d["truth"]["v_b_mps"][0], frames.euler_to_rotmat(0, 0, np.pi / 2).T @ [1, 0, 0], atol=1e-12)
     np.testing.assert_allclose(d["truth"]["v_b_mps"][0], [0, -1, 0], atol=1e-12)
+
+
+@needs_data
+def test_sea_heave_acceleration_lies_in_the_wave_band(sea):
+    """The finding behind the README's sim-to-real analysis: most heave-acceleration power
+    at sea sits at periods of 4-8 s (waves), not at the shortest periods (noise)."""
+    from train.statistics import motion_statistics
+    frac = motion_statistics(sea.path)["vdot_b_power_fraction"]
+    assert frac["4-8 s"][2] > 0.5
+    assert frac["2-4 s"][2] < frac["4-8 s"][2] / 3

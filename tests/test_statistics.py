@@ -26,3 +26,10 @@ def test_nan_samples_are_interpolated_and_all_nan_rejected():
     np.testing.assert_allclose(band_power_fractions([y], 1.0), band_power_fractions([x], 1.0), atol=0.02)
     with pytest.raises(ValueError, match="NaN throughout"):
         band_power_fractions([np.full((50, 1), np.nan)], 1.0)
+
+
+def test_short_series_are_skipped():
+    x = np.sin(2 * np.pi * np.arange(300.0) / 5.0)[:, None]
+    np.testing.assert_allclose(band_power_fractions([x, x[:50]], 1.0), band_power_fractions([x], 1.0))
+    with pytest.raises(ValueError, match="at least 128 samples"):
+        band_power_fractions([x[:50]], 1.0)

@@ -45,7 +45,8 @@ class Split:
 
     @staticmethod
     def concat(parts):
-        parts = [p for p in parts if len(p)] or list(parts)[:1]
+        parts = list(parts)
+        parts = [p for p in parts if len(p)] or parts[:1]
         if not parts:
             raise ValueError("no trajectories to take windows from")
         return Split(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in dataclasses.fields(Split)))

@@ -27,7 +27,8 @@ def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: 
 
     series: list of [T_k, A] arrays sampled at rate_hz (for example accelerations in
     m/s², body FRD, one array per trajectory); NaN samples are filled by linear
-    interpolation. Returns [len(bands), A]; the spectra of the arrays are averaged."""
+    interpolation; arrays shorter than nperseg samples are skipped. Returns
+    [len(bands), A]; the spectra of the arrays are averaged."""
     total = 0.0
     for x in series:
         x = np.array(x, dtype=float)
@@ -38,8 +39,12 @@ def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: 
             if bad.any():
                 idx = np.arange(len(x))
                 x[bad, j] = np.interp(idx[bad], idx[~bad], x[~bad, j])
-        f, p = welch(x - x.mean(0), fs=rate_hz, nperseg=min(nperseg, len(x)), axis=0)
+        if len(x) < nperseg:
+            continue
+        f, p = welch(x - x.mean(0), fs=rate_hz, nperseg=nperseg, axis=0)
         total = total + p
+    if np.isscalar(total):
+        raise ValueError(f"no series of at least {nperseg} samples for a spectrum")
     with np.errstate(divide="ignore"):
         period = 1.0 / f
     frac = np.array([total[(period >= lo) & (period < hi)].sum(0) for lo, hi in bands])
@@ -64,14 +69,18 @@ def motion_statistics(path) -> dict:
         x = np.asarray(x)
         return {"mean": float(np.mean(x)), "std": float(np.std(x)),
                 "p5": float(np.percentile(x, 5)), "p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95))}
-    bands = band_power_fractions(vd, float(np.median(rates)))
+    try:
+        bands = band_power_fractions(vd, float(np.median(rates)))
+    except ValueError:  # trajectories too short for a spectrum
+        bands = None
     vd, ai = np.concatenate(vd), np.concatenate(ai)
     out = {"surge_mps": summ(np.concatenate(sp)), "depth_m": summ(np.concatenate(dep)),
            "yaw_rate_degps_abs": summ(np.abs(np.concatenate(yr)))}
     for i, a in enumerate("xyz"):
         out[f"vdot_b_{a}"] = summ(vd[:, i])
         out[f"a_inertial_b_{a}"] = summ(ai[:, i])
-    out["vdot_b_power_fraction"] = {f"{lo:g}-{hi:g} s": frac.tolist() for (lo, hi), frac in zip(PERIOD_BANDS_S, bands)}
+    if bands is not None:
+        out["vdot_b_power_fraction"] = {f"{lo:g}-{hi:g} s": frac.tolist() for (lo, hi), frac in zip(PERIOD_BANDS_S, bands)}
     return out
 
 
@@ -82,6 +91,8 @@ def compare(paths) -> str:
     for k in keys:
         lines.append(f"{k:<22}" + "".join(
             f"{s[k]['mean']:>9.3f} ±{s[k]['std']:>6.3f} [{s[k]['p5']:>6.2f},{s[k]['p95']:>6.2f}]" for s in stats.values()))
+    if not all("vdot_b_power_fraction" in s for s in stats.values()):
+        return "\n".join(lines + ["(trajectories too short for acceleration spectra)"])
     lines.append("fraction of vdot_b power (x / y / z) by period band:")
     for band in next(iter(stats.values()))["vdot_b_power_fraction"]:
         lines.append(f"  {band:<20}" + "".join(
