@@ -103,6 +103,17 @@ def skew(a: np.ndarray) -> np.ndarray:
     return S
 
 
+def rotvec_to_rotmat(phi: np.ndarray) -> np.ndarray:
+    """Rotation matrices [N, 3, 3] for rotation vectors phi [N, 3] (rad), Rodrigues' formula."""
+    phi = np.asarray(phi, float)
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = skew(phi)
+    small = th < 1e-8
+    a = np.where(small, 1.0, np.sin(th) / np.where(small, 1.0, th))
+    b = np.where(small, 0.5, (1 - np.cos(th)) / np.where(small, 1.0, th) ** 2)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b for [..., 3] arrays (faster than np.cross for small batches)."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))

@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 from .frames import quat_to_rotmat
 from .hydrodynamics import HydroModel
 from .vehicle import Vehicle
+from .waves import WaveField, wave_wrench
 
 
 def quat_derivative(q: np.ndarray, w_b: np.ndarray) -> np.ndarray:
@@ -28,13 +29,15 @@ def quat_derivative(q: np.ndarray, w_b: np.ndarray) -> np.ndarray:
 
 
 def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned=(0.0, 0.0, 0.0),
-                        t_eval=None, rtol=1e-10, atol=1e-10):
+                        t_eval=None, rtol=1e-10, atol=1e-10, waves: WaveField | None = None):
     """Integrate one vehicle through piecewise-constant commands.
 
     t_knots: [K+1] times [s] where commands change; commands: [K, 3] rudder [rad],
     stern planes [rad], propeller [rpm] held on [t_k, t_k+1); state0: 16-vector as
-    above; current_ned: constant current NED [m/s]. Returns (t [M], states [M, 16])
-    at t_eval (default: the knots).
+    above; current_ned: constant current NED [m/s]; waves: a one-vehicle WaveField,
+    evaluated continuously at the vehicle's position (velocity added to the
+    current, fluid acceleration as Froude–Krylov and added-mass wrench).
+    Returns (t [M], states [M, 16]) at t_eval (default: the knots).
     """
     hm = HydroModel(vehicle)
     h = vehicle.hydro
@@ -45,12 +48,19 @@ def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned
     t_knots = np.asarray(t_knots, float)
     t_eval = t_knots if t_eval is None else np.asarray(t_eval, float)
 
-    def rhs(_t, y, cmd):
+    m_displaced = hm.B / h["hydro_gravity"]
+
+    def rhs(t, y, cmd):
         q = y[3:7] / np.linalg.norm(y[3:7])
         C = quat_to_rotmat(q)
         v_b, w_b, act = y[7:10], y[10:13], y[13:16]
-        v_c_b = C.T @ vc[0]
-        nu_dot, _ = hm.accelerations(C[None], v_b[None], w_b[None], v_c_b[None], act[None])
+        water, tau_ext = vc[0], None
+        if waves is not None:
+            v_w, a_w = waves.kinematics(y[None, :3], t)
+            water = vc[0] + v_w[0]
+            tau_ext = wave_wrench(C[None], a_w, hm.M_a, m_displaced, hm.r_b)
+        v_c_b = C.T @ water
+        nu_dot, _ = hm.accelerations(C[None], v_b[None], w_b[None], v_c_b[None], act[None], tau_ext)
         dy = np.empty(16)
         dy[:3] = C @ v_b
         dy[3:7] = quat_derivative(q, w_b)

@@ -24,7 +24,7 @@ FIELDS = {
     "a_inertial_b_mps2": ((3,), "m/s^2", "body FRD", "inertial acceleration C_nb^T dv_NED/dt = vdot_b + w x v_b"),
     "specific_force_b_mps2": ((3,), "m/s^2", "body FRD", "specific force a - g at CO (level, at rest: [0, 0, -g])"),
     "wdot_b_radps2": ((3,), "rad/s^2", "body FRD", "angular acceleration"),
-    "current_ned_mps": ((3,), "m/s", "NED", "ocean current"),
+    "current_ned_mps": ((3,), "m/s", "NED", "water velocity: ocean current plus wave orbital velocity"),
     "actuators": ((3,), "rad, rad, rpm", "-", "actuator states: rudder, stern planes, propeller"),
     "commands": ((3,), "rad, rad, rpm", "-", "actuator commands before saturation"),
     "altitude_m": ((), "m", "-", "vertical distance from CO down to the seabed (NaN: no seabed below)"),

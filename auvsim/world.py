@@ -29,6 +29,7 @@ from .hydro_kernel import first_bad_vehicle, forcing, kernel_params
 from .hydrodynamics import HydroModel
 from .terrain import Seabed, SeabedConfig
 from .vehicle import Vehicle, load_vehicle
+from .waves import WaveConfig, WaveField, wave_wrench
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
@@ -69,7 +70,7 @@ class Evaluation:
     C_nb: np.ndarray      # body FRD -> NED rotation [N, 3, 3]
     v_b: np.ndarray       # ground velocity in body FRD [m/s]
     w_b: np.ndarray       # angular rate in body FRD [rad/s]
-    v_c_b: np.ndarray     # ocean current in body FRD [m/s]
+    v_c_b: np.ndarray     # water velocity (ocean current + wave orbital velocity) in body FRD [m/s]
     act: np.ndarray       # actuator states: rudder [rad], stern planes [rad], propeller [rpm]
     nu_dot: np.ndarray    # d/dt [v_b, w_b] in body FRD [m/s^2, rad/s^2]
 
@@ -82,7 +83,13 @@ class World:
     CurrentConfig per vehicle (or one for all); current_seed: one seed, or one per
     vehicle (a vehicle's current then does not depend on the batch); seabed: a
     terrain.Seabed or SeabedConfig placed in the scene (for ray casting; vehicles
-    never collide with it); hydro=False turns the forcing off (benchmarks).
+    never collide with it); waves: one WaveConfig per vehicle (or one for all;
+    default calm) with wave_seed like current_seed; hydro=False turns the forcing
+    off (benchmarks).
+
+    Within a step the water velocity and the wave wrench are held at their
+    values at the middle of the step (time t + dt/2, position extrapolated by
+    v·dt/2), which keeps the zero-order hold second-order accurate.
     """
 
     max_speed_mps = 30.0
@@ -90,7 +97,8 @@ class World:
 
     def __init__(self, vehicle: Vehicle | str, n: int = 1, dt: float = 0.01,
                  integrator: str = "RK4", currents: list[CurrentConfig] | CurrentConfig | None = None,
-                 current_seed=0, seabed=None, hydro: bool = True):
+                 current_seed=0, seabed=None, hydro: bool = True,
+                 waves: list[WaveConfig] | WaveConfig | None = None, wave_seed=0):
         if isinstance(vehicle, str):
             vehicle = load_vehicle(vehicle)
         if int(n) < 1:
@@ -118,6 +126,16 @@ class World:
         if len(currents) != self.n:
             raise ValueError(f"need one current per vehicle ({self.n}), got {len(currents)}")
         self.current = OceanCurrent(currents, seeds=current_seed)
+        if waves is None:
+            waves = WaveConfig()
+        if isinstance(waves, WaveConfig):
+            waves = [waves] * self.n
+        if len(waves) != self.n:
+            raise ValueError(f"need one wave configuration per vehicle ({self.n}), got {len(waves)}")
+        self.waves = WaveField(waves, seeds=wave_seed, gravity=vehicle.hydro["hydro_gravity"])
+        #: water velocity NED [N, 3] (m/s) the hydrodynamics see during the current step
+        self.water_ned = self.current.v_ned.copy()
+        self._wrench_total = np.zeros((self.n, 6))
         self.hydro_enabled = hydro
         self._kparams = kernel_params(self.hydro_model)
         #: extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests
@@ -203,6 +221,8 @@ class World:
         d.act[:] = np.asarray(a, float).reshape(-1)
         d.ctrl[:] = d.act
         d.time = time
+        if self.waves.active:
+            self._update_waves()
         with _passive_callback():
             mujoco.mj_forward(self.model, d)
 
@@ -261,8 +281,11 @@ class World:
         if not self.hydro_enabled:
             return
         act = d.act
-        forcing(d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], act, self.current.v_ned,
-                self.external_wrench_b,
+        if self.waves.active:
+            water, wrench = self.water_ned, self._wrench_total
+        else:
+            water, wrench = self.current.v_ned, self.external_wrench_b
+        forcing(d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], act, water, wrench,
                 *self._kparams, d.qfrc_passive[self._qvel_slice], *self._out)
         if self._capture:
             nu_dot, C_nb, v_b, w_b, v_c_b = (x.copy() for x in self._out)
@@ -272,6 +295,8 @@ class World:
 
     def evaluate(self) -> Evaluation:
         """Evaluate the dynamics at the current state (mj_forward) and return it."""
+        if self.waves.active:
+            self._update_waves()
         self._capture = True
         with _passive_callback():
             mujoco.mj_forward(self.model, self.data)
@@ -285,8 +310,21 @@ class World:
             for _ in range(n_steps):
                 self._capture = capture
                 self.current.step(self.dt)
+                if self.waves.active:
+                    self._update_waves()
                 mujoco.mj_step(m, d)
                 self._check()
+
+    def _update_waves(self):
+        """Water velocity and wave wrench for the coming step, at its middle (see class doc)."""
+        pos, _, C_nb, v_b, w_b = self.kinematics()
+        half = 0.5 * self.dt
+        v_wave, a_wave = self.waves.kinematics(pos + half * frames.apply(C_nb, v_b), self.time + half)
+        C_mid = C_nb @ frames.rotvec_to_rotmat(half * w_b)  # the wrench is in body axes: rotate to mid-step
+        hm = self.hydro_model
+        self.water_ned = self.current.v_ned + v_wave
+        self._wrench_total = self.external_wrench_b + wave_wrench(
+            C_mid, a_wave, hm.M_a, hm.B / self.vehicle.hydro["hydro_gravity"], hm.r_b)
 
     def _check(self):
         i = first_bad_vehicle(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice],

@@ -1,0 +1,150 @@
+"""Surface waves: linear (Airy) deep-water wave kinematics and the forces they put on a vehicle.
+
+The sea surface is a sum of M regular components drawn from a
+Pierson–Moskowitz (Bretschneider) spectrum with significant height Hs and
+peak period Tp, travelling in directions spread around a mean direction, with
+random phases. Component j has amplitude a_j [m], angular frequency ω_j
+[rad/s], deep-water wavenumber k_j = ω_j²/g [1/m], direction β_j (travels
+towards, from north) and phase φ_j. At NED position (x, y, depth z ≥ 0) and
+time t, with θ_j = k_j (x cos β_j + y sin β_j) − ω_j t + φ_j:
+
+    surface elevation (up)    η = Σ a_j cos θ_j
+    horizontal velocity       u = Σ a_j ω_j e^{−k_j z} cos θ_j · [cos β_j, sin β_j]
+    vertical velocity (down)  w = −Σ a_j ω_j e^{−k_j z} sin θ_j
+    acceleration ∂/∂t         ∂u/∂t = Σ a_j ω_j² e^{−k_j z} sin θ_j · [cos β_j, sin β_j],
+                              ∂w/∂t = Σ a_j ω_j² e^{−k_j z} cos θ_j
+
+Forces (long-wave approximation: the flow is evaluated at the body origin
+CO, valid while the hull is short against the wavelength, k·L ≲ 1): the
+orbital velocity enters the hydrodynamics as part of the water velocity (so
+damping, lift and fins see the relative flow), and the fluid acceleration
+a_f (NED) adds the Froude–Krylov force ρ∇·a_f at the centre of buoyancy and
+the added-mass term M_A·[C_nbᵀ a_f, 0] (the part of M_A ν̇_r that a
+time-varying flow contributes). A neutrally buoyant vehicle therefore follows
+the orbital motion. Above the surface (z < 0) the field is evaluated at z = 0.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .rng import generators, vehicle_seeds
+
+WAVE_PURPOSE = 2  # random-stream id for wave phases and directions (see rng.generators)
+
+
+@dataclasses.dataclass(frozen=True)
+class WaveConfig:
+    """A wave field: significant height Hs [m] (0: calm), peak period Tp [s],
+    mean direction the waves travel towards [deg from north], uniform spread of
+    component directions ± spread_deg, number of components, and the frequency
+    range as multiples of the peak frequency."""
+
+    significant_height_m: float = 0.0
+    peak_period_s: float = 6.0
+    direction_deg: float = 0.0
+    spread_deg: float = 30.0
+    components: int = 24
+    band: tuple[float, float] = (0.7, 3.0)
+
+    def __post_init__(self):
+        if not np.isfinite(self.significant_height_m) or not 0 <= self.significant_height_m <= 20:
+            raise ValueError(f"waves.significant_height_m must be in [0, 20] m, got {self.significant_height_m}")
+        if not np.isfinite(self.peak_period_s) or not 1 <= self.peak_period_s <= 30:
+            raise ValueError(f"waves.peak_period_s must be in [1, 30] s, got {self.peak_period_s}")
+        if not np.isfinite(self.direction_deg):
+            raise ValueError(f"waves.direction_deg must be finite, got {self.direction_deg}")
+        if not np.isfinite(self.spread_deg) or not 0 <= self.spread_deg <= 180:
+            raise ValueError(f"waves.spread_deg must be in [0, 180], got {self.spread_deg}")
+        if int(self.components) != self.components or not 1 <= self.components <= 1000:
+            raise ValueError(f"waves.components must be an integer in [1, 1000], got {self.components}")
+        lo, hi = self.band
+        if not (0 < lo < 1 < hi <= 10):
+            raise ValueError(f"waves.band must satisfy 0 < lo < 1 < hi <= 10 (multiples of the peak frequency), "
+                             f"got {self.band}")
+
+
+def pierson_moskowitz(omega, hs_m: float, tp_s: float):
+    """Bretschneider / Pierson–Moskowitz spectrum S(ω) [m² s] for Hs [m] and Tp [s]."""
+    wp = 2 * np.pi / tp_s
+    omega = np.asarray(omega, float)
+    return 5.0 / 16.0 * hs_m ** 2 * wp ** 4 / omega ** 5 * np.exp(-1.25 * (wp / omega) ** 4)
+
+
+class WaveField:
+    """Wave kinematics for N vehicles, each with its own field (arrays [N, M]).
+
+    configs: one WaveConfig per vehicle; seeds: one seed per vehicle (its field
+    does not depend on the batch), or one seed from which per-vehicle seeds are
+    derived; gravity [m/s²]. Component frequencies are drawn at random inside
+    M equal bins of the band (no repeat period); amplitudes a_j = √(2 S(ω_j) Δω),
+    scaled so that 4·√(Σ a_j²/2) = Hs exactly."""
+
+    def __init__(self, configs: list[WaveConfig], seeds=0, gravity: float = 9.81):
+        self.configs = list(configs)
+        n = len(self.configs)
+        if np.isscalar(seeds) or isinstance(seeds, np.random.SeedSequence):
+            seeds = vehicle_seeds(seeds, n)
+        if len(seeds) != n:
+            raise ValueError(f"need one wave seed per vehicle ({n}), got {len(seeds)}")
+        m = max(c.components for c in self.configs)
+        self.amp_m = np.zeros((n, m))
+        self.omega = np.ones((n, m))
+        self.k = np.zeros((n, m))
+        self.dir_ne = np.zeros((n, m, 2))
+        self.phase = np.zeros((n, m))
+        for i, (c, rng) in enumerate(zip(self.configs, generators(seeds, WAVE_PURPOSE))):
+            mc = int(c.components)
+            wp = 2 * np.pi / c.peak_period_s
+            edges = np.linspace(c.band[0] * wp, c.band[1] * wp, mc + 1)
+            dw = np.diff(edges)
+            w = edges[:-1] + rng.uniform(0, 1, mc) * dw
+            beta = np.deg2rad(c.direction_deg + rng.uniform(-c.spread_deg, c.spread_deg, mc))
+            phase = rng.uniform(0, 2 * np.pi, mc)
+            a = np.sqrt(2 * pierson_moskowitz(w, 1.0, c.peak_period_s) * dw)
+            a *= c.significant_height_m / (4 * np.sqrt(np.sum(a ** 2) / 2))
+            self.amp_m[i, :mc], self.omega[i, :mc], self.phase[i, :mc] = a, w, phase
+            self.k[i, :mc] = w ** 2 / gravity
+            self.dir_ne[i, :mc] = np.stack([np.cos(beta), np.sin(beta)], axis=1)
+        self.active = bool(np.any(self.amp_m > 0))
+
+    def _theta(self, pos_ned, t):
+        pos = np.asarray(pos_ned, float)
+        horiz = self.dir_ne[..., 0] * pos[:, None, 0] + self.dir_ne[..., 1] * pos[:, None, 1]
+        return self.k * horiz - self.omega * t + self.phase
+
+    def elevation(self, pos_ned, t: float) -> np.ndarray:
+        """Surface elevation η [N] (m, positive up) above the vehicles' horizontal positions."""
+        return np.sum(self.amp_m * np.cos(self._theta(pos_ned, t)), axis=1)
+
+    def kinematics(self, pos_ned, t: float):
+        """(orbital velocity [N, 3] NED m/s, its time derivative ∂/∂t [N, 3] NED m/s²) at
+        positions pos_ned [N, 3] (m, NED) and time t [s]."""
+        pos = np.asarray(pos_ned, float)
+        th = self._theta(pos, t)
+        depth = np.maximum(pos[:, 2], 0.0)[:, None]
+        aw = self.amp_m * self.omega * np.exp(-self.k * depth)       # velocity amplitude [N, M]
+        c, s = np.cos(th), np.sin(th)
+        v = np.empty((len(pos), 3))
+        a = np.empty((len(pos), 3))
+        v[:, 0] = np.sum(aw * c * self.dir_ne[..., 0], axis=1)
+        v[:, 1] = np.sum(aw * c * self.dir_ne[..., 1], axis=1)
+        v[:, 2] = -np.sum(aw * s, axis=1)
+        aww = aw * self.omega
+        a[:, 0] = np.sum(aww * s * self.dir_ne[..., 0], axis=1)
+        a[:, 1] = np.sum(aww * s * self.dir_ne[..., 1], axis=1)
+        a[:, 2] = np.sum(aww * c, axis=1)
+        return v, a
+
+
+def wave_wrench(C_nb, a_fluid_ned, M_a, displaced_mass_kg: float, r_b_m) -> np.ndarray:
+    """Wrench [N, 6] at CO in body FRD [N, N m] from the fluid acceleration a_fluid_ned [N, 3]
+    (NED, m/s²): Froude–Krylov ρ∇·a_f at the centre of buoyancy r_b (FRD, m, from CO)
+    plus the added-mass term M_A·[C_nbᵀ a_f, 0]."""
+    a_b = np.einsum("nji,nj->ni", C_nb, a_fluid_ned)
+    f_fk = displaced_mass_kg * a_b
+    out = a_b @ np.asarray(M_a)[:, :3].T
+    out[:, :3] += f_fk
+    out[:, 3:] += np.cross(np.asarray(r_b_m, float), f_fk)
+    return out

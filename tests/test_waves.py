@@ -1,0 +1,131 @@
+"""Wave kinematics (closed-form properties), wave forcing in MuJoCo against solve_ivp, and the
+vehicle following the orbital motion."""
+import numpy as np
+import pytest
+
+from auvsim import frames
+from auvsim.reference import integrate_reference
+from auvsim.waves import WaveConfig, WaveField
+from auvsim.world import World
+
+G = 9.81
+
+
+def field(n=1, **kw):
+    return WaveField([WaveConfig(**{"significant_height_m": 1.5, "peak_period_s": 6.0, **kw})] * n, seeds=3,
+                     gravity=G)
+
+
+def test_spectrum_sets_the_significant_height_and_the_elevation_statistics():
+    f = field(components=40)
+    np.testing.assert_allclose(4 * np.sqrt(np.sum(f.amp_m ** 2) / 2), 1.5, rtol=1e-12)
+    t = np.arange(0, 3600.0, 0.5)
+    eta = np.array([f.elevation(np.zeros((1, 3)), ti)[0] for ti in t])
+    # Hs = 4 std(η); over an hour of a 40-component field the sample std is within 10 %
+    assert abs(4 * eta.std() / 1.5 - 1) < 0.1
+    np.testing.assert_allclose(f.k, f.omega ** 2 / G)  # deep-water dispersion
+
+
+def test_acceleration_is_the_time_derivative_and_the_flow_is_incompressible():
+    f = field(components=12, spread_deg=60)
+    rng = np.random.default_rng(0)
+    pos = rng.uniform([-50, -50, 2], [50, 50, 30], (1, 3))
+    t, h = 12.3, 1e-5
+    v, a = f.kinematics(pos, t)
+    dv_dt = (f.kinematics(pos, t + h)[0] - f.kinematics(pos, t - h)[0]) / (2 * h)
+    np.testing.assert_allclose(a, dv_dt, rtol=1e-6, atol=1e-9)
+    div = 0.0
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = h
+        div += (f.kinematics(pos + e, t)[0][0, i] - f.kinematics(pos - e, t)[0][0, i]) / (2 * h)
+    scale = np.sum(f.amp_m * f.omega * f.k)
+    assert abs(div) < 1e-6 * scale
+    # decay with depth: one component, velocity amplitude a ω e^{-kz}
+    one = field(components=1, band=(0.99, 1.01))
+    for z in (0.0, 10.0, 25.0):
+        sp = [np.linalg.norm(one.kinematics(np.array([[0, 0, z]]), ti)[0]) for ti in np.linspace(0, 6, 7)]
+        np.testing.assert_allclose(sp, one.amp_m[0, 0] * one.omega[0, 0] * np.exp(-one.k[0, 0] * z), rtol=1e-12)
+
+
+def test_bad_wave_configurations_name_the_field():
+    with pytest.raises(ValueError, match="significant_height_m"):
+        WaveConfig(significant_height_m=-1)
+    with pytest.raises(ValueError, match="peak_period_s"):
+        WaveConfig(peak_period_s=0)
+    with pytest.raises(ValueError, match="components"):
+        WaveConfig(components=0)
+    with pytest.raises(ValueError, match="one wave configuration per vehicle"):
+        World("remus100_fossen", n=2, waves=[WaveConfig()])
+
+
+# The wave velocity and wrench are held over each step at their mid-step values, a second-order
+# hold. Measured on the reference machine over 60 s (Hs 1.5 m, Tp 6 s, 10 m depth), against
+# solve_ivp with the field evaluated continuously: at dt = 0.01 s position 5.4e-4 m, velocity
+# 8.9e-5 m/s; at dt = 0.005 s four times less (1.3e-4 m, 2.2e-5 m/s).
+POS_TOL_M, VEL_TOL_MPS = 1e-3, 2e-4
+
+
+def test_mujoco_matches_solve_ivp_in_waves_with_moving_fins():
+    waves = WaveConfig(significant_height_m=1.5, peak_period_s=6.0, direction_deg=40.0)
+    knots = np.arange(0, 61, 10.0)
+    rng = np.random.default_rng(2)
+    cmds = np.column_stack([rng.uniform(-0.2, 0.2, 6), rng.uniform(-0.2, 0.2, 6), rng.uniform(900, 1500, 6)])
+    q0 = frames.euler_to_quat(0.0, 0.0, 0.3)
+    y0 = np.concatenate([[0, 0, 10], q0, [1.5, 0, 0], [0, 0, 0], [0, 0, 1200]])
+    errors = {}
+    for dt in (0.01, 0.005):
+        w = World("remus100_fossen", n=1, dt=dt, waves=waves, wave_seed=5)
+        w.set_state(pos_ned=[0, 0, 10], q_nb=q0, v_b=[1.5, 0, 0], act=[0, 0, 1200])
+        samples = []
+        for k in range(6):
+            w.set_controls(*cmds[k])
+            w.step(int(round(10.0 / dt)))
+            p, q, _C, v, wb = w.kinematics()
+            samples.append(np.concatenate([p[0], q[0], v[0], wb[0]]))
+        mj = np.array(samples)
+        if dt == 0.01:
+            field_ = WaveField([waves], seeds=5, gravity=w.vehicle.hydro["hydro_gravity"])
+            _t, ref = integrate_reference(w.vehicle, knots, cmds, y0, t_eval=knots[1:], waves=field_)
+        errors[dt] = (np.abs(mj[:, :3] - ref[:, :3]).max(), np.abs(mj[:, 7:10] - ref[:, 7:10]).max())
+        print(f"waves, dt {dt} s, max |error| over 60 s: pos {errors[dt][0]:.2e} m, vel {errors[dt][1]:.2e} m/s")
+    # the waves must matter: the same run without them ends elsewhere by far more than the tolerance
+    _t, calm = integrate_reference(w.vehicle, knots, cmds, y0, t_eval=knots[1:])
+    assert np.abs(calm[:, 7:10] - ref[:, 7:10]).max() > 100 * VEL_TOL_MPS
+    assert errors[0.01][0] < POS_TOL_M
+    assert errors[0.01][1] < VEL_TOL_MPS
+    # the difference is the hold's discretisation error: halving dt divides it by about four
+    for i in range(2):
+        assert 3.0 < errors[0.01][i] / errors[0.005][i] < 5.0
+
+
+def test_a_drifting_vehicle_follows_the_orbital_motion():
+    """No thrust, one regular wave: the vehicle heaves with the water. From (m + m_A)·a =
+    (ρ∇ + m_A)·a_f with the relative velocity small, the amplitude of its heave velocity is
+    (ρ∇ + m_A33)/(m + m_A33) times that of the water at its position (fitted over 30 s). Without
+    the Froude–Krylov and added-mass wrench it reaches only about 60 % of it (measured), so this
+    fails if either is lost. (The vehicle also sinks slowly relative to the water, a second-order
+    effect of its pendulum pitching, about 0.025 m/s here, which the fit removes.)"""
+    waves = WaveConfig(significant_height_m=2.0, peak_period_s=7.0, components=1, band=(0.99, 1.01))
+    w = World("remus100_fossen", n=1, dt=0.01, waves=waves, wave_seed=1)
+    f, depth = w.waves, 12.0
+    v0, _ = f.kinematics(np.array([[0, 0, depth]]), 0.0)
+    w.set_state(pos_ned=[0, 0, depth], v_b=v0[0])
+    t, vz, fz = [], [], []
+    for _ in range(7000):
+        w.step()
+        pos, _q, C, v_b, _w = w.kinematics()
+        t.append(w.time)
+        vz.append(frames.apply(C, v_b)[0, 2])
+        fz.append(f.kinematics(pos, w.time)[0][0, 2])
+    t, vz, fz = np.array(t), np.array(vz), np.array(fz)
+    sel = t > 40.0
+    om = f.omega[0, 0]
+    basis = np.column_stack([np.sin(om * t[sel]), np.cos(om * t[sel]), np.ones(sel.sum()), t[sel]])
+    amp = [np.hypot(*np.linalg.lstsq(basis, y[sel], rcond=None)[0][:2]) for y in (vz, fz)]
+    hm = w.hydro_model
+    m_disp = hm.B / w.vehicle.hydro["hydro_gravity"]
+    ratio = (m_disp + hm.M_a[2, 2]) / (hm.M_rb[2, 2] + hm.M_a[2, 2])
+    print(f"heave velocity amplitude: vehicle {amp[0]:.4f} m/s, water at the vehicle {amp[1]:.4f} m/s, "
+          f"expected ratio {ratio:.4f}")
+    assert abs(amp[0] / amp[1] / ratio - 1) < 0.02
