@@ -7,6 +7,8 @@ keys, wrong types and out-of-range values raise ConfigError naming the key
   dataset  trajectories, duration_s, seed, vehicle, dt_s, truth_rate_hz, batch_size, split
   mission  speed_mps [lo, hi], depth_m [lo, hi], segment_s [lo, hi], maneuvers
   current  speed_mps [lo, hi], sigma_mps, tau_s (per trajectory: speed and direction drawn)
+  waves    significant_height_m [lo, hi], peak_period_s [lo, hi], spread_deg, components
+           (per trajectory: Hs, Tp and the mean direction drawn; default calm)
   seabed   the fields of terrain.SeabedConfig (one seabed per dataset; seed = dataset.seed)
   dvl      the fields of dvl.DVLConfig; outages as [[dvl.outages]] tables, burst as [dvl.burst]
   imu      preset (navigation_fog | tactical | consumer_mems) plus any imu.IMUConfig field
@@ -45,6 +47,8 @@ MISSION = {"speed_mps": (list, [1.0, 2.5], 0.05, 5.0), "depth_m": (list, [5.0, 3
            "segment_s": (list, [30.0, 120.0], 1.0, 1e5), "maneuvers": (list, sorted(MANEUVERS), None, None)}
 CURRENT = {"speed_mps": (list, [0.0, 0.3], 0.0, 5.0), "sigma_mps": (float, 0.02, 0.0, 2.0),
            "tau_s": (float, 600.0, 1e-3, 1e7)}
+WAVES = {"significant_height_m": (list, [0.0, 0.0], 0.0, 20.0), "peak_period_s": (list, [6.0, 6.0], 1.0, 30.0),
+         "spread_deg": (float, 30.0, 0.0, 180.0), "components": (int, 24, 1, 1000)}
 
 
 def load_preset(name: str) -> dict:
@@ -143,7 +147,7 @@ def validate_config(raw: dict) -> dict:
     """Check a configuration dict and return it normalised (defaults filled in)."""
     if not isinstance(raw, dict):
         raise ConfigError("configuration must be a table")
-    sections = {"dataset", "mission", "current", "seabed", "dvl", "imu", "depth", "name"}
+    sections = {"dataset", "mission", "current", "waves", "seabed", "dvl", "imu", "depth", "name"}
     unknown = sorted(set(raw) - sections)
     if unknown:
         raise ConfigError(f"unknown section(s) {unknown} (known: {sorted(sections - {'name'})})")
@@ -167,6 +171,7 @@ def validate_config(raw: dict) -> dict:
     if bad or not ms["maneuvers"]:
         raise ConfigError(f"mission.maneuvers: unknown {bad} (known: {sorted(MANEUVERS)})")
     cfg["current"] = _check_section(raw.get("current", {}), CURRENT, "current")
+    cfg["waves"] = _check_section(raw.get("waves", {}), WAVES, "waves")
     try:
         sb = _dataclass_section(raw.get("seabed", {}), SeabedConfig, "seabed")
         sb.pop("seed", None)

@@ -1,6 +1,6 @@
 """Dataset generation: plan trajectories from a seed, simulate them in batches, write HDF5.
 
-Every trajectory j derives all its randomness (mission, current, start point,
+Every trajectory j derives all its randomness (mission, current, waves, start point,
 sensor noise) from SeedSequence(seed, spawn_key=(j, …)), and vehicles in a
 batch never interact, so the arrays do not depend on the batch size, the
 number of workers or the backend. The seabed is one per dataset (seeded by
@@ -27,6 +27,7 @@ import numpy as np
 from . import __version__
 from .config import ConfigError, depth_config, dvl_config, imu_config, seabed_config, to_json, validate_config
 from .current import CurrentConfig
+from .waves import WaveConfig
 from .dvl import DVL, RECORD_FIELDS
 from .imu import IMU, DepthSensor
 from .maneuvers import MissionController, random_mission
@@ -62,6 +63,7 @@ class TrajectorySpec:
     current: CurrentConfig
     origin_ne_m: tuple
     seed_entropy: int
+    waves: WaveConfig = WaveConfig()
 
 
 def _ss(seed: int, *key: int) -> np.random.SeedSequence:
@@ -82,7 +84,7 @@ def assign_splits(n: int, fractions: dict, seed: int) -> list[str]:
 
 def plan(cfg: dict) -> list[TrajectorySpec]:
     """The trajectories of a validated configuration, in index order."""
-    ds, ms, cur = cfg["dataset"], cfg["mission"], cfg["current"]
+    ds, ms, cur, wv = cfg["dataset"], cfg["mission"], cfg["current"], cfg["waves"]
     seed = ds["seed"]
     splits = assign_splits(ds["trajectories"], ds["split"], seed)
     half = cfg["seabed"]["size_m"] / 2
@@ -98,7 +100,12 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
                                 direction_deg=float(rng.uniform(0, 360)),
                                 sigma_mps=cur["sigma_mps"], tau_s=cur["tau_s"])
         origin = tuple(float(x) for x in rng.uniform(-box, box, 2))
-        specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed))
+        wrng = np.random.default_rng(_ss(seed, j, 2))  # own stream: calm presets keep their draws
+        waves = WaveConfig(significant_height_m=float(wrng.uniform(*wv["significant_height_m"])),
+                           peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
+                           direction_deg=float(wrng.uniform(0, 360)), spread_deg=wv["spread_deg"],
+                           components=wv["components"])
+        specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed, waves))
     return specs
 
 
@@ -109,7 +116,7 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
     n = len(specs)
     seeds = [_ss(s.seed_entropy, s.index, 1) for s in specs]
     world = World(ds["vehicle"], n=n, dt=dt, currents=[s.current for s in specs], current_seed=seeds,
-                  seabed=Seabed(seabed_config(cfg)))
+                  seabed=Seabed(seabed_config(cfg)), waves=[s.waves for s in specs], wave_seed=seeds)
     missions = [s.mission for s in specs]
     MissionController.initial_state(world, missions, origin_ne_m=np.array([s.origin_ne_m for s in specs]))
     control_every = max(1, int(round(0.1 / dt)))
@@ -145,6 +152,7 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
     g.attrs["vehicle"] = cfg["dataset"]["vehicle"]
     g.attrs["mission"] = json.dumps(spec.mission, sort_keys=True)
     g.attrs["current"] = json.dumps(dataclasses.asdict(spec.current), sort_keys=True)
+    g.attrs["waves"] = json.dumps(dataclasses.asdict(spec.waves), sort_keys=True)
     g.attrs["origin_ne_m"] = np.array(spec.origin_ne_m)
     g.attrs["seed"] = json.dumps({"entropy": spec.seed_entropy, "spawn_key": [spec.index]})
     g.attrs["duration_s"] = cfg["dataset"]["duration_s"]

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 
 from .rng import generators, vehicle_seeds
@@ -148,3 +149,78 @@ def wave_wrench(C_nb, a_fluid_ned, M_a, displaced_mass_kg: float, r_b_m) -> np.n
     out[:, :3] += f_fk
     out[:, 3:] += np.cross(np.asarray(r_b_m, float), f_fk)
     return out
+
+
+@numba.njit(cache=True)
+def wave_step_kernel(qpos, qvel, t_mid, half_dt, amp, omega, k, dir_ne, phase, M_a, m_disp, r_b,
+                     current_ned, wrench_ext, water_out, wrench_out):
+    """Compiled fast path of World's per-step wave update (same result as WaveField.kinematics and
+    wave_wrench, tested to 1e-12). From MuJoCo's free-joint qpos/qvel of N vehicles at the step
+    start (world NWU, body FLU), write the mid-step water velocity NED [N,3] (m/s) into
+    water_out and the external wrench FRD at CO [N,6] (N, N m) into wrench_out."""
+    n, m = amp.shape
+    C = np.empty((3, 3))
+    p = np.empty(3)
+    for i in range(n):
+        qw, qx, qy, qz = qpos[7 * i + 3], qpos[7 * i + 4], qpos[7 * i + 5], qpos[7 * i + 6]
+        inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
+        # FLU -> NWU rotation, then C_nb (FRD -> NED) = diag(1,-1,-1) R diag(1,-1,-1)
+        C[0, 0] = 1 - 2 * (qy * qy + qz * qz) * inv
+        C[0, 1] = -2 * (qx * qy - qw * qz) * inv
+        C[0, 2] = -2 * (qx * qz + qw * qy) * inv
+        C[1, 0] = -2 * (qx * qy + qw * qz) * inv
+        C[1, 1] = 1 - 2 * (qx * qx + qz * qz) * inv
+        C[1, 2] = 2 * (qy * qz - qw * qx) * inv
+        C[2, 0] = -2 * (qx * qz - qw * qy) * inv
+        C[2, 1] = 2 * (qy * qz + qw * qx) * inv
+        C[2, 2] = 1 - 2 * (qx * qx + qy * qy) * inv
+        v_ned0, v_ned1, v_ned2 = qvel[6 * i], -qvel[6 * i + 1], -qvel[6 * i + 2]
+        # mid-step position: pos + v_NED dt/2
+        p[0] = qpos[7 * i] + half_dt * v_ned0
+        p[1] = -qpos[7 * i + 1] + half_dt * v_ned1
+        p[2] = -qpos[7 * i + 2] + half_dt * v_ned2
+        wbx, wby, wbz = qvel[6 * i + 3], -qvel[6 * i + 4], -qvel[6 * i + 5]
+        depth = max(p[2], 0.0)
+        vx = vy = vz = ax = ay = az = 0.0
+        for j in range(m):
+            if amp[i, j] == 0.0:
+                continue
+            th = k[i, j] * (dir_ne[i, j, 0] * p[0] + dir_ne[i, j, 1] * p[1]) - omega[i, j] * t_mid + phase[i, j]
+            aw = amp[i, j] * omega[i, j] * np.exp(-k[i, j] * depth)
+            c, s = np.cos(th), np.sin(th)
+            vx += aw * c * dir_ne[i, j, 0]
+            vy += aw * c * dir_ne[i, j, 1]
+            vz -= aw * s
+            aww = aw * omega[i, j]
+            ax += aww * s * dir_ne[i, j, 0]
+            ay += aww * s * dir_ne[i, j, 1]
+            az += aww * c
+        water_out[i, 0] = current_ned[i, 0] + vx
+        water_out[i, 1] = current_ned[i, 1] + vy
+        water_out[i, 2] = current_ned[i, 2] + vz
+        # body axes at mid-step: C_mid = C exp(S(w_b dt/2)) (Rodrigues)
+        px, py, pz = half_dt * wbx, half_dt * wby, half_dt * wbz
+        th2 = px * px + py * py + pz * pz
+        thn = np.sqrt(th2)
+        if thn < 1e-8:
+            ca, cb = 1.0, 0.5
+        else:
+            ca, cb = np.sin(thn) / thn, (1.0 - np.cos(thn)) / th2
+        K = np.array([[0.0, -pz, py], [pz, 0.0, -px], [-py, px, 0.0]])
+        R = np.eye(3) + ca * K + cb * (K @ K)
+        Cm = C @ R
+        ab = np.empty(3)
+        for a in range(3):
+            ab[a] = Cm[0, a] * ax + Cm[1, a] * ay + Cm[2, a] * az
+        f = m_disp * ab
+        for a in range(6):
+            acc = wrench_ext[i, a]
+            for b in range(3):
+                acc += M_a[a, b] * ab[b]
+            wrench_out[i, a] = acc
+        wrench_out[i, 0] += f[0]
+        wrench_out[i, 1] += f[1]
+        wrench_out[i, 2] += f[2]
+        wrench_out[i, 3] += r_b[1] * f[2] - r_b[2] * f[1]
+        wrench_out[i, 4] += r_b[2] * f[0] - r_b[0] * f[2]
+        wrench_out[i, 5] += r_b[0] * f[1] - r_b[1] * f[0]

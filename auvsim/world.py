@@ -29,7 +29,7 @@ from .hydro_kernel import first_bad_vehicle, forcing, kernel_params
 from .hydrodynamics import HydroModel
 from .terrain import Seabed, SeabedConfig
 from .vehicle import Vehicle, load_vehicle
-from .waves import WaveConfig, WaveField, wave_wrench
+from .waves import WaveConfig, WaveField, wave_step_kernel, wave_wrench
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
@@ -136,6 +136,9 @@ class World:
         #: water velocity NED [N, 3] (m/s) the hydrodynamics see during the current step
         self.water_ned = self.current.v_ned.copy()
         self._wrench_total = np.zeros((self.n, 6))
+        self._M_a = np.ascontiguousarray(self.hydro_model.M_a, dtype=float)
+        self._r_b = np.asarray(self.hydro_model.r_b, dtype=float)
+        self._m_disp = float(self.hydro_model.B / vehicle.hydro["hydro_gravity"])  # ρ∇ [kg]
         self.hydro_enabled = hydro
         self._kparams = kernel_params(self.hydro_model)
         #: extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests
@@ -316,15 +319,24 @@ class World:
                 self._check()
 
     def _update_waves(self):
-        """Water velocity and wave wrench for the coming step, at its middle (see class doc)."""
+        """Water velocity and wave wrench for the coming step, at its middle (see class doc);
+        compiled (waves.wave_step_kernel), equal to the numpy WaveField.kinematics + wave_wrench."""
+        f, half = self.waves, 0.5 * self.dt
+        wave_step_kernel(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice], self.time + half, half,
+                         f.amp_m, f.omega, f.k, f.dir_ne, f.phase,
+                         self._M_a, self._m_disp, self._r_b, self.current.v_ned, self.external_wrench_b,
+                         self.water_ned, self._wrench_total)
+
+    def _update_waves_numpy(self):
+        """The numpy reference of _update_waves (tests compare the two)."""
         pos, _, C_nb, v_b, w_b = self.kinematics()
         half = 0.5 * self.dt
         v_wave, a_wave = self.waves.kinematics(pos + half * frames.apply(C_nb, v_b), self.time + half)
         C_mid = C_nb @ frames.rotvec_to_rotmat(half * w_b)  # the wrench is in body axes: rotate to mid-step
         hm = self.hydro_model
-        self.water_ned = self.current.v_ned + v_wave
-        self._wrench_total = self.external_wrench_b + wave_wrench(
-            C_mid, a_wave, hm.M_a, hm.B / self.vehicle.hydro["hydro_gravity"], hm.r_b)
+        water = self.current.v_ned + v_wave
+        wrench = self.external_wrench_b + wave_wrench(C_mid, a_wave, hm.M_a, self._m_disp, hm.r_b)
+        return water, wrench
 
     def _check(self):
         i = first_bad_vehicle(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice],

@@ -134,6 +134,8 @@ def test_truncated_or_corrupted_files_raise_clear_errors(reference, tmp_path):
     ("imu", "preset", "quantum", "imu.preset: unknown 'quantum'"),
     ("mission", "depth_m", [5.0, 80.0], "mission.depth_m: deepest mission depth"),
     ("seabed", "kind", "mountain", "seabed.kind"),
+    ("waves", "significant_height_m", [0.5, 0.2], "waves.significant_height_m: need 0.0 <= low <= high"),
+    ("waves", "components", 0, "waves.components: 0 is outside"),
 ])
 def test_config_errors_name_the_key_before_simulating(tmp_path, section, key, value, message):
     cfg = tiny()
@@ -200,3 +202,22 @@ def test_unknown_preset_lists_dataset_presets_only():
     from auvsim.config import ConfigError, load_preset
     with pytest.raises(ConfigError, match=r"known: \['paper', 'quick', 'stress'\]"):
         load_preset("nope")
+
+
+def test_waves_are_seeded_per_trajectory_and_independent_of_batching(tmp_path):
+    cfg = tiny(batch_size=4)
+    cfg["waves"] = {"significant_height_m": [0.3, 0.6], "peak_period_s": [4.0, 5.0]}
+    together, apart = tmp_path / "together.h5", tmp_path / "apart.h5"
+    datagen.generate(cfg, together, workers=1, progress=False)
+    cfg_apart = json.loads(json.dumps(cfg))
+    cfg_apart["dataset"]["batch_size"] = 1
+    datagen.generate(cfg_apart, apart, workers=2, progress=False)
+    assert_same(arrays(together), arrays(apart))
+    with h5py.File(together, "r") as f:
+        w = json.loads(f["trajectories/000000"].attrs["waves"])
+        assert 0.3 <= w["significant_height_m"] <= 0.6 and 4.0 <= w["peak_period_s"] <= 5.0
+    # the waves move the vehicles: the heave acceleration differs from the calm run
+    datagen.generate(tiny(batch_size=4), tmp_path / "calm.h5", workers=1, progress=False)
+    a, c = arrays(together), arrays(tmp_path / "calm.h5")
+    key = "trajectories/000000/truth/vdot_b_mps2"
+    assert np.abs(a[key][:, 2] - c[key][:, 2]).max() > 1e-3

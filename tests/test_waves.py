@@ -129,3 +129,19 @@ def test_a_drifting_vehicle_follows_the_orbital_motion():
     print(f"heave velocity amplitude: vehicle {amp[0]:.4f} m/s, water at the vehicle {amp[1]:.4f} m/s, "
           f"expected ratio {ratio:.4f}")
     assert abs(amp[0] / amp[1] / ratio - 1) < 0.02
+
+
+def test_compiled_wave_update_equals_the_numpy_reference():
+    rng = np.random.default_rng(4)
+    n = 5
+    cfgs = [WaveConfig(significant_height_m=h, peak_period_s=5.0, direction_deg=d, components=c)
+            for h, d, c in zip([0.5, 1.0, 0.0, 2.0, 0.3], rng.uniform(0, 360, n), [24, 10, 24, 5, 1])]
+    w = World("snapir_a18d", n=n, waves=cfgs, wave_seed=9)
+    q = rng.normal(size=(n, 4))
+    w.set_state(pos_ned=rng.uniform([-100, -100, 3], [100, 100, 30], (n, 3)), q_nb=q / np.linalg.norm(q, axis=1)[:, None],
+                v_b=rng.normal([2, 0, 0], 0.3, (n, 3)), w_b=rng.normal(0, 0.2, (n, 3)), time=37.0)
+    w.external_wrench_b[:] = rng.normal(size=(n, 6))
+    w._update_waves()
+    water, wrench = w._update_waves_numpy()
+    np.testing.assert_allclose(w.water_ned, water, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(w._wrench_total, wrench, rtol=1e-12, atol=1e-11)

@@ -7,7 +7,9 @@ dataset, over all trajectories, at the DVL stamps: surge speed (m/s), the two
 acceleration labels per axis (m/s², body FRD) and the yaw rate (deg/s, from
 the truth Euler angles), each as mean, std and 5/50/95th percentiles; and where the acceleration's
 power lies: the fraction of its Welch spectrum (d/dt of body velocity, per
-axis, averaged over trajectories) in bands of period.
+axis, averaged over trajectories) in bands of period; the standard deviation of
+the heave acceleration in bins of depth; the DVL vertical velocity (m/s, body
+FRD, bottom-locked pings).
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from scipy.signal import welch
 from auvsim.dataset import DatasetError, open_dataset
 
 PERIOD_BANDS_S = ((60.0, np.inf), (20.0, 60.0), (8.0, 20.0), (4.0, 8.0), (2.0, 4.0))
+DEPTH_BINS_M = ((0.0, 8.0), (8.0, 14.0), (14.0, 20.0), (20.0, np.inf))
 
 
 def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: int = 128) -> np.ndarray:
@@ -52,7 +55,7 @@ def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: 
 
 
 def motion_statistics(path) -> dict:
-    sp, vd, ai, yr, dep, rates = [], [], [], [], [], []
+    sp, vd, ai, yr, dep, rates, vz = [], [], [], [], [], [], []
     with open_dataset(path) as ds:
         for tid in ds.trajectories():
             d = ds.load(tid, groups=("truth", "dvl"))
@@ -61,6 +64,7 @@ def motion_statistics(path) -> dict:
             yaw_rate = np.rad2deg(np.gradient(np.unwrap(tr["euler_rad"][:, 2]), t))
             yr.append(np.interp(dv["time_s"], t, yaw_rate))
             sp.append(dv["v_b_mps"][:, 0])
+            vz.append(np.where(dv["bottom_lock"].astype(bool), dv["velocity_body_mps"][:, 2], np.nan))
             vd.append(dv["vdot_b_mps2"])
             ai.append(dv["a_inertial_b_mps2"])
             dep.append(np.interp(dv["time_s"], t, tr["pos_ned_m"][:, 2]))
@@ -73,12 +77,17 @@ def motion_statistics(path) -> dict:
         bands = band_power_fractions(vd, float(np.median(rates)))
     except ValueError:  # trajectories too short for a spectrum
         bands = None
-    vd, ai = np.concatenate(vd), np.concatenate(ai)
-    out = {"surge_mps": summ(np.concatenate(sp)), "depth_m": summ(np.concatenate(dep)),
-           "yaw_rate_degps_abs": summ(np.abs(np.concatenate(yr)))}
+    vd, ai, dep, vz = np.concatenate(vd), np.concatenate(ai), np.concatenate(dep), np.concatenate(vz)
+    out = {"surge_mps": summ(np.concatenate(sp)), "depth_m": summ(dep),
+           "yaw_rate_degps_abs": summ(np.abs(np.concatenate(yr))),
+           "dvl_velocity_z_mps": summ(vz[np.isfinite(vz)])}
     for i, a in enumerate("xyz"):
         out[f"vdot_b_{a}"] = summ(vd[:, i])
         out[f"a_inertial_b_{a}"] = summ(ai[:, i])
+    out["vdot_b_z_std_by_depth"] = {}
+    for lo, hi in DEPTH_BINS_M:
+        sel = (dep >= lo) & (dep < hi) & np.isfinite(vd[:, 2])
+        out["vdot_b_z_std_by_depth"][f"{lo:g}-{hi:g} m"] = float(np.std(vd[sel, 2])) if sel.sum() >= 20 else float("nan")
     if bands is not None:
         out["vdot_b_power_fraction"] = {f"{lo:g}-{hi:g} s": frac.tolist() for (lo, hi), frac in zip(PERIOD_BANDS_S, bands)}
     return out
@@ -86,11 +95,14 @@ def motion_statistics(path) -> dict:
 
 def compare(paths) -> str:
     stats = {str(p): motion_statistics(p) for p in paths}
-    keys = [k for k in next(iter(stats.values())) if k != "vdot_b_power_fraction"]
+    keys = [k for k in next(iter(stats.values())) if k not in ("vdot_b_power_fraction", "vdot_b_z_std_by_depth")]
     lines = [f"{'quantity':<22}" + "".join(f"{p[-28:]:>30}" for p in stats)]
     for k in keys:
         lines.append(f"{k:<22}" + "".join(
             f"{s[k]['mean']:>9.3f} ±{s[k]['std']:>6.3f} [{s[k]['p5']:>6.2f},{s[k]['p95']:>6.2f}]" for s in stats.values()))
+    lines.append("std of vdot_b z (m/s^2) by depth:")
+    for band in next(iter(stats.values()))["vdot_b_z_std_by_depth"]:
+        lines.append(f"  {band:<20}" + "".join(f"{s['vdot_b_z_std_by_depth'][band]:>30.3f}" for s in stats.values()))
     if not all("vdot_b_power_fraction" in s for s in stats.values()):
         return "\n".join(lines + ["(trajectories too short for acceleration spectra)"])
     lines.append("fraction of vdot_b power (x / y / z) by period band:")
