@@ -144,3 +144,16 @@ def test_bad_inputs_give_clear_errors(tmp_path, capsys):
     assert pipeline_main(["--trajectories", "0", "--out", str(tmp_path / "p")]) == 2
     assert "dataset.trajectories" in capsys.readouterr().err
     assert not (tmp_path / "p").exists()
+
+
+def test_metrics_correlation_against_numpy():
+    from train.evaluate import metrics
+    rng = np.random.default_rng(0)
+    y = rng.normal(size=(200, 3))
+    a = 0.5 * y + rng.normal(scale=0.3, size=(200, 3))
+    ok = np.ones(200, bool)
+    ok[:10] = False
+    m = metrics(a, ok, y)
+    for i in range(3):
+        assert m["corr_xyz"][i] == pytest.approx(np.corrcoef(a[10:, i], y[10:, i])[0, 1])
+    assert np.isnan(metrics(np.zeros((200, 3)), ok, y)["corr_xyz"]).all()   # the zero predictor

@@ -5,7 +5,8 @@ window length any of them needs, each estimator reading its own last N
 samples. Least squares gets its window chosen on the training split of the
 same dataset (lowest vector RMSE over N = 2 … 10). Metrics (m/s², body FRD):
 vector RMSE √(mean ‖a − â‖²) and per-axis RMSE over the windows where the
-estimator gives an estimate; availability is that fraction.
+estimator gives an estimate, per-axis correlation of estimate and label (in
+the JSON); availability is that fraction.
 """
 from __future__ import annotations
 
@@ -23,10 +24,17 @@ LS_CANDIDATES = range(2, 11)
 
 
 def metrics(a: np.ndarray, ok: np.ndarray, y: np.ndarray) -> dict:
+    """Vector and per-axis RMSE (m/s²), per-axis Pearson correlation of estimate and label
+    (NaN for a constant estimate, e.g. the zero predictor), availability."""
     e = a[ok] - y[ok]
+    corr = [float("nan")] * 3
+    if ok.sum() > 1:
+        for i in range(3):
+            if np.std(a[ok, i]) > 0 and np.std(y[ok, i]) > 0:
+                corr[i] = float(np.corrcoef(a[ok, i], y[ok, i])[0, 1])
     return {"rmse": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))) if ok.any() else float("nan"),
             "rmse_xyz": np.sqrt(np.mean(e ** 2, axis=0)).tolist() if ok.any() else [float("nan")] * 3,
-            "availability": float(ok.mean()), "windows": int(ok.sum())}
+            "corr_xyz": corr, "availability": float(ok.mean()), "windows": int(ok.sum())}
 
 
 def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_b",
