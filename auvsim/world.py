@@ -119,20 +119,9 @@ class World:
             self.model.hfield_data[:] = seabed.normalized_elevation()
         self.data = mujoco.MjData(self.model)
         _WORLDS[self.model._address] = self
-        if currents is None:
-            currents = CurrentConfig()
-        if isinstance(currents, CurrentConfig):
-            currents = [currents] * self.n
-        if len(currents) != self.n:
-            raise ValueError(f"need one current per vehicle ({self.n}), got {len(currents)}")
-        self.current = OceanCurrent(currents, seeds=current_seed)
-        if waves is None:
-            waves = WaveConfig()
-        if isinstance(waves, WaveConfig):
-            waves = [waves] * self.n
-        if len(waves) != self.n:
-            raise ValueError(f"need one wave configuration per vehicle ({self.n}), got {len(waves)}")
-        self.waves = WaveField(waves, seeds=wave_seed, gravity=vehicle.hydro["hydro_gravity"])
+        self.current = OceanCurrent(self._per_vehicle(currents, CurrentConfig, "current"), seeds=current_seed)
+        self.waves = WaveField(self._per_vehicle(waves, WaveConfig, "wave configuration"), seeds=wave_seed,
+                               gravity=vehicle.hydro["hydro_gravity"])
         #: water velocity NED [N, 3] (m/s) the hydrodynamics see during the current step
         self.water_ned = self.current.v_ned.copy()
         self._wrench_total = np.zeros((self.n, 6))
@@ -151,6 +140,16 @@ class World:
         self._qpos_slice = slice(nq0, nq0 + 7 * self.n)
         self._qvel_slice = slice(nv0, nv0 + 6 * self.n)
         self.set_state()
+
+    def _per_vehicle(self, configs, cls, what: str) -> list:
+        """One configuration per vehicle from None (the default), one for all, or a list of N."""
+        if configs is None:
+            configs = cls()
+        if isinstance(configs, cls):
+            configs = [configs] * self.n
+        if len(configs) != self.n:
+            raise ValueError(f"need one {what} per vehicle ({self.n}), got {len(configs)}")
+        return list(configs)
 
     # ------------------------------------------------------------ building
     def _build_xml(self, integrator: str) -> str:
