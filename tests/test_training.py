@@ -122,6 +122,15 @@ def test_cli_pretrain_finetune_evaluate(small, tmp_path, capsys):
     res = json.loads((ev / "results.json").read_text())
     assert res["label"] == "vdot_b" and (ev / "prediction.png").exists() and (ev / "errors.png").exists()
     assert train_main(["evaluate", "--data", str(tmp_path / "none.h5")]) == 2
+    # an existing checkpoint is never replaced silently (fine-tuning into the init folder included)
+    before = (pre / "model.pt").read_bytes()
+    capsys.readouterr()
+    assert train_main(["finetune", "--init", str(pre / "model.pt"), "--data", str(small), "--out", str(pre),
+                       "--epochs", "1", "--quiet"]) == 2
+    assert "model.pt exists" in capsys.readouterr().err
+    assert (pre / "model.pt").read_bytes() == before
+    assert train_main(["pretrain", "--data", str(small), "--out", str(pre), "--epochs", "1", "--window", "5",
+                       "--quiet", "--overwrite"]) == 0
 
 
 def test_bad_inputs_give_clear_errors(tmp_path, capsys):

@@ -31,6 +31,7 @@ def _common(p):
     p.add_argument("--augment", type=int, default=0, metavar="COPIES",
                    help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/model.pt")
 
 
 def run_pretrain(args) -> dict:
@@ -87,6 +88,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", help="folder for results.json and figures")
     args = ap.parse_args(argv)
     try:
+        if args.cmd in ("pretrain", "finetune") and (Path(args.out) / "model.pt").exists() and not args.overwrite:
+            raise FileExistsError(f"{Path(args.out) / 'model.pt'} exists; choose another --out or pass --overwrite")
         if args.cmd == "pretrain":
             hist = run_pretrain(args)
         elif args.cmd == "finetune":
@@ -98,7 +101,7 @@ def main(argv=None) -> int:
             if args.out:
                 save(res, Path(args.out))
             return 0
-    except (DatasetError, FileNotFoundError, ValueError) as exc:
+    except (DatasetError, FileNotFoundError, FileExistsError, ValueError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps({"best_epoch": hist.get("best_epoch"), "best_val_loss": min(hist["val_loss"]),
