@@ -94,11 +94,17 @@ class CNNLSTMEstimator:
     def targets(self, y) -> torch.Tensor:
         return torch.from_numpy(((y - self.y_mean) / self.y_std).astype(np.float32))
 
+    #: a mask-channel model abstains on windows with fewer valid samples than this
+    min_valid_mask = 2
+
     def predict(self, X, t, valid, batch: int = 4096):
-        """Accelerations [M, 3] (m/s², body FRD); abstains when a sample is invalid and the
-        model has no mask channel."""
+        """Accelerations [M, 3] (m/s², body FRD). Without a mask channel the model abstains when
+        any sample of its window is invalid; with one, when fewer than min_valid_mask are valid."""
         n = self.window
-        ok = valid[:, -n:].all(1) | self.cfg.mask_channel
+        if self.cfg.mask_channel:
+            ok = valid[:, -n:].sum(1) >= self.min_valid_mask
+        else:
+            ok = valid[:, -n:].all(1)
         ok &= np.isfinite(np.where(valid[:, -n:, None], X[:, -n:], 0.0)).all((1, 2))
         out = np.full((len(X), 3), np.nan)
         if ok.any():

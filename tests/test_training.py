@@ -166,3 +166,25 @@ def test_metrics_correlation_against_numpy():
     for i in range(3):
         assert m["corr_xyz"][i] == pytest.approx(np.corrcoef(a[10:, i], y[10:, i])[0, 1])
     assert np.isnan(metrics(np.zeros((200, 3)), ok, y)["corr_xyz"]).all()   # the zero predictor
+
+
+def test_mask_channel_model_estimates_across_gaps_and_abstains_on_empty_windows(small, tmp_path):
+    from train.data import drop_samples, load_split
+    out = tmp_path / "mask"
+    assert train_main(["pretrain", "--data", str(small), "--out", str(out), "--epochs", "2", "--window", "6",
+                       "--mask-channel", "--sample-dropout", "0.2", "--quiet"]) == 0
+    est = CNNLSTMEstimator.load(out / "model.pt")
+    assert est.cfg.mask_channel
+    with open_dataset(small) as ds:
+        te = load_split(ds, "test", 6, "vdot_b")
+    gappy = drop_samples(te, 0.5, seed=1)
+    gappy.valid[:5] = False                     # five windows with no valid sample at all
+    a, ok = est.predict(gappy.X, gappy.t, gappy.valid)
+    n_valid = gappy.valid[:, -6:].sum(1)
+    np.testing.assert_array_equal(ok, n_valid >= 2)
+    assert np.isfinite(a[ok]).all() and np.isnan(a[~ok]).all()
+    with_gaps = (n_valid >= 2) & (n_valid < 6)
+    assert with_gaps.sum() > 100 and ok[with_gaps].all()    # it estimates across gaps
+    # dropout is refused for a model without a mask channel
+    assert train_main(["pretrain", "--data", str(small), "--out", str(tmp_path / "nomask"), "--epochs", "1",
+                       "--sample-dropout", "0.2", "--quiet"]) == 2

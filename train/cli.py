@@ -14,7 +14,7 @@ from pathlib import Path
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.dataset import LABELS, DatasetError, open_dataset
 
-from .data import Augmentation, train_val
+from .data import Augmentation, drop_samples, train_val
 from .evaluate import evaluate, save, table
 from .loop import TrainConfig, fit
 
@@ -32,13 +32,20 @@ def _common(p):
                    help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/model.pt")
+    p.add_argument("--sample-dropout", type=float, default=0.0, metavar="P",
+                   help="mark each training DVL sample invalid with probability P (mask-channel models)")
 
 
 def run_pretrain(args) -> dict:
-    cfg = CNNLSTMConfig(window=args.window, filters=args.filters)
+    cfg = CNNLSTMConfig(window=args.window, filters=args.filters, mask_channel=args.mask_channel)
     est = CNNLSTMEstimator(cfg, name=Path(args.out).name, seed=args.seed)
     with open_dataset(args.data) as ds:
-        tr, va = train_val(ds, cfg.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed)
+        tr, va = train_val(ds, cfg.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed,
+                           invalid="mask" if cfg.mask_channel else "drop")
+    if args.sample_dropout:
+        if not cfg.mask_channel:
+            raise ValueError("--sample-dropout needs --mask-channel (a model without one abstains on gaps)")
+        tr = drop_samples(tr, args.sample_dropout, args.seed)
     hist = fit(est, tr, va, TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed), args.out,
                progress=not args.quiet, extra={"label": args.label, "data": str(args.data)})
     return hist
@@ -51,7 +58,12 @@ def run_finetune(args) -> dict:
     if label != args.label:
         raise SystemExit(f"finetune: checkpoint was trained on label {label!r}, asked for {args.label!r}")
     with open_dataset(args.data) as ds:
-        tr, va = train_val(ds, est.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed)
+        tr, va = train_val(ds, est.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed,
+                           invalid="mask" if est.cfg.mask_channel else "drop")
+    if args.sample_dropout:
+        if not est.cfg.mask_channel:
+            raise ValueError("--sample-dropout needs a checkpoint with a mask channel")
+        tr = drop_samples(tr, args.sample_dropout, args.seed)
     return fit(est, tr, va, TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed, args.freeze),
                args.out, progress=not args.quiet, normalise=args.renormalise,
                extra={"label": args.label, "data": str(args.data), "init": str(args.init)})
@@ -73,6 +85,8 @@ def main(argv=None) -> int:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--window", type=int, default=10)
     p.add_argument("--filters", type=int, default=64)
+    p.add_argument("--mask-channel", action="store_true",
+                   help="a 4th input channel with the DVL validity: the model estimates across gaps")
     p = sub.add_parser("finetune", help="continue training a checkpoint on new data (e.g. sea data)")
     _common(p)
     p.add_argument("--init", required=True, help="checkpoint .pt to start from")

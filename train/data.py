@@ -55,6 +55,16 @@ class Split:
         return Split(*(getattr(self, f.name)[mask] for f in dataclasses.fields(Split)))
 
 
+def drop_samples(split: Split, p: float, seed: int = 0) -> Split:
+    """A copy of `split` with each DVL sample of each window marked invalid with probability p
+    (i.i.d., seeded): training data for a mask-channel model. Labels are unchanged."""
+    if not 0.0 <= p < 1.0:
+        raise ValueError(f"sample dropout must be in [0, 1), got {p}")
+    rng = np.random.default_rng(seed)
+    valid = split.valid & (rng.random(split.valid.shape) >= p)
+    return dataclasses.replace(split, valid=valid)
+
+
 def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: str = "drop",
                        v_body=None) -> Split:
     d = ds.load(tid, groups=("dvl",))["dvl"]
