@@ -140,3 +140,15 @@ def test_sea_heave_acceleration_lies_in_the_wave_band(sea):
     frac = motion_statistics(sea.path)["vdot_b_power_fraction"]
     assert frac["4-8 s"][2] > 0.5
     assert frac["2-4 s"][2] < frac["4-8 s"][2] / 3
+
+
+@needs_data
+def test_central_difference_labels_reproduce_the_imported_sea_labels(sea):
+    """train.data recomputes labels from the truth the way the importer did: on the sea data the
+    two must agree, for both definitions."""
+    from train.data import central_difference_labels
+    for tid in ("snapir01", "snapir09"):
+        d = sea.load(tid, groups=("dvl",))["dvl"]
+        for label, key in (("vdot_b", "vdot_b_mps2"), ("a_inertial_b", "a_inertial_b_mps2")):
+            np.testing.assert_allclose(central_difference_labels(sea, tid, label, d["time_s"]), d[key],
+                                       rtol=1e-9, atol=1e-12)

@@ -188,3 +188,22 @@ def test_mask_channel_model_estimates_across_gaps_and_abstains_on_empty_windows(
     # dropout is refused for a model without a mask channel
     assert train_main(["pretrain", "--data", str(small), "--out", str(tmp_path / "nomask"), "--epochs", "1",
                        "--sample-dropout", "0.2", "--quiet"]) == 2
+
+
+def test_central_difference_labels_are_the_2s_average_of_the_dynamics_acceleration(small):
+    """On synthetic data, (v(t+1) - v(t-1)) / 2 must equal the mean over [t-1, t+1] of the
+    instantaneous d/dt v_b that the dynamics record at 100 Hz (trapezoid rule: 1e-4 m/s²)."""
+    from train.data import central_difference_labels, load_split
+    with open_dataset(small) as ds:
+        tid = ds.trajectories()[0]
+        d = ds.load(tid, groups=("dvl", "truth"))
+        t_dvl, tr = d["dvl"]["time_s"], d["truth"]
+        cd = central_difference_labels(ds, tid, "vdot_b", t_dvl)
+        for k in range(1, len(t_dvl) - 1):
+            sel = (tr["time_s"] >= t_dvl[k - 1] - 1e-9) & (tr["time_s"] <= t_dvl[k + 1] + 1e-9)
+            mean = np.trapezoid(tr["vdot_b_mps2"][sel], tr["time_s"][sel], axis=0) / (t_dvl[k + 1] - t_dvl[k - 1])
+            np.testing.assert_allclose(cd[k], mean, atol=1e-4)
+        w = load_split(ds, "test", 10, "vdot_b", label_source="central_difference")
+        assert len(w) > 0 and np.isfinite(w.y).all()
+        with pytest.raises(ValueError, match="label source"):
+            load_split(ds, "test", 10, "vdot_b", label_source="magic")

@@ -18,6 +18,7 @@ import dataclasses
 
 import numpy as np
 
+from auvsim import frames
 from auvsim.dataset import LABELS, Dataset, Windows, windows_from_arrays
 
 
@@ -65,11 +66,38 @@ def drop_samples(split: Split, p: float, seed: int = 0) -> Split:
     return dataclasses.replace(split, valid=valid)
 
 
+LABEL_SOURCES = ("stored", "central_difference")
+
+
+def central_difference_labels(ds: Dataset, tid: str, label: str, t_dvl: np.ndarray) -> np.ndarray:
+    """Labels [K, 3] (m/s², body FRD) computed the way auvsim.seadata computes them from a
+    navigation solution: numpy.gradient, over the DVL stamps t_dvl (s), of the truth velocity
+    sampled at those stamps — the body velocity for vdot_b; the NED velocity, then rotated to
+    body, for a_inertial_b. On synthetic data this replaces the instantaneous accelerations of
+    the dynamics by the 2 s central-difference average the sea labels are."""
+    tr = ds.load(tid, groups=("truth",))["truth"]
+    t = tr["time_s"]
+    idx = np.clip(np.searchsorted(t, t_dvl), 1, len(t) - 1)
+    idx = np.where(np.abs(t[idx - 1] - t_dvl) < np.abs(t[idx] - t_dvl), idx - 1, idx)
+    if np.abs(t[idx] - t_dvl).max() > 1e-6:
+        raise ValueError(f"{tid}: the truth has no samples at the DVL stamps (needed for central-difference labels)")
+    C = frames.quat_to_rotmat(tr["q_nb"][idx])
+    v_b = tr["v_b_mps"][idx]
+    if label == "vdot_b":
+        return np.gradient(v_b, t_dvl, axis=0)
+    return frames.apply_T(C, np.gradient(frames.apply(C, v_b), t_dvl, axis=0))
+
+
 def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: str = "drop",
-                       v_body=None) -> Split:
+                       v_body=None, label_source: str = "stored") -> Split:
+    """Windows of one trajectory; label_source "stored" reads the file's labels, "central_difference"
+    recomputes them as central_difference_labels does."""
+    if label_source not in LABEL_SOURCES:
+        raise ValueError(f"label source must be one of {LABEL_SOURCES}, got {label_source!r}")
     d = ds.load(tid, groups=("dvl",))["dvl"]
     v = d["velocity_body_mps"] if v_body is None else v_body
-    r = windows_from_arrays(v, d["time_s"], d[LABELS[label]], window, invalid,
+    y = d[LABELS[label]] if label_source == "stored" else central_difference_labels(ds, tid, label, d["time_s"])
+    r = windows_from_arrays(v, d["time_s"], y, window, invalid,
                             valid=d["bottom_lock"].astype(bool))
     if r is None:
         return Split(np.zeros((0, window, 3)), np.zeros((0, window)), np.zeros((0, window), bool),
@@ -79,14 +107,15 @@ def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: 
 
 
 def load_split(ds: Dataset, split: str, window: int, label: str, trajectories: list[str] | None = None,
-               invalid: str = "drop") -> Split:
+               invalid: str = "drop", label_source: str = "stored") -> Split:
     tids = ds.trajectories(split) if trajectories is None else trajectories
-    return Split.concat([trajectory_windows(ds, t, window, label, invalid) for t in tids])
+    return Split.concat([trajectory_windows(ds, t, window, label, invalid, label_source=label_source)
+                         for t in tids])
 
 
 def train_val(ds: Dataset, window: int, label: str, trajectories: list[str] | None = None,
               val_fraction: float = 0.2, augmentation: Augmentation | None = None, seed: int = 0,
-              invalid: str = "drop"):
+              invalid: str = "drop", label_source: str = "stored"):
     """(train Split, val Split): the dataset's val split if it has one, else the last
     val_fraction of each training trajectory; augmentation copies are added to train only."""
     tids = ds.trajectories("train") if trajectories is None else list(trajectories)
@@ -94,7 +123,7 @@ def train_val(ds: Dataset, window: int, label: str, trajectories: list[str] | No
     rng = np.random.default_rng(seed)
     train_parts, val_parts = [], []
     for tid in tids:
-        w = trajectory_windows(ds, tid, window, label, invalid)
+        w = trajectory_windows(ds, tid, window, label, invalid, label_source=label_source)
         if has_val:
             train_parts.append(w)
         else:
@@ -108,9 +137,10 @@ def train_val(ds: Dataset, window: int, label: str, trajectories: list[str] | No
                 s = rng.normal(0, augmentation.scale_sigma, 3)
                 b = rng.normal(0, augmentation.bias_sigma_mps, 3)
                 noisy = (1 + s) * v + b + rng.normal(0, augmentation.noise_sigma_mps, v.shape)
-                a = trajectory_windows(ds, tid, window, label, invalid, v_body=noisy)
+                a = trajectory_windows(ds, tid, window, label, invalid, v_body=noisy, label_source=label_source)
                 if not has_val:
                     a = a.subset(a.ping < cut - window + 1)
                 train_parts.append(a)
-    val = load_split(ds, "val", window, label, invalid=invalid) if has_val else Split.concat(val_parts)
+    val = (load_split(ds, "val", window, label, invalid=invalid, label_source=label_source) if has_val
+           else Split.concat(val_parts))
     return Split.concat(train_parts), val

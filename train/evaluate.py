@@ -38,14 +38,15 @@ def metrics(a: np.ndarray, ok: np.ndarray, y: np.ndarray) -> dict:
 
 
 def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_b",
-             ls_train_trajectories=None, names: list[str] | None = None) -> dict:
-    """Score zero, least squares (window chosen on the training split) and each model."""
+             ls_train_trajectories=None, names: list[str] | None = None, label_source: str = "stored") -> dict:
+    """Score zero, least squares (window chosen on the training split) and each model; label_source
+    as in train.data.trajectory_windows."""
     ests = [load_estimator(m) for m in models]
     names = names or [getattr(e, "name", f"model{i}") for i, e in enumerate(ests)]
     n_max = max([e.window for e in ests] + [max(LS_CANDIDATES)])
-    train = load_split(ds, "train", n_max, label, trajectories=ls_train_trajectories)
+    train = load_split(ds, "train", n_max, label, trajectories=ls_train_trajectories, label_source=label_source)
     ls = select_ls_window(train.X, train.t, train.valid, train.y, LS_CANDIDATES)
-    test = load_split(ds, split, n_max, label)
+    test = load_split(ds, split, n_max, label, label_source=label_source)
     if len(test) == 0:
         raise ValueError(f"no {split} windows of length {n_max} in {ds.path}")
     rows, preds = {}, {}
@@ -55,13 +56,14 @@ def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_
             raise ValueError(f"estimator {name} returned NaN without abstaining")
         rows[name] = metrics(a, ok, test.y)
         preds[name] = (a, ok)
-    return {"label": label, "split": split, "dataset": str(ds.path), "windows": len(test), "window_length": n_max,
+    return {"label": label, "label_source": label_source, "split": split, "dataset": str(ds.path), "windows": len(test), "window_length": n_max,
             "ls_window": ls.window, "results": rows, "_preds": preds, "_test": test}
 
 
 def table(res: dict) -> str:
     """The results as a text table (m/s²)."""
     lines = [f"label {res['label']} ({'d/dt of body velocity' if res['label'] == 'vdot_b' else 'inertial acceleration in body'}),"
+             f"{' labels by central differences,' if res.get('label_source') == 'central_difference' else ''}"
              f" {res['split']} split, {res['windows']} windows",
              f"{'estimator':<34} {'RMSE':>8} {'x':>8} {'y':>8} {'z':>8} {'avail':>6}"]
     for name, r in res["results"].items():

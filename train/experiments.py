@@ -31,7 +31,7 @@ import numpy as np
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.dataset import DatasetError, open_dataset
 
-from .data import Augmentation, train_val
+from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate
 from .loop import TrainConfig, fit
 
@@ -73,10 +73,10 @@ def run(args):
     for seed in args.seeds:
         tag = f"{args.label}_s{seed}"
         pre = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="pretrained", seed=seed)
-        tr, va = train_val(syn, args.window, args.label, seed=seed)
+        tr, va = train_val(syn, args.window, args.label, seed=seed, label_source=args.label_source)
         fit(pre, tr, va, TrainConfig(seed=seed, epochs=args.epochs), out / f"pretrain_{tag}", progress=False,
             extra={"label": args.label})
-        res = evaluate(syn, [pre], "test", args.label, names=["pretrained"])
+        res = evaluate(syn, [pre], "test", args.label, names=["pretrained"], label_source=args.label_source)
         results.append({"experiment": "synthetic", "label": args.label, "seed": seed, **_row(res, "pretrained")})
         res = evaluate(sea, [pre], "test", args.label, names=["pretrained"])
         results.append({"experiment": "sea/sim-only", "label": args.label, "seed": seed, **_row(res, "pretrained")})
@@ -97,6 +97,8 @@ def run(args):
             results.append({"experiment": f"{exp}/fine-tuned", "label": args.label, "seed": seed, "n_train": n,
                             "finetune_lr": lr, **_row(res, "fine-tuned")})
             print(json.dumps(results[-2:]), flush=True)
+    for r in results:
+        r["label_source"] = args.label_source
     path = out / f"results_{args.label}.json"
     path.write_text(json.dumps(results, indent=2))
     print(f"wrote {path}")
@@ -137,6 +139,9 @@ def main(argv=None):
     p.add_argument("--window", type=int, default=10)
     p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--efficiency", action="store_true", help="also train on 1 and 3 sea trajectories")
+    p.add_argument("--label-source", default="stored", choices=LABEL_SOURCES,
+                   help="synthetic labels: stored (the dynamics' instantaneous accelerations) or "
+                        "central_difference (computed like the sea labels)")
     p = sub.add_parser("report")
     p.add_argument("--out", required=True)
     args = ap.parse_args(argv)

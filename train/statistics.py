@@ -1,6 +1,6 @@
 """Motion statistics of a dataset: speed, acceleration and turn-rate distributions.
 
-    python -m train.statistics data/paper.h5 data/snapir.h5
+    python -m train.statistics data/paper.h5 data/snapir.h5 [--label-source central_difference]
 
 Used to check that the synthetic preset covers the sea data's motion. Per
 dataset, over all trajectories, at the DVL stamps: surge speed (m/s), the two
@@ -20,6 +20,8 @@ import numpy as np
 from scipy.signal import welch
 
 from auvsim.dataset import DatasetError, open_dataset
+
+from .data import LABEL_SOURCES, central_difference_labels
 
 PERIOD_BANDS_S = ((60.0, np.inf), (20.0, 60.0), (8.0, 20.0), (4.0, 8.0), (2.0, 4.0))
 DEPTH_BINS_M = ((0.0, 8.0), (8.0, 14.0), (14.0, 20.0), (20.0, np.inf))
@@ -54,7 +56,9 @@ def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: 
     return frac / total[f > 0].sum(0)
 
 
-def motion_statistics(path) -> dict:
+def motion_statistics(path, label_source: str = "stored") -> dict:
+    """Statistics of one dataset (see module doc); label_source "central_difference" recomputes the
+    acceleration labels as train.data.central_difference_labels does."""
     sp, vd, ai, yr, dep, rates, vz = [], [], [], [], [], [], []
     with open_dataset(path) as ds:
         for tid in ds.trajectories():
@@ -65,8 +69,12 @@ def motion_statistics(path) -> dict:
             yr.append(np.interp(dv["time_s"], t, yaw_rate))
             sp.append(dv["v_b_mps"][:, 0])
             vz.append(np.where(dv["bottom_lock"].astype(bool), dv["velocity_body_mps"][:, 2], np.nan))
-            vd.append(dv["vdot_b_mps2"])
-            ai.append(dv["a_inertial_b_mps2"])
+            if label_source == "stored":
+                vd.append(dv["vdot_b_mps2"])
+                ai.append(dv["a_inertial_b_mps2"])
+            else:
+                vd.append(central_difference_labels(ds, tid, "vdot_b", dv["time_s"]))
+                ai.append(central_difference_labels(ds, tid, "a_inertial_b", dv["time_s"]))
             dep.append(np.interp(dv["time_s"], t, tr["pos_ned_m"][:, 2]))
             rates.append(1.0 / np.median(np.diff(dv["time_s"])))
     def summ(x):
@@ -93,8 +101,8 @@ def motion_statistics(path) -> dict:
     return out
 
 
-def compare(paths) -> str:
-    stats = {str(p): motion_statistics(p) for p in paths}
+def compare(paths, label_source: str = "stored") -> str:
+    stats = {str(p): motion_statistics(p, label_source) for p in paths}
     keys = [k for k in next(iter(stats.values())) if k not in ("vdot_b_power_fraction", "vdot_b_z_std_by_depth")]
     lines = [f"{'quantity':<22}" + "".join(f"{p[-28:]:>30}" for p in stats)]
     for k in keys:
@@ -113,12 +121,14 @@ def compare(paths) -> str:
 
 
 def main(argv=None) -> int:
-    paths = sys.argv[1:] if argv is None else argv
-    if not paths:
-        print("usage: python -m train.statistics DATASET.h5 [DATASET.h5 ...]", file=sys.stderr)
-        return 2
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m train.statistics", description=__doc__.splitlines()[0])
+    ap.add_argument("datasets", nargs="+", metavar="DATASET.h5")
+    ap.add_argument("--label-source", default="stored", choices=LABEL_SOURCES,
+                    help="acceleration labels as stored, or recomputed by central differences like the sea labels")
+    args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        print(compare(paths))
+        print(compare(args.datasets, args.label_source))
     except (DatasetError, FileNotFoundError, KeyError, ValueError) as exc:
         print(f"statistics: error: {exc}", file=sys.stderr)
         return 2
