@@ -14,7 +14,7 @@ from pathlib import Path
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.dataset import LABELS, DatasetError, open_dataset
 
-from .data import Augmentation, drop_samples, train_val
+from .data import LABEL_SOURCES, Augmentation, drop_samples, train_val
 from .evaluate import evaluate, save, table
 from .loop import TrainConfig, fit
 
@@ -32,6 +32,9 @@ def _common(p):
                    help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/model.pt")
+    p.add_argument("--label-source", default="stored", choices=LABEL_SOURCES,
+                   help="labels as stored in the file (default), or recomputed by central differences at the "
+                        "DVL rate, as the sea labels are")
     p.add_argument("--sample-dropout", type=float, default=0.0, metavar="P",
                    help="mark each training DVL sample invalid with probability P (mask-channel models)")
 
@@ -41,7 +44,7 @@ def run_pretrain(args) -> dict:
     est = CNNLSTMEstimator(cfg, name=Path(args.out).name, seed=args.seed)
     with open_dataset(args.data) as ds:
         tr, va = train_val(ds, cfg.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed,
-                           invalid="mask" if cfg.mask_channel else "drop")
+                           invalid="mask" if cfg.mask_channel else "drop", label_source=args.label_source)
     if args.sample_dropout:
         if not cfg.mask_channel:
             raise ValueError("--sample-dropout needs --mask-channel (a model without one abstains on gaps)")
@@ -59,7 +62,7 @@ def run_finetune(args) -> dict:
         raise SystemExit(f"finetune: checkpoint was trained on label {label!r}, asked for {args.label!r}")
     with open_dataset(args.data) as ds:
         tr, va = train_val(ds, est.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed,
-                           invalid="mask" if est.cfg.mask_channel else "drop")
+                           invalid="mask" if est.cfg.mask_channel else "drop", label_source=args.label_source)
     if args.sample_dropout:
         if not est.cfg.mask_channel:
             raise ValueError("--sample-dropout needs a checkpoint with a mask channel")
@@ -100,6 +103,7 @@ def main(argv=None) -> int:
     p.add_argument("--split", default="test")
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--out", help="folder for results.json and figures")
+    p.add_argument("--label-source", default="stored", choices=LABEL_SOURCES)
     args = ap.parse_args(argv)
     try:
         if args.cmd in ("pretrain", "finetune") and (Path(args.out) / "model.pt").exists() and not args.overwrite:
@@ -110,7 +114,7 @@ def main(argv=None) -> int:
             hist = run_finetune(args)
         else:
             with open_dataset(args.data) as ds:
-                res = evaluate(ds, args.model, args.split, args.label)
+                res = evaluate(ds, args.model, args.split, args.label, label_source=args.label_source)
             print(table(res))
             if args.out:
                 save(res, Path(args.out))

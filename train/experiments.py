@@ -7,7 +7,9 @@
 Datasets: `generate.py --preset paper` and `python -m auvsim.seadata` (Snapir
 trajectories 1–7 train, 8–10 test). Per label and seed:
   1. synthetic: pre-train on the synthetic train split (val split for early
-     stopping), test on the synthetic test split;
+     stopping), test on the synthetic test split; the synthetic labels are
+     computed by central differences at the DVL rate, as the sea labels are
+     (--label-source stored: the dynamics' instantaneous accelerations);
   2. sea: (a) CNN-LSTM trained on sea data only (1–7, paper augmentation:
      one noisy copy per trajectory; the last 20 % of each for validation),
      (b) the pre-trained model without fine-tuning, (c) pre-trained then
@@ -139,9 +141,9 @@ def main(argv=None):
     p.add_argument("--window", type=int, default=10)
     p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--efficiency", action="store_true", help="also train on 1 and 3 sea trajectories")
-    p.add_argument("--label-source", default="stored", choices=LABEL_SOURCES,
-                   help="synthetic labels: stored (the dynamics' instantaneous accelerations) or "
-                        "central_difference (computed like the sea labels)")
+    p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+                   help="synthetic labels: central_difference (computed like the sea labels; default) or "
+                        "stored (the dynamics' instantaneous accelerations)")
     p = sub.add_parser("report")
     p.add_argument("--out", required=True)
     args = ap.parse_args(argv)

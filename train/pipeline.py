@@ -5,7 +5,9 @@
 Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
   0. simulate the default mission and plot it (auvsim.demo);
   1. generate a synthetic dataset from the `paper` preset (default 16 × 400 s);
-  2. pre-train the CNN-LSTM on its train split (val split for early stopping);
+  2. pre-train the CNN-LSTM on its train split (val split for early stopping), with the
+     labels computed by central differences at the DVL rate as the sea labels are
+     (--label-source stored: the dynamics' instantaneous accelerations);
   3. evaluate on its test split beside the zero predictor and least squares;
   4. if the Snapir data is found: import it (1–7 train, 8–10 test), train a
      sea-only model, fine-tune the pre-trained one (labels renormalised, learning
@@ -29,7 +31,7 @@ from auvsim.datagen import generate
 from auvsim.dataset import DatasetError, open_dataset
 from auvsim.seadata import import_snapir
 
-from .data import Augmentation, train_val
+from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate, save, table
 from .experiments import finetune_by_validation
 from .loop import TrainConfig, fit
@@ -45,6 +47,9 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=400.0)
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--label", default="vdot_b", choices=["vdot_b", "a_inertial_b"])
+    ap.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+                    help="synthetic labels: central_difference (as the sea labels are computed; default) "
+                         "or stored (the dynamics' instantaneous accelerations)")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     try:
@@ -61,7 +66,7 @@ def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    report = {"label": args.label, "seed": 0}
+    report = {"label": args.label, "synthetic_label_source": args.label_source, "seed": 0}
     tables = []
 
     print("== 0. default mission", flush=True)
@@ -75,12 +80,12 @@ def run(args) -> int:
     print("== 2. pre-train on synthetic", flush=True)
     window = CNNLSTMConfig().window
     with open_dataset(syn_path) as syn:
-        tr, va = train_val(syn, window, args.label, seed=0)
+        tr, va = train_val(syn, window, args.label, seed=0, label_source=args.label_source)
         pre = CNNLSTMEstimator(CNNLSTMConfig(), name="pretrained (sim)")
         report["pretrain"] = _hist(fit(pre, tr, va, TrainConfig(epochs=args.epochs), out / "pretrained",
                                        extra={"label": args.label}))
         print("== 3. evaluate on the synthetic test split", flush=True)
-        res = evaluate(syn, [pre], "test", args.label)
+        res = evaluate(syn, [pre], "test", args.label, label_source=args.label_source)
         save(res, out / "eval_synthetic")
         tables.append(("synthetic test", table(res)))
         report["synthetic_test"] = res["results"]
