@@ -41,6 +41,24 @@ def kernel_params(hm: HydroModel):
             np.ascontiguousarray(np.linalg.inv(hm.M)), munk_mask)
 
 
+@numba.njit(cache=True, inline="always")
+def mj_body_rotation(qpos, i, R):
+    """Write into R [3,3] the body FLU -> world NWU rotation of free-joint vehicle i (qpos as MuJoCo
+    stores it, the quaternion normalised here). C_nb (FRD -> NED) is R with rows/columns 1, 2 negated
+    against row/column 0 (frames.FLIP)."""
+    qw, qx, qy, qz = qpos[7 * i + 3], qpos[7 * i + 4], qpos[7 * i + 5], qpos[7 * i + 6]
+    inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
+    R[0, 0] = 1 - 2 * (qy * qy + qz * qz) * inv
+    R[0, 1] = 2 * (qx * qy - qw * qz) * inv
+    R[0, 2] = 2 * (qx * qz + qw * qy) * inv
+    R[1, 0] = 2 * (qx * qy + qw * qz) * inv
+    R[1, 1] = 1 - 2 * (qx * qx + qz * qz) * inv
+    R[1, 2] = 2 * (qy * qz - qw * qx) * inv
+    R[2, 0] = 2 * (qx * qz - qw * qy) * inv
+    R[2, 1] = 2 * (qy * qz + qw * qx) * inv
+    R[2, 2] = 1 - 2 * (qx * qx + qy * qy) * inv
+
+
 @numba.njit(cache=True, fastmath=False)
 def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M_a, M_inv, munk,
             qfrc, nu_dot_out, C_out, vb_out, wb_out, vcb_out):
@@ -57,18 +75,7 @@ def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M
     nd = np.empty(6)
     CA = np.zeros((6, 6))
     for i in range(n):
-        qw, qx, qy, qz = qpos[7 * i + 3], qpos[7 * i + 4], qpos[7 * i + 5], qpos[7 * i + 6]
-        inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-        # MuJoCo FLU->NWU rotation
-        R[0, 0] = 1 - 2 * (qy * qy + qz * qz) * inv
-        R[0, 1] = 2 * (qx * qy - qw * qz) * inv
-        R[0, 2] = 2 * (qx * qz + qw * qy) * inv
-        R[1, 0] = 2 * (qx * qy + qw * qz) * inv
-        R[1, 1] = 1 - 2 * (qx * qx + qz * qz) * inv
-        R[1, 2] = 2 * (qy * qz - qw * qx) * inv
-        R[2, 0] = 2 * (qx * qz - qw * qy) * inv
-        R[2, 1] = 2 * (qy * qz + qw * qx) * inv
-        R[2, 2] = 1 - 2 * (qx * qx + qy * qy) * inv
+        mj_body_rotation(qpos, i, R)  # MuJoCo FLU -> NWU
         for a in range(3):
             for b in range(3):
                 sgn = 1.0 if (a == 0) == (b == 0) else -1.0

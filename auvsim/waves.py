@@ -30,6 +30,7 @@ import dataclasses
 import numba
 import numpy as np
 
+from .hydro_kernel import mj_body_rotation
 from .rng import generators, vehicle_seeds
 
 WAVE_PURPOSE = 2  # random-stream id for wave phases and directions (see rng.generators)
@@ -159,27 +160,16 @@ def wave_step_kernel(qpos, qvel, t_mid, half_dt, amp, omega, k, dir_ne, phase, M
     start (world NWU, body FLU), write the mid-step water velocity NED [N,3] (m/s) into
     water_out and the external wrench FRD at CO [N,6] (N, N m) into wrench_out."""
     n, m = amp.shape
-    C = np.empty((3, 3))
+    R = np.empty((3, 3))
     p = np.empty(3)
+    ab = np.empty(3)
+    f = np.empty(3)
     for i in range(n):
-        qw, qx, qy, qz = qpos[7 * i + 3], qpos[7 * i + 4], qpos[7 * i + 5], qpos[7 * i + 6]
-        inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-        # FLU -> NWU rotation, then C_nb (FRD -> NED) = diag(1,-1,-1) R diag(1,-1,-1)
-        C[0, 0] = 1 - 2 * (qy * qy + qz * qz) * inv
-        C[0, 1] = -2 * (qx * qy - qw * qz) * inv
-        C[0, 2] = -2 * (qx * qz + qw * qy) * inv
-        C[1, 0] = -2 * (qx * qy + qw * qz) * inv
-        C[1, 1] = 1 - 2 * (qx * qx + qz * qz) * inv
-        C[1, 2] = 2 * (qy * qz - qw * qx) * inv
-        C[2, 0] = -2 * (qx * qz - qw * qy) * inv
-        C[2, 1] = 2 * (qy * qz + qw * qx) * inv
-        C[2, 2] = 1 - 2 * (qx * qx + qy * qy) * inv
-        v_ned0, v_ned1, v_ned2 = qvel[6 * i], -qvel[6 * i + 1], -qvel[6 * i + 2]
-        # mid-step position: pos + v_NED dt/2
-        p[0] = qpos[7 * i] + half_dt * v_ned0
-        p[1] = -qpos[7 * i + 1] + half_dt * v_ned1
-        p[2] = -qpos[7 * i + 2] + half_dt * v_ned2
-        wbx, wby, wbz = qvel[6 * i + 3], -qvel[6 * i + 4], -qvel[6 * i + 5]
+        mj_body_rotation(qpos, i, R)  # body FLU -> world NWU
+        # mid-step position NED: pos + v_NED dt/2 (MuJoCo's world NWU flips y and z)
+        p[0] = qpos[7 * i] + half_dt * qvel[6 * i]
+        p[1] = -(qpos[7 * i + 1] + half_dt * qvel[6 * i + 1])
+        p[2] = -(qpos[7 * i + 2] + half_dt * qvel[6 * i + 2])
         depth = max(p[2], 0.0)
         vx = vy = vz = ax = ay = az = 0.0
         for j in range(m):
@@ -198,21 +188,26 @@ def wave_step_kernel(qpos, qvel, t_mid, half_dt, amp, omega, k, dir_ne, phase, M
         water_out[i, 0] = current_ned[i, 0] + vx
         water_out[i, 1] = current_ned[i, 1] + vy
         water_out[i, 2] = current_ned[i, 2] + vz
-        # body axes at mid-step: C_mid = C exp(S(w_b dt/2)) (Rodrigues)
-        px, py, pz = half_dt * wbx, half_dt * wby, half_dt * wbz
+        # fluid acceleration in body FRD at the step start: b = C_nbᵀ a = FLIP · Rᵀ (FLIP · a)
+        bx = R[0, 0] * ax - R[1, 0] * ay - R[2, 0] * az
+        by = -(R[0, 1] * ax - R[1, 1] * ay - R[2, 1] * az)
+        bz = -(R[0, 2] * ax - R[1, 2] * ay - R[2, 2] * az)
+        # ... and in the mid-step body axes C_mid = C_nb exp(S(φ)), φ = w_b dt/2 (FRD):
+        # C_midᵀ a = b − c1 φ × b + c2 φ × (φ × b)  (Rodrigues, transposed)
+        px, py, pz = half_dt * qvel[6 * i + 3], -half_dt * qvel[6 * i + 4], -half_dt * qvel[6 * i + 5]
         th2 = px * px + py * py + pz * pz
-        thn = np.sqrt(th2)
-        if thn < 1e-8:
-            ca, cb = 1.0, 0.5
+        if th2 < 1e-16:
+            c1, c2 = 1.0, 0.5
         else:
-            ca, cb = np.sin(thn) / thn, (1.0 - np.cos(thn)) / th2
-        K = np.array([[0.0, -pz, py], [pz, 0.0, -px], [-py, px, 0.0]])
-        R = np.eye(3) + ca * K + cb * (K @ K)
-        Cm = C @ R
-        ab = np.empty(3)
+            thn = np.sqrt(th2)
+            c1, c2 = np.sin(thn) / thn, (1.0 - np.cos(thn)) / th2
+        qx_, qy_, qz_ = py * bz - pz * by, pz * bx - px * bz, px * by - py * bx          # φ × b
+        rx, ry, rz = py * qz_ - pz * qy_, pz * qx_ - px * qz_, px * qy_ - py * qx_       # φ × (φ × b)
+        ab[0] = bx - c1 * qx_ + c2 * rx
+        ab[1] = by - c1 * qy_ + c2 * ry
+        ab[2] = bz - c1 * qz_ + c2 * rz
         for a in range(3):
-            ab[a] = Cm[0, a] * ax + Cm[1, a] * ay + Cm[2, a] * az
-        f = m_disp * ab
+            f[a] = m_disp * ab[a]      # Froude–Krylov force at CB, body FRD [N]
         for a in range(6):
             acc = wrench_ext[i, a]
             for b in range(3):

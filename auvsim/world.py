@@ -29,7 +29,7 @@ from .hydro_kernel import first_bad_vehicle, forcing, kernel_params
 from .hydrodynamics import HydroModel
 from .terrain import Seabed, SeabedConfig
 from .vehicle import Vehicle, load_vehicle
-from .waves import WaveConfig, WaveField, wave_step_kernel, wave_wrench
+from .waves import WaveConfig, WaveField, wave_step_kernel
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
@@ -325,17 +325,6 @@ class World:
                          f.amp_m, f.omega, f.k, f.dir_ne, f.phase,
                          self._M_a, self._m_disp, self._r_b, self.current.v_ned, self.external_wrench_b,
                          self.water_ned, self._wrench_total)
-
-    def _update_waves_numpy(self):
-        """The numpy reference of _update_waves (tests compare the two)."""
-        pos, _, C_nb, v_b, w_b = self.kinematics()
-        half = 0.5 * self.dt
-        v_wave, a_wave = self.waves.kinematics(pos + half * frames.apply(C_nb, v_b), self.time + half)
-        C_mid = C_nb @ frames.rotvec_to_rotmat(half * w_b)  # the wrench is in body axes: rotate to mid-step
-        hm = self.hydro_model
-        water = self.current.v_ned + v_wave
-        wrench = self.external_wrench_b + wave_wrench(C_mid, a_wave, hm.M_a, self._m_disp, hm.r_b)
-        return water, wrench
 
     def _check(self):
         i = first_bad_vehicle(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice],

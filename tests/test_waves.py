@@ -5,7 +5,7 @@ import pytest
 
 from auvsim import frames
 from auvsim.reference import integrate_reference
-from auvsim.waves import WaveConfig, WaveField
+from auvsim.waves import WaveConfig, WaveField, wave_wrench
 from auvsim.world import World
 
 G = 9.81
@@ -142,6 +142,15 @@ def test_compiled_wave_update_equals_the_numpy_reference():
                 v_b=rng.normal([2, 0, 0], 0.3, (n, 3)), w_b=rng.normal(0, 0.2, (n, 3)), time=37.0)
     w.external_wrench_b[:] = rng.normal(size=(n, 6))
     w._update_waves()
-    water, wrench = w._update_waves_numpy()
+    # the numpy reference: WaveField.kinematics at the mid-step position and time, wave_wrench in the
+    # mid-step body axes
+    pos, _, C_nb, v_b, w_b = w.kinematics()
+    half = 0.5 * w.dt
+    v_wave, a_wave = w.waves.kinematics(pos + half * frames.apply(C_nb, v_b), w.time + half)
+    C_mid = C_nb @ frames.rotvec_to_rotmat(half * w_b)
+    hm = w.hydro_model
+    water = w.current.v_ned + v_wave
+    wrench = w.external_wrench_b + wave_wrench(C_mid, a_wave, hm.M_a, hm.B / w.vehicle.hydro["hydro_gravity"],
+                                               hm.r_b)
     np.testing.assert_allclose(w.water_ned, water, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(w._wrench_total, wrench, rtol=1e-12, atol=1e-11)

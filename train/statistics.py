@@ -13,7 +13,7 @@ FRD, bottom-locked pings).
 """
 from __future__ import annotations
 
-import json
+import argparse
 import sys
 
 import numpy as np
@@ -121,7 +121,6 @@ def compare(paths, label_source: str = "stored") -> str:
 
 
 def main(argv=None) -> int:
-    import argparse
     ap = argparse.ArgumentParser(prog="python -m train.statistics", description=__doc__.splitlines()[0])
     ap.add_argument("datasets", nargs="+", metavar="DATASET.h5")
     ap.add_argument("--label-source", default="stored", choices=LABEL_SOURCES,
