@@ -53,8 +53,7 @@ WAVES = {"significant_height_m": (list, [0.0, 0.0], 0.0, 20.0), "peak_period_s":
 
 def load_preset(name: str) -> dict:
     """The TOML preset shipped in auvsim/presets/NAME.toml, as a dict."""
-    names = sorted(p.name[:-5] for p in resources.files("auvsim.presets").iterdir()
-                   if p.name.endswith(".toml") and not p.name.startswith("stress_grid"))  # those are stress grids
+    names = sorted(p.name[:-5] for p in resources.files("auvsim.presets").iterdir() if p.name.endswith(".toml"))
     if name not in names:
         raise ConfigError(f"unknown preset {name!r} (known: {names})")
     return tomllib.loads(resources.files("auvsim.presets").joinpath(f"{name}.toml").read_text())

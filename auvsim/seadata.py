@@ -85,6 +85,15 @@ def lla_to_ned(lat, lon, alt):
     return np.column_stack([(lat - lat0) * rm, (lon - lon0) * rn * np.cos(lat0), -alt])
 
 
+def differentiated_labels(t_s, C_nb, v_ned_mps):
+    """Both acceleration labels from sampled navigation truth, as this importer defines them:
+    (vdot_b, a_inertial_b) [K, 3] in m/s², body FRD, by second-order central differences on the
+    stamps t_s [K] (numpy.gradient; one-sided at the ends) of v_b = C_nbᵀ v_NED and of v_NED."""
+    vdot_b = np.gradient(frames.apply_T(C_nb, v_ned_mps), t_s, axis=0)
+    a_inertial_b = frames.apply_T(C_nb, np.gradient(v_ned_mps, t_s, axis=0))
+    return vdot_b, a_inertial_b
+
+
 def build_trajectory(dvl: dict, truth: dict, angle_unit: str = "rad") -> dict:
     """Arrays of one trajectory in the dataset layout: {"truth": {...}, "dvl": {...}}."""
     k = 1.0 if angle_unit == "rad" else np.pi / 180
@@ -95,8 +104,7 @@ def build_trajectory(dvl: dict, truth: dict, angle_unit: str = "rad") -> dict:
         np.column_stack([truth["north"], truth["east"], truth["down"]])
     C = frames.euler_to_rotmat(eul[:, 0], eul[:, 1], eul[:, 2])
     v_b = frames.apply_T(C, v_ned)
-    vdot_b = np.gradient(v_b, t, axis=0)
-    a_inertial_b = frames.apply_T(C, np.gradient(v_ned, t, axis=0))
+    vdot_b, a_inertial_b = differentiated_labels(t, C, v_ned)
     tr = {"time_s": t, "pos_ned_m": pos, "q_nb": frames.euler_to_quat(eul[:, 0], eul[:, 1], eul[:, 2]),
           "euler_rad": eul, "v_b_mps": v_b, "vdot_b_mps2": vdot_b, "a_inertial_b_mps2": a_inertial_b}
     td = dvl["time_s"]

@@ -2,8 +2,8 @@
 
     python -m auvsim.stress --out out/stress [--grid FILE.toml] [--estimator SPEC ...] [--workers 2]
 
-The grid (TOML; packaged: `default` = auvsim/presets/stress_grid.toml, a few
-minutes on 2 cores, and `overnight` = stress_grid_overnight.toml) lists maneuvers, DVL
+The grid (TOML; packaged in auvsim/stress_grids/: `default`, a few minutes on
+2 cores, and `overnight`, the full product) lists maneuvers, DVL
 conditions, noise levels and currents. Each maneuver × current × seabed is
 simulated once (seeded); every DVL condition × noise level on that seabed is
 a separate DVL on the same motion with the same noise streams, so conditions
@@ -28,6 +28,7 @@ import dataclasses
 import json
 import sys
 import time
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -60,15 +61,15 @@ class GridError(ValueError):
     """A stress grid that cannot be run; the message names the key."""
 
 
-PACKAGED_GRIDS = {"default": "stress_grid.toml", "overnight": "stress_grid_overnight.toml"}
+def packaged_grids() -> list[str]:
+    """Names of the grids shipped in auvsim/stress_grids/ (default, overnight)."""
+    return sorted(p.name[:-5] for p in resources.files("auvsim.stress_grids").iterdir() if p.name.endswith(".toml"))
 
 
 def load_grid(path=None) -> dict:
-    """A validated grid from a TOML file, or a packaged grid by name (default, overnight)."""
-    if path is None or path in PACKAGED_GRIDS:
-        from importlib import resources
-        name = PACKAGED_GRIDS[path or "default"]
-        grid = tomllib.loads(resources.files("auvsim.presets").joinpath(name).read_text())
+    """A validated grid from a TOML file, or a packaged grid by name (see packaged_grids)."""
+    if path is None or path in packaged_grids():
+        grid = tomllib.loads(resources.files("auvsim.stress_grids").joinpath(f"{path or 'default'}.toml").read_text())
     else:
         p = Path(path)
         if not p.exists():

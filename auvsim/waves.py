@@ -81,7 +81,11 @@ class WaveField:
     does not depend on the batch), or one seed from which per-vehicle seeds are
     derived; gravity [m/s²]. Component frequencies are drawn at random inside
     M equal bins of the band (no repeat period); amplitudes a_j = √(2 S(ω_j) Δω),
-    scaled so that 4·√(Σ a_j²/2) = Hs exactly."""
+    scaled so that 4·√(Σ a_j²/2) = Hs exactly.
+
+    Arrays [N, M] (a vehicle with fewer components has zero amplitudes): amp_m (m),
+    omega (rad/s), k (1/m), phase (rad); dir_ne [N, M, 2] unit travel direction in
+    the horizontal NED plane (north, east)."""
 
     def __init__(self, configs: list[WaveConfig], seeds=0, gravity: float = 9.81):
         self.configs = list(configs)

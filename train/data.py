@@ -20,6 +20,7 @@ import numpy as np
 
 from auvsim import frames
 from auvsim.dataset import LABELS, Dataset, Windows, windows_from_arrays
+from auvsim.seadata import differentiated_labels
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,9 +72,8 @@ LABEL_SOURCES = ("stored", "central_difference")
 
 def central_difference_labels(ds: Dataset, tid: str, label: str, t_dvl: np.ndarray) -> np.ndarray:
     """Labels [K, 3] (m/s², body FRD) computed the way auvsim.seadata computes them from a
-    navigation solution: numpy.gradient, over the DVL stamps t_dvl (s), of the truth velocity
-    sampled at those stamps — the body velocity for vdot_b; the NED velocity, then rotated to
-    body, for a_inertial_b. On synthetic data this replaces the instantaneous accelerations of
+    navigation solution (seadata.differentiated_labels), from the truth sampled at the DVL
+    stamps t_dvl (s). On synthetic data this replaces the instantaneous accelerations of
     the dynamics by the 2 s central-difference average the sea labels are."""
     tr = ds.load(tid, groups=("truth",))["truth"]
     t = tr["time_s"]
@@ -82,10 +82,8 @@ def central_difference_labels(ds: Dataset, tid: str, label: str, t_dvl: np.ndarr
     if np.abs(t[idx] - t_dvl).max() > 1e-6:
         raise ValueError(f"{tid}: the truth has no samples at the DVL stamps (needed for central-difference labels)")
     C = frames.quat_to_rotmat(tr["q_nb"][idx])
-    v_b = tr["v_b_mps"][idx]
-    if label == "vdot_b":
-        return np.gradient(v_b, t_dvl, axis=0)
-    return frames.apply_T(C, np.gradient(frames.apply(C, v_b), t_dvl, axis=0))
+    vdot_b, a_inertial_b = differentiated_labels(t_dvl, C, frames.apply(C, tr["v_b_mps"][idx]))
+    return vdot_b if label == "vdot_b" else a_inertial_b
 
 
 def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: str = "drop",
