@@ -103,7 +103,7 @@ def test_a_drifting_vehicle_follows_the_orbital_motion():
     """No thrust, one regular wave: the vehicle heaves with the water. From (m + m_A)·a =
     (ρ∇ + m_A)·a_f with the relative velocity small, the amplitude of its heave velocity is
     (ρ∇ + m_A33)/(m + m_A33) times that of the water at its position (fitted over 30 s). Without
-    the Froude–Krylov and added-mass wrench it reaches only about 60 % of it (measured), so this
+    the Froude–Krylov and added-mass wrench it reached only about 60 % of it (one-off run), so this
     fails if either is lost. (The vehicle also sinks slowly relative to the water, a second-order
     effect of its pendulum pitching, about 0.025 m/s here, which the fit removes.)"""
     waves = WaveConfig(significant_height_m=2.0, peak_period_s=7.0, components=1, band=(0.99, 1.01))
