@@ -58,7 +58,7 @@ class OceanCurrent:
         self.v_ned = self.mean_ned.copy()
         self._varying = bool(np.any(self.sigma > 0))
         if self._varying:
-            self._normals = BlockNormals(generators(seeds, purpose=1), 2)
+            self._normals = BlockNormals(generators(seeds, "current"), 2)
             # start from the stationary distribution
             self.v_ned[:, :2] += self.sigma[:, None] * self._normals()
 

@@ -32,12 +32,13 @@ from .dvl import DVL, RECORD_FIELDS
 from .imu import IMU, DepthSensor
 from .maneuvers import MissionController, random_mission
 from .simulate import run
+from .rng import PLAN_STREAMS, SPLIT_STREAM
 from .terrain import Seabed
 from .truth import FIELDS as TRUTH_FIELDS
 from .world import World
 
 FORMAT_NAME = "auvsim-dataset"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 IMU_FIELDS = {
     "time_s": ("s", "-", "sample time"),
@@ -72,7 +73,7 @@ def _ss(seed: int, *key: int) -> np.random.SeedSequence:
 
 def assign_splits(n: int, fractions: dict, seed: int) -> list[str]:
     """Split labels for n trajectories: a seeded permutation cut by the fractions."""
-    order = np.random.default_rng(_ss(seed, 2 ** 31)).permutation(n)
+    order = np.random.default_rng(_ss(seed, SPLIT_STREAM)).permutation(n)
     n_train = int(round(n * fractions["train"]))
     n_val = int(round(n * fractions["val"]))
     labels = np.empty(n, dtype=object)
@@ -92,7 +93,7 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
     box = max(0.0, half - reach)
     specs = []
     for j in range(ds["trajectories"]):
-        rng = np.random.default_rng(_ss(seed, j, 0))
+        rng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["mission"]))
         mission = random_mission(int(rng.integers(2 ** 31)), ds["duration_s"], speed_range=tuple(ms["speed_mps"]),
                                  depth_range=tuple(ms["depth_m"]), kinds=tuple(ms["maneuvers"]),
                                  segment_s=tuple(ms["segment_s"]))
@@ -100,7 +101,7 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
                                 direction_deg=float(rng.uniform(0, 360)),
                                 sigma_mps=cur["sigma_mps"], tau_s=cur["tau_s"])
         origin = tuple(float(x) for x in rng.uniform(-box, box, 2))
-        wrng = np.random.default_rng(_ss(seed, j, 2))  # own stream: calm presets keep their draws
+        wrng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["wave_config"]))  # own stream: calm presets keep their draws
         waves = WaveConfig(significant_height_m=float(wrng.uniform(*wv["significant_height_m"])),
                            peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
                            direction_deg=float(wrng.uniform(0, 360)), spread_deg=wv["spread_deg"],
@@ -114,7 +115,7 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
     ds = cfg["dataset"]
     dt = ds["dt_s"]
     n = len(specs)
-    seeds = [_ss(s.seed_entropy, s.index, 1) for s in specs]
+    seeds = [_ss(s.seed_entropy, s.index, PLAN_STREAMS["vehicle"]) for s in specs]
     world = World(ds["vehicle"], n=n, dt=dt, currents=[s.current for s in specs], current_seed=seeds,
                   seabed=Seabed(seabed_config(cfg)), waves=[s.waves for s in specs], wave_seed=seeds)
     missions = [s.mission for s in specs]

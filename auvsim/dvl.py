@@ -192,7 +192,7 @@ class DVL:
         bias = np.broadcast_to(np.asarray(c.bias_mps, float), (self.nb,))
         self.bias = np.zeros(self.nb) if c.ideal else bias.copy()
         self.latency = 0.0 if c.ideal else c.latency_s
-        self.rngs = generators(seeds, purpose=2)
+        self.rngs = generators(seeds, "dvl")
         self.n = len(self.rngs)
         self.burst_bad = np.zeros((self.n, self.nb), bool)
         # null vector of Hᵀ for the 4-beam error velocity

@@ -83,8 +83,8 @@ class IMU:
         self.bi_gyro = on * c.gyro_bias_instability_degph * d2r / 3600       # rad/s
         self.bi_acc = on * c.accel_bias_instability_mg * MG                  # m/s²
         self.phi = np.exp(-dt / c.bias_correlation_s)
-        self.rngs = generators(seeds, purpose=3)
-        z = np.stack([g.standard_normal(12) for g in generators(seeds, purpose=4)])
+        self.rngs = generators(seeds, "imu_noise")
+        z = np.stack([g.standard_normal(12) for g in generators(seeds, "imu_bias")])
         self.turn_on_gyro = on * c.gyro_turn_on_bias_degph * d2r / 3600 * z[:, :3]
         self.turn_on_acc = on * c.accel_turn_on_bias_mg * MG * z[:, 3:6]
         self.b0_gyro = self.bi_gyro * z[:, 6:9]   # start in the stationary distribution
@@ -156,7 +156,7 @@ class DepthSensor:
         self.r = np.asarray(c.lever_arm_m, float)
         self.sigma = 0.0 if c.ideal else c.noise_m
         self.bias = 0.0 if c.ideal else c.bias_m
-        self.normals = BlockNormals(generators(seeds, purpose=5), 1)
+        self.normals = BlockNormals(generators(seeds, "depth"), 1)
         self._t, self._z, self._z_true = [], [], []
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:

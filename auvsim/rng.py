@@ -11,6 +11,36 @@ import numpy as np
 
 SeedLike = int | np.random.SeedSequence
 
+# One registry of stream ids. Per-vehicle streams (`generators`): each purpose
+# draws from SeedSequence(vehicle entropy, spawn_key + (10_000 + id,)).
+# Ids must never be shared; changing one changes the data (bump the dataset
+# format version). Waves once shared id 2 with the DVL (format version 1).
+STREAMS: dict[str, int] = {
+    "current": 1,        # Gauss-Markov current fluctuation
+    "dvl": 2,            # DVL beam noise, dropouts, outages
+    "imu_noise": 3,      # IMU white noise and bias random walk
+    "imu_bias": 4,       # IMU turn-on biases
+    "depth": 5,          # depth-sensor noise
+    "waves": 6,          # wave component frequencies, directions, phases
+    "dvl_errors": 7,     # per-trajectory DVL error draws (latency, lever arm, misalignment, scale, noise)
+}
+
+# Per-trajectory planning streams (SeedSequence(dataset seed, spawn_key=(j, id))).
+PLAN_STREAMS: dict[str, int] = {
+    "mission": 0,        # mission, current, origin
+    "vehicle": 1,        # root of the vehicle's STREAMS above
+    "wave_config": 2,    # sea state of the trajectory
+}
+SPLIT_STREAM = 2 ** 31   # spawn key of the split permutation
+
+
+def stream_id(purpose: str) -> int:
+    """The id of a named per-vehicle stream (KeyError names the unknown purpose)."""
+    try:
+        return STREAMS[purpose]
+    except KeyError:
+        raise KeyError(f"unknown random stream {purpose!r}; known: {sorted(STREAMS)}") from None
+
 
 def vehicle_seeds(seed: SeedLike, n: int) -> list[np.random.SeedSequence]:
     """n independent child seeds of `seed`; child i does not depend on n."""
@@ -18,12 +48,13 @@ def vehicle_seeds(seed: SeedLike, n: int) -> list[np.random.SeedSequence]:
     return [np.random.SeedSequence(ss.entropy, spawn_key=ss.spawn_key + (i,)) for i in range(n)]
 
 
-def generators(seeds, purpose: int) -> list[np.random.Generator]:
-    """One Generator per seed for a given purpose id (current, IMU, DVL … get distinct streams)."""
+def generators(seeds, purpose: str) -> list[np.random.Generator]:
+    """One Generator per seed for a named purpose of `STREAMS` (each purpose its own stream)."""
+    pid = stream_id(purpose)
     out = []
     for s in seeds:
         ss = s if isinstance(s, np.random.SeedSequence) else np.random.SeedSequence(int(s))
-        out.append(np.random.default_rng(np.random.SeedSequence(ss.entropy, spawn_key=ss.spawn_key + (10_000 + purpose,))))
+        out.append(np.random.default_rng(np.random.SeedSequence(ss.entropy, spawn_key=ss.spawn_key + (10_000 + pid,))))
     return out
 
 

@@ -33,7 +33,6 @@ import numpy as np
 from .hydro_kernel import mj_body_rotation
 from .rng import generators, vehicle_seeds
 
-WAVE_PURPOSE = 2  # random-stream id for wave phases and directions (see rng.generators)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,7 +99,7 @@ class WaveField:
         self.k = np.zeros((n, m))
         self.dir_ne = np.zeros((n, m, 2))
         self.phase = np.zeros((n, m))
-        for i, (c, rng) in enumerate(zip(self.configs, generators(seeds, WAVE_PURPOSE))):
+        for i, (c, rng) in enumerate(zip(self.configs, generators(seeds, "waves"))):
             mc = int(c.components)
             wp = 2 * np.pi / c.peak_period_s
             edges = np.linspace(c.band[0] * wp, c.band[1] * wp, mc + 1)
