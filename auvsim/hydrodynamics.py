@@ -38,6 +38,25 @@ for _k, (_i, _j, _sgn) in enumerate([(1, 2, 1.0), (2, 0, 1.0), (0, 1, 1.0)]):
 MUNK_ENTRIES = [(4, 0), (0, 4), (4, 2), (2, 4), (5, 0), (0, 5), (5, 1), (1, 5)]
 
 
+def crossflow_points(length_m: float, strips: int, rule: str) -> tuple[np.ndarray, float]:
+    """Quadrature points x_k [m] (FRD, along the hull from −L/2 to +L/2) and their common weight dx
+    for the cross-flow integral, dx = L/strips.
+
+    'midpoint': the strips' centres −L/2 + (k + ½)·dx, k = 0 … n−1: the midpoint rule of the
+    integral (second order; symmetric, so pure sway gives no yaw moment).
+    'fossen': n + 1 points −L/2 + k·dx, k = 0 … n, each of full weight dx, exactly as Fossen's
+    crossFlowDrag (MSS / Python Vehicle Simulator gnc.py); it integrates a length of L + dx.
+    """
+    if strips < 2:
+        raise ValueError(f"cross-flow strips must be >= 2, got {strips}")
+    dx = length_m / strips
+    if rule == "midpoint":
+        return -length_m / 2 + dx * (np.arange(strips) + 0.5), dx
+    if rule == "fossen":
+        return -length_m / 2 + dx * np.arange(strips + 1), dx
+    raise ValueError(f"unknown cross-flow quadrature {rule!r}: 'midpoint' or 'fossen'")
+
+
 def m2c(M: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Fossen's skew-symmetric Coriolis matrix C(ν) [..., 6, 6] from a 6x6 mass matrix."""
     s = np.asarray(nu) @ (0.5 * (M + M.T)).T
@@ -87,11 +106,10 @@ class HydroModel:
         self.AR = span ** 2 / self.S
         self.CL_alpha = np.pi * self.AR / (1 + np.sqrt(1 + (self.AR / 2) ** 2))
         self.k_induced = 1.0 / (np.pi * h["hydro_hull_oswald"] * self.AR)
-        # cross-flow strips at x_k = −L/2 + k·dx (Fossen's crossFlowDrag), FRD [m]
-        L = h["hydro_hull_length"]
-        n = int(round(h["hydro_crossflow_strips"]))
-        dx = L / n
-        self.strip_x = -L / 2 + dx * np.arange(n)
+        # cross-flow drag ∫ ½ρ D Cd (v + x r)|v + x r| dx over the hull, by equal-weight points
+        # x_k, FRD [m] (crossflow_points); the same points and weight in the compiled kernel
+        self.strip_x, dx = crossflow_points(h["hydro_hull_length"], int(round(h["hydro_crossflow_strips"])),
+                                            h["hydro_crossflow_quadrature"])
         self.cf_gain = 0.5 * self.rho * h["hydro_hull_diameter"] * h["hydro_crossflow_cd"] * dx
         # fins
         Ar, CLr, xr = h["hydro_rudder"]

@@ -43,7 +43,7 @@ FIELDS = {
     "hydro_hull_cd0": (1, "nonneg", "parasitic drag coefficient on S [-]"),
     "hydro_hull_oswald": (1, "unit", "Oswald efficiency of the hull as a wing [-]"),
     "hydro_crossflow_cd": (1, "nonneg", "2-D cross-flow drag coefficient (Hoerner) [-]"),
-    "hydro_crossflow_strips": (1, "pos", "number of strips over the hull length [-]"),
+    "hydro_crossflow_strips": (1, "strips", "number of strips n over the hull length, dx = L/n [-]"),
     "hydro_rudder": (3, "any", "rudder area [m^2], lift slope [1/rad], x position FRD [m]"),
     "hydro_stern_planes": (3, "any", "stern-plane area [m^2], lift slope [1/rad], x position FRD [m]"),
     "hydro_fin_max_deg": (1, "pos", "fin deflection limit [deg]"),
@@ -57,6 +57,15 @@ FIELDS = {
     "hydro_prop_max_rpm": (1, "pos", "propeller speed limit [rpm]"),
     "hydro_prop_time_constant": (1, "pos", "first-order propeller time constant [s]"),
     "hydro_prop_roll_torque_fraction": (1, "nonneg", "fraction of propeller torque applied in roll [-]"),
+}
+
+
+# Text fields `<custom><text name="hydro_..." data="..."/>`: name: (allowed values, default, description).
+TEXT_FIELDS = {
+    "hydro_crossflow_quadrature": (
+        ("midpoint", "fossen"), "midpoint",
+        "cross-flow strip rule: 'midpoint' (n strip centres, the integral's midpoint rule) or "
+        "'fossen' (n + 1 full-weight points from -L/2 to +L/2, as Fossen's crossFlowDrag)"),
 }
 
 
@@ -140,11 +149,23 @@ def _parse_fields(root: ET.Element, path: Path) -> dict:
         if not np.all(np.isfinite(v)):
             raise VehicleConfigError(f"{path.name}: field {name} is not finite: {v}")
         bad = {"pos": v <= 0, "nonneg": v < 0, "bool": (v != 0) & (v != 1),
-               "unit": (v <= 0) | (v > 1), "any": np.zeros(v.shape, bool)}[check]
+               "unit": (v <= 0) | (v > 1), "strips": (v < 2) | (v != np.round(v)),
+               "any": np.zeros(v.shape, bool)}[check]
         if np.any(bad):
-            rule = {"pos": "> 0", "nonneg": ">= 0", "bool": "0 or 1", "unit": "in (0, 1]"}[check]
+            rule = {"pos": "> 0", "nonneg": ">= 0", "bool": "0 or 1", "unit": "in (0, 1]",
+                    "strips": "an integer >= 2"}[check]
             raise VehicleConfigError(f"{path.name}: field {name} must be {rule}, got {v.tolist()}")
         out[name] = float(v[0]) if count == 1 else v.copy()
+    texts = {el.get("name"): el.get("data", "") for el in root.iter("text")
+             if (el.get("name") or "").startswith("hydro_")}
+    unknown = sorted(set(texts) - set(TEXT_FIELDS))
+    if unknown:
+        raise VehicleConfigError(f"{path.name}: unknown field(s) {unknown}")
+    for name, (allowed, default, desc) in TEXT_FIELDS.items():
+        value = texts.get(name, default).strip()
+        if value not in allowed:
+            raise VehicleConfigError(f"{path.name}: field {name} must be one of {list(allowed)}, got {value!r}")
+        out[name] = value
     return out
 
 

@@ -14,12 +14,21 @@
   Added mass: diag(m k1, m k2, m k2, 0.3 Ix, k' Iy, k' Iy) with Lamb's
   k-factors of the spheroid (tests/test_vehicle.py recomputes them).
   Munk moments: zeroed in C_A, as in Fossen's model.
-  Cross-flow: Hoerner's 2-D coefficient at B/2T = 0.5 (1.1977), 20 strips
-  starting at x = -L/2, as in Fossen's crossFlowDrag; the local heave velocity
-  of a strip is w - x q (rigid-body kinematics) and its pitch moment -x dZ.
-  Deviations, both identical to Fossen's model without current: the rigid-body
-  Coriolis term uses the ground velocity (Newton-Euler), and the propeller
-  advance speed uses the water-relative speed U_r.
+  Cross-flow: Hoerner's 2-D coefficient at B/2T = 0.5 (1.1977), summed as
+  Fossen's crossFlowDrag does (hydro_crossflow_quadrature = "fossen"): 21
+  full-weight points x = -L/2 ... +L/2 at dx = L/20. That rule integrates a
+  length of L + dx (5 % too much) and is not symmetric about CO (a yaw moment
+  in pure sway); it is kept here because this file's purpose is to be
+  Fossen's model. Physical vehicles use "midpoint", the integral's midpoint
+  rule (auvsim.hydrodynamics.crossflow_points).
+  Where this file leaves Fossen's model:
+  - auvsim adds the heave/pitch cross-flow: a strip's local heave velocity is
+    w - x q and its pitch moment -x dZ (Fossen's crossFlowDrag has sway/yaw
+    only; his remus100.py covers heave and pitch by the hull lift and the
+    linear damping). It is zero in the level runs of the validation figures.
+  - the rigid-body Coriolis term uses the ground velocity (Newton-Euler), and
+    the propeller advance speed uses the water-relative speed U_r; both are
+    identical to Fossen's model without current.
 -->
 <mujoco model="remus100_fossen">
   <custom>
@@ -47,6 +56,7 @@
     <numeric name="hydro_hull_oswald" data="0.7"/>
     <numeric name="hydro_crossflow_cd" data="1.1977"/>
     <numeric name="hydro_crossflow_strips" data="20"/>
+    <text name="hydro_crossflow_quadrature" data="fossen"/>
     <numeric name="hydro_rudder" data="0.0133 0.5 -0.8"/>
     <numeric name="hydro_stern_planes" data="0.0133 0.7 -0.8"/>
     <numeric name="hydro_fin_max_deg" data="15"/>

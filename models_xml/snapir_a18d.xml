@@ -60,7 +60,7 @@
     <numeric name="hydro_hull_cd0" data="0.045410293810979746"/>
     <numeric name="hydro_hull_oswald" data="0.7"/>
     <numeric name="hydro_crossflow_cd" data="1.1977"/>
-    <numeric name="hydro_crossflow_strips" data="20"/>
+    <numeric name="hydro_crossflow_strips" data="40"/>
     <numeric name="hydro_rudder" data="0.94294921875 0.5 -2.75"/>
     <numeric name="hydro_stern_planes" data="0.157158203125 0.7 -2.75"/>
     <numeric name="hydro_fin_max_deg" data="25"/>

@@ -63,6 +63,11 @@ def _write_variant(tmp_path, name, pattern, repl):
     (r'(hydro_added_mass" data="\s*)0.8389085933377654', r'\g<1>-40', "not positive definite"),
     (r'hydro_rho"', 'hydro_rhoo"', "unknown field"),
     (r'hydro_prop_kt" data="0.4566 0.1798"', 'hydro_prop_kt" data="0.4566 abc"', "hydro_prop_kt: not numeric"),
+    (r'hydro_crossflow_quadrature" data="fossen"', 'hydro_crossflow_quadrature" data="simpson"',
+     "hydro_crossflow_quadrature must be one of ['midpoint', 'fossen'], got 'simpson'"),
+    (r'hydro_crossflow_strips" data="20"', 'hydro_crossflow_strips" data="1"', "hydro_crossflow_strips must be an integer >= 2"),
+    (r'hydro_crossflow_strips" data="20"', 'hydro_crossflow_strips" data="20.5"', "hydro_crossflow_strips must be an integer >= 2"),
+    (r'name="hydro_crossflow_quadrature"', 'name="hydro_crossflow_rule"', "unknown field(s) ['hydro_crossflow_rule']"),
 ])
 def test_bad_vehicle_files_name_the_field(tmp_path, pattern, repl, message):
     p = _write_variant(tmp_path, "remus100_fossen", pattern, repl)
