@@ -10,7 +10,9 @@ keys, wrong types and out-of-range values raise ConfigError naming the key
   waves    significant_height_m [lo, hi], peak_period_s [lo, hi], spread_deg, components
            (per trajectory: Hs, Tp and the mean direction drawn; default calm)
   seabed   the fields of terrain.SeabedConfig (one seabed per dataset; seed = dataset.seed)
-  dvl      the fields of dvl.DVLConfig; outages as [[dvl.outages]] tables, burst as [dvl.burst]
+  dvl      the fields of dvl.DVLConfig; outages as [[dvl.outages]] tables, burst as [dvl.burst];
+           latency_s, scale_factor as [min, max] and lever_arm_m, misalignment_rpy_deg,
+           axis_noise_mps with [min, max] elements: drawn per trajectory (DVL_RANGE_KEYS)
   imu      preset (navigation_fog | tactical | consumer_mems) plus any imu.IMUConfig field
   depth    the fields of imu.DepthSensorConfig
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import math
 from importlib import resources
 from pathlib import Path
 
@@ -26,6 +29,8 @@ try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
+
+import numpy as np
 
 from .dvl import BurstLoss, DVLConfig, Outage
 from .imu import IMU_PRESETS, DepthSensorConfig, IMUConfig
@@ -117,7 +122,7 @@ def _check_section(raw: dict, schema: dict, section: str) -> dict:
     return out
 
 
-def _dataclass_section(raw: dict, cls, section: str, nested: dict | None = None) -> dict:
+def _dataclass_section(raw: dict, cls, section: str, nested: dict | None = None, ranged=()) -> dict:
     if not isinstance(raw, dict):
         raise ConfigError(f"{section}: expected a table, got {type(raw).__name__}")
     fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -130,6 +135,8 @@ def _dataclass_section(raw: dict, cls, section: str, nested: dict | None = None)
         if f is None:
             continue
         default = f.default
+        if k in ranged and _is_pair(v):
+            continue  # a [min, max] range of a scalar (checked by dvl_error_ranges)
         if isinstance(default, bool) and not isinstance(v, bool):
             raise ConfigError(f"{section}.{k}: expected true/false, got {v!r}")
         if isinstance(default, (int, float)) and not isinstance(default, bool) and \
@@ -175,9 +182,13 @@ def validate_config(raw: dict) -> dict:
         sb = _dataclass_section(raw.get("seabed", {}), SeabedConfig, "seabed")
         sb.pop("seed", None)
         cfg["seabed"] = dataclasses.asdict(SeabedConfig(**sb, seed=ds["seed"]))
-        dvl = _dataclass_section(raw.get("dvl", {}), DVLConfig, "dvl")
+        dvl = _dataclass_section(raw.get("dvl", {}), DVLConfig, "dvl", ranged=("latency_s", "scale_factor"))
         cfg["dvl"] = dvl
-        dvl_config(cfg).validate(duration_s=ds["duration_s"])
+        ranges = dvl_error_ranges(cfg)
+        for bound in ("lo", "hi"):  # both ends of every range must be valid values
+            dvl_config(cfg, bound).validate(duration_s=ds["duration_s"])
+        if "latency_s" in ranges and np.subtract(*latency_grid_range(ranges, 0.0, ds["dt_s"])) > 0:
+            raise ConfigError(f"dvl.latency_s: the range {dvl['latency_s']} holds no multiple of dataset.dt_s")
         imu = _dataclass_section(raw.get("imu", {}), IMUConfig, "imu", nested={"preset": None})
         if imu.get("preset", "navigation_fog") not in IMU_PRESETS:
             raise ConfigError(f"imu.preset: unknown {imu.get('preset')!r} (known: {sorted(IMU_PRESETS)})")
@@ -201,8 +212,72 @@ def validate_config(raw: dict) -> dict:
     return cfg
 
 
-def dvl_config(cfg: dict) -> DVLConfig:
+#: DVL error terms that a configuration may give as [min, max] ranges, drawn per trajectory
+#: (uniform; the latency on the simulation grid): key -> number of values
+DVL_RANGE_KEYS = {"latency_s": 1, "scale_factor": 1, "lever_arm_m": 3, "misalignment_rpy_deg": 3,
+                  "axis_noise_mps": 3}
+
+
+def _is_pair(x) -> bool:
+    return isinstance(x, (list, tuple)) and len(x) == 2 and all(
+        isinstance(e, (int, float)) and not isinstance(e, bool) for e in x)
+
+
+def dvl_error_ranges(cfg: dict) -> dict:
+    """{key: (lo [k], hi [k])} for the DVL error terms given as ranges in cfg["dvl"]: a scalar key
+    as [min, max], a 3-vector key with any element as [min, max] (fixed elements as themselves)."""
+    out = {}
+    for key, k in DVL_RANGE_KEYS.items():
+        v = cfg["dvl"].get(key)
+        if v is None:
+            continue
+        if k == 1 and _is_pair(v):
+            lo, hi = [float(v[0])], [float(v[1])]
+        elif k == 3 and isinstance(v, (list, tuple)) and len(v) == 3 and any(_is_pair(e) for e in v):
+            lo = [float(e[0]) if _is_pair(e) else e for e in v]
+            hi = [float(e[1]) if _is_pair(e) else e for e in v]
+        else:
+            continue
+        if not all(isinstance(e, (int, float)) and not isinstance(e, bool) for e in lo + hi):
+            raise ConfigError(f"dvl.{key}: expected numbers or [min, max] pairs, got {v!r}")
+        if any(a > b for a, b in zip(lo, hi)):
+            raise ConfigError(f"dvl.{key}: need min <= max in every [min, max], got {v!r}")
+        out[key] = (lo, hi)
+    return out
+
+
+def draw_dvl_errors(ranges: dict, rng, dt_s: float) -> dict:
+    """One trajectory's DVL error terms drawn uniformly from `ranges` (dvl_error_ranges); the latency
+    on the simulation grid (an integer number of steps dt_s within the range)."""
+    out = {}
+    for key in DVL_RANGE_KEYS:
+        if key not in ranges:
+            continue
+        lo, hi = (np.asarray(x, float) for x in ranges[key])
+        if key == "latency_s":
+            k_lo, k_hi = math.ceil(lo[0] / dt_s - 1e-9), math.floor(hi[0] / dt_s + 1e-9)
+            out[key] = float(int(rng.integers(k_lo, k_hi + 1)) * dt_s)
+        else:
+            x = lo + (hi - lo) * rng.uniform(size=lo.size)
+            out[key] = float(x[0]) if DVL_RANGE_KEYS[key] == 1 else [float(e) for e in x]
+    return out
+
+
+def latency_grid_range(ranges: dict, base_latency_s: float, dt_s: float) -> tuple:
+    """(lo, hi) latency bounds [s] on the simulation grid, for the DVL schedule."""
+    if "latency_s" not in ranges:
+        return (base_latency_s, base_latency_s)
+    (lo,), (hi,) = ranges["latency_s"]
+    return (math.ceil(lo / dt_s - 1e-9) * dt_s, math.floor(hi / dt_s + 1e-9) * dt_s)
+
+
+def dvl_config(cfg: dict, bound: str = "lo") -> DVLConfig:
+    """The [dvl] section as a DVLConfig; terms given as ranges take their lower (bound="lo") or
+    upper ("hi") ends (per-trajectory values come from draw_dvl_errors)."""
     d = dict(cfg["dvl"])
+    for key, (lo, hi) in dvl_error_ranges(cfg).items():
+        v = lo if bound == "lo" else hi
+        d[key] = v[0] if DVL_RANGE_KEYS[key] == 1 else list(v)
     try:
         if "outages" in d:
             d["outages"] = tuple(Outage(float(o["start_s"]), float(o["end_s"]),
@@ -212,7 +287,7 @@ def dvl_config(cfg: dict) -> DVLConfig:
             d["burst"] = BurstLoss(**d["burst"])
     except (KeyError, TypeError) as exc:
         raise ConfigError(f"dvl.outages / dvl.burst: malformed entry ({exc})") from None
-    for k in ("beam_azimuths_deg", "lever_arm_m", "mounting_rpy_deg", "misalignment_rpy_deg"):
+    for k in ("beam_azimuths_deg", "lever_arm_m", "mounting_rpy_deg", "misalignment_rpy_deg", "axis_noise_mps"):
         if k in d:
             d[k] = tuple(d[k])
     if isinstance(d.get("bias_mps"), list):

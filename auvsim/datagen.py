@@ -25,7 +25,8 @@ import h5py
 import numpy as np
 
 from . import __version__
-from .config import ConfigError, depth_config, dvl_config, imu_config, seabed_config, to_json, validate_config
+from .config import (ConfigError, depth_config, draw_dvl_errors, dvl_config, dvl_error_ranges, imu_config,
+                     latency_grid_range, seabed_config, to_json, validate_config)
 from .current import CurrentConfig
 from .waves import WaveConfig
 from .dvl import DVL, RECORD_FIELDS
@@ -65,6 +66,7 @@ class TrajectorySpec:
     origin_ne_m: tuple
     seed_entropy: int
     waves: WaveConfig = WaveConfig()
+    dvl_errors: dict = dataclasses.field(default_factory=dict)  # drawn DVL error terms (config ranges)
 
 
 def _ss(seed: int, *key: int) -> np.random.SeedSequence:
@@ -88,6 +90,7 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
     ds, ms, cur, wv = cfg["dataset"], cfg["mission"], cfg["current"], cfg["waves"]
     seed = ds["seed"]
     splits = assign_splits(ds["trajectories"], ds["split"], seed)
+    ranges = dvl_error_ranges(cfg)
     half = cfg["seabed"]["size_m"] / 2
     reach = ms["speed_mps"][1] * ds["duration_s"] + 50.0
     box = max(0.0, half - reach)
@@ -106,7 +109,9 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
                            peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
                            direction_deg=float(wrng.uniform(0, 360)), spread_deg=wv["spread_deg"],
                            components=wv["components"])
-        specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed, waves))
+        erng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["dvl_errors"]))
+        errors = draw_dvl_errors(ranges, erng, ds["dt_s"])
+        specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed, waves, errors))
     return specs
 
 
@@ -122,7 +127,9 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
     MissionController.initial_state(world, missions, origin_ne_m=np.array([s.origin_ne_m for s in specs]))
     control_every = max(1, int(round(0.1 / dt)))
     controller = MissionController(world, missions, control_every * dt)
-    dvl = DVL(dvl_config(cfg), seeds)
+    dvl_cfg = dvl_config(cfg)
+    dvl = DVL(dvl_cfg, seeds, per_vehicle=[s.dvl_errors for s in specs],
+              latency_range_s=latency_grid_range(dvl_error_ranges(cfg), dvl_cfg.latency_s, dt))
     imu = IMU(imu_config(cfg), seeds, gravity=world.vehicle.hydro["hydro_gravity"])
     depth = DepthSensor(depth_config(cfg), seeds)
     truth = run(world, ds["duration_s"], controller, control_every=control_every,
@@ -133,7 +140,8 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
     for i, s in enumerate(specs):
         groups = {"truth": {"time_s": truth.time_s, **{k: v[:, i] for k, v in truth.arrays.items()}}}
         for g, rec in records.items():
-            groups[g] = {k: (v if k in ("time_s", "measured_at_s") else v[:, i]) for k, v in rec.items()}
+            groups[g] = {k: (v if k == "time_s" or (k == "measured_at_s" and v.ndim == 1) else v[:, i])
+                         for k, v in rec.items()}
         out.append((s.index, groups))
     return out
 
@@ -158,6 +166,8 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
     g.attrs["seed"] = json.dumps({"entropy": spec.seed_entropy, "spawn_key": [spec.index]})
     g.attrs["duration_s"] = cfg["dataset"]["duration_s"]
     g.attrs["split"] = spec.split
+    if spec.dvl_errors:
+        g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
     nbytes = 0
     for gname, arrays in groups.items():
         sub = g.create_group(gname)

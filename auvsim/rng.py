@@ -22,7 +22,6 @@ STREAMS: dict[str, int] = {
     "imu_bias": 4,       # IMU turn-on biases
     "depth": 5,          # depth-sensor noise
     "waves": 6,          # wave component frequencies, directions, phases
-    "dvl_errors": 7,     # per-trajectory DVL error draws (latency, lever arm, misalignment, scale, noise)
 }
 
 # Per-trajectory planning streams (SeedSequence(dataset seed, spawn_key=(j, id))).
@@ -30,6 +29,7 @@ PLAN_STREAMS: dict[str, int] = {
     "mission": 0,        # mission, current, origin
     "vehicle": 1,        # root of the vehicle's STREAMS above
     "wave_config": 2,    # sea state of the trajectory
+    "dvl_errors": 3,     # the trajectory's DVL error terms drawn from the configured ranges
 }
 SPLIT_STREAM = 2 ** 31   # spawn key of the split permutation
 

@@ -136,6 +136,11 @@ def test_truncated_or_corrupted_files_raise_clear_errors(reference, tmp_path):
     ("seabed", "kind", "mountain", "seabed.kind"),
     ("waves", "significant_height_m", [0.5, 0.2], "waves.significant_height_m: need 0.0 <= low <= high"),
     ("waves", "components", 0, "waves.components: 0 is outside"),
+    ("dvl", "latency_s", [-0.5, -1.5], "dvl.latency_s: need min <= max"),
+    ("dvl", "latency_s", [-20.0, 0.0], "dvl.latency_s: -20.0 is outside [-10, 10]"),
+    ("dvl", "latency_s", [0.011, 0.019], "dvl.latency_s: the range [0.011, 0.019] holds no multiple"),
+    ("dvl", "lever_arm_m", [[-2.0, -1.0], 0.0, "x"], "dvl.lever_arm_m: expected numbers or [min, max]"),
+    ("dvl", "axis_noise_mps", [0.0, [0.01, 0.05], -0.1], "dvl.axis_noise_mps[2]: -0.1 is outside"),
 ])
 def test_config_errors_name_the_key_before_simulating(tmp_path, section, key, value, message):
     cfg = tiny()
@@ -221,3 +226,33 @@ def test_waves_are_seeded_per_trajectory_and_independent_of_batching(tmp_path):
     a, c = arrays(together), arrays(tmp_path / "calm.h5")
     key = "trajectories/000000/truth/vdot_b_mps2"
     assert np.abs(a[key][:, 2] - c[key][:, 2]).max() > 1e-3
+
+
+def test_dvl_error_ranges_are_drawn_per_trajectory_and_independent_of_batching(tmp_path):
+    """Latency, lever arm, misalignment, scale and per-axis noise drawn per trajectory from [min, max]:
+    recorded in the trajectory's attributes, the latency on the simulation grid, the same whatever
+    the batch, and the record obeys measured_at = stamp − latency."""
+    cfg = tiny(batch_size=4)
+    cfg["dvl"] = {"latency_s": [-1.75, -0.5], "lever_arm_m": [[-2.0, -1.5], 0.0, [0.1, 0.3]],
+                  "misalignment_rpy_deg": [0.0, [-0.5, 0.5], [-2.0, 2.0]], "scale_factor": [-0.004, 0.004],
+                  "axis_noise_mps": [[0.0, 0.01], [0.02, 0.04], 0.0], "axis_noise_tau_s": 5.0}
+    together, apart = tmp_path / "together.h5", tmp_path / "apart.h5"
+    datagen.generate(cfg, together, workers=1, progress=False)
+    cfg_apart = json.loads(json.dumps(cfg))
+    cfg_apart["dataset"]["batch_size"] = 1
+    datagen.generate(cfg_apart, apart, workers=1, progress=False)
+    assert_same(arrays(together), arrays(apart))
+    lat = []
+    with h5py.File(together, "r") as f:
+        for tid, g in f["trajectories"].items():
+            e = json.loads(g.attrs["dvl_errors"])
+            assert -1.75 <= e["latency_s"] <= -0.5 and round(e["latency_s"] / 0.01, 9).is_integer()
+            assert -2.0 <= e["lever_arm_m"][0] <= -1.5 and e["lever_arm_m"][1] == 0.0
+            assert -2.0 <= e["misalignment_rpy_deg"][2] <= 2.0 and abs(e["scale_factor"]) <= 0.004
+            assert 0.02 <= e["axis_noise_mps"][1] <= 0.04
+            dv = g["dvl"]
+            np.testing.assert_allclose(dv["time_s"][()] - dv["measured_at_s"][()], e["latency_s"], atol=1e-9)
+            # pings kept: those whose measured instant lies in the run for every latency of the range
+            assert dv["time_s"][-1] == pytest.approx(20.0 - 2.0)
+            lat.append(e["latency_s"])
+    assert len(set(lat)) == 4  # drawn, not shared

@@ -119,7 +119,7 @@ def test_noise_free_dvl_reproduces_truth_and_lever_arm_term():
     rec, w = cruise(3, 20.0, cfg, w_b=(0.05, -0.04, 0.1), q_nb=q)
     assert rec["bottom_lock"].all()
     np.testing.assert_allclose(rec["velocity_dvl_mps"], rec["true_velocity_dvl_mps"], rtol=0, atol=1e-12)
-    np.testing.assert_array_equal(rec["time_s"], rec["measured_at_s"])
+    np.testing.assert_array_equal(rec["time_s"][:, None] + 0 * rec["measured_at_s"], rec["measured_at_s"])
     # the truth recorded at the stamp: v_dvl − v_b = ω × r (zero mounting) — checked via a separate sample
     w2 = World("remus100_fossen", n=1, seabed=SeabedConfig(depth_m=60, size_m=1500))
     w2.set_state(pos_ned=[0, 0, 40], v_b=[1.2, -0.1, 0.05], w_b=[0.1, -0.05, 0.2])
@@ -149,7 +149,7 @@ def test_three_beams_give_the_true_velocity_and_two_do_not():
 def test_complete_outage_and_latency():
     cfg = DVLConfig(latency_s=0.5, outages=(Outage(3.0, 6.0),))
     rec, _ = cruise(2, 10.0, cfg)
-    np.testing.assert_allclose(rec["time_s"] - rec["measured_at_s"], 0.5)
+    np.testing.assert_allclose(rec["time_s"][:, None] - rec["measured_at_s"], 0.5)
     out = (rec["time_s"] >= 3) & (rec["time_s"] < 6)
     assert out.sum() == 3 and not rec["bottom_lock"][out].any()
     assert rec["bottom_lock"][~out].all()
@@ -219,3 +219,24 @@ def test_scale_bias_and_misalignment_closed_forms():
     v_b = rec["v_b_mps"][0, 0]
     np.testing.assert_allclose(rec["velocity_body_mps"][0, 0], rotation_rpy(mis).T @ v_b, atol=1e-12)
     assert np.linalg.norm(rec["velocity_body_mps"][0, 0] - v_b) > 0.03
+
+
+@pytest.mark.parametrize("latency", [-1.5, 0.7])
+def test_signed_latency_measures_the_instant_stamp_minus_latency(latency):
+    """stamp = measured_at + latency, either sign. A DVL ahead of its reference (latency < 0, the
+    Snapir's −1.5 s) reports at stamp t the velocity of t + 1.5 s; the labels stay at the stamp."""
+    w = World("remus100_fossen", n=1, dt=0.01, seabed=SeabedConfig(kind="flat", depth_m=60.0, size_m=1500))
+    w.set_state(pos_ned=[0, 0, 30], v_b=[1.5, 0, 0], act=[0, 0, 900])
+    w.set_controls(0.2, 0.0, 1200)  # turning and accelerating: the velocity changes every second
+    dvl = DVL(DVLConfig(horizontal_noise_mps=0.0, latency_s=latency), vehicle_seeds(0, 1))
+    truth = run(w, 10.0, record_every=10, sensors=[dvl])
+    rec = dvl.result()
+    t = rec["time_s"]
+    np.testing.assert_allclose(t[:, None] - rec["measured_at_s"], latency, atol=1e-12)
+    assert rec["measured_at_s"].min() >= 0 and rec["measured_at_s"].max() <= 10.0 + 1e-9
+    assert len(t) == 10 - int(math.ceil(abs(latency))) + 1   # pings whose measured instant lies in the run
+    idx = lambda times: np.round(times / 0.1).astype(int)  # noqa: E731
+    v_meas = truth.v_b_mps[idx(rec["measured_at_s"][:, 0]), 0]
+    np.testing.assert_allclose(rec["velocity_dvl_mps"][:, 0], v_meas, atol=1e-12)
+    np.testing.assert_allclose(rec["v_b_mps"][:, 0], truth.v_b_mps[idx(t), 0], atol=1e-12)
+    assert np.abs(v_meas - truth.v_b_mps[idx(t), 0]).max() > 0.01  # the shift is visible

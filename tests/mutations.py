@@ -1,0 +1,173 @@
+"""Scripted mutations of the hydrodynamics: does the test suite catch wrong physics?
+
+    python tests/mutations.py [--only NAME ...] [--out docs/mutations.md]
+
+Each mutation edits the numpy model (auvsim/hydrodynamics.py) and the compiled
+kernel (auvsim/hydro_kernel.py, auvsim/waves.py) alike, in a copy of the
+repository in a temporary folder, and runs the physics tests there; the
+working tree is never touched. A mutation is *caught* when a test fails, and
+the first failing test is reported. An unmutated run must pass first.
+Writes a markdown table (default docs/mutations.md). Takes a few minutes
+(every mutation recompiles the kernel); not part of the test suite.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+HYD, KER, WAV = "auvsim/hydrodynamics.py", "auvsim/hydro_kernel.py", "auvsim/waves.py"
+TESTS = ["tests/test_hydro_physics.py", "tests/test_hydrodynamics.py", "tests/test_dynamics.py",
+         "tests/test_validation.py", "tests/test_waves.py"]
+
+# name: [(file, old text, new text), ...]; each old text must occur exactly once
+MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
+    "cross-flow strips at left ends (the old rule)": [
+        (HYD, "dx * (np.arange(strips) + 0.5)", "dx * np.arange(strips)")],
+    "cross-flow coefficient doubled": [
+        (HYD, 'h["hydro_crossflow_cd"] * dx', 'h["hydro_crossflow_cd"] * dx * 2')],
+    "rudder lift with u instead of the relative speed": [
+        (HYD, "Y_r = -self.k_rudder * Urh2 * d_r", "Y_r = -self.k_rudder * u * u * d_r"),
+        (KER, "Y_r = -P[P_KR] * (ur * ur + vr * vr) * d_r", "Y_r = -P[P_KR] * (ur * ur) * d_r")],
+    "sign: propeller thrust": [
+        (HYD, "(1 - self.t_prop) * X_p", "-(1 - self.t_prop) * X_p"),
+        (KER, "(1 - P[P_TPROP]) * X_p", "-(1 - P[P_TPROP]) * X_p")],
+    "sign: propeller roll torque": [
+        (HYD, "tau[:, 3] = self.roll_frac * Q_p", "tau[:, 3] = -self.roll_frac * Q_p"),
+        (KER, "rhs[3] += P[P_ROLL] * Q_p", "rhs[3] -= P[P_ROLL] * Q_p")],
+    "sign: fin induced drag": [
+        (HYD, "X_fins = Y_r * d_r + Z_s * d_s", "X_fins = -(Y_r * d_r + Z_s * d_s)"),
+        (KER, "+ Y_r * d_r + Z_s * d_s -", "- Y_r * d_r - Z_s * d_s -")],
+    "sign: rudder sway force": [
+        (HYD, "tau[:, 1] = Y_r -", "tau[:, 1] = -Y_r -"),
+        (KER, "rhs[1] += Y_r -", "rhs[1] += -Y_r -")],
+    "sign: rudder yaw moment": [
+        (HYD, "self.x_r * Y_r -", "-self.x_r * Y_r -"),
+        (KER, "P[P_XR] * Y_r - cf", "-P[P_XR] * Y_r - cf")],
+    "sign: stern-plane heave force": [
+        (HYD, "tau[:, 2] = Z_s -", "tau[:, 2] = -Z_s -"),
+        (KER, "rhs[2] += Z_s -", "rhs[2] += -Z_s -")],
+    "sign: stern-plane pitch moment": [
+        (HYD, "-self.x_s * Z_s", "self.x_s * Z_s"),
+        (KER, "-P[P_XS] * Z_s", "P[P_XS] * Z_s")],
+    "sign: hull drag": [
+        (HYD, "+ X_fins - ca * F_drag", "+ X_fins + ca * F_drag"),
+        (KER, "- ca * qS * CD", "+ ca * qS * CD")],
+    "sign: hull lift": [
+        (HYD, "- ca * F_lift", "+ ca * F_lift"),
+        (KER, "- ca * qS * CL", "+ ca * qS * CL")],
+    "sign: cross-flow sway force": [
+        (HYD, "Y_r - self.cf_gain * Uh.sum(1)", "Y_r + self.cf_gain * Uh.sum(1)"),
+        (KER, "Y_r - cf * Yc", "Y_r + cf * Yc")],
+    "sign: cross-flow heave force": [
+        (HYD, "- self.cf_gain * Uv.sum(1)", "+ self.cf_gain * Uv.sum(1)"),
+        (KER, "- cf * Zc", "+ cf * Zc")],
+    "sign: cross-flow pitch moment": [
+        (HYD, "+ self.cf_gain * (Uv @ self.strip_x)", "- self.cf_gain * (Uv @ self.strip_x)"),
+        (KER, "Z_s + cf * Mc", "Z_s - cf * Mc")],
+    "sign: cross-flow yaw moment": [
+        (HYD, "- self.cf_gain * (Uh @ self.strip_x)", "+ self.cf_gain * (Uh @ self.strip_x)"),
+        (KER, "Y_r - cf * Nc", "Y_r + cf * Nc")],
+    "sign: linear damping": [
+        (HYD, "return d * nu_r + self.d_quad", "return -d * nu_r + self.d_quad"),
+        (KER, "- dl * nur[a] -", "+ dl * nur[a] -")],
+    "sign: quadratic damping": [
+        (HYD, "+ self.d_quad * np.abs(nu_r) * nu_r", "- self.d_quad * np.abs(nu_r) * nu_r"),
+        (KER, "- d_quad[a] * abs(nur[a]) * nur[a]", "+ d_quad[a] * abs(nur[a]) * nur[a]")],
+    "sign: restoring force": [
+        (HYD, "g[:, :3] = -(f_g + f_b)", "g[:, :3] = (f_g + f_b)"),
+        (KER, "rhs[0] += fgx + fbx", "rhs[0] -= fgx + fbx"),
+        (KER, "rhs[1] += fgy + fby", "rhs[1] -= fgy + fby"),
+        (KER, "rhs[2] += fgz + fbz", "rhs[2] -= fgz + fbz")],
+    "sign: restoring moment": [
+        (HYD, "g[:, 3:] = -(cross(", "g[:, 3:] = (cross("),
+        (KER, "rhs[3] += gy * fgz", "rhs[3] -= gy * fgz"),
+        (KER, "rhs[4] += gz * fgx", "rhs[4] -= gz * fgx"),
+        (KER, "rhs[5] += gx * fgy", "rhs[5] -= gx * fgy")],
+    "sign: rigid-body Coriolis": [
+        (HYD, "rhs = (self.external_forces(nu_r, act) - c_rb", "rhs = (self.external_forces(nu_r, act) + c_rb"),
+        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = crb[a] - acc")],
+    "sign: added-mass Coriolis": [
+        (HYD, "- self.coriolis(self.M_a_T, self._E_a_flat, nu_r)", "+ self.coriolis(self.M_a_T, self._E_a_flat, nu_r)"),
+        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = -crb[a] + acc")],
+    "sign: added mass of the rotating current (M_A nu_c_dot)": [
+        (HYD, "rhs += nu_c_dot @ self.M_a_T", "rhs -= nu_c_dot @ self.M_a_T"),
+        (KER, "rhs[a] += M_a[a, 0] * ncx", "rhs[a] -= M_a[a, 0] * ncx")],
+    "sign: wave Froude-Krylov force": [
+        (WAV, "f_fk = displaced_mass_kg * a_b", "f_fk = -displaced_mass_kg * a_b"),
+        (WAV, "f[a] = m_disp * ab[a]", "f[a] = -m_disp * ab[a]")],
+    "sign: wave added-mass force": [
+        (WAV, "out = a_b @ np.asarray(M_a)[:, :3].T", "out = -(a_b @ np.asarray(M_a)[:, :3].T)"),
+        (WAV, "acc += M_a[a, b] * ab[b]", "acc -= M_a[a, b] * ab[b]")],
+}
+
+
+def copy_repo(dst: Path) -> None:
+    for name in ("auvsim", "models_xml", "tests", "pyproject.toml"):
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dst / name, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+        else:
+            shutil.copy2(src, dst / name)
+
+
+def apply(dst: Path, edits) -> None:
+    for file, old, new in edits:
+        p = dst / file
+        text = p.read_text()
+        if text.count(old) != 1:
+            raise SystemExit(f"mutation text {old!r} occurs {text.count(old)} times in {file}, not once")
+        p.write_text(text.replace(old, new))
+
+
+def run_tests(dst: Path) -> tuple[bool, str, float]:
+    t0 = time.time()
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *TESTS],
+                          cwd=dst, capture_output=True, text=True, env={"PYTHONPATH": str(dst), "PATH": "/usr/bin:/bin",
+                                                                         "NUMBA_CACHE_DIR": str(dst / ".numba")})
+    failed = [ln.split(" ")[1] for ln in proc.stdout.splitlines() if ln.startswith("FAILED ")]
+    return proc.returncode == 0, (failed[0] if failed else proc.stdout.strip().splitlines()[-1]), time.time() - t0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", default=None, help="run only these mutation names")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "mutations.md"))
+    args = ap.parse_args(argv)
+    names = args.only or list(MUTATIONS)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "base"
+        copy_repo(base)
+        ok, first, secs = run_tests(base)
+        print(f"unmutated: {'pass' if ok else 'FAIL ' + first} ({secs:.0f} s)", flush=True)
+        if not ok:
+            return 1
+        for name in names:
+            d = Path(tmp) / f"m{len(rows)}"
+            copy_repo(d)
+            apply(d, MUTATIONS[name])
+            passed, first, secs = run_tests(d)
+            rows.append((name, not passed, first))
+            print(f"{'caught' if not passed else 'MISSED'}: {name} — {first} ({secs:.0f} s)", flush=True)
+            shutil.rmtree(d)
+    caught = sum(c for _, c, _ in rows)
+    lines = ["# Mutation check of the hydrodynamics", "",
+             "Made by `python tests/mutations.py` (each mutation applied to the numpy model and the compiled",
+             "kernel alike, in a copy of the repository; the physics tests run on each:",
+             f"`{' '.join(TESTS)}`).", "",
+             f"**{caught} of {len(rows)} mutations caught.**", "",
+             "| mutation | caught | first failing test |", "| --- | --- | --- |"]
+    lines += [f"| {n} | {'yes' if c else '**no**'} | `{f}` |" for n, c, f in rows]
+    Path(args.out).write_text("\n".join(lines) + "\n")
+    print(f"{caught}/{len(rows)} caught; wrote {args.out}")
+    return 0 if caught == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
