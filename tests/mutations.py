@@ -130,7 +130,7 @@ def run_tests(dst: Path) -> tuple[bool, str, float]:
     proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *TESTS],
                           cwd=dst, capture_output=True, text=True, env={"PYTHONPATH": str(dst), "PATH": "/usr/bin:/bin",
                                                                          "NUMBA_CACHE_DIR": str(dst / ".numba")})
-    failed = [ln.split(" ")[1] for ln in proc.stdout.splitlines() if ln.startswith("FAILED ")]
+    failed = [ln.split(" ")[1] for ln in proc.stdout.splitlines() if ln.startswith(("FAILED ", "ERROR "))]
     return proc.returncode == 0, (failed[0] if failed else proc.stdout.strip().splitlines()[-1]), time.time() - t0
 
 

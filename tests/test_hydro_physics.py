@@ -202,3 +202,53 @@ def test_remus_reproduces_fossens_simulator(remus_figures):
     assert f["steady_yaw_rate_degps"] == pytest.approx(5.900, rel=5e-3)
     assert f["turning_diameter_m"] == pytest.approx(49.10, rel=5e-3)
     assert f["steady_pitch_deg"] == pytest.approx(-20.86, abs=0.05)
+
+
+@pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])
+def test_damping_by_hand(name):
+    """D(ν)ν = d_lin ∘ fade ∘ ν + d_quad ∘ |ν| ∘ ν with d_lin = [M11/T_surge, M22/T_sway, M33/T_heave,
+    2ζ_r ω_r M44, 2ζ_p ω_p M55, M66/T_yaw], ω = √((W z_g − B z_b)/M_ii), fade e^(−k U) on surge and sway
+    (Fossen's remus100 structure), from the file's fields. (The kernel is held to the numpy model by
+    test_hydrodynamics.test_compiled_kernel_matches_numpy.)"""
+    veh = load_vehicle(name)
+    h = veh.hydro
+    hm = HydroModel(veh)
+    Md = np.diag(veh.M)
+    Ts, Tsw, Th, Ty = h["hydro_lin_damp_time_constants"]
+    zr, zp = h["hydro_lin_damp_zeta"]
+    bg = veh.weight_n * veh.r_cg_frd_m[2] - h["hydro_buoyancy"] * h["hydro_r_cb"][2]
+    d_lin = np.array([Md[0] / Ts, Md[1] / Tsw, Md[2] / Th, 2 * zr * math.sqrt(bg / Md[3]) * Md[3],
+                      2 * zp * math.sqrt(bg / Md[4]) * Md[4], Md[5] / Ty])
+    nu = np.array([1.2, -0.3, 0.2, 0.4, -0.1, 0.25])
+    U = math.sqrt(1.2 ** 2 + 0.3 ** 2 + 0.2 ** 2)
+    fade = np.array([math.exp(-h["hydro_lin_damp_speed_decay"] * U)] * 2 + [1.0] * 4)
+    expected = d_lin * fade * nu + h["hydro_quad_damping"] * np.abs(nu) * nu
+    np.testing.assert_allclose(hm.damping(nu[None])[0], expected, rtol=1e-12)
+    if name == "snapir_a18d":
+        assert h["hydro_quad_damping"][3] > 0  # the quadratic term is exercised
+
+
+def test_a_vehicle_moving_with_the_water_stays_with_it_while_it_turns():
+    """Uniform current, water-relative velocity zero, yawing at r: the vehicle must keep moving with
+    the water, v̇_b = −ω × v_b (the body-frame image of a constant NED velocity), whatever its added mass.
+    This needs the M_A ν̇_c term: without it the added mass would resist the rotation of v_c in the
+    body frame. Snapir (symmetric midpoint strips: pure yaw gives no sway force); x and y only (it is
+    positively buoyant)."""
+    veh = load_vehicle("snapir_a18d")
+    hm = HydroModel(veh)
+    yaw = 0.7
+    q = frames.euler_to_quat(0.0, 0.0, yaw)
+    C = frames.quat_to_rotmat(q[None])
+    v_c_ned = np.array([[0.4, -0.2, 0.0]])
+    v_b = np.einsum("nji,nj->ni", C, v_c_ned)
+    w_b = np.array([[0.0, 0.0, 0.2]])
+    expected = -np.cross(w_b, v_b)[0]
+    nu_dot, _ = hm.accelerations(C, v_b, w_b, v_b.copy(), np.zeros((1, 3)))
+    np.testing.assert_allclose(nu_dot[0, :2], expected[:2], rtol=1e-9, atol=1e-12)
+    # the compiled kernel
+    qpos = np.concatenate([[0, 0, 0], frames.quat_nb_to_mj(q[None])[0]])
+    qvel = np.concatenate([frames.ned_to_mj(v_c_ned)[0], frames.ned_to_mj(w_b)[0]])
+    outs = (np.empty((1, 6)), np.empty((1, 3, 3)), np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 3)))
+    forcing(qpos, qvel, np.zeros(3), v_c_ned, np.zeros((1, 6)), *kernel_params(hm), np.zeros(6), *outs)
+    np.testing.assert_allclose(outs[0][0, :2], expected[:2], rtol=1e-9, atol=1e-12)
+    assert np.abs(expected[:2]).max() > 0.05
