@@ -51,6 +51,8 @@ def main(argv=None) -> int:
                     help="synthetic labels: central_difference (as the sea labels are computed; default) "
                          "or stored (the dynamics' instantaneous accelerations)")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--preset", default="paper", help="dataset preset of the synthetic data")
+    ap.add_argument("--seed", type=int, default=0, help="dataset and training seed")
     args = ap.parse_args(argv)
     try:
         return run(args)
@@ -60,19 +62,20 @@ def main(argv=None) -> int:
 
 
 def run(args) -> int:
-    cfg = load_preset("paper")
-    cfg["dataset"].update(trajectories=args.trajectories, duration_s=args.duration)
+    cfg = load_preset(args.preset)
+    cfg["dataset"].update(trajectories=args.trajectories, duration_s=args.duration, seed=args.seed)
     validate_config(cfg)  # bad overrides stop here, before anything runs
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    report = {"label": args.label, "synthetic_label_source": args.label_source, "seed": 0}
+    seed = args.seed
+    report = {"label": args.label, "synthetic_label_source": args.label_source, "seed": seed, "preset": args.preset}
     tables = []
 
     print("== 0. default mission", flush=True)
     demo.main(["--out", str(out / "mission")])
 
-    print("== 1. synthetic dataset (paper preset)", flush=True)
+    print(f"== 1. synthetic dataset ({args.preset} preset)", flush=True)
     syn_path = out / "synthetic.h5"
     report["generate"] = generate(cfg, syn_path, workers=args.workers, overwrite=True)
     print(json.dumps(report["generate"]), flush=True)
@@ -80,9 +83,9 @@ def run(args) -> int:
     print("== 2. pre-train on synthetic", flush=True)
     window = CNNLSTMConfig().window
     with open_dataset(syn_path) as syn:
-        tr, va = train_val(syn, window, args.label, seed=0, label_source=args.label_source)
+        tr, va = train_val(syn, window, args.label, seed=seed, label_source=args.label_source)
         pre = CNNLSTMEstimator(CNNLSTMConfig(), name="pretrained (sim)")
-        report["pretrain"] = _hist(fit(pre, tr, va, TrainConfig(epochs=args.epochs), out / "pretrained",
+        report["pretrain"] = _hist(fit(pre, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "pretrained",
                                        extra={"label": args.label}))
         print("== 3. evaluate on the synthetic test split", flush=True)
         res = evaluate(syn, [pre], "test", args.label, label_source=args.label_source)
@@ -96,11 +99,11 @@ def run(args) -> int:
         sea_path = out / "snapir.h5"
         import_snapir(sea, sea_path)
         with open_dataset(sea_path) as ds:
-            tr, va = train_val(ds, window, args.label, augmentation=Augmentation(copies=1), seed=0)
+            tr, va = train_val(ds, window, args.label, augmentation=Augmentation(copies=1), seed=seed)
             scratch = CNNLSTMEstimator(CNNLSTMConfig(), name="sea-only")
-            report["sea_only"] = _hist(fit(scratch, tr, va, TrainConfig(epochs=args.epochs), out / "sea_only",
+            report["sea_only"] = _hist(fit(scratch, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "sea_only",
                                            extra={"label": args.label}))
-            tuned, lr = finetune_by_validation(out / "pretrained" / "model.pt", tr, va, 0, args.epochs,
+            tuned, lr = finetune_by_validation(out / "pretrained" / "model.pt", tr, va, seed, args.epochs,
                                                out / "finetuned", args.label)
             tuned.name = "pretrained + fine-tuned"
             report["finetune"] = {"lr_chosen_by_validation": lr, **_hist(tuned.checkpoint_history)}
@@ -113,7 +116,8 @@ def run(args) -> int:
         print(f"== 4. skipped: no Snapir data at {sea}", flush=True)
     report["wall_s"] = round(time.perf_counter() - t0, 1)
     text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
-    (out / "report.md").write_text(f"# auvsim pipeline (seed 0, label {args.label})\n\n{text}\n")
+    (out / "report.md").write_text(f"# auvsim pipeline (preset {args.preset}, seed {seed}, label {args.label})\n\n"
+                                   f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`.\n\n{text}\n")
     (out / "report.json").write_text(json.dumps(report, indent=2))
     print()
     for name, t in tables:
