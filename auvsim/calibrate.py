@@ -13,9 +13,10 @@ config's signed meaning: stamp = measurement time + latency, so a DVL ahead
 of its reference has τ < 0); r the lever arm (m); δ the misalignment
 (roll, pitch, yaw, ZYX, deg); s the scale factor; n the residual noise.
 τ by a grid search over the residual RMS refined by a parabola; the other
-terms by nonlinear least squares at that τ. Uncertainties: bootstrap over
-segments (resampled with replacement, τ refitted each time). A term whose
-bootstrap spread is beyond the limit in DETERMINED_LIMITS is reported as
+terms by nonlinear least squares at that τ. Uncertainties: the larger of a bootstrap
+over segments (resampled with replacement, τ refitted each time) and the
+formal least-squares error. A term whose uncertainty is beyond the limit in
+DETERMINED_LIMITS is reported as
 undetermined (null) with the reason, not as a number.
 
 Writes DIR/calibration.json (top level: latency_s, lever_arm_m,
@@ -121,10 +122,9 @@ def predict(theta: np.ndarray, v: np.ndarray, w: np.ndarray, M: np.ndarray) -> n
     return (v + np.cross(w, r)) @ A.T
 
 
-def _linear_fit(y, v, w):
-    """Small-angle linear least squares: y − v ≈ s v + v × δ + ω × r (δ in rad); θ as in predict."""
-    K = len(y)
-    J = np.zeros((K, 3, 7))
+def jacobian(v, w) -> np.ndarray:
+    """[3K, 7] Jacobian of the small-angle model y − v ≈ s v + v × δ + ω × r (δ in rad)."""
+    J = np.zeros((len(v), 3, 7))
     J[:, :, 0] = v
     # v × δ = S(v) δ with S(v) = [[0, −v_z, v_y], [v_z, 0, −v_x], [−v_y, v_x, 0]]
     J[:, 0, 2], J[:, 0, 3] = -v[:, 2], v[:, 1]
@@ -134,9 +134,25 @@ def _linear_fit(y, v, w):
     J[:, 0, 5], J[:, 0, 6] = -w[:, 2], w[:, 1]
     J[:, 1, 4], J[:, 1, 6] = w[:, 2], -w[:, 0]
     J[:, 2, 4], J[:, 2, 5] = -w[:, 1], w[:, 0]
-    theta, *_ = np.linalg.lstsq(J.reshape(-1, 7), (y - v).ravel(), rcond=None)
+    return J.reshape(-1, 7)
+
+
+def _linear_fit(y, v, w):
+    """Small-angle linear least squares: y − v ≈ s v + v × δ + ω × r (δ in rad); θ as in predict."""
+    theta, *_ = np.linalg.lstsq(jacobian(v, w), (y - v).ravel(), rcond=None)
     theta[1:4] = np.rad2deg(theta[1:4])
     return theta
+
+
+def formal_std(y, v, w, res) -> np.ndarray:
+    """Least-squares standard errors of θ (deg for δ) from the linear model's Jacobian and the residual
+    variance: large where the data barely constrain a term (no rotation: lever arm; no sway or heave
+    velocity: roll misalignment)."""
+    J = jacobian(v, w)
+    cov = np.linalg.pinv(J.T @ J) * float(np.mean(res ** 2))
+    sd = np.sqrt(np.clip(np.diag(cov), 0, None))
+    sd[1:4] = np.rad2deg(sd[1:4])
+    return sd
 
 
 def _gather(tracks, tau, idx=None):
@@ -210,7 +226,10 @@ def calibrate_tracks(tracks, seed: int = 0) -> dict:
     _, res0 = fit_at(tracks, 0.0)
     y, v, _ = _gather(tracks, 0.0)
     boot = bootstrap(tracks, tau, np.random.default_rng(seed))
-    sd = boot.std(axis=0)
+    # uncertainty: the larger of the bootstrap spread and the formal least-squares error (the
+    # bootstrap alone misses terms that nearly degenerate data pin to an arbitrary value)
+    yv, vv, wv = _gather(tracks, tau)
+    sd = np.maximum(boot.std(axis=0), np.concatenate([[0.0], formal_std(yv, vv, wv, res)]))
     rate = 1.0 / float(np.median(np.diff(tracks[0].t)))
 
     def term(key, vals, sds):
@@ -221,7 +240,7 @@ def calibrate_tracks(tracks, seed: int = 0) -> dict:
                "std": [float(s) for s in sds] if len(sds) > 1 else float(sds[0]),
                "determined": det if len(det) > 1 else det[0]}
         if not all(det):
-            out["note"] = (f"bootstrap std above {lim} for the null entries: the data do not determine them "
+            out["note"] = (f"std above {lim} for the null entries: the data do not determine them "
                            "(lever arm: too little rotation; roll misalignment: little sway/heave velocity)")
         return out
 
@@ -406,7 +425,7 @@ def calibrate(path, out, trajectories: str | None = None, seed: int = 0, randomi
     d = pooled["_diagnostics"]
     lines = [f"# DVL calibration of `{path}`", "", f"Made by `{source}` in {wall:.1f} s.", "",
              f"{len(tracks)} trajectories, {d['pings']} pings with bottom lock.", "",
-             "| term | pooled value | bootstrap std |", "| --- | --- | --- |"]
+             "| term | pooled value | std (bootstrap or formal, the larger) |", "| --- | --- | --- |"]
     for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor"):
         lines.append(f"| {k} | {json.dumps(_round(pooled[k]['value']))} | {json.dumps(_round(pooled[k]['std']))} |")
     nz = pooled["noise_mps"]
