@@ -49,6 +49,17 @@ DEFAULT_GAINS = {
 }
 
 
+def gains_for(vehicle: Vehicle) -> AutopilotGains:
+    """The vehicle file's autopilot_* gains, else the tuned defaults of a shipped vehicle of that name;
+    ValueError naming the vehicle file when it has neither."""
+    if vehicle.autopilot:
+        return AutopilotGains(**vehicle.autopilot)
+    if vehicle.name in DEFAULT_GAINS:
+        return DEFAULT_GAINS[vehicle.name]
+    raise ValueError(f"{vehicle.path}: no autopilot gains: add the autopilot_* fields "
+                     f"({', '.join(f.name for f in dataclasses.fields(AutopilotGains))}) to its <custom> section")
+
+
 class Autopilot:
     """Closed-loop commands for N vehicles of one type; call `update` at a fixed period dt_s."""
 
@@ -57,9 +68,7 @@ class Autopilot:
         self.n = n
         self.dt = dt_s
         if gains is None:
-            if vehicle.name not in DEFAULT_GAINS:
-                raise ValueError(f"no default autopilot gains for vehicle {vehicle.name!r}; pass gains=")
-            gains = DEFAULT_GAINS[vehicle.name]
+            gains = gains_for(vehicle)
         self.g = gains
         self.fin_max = vehicle.fin_max_rad
         self.rpm_max = vehicle.max_rpm

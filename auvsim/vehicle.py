@@ -1,4 +1,4 @@
-"""Vehicle description: one MJCF file per vehicle in models_xml/, loaded and validated.
+"""Vehicle description: one MJCF file per vehicle (models_xml/<name>/<name>.xml), loaded and validated.
 
 The MJCF body carries geometry and the rigid-body mass and inertia (MuJoCo's
 FLU body frame, origin at the centre of origin CO). The hydrodynamic
@@ -17,7 +17,17 @@ import numpy as np
 
 from . import frames
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models_xml"
+def _models_dir() -> Path:
+    """The shipped vehicles: package data `auvsim.models_xml` in an installed wheel (mapped from the
+    top-level models_xml/ by pyproject.toml), else models_xml/ beside the package in a checkout."""
+    from importlib import resources
+    inside = Path(str(resources.files("auvsim") / "models_xml"))
+    beside = Path(__file__).resolve().parent.parent / "models_xml"
+    return inside if inside.is_dir() else beside
+
+
+#: folder of the shipped vehicles, one folder each: models_xml/<name>/<name>.xml + README.md
+MODELS_DIR = _models_dir()
 
 
 class VehicleConfigError(ValueError):
@@ -60,6 +70,11 @@ FIELDS = {
 }
 
 
+#: optional autopilot gains `<custom><numeric name="autopilot_<gain>" data="..."/>` (all or none;
+#: SI units, see autopilot.AutopilotGains); each must be finite and >= 0 (pitch_max_deg > 0)
+AUTOPILOT_FIELDS = ("speed_kp", "speed_ki", "heading_kp", "heading_ki", "heading_kd", "depth_kp", "depth_ki",
+                    "pitch_max_deg", "pitch_kp", "pitch_kd")
+
 # Text fields `<custom><text name="hydro_..." data="..."/>`: name: (allowed values, default, description).
 TEXT_FIELDS = {
     "hydro_crossflow_quadrature": (
@@ -83,6 +98,7 @@ class Vehicle:
     M_a: np.ndarray            # 6x6 added-mass matrix at CO, FRD
     hydro: dict                # the hydro_* fields (floats or arrays), SI
     description: str = ""
+    autopilot: dict = dataclasses.field(default_factory=dict)  # autopilot_* gains from the file (or empty)
 
     @property
     def M(self) -> np.ndarray:
@@ -118,11 +134,34 @@ def resolve_vehicle_path(name_or_path: str | Path) -> Path:
     p = Path(name_or_path)
     if p.suffix == ".xml" and p.exists():
         return p
-    candidate = MODELS_DIR / f"{name_or_path}.xml"
+    candidate = MODELS_DIR / str(name_or_path) / f"{name_or_path}.xml"
     if candidate.exists():
         return candidate
-    known = sorted(q.stem for q in MODELS_DIR.glob("*.xml"))
+    known = sorted(q.stem for q in MODELS_DIR.glob("*/*.xml"))
     raise VehicleConfigError(f"unknown vehicle {str(name_or_path)!r}: not a file, and not one of {known}")
+
+
+def _parse_autopilot(root: ET.Element, path: Path) -> dict:
+    gains = {}
+    for el in root.iter("numeric"):
+        name = el.get("name") or ""
+        if not name.startswith("autopilot_"):
+            continue
+        key = name[len("autopilot_"):]
+        if key not in AUTOPILOT_FIELDS:
+            raise VehicleConfigError(f"{path.name}: unknown field {name} (autopilot gains: {list(AUTOPILOT_FIELDS)})")
+        try:
+            v = [float(x) for x in el.get("data", "").split()]
+        except ValueError:
+            v = []
+        if len(v) != 1 or not np.isfinite(v[0]) or v[0] < 0 or (key == "pitch_max_deg" and not 0 < v[0] <= 90):
+            raise VehicleConfigError(f"{path.name}: field {name} must be one finite number >= 0"
+                                     f"{' in (0, 90]' if key == 'pitch_max_deg' else ''}, got {el.get('data')!r}")
+        gains[key] = v[0]
+    if gains and set(gains) != set(AUTOPILOT_FIELDS):
+        raise VehicleConfigError(f"{path.name}: autopilot gains are all or none; missing "
+                                 f"{sorted(set(AUTOPILOT_FIELDS) - set(gains))}")
+    return gains
 
 
 def _parse_fields(root: ET.Element, path: Path) -> dict:
@@ -192,6 +231,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     if not np.isfinite(mass) or mass <= 0:
         raise VehicleConfigError(f"{path.name}: inertial mass must be > 0, got {inertial.get('mass')}")
     hydro = _parse_fields(root, path)
+    autopilot = _parse_autopilot(root, path)
 
     # Let MuJoCo compile the body alone: it checks the inertia and gives us the
     # principal inertia and its orientation exactly as it will simulate them.
@@ -225,7 +265,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     return Vehicle(
         name=path.stem, path=path, body_xml=ET.tostring(body, encoding="unicode"),
         mass_kg=m, r_cg_frd_m=r_g, inertia_cg_frd=I_g, M_rb=M_rb, M_a=M_a, hydro=hydro,
-        description=desc_el.get("data", "") if desc_el is not None else "",
+        description=desc_el.get("data", "") if desc_el is not None else "", autopilot=autopilot,
     )
 
 

@@ -45,7 +45,7 @@ def test_remus_matches_published_figures():
 
 
 def _write_variant(tmp_path, name, pattern, repl):
-    text = (MODELS_DIR / f"{name}.xml").read_text()
+    text = (MODELS_DIR / name / f"{name}.xml").read_text()
     new, n = re.subn(pattern, repl, text, count=1, flags=re.S)
     assert n == 1, pattern
     p = tmp_path / "variant.xml"
@@ -82,3 +82,33 @@ def test_unknown_vehicle_and_malformed_xml(tmp_path):
     p.write_text("<mujoco><worldbody>")
     with pytest.raises(VehicleConfigError, match="malformed XML"):
         load_vehicle(p)
+
+
+def test_a_copy_under_another_name_is_a_vehicle(tmp_path):
+    """A byte-for-byte copy of a shipped file in another folder and name loads with the same physics and
+    autopilot gains (they live in the file), and drives an autopilot."""
+    from auvsim.autopilot import DEFAULT_GAINS, AutopilotGains, gains_for
+    src = load_vehicle("snapir_a18d")
+    p = tmp_path / "elsewhere" / "myveh.xml"
+    p.parent.mkdir()
+    p.write_bytes(src.path.read_bytes())
+    mine = load_vehicle(p)
+    assert mine.name == "myveh"
+    np.testing.assert_array_equal(mine.M, src.M)
+    assert gains_for(mine) == DEFAULT_GAINS["snapir_a18d"] == AutopilotGains(**src.autopilot)
+    # without gains in the file and with an unknown name: a named error
+    text = re.sub(r'\s*<numeric name="autopilot_[a-z_]+" data="[^"]*"/>', "", p.read_text())
+    q = tmp_path / "nogains.xml"
+    q.write_text(text)
+    with pytest.raises(ValueError, match="nogains.xml: no autopilot gains"):
+        gains_for(load_vehicle(q))
+
+
+@pytest.mark.parametrize("pattern,repl,message", [
+    (r'autopilot_heading_kp" data="1.2"', 'autopilot_heading_kp" data="nan"', "autopilot_heading_kp must be one finite"),
+    (r'<numeric name="autopilot_depth_ki" data="0.001"/>', "", "autopilot gains are all or none"),
+    (r'autopilot_pitch_kd"', 'autopilot_pitch_kdd"', "unknown field autopilot_pitch_kdd"),
+])
+def test_bad_autopilot_fields_are_named(tmp_path, pattern, repl, message):
+    with pytest.raises(VehicleConfigError, match=re.escape(message)):
+        load_vehicle(_write_variant(tmp_path, "remus100_fossen", pattern, repl))

@@ -32,9 +32,9 @@ def _common(p):
                    help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/model.pt")
-    p.add_argument("--label-source", default="stored", choices=LABEL_SOURCES,
-                   help="labels as stored in the file (default), or recomputed by central differences at the "
-                        "DVL rate, as the sea labels are")
+    p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+                   help="labels recomputed by central differences at the DVL rate, as the sea labels are "
+                        "(default, as in the pipeline and experiments), or as stored in the file")
     p.add_argument("--sample-dropout", type=float, default=0.0, metavar="P",
                    help="mark each training DVL sample invalid with probability P (mask-channel models)")
 
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
     p.add_argument("--split", default="test")
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--out", help="folder for results.json and figures")
-    p.add_argument("--label-source", default="stored", choices=LABEL_SOURCES)
+    p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES)
     args = ap.parse_args(argv)
     try:
         if args.cmd in ("pretrain", "finetune") and (Path(args.out) / "model.pt").exists() and not args.overwrite:

@@ -70,6 +70,17 @@
     <numeric name="hydro_prop_max_rpm" data="1525"/>
     <numeric name="hydro_prop_time_constant" data="1.0"/>
     <numeric name="hydro_prop_roll_torque_fraction" data="0.1"/>
+    <!-- autopilot gains (SI: rpm per m/s, rad per rad, rad per m ...), tuned by step responses (tests/test_autopilot.py) -->
+    <numeric name="autopilot_speed_kp" data="400.0"/>
+    <numeric name="autopilot_speed_ki" data="40.0"/>
+    <numeric name="autopilot_heading_kp" data="1.2"/>
+    <numeric name="autopilot_heading_ki" data="0.02"/>
+    <numeric name="autopilot_heading_kd" data="1.2"/>
+    <numeric name="autopilot_depth_kp" data="0.08"/>
+    <numeric name="autopilot_depth_ki" data="0.001"/>
+    <numeric name="autopilot_pitch_max_deg" data="25.0"/>
+    <numeric name="autopilot_pitch_kp" data="1.5"/>
+    <numeric name="autopilot_pitch_kd" data="1.0"/>
   </custom>
   <worldbody>
     <body name="vehicle">

@@ -74,6 +74,17 @@
     <numeric name="hydro_prop_max_rpm" data="712"/>
     <numeric name="hydro_prop_time_constant" data="2.0"/>
     <numeric name="hydro_prop_roll_torque_fraction" data="0.1"/>
+    <!-- autopilot gains (SI: rpm per m/s, rad per rad, rad per m ...), tuned by step responses (tests/test_autopilot.py) -->
+    <numeric name="autopilot_speed_kp" data="200.0"/>
+    <numeric name="autopilot_speed_ki" data="10.0"/>
+    <numeric name="autopilot_heading_kp" data="1.5"/>
+    <numeric name="autopilot_heading_ki" data="0.01"/>
+    <numeric name="autopilot_heading_kd" data="4.0"/>
+    <numeric name="autopilot_depth_kp" data="0.05"/>
+    <numeric name="autopilot_depth_ki" data="0.0005"/>
+    <numeric name="autopilot_pitch_max_deg" data="20.0"/>
+    <numeric name="autopilot_pitch_kp" data="1.5"/>
+    <numeric name="autopilot_pitch_kd" data="2.0"/>
   </custom>
   <worldbody>
     <body name="vehicle">

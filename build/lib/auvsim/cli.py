@@ -1,0 +1,71 @@
+"""The `auvsim` command: one entry point for every stage of the pipeline.
+
+    auvsim generate --preset quick --out data/quick.h5      synthetic dataset (generate.py)
+    auvsim import snapir --out data/snapir.h5                sea data (Snapir A-KIT layout)
+    auvsim validate remus100_fossen                          open-loop validation figures (JSON)
+    auvsim calibrate --data data/snapir.h5 --trajectories 1-7 --out out/cal
+    auvsim train pretrain|finetune ...                       CNN-LSTM training
+    auvsim evaluate --model CKPT|ls:N|zero --data FILE --split test
+    auvsim experiments run|report ...                        the docs' experiments
+    auvsim stress --out out/stress                           stress-test harness
+    auvsim demo --out out/pipeline                           the main job, end to end
+
+`auvsim COMMAND --help` shows each command's options and defaults. The
+`python -m` entry points (auvsim.validate, auvsim.calibrate, train, ...)
+remain as aliases.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+
+
+def _training(module: str):
+    """A module of the training stage: `auvsim.training` in an installed wheel, `train` in a checkout."""
+    try:
+        return importlib.import_module(f"auvsim.training.{module}")
+    except ModuleNotFoundError:
+        return importlib.import_module(f"train.{module}")
+
+
+def _run(module: str, argv, prefix=()):
+    mod = _training(module[len("train."):]) if module.startswith("train.") else importlib.import_module(module)
+    return mod.main(list(prefix) + list(argv))
+
+
+COMMANDS = {
+    "generate": ("auvsim.cli_generate", ()),
+    "validate": ("auvsim.validate", ()),
+    "calibrate": ("auvsim.calibrate", ()),
+    "stress": ("auvsim.stress", ()),
+    "train": ("train.cli", ()),
+    "evaluate": ("train.cli", ("evaluate",)),
+    "experiments": ("train.experiments", ()),
+    "statistics": ("train.statistics", ()),
+    "demo": ("train.pipeline", ()),
+}
+IMPORTERS = {"snapir": "auvsim.seadata"}
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(__doc__)
+        return 0 if argv else 2
+    cmd, rest = argv[0], argv[1:]
+    if cmd == "import":
+        if not rest or rest[0] not in IMPORTERS:
+            print(f"auvsim import: error: give a format, one of {sorted(IMPORTERS)} "
+                  f"(e.g. auvsim import snapir --out data/snapir.h5)", file=sys.stderr)
+            return 2
+        return _run(IMPORTERS[rest[0]], rest[1:]) or 0
+    if cmd not in COMMANDS:
+        print(f"auvsim: error: unknown command {cmd!r} (commands: {', '.join(sorted([*COMMANDS, 'import']))})",
+              file=sys.stderr)
+        return 2
+    module, prefix = COMMANDS[cmd]
+    return _run(module, rest, prefix) or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

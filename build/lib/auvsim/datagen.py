@@ -1,0 +1,293 @@
+"""Dataset generation: plan trajectories from a seed, simulate them in batches, write HDF5.
+
+Every trajectory j derives all its randomness (mission, current, waves, start point,
+sensor noise) from SeedSequence(seed, spawn_key=(j, …)), and vehicles in a
+batch never interact, so the arrays do not depend on the batch size, the
+number of workers or the backend. The seabed is one per dataset (seeded by
+the dataset seed); trajectories start at different places on it.
+
+Output is written to FILE.partial and renamed to FILE only when complete;
+each trajectory group gets its `complete` attribute last, so `resume` keeps
+finished trajectories and drops a half-written one. The format is described
+in docs/FORMAT.md.
+"""
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from . import __version__
+from .config import (ConfigError, depth_config, draw_dvl_errors, dvl_config, dvl_error_ranges, imu_config,
+                     latency_grid_range, seabed_config, to_json, validate_config)
+from .current import CurrentConfig
+from .waves import WaveConfig
+from .dvl import DVL, RECORD_FIELDS
+from .imu import IMU, DepthSensor
+from .maneuvers import MissionController, random_mission
+from .simulate import run
+from .rng import PLAN_STREAMS, SPLIT_STREAM
+from .terrain import Seabed
+from .truth import FIELDS as TRUTH_FIELDS
+from .world import World
+
+FORMAT_NAME = "auvsim-dataset"
+FORMAT_VERSION = 2
+
+IMU_FIELDS = {
+    "time_s": ("s", "-", "sample time"),
+    "specific_force_mps2": ("m/s^2", "body FRD", "measured specific force at the IMU"),
+    "angular_rate_radps": ("rad/s", "body FRD", "measured angular rate"),
+    "true_specific_force_mps2": ("m/s^2", "body FRD", "true specific force at the IMU"),
+    "true_angular_rate_radps": ("rad/s", "body FRD", "true angular rate"),
+}
+DEPTH_FIELDS = {
+    "time_s": ("s", "-", "sample time"),
+    "depth_m": ("m", "NED z", "measured depth of the sensor"),
+    "true_depth_m": ("m", "NED z", "true depth of the sensor"),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class TrajectorySpec:
+    """Everything that defines trajectory `index` (picklable, derived from the dataset seed)."""
+
+    index: int
+    split: str
+    mission: dict
+    current: CurrentConfig
+    origin_ne_m: tuple
+    seed_entropy: int
+    waves: WaveConfig = WaveConfig()
+    dvl_errors: dict = dataclasses.field(default_factory=dict)  # drawn DVL error terms (config ranges)
+
+
+def _ss(seed: int, *key: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence(seed, spawn_key=key)
+
+
+def assign_splits(n: int, fractions: dict, seed: int) -> list[str]:
+    """Split labels for n trajectories: a seeded permutation cut by the fractions."""
+    order = np.random.default_rng(_ss(seed, SPLIT_STREAM)).permutation(n)
+    n_train = int(round(n * fractions["train"]))
+    n_val = int(round(n * fractions["val"]))
+    labels = np.empty(n, dtype=object)
+    labels[order[:n_train]] = "train"
+    labels[order[n_train:n_train + n_val]] = "val"
+    labels[order[n_train + n_val:]] = "test"
+    return list(labels)
+
+
+def plan(cfg: dict) -> list[TrajectorySpec]:
+    """The trajectories of a validated configuration, in index order."""
+    ds, ms, cur, wv = cfg["dataset"], cfg["mission"], cfg["current"], cfg["waves"]
+    seed = ds["seed"]
+    splits = assign_splits(ds["trajectories"], ds["split"], seed)
+    ranges = dvl_error_ranges(cfg)
+    half = cfg["seabed"]["size_m"] / 2
+    reach = ms["speed_mps"][1] * ds["duration_s"] + 50.0
+    box = max(0.0, half - reach)
+    specs = []
+    for j in range(ds["trajectories"]):
+        rng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["mission"]))
+        mission = random_mission(int(rng.integers(2 ** 31)), ds["duration_s"], speed_range=tuple(ms["speed_mps"]),
+                                 depth_range=tuple(ms["depth_m"]), kinds=tuple(ms["maneuvers"]),
+                                 segment_s=tuple(ms["segment_s"]))
+        current = CurrentConfig(speed_mps=float(rng.uniform(*cur["speed_mps"])),
+                                direction_deg=float(rng.uniform(0, 360)),
+                                sigma_mps=cur["sigma_mps"], tau_s=cur["tau_s"])
+        origin = tuple(float(x) for x in rng.uniform(-box, box, 2))
+        wrng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["wave_config"]))  # own stream: calm presets keep their draws
+        waves = WaveConfig(significant_height_m=float(wrng.uniform(*wv["significant_height_m"])),
+                           peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
+                           direction_deg=float(wrng.uniform(0, 360)), spread_deg=wv["spread_deg"],
+                           components=wv["components"])
+        erng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["dvl_errors"]))
+        errors = draw_dvl_errors(ranges, erng, ds["dt_s"])
+        specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed, waves, errors))
+    return specs
+
+
+def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, dict]]:
+    """Simulate trajectories together in one world; returns (index, {group: {name: array}})."""
+    ds = cfg["dataset"]
+    dt = ds["dt_s"]
+    n = len(specs)
+    seeds = [_ss(s.seed_entropy, s.index, PLAN_STREAMS["vehicle"]) for s in specs]
+    world = World(ds["vehicle"], n=n, dt=dt, currents=[s.current for s in specs], current_seed=seeds,
+                  seabed=Seabed(seabed_config(cfg)), waves=[s.waves for s in specs], wave_seed=seeds)
+    missions = [s.mission for s in specs]
+    MissionController.initial_state(world, missions, origin_ne_m=np.array([s.origin_ne_m for s in specs]))
+    control_every = max(1, int(round(0.1 / dt)))
+    controller = MissionController(world, missions, control_every * dt)
+    dvl_cfg = dvl_config(cfg)
+    dvl = DVL(dvl_cfg, seeds, per_vehicle=[s.dvl_errors for s in specs],
+              latency_range_s=latency_grid_range(dvl_error_ranges(cfg), dvl_cfg.latency_s, dt))
+    imu = IMU(imu_config(cfg), seeds, gravity=world.vehicle.hydro["hydro_gravity"])
+    depth = DepthSensor(depth_config(cfg), seeds)
+    truth = run(world, ds["duration_s"], controller, control_every=control_every,
+                record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))), sensors=[dvl, imu, depth])
+    imu_rec = {k: v for k, v in imu.result().items() if not k.startswith("true_")}  # truth/ has them at CO
+    records = {"dvl": dvl.result(), "imu": imu_rec, "depth": depth.result()}
+    out = []
+    for i, s in enumerate(specs):
+        groups = {"truth": {"time_s": truth.time_s, **{k: v[:, i] for k, v in truth.arrays.items()}}}
+        for g, rec in records.items():
+            groups[g] = {k: (v if k == "time_s" or (k == "measured_at_s" and v.ndim == 1) else v[:, i])
+                         for k, v in rec.items()}
+        out.append((s.index, groups))
+    return out
+
+
+# ------------------------------------------------------------------ HDF5
+FIELD_DOCS = {"truth": {"time_s": ("s", "-", "simulation time"),
+                        **{k: (u, f, d) for k, (_s, u, f, d) in TRUTH_FIELDS.items()}},
+              "dvl": RECORD_FIELDS, "imu": IMU_FIELDS, "depth": DEPTH_FIELDS}
+
+
+def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict) -> int:
+    """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored."""
+    name = f"trajectories/{spec.index:06d}"
+    if name in f:
+        del f[name]
+    g = f.create_group(name)
+    g.attrs["vehicle"] = cfg["dataset"]["vehicle"]
+    g.attrs["mission"] = json.dumps(spec.mission, sort_keys=True)
+    g.attrs["current"] = json.dumps(dataclasses.asdict(spec.current), sort_keys=True)
+    g.attrs["waves"] = json.dumps(dataclasses.asdict(spec.waves), sort_keys=True)
+    g.attrs["origin_ne_m"] = np.array(spec.origin_ne_m)
+    g.attrs["seed"] = json.dumps({"entropy": spec.seed_entropy, "spawn_key": [spec.index]})
+    g.attrs["duration_s"] = cfg["dataset"]["duration_s"]
+    g.attrs["split"] = spec.split
+    if spec.dvl_errors:
+        g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
+    nbytes = 0
+    for gname, arrays in groups.items():
+        sub = g.create_group(gname)
+        for k, v in arrays.items():
+            v = np.asarray(v)
+            if v.dtype == bool:
+                v = v.astype(np.uint8)
+            kw = dict(compression="gzip", compression_opts=1, shuffle=True) if v.size > 64 else {}
+            d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
+            unit, frame, desc = FIELD_DOCS.get(gname, {}).get(k, ("-", "-", ""))
+            d.attrs["units"], d.attrs["frame"], d.attrs["description"] = unit, frame, desc
+            nbytes += d.id.get_storage_size()
+    g.attrs["complete"] = True
+    f.flush()
+    return nbytes
+
+
+class Progress:
+    """One status line: trajectories done, simulated seconds per wall second, ETA."""
+
+    def __init__(self, total: int, sim_s_each: float, enabled: bool = True, stream=sys.stderr):
+        self.total, self.each, self.enabled, self.stream = total, sim_s_each, enabled, stream
+        self.done = 0
+        self.t0 = time.perf_counter()
+        self._last = 0.0
+
+    def update(self, k: int = 1):
+        self.done += k
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self._last < 1.0 and self.done < self.total:
+            return
+        self._last = now
+        el = now - self.t0
+        rate = self.done * self.each / el if el > 0 else 0.0
+        eta = (self.total - self.done) * self.each / rate if rate > 0 else float("nan")
+        bar = "#" * int(30 * self.done / max(self.total, 1))
+        end = "\n" if self.done >= self.total or not self.stream.isatty() else "\r"
+        self.stream.write(f"[{bar:<30}] {self.done}/{self.total} trajectories, "
+                          f"{rate:,.0f} simulated s/s, ETA {eta:,.0f} s{end}")
+        self.stream.flush()
+
+
+def _batches(specs, size):
+    return [specs[i:i + size] for i in range(0, len(specs), size)]
+
+
+def generate(cfg: dict, out: str | Path, workers: int = 1, scheduler: str | None = None,
+             resume: bool = False, overwrite: bool = False, progress: bool = True) -> dict:
+    """Generate the dataset of a configuration into `out`; returns a summary dict."""
+    cfg = validate_config(cfg)
+    out = Path(out)
+    tmp = out.with_name(out.name + ".partial")
+    if out.exists() and not overwrite:
+        raise ConfigError(f"{out} exists; pass --overwrite to replace it")
+    if tmp.exists() and not resume:
+        raise ConfigError(f"{tmp} is left from an interrupted run; pass --resume to continue it, or delete it")
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    specs = plan(cfg)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    mode = "a" if (resume and tmp.exists()) else "w"
+    with h5py.File(tmp, mode) as f:
+        if mode == "a":
+            if f.attrs.get("config") != to_json(cfg):
+                raise ConfigError(f"{tmp} was started with another configuration; cannot resume it")
+            for name in list(f.get("trajectories", {})):
+                if not f[f"trajectories/{name}"].attrs.get("complete", False):
+                    del f[f"trajectories/{name}"]
+        else:
+            f.attrs["format"] = FORMAT_NAME
+            f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["auvsim_version"] = __version__
+            f.attrs["config"] = to_json(cfg)
+            f.attrs["seed"] = cfg["dataset"]["seed"]
+            f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+            f.attrs["complete"] = False
+            f.attrs["splits"] = json.dumps({s.index: s.split for s in specs})
+            f.create_group("trajectories")
+        done = {int(k) for k in f["trajectories"]}
+        todo = [s for s in specs if s.index not in done]
+        bar = Progress(len(specs), cfg["dataset"]["duration_s"], enabled=progress)
+        bar.done = len(done)
+        by_index = {s.index: s for s in specs}
+        nbytes = 0
+        batches = _batches(todo, cfg["dataset"]["batch_size"])
+        for index, groups in _run_batches(cfg, batches, workers, scheduler):
+            nbytes += write_trajectory(f, by_index[index], groups, cfg)
+            bar.update()
+        f.attrs["n_trajectories"] = len(specs)
+        f.attrs["complete"] = True
+    os.replace(tmp, out)
+    wall = time.perf_counter() - t0
+    sim_s = len(todo) * cfg["dataset"]["duration_s"]
+    return {"file": str(out), "trajectories": len(specs), "simulated_now": len(todo),
+            "resumed_kept": len(done), "simulated_s": sim_s, "wall_s": round(wall, 2),
+            "simulated_s_per_wall_s": round(sim_s / wall, 1) if wall > 0 else None,
+            "file_bytes": out.stat().st_size,
+            "bytes_per_trajectory": int(nbytes / max(len(todo), 1)),
+            "splits": {k: sum(1 for s in specs if s.split == k) for k in ("train", "val", "test")}}
+
+
+def _run_batches(cfg, batches, workers, scheduler):
+    """Yield (index, groups) as batches finish, in completion order."""
+    if scheduler:
+        from distributed import Client, as_completed
+        with Client(scheduler) as client:
+            futures = [client.submit(simulate_batch, cfg, b, pure=False) for b in batches]
+            for fut in as_completed(futures):
+                yield from fut.result()
+        return
+    if workers == 1:
+        for b in batches:
+            yield from simulate_batch(cfg, b)
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        futures = [pool.submit(simulate_batch, cfg, b) for b in batches]
+        for fut in as_completed(futures):
+            yield from fut.result()

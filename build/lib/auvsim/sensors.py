@@ -1,0 +1,46 @@
+"""Common machinery of the sensor models: scheduling on the simulation grid and config checks.
+
+A sensor samples the simulation at its own rate. `run()` asks each sensor for
+the simulation steps it needs (`steps(dt, n_steps)`), captures the dynamics
+there and hands it the state (`sample`). Sensors keep their own records;
+`result()` returns them as arrays.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class SensorConfigError(ValueError):
+    """An impossible sensor configuration; the message names the field."""
+
+
+def check_number(value, field: str, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False) -> float:
+    """A finite number within [lo, hi] (open ends where asked), else SensorConfigError naming field."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(value):
+        raise SensorConfigError(f"{field}: expected a finite number, got {value!r}")
+    if (value < lo or (lo_open and value == lo)) or (value > hi or (hi_open and value == hi)):
+        lb = "(" if lo_open else "["
+        rb = ")" if hi_open else "]"
+        raise SensorConfigError(f"{field}: {value} is outside {lb}{lo}, {hi}{rb}")
+    return float(value)
+
+
+def steps_on_grid(times_s: np.ndarray, dt: float, field: str) -> np.ndarray:
+    """Simulation step indices for sample times [s]; they must lie on the dt grid."""
+    k = np.round(np.asarray(times_s) / dt).astype(np.int64)
+    if np.any(np.abs(k * dt - times_s) > 1e-6 * dt + 1e-12):
+        raise SensorConfigError(f"{field}: sample times must be multiples of the simulation step {dt} s")
+    return k
+
+
+def periodic_steps(rate_hz: float, dt: float, n_steps: int, field: str, offset_s: float = 0.0) -> np.ndarray:
+    """Steps of a sensor sampling at rate_hz, starting at offset_s, within n_steps."""
+    period = 1.0 / rate_hz
+    ratio = period / dt
+    if abs(ratio - round(ratio)) > 1e-6:
+        raise SensorConfigError(f"{field}: 1/rate = {period} s must be a multiple of the simulation step {dt} s")
+    t = np.arange(offset_s, n_steps * dt + 1e-9, period)
+    return steps_on_grid(t, dt, field)

@@ -1,0 +1,401 @@
+"""Stress-test harness: estimators under maneuvers, beam loss, outages, noise and currents.
+
+    python -m auvsim.stress --out out/stress [--grid FILE.toml] [--estimator SPEC ...] [--workers 2]
+
+The grid (TOML; packaged in auvsim/stress_grids/: `default`, a few minutes on
+2 cores, and `overnight`, the full product) lists maneuvers, DVL
+conditions, noise levels and currents. Each maneuver × current × seabed is
+simulated once (seeded); every DVL condition × noise level on that seabed is
+a separate DVL on the same motion with the same noise streams, so conditions
+compare paired. Windows end at every ping and keep invalid samples (with a
+validity mask): an estimator must estimate or abstain, and the harness counts
+estimates, abstentions, NaNs returned without abstaining (counted, then
+treated as abstentions) and crashes.
+
+Metrics per estimator and scenario (m/s², body FRD): vector and per-axis
+RMSE, RMSE of windows ending inside the outage and within after_outage_s after
+it, availability (fraction of DVL epochs with an estimate), bias (mean error
+per axis). Output: a terminal table, results.csv, results.json and report.md
+with heatmap.png, outage.png and timeseries.png. Estimators: zero, least
+squares with several windows, and any --estimator (checkpoint .pt or
+module:callable).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+from .current import CurrentConfig
+from .dataset import LABELS, windows_from_arrays
+from .dvl import DVL, BurstLoss, DVLConfig, Outage
+from .estimators import load_estimator
+from .maneuvers import MissionController
+from .rng import vehicle_seeds
+from .simulate import run
+from .terrain import SeabedConfig
+from .world import World
+
+MANEUVER_KINDS = ("straight", "turns", "zigzag", "figure_eight", "dive_climb", "speed_change")
+CONDITIONS = ("nominal", "one_beam", "two_beams", "random_p05", "random_p20", "bursty", "outage_5",
+              "outage_30", "outage_120", "near_max_range", "steep_terrain")
+DEFAULT_ESTIMATORS = ("zero", "ls:2", "ls:4", "ls:8")
+GRID_KEYS = {"name", "seed", "vehicle", "vehicles_per_scenario", "duration_s", "label", "window", "maneuvers",
+             "currents_mps", "noise_mps", "conditions", "full_grid", "outage_start_s", "after_outage_s"}
+DEPTH_M = 15.0
+
+
+class GridError(ValueError):
+    """A stress grid that cannot be run; the message names the key."""
+
+
+def packaged_grids() -> list[str]:
+    """Names of the grids shipped in auvsim/stress_grids/ (default, overnight)."""
+    return sorted(p.name[:-5] for p in resources.files("auvsim.stress_grids").iterdir() if p.name.endswith(".toml"))
+
+
+def load_grid(path=None) -> dict:
+    """A validated grid from a TOML file, or a packaged grid by name (see packaged_grids)."""
+    if path is None or path in packaged_grids():
+        grid = tomllib.loads(resources.files("auvsim.stress_grids").joinpath(f"{path or 'default'}.toml").read_text())
+    else:
+        p = Path(path)
+        if not p.exists():
+            raise GridError(f"grid file {p} does not exist")
+        grid = tomllib.loads(p.read_text())
+    unknown = sorted(set(grid) - GRID_KEYS)
+    if unknown:
+        raise GridError(f"grid: unknown key(s) {unknown}")
+    for key in ("maneuvers", "conditions"):
+        allowed = MANEUVER_KINDS if key == "maneuvers" else CONDITIONS
+        bad = sorted(set(grid.get(key, [])) - set(allowed))
+        if bad or not grid.get(key):
+            raise GridError(f"grid.{key}: unknown {bad} (known: {list(allowed)})")
+    if grid.get("label", "vdot_b") not in LABELS:
+        raise GridError(f"grid.label: one of {sorted(LABELS)}")
+    dur = float(grid.get("duration_s", 300.0))
+    for c in grid["conditions"]:
+        if c.startswith("outage_") and grid.get("outage_start_s", 150.0) + float(c.split("_")[1]) > dur:
+            raise GridError(f"grid.conditions: {c} starting at {grid.get('outage_start_s', 150.0)} s does not fit "
+                            f"in duration_s = {dur}")
+    return grid
+
+
+def mission(kind: str, duration: float, heading_deg: float) -> dict:
+    """A single-maneuver mission of `kind` (see MANEUVER_KINDS)."""
+    start = {"speed_mps": 2.0, "depth_m": DEPTH_M, "heading_deg": heading_deg}
+    if kind == "straight":
+        segs = [{"type": "straight", "duration_s": duration}]
+    elif kind == "turns":
+        n = int(duration // 50)
+        segs = [{"type": "heading_change", "delta_deg": 90.0 * (-1) ** k, "duration_s": duration / n} for k in range(n)]
+    elif kind == "zigzag":
+        segs = [{"type": "zigzag", "rudder_deg": 20.0, "switch_deg": 20.0, "duration_s": duration}]
+    elif kind == "figure_eight":
+        segs = [{"type": "figure_eight", "rudder_deg": 15.0, "duration_s": duration}]
+    elif kind == "dive_climb":
+        n = int(duration // 75)
+        segs = [{"type": "dive" if k % 2 == 0 else "climb", "depth_m": DEPTH_M + 10.0 * ((k + 1) % 2),
+                 "duration_s": duration / n} for k in range(n)]
+    elif kind == "speed_change":
+        n = int(duration // 60)
+        segs = [{"type": "speed_change", "speed_mps": 1.2 if k % 2 == 0 else 2.5, "duration_s": duration / n}
+                for k in range(n)]
+    else:
+        raise GridError(f"unknown maneuver {kind!r}")
+    return {"name": kind, "start": start, "segments": segs}
+
+
+def dvl_for(condition: str, noise: float, grid: dict) -> DVLConfig:
+    dur = float(grid.get("duration_s", 300.0))
+    t0 = float(grid.get("outage_start_s", 150.0))
+    base = DVLConfig(horizontal_noise_mps=noise)
+    if condition == "one_beam":
+        return dataclasses.replace(base, outages=(Outage(0.0, dur, (1,)),))
+    if condition == "two_beams":
+        return dataclasses.replace(base, outages=(Outage(0.0, dur, (1, 2)),))
+    if condition == "random_p05":
+        return dataclasses.replace(base, loss_probability=0.05)
+    if condition == "random_p20":
+        return dataclasses.replace(base, loss_probability=0.2)
+    if condition == "bursty":
+        return dataclasses.replace(base, burst=BurstLoss(p_good_to_bad=0.05, p_bad_to_good=0.2))
+    if condition.startswith("outage_"):
+        return dataclasses.replace(base, outages=(Outage(t0, t0 + float(condition.split("_")[1])),))
+    return base
+
+
+def seabed_for(condition: str) -> tuple[str, SeabedConfig]:
+    """Seabed key and config: near_max_range puts a rough bottom (1.5 m RMS) at 0.99 × 90 m × cos 30°
+    below the cruise depth, so the lock comes and goes with the relief and the attitude."""
+    if condition == "near_max_range":
+        return "deep", SeabedConfig(kind="rough", depth_m=float(DEPTH_M + 0.99 * 90.0 * np.cos(np.radians(30))),
+                                    size_m=3000, roughness_m=1.5)
+    if condition == "steep_terrain":
+        return "canyon", SeabedConfig(kind="canyon", depth_m=45.0, size_m=3000, seed=3, canyon_depth_m=30.0,
+                                      canyon_width_m=60.0, canyon_wall_m=12.0)
+    return "nominal", SeabedConfig(kind="rough", depth_m=60.0, size_m=3000, roughness_m=1.0)
+
+
+def plan_simulations(grid: dict) -> list[dict]:
+    """One entry per simulation: maneuver, current, seabed, and its DVLs (condition, noise)."""
+    noises, currents = list(grid.get("noise_mps", [0.02])), list(grid.get("currents_mps", [0.0]))
+    nominal_noise = 0.02 if 0.02 in noises else noises[0]
+    full = bool(grid.get("full_grid", False))
+    sims = {}
+    for m in grid["maneuvers"]:
+        for ci, cur in enumerate(currents):
+            for cond in grid["conditions"]:
+                for noise in noises:
+                    if not full and (noise != nominal_noise or ci > 0) and cond != "nominal":
+                        continue
+                    if not full and noise != nominal_noise and ci > 0:
+                        continue
+                    key, seabed = seabed_for(cond)
+                    sims.setdefault((m, cur, key), {"maneuver": m, "current": cur, "seabed": seabed,
+                                                     "dvls": []})["dvls"].append((cond, noise))
+    return list(sims.values())
+
+
+def simulate(grid: dict, sim: dict, index: int) -> list[dict]:
+    """Run one simulation; returns one record per (DVL, vehicle) with the DVL arrays."""
+    n = int(grid.get("vehicles_per_scenario", 3))
+    dur = float(grid.get("duration_s", 300.0))
+    ss = np.random.SeedSequence(int(grid.get("seed", 0)), spawn_key=(index,))
+    seeds = vehicle_seeds(ss, n)
+    headings = np.random.default_rng(ss).uniform(-180, 180, n)
+    missions = [mission(sim["maneuver"], dur, float(h)) for h in headings]
+    cur = [CurrentConfig(speed_mps=sim["current"], direction_deg=float(d), sigma_mps=0.0)
+           for d in np.random.default_rng(np.random.SeedSequence(ss.entropy, spawn_key=(index, 1))).uniform(0, 360, n)]
+    world = World(grid.get("vehicle", "snapir_a18d"), n=n, currents=cur, current_seed=seeds, seabed=sim["seabed"])
+    MissionController.initial_state(world, missions)
+    dvls = [DVL(dvl_for(c, s, grid), seeds) for c, s in sim["dvls"]]
+    run(world, dur, MissionController(world, missions, 0.1), control_every=10, record_every=100, sensors=dvls)
+    label = LABELS[grid.get("label", "vdot_b")]
+    out = []
+    for (cond, noise), dvl in zip(sim["dvls"], dvls):
+        r = dvl.result()
+        for i in range(n):
+            out.append({"maneuver": sim["maneuver"], "condition": cond, "noise_mps": noise, "current_mps": sim["current"],
+                        "vehicle": i, "time_s": r["time_s"], "v_body": r["velocity_body_mps"][:, i],
+                        "valid": r["bottom_lock"][:, i].astype(bool), "label": r[label][:, i]})
+    return out
+
+
+def scenario_name(rec) -> str:
+    return f"{rec['maneuver']}/{rec['condition']}/noise{rec['noise_mps']:g}/current{rec['current_mps']:g}"
+
+
+def safe_predict(est, X, t, valid):
+    """(a, available, counts): never raises; NaN returned as available is counted and dropped."""
+    counts = {"crashes": 0, "silent_nan": 0}
+    try:
+        a, ok = est.predict(X, t, valid)
+        a, ok = np.asarray(a, float), np.asarray(ok, bool)
+        if a.shape != (len(X), 3) or ok.shape != (len(X),):
+            raise ValueError(f"predict returned shapes {a.shape}, {ok.shape}")
+    except Exception:  # noqa: BLE001 — a crashing estimator is a result, not a harness failure
+        counts["crashes"] = 1
+        return np.full((len(X), 3), np.nan), np.zeros(len(X), bool), counts
+    silent = ok & ~np.isfinite(a).all(1)
+    counts["silent_nan"] = int(silent.sum())
+    return a, ok & ~silent, counts
+
+
+def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
+    """Metrics per (scenario, estimator) and the per-window predictions for the figures."""
+    window = int(grid.get("window", 10))
+    n_max = max([window] + [getattr(e, "window", 1) for e in estimators.values()])
+    t0 = float(grid.get("outage_start_s", 150.0))
+    after = float(grid.get("after_outage_s", 20.0))
+    by_scen = {}
+    for rec in records:
+        w = windows_from_arrays(rec["v_body"], rec["time_s"], rec["label"], n_max, "mask", valid=rec["valid"])
+        if w is None:
+            continue
+        X, T, V, Y, idx = w
+        s = by_scen.setdefault(scenario_name(rec), {"rec": rec, "X": [], "T": [], "V": [], "Y": [], "veh": []})
+        s["X"].append(X), s["T"].append(T), s["V"].append(V), s["Y"].append(Y), s["veh"].append(np.full(len(Y), rec["vehicle"]))
+    rows, preds = [], {}
+    for name, s in by_scen.items():
+        X, T, V, Y = (np.concatenate(s[k]) for k in ("X", "T", "V", "Y"))
+        rec = s["rec"]
+        stamp = T[:, -1]
+        cond = rec["condition"]
+        out_len = float(cond.split("_")[1]) if cond.startswith("outage_") else None
+        inside = (stamp >= t0) & (stamp < t0 + out_len) if out_len else np.zeros(len(Y), bool)
+        post = (stamp >= t0 + out_len) & (stamp < t0 + out_len + after) if out_len else np.zeros(len(Y), bool)
+        for ename, est in estimators.items():
+            a, ok, counts = safe_predict(est, X, T, V)
+            e = a - Y
+
+            def rmse(sel):
+                sel = sel & ok
+                return float(np.sqrt(np.mean(np.sum(e[sel] ** 2, 1)))) if sel.any() else float("nan")
+
+            good = ok
+            rows.append({"scenario": name, "maneuver": rec["maneuver"], "condition": cond, "noise_mps": rec["noise_mps"],
+                         "current_mps": rec["current_mps"], "estimator": ename, "windows": int(len(Y)),
+                         "rmse": rmse(np.ones(len(Y), bool)),
+                         **{f"rmse_{ax}": float(np.sqrt(np.mean(e[good, i] ** 2))) if good.any() else float("nan")
+                            for i, ax in enumerate("xyz")},
+                         "rmse_in_outage": rmse(inside) if out_len else float("nan"),
+                         "rmse_after_outage": rmse(post) if out_len else float("nan"),
+                         "availability": float(ok.mean()),
+                         **{f"bias_{ax}": float(e[good, i].mean()) if good.any() else float("nan") for i, ax in enumerate("xyz")},
+                         "estimates": int(ok.sum()), "abstentions": int((~ok).sum()) - counts["silent_nan"],
+                         "silent_nan": counts["silent_nan"], "crashes": counts["crashes"]})
+            preds[(name, ename)] = (stamp, a, ok, Y, np.concatenate(s["veh"]))
+    return rows, preds
+
+
+def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -> str:
+    out.mkdir(parents=True, exist_ok=True)
+    keys = list(rows[0])
+    with open(out / "results.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    (out / "results.json").write_text(json.dumps({"grid": grid, "wall_s": wall_s, "rows": rows}, indent=2))
+    ests = list(dict.fromkeys(r["estimator"] for r in rows))
+    scens = list(dict.fromkeys(r["scenario"] for r in rows))
+    M = np.full((len(scens), len(ests)), np.nan)
+    for r in rows:
+        M[scens.index(r["scenario"]), ests.index(r["estimator"])] = r["rmse"]
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(2 + 1.3 * len(ests), 1 + 0.22 * len(scens)))
+    im = ax.imshow(np.log10(M), aspect="auto", cmap="viridis")
+    ax.set_xticks(range(len(ests)), ests, rotation=30, ha="right")
+    ax.set_yticks(range(len(scens)), scens, fontsize=6)
+    fig.colorbar(im, ax=ax, label="log10 RMSE [m/s²]")
+    ax.set_title(f"RMSE by scenario ({grid.get('label', 'vdot_b')}, body FRD)")
+    fig.tight_layout()
+    fig.savefig(out / "heatmap.png", dpi=90)
+    plt.close(fig)
+    # RMSE against outage length (nominal noise, first current)
+    outs = sorted({float(r["condition"].split("_")[1]) for r in rows if r["condition"].startswith("outage_")})
+    if outs:
+        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        for e in ests:
+            for j, key in enumerate(("rmse_in_outage", "rmse_after_outage")):
+                vals = [_finite_mean([r[key] for r in rows if r["estimator"] == e and r["condition"] == f"outage_{L:g}"])
+                        for L in outs]
+                ax[j].plot(outs, vals, "o-", label=e)
+                ax[j].set(xlabel="outage length [s]", ylabel="RMSE [m/s²]", xscale="log",
+                          title="inside the outage" if j == 0 else f"{grid.get('after_outage_s', 20.0):g} s after it")
+        ax[0].legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "outage.png", dpi=90)
+        plt.close(fig)
+        around = [s for s in scens if "/outage_30/" in s]  # prefer a maneuvering scenario
+        scen = next((s for s in around if not s.startswith("straight/")), around[0] if around else None)
+        if scen:
+            t0 = float(grid.get("outage_start_s", 150.0))
+            fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+            for i, axis in enumerate("xy"):
+                first = True
+                for e in ests:
+                    stamp, a, ok, Y, veh = preds[(scen, e)]
+                    sel = (veh == 0) & (stamp > t0 - 40) & (stamp < t0 + 70)
+                    if first:
+                        ax[i].plot(stamp[sel], Y[sel, i], "k", lw=2, label="truth")
+                        first = False
+                    ax[i].plot(stamp[sel], np.where(ok[sel], a[sel, i], np.nan), lw=1, label=e)
+                ax[i].axvspan(t0, t0 + 30, color="0.85", label="outage")
+                ax[i].set(ylabel=f"a_{axis} [m/s²] (body FRD)")
+            ax[0].set(title=f"{scen}, vehicle 0 (gaps: estimator abstains)")
+            ax[1].set(xlabel="t [s]")
+            ax[0].legend(fontsize=7, ncol=4)
+            fig.tight_layout()
+            fig.savefig(out / "timeseries.png", dpi=90)
+            plt.close(fig)
+    text = table(rows)
+    figs = "\n".join(f"![{n}]({n}.png)" for n in ("heatmap", "outage", "timeseries") if (out / f"{n}.png").exists())
+    (out / "report.md").write_text(
+        f"# auvsim stress test\n\nGrid `{grid.get('name', 'custom')}`, seed {grid.get('seed', 0)}, label "
+        f"{grid.get('label', 'vdot_b')}, {grid.get('vehicles_per_scenario', 3)} vehicles × "
+        f"{grid.get('duration_s', 300.0):g} s per scenario, {wall_s:.0f} s wall.\n\n"
+        f"Reproduce: `python -m auvsim.stress --out OUT --grid GRID --seed {grid.get('seed', 0)}"
+        f"{''.join(f' --estimator {e}' for e in extra_specs)}` with this grid (results.json holds it).\n\n{figs}\n\n```\n{text}\n```\n")
+    return text
+
+
+def _finite_mean(values) -> float:
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if len(v) else float("nan")
+
+
+def table(rows) -> str:
+    lines = [f"{'scenario':<52} {'estimator':<22} {'RMSE':>7} {'in-out':>7} {'after':>7} {'avail':>6} {'abst':>5} {'nan':>4} {'crash':>5}"]
+    for r in rows:
+        lines.append(f"{r['scenario']:<52} {r['estimator'][:22]:<22} {r['rmse']:7.4f} {r['rmse_in_outage']:7.4f} "
+                     f"{r['rmse_after_outage']:7.4f} {r['availability']:6.2f} {r['abstentions']:5d} {r['silent_nan']:4d} {r['crashes']:5d}")
+    return "\n".join(lines)
+
+
+def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[dict]:
+    t0 = time.perf_counter()
+    estimators = {}
+    for spec in estimator_specs:
+        est = load_estimator(spec)
+        name = getattr(est, "name", str(spec))
+        estimators[name if name not in estimators else str(spec)] = est
+    sims = plan_simulations(grid)
+    records = []
+    if workers > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            for recs in pool.map(simulate, [grid] * len(sims), sims, range(len(sims))):
+                records += recs
+    else:
+        for i, sim in enumerate(sims):
+            records += simulate(grid, sim, i)
+            print(f"\r  simulated {i + 1}/{len(sims)}", end="", file=sys.stderr, flush=True)
+        print(file=sys.stderr)
+    rows, preds = evaluate_scenarios(records, estimators, grid)
+    extra = [str(s) for s in estimator_specs if str(s) not in DEFAULT_ESTIMATORS]
+    text = write_outputs(rows, preds, grid, out, time.perf_counter() - t0, extra)
+    print(text)
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m auvsim.stress", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/stress")
+    ap.add_argument("--grid", help="grid TOML file, or a packaged grid: default (a few minutes on 2 cores) "
+                                    "or overnight (full grid)")
+    ap.add_argument("--estimator", action="append", default=[],
+                    help="extra estimator: checkpoint .pt, ls:N, zero or module:callable (repeatable)")
+    ap.add_argument("--seed", type=int, help="override the grid's seed")
+    ap.add_argument("--workers", type=int, default=1)
+    args = ap.parse_args(argv)
+    try:
+        grid = load_grid(args.grid)
+        if args.seed is not None:
+            grid["seed"] = args.seed
+        run_grid(grid, list(DEFAULT_ESTIMATORS) + args.estimator, Path(args.out), args.workers)
+    except (GridError, ValueError, FileNotFoundError) as exc:
+        print(f"stress: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {Path(args.out) / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,108 @@
+"""Evaluation on identical windows: zero predictor, least squares and any models, one table.
+
+All estimators are scored on the same label instants: windows of the longest
+window length any of them needs, each estimator reading its own last N
+samples. Least squares gets its window chosen on the training split of the
+same dataset (lowest vector RMSE over N = 2 … 10). Metrics (m/s², body FRD):
+vector RMSE √(mean ‖a − â‖²) and per-axis RMSE over the windows where the
+estimator gives an estimate, per-axis correlation of estimate and label (in
+the JSON); availability is that fraction.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from auvsim.dataset import Dataset
+from auvsim.estimators import ZeroPredictor, load_estimator, select_ls_window
+
+from .data import load_split
+
+LS_CANDIDATES = range(2, 11)
+
+
+def metrics(a: np.ndarray, ok: np.ndarray, y: np.ndarray) -> dict:
+    """Vector and per-axis RMSE (m/s²), per-axis Pearson correlation of estimate and label
+    (NaN for a constant estimate, e.g. the zero predictor), availability."""
+    e = a[ok] - y[ok]
+    corr = [float("nan")] * 3
+    if ok.sum() > 1:
+        for i in range(3):
+            if np.std(a[ok, i]) > 0 and np.std(y[ok, i]) > 0:
+                corr[i] = float(np.corrcoef(a[ok, i], y[ok, i])[0, 1])
+    return {"rmse": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))) if ok.any() else float("nan"),
+            "rmse_xyz": np.sqrt(np.mean(e ** 2, axis=0)).tolist() if ok.any() else [float("nan")] * 3,
+            "corr_xyz": corr, "availability": float(ok.mean()), "windows": int(ok.sum())}
+
+
+def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_b",
+             ls_train_trajectories=None, names: list[str] | None = None, label_source: str = "stored") -> dict:
+    """Score zero, least squares (window chosen on the training split) and each model; label_source
+    as in train.data.trajectory_windows."""
+    ests = [load_estimator(m) for m in models]
+    names = names or [getattr(e, "name", f"model{i}") for i, e in enumerate(ests)]
+    n_max = max([e.window for e in ests] + [max(LS_CANDIDATES)])
+    train = load_split(ds, "train", n_max, label, trajectories=ls_train_trajectories, label_source=label_source)
+    ls = select_ls_window(train.X, train.t, train.valid, train.y, LS_CANDIDATES)
+    test = load_split(ds, split, n_max, label, label_source=label_source)
+    if len(test) == 0:
+        raise ValueError(f"no {split} windows of length {n_max} in {ds.path}")
+    rows, preds = {}, {}
+    for name, est in [("zero", ZeroPredictor()), (f"least squares (N={ls.window})", ls)] + list(zip(names, ests)):
+        a, ok = est.predict(test.X, test.t, test.valid)
+        if np.isnan(a[ok]).any():
+            raise ValueError(f"estimator {name} returned NaN without abstaining")
+        rows[name] = metrics(a, ok, test.y)
+        preds[name] = (a, ok)
+    return {"label": label, "label_source": label_source, "split": split, "dataset": str(ds.path), "windows": len(test), "window_length": n_max,
+            "ls_window": ls.window, "results": rows, "_preds": preds, "_test": test}
+
+
+def table(res: dict) -> str:
+    """The results as a text table (m/s²)."""
+    lines = [f"label {res['label']} ({'d/dt of body velocity' if res['label'] == 'vdot_b' else 'inertial acceleration in body'}),"
+             f"{' labels by central differences,' if res.get('label_source') == 'central_difference' else ''}"
+             f" {res['split']} split, {res['windows']} windows",
+             f"{'estimator':<34} {'RMSE':>8} {'x':>8} {'y':>8} {'z':>8} {'avail':>6}"]
+    for name, r in res["results"].items():
+        x, y, z = r["rmse_xyz"]
+        lines.append(f"{name:<34} {r['rmse']:8.4f} {x:8.4f} {y:8.4f} {z:8.4f} {r['availability']:6.2f}")
+    return "\n".join(lines)
+
+
+def save(res: dict, out: Path) -> None:
+    """JSON and figures: prediction vs truth for one test trajectory, error histograms."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    test, preds = res["_test"], res["_preds"]
+    tid = test.tid[0]
+    sel = test.tid == tid
+    t = test.t[sel, -1]
+    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for i, axis in enumerate("xyz"):
+        ax[i].plot(t, test.y[sel, i], "k", lw=2, label="truth")
+        for name, (a, ok) in preds.items():
+            if name != "zero":
+                ax[i].plot(t, np.where(ok[sel], a[sel, i], np.nan), lw=1, label=name)
+        ax[i].set(ylabel=f"a_{axis} [m/s²]")
+    ax[0].legend(fontsize=8)
+    ax[0].set_title(f"trajectory {tid}: {res['label']} (body FRD)")
+    ax[-1].set(xlabel="t [s]")
+    fig.tight_layout()
+    fig.savefig(out / "prediction.png", dpi=80)
+    plt.close(fig)
+    fig, ax = plt.subplots(1, 3, figsize=(12, 3.5))
+    for i, axis in enumerate("xyz"):
+        for name, (a, ok) in preds.items():
+            ax[i].hist(a[ok, i] - test.y[ok, i], bins=60, histtype="step", label=name)
+        ax[i].set(xlabel=f"error {axis} [m/s²]")
+    ax[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "errors.png", dpi=80)
+    plt.close(fig)

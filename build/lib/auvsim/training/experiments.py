@@ -1,0 +1,159 @@
+"""Reproduce the experiments of the README (synthetic, sea, data efficiency).
+
+    python -m train.experiments run --synthetic data/paper.h5 --sea data/snapir.h5 \
+        --out runs/experiments --label vdot_b --seeds 0 1 2
+    python -m train.experiments report --out runs/experiments    # markdown tables
+
+Datasets: `generate.py --preset paper` and `python -m auvsim.seadata` (Snapir
+trajectories 1–7 train, 8–10 test). Per label and seed:
+  1. synthetic: pre-train on the synthetic train split (val split for early
+     stopping), test on the synthetic test split; the synthetic labels are
+     computed by central differences at the DVL rate, as the sea labels are
+     (--label-source stored: the dynamics' instantaneous accelerations);
+  2. sea: (a) CNN-LSTM trained on sea data only (1–7, paper augmentation:
+     one noisy copy per trajectory; the last 20 % of each for validation),
+     (b) the pre-trained model without fine-tuning, (c) pre-trained then
+     fine-tuned on 1–7 with the label normalisation recomputed on the sea data
+     and the learning rate (1e-4, 3e-4 or 1e-3) chosen by validation loss —
+     all tested on 8–10;
+  3. data efficiency (with --efficiency): fine-tuned vs from scratch when
+     only the first 1, 3 or 7 sea trajectories are used for training.
+Every table also has the zero predictor and least squares (window chosen on
+the training trajectories) on identical windows.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.dataset import DatasetError, open_dataset
+
+from .data import LABEL_SOURCES, Augmentation, train_val
+from .evaluate import evaluate
+from .loop import TrainConfig, fit
+
+SEA_TRAIN = [f"snapir{k:02d}" for k in range(1, 8)]
+
+
+def _row(res, name):
+    r = res["results"]
+    ls = next(k for k in r if k.startswith("least squares"))
+    return {"model": r[name]["rmse"], "model_xyz": r[name]["rmse_xyz"], "ls": r[ls]["rmse"],
+            "ls_window": res["ls_window"], "zero": r["zero"]["rmse"], "windows": res["windows"]}
+
+
+FINETUNE_LRS = (1e-4, 3e-4, 1e-3)
+
+
+def finetune_by_validation(init, tr, va, seed, epochs, out, label):
+    """Fine-tune from `init` with the labels renormalised on the new data, for each learning
+    rate in FINETUNE_LRS; keep the one with the lowest validation loss (never the test set)."""
+    best = None
+    for lr in FINETUNE_LRS:
+        est = CNNLSTMEstimator.load(init)
+        est.name = "fine-tuned"
+        h = fit(est, tr, va, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
+        if best is None or min(h["val_loss"]) < best[0]:
+            best = (min(h["val_loss"]), lr, est, h)
+    _, lr, est, h = best
+    Path(out).mkdir(parents=True, exist_ok=True)
+    est.save(Path(out) / "model.pt", history=h, label=label, init=str(init), lr=lr)
+    est.checkpoint_history = h
+    return est, lr
+
+
+def run(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    syn, sea = open_dataset(args.synthetic), open_dataset(args.sea)
+    for seed in args.seeds:
+        tag = f"{args.label}_s{seed}"
+        pre = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="pretrained", seed=seed)
+        tr, va = train_val(syn, args.window, args.label, seed=seed, label_source=args.label_source)
+        fit(pre, tr, va, TrainConfig(seed=seed, epochs=args.epochs), out / f"pretrain_{tag}", progress=False,
+            extra={"label": args.label})
+        res = evaluate(syn, [pre], "test", args.label, names=["pretrained"], label_source=args.label_source)
+        results.append({"experiment": "synthetic", "label": args.label, "seed": seed, **_row(res, "pretrained")})
+        res = evaluate(sea, [pre], "test", args.label, names=["pretrained"])
+        results.append({"experiment": "sea/sim-only", "label": args.label, "seed": seed, **_row(res, "pretrained")})
+        sizes = (1, 3, 7) if args.efficiency else (7,)
+        for n in sizes:
+            tids = SEA_TRAIN[:n]
+            tr, va = train_val(sea, args.window, args.label, tids, augmentation=Augmentation(copies=1), seed=seed)
+            scratch = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="sea-only", seed=seed)
+            fit(scratch, tr, va, TrainConfig(seed=seed, epochs=args.epochs), out / f"sea_{n}_{tag}", progress=False,
+                extra={"label": args.label})
+            tuned, lr = finetune_by_validation(out / f"pretrain_{tag}" / "model.pt", tr, va, seed, args.epochs,
+                                               out / f"finetune_{n}_{tag}", args.label)
+            res = evaluate(sea, [scratch, tuned], "test", args.label, ls_train_trajectories=tids,
+                           names=["sea-only", "fine-tuned"])
+            exp = "sea" if n == 7 else "efficiency"
+            results.append({"experiment": f"{exp}/sea-only", "label": args.label, "seed": seed, "n_train": n,
+                            **_row(res, "sea-only")})
+            results.append({"experiment": f"{exp}/fine-tuned", "label": args.label, "seed": seed, "n_train": n,
+                            "finetune_lr": lr, **_row(res, "fine-tuned")})
+            print(json.dumps(results[-2:]), flush=True)
+    for r in results:
+        r["label_source"] = args.label_source
+    path = out / f"results_{args.label}.json"
+    path.write_text(json.dumps(results, indent=2))
+    print(f"wrote {path}")
+
+
+def report(args) -> str:
+    rows = []
+    for p in sorted(Path(args.out).glob("results_*.json")):
+        rows += json.loads(p.read_text())
+    groups = {}
+    for r in rows:
+        key = (r["experiment"] if not r["experiment"].startswith("efficiency") and r.get("n_train", 7) == 7
+               else f"{r['experiment'].split('/')[1]} (n={r['n_train']})", r["label"])
+        groups.setdefault(key, []).append(r)
+    lines = ["| experiment | label | CNN-LSTM RMSE | least squares | zero | seeds | test windows |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for (exp, label), rs in groups.items():
+        m = np.array([r["model"] for r in rs])
+        ls = np.array([r["ls"] for r in rs])
+        z = np.array([r["zero"] for r in rs])
+        lsw = sorted({r["ls_window"] for r in rs})
+        lines.append(f"| {exp} | {label} | {m.mean():.4f} ± {m.std():.4f} | {ls.mean():.4f} (N={','.join(map(str, lsw))})"
+                     f" | {z.mean():.4f} | {','.join(str(r['seed']) for r in rs)} | {rs[0]['windows']} |")
+    text = "\n".join(lines)
+    print(text)
+    return text
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m train.experiments")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("run")
+    p.add_argument("--synthetic", required=True)
+    p.add_argument("--sea", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--label", default="vdot_b")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--window", type=int, default=10)
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--efficiency", action="store_true", help="also train on 1 and 3 sea trajectories")
+    p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+                   help="synthetic labels: central_difference (computed like the sea labels; default) or "
+                        "stored (the dynamics' instantaneous accelerations)")
+    p = sub.add_parser("report")
+    p.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    try:
+        run(args) if args.cmd == "run" else report(args)
+    except (DatasetError, FileNotFoundError, ValueError) as exc:
+        print(f"experiments: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

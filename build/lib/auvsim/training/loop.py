@@ -1,0 +1,115 @@
+"""Training loop for the CNN-LSTM: MSE, Adam, early stopping, best checkpoint, loss plot.
+
+Defaults are the paper's: 30 epochs, batch 16, learning rate 1e-3, MSE (on
+normalised labels). Early stopping: patience 8 epochs on the validation loss;
+the checkpoint with the lowest validation loss is kept (OUT/model.pt), with
+the training history (OUT/history.json) and the loss figure (OUT/loss.png).
+Seeds fix the initialisation and the batch order (CPU, one thread).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from auvsim.cnn_lstm import CNNLSTMEstimator
+
+from .data import Split
+
+
+@dataclasses.dataclass
+class TrainConfig:
+    epochs: int = 30
+    batch: int = 16
+    lr: float = 1e-3
+    patience: int = 8
+    seed: int = 0
+    freeze_front: bool = False
+    threads: int = 1
+
+
+def fit(est: CNNLSTMEstimator, train: Split, val: Split, cfg: TrainConfig, out: Path | None = None,
+        progress: bool = True, normalise: bool = True, extra: dict | None = None) -> dict:
+    """Train `est` in place; returns the history. Writes model.pt, history.json, loss.png to out."""
+    if len(train) == 0 or len(val) == 0:
+        raise ValueError(f"need training and validation windows, got {len(train)} and {len(val)} "
+                         f"(a window of {est.window} needs at least {est.window} consecutive valid DVL pings)")
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    if normalise:
+        est.set_normalisation(train.X, train.valid, train.y)
+    if cfg.freeze_front:
+        est.model.freeze_front()
+    Xtr, ytr = est.inputs(train.X, train.valid), est.targets(train.y)
+    Xva, yva = est.inputs(val.X, val.valid), est.targets(val.y)
+    params = [p for p in est.model.parameters() if p.requires_grad]
+    opt = torch.optim.Adam(params, lr=cfg.lr)
+    loss_fn = torch.nn.MSELoss()
+    hist = {"train_loss": [], "val_loss": [], "epoch_s": []}
+    best, best_state, since = np.inf, None, 0
+    n = len(ytr)
+    for epoch in range(cfg.epochs):
+        t0 = time.perf_counter()
+        est.model.train()
+        order = torch.from_numpy(rng.permutation(n))
+        total = 0.0
+        for i in range(0, n, cfg.batch):
+            idx = order[i:i + cfg.batch]
+            opt.zero_grad()
+            loss = loss_fn(est.model(Xtr[idx]), ytr[idx])
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(idx)
+        est.model.eval()
+        with torch.no_grad():
+            vloss = loss_fn(est.model(Xva), yva).item()
+        hist["train_loss"].append(total / n)
+        hist["val_loss"].append(vloss)
+        hist["epoch_s"].append(time.perf_counter() - t0)
+        if vloss < best:
+            best, since = vloss, 0
+            best_state = {k: v.clone() for k, v in est.model.state_dict().items()}
+            hist["best_epoch"] = epoch + 1
+        else:
+            since += 1
+        if progress:
+            bar = "#" * int(20 * (epoch + 1) / cfg.epochs)
+            print(f"\r  [{bar:<20}] epoch {epoch + 1}/{cfg.epochs} train {total / n:.4f} val {vloss:.4f} "
+                  f"(best {best:.4f} @ {hist['best_epoch']})", end="", file=sys.stderr, flush=True)
+        if since >= cfg.patience:
+            hist["stopped_early"] = epoch + 1
+            break
+    if progress:
+        print(file=sys.stderr)
+    est.model.load_state_dict(best_state)
+    hist["windows_train"], hist["windows_val"] = n, len(yva)
+    hist["config"] = dataclasses.asdict(cfg)
+    hist["windows_per_s"] = n * len(hist["epoch_s"]) / sum(hist["epoch_s"])
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        est.save(out / "model.pt", history=hist, **(extra or {}))
+        (out / "history.json").write_text(json.dumps(hist, indent=2))
+        plot_loss(hist, out / "loss.png")
+    return hist
+
+
+def plot_loss(hist: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ep = np.arange(1, len(hist["train_loss"]) + 1)
+    ax.plot(ep, hist["train_loss"], label="training")
+    ax.plot(ep, hist["val_loss"], label="validation")
+    ax.set(xlabel="epoch", ylabel="MSE (normalised labels)", title="training and validation loss")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)

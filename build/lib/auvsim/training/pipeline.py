@@ -1,0 +1,135 @@
+"""The main job: synthetic data -> pre-train -> evaluate -> (Snapir found) fine-tune -> evaluate.
+
+    python -m train.pipeline --out out/pipeline [--sea ../shared/data/snapir_akit] [--trajectories 16]
+
+Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
+  0. simulate the default mission and plot it (auvsim.demo);
+  1. generate a synthetic dataset from the `paper` preset (default 16 × 400 s);
+  2. pre-train the CNN-LSTM on its train split (val split for early stopping), with the
+     labels computed by central differences at the DVL rate as the sea labels are
+     (--label-source stored: the dynamics' instantaneous accelerations);
+  3. evaluate on its test split beside the zero predictor and least squares;
+  4. if the Snapir data is found: import it (1–7 train, 8–10 test), train a
+     sea-only model, fine-tune the pre-trained one (labels renormalised, learning
+     rate chosen by validation loss), and evaluate both and the pre-trained
+     model on 8–10;
+  5. print the tables and write OUT/report.md and OUT/report.json.
+About 2 minutes on 2 CPU cores.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from auvsim import demo
+from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.config import load_preset, validate_config
+from auvsim.datagen import generate
+from auvsim.dataset import DatasetError, open_dataset
+from auvsim.seadata import import_snapir
+
+from .data import LABEL_SOURCES, Augmentation, train_val
+from .evaluate import evaluate, save, table
+from .experiments import finetune_by_validation
+from .loop import TrainConfig, fit
+
+DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m train.pipeline", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/pipeline")
+    ap.add_argument("--sea", default=str(DEFAULT_SEA), help="Snapir A-KIT folder (skipped if absent)")
+    ap.add_argument("--trajectories", type=int, default=16)
+    ap.add_argument("--duration", type=float, default=400.0)
+    ap.add_argument("--epochs", type=int, default=30)
+    ap.add_argument("--label", default="vdot_b", choices=["vdot_b", "a_inertial_b"])
+    ap.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+                    help="synthetic labels: central_difference (as the sea labels are computed; default) "
+                         "or stored (the dynamics' instantaneous accelerations)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--preset", default="paper", help="dataset preset of the synthetic data")
+    ap.add_argument("--seed", type=int, default=0, help="dataset and training seed")
+    args = ap.parse_args(argv)
+    try:
+        return run(args)
+    except (DatasetError, FileNotFoundError, ValueError) as exc:
+        print(f"pipeline: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def run(args) -> int:
+    cfg = load_preset(args.preset)
+    cfg["dataset"].update(trajectories=args.trajectories, duration_s=args.duration, seed=args.seed)
+    validate_config(cfg)  # bad overrides stop here, before anything runs
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    seed = args.seed
+    report = {"label": args.label, "synthetic_label_source": args.label_source, "seed": seed, "preset": args.preset}
+    tables = []
+
+    print("== 0. default mission", flush=True)
+    demo.main(["--out", str(out / "mission")])
+
+    print(f"== 1. synthetic dataset ({args.preset} preset)", flush=True)
+    syn_path = out / "synthetic.h5"
+    report["generate"] = generate(cfg, syn_path, workers=args.workers, overwrite=True)
+    print(json.dumps(report["generate"]), flush=True)
+
+    print("== 2. pre-train on synthetic", flush=True)
+    window = CNNLSTMConfig().window
+    with open_dataset(syn_path) as syn:
+        tr, va = train_val(syn, window, args.label, seed=seed, label_source=args.label_source)
+        pre = CNNLSTMEstimator(CNNLSTMConfig(), name="pretrained (sim)")
+        report["pretrain"] = _hist(fit(pre, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "pretrained",
+                                       extra={"label": args.label}))
+        print("== 3. evaluate on the synthetic test split", flush=True)
+        res = evaluate(syn, [pre], "test", args.label, label_source=args.label_source)
+        save(res, out / "eval_synthetic")
+        tables.append(("synthetic test", table(res)))
+        report["synthetic_test"] = res["results"]
+
+    sea = Path(args.sea)
+    if (sea / "Trajectory1").exists():
+        print("== 4. Snapir sea data: import, sea-only, fine-tune, evaluate on 8-10", flush=True)
+        sea_path = out / "snapir.h5"
+        import_snapir(sea, sea_path)
+        with open_dataset(sea_path) as ds:
+            tr, va = train_val(ds, window, args.label, augmentation=Augmentation(copies=1), seed=seed)
+            scratch = CNNLSTMEstimator(CNNLSTMConfig(), name="sea-only")
+            report["sea_only"] = _hist(fit(scratch, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "sea_only",
+                                           extra={"label": args.label}))
+            tuned, lr = finetune_by_validation(out / "pretrained" / "model.pt", tr, va, seed, args.epochs,
+                                               out / "finetuned", args.label)
+            tuned.name = "pretrained + fine-tuned"
+            report["finetune"] = {"lr_chosen_by_validation": lr, **_hist(tuned.checkpoint_history)}
+            res = evaluate(ds, [pre, scratch, tuned], "test", args.label,
+                           names=["pretrained (sim only)", "sea-only", "pretrained + fine-tuned"])
+            save(res, out / "eval_sea")
+            tables.append(("Snapir test (trajectories 8-10)", table(res)))
+            report["sea_test"] = res["results"]
+    else:
+        print(f"== 4. skipped: no Snapir data at {sea}", flush=True)
+    report["wall_s"] = round(time.perf_counter() - t0, 1)
+    text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
+    (out / "report.md").write_text(f"# auvsim pipeline (preset {args.preset}, seed {seed}, label {args.label})\n\n"
+                                   f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`.\n\n{text}\n")
+    (out / "report.json").write_text(json.dumps(report, indent=2))
+    print()
+    for name, t in tables:
+        print(f"--- {name}\n{t}\n")
+    print(f"total {report['wall_s']} s; wrote {out / 'report.md'}")
+    return 0
+
+
+def _hist(h):
+    return {k: h[k] for k in ("best_epoch", "windows_train", "windows_val", "windows_per_s") if k in h} | \
+           {"best_val_loss": min(h["val_loss"]), "epochs_run": len(h["val_loss"])}
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,53 @@
+"""The wheel: vehicles inside, no bare top-level `train`, the `auvsim` command working outside the checkout."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("wheel")
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation",
+                        "-w", str(tmp / "dist"), "-q"], capture_output=True, text=True)
+    if r.returncode != 0 and "No module named" in r.stderr and "setuptools" in r.stderr:
+        pytest.skip("setuptools is not installed in this environment (needed to build the wheel offline)")
+    assert r.returncode == 0, r.stderr
+    wheel = next((tmp / "dist").glob("auvsim-*.whl"))
+    site = tmp / "site"
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(site), str(wheel), "-q"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    elsewhere = tmp / "elsewhere"
+    elsewhere.mkdir()
+    # only the installed copy on the path: not the checkout, not its editable install
+    env = {**os.environ, "PYTHONPATH": str(site), "PYTHONNOUSERSITE": "1"}
+    return site, elsewhere, env
+
+
+
+def test_wheel_holds_the_vehicles_and_no_top_level_train(installed):
+    site, elsewhere, env = installed
+    assert (site / "auvsim" / "models_xml" / "snapir_a18d" / "snapir_a18d.xml").exists()
+    assert (site / "auvsim" / "models_xml" / "remus100_fossen" / "README.md").exists()
+    assert not (site / "train").exists()
+    assert (site / "auvsim" / "training" / "pipeline.py").exists()
+    assert (site / "bin" / "auvsim").exists()
+
+
+def test_installed_auvsim_validates_from_another_directory(installed):
+    site, elsewhere, env = installed
+    code = ("import json, auvsim, auvsim.vehicle as v; from auvsim.cli import main;"
+            "assert str(auvsim.__file__).startswith(%r), auvsim.__file__;"
+            "print(sorted(q.stem for q in v.MODELS_DIR.glob('*/*.xml')));"
+            "raise SystemExit(main(['validate', 'remus100_fossen']))") % str(site)
+    r = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "['remus100_fossen', 'snapir_a18d']" in r.stdout
+    assert '"turning_diameter_m": 49.1' in r.stdout
+    r = subprocess.run([sys.executable, "-c", "import train"], cwd=elsewhere, env=env, capture_output=True, text=True)
+    assert r.returncode != 0 and "No module named 'train'" in r.stderr
