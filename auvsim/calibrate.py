@@ -375,7 +375,7 @@ def _figures(out: Path, pooled: dict, tracks) -> list[str]:
 
     tau = pooled["latency_s"]["value"] or 0.0
     _, _, w = _gather(tracks, tau)
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
     for a, r, title in ((axes[0], res0, "before (τ = 0)"), (axes[1], res, "after")):
         a.plot(np.rad2deg(w[:, 2]), r[:, 1], ".", ms=2)
         a.set_xlabel("yaw rate [deg/s]")

@@ -1,0 +1,57 @@
+"""Compare main-job runs of two presets over seeds: `python -m train.preset_comparison DIR... --out FILE.md`.
+
+Reads each run's OUT/report.json (from `python -m train.pipeline --out OUT --preset P --seed S`)
+and writes a markdown table of the Snapir 8-10 test RMSE (vdot_b, m/s²) per preset: mean ± std
+over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM beside least squares and zero on the
+same windows. The table names the commands that made the runs.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+ROWS = [("zero", "zero"), ("least squares", "least squares"), ("sim only", "pretrained (sim only)"),
+        ("sea only", "sea-only"), ("fine-tuned", "pretrained + fine-tuned")]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+", help="pipeline output folders")
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    by = defaultdict(lambda: defaultdict(list))
+    cmds = []
+    for d in args.runs:
+        p = Path(d) / "report.json"
+        if not p.exists():
+            print(f"preset_comparison: error: {p} does not exist", file=sys.stderr)
+            return 2
+        r = json.loads(p.read_text())
+        preset = r.get("preset", "paper")
+        cmds.append(f"python -m train.pipeline --out {d} --preset {preset} --seed {r['seed']}")
+        for name, res in r["sea_test"].items():
+            key = "least squares" if name.startswith("least squares") else name
+            by[preset][key].append(res["rmse"])
+    presets = sorted(by)
+    lines = ["# Main job by preset (Snapir 8-10, vdot_b RMSE m/s², mean ± std over seeds)", "",
+             "Made by `python -m train.preset_comparison " + " ".join(args.runs) + f" --out {args.out}` from:", ""]
+    lines += [f"    {c}" for c in cmds] + ["", "| estimator | " + " | ".join(presets) + " |",
+                                           "| --- |" + " --- |" * len(presets)]
+    for label, key in ROWS:
+        cells = []
+        for p in presets:
+            v = np.array(by[p].get(key, []))
+            cells.append(f"{v.mean():.4f} ± {v.std():.4f} (n={len(v)})" if len(v) else "-")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    Path(args.out).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
