@@ -4,7 +4,8 @@
 
 Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
   0. simulate the default mission and plot it (auvsim.demo);
-  1. generate a synthetic dataset from the `paper` preset (default 16 × 400 s);
+  1. generate a synthetic dataset from the `snapir_calibrated` preset (default 16 × 400 s;
+     --preset paper for the uncalibrated DVL);
   2. pre-train the CNN-LSTM on its train split (val split for early stopping), with the
      labels computed by central differences at the DVL rate as the sea labels are
      (--label-source stored: the dynamics' instantaneous accelerations);
@@ -51,7 +52,9 @@ def main(argv=None) -> int:
                     help="synthetic labels: central_difference (as the sea labels are computed; default) "
                          "or stored (the dynamics' instantaneous accelerations)")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--preset", default="paper", help="dataset preset of the synthetic data")
+    ap.add_argument("--preset", default="snapir_calibrated",
+                    help="dataset preset of the synthetic data (default: the paper preset with the DVL calibrated to
+                         "Snapir 1-7; docs/preset_comparison.md)")
     ap.add_argument("--seed", type=int, default=0, help="dataset and training seed")
     args = ap.parse_args(argv)
     try:
