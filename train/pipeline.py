@@ -53,8 +53,8 @@ def main(argv=None) -> int:
                          "or stored (the dynamics' instantaneous accelerations)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--preset", default="snapir_calibrated",
-                    help="dataset preset of the synthetic data (default: the paper preset with the DVL calibrated to
-                         "Snapir 1-7; docs/preset_comparison.md)")
+                    help="dataset preset of the synthetic data (default: the paper preset with the DVL "
+                         "calibrated to Snapir 1-7; docs/preset_comparison.md)")
     ap.add_argument("--seed", type=int, default=0, help="dataset and training seed")
     args = ap.parse_args(argv)
     try:
