@@ -33,6 +33,18 @@ def assert_same(a, b):
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
+def generate_together_and_apart(cfg, tmp_path, workers_apart=1):
+    """Generate cfg in one batch and again one trajectory per batch; assert the arrays are identical.
+    Returns the path of the batched file."""
+    together, apart = tmp_path / "together.h5", tmp_path / "apart.h5"
+    datagen.generate(cfg, together, workers=1, progress=False)
+    cfg_apart = json.loads(json.dumps(cfg))
+    cfg_apart["dataset"]["batch_size"] = 1
+    datagen.generate(cfg_apart, apart, workers=workers_apart, progress=False)
+    assert_same(arrays(together), arrays(apart))
+    return together
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     p = tmp_path_factory.mktemp("ref") / "ref.h5"
@@ -212,12 +224,7 @@ def test_unknown_preset_lists_dataset_presets_only():
 def test_waves_are_seeded_per_trajectory_and_independent_of_batching(tmp_path):
     cfg = tiny(batch_size=4)
     cfg["waves"] = {"significant_height_m": [0.3, 0.6], "peak_period_s": [4.0, 5.0]}
-    together, apart = tmp_path / "together.h5", tmp_path / "apart.h5"
-    datagen.generate(cfg, together, workers=1, progress=False)
-    cfg_apart = json.loads(json.dumps(cfg))
-    cfg_apart["dataset"]["batch_size"] = 1
-    datagen.generate(cfg_apart, apart, workers=2, progress=False)
-    assert_same(arrays(together), arrays(apart))
+    together = generate_together_and_apart(cfg, tmp_path, workers_apart=2)
     with h5py.File(together, "r") as f:
         w = json.loads(f["trajectories/000000"].attrs["waves"])
         assert 0.3 <= w["significant_height_m"] <= 0.6 and 4.0 <= w["peak_period_s"] <= 5.0
@@ -236,12 +243,7 @@ def test_dvl_error_ranges_are_drawn_per_trajectory_and_independent_of_batching(t
     cfg["dvl"] = {"latency_s": [-1.75, -0.5], "lever_arm_m": [[-2.0, -1.5], 0.0, [0.1, 0.3]],
                   "misalignment_rpy_deg": [0.0, [-0.5, 0.5], [-2.0, 2.0]], "scale_factor": [-0.004, 0.004],
                   "axis_noise_mps": [[0.0, 0.01], [0.02, 0.04], 0.0], "axis_noise_tau_s": 5.0}
-    together, apart = tmp_path / "together.h5", tmp_path / "apart.h5"
-    datagen.generate(cfg, together, workers=1, progress=False)
-    cfg_apart = json.loads(json.dumps(cfg))
-    cfg_apart["dataset"]["batch_size"] = 1
-    datagen.generate(cfg_apart, apart, workers=1, progress=False)
-    assert_same(arrays(together), arrays(apart))
+    together = generate_together_and_apart(cfg, tmp_path, workers_apart=1)
     lat = []
     with h5py.File(together, "r") as f:
         for tid, g in f["trajectories"].items():
