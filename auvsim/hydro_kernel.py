@@ -17,7 +17,7 @@ from .hydrodynamics import MUNK_ENTRIES, HydroModel
 # indices into the flat parameter vector
 (P_W, P_B, P_RGX, P_RGY, P_RGZ, P_RBX, P_RBY, P_RBZ, P_DECAY, P_RHO, P_S, P_CD0, P_CLA, P_KIND,
  P_CF, P_KR, P_KS, P_XR, P_XS, P_DP, P_KT0, P_KTM, P_KQ0, P_KQM, P_JMAX, P_KTC, P_KQC, P_TPROP,
- P_WAKE, P_ROLL, P_COUNT) = range(31)
+ P_WAKE, P_ROLL, P_CLB, P_COUNT) = range(32)
 
 
 def kernel_params(hm: HydroModel):
@@ -32,6 +32,7 @@ def kernel_params(hm: HydroModel):
     P[P_DP], P[P_KT0], P[P_KTM], P[P_KQ0], P[P_KQM] = hm.D_prop, hm.KT0, hm.KTm, hm.KQ0, hm.KQm
     P[P_JMAX], P[P_KTC], P[P_KQC] = hm.Jmax, hm.kT, hm.kQ
     P[P_TPROP], P[P_WAKE], P[P_ROLL] = hm.t_prop, hm.wake, hm.roll_frac
+    P[P_CLB] = hm.CL_beta
     munk_mask = np.ones((6, 6))
     if not hm.h["hydro_munk_moments"]:
         for (i, j) in MUNK_ENTRIES:
@@ -173,6 +174,12 @@ def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M
         CD = P[P_CD0] + P[P_KIND] * CL * CL
         qS = 0.5 * P[P_RHO] * U2 * P[P_S]
         ca, sa = np.cos(alpha), np.sin(alpha)
+        # hull lift from sideslip (horizontal plane)
+        beta = np.arctan2(vr, ur)
+        CLb = P[P_CLB] * beta
+        F_side = qS * CLb
+        F_side_drag = qS * P[P_KIND] * CLb * CLb
+        cb, sb = np.cos(beta), np.sin(beta)
         # cross-flow strips
         Yc = 0.0
         Zc = 0.0
@@ -190,8 +197,8 @@ def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M
             Mc += uv * x
             Nc += uh * x
         cf = P[P_CF]
-        rhs[0] += (1 - P[P_TPROP]) * X_p + Y_r * d_r + Z_s * d_s - ca * qS * CD + sa * qS * CL
-        rhs[1] += Y_r - cf * Yc
+        rhs[0] += (1 - P[P_TPROP]) * X_p + Y_r * d_r + Z_s * d_s - ca * qS * CD + sa * qS * CL + sb * F_side - cb * F_side_drag
+        rhs[1] += Y_r - cb * F_side - sb * F_side_drag - cf * Yc
         rhs[2] += Z_s - sa * qS * CD - ca * qS * CL - cf * Zc
         rhs[3] += P[P_ROLL] * Q_p
         rhs[4] += -P[P_XS] * Z_s + cf * Mc

@@ -106,6 +106,7 @@ class HydroModel:
         self.AR = span ** 2 / self.S
         self.CL_alpha = np.pi * self.AR / (1 + np.sqrt(1 + (self.AR / 2) ** 2))
         self.k_induced = 1.0 / (np.pi * h["hydro_hull_oswald"] * self.AR)
+        self.CL_beta = h.get("hydro_hull_sway_lift", 0.0) * self.CL_alpha   # horizontal plane
         # cross-flow drag ∫ ½ρ D Cd (v + x r)|v + x r| dx over the hull, by equal-weight points
         # x_k, FRD [m] (crossflow_points); the same points and weight in the compiled kernel
         self.strip_x, dx = crossflow_points(h["hydro_hull_length"], int(round(h["hydro_crossflow_strips"])),
@@ -173,13 +174,19 @@ class HydroModel:
         qS = 0.5 * self.rho * U2 * self.S
         F_drag, F_lift = qS * CD, qS * CL
         ca, sa = np.cos(alpha), np.sin(alpha)
+        # hull lift from sideslip β = atan2(v, u) and its induced drag, perpendicular to and along
+        # the flow in the horizontal plane, acting at CO (no moment, like the vertical-plane lift)
+        beta = np.arctan2(v, u)
+        CLb = self.CL_beta * beta
+        F_side, F_side_drag = qS * CLb, qS * self.k_induced * CLb * CLb
+        cb, sb = np.cos(beta), np.sin(beta)
         # cross-flow drag by strips: dY at x gives dN = x dY, dZ gives dM = −x dZ
         vh = v[:, None] + self.strip_x * r[:, None]      # local sway: v + x r
         vv = w[:, None] - self.strip_x * q[:, None]      # local heave: w − x q
         Uh = np.abs(vh) * vh
         Uv = np.abs(vv) * vv
-        tau[:, 0] = (1 - self.t_prop) * X_p + X_fins - ca * F_drag + sa * F_lift
-        tau[:, 1] = Y_r - self.cf_gain * Uh.sum(1)
+        tau[:, 0] = (1 - self.t_prop) * X_p + X_fins - ca * F_drag + sa * F_lift + sb * F_side - cb * F_side_drag
+        tau[:, 1] = Y_r - cb * F_side - sb * F_side_drag - self.cf_gain * Uh.sum(1)
         tau[:, 2] = Z_s - sa * F_drag - ca * F_lift - self.cf_gain * Uv.sum(1)
         tau[:, 3] = self.roll_frac * Q_p
         tau[:, 4] = -self.x_s * Z_s + self.cf_gain * (Uv @ self.strip_x)

@@ -49,6 +49,18 @@ def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned
     t_eval = t_knots if t_eval is None else np.asarray(t_eval, float)
 
     m_displaced = hm.B / h["hydro_gravity"]
+    rate = np.deg2rad(h.get("hydro_fin_rate_max_degps", 0.0))   # fin slew-rate limit [rad/s], 0: none
+    ramp = {"start": np.asarray(state0, float)[13:15].copy(), "t0": float(t_knots[0])}
+
+    def fin_input(t, cmd):
+        """The command entering the fin lag: with a rate limit, a ramp from the input at the
+        knot towards the (saturated) command at the limit rate; the propeller is not limited."""
+        c = np.clip(cmd, -lim, lim)
+        if rate > 0:
+            c = c.copy()
+            step = rate * (t - ramp["t0"])
+            c[:2] = ramp["start"] + np.clip(c[:2] - ramp["start"], -step, step)
+        return c
 
     def rhs(t, y, cmd):
         q = y[3:7] / np.linalg.norm(y[3:7])
@@ -65,7 +77,7 @@ def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned
         dy[:3] = C @ v_b
         dy[3:7] = quat_derivative(q, w_b)
         dy[7:13] = nu_dot[0]
-        dy[13:16] = (np.clip(cmd, -lim, lim) - act) / tau
+        dy[13:16] = (fin_input(t, cmd) - act) / tau
         return dy
 
     y = np.asarray(state0, float).copy()
@@ -81,4 +93,5 @@ def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned
         if sel.any():
             out[sel] = sol.sol(t_eval[sel]).T
         y = sol.y[:, -1]
+        ramp["start"], ramp["t0"] = fin_input(t1, np.asarray(commands[k], float))[:2], t1
     return t_eval, out

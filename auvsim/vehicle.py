@@ -70,6 +70,19 @@ FIELDS = {
 }
 
 
+# Optional numeric fields: name: (default, (lowest, highest), description). A value outside
+# the range is refused naming the field; the defaults reproduce Fossen's REMUS model.
+OPTIONAL_FIELDS = {
+    "hydro_hull_sway_lift": (0.0, (0.0, 2.0),
+                             "hull lift in the horizontal plane (sideslip) as a fraction of the vertical-plane "
+                             "lift slope [-]; 0 = Fossen's model (lift from angle of attack only), 1 = an "
+                             "axisymmetric hull"),
+    "hydro_fin_rate_max_degps": (0.0, (0.0, 1000.0),
+                                 "fin servo slew-rate limit [deg/s] on the command entering the fin's "
+                                 "first-order lag; 0 = no limit (Fossen's model)"),
+}
+
+
 #: optional autopilot gains `<custom><numeric name="autopilot_<gain>" data="..."/>` (all or none;
 #: SI units, see autopilot.AutopilotGains); each must be finite and >= 0 (pitch_max_deg > 0)
 AUTOPILOT_FIELDS = ("speed_kp", "speed_ki", "heading_kp", "heading_ki", "heading_kd", "depth_kp", "depth_ki",
@@ -175,7 +188,7 @@ def _parse_fields(root: ET.Element, path: Path) -> dict:
         except ValueError as exc:
             raise VehicleConfigError(f"{path.name}: field {name}: not numeric ({exc})") from None
         numerics[name] = values
-    unknown = sorted(set(numerics) - set(FIELDS))
+    unknown = sorted(set(numerics) - set(FIELDS) - set(OPTIONAL_FIELDS))
     if unknown:
         raise VehicleConfigError(f"{path.name}: unknown field(s) {unknown}")
     out = {}
@@ -195,6 +208,12 @@ def _parse_fields(root: ET.Element, path: Path) -> dict:
                     "strips": "an integer >= 2"}[check]
             raise VehicleConfigError(f"{path.name}: field {name} must be {rule}, got {v.tolist()}")
         out[name] = float(v[0]) if count == 1 else v.copy()
+    for name, (default, (lo, hi), desc) in OPTIONAL_FIELDS.items():
+        v = numerics.get(name, np.array([default]))
+        if v.size != 1 or not np.isfinite(v[0]) or not lo <= v[0] <= hi:
+            raise VehicleConfigError(f"{path.name}: field {name} must be one number in [{lo:g}, {hi:g}] "
+                                     f"({desc}), got {v.tolist()}")
+        out[name] = float(v[0])
     texts = {el.get("name"): el.get("data", "") for el in root.iter("text")
              if (el.get("name") or "").startswith("hydro_")}
     unknown = sorted(set(texts) - set(TEXT_FIELDS))

@@ -133,6 +133,10 @@ class World:
         #: extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests
         self.external_wrench_b = np.zeros((self.n, 6))
         self._alloc_outputs()
+        # fin servo slew-rate limit [rad per step] (0: none); the fin commands then ramp
+        # towards their targets before entering the first-order fin lag
+        self._fin_step = np.deg2rad(self.vehicle.hydro.get("hydro_fin_rate_max_degps", 0.0)) * self.dt
+        self._fin_target = np.zeros((self.n, 2))
         self.last_eval: Evaluation | None = None
         self._capture = False
         nq0 = self.model.jnt_qposadr[self._joint_ids[0]]
@@ -222,6 +226,7 @@ class World:
         qvel[:, 3:] = frames.ned_to_mj(wb)
         d.act[:] = np.asarray(a, float).reshape(-1)
         d.ctrl[:] = d.act
+        self._fin_target[:] = d.act.reshape(n, 3)[:, :2]
         d.time = time
         if self.waves.active:
             self._update_waves()
@@ -229,16 +234,26 @@ class World:
             mujoco.mj_forward(self.model, d)
 
     def set_controls(self, rudder_rad, stern_rad, rpm):
-        """Actuator commands for all vehicles (scalars or [N]); saturated by the model limits."""
+        """Actuator commands for all vehicles (scalars or [N]); saturated by the model limits.
+        With a fin rate limit (hydro_fin_rate_max_degps) the fin inputs move towards these
+        commands at that rate, step by step, before the first-order fin lag."""
         c = self.data.ctrl.reshape(self.n, 3)
-        c[:, 0] = rudder_rad
-        c[:, 1] = stern_rad
+        if self._fin_step > 0:
+            fin = self.vehicle.fin_max_rad
+            self._fin_target[:, 0] = np.clip(rudder_rad, -fin, fin)
+            self._fin_target[:, 1] = np.clip(stern_rad, -fin, fin)
+        else:
+            c[:, 0] = rudder_rad
+            c[:, 1] = stern_rad
         c[:, 2] = rpm
 
     @property
     def controls(self) -> np.ndarray:
         """Commanded actuator inputs [N, 3]: rudder [rad], stern planes [rad], propeller [rpm]."""
-        return self.data.ctrl.reshape(self.n, 3).copy()
+        c = self.data.ctrl.reshape(self.n, 3).copy()
+        if self._fin_step > 0:
+            c[:, :2] = self._fin_target
+        return c
 
     @property
     def actuator_states(self) -> np.ndarray:
@@ -314,6 +329,9 @@ class World:
                 self.current.step(self.dt)
                 if self.waves.active:
                     self._update_waves()
+                if self._fin_step > 0:
+                    c = d.ctrl.reshape(self.n, 3)
+                    c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)
                 mujoco.mj_step(m, d)
                 self._check()
 

@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 HYD, KER, WAV = "auvsim/hydrodynamics.py", "auvsim/hydro_kernel.py", "auvsim/waves.py"
 TESTS = ["tests/test_hydro_physics.py", "tests/test_hydrodynamics.py", "tests/test_dynamics.py",
-         "tests/test_validation.py", "tests/test_waves.py"]
+         "tests/test_validation.py", "tests/test_waves.py", "tests/test_fin_rate_limit.py"]
 
 # name: [(file, old text, new text), ...]; each old text must occur exactly once
 MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
@@ -79,6 +79,15 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     "sign: quadratic damping": [
         (HYD, "+ self.d_quad * np.abs(nu_r) * nu_r", "- self.d_quad * np.abs(nu_r) * nu_r"),
         (KER, "- d_quad[a] * abs(nur[a]) * nur[a]", "+ d_quad[a] * abs(nur[a]) * nur[a]")],
+    "sign: hull side lift": [
+        (HYD, "tau[:, 1] = Y_r - cb * F_side", "tau[:, 1] = Y_r + cb * F_side"),
+        (KER, "rhs[1] += Y_r - cb * F_side", "rhs[1] += Y_r + cb * F_side")],
+    "hull side-lift induced drag dropped": [
+        (HYD, "+ sb * F_side - cb * F_side_drag", "+ sb * F_side"),
+        (KER, "+ sb * F_side - cb * F_side_drag", "+ sb * F_side")],
+    "fin rate limit ignored by the world": [
+        ("auvsim/world.py", "c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)",
+         "c[:, :2] = self._fin_target")],
     "sign: restoring force": [
         (HYD, "g[:, :3] = -(f_g + f_b)", "g[:, :3] = (f_g + f_b)"),
         (KER, "rhs[0] += fgx + fbx", "rhs[0] -= fgx + fbx"),

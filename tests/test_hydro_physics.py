@@ -64,6 +64,7 @@ def test_midpoint_crossflow_equals_the_integral(name, v, r):
     h = veh.hydro
     assert h["hydro_crossflow_quadrature"] == "midpoint"
     hm = HydroModel(veh)
+    hm.CL_beta = 0.0   # the side lift (tested by hand below) also depends on v; isolate the cross-flow
     k = 0.5 * h["hydro_rho"] * h["hydro_hull_diameter"] * h["hydro_crossflow_cd"]
     Y, N = crossflow_exact(h["hydro_hull_length"], k, v, r)
     for tau in _forces(hm, [0.0, v, 0.0, 0.0, 0.0, r]):
@@ -164,6 +165,34 @@ def test_hull_lift_and_drag_by_hand(name):
         assert tau[0] == pytest.approx(-math.cos(alpha) * Df + math.sin(alpha) * Lf, rel=1e-12)
         assert tau[2] == pytest.approx(-math.sin(alpha) * Df - math.cos(alpha) * Lf + Zcf, rel=1e-12)
         assert tau[0] < 0 and tau[2] < 0  # drag opposes u, lift opposes w
+
+
+@pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])
+def test_hull_side_lift_and_drag_by_hand(name):
+    """Pure sideslip β = atan(v/u), no rotation: the horizontal-plane hull lift L_h = ½ρU²S·k·CLα·β
+    (k = hydro_hull_sway_lift; 0 for Fossen's REMUS) and its induced drag D_h = ½ρU²S·(k CLα β)²/(π e A):
+    X = −½ρU²S·CD0 + sin β·L_h − cos β·D_h, Y = −cos β·L_h − sin β·D_h + Y_cf, N from cross-flow only,
+    with Y_cf = −½ρ d Cd v|v| × (length the rule integrates)."""
+    veh = load_vehicle(name)
+    h = veh.hydro
+    hm = HydroModel(veh)
+    rho, S, d = h["hydro_rho"], h["hydro_hull_ref_area"], h["hydro_hull_diameter"]
+    A = d * d / S
+    CLa = math.pi * A / (1 + math.sqrt(1 + (A / 2) ** 2))
+    k = h["hydro_hull_sway_lift"]
+    u, v = 2.0, 0.3
+    beta, q = math.atan2(v, u), 0.5 * rho * (u * u + v * v) * S
+    Lh = q * k * CLa * beta
+    Dh = q * (k * CLa * beta) ** 2 / (math.pi * h["hydro_hull_oswald"] * A)
+    n = int(h["hydro_crossflow_strips"])
+    length = h["hydro_hull_length"] * ((n + 1) / n if h["hydro_crossflow_quadrature"] == "fossen" else 1.0)
+    Ycf = -0.5 * rho * d * h["hydro_crossflow_cd"] * v * abs(v) * length
+    for tau in _forces(hm, [u, v, 0.0, 0.0, 0.0, 0.0]):
+        assert tau[0] == pytest.approx(-q * h["hydro_hull_cd0"] + math.sin(beta) * Lh - math.cos(beta) * Dh, rel=1e-12)
+        assert tau[1] == pytest.approx(-math.cos(beta) * Lh - math.sin(beta) * Dh + Ycf, rel=1e-12)
+        assert abs(tau[5]) < 1e-9 * abs(Ycf)   # symmetric strips: no yaw moment from pure sway
+    if name == "snapir_a18d":
+        assert k > 0 and abs(Lh) > 0.2 * abs(Ycf)  # the fitted side lift matters at this state
 
 
 @pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])

@@ -68,6 +68,12 @@ def _write_variant(tmp_path, name, pattern, repl):
     (r'hydro_crossflow_strips" data="20"', 'hydro_crossflow_strips" data="1"', "hydro_crossflow_strips must be an integer >= 2"),
     (r'hydro_crossflow_strips" data="20"', 'hydro_crossflow_strips" data="20.5"', "hydro_crossflow_strips must be an integer >= 2"),
     (r'name="hydro_crossflow_quadrature"', 'name="hydro_crossflow_rule"', "unknown field(s) ['hydro_crossflow_rule']"),
+    (r'<numeric name="hydro_fin_max_deg"', '<numeric name="hydro_hull_sway_lift" data="3"/><numeric name="hydro_fin_max_deg"',
+     "hydro_hull_sway_lift must be one number in [0, 2]"),
+    (r'<numeric name="hydro_fin_max_deg"', '<numeric name="hydro_fin_rate_max_degps" data="-1"/><numeric name="hydro_fin_max_deg"',
+     "hydro_fin_rate_max_degps must be one number in [0, 1000]"),
+    (r'<numeric name="hydro_fin_max_deg"', '<numeric name="hydro_fin_rate_max_degps" data="nan"/><numeric name="hydro_fin_max_deg"',
+     "hydro_fin_rate_max_degps must be one number in [0, 1000]"),
 ])
 def test_bad_vehicle_files_name_the_field(tmp_path, pattern, repl, message):
     p = _write_variant(tmp_path, "remus100_fossen", pattern, repl)

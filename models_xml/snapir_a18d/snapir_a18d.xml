@@ -22,7 +22,14 @@
   - Quadratic roll damping 20 N m s^2 (fins and appendages; REMUS has none).
   - Hull lift/drag and cross-flow: REMUS formulas on the scaled hull
     (S = 0.7 L D, CD0 = 0.42 pi b^2 / S, Hoerner 1.1977, 20 strips).
-  - Fins: REMUS lift slopes at x = -L/2, +-25 deg, slower actuators (T = 0.2 s).
+  - Fitted to the sea kinematics of Snapir trajectories 1-7 (docs/snapir_fit/report.md, made by
+    python -m auvsim.kinematics_fit fit ...): hull side lift hydro_hull_sway_lift = 2 (twice the
+    vertical-plane lift slope of the low-aspect-ratio hull formula: an effective value, at the top
+    of the searched grid, that lumps appendages and viscous side force), rudder area 1.2x the
+    previous 0.943 m^2, and an effective fin slew-rate limit of 5 deg/s (no servo data exist; the
+    value fits the sway acceleration and yaw-rate distribution of turn entries and exits).
+    Grid: side lift 1/1.5/2, rudder 0.8/1/1.2, rate 3/5/10 deg/s.
+  - Fins (before the fit): REMUS lift slopes at x = -L/2, +-25 deg, slower actuators (T = 0.2 s).
     Areas are NOT simply scaled: REMUS fins scaled by (5.5/1.6)^2 (2 x 0.0786 m^2
     per pair) let this hull turn at only 2-3 deg/s, while the Snapir sea data
     show U-turns at 12-15 deg/s with the speed falling from 2.7 to about
@@ -61,8 +68,10 @@
     <numeric name="hydro_hull_oswald" data="0.7"/>
     <numeric name="hydro_crossflow_cd" data="1.1977"/>
     <numeric name="hydro_crossflow_strips" data="40"/>
-    <numeric name="hydro_rudder" data="0.94294921875 0.5 -2.75"/>
+    <numeric name="hydro_rudder" data="1.13154 0.5 -2.75"/>
     <numeric name="hydro_stern_planes" data="0.157158203125 0.7 -2.75"/>
+    <numeric name="hydro_hull_sway_lift" data="2"/>
+    <numeric name="hydro_fin_rate_max_degps" data="5"/>
     <numeric name="hydro_fin_max_deg" data="25"/>
     <numeric name="hydro_fin_time_constant" data="0.2"/>
     <numeric name="hydro_prop_diameter" data="0.35"/>
