@@ -5,8 +5,10 @@ import argparse
 import json
 import sys
 
-from .config import ConfigError, apply_override, load_preset, load_toml, validate_config
-from .datagen import generate
+from pathlib import Path
+
+from .config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config
+from .datagen import generate, planned_bytes
 
 
 def build_config(args) -> dict:
@@ -43,10 +45,21 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         cfg = build_config(args)
+        for w in seabed_warnings(cfg):
+            print(f"generate.py: warning: {w}", file=sys.stderr)
+        if not args.quiet:
+            ds = cfg["dataset"]
+            print(f"generate.py: {ds['trajectories']} trajectories x {ds['duration_s']:g} s of {ds['vehicle']}, "
+                  f"about {planned_bytes(cfg) / 1e6:,.0f} MB", file=sys.stderr)
         summary = generate(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, overwrite=args.overwrite, progress=not args.quiet)
     except ConfigError as exc:
         print(f"generate.py: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        partial = Path(args.out).with_name(Path(args.out).name + ".partial")
+        kept = f"; finished trajectories are kept in {partial} (rerun with --resume)" if partial.exists() else ""
+        print(f"generate.py: interrupted{kept}", file=sys.stderr)
+        return 130
     print(json.dumps(summary, indent=2))
     return 0

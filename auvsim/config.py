@@ -37,7 +37,8 @@ from .imu import IMU_PRESETS, DepthSensorConfig, IMUConfig
 from .maneuvers import MANEUVERS
 from .sensors import SensorConfigError
 from .terrain import SeabedConfig
-from .vehicle import VehicleConfigError, resolve_vehicle_path
+from .steady import surge_speed
+from .vehicle import VehicleConfigError, load_vehicle, resolve_vehicle_path
 
 
 class ConfigError(ValueError):
@@ -146,6 +147,12 @@ def _dataclass_section(raw: dict, cls, section: str, nested: dict | None = None,
             raise ConfigError(f"{section}.{k}: expected a string, got {v!r}")
         if isinstance(default, tuple) and not isinstance(v, (list, tuple, int, float)):
             raise ConfigError(f"{section}.{k}: expected a list, got {v!r}")
+        if isinstance(default, tuple) and isinstance(v, (list, tuple)) and default and \
+                all(isinstance(d, (int, float)) for d in default):
+            def number(x):
+                return isinstance(x, (int, float)) and not isinstance(x, bool)
+            if not all(number(x) or (isinstance(x, (list, tuple)) and all(map(number, x))) for x in v):
+                raise ConfigError(f"{section}.{k}: expected numbers or [min, max] pairs, got {v!r}")
     return dict(raw)
 
 
@@ -157,10 +164,12 @@ def validate_config(raw: dict) -> dict:
     unknown = sorted(set(raw) - sections)
     if unknown:
         raise ConfigError(f"unknown section(s) {unknown} (known: {sorted(sections - {'name'})})")
+    _refuse_non_finite(raw, "")
     cfg = {"name": str(raw.get("name", "custom"))}
     cfg["dataset"] = ds = _check_section(raw.get("dataset", {}), DATASET, "dataset")
     try:
-        resolve_vehicle_path(ds["vehicle"])
+        veh = load_vehicle(ds["vehicle"])      # the whole file is checked here, not in a worker
+        surge_speed(veh, veh.max_rpm)          # and that its propeller and drag give a top speed
     except VehicleConfigError as exc:
         raise ConfigError(f"dataset.vehicle: {exc}") from None
     split = ds["split"]
@@ -173,6 +182,8 @@ def validate_config(raw: dict) -> dict:
         raise ConfigError(f"dataset.truth_rate_hz: {ds['truth_rate_hz']} Hz is not the simulation rate "
                           f"{1 / ds['dt_s']:g} Hz divided by an integer")
     cfg["mission"] = ms = _check_section(raw.get("mission", {}), MISSION, "mission")
+    if not all(isinstance(m, str) for m in ms["maneuvers"]):
+        raise ConfigError(f"mission.maneuvers: expected a list of maneuver names, got {ms['maneuvers']!r}")
     bad = sorted(set(ms["maneuvers"]) - set(MANEUVERS))
     if bad or not ms["maneuvers"]:
         raise ConfigError(f"mission.maneuvers: unknown {bad} (known: {sorted(MANEUVERS)})")
@@ -204,8 +215,8 @@ def validate_config(raw: dict) -> dict:
     if sbc["kind"] in ("flat", "rough") and ms["depth_m"][1] > sbc["depth_m"] - 3 * sbc["roughness_m"] - 2:
         raise ConfigError(f"mission.depth_m: deepest mission depth {ms['depth_m'][1]} m would reach the "
                           f"seabed at {sbc['depth_m']} m")
-    for name in ("imu", "depth"):
-        rate = cfg[name].get("rate_hz", {"imu": 100.0, "depth": 10.0}[name])
+    for name in ("imu", "depth", "dvl"):
+        rate = cfg[name].get("rate_hz", {"imu": 100.0, "depth": 10.0, "dvl": 1.0}[name])
         k = 1.0 / (rate * ds["dt_s"])
         if abs(k - round(k)) > 1e-6:
             raise ConfigError(f"{name}.rate_hz: {rate} Hz must divide the simulation rate {1 / ds['dt_s']:g} Hz")
@@ -216,6 +227,40 @@ def validate_config(raw: dict) -> dict:
 #: (uniform; the latency on the simulation grid): key -> number of values
 DVL_RANGE_KEYS = {"latency_s": 1, "scale_factor": 1, "lever_arm_m": 3, "misalignment_rpy_deg": 3,
                   "axis_noise_mps": 3}
+
+
+def _refuse_non_finite(x, where: str) -> None:
+    """NaN or infinity anywhere in a configuration (TOML allows both) is refused by key."""
+    if isinstance(x, dict):
+        for k, v in x.items():
+            _refuse_non_finite(v, f"{where}.{k}" if where else str(k))
+    elif isinstance(x, (list, tuple)):
+        for i, v in enumerate(x):
+            _refuse_non_finite(v, f"{where}[{i}]")
+    elif isinstance(x, float) and not np.isfinite(x):
+        raise ConfigError(f"{where}: {x} is not a finite number")
+
+
+def seabed_warnings(cfg: dict) -> list[str]:
+    """Configurations that run but give data the user may not expect (printed by generate.py)."""
+    out = []
+    sb, ms, dv = cfg["seabed"], cfg["mission"], cfg["dvl"]
+    max_range = dv.get("max_range_m", 90.0)
+    reach = min(sb["size_m"] / 2, ms["speed_mps"][1] * cfg["dataset"]["duration_s"])
+    floor = sb["depth_m"] + (sb["canyon_depth_m"] if sb["kind"] == "canyon" else 0.0)
+    if floor - ms["depth_m"][0] > max_range:
+        out.append(f"seabed.depth_m: the seabed ({floor:g} m) lies more than dvl.max_range_m = {max_range:g} m "
+                   f"below the shallowest mission depth ({ms['depth_m'][0]:g} m): the DVL loses bottom lock there")
+    if sb["kind"] == "sloped":
+        shallowest = sb["depth_m"] - np.tan(np.deg2rad(abs(sb["slope_deg"]))) * reach
+        if shallowest < ms["depth_m"][1] + 2:
+            out.append(f"seabed.slope_deg: within {reach:g} m of the start the {sb['slope_deg']:g} deg slope rises to "
+                       f"{shallowest:.0f} m, above the deepest mission depth {ms['depth_m'][1]:g} m: a vehicle may "
+                       "pass through the seabed (check the altitude in the data)")
+    if ms["speed_mps"][1] * cfg["dataset"]["duration_s"] > sb["size_m"] / 2:
+        out.append(f"seabed.size_m: a vehicle at {ms['speed_mps'][1]:g} m/s for {cfg['dataset']['duration_s']:g} s may "
+                   f"leave the {sb['size_m']:g} m seabed grid (beyond it there is no seabed: no bottom lock)")
+    return out
 
 
 def _is_pair(x) -> bool:

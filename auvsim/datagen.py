@@ -17,6 +17,8 @@ import dataclasses
 import datetime
 import json
 import os
+import re
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -36,7 +38,8 @@ from .simulate import run
 from .rng import PLAN_STREAMS, SPLIT_STREAM
 from .terrain import Seabed
 from .truth import FIELDS as TRUTH_FIELDS
-from .world import World
+from .sensors import SensorConfigError
+from .world import SimulationDiverged, World
 
 FORMAT_NAME = "auvsim-dataset"
 FORMAT_VERSION = 2
@@ -132,8 +135,15 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
               latency_range_s=latency_grid_range(dvl_error_ranges(cfg), dvl_cfg.latency_s, dt))
     imu = IMU(imu_config(cfg), seeds, gravity=world.vehicle.hydro["hydro_gravity"])
     depth = DepthSensor(depth_config(cfg), seeds)
-    truth = run(world, ds["duration_s"], controller, control_every=control_every,
-                record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))), sensors=[dvl, imu, depth])
+    try:
+        truth = run(world, ds["duration_s"], controller, control_every=control_every,
+                    record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))), sensors=[dvl, imu, depth])
+    except SimulationDiverged as exc:  # name the trajectory, not its place in the batch
+        m = re.match(r"vehicle (\d+) (.*)", str(exc), re.S)
+        if m is None:
+            raise
+        s = specs[int(m.group(1))]
+        raise SimulationDiverged(f"trajectory {s.index:06d} (seed {ds['seed']}) {m.group(2)}") from None
     imu_rec = {k: v for k, v in imu.result().items() if not k.startswith("true_")}  # truth/ has them at CO
     records = {"dvl": dvl.result(), "imu": imu_rec, "depth": depth.result()}
     out = []
@@ -175,7 +185,7 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
             v = np.asarray(v)
             if v.dtype == bool:
                 v = v.astype(np.uint8)
-            kw = dict(compression="gzip", compression_opts=1, shuffle=True) if v.size > 64 else {}
+            kw = dict(compression="gzip", compression_opts=1, shuffle=True, fletcher32=True) if v.size > 64 else {}
             d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
             unit, frame, desc = FIELD_DOCS.get(gname, {}).get(k, ("-", "-", ""))
             d.attrs["units"], d.attrs["frame"], d.attrs["description"] = unit, frame, desc
@@ -222,64 +232,137 @@ def generate(cfg: dict, out: str | Path, workers: int = 1, scheduler: str | None
     cfg = validate_config(cfg)
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
-    if out.exists() and not overwrite:
-        raise ConfigError(f"{out} exists; pass --overwrite to replace it")
+    check_output_path(out, overwrite)
     if tmp.exists() and not resume:
         raise ConfigError(f"{tmp} is left from an interrupted run; pass --resume to continue it, or delete it")
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
+    check_disk_space(cfg, out)
+    client = _connect(scheduler) if scheduler else None
     specs = plan(cfg)
     out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     mode = "a" if (resume and tmp.exists()) else "w"
-    with h5py.File(tmp, mode) as f:
-        if mode == "a":
-            if f.attrs.get("config") != to_json(cfg):
-                raise ConfigError(f"{tmp} was started with another configuration; cannot resume it")
-            for name in list(f.get("trajectories", {})):
-                if not f[f"trajectories/{name}"].attrs.get("complete", False):
-                    del f[f"trajectories/{name}"]
-        else:
-            f.attrs["format"] = FORMAT_NAME
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["auvsim_version"] = __version__
-            f.attrs["config"] = to_json(cfg)
-            f.attrs["seed"] = cfg["dataset"]["seed"]
-            f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
-            f.attrs["complete"] = False
-            f.attrs["splits"] = json.dumps({s.index: s.split for s in specs})
-            f.create_group("trajectories")
-        done = {int(k) for k in f["trajectories"]}
-        todo = [s for s in specs if s.index not in done]
-        bar = Progress(len(specs), cfg["dataset"]["duration_s"], enabled=progress)
-        bar.done = len(done)
-        by_index = {s.index: s for s in specs}
-        nbytes = 0
-        batches = _batches(todo, cfg["dataset"]["batch_size"])
-        for index, groups in _run_batches(cfg, batches, workers, scheduler):
-            nbytes += write_trajectory(f, by_index[index], groups, cfg)
-            bar.update()
-        f.attrs["n_trajectories"] = len(specs)
-        f.attrs["complete"] = True
+    try:
+        f = h5py.File(tmp, mode)
+    except OSError as exc:
+        raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None
+    try:
+        done = _fill(f, mode, cfg, specs, workers, client, progress)
+    except (SimulationDiverged, SensorConfigError) as exc:
+        raise ConfigError(f"{exc}; the trajectories finished so far are kept in {tmp} (--resume continues)") from None
+    except (OSError, KeyError) as exc:
+        if mode != "a":
+            raise
+        raise ConfigError(f"{tmp}: damaged, cannot resume ({type(exc).__name__}: {exc}); delete it to start over") from None
+    finally:
+        f.close()
+        if client is not None:
+            client.close()
     os.replace(tmp, out)
     wall = time.perf_counter() - t0
+    todo = [s for s in specs if s.index not in done]
+    return _summary(out, specs, todo, done, cfg, wall)
+
+
+#: rough size of the stored data per truth sample (measured: the paper preset stores about
+#: 28 kB per simulated second at 100 Hz truth rate, IMU and sensors included)
+BYTES_PER_TRUTH_SAMPLE = 300
+
+
+def planned_bytes(cfg: dict) -> int:
+    ds = cfg["dataset"]
+    return int(ds["trajectories"] * ds["duration_s"] * ds["truth_rate_hz"] * BYTES_PER_TRUTH_SAMPLE)
+
+
+def check_output_path(out: Path, overwrite: bool) -> None:
+    """Refuse an output path that cannot be written, before anything is simulated."""
+    if out.is_dir():
+        raise ConfigError(f"--out {out}: is a directory; give a file name such as {out / 'data.h5'}")
+    if out.exists() and not overwrite:
+        raise ConfigError(f"{out} exists; pass --overwrite to replace it")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(f"--out {out}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"--out {out}: the directory {parent} is not writable")
+
+
+def check_disk_space(cfg: dict, out: Path) -> None:
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    need, free = planned_bytes(cfg), shutil.disk_usage(parent).free
+    if need > free:
+        ds = cfg["dataset"]
+        raise ConfigError(f"dataset.trajectories: {ds['trajectories']} x {ds['duration_s']:g} s needs about "
+                          f"{need / 1e9:.1f} GB, but {parent} has {free / 1e9:.1f} GB free")
+
+
+def _connect(scheduler: str):
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler needs the 'distributed' package (pip install distributed)") from None
+    try:
+        return Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+
+
+def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
+    """Write the missing trajectories of `specs` into the open file; returns the indices that
+    were already complete."""
+    if mode == "a":
+        if f.attrs.get("config") != to_json(cfg):
+            raise ConfigError(f"{f.filename} was started with another configuration; cannot resume it")
+        for name in list(f.get("trajectories", {})):
+            if not f[f"trajectories/{name}"].attrs.get("complete", False):
+                del f[f"trajectories/{name}"]
+    else:
+        f.attrs["format"] = FORMAT_NAME
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["auvsim_version"] = __version__
+        f.attrs["config"] = to_json(cfg)
+        f.attrs["seed"] = cfg["dataset"]["seed"]
+        f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+        f.attrs["complete"] = False
+        f.attrs["splits"] = json.dumps({s.index: s.split for s in specs})
+        f.create_group("trajectories")
+    done = {int(k) for k in f["trajectories"]}
+    todo = [s for s in specs if s.index not in done]
+    bar = Progress(len(specs), cfg["dataset"]["duration_s"], enabled=progress)
+    bar.done = len(done)
+    by_index = {s.index: s for s in specs}
+    batches = _batches(todo, cfg["dataset"]["batch_size"])
+    for index, groups in _run_batches(cfg, batches, workers, client):
+        write_trajectory(f, by_index[index], groups, cfg)
+        bar.update()
+    f.attrs["n_trajectories"] = len(specs)
+    f.attrs["complete"] = True
+    return done
+
+
+def _summary(out, specs, todo, done, cfg, wall) -> dict:
+    nbytes = out.stat().st_size
     sim_s = len(todo) * cfg["dataset"]["duration_s"]
     return {"file": str(out), "trajectories": len(specs), "simulated_now": len(todo),
             "resumed_kept": len(done), "simulated_s": sim_s, "wall_s": round(wall, 2),
             "simulated_s_per_wall_s": round(sim_s / wall, 1) if wall > 0 else None,
             "file_bytes": out.stat().st_size,
-            "bytes_per_trajectory": int(nbytes / max(len(todo), 1)),
+            "bytes_per_trajectory": int(nbytes / max(len(specs), 1)),
             "splits": {k: sum(1 for s in specs if s.split == k) for k in ("train", "val", "test")}}
 
 
-def _run_batches(cfg, batches, workers, scheduler):
+def _run_batches(cfg, batches, workers, client):
     """Yield (index, groups) as batches finish, in completion order."""
-    if scheduler:
-        from distributed import Client, as_completed
-        with Client(scheduler) as client:
-            futures = [client.submit(simulate_batch, cfg, b, pure=False) for b in batches]
-            for fut in as_completed(futures):
-                yield from fut.result()
+    if client is not None:
+        from distributed import as_completed
+        futures = [client.submit(simulate_batch, cfg, b, pure=False) for b in batches]
+        for fut in as_completed(futures):
+            yield from fut.result()
         return
     if workers == 1:
         for b in batches:
@@ -287,7 +370,22 @@ def _run_batches(cfg, batches, workers, scheduler):
         return
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                             initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
         futures = [pool.submit(simulate_batch, cfg, b) for b in batches]
         for fut in as_completed(futures):
             yield from fut.result()
+
+
+def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
+    """Worker initialiser: a daemon thread that ends the worker once its parent is gone
+    (kill -9 of generate.py would otherwise leave the workers simulating for minutes)."""
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(period_s)
+            if os.getppid() != parent_pid:
+                os._exit(3)
+
+    threading.Thread(target=watch, daemon=True).start()

@@ -64,25 +64,41 @@ class Dataset:
     def trajectories(self, split: str | None = None) -> list[str]:
         """Trajectory ids, optionally only those of one split (train, val, test)."""
         out = []
-        for k, g in self.file["trajectories"].items():
-            if not g.attrs.get("complete", False):
-                raise DatasetError(f"{self.path}: trajectory {k} is incomplete")
-            if split is None or g.attrs["split"] == split:
-                out.append(k)
+        try:
+            for k, g in self.file["trajectories"].items():
+                if not g.attrs.get("complete", False):
+                    raise DatasetError(f"{self.path}: trajectory {k} is incomplete")
+                if split is None or g.attrs["split"] == split:
+                    out.append(k)
+        except (OSError, TypeError, KeyError, AttributeError, ValueError) as exc:
+            if isinstance(exc, DatasetError):
+                raise
+            raise DatasetError(f"{self.path}: the trajectory index cannot be read — corrupted? ({exc})") from None
         return sorted(out)
 
+    def _group(self, tid: str):
+        try:
+            return self.file[f"trajectories/{tid}"]
+        except KeyError:
+            raise DatasetError(f"{self.path}: no trajectory {tid!r}") from None
+        except (OSError, TypeError, AttributeError, ValueError) as exc:
+            raise DatasetError(f"{self.path}: trajectory {tid} cannot be read — corrupted? ({exc})") from None
+
     def attrs(self, tid: str) -> dict:
-        return dict(self.file[f"trajectories/{tid}"].attrs)
+        try:
+            return dict(self._group(tid).attrs)
+        except (OSError, TypeError, AttributeError, ValueError) as exc:
+            raise DatasetError(f"{self.path}: trajectory {tid} attributes cannot be read — corrupted? ({exc})") from None
 
     def load(self, tid: str, groups=("truth", "dvl", "imu", "depth")) -> dict:
         """All arrays of a trajectory: {group: {name: ndarray}} (absent groups skipped)."""
-        g = self.file[f"trajectories/{tid}"]
+        g = self._group(tid)
         out = {}
         try:
             for name in groups:
                 if name in g:
                     out[name] = {k: d[()] for k, d in g[name].items()}
-        except OSError as exc:
+        except (OSError, TypeError, KeyError, AttributeError, ValueError) as exc:
             raise DatasetError(f"{self.path}: trajectory {tid} cannot be read — corrupted? ({exc})") from None
         return out
 

@@ -20,6 +20,7 @@ from .current import CurrentConfig
 from .maneuvers import MissionController, mission_duration, validate_mission
 from .simulate import run
 from .world import World
+from . import jsonio
 
 DEFAULT_MISSION = {
     "name": "demo-survey",
@@ -102,7 +103,7 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     summary = summarize(truth, wall, args.vehicle, mission)
     plot(truth, out / "trajectory.png", f"{args.vehicle}: {mission['name']}")
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.json").write_text(jsonio.dumps(summary, indent=2) + "\n")
     print(json.dumps(summary, indent=2))
     print(f"wrote {out / 'trajectory.png'} and {out / 'summary.json'}")
     return 0

@@ -125,3 +125,61 @@ def load_estimator(spec):
             est.name = attr
         return est
     raise ValueError(f"unknown estimator spec {s!r} (zero, ls[:N], PATH.pt or module:callable)")
+
+
+class EstimatorError(ValueError):
+    """An estimator failed, returned the wrong shapes, did not return in time, or was trained
+    on another label; the message names the estimator."""
+
+
+#: seconds one predict() call may take before it is reported as hung (None: no limit)
+PREDICT_TIMEOUT_S = 600.0
+
+
+def call_predict(est, name: str, X, t, valid, timeout_s: float | None = PREDICT_TIMEOUT_S):
+    """est.predict(X, t, valid) checked: (a [M, 3] float, available [M] bool). Raises
+    EstimatorError naming the estimator when it raises, hangs past timeout_s (run in a daemon
+    thread, abandoned on timeout), or returns anything but an [M, 3] array and an [M] mask."""
+    box = {}
+
+    def target():
+        try:
+            box["out"] = est.predict(X, t, valid)
+        except BaseException as exc:  # noqa: BLE001 — reported below with the estimator's name
+            box["exc"] = exc
+
+    if timeout_s is None:
+        target()
+    else:
+        import threading
+        th = threading.Thread(target=target, daemon=True)
+        th.start()
+        th.join(timeout_s)
+        if th.is_alive():
+            raise EstimatorError(f"estimator {name}: predict() did not return within {timeout_s:g} s")
+    if "exc" in box:
+        e = box["exc"]
+        raise EstimatorError(f"estimator {name}: predict() raised {type(e).__name__}: {e}") from None
+    out = box.get("out")
+    if not isinstance(out, (tuple, list)) or len(out) != 2:
+        raise EstimatorError(f"estimator {name}: predict() must return (a, available), got {type(out).__name__}")
+    try:
+        a = np.asarray(out[0], float)
+        ok = np.asarray(out[1])
+    except (TypeError, ValueError) as exc:
+        raise EstimatorError(f"estimator {name}: predict() returned non-numeric output ({exc})") from None
+    m = len(X)
+    if a.shape != (m, 3):
+        raise EstimatorError(f"estimator {name}: predict() returned a of shape {a.shape}, expected ({m}, 3)")
+    if ok.shape != (m,) or ok.dtype.kind not in "bui":
+        raise EstimatorError(f"estimator {name}: predict() returned availability of shape {ok.shape} "
+                             f"and dtype {ok.dtype}, expected a boolean array of shape ({m},)")
+    return a, ok.astype(bool)
+
+
+def check_label(est, name: str, label: str) -> None:
+    """Refuse a checkpoint trained on another acceleration label than the one scored."""
+    trained = (getattr(est, "checkpoint", None) or {}).get("label")
+    if trained is not None and trained != label:
+        raise EstimatorError(f"estimator {name}: trained on label {trained!r}, scored against {label!r} "
+                             f"(pass --label {trained} or use a {label} model)")

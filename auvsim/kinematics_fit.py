@@ -19,6 +19,7 @@ import numpy as np
 from . import frames
 from .dataset import open_dataset
 from .seadata import differentiated_labels
+from . import jsonio
 
 TURN_MIN_DEGPS = 2.0   # samples turning faster than this enter the sideslip slope
 
@@ -237,7 +238,7 @@ def main(argv=None) -> int:
     command = "python -m auvsim.kinematics_fit " + " ".join(sys.argv[1:] if argv is None else argv)
     (out / "report.md").write_text(report(res, command))
     best = res["best"]
-    (out / "fit.json").write_text(json.dumps({"params": best["params"], "cost": best["cost"],
+    (out / "fit.json").write_text(jsonio.dumps({"params": best["params"], "cost": best["cost"],
                                               "sea_train": res["sea_train"], "sea_test": res["sea_test"],
                                               "synthetic": best["sim"]}, indent=1))
     print(f"wrote {out / 'report.md'}")

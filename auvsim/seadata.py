@@ -21,6 +21,7 @@ import datetime
 import json
 import os
 import sys
+import warnings
 from pathlib import Path
 
 import h5py
@@ -58,10 +59,16 @@ def read_csv(path: Path, columns: dict) -> dict:
     if missing:
         raise SeaDataError(f"{path}: missing column(s) {missing} (has {header})")
     try:
-        data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, invalid_raise=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")   # numpy warns on a header-only file; refused below
+            data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, invalid_raise=True)
     except ValueError as exc:
         raise SeaDataError(f"{path}: malformed rows ({exc})") from None
+    if data.size == 0:
+        raise SeaDataError(f"{path}: a header but no data rows")
     data = np.atleast_2d(data)
+    if data.shape[1] != len(header):
+        raise SeaDataError(f"{path}: rows have {data.shape[1]} values, the header names {len(header)} columns")
     out = {}
     for name, col in columns.items():
         v = data[:, header.index(col)]
@@ -94,8 +101,39 @@ def differentiated_labels(t_s, C_nb, v_ned_mps):
     return vdot_b, a_inertial_b
 
 
+#: plausible sampling intervals of a navigation or DVL recording [s]
+PLAUSIBLE_INTERVAL_S = (1e-3, 60.0)
+
+
+def check_plausible(dvl: dict, truth: dict, angle_unit: str) -> None:
+    """Refuse recordings whose units are evidently not the ones declared: too few rows,
+    sampling intervals outside PLAUSIBLE_INTERVAL_S (time in ms?), roll or pitch beyond ±90°
+    (degrees read as radians?), DVL speed far from the navigation speed (mm/s, cm/s?)."""
+    for name, rec in (("DVL", dvl), ("truth", truth)):
+        n = len(rec["time_s"])
+        if n < 3:
+            raise SeaDataError(f"{name}: {n} data row(s); a recording needs at least 3")
+        dt = float(np.median(np.diff(rec["time_s"])))
+        lo, hi = PLAUSIBLE_INTERVAL_S
+        if not lo <= dt <= hi:
+            raise SeaDataError(f"{name} time: median sampling interval {dt:g} s is outside [{lo:g}, {hi:g}] s "
+                               "(time in milliseconds, or another unit?)")
+    k = 1.0 if angle_unit == "rad" else np.pi / 180
+    for col in ("roll", "pitch"):
+        worst = float(np.max(np.abs(truth[col]))) * k
+        if worst > np.pi / 2 + 1e-6:
+            raise SeaDataError(f"truth {col}: {worst:.3g} rad exceeds 90 degrees "
+                               f"(angles declared in {angle_unit}; are they in the other unit?)")
+    nav = float(np.median(np.sqrt(truth["vn"] ** 2 + truth["ve"] ** 2 + truth["vd"] ** 2)))
+    dv = float(np.median(np.sqrt(dvl["vx"] ** 2 + dvl["vy"] ** 2 + dvl["vz"] ** 2)))
+    if nav > 0.2 and not 0.5 <= dv / nav <= 2.0:
+        raise SeaDataError(f"DVL speed (median {dv:.3g}) is {dv / nav:.3g} x the navigation speed "
+                           f"(median {nav:.3g} m/s): are the DVL velocities in m/s?")
+
+
 def build_trajectory(dvl: dict, truth: dict, angle_unit: str = "rad") -> dict:
     """Arrays of one trajectory in the dataset layout: {"truth": {...}, "dvl": {...}}."""
+    check_plausible(dvl, truth, angle_unit)
     k = 1.0 if angle_unit == "rad" else np.pi / 180
     t = truth["time_s"]
     eul = np.column_stack([truth["roll"], truth["pitch"], truth["yaw"]]) * k
@@ -156,7 +194,7 @@ def write_dataset(out, trajectories: dict, splits: dict, source: dict) -> None:
             for gname, arrays in groups.items():
                 sub = g.create_group(gname)
                 for k, v in arrays.items():
-                    d = sub.create_dataset(k, data=np.asarray(v), compression="gzip", shuffle=True)
+                    d = sub.create_dataset(k, data=np.asarray(v), compression="gzip", shuffle=True, fletcher32=True)
                     unit, frame, desc = FIELD_DOCS[gname].get(k, ("-", "-", ""))
                     d.attrs["units"], d.attrs["frame"], d.attrs["description"] = unit, frame, desc
             g.attrs["complete"] = True
@@ -170,19 +208,34 @@ def parse_ranges(text: str) -> list[int]:
     out = []
     for part in filter(None, (p.strip() for p in text.split(","))):
         a, _, b = part.partition("-")
-        out.extend(range(int(a), int(b or a) + 1))
+        try:
+            lo, hi = int(a), int(b or a)
+        except ValueError:
+            raise SeaDataError(f"{part!r} is not a trajectory number or a range such as 1-7") from None
+        if lo < 1 or hi < lo:
+            raise SeaDataError(f"{part!r}: need 1 <= first <= last")
+        out.extend(range(lo, hi + 1))
     return out
 
 
-def import_snapir(root, out, train="1-7", val="", test="8-10") -> dict:
+def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool = False) -> dict:
     """Import Snapir A-KIT trajectories (folders TrajectoryK) with the given split."""
     root = Path(root)
+    out = Path(out)
+    if out.is_dir():
+        raise SeaDataError(f"--out {out}: is a directory; give a file name")
+    if out.exists() and not overwrite:
+        raise SeaDataError(f"{out} exists; pass --overwrite to replace it")
     splits = {}
     for name, spec in (("train", train), ("val", val), ("test", test)):
         for k in parse_ranges(spec):
             if k in splits:
                 raise SeaDataError(f"trajectory {k} is in two splits")
             splits[k] = name
+    if not splits:
+        raise SeaDataError("--train, --val and --test select no trajectories")
+    if not root.is_dir():
+        raise SeaDataError(f"--root {root}: no such directory")
     trajs = {}
     for k in sorted(splits):
         folder = root / f"Trajectory{k}"
@@ -201,9 +254,10 @@ def main(argv=None) -> int:
     ap.add_argument("--train", default="1-7")
     ap.add_argument("--val", default="")
     ap.add_argument("--test", default="8-10")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     args = ap.parse_args(argv)
     try:
-        print(json.dumps(import_snapir(args.root, args.out, args.train, args.val, args.test), indent=2))
+        print(json.dumps(import_snapir(args.root, args.out, args.train, args.val, args.test, args.overwrite), indent=2))
     except SeaDataError as exc:
         print(f"seadata: error: {exc}", file=sys.stderr)
         return 2

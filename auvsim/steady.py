@@ -15,7 +15,7 @@ from scipy.optimize import brentq, root
 
 from .frames import euler_to_rotmat
 from .hydrodynamics import HydroModel
-from .vehicle import Vehicle
+from .vehicle import Vehicle, VehicleConfigError
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,6 +61,12 @@ def surge_speed(vehicle: Vehicle, rpm: float) -> float:
     hm = HydroModel(vehicle)
     act = np.array([0.0, 0.0, rpm])
     f = lambda u: _nu_dot(hm, np.array([u, 0, 0, 0, 0, 0.0]), act)[0]
+    lo, hi = f(1e-6), f(20.0)
+    if not (np.isfinite(lo) and np.isfinite(hi)) or lo * hi > 0:
+        raise VehicleConfigError(
+            f"{vehicle.name}: no level speed in (0, 20] m/s balances thrust and drag at {rpm:g} rpm "
+            f"(surge acceleration {lo:.3g} m/s² at rest, {hi:.3g} at 20 m/s): check hydro_prop_max_rpm, "
+            "hydro_prop_kt and the hull drag fields")
     return brentq(f, 1e-6, 20.0, xtol=1e-14)
 
 

@@ -41,12 +41,13 @@ except ModuleNotFoundError:  # Python 3.10
 from .current import CurrentConfig
 from .dataset import LABELS, windows_from_arrays
 from .dvl import DVL, BurstLoss, DVLConfig, Outage
-from .estimators import load_estimator
+from .estimators import EstimatorError, call_predict, check_label, load_estimator
 from .maneuvers import MissionController
 from .rng import vehicle_seeds
 from .simulate import run
 from .terrain import SeabedConfig
 from .world import World
+from . import jsonio
 
 MANEUVER_KINDS = ("straight", "turns", "zigzag", "figure_eight", "dive_climb", "speed_change")
 CONDITIONS = ("nominal", "one_beam", "two_beams", "random_p05", "random_p20", "bursty", "outage_5",
@@ -198,16 +199,16 @@ def scenario_name(rec) -> str:
     return f"{rec['maneuver']}/{rec['condition']}/noise{rec['noise_mps']:g}/current{rec['current_mps']:g}"
 
 
-def safe_predict(est, X, t, valid):
-    """(a, available, counts): never raises; NaN returned as available is counted and dropped."""
-    counts = {"crashes": 0, "silent_nan": 0}
+def safe_predict(est, X, t, valid, name: str = "estimator"):
+    """(a, available, counts): never raises; NaN or infinity returned as available is counted
+    and dropped; a crash, a hang (estimators.PREDICT_TIMEOUT_S) or wrong shapes count as a crash
+    with its reason in counts["crash_reason"]."""
+    counts = {"crashes": 0, "silent_nan": 0, "crash_reason": None}
     try:
-        a, ok = est.predict(X, t, valid)
-        a, ok = np.asarray(a, float), np.asarray(ok, bool)
-        if a.shape != (len(X), 3) or ok.shape != (len(X),):
-            raise ValueError(f"predict returned shapes {a.shape}, {ok.shape}")
-    except Exception:  # noqa: BLE001 — a crashing estimator is a result, not a harness failure
+        a, ok = call_predict(est, name, X, t, valid)
+    except EstimatorError as exc:  # a failing estimator is a result, not a harness failure
         counts["crashes"] = 1
+        counts["crash_reason"] = str(exc)
         return np.full((len(X), 3), np.nan), np.zeros(len(X), bool), counts
     silent = ok & ~np.isfinite(a).all(1)
     counts["silent_nan"] = int(silent.sum())
@@ -228,7 +229,7 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
         X, T, V, Y, idx = w
         s = by_scen.setdefault(scenario_name(rec), {"rec": rec, "X": [], "T": [], "V": [], "Y": [], "veh": []})
         s["X"].append(X), s["T"].append(T), s["V"].append(V), s["Y"].append(Y), s["veh"].append(np.full(len(Y), rec["vehicle"]))
-    rows, preds = [], {}
+    rows, preds, reported = [], {}, set()
     for name, s in by_scen.items():
         X, T, V, Y = (np.concatenate(s[k]) for k in ("X", "T", "V", "Y"))
         rec = s["rec"]
@@ -238,7 +239,10 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
         inside = (stamp >= t0) & (stamp < t0 + out_len) if out_len else np.zeros(len(Y), bool)
         post = (stamp >= t0 + out_len) & (stamp < t0 + out_len + after) if out_len else np.zeros(len(Y), bool)
         for ename, est in estimators.items():
-            a, ok, counts = safe_predict(est, X, T, V)
+            a, ok, counts = safe_predict(est, X, T, V, ename)
+            if counts["crash_reason"] and ename not in reported:
+                reported.add(ename)
+                print(f"stress: {counts['crash_reason']} (scenario {name}; counted as a crash)", file=sys.stderr)
             e = a - Y
 
             def rmse(sel):
@@ -256,7 +260,8 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
                          "availability": float(ok.mean()),
                          **{f"bias_{ax}": float(e[good, i].mean()) if good.any() else float("nan") for i, ax in enumerate("xyz")},
                          "estimates": int(ok.sum()), "abstentions": int((~ok).sum()) - counts["silent_nan"],
-                         "silent_nan": counts["silent_nan"], "crashes": counts["crashes"]})
+                         "silent_nan": counts["silent_nan"], "crashes": counts["crashes"],
+                         "crash_reason": counts["crash_reason"]})
             preds[(name, ename)] = (stamp, a, ok, Y, np.concatenate(s["veh"]))
     return rows, preds
 
@@ -268,7 +273,7 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    (out / "results.json").write_text(json.dumps({"grid": grid, "wall_s": wall_s, "rows": rows}, indent=2))
+    (out / "results.json").write_text(jsonio.dumps({"grid": grid, "wall_s": wall_s, "rows": rows}, indent=2))
     ests = list(dict.fromkeys(r["estimator"] for r in rows))
     scens = list(dict.fromkeys(r["scenario"] for r in rows))
     M = np.full((len(scens), len(ests)), np.nan)
@@ -354,6 +359,7 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
     for spec in estimator_specs:
         est = load_estimator(spec)
         name = getattr(est, "name", str(spec))
+        check_label(est, str(spec), grid.get("label", "vdot_b"))   # before anything is simulated
         estimators[name if name not in estimators else str(spec)] = est
     sims = plan_simulations(grid)
     records = []

@@ -104,7 +104,7 @@ def test_evaluate_refuses_silent_nans(small):
         def predict(self, X, t, valid):
             return np.full((len(X), 3), np.nan), np.ones(len(X), bool)
 
-    with open_dataset(small) as ds, pytest.raises(ValueError, match="returned NaN without abstaining"):
+    with open_dataset(small) as ds, pytest.raises(ValueError, match="returned NaN or infinity for .* without abstaining"):
         evaluate(ds, [Bad()], "test")
 
 

@@ -59,7 +59,7 @@ def run_finetune(args) -> dict:
     est.name = Path(args.out).name
     label = est.checkpoint.get("label", args.label)
     if label != args.label:
-        raise SystemExit(f"finetune: checkpoint was trained on label {label!r}, asked for {args.label!r}")
+        raise ValueError(f"finetune: checkpoint was trained on label {label!r}, asked for {args.label!r}")
     with open_dataset(args.data) as ds:
         tr, va = train_val(ds, est.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed,
                            invalid="mask" if est.cfg.mask_channel else "drop", label_source=args.label_source)
@@ -70,6 +70,18 @@ def run_finetune(args) -> dict:
     return fit(est, tr, va, TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed, args.freeze),
                args.out, progress=not args.quiet, normalise=args.renormalise,
                extra={"label": args.label, "data": str(args.data), "init": str(args.init)})
+
+
+def _check_numbers(args) -> None:
+    """Training options outside their meaningful range are refused by name."""
+    for name, lo in (("epochs", 1), ("batch", 1), ("patience", 1), ("augment", 0)):
+        v = getattr(args, name)
+        if v < lo:
+            raise ValueError(f"--{name} must be >= {lo}, got {v}")
+    if not (args.lr > 0 and args.lr < 1):
+        raise ValueError(f"--lr must be in (0, 1), got {args.lr}")
+    if not 0 <= args.sample_dropout < 1:
+        raise ValueError(f"--sample-dropout must be in [0, 1), got {args.sample_dropout}")
 
 
 def _tids(args):
@@ -106,6 +118,8 @@ def main(argv=None) -> int:
     p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES)
     args = ap.parse_args(argv)
     try:
+        if args.cmd in ("pretrain", "finetune"):
+            _check_numbers(args)
         if args.cmd in ("pretrain", "finetune") and (Path(args.out) / "model.pt").exists() and not args.overwrite:
             raise FileExistsError(f"{Path(args.out) / 'model.pt'} exists; choose another --out or pass --overwrite")
         if args.cmd == "pretrain":

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from auvsim import jsonio
 from auvsim.dataset import Dataset
-from auvsim.estimators import ZeroPredictor, load_estimator, select_ls_window
+from auvsim.estimators import EstimatorError, ZeroPredictor, call_predict, check_label, load_estimator, select_ls_window
 
 from .data import load_split
 
@@ -50,10 +51,14 @@ def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_
     if len(test) == 0:
         raise ValueError(f"no {split} windows of length {n_max} in {ds.path}")
     rows, preds = {}, {}
+    for name, est in zip(names, ests):
+        check_label(est, name, label)
     for name, est in [("zero", ZeroPredictor()), (f"least squares (N={ls.window})", ls)] + list(zip(names, ests)):
-        a, ok = est.predict(test.X, test.t, test.valid)
-        if np.isnan(a[ok]).any():
-            raise ValueError(f"estimator {name} returned NaN without abstaining")
+        a, ok = call_predict(est, name, test.X, test.t, test.valid)
+        bad = ok & ~np.isfinite(a).all(1)
+        if bad.any():
+            raise EstimatorError(f"estimator {name}: returned NaN or infinity for {int(bad.sum())} of {len(ok)} "
+                                 "windows without abstaining (set available = False instead)")
         rows[name] = metrics(a, ok, test.y)
         preds[name] = (a, ok)
     return {"label": label, "label_source": label_source, "split": split, "dataset": str(ds.path), "windows": len(test), "window_length": n_max,
@@ -76,7 +81,7 @@ def save(res: dict, out: Path) -> None:
     """JSON and figures: prediction vs truth for one test trajectory, error histograms."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
+    (out / "results.json").write_text(jsonio.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

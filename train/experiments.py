@@ -36,6 +36,7 @@ from auvsim.dataset import DatasetError, open_dataset
 from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate
 from .loop import TrainConfig, fit
+from auvsim import jsonio
 
 SEA_TRAIN = [f"snapir{k:02d}" for k in range(1, 8)]
 
@@ -102,7 +103,7 @@ def run(args):
     for r in results:
         r["label_source"] = args.label_source
     path = out / f"results_{args.label}.json"
-    path.write_text(json.dumps(results, indent=2))
+    path.write_text(jsonio.dumps(results, indent=2))
     print(f"wrote {path}")
 
 

@@ -20,6 +20,7 @@ import torch
 from auvsim.cnn_lstm import CNNLSTMEstimator
 
 from .data import Split
+from auvsim import jsonio
 
 
 @dataclasses.dataclass
@@ -95,7 +96,7 @@ def fit(est: CNNLSTMEstimator, train: Split, val: Split, cfg: TrainConfig, out: 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         est.save(out / "model.pt", history=hist, **(extra or {}))
-        (out / "history.json").write_text(json.dumps(hist, indent=2))
+        (out / "history.json").write_text(jsonio.dumps(hist, indent=2))
         plot_loss(hist, out / "loss.png")
     return hist
 

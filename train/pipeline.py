@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from auvsim import demo
+from auvsim import demo, jsonio
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.config import load_preset, validate_config
 from auvsim.datagen import generate
@@ -100,7 +100,7 @@ def run(args) -> int:
     if (sea / "Trajectory1").exists():
         print("== 4. Snapir sea data: import, sea-only, fine-tune, evaluate on 8-10", flush=True)
         sea_path = out / "snapir.h5"
-        import_snapir(sea, sea_path)
+        import_snapir(sea, sea_path, overwrite=True)  # the job's own copy
         with open_dataset(sea_path) as ds:
             tr, va = train_val(ds, window, args.label, augmentation=Augmentation(copies=1), seed=seed)
             scratch = CNNLSTMEstimator(CNNLSTMConfig(), name="sea-only")
@@ -121,7 +121,7 @@ def run(args) -> int:
     text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
     (out / "report.md").write_text(f"# auvsim pipeline (preset {args.preset}, seed {seed}, label {args.label})\n\n"
                                    f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`.\n\n{text}\n")
-    (out / "report.json").write_text(json.dumps(report, indent=2))
+    (out / "report.json").write_text(jsonio.dumps(report, indent=2))
     print()
     for name, t in tables:
         print(f"--- {name}\n{t}\n")

@@ -1,0 +1,395 @@
+"""Bad input and faults: every input is accepted and correct, or refused with a named error
+(exit code 2 on the command line, no traceback), and nothing already written is lost.
+
+Command-line cases run the real entry points in a subprocess; library cases call the
+functions those entry points call. The property-based part (hypothesis) throws random
+values at every configuration key."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from auvsim import jsonio
+from auvsim.config import ConfigError, load_preset, validate_config
+from auvsim.dataset import DatasetError, open_dataset
+from auvsim.estimators import EstimatorError, call_predict, check_label
+from auvsim.seadata import SNAPIR_MAPPING, SeaDataError, import_csv, import_snapir
+from auvsim.stress import safe_predict
+from auvsim.vehicle import MODELS_DIR
+
+ROOT = Path(__file__).resolve().parent.parent
+SNAPIR = ROOT.parent / "shared" / "data" / "snapir_akit"
+GEN = [sys.executable, str(ROOT / "generate.py"), "--preset", "quick", "--trajectories", "2", "--duration", "4",
+       "--quiet"]
+
+
+def cli(args, timeout=120, **kw):
+    p = subprocess.run(args, capture_output=True, text=True, timeout=timeout, cwd=ROOT, **kw)
+    return p.returncode, p.stdout, p.stderr
+
+
+def refused(args, *needles, timeout=120):
+    rc, out, err = cli(args, timeout)
+    assert "Traceback" not in err, err
+    assert rc == 2, (rc, err)
+    for n in needles:
+        assert n in err, (n, err)
+    return err
+
+
+def _vehicle_variant(tmp_path, pattern, repl, name="variant"):
+    text = (MODELS_DIR / "snapir_a18d" / "snapir_a18d.xml").read_text()
+    new, n = re.subn(pattern, repl, text, count=1, flags=re.S)
+    assert n == 1
+    p = tmp_path / f"{name}.xml"
+    p.write_text(new)
+    return p
+
+
+# ------------------------------------------------------------------ generate.py
+@pytest.mark.parametrize("override,needle", [
+    ("dvl.rate_hz=3", "dvl.rate_hz: 3 Hz must divide"),
+    ('mission.maneuvers=[["turn"]]', "mission.maneuvers: expected a list of maneuver names"),
+    ("depth.lever_arm_m=[nan,0,0]", "depth.lever_arm_m[0]: nan is not a finite number"),
+    ('depth.lever_arm_m=[0,0,"nan"]', "depth.lever_arm_m: expected numbers"),
+    ("dvl.noise_mps=inf", "dvl.noise_mps: inf is not a finite number"),
+    ("dataset.trajectories=0", "dataset.trajectories"),
+])
+def test_generate_refuses_bad_settings_before_writing(tmp_path, override, needle):
+    out = tmp_path / "d.h5"
+    refused(GEN + ["--out", str(out), "--set", override], needle)
+    assert list(tmp_path.iterdir()) == []   # neither the file nor a .partial
+
+
+@pytest.mark.parametrize("pattern,repl,needle", [
+    (r'hydro_buoyancy" data="[^"]*"', 'hydro_buoyancy" data="nan"', "hydro_buoyancy is not finite"),
+    (r'(hydro_added_mass" data="\s*)16\.21635417676133 ', r"\g<1>", "hydro_added_mass needs 36"),
+    (r"</mujoco>", "", "malformed XML"),
+    (r'hydro_prop_max_rpm" data="712"', 'hydro_prop_max_rpm" data="10000000"', "no level speed"),
+])
+def test_generate_refuses_bad_vehicle_files_by_field(tmp_path, pattern, repl, needle):
+    veh = _vehicle_variant(tmp_path, pattern, repl)
+    out = tmp_path / "d.h5"
+    refused(GEN + ["--out", str(out), "--vehicle", str(veh)], "dataset.vehicle", needle)
+    assert not out.exists() and not out.with_name("d.h5.partial").exists()
+
+
+def test_generate_refuses_bad_output_paths(tmp_path):
+    (tmp_path / "file").write_text("x")
+    refused(GEN + ["--out", str(tmp_path / "file" / "d.h5")], "is a file, not a directory")
+    (tmp_path / "dir.h5").mkdir()
+    refused(GEN + ["--out", str(tmp_path / "dir.h5"), "--overwrite"], "is a directory")
+    ro = tmp_path / "readonly"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        if os.access(ro, os.W_OK):
+            pytest.skip("running as a user who can write anywhere")
+        refused(GEN + ["--out", str(ro / "d.h5")], "not writable")
+    finally:
+        ro.chmod(0o700)
+
+
+def test_generate_refuses_a_plan_larger_than_the_disk(tmp_path):
+    err = refused(GEN[:4] + ["--trajectories", "1000000", "--duration", "36000", "--quiet", "--out",
+                             str(tmp_path / "d.h5")], "dataset.trajectories", "GB free")
+    assert not (tmp_path / "d.h5.partial").exists(), err
+
+
+def test_generate_scheduler_that_is_not_there(tmp_path):
+    refused(GEN + ["--out", str(tmp_path / "d.h5"), "--scheduler", "tcp://127.0.0.1:9"], "--scheduler", timeout=60)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_damaged_partial_is_refused_on_resume(tmp_path):
+    out = tmp_path / "d.h5"
+    partial = tmp_path / "d.h5.partial"
+    rc, _, err = cli(GEN + ["--out", str(out)])
+    assert rc == 0, err
+    shutil.copy(out, partial)
+    out.unlink()
+    with open(partial, "r+b") as f:
+        f.truncate(partial.stat().st_size // 2)
+    refused(GEN + ["--out", str(out), "--resume"], str(partial))
+    assert partial.exists()   # left for the user to inspect or delete, never silently replaced
+
+
+def test_divergence_names_the_trajectory(tmp_path, monkeypatch):
+    from auvsim import datagen
+    from auvsim.world import World
+    monkeypatch.setattr(World, "max_speed_mps", 0.5)   # every vehicle "diverges" when it speeds up
+    cfg = load_preset("quick")
+    cfg["dataset"].update(trajectories=3, duration_s=20.0, batch_size=2)
+    with pytest.raises(ConfigError, match=r"trajectory 00000[0-2] \(seed \d+\) diverged at t = .*kept in .*partial"):
+        datagen.generate(cfg, tmp_path / "d.h5", progress=False)
+
+
+def test_ctrl_c_leaves_a_resumable_file(tmp_path):
+    out = tmp_path / "d.h5"
+    args = GEN[:4] + ["--trajectories", "6", "--duration", "120", "--quiet", "--out", str(out),
+                      "--set", "dataset.batch_size=1"]
+    p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = tmp_path / "d.h5.partial"
+    t0 = time.time()
+    while time.time() - t0 < 60:   # wait until the first trajectory is in the file
+        if partial.exists():
+            try:
+                with h5py.File(partial, "r", locking=False) as f:
+                    if len(f["trajectories"]) >= 1:
+                        break
+            except (OSError, KeyError):
+                pass
+        time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert "Traceback" not in err, err
+    assert p.returncode == 130 and "interrupted" in err and "--resume" in err, err
+    assert partial.exists() and not out.exists()
+    rc, _, err = cli(args + ["--resume"])
+    assert rc == 0, err
+    with open_dataset(out) as ds:
+        assert len(ds.trajectories()) == 6
+
+
+def test_workers_exit_when_the_parent_is_killed(tmp_path):
+    args = GEN[:4] + ["--trajectories", "4", "--duration", "600", "--quiet", "--out", str(tmp_path / "d.h5"),
+                      "--workers", "2", "--set", "dataset.batch_size=1"]
+    p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def children():
+        out = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+        return [int(x) for x in out]
+
+    t0 = time.time()
+    kids = []
+    while time.time() - t0 < 60 and len(kids) < 2:
+        kids = [k for k in children() if Path(f"/proc/{k}/cmdline").exists()
+                and b"multiprocessing" in Path(f"/proc/{k}/cmdline").read_bytes()
+                and b"resource_tracker" not in Path(f"/proc/{k}/cmdline").read_bytes()]
+        time.sleep(0.2)
+    assert kids, "no worker processes started"
+    time.sleep(1.0)
+    p.kill()
+    p.wait()
+    t1 = time.time()
+    while time.time() - t1 < 15 and any(Path(f"/proc/{k}").exists() and
+                                         "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2] for k in kids):
+        time.sleep(0.2)
+    alive = [k for k in kids if Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2]]
+    for k in alive:
+        os.kill(k, signal.SIGKILL)
+    assert not alive, f"workers {alive} outlived their parent by 15 s"
+
+
+# ------------------------------------------------------------------ datasets
+def test_random_bytes_in_a_dataset_are_refused_by_name(tmp_path):
+    src = tmp_path / "ok.h5"
+    rc, _, err = cli(GEN + ["--out", str(src)])
+    assert rc == 0, err
+    size = src.stat().st_size
+    rng = np.random.default_rng(0)
+    for trial in range(20):
+        dst = tmp_path / "bad.h5"
+        shutil.copy(src, dst)
+        with open(dst, "r+b") as f:
+            f.seek(int(rng.integers(0, size - 600)))
+            f.write(rng.bytes(512))
+        try:
+            with open_dataset(dst) as ds:
+                for tid in ds.trajectories():
+                    ds.load(tid)
+                    ds.attrs(tid)
+        except DatasetError as exc:
+            assert str(dst) in str(exc)
+
+
+# ------------------------------------------------------------------ sea data
+def _trajectory1(tmp_path):
+    d = tmp_path / "Trajectory1"
+    d.mkdir(exist_ok=True)
+    for name in ("DVL_trajectory1.csv", "GT_trajectory1.csv"):
+        shutil.copy(SNAPIR / "Trajectory1" / name, d / name)
+    return d
+
+
+def _rewrite(path, fn):
+    lines = path.read_text().splitlines()
+    header = [h.strip() for h in lines[0].split(",")]
+    rows = [np.array(r.split(","), float) for r in lines[1:]]
+    rows = fn(header, np.array(rows))
+    if rows is None:
+        path.write_text(lines[0] + "\n")
+    else:
+        path.write_text(lines[0] + "\n" + "\n".join(",".join(repr(float(x)) for x in r) for r in rows) + "\n")
+
+
+@pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir sea data not beside the repository")
+@pytest.mark.parametrize("which,fn,needle", [
+    ("GT", lambda h, r: None, "a header but no data rows"),
+    ("DVL", lambda h, r: r[:1], "1 data row(s)"),
+    ("GT", lambda h, r: np.where(np.isin(np.arange(r.shape[1]), [h.index("Roll [rad]"), h.index("Pitch [rad]"),
+                                                                 h.index("Yaw [rad]")]), np.rad2deg(r), r),
+     "exceeds 90 degrees"),
+    ("DVL", lambda h, r: np.where(np.arange(r.shape[1]) == h.index("Time [s]"), r * 1000, r), "time in milliseconds"),
+    ("DVL", lambda h, r: np.where(np.isin(np.arange(r.shape[1]), [h.index(c) for c in ("DVL X [m/s]", "DVL Y [m/s]",
+                                                                                       "DVL Z [m/s]")]), r * 1000, r),
+     "are the DVL velocities in m/s"),
+])
+def test_sea_csv_in_wrong_units_or_too_short_is_refused(tmp_path, which, fn, needle):
+    d = _trajectory1(tmp_path)
+    _rewrite(d / f"{which}_trajectory1.csv", fn)
+    with pytest.raises(SeaDataError, match=re.escape(needle)):
+        import_csv(d / "DVL_trajectory1.csv", d / "GT_trajectory1.csv", SNAPIR_MAPPING)
+
+
+@pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir sea data not beside the repository")
+def test_seadata_command_line(tmp_path):
+    out = tmp_path / "s.h5"
+    seadata = [sys.executable, "-m", "auvsim.seadata", "--root", str(SNAPIR), "--out", str(out)]
+    refused(seadata + ["--train", "1-x"], "'1-x' is not a trajectory number")
+    refused(seadata + ["--train", "", "--test", ""], "select no trajectories")
+    assert not out.exists()
+    rc, _, err = cli(seadata + ["--train", "1", "--test", "2"])
+    assert rc == 0, err
+    before = out.read_bytes()
+    refused(seadata + ["--train", "3", "--test", "4"], "exists; pass --overwrite")
+    assert out.read_bytes() == before   # the existing file is untouched
+
+
+# ------------------------------------------------------------------ training and estimators
+def test_train_refuses_meaningless_numbers(tmp_path):
+    for opt, needle in ((["--epochs", "0"], "--epochs must be >= 1"), (["--batch", "0"], "--batch must be >= 1"),
+                        (["--lr", "-1"], "--lr must be in (0, 1)"),
+                        (["--trajectories", "999999"], "no trajectory '999999'")):
+        refused([sys.executable, "-m", "train", "pretrain", "--data", str(tmp_path / "none.h5"), "--out",
+                 str(tmp_path / "r"), *opt] if opt[0] != "--trajectories" else
+                [sys.executable, "-m", "train", "pretrain", "--data", str(_small_dataset(tmp_path)), "--out",
+                 str(tmp_path / "r"), "--epochs", "1", *opt], needle)
+
+
+def _small_dataset(tmp_path):
+    p = tmp_path / "small.h5"
+    if not p.exists():
+        rc, _, err = cli(GEN[:4] + ["--trajectories", "4", "--duration", "40", "--quiet", "--out", str(p),
+                                    "--set", "dataset.split={train = 0.5, val = 0.0, test = 0.5}"])
+        assert rc == 0, err
+    return p
+
+
+class _Est:
+    window = 3
+    name = "bad"
+
+    def __init__(self, kind):
+        self.kind = kind
+
+    def predict(self, X, t, valid):
+        m = len(X)
+        if self.kind == "raises":
+            raise RuntimeError("sensor model exploded")
+        if self.kind == "shape":
+            return np.zeros((m, 2)), np.ones(m, bool)
+        if self.kind == "scalar":
+            return np.zeros((m, 3)), True
+        if self.kind == "inf":
+            a = np.zeros((m, 3))
+            a[0] = np.inf
+            return a, np.ones(m, bool)
+        if self.kind == "sleeps":
+            time.sleep(30)
+        return np.zeros((m, 3)), np.ones(m, bool)
+
+
+@pytest.mark.parametrize("kind,needle", [("raises", "raised RuntimeError: sensor model exploded"),
+                                         ("shape", "of shape (5, 2), expected (5, 3)"),
+                                         ("scalar", "availability of shape ()"),
+                                         ("sleeps", "did not return within 0.5 s")])
+def test_estimator_faults_are_named(kind, needle):
+    X, t, v = np.zeros((5, 3, 3)), np.zeros((5, 3)), np.ones((5, 3), bool)
+    with pytest.raises(EstimatorError, match=re.escape(f"estimator mine: ") + ".*" + re.escape(needle)):
+        call_predict(_Est(kind), "mine", X, t, v, timeout_s=0.5)
+    a, ok, counts = safe_predict(_Est(kind), X, t, v, "mine") if kind != "sleeps" else (None, None, None)
+    if counts is not None:   # the stress harness counts it as a crash and keeps why
+        assert counts["crashes"] == 1 and needle in counts["crash_reason"] and not ok.any()
+
+
+def test_evaluate_refuses_inf_and_a_checkpoint_of_another_label(tmp_path):
+    from train.evaluate import evaluate
+    with open_dataset(_small_dataset(tmp_path)) as ds:
+        with pytest.raises(EstimatorError, match="returned NaN or infinity for 1 of"):
+            evaluate(ds, [_Est("inf")], "test", "vdot_b", ls_train_trajectories=ds.trajectories())
+    est = _Est("ok")
+    est.checkpoint = {"label": "a_inertial_b"}
+    with pytest.raises(EstimatorError, match="trained on label 'a_inertial_b', scored against 'vdot_b'"):
+        check_label(est, "model.pt", "vdot_b")
+    check_label(est, "model.pt", "a_inertial_b")
+
+
+def test_stress_counts_inf_as_silent_not_as_a_number():
+    X, t, v = np.zeros((5, 3, 3)), np.zeros((5, 3)), np.ones((5, 3), bool)
+    a, ok, counts = safe_predict(_Est("inf"), X, t, v, "mine")
+    assert counts["silent_nan"] == 1 and ok.sum() == 4 and counts["crashes"] == 0
+
+
+# ------------------------------------------------------------------ strict JSON
+finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(), st.text(max_size=5),
+                          st.booleans(), st.none())
+nested = st.recursive(finite_or_not, lambda c: st.one_of(st.lists(c, max_size=4),
+                                                          st.dictionaries(st.text(max_size=4), c, max_size=4)),
+                      max_leaves=20)
+
+
+@given(nested)
+def test_result_json_is_strict(obj):
+    text = jsonio.dumps(obj)
+    assert "NaN" not in text and "Infinity" not in text
+    back = json.loads(text)
+
+    def same(a, b):
+        if isinstance(a, float) and not math.isfinite(a):
+            return b is None
+        if isinstance(a, dict):
+            return all(same(v, b[k]) for k, v in a.items())
+        if isinstance(a, list):
+            return all(same(x, y) for x, y in zip(a, b))
+        return a == b
+
+    assert same(obj, back)
+
+
+# ------------------------------------------------------------------ configuration, property-based
+BASE = load_preset("quick")
+KEYS = [(s, k) for s, sec in validate_config(BASE).items() if isinstance(sec, dict) for k in sec]
+values = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10 ** 12, 10 ** 12), st.booleans(),
+                   st.text(max_size=8), st.lists(st.floats(-1e3, 1e3), max_size=4),
+                   st.lists(st.lists(st.integers(-5, 5), max_size=3), max_size=3),
+                   st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.sampled_from(KEYS), values), min_size=1, max_size=3))
+def test_any_configuration_value_is_accepted_or_refused_by_name(changes):
+    cfg = json.loads(json.dumps(BASE))
+    for (section, key), v in changes:
+        cfg.setdefault(section, {})[key] = v
+    try:
+        out = validate_config(cfg)
+    except ConfigError as exc:
+        assert any(f"{s}" in str(exc) for (s, _), _ in changes) or "seabed" in str(exc) or "mission" in str(exc), exc
+        return
+    # accepted: the normalised configuration holds only finite numbers
+    assert "NaN" not in json.dumps(out) and "Infinity" not in json.dumps(out)
