@@ -19,6 +19,7 @@ demo: $(STAMP)
 	$(PY) -m train.pipeline --out out/pipeline
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check auvsim train tests benchmarks generate.py
 	$(PY) -m pytest -q tests
 
 validate: $(STAMP)

@@ -98,7 +98,7 @@ class Autopilot:
         give open-loop fin angles [rad] for maneuvers like constant-rudder turns.
         """
         g, dt = self.g, self.dt
-        roll, pitch, yaw = euler_rad[:, 0], euler_rad[:, 1], euler_rad[:, 2]
+        pitch, yaw = euler_rad[:, 1], euler_rad[:, 2]
         q, r = w_b[:, 1], w_b[:, 2]
         # speed
         e_u = speed_d - v_b[:, 0]

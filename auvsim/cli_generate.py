@@ -4,7 +4,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-
 from pathlib import Path
 
 from .config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config

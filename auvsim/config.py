@@ -36,9 +36,9 @@ from .dvl import BurstLoss, DVLConfig, Outage
 from .imu import IMU_PRESETS, DepthSensorConfig, IMUConfig
 from .maneuvers import MANEUVERS
 from .sensors import SensorConfigError
-from .terrain import SeabedConfig
 from .steady import surge_speed
-from .vehicle import VehicleConfigError, load_vehicle, resolve_vehicle_path
+from .terrain import SeabedConfig
+from .vehicle import VehicleConfigError, load_vehicle
 
 
 class ConfigError(ValueError):

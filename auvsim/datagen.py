@@ -27,18 +27,28 @@ import h5py
 import numpy as np
 
 from . import __version__
-from .config import (ConfigError, depth_config, draw_dvl_errors, dvl_config, dvl_error_ranges, imu_config,
-                     latency_grid_range, seabed_config, to_json, validate_config)
+from .config import (
+    ConfigError,
+    depth_config,
+    draw_dvl_errors,
+    dvl_config,
+    dvl_error_ranges,
+    imu_config,
+    latency_grid_range,
+    seabed_config,
+    to_json,
+    validate_config,
+)
 from .current import CurrentConfig
-from .waves import WaveConfig
 from .dvl import DVL, RECORD_FIELDS
 from .imu import IMU, DepthSensor
 from .maneuvers import MissionController, random_mission
-from .simulate import run
 from .rng import PLAN_STREAMS, SPLIT_STREAM
+from .sensors import SensorConfigError
+from .simulate import run
 from .terrain import Seabed
 from .truth import FIELDS as TRUTH_FIELDS
-from .sensors import SensorConfigError
+from .waves import WaveConfig
 from .world import SimulationDiverged, World
 
 FORMAT_NAME = "auvsim-dataset"

@@ -16,11 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from . import jsonio
 from .current import CurrentConfig
 from .maneuvers import MissionController, mission_duration, validate_mission
 from .simulate import run
 from .world import World
-from . import jsonio
 
 DEFAULT_MISSION = {
     "name": "demo-survey",

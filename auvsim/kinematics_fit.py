@@ -14,12 +14,19 @@ acceleration labels by central differences as the sea labels are
 """
 from __future__ import annotations
 
+import json
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
 import numpy as np
 
-from . import frames
+from . import frames, jsonio
 from .dataset import open_dataset
 from .seadata import differentiated_labels
-from . import jsonio
+from .vehicle import resolve_vehicle_path
 
 TURN_MIN_DEGPS = 2.0   # samples turning faster than this enter the sideslip slope
 
@@ -84,15 +91,6 @@ def kinematics(path, ids=None) -> dict:
 
 # ---------------------------------------------------------------------------
 # fitting vehicle coefficients by simulation
-
-import json
-import re
-import subprocess
-import sys
-import tempfile
-from pathlib import Path
-
-from .vehicle import resolve_vehicle_path
 
 
 def set_numeric(xml: str, name: str, values) -> str:

@@ -14,7 +14,6 @@ seed fully determines it. Headings are NED yaw angles [deg], depths NED z [m].
 """
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np

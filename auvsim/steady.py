@@ -60,7 +60,10 @@ def surge_speed(vehicle: Vehicle, rpm: float) -> float:
     """Level straight-run speed [m/s] where thrust balances drag (brentq on u̇ = 0)."""
     hm = HydroModel(vehicle)
     act = np.array([0.0, 0.0, rpm])
-    f = lambda u: _nu_dot(hm, np.array([u, 0, 0, 0, 0, 0.0]), act)[0]
+
+    def f(u):
+        return _nu_dot(hm, np.array([u, 0, 0, 0, 0, 0.0]), act)[0]
+
     lo, hi = f(1e-6), f(20.0)
     if not (np.isfinite(lo) and np.isfinite(hi)) or lo * hi > 0:
         raise VehicleConfigError(

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import json
 import sys
 import time
 from importlib import resources
@@ -38,6 +37,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
+from . import jsonio
 from .current import CurrentConfig
 from .dataset import LABELS, windows_from_arrays
 from .dvl import DVL, BurstLoss, DVLConfig, Outage
@@ -47,7 +47,6 @@ from .rng import vehicle_seeds
 from .simulate import run
 from .terrain import SeabedConfig
 from .world import World
-from . import jsonio
 
 MANEUVER_KINDS = ("straight", "turns", "zigzag", "figure_eight", "dive_climb", "speed_change")
 CONDITIONS = ("nominal", "one_beam", "two_beams", "random_p05", "random_p20", "bursty", "outage_5",
@@ -335,8 +334,43 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
         f"{grid.get('label', 'vdot_b')}, {grid.get('vehicles_per_scenario', 3)} vehicles × "
         f"{grid.get('duration_s', 300.0):g} s per scenario, {wall_s:.0f} s wall.\n\n"
         f"Reproduce: `python -m auvsim.stress --out OUT --grid GRID --seed {grid.get('seed', 0)}"
-        f"{''.join(f' --estimator {e}' for e in extra_specs)}` with this grid (results.json holds it).\n\n{figs}\n\n```\n{text}\n```\n")
+        f"{''.join(f' --estimator {e}' for e in extra_specs)}` with this grid (results.json holds it).\n\n"
+        f"{summary_tables(rows)}\n\n{figs}\n\nAll rows:\n\n```\n{text}\n```\n")
     return text
+
+
+def summary_tables(rows) -> str:
+    """Markdown: RMSE per maneuver on the nominal DVL, and per DVL condition the mean over the
+    maneuvers (availability in brackets), at the noise and current the other conditions use;
+    then the nominal condition at the other noise levels and currents."""
+    ests = list(dict.fromkeys(r["estimator"] for r in rows))
+    others = [r for r in rows if r["condition"] != "nominal"] or rows
+    noise0 = max(set(r["noise_mps"] for r in others), key=[r["noise_mps"] for r in others].count)
+    current0 = min(r["current_mps"] for r in rows)
+    base = [r for r in rows if r["noise_mps"] == noise0 and r["current_mps"] == current0]
+    cell = {(r["maneuver"], r["condition"], r["noise_mps"], r["current_mps"], r["estimator"]): r for r in rows}
+    head = "| {} | " + " | ".join(ests) + " |\n| --- |" + " --- |" * len(ests)
+    lines = [f"RMSE (m/s², body FRD) per maneuver, nominal DVL, noise {noise0:g} m/s, current {current0:g} m/s:", "",
+             head.format("maneuver")]
+    for m in dict.fromkeys(r["maneuver"] for r in base):
+        vals = [cell.get((m, "nominal", noise0, current0, e)) for e in ests]
+        lines.append(f"| {m} | " + " | ".join(f"{v['rmse']:.4f}" if v else "–" for v in vals) + " |")
+    lines += ["", "Per DVL condition, mean over the maneuvers (availability in brackets):", "", head.format("condition")]
+    for c in dict.fromkeys(r["condition"] for r in base):
+        cells = []
+        for e in ests:
+            sel = [r for r in base if r["condition"] == c and r["estimator"] == e]
+            rm, av = _finite_mean([r["rmse"] for r in sel]), _finite_mean([r["availability"] for r in sel])
+            cells.append(f"{rm:.4f} ({av:.2f})" if np.isfinite(rm) else f"– ({av:.2f})")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    for r0 in sorted({(r["noise_mps"], r["current_mps"]) for r in rows} - {(noise0, current0)}):
+        sel = {e: _finite_mean([r["rmse"] for r in rows if r["condition"] == "nominal" and r["estimator"] == e
+                                and (r["noise_mps"], r["current_mps"]) == r0]) for e in ests}
+        lines.append(f"| nominal, noise {r0[0]:g} m/s, current {r0[1]:g} m/s | "
+                     + " | ".join(f"{v:.4f}" if np.isfinite(v) else "–" for v in sel.values()) + " |")
+    crashed = sorted({(r["estimator"], r["crash_reason"]) for r in rows if r.get("crash_reason")})
+    lines += [""] + [f"Crashed: {e}: {why}" for e, why in crashed] if crashed else []
+    return "\n".join(lines)
 
 
 def _finite_mean(values) -> float:

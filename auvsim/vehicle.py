@@ -17,6 +17,7 @@ import numpy as np
 
 from . import frames
 
+
 def _models_dir() -> Path:
     """The shipped vehicles: package data `auvsim.models_xml` in an installed wheel (mapped from the
     top-level models_xml/ by pyproject.toml), else models_xml/ beside the package in a checkout."""

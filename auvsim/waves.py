@@ -34,7 +34,6 @@ from .hydro_kernel import mj_body_rotation
 from .rng import generators, vehicle_seeds
 
 
-
 @dataclasses.dataclass(frozen=True)
 class WaveConfig:
     """A wave field: significant height Hs [m] (0: calm), peak period Tp [s],

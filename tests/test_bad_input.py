@@ -27,7 +27,7 @@ from auvsim import jsonio
 from auvsim.config import ConfigError, load_preset, validate_config
 from auvsim.dataset import DatasetError, open_dataset
 from auvsim.estimators import EstimatorError, call_predict, check_label
-from auvsim.seadata import SNAPIR_MAPPING, SeaDataError, import_csv, import_snapir
+from auvsim.seadata import SNAPIR_MAPPING, SeaDataError, import_csv
 from auvsim.stress import safe_predict
 from auvsim.vehicle import MODELS_DIR
 
@@ -320,7 +320,7 @@ class _Est:
                                          ("sleeps", "did not return within 0.5 s")])
 def test_estimator_faults_are_named(kind, needle):
     X, t, v = np.zeros((5, 3, 3)), np.zeros((5, 3)), np.ones((5, 3), bool)
-    with pytest.raises(EstimatorError, match=re.escape(f"estimator mine: ") + ".*" + re.escape(needle)):
+    with pytest.raises(EstimatorError, match=re.escape("estimator mine: ") + ".*" + re.escape(needle)):
         call_predict(_Est(kind), "mine", X, t, v, timeout_s=0.5)
     a, ok, counts = safe_predict(_Est(kind), X, t, v, "mine") if kind != "sleeps" else (None, None, None)
     if counts is not None:   # the stress harness counts it as a crash and keeps why
@@ -393,3 +393,22 @@ def test_any_configuration_value_is_accepted_or_refused_by_name(changes):
         return
     # accepted: the normalised configuration holds only finite numbers
     assert "NaN" not in json.dumps(out) and "Infinity" not in json.dumps(out)
+
+
+def test_seabed_traps_are_warned_about(tmp_path):
+    """Data that would be written without a word before: a seabed beyond the DVL range, a slope
+    that the mission passes through, vehicles that can leave the seabed grid."""
+    from auvsim.config import seabed_warnings
+    base = load_preset("quick")
+    assert seabed_warnings(validate_config(base)) == []
+    deep = json.loads(json.dumps(base))
+    deep["seabed"] = {"kind": "flat", "depth_m": 400.0, "size_m": 3000.0}
+    assert any("dvl.max_range_m" in w for w in seabed_warnings(validate_config(deep)))
+    slope = json.loads(json.dumps(base))
+    slope["seabed"] = {"kind": "sloped", "depth_m": 60.0, "slope_deg": 20.0, "size_m": 3000.0}
+    assert any("seabed.slope_deg" in w for w in seabed_warnings(validate_config(slope)))
+    small = json.loads(json.dumps(base))
+    small["seabed"] = {"kind": "flat", "depth_m": 60.0, "size_m": 100.0, "resolution_m": 5.0}
+    assert any("seabed.size_m" in w for w in seabed_warnings(validate_config(small)))
+    rc, _, err = cli(GEN + ["--out", str(tmp_path / "d.h5"), "--set", "seabed.depth_m=400"])
+    assert rc == 0 and "warning: seabed.depth_m" in err, err

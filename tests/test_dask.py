@@ -1,8 +1,8 @@
 """The Dask distributed backend writes the same file as the local one (against a LocalCluster)."""
+import distributed  # noqa: E402  (a core dependency: fail, do not skip, if it is missing)
+
 from auvsim import datagen
 from tests.test_datagen import arrays, assert_same, tiny
-
-import distributed  # noqa: E402  (a core dependency: fail, do not skip, if it is missing)
 
 
 def test_dask_local_cluster_gives_identical_dataset(tmp_path):

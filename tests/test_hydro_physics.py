@@ -12,11 +12,11 @@ import math
 import numpy as np
 import pytest
 
+from auvsim import frames
 from auvsim.hydro_kernel import forcing, kernel_params
 from auvsim.hydrodynamics import HydroModel, crossflow_points
 from auvsim.validate import validation_runs
 from auvsim.vehicle import load_vehicle
-from auvsim import frames
 
 
 def crossflow_exact(L, k, v, r):

@@ -7,8 +7,14 @@ except ModuleNotFoundError:  # Python 3.10
 import numpy as np
 import pytest
 
-from auvsim.maneuvers import (MANEUVERS, MissionController, MissionError, mission_duration,
-                              random_mission, validate_mission)
+from auvsim.maneuvers import (
+    MANEUVERS,
+    MissionController,
+    MissionError,
+    mission_duration,
+    random_mission,
+    validate_mission,
+)
 from auvsim.simulate import run
 from auvsim.world import World
 

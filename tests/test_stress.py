@@ -6,7 +6,6 @@ import pytest
 
 from auvsim.stress import GridError, load_grid, main, plan_simulations
 
-
 BASE = {"name": '"test"', "seed": "1", "vehicles_per_scenario": "2", "duration_s": "100.0", "window": "6",
         "maneuvers": '["straight", "turns"]', "currents_mps": "[0.0]", "noise_mps": "[0.02]",
         "conditions": '["nominal", "two_beams", "random_p20", "outage_5", "outage_30", "near_max_range"]',

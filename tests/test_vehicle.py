@@ -1,7 +1,6 @@
 """Vehicle files: parameters reproduce Fossen's REMUS 100, bad files are rejected by field."""
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 
 from auvsim import frames
-from auvsim.dataset import LABELS, Dataset, Windows, windows_from_arrays
+from auvsim.dataset import LABELS, Dataset, windows_from_arrays
 from auvsim.seadata import differentiated_labels
 
 

@@ -10,7 +10,6 @@ the JSON); availability is that fraction.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np

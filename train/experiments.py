@@ -30,13 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
+from auvsim import jsonio
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.dataset import DatasetError, open_dataset
 
 from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate
 from .loop import TrainConfig, fit
-from auvsim import jsonio
 
 SEA_TRAIN = [f"snapir{k:02d}" for k in range(1, 8)]
 
@@ -107,10 +107,16 @@ def run(args):
     print(f"wrote {path}")
 
 
-def report(args) -> str:
+def _load_rows(folder) -> list:
     rows = []
-    for p in sorted(Path(args.out).glob("results_*.json")):
+    for p in sorted(Path(folder).glob("results_*.json")):
         rows += json.loads(p.read_text())
+    if not rows:
+        raise FileNotFoundError(f"{folder}: no results_*.json (run `python -m train.experiments run` first)")
+    return rows
+
+
+def _table(rows) -> str:
     groups = {}
     for r in rows:
         key = (r["experiment"] if not r["experiment"].startswith("efficiency") and r.get("n_train", 7) == 7
@@ -125,7 +131,61 @@ def report(args) -> str:
         lsw = sorted({r["ls_window"] for r in rs})
         lines.append(f"| {exp} | {label} | {m.mean():.4f} ± {m.std():.4f} | {ls.mean():.4f} (N={','.join(map(str, lsw))})"
                      f" | {z.mean():.4f} | {','.join(str(r['seed']) for r in rs)} | {rs[0]['windows']} |")
-    text = "\n".join(lines)
+    return "\n".join(lines)
+
+
+def _mean_std(rows, exp, label, n=7):
+    v = np.array([r["model"] for r in rows if r["experiment"].split("/")[1] == exp and r["label"] == label
+                  and r.get("n_train", 7) == n and r["experiment"].split("/")[0] in ("sea", "efficiency")])
+    return (float(v.mean()), float(v.std()), len(v)) if len(v) else None
+
+
+def comparison(folders, names) -> str:
+    """Before/after table: the sea results of each folder's runs side by side."""
+    data = [_load_rows(f) for f in folders]
+    lines = ["| label | model (Snapir 8–10) | sea trajectories | " + " | ".join(names) + " | least squares | zero |",
+             "| --- | --- | --- | " + " --- |" * len(names) + " --- | --- |"]
+    for label in ("vdot_b", "a_inertial_b"):
+        for exp, ns in (("sim-only", (7,)), ("sea-only", (1, 3, 7)), ("fine-tuned", (1, 3, 7))):
+            for n in ns:
+                cells = []
+                ref = None
+                for rows in data:
+                    if exp == "sim-only":
+                        v = np.array([r["model"] for r in rows if r["experiment"] == "sea/sim-only" and r["label"] == label])
+                        ms = (float(v.mean()), float(v.std()), len(v)) if len(v) else None
+                        match = [r for r in rows if r["experiment"] == "sea/sim-only" and r["label"] == label]
+                    else:
+                        ms = _mean_std(rows, exp, label, n)
+                        match = [r for r in rows if r["experiment"].endswith(exp) and r["label"] == label
+                                 and r.get("n_train", 7) == n]
+                    cells.append(f"{ms[0]:.4f} ± {ms[1]:.4f} (n={ms[2]})" if ms else "–")
+                    ref = ref or (match[0] if match else None)
+                if ref is None:
+                    continue
+                lines.append(f"| {label} | {exp} | {0 if exp == 'sim-only' else n} | " + " | ".join(cells)
+                             + f" | {ref['ls']:.4f} (N={ref['ls_window']}) | {ref['zero']:.4f} |")
+    return "\n".join(lines)
+
+
+def report(args) -> str:
+    folders = args.out
+    names = args.names or [Path(f).name for f in folders]
+    if len(names) != len(folders):
+        raise ValueError(f"--names: {len(names)} names for {len(folders)} folders")
+    parts = []
+    for f, n in zip(folders, names):
+        parts.append(f"## {n}\n\n{_table(_load_rows(f))}")
+    if len(folders) > 1:
+        parts.insert(0, "## Side by side (mean ± std over seeds; least squares window chosen on the same "
+                        "training trajectories)\n\n" + comparison(folders, names))
+    text = "\n\n".join(parts)
+    if args.write:
+        cmd = "python -m train.experiments report --out " + " ".join(folders) + \
+              (" --names " + " ".join(names) if args.names else "") + f" --write {args.write}"
+        Path(args.write).write_text(f"# Experiments\n\nWritten by `{cmd}` from the runs listed in "
+                                    f"each folder's results_*.json. Vector RMSE in m/s², body FRD.\n\n"
+                                    f"{args.preamble or ''}{text}\n")
     print(text)
     return text
 
@@ -146,7 +206,10 @@ def main(argv=None):
                    help="synthetic labels: central_difference (computed like the sea labels; default) or "
                         "stored (the dynamics' instantaneous accelerations)")
     p = sub.add_parser("report")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, nargs="+", help="one or more run folders")
+    p.add_argument("--names", nargs="+", help="column names for the folders (default: folder names)")
+    p.add_argument("--write", help="also write the tables to this markdown file")
+    p.add_argument("--preamble", default="", help="text placed before the tables in --write")
     args = ap.parse_args(argv)
     try:
         run(args) if args.cmd == "run" else report(args)

@@ -9,7 +9,6 @@ Seeds fix the initialisation and the batch order (CPU, one thread).
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import time
 from pathlib import Path
@@ -17,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from auvsim import jsonio
 from auvsim.cnn_lstm import CNNLSTMEstimator
 
 from .data import Split
-from auvsim import jsonio
 
 
 @dataclasses.dataclass
