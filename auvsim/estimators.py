@@ -108,7 +108,11 @@ def load_estimator(spec):
         from .cnn_lstm import CNNLSTMEstimator
         if not Path(s).exists():
             raise FileNotFoundError(f"checkpoint {s} does not exist")
-        return CNNLSTMEstimator.load(s)
+        est = CNNLSTMEstimator.load(s)
+        if "hybrid" in est.checkpoint:   # a hybrid checkpoint: least squares + this correction
+            from .hybrid import HybridEstimator
+            return HybridEstimator.from_checkpoint(est)
+        return est
     if ":" in s:
         mod, _, attr = s.partition(":")
         try:

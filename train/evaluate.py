@@ -38,15 +38,17 @@ def metrics(a: np.ndarray, ok: np.ndarray, y: np.ndarray) -> dict:
 
 
 def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_b",
-             ls_train_trajectories=None, names: list[str] | None = None, label_source: str = "stored") -> dict:
-    """Score zero, least squares (window chosen on the training split) and each model; label_source
-    as in train.data.trajectory_windows."""
+             ls_train_trajectories=None, names: list[str] | None = None, label_source: str = "stored",
+             test_trajectories=None) -> dict:
+    """Score zero, least squares (window chosen on the training split, or on ls_train_trajectories)
+    and each model on the `split` trajectories (or test_trajectories); label_source as in
+    train.data.trajectory_windows."""
     ests = [load_estimator(m) for m in models]
     names = names or [getattr(e, "name", f"model{i}") for i, e in enumerate(ests)]
     n_max = max([e.window for e in ests] + [max(LS_CANDIDATES)])
     train = load_split(ds, "train", n_max, label, trajectories=ls_train_trajectories, label_source=label_source)
     ls = select_ls_window(train.X, train.t, train.valid, train.y, LS_CANDIDATES)
-    test = load_split(ds, split, n_max, label, label_source=label_source)
+    test = load_split(ds, split, n_max, label, trajectories=test_trajectories, label_source=label_source)
     if len(test) == 0:
         raise ValueError(f"no {split} windows of length {n_max} in {ds.path}")
     rows, preds = {}, {}

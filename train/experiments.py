@@ -135,8 +135,8 @@ def _table(rows) -> str:
 
 
 def _mean_std(rows, exp, label, n=7):
-    v = np.array([r["model"] for r in rows if r["experiment"].split("/")[1] == exp and r["label"] == label
-                  and r.get("n_train", 7) == n and r["experiment"].split("/")[0] in ("sea", "efficiency")])
+    v = np.array([r["model"] for r in rows if r["experiment"].partition("/")[2] == exp and r["label"] == label
+                  and r.get("n_train", 7) == n and r["experiment"].partition("/")[0] in ("sea", "efficiency")])
     return (float(v.mean()), float(v.std()), len(v)) if len(v) else None
 
 

@@ -1,0 +1,100 @@
+"""The hybrid estimator: least squares plus a bounded correction that fades outside the
+training range (auvsim/hybrid.py), and the cross-validation report (train/crossval.py)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimators import LeastSquares, load_estimator
+from auvsim.hybrid import BOUND_SIGMAS, EDGE_PERCENTILE, HybridEstimator, window_amplitude
+
+
+def _windows(m=200, n=10, amp=0.05, seed=0):
+    """Windows of a sinusoidal surge/sway motion with noise: X [m, n, 3], t, valid, y (the true
+    acceleration at the last sample)."""
+    rng = np.random.default_rng(seed)
+    t0 = rng.uniform(0, 100, m)
+    t = t0[:, None] + np.arange(n)[None, :]
+    w = 2 * np.pi / 20
+    ph = rng.uniform(0, 2 * np.pi, (m, 1, 3))
+    X = 1.5 * (np.arange(3) == 0) + amp / w * np.sin(w * t[..., None] + ph) + rng.normal(0, 0.005, (m, n, 3))
+    y = amp * np.cos(w * t[:, -1, None] + ph[:, 0, :])
+    return X, t, np.ones((m, n), bool), y
+
+
+def test_window_amplitude_by_hand():
+    X = np.zeros((1, 4, 3))
+    X[0, :, 0] = [0.0, 0.1, 0.1, 0.4]        # accelerations 0.1, 0, 0.3 over 1 s steps
+    t = np.array([[0.0, 1.0, 2.0, 3.0]])
+    v = np.ones((1, 4), bool)
+    assert window_amplitude(X, t, v)[0] == pytest.approx(np.sqrt((0.01 + 0 + 0.09) / 3))
+    v[0, 2] = False                           # only the first step has both ends valid
+    assert window_amplitude(X, t, v)[0] == pytest.approx(0.1)
+    assert np.isnan(window_amplitude(X, t, np.zeros((1, 4), bool))[0])
+
+
+def _hybrid(seed=0):
+    X, t, v, y = _windows()
+    cnn = CNNLSTMEstimator(CNNLSTMConfig(window=10), name="corr", seed=seed)   # untrained: some correction
+    cnn.set_normalisation(X, v, y - LeastSquares(4).predict(X, t, v)[0])
+    return HybridEstimator.calibrate(4, cnn, X, t, v, y), (X, t, v, y)
+
+
+def test_calibration_bound_and_edge():
+    h, (X, t, v, y) = _hybrid()
+    r = y - LeastSquares(4).predict(X, t, v)[0]
+    assert np.allclose(h.bound, BOUND_SIGMAS * r.std(0))
+    assert h.amp_edge == pytest.approx(np.percentile(window_amplitude(X, t, v, 10), EDGE_PERCENTILE))
+
+
+def test_inside_the_range_it_adds_the_bounded_correction():
+    h, (X, t, v, y) = _hybrid()
+    a, ok = h.predict(X, t, v)
+    a_ls, _ = LeastSquares(4).predict(X, t, v)
+    c, _ = h.correction.predict(X, t, v)
+    g = h.gate(X, t, v)
+    assert ok.all() and (g == 1).mean() > 0.9
+    assert np.allclose(a, a_ls + g[:, None] * h.bound * np.tanh(c / h.bound), atol=1e-12)
+    assert np.all(np.abs(a - a_ls) <= h.bound + 1e-12)
+    assert np.abs(a - a_ls).max() > 1e-4    # the correction is not trivially zero
+
+
+@pytest.mark.parametrize("k", [2, 4, 8])
+def test_outside_the_range_it_falls_back_to_least_squares(k):
+    h, _ = _hybrid()
+    X, t, v, y = _windows(amp=0.05 * 2 * k, seed=1)   # accelerations 2k x the training ones
+    a, ok = h.predict(X, t, v)
+    a_ls, ok_ls = LeastSquares(4).predict(X, t, v)
+    assert np.array_equal(ok, ok_ls)
+    assert np.mean(h.gate(X, t, v) == 0) > 0.95
+    # it follows the large accelerations as least squares does (not the network's saturated output)
+    err_h = np.sqrt(np.mean(np.sum((a - y) ** 2, 1)))
+    err_ls = np.sqrt(np.mean(np.sum((a_ls - y) ** 2, 1)))
+    assert err_h <= err_ls * 1.01
+
+
+def test_checkpoint_round_trip(tmp_path):
+    h, (X, t, v, y) = _hybrid()
+    h.save(tmp_path / "h.pt", label="vdot_b")
+    back = load_estimator(str(tmp_path / "h.pt"))
+    assert isinstance(back, HybridEstimator) and back.checkpoint["label"] == "vdot_b"
+    assert np.allclose(back.predict(X, t, v)[0], h.predict(X, t, v)[0], atol=1e-12)
+
+
+def test_crossval_report_counts_folds_against_least_squares(tmp_path):
+    from train.crossval import main
+    rows = []
+    for seed in (0, 1):
+        for i, fold in enumerate(["snapir01-snapir02", "snapir03-snapir04"]):
+            rows.append({"label": "vdot_b", "seed": seed, "fold": fold, "n_train": 8, "ls_window": 4,
+                         "rmse": {"zero": 0.07, "least squares": 0.04, "model": 0.03 if i == 0 else 0.05 + 0.01 * seed},
+                         "rmse_xyz": {"zero": [0.04] * 3, "least squares": [0.02] * 3, "model": [0.01, 0.02, 0.03]}})
+    (tmp_path / "results_vdot_b.json").write_text(json.dumps(rows))
+    assert main(["report", "--out", str(tmp_path), "--write", str(tmp_path / "cv.md")]) == 0
+    text = (tmp_path / "cv.md").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("| model |"))
+    # fold 1: 0.03 (better than 0.04), fold 2: mean(0.05, 0.06) = 0.055 (worse); mean 0.0425, worst 0.055
+    assert "| 0.0300 | 0.0550 | 0.0425 | 0.0550 |" in line and "1 of 2" in line

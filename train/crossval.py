@@ -1,0 +1,294 @@
+"""Cross-validated sim-to-real experiments over the Snapir sea trajectories, with the hybrid.
+
+    python -m train.crossval run --synthetic data/snapir_calibrated.h5 --sea data/snapir.h5 \\
+        --out runs/cv --label vdot_b --seeds 0 1 2 [--efficiency] [--pretrained runs/exp_snapir_calibrated]
+    python -m train.crossval report --out runs/cv --write docs/crossval.md
+    python -m train.crossval amplitude --synthetic data/snapir_calibrated.h5 --out runs/cv --label vdot_b
+
+Folds by trajectory: the sea trajectories are cut into consecutive pairs (1–2, 3–4, …, 9–10);
+each fold tests on one pair and trains on the other eight (the last 20 % of each for
+validation). Per label and seed, once: the CNN-LSTM pre-trained on the synthetic train split
+(or taken from --pretrained, the `train.experiments` run of the same data and seed) and the
+hybrid's correction pre-trained on the synthetic residuals. Per fold: least squares with its
+window chosen on the fold's training trajectories, the zero predictor, the sim-only CNN-LSTM
+and hybrid (no sea data), and for n training trajectories (all eight, or with --efficiency the
+first 1, 3 and 8 of them): CNN-LSTM sea-only and fine-tuned (learning rate by validation loss),
+hybrid sea-only and fine-tuned — all scored on the same test windows of the fold.
+
+`amplitude` scales the synthetic test windows' velocity variations about each window's mean by
+k = 1, 2, 4, 8 (accelerations, labels and noise scale by k) and reports each estimator's RMSE
+relative to the label RMS: how it behaves outside its training range.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from auvsim import jsonio
+from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.dataset import DatasetError, open_dataset
+from auvsim.estimators import LeastSquares, ZeroPredictor, select_ls_window
+from auvsim.hybrid import HybridEstimator
+
+from .data import Augmentation, Split, load_split, train_val
+from .evaluate import evaluate
+from .experiments import FINETUNE_LRS
+from .loop import TrainConfig, fit
+
+SEA_IDS = [f"snapir{k:02d}" for k in range(1, 11)]
+FOLDS = [SEA_IDS[i:i + 2] for i in range(0, 10, 2)]
+HEADLINE = ["snapir08", "snapir09", "snapir10"]
+
+
+def residual_split(s: Split, ls_window: int) -> Split:
+    """The windows of s with the label replaced by the least-squares residual y − a_LS."""
+    r, ok = HybridEstimator.residual_targets(ls_window, s.X, s.t, s.valid, s.y)
+    return Split(s.X[ok], s.t[ok], s.valid[ok], r[ok], s.tid[ok], s.ping[ok])
+
+
+def fit_hybrid(tr: Split, va: Split, ls_window: int, seed: int, epochs: int, init=None, window: int = 10):
+    """Train the correction on residuals (from scratch, or from `init` with the learning rate
+    chosen by validation loss) and calibrate bound and gate on the training windows."""
+    rtr, rva = residual_split(tr, ls_window), residual_split(va, ls_window)
+    best = None
+    for lr in ((1e-3,) if init is None else FINETUNE_LRS):
+        est = CNNLSTMEstimator(CNNLSTMConfig(window=window), name="hybrid", seed=seed) if init is None \
+            else CNNLSTMEstimator.load(init)
+        est.name = "hybrid"
+        h = fit(est, rtr, rva, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
+        if best is None or min(h["val_loss"]) < best[0]:
+            best = (min(h["val_loss"]), est)
+    return HybridEstimator.calibrate(ls_window, best[1], tr.X, tr.t, tr.valid, tr.y)
+
+
+def finetune(init, tr, va, seed, epochs):
+    best = None
+    for lr in FINETUNE_LRS:
+        est = CNNLSTMEstimator.load(init)
+        est.name = "fine-tuned"
+        h = fit(est, tr, va, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
+        if best is None or min(h["val_loss"]) < best[0]:
+            best = (min(h["val_loss"]), est)
+    return best[1]
+
+
+def pretrain(syn, args, seed, out: Path):
+    """(CNN-LSTM checkpoint path, hybrid-correction checkpoint path, synthetic LS window)."""
+    tag = f"{args.label}_s{seed}"
+    tr, va = train_val(syn, args.window, args.label, seed=seed, label_source="central_difference")
+    ls_syn = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
+    cnn = Path(args.pretrained) / f"pretrain_{tag}" / "model.pt" if args.pretrained else out / f"pretrain_{tag}" / "model.pt"
+    if not cnn.exists():
+        est = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="pretrained", seed=seed)
+        fit(est, tr, va, TrainConfig(seed=seed, epochs=args.epochs), cnn.parent, progress=False,
+            extra={"label": args.label})
+    corr = out / f"hybrid_pretrain_{tag}" / "model.pt"
+    if not corr.exists():
+        hyb = fit_hybrid(tr, va, ls_syn, seed, args.epochs, window=args.window)
+        corr.parent.mkdir(parents=True, exist_ok=True)
+        hyb.save(corr, label=args.label)
+    return cnn, corr, ls_syn
+
+
+def run(args):
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    syn, sea = open_dataset(args.synthetic), open_dataset(args.sea)
+    missing = [t for t in SEA_IDS if t not in sea.trajectories()]
+    if missing:
+        raise DatasetError(f"{args.sea}: needs trajectories {SEA_IDS}, missing {missing}")
+    path = out / f"results_{args.label}.json"
+    results = json.loads(path.read_text()) if path.exists() else []
+    done = {(r["seed"], r["fold"], r["n_train"]) for r in results}
+    for seed in args.seeds:
+        cnn_path, corr_path, _ = pretrain(syn, args, seed, out)
+        pre = CNNLSTMEstimator.load(cnn_path)
+        pre.name = "sim-only CNN-LSTM"
+        from auvsim.estimators import load_estimator
+        pre_h = load_estimator(str(corr_path))
+        pre_h.name = "sim-only hybrid"
+        for fold in FOLDS:
+            train_ids = [t for t in SEA_IDS if t not in fold]
+            sizes = (1, 3, len(train_ids)) if args.efficiency else (len(train_ids),)
+            for n in sizes:
+                if (seed, "-".join(fold), n) in done:
+                    continue
+                tids = train_ids[:n]
+                tr, va = train_val(sea, args.window, args.label, tids, augmentation=Augmentation(copies=1), seed=seed)
+                ls_w = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
+                models = {"sim-only CNN-LSTM": pre, "sim-only hybrid": pre_h}
+                if not args.skip_sea_only:   # these do not depend on the synthetic data
+                    scratch = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="sea-only CNN-LSTM",
+                                               seed=seed)
+                    fit(scratch, tr, va, TrainConfig(seed=seed, epochs=args.epochs), None, progress=False)
+                    models["sea-only CNN-LSTM"] = scratch
+                    models["sea-only hybrid"] = fit_hybrid(tr, va, ls_w, seed, args.epochs, window=args.window)
+                models["fine-tuned CNN-LSTM"] = finetune(cnn_path, tr, va, seed, args.epochs)
+                models["fine-tuned hybrid"] = fit_hybrid(tr, va, ls_w, seed, args.epochs, init=corr_path,
+                                                         window=args.window)
+                res = evaluate(sea, list(models.values()), "test", args.label, ls_train_trajectories=tids,
+                               names=list(models), test_trajectories=fold)
+                r = res["results"]
+                ls_key = next(k for k in r if k.startswith("least squares"))
+                row = {"label": args.label, "seed": seed, "fold": "-".join(fold), "n_train": n, "train": tids,
+                       "windows": res["windows"], "ls_window": res["ls_window"],
+                       "rmse": {k if not k.startswith("least squares") else "least squares": v["rmse"]
+                                for k, v in r.items()},
+                       "rmse_xyz": {k if not k.startswith("least squares") else "least squares": v["rmse_xyz"]
+                                    for k, v in r.items()}}
+                assert ls_key in r
+                results.append(row)
+                path.write_text(jsonio.dumps(results, indent=1))
+                print(json.dumps({"seed": seed, "fold": row["fold"], "n": n,
+                                  **{k: round(v, 4) for k, v in row["rmse"].items()}}), flush=True)
+    print(f"wrote {path}")
+
+
+def _scaled(s: Split, k: float) -> Split:
+    mean = np.nanmean(np.where(s.valid[..., None], s.X, np.nan), axis=1, keepdims=True)
+    return Split(mean + k * (s.X - mean), s.t, s.valid, k * s.y, s.tid, s.ping)
+
+
+def amplitude(args):
+    """Synthetic test windows scaled by k; RMSE / label RMS for zero, LS, the sim-only CNN-LSTM and hybrid."""
+    out = Path(args.out)
+    syn = open_dataset(args.synthetic)
+    rows = []
+    for seed in args.seeds:
+        cnn_path, corr_path, ls_syn = pretrain(syn, args, seed, out)
+        from auvsim.estimators import load_estimator
+        ests = {"zero": ZeroPredictor(), f"least squares (N={ls_syn})": LeastSquares(ls_syn),
+                "CNN-LSTM": CNNLSTMEstimator.load(cnn_path), "hybrid": load_estimator(str(corr_path))}
+        n_max = max(e.window for e in ests.values())
+        test = load_split(syn, "test", n_max, args.label, label_source="central_difference")
+        for k in (1, 2, 4, 8):
+            s = _scaled(test, k)
+            y_rms = float(np.sqrt(np.mean(np.sum(s.y ** 2, 1))))
+            row = {"seed": seed, "k": k, "label_rms": y_rms}
+            for name, e in ests.items():
+                a, ok = e.predict(s.X, s.t, s.valid)
+                row[name.split(" (")[0]] = float(np.sqrt(np.mean(np.sum((a[ok] - s.y[ok]) ** 2, 1)))) / y_rms
+            row["ls_window"] = ls_syn
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    (out / f"amplitude_{args.label}.json").write_text(jsonio.dumps(rows, indent=1))
+
+
+def _rows(folder) -> list:
+    rows = []
+    for p in sorted(Path(folder).glob("results_*.json")):
+        rows += json.loads(p.read_text())
+    if not rows:
+        raise FileNotFoundError(f"{folder}: no results_*.json (run `python -m train.crossval run` first)")
+    return rows
+
+
+def ablation(folders, names, label="vdot_b") -> str:
+    """Per synthetic set (one run folder each): mean and worst fold of the models that use it."""
+    models = ["sim-only CNN-LSTM", "sim-only hybrid", "fine-tuned CNN-LSTM", "fine-tuned hybrid"]
+    lines = ["| synthetic set | " + " | ".join(f"{m} mean / worst" for m in models) + " | seeds |",
+             "| --- |" + " --- |" * (len(models) + 1)]
+    for folder, name in zip(folders, names):
+        rows = [r for r in _rows(folder) if r["label"] == label]
+        n = max(r["n_train"] for r in rows)
+        rows = [r for r in rows if r["n_train"] == n]
+        folds = list(dict.fromkeys(r["fold"] for r in rows))
+        cells = []
+        for m in models:
+            per = [np.mean([r["rmse"][m] for r in rows if r["fold"] == f and m in r["rmse"]]) for f in folds]
+            cells.append(f"{np.mean(per):.4f} / {max(per):.4f}")
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {','.join(map(str, sorted({r['seed'] for r in rows})))} |")
+    return "\n".join(lines)
+
+
+def report(args) -> str:
+    folders = args.out
+    out = Path(folders[0])
+    rows = _rows(out)
+    names = list(dict.fromkeys(k for r in rows for k in r["rmse"]))
+    lines = []
+    for label in dict.fromkeys(r["label"] for r in rows):
+        for n in sorted({r["n_train"] for r in rows if r["label"] == label}, reverse=True):
+            sel = [r for r in rows if r["label"] == label and r["n_train"] == n]
+            folds = list(dict.fromkeys(r["fold"] for r in sel))
+            seeds = sorted({r["seed"] for r in sel})
+            lines += [f"### {label}, {n} sea training trajectories per fold (seeds {','.join(map(str, seeds))})", "",
+                      "| estimator | " + " | ".join(f"test {f}" for f in folds) + " | mean | worst fold | "
+                      "x / y / z (mean) | folds better than least squares |",
+                      "| --- |" + " --- |" * (len(folds) + 4)]
+            for name in [m for m in names if all(m in r["rmse"] for r in sel)]:
+                per_fold = [np.mean([r["rmse"][name] for r in sel if r["fold"] == f]) for f in folds]
+                ls_fold = [np.mean([r["rmse"]["least squares"] for r in sel if r["fold"] == f]) for f in folds]
+                xyz = np.mean([r["rmse_xyz"][name] for r in sel], axis=0)
+                better = sum(p < q for p, q in zip(per_fold, ls_fold))
+                lines.append(f"| {name} | " + " | ".join(f"{v:.4f}" for v in per_fold)
+                             + f" | {np.mean(per_fold):.4f} | {max(per_fold):.4f} | "
+                             + " / ".join(f"{v:.4f}" for v in xyz)
+                             + f" | {'–' if name == 'least squares' else f'{better} of {len(folds)}'} |")
+            ls_win = sorted({r["ls_window"] for r in sel})
+            lines += ["", f"Least-squares windows chosen on the training trajectories: N = {ls_win}.", ""]
+    for p in sorted(out.glob("amplitude_*.json")):
+        amp = json.loads(p.read_text())
+        label = p.stem.split("_", 1)[1]
+        ests = [k for k in amp[0] if k not in ("seed", "k", "label_rms", "ls_window")]
+        lines += [f"### Amplitude test ({label}): RMSE / label RMS on the synthetic test windows scaled by k "
+                  f"(mean over seeds {sorted({r['seed'] for r in amp})})", "",
+                  "| k | label RMS (m/s²) | " + " | ".join(ests) + " |", "| --- | --- |" + " --- |" * len(ests)]
+        for k in sorted({r["k"] for r in amp}):
+            sel = [r for r in amp if r["k"] == k]
+            lines.append(f"| {k} | {np.mean([r['label_rms'] for r in sel]):.4f} | "
+                         + " | ".join(f"{np.mean([r[e] for r in sel]):.3f}" for e in ests) + " |")
+        lines.append("")
+    if len(folders) > 1:
+        labels = args.names or [Path(f).name for f in folders]
+        lines += ["### Ablation of the synthetic pre-training set (vdot_b, all sea training trajectories of "
+                  "each fold; same folds and seeds)", "", ablation(folders, labels), ""]
+    text = "\n".join(lines)
+    if args.write:
+        Path(args.write).write_text(
+            "# Cross-validated sim-to-real results\n\n"
+            f"Written by `python -m train.crossval report --out {' '.join(folders)}"
+            f"{' --names ' + ' '.join(args.names) if args.names else ''} --write {args.write}` "
+            "(see the module docstring of train/crossval.py for the protocol; the commands of each run "
+            "are in the docs that cite this file). Vector RMSE in m/s², body FRD, on each fold's test "
+            "trajectories; per-fold values are means over seeds.\n\n" + text + "\n")
+    print(text)
+    return text
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m train.crossval", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    for name in ("run", "amplitude"):
+        p = sub.add_parser(name)
+        p.add_argument("--synthetic", required=True)
+        if name == "run":
+            p.add_argument("--sea", required=True)
+            p.add_argument("--efficiency", action="store_true", help="also n = 1 and 3 training trajectories")
+            p.add_argument("--skip-sea-only", action="store_true",
+                           help="only the models that use the synthetic data (for ablations of the synthetic set)")
+        p.add_argument("--out", required=True)
+        p.add_argument("--label", default="vdot_b", choices=("vdot_b", "a_inertial_b"))
+        p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+        p.add_argument("--window", type=int, default=10)
+        p.add_argument("--epochs", type=int, default=30)
+        p.add_argument("--pretrained", help="folder of a train.experiments run with pretrain_<label>_s<seed>/model.pt")
+    p = sub.add_parser("report")
+    p.add_argument("--out", required=True, nargs="+", help="run folder; more folders add an ablation table")
+    p.add_argument("--names", nargs="+", help="names of the folders' synthetic sets in the ablation table")
+    p.add_argument("--write")
+    args = ap.parse_args(argv)
+    try:
+        {"run": run, "amplitude": amplitude, "report": report}[args.cmd](args)
+    except (DatasetError, FileNotFoundError, ValueError) as exc:
+        print(f"crossval: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
