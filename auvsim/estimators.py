@@ -186,4 +186,4 @@ def check_label(est, name: str, label: str) -> None:
     trained = (getattr(est, "checkpoint", None) or {}).get("label")
     if trained is not None and trained != label:
         raise EstimatorError(f"estimator {name}: trained on label {trained!r}, scored against {label!r} "
-                             f"(pass --label {trained} or use a {label} model)")
+                             f"(pass --label {trained}, or a model trained on {label})")

@@ -32,37 +32,16 @@ from auvsim import jsonio
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.dataset import DatasetError, open_dataset
 from auvsim.estimators import LeastSquares, ZeroPredictor, select_ls_window
-from auvsim.hybrid import HybridEstimator
 
 from .data import Augmentation, Split, load_split, train_val
 from .evaluate import evaluate
 from .experiments import FINETUNE_LRS
+from .hybrid import fit_hybrid
 from .loop import TrainConfig, fit
 
 SEA_IDS = [f"snapir{k:02d}" for k in range(1, 11)]
 FOLDS = [SEA_IDS[i:i + 2] for i in range(0, 10, 2)]
 HEADLINE = ["snapir08", "snapir09", "snapir10"]
-
-
-def residual_split(s: Split, ls_window: int) -> Split:
-    """The windows of s with the label replaced by the least-squares residual y − a_LS."""
-    r, ok = HybridEstimator.residual_targets(ls_window, s.X, s.t, s.valid, s.y)
-    return Split(s.X[ok], s.t[ok], s.valid[ok], r[ok], s.tid[ok], s.ping[ok])
-
-
-def fit_hybrid(tr: Split, va: Split, ls_window: int, seed: int, epochs: int, init=None, window: int = 10):
-    """Train the correction on residuals (from scratch, or from `init` with the learning rate
-    chosen by validation loss) and calibrate bound and gate on the training windows."""
-    rtr, rva = residual_split(tr, ls_window), residual_split(va, ls_window)
-    best = None
-    for lr in ((1e-3,) if init is None else FINETUNE_LRS):
-        est = CNNLSTMEstimator(CNNLSTMConfig(window=window), name="hybrid", seed=seed) if init is None \
-            else CNNLSTMEstimator.load(init)
-        est.name = "hybrid"
-        h = fit(est, rtr, rva, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
-        if best is None or min(h["val_loss"]) < best[0]:
-            best = (min(h["val_loss"]), est)
-    return HybridEstimator.calibrate(ls_window, best[1], tr.X, tr.t, tr.valid, tr.y)
 
 
 def finetune(init, tr, va, seed, epochs):

@@ -12,10 +12,13 @@ Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
   3. evaluate on its test split beside the zero predictor and least squares;
   4. if the Snapir data is found: import it (1–7 train, 8–10 test), train a
      sea-only model, fine-tune the pre-trained one (labels renormalised, learning
-     rate chosen by validation loss), and evaluate both and the pre-trained
-     model on 8–10;
+     rate chosen by validation loss), fine-tune the hybrid (auvsim.hybrid: least
+     squares plus the correction pre-trained on the synthetic residuals), and
+     evaluate all of them and the pre-trained models on 8–10;
   5. print the tables and write OUT/report.md and OUT/report.json.
-About 2 minutes on 2 CPU cores.
+Checkpoints: OUT/pretrained, OUT/hybrid_pretrained, OUT/sea_only, OUT/finetuned, OUT/hybrid
+(each model.pt; `python -m train evaluate --model OUT/hybrid/model.pt ...` reads any of them).
+About 3 minutes on 2 CPU cores.
 """
 from __future__ import annotations
 
@@ -30,11 +33,13 @@ from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.config import load_preset, validate_config
 from auvsim.datagen import generate
 from auvsim.dataset import DatasetError, open_dataset
+from auvsim.estimators import select_ls_window
 from auvsim.seadata import import_snapir
 
 from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate, save, table
 from .experiments import finetune_by_validation
+from .hybrid import fit_hybrid
 from .loop import TrainConfig, fit
 
 DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
@@ -90,8 +95,13 @@ def run(args) -> int:
         pre = CNNLSTMEstimator(CNNLSTMConfig(), name="pretrained (sim)")
         report["pretrain"] = _hist(fit(pre, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "pretrained",
                                        extra={"label": args.label}))
+        ls_syn = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
+        hyb_pre = fit_hybrid(tr, va, ls_syn, seed, args.epochs, window=window, name="hybrid (sim)")
+        (out / "hybrid_pretrained").mkdir(exist_ok=True)
+        hyb_pre.save(out / "hybrid_pretrained" / "model.pt", label=args.label)
+        report["hybrid_pretrain"] = {"ls_window": ls_syn, **_hist(hyb_pre.history)}
         print("== 3. evaluate on the synthetic test split", flush=True)
-        res = evaluate(syn, [pre], "test", args.label, label_source=args.label_source)
+        res = evaluate(syn, [pre, hyb_pre], "test", args.label, label_source=args.label_source)
         save(res, out / "eval_synthetic")
         tables.append(("synthetic test", table(res)))
         report["synthetic_test"] = res["results"]
@@ -110,8 +120,15 @@ def run(args) -> int:
                                                out / "finetuned", args.label)
             tuned.name = "pretrained + fine-tuned"
             report["finetune"] = {"lr_chosen_by_validation": lr, **_hist(tuned.checkpoint_history)}
-            res = evaluate(ds, [pre, scratch, tuned], "test", args.label,
-                           names=["pretrained (sim only)", "sea-only", "pretrained + fine-tuned"])
+            ls_sea = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
+            hyb = fit_hybrid(tr, va, ls_sea, seed, args.epochs, init=out / "hybrid_pretrained" / "model.pt",
+                             window=window, name="hybrid, fine-tuned")
+            (out / "hybrid").mkdir(exist_ok=True)
+            hyb.save(out / "hybrid" / "model.pt", label=args.label)
+            report["hybrid_finetune"] = {"ls_window": ls_sea, "lr_chosen_by_validation": hyb.lr, **_hist(hyb.history)}
+            res = evaluate(ds, [pre, hyb_pre, scratch, tuned, hyb], "test", args.label,
+                           names=["pretrained (sim only)", "hybrid (sim only)", "sea-only", "pretrained + fine-tuned",
+                                  "hybrid, fine-tuned"])
             save(res, out / "eval_sea")
             tables.append(("Snapir test (trajectories 8-10)", table(res)))
             report["sea_test"] = res["results"]

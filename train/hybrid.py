@@ -1,0 +1,37 @@
+"""Training the hybrid estimator (auvsim.hybrid): the correction network learns the residual
+of least squares, then bound and gate are calibrated on the training windows."""
+from __future__ import annotations
+
+from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.hybrid import HybridEstimator
+
+from .data import Split
+from .loop import TrainConfig, fit
+
+#: learning rates tried when fine-tuning a pre-trained correction (best validation loss wins)
+FINETUNE_LRS = (1e-4, 3e-4, 1e-3)
+
+
+def residual_split(s: Split, ls_window: int) -> Split:
+    """The windows of s with the label replaced by the least-squares residual y − a_LS."""
+    r, ok = HybridEstimator.residual_targets(ls_window, s.X, s.t, s.valid, s.y)
+    return Split(s.X[ok], s.t[ok], s.valid[ok], r[ok], s.tid[ok], s.ping[ok])
+
+
+def fit_hybrid(tr: Split, va: Split, ls_window: int, seed: int, epochs: int, init=None, window: int = 10,
+               name: str = "hybrid") -> HybridEstimator:
+    """Train the correction on residuals (from scratch at lr 1e-3, or from the checkpoint `init`
+    with the learning rate chosen by validation loss) and calibrate bound and gate on `tr`."""
+    rtr, rva = residual_split(tr, ls_window), residual_split(va, ls_window)
+    best = None
+    for lr in ((1e-3,) if init is None else FINETUNE_LRS):
+        est = CNNLSTMEstimator(CNNLSTMConfig(window=window), name=name, seed=seed) if init is None \
+            else CNNLSTMEstimator.load(init)
+        est.name = name
+        h = fit(est, rtr, rva, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
+        if best is None or min(h["val_loss"]) < best[0]:
+            best = (min(h["val_loss"]), est, lr, h)
+    hyb = HybridEstimator.calibrate(ls_window, best[1], tr.X, tr.t, tr.valid, tr.y)
+    hyb.name = name
+    hyb.lr, hyb.history = best[2], best[3]
+    return hyb
