@@ -5,5 +5,13 @@ unless a name says _deg.
 """
 __version__ = "0.1.0"
 
-from .vehicle import Vehicle, VehicleConfigError, load_vehicle  # noqa: F401
-from .world import SimulationDiverged, World  # noqa: F401
+_LAZY = {"Vehicle": "vehicle", "VehicleConfigError": "vehicle", "load_vehicle": "vehicle",
+         "SimulationDiverged": "world", "World": "world"}
+
+
+def __getattr__(name):
+    """auvsim.World etc. on first use, so that reading a dataset does not import MuJoCo."""
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'auvsim' has no attribute {name!r}")

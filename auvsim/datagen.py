@@ -41,6 +41,7 @@ from .config import (
 )
 from .current import CurrentConfig
 from .dvl import DVL, RECORD_FIELDS
+from .format import FORMAT_NAME, FORMAT_VERSION
 from .imu import IMU, DepthSensor
 from .maneuvers import MissionController, random_mission
 from .rng import PLAN_STREAMS, SPLIT_STREAM
@@ -50,9 +51,6 @@ from .terrain import Seabed
 from .truth import FIELDS as TRUTH_FIELDS
 from .waves import WaveConfig
 from .world import SimulationDiverged, World
-
-FORMAT_NAME = "auvsim-dataset"
-FORMAT_VERSION = 2
 
 IMU_FIELDS = {
     "time_s": ("s", "-", "sample time"),

@@ -22,7 +22,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .datagen import FORMAT_NAME
+from .format import FORMAT_NAME
 
 LABELS = {"vdot_b": "vdot_b_mps2", "a_inertial_b": "a_inertial_b_mps2"}
 

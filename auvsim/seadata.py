@@ -28,7 +28,8 @@ import h5py
 import numpy as np
 
 from . import __version__, frames
-from .datagen import FIELD_DOCS, FORMAT_NAME, FORMAT_VERSION
+from .datagen import FIELD_DOCS
+from .format import FORMAT_NAME, FORMAT_VERSION
 
 WGS84_A = 6378137.0
 WGS84_E2 = 6.69437999014e-3

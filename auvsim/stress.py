@@ -281,27 +281,45 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(2 + 1.3 * len(ests), 1 + 0.22 * len(scens)))
-    im = ax.imshow(np.log10(M), aspect="auto", cmap="viridis")
+    # RMSE relative to a reference least squares per scenario (log2), so that estimators differ
+    # visibly whatever the scenario's scale; abstained cells (no estimate at all) in grey
+    ref = next((e for e in ("ls4", "ls2", "ls8") if e in ests), ests[0])
+    rel = np.log2(M / M[:, [ests.index(ref)]])
+    from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.patches import Patch
+    cmap = plt.get_cmap("RdBu_r").copy()
+    cmap.set_bad("0.75")
+    fig, ax = plt.subplots(figsize=(4 + 1.2 * len(ests), 1.5 + 0.16 * len(scens)))
+    im = ax.imshow(np.ma.masked_invalid(rel), aspect="auto", cmap=cmap, norm=TwoSlopeNorm(0.0, -2.0, 2.0))
     ax.set_xticks(range(len(ests)), ests, rotation=30, ha="right")
-    ax.set_yticks(range(len(scens)), scens, fontsize=6)
-    fig.colorbar(im, ax=ax, label="log10 RMSE [m/s²]")
-    ax.set_title(f"RMSE by scenario ({grid.get('label', 'vdot_b')}, body FRD)")
-    fig.tight_layout()
-    fig.savefig(out / "heatmap.png", dpi=90)
+    ax.set_yticks(range(len(scens)), scens, fontsize=7)
+    cb = fig.colorbar(im, ax=ax, pad=0.02)
+    cb.set_label(f"log2(RMSE / RMSE of {ref}); < 0 better than {ref}")
+    ax.legend(handles=[Patch(color="0.75", label="abstained: no estimate")], loc="upper left",
+              bbox_to_anchor=(0.0, 1.0 + 3.0 / len(scens)), fontsize=8, frameon=False)
+    ax.set_title(f"RMSE by scenario relative to {ref} ({grid.get('label', 'vdot_b')}, body FRD)", pad=28)
+    fig.savefig(out / "heatmap.png", dpi=90, bbox_inches="tight")
     plt.close(fig)
     # RMSE against outage length (nominal noise, first current)
     outs = sorted({float(r["condition"].split("_")[1]) for r in rows if r["condition"].startswith("outage_")})
     if outs:
         fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        silent = [[], []]
         for e in ests:
             for j, key in enumerate(("rmse_in_outage", "rmse_after_outage")):
                 vals = [_finite_mean([r[key] for r in rows if r["estimator"] == e and r["condition"] == f"outage_{L:g}"])
                         for L in outs]
-                ax[j].plot(outs, vals, "o-", label=e)
-                ax[j].set(xlabel="outage length [s]", ylabel="RMSE [m/s²]", xscale="log",
+                if np.isfinite(vals).any():
+                    ax[j].plot(outs, vals, "o-", label=e)
+                else:
+                    silent[j].append(e)
+                ax[j].set(xlabel="outage length [s]", ylabel=f"RMSE [m/s²] ({grid.get('label', 'vdot_b')}, body FRD)",
+                          xscale="log",
                           title="inside the outage" if j == 0 else f"{grid.get('after_outage_s', 20.0):g} s after it")
-        ax[0].legend(fontsize=8)
+        for j in range(2):
+            ax[j].legend(fontsize=8)
+            if silent[j]:
+                ax[j].text(0.02, 0.02, "no estimate: " + ", ".join(silent[j]), transform=ax[j].transAxes, fontsize=8)
         fig.tight_layout()
         fig.savefig(out / "outage.png", dpi=90)
         plt.close(fig)
@@ -309,8 +327,8 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
         scen = next((s for s in around if not s.startswith("straight/")), around[0] if around else None)
         if scen:
             t0 = float(grid.get("outage_start_s", 150.0))
-            fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-            for i, axis in enumerate("xy"):
+            fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+            for i, axis in enumerate("xyz"):
                 first = True
                 for e in ests:
                     stamp, a, ok, Y, veh = preds[(scen, e)]
@@ -320,9 +338,9 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
                         first = False
                     ax[i].plot(stamp[sel], np.where(ok[sel], a[sel, i], np.nan), lw=1, label=e)
                 ax[i].axvspan(t0, t0 + 30, color="0.85", label="outage")
-                ax[i].set(ylabel=f"a_{axis} [m/s²] (body FRD)")
+                ax[i].set(ylabel=f"{grid.get('label', 'vdot_b')} {axis} [m/s²] (body FRD)")
             ax[0].set(title=f"{scen}, vehicle 0 (gaps: estimator abstains)")
-            ax[1].set(xlabel="t [s]")
+            ax[2].set(xlabel="t [s]")
             ax[0].legend(fontsize=7, ncol=4)
             fig.tight_layout()
             fig.savefig(out / "timeseries.png", dpi=90)

@@ -57,3 +57,14 @@ def test_installed_auvsim_validates_from_another_directory(installed):
     assert '"turning_diameter_m": 49.1' in r.stdout
     r = subprocess.run([sys.executable, "-c", "import train"], cwd=elsewhere, env=env, capture_output=True, text=True)
     assert r.returncode != 0 and "No module named 'train'" in r.stderr
+
+
+def test_reading_a_dataset_does_not_import_the_simulator():
+    """The reader (auvsim.dataset) and the format identity load without MuJoCo or numba."""
+    import subprocess
+    import sys
+    code = ("import sys, auvsim.dataset, auvsim.format; "
+            "bad = [m for m in ('mujoco', 'numba', 'auvsim.world', 'auvsim.datagen') if m in sys.modules]; "
+            "assert not bad, bad")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr

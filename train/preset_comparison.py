@@ -3,7 +3,8 @@
 Reads each run's OUT/report.json (from `python -m train.pipeline --out OUT --preset P --seed S`)
 and writes a markdown table of the Snapir 8-10 test RMSE (vdot_b, m/s²) per preset: mean ± std
 over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM beside least squares and zero on the
-same windows. The table names the commands that made the runs.
+same windows, the hybrid's too, and the job's wall time. The table names the commands that made
+the runs.
 """
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 ROWS = [("zero", "zero"), ("least squares", "least squares"), ("sim only", "pretrained (sim only)"),
-        ("sea only", "sea-only"), ("fine-tuned", "pretrained + fine-tuned")]
+        ("hybrid, sim only", "hybrid (sim only)"), ("sea only", "sea-only"), ("fine-tuned", "pretrained + fine-tuned"),
+        ("hybrid, fine-tuned", "hybrid, fine-tuned")]
 
 
 def main(argv=None) -> int:
@@ -34,6 +36,7 @@ def main(argv=None) -> int:
         r = json.loads(p.read_text())
         preset = r.get("preset", "paper")
         cmds.append(f"python -m train.pipeline --out {d} --preset {preset} --seed {r['seed']}")
+        by[preset]["wall_s"].append(r.get("wall_s", float("nan")))
         for name, res in r["sea_test"].items():
             key = "least squares" if name.startswith("least squares") else name
             by[preset][key].append(res["rmse"])
@@ -48,6 +51,8 @@ def main(argv=None) -> int:
             v = np.array(by[p].get(key, []))
             cells.append(f"{v.mean():.4f} ± {v.std():.4f} (n={len(v)})" if len(v) else "-")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines.append("| wall time of the whole job [s] | " + " | ".join(
+        f"{np.mean(by[p]['wall_s']):.0f} (max {np.max(by[p]['wall_s']):.0f})" for p in presets) + " |")
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
