@@ -136,14 +136,27 @@ def run(args) -> int:
         print(f"== 4. skipped: no Snapir data at {sea}", flush=True)
     report["wall_s"] = round(time.perf_counter() - t0, 1)
     text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
+    recipe = (f"Recipe: synthetic pre-training set `{args.preset}` ({args.trajectories} x {args.duration:g} s, labels "
+              f"{'by central differences at the DVL rate, as the sea labels' if args.label_source == 'central_difference' else 'as stored'}); "
+              "the paper's CNN-LSTM pre-trained on it and fine-tuned on Snapir 1-7 (learning rate by validation loss); "
+              "the hybrid (least squares with its window chosen on the training data, plus a bounded correction that "
+              "fades outside its training range) pre-trained on the synthetic residuals and fine-tuned the same way. "
+              "Cross-validated comparison: docs/crossval.md.")
     (out / "report.md").write_text(f"# auvsim pipeline (preset {args.preset}, seed {seed}, label {args.label})\n\n"
-                                   f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`.\n\n{text}\n")
+                                   f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`"
+                                   f" in {report['wall_s']:.0f} s.\n\n{recipe}\n\n{text}\n\n{_figures(out)}\n")
     (out / "report.json").write_text(jsonio.dumps(report, indent=2))
     print()
     for name, t in tables:
         print(f"--- {name}\n{t}\n")
     print(f"total {report['wall_s']} s; wrote {out / 'report.md'}")
     return 0
+
+
+def _figures(out: Path) -> str:
+    """Markdown links to the figures the job wrote, relative to OUT."""
+    found = sorted(p.relative_to(out) for p in out.glob("*/*.png"))
+    return "\n".join(f"![{p.parent}: {p.stem}]({p.as_posix()})" for p in found)
 
 
 def _hist(h):
