@@ -254,7 +254,9 @@ def generate(cfg: dict, out: str | Path, workers: int = 1, scheduler: str | None
     try:
         f = h5py.File(tmp, mode)
     except OSError as exc:
-        raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None
+        if mode == "a":
+            raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None
+        raise ConfigError(f"{tmp}: cannot be created ({exc})") from None
     try:
         done = _fill(f, mode, cfg, specs, workers, client, progress)
     except (SimulationDiverged, SensorConfigError) as exc:
