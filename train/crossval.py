@@ -144,16 +144,30 @@ def amplitude(args):
                 "CNN-LSTM": CNNLSTMEstimator.load(cnn_path), "hybrid": load_estimator(str(corr_path))}
         n_max = max(e.window for e in ests.values())
         test = load_split(syn, "test", n_max, args.label, label_source="central_difference")
-        for k in (1, 2, 4, 8):
-            s = _scaled(test, k)
+
+        def score(s, row):
             y_rms = float(np.sqrt(np.mean(np.sum(s.y ** 2, 1))))
-            row = {"seed": seed, "k": k, "label_rms": y_rms}
+            row["label_rms"], row["windows"], row["ls_window"] = y_rms, len(s), ls_syn
             for name, e in ests.items():
                 a, ok = e.predict(s.X, s.t, s.valid)
                 row[name.split(" (")[0]] = float(np.sqrt(np.mean(np.sum((a[ok] - s.y[ok]) ** 2, 1)))) / y_rms
-            row["ls_window"] = ls_syn
             rows.append(row)
             print(json.dumps(row), flush=True)
+
+        for k in (1, 2, 4, 8):
+            score(_scaled(test, k), {"seed": seed, "source": "scaled", "k": k})
+        if args.rough:
+            # real large accelerations: windows of a rougher, held-out synthetic set, binned by the
+            # label's magnitude relative to the RMS label of the pre-training set's train split
+            tr, _ = train_val(syn, args.window, args.label, seed=seed, label_source="central_difference")
+            ref = float(np.sqrt(np.mean(np.sum(tr.y ** 2, 1))))
+            with open_dataset(args.rough) as rough:
+                w = load_split(rough, "test", n_max, args.label, label_source="central_difference")
+            mag = np.linalg.norm(w.y, axis=1) / ref
+            for k, hi in ((1, 2), (2, 4), (4, 8), (8, np.inf)):
+                sel = (mag >= k) & (mag < hi)
+                if sel.sum() >= 10:
+                    score(w.subset(sel), {"seed": seed, "source": f"rough:{Path(args.rough).name}", "k": k})
     (out / f"amplitude_{args.label}.json").write_text(jsonio.dumps(rows, indent=1))
 
 
@@ -171,10 +185,15 @@ def ablation(folders, names, label="vdot_b") -> str:
     models = ["sim-only CNN-LSTM", "sim-only hybrid", "fine-tuned CNN-LSTM", "fine-tuned hybrid"]
     lines = ["| synthetic set | " + " | ".join(f"{m} mean / worst" for m in models) + " | seeds |",
              "| --- |" + " --- |" * (len(models) + 1)]
-    for folder, name in zip(folders, names):
+    runs = []
+    for folder in folders:
         rows = [r for r in _rows(folder) if r["label"] == label]
         n = max(r["n_train"] for r in rows)
-        rows = [r for r in rows if r["n_train"] == n]
+        runs.append([r for r in rows if r["n_train"] == n])
+    # the same seeds and folds for every set: those all of them have finished
+    common = set.intersection(*({(r["seed"], r["fold"]) for r in rows} for rows in runs))
+    for rows, name in zip(runs, names):
+        rows = [r for r in rows if (r["seed"], r["fold"]) in common]
         folds = list(dict.fromkeys(r["fold"] for r in rows))
         cells = []
         for m in models:
@@ -213,15 +232,22 @@ def report(args) -> str:
     for p in sorted(out.glob("amplitude_*.json")):
         amp = json.loads(p.read_text())
         label = p.stem.split("_", 1)[1]
-        ests = [k for k in amp[0] if k not in ("seed", "k", "label_rms", "ls_window")]
-        lines += [f"### Amplitude test ({label}): RMSE / label RMS on the synthetic test windows scaled by k "
-                  f"(mean over seeds {sorted({r['seed'] for r in amp})})", "",
-                  "| k | label RMS (m/s²) | " + " | ".join(ests) + " |", "| --- | --- |" + " --- |" * len(ests)]
-        for k in sorted({r["k"] for r in amp}):
-            sel = [r for r in amp if r["k"] == k]
-            lines.append(f"| {k} | {np.mean([r['label_rms'] for r in sel]):.4f} | "
-                         + " | ".join(f"{np.mean([r[e] for r in sel]):.3f}" for e in ests) + " |")
-        lines.append("")
+        ests = [k for k in amp[0] if k not in ("seed", "k", "label_rms", "ls_window", "source", "windows")]
+        for source in dict.fromkeys(r.get("source", "scaled") for r in amp):
+            part = [r for r in amp if r.get("source", "scaled") == source]
+            what = ("the synthetic test windows with their velocity variations scaled by k (accelerations, "
+                    "labels and noise × k)" if source == "scaled" else
+                    f"test windows of `{source.split(':', 1)[1]}` whose label magnitude is k to 2k times the "
+                    "RMS label of the pre-training set")
+            lines += [f"### Amplitude test ({label}): RMSE / label RMS on {what} (mean over seeds "
+                      f"{sorted({r['seed'] for r in part})})", "",
+                      "| k | windows | label RMS (m/s²) | " + " | ".join(ests) + " |",
+                      "| --- | --- | --- |" + " --- |" * len(ests)]
+            for k in sorted({r["k"] for r in part}):
+                sel = [r for r in part if r["k"] == k]
+                lines.append(f"| {k} | {sel[0].get('windows', '')} | {np.mean([r['label_rms'] for r in sel]):.4f} | "
+                             + " | ".join(f"{np.mean([r[e] for r in sel]):.3f}" for e in ests) + " |")
+            lines.append("")
     if len(folders) > 1:
         labels = args.names or [Path(f).name for f in folders]
         lines += ["### Ablation of the synthetic pre-training set (vdot_b, all sea training trajectories of "
@@ -234,7 +260,7 @@ def report(args) -> str:
             f"{' --names ' + ' '.join(args.names) if args.names else ''} --write {args.write}` "
             "(see the module docstring of train/crossval.py for the protocol; the commands of each run "
             "are in the docs that cite this file). Vector RMSE in m/s², body FRD, on each fold's test "
-            "trajectories; per-fold values are means over seeds.\n\n" + text + "\n")
+            "trajectories; per-fold values are means over seeds.\n\n" + (args.preamble or "") + text + "\n")
     print(text)
     return text
 
@@ -256,10 +282,13 @@ def main(argv=None) -> int:
         p.add_argument("--window", type=int, default=10)
         p.add_argument("--epochs", type=int, default=30)
         p.add_argument("--pretrained", help="folder of a train.experiments run with pretrain_<label>_s<seed>/model.pt")
+        if name == "amplitude":
+            p.add_argument("--rough", help="a held-out rougher dataset whose windows are binned by label magnitude")
     p = sub.add_parser("report")
     p.add_argument("--out", required=True, nargs="+", help="run folder; more folders add an ablation table")
     p.add_argument("--names", nargs="+", help="names of the folders' synthetic sets in the ablation table")
     p.add_argument("--write")
+    p.add_argument("--preamble", default="", help="text placed before the tables in --write")
     args = ap.parse_args(argv)
     try:
         {"run": run, "amplitude": amplitude, "report": report}[args.cmd](args)
