@@ -287,8 +287,7 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
     rel = np.log2(M / M[:, [ests.index(ref)]])
     from matplotlib.colors import TwoSlopeNorm
     from matplotlib.patches import Patch
-    cmap = plt.get_cmap("RdBu_r").copy()
-    cmap.set_bad("0.75")
+    cmap = plt.get_cmap("RdBu_r").with_extremes(bad="0.75")
     fig, ax = plt.subplots(figsize=(4 + 1.2 * len(ests), 1.5 + 0.16 * len(scens)))
     im = ax.imshow(np.ma.masked_invalid(rel), aspect="auto", cmap=cmap, norm=TwoSlopeNorm(0.0, -2.0, 2.0))
     ax.set_xticks(range(len(ests)), ests, rotation=30, ha="right")

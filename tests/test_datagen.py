@@ -217,7 +217,7 @@ def test_mask_policy_keeps_windows_with_gaps(tmp_path):
 
 def test_unknown_preset_lists_dataset_presets_only():
     from auvsim.config import ConfigError, load_preset
-    with pytest.raises(ConfigError, match=r"known: \['paper', 'quick', 'snapir_calibrated', 'stress'\]"):
+    with pytest.raises(ConfigError, match=r"known: \['paper', 'quick', 'snapir_calibrated', 'snapir_coverage', 'snapir_near_surface', 'stress'\]"):
         load_preset("nope")
 
 
