@@ -97,3 +97,24 @@ def test_overnight_grid_is_the_full_product():
     assert len(sims) == 6 * 3 * 3
     assert sum(len(s["dvls"]) for s in sims) == 6 * 3 * 11 * 3
     assert load_grid("default")["name"] == "default"
+
+
+def test_summary_tables_are_computed_from_the_rows():
+    from auvsim.stress import summary_tables
+    rows = []
+    for m, base in (("straight", 0.01), ("turns", 0.05)):
+        for cond, f, av in (("nominal", 1.0, 1.0), ("outage_30", 2.0, 0.9)):
+            for e, g in (("zero", 1.0), ("ls4", 0.5)):
+                rows.append({"maneuver": m, "condition": cond, "noise_mps": 0.02, "current_mps": 0.0, "estimator": e,
+                             "rmse": base * f * g, "availability": av, "crash_reason": None})
+        rows.append({"maneuver": m, "condition": "nominal", "noise_mps": 0.05, "current_mps": 0.0, "estimator": "ls4",
+                     "rmse": 9.0, "availability": 1.0, "crash_reason": None})
+        rows.append({"maneuver": m, "condition": "nominal", "noise_mps": 0.05, "current_mps": 0.0, "estimator": "zero",
+                     "rmse": 1.0, "availability": 1.0, "crash_reason": "boom"})
+    text = summary_tables(rows)
+    assert "nominal DVL, noise 0.02 m/s, current 0 m/s" in text
+    assert "| turns | 0.0500 | 0.0250 |" in text
+    # outage_30 mean over the two maneuvers: zero (0.02 + 0.10)/2, ls4 half of it, availability 0.90
+    assert "| outage_30 | 0.0600 (0.90) | 0.0300 (0.90) |" in text
+    assert "| nominal, noise 0.05 m/s, current 0 m/s | 1.0000 | 9.0000 |" in text
+    assert "Crashed: zero: boom" in text
