@@ -62,8 +62,8 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         (HYD, "- ca * F_lift", "+ ca * F_lift"),
         (KER, "- ca * qS * CL", "+ ca * qS * CL")],
     "sign: cross-flow sway force": [
-        (HYD, "Y_r - self.cf_gain * Uh.sum(1)", "Y_r + self.cf_gain * Uh.sum(1)"),
-        (KER, "Y_r - cf * Yc", "Y_r + cf * Yc")],
+        (HYD, "- sb * F_side_drag - self.cf_gain * Uh.sum(1)", "- sb * F_side_drag + self.cf_gain * Uh.sum(1)"),
+        (KER, "- sb * F_side_drag - cf * Yc", "- sb * F_side_drag + cf * Yc")],
     "sign: cross-flow heave force": [
         (HYD, "- self.cf_gain * Uv.sum(1)", "+ self.cf_gain * Uv.sum(1)"),
         (KER, "- cf * Zc", "+ cf * Zc")],
