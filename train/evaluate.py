@@ -96,8 +96,8 @@ def save(res: dict, out: Path) -> None:
         for name, (a, ok) in preds.items():
             if name != "zero":
                 ax[i].plot(t, np.where(ok[sel], a[sel, i], np.nan), lw=1, label=name)
-        ax[i].set(ylabel=f"a_{axis} [m/s²]")
-    ax[0].legend(fontsize=8)
+        ax[i].set(ylabel=f"{res['label']} {axis} [m/s²]")
+    ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax[0].set_title(f"trajectory {tid}: {res['label']} (body FRD)")
     ax[-1].set(xlabel="t [s]")
     fig.tight_layout()
@@ -107,7 +107,7 @@ def save(res: dict, out: Path) -> None:
     for i, axis in enumerate("xyz"):
         for name, (a, ok) in preds.items():
             ax[i].hist(a[ok, i] - test.y[ok, i], bins=60, histtype="step", label=name)
-        ax[i].set(xlabel=f"error {axis} [m/s²]")
+        ax[i].set(xlabel=f"estimate − label, {axis} [m/s²] (body FRD)", ylabel="windows", yscale="log")
     ax[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "errors.png", dpi=80)

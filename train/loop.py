@@ -108,6 +108,8 @@ def plot_loss(hist: dict, path: Path) -> None:
     ep = np.arange(1, len(hist["train_loss"]) + 1)
     ax.plot(ep, hist["train_loss"], label="training")
     ax.plot(ep, hist["val_loss"], label="validation")
+    best = int(np.argmin(hist["val_loss"]))
+    ax.plot(ep[best], hist["val_loss"][best], "o", color="k", label=f"kept: epoch {best + 1}")
     ax.set(xlabel="epoch", ylabel="MSE (normalised labels)", title="training and validation loss")
     ax.legend()
     fig.tight_layout()
