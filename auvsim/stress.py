@@ -294,7 +294,7 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
     ax.set_yticks(range(len(scens)), scens, fontsize=7)
     cb = fig.colorbar(im, ax=ax, pad=0.02)
     cb.set_label(f"log2(RMSE / RMSE of {ref}); < 0 better than {ref}")
-    ax.legend(handles=[Patch(color="0.75", label="abstained: no estimate")], loc="upper left",
+    ax.legend(handles=[Patch(color="0.75", label=f"no ratio: the estimator or {ref} abstained")], loc="upper left",
               bbox_to_anchor=(0.0, 1.0 + 3.0 / len(scens)), fontsize=8, frameon=False)
     ax.set_title(f"RMSE by scenario relative to {ref} ({grid.get('label', 'vdot_b')}, body FRD)", pad=28)
     fig.savefig(out / "heatmap.png", dpi=90, bbox_inches="tight")
