@@ -165,15 +165,17 @@ def cost(sim: dict, sea: dict) -> float:
     return float(sum(((f(sim) - f(sea)) / f(sea)) ** 2 for f in TARGETS.values()))
 
 
-def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, trajectories=10) -> dict:
-    """Grid search over GRID on the sea trajectories `train_ids`; `test_ids` are only measured."""
+def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, trajectories=10, grid=None) -> dict:
+    """Grid search over `grid` (default GRID) on the sea trajectories `train_ids`; `test_ids` are
+    only measured."""
     import itertools
+    grid = GRID if grid is None else grid
     base = resolve_vehicle_path(vehicle).read_text()
     rudder0 = get_numeric(base, "hydro_rudder") if base_rudder is None else base_rudder
     sea_tr, sea_te = kinematics(sea_path, train_ids), kinematics(sea_path, test_ids)
     rows = []
-    for values in itertools.product(*GRID.values()):
-        params = dict(zip(GRID, values))
+    for values in itertools.product(*grid.values()):
+        params = dict(zip(grid, values))
         sim = simulate_kinematics(candidate_xml(base, params, rudder0), trajectories=trajectories)
         rows.append({"params": params, "cost": cost(sim, sea_tr), "sim": sim})
         print(json.dumps({**params, "cost": round(rows[-1]["cost"], 4)}), flush=True)
@@ -199,8 +201,8 @@ def report(result: dict, command: str) -> str:
     lines += ["", "Units: m/s² (vdot_b std, central differences at 1 Hz), deg/s (|yaw rate| percentiles), "
               "metres (slope of sway velocity against yaw rate, samples turning faster than "
               f"{TURN_MIN_DEGPS:g} deg/s).", "", "All candidates:", "",
-              "| " + " | ".join(GRID) + " | cost | " + " | ".join(TARGETS) + " |",
-              "| " + " | ".join("---" for _ in range(len(GRID) + 1 + len(TARGETS))) + " |"]
+              "| " + " | ".join(b["params"]) + " | cost | " + " | ".join(TARGETS) + " |",
+              "| " + " | ".join("---" for _ in range(len(b["params"]) + 1 + len(TARGETS))) + " |"]
     for r in sorted(result["rows"], key=lambda r: r["cost"]):
         lines.append("| " + " | ".join(f"{v:g}" for v in r["params"].values()) + f" | {r['cost']:.4f} | "
                      + " | ".join(f"{f(r['sim']):.4g}" for f in TARGETS.values()) + " |")
@@ -222,12 +224,17 @@ def main(argv=None) -> int:
     p.add_argument("--rudder0", type=float, nargs=3, default=None,
                    help="rudder (area, lift slope, x) the area scale applies to (default: the file's)")
     p.add_argument("--out", required=True)
+    p.add_argument("--grid", nargs=3, metavar=("LIFTS", "RUDDER_SCALES", "RATES"),
+                   help="comma-separated grid values (default: "
+                        + " ".join(",".join(f"{v:g}" for v in g) for g in GRID.values()) + ")")
     args = ap.parse_args(argv)
     try:
         if args.cmd == "measure":
             print(json.dumps(kinematics(args.data, args.trajectories), indent=1))
             return 0
-        res = fit(args.sea, args.trajectories, args.check, args.vehicle, args.rudder0)
+        grid = None if args.grid is None else {k: tuple(float(x) for x in v.split(","))
+                                               for k, v in zip(GRID, args.grid)}
+        res = fit(args.sea, args.trajectories, args.check, args.vehicle, args.rudder0, grid=grid)
     except (ValueError, OSError, RuntimeError) as exc:
         print(f"kinematics_fit: error: {exc}", file=sys.stderr)
         return 2

@@ -83,6 +83,12 @@ def run(args):
     path = out / f"results_{args.label}.json"
     results = json.loads(path.read_text()) if path.exists() else []
     done = {(r["seed"], r["fold"], r["n_train"]) for r in results}
+    folds = FOLDS
+    if args.folds:
+        want = [f"snapir{int(a):02d}-snapir{int(b):02d}" for a, b in (x.split("-") for x in args.folds.split(","))]
+        folds = [f for f in FOLDS if "-".join(f) in want]
+        if len(folds) != len(want):
+            raise ValueError(f"--folds {args.folds}: folds are 1-2, 3-4, 5-6, 7-8, 9-10")
     for seed in args.seeds:
         cnn_path, corr_path, _ = pretrain(syn, args, seed, out)
         pre = CNNLSTMEstimator.load(cnn_path)
@@ -90,7 +96,7 @@ def run(args):
         from auvsim.estimators import load_estimator
         pre_h = load_estimator(str(corr_path))
         pre_h.name = "sim-only hybrid"
-        for fold in FOLDS:
+        for fold in folds:
             train_ids = [t for t in SEA_IDS if t not in fold]
             sizes = (1, 3, len(train_ids)) if args.efficiency else (len(train_ids),)
             for n in sizes:
@@ -274,6 +280,7 @@ def main(argv=None) -> int:
         if name == "run":
             p.add_argument("--sea", required=True)
             p.add_argument("--efficiency", action="store_true", help="also n = 1 and 3 training trajectories")
+            p.add_argument("--folds", help="only these folds, e.g. 9-10 or 1-2,5-6")
             p.add_argument("--skip-sea-only", action="store_true",
                            help="only the models that use the synthetic data (for ablations of the synthetic set)")
         p.add_argument("--out", required=True)

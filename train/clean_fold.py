@@ -1,0 +1,57 @@
+"""Clean folds: the synthetic set rebuilt for each fold from that fold's training trajectories only.
+
+    python -m train.clean_fold 9-10        # one fold; writes runs/clean/f9-10/ and data/clean_9-10.h5
+
+For the fold's eight training trajectories: the DVL calibration (auvsim.calibrate --randomise),
+the Snapir hull/rudder/fin-rate fit to their kinematics (auvsim.kinematics_fit, a 2 x 2 x 2 grid
+around the full fit's values), a 40-trajectory `snapir_calibrated` set with that DVL section and
+that vehicle, then `train.crossval run` on that fold alone (seed 0, sim-only and fine-tuned CNN-LSTM
+and hybrid). The fold's test trajectories are used for nothing but the final scores, so these
+numbers are free of the tuning on Snapir 1-7 that the shared synthetic set of docs/crossval.md has.
+"""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import tomllib
+
+from auvsim.kinematics_fit import candidate_xml
+from auvsim.vehicle import resolve_vehicle_path
+
+P = sys.executable
+RUDDER0 = ["0.94294921875", "0.5", "-2.75"]   # the rudder before the fit: the scale applies to it
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    a, b = map(int, argv[0].split("-"))
+    train = [k for k in range(1, 11) if k not in (a, b)]
+    spec = ",".join(map(str, train))
+    out = Path(f"runs/clean/f{a}-{b}")
+    out.mkdir(parents=True, exist_ok=True)
+    def run(cmd):
+        print(" ".join(cmd), flush=True)
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    run([P, "-m", "auvsim.calibrate", "--data", "data/snapir.h5", "--trajectories", spec, "--out", str(out / "cal"), "--randomise"])
+    run([P, "-m", "auvsim.kinematics_fit", "fit", "--sea", "data/snapir.h5", "--trajectories", spec, "--check", f"{a},{b}",
+         "--out", str(out / "fit"), "--rudder0", *RUDDER0, "--grid", "1.5,2", "1,1.2", "5,10"])
+    params = json.loads((out / "fit" / "fit.json").read_text())["params"]
+    base = resolve_vehicle_path("snapir_a18d").read_text()
+    veh = out / "snapir_fold.xml"
+    veh.write_text(candidate_xml(base, params, [float(x) for x in RUDDER0]))
+    dvl = tomllib.loads((out / "cal" / "dvl.toml").read_text())["dvl"]
+    sets = [f"dvl.{k}={json.dumps(v)}" for k, v in dvl.items()]
+    cmd = [P, "generate.py", "--preset", "snapir_calibrated", "--out", f"data/clean_{a}-{b}.h5", "--workers", "2",
+           "--overwrite", "--quiet", "--vehicle", str(veh)]
+    for s_ in sets:
+        cmd += ["--set", s_]
+    run(cmd)
+    run([P, "-m", "train.crossval", "run", "--synthetic", f"data/clean_{a}-{b}.h5", "--sea", "data/snapir.h5",
+         "--out", str(out / "cv"), "--label", "vdot_b", "--seeds", "0", "--folds", f"{a}-{b}", "--skip-sea-only"])
+    print("done", a, b, params, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
