@@ -178,8 +178,9 @@ def amplitude(args):
 
 
 def _rows(folder) -> list:
+    """All result rows under a folder (its results_*.json and those of its sub-folders)."""
     rows = []
-    for p in sorted(Path(folder).glob("results_*.json")):
+    for p in sorted(Path(folder).glob("**/results_*.json")):
         rows += json.loads(p.read_text())
     if not rows:
         raise FileNotFoundError(f"{folder}: no results_*.json (run `python -m train.crossval run` first)")
