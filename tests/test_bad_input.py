@@ -346,6 +346,13 @@ def test_stress_counts_inf_as_silent_not_as_a_number():
 
 
 # ------------------------------------------------------------------ strict JSON
+def _strict_loads(text):
+    """json.loads that fails on the non-standard constants NaN, Infinity, -Infinity."""
+    def refuse(name):
+        raise AssertionError(f"non-standard JSON constant {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
 finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(), st.text(max_size=5),
                           st.booleans(), st.none())
 nested = st.recursive(finite_or_not, lambda c: st.one_of(st.lists(c, max_size=4),
@@ -356,8 +363,7 @@ nested = st.recursive(finite_or_not, lambda c: st.one_of(st.lists(c, max_size=4)
 @given(nested)
 def test_result_json_is_strict(obj):
     text = jsonio.dumps(obj)
-    assert "NaN" not in text and "Infinity" not in text
-    back = json.loads(text)
+    back = _strict_loads(text)
 
     def same(a, b):
         if isinstance(a, float) and not math.isfinite(a):
@@ -392,7 +398,7 @@ def test_any_configuration_value_is_accepted_or_refused_by_name(changes):
         assert any(f"{s}" in str(exc) for (s, _), _ in changes) or "seabed" in str(exc) or "mission" in str(exc), exc
         return
     # accepted: the normalised configuration holds only finite numbers
-    assert "NaN" not in json.dumps(out) and "Infinity" not in json.dumps(out)
+    _strict_loads(json.dumps(out))
 
 
 def test_seabed_traps_are_warned_about(tmp_path):
