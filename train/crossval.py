@@ -31,7 +31,7 @@ import numpy as np
 from auvsim import jsonio
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.dataset import DatasetError, open_dataset
-from auvsim.estimators import LeastSquares, ZeroPredictor, select_ls_window
+from auvsim.estimators import LeastSquares, ZeroPredictor, load_estimator, select_ls_window
 
 from .data import Augmentation, Split, load_split, train_val
 from .evaluate import evaluate
@@ -93,7 +93,6 @@ def run(args):
         cnn_path, corr_path, _ = pretrain(syn, args, seed, out)
         pre = CNNLSTMEstimator.load(cnn_path)
         pre.name = "sim-only CNN-LSTM"
-        from auvsim.estimators import load_estimator
         pre_h = load_estimator(str(corr_path))
         pre_h.name = "sim-only hybrid"
         for fold in folds:
@@ -118,14 +117,12 @@ def run(args):
                 res = evaluate(sea, list(models.values()), "test", args.label, ls_train_trajectories=tids,
                                names=list(models), test_trajectories=fold)
                 r = res["results"]
-                ls_key = next(k for k in r if k.startswith("least squares"))
                 row = {"label": args.label, "seed": seed, "fold": "-".join(fold), "n_train": n, "train": tids,
                        "windows": res["windows"], "ls_window": res["ls_window"],
                        "rmse": {k if not k.startswith("least squares") else "least squares": v["rmse"]
                                 for k, v in r.items()},
                        "rmse_xyz": {k if not k.startswith("least squares") else "least squares": v["rmse_xyz"]
                                     for k, v in r.items()}}
-                assert ls_key in r
                 results.append(row)
                 path.write_text(jsonio.dumps(results, indent=1))
                 print(json.dumps({"seed": seed, "fold": row["fold"], "n": n,
@@ -145,7 +142,6 @@ def amplitude(args):
     rows = []
     for seed in args.seeds:
         cnn_path, corr_path, ls_syn = pretrain(syn, args, seed, out)
-        from auvsim.estimators import load_estimator
         ests = {"zero": ZeroPredictor(), f"least squares (N={ls_syn})": LeastSquares(ls_syn),
                 "CNN-LSTM": CNNLSTMEstimator.load(cnn_path), "hybrid": load_estimator(str(corr_path))}
         n_max = max(e.window for e in ests.values())
