@@ -142,6 +142,18 @@ def test_fin_forces_by_hand(name):
     assert xr * Yr > 0  # positive rudder yaws to starboard
 
 
+def _hull_by_hand(h):
+    """(ρ, S, d, A, CLα, cross-flow length) from the file's fields: aspect ratio A = d²/S, the
+    low-aspect-ratio lift slope CLα = πA/(1 + √(1 + (A/2)²)), and the length the strip rule
+    integrates (L, or L(n + 1)/n for Fossen's n + 1 full-weight points)."""
+    rho, S, d = h["hydro_rho"], h["hydro_hull_ref_area"], h["hydro_hull_diameter"]
+    A = d * d / S
+    CLa = math.pi * A / (1 + math.sqrt(1 + (A / 2) ** 2))
+    n = int(h["hydro_crossflow_strips"])
+    length = h["hydro_hull_length"] * ((n + 1) / n if h["hydro_crossflow_quadrature"] == "fossen" else 1.0)
+    return rho, S, d, A, CLa, length
+
+
 @pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])
 def test_hull_lift_and_drag_by_hand(name):
     """No sway or rotation, angle of attack α = atan(w/u): X = −cos α·D + sin α·L, Z = −sin α·D − cos α·L + Z_cf
@@ -150,16 +162,12 @@ def test_hull_lift_and_drag_by_hand(name):
     veh = load_vehicle(name)
     h = veh.hydro
     hm = HydroModel(veh)
-    rho, S, d = h["hydro_rho"], h["hydro_hull_ref_area"], h["hydro_hull_diameter"]
-    A = d * d / S
-    CLa = math.pi * A / (1 + math.sqrt(1 + (A / 2) ** 2))
+    rho, S, d, A, CLa, length = _hull_by_hand(h)
     u, w = 2.0, 0.15
     alpha, U2 = math.atan2(w, u), u * u + w * w
     CL = CLa * alpha
     CD = h["hydro_hull_cd0"] + CL * CL / (math.pi * h["hydro_hull_oswald"] * A)
     Lf, Df = 0.5 * rho * U2 * S * CL, 0.5 * rho * U2 * S * CD
-    n = int(h["hydro_crossflow_strips"])
-    length = h["hydro_hull_length"] * ((n + 1) / n if h["hydro_crossflow_quadrature"] == "fossen" else 1.0)
     Zcf = -0.5 * rho * d * h["hydro_crossflow_cd"] * w * abs(w) * length
     for tau in _forces(hm, [u, 0.0, w, 0.0, 0.0, 0.0]):
         assert tau[0] == pytest.approx(-math.cos(alpha) * Df + math.sin(alpha) * Lf, rel=1e-12)
@@ -176,16 +184,12 @@ def test_hull_side_lift_and_drag_by_hand(name):
     veh = load_vehicle(name)
     h = veh.hydro
     hm = HydroModel(veh)
-    rho, S, d = h["hydro_rho"], h["hydro_hull_ref_area"], h["hydro_hull_diameter"]
-    A = d * d / S
-    CLa = math.pi * A / (1 + math.sqrt(1 + (A / 2) ** 2))
+    rho, S, d, A, CLa, length = _hull_by_hand(h)
     k = h["hydro_hull_sway_lift"]
     u, v = 2.0, 0.3
     beta, q = math.atan2(v, u), 0.5 * rho * (u * u + v * v) * S
     Lh = q * k * CLa * beta
     Dh = q * (k * CLa * beta) ** 2 / (math.pi * h["hydro_hull_oswald"] * A)
-    n = int(h["hydro_crossflow_strips"])
-    length = h["hydro_hull_length"] * ((n + 1) / n if h["hydro_crossflow_quadrature"] == "fossen" else 1.0)
     Ycf = -0.5 * rho * d * h["hydro_crossflow_cd"] * v * abs(v) * length
     for tau in _forces(hm, [u, v, 0.0, 0.0, 0.0, 0.0]):
         assert tau[0] == pytest.approx(-q * h["hydro_hull_cd0"] + math.sin(beta) * Lh - math.cos(beta) * Dh, rel=1e-12)

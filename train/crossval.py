@@ -35,24 +35,13 @@ from auvsim.estimators import LeastSquares, ZeroPredictor, load_estimator, selec
 
 from .data import Augmentation, Split, load_split, train_val
 from .evaluate import evaluate
-from .experiments import FINETUNE_LRS
+from .experiments import finetune_by_validation, load_results
 from .hybrid import fit_hybrid
 from .loop import TrainConfig, fit
 
 SEA_IDS = [f"snapir{k:02d}" for k in range(1, 11)]
 FOLDS = [SEA_IDS[i:i + 2] for i in range(0, 10, 2)]
 HEADLINE = ["snapir08", "snapir09", "snapir10"]
-
-
-def finetune(init, tr, va, seed, epochs):
-    best = None
-    for lr in FINETUNE_LRS:
-        est = CNNLSTMEstimator.load(init)
-        est.name = "fine-tuned"
-        h = fit(est, tr, va, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
-        if best is None or min(h["val_loss"]) < best[0]:
-            best = (min(h["val_loss"]), est)
-    return best[1]
 
 
 def pretrain(syn, args, seed, out: Path):
@@ -111,7 +100,7 @@ def run(args):
                     fit(scratch, tr, va, TrainConfig(seed=seed, epochs=args.epochs), None, progress=False)
                     models["sea-only CNN-LSTM"] = scratch
                     models["sea-only hybrid"] = fit_hybrid(tr, va, ls_w, seed, args.epochs, window=args.window)
-                models["fine-tuned CNN-LSTM"] = finetune(cnn_path, tr, va, seed, args.epochs)
+                models["fine-tuned CNN-LSTM"] = finetune_by_validation(cnn_path, tr, va, seed, args.epochs)[0]
                 models["fine-tuned hybrid"] = fit_hybrid(tr, va, ls_w, seed, args.epochs, init=corr_path,
                                                          window=args.window)
                 res = evaluate(sea, list(models.values()), "test", args.label, ls_train_trajectories=tids,
@@ -173,16 +162,6 @@ def amplitude(args):
     (out / f"amplitude_{args.label}.json").write_text(jsonio.dumps(rows, indent=1))
 
 
-def _rows(folder) -> list:
-    """All result rows under a folder (its results_*.json and those of its sub-folders)."""
-    rows = []
-    for p in sorted(Path(folder).glob("**/results_*.json")):
-        rows += json.loads(p.read_text())
-    if not rows:
-        raise FileNotFoundError(f"{folder}: no results_*.json (run `python -m train.crossval run` first)")
-    return rows
-
-
 def ablation(folders, names, label="vdot_b") -> str:
     """Per synthetic set (one run folder each): mean and worst fold of the models that use it."""
     models = ["sim-only CNN-LSTM", "sim-only hybrid", "fine-tuned CNN-LSTM", "fine-tuned hybrid"]
@@ -190,7 +169,7 @@ def ablation(folders, names, label="vdot_b") -> str:
              "| --- |" + " --- |" * (len(models) + 1)]
     runs = []
     for folder in folders:
-        rows = [r for r in _rows(folder) if r["label"] == label]
+        rows = [r for r in load_results(folder, "train.crossval") if r["label"] == label]
         n = max(r["n_train"] for r in rows)
         runs.append([r for r in rows if r["n_train"] == n])
     # the same seeds and folds for every set: those all of them have finished
@@ -209,7 +188,7 @@ def ablation(folders, names, label="vdot_b") -> str:
 def report(args) -> str:
     folders = args.out
     out = Path(folders[0])
-    rows = _rows(out)
+    rows = load_results(out, "train.crossval")
     names = list(dict.fromkeys(k for r in rows for k in r["rmse"]))
     lines = []
     for label in dict.fromkeys(r["label"] for r in rows):

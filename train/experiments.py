@@ -36,7 +36,7 @@ from auvsim.dataset import DatasetError, open_dataset
 
 from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate
-from .loop import TrainConfig, fit
+from .loop import TrainConfig, fit, fit_best_lr
 
 SEA_TRAIN = [f"snapir{k:02d}" for k in range(1, 8)]
 
@@ -48,22 +48,18 @@ def _row(res, name):
             "ls_window": res["ls_window"], "zero": r["zero"]["rmse"], "windows": res["windows"]}
 
 
-FINETUNE_LRS = (1e-4, 3e-4, 1e-3)
-
-
-def finetune_by_validation(init, tr, va, seed, epochs, out, label):
-    """Fine-tune from `init` with the labels renormalised on the new data, for each learning
-    rate in FINETUNE_LRS; keep the one with the lowest validation loss (never the test set)."""
-    best = None
-    for lr in FINETUNE_LRS:
+def finetune_by_validation(init, tr, va, seed, epochs, out=None, label=None):
+    """Fine-tune from the checkpoint `init` with the labels renormalised on the new data, the
+    learning rate chosen by validation loss (loop.fit_best_lr); saved to OUT/model.pt when out."""
+    def load():
         est = CNNLSTMEstimator.load(init)
         est.name = "fine-tuned"
-        h = fit(est, tr, va, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
-        if best is None or min(h["val_loss"]) < best[0]:
-            best = (min(h["val_loss"]), lr, est, h)
-    _, lr, est, h = best
-    Path(out).mkdir(parents=True, exist_ok=True)
-    est.save(Path(out) / "model.pt", history=h, label=label, init=str(init), lr=lr)
+        return est
+
+    est, lr, h = fit_best_lr(load, tr, va, seed, epochs)
+    if out is not None:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        est.save(Path(out) / "model.pt", history=h, label=label, init=str(init), lr=lr)
     est.checkpoint_history = h
     return est, lr
 
@@ -107,12 +103,13 @@ def run(args):
     print(f"wrote {path}")
 
 
-def _load_rows(folder) -> list:
+def load_results(folder, tool: str = "train.experiments") -> list:
+    """All result rows of a run folder: its results_*.json and those of its sub-folders."""
     rows = []
-    for p in sorted(Path(folder).glob("results_*.json")):
+    for p in sorted(Path(folder).glob("**/results_*.json")):
         rows += json.loads(p.read_text())
     if not rows:
-        raise FileNotFoundError(f"{folder}: no results_*.json (run `python -m train.experiments run` first)")
+        raise FileNotFoundError(f"{folder}: no results_*.json (run `python -m {tool} run` first)")
     return rows
 
 
@@ -142,7 +139,7 @@ def _mean_std(rows, exp, label, n=7):
 
 def comparison(folders, names) -> str:
     """Before/after table: the sea results of each folder's runs side by side."""
-    data = [_load_rows(f) for f in folders]
+    data = [load_results(f) for f in folders]
     lines = ["| label | model (Snapir 8–10) | sea trajectories | " + " | ".join(names) + " | least squares | zero |",
              "| --- | --- | --- | " + " --- |" * len(names) + " --- | --- |"]
     for label in ("vdot_b", "a_inertial_b"):
@@ -175,7 +172,7 @@ def report(args) -> str:
         raise ValueError(f"--names: {len(names)} names for {len(folders)} folders")
     parts = []
     for f, n in zip(folders, names):
-        parts.append(f"## {n}\n\n{_table(_load_rows(f))}")
+        parts.append(f"## {n}\n\n{_table(load_results(f))}")
     if len(folders) > 1:
         parts.insert(0, "## Side by side (mean ± std over seeds; least squares window chosen on the same "
                         "training trajectories)\n\n" + comparison(folders, names))

@@ -6,10 +6,7 @@ from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.hybrid import HybridEstimator
 
 from .data import Split
-from .loop import TrainConfig, fit
-
-#: learning rates tried when fine-tuning a pre-trained correction (best validation loss wins)
-FINETUNE_LRS = (1e-4, 3e-4, 1e-3)
+from .loop import FINETUNE_LRS, fit_best_lr
 
 
 def residual_split(s: Split, ls_window: int) -> Split:
@@ -23,15 +20,15 @@ def fit_hybrid(tr: Split, va: Split, ls_window: int, seed: int, epochs: int, ini
     """Train the correction on residuals (from scratch at lr 1e-3, or from the checkpoint `init`
     with the learning rate chosen by validation loss) and calibrate bound and gate on `tr`."""
     rtr, rva = residual_split(tr, ls_window), residual_split(va, ls_window)
-    best = None
-    for lr in ((1e-3,) if init is None else FINETUNE_LRS):
+
+    def make():
         est = CNNLSTMEstimator(CNNLSTMConfig(window=window), name=name, seed=seed) if init is None \
             else CNNLSTMEstimator.load(init)
         est.name = name
-        h = fit(est, rtr, rva, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
-        if best is None or min(h["val_loss"]) < best[0]:
-            best = (min(h["val_loss"]), est, lr, h)
-    hyb = HybridEstimator.calibrate(ls_window, best[1], tr.X, tr.t, tr.valid, tr.y)
+        return est
+
+    est, lr, h = fit_best_lr(make, rtr, rva, seed, epochs, lrs=(1e-3,) if init is None else FINETUNE_LRS)
+    hyb = HybridEstimator.calibrate(ls_window, est, tr.X, tr.t, tr.valid, tr.y)
     hyb.name = name
-    hyb.lr, hyb.history = best[2], best[3]
+    hyb.lr, hyb.history = lr, h
     return hyb

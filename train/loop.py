@@ -115,3 +115,20 @@ def plot_loss(hist: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
+
+
+#: learning rates tried when fine-tuning a pre-trained model (the best validation loss wins)
+FINETUNE_LRS = (1e-4, 3e-4, 1e-3)
+
+
+def fit_best_lr(make, train: Split, val: Split, seed: int, epochs: int, lrs=FINETUNE_LRS):
+    """Train a fresh estimator from `make()` at each learning rate in `lrs`, labels renormalised
+    on `train`; return (estimator, lr, history) of the lowest validation loss (never the test set)."""
+    best = None
+    for lr in lrs:
+        est = make()
+        h = fit(est, train, val, TrainConfig(seed=seed, epochs=epochs, lr=lr), None, progress=False, normalise=True)
+        if best is None or min(h["val_loss"]) < best[0]:
+            best = (min(h["val_loss"]), est, lr, h)
+    return best[1:]
+
