@@ -17,7 +17,6 @@ import dataclasses
 import datetime
 import json
 import os
-import re
 import shutil
 import sys
 import time
@@ -147,11 +146,8 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
         truth = run(world, ds["duration_s"], controller, control_every=control_every,
                     record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))), sensors=[dvl, imu, depth])
     except SimulationDiverged as exc:  # name the trajectory, not its place in the batch
-        m = re.match(r"vehicle (\d+) (.*)", str(exc), re.S)
-        if m is None:
-            raise
-        s = specs[int(m.group(1))]
-        raise SimulationDiverged(f"trajectory {s.index:06d} (seed {ds['seed']}) {m.group(2)}") from None
+        label = f"trajectory {specs[exc.vehicle].index:06d} (seed {ds['seed']})"
+        raise SimulationDiverged(exc.vehicle, exc.detail, label) from None
     imu_rec = {k: v for k, v in imu.result().items() if not k.startswith("true_")}  # truth/ has them at CO
     records = {"dvl": dvl.result(), "imu": imu_rec, "depth": depth.result()}
     out = []

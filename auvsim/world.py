@@ -59,7 +59,16 @@ def _passive_callback():
 
 
 class SimulationDiverged(RuntimeError):
-    """The state of a vehicle became non-finite or physically absurd."""
+    """The state of a vehicle became non-finite or physically absurd: `vehicle` is its index in
+    the world, `detail` the time and state ("diverged at t = ... s: ..."), `label` how a caller
+    names it (for example its trajectory id; default "vehicle N")."""
+
+    def __init__(self, vehicle: int, detail: str, label: str | None = None):
+        super().__init__(vehicle, detail, label)   # all in args, so that it pickles across processes
+        self.vehicle, self.detail, self.label = vehicle, detail, label
+
+    def __str__(self):
+        return f"{self.label or f'vehicle {self.vehicle}'} {self.detail}"
 
 
 @dataclasses.dataclass
@@ -351,6 +360,6 @@ class World:
             pos, _, C, v_b, w_b = self.kinematics()
             eul = np.rad2deg(frames.rotmat_to_euler(C[i]))
             raise SimulationDiverged(
-                f"vehicle {i} diverged at t = {self.time:.3f} s: pos_ned = {pos[i]} m, "
+                i, f"diverged at t = {self.time:.3f} s: pos_ned = {pos[i]} m, "
                 f"euler_deg = {eul}, v_b = {v_b[i]} m/s, w_b = {w_b[i]} rad/s, "
                 f"actuators = {self.data.act.reshape(self.n, 3)[i]}")
