@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -113,19 +112,17 @@ def simulate_kinematics(xml: str, preset: str = "paper", trajectories: int = 10,
                         workdir: str | Path | None = None, extra_set=()) -> dict:
     """Generate `trajectories` missions of `preset` with the vehicle file text `xml` (same seed,
     hence the same missions, for every candidate) and measure their kinematics."""
+    from .config import apply_override, load_preset
+    from .datagen import generate
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         veh = Path(tmp) / "candidate.xml"
         veh.write_text(xml)
-        out = Path(tmp) / "sim.h5"
-        cmd = [sys.executable, str(Path(__file__).resolve().parent.parent / "generate.py"), "--preset", preset,
-               "--out", str(out), "--workers", "2", "--set", f"dataset.trajectories={trajectories}",
-               "--set", f"dataset.seed={seed}", "--set", f"dataset.vehicle={veh}"]
+        cfg = load_preset(preset)
+        cfg["dataset"].update(trajectories=trajectories, seed=seed, vehicle=str(veh))
         for s in extra_set:
-            cmd += ["--set", s]
-        p = subprocess.run(cmd, capture_output=True, text=True)
-        if p.returncode != 0:
-            raise RuntimeError(f"generation failed: {p.stderr.strip()[-2000:]}")
-        return kinematics(out)
+            apply_override(cfg, s)
+        generate(cfg, Path(tmp) / "sim.h5", workers=2, progress=False)
+        return kinematics(Path(tmp) / "sim.h5")
 
 
 #: the kinematic quantities the hull and rudder coefficients pin down, and how each is read
@@ -235,7 +232,7 @@ def main(argv=None) -> int:
         grid = None if args.grid is None else {k: tuple(float(x) for x in v.split(","))
                                                for k, v in zip(GRID, args.grid)}
         res = fit(args.sea, args.trajectories, args.check, args.vehicle, args.rudder0, grid=grid)
-    except (ValueError, OSError, RuntimeError) as exc:
+    except (ValueError, OSError) as exc:
         print(f"kinematics_fit: error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)

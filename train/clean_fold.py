@@ -10,16 +10,17 @@ and hybrid). The fold's test trajectories are used for nothing but the final sco
 numbers are free of the tuning on Snapir 1-7 that the shared synthetic set of docs/crossval.md has.
 """
 import json
-import subprocess
 import sys
 from pathlib import Path
 
 import tomllib
 
+from auvsim import calibrate, cli_generate, kinematics_fit
 from auvsim.kinematics_fit import candidate_xml
 from auvsim.vehicle import resolve_vehicle_path
 
-P = sys.executable
+from . import crossval
+
 RUDDER0 = ["0.94294921875", "0.5", "-2.75"]   # the rudder before the fit: the scale applies to it
 
 
@@ -30,11 +31,14 @@ def main(argv=None) -> int:
     spec = ",".join(map(str, train))
     out = Path(f"runs/clean/f{a}-{b}")
     out.mkdir(parents=True, exist_ok=True)
-    def run(cmd):
-        print(" ".join(cmd), flush=True)
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    run([P, "-m", "auvsim.calibrate", "--data", "data/snapir.h5", "--trajectories", spec, "--out", str(out / "cal"), "--randomise"])
-    run([P, "-m", "auvsim.kinematics_fit", "fit", "--sea", "data/snapir.h5", "--trajectories", spec, "--check", f"{a},{b}",
+
+    def run(tool, args):
+        print(f"python -m {tool.__name__} {' '.join(args)}", flush=True)
+        if tool.main(args) != 0:
+            raise SystemExit(f"clean_fold: {tool.__name__} failed (see its message above)")
+
+    run(calibrate, ["--data", "data/snapir.h5", "--trajectories", spec, "--out", str(out / "cal"), "--randomise"])
+    run(kinematics_fit, ["fit", "--sea", "data/snapir.h5", "--trajectories", spec, "--check", f"{a},{b}",
          "--out", str(out / "fit"), "--rudder0", *RUDDER0, "--grid", "1.5,2", "1,1.2", "5,10"])
     params = json.loads((out / "fit" / "fit.json").read_text())["params"]
     base = resolve_vehicle_path("snapir_a18d").read_text()
@@ -42,12 +46,12 @@ def main(argv=None) -> int:
     veh.write_text(candidate_xml(base, params, [float(x) for x in RUDDER0]))
     dvl = tomllib.loads((out / "cal" / "dvl.toml").read_text())["dvl"]
     sets = [f"dvl.{k}={json.dumps(v)}" for k, v in dvl.items()]
-    cmd = [P, "generate.py", "--preset", "snapir_calibrated", "--out", f"data/clean_{a}-{b}.h5", "--workers", "2",
+    cmd = ["--preset", "snapir_calibrated", "--out", f"data/clean_{a}-{b}.h5", "--workers", "2",
            "--overwrite", "--quiet", "--vehicle", str(veh)]
     for s_ in sets:
         cmd += ["--set", s_]
-    run(cmd)
-    run([P, "-m", "train.crossval", "run", "--synthetic", f"data/clean_{a}-{b}.h5", "--sea", "data/snapir.h5",
+    run(cli_generate, cmd)
+    run(crossval, ["run", "--synthetic", f"data/clean_{a}-{b}.h5", "--sea", "data/snapir.h5",
          "--out", str(out / "cv"), "--label", "vdot_b", "--seeds", "0", "--folds", f"{a}-{b}", "--skip-sea-only"])
     print("done", a, b, params, flush=True)
     return 0
