@@ -266,9 +266,7 @@ def generate(cfg: dict, out: str | Path, workers: int = 1, scheduler: str | None
         if client is not None:
             client.close()
     os.replace(tmp, out)
-    wall = time.perf_counter() - t0
-    todo = [s for s in specs if s.index not in done]
-    return _summary(out, specs, todo, done, cfg, wall)
+    return _summary(out, specs, done, cfg, time.perf_counter() - t0)
 
 
 #: rough size of the stored data per truth sample (measured: the paper preset stores about
@@ -287,19 +285,23 @@ def check_output_path(out: Path, overwrite: bool) -> None:
         raise ConfigError(f"--out {out}: is a directory; give a file name such as {out / 'data.h5'}")
     if out.exists() and not overwrite:
         raise ConfigError(f"{out} exists; pass --overwrite to replace it")
-    parent = out.parent
-    while not parent.exists():
-        parent = parent.parent
+    parent = _existing_ancestor(out)
     if not parent.is_dir():
         raise ConfigError(f"--out {out}: {parent} is a file, not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise ConfigError(f"--out {out}: the directory {parent} is not writable")
 
 
-def check_disk_space(cfg: dict, out: Path) -> None:
-    parent = out.parent
+def _existing_ancestor(path: Path) -> Path:
+    """The nearest folder above `path` that exists (where it will be created)."""
+    parent = path.parent
     while not parent.exists():
         parent = parent.parent
+    return parent
+
+
+def check_disk_space(cfg: dict, out: Path) -> None:
+    parent = _existing_ancestor(out)
     need, free = planned_bytes(cfg), shutil.disk_usage(parent).free
     if need > free:
         ds = cfg["dataset"]
@@ -351,13 +353,15 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
     return done
 
 
-def _summary(out, specs, todo, done, cfg, wall) -> dict:
+def _summary(out, specs, done, cfg, wall) -> dict:
+    """What generate() did: `done` are the indices that were complete before this run."""
     nbytes = out.stat().st_size
+    todo = [s for s in specs if s.index not in done]
     sim_s = len(todo) * cfg["dataset"]["duration_s"]
     return {"file": str(out), "trajectories": len(specs), "simulated_now": len(todo),
             "resumed_kept": len(done), "simulated_s": sim_s, "wall_s": round(wall, 2),
             "simulated_s_per_wall_s": round(sim_s / wall, 1) if wall > 0 else None,
-            "file_bytes": out.stat().st_size,
+            "file_bytes": nbytes,
             "bytes_per_trajectory": int(nbytes / max(len(specs), 1)),
             "splits": {k: sum(1 for s in specs if s.split == k) for k in ("train", "val", "test")}}
 

@@ -28,7 +28,8 @@ import h5py
 import numpy as np
 
 from . import __version__, frames
-from .datagen import FIELD_DOCS
+from .config import ConfigError
+from .datagen import FIELD_DOCS, check_output_path
 from .format import FORMAT_NAME, FORMAT_VERSION
 
 WGS84_A = 6378137.0
@@ -223,10 +224,10 @@ def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool =
     """Import Snapir A-KIT trajectories (folders TrajectoryK) with the given split."""
     root = Path(root)
     out = Path(out)
-    if out.is_dir():
-        raise SeaDataError(f"--out {out}: is a directory; give a file name")
-    if out.exists() and not overwrite:
-        raise SeaDataError(f"{out} exists; pass --overwrite to replace it")
+    try:
+        check_output_path(out, overwrite)   # the generator's checks: directory, under a file, not writable
+    except ConfigError as exc:
+        raise SeaDataError(str(exc)) from None
     splits = {}
     for name, spec in (("train", train), ("val", val), ("test", test)):
         for k in parse_ranges(spec):
