@@ -309,7 +309,7 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
                 vals = [_finite_mean([r[key] for r in rows if r["estimator"] == e and r["condition"] == f"outage_{L:g}"])
                         for L in outs]
                 if np.isfinite(vals).any():
-                    ax[j].plot(outs, vals, "o-", label=e)
+                    ax[j].plot(outs, vals, "o-", label=e, color=f"C{ests.index(e) % 10}")  # same colour in both panels
                 else:
                     silent[j].append(e)
                 ax[j].set(xlabel="outage length [s]", ylabel=f"RMSE [m/s²] ({grid.get('label', 'vdot_b')}, body FRD)",

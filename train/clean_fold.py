@@ -33,7 +33,8 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     def run(tool, args):
-        print(f"python -m {tool.__name__} {' '.join(args)}", flush=True)
+        shown = "python generate.py" if tool is cli_generate else f"python -m {tool.__name__}"
+        print(f"{shown} {' '.join(args)}", flush=True)   # the equivalent command
         if tool.main(args) != 0:
             raise SystemExit(f"clean_fold: {tool.__name__} failed (see its message above)")
 

@@ -1,5 +1,6 @@
 """Training the hybrid estimator (auvsim.hybrid): the correction network learns the residual
-of least squares, then bound and gate are calibrated on the training windows."""
+label − a_LS (m/s², body FRD) of least squares, then bound and gate are calibrated on the
+training windows."""
 from __future__ import annotations
 
 from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
