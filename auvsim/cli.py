@@ -2,6 +2,8 @@
 
     auvsim generate --preset quick --out data/quick.h5      synthetic dataset (generate.py)
     auvsim import snapir --out data/snapir.h5                sea data (Snapir A-KIT layout)
+    auvsim import pd0 FILE.000 --out X.h5 [--reference nav.csv --mapping map.toml]   RDI PD0 DVL logs
+    auvsim import csv DIR --mapping map.toml --out X.h5      CSV logs through a column mapping
     auvsim validate remus100_fossen                          open-loop validation figures (JSON)
     auvsim calibrate --data data/snapir.h5 --trajectories 1-7 --out out/cal
     auvsim train pretrain|finetune ...                       CNN-LSTM training
@@ -44,7 +46,7 @@ COMMANDS = {
     "statistics": ("train.statistics", ()),
     "demo": ("train.pipeline", ()),
 }
-IMPORTERS = {"snapir": "auvsim.seadata"}
+IMPORTERS = {"snapir": "auvsim.seadata", "pd0": "auvsim.importers.pd0", "csv": "auvsim.importers.csv"}
 
 
 def main(argv=None) -> int:

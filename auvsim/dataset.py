@@ -55,6 +55,17 @@ class Dataset:
     def close(self):
         self.file.close()
 
+    @property
+    def has_labels(self) -> bool:
+        """False for a file of DVL data only (imported without a reference navigation)."""
+        return self.file.attrs.get("labels", "vdot_b,a_inertial_b") != "none"
+
+    def require_labels(self, label: str) -> None:
+        """Refuse, by name, a label from a file that has none."""
+        if not self.has_labels:
+            raise DatasetError(f"{self.path}: holds DVL data only (imported without a reference navigation), so "
+                               f"it has no label {label!r}; re-import with --reference NAV.csv --mapping MAP.toml")
+
     def __enter__(self):
         return self
 
@@ -150,6 +161,7 @@ def make_windows(ds: Dataset, split: str | None = "train", window: int = 5, labe
     """All windows of a split (see module doc)."""
     if label not in LABELS:
         raise ValueError(f"label must be one of {sorted(LABELS)}, got {label!r}")
+    ds.require_labels(label)
     parts = []
     for tid in ds.trajectories(split):
         d = ds.load(tid, groups=("dvl",))["dvl"]

@@ -28,8 +28,7 @@ import h5py
 import numpy as np
 
 from . import __version__, frames
-from .config import ConfigError
-from .datagen import FIELD_DOCS, check_output_path
+from .datagen import FIELD_DOCS
 from .format import FORMAT_NAME, FORMAT_VERSION
 
 WGS84_A = 6378137.0
@@ -127,7 +126,10 @@ def check_plausible(dvl: dict, truth: dict, angle_unit: str) -> None:
             raise SeaDataError(f"truth {col}: {worst:.3g} rad exceeds 90 degrees "
                                f"(angles declared in {angle_unit}; are they in the other unit?)")
     nav = float(np.median(np.sqrt(truth["vn"] ** 2 + truth["ve"] ** 2 + truth["vd"] ** 2)))
-    dv = float(np.median(np.sqrt(dvl["vx"] ** 2 + dvl["vy"] ** 2 + dvl["vz"] ** 2)))
+    speed = np.sqrt(dvl["vx"] ** 2 + dvl["vy"] ** 2 + dvl["vz"] ** 2)
+    if not np.isfinite(speed).any():
+        raise SeaDataError("DVL: every row is a dropout (no finite velocity)")
+    dv = float(np.nanmedian(speed))
     if nav > 0.2 and not 0.5 <= dv / nav <= 2.0:
         raise SeaDataError(f"DVL speed (median {dv:.3g}) is {dv / nav:.3g} x the navigation speed "
                            f"(median {nav:.3g} m/s): are the DVL velocities in m/s?")
@@ -173,8 +175,12 @@ def import_csv(dvl_csv, truth_csv, mapping: dict) -> dict:
     return build_trajectory(read_csv(dvl_csv, mapping["dvl"]), read_csv(truth_csv, mapping["truth"]), angle_unit)
 
 
-def write_dataset(out, trajectories: dict, splits: dict, source: dict) -> None:
-    """Write {id: arrays} with {id: split} as a complete dataset file (atomic rename)."""
+def write_dataset(out, trajectories: dict, splits: dict, source: dict, labels: str = "vdot_b,a_inertial_b",
+                  attrs: dict | None = None, field_docs: dict | None = None) -> None:
+    """Write {id: arrays} with {id: split} as a complete dataset file (atomic rename). `labels`
+    (root attribute) names the labels the file holds, "none" for DVL data only; `attrs`
+    {id: {name: value}} adds trajectory attributes; `field_docs` {group: {name: (unit, frame, text)}}
+    documents fields beyond the generator's."""
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -186,18 +192,25 @@ def write_dataset(out, trajectories: dict, splits: dict, source: dict) -> None:
         f.attrs["seed"] = -1
         f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
         f.attrs["splits"] = json.dumps(splits)
+        f.attrs["labels"] = labels
         for tid, groups in trajectories.items():
             g = f.create_group(f"trajectories/{tid}")
             g.attrs["vehicle"] = source.get("vehicle", "unknown")
             g.attrs["mission"] = json.dumps({"name": source.get("name", "recording"), "id": tid})
             g.attrs["seed"] = "-1"
-            g.attrs["duration_s"] = float(groups["truth"]["time_s"][-1] - groups["truth"]["time_s"][0])
+            t = groups["truth" if "truth" in groups else "dvl"]["time_s"]
+            g.attrs["duration_s"] = float(t[-1] - t[0])
             g.attrs["split"] = splits[tid]
+            for k, v in (attrs or {}).get(tid, {}).items():
+                g.attrs[k] = v
             for gname, arrays in groups.items():
                 sub = g.create_group(gname)
                 for k, v in arrays.items():
-                    d = sub.create_dataset(k, data=np.asarray(v), compression="gzip", shuffle=True, fletcher32=True)
-                    unit, frame, desc = FIELD_DOCS[gname].get(k, ("-", "-", ""))
+                    v = np.asarray(v)
+                    v = v.astype(np.uint8) if v.dtype == bool else v
+                    d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
+                    unit, frame, desc = FIELD_DOCS.get(gname, {}).get(k) or (field_docs or {}).get(gname, {}).get(
+                        k, ("-", "-", ""))
                     d.attrs["units"], d.attrs["frame"], d.attrs["description"] = unit, frame, desc
             g.attrs["complete"] = True
         f.attrs["n_trajectories"] = len(trajectories)
@@ -221,32 +234,21 @@ def parse_ranges(text: str) -> list[int]:
 
 
 def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool = False) -> dict:
-    """Import Snapir A-KIT trajectories (folders TrajectoryK) with the given split."""
+    """Import Snapir A-KIT trajectories (folders TrajectoryK) with the given split, through the
+    shipped mapping importers/mappings/snapir_akit.toml; ids snapir01 ... by folder number."""
+    from .importers.csv import ImportError_, import_csv_recordings
+    from .importers.mapping import MappingError
     root = Path(root)
-    out = Path(out)
-    try:
-        check_output_path(out, overwrite)   # the generator's checks: directory, under a file, not writable
-    except ConfigError as exc:
-        raise SeaDataError(str(exc)) from None
-    splits = {}
-    for name, spec in (("train", train), ("val", val), ("test", test)):
-        for k in parse_ranges(spec):
-            if k in splits:
-                raise SeaDataError(f"trajectory {k} is in two splits")
-            splits[k] = name
-    if not splits:
-        raise SeaDataError("--train, --val and --test select no trajectories")
     if not root.is_dir():
         raise SeaDataError(f"--root {root}: no such directory")
-    trajs = {}
-    for k in sorted(splits):
-        folder = root / f"Trajectory{k}"
-        trajs[f"snapir{k:02d}"] = import_csv(folder / f"DVL_trajectory{k}.csv", folder / f"GT_trajectory{k}.csv",
-                                             SNAPIR_MAPPING)
-    write_dataset(out, trajs, {f"snapir{k:02d}": s for k, s in splits.items()},
-                  {"name": "snapir_akit", "vehicle": "snapir", "root": str(root)})
-    return {"file": str(out), "trajectories": len(trajs),
-            "splits": {s: sum(v == s for v in splits.values()) for s in ("train", "val", "test")}}
+    if not (parse_ranges(train) or parse_ranges(val) or parse_ranges(test)):
+        raise SeaDataError("--train, --val and --test select no trajectories")
+    try:
+        return import_csv_recordings([root], "snapir_akit", out, train, val, test, overwrite,
+                                     ids=lambda k, rid: f"snapir{int(rid.removeprefix('Trajectory')):02d}",
+                                     source={"name": "snapir_akit", "vehicle": "snapir", "root": str(root)})
+    except (ImportError_, MappingError) as exc:
+        raise SeaDataError(str(exc)) from None
 
 
 def main(argv=None) -> int:

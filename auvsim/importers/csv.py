@@ -1,0 +1,221 @@
+"""`auvsim import csv DIR|FILE... --mapping map.toml --out X.h5`: CSV logs into the dataset format.
+
+Each recording is a folder (the mapping's `recordings` glob picks sub-folders of
+a directory given; otherwise the directory itself is one recording) whose files
+match the mapping's [dvl] and [truth] `file` globs, or one CSV file that holds
+every mapped column. Columns are converted to SI with the units the mapping
+declares (auvsim.importers.mapping) and checked for plausibility
+(auvsim.seadata.check_plausible). A DVL row whose velocity is NaN or blank, or
+whose `valid` column is 0, is a dropout: bottom lock 0 and velocity NaN, kept
+as data. Truth rows must be complete. Without a [truth] section the dataset
+holds DVL data only (root attribute labels = "none"), and tools that need
+labels refuse it by name.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .. import frames
+from ..config import ConfigError
+from ..datagen import check_output_path
+from ..dvl import rotation_rpy
+from ..seadata import SeaDataError, build_trajectory, parse_ranges, write_dataset
+from .mapping import MappingError, load_mapping
+
+
+class ImportError_(ValueError):
+    """Input that cannot be imported; the message names the file, column or row."""
+
+
+def _natural(s: str):
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)]
+
+
+def read_columns(path: Path, fields: dict, allow_nan=()) -> dict:
+    """Mapped columns of a CSV file with a header row, in SI units ({name: float array}).
+    NaN (or a blank cell) is refused except in the fields named in allow_nan."""
+    path = Path(path)
+    if not path.is_file():
+        raise ImportError_(f"{path}: no such file")
+    with open(path, newline="") as fh:
+        header = [h.strip() for h in fh.readline().strip().split(",")]
+    missing = [f["column"] for f in fields.values() if f["column"] not in header]
+    if missing:
+        raise ImportError_(f"{path}: missing column(s) {missing} (the file has {header})")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, invalid_raise=True,
+                                 missing_values="", filling_values=np.nan)
+    except ValueError as exc:
+        raise ImportError_(f"{path}: malformed rows ({exc})") from None
+    if data.size == 0:
+        raise ImportError_(f"{path}: a header but no data rows")
+    data = np.atleast_2d(data)
+    if data.shape[1] != len(header):
+        raise ImportError_(f"{path}: rows have {data.shape[1]} values, the header names {len(header)} columns")
+    out = {}
+    for name, f in fields.items():
+        v = data[:, header.index(f["column"])] * f["scale"]
+        bad = np.flatnonzero(np.isinf(v) | (np.isnan(v) & (name not in allow_nan)))
+        if len(bad):
+            raise ImportError_(f"{path}: column {f['column']!r} has NaN/inf/blank at data row(s) "
+                               f"{(bad + 1).tolist()[:10]}")
+        out[name] = v
+    t = out["time"]
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if len(back):
+        raise ImportError_(f"{path}: time stamps not strictly increasing at data row(s) {(back + 2).tolist()[:10]}")
+    return out
+
+
+def dvl_record(cols: dict, frame: str, mounting_rpy_deg) -> dict:
+    """DVL arrays from mapped columns: velocity_dvl/body [J, 3] (NaN in dropouts), bottom_lock [J]."""
+    v = np.column_stack([cols["vx"], cols["vy"], cols["vz"]])
+    lock = np.isfinite(v).all(axis=1)
+    if "valid" in cols:
+        lock &= np.nan_to_num(cols["valid"]) != 0
+    v[~lock] = np.nan
+    v_body = frames.apply(np.broadcast_to(rotation_rpy(mounting_rpy_deg), (len(v), 3, 3)), v) \
+        if frame == "dvl" else v
+    return {"time_s": cols["time"], "velocity_dvl_mps": v, "velocity_body_mps": v_body,
+            "bottom_lock": lock.astype(np.uint8)}
+
+
+def truth_columns(cols: dict) -> dict:
+    """Truth columns renamed to what seadata.build_trajectory reads (angles already in rad)."""
+    out = {("time_s" if k == "time" else k): v for k, v in cols.items()}
+    return out
+
+
+def labelled_trajectory(dvl: dict, truth: dict) -> dict:
+    """A trajectory with truth and labels at the DVL stamps (seadata.build_trajectory), dropouts kept."""
+    lock = dvl["bottom_lock"].astype(bool)
+    v = dvl["velocity_body_mps"]
+    proxy = {"time_s": dvl["time_s"], "vx": v[:, 0], "vy": v[:, 1], "vz": v[:, 2]}
+    tr = build_trajectory(proxy, truth, "rad")
+    tr["dvl"].update(velocity_dvl_mps=dvl["velocity_dvl_mps"], velocity_body_mps=v,
+                     bottom_lock=lock.astype(np.uint8))
+    for k, val in dvl.items():
+        tr["dvl"].setdefault(k, val)
+    return tr
+
+
+def find_recordings(paths: list, mapping: dict) -> list[tuple[str, dict]]:
+    """[(id, {"dvl": file, "truth": file})] for the paths given (see the module doc)."""
+    recs = []
+    for p in map(Path, paths):
+        if p.is_file():
+            recs.append((p.stem, {s: p for s in ("dvl", "truth") if mapping[s]}))
+            continue
+        if not p.is_dir():
+            raise ImportError_(f"{p}: no such file or directory")
+        folders = sorted((d for d in p.glob(mapping["recordings"]) if d.is_dir()), key=lambda d: _natural(d.name)) \
+            if mapping["recordings"] else [p]
+        if not folders:
+            raise ImportError_(f"{p}: no sub-folder matches recordings = {mapping['recordings']!r}")
+        for d in folders:
+            files = {}
+            for s in ("dvl", "truth"):
+                if not mapping[s]:
+                    continue
+                pat = mapping[s]["file"]
+                if not pat:
+                    raise ImportError_(f"{d}: the mapping's [{s}] has no `file` glob; pass the CSV file itself")
+                hits = sorted(d.glob(pat))
+                if len(hits) != 1:
+                    raise ImportError_(f"{d}: [{s}] file = {pat!r} matches {len(hits)} files (needs exactly one)")
+                files[s] = hits[0]
+            recs.append((d.name, files))
+    ids = [r[0] for r in recs]
+    if len(set(ids)) != len(ids):
+        raise ImportError_(f"recording names repeat: {ids}")
+    return recs
+
+
+def import_recording(files: dict, mapping: dict) -> dict:
+    """One recording's groups: {"dvl": ...} or {"truth": ..., "dvl": ...}."""
+    dvl = None
+    if mapping["dvl"]:
+        cols = read_columns(files["dvl"], mapping["dvl"]["fields"], allow_nan=("vx", "vy", "vz", "valid"))
+        dvl = dvl_record(cols, mapping["dvl"]["frame"], mapping["mounting_rpy_deg"])
+    if not mapping["truth"]:
+        return {"dvl": dvl}
+    truth = truth_columns(read_columns(files["truth"], mapping["truth"]["fields"]))
+    if dvl is None:
+        raise ImportError_(f"{mapping['path']}: a [truth] section without [dvl]: nothing to estimate from")
+    return labelled_trajectory(dvl, truth)
+
+
+def import_csv_recordings(paths, mapping_path, out, train="", val="", test="", overwrite=False,
+                          ids=None, source=None) -> dict:
+    """Import recordings through a mapping into one dataset file. Splits by 1-based recording
+    number in (natural) name order: with none given every recording is imported as train;
+    otherwise only those listed. `ids(k, name)`, when given, names trajectory k."""
+    out = Path(out)
+    try:
+        check_output_path(out, overwrite)
+    except ConfigError as exc:
+        raise ImportError_(str(exc)) from None
+    mapping = load_mapping(mapping_path)
+    if mapping["dvl"] is None:
+        raise ImportError_(f"{mapping['path']}: no [dvl] section: nothing to import")
+    recs = find_recordings(paths, mapping)
+    splits = {}
+    for name, spec in (("val", val), ("test", test), ("train", train)):
+        for k in parse_ranges(spec):
+            if k > len(recs):
+                raise ImportError_(f"--{name} {spec}: recording {k} does not exist ({len(recs)} found)")
+            if k in splits:
+                raise ImportError_(f"recording {k} is in two splits")
+            splits[k] = name
+    if not splits:
+        splits = {k: "train" for k in range(1, len(recs) + 1)}
+    trajs, split_of = {}, {}
+    for k, (rid, files) in enumerate(recs, start=1):
+        if k not in splits:
+            continue
+        tid = ids(k, rid) if ids else rid
+        try:
+            trajs[tid] = import_recording(files, mapping)
+        except SeaDataError as exc:
+            raise ImportError_(f"{rid}: {exc}") from None
+        split_of[tid] = splits[k]
+    labels = "none" if mapping["truth"] is None else "vdot_b,a_inertial_b"
+    write_dataset(out, trajs, split_of, source or {"name": "csv", "vehicle": mapping["vehicle"],
+                                                   "mapping": mapping["path"], "inputs": [str(p) for p in paths]},
+                  labels=labels)
+    return {"file": str(out), "trajectories": len(trajs), "labels": labels,
+            "dropouts": int(sum(int((t["dvl"]["bottom_lock"] == 0).sum()) for t in trajs.values())),
+            "splits": {s: sum(v == s for v in split_of.values()) for s in ("train", "val", "test")}}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="auvsim import csv", description=__doc__.split("\n\n")[0])
+    ap.add_argument("paths", nargs="+", help="recording folders (or a directory of them) or CSV files")
+    ap.add_argument("--mapping", required=True, help="TOML mapping file, or a shipped one by name (snapir_akit)")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--train", default="", help="recordings (1-based, e.g. 1-7) for training (none given: all)")
+    ap.add_argument("--val", default="")
+    ap.add_argument("--test", default="")
+    ap.add_argument("--overwrite", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        summary = import_csv_recordings(args.paths, args.mapping, args.out, args.train, args.val, args.test,
+                                        args.overwrite)
+    except (ImportError_, MappingError, SeaDataError) as exc:
+        print(f"auvsim import csv: error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,283 @@
+"""`auvsim import pd0 FILE... --out X.h5 [--reference nav.csv --mapping map.toml]`: RDI PD0 into a dataset.
+
+Per ensemble with a bottom track (auvsim.importers.pd0_format), in the dataset's dvl group:
+  time_s, measured_at_s  seconds from the first ensemble (the clock, or ensemble
+                         number x ping interval when the clock is unusable)
+  beam_valid [J, 4]      range > 0, correlation >= the bottom-track threshold, and, in
+                         beam coordinates, velocity not the bad-value flag and percent good > 0
+  velocity_dvl_mps       the vehicle's velocity over ground in the DVL frame (FRD: x forward,
+                         y starboard, z down), NaN without a solution
+  velocity_body_mps      velocity_dvl rotated into body FRD with --mounting-rpy-deg
+  bottom_lock            a velocity solution exists (>= 3 valid beams in beam coordinates)
+  beam_range_m           slant range per beam (the file's vertical range / cos(beam angle)),
+                         NaN where invalid; beam_vertical_range_m as read
+  beam_velocity_mps      beam coordinates only: the vehicle's velocity along each beam
+  error_velocity_mps     the fourth component (4-beam error velocity), NaN where absent
+  instrument_{heading,pitch,roll}_deg   the instrument's attitude sensors
+Sign: PD0 stores the bottom moving past the instrument; the vehicle's velocity is its
+negative (../shared/REFERENCES.md §6), applied here once.
+
+Frames. Beam coordinates go to the instrument frame (X, Y, Z) by least squares with
+the Janus geometry (PD0Reading.beam_to_instrument, RDI's transformation; 3 or 4 valid
+beams); earth coordinates (east, north, up) to the instrument frame with the
+attitude matrix dolfyn uses for RDI files (tested against its orientmat); ship
+coordinates are refused. The instrument frame goes to the DVL frame with
+--inst-to-dvl (row-major 3x3), by default x = Y, y = X, z = −Z: beam 3 forward and
+Z up for a downward-looking instrument, RDI's convention. That mapping is an
+assumption about how the instrument sits on the vehicle: check it on a straight
+run (the importer warns when the median forward velocity is negative).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..config import ConfigError
+from ..datagen import check_output_path
+from ..dvl import rotation_rpy
+from ..seadata import SeaDataError, parse_ranges, write_dataset
+from .csv import ImportError_, labelled_trajectory, read_columns, truth_columns
+from .mapping import MappingError, load_mapping
+from .pd0_format import PD0Error, PD0Reading, read_pd0
+
+#: instrument (X, Y, Z) -> DVL FRD for a downward-looking RDI head with beam 3 forward
+INST_TO_DVL_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+FIELD_DOCS = {"dvl": {
+    "beam_vertical_range_m": ("m", "beam", "vertical range to the bottom per beam as the PD0 file stores it"),
+    "instrument_heading_deg": ("deg", "-", "the instrument's heading sensor"),
+    "instrument_pitch_deg": ("deg", "-", "the instrument's pitch sensor"),
+    "instrument_roll_deg": ("deg", "-", "the instrument's roll sensor"),
+    "ensemble_number": ("1", "-", "PD0 ensemble number"),
+    "correlation": ("counts", "beam", "bottom-track correlation magnitude"),
+    "percent_good": ("%", "beam", "bottom-track percent good (beam coordinates: per beam)"),
+}}
+
+
+def attitude_matrix(heading_deg, pitch_deg, roll_deg) -> np.ndarray:
+    """[J, 3, 3] earth (east, north, up) -> instrument (X, Y, Z), as dolfyn's orientmat for RDI:
+    the transpose of H(heading) P(pitch') R(roll) with RDI's gimbal-corrected pitch
+    pitch' = atan(tan(pitch) cos(roll))."""
+    h, p, r = (np.deg2rad(np.asarray(a, float)) for a in (heading_deg, pitch_deg, roll_deg))
+    p = np.arctan(np.tan(p) * np.cos(r))
+    ch, sh, cp, sp, cr, sr = np.cos(h), np.sin(h), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    z, o = np.zeros_like(h), np.ones_like(h)
+    H = np.stack([np.stack([ch, sh, z], -1), np.stack([-sh, ch, z], -1), np.stack([z, z, o], -1)], -2)
+    P = np.stack([np.stack([o, z, z], -1), np.stack([z, cp, -sp], -1), np.stack([z, sp, cp], -1)], -2)
+    R = np.stack([np.stack([cr, z, sr], -1), np.stack([z, o, z], -1), np.stack([-sr, z, cr], -1)], -2)
+    return np.swapaxes(H @ P @ R, -1, -2)
+
+
+def beam_validity(r: PD0Reading) -> np.ndarray:
+    """[J, 4] per-beam validity (see the module doc)."""
+    ok = (r.bt_range_m > 0) & (r.bt_correlation >= r.bt_corr_min[:, None]) & r.has_bottom_track[:, None]
+    beam = (r.coord_sys == "beam")[:, None]
+    return ok & ~(beam & (r.bt_velocity_bad | (r.bt_percent_good == 0)))
+
+
+def bottom_velocity_instrument(r: PD0Reading, valid: np.ndarray) -> np.ndarray:
+    """[J, 3] the bottom's velocity relative to the instrument, instrument frame (NaN without a solution)."""
+    J = len(r)
+    out = np.full((J, 3), np.nan)
+    bt = r.bt_velocity_mps.astype(float)
+    comp_ok = ~r.bt_velocity_bad[:, :3].any(axis=1) & r.has_bottom_track
+    # beam: least squares over the valid beams with the beam unit vectors u_i (rows of inv(B2I)[:, :3])
+    U = np.linalg.inv(r.beam_to_instrument())[:, :3]
+    for j in np.flatnonzero((r.coord_sys == "beam") & (valid.sum(axis=1) >= 3)):
+        m = valid[j]
+        out[j] = np.linalg.lstsq(U[m], bt[j, m], rcond=None)[0]
+    inst = (r.coord_sys == "inst") & comp_ok
+    out[inst] = bt[inst, :3]
+    earth = (r.coord_sys == "earth") & comp_ok
+    if earth.any():
+        A = attitude_matrix(r.heading_deg[earth], r.pitch_deg[earth], r.roll_deg[earth])
+        out[earth] = np.einsum("jab,jb->ja", A, bt[earth, :3])
+    return out
+
+
+def dvl_arrays(r: PD0Reading, inst_to_dvl=INST_TO_DVL_DOWN, mounting_rpy_deg=(0.0, 0.0, 0.0)) -> tuple[dict, list]:
+    """The dataset's dvl arrays from a PD0 reading (module doc), and notes on what was done."""
+    notes = []
+    if not r.has_bottom_track.any():
+        raise PD0Error(f"{r.path}: no bottom-track data in any of its {len(r)} ensembles "
+                       "(a water-profile-only file); auvsim needs the bottom track")
+    if (r.coord_sys == "ship").any():
+        raise PD0Error(f"{r.path}: {int((r.coord_sys == 'ship').sum())} ensemble(s) in ship coordinates: "
+                       "not supported; record or export in beam, instrument or earth coordinates")
+    valid = beam_validity(r)
+    v_dvl = -bottom_velocity_instrument(r, valid) @ np.asarray(inst_to_dvl, float).T
+    lock = np.isfinite(v_dvl).all(axis=1)
+    C_bd = rotation_rpy(mounting_rpy_deg)
+    v_body = v_dvl @ C_bd.T
+    th = np.deg2rad(r.beam_angle_deg)
+    rng = np.where(valid, r.bt_range_m / np.cos(th), np.nan)
+    err = np.where(r.bt_velocity_bad[:, 3] | ~r.has_bottom_track, np.nan, r.bt_velocity_mps[:, 3].astype(float))
+    out = {"time_s": r.time_s, "measured_at_s": r.time_s, "ensemble_number": r.number,
+           "velocity_dvl_mps": v_dvl, "velocity_body_mps": v_body, "bottom_lock": lock.astype(np.uint8),
+           "beam_valid": valid.astype(np.uint8), "beam_range_m": rng, "beam_vertical_range_m": r.bt_range_m,
+           "error_velocity_mps": err, "correlation": r.bt_correlation, "percent_good": r.bt_percent_good,
+           "instrument_heading_deg": r.heading_deg, "instrument_pitch_deg": r.pitch_deg,
+           "instrument_roll_deg": r.roll_deg}
+    if (r.coord_sys == "beam").any():
+        out["beam_velocity_mps"] = np.where(valid, -r.bt_velocity_mps.astype(float), np.nan)
+    n_bad = int(r.bt_velocity_bad[r.has_bottom_track].sum())
+    notes.append(f"{int(lock.sum())} of {len(r)} ensembles have a bottom-track velocity; "
+                 f"{n_bad} bad-value flags (-32.768 m/s) marked invalid")
+    moving = lock & (np.hypot(v_dvl[:, 0], v_dvl[:, 1]) > 0.3)
+    if moving.sum() >= 10 and np.median(v_dvl[moving, 0]) < 0:
+        notes.append("warning: the median forward DVL velocity while moving is negative: is --inst-to-dvl right "
+                     "for how the instrument is mounted?")
+    return out, notes
+
+
+def _trajectory_attrs(r: PD0Reading, notes: list, inst_to_dvl, mounting) -> dict:
+    coords = sorted(set(r.coord_sys.tolist()))
+    return {"pd0_file": r.path, "coord_sys": ",".join(coords), "time_source": r.time_source,
+            "start_time_utc": r.start_time_utc, "serial_number": r.serial_number, "firmware": r.firmware,
+            "beam_angle_deg": r.beam_angle_deg, "beam_pattern": r.beam_pattern, "orientation": r.orientation,
+            "inst_to_dvl": json.dumps(np.asarray(inst_to_dvl, float).tolist()),
+            "mounting_rpy_deg": json.dumps(list(map(float, mounting))), "notes": json.dumps(notes)}
+
+
+def align_reference(dvl: dict, truth: dict, origin: str, r: PD0Reading) -> tuple[dict, dict, list]:
+    """Truth on the PD0 time base; DVL pings outside the reference's span are dropped."""
+    notes = []
+    if origin == "unix":
+        if not r.start_time_utc or r.time_source != "clock":
+            raise ImportError_(f"{r.path}: the reference time is Unix time but the PD0 clock is unusable; "
+                               "give the reference time relative to the first ensemble (origin = 'relative')")
+        truth = dict(truth, time_s=truth["time_s"] - r.clock_unix_s[0])
+    t, tr = dvl["time_s"], truth["time_s"]
+    keep = (t >= tr[0]) & (t <= tr[-1])
+    if keep.sum() < 3:
+        raise ImportError_(f"{r.path}: the reference covers [{tr[0]:.1f}, {tr[-1]:.1f}] s on the PD0 time base, "
+                           f"which holds {int(keep.sum())} of its pings [{t[0]:.1f}, {t[-1]:.1f}] s: "
+                           "time bases not aligned?")
+    if not keep.all():
+        notes.append(f"{int((~keep).sum())} ping(s) outside the reference's time span dropped")
+    return {k: (v[keep] if np.ndim(v) and len(v) == len(t) else v) for k, v in dvl.items()}, truth, notes
+
+
+def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL_DOWN,
+               mounting_rpy_deg=(0.0, 0.0, 0.0), train="", val="", test="", overwrite=False,
+               fit_latency=True) -> dict:
+    """Import PD0 files (one trajectory each, id = file stem) into a dataset; see the module doc.
+    `reference`: one navigation CSV per file (or None); splits by 1-based file number as in
+    `auvsim import csv` (none given: all train; otherwise only those listed)."""
+    out = Path(out)
+    try:
+        check_output_path(out, overwrite)
+    except ConfigError as exc:
+        raise ImportError_(str(exc)) from None
+    files = [Path(f) for f in files]
+    if (reference is None) != (mapping is None):
+        raise ImportError_("--reference and --mapping go together (the mapping's [truth] section reads the "
+                           "reference CSV)")
+    refs = [None] * len(files) if reference is None else [Path(x) for x in
+                                                            ([reference] if isinstance(reference, (str, Path))
+                                                             else reference)]
+    if len(refs) != len(files):
+        raise ImportError_(f"--reference: one navigation file per PD0 file ({len(files)} PD0, {len(refs)} given)")
+    splits = {}
+    for name, spec in (("val", val), ("test", test), ("train", train)):
+        for k in parse_ranges(spec):
+            if k > len(files):
+                raise ImportError_(f"--{name} {spec}: file {k} does not exist ({len(files)} given)")
+            if k in splits:
+                raise ImportError_(f"file {k} is in two splits")
+            splits[k] = name
+    splits = splits or {k: "train" for k in range(1, len(files) + 1)}
+    m = load_mapping(mapping) if mapping is not None else None
+    if m is not None and m["truth"] is None:
+        raise MappingError(f"{m['path']}: no [truth] section to read the reference navigation with")
+    trajs, attrs, report, split_of = {}, {}, {}, {}
+    for k, (f, ref) in enumerate(zip(files, refs), start=1):
+        if k not in splits:
+            continue
+        r = read_pd0(f)
+        dvl, notes = dvl_arrays(r, inst_to_dvl, mounting_rpy_deg)
+        notes = r.notes + notes
+        if m is not None:
+            truth = truth_columns(read_columns(ref, m["truth"]["fields"]))
+            dvl, truth, more = align_reference(dvl, truth, m["truth"]["fields"]["time"]["origin"], r)
+            notes += more
+            try:
+                groups = labelled_trajectory(dvl, truth)
+            except SeaDataError as exc:
+                raise ImportError_(f"{f} with {ref}: {exc}") from None
+        else:
+            groups = {"dvl": dvl}
+            notes.append("no reference navigation: the dataset holds DVL data only (no labels)")
+        tid = f.stem
+        if tid in trajs:
+            raise ImportError_(f"two PD0 files named {tid!r}")
+        trajs[tid] = groups
+        split_of[tid] = splits[k]
+        attrs[tid] = _trajectory_attrs(r, notes, inst_to_dvl, mounting_rpy_deg)
+        report[tid] = {"ensembles": len(r), "bottom_lock": int(dvl["bottom_lock"].sum()),
+                       "time_source": r.time_source, "coord_sys": attrs[tid]["coord_sys"], "notes": notes}
+    labels = "none" if m is None else "vdot_b,a_inertial_b"
+    write_dataset(out, trajs, split_of,
+                  {"name": "pd0", "vehicle": (m or {}).get("vehicle", "unknown"), "files": [str(f) for f in files],
+                   "reference": [str(x) for x in refs if x]}, labels=labels, attrs=attrs,
+                  field_docs=FIELD_DOCS)
+    summary = {"file": str(out), "labels": labels, "trajectories": report}
+    if m is not None and fit_latency:
+        from ..calibrate import CalibrationError, load_tracks
+        from ..calibrate import fit_latency as fit
+        try:
+            tau, _ = fit(load_tracks(out))
+            summary["fitted_latency_s"] = round(float(tau), 3)
+        except CalibrationError as exc:
+            summary["fitted_latency_s"] = None
+            summary["latency_note"] = str(exc)
+    return summary
+
+
+def _matrix(text: str) -> np.ndarray:
+    try:
+        v = np.array([float(x) for x in text.replace(",", " ").split()])
+    except ValueError:
+        raise ImportError_(f"--inst-to-dvl {text!r}: nine numbers, row-major") from None
+    if v.size != 9 or not np.isfinite(v).all():
+        raise ImportError_(f"--inst-to-dvl {text!r}: nine finite numbers, row-major")
+    A = v.reshape(3, 3)
+    if not np.allclose(A @ A.T, np.eye(3), atol=1e-6) or np.linalg.det(A) < 0:
+        raise ImportError_(f"--inst-to-dvl {text!r}: not a rotation (orthonormal with determinant +1)")
+    return A
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="auvsim import pd0", description=__doc__.split("\n\n")[0])
+    ap.add_argument("files", nargs="+", help="PD0 files (one trajectory each)")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--reference", nargs="+", help="reference navigation CSV (truth) per PD0 file, read with "
+                    "--mapping's [truth]")
+    ap.add_argument("--mapping", help="TOML mapping for the reference (auvsim.importers.mapping)")
+    ap.add_argument("--inst-to-dvl", default=None, help="instrument -> DVL frame rotation, 9 numbers row-major "
+                    "(default: 0 1 0  1 0 0  0 0 -1, beam 3 forward, down-looking)")
+    ap.add_argument("--mounting-rpy-deg", type=float, nargs=3, default=(0.0, 0.0, 0.0),
+                    help="DVL -> body FRD mounting, ZYX roll pitch yaw in degrees")
+    ap.add_argument("--train", default="", help="files (1-based, e.g. 1-4) for training (none given: all)")
+    ap.add_argument("--val", default="")
+    ap.add_argument("--test", default="")
+    ap.add_argument("--overwrite", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        A = INST_TO_DVL_DOWN if args.inst_to_dvl is None else _matrix(args.inst_to_dvl)
+        if not np.isfinite(args.mounting_rpy_deg).all():
+            raise ImportError_(f"--mounting-rpy-deg {args.mounting_rpy_deg}: not finite")
+        summary = import_pd0(args.files, args.out, args.reference, args.mapping, A, args.mounting_rpy_deg,
+                             args.train, args.val, args.test, args.overwrite)
+    except (PD0Error, ImportError_, MappingError, SeaDataError) as exc:
+        print(f"auvsim import pd0: error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,232 @@
+"""PD0 reading against dolfyn (MHKiT) on the shared RDI files, messy files, and `auvsim import pd0`.
+
+The .nc files beside the PD0 files are dolfyn's own readings (its first 100
+ensembles). Whole-file counts and end times below are MHKiT 1.1.2's
+`dolfyn.read` of the same files (run on 2026-12-14); with mhkit installed,
+test_equals_live_dolfyn repeats the comparison on every ensemble.
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from auvsim.cli import main as auvsim
+from auvsim.dataset import DatasetError, make_windows, open_dataset
+from auvsim.importers.pd0 import INST_TO_DVL_DOWN, attitude_matrix, beam_validity, bottom_velocity_instrument
+from auvsim.importers.pd0_format import beam_to_instrument, read_pd0
+from auvsim.importers.pd0_writer import encode_ensemble, pd0_bytes
+
+PD0 = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "pd0"
+pytestmark = pytest.mark.skipif(not PD0.is_dir(), reason=f"{PD0} (shared data) is not beside the repository")
+
+#: MHKiT 1.1.2 dolfyn.read: (ensembles, first number, last number, last time as Unix s)
+DOLFYN_WHOLE = {"RDI_withBT.000": (1721, 1, 1721, 1495629193.4), "vmdas01_wh.ENX": (3713, 1, 3713, 1597823868.01),
+                "RDI_7f79.000": (60, 1, 60, 1363680059.0)}
+
+
+@pytest.fixture(scope="module")
+def bt_reading():
+    return read_pd0(PD0 / "RDI_withBT.000")
+
+
+@pytest.fixture(scope="module")
+def golden():
+    with h5py.File(PD0 / "RDI_withBT.nc") as h:
+        return {k: h[k][()] for k in h if isinstance(h[k], h5py.Dataset)}
+
+
+def test_bottom_track_equals_dolfyn_golden(bt_reading, golden):
+    r, g = bt_reading, golden
+    J = len(g["number"])
+    assert np.array_equal(r.number[:J], g["number"])
+    assert np.array_equal(r.clock_unix_s[:J], g["time"])
+    for name in ("vel_bt", "dist_bt"):
+        ours = {"vel_bt": r.bt_velocity_mps, "dist_bt": r.bt_range_m}[name][:J]
+        assert ours.dtype == g[name].dtype == np.float32
+        assert np.array_equal(ours, g[name].T), name
+    assert np.array_equal(r.bt_correlation[:J], g["corr_bt"].T)
+    assert np.array_equal(r.bt_percent_good[:J], g["prcnt_gd_bt"].T)
+    assert np.array_equal(r.bt_amplitude[:J], g["amp_bt"].T)
+    for a, b in (("heading", r.heading_deg), ("pitch", r.pitch_deg), ("roll", r.roll_deg)):
+        assert np.array_equal(b[:J], g[a]), a
+    assert set(r.coord_sys) == {"earth"}
+    assert (r.beam_angle_deg, r.beam_pattern, r.orientation, r.serial_number) == (20.0, "convex", "down", 18655)
+
+
+def test_vmdas_leaders_equal_dolfyn_golden():
+    r = read_pd0(PD0 / "vmdas01_wh.ENX")
+    with h5py.File(PD0 / "vmdas01_wh.nc") as h:
+        J = h["number"].shape[0]
+        assert np.array_equal(r.number[:J], h["number"][()])
+        assert np.allclose(r.clock_unix_s[:J], h["time"][()], rtol=0, atol=1e-6)
+        # the golden file holds headings wrapped to [-180, 180)
+        assert np.allclose((r.heading_deg[:J] - h["heading"][()] + 180) % 360 - 180, 0, atol=1e-4)
+        assert np.array_equal(r.pitch_deg[:J], h["pitch"][()])
+        assert np.array_equal(r.roll_deg[:J], h["roll"][()])
+    assert not r.has_bottom_track.any()
+
+
+@pytest.mark.parametrize("name", sorted(DOLFYN_WHOLE))
+def test_whole_file_counts_and_times_equal_dolfyn(name):
+    r = read_pd0(PD0 / name)
+    n, first, last, t_end = DOLFYN_WHOLE[name]
+    assert (len(r), r.number[0], r.number[-1]) == (n, first, last)
+    assert r.time_source == "clock"
+    assert abs(r.clock_unix_s[-1] - t_end) < 1e-3
+    assert np.all(np.diff(r.time_s) >= 0) and r.time_s[0] == 0
+
+
+@pytest.mark.skipif(importlib.util.find_spec("mhkit") is None, reason="mhkit (dolfyn) not installed: "
+                    "the golden .nc files and DOLFYN_WHOLE stand in for it")
+@pytest.mark.parametrize("name", sorted(DOLFYN_WHOLE))
+def test_equals_live_dolfyn(name):
+    from mhkit import dolfyn
+    ds = dolfyn.read(str(PD0 / name))
+    r = read_pd0(PD0 / name)
+    t = ds["time"].values.astype("datetime64[ns]").astype(np.int64) / 1e9
+    assert np.allclose(t, r.clock_unix_s, rtol=0, atol=1e-6)
+    assert np.array_equal(ds["number"].values, r.number)
+    if "vel_bt" in ds:
+        assert np.array_equal(ds["vel_bt"].values.T, r.bt_velocity_mps)
+        assert np.array_equal(ds["dist_bt"].values.T, r.bt_range_m)
+        dolfyn.rotate2(ds, "inst")                      # earth -> instrument, dolfyn's way
+        ok = ~r.bt_velocity_bad[:, :3].any(axis=1)
+        ours = bottom_velocity_instrument(r, beam_validity(r))
+        assert np.allclose(ours[ok], ds["vel_bt"].values[:3, ok].T, atol=1e-5)
+
+
+def test_frames_match_dolfyn(bt_reading, golden):
+    """Janus beam matrix and the earth -> instrument attitude matrix against dolfyn's."""
+    assert np.allclose(beam_to_instrument(20.0, "convex"), golden["beam2inst_orientmat"], atol=1e-6)
+    A = attitude_matrix(golden["heading"], golden["pitch"], golden["roll"])
+    assert np.allclose(A, golden["orientmat"].transpose(2, 0, 1), atol=1e-6)
+    # the first 100 ensembles have no bottom lock: the velocity wiring is checked on the whole file
+    r = bt_reading
+    v = bottom_velocity_instrument(r, beam_validity(r))
+    ok = ~r.bt_velocity_bad[:, :3].any(axis=1)
+    A = attitude_matrix(r.heading_deg, r.pitch_deg, r.roll_deg)
+    expect = np.einsum("jab,jb->ja", A, r.bt_velocity_mps[:, :3].astype(float))
+    assert ok.sum() > 800
+    assert np.allclose(v[ok], expect[ok], atol=1e-6)
+    assert np.isnan(v[~ok]).all()
+
+
+def test_bad_values_never_become_velocities(tmp_path):
+    out = tmp_path / "bt.h5"
+    assert auvsim(["import", "pd0", str(PD0 / "RDI_withBT.000"), "--out", str(out)]) == 0
+    r = read_pd0(PD0 / "RDI_withBT.000")
+    with open_dataset(out) as ds:
+        (tid,) = ds.trajectories()
+        d = ds.load(tid)["dvl"]
+        assert not ds.has_labels
+        with pytest.raises(DatasetError, match="DVL data only"):
+            make_windows(ds, split="train", window=3)
+    bad = r.bt_velocity_bad[:, :3].any(axis=1)
+    assert bad.sum() > 100
+    assert np.isnan(d["velocity_dvl_mps"][bad]).all() and (d["bottom_lock"][bad] == 0).all()
+    assert np.isfinite(d["velocity_dvl_mps"][~bad]).all()
+    assert np.nanmax(np.abs(d["velocity_dvl_mps"])) < 5.0
+    assert np.array_equal(d["time_s"], r.clock_unix_s - r.clock_unix_s[0])
+    # dolfyn's valid range 0 -> invalid beam, NaN slant range
+    assert np.isnan(d["beam_range_m"][r.bt_range_m == 0]).all()
+
+
+# ----------------------------------------------------------------- messy files (written here)
+def _track(J=40, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(J) * 1.0
+    v_dvl = np.column_stack([1.5 + 0.1 * np.sin(t / 5), 0.2 * np.cos(t / 7), 0.05 * rng.standard_normal(J)])
+    U = np.linalg.inv(beam_to_instrument(30.0))[:, :3]
+    beams = -(v_dvl @ INST_TO_DVL_DOWN) @ U.T          # bottom relative to the instrument, along RDI beams
+    return t, v_dvl, beams, np.full((J, 4), 25.0)
+
+
+def test_beam_coordinates_round_trip_with_three_beams(tmp_path):
+    t, v_dvl, beams, rng = _track()
+    beams[5, 2] = np.nan                                # one beam lost: a 3-beam solution
+    beams[9, :2] = np.nan                               # two lost: no solution
+    f = tmp_path / "a.000"
+    f.write_bytes(pd0_bytes(t, beams, rng, "beam", 30.0))
+    r = read_pd0(f)
+    valid = beam_validity(r)
+    assert valid.sum(axis=1)[5] == 3 and valid.sum(axis=1)[9] == 2
+    v = -bottom_velocity_instrument(r, valid) @ INST_TO_DVL_DOWN.T
+    ok = np.ones(len(t), bool)
+    ok[9] = False
+    assert np.abs(v[ok] - v_dvl[ok]).max() < 2e-3     # 1 mm/s quantisation per beam
+    assert np.isnan(v[9]).all()
+
+
+def test_unusable_clock_falls_back_to_ensemble_numbers(tmp_path):
+    t, _, beams, rng = _track()
+    f = tmp_path / "clock.000"
+    f.write_bytes(pd0_bytes(t, beams, rng, bad_clock=[3, 17], tpp_s=1.0))
+    r = read_pd0(f)
+    assert len(r) == len(t) and r.time_source == "ensemble_number"
+    assert np.allclose(r.time_s, t)
+    assert any("ensemble numbers" in n for n in r.notes)
+    assert r.start_time_utc.startswith("2026-06-08T10:00:00")
+
+
+def test_partial_last_ensemble_garbage_and_bad_checksum_are_skipped(tmp_path):
+    t, _, beams, rng = _track()
+    data = bytearray(pd0_bytes(t, beams, rng))
+    size = len(data) // len(t)
+    corrupt = 10 * size + 30
+    data[corrupt] ^= 0xFF                               # ensemble 10: checksum fails
+    data[20 * size:20 * size] = b"\x00garbage\x7f\x7f\x01"  # bytes between ensembles 19 and 20
+    data = data[:-size // 2]                            # the last ensemble cut in half
+    f = tmp_path / "messy.000"
+    f.write_bytes(bytes(data))
+    r = read_pd0(f)
+    assert len(r) == len(t) - 2
+    assert 11 not in r.number and 40 not in r.number and r.n_bad_checksum >= 1
+    assert any("incomplete" in n for n in r.notes) and any("checksum" in n for n in r.notes)
+
+
+def test_configuration_change_mid_file(tmp_path):
+    t, v_dvl, beams, rng = _track()
+    inst = -(v_dvl @ INST_TO_DVL_DOWN)                  # bottom velocity, instrument frame
+    inst4 = np.column_stack([inst, np.zeros(len(t))])
+    a = pd0_bytes(t[:20], beams[:20], rng[:20], "beam")
+    b = pd0_bytes(t[20:], inst4[20:], rng[20:], "inst", numbers=np.arange(21, 41), tpp_s=1.0)
+    f = tmp_path / "cfg.000"
+    f.write_bytes(a + b)
+    r = read_pd0(f)
+    assert list(r.coord_sys[:20]) == ["beam"] * 20 and list(r.coord_sys[20:]) == ["inst"] * 20
+    assert any("configuration changes" in n for n in r.notes)
+    v = -bottom_velocity_instrument(r, beam_validity(r)) @ INST_TO_DVL_DOWN.T
+    assert np.abs(v - v_dvl).max() < 2e-3
+    assert np.allclose(r.time_s, t)
+
+
+# ----------------------------------------------------------------- refusals
+@pytest.mark.parametrize("case, message", [
+    ("truncated", "truncated before its first complete ensemble"),
+    ("other_format", "another format"),
+    ("vmdas", "no bottom-track data"),
+    ("beam_profile", "no bottom-track data"),
+    ("missing", "no such file"),
+])
+def test_refusals_are_named_and_leave_no_file(tmp_path, capsys, case, message):
+    t, _, beams, rng = _track()
+    src = {"vmdas": PD0 / "vmdas01_wh.ENX", "beam_profile": PD0 / "RDI_7f79.000",
+           "other_format": PD0 / "RDI_withBT.nc", "missing": tmp_path / "nope.000"}.get(case)
+    if case == "truncated":
+        src = tmp_path / "cut.000"
+        src.write_bytes(pd0_bytes(t, beams, rng)[:100])
+    out = tmp_path / "x.h5"
+    assert auvsim(["import", "pd0", str(src), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not out.exists() and not list(tmp_path.glob("*.partial"))
+
+
+def test_encode_ensemble_checksum():
+    e = encode_ensemble([b"\x00\x00" + bytes(57)])
+    assert e[:2] == b"\x7f\x7f" and int.from_bytes(e[2:4], "little") == len(e) - 2
+    assert int.from_bytes(e[-2:], "little") == sum(e[:-2]) & 0xFFFF
