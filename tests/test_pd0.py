@@ -230,3 +230,28 @@ def test_encode_ensemble_checksum():
     e = encode_ensemble([b"\x00\x00" + bytes(57)])
     assert e[:2] == b"\x7f\x7f" and int.from_bytes(e[2:4], "little") == len(e) - 2
     assert int.from_bytes(e[-2:], "little") == sum(e[:-2]) & 0xFFFF
+
+
+def test_import_with_reference_navigation(tmp_path):
+    """The vehicle's velocity is the negative of the stored bottom velocity (REFERENCES §6): a file
+    written from a known forward motion imports as that motion, with labels from the reference."""
+    t, v_dvl, beams, rng = _track(J=80)
+    (tmp_path / "run.000").write_bytes(pd0_bytes(t, beams, rng, "beam", 30.0))
+    nav = np.column_stack([t, np.cumsum(v_dvl[:, 0]), np.cumsum(v_dvl[:, 1]), 10 + np.cumsum(v_dvl[:, 2]),
+                           v_dvl, np.zeros((len(t), 3))])
+    np.savetxt(tmp_path / "nav.csv", nav, delimiter=",", comments="", fmt="%.10g",
+               header="t_s,north_m,east_m,down_m,vn_mps,ve_mps,vd_mps,roll_deg,pitch_deg,yaw_deg")
+    from auvsim.importers.pd0_writer import NAV_MAPPING
+    (tmp_path / "nav.toml").write_text(NAV_MAPPING)
+    out = tmp_path / "x.h5"
+    assert auvsim(["import", "pd0", str(tmp_path / "run.000"), "--reference", str(tmp_path / "nav.csv"),
+                   "--mapping", str(tmp_path / "nav.toml"), "--out", str(out)]) == 0
+    with open_dataset(out) as ds:
+        assert ds.has_labels
+        d = ds.load("run")["dvl"]
+        w = make_windows(ds, split="train", window=3)
+    assert np.abs(d["velocity_dvl_mps"] - v_dvl).max() < 2e-3
+    assert np.abs(d["v_b_mps"] - v_dvl).max() < 1e-9
+    expect = np.gradient(v_dvl, t, axis=0)
+    assert np.abs(d["vdot_b_mps2"] - expect).max() < 1e-6
+    assert len(w.y) == len(t) - 2
