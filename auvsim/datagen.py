@@ -40,7 +40,7 @@ from .config import (
 )
 from .current import CurrentConfig
 from .dvl import DVL, RECORD_FIELDS
-from .format import FORMAT_NAME, FORMAT_VERSION
+from .format import FORMAT_NAME, FORMAT_VERSION, annotate_dataset, attach_time_scale
 from .imu import IMU, DepthSensor
 from .maneuvers import MissionController, random_mission
 from .rng import PLAN_STREAMS, SPLIT_STREAM
@@ -191,9 +191,9 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
                 v = v.astype(np.uint8)
             kw = dict(compression="gzip", compression_opts=1, shuffle=True, fletcher32=True) if v.size > 64 else {}
             d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
-            unit, frame, desc = FIELD_DOCS.get(gname, {}).get(k, ("-", "-", ""))
-            d.attrs["units"], d.attrs["frame"], d.attrs["description"] = unit, frame, desc
+            annotate_dataset(d, *FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
             nbytes += d.id.get_storage_size()
+        attach_time_scale(sub)
     g.attrs["complete"] = True
     f.flush()
     return nbytes

@@ -81,7 +81,7 @@ class Dataset:
                     raise DatasetError(f"{self.path}: trajectory {k} is incomplete")
                 if split is None or g.attrs["split"] == split:
                     out.append(k)
-        except (OSError, TypeError, KeyError, AttributeError, ValueError) as exc:
+        except (OSError, RuntimeError, TypeError, KeyError, AttributeError, ValueError) as exc:
             if isinstance(exc, DatasetError):
                 raise
             raise DatasetError(f"{self.path}: the trajectory index cannot be read — corrupted? ({exc})") from None
@@ -92,13 +92,13 @@ class Dataset:
             return self.file[f"trajectories/{tid}"]
         except KeyError:
             raise DatasetError(f"{self.path}: no trajectory {tid!r}") from None
-        except (OSError, TypeError, AttributeError, ValueError) as exc:
+        except (OSError, RuntimeError, TypeError, AttributeError, ValueError) as exc:
             raise DatasetError(f"{self.path}: trajectory {tid} cannot be read — corrupted? ({exc})") from None
 
     def attrs(self, tid: str) -> dict:
         try:
             return dict(self._group(tid).attrs)
-        except (OSError, TypeError, AttributeError, ValueError) as exc:
+        except (OSError, RuntimeError, TypeError, AttributeError, ValueError) as exc:
             raise DatasetError(f"{self.path}: trajectory {tid} attributes cannot be read — corrupted? ({exc})") from None
 
     def load(self, tid: str, groups=("truth", "dvl", "imu", "depth")) -> dict:
@@ -109,7 +109,7 @@ class Dataset:
             for name in groups:
                 if name in g:
                     out[name] = {k: d[()] for k, d in g[name].items()}
-        except (OSError, TypeError, KeyError, AttributeError, ValueError) as exc:
+        except (OSError, RuntimeError, TypeError, KeyError, AttributeError, ValueError) as exc:
             raise DatasetError(f"{self.path}: trajectory {tid} cannot be read — corrupted? ({exc})") from None
         return out
 
@@ -201,3 +201,26 @@ class WindowDataset:
 
     def __getitem__(self, i):
         return self.X[i], self.y[i]
+
+
+def to_xarray(path, trajectory: str, group: str | None = "dvl"):
+    """One group of a trajectory as an xarray.Dataset with `time_s` as its coordinate (the file's
+    dimension scale), CF attributes kept; group=None gives {group: Dataset} for every group.
+    Needs xarray and h5netcdf (`pip install auvsim[xarray]`); the same as
+    xarray.open_dataset(path, group=f"trajectories/{trajectory}/{group}", engine="h5netcdf",
+    phony_dims="sort"), read into memory."""
+    try:
+        import xarray as xr
+    except ModuleNotFoundError:
+        raise DatasetError("to_xarray needs xarray and h5netcdf: pip install 'auvsim[xarray]'") from None
+    with open_dataset(path) as ds:
+        groups = list(ds._group(trajectory)) if group is None else [group]
+        if group is not None and group not in ds._group(trajectory):
+            raise DatasetError(f"{path}: trajectory {trajectory} has no group {group!r} "
+                               f"(has {sorted(ds._group(trajectory))})")
+    out = {}
+    for g in groups:
+        with xr.open_dataset(path, group=f"trajectories/{trajectory}/{g}", engine="h5netcdf",
+                             phony_dims="sort", decode_timedelta=False) as x:
+            out[g] = x.load()
+    return out if group is None else out[group]

@@ -29,7 +29,7 @@ import numpy as np
 
 from . import __version__, frames
 from .datagen import FIELD_DOCS
-from .format import FORMAT_NAME, FORMAT_VERSION
+from .format import FORMAT_NAME, FORMAT_VERSION, annotate_dataset, attach_time_scale
 
 WGS84_A = 6378137.0
 WGS84_E2 = 6.69437999014e-3
@@ -209,9 +209,9 @@ def write_dataset(out, trajectories: dict, splits: dict, source: dict, labels: s
                     v = np.asarray(v)
                     v = v.astype(np.uint8) if v.dtype == bool else v
                     d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
-                    unit, frame, desc = FIELD_DOCS.get(gname, {}).get(k) or (field_docs or {}).get(gname, {}).get(
-                        k, ("-", "-", ""))
-                    d.attrs["units"], d.attrs["frame"], d.attrs["description"] = unit, frame, desc
+                    annotate_dataset(d, *(FIELD_DOCS.get(gname, {}).get(k) or (field_docs or {}).get(gname, {}).get(
+                        k, ("-", "-", ""))))
+                attach_time_scale(sub)
             g.attrs["complete"] = True
         f.attrs["n_trajectories"] = len(trajectories)
         f.attrs["complete"] = True

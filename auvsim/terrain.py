@@ -141,3 +141,11 @@ class Seabed:
         d = self.coords[1] - self.coords[0]
         gy, gx = np.gradient(self.relief_m, d)
         return float(np.rad2deg(np.arctan(np.hypot(gx, gy).max())))
+
+
+def seabed_of_dataset(ds) -> Seabed | None:
+    """The seabed a generated dataset was simulated over, rebuilt from the parameters and seed in
+    its stored configuration (one seabed per dataset; positions in truth/pos_ned_m lie on its grid).
+    `ds`: an open auvsim.dataset.Dataset. None for imported recordings, which have no seabed model."""
+    params = ds.config.get("seabed")
+    return None if params is None else Seabed(SeabedConfig(**params))

@@ -92,6 +92,7 @@ def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: 
     recomputes them as central_difference_labels does."""
     if label_source not in LABEL_SOURCES:
         raise ValueError(f"label source must be one of {LABEL_SOURCES}, got {label_source!r}")
+    ds.require_labels(label)
     d = ds.load(tid, groups=("dvl",))["dvl"]
     v = d["velocity_body_mps"] if v_body is None else v_body
     y = d[LABELS[label]] if label_source == "stored" else central_difference_labels(ds, tid, label, d["time_s"])
