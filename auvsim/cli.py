@@ -11,6 +11,7 @@
     auvsim experiments run|report ...                        the docs' experiments
     auvsim stress --out out/stress                           stress-test harness
     auvsim demo --out out/pipeline                           the main job, end to end
+    auvsim render --preset quick --duration 60 --out m.mp4   mission video (MUJOCO_GL=egl)
 
 `auvsim COMMAND --help` shows each command's options and defaults. The
 `python -m` entry points (auvsim.validate, auvsim.calibrate, train, ...)
@@ -45,6 +46,7 @@ COMMANDS = {
     "experiments": ("train.experiments", ()),
     "statistics": ("train.statistics", ()),
     "demo": ("train.pipeline", ()),
+    "render": ("auvsim.render", ()),
 }
 IMPORTERS = {"snapir": "auvsim.seadata", "pd0": "auvsim.importers.pd0", "csv": "auvsim.importers.csv"}
 

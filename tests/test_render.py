@@ -1,0 +1,99 @@
+"""`auvsim render`: beam geometry against the seabed model, frames that are not blank, an MP4 that decodes."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from auvsim import datagen  # noqa: E402
+from auvsim.cli import main as auvsim  # noqa: E402
+from auvsim.config import load_preset  # noqa: E402
+from auvsim.dataset import open_dataset  # noqa: E402
+from auvsim.render import INVALID_RGBA, VALID_RGBA, MissionRenderer, RenderError, beam_hits  # noqa: E402
+from auvsim.terrain import seabed_of_dataset  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    cfg = load_preset("quick")
+    cfg["dataset"].update({"trajectories": 1, "duration_s": 12.0, "batch_size": 1})
+    cfg["seabed"].update({"kind": "rough", "roughness_m": 2.0})
+    p = tmp_path_factory.mktemp("render") / "small.h5"
+    datagen.generate(cfg, p, progress=False)
+    return p
+
+
+@pytest.fixture(scope="module")
+def renderer(small):
+    try:
+        r = MissionRenderer(small, "000000", width=160, height=96)
+    except RenderError as exc:
+        pytest.skip(f"no offscreen OpenGL here: {exc}")
+    yield r
+    r.close()
+
+
+def test_beam_hits_lie_on_the_seabed_and_match_the_simulated_ranges(small, renderer):
+    with open_dataset(small) as ds:
+        sb = seabed_of_dataset(ds)
+        tr, dv = ds.load("000000")["truth"], ds.load("000000")["dvl"]
+    checked = 0
+    for j in range(0, len(dv["time_s"]), 3):
+        k = int(np.argmin(np.abs(tr["time_s"] - dv["measured_at_s"][j])))
+        assert abs(tr["time_s"][k] - dv["measured_at_s"][j]) < 1e-9
+        renderer.world.set_state(pos_ned=tr["pos_ned_m"][k], q_nb=tr["q_nb"][k])
+        import mujoco
+        mujoco.mj_forward(renderer.model, renderer.data)
+        hits, rng, _, _ = beam_hits(renderer.model, renderer.data, tr["pos_ned_m"][k], tr["q_nb"][k],
+                                    renderer.beams_b, renderer.lever_b, renderer.max_range)
+        ok = np.isfinite(rng)
+        assert ok.all()
+        # independent of MuJoCo's ray cast: the terrain's own triangle interpolation
+        assert np.abs(hits[:, 2] - sb.seabed_depth(hits[:, 0], hits[:, 1])).max() < 1e-3
+        valid = dv["beam_valid"][j].astype(bool)
+        assert np.allclose(rng[valid], dv["beam_range_m"][j][valid], atol=1e-6)
+        checked += 1
+    assert checked >= 3
+
+
+def test_frames_are_not_blank_and_show_the_beams(renderer):
+    for t in (0.5, 6.0, 11.0):
+        img = renderer.frame(t)
+        assert img.shape == (96, 160, 3) and img.dtype == np.uint8
+        assert img.std() > 5.0
+        r, g, b = (img[..., c].astype(int) for c in range(3))
+        green = (g > r + 40) & (g > b + 30)
+        assert green.sum() >= 5, t      # the valid beams are drawn in VALID_RGBA
+    assert VALID_RGBA != INVALID_RGBA
+
+
+def test_cli_writes_an_mp4_that_decodes(small, tmp_path, capsys):
+    av = pytest.importorskip("av", reason="PyAV not installed (pip install 'auvsim[render]')")
+    out = tmp_path / "m.mp4"
+    rc = auvsim(["render", "--data", str(small), "--trajectory", "0", "--duration", "2", "--fps", "10",
+                 "--size", "160x96", "--out", str(out)])
+    if rc == 2 and "OpenGL" in capsys.readouterr().err:
+        pytest.skip("no offscreen OpenGL here")
+    assert rc == 0
+    with av.open(str(out)) as c:
+        frames = [f.to_ndarray(format="rgb24") for f in c.decode(video=0)]
+    assert len(frames) == 21 and frames[0].shape == (96, 160, 3)
+    assert not list(tmp_path.glob("*.partial*"))
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--size", "161x96"], "must be even"),
+    (["--fps", "0"], "between 1 and 60"),
+    (["--out", "m.gif"], "give an .mp4"),
+    (["--start", "500"], "outside the trajectory"),
+])
+def test_bad_options_are_named(small, tmp_path, capsys, args, message):
+    base = ["render", "--data", str(small), "--duration", "1", "--size", "64x48", "--out", str(tmp_path / "m.mp4")]
+    rc = auvsim(base + args if "--out" not in args else base[:-2] + args)
+    err = capsys.readouterr().err
+    if "OpenGL" in err:
+        pytest.skip("no offscreen OpenGL here")
+    assert rc == 2 and message in err and "Traceback" not in err
