@@ -3,7 +3,14 @@
 Conventions (see auvsim.frames): NED world, FRD body, SI units, angles in rad
 unless a name says _deg.
 """
+import os as _os
+
 __version__ = "0.1.0"
+
+# MuJoCo picks its OpenGL backend when it is first imported; without a display, GLFW (its
+# default) aborts the process in offscreen rendering, so headless machines get EGL.
+if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
+    _os.environ["MUJOCO_GL"] = "egl"
 
 _LAZY = {"Vehicle": "vehicle", "VehicleConfigError": "vehicle", "load_vehicle": "vehicle",
          "SimulationDiverged": "world", "World": "world"}

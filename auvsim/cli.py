@@ -12,6 +12,7 @@
     auvsim stress --out out/stress                           stress-test harness
     auvsim demo --out out/pipeline                           the main job, end to end
     auvsim render --preset quick --duration 60 --out m.mp4   mission video (MUJOCO_GL=egl)
+    auvsim figures --data X.h5 --trajectory 000000 --out DIR  3-D track, beam footprints, DVL timeline
 
 `auvsim COMMAND --help` shows each command's options and defaults. The
 `python -m` entry points (auvsim.validate, auvsim.calibrate, train, ...)
@@ -47,6 +48,7 @@ COMMANDS = {
     "statistics": ("train.statistics", ()),
     "demo": ("train.pipeline", ()),
     "render": ("auvsim.render", ()),
+    "figures": ("auvsim.figures", ()),
 }
 IMPORTERS = {"snapir": "auvsim.seadata", "pd0": "auvsim.importers.pd0", "csv": "auvsim.importers.csv"}
 

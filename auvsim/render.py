@@ -2,6 +2,7 @@
 
     MUJOCO_GL=egl auvsim render --preset quick --trajectory 0 --duration 60 --out mission.mp4
     MUJOCO_GL=egl auvsim render --data data/quick.h5 --trajectory 000003 --out t3.mp4
+    MUJOCO_GL=egl auvsim render --data data/quick.h5 --start 25 --out still.png   (one frame)
 
 The trajectory is replayed from its stored truth (pose at each frame, nearest
 truth sample), not re-simulated, so any generated dataset can be rendered. Each
@@ -214,9 +215,17 @@ def render(data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s
         raise RenderError(f"--size {width}x{height}: width and height must be even and at least 16")
     if not 1 <= fps <= 60:
         raise RenderError(f"--fps {fps}: between 1 and 60")
-    if out.suffix.lower() != ".mp4":
-        raise RenderError(f"--out {out}: give an .mp4 file name")
+    if out.suffix.lower() not in (".mp4", ".png"):
+        raise RenderError(f"--out {out}: give an .mp4 file name (or .png for one still at --start)")
     r = MissionRenderer(data, trajectory, width, height)
+    if out.suffix.lower() == ".png":
+        try:
+            r.times(start_s, None, fps)
+            from PIL import Image
+            Image.fromarray(r.frame(start_s)).save(out)
+        finally:
+            r.close()
+        return {"file": str(out), "frames": 1, "at_s": start_s, "size": f"{width}x{height}"}
     try:
         ts = r.times(start_s, duration_s, fps)
         t0 = time.perf_counter()
@@ -239,9 +248,8 @@ def main(argv=None) -> int:
     ap.add_argument("--fps", type=float, default=20.0)
     ap.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT (default 1280x720)")
     ap.add_argument("--seed", type=int)
-    ap.add_argument("--out", required=True, help="output .mp4")
+    ap.add_argument("--out", required=True, help="output .mp4 (or .png: one still at --start)")
     args = ap.parse_args(argv)
-    os.environ.setdefault("MUJOCO_GL", "egl")
     try:
         try:
             w, h = (int(x) for x in args.size.lower().split("x"))

@@ -344,8 +344,10 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
             fig.tight_layout()
             fig.savefig(out / "timeseries.png", dpi=90)
             plt.close(fig)
+    availability_figure(rows, out / "availability.png")
     text = table(rows)
-    figs = "\n".join(f"![{n}]({n}.png)" for n in ("heatmap", "outage", "timeseries") if (out / f"{n}.png").exists())
+    figs = "\n".join(f"![{n}]({n}.png)" for n in ("heatmap", "availability", "outage", "timeseries")
+                     if (out / f"{n}.png").exists())
     (out / "report.md").write_text(
         f"# auvsim stress test\n\nGrid `{grid.get('name', 'custom')}`, seed {grid.get('seed', 0)}, label "
         f"{grid.get('label', 'vdot_b')}, {grid.get('vehicles_per_scenario', 3)} vehicles × "
@@ -354,6 +356,37 @@ def write_outputs(rows, preds, grid, out: Path, wall_s: float, extra_specs=()) -
         f"{''.join(f' --estimator {e}' for e in extra_specs)}` with this grid (results.json holds it).\n\n"
         f"{summary_tables(rows)}\n\n{figs}\n\nAll rows:\n\n```\n{text}\n```\n")
     return text
+
+
+def availability_by_condition(rows) -> tuple[list[str], list[str], np.ndarray]:
+    """(conditions, estimators, A [conditions, estimators]): availability (share of DVL epochs with an
+    estimate) averaged over the maneuvers, noise levels and currents of each DVL condition."""
+    conds = list(dict.fromkeys(r["condition"] for r in rows))
+    ests = list(dict.fromkeys(r["estimator"] for r in rows))
+    A = np.array([[_finite_mean([r["availability"] for r in rows if r["condition"] == c and r["estimator"] == e])
+                   for e in ests] for c in conds])
+    return conds, ests, A
+
+
+def availability_figure(rows, path: Path):
+    """Grouped bars: availability per DVL condition and estimator."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    conds, ests, A = availability_by_condition(rows)
+    fig, ax = plt.subplots(figsize=(max(8, 0.9 * len(conds) + 2), 4))
+    w = 0.8 / len(ests)
+    x = np.arange(len(conds))
+    for j, e in enumerate(ests):
+        ax.bar(x - 0.4 + (j + 0.5) * w, A[:, j], w, label=e, color=f"C{j % 10}")
+    ax.set_xticks(x, conds, rotation=30, ha="right")
+    ax.set(ylabel="availability", ylim=(0, 1.05),
+           title="availability (share of DVL epochs with an estimate) by DVL condition,\n"
+                 "mean over maneuvers, noise and current")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.savefig(path, dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    return fig
 
 
 def summary_tables(rows) -> str:

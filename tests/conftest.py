@@ -8,6 +8,7 @@ from pathlib import Path
 
 from hypothesis import settings
 
+os.environ.setdefault("MUJOCO_GL", "egl")   # before any test imports MuJoCo (offscreen rendering)
 ROOT = str(Path(__file__).resolve().parent.parent)
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)

@@ -1,19 +1,15 @@
 """`auvsim render`: beam geometry against the seabed model, frames that are not blank, an MP4 that decodes."""
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-from auvsim import datagen  # noqa: E402
-from auvsim.cli import main as auvsim  # noqa: E402
-from auvsim.config import load_preset  # noqa: E402
-from auvsim.dataset import open_dataset  # noqa: E402
-from auvsim.render import INVALID_RGBA, VALID_RGBA, MissionRenderer, RenderError, beam_hits  # noqa: E402
-from auvsim.terrain import seabed_of_dataset  # noqa: E402
+from auvsim import datagen
+from auvsim.cli import main as auvsim
+from auvsim.config import load_preset
+from auvsim.dataset import open_dataset
+from auvsim.render import INVALID_RGBA, VALID_RGBA, MissionRenderer, RenderError, beam_hits
+from auvsim.terrain import seabed_of_dataset
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +83,7 @@ def test_cli_writes_an_mp4_that_decodes(small, tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["--size", "161x96"], "must be even"),
     (["--fps", "0"], "between 1 and 60"),
-    (["--out", "m.gif"], "give an .mp4"),
+    (["--out", "m.gif"], "give an .mp4 file name"),
     (["--start", "500"], "outside the trajectory"),
 ])
 def test_bad_options_are_named(small, tmp_path, capsys, args, message):

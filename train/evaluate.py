@@ -66,6 +66,57 @@ def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_
             "ls_window": ls.window, "results": rows, "_preds": preds, "_test": test}
 
 
+def prediction_figure(test, preds, label: str, max_trajectories: int = 3):
+    """prediction.png: truth and each model's estimate against time, one column per test trajectory
+    (the first max_trajectories), one row per axis; gaps where an estimator abstains."""
+    import matplotlib.pyplot as plt
+    tids = list(dict.fromkeys(test.tid))[:max_trajectories]
+    fig, ax = plt.subplots(3, len(tids), figsize=(6 * len(tids) + 2, 8), sharex="col", squeeze=False)
+    for c, tid in enumerate(tids):
+        sel = test.tid == tid
+        t = test.t[sel, -1]
+        for i, axis in enumerate("xyz"):
+            a_ = ax[i, c]
+            a_.plot(t, test.y[sel, i], "k", lw=2, label="truth")
+            for name, (a, ok) in preds.items():
+                if name != "zero":
+                    a_.plot(t, np.where(ok[sel], a[sel, i], np.nan), lw=1, label=name)
+            if c == 0:
+                a_.set(ylabel=f"{label} {axis} [m/s²]")
+        ax[0, c].set_title(f"trajectory {tid} ({label}, body FRD)")
+        ax[-1, c].set(xlabel="t [s]")
+    ax[0, -1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return fig
+
+
+def error_tails(test, preds, label: str):
+    """errors.png: per axis, the share of windows whose |estimate − label| exceeds e, against e (log-log),
+    one line style per estimator: the tails, where estimators differ, stay readable. Also marks each
+    estimator's 95th percentile."""
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
+    styles = ["-", "--", "-.", ":"]
+    lows = [np.percentile(np.abs(a[ok] - test.y[ok]), 1) for a, ok in preds.values() if ok.any()]
+    lo = max(1e-6, 0.5 * min(lows)) if lows else 1e-6
+    for i, axis in enumerate("xyz"):
+        for k, (name, (a, ok)) in enumerate(preds.items()):
+            e = np.sort(np.abs(a[ok, i] - test.y[ok, i]))
+            if not len(e):
+                continue
+            frac = 1.0 - np.arange(len(e)) / len(e)
+            line, = ax[i].plot(np.maximum(e, 1e-6), frac, styles[k % 4], color=f"C{k % 10}", lw=1.5, label=name)
+            ax[i].axvline(np.percentile(e, 95), color=line.get_color(), lw=0.6, alpha=0.6)
+        ax[i].set(xscale="log", yscale="log", ylim=(1.0 / max(len(test.y), 1), 1.05), xlim=(lo, None),
+                  xlabel=f"|estimate − label|, {axis} [m/s²] ({label}, body FRD)")
+        ax[i].grid(True, which="major", alpha=0.3)
+    ax[0].set(ylabel="share of windows with a larger error")
+    ax[0].legend(fontsize=8, loc="lower left")
+    fig.suptitle("error tails (error = estimate − label; thin vertical lines: 95th percentiles)")
+    fig.tight_layout()
+    return fig
+
+
 def table(res: dict) -> str:
     """The results as a text table (m/s²)."""
     lines = [f"label {res['label']} ({'d/dt of body velocity' if res['label'] == 'vdot_b' else 'inertial acceleration in body'}),"
@@ -79,7 +130,7 @@ def table(res: dict) -> str:
 
 
 def save(res: dict, out: Path) -> None:
-    """JSON and figures: prediction vs truth for one test trajectory, error histograms."""
+    """JSON and figures: prediction vs truth (up to three test trajectories), error tails."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(jsonio.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
@@ -87,28 +138,9 @@ def save(res: dict, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     test, preds = res["_test"], res["_preds"]
-    tid = test.tid[0]
-    sel = test.tid == tid
-    t = test.t[sel, -1]
-    fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    for i, axis in enumerate("xyz"):
-        ax[i].plot(t, test.y[sel, i], "k", lw=2, label="truth")
-        for name, (a, ok) in preds.items():
-            if name != "zero":
-                ax[i].plot(t, np.where(ok[sel], a[sel, i], np.nan), lw=1, label=name)
-        ax[i].set(ylabel=f"{res['label']} {axis} [m/s²]")
-    ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax[0].set_title(f"trajectory {tid}: {res['label']} (body FRD)")
-    ax[-1].set(xlabel="t [s]")
-    fig.tight_layout()
+    fig = prediction_figure(test, preds, res["label"])
     fig.savefig(out / "prediction.png", dpi=80)
     plt.close(fig)
-    fig, ax = plt.subplots(1, 3, figsize=(12, 3.5))
-    for i, axis in enumerate("xyz"):
-        for name, (a, ok) in preds.items():
-            ax[i].hist(a[ok, i] - test.y[ok, i], bins=60, histtype="step", label=name)
-        ax[i].set(xlabel=f"estimate − label, {axis} [m/s²] (body FRD)", ylabel="windows", yscale="log")
-    ax[0].legend(fontsize=8)
-    fig.tight_layout()
+    fig = error_tails(test, preds, res["label"])
     fig.savefig(out / "errors.png", dpi=80)
     plt.close(fig)
