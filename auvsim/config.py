@@ -4,7 +4,9 @@ The whole configuration is checked before any simulation starts: unknown
 keys, wrong types and out-of-range values raise ConfigError naming the key
 (e.g. "dvl.loss_probability: 1.5 is outside [0, 1]"). Sections:
 
-  dataset  trajectories, duration_s, seed, vehicle, dt_s, truth_rate_hz, batch_size, split
+  dataset  trajectories, duration_s, seed, vehicle, dt_s, truth_rate_hz, batch_size, split,
+           compression (gzip | lzf | none), compression_level (gzip 0-9), float32 (truth and IMU
+           arrays stored as float32; time stays float64)
   mission  speed_mps [lo, hi], depth_m [lo, hi], segment_s [lo, hi], maneuvers
   current  speed_mps [lo, hi], sigma_mps, tau_s (per trajectory: speed and direction drawn)
   waves    significant_height_m [lo, hi], peak_period_s [lo, hi], spread_deg, components
@@ -48,7 +50,11 @@ class ConfigError(ValueError):
 DATASET = {"trajectories": (int, 8, 1, 10 ** 6), "duration_s": (float, 400.0, 1.0, 86400.0),
            "seed": (int, 0, 0, 2 ** 63 - 1), "vehicle": (str, "snapir_a18d", None, None),
            "dt_s": (float, 0.01, 1e-4, 0.05), "truth_rate_hz": (float, 100.0, 0.1, 10000.0),
-           "batch_size": (int, 16, 1, 4096), "split": (dict, {"train": 0.7, "val": 0.15, "test": 0.15}, None, None)}
+           "batch_size": (int, 16, 1, 4096), "split": (dict, {"train": 0.7, "val": 0.15, "test": 0.15}, None, None),
+           "compression": (str, "gzip", None, None), "compression_level": (int, 1, 0, 9),
+           "float32": (bool, False, None, None)}
+#: HDF5 compression of stored arrays (dataset.compression); gzip takes dataset.compression_level
+COMPRESSIONS = ("gzip", "lzf", "none")
 MISSION = {"speed_mps": (list, [1.0, 2.5], 0.05, 5.0), "depth_m": (list, [5.0, 30.0], 0.0, 3000.0),
            "segment_s": (list, [30.0, 120.0], 1.0, 1e5), "maneuvers": (list, sorted(MANEUVERS), None, None)}
 CURRENT = {"speed_mps": (list, [0.0, 0.3], 0.0, 5.0), "sigma_mps": (float, 0.02, 0.0, 2.0),
@@ -109,7 +115,7 @@ def _check_section(raw: dict, schema: dict, section: str) -> dict:
             v = float(v)
         if typ is int and isinstance(v, float) and v.is_integer():
             v = int(v)
-        if not isinstance(v, typ) or isinstance(v, bool):
+        if not isinstance(v, typ) or (isinstance(v, bool) and typ is not bool):
             raise ConfigError(f"{where}: expected {typ.__name__}, got {type(v).__name__} {v!r}")
         if typ in (int, float) and lo is not None and not lo <= v <= hi:
             raise ConfigError(f"{where}: {v} is outside [{lo}, {hi}]")
@@ -177,6 +183,8 @@ def validate_config(raw: dict) -> dict:
         raise ConfigError(f"dataset.split: needs train, val and test fractions in [0, 1], got {split}")
     if abs(sum(split.values()) - 1) > 1e-9:
         raise ConfigError(f"dataset.split: fractions must sum to 1, got {sum(split.values())}")
+    if ds["compression"] not in COMPRESSIONS:
+        raise ConfigError(f"dataset.compression: {ds['compression']!r} is not one of {list(COMPRESSIONS)}")
     steps = 1.0 / (ds["truth_rate_hz"] * ds["dt_s"])
     if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
         raise ConfigError(f"dataset.truth_rate_hz: {ds['truth_rate_hz']} Hz is not the simulation rate "

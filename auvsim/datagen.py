@@ -9,7 +9,11 @@ the dataset seed); trajectories start at different places on it.
 Output is written to FILE.partial and renamed to FILE only when complete;
 each trajectory group gets its `complete` attribute last, so `resume` keeps
 finished trajectories and drops a half-written one. The format is described
-in docs/FORMAT.md.
+in docs/FORMAT.md. With local workers (workers > 1), each worker compresses its
+batch into a staging file FILE.partial.batchNNNNNN.h5 and the parent copies the
+compressed chunks into FILE.partial (H5Ocopy), so compression scales with the
+workers; storage options: dataset.compression (gzip level dataset.compression_level,
+lzf, none) and dataset.float32 (docs/benchmarks.md measures them).
 """
 from __future__ import annotations
 
@@ -166,8 +170,14 @@ FIELD_DOCS = {"truth": {"time_s": ("s", "-", "simulation time"),
               "dvl": RECORD_FIELDS, "imu": IMU_FIELDS, "depth": DEPTH_FIELDS}
 
 
-def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict) -> int:
-    """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored."""
+#: groups whose float arrays dataset.float32 narrows (time stamps stay float64)
+FLOAT32_GROUPS = ("truth", "imu")
+
+
+def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, final: bool = True) -> int:
+    """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
+    final=False (a worker's staging file): no dimension scales and no `complete` mark; the
+    parent copies the group and finishes it (finish_trajectory)."""
     name = f"trajectories/{spec.index:06d}"
     if name in f:
         del f[name]
@@ -183,20 +193,52 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
     if spec.dvl_errors:
         g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
     nbytes = 0
+    ds = cfg["dataset"]
+    comp = ds.get("compression", "gzip")
+    kw_big = {"fletcher32": True, "shuffle": comp != "none"}
+    if comp != "none":
+        kw_big["compression"] = comp
+    if comp == "gzip":
+        kw_big["compression_opts"] = ds.get("compression_level", 1)
     for gname, arrays in groups.items():
         sub = g.create_group(gname)
+        narrow = ds.get("float32", False) and gname in FLOAT32_GROUPS
         for k, v in arrays.items():
             v = np.asarray(v)
             if v.dtype == bool:
                 v = v.astype(np.uint8)
-            kw = dict(compression="gzip", compression_opts=1, shuffle=True, fletcher32=True) if v.size > 64 else {}
+            elif narrow and v.dtype == np.float64 and k != "time_s":
+                v = v.astype(np.float32)
+            kw = kw_big if v.size > 64 else {}
             d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
             annotate_dataset(d, *FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
             nbytes += d.id.get_storage_size()
+        if final:
+            attach_time_scale(sub)
+    if final:
+        g.attrs["complete"] = True
+        f.flush()
+    return nbytes
+
+
+def finish_trajectory(g: h5py.Group) -> None:
+    """Dimension scales and the `complete` mark of a trajectory group copied from a staging file."""
+    for sub in g.values():
         attach_time_scale(sub)
     g.attrs["complete"] = True
-    f.flush()
-    return nbytes
+    g.file.flush()
+
+
+def simulate_and_stage(cfg: dict, specs: list, staging: str) -> tuple[str, list[int]]:
+    """Worker side of local parallel generation: simulate a batch and write it, compressed, to its
+    own staging file, so that compression runs in the workers and only a path crosses processes."""
+    results = simulate_batch(cfg, specs)
+    by_index = {s.index: s for s in specs}
+    with h5py.File(staging, "w") as f:
+        f.create_group("trajectories")
+        for index, groups in results:
+            write_trajectory(f, by_index[index], groups, cfg, final=False)
+    return staging, [index for index, _ in results]
 
 
 class Progress:
@@ -345,9 +387,27 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
     bar.done = len(done)
     by_index = {s.index: s for s in specs}
     batches = _batches(todo, cfg["dataset"]["batch_size"])
-    for index, groups in _run_batches(cfg, batches, workers, client):
-        write_trajectory(f, by_index[index], groups, cfg)
-        bar.update()
+    # Writing stays in line with the simulation: a writer thread was measured at 0.95x (3 batches
+    # of 20 x 100 s, paper preset, 2 cores) because the simulation loop and h5py share the GIL.
+    if workers > 1 and client is None:
+        # local workers compress into staging files beside the output; the parent copies the
+        # compressed chunks as they are (H5Ocopy) and adds the scales and the complete mark
+        for staging, indices in _run_staged(cfg, batches, workers, f.filename):
+            try:
+                with h5py.File(staging, "r") as src:
+                    for index in indices:
+                        name = f"{index:06d}"
+                        if f"trajectories/{name}" in f:
+                            del f[f"trajectories/{name}"]
+                        f.copy(src[f"trajectories/{name}"], f["trajectories"], name=name)
+                        finish_trajectory(f[f"trajectories/{name}"])
+                        bar.update()
+            finally:
+                Path(staging).unlink(missing_ok=True)
+    else:
+        for index, groups in _run_batches(cfg, batches, workers, client):
+            write_trajectory(f, by_index[index], groups, cfg)
+            bar.update()
     f.attrs["n_trajectories"] = len(specs)
     f.attrs["complete"] = True
     return done
@@ -385,6 +445,23 @@ def _run_batches(cfg, batches, workers, client):
         futures = [pool.submit(simulate_batch, cfg, b) for b in batches]
         for fut in as_completed(futures):
             yield from fut.result()
+
+
+def _run_staged(cfg, batches, workers, partial: str):
+    """Yield (staging file, indices) as local worker batches finish, in completion order; staging
+    files of batches that never reach the parent are removed."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    paths = [f"{partial}.batch{b[0].index:06d}.h5" for b in batches]
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
+            futures = [pool.submit(simulate_and_stage, cfg, b, p) for b, p in zip(batches, paths)]
+            for fut in as_completed(futures):
+                yield fut.result()
+    finally:
+        for p in paths:
+            Path(p).unlink(missing_ok=True)
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:

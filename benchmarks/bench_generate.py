@@ -1,16 +1,23 @@
 """Generation benchmark (not a test): end-to-end dataset generation vs raw mj_step.
 
-    python benchmarks/bench_generate.py [--preset paper] [--batch 20] [--duration 100]
+    python benchmarks/bench_generate.py [--preset paper] [--batch 20] [--duration 100] [--batches 3]
+        [--workers 1] [--set dataset.compression=lzf ...] [--scaling]
 
-Prints, measured in this run: the end-to-end generation rate of one worker
-(simulated vehicle-seconds per wall second: dynamics, autopilots, guidance,
-sensors, ground truth, HDF5 writing), the raw mj_step rate of the same
-batched MuJoCo model with the forcing off (in the same units), their ratio,
-and the HDF5 bytes per trajectory (scaled to the preset's duration).
+Prints, measured in this run: the end-to-end generation rate (simulated
+vehicle-seconds per wall second: dynamics, autopilots, guidance, waves,
+sensors, ground truth, HDF5 writing) over `--batches` batches of `--batch`
+vehicles, the raw mj_step rate of the same batched MuJoCo model with the
+forcing off (best of three, same units, same integrator), their ratio, the
+HDF5 bytes per trajectory (scaled to the preset's duration) and the peak
+resident memory of the process and its workers. `--scaling` also runs two
+workers and prints their rate against twice one worker's. The last line is one
+JSON object with these numbers.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -18,44 +25,86 @@ from pathlib import Path
 import mujoco
 
 from auvsim import datagen
-from auvsim.config import load_preset, validate_config
+from auvsim.config import apply_override, load_preset, validate_config
 from auvsim.terrain import Seabed
 from auvsim.world import World
+
+
+def peak_rss_mb() -> float:
+    """Peak resident set size of this process and of its finished children [MB] (Linux: ru_maxrss in kB)."""
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return max(own, kids) / 1024.0
+
+
+def end_to_end(cfg: dict, workers: int) -> tuple[float, dict]:
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        summary = datagen.generate(cfg, Path(d) / "bench.h5", workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+    ds = cfg["dataset"]
+    return ds["trajectories"] * ds["duration_s"] / wall, summary
+
+
+def raw_mj_step(cfg: dict, n_vehicles: int, steps: int = 2000, repeats: int = 3) -> float:
+    ds = cfg["dataset"]
+    w = World(ds["vehicle"], n=n_vehicles, dt=ds["dt_s"], seabed=Seabed(datagen.seabed_config(cfg)), hydro=False)
+    best = 0.0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(w.model, w.data)
+        best = max(best, steps * ds["dt_s"] * n_vehicles / (time.perf_counter() - t0))
+    return best
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="paper")
-    ap.add_argument("--batch", type=int, default=20, help="vehicles per batch (one worker)")
+    ap.add_argument("--batch", type=int, default=20, help="vehicles per batch")
     ap.add_argument("--duration", type=float, default=100.0, help="simulated seconds per trajectory")
+    ap.add_argument("--batches", type=int, default=3, help="batches per run (writing overlaps the next batch)")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--scaling", action="store_true", help="also run 2 workers against 1 (2x the batches)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="configuration override, e.g. dataset.compression=lzf")
     args = ap.parse_args(argv)
     raw = load_preset(args.preset)
+    for a in args.set:
+        apply_override(raw, a)
     full_duration = raw["dataset"]["duration_s"]
-    raw["dataset"].update(trajectories=args.batch, batch_size=args.batch, duration_s=args.duration)
+    raw["dataset"].update(trajectories=args.batch * args.batches, batch_size=args.batch, duration_s=args.duration)
     raw.setdefault("dvl", {})["outages"] = [o for o in raw.get("dvl", {}).get("outages", [])
                                             if o["end_s"] <= args.duration]
     cfg = validate_config(raw)
-    with tempfile.TemporaryDirectory() as d:
-        out = Path(d) / "bench.h5"
-        t0 = time.perf_counter()
-        summary = datagen.generate(cfg, out, workers=1, progress=False)
-        wall = time.perf_counter() - t0
-    gen_rate = args.batch * args.duration / wall
+    end_to_end(dict(cfg, dataset=dict(cfg["dataset"], trajectories=1, batch_size=1, duration_s=2.0)), 1)  # warm-up
+    gen_rate, summary = end_to_end(cfg, args.workers)
+    raw_rate = raw_mj_step(cfg, args.batch)
     ds = cfg["dataset"]
-    w = World(ds["vehicle"], n=args.batch, dt=ds["dt_s"], seabed=Seabed(datagen.seabed_config(cfg)), hydro=False)
-    n = 2000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        mujoco.mj_step(w.model, w.data)
-    raw_rate = n * ds["dt_s"] * args.batch / (time.perf_counter() - t0)
     per_traj = summary["bytes_per_trajectory"] * full_duration / args.duration
-    print(f"preset {args.preset}, vehicle {ds['vehicle']}, {args.batch} vehicles per batch, "
-          f"{args.duration:g} s each, dt {ds['dt_s']} s, one worker")
+    print(f"preset {args.preset}, vehicle {ds['vehicle']}, {args.batches} batches of {args.batch} vehicles, "
+          f"{args.duration:g} s each, dt {ds['dt_s']} s, {args.workers} worker(s), compression "
+          f"{ds['compression']}{'' if ds['compression'] != 'gzip' else ' ' + str(ds['compression_level'])}, "
+          f"float32 {ds['float32']}, truth {ds['truth_rate_hz']:g} Hz")
     print(f"end-to-end generation: {gen_rate:10,.0f} simulated vehicle-s per wall s (incl. HDF5 writing)")
-    print(f"raw mj_step, same model: {raw_rate:10,.0f} simulated vehicle-s per wall s (forcing off)")
-    print(f"ratio generation / raw: {gen_rate / raw_rate:10.3f}")
-    print(f"HDF5 per trajectory:    {per_traj / 1e6:10.2f} MB for {full_duration:g} s "
-          f"(measured {summary['bytes_per_trajectory'] / 1e6:.2f} MB for {args.duration:g} s)")
+    print(f"raw mj_step, same model: {raw_rate:10,.0f} simulated vehicle-s per wall s (forcing off, one process)")
+    print(f"ratio generation / raw:  {gen_rate / raw_rate / args.workers:10.3f} (per worker)")
+    print(f"HDF5 per trajectory:     {per_traj / 1e6:10.2f} MB for {full_duration:g} s")
+    result = {"preset": args.preset, "batch": args.batch, "batches": args.batches, "duration_s": args.duration,
+              "workers": args.workers, "compression": ds["compression"], "float32": ds["float32"],
+              "end_to_end_vehicle_s_per_s": round(gen_rate, 1), "raw_mj_step_vehicle_s_per_s": round(raw_rate, 1),
+              "ratio": round(gen_rate / raw_rate / args.workers, 4), "bytes_per_trajectory": int(per_traj)}
+    if args.scaling:
+        two = dict(cfg, dataset=dict(ds, trajectories=2 * ds["trajectories"]))
+        rate2, _ = end_to_end(two, 2)
+        rate1, _ = end_to_end(cfg, 1)
+        print(f"two workers: {rate2:,.0f} vs one worker {rate1:,.0f} vehicle-s/s: {rate2 / (2 * rate1):.3f} "
+              "of twice one worker")
+        result.update(one_worker_vehicle_s_per_s=round(rate1, 1), two_workers_vehicle_s_per_s=round(rate2, 1),
+                      two_worker_efficiency=round(rate2 / (2 * rate1), 3))
+    result["peak_rss_mb"] = round(peak_rss_mb(), 1)
+    print(f"peak resident memory:    {result['peak_rss_mb']:10.0f} MB (this process and its workers)")
+    print(json.dumps(result))
 
 
 if __name__ == "__main__":

@@ -258,3 +258,34 @@ def test_dvl_error_ranges_are_drawn_per_trajectory_and_independent_of_batching(t
             assert dv["time_s"][-1] == pytest.approx(20.0 - 2.0)
             lat.append(e["latency_s"])
     assert len(set(lat)) == 4  # drawn, not shared
+
+
+@pytest.mark.parametrize("opts", [{"compression": "lzf"}, {"compression": "none"},
+                                  {"compression": "gzip", "compression_level": 6}, {"float32": True}])
+def test_storage_options_keep_the_arrays(reference, tmp_path, opts):
+    p = tmp_path / "opt.h5"
+    datagen.generate(tiny(**opts), p, workers=1, progress=False)
+    ref, got = arrays(reference), arrays(p)
+    assert set(ref) == set(got)
+    with h5py.File(p) as f:
+        d = f["trajectories/000000/truth/v_b_mps"]
+        want = {"lzf": "lzf", "none": None, "gzip": "gzip"}[opts.get("compression", "gzip")]
+        assert d.compression == want
+        if want == "gzip":
+            assert d.compression_opts == opts.get("compression_level", 1)
+        assert f["trajectories/000000/truth/time_s"].dtype == np.float64
+        assert f["trajectories/000000/dvl/velocity_dvl_mps"].dtype == np.float64
+    for name, a in ref.items():
+        b = got[name]
+        if opts.get("float32") and ("/truth/" in name or "/imu/" in name) and a.dtype == np.float64 \
+                and not name.endswith("time_s"):
+            assert b.dtype == np.float32, name
+            assert np.array_equal(b, a.astype(np.float32), equal_nan=True), name
+        else:
+            assert b.dtype == a.dtype and np.array_equal(a, b, equal_nan=True), name
+
+
+def test_unknown_compression_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="dataset.compression: 'zstd' is not one of"):
+        datagen.generate(tiny(compression="zstd"), tmp_path / "x.h5", progress=False)
+    assert not list(tmp_path.iterdir())
