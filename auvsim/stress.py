@@ -66,6 +66,16 @@ def packaged_grids() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files("auvsim.stress_grids").iterdir() if p.name.endswith(".toml"))
 
 
+def _raw_grid(path=None) -> dict:
+    """The grid's TOML as a dict, unvalidated (its `kind` decides which harness runs it)."""
+    if path is None or path in packaged_grids():
+        return tomllib.loads(resources.files("auvsim.stress_grids").joinpath(f"{path or 'default'}.toml").read_text())
+    p = Path(path)
+    if not p.exists():
+        raise GridError(f"grid file {p} does not exist")
+    return tomllib.loads(p.read_text())
+
+
 def load_grid(path=None) -> dict:
     """A validated grid from a TOML file, or a packaged grid by name (see packaged_grids)."""
     if path is None or path in packaged_grids():
@@ -468,14 +478,23 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m auvsim.stress", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/stress")
-    ap.add_argument("--grid", help="grid TOML file, or a packaged grid: default (a few minutes on 2 cores) "
-                                    "or overnight (full grid)")
+    ap.add_argument("--grid", help="grid TOML file, or a packaged grid: default (a few minutes on 2 cores), "
+                                    "overnight (full grid) or navigation (INS/DVL outage bridging, auvsim.nav_stress)")
     ap.add_argument("--estimator", action="append", default=[],
                     help="extra estimator: checkpoint .pt, ls:N, zero or module:callable (repeatable)")
     ap.add_argument("--seed", type=int, help="override the grid's seed")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args(argv)
     try:
+        raw = _raw_grid(args.grid)
+        if raw.get("kind") == "navigation":
+            from .nav_stress import run_navigation_grid
+            if args.seed is not None:
+                raw["seed"] = args.seed
+            rows = run_navigation_grid(raw, args.estimator, Path(args.out), args.workers)
+            print(f"{len(rows)} navigation records")
+            print(f"wrote {Path(args.out) / 'report.md'}")
+            return 0
         grid = load_grid(args.grid)
         if args.seed is not None:
             grid["seed"] = args.seed
