@@ -70,6 +70,8 @@ IMU_PRESETS = {
 class IMU:
     """An IMU on each of N vehicles; seeds: one per vehicle (batch-independent streams)."""
 
+    VEHICLE_BLOCK = 16   # vehicles per block in result()
+
     def __init__(self, config: IMUConfig, seeds, gravity: float = 9.81):
         self.config = c = config.validate()
         self.g = gravity
@@ -89,18 +91,33 @@ class IMU:
         self.turn_on_acc = on * c.accel_turn_on_bias_mg * MG * z[:, 3:6]
         self.b0_gyro = self.bi_gyro * z[:, 6:9]   # start in the stationary distribution
         self.b0_acc = self.bi_acc * z[:, 9:12]
-        self._t, self._nu_dot, self._v, self._w, self._down = [], [], [], [], []
+        self._cap, self._i, self._buf = 0, 0, None
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
-        return periodic_steps(self.config.rate_hz, dt, n_steps, "imu.rate_hz")
+        ks = periodic_steps(self.config.rate_hz, dt, n_steps, "imu.rate_hz")
+        self._cap = int(np.count_nonzero(ks <= n_steps))   # the run samples these; storage is preallocated
+        return ks
 
     def sample(self, k, world, ev, pos_ned, q_nb) -> None:
-        """Keep the true motion; errors are added for all samples at once in result()."""
-        self._t.append(ev.time_s)
-        self._nu_dot.append(ev.nu_dot.copy())
-        self._v.append(ev.v_b.copy())
-        self._w.append(ev.w_b.copy())
-        self._down.append(ev.C_nb[:, 2, :].copy())
+        """Keep the true motion in preallocated arrays; errors are added for all samples at once in result()."""
+        if self._buf is None or self._i == len(self._buf["t"]):
+            self._grow(max(self._cap, 1) if self._buf is None else 2 * len(self._buf["t"]))
+        b, i = self._buf, self._i
+        b["t"][i] = ev.time_s
+        b["nu_dot"][i] = ev.nu_dot
+        b["v"][i] = ev.v_b
+        b["w"][i] = ev.w_b
+        b["down"][i] = ev.C_nb[:, 2, :]
+        self._i += 1
+
+    def _grow(self, size: int) -> None:
+        n = self.n
+        new = {"t": np.empty(size), "nu_dot": np.empty((size, n, 6)), "v": np.empty((size, n, 3)),
+               "w": np.empty((size, n, 3)), "down": np.empty((size, n, 3))}
+        if self._buf is not None:
+            for key, arr in self._buf.items():
+                new[key][:self._i] = arr[:self._i]
+        self._buf = new
 
     def _gauss_markov(self, z: np.ndarray, b0: np.ndarray, sigma: float) -> np.ndarray:
         """b_k = φ b_(k−1) + σ √(1−φ²) z_k along axis 0, from b0 [N, 3]."""
@@ -113,20 +130,33 @@ class IMU:
 
     def result(self) -> dict:
         """time_s [K]; specific_force_mps2, angular_rate_radps and their true values [K, N, 3], body FRD."""
-        nu_dot, v, w, down = (np.array(x) for x in (self._nu_dot, self._v, self._w, self._down))
-        K = len(self._t)
-        r = np.broadcast_to(self.r, w.shape)
-        wd = nu_dot[..., 3:]
-        acc = nu_dot[..., :3] + frames.cross(w, v) + frames.cross(wd, r) + frames.cross(w, frames.cross(w, r))
-        f_true = acc - self.g * down
-        # each vehicle's noise from its own stream, drawn in one block
-        z = np.stack([g.standard_normal((K, 12)) for g in self.rngs], axis=1)  # [K, N, 12]
-        b_gyro = self._gauss_markov(z[..., 6:9], self.b0_gyro, self.bi_gyro)
-        b_acc = self._gauss_markov(z[..., 9:12], self.b0_acc, self.bi_acc)
-        return {"time_s": np.array(self._t),
-                "specific_force_mps2": f_true + self.turn_on_acc + b_acc + self.sig_acc * z[..., 3:6],
-                "angular_rate_radps": w + self.turn_on_gyro + b_gyro + self.sig_gyro * z[..., :3],
-                "true_specific_force_mps2": f_true, "true_angular_rate_radps": w}
+        if getattr(self, "_result", None) is not None:
+            return self._result
+        if self._buf is None:
+            self._grow(1)
+        K = self._i
+        shape = (K, self.n, 3)
+        out = {"time_s": self._buf["t"][:K].copy(), "specific_force_mps2": np.empty(shape),
+               "angular_rate_radps": np.empty(shape), "true_specific_force_mps2": np.empty(shape),
+               "true_angular_rate_radps": self._buf["w"][:K].copy()}
+        # vehicles in blocks (a large batch needs no full-size temporaries); each vehicle's noise
+        # from its own stream, so the numbers do not depend on the block size
+        for s in range(0, self.n, self.VEHICLE_BLOCK):
+            c = slice(s, min(self.n, s + self.VEHICLE_BLOCK))
+            nu_dot, v, w, down = (self._buf[key][:K, c] for key in ("nu_dot", "v", "w", "down"))
+            r = np.broadcast_to(self.r, w.shape)
+            wd = nu_dot[..., 3:]
+            acc = nu_dot[..., :3] + frames.cross(w, v) + frames.cross(wd, r) + frames.cross(w, frames.cross(w, r))
+            f_true = acc - self.g * down
+            z = np.stack([g.standard_normal((K, 12)) for g in self.rngs[c]], axis=1)     # [K, n_c, 12]
+            b_gyro = self._gauss_markov(z[..., 6:9], self.b0_gyro[c], self.bi_gyro)
+            b_acc = self._gauss_markov(z[..., 9:12], self.b0_acc[c], self.bi_acc)
+            out["specific_force_mps2"][:, c] = f_true + self.turn_on_acc[c] + b_acc + self.sig_acc * z[..., 3:6]
+            out["angular_rate_radps"][:, c] = w + self.turn_on_gyro[c] + b_gyro + self.sig_gyro * z[..., :3]
+            out["true_specific_force_mps2"][:, c] = f_true
+        self._buf, self._i = None, 0     # release the buffers (large batches: hundreds of MB)
+        self._result = out
+        return out
 
 
 @dataclasses.dataclass(frozen=True)

@@ -82,21 +82,34 @@ class TruthRecorder:
         r["commands"][k] = commands
         self.k += 1
 
+    #: samples per block in result(): the derived fields are computed block by block into
+    #: preallocated arrays, so a large batch needs no full-size temporaries
+    BLOCK = 4096
+
     def result(self) -> GroundTruth:
         k = self.k
+        full = k == len(self.time_s)
         r = {n: v[:k] for n, v in self.raw.items()}
-        C = frames.quat_to_rotmat(r["q_nb"])
-        v_b, w_b, nu_dot = r["v_b_mps"], r["w_b_radps"], r["nu_dot"]
-        vdot = nu_dot[..., :3]
-        acc = vdot + frames.cross(w_b, v_b)
-        pos = r["pos_ned_m"]
-        a = {
-            "pos_ned_m": pos.copy(), "q_nb": r["q_nb"].copy(), "euler_rad": frames.rotmat_to_euler(C),
-            "v_b_mps": v_b.copy(), "v_water_b_mps": v_b - r["v_c_b"], "w_b_radps": w_b.copy(),
-            "vdot_b_mps2": vdot.copy(), "a_inertial_b_mps2": acc,
-            "specific_force_b_mps2": acc - self.g * C[..., 2, :], "wdot_b_radps2": nu_dot[..., 3:].copy(),
-            "current_ned_mps": frames.apply(C, r["v_c_b"]), "actuators": r["actuators"].copy(),
-            "commands": r["commands"].copy(),
-            "altitude_m": self.seabed.altitude(pos) if self.seabed is not None else np.full(pos.shape[:2], np.nan),
-        }
+        own = (lambda x: x) if full else (lambda x: x.copy())   # a full buffer is handed over, not copied
+        shape = r["pos_ned_m"].shape
+        a = {"pos_ned_m": own(r["pos_ned_m"]), "q_nb": own(r["q_nb"]), "euler_rad": np.empty(shape),
+             "v_b_mps": own(r["v_b_mps"]), "v_water_b_mps": np.empty(shape), "w_b_radps": own(r["w_b_radps"]),
+             "vdot_b_mps2": np.empty(shape), "a_inertial_b_mps2": np.empty(shape),
+             "specific_force_b_mps2": np.empty(shape), "wdot_b_radps2": np.empty(shape),
+             "current_ned_mps": np.empty(shape), "actuators": own(r["actuators"]), "commands": own(r["commands"]),
+             "altitude_m": np.empty(shape[:2])}
+        for s in range(0, k, self.BLOCK):
+            b = slice(s, min(k, s + self.BLOCK))
+            C = frames.quat_to_rotmat(r["q_nb"][b])
+            v_b, w_b, nu_dot = r["v_b_mps"][b], r["w_b_radps"][b], r["nu_dot"][b]
+            acc = nu_dot[..., :3] + frames.cross(w_b, v_b)
+            a["euler_rad"][b] = frames.rotmat_to_euler(C)
+            a["v_water_b_mps"][b] = v_b - r["v_c_b"][b]
+            a["vdot_b_mps2"][b] = nu_dot[..., :3]
+            a["a_inertial_b_mps2"][b] = acc
+            a["specific_force_b_mps2"][b] = acc - self.g * C[..., 2, :]
+            a["wdot_b_radps2"][b] = nu_dot[..., 3:]
+            a["current_ned_mps"][b] = frames.apply(C, r["v_c_b"][b])
+            a["altitude_m"][b] = self.seabed.altitude(r["pos_ned_m"][b]) if self.seabed is not None else np.nan
+        self.raw = None          # the buffers now belong to the result (or are garbage)
         return GroundTruth(self.time_s[:k].copy(), a)

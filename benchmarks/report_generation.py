@@ -123,16 +123,26 @@ def main(argv=None) -> int:
             results[(batch, label)] = rate
             lines.append(f"| {batch} x {duration:g} s, {batches} batch(es) | {label} | {rate:,.0f} | {raw_rate:,.0f} "
                          f"| {rate / raw_rate:.3f} | {mb:.2f} |")
+    again, _ = end_to_end(config(args.preset, 20, 3, 100.0), 1)
+    first = results[(20, STORAGE[0][0])]
+    lines += ["", f"Run-to-run spread on this machine: the default configuration measured again at the end of the "
+              f"table gave {again:,.0f} against {first:,.0f} ({100 * (again / first - 1):+.0f} %); differences "
+              "smaller than that between rows are noise.", ""]
     lines += ["", "The default stays gzip level 1: every HDF5 reader decodes it (lzf is h5py's own filter, which "
               "netCDF-C and the HDF5 command-line tools lack); lzf or float32 trade portability or precision "
               "for speed and size and are one setting away.", ""]
     cfg1 = config(args.preset, 20, 4, 100.0)
-    one, _ = end_to_end(cfg1, 1)
-    two, _ = end_to_end(config(args.preset, 20, 8, 100.0), 2)
+    ones, twos = [], []
+    for _ in range(2):          # best of two each: the machine's other load varies
+        ones.append(end_to_end(cfg1, 1)[0])
+        twos.append(end_to_end(config(args.preset, 20, 8, 100.0), 2)[0])
+    one, two = max(ones), max(twos)
     lines += ["## Two workers on two cores\n",
               f"One worker {one:,.0f}, two workers {two:,.0f} vehicle-s per wall s: **{two / (2 * one):.2f}** of twice "
-              "one worker (4 batches of 20 x 100 s per worker, worker start-up included; each worker compresses its batch into a staging file, "
-              "the parent copies the compressed chunks into the dataset).", ""]
+              f"one worker (best of two runs each; one worker gave {', '.join(f'{x:,.0f}' for x in ones)}, two workers "
+              f"{', '.join(f'{x:,.0f}' for x in twos)}; 4 batches of 20 x 100 s per worker, worker start-up "
+              "included; each worker compresses its batch into a staging file, the parent copies the compressed "
+              "chunks into the dataset).", ""]
     rows, total = profile_parts(config(args.preset, 20, 1, 100.0))
     lines += ["## Where the time goes (one batch of 20 x 100 s, cProfile, own time per part)\n",
               "| part | share |", "| --- | --- |"]
