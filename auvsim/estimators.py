@@ -12,6 +12,13 @@ abstention, never a silent NaN). `window` is the number of samples it reads
 (the last `window` of a longer window). Estimators may be fitted:
 `fit(X, t, valid, y)`.
 
+Context (optional): an estimator whose predict takes a `context` keyword receives, where the
+caller has them (the navigation filter does), the IMU samples over the window
+(context["imu"]: time_s [K], specific_force_mps2 [K, 3], angular_rate_radps [K, 3], body FRD),
+the filter's attitude (context["C_nb"] [3, 3], body FRD -> NED) and the latest depth
+(context["depth_m"], NED z, m), for one window (M = 1). Estimators without it are called as
+above (`accepts_context`).
+
 `load_estimator(spec)` builds one from a string: "zero", "ls" or "ls:N",
 a CNN-LSTM checkpoint path (*.pt), or "package.module:callable" returning an
 estimator.
@@ -93,6 +100,16 @@ def select_ls_window(X, t, valid, y, candidates=range(2, 11)) -> LeastSquares:
     if best is None:
         raise ValueError("no least-squares window could be evaluated on these windows")
     return best
+
+
+def accepts_context(est) -> bool:
+    """True when est.predict takes a `context` keyword (see the module doc)."""
+    import inspect
+    try:
+        params = inspect.signature(est.predict).parameters
+    except (TypeError, ValueError, AttributeError):
+        return False
+    return "context" in params or any(p.kind == p.VAR_KEYWORD for p in params.values())
 
 
 def load_estimator(spec):

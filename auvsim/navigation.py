@@ -302,7 +302,12 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
                     history_t.append(td[j])
                     bridge_v = None
             elif mode != "ins_only":
-                a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window)
+                def context(t_from, k=k):
+                    sel = slice(int(np.searchsorted(t, t_from)), k + 2)
+                    last = None if dep is None or jd == 0 else float(dep["depth_m"][jd - 1])
+                    return {"imu": {"time_s": t[sel], "specific_force_mps2": f[sel], "angular_rate_radps": w[sel]},
+                            "C_nb": nav.C.copy(), "depth_m": last}
+                a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window, context)
                 if a_hat is not None:
                     dt_ping = td[j] - history_t[-1] if history_t else 1.0
                     if mode == "bridge":
@@ -328,13 +333,19 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
             "ba": nav.ba, "bg": nav.bg}
 
 
-def _acceleration(estimator, label_truth, j, history_v, history_t, window):
-    """vdot_b estimate at ping j from the last `window` (real or bridged) velocities, or the truth."""
+def _acceleration(estimator, label_truth, j, history_v, history_t, window, context=None):
+    """vdot_b estimate at ping j from the last `window` (real or bridged) velocities, or the truth;
+    `context` (a callable giving the context dict) goes to estimators that take one."""
     if label_truth is not None:
         return label_truth[j]
     if len(history_v) < window:
         return None
     X = np.asarray(history_v[-window:])[None]
     T = np.asarray(history_t[-window:])[None]
-    a, ok = estimator(X, T, np.ones((1, window), bool))
+    from .estimators import accepts_context
+    owner = getattr(estimator, "__self__", estimator)
+    if context is not None and accepts_context(owner):
+        a, ok = estimator(X, T, np.ones((1, window), bool), context=context(T[0, 0]))
+    else:
+        a, ok = estimator(X, T, np.ones((1, window), bool))
     return np.asarray(a)[0] if bool(np.asarray(ok)[0]) else None

@@ -139,3 +139,39 @@ def test_navigation_grid_writes_records_and_a_figure(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(grid.read_text().replace("outages_s = [5.0, 20.0]", "outages_s = [50.0]"))
     assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o2")]) == 2
+
+
+def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
+    """A fusion-style estimator (predict(..., context=...)) sees the IMU samples of its window, the
+    filter's attitude and the latest depth. (This one, vdot_b = f + C_nbᵀ g − ω × v_b over the last
+    0.2 s, only re-feeds the INS: measured 2.0 m after 30 s against 1.26 m for INS alone.)"""
+    p = _generate(tmp_path / "c.h5", 1, 200.0, imu="tactical")
+    with open_dataset(p) as ds:
+        nc, d = nav_config(ds.config), ds.load("000000")
+    seen = []
+
+    class ImuVdot:
+        name, window = "imu_vdot", 3
+
+        def predict(self, X, t, valid, context=None):
+            imu = context["imu"]
+            seen.append((t[0, 0], t[0, -1], imu["time_s"][0], imu["time_s"][-1], context["C_nb"].shape,
+                         context["depth_m"]))
+            n = max(1, int(round(0.2 / np.median(np.diff(imu["time_s"])))))
+            f, w = imu["specific_force_mps2"][-n:].mean(0), imu["angular_rate_radps"][-n:].mean(0)
+            g = np.array([0.0, 0.0, nc.gravity])
+            a = f + context["C_nb"].T @ g - np.cross(w, X[0, -1])
+            return a[None], np.ones(1, bool)
+
+    tr = d["truth"]
+    out = (100.0, 130.0)
+    errs = {}
+    for mode, est in (("ins_only", None), ("bridge", ImuVdot().predict)):
+        r = run_filter(d, nc, outage=out, mode=mode, estimator=est, window=3, stop_s=out[1] - 0.05)
+        e = r["pos_ned_m"][-1] - tr["pos_ned_m"][np.searchsorted(tr["time_s"], r["time_s"][-1])]
+        errs[mode] = float(np.hypot(e[0], e[1]))
+    assert len(seen) == 30
+    for t0, t1, i0, i1, shape, depth in seen:
+        # from the window's first stamp up to the ping being estimated (one ping after the window's last)
+        assert abs(i0 - t0) < 0.011 and t1 < i1 <= t1 + 1.021 and shape == (3, 3) and np.isfinite(depth)
+    assert np.isfinite(list(errs.values())).all()
