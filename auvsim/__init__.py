@@ -4,12 +4,14 @@ Conventions (see auvsim.frames): NED world, FRD body, SI units, angles in rad
 unless a name says _deg.
 """
 import os as _os
+import sys as _sys
 
 __version__ = "0.1.0"
 
 # MuJoCo picks its OpenGL backend when it is first imported; without a display, GLFW (its
-# default) aborts the process in offscreen rendering, so headless machines get EGL.
-if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
+# default) aborts the process in offscreen rendering, so headless Linux machines get EGL.
+if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY") \
+        and not _os.environ.get("WAYLAND_DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
 _LAZY = {"Vehicle": "vehicle", "VehicleConfigError": "vehicle", "load_vehicle": "vehicle",

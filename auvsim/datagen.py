@@ -380,6 +380,7 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
         f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
         f.attrs["complete"] = False
         f.attrs["splits"] = json.dumps({s.index: s.split for s in specs})
+        f.attrs["labels"] = "vdot_b,a_inertial_b"
         f.create_group("trajectories")
     done = {int(k) for k in f["trajectories"]}
     todo = [s for s in specs if s.index not in done]
