@@ -388,8 +388,9 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
     bar.done = len(done)
     by_index = {s.index: s for s in specs}
     batches = _batches(todo, cfg["dataset"]["batch_size"])
-    # Writing stays in line with the simulation: a writer thread was measured at 0.95x (3 batches
-    # of 20 x 100 s, paper preset, 2 cores) because the simulation loop and h5py share the GIL.
+    # Writing stays in line with the simulation: a writer thread was tried and was slower in a
+    # one-off comparison (the simulation loop and h5py share the GIL); local workers write their
+    # own staging files instead.
     if workers > 1 and client is None:
         # local workers compress into staging files beside the output; the parent copies the
         # compressed chunks as they are (H5Ocopy) and adds the scales and the complete mark
@@ -406,7 +407,7 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
             finally:
                 Path(staging).unlink(missing_ok=True)
     else:
-        for index, groups in _run_batches(cfg, batches, workers, client):
+        for index, groups in _run_batches(cfg, batches, client):
             write_trajectory(f, by_index[index], groups, cfg)
             bar.update()
     f.attrs["n_trajectories"] = len(specs)
@@ -427,25 +428,17 @@ def _summary(out, specs, done, cfg, wall) -> dict:
             "splits": {k: sum(1 for s in specs if s.split == k) for k in ("train", "val", "test")}}
 
 
-def _run_batches(cfg, batches, workers, client):
-    """Yield (index, groups) as batches finish, in completion order."""
+def _run_batches(cfg, batches, client):
+    """Yield (index, groups) as batches finish, in completion order: on a Dask cluster when a
+    client is given, else in this process (local workers go through _run_staged)."""
     if client is not None:
         from distributed import as_completed
         futures = [client.submit(simulate_batch, cfg, b, pure=False) for b in batches]
         for fut in as_completed(futures):
             yield from fut.result()
         return
-    if workers == 1:
-        for b in batches:
-            yield from simulate_batch(cfg, b)
-        return
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                             initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
-        futures = [pool.submit(simulate_batch, cfg, b) for b in batches]
-        for fut in as_completed(futures):
-            yield from fut.result()
+    for b in batches:
+        yield from simulate_batch(cfg, b)
 
 
 def _run_staged(cfg, batches, workers, partial: str):

@@ -27,6 +27,10 @@ from .format import FORMAT_NAME
 LABELS = {"vdot_b": "vdot_b_mps2", "a_inertial_b": "a_inertial_b_mps2"}
 
 
+#: what h5py raises on a damaged file (each is turned into a DatasetError naming the file)
+_READ_ERRORS = (OSError, RuntimeError, TypeError, KeyError, AttributeError, ValueError)
+
+
 class DatasetError(ValueError):
     """A dataset file that cannot be read as an auvsim dataset (missing, truncated, corrupted, incomplete)."""
 
@@ -81,7 +85,7 @@ class Dataset:
                     raise DatasetError(f"{self.path}: trajectory {k} is incomplete")
                 if split is None or g.attrs["split"] == split:
                     out.append(k)
-        except (OSError, RuntimeError, TypeError, KeyError, AttributeError, ValueError) as exc:
+        except _READ_ERRORS as exc:
             if isinstance(exc, DatasetError):
                 raise
             raise DatasetError(f"{self.path}: the trajectory index cannot be read — corrupted? ({exc})") from None
@@ -92,13 +96,13 @@ class Dataset:
             return self.file[f"trajectories/{tid}"]
         except KeyError:
             raise DatasetError(f"{self.path}: no trajectory {tid!r}") from None
-        except (OSError, RuntimeError, TypeError, AttributeError, ValueError) as exc:
+        except _READ_ERRORS as exc:
             raise DatasetError(f"{self.path}: trajectory {tid} cannot be read — corrupted? ({exc})") from None
 
     def attrs(self, tid: str) -> dict:
         try:
             return dict(self._group(tid).attrs)
-        except (OSError, RuntimeError, TypeError, AttributeError, ValueError) as exc:
+        except _READ_ERRORS as exc:
             raise DatasetError(f"{self.path}: trajectory {tid} attributes cannot be read — corrupted? ({exc})") from None
 
     def load(self, tid: str, groups=("truth", "dvl", "imu", "depth")) -> dict:
@@ -109,7 +113,7 @@ class Dataset:
             for name in groups:
                 if name in g:
                     out[name] = {k: d[()] for k, d in g[name].items()}
-        except (OSError, RuntimeError, TypeError, KeyError, AttributeError, ValueError) as exc:
+        except _READ_ERRORS as exc:
             raise DatasetError(f"{self.path}: trajectory {tid} cannot be read — corrupted? ({exc})") from None
         return out
 

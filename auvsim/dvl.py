@@ -41,6 +41,13 @@ def beam_matrix(beam_angle_deg: float, azimuths_deg) -> np.ndarray:
     return np.column_stack([np.sin(th) * np.cos(az), np.sin(th) * np.sin(az), np.full(az.shape, np.cos(th))])
 
 
+def beam_geometry(config: "DVLConfig") -> tuple[np.ndarray, np.ndarray]:
+    """The nominal beam unit vectors in body FRD [n_beams, 3] (rows C_bd b_i) and the DVL's lever arm
+    [3] (m, body FRD) of a DVLConfig; the misalignment, unknown to navigation, is not in them."""
+    H = beam_matrix(config.beam_angle_deg, config.beam_azimuths_deg)
+    return H @ rotation_rpy(config.mounting_rpy_deg).T, np.asarray(config.lever_arm_m, float)
+
+
 def rotation_rpy(rpy_deg) -> np.ndarray:
     """Rotation from ZYX angles [deg] (roll, pitch, yaw) — used for mounting and misalignment."""
     r, p, y = np.deg2rad(np.asarray(rpy_deg, float))

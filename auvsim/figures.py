@@ -30,11 +30,6 @@ def _plt():
     return plt
 
 
-def _beam_geometry(cfg):
-    from .render import beam_geometry
-    return beam_geometry(cfg.get("dvl", {}))
-
-
 def footprints(truth: dict, dvl: dict, beams_b: np.ndarray, lever_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Seabed points [J, 4, 3] (NED, m) of each beam at each ping, NaN where the beam was invalid,
     and the validity [J, 4]; pose taken at the truth sample nearest to the ping's measured_at_s."""
@@ -125,7 +120,9 @@ def write_figures(data, trajectory: str, out) -> list[str]:
     if "truth" not in arr or "dvl" not in arr:
         raise DatasetError(f"{data}: trajectory {trajectory} needs both truth and dvl groups")
     plt = _plt()
-    beams_b, lever_b = _beam_geometry(cfg)
+    from .config import dvl_config
+    from .dvl import beam_geometry
+    beams_b, lever_b = beam_geometry(dvl_config(cfg))
     made = []
     for name, fig in (("track3d", track_3d(arr["truth"], seabed, f"trajectory {trajectory}: track over the seabed")),
                       ("footprints", beam_footprint_map(arr["truth"], arr["dvl"], beams_b, lever_b, seabed)),

@@ -83,8 +83,8 @@ def nav_config(cfg: dict) -> NavConfig:
     IMU figures (auvsim.imu), DVL per-beam σ, geometry and lever arm, depth σ and lever arm,
     gravity of its vehicle. (The filter knows the sensor classes, not the drawn errors.)"""
     from .config import depth_config, dvl_config, imu_config
+    from .dvl import beam_geometry
     from .imu import MG
-    from .render import beam_geometry
     from .vehicle import load_vehicle
     imu, dvl, dep = imu_config(cfg), dvl_config(cfg), depth_config(cfg)
     h = 1.0 / imu.rate_hz
@@ -96,7 +96,7 @@ def nav_config(cfg: dict) -> NavConfig:
         ba0 = np.hypot(imu.accel_turn_on_bias_mg, imu.accel_bias_instability_mg) * MG
         bg0 = np.hypot(imu.gyro_turn_on_bias_degph, imu.gyro_bias_instability_degph) * d2r / 3600
     tau = imu.bias_correlation_s
-    beams, lever = beam_geometry(cfg["dvl"])
+    beams, lever = beam_geometry(dvl)
     return NavConfig(gravity=load_vehicle(cfg["dataset"]["vehicle"]).hydro["hydro_gravity"],
                      accel_noise=acc_w, gyro_noise=gyr_w,
                      accel_bias_rw=(0 if imu.ideal else imu.accel_bias_instability_mg * MG) * np.sqrt(2 / tau),
@@ -286,6 +286,9 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
     P[0], V[0], Pd[0], Ppv[0] = nav.p, nav.v, np.diag(nav.P), nav.P[:6, :6]
     j = int(np.searchsorted(td, t[0], side="right"))
     jd = 0 if dep is None else int(np.searchsorted(dep["time_s"], t[0], side="right"))
+    from .estimators import accepts_context
+    takes_context = estimator is not None and accepts_context(getattr(estimator, "__self__", estimator))
+
     def in_out(s):
         return outage is not None and outage[0] <= s < outage[1]
     bridge_v, a_prev, t_prev = None, None, None
@@ -307,7 +310,8 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
                     last = None if dep is None or jd == 0 else float(dep["depth_m"][jd - 1])
                     return {"imu": {"time_s": t[sel], "specific_force_mps2": f[sel], "angular_rate_radps": w[sel]},
                             "C_nb": nav.C.copy(), "depth_m": last}
-                a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window, context)
+                a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window,
+                                      context if takes_context else None)
                 if a_hat is not None:
                     dt_ping = td[j] - history_t[-1] if history_t else 1.0
                     if mode == "bridge":
@@ -335,16 +339,14 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
 
 def _acceleration(estimator, label_truth, j, history_v, history_t, window, context=None):
     """vdot_b estimate at ping j from the last `window` (real or bridged) velocities, or the truth;
-    `context` (a callable giving the context dict) goes to estimators that take one."""
+    `context` (a callable giving the context dict, None for estimators without one) is passed on."""
     if label_truth is not None:
         return label_truth[j]
     if len(history_v) < window:
         return None
     X = np.asarray(history_v[-window:])[None]
     T = np.asarray(history_t[-window:])[None]
-    from .estimators import accepts_context
-    owner = getattr(estimator, "__self__", estimator)
-    if context is not None and accepts_context(owner):
+    if context is not None:
         a, ok = estimator(X, T, np.ones((1, window), bool), context=context(T[0, 0]))
     else:
         a, ok = estimator(X, T, np.ones((1, window), bool))

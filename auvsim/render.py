@@ -27,7 +27,7 @@ import numpy as np
 
 from . import frames
 from .dataset import DatasetError, open_dataset
-from .dvl import beam_matrix, rotation_rpy
+from .dvl import beam_geometry
 from .terrain import SEABED_GROUP, seabed_of_dataset
 
 VALID_RGBA = (0.1, 0.9, 0.2, 0.9)
@@ -38,13 +38,6 @@ INVALID_STUB_M = 10.0
 
 class RenderError(ValueError):
     """A render that cannot be made; the message names the cause (no GL, no seabed, bad option)."""
-
-
-def beam_geometry(dvl_cfg: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Beam unit vectors [4, 3] and the DVL position (lever arm) [3] in body FRD, from a [dvl] config."""
-    H = beam_matrix(dvl_cfg.get("beam_angle_deg", 30.0), dvl_cfg.get("beam_azimuths_deg", (45, 135, 225, 315)))
-    C_bd = rotation_rpy(dvl_cfg.get("mounting_rpy_deg", (0.0, 0.0, 0.0)))
-    return H @ C_bd.T, np.asarray(dvl_cfg.get("lever_arm_m", (0.0, 0.0, 0.0)), float)
 
 
 def beam_hits(model, data, pos_ned, q_nb, beams_b, lever_b, max_range_m: float):
@@ -130,8 +123,10 @@ class MissionRenderer:
             self.renderer = mujoco.Renderer(self.model, height, width, max_geom=2000)
         except Exception as exc:  # mujoco raises plain Exceptions for GL failures
             raise RenderError(f"no OpenGL context for offscreen rendering ({exc}); set MUJOCO_GL=egl") from None
-        self.beams_b, self.lever_b = beam_geometry(self.cfg.get("dvl", {}))
-        self.max_range = float(self.cfg.get("dvl", {}).get("max_range_m", 90.0))
+        from .config import dvl_config
+        dvl = dvl_config(self.cfg)
+        self.beams_b, self.lever_b = beam_geometry(dvl)
+        self.max_range = float(dvl.max_range_m)
         self.cam = mujoco.MjvCamera()
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.distance = distance_m

@@ -236,7 +236,7 @@ def parse_ranges(text: str) -> list[int]:
 def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool = False) -> dict:
     """Import Snapir A-KIT trajectories (folders TrajectoryK) with the given split, through the
     shipped mapping importers/mappings/snapir_akit.toml; ids snapir01 ... by folder number."""
-    from .importers.csv import ImportError_, import_csv_recordings
+    from .importers.csv import RecordingError, import_csv_recordings
     from .importers.mapping import MappingError
     root = Path(root)
     if not root.is_dir():
@@ -247,7 +247,7 @@ def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool =
         return import_csv_recordings([root], "snapir_akit", out, train, val, test, overwrite,
                                      ids=lambda k, rid: f"snapir{int(rid.removeprefix('Trajectory')):02d}",
                                      source={"name": "snapir_akit", "vehicle": "snapir", "root": str(root)})
-    except (ImportError_, MappingError) as exc:
+    except (RecordingError, MappingError) as exc:
         raise SeaDataError(str(exc)) from None
 
 

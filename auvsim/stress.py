@@ -78,13 +78,7 @@ def _raw_grid(path=None) -> dict:
 
 def load_grid(path=None) -> dict:
     """A validated grid from a TOML file, or a packaged grid by name (see packaged_grids)."""
-    if path is None or path in packaged_grids():
-        grid = tomllib.loads(resources.files("auvsim.stress_grids").joinpath(f"{path or 'default'}.toml").read_text())
-    else:
-        p = Path(path)
-        if not p.exists():
-            raise GridError(f"grid file {p} does not exist")
-        grid = tomllib.loads(p.read_text())
+    grid = _raw_grid(path)
     unknown = sorted(set(grid) - GRID_KEYS)
     if unknown:
         raise GridError(f"grid: unknown key(s) {unknown}")

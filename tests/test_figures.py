@@ -6,10 +6,10 @@ import pytest
 
 from auvsim import datagen
 from auvsim.cli import main as auvsim
-from auvsim.config import load_preset
+from auvsim.config import dvl_config, load_preset
 from auvsim.dataset import open_dataset
+from auvsim.dvl import beam_geometry
 from auvsim.figures import beam_footprint_map, dvl_timeline, footprints, track_3d
-from auvsim.render import beam_geometry
 from auvsim.terrain import seabed_of_dataset
 
 
@@ -27,7 +27,7 @@ def traj(tmp_path_factory):
 
 def test_footprints_lie_on_the_seabed(traj):
     _, cfg, sb, tr, dv = traj
-    pts, valid = footprints(tr, dv, *beam_geometry(cfg["dvl"]))
+    pts, valid = footprints(tr, dv, *beam_geometry(dvl_config(cfg)))
     assert valid.sum() > 20
     p = pts[valid]
     # the stored slant ranges end on the seabed model (stamps coincide with truth samples)
@@ -42,7 +42,7 @@ def test_plotted_arrays_are_the_data(traj):
     step = int(round(1.0 / np.median(np.diff(tr["time_s"]))))
     assert np.allclose(x, tr["pos_ned_m"][::step, 1]) and np.allclose(y, tr["pos_ned_m"][::step, 0])
     assert np.allclose(z, tr["pos_ned_m"][::step, 2])
-    beams_b, lever_b = beam_geometry(cfg["dvl"])
+    beams_b, lever_b = beam_geometry(dvl_config(cfg))
     fig = beam_footprint_map(tr, dv, beams_b, lever_b, sb)
     ax = fig.axes[0]
     pts, valid = footprints(tr, dv, beams_b, lever_b)

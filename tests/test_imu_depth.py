@@ -102,3 +102,19 @@ def test_rate_must_divide_the_simulation_step():
     w = World("remus100_fossen", n=1)
     with pytest.raises(SensorConfigError, match="imu.rate_hz"):
         run(w, 1.0, sensors=[IMU(IMUConfig(rate_hz=30.0), [0])])
+
+
+def test_lever_arm_specific_force_closed_form():
+    """An ideal IMU at r from CO on a body turning at constant ω (no translation): the specific force is
+    the centripetal ω × (ω × r) minus gravity along body down, by hand for ω = [0, 0, 0.5] rad/s, r = [2, 0, 0] m:
+    ω × (ω × r) = [−0.5, 0, 0] m/s², so f = [−0.5, 0, −g] with the body level."""
+    from types import SimpleNamespace
+    imu = IMU(IMUConfig(ideal=True, lever_arm_m=(2.0, 0.0, 0.0)), seeds=[0, 1], gravity=9.81)
+    C = np.broadcast_to(np.eye(3), (2, 3, 3))
+    for k in range(3):
+        ev = SimpleNamespace(time_s=0.01 * k, nu_dot=np.zeros((2, 6)), v_b=np.zeros((2, 3)),
+                             w_b=np.tile([0.0, 0.0, 0.5], (2, 1)), C_nb=C)
+        imu.sample(k, None, ev, None, None)
+    f = imu.result()["specific_force_mps2"]
+    assert f.shape == (3, 2, 3)
+    np.testing.assert_allclose(f, np.broadcast_to([-0.5, 0.0, -9.81], (3, 2, 3)), atol=1e-12)

@@ -37,7 +37,7 @@ def _v_ned(tr):
 
 def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
     """Perfect IMU, no filter: the strapdown solution against the simulated truth over 100 s.
-    Measured 2.1 and 3.5 mm (issue 16 asks 1 mm): the IMU is sampled at 100 Hz from piecewise-smooth
+    Measured 2.8 and 1.6 mm (benchmarks/navigation_checks.py; issue 16 asks 1 mm): the IMU is sampled at 100 Hz from piecewise-smooth
     dynamics, and a tilt error of 1e-7 rad alone gives g t²/2 · 1e-7 = 5 mm after 100 s."""
     with open_dataset(ideal) as ds:
         for tid in ds.trajectories():

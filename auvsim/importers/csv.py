@@ -30,7 +30,7 @@ from ..seadata import SeaDataError, build_trajectory, parse_ranges, write_datase
 from .mapping import MappingError, load_mapping
 
 
-class ImportError_(ValueError):
+class RecordingError(ValueError):
     """Input that cannot be imported; the message names the file, column or row."""
 
 
@@ -43,36 +43,36 @@ def read_columns(path: Path, fields: dict, allow_nan=()) -> dict:
     NaN (or a blank cell) is refused except in the fields named in allow_nan."""
     path = Path(path)
     if not path.is_file():
-        raise ImportError_(f"{path}: no such file")
+        raise RecordingError(f"{path}: no such file")
     with open(path, newline="") as fh:
         header = [h.strip() for h in fh.readline().strip().split(",")]
     missing = [f["column"] for f in fields.values() if f["column"] not in header]
     if missing:
-        raise ImportError_(f"{path}: missing column(s) {missing} (the file has {header})")
+        raise RecordingError(f"{path}: missing column(s) {missing} (the file has {header})")
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, invalid_raise=True,
                                  missing_values="", filling_values=np.nan)
     except ValueError as exc:
-        raise ImportError_(f"{path}: malformed rows ({exc})") from None
+        raise RecordingError(f"{path}: malformed rows ({exc})") from None
     if data.size == 0:
-        raise ImportError_(f"{path}: a header but no data rows")
+        raise RecordingError(f"{path}: a header but no data rows")
     data = np.atleast_2d(data)
     if data.shape[1] != len(header):
-        raise ImportError_(f"{path}: rows have {data.shape[1]} values, the header names {len(header)} columns")
+        raise RecordingError(f"{path}: rows have {data.shape[1]} values, the header names {len(header)} columns")
     out = {}
     for name, f in fields.items():
         v = data[:, header.index(f["column"])] * f["scale"]
         bad = np.flatnonzero(np.isinf(v) | (np.isnan(v) & (name not in allow_nan)))
         if len(bad):
-            raise ImportError_(f"{path}: column {f['column']!r} has NaN/inf/blank at data row(s) "
+            raise RecordingError(f"{path}: column {f['column']!r} has NaN/inf/blank at data row(s) "
                                f"{(bad + 1).tolist()[:10]}")
         out[name] = v
     t = out["time"]
     back = np.flatnonzero(np.diff(t) <= 0)
     if len(back):
-        raise ImportError_(f"{path}: time stamps not strictly increasing at data row(s) {(back + 2).tolist()[:10]}")
+        raise RecordingError(f"{path}: time stamps not strictly increasing at data row(s) {(back + 2).tolist()[:10]}")
     return out
 
 
@@ -91,8 +91,29 @@ def dvl_record(cols: dict, frame: str, mounting_rpy_deg) -> dict:
 
 def truth_columns(cols: dict) -> dict:
     """Truth columns renamed to what seadata.build_trajectory reads (angles already in rad)."""
-    out = {("time_s" if k == "time" else k): v for k, v in cols.items()}
-    return out
+    return {("time_s" if k == "time" else k): v for k, v in cols.items()}
+
+
+def check_output(out: Path, overwrite: bool) -> None:
+    """The generator's output-path checks (directory, under a file, not writable), as RecordingError."""
+    try:
+        check_output_path(out, overwrite)
+    except ConfigError as exc:
+        raise RecordingError(str(exc)) from None
+
+
+def select_splits(count: int, what: str, train: str = "", val: str = "", test: str = "") -> dict:
+    """{1-based number: split} from --train/--val/--test ranges over `count` recordings (named `what`
+    in errors): with none given all go to train; otherwise only those listed are imported."""
+    splits = {}
+    for name, spec in (("val", val), ("test", test), ("train", train)):
+        for k in parse_ranges(spec):
+            if k > count:
+                raise RecordingError(f"--{name} {spec}: {what} {k} does not exist ({count} found)")
+            if k in splits:
+                raise RecordingError(f"{what} {k} is in two splits")
+            splits[k] = name
+    return splits or {k: "train" for k in range(1, count + 1)}
 
 
 def labelled_trajectory(dvl: dict, truth: dict) -> dict:
@@ -116,11 +137,11 @@ def find_recordings(paths: list, mapping: dict) -> list[tuple[str, dict]]:
             recs.append((p.stem, {s: p for s in ("dvl", "truth") if mapping[s]}))
             continue
         if not p.is_dir():
-            raise ImportError_(f"{p}: no such file or directory")
+            raise RecordingError(f"{p}: no such file or directory")
         folders = sorted((d for d in p.glob(mapping["recordings"]) if d.is_dir()), key=lambda d: _natural(d.name)) \
             if mapping["recordings"] else [p]
         if not folders:
-            raise ImportError_(f"{p}: no sub-folder matches recordings = {mapping['recordings']!r}")
+            raise RecordingError(f"{p}: no sub-folder matches recordings = {mapping['recordings']!r}")
         for d in folders:
             files = {}
             for s in ("dvl", "truth"):
@@ -128,15 +149,15 @@ def find_recordings(paths: list, mapping: dict) -> list[tuple[str, dict]]:
                     continue
                 pat = mapping[s]["file"]
                 if not pat:
-                    raise ImportError_(f"{d}: the mapping's [{s}] has no `file` glob; pass the CSV file itself")
+                    raise RecordingError(f"{d}: the mapping's [{s}] has no `file` glob; pass the CSV file itself")
                 hits = sorted(d.glob(pat))
                 if len(hits) != 1:
-                    raise ImportError_(f"{d}: [{s}] file = {pat!r} matches {len(hits)} files (needs exactly one)")
+                    raise RecordingError(f"{d}: [{s}] file = {pat!r} matches {len(hits)} files (needs exactly one)")
                 files[s] = hits[0]
             recs.append((d.name, files))
     ids = [r[0] for r in recs]
     if len(set(ids)) != len(ids):
-        raise ImportError_(f"recording names repeat: {ids}")
+        raise RecordingError(f"recording names repeat: {ids}")
     return recs
 
 
@@ -150,7 +171,7 @@ def import_recording(files: dict, mapping: dict) -> dict:
         return {"dvl": dvl}
     truth = truth_columns(read_columns(files["truth"], mapping["truth"]["fields"]))
     if dvl is None:
-        raise ImportError_(f"{mapping['path']}: a [truth] section without [dvl]: nothing to estimate from")
+        raise RecordingError(f"{mapping['path']}: a [truth] section without [dvl]: nothing to estimate from")
     return labelled_trajectory(dvl, truth)
 
 
@@ -160,24 +181,12 @@ def import_csv_recordings(paths, mapping_path, out, train="", val="", test="", o
     number in (natural) name order: with none given every recording is imported as train;
     otherwise only those listed. `ids(k, name)`, when given, names trajectory k."""
     out = Path(out)
-    try:
-        check_output_path(out, overwrite)
-    except ConfigError as exc:
-        raise ImportError_(str(exc)) from None
+    check_output(out, overwrite)
     mapping = load_mapping(mapping_path)
     if mapping["dvl"] is None:
-        raise ImportError_(f"{mapping['path']}: no [dvl] section: nothing to import")
+        raise RecordingError(f"{mapping['path']}: no [dvl] section: nothing to import")
     recs = find_recordings(paths, mapping)
-    splits = {}
-    for name, spec in (("val", val), ("test", test), ("train", train)):
-        for k in parse_ranges(spec):
-            if k > len(recs):
-                raise ImportError_(f"--{name} {spec}: recording {k} does not exist ({len(recs)} found)")
-            if k in splits:
-                raise ImportError_(f"recording {k} is in two splits")
-            splits[k] = name
-    if not splits:
-        splits = {k: "train" for k in range(1, len(recs) + 1)}
+    splits = select_splits(len(recs), "recording", train, val, test)
     trajs, split_of = {}, {}
     for k, (rid, files) in enumerate(recs, start=1):
         if k not in splits:
@@ -186,7 +195,7 @@ def import_csv_recordings(paths, mapping_path, out, train="", val="", test="", o
         try:
             trajs[tid] = import_recording(files, mapping)
         except SeaDataError as exc:
-            raise ImportError_(f"{rid}: {exc}") from None
+            raise RecordingError(f"{rid}: {exc}") from None
         split_of[tid] = splits[k]
     labels = "none" if mapping["truth"] is None else "vdot_b,a_inertial_b"
     write_dataset(out, trajs, split_of, source or {"name": "csv", "vehicle": mapping["vehicle"],
@@ -210,7 +219,7 @@ def main(argv=None) -> int:
     try:
         summary = import_csv_recordings(args.paths, args.mapping, args.out, args.train, args.val, args.test,
                                         args.overwrite)
-    except (ImportError_, MappingError, SeaDataError) as exc:
+    except (RecordingError, MappingError, SeaDataError) as exc:
         print(f"auvsim import csv: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))

@@ -36,11 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError
-from ..datagen import check_output_path
 from ..dvl import rotation_rpy
-from ..seadata import SeaDataError, parse_ranges, write_dataset
-from .csv import ImportError_, labelled_trajectory, read_columns, truth_columns
+from ..seadata import SeaDataError, write_dataset
+from .csv import RecordingError, check_output, labelled_trajectory, read_columns, select_splits, truth_columns
 from .mapping import MappingError, load_mapping
 from .pd0_format import PD0Error, PD0Reading, read_pd0
 
@@ -147,13 +145,13 @@ def align_reference(dvl: dict, truth: dict, origin: str, r: PD0Reading) -> tuple
     notes = []
     if origin == "unix":
         if not r.start_time_utc or r.time_source != "clock":
-            raise ImportError_(f"{r.path}: the reference time is Unix time but the PD0 clock is unusable; "
+            raise RecordingError(f"{r.path}: the reference time is Unix time but the PD0 clock is unusable; "
                                "give the reference time relative to the first ensemble (origin = 'relative')")
         truth = dict(truth, time_s=truth["time_s"] - r.clock_unix_s[0])
     t, tr = dvl["time_s"], truth["time_s"]
     keep = (t >= tr[0]) & (t <= tr[-1])
     if keep.sum() < 3:
-        raise ImportError_(f"{r.path}: the reference covers [{tr[0]:.1f}, {tr[-1]:.1f}] s on the PD0 time base, "
+        raise RecordingError(f"{r.path}: the reference covers [{tr[0]:.1f}, {tr[-1]:.1f}] s on the PD0 time base, "
                            f"which holds {int(keep.sum())} of its pings [{t[0]:.1f}, {t[-1]:.1f}] s: "
                            "time bases not aligned?")
     if not keep.all():
@@ -168,28 +166,17 @@ def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL
     `reference`: one navigation CSV per file (or None); splits by 1-based file number as in
     `auvsim import csv` (none given: all train; otherwise only those listed)."""
     out = Path(out)
-    try:
-        check_output_path(out, overwrite)
-    except ConfigError as exc:
-        raise ImportError_(str(exc)) from None
+    check_output(out, overwrite)
     files = [Path(f) for f in files]
     if (reference is None) != (mapping is None):
-        raise ImportError_("--reference and --mapping go together (the mapping's [truth] section reads the "
+        raise RecordingError("--reference and --mapping go together (the mapping's [truth] section reads the "
                            "reference CSV)")
     refs = [None] * len(files) if reference is None else [Path(x) for x in
                                                             ([reference] if isinstance(reference, (str, Path))
                                                              else reference)]
     if len(refs) != len(files):
-        raise ImportError_(f"--reference: one navigation file per PD0 file ({len(files)} PD0, {len(refs)} given)")
-    splits = {}
-    for name, spec in (("val", val), ("test", test), ("train", train)):
-        for k in parse_ranges(spec):
-            if k > len(files):
-                raise ImportError_(f"--{name} {spec}: file {k} does not exist ({len(files)} given)")
-            if k in splits:
-                raise ImportError_(f"file {k} is in two splits")
-            splits[k] = name
-    splits = splits or {k: "train" for k in range(1, len(files) + 1)}
+        raise RecordingError(f"--reference: one navigation file per PD0 file ({len(files)} PD0, {len(refs)} given)")
+    splits = select_splits(len(files), "file", train, val, test)
     m = load_mapping(mapping) if mapping is not None else None
     if m is not None and m["truth"] is None:
         raise MappingError(f"{m['path']}: no [truth] section to read the reference navigation with")
@@ -207,13 +194,13 @@ def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL
             try:
                 groups = labelled_trajectory(dvl, truth)
             except SeaDataError as exc:
-                raise ImportError_(f"{f} with {ref}: {exc}") from None
+                raise RecordingError(f"{f} with {ref}: {exc}") from None
         else:
             groups = {"dvl": dvl}
             notes.append("no reference navigation: the dataset holds DVL data only (no labels)")
         tid = f.stem
         if tid in trajs:
-            raise ImportError_(f"two PD0 files named {tid!r}")
+            raise RecordingError(f"two PD0 files named {tid!r}")
         trajs[tid] = groups
         split_of[tid] = splits[k]
         attrs[tid] = _trajectory_attrs(r, notes, inst_to_dvl, mounting_rpy_deg)
@@ -241,12 +228,12 @@ def _matrix(text: str) -> np.ndarray:
     try:
         v = np.array([float(x) for x in text.replace(",", " ").split()])
     except ValueError:
-        raise ImportError_(f"--inst-to-dvl {text!r}: nine numbers, row-major") from None
+        raise RecordingError(f"--inst-to-dvl {text!r}: nine numbers, row-major") from None
     if v.size != 9 or not np.isfinite(v).all():
-        raise ImportError_(f"--inst-to-dvl {text!r}: nine finite numbers, row-major")
+        raise RecordingError(f"--inst-to-dvl {text!r}: nine finite numbers, row-major")
     A = v.reshape(3, 3)
     if not np.allclose(A @ A.T, np.eye(3), atol=1e-6) or np.linalg.det(A) < 0:
-        raise ImportError_(f"--inst-to-dvl {text!r}: not a rotation (orthonormal with determinant +1)")
+        raise RecordingError(f"--inst-to-dvl {text!r}: not a rotation (orthonormal with determinant +1)")
     return A
 
 
@@ -269,10 +256,10 @@ def main(argv=None) -> int:
     try:
         A = INST_TO_DVL_DOWN if args.inst_to_dvl is None else _matrix(args.inst_to_dvl)
         if not np.isfinite(args.mounting_rpy_deg).all():
-            raise ImportError_(f"--mounting-rpy-deg {args.mounting_rpy_deg}: not finite")
+            raise RecordingError(f"--mounting-rpy-deg {args.mounting_rpy_deg}: not finite")
         summary = import_pd0(args.files, args.out, args.reference, args.mapping, A, args.mounting_rpy_deg,
                              args.train, args.val, args.test, args.overwrite)
-    except (PD0Error, ImportError_, MappingError, SeaDataError) as exc:
+    except (PD0Error, RecordingError, MappingError, SeaDataError) as exc:
         print(f"auvsim import pd0: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))

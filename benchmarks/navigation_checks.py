@@ -1,0 +1,66 @@
+"""Navigation figures of merit (not a test): what tests/test_navigation.py asserts, printed.
+
+    python benchmarks/navigation_checks.py
+
+1. Strapdown mechanisation with a perfect IMU against the simulated truth (quick preset,
+   ideal IMU and DVL, 2 trajectories x 100 s): maximum position [m] and velocity [m/s] error.
+2. Filter consistency: NEES of position and velocity (3x3 blocks of P) averaged over 12
+   Monte Carlo trajectories (quick preset, seed 3) at t = 20, 50, 80, 99 s, with the 95 % χ² bounds.
+Both use the same datasets and code as the tests.
+"""
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import chi2
+
+from auvsim import datagen, frames
+from auvsim.config import load_preset
+from auvsim.dataset import open_dataset
+from auvsim.navigation import mechanise, nav_config, run_filter
+
+
+def generate(path, n, duration, seed=0, ideal=False):
+    cfg = load_preset("quick")
+    cfg["dataset"].update(trajectories=n, duration_s=duration, batch_size=n, seed=seed)
+    if ideal:
+        cfg["imu"], cfg["dvl"] = {"ideal": True}, {"ideal": True}
+    datagen.generate(cfg, path, progress=False)
+    return path
+
+
+def main() -> int:
+    with tempfile.TemporaryDirectory() as d:
+        with open_dataset(generate(Path(d) / "ideal.h5", 2, 100.0, ideal=True)) as ds:
+            for tid in ds.trajectories():
+                tr, imu = ds.load(tid)["truth"], ds.load(tid)["imu"]
+                C0 = frames.quat_to_rotmat(tr["q_nb"][0])
+                P, V, _ = mechanise(imu["time_s"], imu["specific_force_mps2"], imu["angular_rate_radps"],
+                                    tr["pos_ned_m"][0], C0 @ tr["v_b_mps"][0], C0, gravity=9.81)
+                v_ned = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
+                print(f"mechanisation, perfect IMU, trajectory {tid}, 100 s: max position error "
+                      f"{np.abs(P - tr['pos_ned_m']).max() * 1e3:.2f} mm, velocity {np.abs(V - v_ned).max():.2e} m/s")
+        nees_p, nees_v = [], []
+        with open_dataset(generate(Path(d) / "mc.h5", 12, 100.0, seed=3)) as ds:
+            nc = nav_config(ds.config)
+            for tid in ds.trajectories():
+                data = ds.load(tid)
+                tr = data["truth"]
+                r = run_filter(data, nc)
+                ks = np.searchsorted(r["time_s"], [20.0, 50.0, 80.0, 99.0])
+                v_ned = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
+                ep, ev = r["pos_ned_m"][ks] - tr["pos_ned_m"][ks], r["vel_ned_mps"][ks] - v_ned[ks]
+                B = r["P_pos_vel"][ks]
+                nees_p.append(np.einsum("ka,kab,kb->k", ep, np.linalg.inv(B[:, :3, :3]), ep))
+                nees_v.append(np.einsum("ka,kab,kb->k", ev, np.linalg.inv(B[:, 3:, 3:]), ev))
+    M = len(nees_p)
+    print(f"NEES over {M} runs at t = 20, 50, 80, 99 s; 95 % bounds [{chi2.ppf(0.025, 3 * M) / M:.2f}, "
+          f"{chi2.ppf(0.975, 3 * M) / M:.2f}]")
+    print("  position", np.round(np.mean(nees_p, axis=0), 2), " velocity", np.round(np.mean(nees_v, axis=0), 2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
