@@ -23,7 +23,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q tests
 
 validate: $(STAMP)
-	$(PY) -m auvsim.validate remus100_fossen
+	$(PY) -m auvsim.dynamics.validate remus100_fossen
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_dynamics.py

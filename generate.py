@@ -7,7 +7,7 @@ ADDRESS for a Dask cluster, --resume to continue an interrupted run, --overwrite
 """
 import sys
 
-from auvsim.cli_generate import main
+from auvsim.data.generate_cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -14,8 +14,8 @@ if _sys.platform.startswith("linux") and "MUJOCO_GL" not in _os.environ and not 
         and not _os.environ.get("WAYLAND_DISPLAY"):
     _os.environ["MUJOCO_GL"] = "egl"
 
-_LAZY = {"Vehicle": "vehicle", "VehicleConfigError": "vehicle", "load_vehicle": "vehicle",
-         "SimulationDiverged": "world", "World": "world"}
+_LAZY = {"Vehicle": "vehicles.loader", "VehicleConfigError": "vehicles.loader", "load_vehicle": "vehicles.loader",
+         "SimulationDiverged": "dynamics.world", "World": "dynamics.world"}
 
 
 def __getattr__(name):

@@ -15,7 +15,7 @@
     auvsim figures --data X.h5 --trajectory 000000 --out DIR  3-D track, beam footprints, DVL timeline
 
 `auvsim COMMAND --help` shows each command's options and defaults. The
-`python -m` entry points (auvsim.validate, auvsim.calibrate, train, ...)
+`python -m` entry points (auvsim.dynamics.validate, auvsim.calibration.dvl, train, ...)
 remain as aliases.
 """
 from __future__ import annotations
@@ -38,19 +38,19 @@ def _run(module: str, argv, prefix=()):
 
 
 COMMANDS = {
-    "generate": ("auvsim.cli_generate", ()),
-    "validate": ("auvsim.validate", ()),
-    "calibrate": ("auvsim.calibrate", ()),
-    "stress": ("auvsim.stress", ()),
+    "generate": ("auvsim.data.generate_cli", ()),
+    "validate": ("auvsim.dynamics.validate", ()),
+    "calibrate": ("auvsim.calibration.dvl", ()),
+    "stress": ("auvsim.stress.run", ()),
     "train": ("train.cli", ()),
     "evaluate": ("train.cli", ("evaluate",)),
     "experiments": ("train.experiments", ()),
     "statistics": ("train.statistics", ()),
     "demo": ("train.pipeline", ()),
-    "render": ("auvsim.render", ()),
-    "figures": ("auvsim.figures", ()),
+    "render": ("auvsim.pictures.render", ()),
+    "figures": ("auvsim.pictures.figures", ()),
 }
-IMPORTERS = {"snapir": "auvsim.seadata", "pd0": "auvsim.importers.pd0", "csv": "auvsim.importers.csv"}
+IMPORTERS = {"snapir": "auvsim.importers.snapir", "pd0": "auvsim.importers.pd0", "csv": "auvsim.importers.csv"}
 
 
 def main(argv=None) -> int:

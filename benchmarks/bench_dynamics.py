@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from auvsim import frames
-from auvsim.world import World
+from auvsim.dynamics.world import World
 
 
 def rate(step, seconds: float) -> float:

@@ -24,10 +24,10 @@ from pathlib import Path
 
 import mujoco
 
-from auvsim import datagen
-from auvsim.config import apply_override, load_preset, validate_config
-from auvsim.terrain import Seabed
-from auvsim.world import World
+from auvsim.data import generate as datagen
+from auvsim.data.config import apply_override, load_preset, validate_config
+from auvsim.dynamics.world import World
+from auvsim.environment.seabed import Seabed
 
 
 def peak_rss_mb() -> float:

@@ -18,8 +18,8 @@ import time
 import numpy as np
 import torch
 
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimators import LeastSquares
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.interface import LeastSquares
 from train.data import Split
 from train.loop import TrainConfig, fit
 

@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import chi2
 
-from auvsim import datagen, frames
-from auvsim.config import load_preset
-from auvsim.dataset import open_dataset
-from auvsim.navigation import mechanise, nav_config, run_filter
+from auvsim import frames
+from auvsim.data import generate as datagen
+from auvsim.data.config import load_preset
+from auvsim.data.reader import open_dataset
+from auvsim.navigation.filter import mechanise, nav_config, run_filter
 
 
 def generate(path, n, duration, seed=0, ideal=False):

@@ -24,8 +24,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_generate import end_to_end, peak_rss_mb, raw_mj_step  # noqa: E402
 
-from auvsim import datagen  # noqa: E402
-from auvsim.config import load_preset, validate_config  # noqa: E402
+from auvsim.data import generate as datagen
+from auvsim.data.config import load_preset, validate_config
 
 STORAGE = [("gzip level 1 (default)", {}), ("lzf", {"compression": "lzf"}), ("none", {"compression": "none"}),
            ("gzip 1 + float32", {"float32": True}), ("lzf + float32", {"compression": "lzf", "float32": True})]
@@ -86,7 +86,7 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
 
 def callback_us(vehicle: str, n: int, calls: int = 20000) -> float:
     """Wall time of one passive-force callback (dispatcher -> numba kernel) for n vehicles [µs]."""
-    from auvsim.world import World, _dispatch_passive
+    from auvsim.dynamics.world import World, _dispatch_passive
     w = World(vehicle, n=n)
     _dispatch_passive(w.model, w.data)
     t0 = time.perf_counter()

@@ -2,8 +2,8 @@
 
     python tests/mutations.py [--only NAME ...] [--out docs/mutations.md]
 
-Each mutation edits the numpy model (auvsim/hydrodynamics.py) and the compiled
-kernel (auvsim/hydro_kernel.py, auvsim/waves.py) alike, in a copy of the
+Each mutation edits the numpy model (auvsim/dynamics/hydrodynamics.py) and the compiled
+kernel (auvsim/dynamics/kernel.py, auvsim/environment/waves.py) alike, in a copy of the
 repository in a temporary folder, and runs the physics tests there; the
 working tree is never touched. A mutation is *caught* when a test fails, and
 the first failing test is reported. An unmutated run must pass first.
@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-HYD, KER, WAV = "auvsim/hydrodynamics.py", "auvsim/hydro_kernel.py", "auvsim/waves.py"
+HYD, KER, WAV = "auvsim/dynamics/hydrodynamics.py", "auvsim/dynamics/kernel.py", "auvsim/environment/waves.py"
 TESTS = ["tests/test_hydro_physics.py", "tests/test_hydrodynamics.py", "tests/test_dynamics.py",
          "tests/test_validation.py", "tests/test_waves.py", "tests/test_fin_rate_limit.py"]
 
@@ -86,7 +86,7 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         (HYD, "+ sb * F_side - cb * F_side_drag", "+ sb * F_side"),
         (KER, "+ sb * F_side - cb * F_side_drag", "+ sb * F_side")],
     "fin rate limit ignored by the world": [
-        ("auvsim/world.py", "c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)",
+        ("auvsim/dynamics/world.py", "c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)",
          "c[:, :2] = self._fin_target")],
     "sign: restoring force": [
         (HYD, "g[:, :3] = -(f_g + f_b)", "g[:, :3] = (f_g + f_b)"),

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.autopilot import Autopilot
-from auvsim.simulate import run
-from auvsim.world import World
+from auvsim.dynamics.simulate import run
+from auvsim.dynamics.world import World
+from auvsim.guidance.autopilot import Autopilot
 
 # vehicle -> limits for (heading 30°, depth +10 m, speed +0.5 m/s): (settle 5 % [s], overshoot [%])
 LIMITS = {"remus100_fossen": {"heading": (15, 10), "depth": (40, 10), "speed": (10, 10)},

@@ -24,12 +24,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from auvsim import jsonio
-from auvsim.config import ConfigError, load_preset, validate_config
-from auvsim.dataset import DatasetError, open_dataset
-from auvsim.estimators import EstimatorError, call_predict, check_label
-from auvsim.seadata import SNAPIR_MAPPING, SeaDataError, import_csv
-from auvsim.stress import safe_predict
-from auvsim.vehicle import MODELS_DIR
+from auvsim.data.config import ConfigError, load_preset, validate_config
+from auvsim.data.reader import DatasetError, open_dataset
+from auvsim.estimation.interface import EstimatorError, call_predict, check_label
+from auvsim.importers.snapir import SNAPIR_MAPPING, SeaDataError, import_csv
+from auvsim.stress.run import safe_predict
+from auvsim.vehicles.loader import MODELS_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
 SNAPIR = ROOT.parent / "shared" / "data" / "snapir_akit"
@@ -129,8 +129,8 @@ def test_damaged_partial_is_refused_on_resume(tmp_path):
 
 
 def test_divergence_names_the_trajectory(tmp_path, monkeypatch):
-    from auvsim import datagen
-    from auvsim.world import World
+    from auvsim.data import generate as datagen
+    from auvsim.dynamics.world import World
     monkeypatch.setattr(World, "max_speed_mps", 0.5)   # every vehicle "diverges" when it speeds up
     cfg = load_preset("quick")
     cfg["dataset"].update(trajectories=3, duration_s=20.0, batch_size=2)
@@ -259,7 +259,7 @@ def test_sea_csv_in_wrong_units_or_too_short_is_refused(tmp_path, which, fn, nee
 @pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir sea data not beside the repository")
 def test_seadata_command_line(tmp_path):
     out = tmp_path / "s.h5"
-    seadata = [sys.executable, "-m", "auvsim.seadata", "--root", str(SNAPIR), "--out", str(out)]
+    seadata = [sys.executable, "-m", "auvsim.importers.snapir", "--root", str(SNAPIR), "--out", str(out)]
     refused(seadata + ["--train", "1-x"], "'1-x' is not a trajectory number")
     refused(seadata + ["--train", "", "--test", ""], "select no trajectories")
     assert not out.exists()
@@ -404,7 +404,7 @@ def test_any_configuration_value_is_accepted_or_refused_by_name(changes):
 def test_seabed_traps_are_warned_about(tmp_path):
     """Data that would be written without a word before: a seabed beyond the DVL range, a slope
     that the mission passes through, vehicles that can leave the seabed grid."""
-    from auvsim.config import seabed_warnings
+    from auvsim.data.config import seabed_warnings
     base = load_preset("quick")
     assert seabed_warnings(validate_config(base)) == []
     deep = json.loads(json.dumps(base))

@@ -6,10 +6,10 @@ import h5py
 import numpy as np
 import pytest
 
-from auvsim import datagen
-from auvsim.calibrate import CalibrationError, calibrate, main, select_ids
-from auvsim.config import load_preset, load_toml, validate_config
-from auvsim.seadata import import_snapir
+from auvsim.calibration.dvl import CalibrationError, calibrate, main, select_ids
+from auvsim.data import generate as datagen
+from auvsim.data.config import load_preset, load_toml, validate_config
+from auvsim.importers.snapir import import_snapir
 
 SNAPIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
 needs_data = pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir data not found beside the repository")

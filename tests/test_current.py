@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from auvsim.current import CurrentConfig, OceanCurrent
+from auvsim.environment.current import CurrentConfig, OceanCurrent
 
 
 def test_gauss_markov_statistics():

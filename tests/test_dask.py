@@ -1,7 +1,7 @@
 """The Dask distributed backend writes the same file as the local one (against a LocalCluster)."""
 import distributed  # noqa: E402  (a core dependency: fail, do not skip, if it is missing)
 
-from auvsim import datagen
+from auvsim.data import generate as datagen
 from tests.test_datagen import arrays, assert_same, tiny
 
 

@@ -1,14 +1,14 @@
-"""generate.py and auvsim.datagen: reproducible, safe, resumable HDF5 datasets."""
+"""generate.py and auvsim.data.generate: reproducible, safe, resumable HDF5 datasets."""
 import json
 
 import h5py
 import numpy as np
 import pytest
 
-from auvsim import datagen
-from auvsim.cli_generate import main as generate_main
-from auvsim.config import ConfigError, load_preset, validate_config
-from auvsim.dataset import DatasetError, make_windows, open_dataset, window_tensor
+from auvsim.data import generate as datagen
+from auvsim.data.config import ConfigError, load_preset, validate_config
+from auvsim.data.generate_cli import main as generate_main
+from auvsim.data.reader import DatasetError, make_windows, open_dataset, window_tensor
 
 
 def tiny(**dataset):
@@ -216,7 +216,7 @@ def test_mask_policy_keeps_windows_with_gaps(tmp_path):
 
 
 def test_unknown_preset_lists_dataset_presets_only():
-    from auvsim.config import ConfigError, load_preset
+    from auvsim.data.config import ConfigError, load_preset
     with pytest.raises(ConfigError, match=r"known: \['paper', 'quick', 'snapir_calibrated', 'snapir_coverage', 'snapir_near_surface', 'stress'\]"):
         load_preset("nope")
 

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.dvl import DVL, BurstLoss, DVLConfig, Outage, beam_matrix
+from auvsim.dynamics.simulate import run
+from auvsim.dynamics.world import World
+from auvsim.environment.seabed import SeabedConfig
 from auvsim.rng import vehicle_seeds
-from auvsim.sensors import SensorConfigError
-from auvsim.simulate import run
-from auvsim.terrain import SeabedConfig
-from auvsim.world import World
+from auvsim.sensors.common import SensorConfigError
+from auvsim.sensors.dvl import DVL, BurstLoss, DVLConfig, Outage, beam_matrix
 
 
 def cruise(n, duration, config, depth=40.0, seabed_depth=60.0, kind="flat", seed=0, w_b=(0, 0, 0),
@@ -215,7 +215,7 @@ def test_scale_bias_and_misalignment_closed_forms():
     # mounting leaves an error C_bd,nom v_d − v_b = (R(mis)ᵀ − I) v_b for zero lever arm
     mis = (0.0, 0.0, 2.0)
     rec, _ = cruise(1, 5.0, DVLConfig(beam_noise_mps=0.0, misalignment_rpy_deg=mis))
-    from auvsim.dvl import rotation_rpy
+    from auvsim.sensors.dvl import rotation_rpy
     v_b = rec["v_b_mps"][0, 0]
     np.testing.assert_allclose(rec["velocity_body_mps"][0, 0], rotation_rpy(mis).T @ v_b, atol=1e-12)
     assert np.linalg.norm(rec["velocity_body_mps"][0, 0] - v_b) > 0.03

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.current import CurrentConfig
+from auvsim.dynamics.world import SimulationDiverged, World
+from auvsim.environment.current import CurrentConfig
 from auvsim.rng import vehicle_seeds
-from auvsim.world import SimulationDiverged, World
 from tests.test_hydrodynamics import fossen_gvect
 
 

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 import torch
 
-from auvsim.cnn_lstm import CNNLSTM, CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimators import LeastSquares, ZeroPredictor, load_estimator, ls_slope, select_ls_window
+from auvsim.estimation.cnn_lstm import CNNLSTM, CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.interface import LeastSquares, ZeroPredictor, load_estimator, ls_slope, select_ls_window
 
 
 def random_windows(M=200, N=6, seed=0, p_invalid=0.0):

@@ -4,13 +4,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auvsim import datagen
 from auvsim.cli import main as auvsim
-from auvsim.config import dvl_config, load_preset
-from auvsim.dataset import open_dataset
-from auvsim.dvl import beam_geometry
-from auvsim.figures import beam_footprint_map, dvl_timeline, footprints, track_3d
-from auvsim.terrain import seabed_of_dataset
+from auvsim.data import generate as datagen
+from auvsim.data.config import dvl_config, load_preset
+from auvsim.data.reader import open_dataset
+from auvsim.environment.seabed import seabed_of_dataset
+from auvsim.pictures.figures import beam_footprint_map, dvl_timeline, footprints, track_3d
+from auvsim.sensors.dvl import beam_geometry
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +85,7 @@ def test_error_tails_plot_the_sorted_absolute_errors():
 
 
 def test_availability_figure_bars_are_the_means(tmp_path):
-    from auvsim.stress import availability_by_condition, availability_figure
+    from auvsim.stress.run import availability_by_condition, availability_figure
     rows = [{"condition": c, "estimator": e, "availability": v, "maneuver": m}
             for c, e, m, v in [("nominal", "ls4", "a", 1.0), ("nominal", "ls4", "b", 0.8), ("outage_30", "ls4", "a", 0.5),
                                ("nominal", "cnn", "a", 0.9), ("outage_30", "cnn", "a", 0.7),

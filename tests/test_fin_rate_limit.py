@@ -10,9 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from auvsim.reference import integrate_reference
-from auvsim.vehicle import MODELS_DIR, load_vehicle
-from auvsim.world import World
+from auvsim.dynamics.reference import integrate_reference
+from auvsim.dynamics.world import World
+from auvsim.vehicles.loader import MODELS_DIR, load_vehicle
 
 RATE_DEGPS = 10.0
 STEP_DEG = 12.0   # below the REMUS fin limit (15 deg)

@@ -1,5 +1,5 @@
 """The hybrid estimator: least squares plus a bounded correction that fades outside the
-training range (auvsim/hybrid.py), and the cross-validation report (train/crossval.py)."""
+training range (auvsim/estimation/hybrid.py), and the cross-validation report (train/crossval.py)."""
 from __future__ import annotations
 
 import json
@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimators import LeastSquares, load_estimator
-from auvsim.hybrid import BOUND_SIGMAS, EDGE_PERCENTILE, HybridEstimator, window_amplitude
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.hybrid import BOUND_SIGMAS, EDGE_PERCENTILE, HybridEstimator, window_amplitude
+from auvsim.estimation.interface import LeastSquares, load_estimator
 
 
 def _windows(m=200, n=10, amp=0.05, seed=0):

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.hydro_kernel import forcing, kernel_params
-from auvsim.hydrodynamics import HydroModel, crossflow_points
-from auvsim.validate import validation_runs
-from auvsim.vehicle import load_vehicle
+from auvsim.dynamics.hydrodynamics import HydroModel, crossflow_points
+from auvsim.dynamics.kernel import forcing, kernel_params
+from auvsim.dynamics.validate import validation_runs
+from auvsim.vehicles.loader import load_vehicle
 
 
 def crossflow_exact(L, k, v, r):

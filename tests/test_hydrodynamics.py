@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.hydro_kernel import forcing, kernel_params
-from auvsim.hydrodynamics import HydroModel, m2c
-from auvsim.vehicle import load_vehicle
+from auvsim.dynamics.hydrodynamics import HydroModel, m2c
+from auvsim.dynamics.kernel import forcing, kernel_params
+from auvsim.vehicles.loader import load_vehicle
 
 
 def fossen_gvect(W, B, theta, phi, r_bg, r_bb):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from auvsim.cli import main as auvsim
-from auvsim.dataset import open_dataset
+from auvsim.data.reader import open_dataset
 
 SNAPIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "snapir_akit"
 

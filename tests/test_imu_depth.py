@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from auvsim.imu import IMU, IMU_PRESETS, MG, DepthSensor, DepthSensorConfig, IMUConfig
+from auvsim.dynamics.simulate import run
+from auvsim.dynamics.world import World
 from auvsim.rng import vehicle_seeds
-from auvsim.sensors import SensorConfigError
-from auvsim.simulate import run
-from auvsim.world import World
+from auvsim.sensors.common import SensorConfigError
+from auvsim.sensors.imu import IMU, IMU_PRESETS, MG, DepthSensor, DepthSensorConfig, IMUConfig
 
 
 def at_rest(n, duration, sensors):

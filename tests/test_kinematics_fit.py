@@ -1,4 +1,4 @@
-"""The kinematics the Snapir model is fitted to (auvsim/kinematics_fit.py), against a recording
+"""The kinematics the Snapir model is fitted to (auvsim/calibration/kinematics.py), against a recording
 built by hand: a vehicle at 2 m/s whose yaw rate is a known sine and whose sway velocity is
 exactly −1.5 m × yaw rate + 0.01 m/s."""
 from __future__ import annotations
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.kinematics_fit import TURN_MIN_DEGPS, candidate_xml, get_numeric, kinematics, set_numeric
-from auvsim.seadata import build_trajectory, write_dataset
-from auvsim.vehicle import MODELS_DIR, load_vehicle
+from auvsim.calibration.kinematics import TURN_MIN_DEGPS, candidate_xml, get_numeric, kinematics, set_numeric
+from auvsim.importers.snapir import build_trajectory, write_dataset
+from auvsim.vehicles.loader import MODELS_DIR, load_vehicle
 
 SLOPE_M = -1.5
 

@@ -7,7 +7,9 @@ except ModuleNotFoundError:  # Python 3.10
 import numpy as np
 import pytest
 
-from auvsim.maneuvers import (
+from auvsim.dynamics.simulate import run
+from auvsim.dynamics.world import World
+from auvsim.guidance.maneuvers import (
     MANEUVERS,
     MissionController,
     MissionError,
@@ -15,8 +17,6 @@ from auvsim.maneuvers import (
     random_mission,
     validate_mission,
 )
-from auvsim.simulate import run
-from auvsim.world import World
 
 
 def one(kind, duration=200.0, **fields):

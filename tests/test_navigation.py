@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from auvsim import datagen, frames
+from auvsim import frames
 from auvsim.cli import main as auvsim
-from auvsim.config import ConfigError, load_preset
-from auvsim.dataset import open_dataset
-from auvsim.navigation import NavigationError, mechanise, nav_config, run_filter
+from auvsim.data import generate as datagen
+from auvsim.data.config import ConfigError, load_preset
+from auvsim.data.reader import open_dataset
+from auvsim.navigation.filter import NavigationError, mechanise, nav_config, run_filter
 
 
 def _generate(path, n, duration, seed=0, imu=None, ideal=False):
@@ -52,7 +53,7 @@ def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
 
 def test_the_fourth_order_rotation_rule_is_what_makes_it_accurate(ideal, monkeypatch):
     """Without the look-ahead samples (the plain trapezoid) the same run drifts 30 times more."""
-    import auvsim.navigation as nav
+    import auvsim.navigation.filter as nav
     monkeypatch.setattr(nav, "_neighbours", lambda w, k: (None, None))
     with open_dataset(ideal) as ds:
         d = ds.load("000000")

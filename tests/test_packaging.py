@@ -47,7 +47,7 @@ def test_wheel_holds_the_vehicles_and_no_top_level_train(installed):
 
 def test_installed_auvsim_validates_from_another_directory(installed):
     site, elsewhere, env = installed
-    code = ("import json, auvsim, auvsim.vehicle as v; from auvsim.cli import main;"
+    code = ("import json, auvsim, auvsim.vehicles.loader as v; from auvsim.cli import main;"
             "assert str(auvsim.__file__).startswith(%r), auvsim.__file__;"
             "print(sorted(q.stem for q in v.MODELS_DIR.glob('*/*.xml')));"
             "raise SystemExit(main(['validate', 'remus100_fossen']))") % str(site)
@@ -60,11 +60,11 @@ def test_installed_auvsim_validates_from_another_directory(installed):
 
 
 def test_reading_a_dataset_does_not_import_the_simulator():
-    """The reader (auvsim.dataset) and the format identity load without MuJoCo or numba."""
+    """The reader (auvsim.data.reader) and the format identity load without MuJoCo or numba."""
     import subprocess
     import sys
-    code = ("import sys, auvsim.dataset, auvsim.format; "
-            "bad = [m for m in ('mujoco', 'numba', 'auvsim.world', 'auvsim.datagen') if m in sys.modules]; "
+    code = ("import sys, auvsim.data.reader, auvsim.data.schema; "
+            "bad = [m for m in ('mujoco', 'numba', 'auvsim.dynamics.world', 'auvsim.data.generate') if m in sys.modules]; "
             "assert not bad, bad")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from auvsim.cli import main as auvsim
-from auvsim.dataset import DatasetError, make_windows, open_dataset
+from auvsim.data.reader import DatasetError, make_windows, open_dataset
 from auvsim.importers.pd0 import INST_TO_DVL_DOWN, attitude_matrix, beam_validity, bottom_velocity_instrument
 from auvsim.importers.pd0_format import beam_to_instrument, read_pd0
 from auvsim.importers.pd0_writer import encode_ensemble, pd0_bytes

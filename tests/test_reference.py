@@ -2,9 +2,9 @@
 import numpy as np
 
 from auvsim import frames
-from auvsim.current import CurrentConfig
-from auvsim.reference import integrate_reference
-from auvsim.world import World
+from auvsim.dynamics.reference import integrate_reference
+from auvsim.dynamics.world import World
+from auvsim.environment.current import CurrentConfig
 
 # Tolerances after 120 s (≈ 250 m travelled), MuJoCo RK4 at dt = 0.01 s. Measured
 # on the reference machine: position 2.7e-6 m, velocity 2.3e-9 m/s, rate 7e-11 rad/s.

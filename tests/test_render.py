@@ -4,12 +4,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auvsim import datagen
 from auvsim.cli import main as auvsim
-from auvsim.config import load_preset
-from auvsim.dataset import open_dataset
-from auvsim.render import INVALID_RGBA, VALID_RGBA, MissionRenderer, RenderError, beam_hits
-from auvsim.terrain import seabed_of_dataset
+from auvsim.data import generate as datagen
+from auvsim.data.config import load_preset
+from auvsim.data.reader import open_dataset
+from auvsim.environment.seabed import seabed_of_dataset
+from auvsim.pictures.render import INVALID_RGBA, VALID_RGBA, MissionRenderer, RenderError, beam_hits
 
 
 @pytest.fixture(scope="module")

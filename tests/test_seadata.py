@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.dataset import make_windows, open_dataset
-from auvsim.seadata import SNAPIR_MAPPING, SeaDataError, import_csv, import_snapir, lla_to_ned
+from auvsim.data.reader import make_windows, open_dataset
+from auvsim.importers.snapir import SNAPIR_MAPPING, SeaDataError, import_csv, import_snapir, lla_to_ned
 
 SNAPIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
 needs_data = pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir data not found beside the repository")

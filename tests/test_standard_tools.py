@@ -5,10 +5,10 @@ import h5py
 import numpy as np
 import pytest
 
-from auvsim import datagen
-from auvsim.config import load_preset
-from auvsim.dataset import open_dataset, to_xarray
-from auvsim.terrain import seabed_of_dataset
+from auvsim.data import generate as datagen
+from auvsim.data.config import load_preset
+from auvsim.data.reader import open_dataset, to_xarray
+from auvsim.environment.seabed import seabed_of_dataset
 
 xr = pytest.importorskip("xarray", reason="xarray not installed (pip install 'auvsim[xarray]')")
 pytest.importorskip("h5netcdf", reason="h5netcdf not installed (pip install 'auvsim[xarray]')")

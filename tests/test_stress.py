@@ -4,7 +4,7 @@ import csv
 import numpy as np
 import pytest
 
-from auvsim.stress import GridError, load_grid, main, plan_simulations
+from auvsim.stress.run import GridError, load_grid, main, plan_simulations
 
 BASE = {"name": '"test"', "seed": "1", "vehicles_per_scenario": "2", "duration_s": "100.0", "window": "6",
         "maneuvers": '["straight", "turns"]', "currents_mps": "[0.0]", "noise_mps": "[0.02]",
@@ -39,7 +39,7 @@ def test_outputs_exist(result):
     for name in ("results.csv", "results.json", "report.md", "heatmap.png", "outage.png", "timeseries.png"):
         assert (out / name).exists(), name
     assert len({r["scenario"] for r in rows}) == 2 * 6
-    assert "python -m auvsim.stress" in (out / "report.md").read_text()
+    assert "python -m auvsim.stress.run" in (out / "report.md").read_text()
 
 
 def test_abstention_and_failure_accounting(result):
@@ -100,7 +100,7 @@ def test_overnight_grid_is_the_full_product():
 
 
 def test_summary_tables_are_computed_from_the_rows():
-    from auvsim.stress import summary_tables
+    from auvsim.stress.run import summary_tables
     rows = []
     for m, base in (("straight", 0.01), ("turns", 0.05)):
         for cond, f, av in (("nominal", 1.0, 1.0), ("outage_30", 2.0, 0.9)):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.terrain import Seabed, SeabedConfig
-from auvsim.world import World
+from auvsim.dynamics.world import World
+from auvsim.environment.seabed import Seabed, SeabedConfig
 
 
 @pytest.mark.parametrize("kind", ["flat", "sloped", "rough", "canyon"])

@@ -4,10 +4,10 @@ import json
 import numpy as np
 import pytest
 
-from auvsim import datagen
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.config import load_preset
-from auvsim.dataset import open_dataset
+from auvsim.data import generate as datagen
+from auvsim.data.config import load_preset
+from auvsim.data.reader import open_dataset
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from train.cli import main as train_main
 from train.data import Augmentation, Split, train_val
 from train.evaluate import evaluate, table

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.current import CurrentConfig
-from auvsim.maneuvers import MissionController, random_mission
-from auvsim.simulate import run
-from auvsim.truth import FIELDS
-from auvsim.world import World
+from auvsim.dynamics.simulate import run
+from auvsim.dynamics.truth import FIELDS
+from auvsim.dynamics.world import World
+from auvsim.environment.current import CurrentConfig
+from auvsim.guidance.maneuvers import MissionController, random_mission
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from auvsim.steady import SteadyState, solve_steady
-from auvsim.validate import fit_circle, main, validation_runs
-from auvsim.vehicle import load_vehicle
+from auvsim.dynamics.steady import SteadyState, solve_steady
+from auvsim.dynamics.validate import fit_circle, main, validation_runs
+from auvsim.vehicles.loader import load_vehicle
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +67,7 @@ def test_stern_planes_pitch_matches_steady_glide(remus):
 
 
 def test_snapir_top_speed_near_sea_data():
-    from auvsim.steady import surge_speed
+    from auvsim.dynamics.steady import surge_speed
     v = load_vehicle("snapir_a18d")
     assert surge_speed(v, v.max_rpm) == pytest.approx(2.8, abs=0.02)
 
@@ -86,6 +86,6 @@ def test_validate_cli_prints_json(capsys):
 
 
 def test_unknown_vehicle_is_a_clear_error(capsys):
-    from auvsim.validate import main
+    from auvsim.dynamics.validate import main
     assert main(["no_such_vehicle"]) == 2
     assert "unknown vehicle 'no_such_vehicle'" in capsys.readouterr().err

@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from auvsim.vehicle import MODELS_DIR, VehicleConfigError, load_vehicle
+from auvsim.vehicles.loader import MODELS_DIR, VehicleConfigError, load_vehicle
 
 
 def lamb_added_mass(L, D, rho=1026.0):
@@ -92,7 +92,7 @@ def test_unknown_vehicle_and_malformed_xml(tmp_path):
 def test_a_copy_under_another_name_is_a_vehicle(tmp_path):
     """A byte-for-byte copy of a shipped file in another folder and name loads with the same physics and
     autopilot gains (they live in the file), and drives an autopilot."""
-    from auvsim.autopilot import DEFAULT_GAINS, AutopilotGains, gains_for
+    from auvsim.guidance.autopilot import DEFAULT_GAINS, AutopilotGains, gains_for
     src = load_vehicle("snapir_a18d")
     p = tmp_path / "elsewhere" / "myveh.xml"
     p.parent.mkdir()

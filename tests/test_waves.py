@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.reference import integrate_reference
-from auvsim.waves import WaveConfig, WaveField, wave_wrench
-from auvsim.world import World
+from auvsim.dynamics.reference import integrate_reference
+from auvsim.dynamics.world import World
+from auvsim.environment.waves import WaveConfig, WaveField, wave_wrench
 
 G = 9.81
 

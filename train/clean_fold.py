@@ -2,8 +2,8 @@
 
     python -m train.clean_fold 9-10        # one fold; writes runs/clean/f9-10/ and data/clean_9-10.h5
 
-For the fold's eight training trajectories: the DVL calibration (auvsim.calibrate --randomise),
-the Snapir hull/rudder/fin-rate fit to their kinematics (auvsim.kinematics_fit, a 2 x 2 x 2 grid
+For the fold's eight training trajectories: the DVL calibration (auvsim.calibration.dvl --randomise),
+the Snapir hull/rudder/fin-rate fit to their kinematics (auvsim.calibration.kinematics, a 2 x 2 x 2 grid
 around the full fit's values), a 40-trajectory `snapir_calibrated` set with that DVL section and
 that vehicle, then `train.crossval run` on that fold alone (seed 0, sim-only and fine-tuned CNN-LSTM
 and hybrid). The fold's test trajectories are used for nothing but the final scores, so these
@@ -15,9 +15,11 @@ from pathlib import Path
 
 import tomllib
 
-from auvsim import calibrate, cli_generate, kinematics_fit
-from auvsim.kinematics_fit import candidate_xml
-from auvsim.vehicle import resolve_vehicle_path
+from auvsim.calibration import dvl as calibrate
+from auvsim.calibration import kinematics as kinematics_fit
+from auvsim.calibration.kinematics import candidate_xml
+from auvsim.data import generate_cli as cli_generate
+from auvsim.vehicles.loader import resolve_vehicle_path
 
 from . import crossval
 

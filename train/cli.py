@@ -11,8 +11,8 @@ import json
 import sys
 from pathlib import Path
 
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.dataset import LABELS, DatasetError, open_dataset
+from auvsim.data.reader import LABELS, DatasetError, open_dataset
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 
 from .data import LABEL_SOURCES, Augmentation, drop_samples, train_val
 from .evaluate import evaluate, save, table
@@ -20,7 +20,7 @@ from .loop import TrainConfig, fit
 
 
 def _common(p):
-    p.add_argument("--data", required=True, help="dataset .h5 (generate.py or python -m auvsim.seadata)")
+    p.add_argument("--data", required=True, help="dataset .h5 (generate.py or python -m auvsim.importers.snapir)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--epochs", type=int, default=30)

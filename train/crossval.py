@@ -29,9 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import jsonio
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.dataset import DatasetError, open_dataset
-from auvsim.estimators import LeastSquares, ZeroPredictor, load_estimator, select_ls_window
+from auvsim.data.reader import DatasetError, open_dataset
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.interface import LeastSquares, ZeroPredictor, load_estimator, select_ls_window
 
 from .data import Augmentation, Split, load_split, train_val
 from .evaluate import evaluate

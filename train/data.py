@@ -1,6 +1,6 @@
 """Training data: windows from a dataset split, validation carving and the paper's augmentation.
 
-Windows come from auvsim.dataset (DVL velocities in body FRD, m/s; labels in
+Windows come from auvsim.data.reader (DVL velocities in body FRD, m/s; labels in
 body FRD, m/s²). When a dataset has no validation split (the sea data), the
 last `val_fraction` of every training trajectory's windows in time becomes
 the validation set, so that validation windows never overlap training ones.
@@ -19,8 +19,8 @@ import dataclasses
 import numpy as np
 
 from auvsim import frames
-from auvsim.dataset import LABELS, Dataset, windows_from_arrays
-from auvsim.seadata import differentiated_labels
+from auvsim.data.reader import LABELS, Dataset, windows_from_arrays
+from auvsim.importers.snapir import differentiated_labels
 
 
 @dataclasses.dataclass(frozen=True)
@@ -71,7 +71,7 @@ LABEL_SOURCES = ("stored", "central_difference")
 
 
 def central_difference_labels(ds: Dataset, tid: str, label: str, t_dvl: np.ndarray) -> np.ndarray:
-    """Labels [K, 3] (m/s², body FRD) computed the way auvsim.seadata computes them from a
+    """Labels [K, 3] (m/s², body FRD) computed the way auvsim.importers.snapir computes them from a
     navigation solution (seadata.differentiated_labels), from the truth sampled at the DVL
     stamps t_dvl (s). On synthetic data this replaces the instantaneous accelerations of
     the dynamics by the 2 s central-difference average the sea labels are."""

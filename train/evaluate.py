@@ -15,8 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import jsonio
-from auvsim.dataset import Dataset
-from auvsim.estimators import EstimatorError, ZeroPredictor, call_predict, check_label, load_estimator, select_ls_window
+from auvsim.data.reader import Dataset
+from auvsim.estimation.interface import (
+    EstimatorError,
+    ZeroPredictor,
+    call_predict,
+    check_label,
+    load_estimator,
+    select_ls_window,
+)
 
 from .data import load_split
 

@@ -4,7 +4,7 @@
         --out runs/experiments --label vdot_b --seeds 0 1 2
     python -m train.experiments report --out runs/experiments    # markdown tables
 
-Datasets: `generate.py --preset paper` and `python -m auvsim.seadata` (Snapir
+Datasets: `generate.py --preset paper` and `python -m auvsim.importers.snapir` (Snapir
 trajectories 1–7 train, 8–10 test). Per label and seed:
   1. synthetic: pre-train on the synthetic train split (val split for early
      stopping), test on the synthetic test split; the synthetic labels are
@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import jsonio
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.dataset import DatasetError, open_dataset
+from auvsim.data.reader import DatasetError, open_dataset
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 
 from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate

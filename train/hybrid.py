@@ -1,10 +1,10 @@
-"""Training the hybrid estimator (auvsim.hybrid): the correction network learns the residual
+"""Training the hybrid estimator (auvsim.estimation.hybrid): the correction network learns the residual
 label − a_LS (m/s², body FRD) of least squares, then bound and gate are calibrated on the
 training windows."""
 from __future__ import annotations
 
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.hybrid import HybridEstimator
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.hybrid import HybridEstimator
 
 from .data import Split
 from .loop import FINETUNE_LRS, fit_best_lr

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from auvsim import jsonio
-from auvsim.cnn_lstm import CNNLSTMEstimator
+from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
 
 from .data import Split
 

@@ -67,7 +67,7 @@ def main(argv=None) -> int:
 
 
 def report(log, res, data) -> str:
-    from auvsim.dataset import open_dataset
+    from auvsim.data.reader import open_dataset
     with open_dataset(data) as ds:
         first = ds.attrs(ds.trajectories()[0])
     rows = [f"| {name} | {r['rmse']:.4f} | {' / '.join(f'{x:.4f}' for x in r['rmse_xyz'])} | {r['availability']:.2f} |"

@@ -3,7 +3,7 @@
     python -m train.pipeline --out out/pipeline [--sea ../shared/data/snapir_akit] [--trajectories 16]
 
 Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
-  0. simulate the default mission and plot it (auvsim.demo);
+  0. simulate the default mission and plot it (auvsim.pictures.mission_plot);
   1. generate a synthetic dataset from the `snapir_calibrated` preset (default 16 × 400 s;
      --preset paper for the uncalibrated DVL);
   2. pre-train the CNN-LSTM on its train split (val split for early stopping), with the
@@ -12,7 +12,7 @@ Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
   3. evaluate on its test split beside the zero predictor and least squares;
   4. if the Snapir data is found: import it (1–7 train, 8–10 test), train a
      sea-only model, fine-tune the pre-trained one (labels renormalised, learning
-     rate chosen by validation loss), fine-tune the hybrid (auvsim.hybrid: least
+     rate chosen by validation loss), fine-tune the hybrid (auvsim.estimation.hybrid: least
      squares plus the correction pre-trained on the synthetic residuals), and
      evaluate all of them and the pre-trained models on 8–10;
   5. print the tables and write OUT/report.md and OUT/report.json.
@@ -28,13 +28,14 @@ import sys
 import time
 from pathlib import Path
 
-from auvsim import demo, jsonio
-from auvsim.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.config import load_preset, validate_config
-from auvsim.datagen import generate
-from auvsim.dataset import DatasetError, open_dataset
-from auvsim.estimators import select_ls_window
-from auvsim.seadata import import_snapir
+from auvsim import jsonio
+from auvsim.data.config import load_preset, validate_config
+from auvsim.data.generate import generate
+from auvsim.data.reader import DatasetError, open_dataset
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.interface import select_ls_window
+from auvsim.importers.snapir import import_snapir
+from auvsim.pictures import mission_plot as demo
 
 from .data import LABEL_SOURCES, Augmentation, train_val
 from .evaluate import evaluate, save, table

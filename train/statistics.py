@@ -19,7 +19,7 @@ import sys
 import numpy as np
 from scipy.signal import welch
 
-from auvsim.dataset import DatasetError, open_dataset
+from auvsim.data.reader import DatasetError, open_dataset
 
 from .data import LABEL_SOURCES, central_difference_labels
 

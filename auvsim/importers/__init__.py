@@ -6,6 +6,6 @@
     csv          `auvsim import csv`: CSV logs with dropouts, through a mapping
     pd0          `auvsim import pd0`: a PD0 file, optionally with a reference navigation
 
-The Snapir A-KIT layout (auvsim.seadata, `auvsim import snapir`) is one shipped
+The Snapir A-KIT layout (auvsim.importers.snapir, `auvsim import snapir`) is one shipped
 mapping, mappings/snapir_akit.toml.
 """

@@ -5,7 +5,7 @@ a directory given; otherwise the directory itself is one recording) whose files
 match the mapping's [dvl] and [truth] `file` globs, or one CSV file that holds
 every mapped column. Columns are converted to SI with the units the mapping
 declares (auvsim.importers.mapping) and checked for plausibility
-(auvsim.seadata.check_plausible). A DVL row whose velocity is NaN or blank, or
+(auvsim.importers.snapir.check_plausible). A DVL row whose velocity is NaN or blank, or
 whose `valid` column is 0, is a dropout: bottom lock 0 and velocity NaN, kept
 as data. Truth rows must be complete. Without a [truth] section the dataset
 holds DVL data only (root attribute labels = "none"), and tools that need
@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import frames
-from ..config import ConfigError
-from ..datagen import check_output_path
-from ..dvl import rotation_rpy
-from ..seadata import SeaDataError, build_trajectory, parse_ranges, write_dataset
-from .mapping import MappingError, load_mapping
+from auvsim import frames
+from auvsim.data.config import ConfigError
+from auvsim.data.generate import check_output_path
+from auvsim.importers.mapping import MappingError, load_mapping
+from auvsim.importers.snapir import SeaDataError, build_trajectory, parse_ranges, write_dataset
+from auvsim.sensors.dvl import rotation_rpy
 
 
 class RecordingError(ValueError):

@@ -36,11 +36,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..dvl import rotation_rpy
-from ..seadata import SeaDataError, write_dataset
-from .csv import RecordingError, check_output, labelled_trajectory, read_columns, select_splits, truth_columns
-from .mapping import MappingError, load_mapping
-from .pd0_format import PD0Error, PD0Reading, read_pd0
+from auvsim.importers.csv import (
+    RecordingError,
+    check_output,
+    labelled_trajectory,
+    read_columns,
+    select_splits,
+    truth_columns,
+)
+from auvsim.importers.mapping import MappingError, load_mapping
+from auvsim.importers.pd0_format import PD0Error, PD0Reading, read_pd0
+from auvsim.importers.snapir import SeaDataError, write_dataset
+from auvsim.sensors.dvl import rotation_rpy
 
 #: instrument (X, Y, Z) -> DVL FRD for a downward-looking RDI head with beam 3 forward
 INST_TO_DVL_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -213,8 +220,8 @@ def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL
                   field_docs=FIELD_DOCS)
     summary = {"file": str(out), "labels": labels, "trajectories": report}
     if m is not None and fit_latency:
-        from ..calibrate import CalibrationError, load_tracks
-        from ..calibrate import fit_latency as fit
+        from auvsim.calibration.dvl import CalibrationError, load_tracks
+        from auvsim.calibration.dvl import fit_latency as fit
         try:
             tau, _ = fit(load_tracks(out))
             summary["fitted_latency_s"] = round(float(tau), 3)

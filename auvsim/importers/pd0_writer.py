@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .pd0_format import BAD_VELOCITY, COORD_SYSTEMS, beam_to_instrument
+from auvsim.importers.pd0_format import BAD_VELOCITY, COORD_SYSTEMS, beam_to_instrument
 
 
 def _fixed_leader(coord: str, beam_angle_deg: float, tpp_s: float, serial: int = 12345) -> bytearray:
@@ -122,9 +122,9 @@ def export_trajectory(data, trajectory: str, out_dir, beam_angle_deg: float = 30
     """A dataset trajectory as a PD0 file in beam coordinates plus its reference navigation CSV
     (time s from the first ping, as the PD0 importer counts it; north/east/down m, vn/ve/vd m/s,
     roll/pitch/yaw deg); returns both paths."""
-    from .. import frames
-    from ..dataset import open_dataset
-    from .pd0 import INST_TO_DVL_DOWN
+    from auvsim import frames
+    from auvsim.data.reader import open_dataset
+    from auvsim.importers.pd0 import INST_TO_DVL_DOWN
     with open_dataset(data) as ds:
         tr = ds.load(trajectory, groups=("truth", "dvl"))
     d, t = tr["dvl"], tr["truth"]
@@ -168,7 +168,7 @@ def main(argv=None) -> int:
     ap.add_argument("--trajectory", nargs="+", required=True)
     ap.add_argument("--out", required=True, help="output folder")
     args = ap.parse_args(argv)
-    from ..dataset import DatasetError
+    from auvsim.data.reader import DatasetError
     try:
         for tid in args.trajectory:
             pd0, nav = export_trajectory(args.data, tid, args.out)

@@ -1,0 +1,1 @@
+"""Fitting the simulation to sea data: DVL timing and noise, vehicle kinematics."""

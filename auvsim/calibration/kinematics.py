@@ -1,0 +1,251 @@
+"""Manoeuvring kinematics of a dataset, and the fit of vehicle coefficients to them.
+
+The sea recordings have no control inputs, but their kinematics constrain the
+vehicle: how hard it turns (yaw-rate distribution), how much it sideslips per
+unit yaw rate (the sway/yaw derivative balance), and how large its body
+accelerations are. `kinematics(path, ids)` measures these on any dataset
+(imported sea data or generated) the same way: everything at the DVL stamps
+(1 Hz at sea), yaw rate by central differences of the unwrapped truth yaw, the
+acceleration labels by central differences as the sea labels are
+(train.data.central_difference_labels). Units: deg/s, m/s, m/s², body FRD.
+
+    python -m auvsim.calibration.kinematics measure --data data/snapir.h5 --trajectories 1-7
+    python -m auvsim.calibration.kinematics fit --sea data/snapir.h5 --trajectories 1-7 --out docs/snapir_fit
+"""
+from __future__ import annotations
+
+import json
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from auvsim import frames, jsonio
+from auvsim.data.reader import open_dataset
+from auvsim.importers.snapir import differentiated_labels
+from auvsim.vehicles.loader import resolve_vehicle_path
+
+TURN_MIN_DEGPS = 2.0   # samples turning faster than this enter the sideslip slope
+
+
+def _at(t, x, t_q):
+    return np.stack([np.interp(t_q, t, x[:, k]) for k in range(x.shape[1])], 1)
+
+
+def trajectory_kinematics(ds, tid: str) -> dict:
+    """Per-ping arrays of one trajectory: yaw rate r (deg/s), sway v and surge u (m/s, truth,
+    body FRD, over ground), vdot_b (m/s², central differences at the DVL stamps)."""
+    d = ds.load(tid, groups=("truth", "dvl"))
+    tr, dv = d["truth"], d["dvl"]
+    t = dv["time_s"]
+    tt = tr["time_s"]
+    # truth sampled at the DVL stamps (the sea truth is at the stamps already)
+    idx = np.clip(np.searchsorted(tt, t), 0, len(tt) - 1)
+    exact = np.abs(tt[idx] - t) < 1e-6
+    if exact.all():
+        q = tr["q_nb"][idx]
+        v_b = tr["v_b_mps"][idx]
+        yaw = np.unwrap(tr["euler_rad"][idx, 2])
+    else:
+        q = _at(tt, tr["q_nb"], t)
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        v_b = _at(tt, tr["v_b_mps"], t)
+        yaw = np.interp(t, tt, np.unwrap(tr["euler_rad"][:, 2]))
+    r = np.rad2deg(np.gradient(yaw, t))
+    C = frames.quat_to_rotmat(q)
+    vdot_b, _ = differentiated_labels(t, C, frames.apply(C, v_b))
+    return {"r_degps": r, "u_mps": v_b[:, 0], "v_mps": v_b[:, 1], "vdot_b": vdot_b}
+
+
+def kinematics(path, ids=None) -> dict:
+    """Summary of the manoeuvring kinematics over the trajectories `ids` (all when None):
+    vdot_b std per axis (m/s²), |yaw rate| percentiles 50/90/99 (deg/s), and the slope of
+    sway velocity against yaw rate (m/s per rad/s, i.e. metres; least squares with an offset,
+    over samples turning faster than TURN_MIN_DEGPS)."""
+    with open_dataset(path) as ds:
+        if ids is None or isinstance(ids, str):   # None: all; "1-7": by trailing number
+            from auvsim.calibration.dvl import select_ids
+            ids = select_ids(ds.trajectories(), ids)
+        ids = list(ids)
+        parts = [trajectory_kinematics(ds, tid) for tid in ids]
+    r = np.concatenate([p["r_degps"] for p in parts])
+    v = np.concatenate([p["v_mps"] for p in parts])
+    a = np.concatenate([p["vdot_b"] for p in parts])
+    ok = np.isfinite(r) & np.isfinite(v)
+    turn = ok & (np.abs(r) > TURN_MIN_DEGPS)
+    if turn.sum() < 10:
+        raise ValueError(f"{path}: fewer than 10 samples turn faster than {TURN_MIN_DEGPS} deg/s; "
+                         "the sideslip slope is undetermined")
+    A = np.stack([np.deg2rad(r[turn]), np.ones(turn.sum())], 1)
+    coef, *_ = np.linalg.lstsq(A, v[turn], rcond=None)
+    a = a[np.isfinite(a).all(1)]
+    ra = np.abs(r[ok])
+    return {"trajectories": ids, "samples": int(ok.sum()),
+            "vdot_b_std": np.std(a, 0).tolist(),
+            "yaw_rate_abs_p50_p90_p99": np.percentile(ra, [50, 90, 99]).tolist(),
+            "sideslip_slope_m": float(coef[0]), "turn_samples": int(turn.sum())}
+
+
+# ---------------------------------------------------------------------------
+# fitting vehicle coefficients by simulation
+
+
+def set_numeric(xml: str, name: str, values) -> str:
+    """The vehicle file text with <numeric name=NAME data=...> replaced by `values`."""
+    data = " ".join(f"{float(x):.6g}" for x in np.atleast_1d(values))
+    new, n = re.subn(rf'(<numeric name="{name}" data=")[^"]*(")', rf"\g<1>{data}\g<2>", xml)
+    if n != 1:
+        raise ValueError(f"vehicle file has {n} fields named {name!r}, expected one")
+    return new
+
+
+def get_numeric(xml: str, name: str) -> np.ndarray:
+    m = re.search(rf'<numeric name="{name}" data="([^"]*)"', xml)
+    if m is None:
+        raise ValueError(f"vehicle file has no field {name!r}")
+    return np.array(m.group(1).split(), float)
+
+
+def simulate_kinematics(xml: str, preset: str = "paper", trajectories: int = 10, seed: int = 0,
+                        workdir: str | Path | None = None, extra_set=()) -> dict:
+    """Generate `trajectories` missions of `preset` with the vehicle file text `xml` (same seed,
+    hence the same missions, for every candidate) and measure their kinematics."""
+    from auvsim.data.config import apply_override, load_preset
+    from auvsim.data.generate import generate
+    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
+        veh = Path(tmp) / "candidate.xml"
+        veh.write_text(xml)
+        cfg = load_preset(preset)
+        cfg["dataset"].update(trajectories=trajectories, seed=seed, vehicle=str(veh))
+        for s in extra_set:
+            apply_override(cfg, s)
+        generate(cfg, Path(tmp) / "sim.h5", workers=2, progress=False)
+        return kinematics(Path(tmp) / "sim.h5")
+
+
+#: the kinematic quantities the hull and rudder coefficients pin down, and how each is read
+#: from a kinematics() summary; the fit minimises the sum of squared relative errors
+TARGETS = {
+    "vdot_b_y_std": lambda k: k["vdot_b_std"][1],
+    "yaw_rate_abs_p90": lambda k: k["yaw_rate_abs_p50_p90_p99"][1],
+    "yaw_rate_abs_p99": lambda k: k["yaw_rate_abs_p50_p90_p99"][2],
+    "sideslip_slope_m": lambda k: k["sideslip_slope_m"],
+}
+#: reported beside the targets, not fitted (set by the mission and the waves, not the hull)
+REPORTED = {
+    "vdot_b_x_std": lambda k: k["vdot_b_std"][0],
+    "vdot_b_z_std": lambda k: k["vdot_b_std"][2],
+    "yaw_rate_abs_p50": lambda k: k["yaw_rate_abs_p50_p90_p99"][0],
+}
+
+#: the fitted fields and their grids: sway lift factor, rudder area scale, fin rate limit [deg/s]
+GRID = {"hydro_hull_sway_lift": (1.0, 1.5, 2.0), "rudder_area_scale": (0.8, 1.0, 1.2),
+        "hydro_fin_rate_max_degps": (3.0, 5.0, 10.0)}
+
+
+def candidate_xml(base: str, params: dict, rudder0) -> str:
+    """The base vehicle file with the fitted fields set (optional fields inserted if absent)."""
+    xml = base
+    for name in ("hydro_hull_sway_lift", "hydro_fin_rate_max_degps"):
+        if f'name="{name}"' in xml:
+            xml = set_numeric(xml, name, params[name])
+        else:
+            xml = xml.replace('<numeric name="hydro_fin_max_deg"',
+                              f'<numeric name="{name}" data="{params[name]:g}"/>\n    <numeric name="hydro_fin_max_deg"', 1)
+    r = np.asarray(rudder0, float)
+    return set_numeric(xml, "hydro_rudder", [r[0] * params["rudder_area_scale"], r[1], r[2]])
+
+
+def cost(sim: dict, sea: dict) -> float:
+    return float(sum(((f(sim) - f(sea)) / f(sea)) ** 2 for f in TARGETS.values()))
+
+
+def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, trajectories=10, grid=None) -> dict:
+    """Grid search over `grid` (default GRID) on the sea trajectories `train_ids`; `test_ids` are
+    only measured."""
+    import itertools
+    grid = GRID if grid is None else grid
+    base = resolve_vehicle_path(vehicle).read_text()
+    rudder0 = get_numeric(base, "hydro_rudder") if base_rudder is None else base_rudder
+    sea_tr, sea_te = kinematics(sea_path, train_ids), kinematics(sea_path, test_ids)
+    rows = []
+    for values in itertools.product(*grid.values()):
+        params = dict(zip(grid, values))
+        sim = simulate_kinematics(candidate_xml(base, params, rudder0), trajectories=trajectories)
+        rows.append({"params": params, "cost": cost(sim, sea_tr), "sim": sim})
+        print(json.dumps({**params, "cost": round(rows[-1]["cost"], 4)}), flush=True)
+    best = min(rows, key=lambda r: r["cost"])
+    return {"sea_train": sea_tr, "sea_test": sea_te, "rows": rows, "best": best,
+            "rudder0": np.asarray(rudder0).tolist()}
+
+
+def report(result: dict, command: str) -> str:
+    b = result["best"]
+    lines = ["# Snapir hull and rudder fitted to the sea kinematics", "",
+             f"Made by `{command}` (Snapir trajectories 1–7 fitted, 8–10 only checked; synthetic: the "
+             "`paper` preset, 10 trajectories, seed 0, the same missions for every candidate).", "",
+             "Fitted: " + ", ".join(f"`{k}` = {v:g}" for k, v in b["params"].items())
+             + f" (rudder area {result['rudder0'][0] * b['params']['rudder_area_scale']:.4g} m²); "
+             f"cost (sum of squared relative errors on the fitted quantities) {b['cost']:.4f}.", "",
+             "| quantity | fitted? | sea 1–7 | synthetic (fitted model) | error vs 1–7 | sea 8–10 | error vs 8–10 |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name, f in {**TARGETS, **REPORTED}.items():
+        s, m, t = f(result["sea_train"]), f(b["sim"]), f(result["sea_test"])
+        lines.append(f"| {name} | {'yes' if name in TARGETS else 'no'} | {s:.4g} | {m:.4g} | {100 * (m - s) / s:+.0f} % "
+                     f"| {t:.4g} | {100 * (m - t) / t:+.0f} % |")
+    lines += ["", "Units: m/s² (vdot_b std, central differences at 1 Hz), deg/s (|yaw rate| percentiles), "
+              "metres (slope of sway velocity against yaw rate, samples turning faster than "
+              f"{TURN_MIN_DEGPS:g} deg/s).", "", "All candidates:", "",
+              "| " + " | ".join(b["params"]) + " | cost | " + " | ".join(TARGETS) + " |",
+              "| " + " | ".join("---" for _ in range(len(b["params"]) + 1 + len(TARGETS))) + " |"]
+    for r in sorted(result["rows"], key=lambda r: r["cost"]):
+        lines.append("| " + " | ".join(f"{v:g}" for v in r["params"].values()) + f" | {r['cost']:.4f} | "
+                     + " | ".join(f"{f(r['sim']):.4g}" for f in TARGETS.values()) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m auvsim.calibration.kinematics", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("measure", help="print the kinematics of a dataset")
+    p.add_argument("--data", required=True)
+    p.add_argument("--trajectories", default=None, help="ids such as 1-7 (default: all)")
+    p = sub.add_parser("fit", help="grid-search the Snapir hull/rudder fields against sea kinematics")
+    p.add_argument("--sea", required=True)
+    p.add_argument("--trajectories", default="1-7")
+    p.add_argument("--check", default="8-10", help="sea trajectories only measured, never fitted")
+    p.add_argument("--vehicle", default="snapir_a18d")
+    p.add_argument("--rudder0", type=float, nargs=3, default=None,
+                   help="rudder (area, lift slope, x) the area scale applies to (default: the file's)")
+    p.add_argument("--out", required=True)
+    p.add_argument("--grid", nargs=3, metavar=("LIFTS", "RUDDER_SCALES", "RATES"),
+                   help="comma-separated grid values (default: "
+                        + " ".join(",".join(f"{v:g}" for v in g) for g in GRID.values()) + ")")
+    args = ap.parse_args(argv)
+    try:
+        if args.cmd == "measure":
+            print(json.dumps(kinematics(args.data, args.trajectories), indent=1))
+            return 0
+        grid = None if args.grid is None else {k: tuple(float(x) for x in v.split(","))
+                                               for k, v in zip(GRID, args.grid)}
+        res = fit(args.sea, args.trajectories, args.check, args.vehicle, args.rudder0, grid=grid)
+    except (ValueError, OSError) as exc:
+        print(f"kinematics_fit: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    command = "python -m auvsim.calibration.kinematics " + " ".join(sys.argv[1:] if argv is None else argv)
+    (out / "report.md").write_text(report(res, command))
+    best = res["best"]
+    (out / "fit.json").write_text(jsonio.dumps({"params": best["params"], "cost": best["cost"],
+                                              "sea_train": res["sea_train"], "sea_test": res["sea_test"],
+                                              "synthetic": best["sim"]}, indent=1))
+    print(f"wrote {out / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,461 @@
+"""Dataset generation: plan trajectories from a seed, simulate them in batches, write HDF5.
+
+Every trajectory j derives all its randomness (mission, current, waves, start point,
+sensor noise) from SeedSequence(seed, spawn_key=(j, …)), and vehicles in a
+batch never interact, so the arrays do not depend on the batch size, the
+number of workers or the backend. The seabed is one per dataset (seeded by
+the dataset seed); trajectories start at different places on it.
+
+Output is written to FILE.partial and renamed to FILE only when complete;
+each trajectory group gets its `complete` attribute last, so `resume` keeps
+finished trajectories and drops a half-written one. The format is described
+in docs/FORMAT.md. With local workers (workers > 1), each worker compresses its
+batch into a staging file FILE.partial.batchNNNNNN.h5 and the parent copies the
+compressed chunks into FILE.partial (H5Ocopy), so compression scales with the
+workers; storage options: dataset.compression (gzip level dataset.compression_level,
+lzf, none) and dataset.float32 (docs/benchmarks.md measures them).
+"""
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from auvsim import __version__
+from auvsim.data.config import ConfigError, depth_config, draw_dvl_errors, dvl_config, dvl_error_ranges, imu_config, latency_grid_range, seabed_config, to_json, validate_config
+from auvsim.environment.current import CurrentConfig
+from auvsim.sensors.dvl import DVL, RECORD_FIELDS
+from auvsim.data.schema import FORMAT_NAME, FORMAT_VERSION, annotate_dataset, attach_time_scale
+from auvsim.sensors.imu import IMU, DepthSensor
+from auvsim.guidance.maneuvers import MissionController, random_mission
+from auvsim.rng import PLAN_STREAMS, SPLIT_STREAM
+from auvsim.sensors.common import SensorConfigError
+from auvsim.dynamics.simulate import run
+from auvsim.environment.seabed import Seabed
+from auvsim.dynamics.truth import FIELDS as TRUTH_FIELDS
+from auvsim.environment.waves import WaveConfig
+from auvsim.dynamics.world import SimulationDiverged, World
+
+IMU_FIELDS = {
+    "time_s": ("s", "-", "sample time"),
+    "specific_force_mps2": ("m/s^2", "body FRD", "measured specific force at the IMU"),
+    "angular_rate_radps": ("rad/s", "body FRD", "measured angular rate"),
+    "true_specific_force_mps2": ("m/s^2", "body FRD", "true specific force at the IMU"),
+    "true_angular_rate_radps": ("rad/s", "body FRD", "true angular rate"),
+}
+DEPTH_FIELDS = {
+    "time_s": ("s", "-", "sample time"),
+    "depth_m": ("m", "NED z", "measured depth of the sensor"),
+    "true_depth_m": ("m", "NED z", "true depth of the sensor"),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class TrajectorySpec:
+    """Everything that defines trajectory `index` (picklable, derived from the dataset seed)."""
+
+    index: int
+    split: str
+    mission: dict
+    current: CurrentConfig
+    origin_ne_m: tuple
+    seed_entropy: int
+    waves: WaveConfig = WaveConfig()
+    dvl_errors: dict = dataclasses.field(default_factory=dict)  # drawn DVL error terms (config ranges)
+
+
+def _ss(seed: int, *key: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence(seed, spawn_key=key)
+
+
+def assign_splits(n: int, fractions: dict, seed: int) -> list[str]:
+    """Split labels for n trajectories: a seeded permutation cut by the fractions."""
+    order = np.random.default_rng(_ss(seed, SPLIT_STREAM)).permutation(n)
+    n_train = int(round(n * fractions["train"]))
+    n_val = int(round(n * fractions["val"]))
+    labels = np.empty(n, dtype=object)
+    labels[order[:n_train]] = "train"
+    labels[order[n_train:n_train + n_val]] = "val"
+    labels[order[n_train + n_val:]] = "test"
+    return list(labels)
+
+
+def plan(cfg: dict) -> list[TrajectorySpec]:
+    """The trajectories of a validated configuration, in index order."""
+    ds, ms, cur, wv = cfg["dataset"], cfg["mission"], cfg["current"], cfg["waves"]
+    seed = ds["seed"]
+    splits = assign_splits(ds["trajectories"], ds["split"], seed)
+    ranges = dvl_error_ranges(cfg)
+    half = cfg["seabed"]["size_m"] / 2
+    reach = ms["speed_mps"][1] * ds["duration_s"] + 50.0
+    box = max(0.0, half - reach)
+    specs = []
+    for j in range(ds["trajectories"]):
+        rng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["mission"]))
+        mission = random_mission(int(rng.integers(2 ** 31)), ds["duration_s"], speed_range=tuple(ms["speed_mps"]),
+                                 depth_range=tuple(ms["depth_m"]), kinds=tuple(ms["maneuvers"]),
+                                 segment_s=tuple(ms["segment_s"]))
+        current = CurrentConfig(speed_mps=float(rng.uniform(*cur["speed_mps"])),
+                                direction_deg=float(rng.uniform(0, 360)),
+                                sigma_mps=cur["sigma_mps"], tau_s=cur["tau_s"])
+        origin = tuple(float(x) for x in rng.uniform(-box, box, 2))
+        wrng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["wave_config"]))  # own stream: calm presets keep their draws
+        waves = WaveConfig(significant_height_m=float(wrng.uniform(*wv["significant_height_m"])),
+                           peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
+                           direction_deg=float(wrng.uniform(0, 360)), spread_deg=wv["spread_deg"],
+                           components=wv["components"])
+        erng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["dvl_errors"]))
+        errors = draw_dvl_errors(ranges, erng, ds["dt_s"])
+        specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed, waves, errors))
+    return specs
+
+
+def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, dict]]:
+    """Simulate trajectories together in one world; returns (index, {group: {name: array}})."""
+    ds = cfg["dataset"]
+    dt = ds["dt_s"]
+    n = len(specs)
+    seeds = [_ss(s.seed_entropy, s.index, PLAN_STREAMS["vehicle"]) for s in specs]
+    world = World(ds["vehicle"], n=n, dt=dt, currents=[s.current for s in specs], current_seed=seeds,
+                  seabed=Seabed(seabed_config(cfg)), waves=[s.waves for s in specs], wave_seed=seeds)
+    missions = [s.mission for s in specs]
+    MissionController.initial_state(world, missions, origin_ne_m=np.array([s.origin_ne_m for s in specs]))
+    control_every = max(1, int(round(0.1 / dt)))
+    controller = MissionController(world, missions, control_every * dt)
+    dvl_cfg = dvl_config(cfg)
+    dvl = DVL(dvl_cfg, seeds, per_vehicle=[s.dvl_errors for s in specs],
+              latency_range_s=latency_grid_range(dvl_error_ranges(cfg), dvl_cfg.latency_s, dt))
+    imu = IMU(imu_config(cfg), seeds, gravity=world.vehicle.hydro["hydro_gravity"])
+    depth = DepthSensor(depth_config(cfg), seeds)
+    try:
+        truth = run(world, ds["duration_s"], controller, control_every=control_every,
+                    record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))), sensors=[dvl, imu, depth])
+    except SimulationDiverged as exc:  # name the trajectory, not its place in the batch
+        label = f"trajectory {specs[exc.vehicle].index:06d} (seed {ds['seed']})"
+        raise SimulationDiverged(exc.vehicle, exc.detail, label) from None
+    imu_rec = {k: v for k, v in imu.result().items() if not k.startswith("true_")}  # truth/ has them at CO
+    records = {"dvl": dvl.result(), "imu": imu_rec, "depth": depth.result()}
+    out = []
+    for i, s in enumerate(specs):
+        groups = {"truth": {"time_s": truth.time_s, **{k: v[:, i] for k, v in truth.arrays.items()}}}
+        for g, rec in records.items():
+            groups[g] = {k: (v if k == "time_s" or (k == "measured_at_s" and v.ndim == 1) else v[:, i])
+                         for k, v in rec.items()}
+        out.append((s.index, groups))
+    return out
+
+
+# ------------------------------------------------------------------ HDF5
+FIELD_DOCS = {"truth": {"time_s": ("s", "-", "simulation time"),
+                        **{k: (u, f, d) for k, (_s, u, f, d) in TRUTH_FIELDS.items()}},
+              "dvl": RECORD_FIELDS, "imu": IMU_FIELDS, "depth": DEPTH_FIELDS}
+
+
+#: groups whose float arrays dataset.float32 narrows (time stamps stay float64)
+FLOAT32_GROUPS = ("truth", "imu")
+
+
+def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, final: bool = True) -> int:
+    """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
+    final=False (a worker's staging file): no dimension scales and no `complete` mark; the
+    parent copies the group and finishes it (finish_trajectory)."""
+    name = f"trajectories/{spec.index:06d}"
+    if name in f:
+        del f[name]
+    g = f.create_group(name)
+    g.attrs["vehicle"] = cfg["dataset"]["vehicle"]
+    g.attrs["mission"] = json.dumps(spec.mission, sort_keys=True)
+    g.attrs["current"] = json.dumps(dataclasses.asdict(spec.current), sort_keys=True)
+    g.attrs["waves"] = json.dumps(dataclasses.asdict(spec.waves), sort_keys=True)
+    g.attrs["origin_ne_m"] = np.array(spec.origin_ne_m)
+    g.attrs["seed"] = json.dumps({"entropy": spec.seed_entropy, "spawn_key": [spec.index]})
+    g.attrs["duration_s"] = cfg["dataset"]["duration_s"]
+    g.attrs["split"] = spec.split
+    if spec.dvl_errors:
+        g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
+    nbytes = 0
+    ds = cfg["dataset"]
+    comp = ds.get("compression", "gzip")
+    kw_big = {"fletcher32": True, "shuffle": comp != "none"}
+    if comp != "none":
+        kw_big["compression"] = comp
+    if comp == "gzip":
+        kw_big["compression_opts"] = ds.get("compression_level", 1)
+    for gname, arrays in groups.items():
+        sub = g.create_group(gname)
+        narrow = ds.get("float32", False) and gname in FLOAT32_GROUPS
+        for k, v in arrays.items():
+            v = np.asarray(v)
+            if v.dtype == bool:
+                v = v.astype(np.uint8)
+            elif narrow and v.dtype == np.float64 and k != "time_s":
+                v = v.astype(np.float32)
+            kw = kw_big if v.size > 64 else {}
+            d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
+            annotate_dataset(d, *FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
+            nbytes += d.id.get_storage_size()
+        if final:
+            attach_time_scale(sub)
+    if final:
+        g.attrs["complete"] = True
+        f.flush()
+    return nbytes
+
+
+def finish_trajectory(g: h5py.Group) -> None:
+    """Dimension scales and the `complete` mark of a trajectory group copied from a staging file."""
+    for sub in g.values():
+        attach_time_scale(sub)
+    g.attrs["complete"] = True
+    g.file.flush()
+
+
+def simulate_and_stage(cfg: dict, specs: list, staging: str) -> tuple[str, list[int]]:
+    """Worker side of local parallel generation: simulate a batch and write it, compressed, to its
+    own staging file, so that compression runs in the workers and only a path crosses processes."""
+    results = simulate_batch(cfg, specs)
+    by_index = {s.index: s for s in specs}
+    with h5py.File(staging, "w") as f:
+        f.create_group("trajectories")
+        for index, groups in results:
+            write_trajectory(f, by_index[index], groups, cfg, final=False)
+    return staging, [index for index, _ in results]
+
+
+class Progress:
+    """One status line: trajectories done, simulated seconds per wall second, ETA."""
+
+    def __init__(self, total: int, sim_s_each: float, enabled: bool = True, stream=sys.stderr):
+        self.total, self.each, self.enabled, self.stream = total, sim_s_each, enabled, stream
+        self.done = 0
+        self.t0 = time.perf_counter()
+        self._last = 0.0
+
+    def update(self, k: int = 1):
+        self.done += k
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self._last < 1.0 and self.done < self.total:
+            return
+        self._last = now
+        el = now - self.t0
+        rate = self.done * self.each / el if el > 0 else 0.0
+        eta = (self.total - self.done) * self.each / rate if rate > 0 else float("nan")
+        bar = "#" * int(30 * self.done / max(self.total, 1))
+        end = "\n" if self.done >= self.total or not self.stream.isatty() else "\r"
+        self.stream.write(f"[{bar:<30}] {self.done}/{self.total} trajectories, "
+                          f"{rate:,.0f} simulated s/s, ETA {eta:,.0f} s{end}")
+        self.stream.flush()
+
+
+def _batches(specs, size):
+    return [specs[i:i + size] for i in range(0, len(specs), size)]
+
+
+def generate(cfg: dict, out: str | Path, workers: int = 1, scheduler: str | None = None,
+             resume: bool = False, overwrite: bool = False, progress: bool = True) -> dict:
+    """Generate the dataset of a configuration into `out`; returns a summary dict."""
+    cfg = validate_config(cfg)
+    out = Path(out)
+    tmp = out.with_name(out.name + ".partial")
+    check_output_path(out, overwrite)
+    if tmp.exists() and not resume:
+        raise ConfigError(f"{tmp} is left from an interrupted run; pass --resume to continue it, or delete it")
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    check_disk_space(cfg, out)
+    client = _connect(scheduler) if scheduler else None
+    specs = plan(cfg)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    mode = "a" if (resume and tmp.exists()) else "w"
+    try:
+        f = h5py.File(tmp, mode)
+    except OSError as exc:
+        if mode == "a":
+            raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None
+        raise ConfigError(f"{tmp}: cannot be created ({exc})") from None
+    try:
+        done = _fill(f, mode, cfg, specs, workers, client, progress)
+    except (SimulationDiverged, SensorConfigError) as exc:
+        raise ConfigError(f"{exc}; the trajectories finished so far are kept in {tmp} (--resume continues)") from None
+    except (OSError, KeyError) as exc:
+        if mode != "a":
+            raise
+        raise ConfigError(f"{tmp}: damaged, cannot resume ({type(exc).__name__}: {exc}); delete it to start over") from None
+    finally:
+        f.close()
+        if client is not None:
+            client.close()
+    os.replace(tmp, out)
+    return _summary(out, specs, done, cfg, time.perf_counter() - t0)
+
+
+#: rough size of the stored data per truth sample (measured: the paper preset stores about
+#: 28 kB per simulated second at 100 Hz truth rate, IMU and sensors included)
+BYTES_PER_TRUTH_SAMPLE = 300
+
+
+def planned_bytes(cfg: dict) -> int:
+    ds = cfg["dataset"]
+    return int(ds["trajectories"] * ds["duration_s"] * ds["truth_rate_hz"] * BYTES_PER_TRUTH_SAMPLE)
+
+
+def check_output_path(out: Path, overwrite: bool) -> None:
+    """Refuse an output path that cannot be written, before anything is simulated."""
+    if out.is_dir():
+        raise ConfigError(f"--out {out}: is a directory; give a file name such as {out / 'data.h5'}")
+    if out.exists() and not overwrite:
+        raise ConfigError(f"{out} exists; pass --overwrite to replace it")
+    parent = _existing_ancestor(out)
+    if not parent.is_dir():
+        raise ConfigError(f"--out {out}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"--out {out}: the directory {parent} is not writable")
+
+
+def _existing_ancestor(path: Path) -> Path:
+    """The nearest folder above `path` that exists (where it will be created)."""
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    return parent
+
+
+def check_disk_space(cfg: dict, out: Path) -> None:
+    parent = _existing_ancestor(out)
+    need, free = planned_bytes(cfg), shutil.disk_usage(parent).free
+    if need > free:
+        ds = cfg["dataset"]
+        raise ConfigError(f"dataset.trajectories: {ds['trajectories']} x {ds['duration_s']:g} s needs about "
+                          f"{need / 1e9:.1f} GB, but {parent} has {free / 1e9:.1f} GB free")
+
+
+def _connect(scheduler: str):
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler needs the 'distributed' package (pip install distributed)") from None
+    try:
+        return Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+
+
+def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
+    """Write the missing trajectories of `specs` into the open file; returns the indices that
+    were already complete."""
+    if mode == "a":
+        if f.attrs.get("config") != to_json(cfg):
+            raise ConfigError(f"{f.filename} was started with another configuration; cannot resume it")
+        for name in list(f.get("trajectories", {})):
+            if not f[f"trajectories/{name}"].attrs.get("complete", False):
+                del f[f"trajectories/{name}"]
+    else:
+        f.attrs["format"] = FORMAT_NAME
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["auvsim_version"] = __version__
+        f.attrs["config"] = to_json(cfg)
+        f.attrs["seed"] = cfg["dataset"]["seed"]
+        f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+        f.attrs["complete"] = False
+        f.attrs["splits"] = json.dumps({s.index: s.split for s in specs})
+        f.attrs["labels"] = "vdot_b,a_inertial_b"
+        f.create_group("trajectories")
+    done = {int(k) for k in f["trajectories"]}
+    todo = [s for s in specs if s.index not in done]
+    bar = Progress(len(specs), cfg["dataset"]["duration_s"], enabled=progress)
+    bar.done = len(done)
+    by_index = {s.index: s for s in specs}
+    batches = _batches(todo, cfg["dataset"]["batch_size"])
+    # Writing stays in line with the simulation: a writer thread was tried and was slower in a
+    # one-off comparison (the simulation loop and h5py share the GIL); local workers write their
+    # own staging files instead.
+    if workers > 1 and client is None:
+        # local workers compress into staging files beside the output; the parent copies the
+        # compressed chunks as they are (H5Ocopy) and adds the scales and the complete mark
+        for staging, indices in _run_staged(cfg, batches, workers, f.filename):
+            try:
+                with h5py.File(staging, "r") as src:
+                    for index in indices:
+                        name = f"{index:06d}"
+                        if f"trajectories/{name}" in f:
+                            del f[f"trajectories/{name}"]
+                        f.copy(src[f"trajectories/{name}"], f["trajectories"], name=name)
+                        finish_trajectory(f[f"trajectories/{name}"])
+                        bar.update()
+            finally:
+                Path(staging).unlink(missing_ok=True)
+    else:
+        for index, groups in _run_batches(cfg, batches, client):
+            write_trajectory(f, by_index[index], groups, cfg)
+            bar.update()
+    f.attrs["n_trajectories"] = len(specs)
+    f.attrs["complete"] = True
+    return done
+
+
+def _summary(out, specs, done, cfg, wall) -> dict:
+    """What generate() did: `done` are the indices that were complete before this run."""
+    nbytes = out.stat().st_size
+    todo = [s for s in specs if s.index not in done]
+    sim_s = len(todo) * cfg["dataset"]["duration_s"]
+    return {"file": str(out), "trajectories": len(specs), "simulated_now": len(todo),
+            "resumed_kept": len(done), "simulated_s": sim_s, "wall_s": round(wall, 2),
+            "simulated_s_per_wall_s": round(sim_s / wall, 1) if wall > 0 else None,
+            "file_bytes": nbytes,
+            "bytes_per_trajectory": int(nbytes / max(len(specs), 1)),
+            "splits": {k: sum(1 for s in specs if s.split == k) for k in ("train", "val", "test")}}
+
+
+def _run_batches(cfg, batches, client):
+    """Yield (index, groups) as batches finish, in completion order: on a Dask cluster when a
+    client is given, else in this process (local workers go through _run_staged)."""
+    if client is not None:
+        from distributed import as_completed
+        futures = [client.submit(simulate_batch, cfg, b, pure=False) for b in batches]
+        for fut in as_completed(futures):
+            yield from fut.result()
+        return
+    for b in batches:
+        yield from simulate_batch(cfg, b)
+
+
+def _run_staged(cfg, batches, workers, partial: str):
+    """Yield (staging file, indices) as local worker batches finish, in completion order; staging
+    files of batches that never reach the parent are removed."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    paths = [f"{partial}.batch{b[0].index:06d}.h5" for b in batches]
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
+            futures = [pool.submit(simulate_and_stage, cfg, b, p) for b, p in zip(batches, paths)]
+            for fut in as_completed(futures):
+                yield fut.result()
+    finally:
+        for p in paths:
+            Path(p).unlink(missing_ok=True)
+
+
+def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
+    """Worker initialiser: a daemon thread that ends the worker once its parent is gone
+    (kill -9 of generate.py would otherwise leave the workers simulating for minutes)."""
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(period_s)
+            if os.getppid() != parent_pid:
+                os._exit(3)
+
+    threading.Thread(target=watch, daemon=True).start()

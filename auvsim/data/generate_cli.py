@@ -1,0 +1,64 @@
+"""Command line of generate.py (kept in the package so that it is importable and tested)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from auvsim.data.config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config
+from auvsim.data.generate import generate, planned_bytes
+
+
+def build_config(args) -> dict:
+    if args.config:
+        cfg = load_toml(args.config)
+    else:
+        cfg = load_preset(args.preset)
+    ds = cfg.setdefault("dataset", {})
+    for key, val in (("trajectories", args.trajectories), ("duration_s", args.duration), ("seed", args.seed),
+                     ("vehicle", args.vehicle)):
+        if val is not None:
+            ds[key] = val
+    for s in args.set or []:
+        apply_override(cfg, s)
+    return validate_config(cfg)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="generate.py", description="Generate an auvsim HDF5 dataset.")
+    src = ap.add_mutually_exclusive_group()
+    src.add_argument("--preset", default="quick", help="preset name: paper, quick, stress (default quick)")
+    src.add_argument("--config", help="a full configuration in TOML")
+    ap.add_argument("--out", required=True, help="output .h5 file")
+    ap.add_argument("--trajectories", type=int)
+    ap.add_argument("--duration", type=float, help="seconds per trajectory")
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--vehicle")
+    ap.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    ap.add_argument("--scheduler", help="address of a Dask distributed scheduler")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="override, e.g. dvl.loss_probability=0.1")
+    ap.add_argument("--resume", action="store_true", help="continue an interrupted run, keeping finished trajectories")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    args = ap.parse_args(argv)
+    try:
+        cfg = build_config(args)
+        for w in seabed_warnings(cfg):
+            print(f"generate.py: warning: {w}", file=sys.stderr)
+        if not args.quiet:
+            ds = cfg["dataset"]
+            print(f"generate.py: {ds['trajectories']} trajectories x {ds['duration_s']:g} s of {ds['vehicle']}, "
+                  f"about {planned_bytes(cfg) / 1e6:,.0f} MB", file=sys.stderr)
+        summary = generate(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
+                           resume=args.resume, overwrite=args.overwrite, progress=not args.quiet)
+    except ConfigError as exc:
+        print(f"generate.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        partial = Path(args.out).with_name(Path(args.out).name + ".partial")
+        kept = f"; finished trajectories are kept in {partial} (rerun with --resume)" if partial.exists() else ""
+        print(f"generate.py: interrupted{kept}", file=sys.stderr)
+        return 130
+    print(json.dumps(summary, indent=2))
+    return 0

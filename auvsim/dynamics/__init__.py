@@ -1,0 +1,1 @@
+"""Vehicle dynamics: Fossen hydrodynamics (numpy and compiled), the MuJoCo world, simulation, truth, reference solutions."""

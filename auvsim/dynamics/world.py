@@ -1,0 +1,365 @@
+"""A MuJoCo world holding N non-interacting vehicles of one type, stepped together.
+
+MuJoCo integrates the rigid bodies (RK4 by default); the hydrodynamic wrench of
+all N vehicles is computed at once with numpy in MuJoCo's passive-force
+callback, so it is re-evaluated at every integrator stage. The wrench is
+τ_rb = M_RB ν̇ + C_RB(ν) ν with ν̇ the exact solution of the Fossen equations
+(see hydrodynamics.py), so MuJoCo's rigid body moves with exactly that ν̇ —
+added mass included, no lag. MuJoCo's gravity is off: weight and buoyancy are
+part of g(η). The actuator states (rudder, stern planes, propeller) are MuJoCo
+first-order filter actuators with zero gain, saturated by their ctrlrange and
+integrated by the same integrator.
+
+Public state accessors return NED/FRD quantities; the MuJoCo frames (NWU/FLU)
+never leave this module and frames.py.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import weakref
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+
+from auvsim import frames
+from auvsim.dynamics.hydrodynamics import HydroModel
+from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params
+from auvsim.environment.current import CurrentConfig, OceanCurrent
+from auvsim.environment.seabed import Seabed, SeabedConfig
+from auvsim.environment.waves import WaveConfig, WaveField, wave_step_kernel
+from auvsim.vehicles.loader import Vehicle, load_vehicle
+
+ACTUATORS = ("rudder", "stern_planes", "propeller")
+_SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
+
+
+# MuJoCo's passive callback is process-global: one dispatcher serves every
+# World, looked up by the address of the model being stepped.
+_WORLDS: "weakref.WeakValueDictionary[int, World]" = weakref.WeakValueDictionary()
+
+
+def _dispatch_passive(m, d):
+    world = _WORLDS.get(m._address)
+    if world is not None and world.data is d:
+        world._passive(m, d)
+
+
+@contextlib.contextmanager
+def _passive_callback():
+    """Install the dispatcher only while a World steps: MuJoCo also calls the global
+    callback while compiling models, which the Python bindings cannot wrap."""
+    previous = mujoco.get_mjcb_passive()
+    mujoco.set_mjcb_passive(_dispatch_passive)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_passive(previous)
+
+
+class SimulationDiverged(RuntimeError):
+    """The state of a vehicle became non-finite or physically absurd: `vehicle` is its index in
+    the world, `detail` the time and state ("diverged at t = ... s: ..."), `label` how a caller
+    names it (for example its trajectory id; default "vehicle N")."""
+
+    def __init__(self, vehicle: int, detail: str, label: str | None = None):
+        super().__init__(vehicle, detail, label)   # all in args, so that it pickles across processes
+        self.vehicle, self.detail, self.label = vehicle, detail, label
+
+    def __str__(self):
+        return f"{self.label or f'vehicle {self.vehicle}'} {self.detail}"
+
+
+@dataclasses.dataclass
+class Evaluation:
+    """One evaluation of the dynamics for all vehicles (arrays [N, ...], FRD/NED, SI)."""
+
+    time_s: float
+    C_nb: np.ndarray      # body FRD -> NED rotation [N, 3, 3]
+    v_b: np.ndarray       # ground velocity in body FRD [m/s]
+    w_b: np.ndarray       # angular rate in body FRD [rad/s]
+    v_c_b: np.ndarray     # water velocity (ocean current + wave orbital velocity) in body FRD [m/s]
+    act: np.ndarray       # actuator states: rudder [rad], stern planes [rad], propeller [rpm]
+    nu_dot: np.ndarray    # d/dt [v_b, w_b] in body FRD [m/s^2, rad/s^2]
+
+
+class World:
+    """N vehicles of one type in one MuJoCo model.
+
+    vehicle: a Vehicle or a name in models_xml/; n: number of vehicles;
+    dt: step [s]; integrator: 'RK4' (default) or 'Euler'; currents: one
+    CurrentConfig per vehicle (or one for all); current_seed: one seed, or one per
+    vehicle (a vehicle's current then does not depend on the batch); seabed: a
+    terrain.Seabed or SeabedConfig placed in the scene (for ray casting; vehicles
+    never collide with it); waves: one WaveConfig per vehicle (or one for all;
+    default calm) with wave_seed like current_seed; hydro=False turns the forcing
+    off (benchmarks).
+
+    Within a step the water velocity and the wave wrench are held at their
+    values at the middle of the step (time t + dt/2, position extrapolated by
+    v·dt/2), which keeps the zero-order hold second-order accurate.
+    """
+
+    max_speed_mps = 30.0
+    max_rate_rps = 30.0
+
+    def __init__(self, vehicle: Vehicle | str, n: int = 1, dt: float = 0.01,
+                 integrator: str = "RK4", currents: list[CurrentConfig] | CurrentConfig | None = None,
+                 current_seed=0, seabed=None, hydro: bool = True,
+                 waves: list[WaveConfig] | WaveConfig | None = None, wave_seed=0):
+        if isinstance(vehicle, str):
+            vehicle = load_vehicle(vehicle)
+        if int(n) < 1:
+            raise ValueError(f"world needs n >= 1 vehicles, got {n}")
+        if not (np.isfinite(dt) and 0 < dt <= 0.1):
+            raise ValueError(f"world dt must be in (0, 0.1] s, got {dt}")
+        self.vehicle = vehicle
+        self.n = int(n)
+        self.dt = float(dt)
+        self.hydro_model = HydroModel(vehicle)
+        if isinstance(seabed, SeabedConfig):
+            seabed = Seabed(seabed)
+        self.seabed: Seabed | None = seabed
+        self.model = mujoco.MjModel.from_xml_string(self._build_xml(integrator))
+        self.seabed_geom = -1
+        if seabed is not None:
+            self.seabed_geom = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "seabed")
+            self.model.hfield_data[:] = seabed.normalized_elevation()
+        self.data = mujoco.MjData(self.model)
+        _WORLDS[self.model._address] = self
+        self.current = OceanCurrent(self._per_vehicle(currents, CurrentConfig, "current"), seeds=current_seed)
+        self.waves = WaveField(self._per_vehicle(waves, WaveConfig, "wave configuration"), seeds=wave_seed,
+                               gravity=vehicle.hydro["hydro_gravity"])
+        #: water velocity NED [N, 3] (m/s) the hydrodynamics see during the current step
+        self.water_ned = self.current.v_ned.copy()
+        self._wrench_total = np.zeros((self.n, 6))
+        self._M_a = np.ascontiguousarray(self.hydro_model.M_a, dtype=float)
+        self._r_b = np.asarray(self.hydro_model.r_b, dtype=float)
+        self._m_disp = float(self.hydro_model.B / vehicle.hydro["hydro_gravity"])  # ρ∇ [kg]
+        self.hydro_enabled = hydro
+        self._kparams = kernel_params(self.hydro_model)
+        #: extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests
+        self.external_wrench_b = np.zeros((self.n, 6))
+        self._alloc_outputs()
+        # fin servo slew-rate limit [rad per step] (0: none); the fin commands then ramp
+        # towards their targets before entering the first-order fin lag
+        self._fin_step = np.deg2rad(self.vehicle.hydro.get("hydro_fin_rate_max_degps", 0.0)) * self.dt
+        self._fin_target = np.zeros((self.n, 2))
+        self.last_eval: Evaluation | None = None
+        self._capture = False
+        nq0 = self.model.jnt_qposadr[self._joint_ids[0]]
+        nv0 = self.model.jnt_dofadr[self._joint_ids[0]]
+        self._qpos_slice = slice(nq0, nq0 + 7 * self.n)
+        self._qvel_slice = slice(nv0, nv0 + 6 * self.n)
+        self.set_state()
+
+    def _per_vehicle(self, configs, cls, what: str) -> list:
+        """One configuration per vehicle from None (the default), one for all, or a list of N."""
+        if configs is None:
+            configs = cls()
+        if isinstance(configs, cls):
+            configs = [configs] * self.n
+        if len(configs) != self.n:
+            raise ValueError(f"need one {what} per vehicle ({self.n}), got {len(configs)}")
+        return list(configs)
+
+    # ------------------------------------------------------------ building
+    def _build_xml(self, integrator: str) -> str:
+        if integrator not in ("RK4", "Euler"):
+            raise ValueError(f"integrator must be 'RK4' or 'Euler', got {integrator!r}")
+        v = self.vehicle
+        fin = v.fin_max_rad
+        root = ET.Element("mujoco", model=f"auvsim_{v.name}_x{self.n}")
+        ET.SubElement(root, "option", timestep=repr(self.dt), integrator=integrator, gravity="0 0 0")
+        ET.SubElement(root.find("option"), "flag", contact="disable")
+        wb = ET.SubElement(root, "worldbody")
+        if self.seabed is not None:
+            asset_xml, geom_xml = self.seabed.mjcf()
+            ET.SubElement(root, "asset").append(ET.fromstring(asset_xml))
+            wb.append(ET.fromstring(geom_xml))
+        act = ET.SubElement(root, "actuator")
+        template = ET.fromstring(v.body_xml)
+        h = v.hydro
+        limits = {"rudder": (fin, h["hydro_fin_time_constant"]),
+                  "stern_planes": (fin, h["hydro_fin_time_constant"]),
+                  "propeller": (v.max_rpm, h["hydro_prop_time_constant"])}
+        for i in range(self.n):
+            body = ET.fromstring(ET.tostring(template))
+            for el in body.iter():
+                if el.get("name"):
+                    el.set("name", f"v{i}/{el.get('name')}")
+            body.set("name", f"v{i}")
+            body.set("pos", f"0 {-5.0 * i} 0")  # spread for viewing; reset by set_state
+            for el in body.iter("geom"):
+                el.set("contype", "0")
+                el.set("conaffinity", "0")
+            body.insert(0, ET.Element("freejoint", name=f"v{i}/root"))
+            wb.append(body)
+            for a in ACTUATORS:
+                lim, tau = limits[a]
+                ET.SubElement(act, "general", name=f"v{i}/{a}", joint=f"v{i}/root",
+                              dyntype="filter", dynprm=repr(float(tau)), gainprm="0", biasprm="0 0 0",
+                              gear="0 0 0 0 0 0", ctrllimited="true", ctrlrange=f"{-float(lim)!r} {float(lim)!r}")
+        self._joint_names = [f"v{i}/root" for i in range(self.n)]
+        return ET.tostring(root, encoding="unicode")
+
+    @property
+    def _joint_ids(self):
+        return [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, nm) for nm in self._joint_names]
+
+    # ------------------------------------------------------------ state I/O
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def set_state(self, pos_ned=None, q_nb=None, v_b=None, w_b=None, act=None, time: float = 0.0):
+        """Set the state of all vehicles: NED position [m], quaternion body->NED,
+        body velocity FRD [m/s], body rate FRD [rad/s], actuator states; arrays [N, k]
+        or broadcastable. Unspecified parts are zero (level, at rest)."""
+        n = self.n
+        pos = np.broadcast_to(np.zeros(3) if pos_ned is None else pos_ned, (n, 3))
+        q = np.broadcast_to(np.array([1.0, 0, 0, 0]) if q_nb is None else q_nb, (n, 4))
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        vb = np.broadcast_to(np.zeros(3) if v_b is None else v_b, (n, 3))
+        wb = np.broadcast_to(np.zeros(3) if w_b is None else w_b, (n, 3))
+        a = np.broadcast_to(np.zeros(3) if act is None else act, (n, 3))
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        qpos = d.qpos[self._qpos_slice].reshape(n, 7)
+        qvel = d.qvel[self._qvel_slice].reshape(n, 6)
+        qpos[:, :3] = frames.ned_to_mj(pos)
+        qpos[:, 3:] = frames.quat_nb_to_mj(q)
+        C_nb = frames.quat_to_rotmat(q)
+        qvel[:, :3] = frames.ned_to_mj(frames.apply(C_nb, vb))
+        qvel[:, 3:] = frames.ned_to_mj(wb)
+        d.act[:] = np.asarray(a, float).reshape(-1)
+        d.ctrl[:] = d.act
+        self._fin_target[:] = d.act.reshape(n, 3)[:, :2]
+        d.time = time
+        if self.waves.active:
+            self._update_waves()
+        with _passive_callback():
+            mujoco.mj_forward(self.model, d)
+
+    def set_controls(self, rudder_rad, stern_rad, rpm):
+        """Actuator commands for all vehicles (scalars or [N]); saturated by the model limits.
+        With a fin rate limit (hydro_fin_rate_max_degps) the fin inputs move towards these
+        commands at that rate, step by step, before the first-order fin lag."""
+        c = self.data.ctrl.reshape(self.n, 3)
+        if self._fin_step > 0:
+            fin = self.vehicle.fin_max_rad
+            self._fin_target[:, 0] = np.clip(rudder_rad, -fin, fin)
+            self._fin_target[:, 1] = np.clip(stern_rad, -fin, fin)
+        else:
+            c[:, 0] = rudder_rad
+            c[:, 1] = stern_rad
+        c[:, 2] = rpm
+
+    @property
+    def controls(self) -> np.ndarray:
+        """Commanded actuator inputs [N, 3]: rudder [rad], stern planes [rad], propeller [rpm]."""
+        c = self.data.ctrl.reshape(self.n, 3).copy()
+        if self._fin_step > 0:
+            c[:, :2] = self._fin_target
+        return c
+
+    @property
+    def actuator_states(self) -> np.ndarray:
+        """Actuator states [N, 3]: rudder [rad], stern planes [rad], propeller [rpm]."""
+        return self.data.act.reshape(self.n, 3).copy()
+
+    def pose(self):
+        """(pos_ned [N,3] m, q_nb [N,4]) — cheaper than kinematics()."""
+        qpos = self.data.qpos[self._qpos_slice].reshape(self.n, 7)
+        return frames.mj_to_ned(qpos[:, :3]), frames.quat_mj_to_nb(qpos[:, 3:])
+
+    def kinematics(self):
+        """(pos_ned [N,3] m, q_nb [N,4], C_nb [N,3,3], v_b FRD [N,3] m/s, w_b FRD [N,3] rad/s)."""
+        qpos = self.data.qpos[self._qpos_slice].reshape(self.n, 7)
+        qvel = self.data.qvel[self._qvel_slice].reshape(self.n, 6)
+        q_mj = qpos[:, 3:]
+        R_mj = frames.quat_to_rotmat(q_mj)
+        C_nb = R_mj * _SIGN_33
+        v_b = frames.apply_T(R_mj, qvel[:, :3]) * frames.FLIP
+        w_b = qvel[:, 3:] * frames.FLIP
+        return (frames.mj_to_ned(qpos[:, :3]), frames.quat_mj_to_nb(q_mj), C_nb, v_b, w_b)
+
+    def mujoco_nu_dot(self) -> np.ndarray:
+        """ν̇ [N, 6] FRD as MuJoCo's own rigid-body solve produced it (from qacc, after
+        mj_forward or a step): v̇_b = C_nbᵀ a_NED − ω × v_b, ω̇_b. For cross-checks."""
+        qacc = self.data.qacc[self._qvel_slice].reshape(self.n, 6)
+        _, _, C_nb, v_b, w_b = self.kinematics()
+        a_ned = frames.mj_to_ned(qacc[:, :3])
+        out = np.empty((self.n, 6))
+        out[:, :3] = frames.apply_T(C_nb, a_ned) - frames.cross(w_b, v_b)
+        out[:, 3:] = qacc[:, 3:] * frames.FLIP
+        return out
+
+    # ------------------------------------------------------------ dynamics
+    def _alloc_outputs(self):
+        n = self.n
+        self._out = (np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)),
+                     np.empty((n, 3)))
+
+    def _passive(self, m, d):
+        """Passive-force callback: add the hydrodynamic wrench of all vehicles (one kernel call)."""
+        if not self.hydro_enabled:
+            return
+        act = d.act
+        if self.waves.active:
+            water, wrench = self.water_ned, self._wrench_total
+        else:
+            water, wrench = self.current.v_ned, self.external_wrench_b
+        forcing(d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], act, water, wrench,
+                *self._kparams, d.qfrc_passive[self._qvel_slice], *self._out)
+        if self._capture:
+            nu_dot, C_nb, v_b, w_b, v_c_b = (x.copy() for x in self._out)
+            self.last_eval = Evaluation(float(d.time), C_nb, v_b, w_b, v_c_b,
+                                        act.reshape(self.n, 3).copy(), nu_dot)
+            self._capture = False
+
+    def evaluate(self) -> Evaluation:
+        """Evaluate the dynamics at the current state (mj_forward) and return it."""
+        if self.waves.active:
+            self._update_waves()
+        self._capture = True
+        with _passive_callback():
+            mujoco.mj_forward(self.model, self.data)
+        return self.last_eval
+
+    def step(self, n_steps: int = 1, capture: bool = False) -> None:
+        """Advance all vehicles by n_steps * dt. With capture, `last_eval` holds the
+        dynamics evaluated at the state before the last step (its first RK4 stage)."""
+        m, d = self.model, self.data
+        with _passive_callback():
+            for _ in range(n_steps):
+                self._capture = capture
+                self.current.step(self.dt)
+                if self.waves.active:
+                    self._update_waves()
+                if self._fin_step > 0:
+                    c = d.ctrl.reshape(self.n, 3)
+                    c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)
+                mujoco.mj_step(m, d)
+                self._check()
+
+    def _update_waves(self):
+        """Water velocity and wave wrench for the coming step, at its middle (see class doc);
+        compiled (waves.wave_step_kernel), equal to the numpy WaveField.kinematics + wave_wrench."""
+        f, half = self.waves, 0.5 * self.dt
+        wave_step_kernel(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice], self.time + half, half,
+                         f.amp_m, f.omega, f.k, f.dir_ne, f.phase,
+                         self._M_a, self._m_disp, self._r_b, self.current.v_ned, self.external_wrench_b,
+                         self.water_ned, self._wrench_total)
+
+    def _check(self):
+        i = first_bad_vehicle(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice],
+                              self.max_speed_mps ** 2, self.max_rate_rps ** 2)
+        if i >= 0:
+            pos, _, C, v_b, w_b = self.kinematics()
+            eul = np.rad2deg(frames.rotmat_to_euler(C[i]))
+            raise SimulationDiverged(
+                i, f"diverged at t = {self.time:.3f} s: pos_ned = {pos[i]} m, "
+                f"euler_deg = {eul}, v_b = {v_b[i]} m/s, w_b = {w_b[i]} rad/s, "
+                f"actuators = {self.data.act.reshape(self.n, 3)[i]}")

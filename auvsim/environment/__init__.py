@@ -1,0 +1,1 @@
+"""The water around the vehicle: ocean current, waves, seabed (all NED, SI)."""

@@ -1,0 +1,103 @@
+"""Hybrid estimator: least squares plus a learned correction that cannot collapse.
+
+    a = a_LS + g(amplitude) · b · tanh(c / b)
+
+a_LS is the least-squares slope of the last N DVL velocities (estimators.LeastSquares),
+c the CNN-LSTM's estimate of the residual (label − a_LS) it was trained on, b a per-axis
+bound (a multiple of the training residual's standard deviation), and g a gate that is 1
+while the window's dynamic amplitude lies within the training range and falls linearly to
+0 at `gate_factor` times its edge. The window amplitude is the RMS of the finite-difference
+accelerations of its valid samples (m/s², all axes): it grows with the accelerations the
+window holds (and with noise). Outside the training range the correction therefore fades
+and the estimate falls back to least squares, which is linear and follows large
+accelerations, instead of to the network's saturated output (near zero).
+Frames and units: body FRD, m/s², like every estimator here.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
+from auvsim.estimation.interface import LeastSquares
+
+#: the correction bound b, in standard deviations of the training residual per axis
+BOUND_SIGMAS = 3.0
+#: the gate reaches 0 at this multiple of the training amplitude's edge (its 99th percentile)
+GATE_FACTOR = 1.5
+EDGE_PERCENTILE = 99.0
+
+
+def window_amplitude(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int | None = None) -> np.ndarray:
+    """RMS [M] of the finite-difference accelerations (m/s²) between consecutive valid samples
+    of the last n samples of each window (all of it when None); NaN with fewer than 2."""
+    if n is not None:
+        X, t, valid = X[:, -n:], t[:, -n:], valid[:, -n:]
+    both = valid[:, 1:] & valid[:, :-1]
+    dt = np.diff(t, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        acc = np.diff(X, axis=1) / dt[..., None]
+    sq = np.where(both[..., None] & (dt[..., None] > 0), acc ** 2, 0.0).sum((1, 2))
+    k = (both & (dt > 0)).sum(1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(k > 0, np.sqrt(sq / np.maximum(k, 1)), np.nan)
+
+
+class HybridEstimator:
+    """Least squares (window ls_window) plus a bounded, gated CNN-LSTM correction (see module doc)."""
+
+    def __init__(self, ls_window: int, correction: CNNLSTMEstimator, bound: np.ndarray, amp_edge: float,
+                 gate_factor: float = GATE_FACTOR, name: str = "hybrid"):
+        self.ls = LeastSquares(ls_window)
+        self.correction = correction
+        self.bound = np.asarray(bound, float)
+        self.amp_edge = float(amp_edge)
+        self.gate_factor = float(gate_factor)
+        self.window = max(self.ls.window, correction.window)
+        self.name = name
+        if self.bound.shape != (3,) or not np.all(self.bound > 0) or not self.amp_edge > 0 or self.gate_factor <= 1:
+            raise ValueError(f"hybrid: need bound > 0 per axis, amp_edge > 0, gate_factor > 1; got "
+                             f"{self.bound}, {self.amp_edge}, {self.gate_factor}")
+
+    def gate(self, X, t, valid) -> np.ndarray:
+        amp = window_amplitude(X, t, valid, self.window)
+        g = (self.gate_factor * self.amp_edge - amp) / ((self.gate_factor - 1) * self.amp_edge)
+        return np.clip(np.nan_to_num(g, nan=0.0), 0.0, 1.0)
+
+    def predict(self, X, t, valid):
+        a, ok = self.ls.predict(X, t, valid)
+        c, ok_c = self.correction.predict(X, t, valid)
+        corr = self.bound * np.tanh(np.where(ok_c[:, None], c, 0.0) / self.bound)
+        return np.where(ok[:, None], a + self.gate(X, t, valid)[:, None] * corr, np.nan), ok
+
+    # ------------------------------------------------------------ training data
+    @staticmethod
+    def residual_targets(ls_window: int, X, t, valid, y):
+        """(residual y − a_LS [M, 3], usable [M]) for training the correction."""
+        a, ok = LeastSquares(ls_window).predict(X, t, valid)
+        return np.where(ok[:, None], y - a, np.nan), ok & np.isfinite(y).all(1)
+
+    @classmethod
+    def calibrate(cls, ls_window: int, correction: CNNLSTMEstimator, X, t, valid, y, **kw) -> "HybridEstimator":
+        """Bound and gate from training windows: b = BOUND_SIGMAS × std of the residual per axis,
+        the amplitude edge = its EDGE_PERCENTILE-th percentile over the training windows."""
+        r, ok = cls.residual_targets(ls_window, X, t, valid, y)
+        bound = BOUND_SIGMAS * np.std(r[ok], axis=0)
+        amp = window_amplitude(X, t, valid, max(ls_window, correction.window))
+        edge = float(np.nanpercentile(amp[ok], EDGE_PERCENTILE))
+        return cls(ls_window, correction, np.maximum(bound, 1e-6), edge, **kw)
+
+    def hybrid_state(self) -> dict:
+        return {"ls_window": self.ls.window, "bound": self.bound.tolist(), "amp_edge": self.amp_edge,
+                "gate_factor": self.gate_factor}
+
+    def save(self, path, **extra):
+        """One checkpoint: the correction CNN-LSTM plus a 'hybrid' entry (load_estimator reads it)."""
+        self.correction.save(path, hybrid=self.hybrid_state(), **extra)
+
+    @classmethod
+    def from_checkpoint(cls, correction: CNNLSTMEstimator) -> "HybridEstimator":
+        h = correction.checkpoint["hybrid"]
+        est = cls(int(h["ls_window"]), correction, np.asarray(h["bound"]), float(h["amp_edge"]),
+                  float(h["gate_factor"]), name=correction.name)
+        est.checkpoint = correction.checkpoint
+        return est

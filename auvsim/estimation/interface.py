@@ -1,0 +1,206 @@
+"""Acceleration estimators: one interface for the zero predictor, least squares, the CNN-LSTM
+and users' own estimators.
+
+An estimator maps a batch of DVL windows to body-frame accelerations:
+
+    predict(X, t, valid) -> (a [M, 3] m/s² in body FRD, available [M] bool)
+
+with X [M, N, 3] the last N DVL velocities (body FRD, m/s, oldest first),
+t [M, N] their stamps (s) and valid [M, N] their validity. A window the
+estimator cannot handle gets available = False and NaN in `a` (an explicit
+abstention, never a silent NaN). `window` is the number of samples it reads
+(the last `window` of a longer window). Estimators may be fitted:
+`fit(X, t, valid, y)`.
+
+Context (optional): an estimator whose predict takes a `context` keyword receives, where the
+caller has them (the navigation filter does), the IMU samples over the window
+(context["imu"]: time_s [K], specific_force_mps2 [K, 3], angular_rate_radps [K, 3], body FRD),
+the filter's attitude (context["C_nb"] [3, 3], body FRD -> NED) and the latest depth
+(context["depth_m"], NED z, m), for one window (M = 1). Estimators without it are called as
+above (`accepts_context`).
+
+`load_estimator(spec)` builds one from a string: "zero", "ls" or "ls:N",
+a CNN-LSTM checkpoint path (*.pt), or "package.module:callable" returning an
+estimator.
+"""
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+import numpy as np
+
+
+class ZeroPredictor:
+    """Always predicts zero acceleration."""
+
+    name = "zero"
+    window = 1
+
+    def fit(self, X, t, valid, y):
+        return self
+
+    def predict(self, X, t, valid):
+        return np.zeros((len(X), 3)), np.ones(len(X), bool)
+
+
+def ls_slope(v: np.ndarray, t: np.ndarray, valid: np.ndarray):
+    """Least-squares slope of v = v0 + a·Δ per window and axis (Klein et al.).
+
+    v [M, N, 3], t [M, N], valid [M, N]. With Δ_i = t_i − t_0 over the n valid
+    samples: a = (n·ΣvΔ − ΣΔ·Σv) / (n·ΣΔ² − (ΣΔ)²). Windows with fewer than two
+    valid samples (or coincident stamps) give NaN and available = False.
+    """
+    w = valid.astype(float)
+    d = (t - t[:, :1]) * w
+    n = w.sum(1)
+    vs = np.where(valid[..., None], v, 0.0)
+    s_d, s_dd = d.sum(1), (d * d).sum(1)
+    s_v = vs.sum(1)
+    s_vd = (vs * d[..., None]).sum(1)
+    den = n * s_dd - s_d * s_d
+    ok = (n >= 2) & (den > 1e-12 * np.maximum(1.0, s_dd))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = (n[:, None] * s_vd - s_d[:, None] * s_v) / den[:, None]
+    a[~ok] = np.nan
+    return a, ok
+
+
+class LeastSquares:
+    """The model-based baseline: slope of a straight-line fit to the last `window` DVL velocities.
+
+    Policy for invalid samples: fit on the valid ones; abstain with fewer than two."""
+
+    def __init__(self, window: int = 4):
+        if window < 2:
+            raise ValueError(f"least squares needs a window of at least 2, got {window}")
+        self.window = int(window)
+        self.name = f"ls{self.window}"
+
+    def fit(self, X, t, valid, y):
+        return self
+
+    def predict(self, X, t, valid):
+        n = self.window
+        return ls_slope(X[:, -n:], t[:, -n:], valid[:, -n:])
+
+
+def select_ls_window(X, t, valid, y, candidates=range(2, 11)) -> LeastSquares:
+    """The LeastSquares whose window gives the lowest vector RMSE on (X, y) (a training split)."""
+    best, best_rmse = None, np.inf
+    for n in candidates:
+        if n > X.shape[1]:
+            break
+        a, ok = LeastSquares(n).predict(X, t, valid)
+        if ok.sum() == 0:
+            continue
+        rmse = np.sqrt(np.mean(np.sum((a[ok] - y[ok]) ** 2, axis=1)))
+        if rmse < best_rmse:
+            best, best_rmse = LeastSquares(n), rmse
+    if best is None:
+        raise ValueError("no least-squares window could be evaluated on these windows")
+    return best
+
+
+def accepts_context(est) -> bool:
+    """True when est.predict takes a `context` keyword (see the module doc)."""
+    import inspect
+    try:
+        params = inspect.signature(est.predict).parameters
+    except (TypeError, ValueError, AttributeError):
+        return False
+    return "context" in params or any(p.kind == p.VAR_KEYWORD for p in params.values())
+
+
+def load_estimator(spec):
+    """An estimator from a spec string (see module doc) or an object with predict()."""
+    if hasattr(spec, "predict"):
+        return spec
+    s = str(spec)
+    if s == "zero":
+        return ZeroPredictor()
+    if s == "ls" or s.startswith("ls:"):
+        return LeastSquares(int(s.split(":")[1]) if ":" in s else 4)
+    if s.endswith(".pt"):
+        from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
+        if not Path(s).exists():
+            raise FileNotFoundError(f"checkpoint {s} does not exist")
+        est = CNNLSTMEstimator.load(s)
+        if "hybrid" in est.checkpoint:   # a hybrid checkpoint: least squares + this correction
+            from auvsim.estimation.hybrid import HybridEstimator
+            return HybridEstimator.from_checkpoint(est)
+        return est
+    if ":" in s:
+        mod, _, attr = s.partition(":")
+        try:
+            obj = getattr(importlib.import_module(mod), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ValueError(f"cannot import estimator {s!r}: {exc}") from None
+        # a class or a factory is called; an instance is used as it is
+        est = obj() if isinstance(obj, type) or (callable(obj) and not hasattr(obj, "predict")) else obj
+        if not hasattr(est, "predict"):
+            raise ValueError(f"{s!r} did not give an object with predict(X, t, valid)")
+        if not hasattr(est, "window"):
+            est.window = 1
+        if not hasattr(est, "name"):
+            est.name = attr
+        return est
+    raise ValueError(f"unknown estimator spec {s!r} (zero, ls[:N], PATH.pt or module:callable)")
+
+
+class EstimatorError(ValueError):
+    """An estimator failed, returned the wrong shapes, did not return in time, or was trained
+    on another label; the message names the estimator."""
+
+
+#: seconds one predict() call may take before it is reported as hung (None: no limit)
+PREDICT_TIMEOUT_S = 600.0
+
+
+def call_predict(est, name: str, X, t, valid, timeout_s: float | None = PREDICT_TIMEOUT_S):
+    """est.predict(X, t, valid) checked: (a [M, 3] float, available [M] bool). Raises
+    EstimatorError naming the estimator when it raises, hangs past timeout_s (run in a daemon
+    thread, abandoned on timeout), or returns anything but an [M, 3] array and an [M] mask."""
+    box = {}
+
+    def target():
+        try:
+            box["out"] = est.predict(X, t, valid)
+        except BaseException as exc:  # noqa: BLE001 — reported below with the estimator's name
+            box["exc"] = exc
+
+    if timeout_s is None:
+        target()
+    else:
+        import threading
+        th = threading.Thread(target=target, daemon=True)
+        th.start()
+        th.join(timeout_s)
+        if th.is_alive():
+            raise EstimatorError(f"estimator {name}: predict() did not return within {timeout_s:g} s")
+    if "exc" in box:
+        e = box["exc"]
+        raise EstimatorError(f"estimator {name}: predict() raised {type(e).__name__}: {e}") from None
+    out = box.get("out")
+    if not isinstance(out, (tuple, list)) or len(out) != 2:
+        raise EstimatorError(f"estimator {name}: predict() must return (a, available), got {type(out).__name__}")
+    try:
+        a = np.asarray(out[0], float)
+        ok = np.asarray(out[1])
+    except (TypeError, ValueError) as exc:
+        raise EstimatorError(f"estimator {name}: predict() returned non-numeric output ({exc})") from None
+    m = len(X)
+    if a.shape != (m, 3):
+        raise EstimatorError(f"estimator {name}: predict() returned a of shape {a.shape}, expected ({m}, 3)")
+    if ok.shape != (m,) or ok.dtype.kind not in "bui":
+        raise EstimatorError(f"estimator {name}: predict() returned availability of shape {ok.shape} "
+                             f"and dtype {ok.dtype}, expected a boolean array of shape ({m},)")
+    return a, ok.astype(bool)
+
+
+def check_label(est, name: str, label: str) -> None:
+    """Refuse a checkpoint trained on another acceleration label than the one scored."""
+    trained = (getattr(est, "checkpoint", None) or {}).get("label")
+    if trained is not None and trained != label:
+        raise EstimatorError(f"estimator {name}: trained on label {trained!r}, scored against {label!r} "
+                             f"(pass --label {trained}, or a model trained on {label})")

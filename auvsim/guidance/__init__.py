@@ -1,0 +1,1 @@
+"""Guidance and control: the autopilot, the maneuver library and missions."""

@@ -1,0 +1,1 @@
+"""INS/DVL/depth navigation: strapdown mechanisation and the error-state EKF."""

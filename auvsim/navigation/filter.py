@@ -1,0 +1,353 @@
+"""INS/DVL/depth navigation: strapdown mechanisation and a 15-state error-state EKF with outage modes.
+
+World as simulated: flat-Earth NED, no Earth rotation, constant gravity g along +z
+(auvsim.dynamics.world). Navigation state: position p [m] and velocity v [m/s] in NED, attitude
+C_nb (body FRD -> NED), accelerometer and gyro biases b_a [m/s²], b_g [rad/s] (body FRD).
+
+Mechanisation (IMU samples k, k+1 at interval h, trapezoidal, second order):
+    ω̄ = (ω_k + ω_k+1)/2 − b_g,  C ← C · exp([ω̄ h ×] + coning (ω_k × ω_k+1) h²/12)
+    a_k = C_k (f_k − b_a) + g,  v ← v + h (a_k + a_k+1)/2,  p ← p + h (v_k + v_k+1)/2
+Errors (Groves ch. 14, psi-angle form): C_true = (I + [ψ×]) C_est, δv = v_true − v_est,
+    δp' = δv,  δv' = −[(C f)×] ψ − C δb_a,  ψ' = −C δb_g,  δb' = w_b (random walk).
+Measurements (each a function of the state, linearised at the estimate):
+    DVL beam i (valid beams only, so 1-2 beams still help):  y_i = b_iᵀ C_bdᵀ (C_nbᵀ v + ω × r_dvl)
+    depth:  z = p_z + (C_nb r_depth)_z
+    bridge (outage mode): body velocity v_b propagated from the last DVL fix with an estimator's
+        acceleration, as a pseudo-measurement of C_nbᵀ v
+    accel_update (outage mode): the estimated vdot_b as a measurement of
+        (f − b_a) + C_nbᵀ g − ω × C_nbᵀ v
+Modes during a DVL outage: "ins_only" (no DVL), "bridge", "accel_update"; outside an outage
+every mode uses the DVL beams.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from auvsim import frames
+
+MODES = ("ins_only", "bridge", "accel_update")
+I3 = np.eye(3)
+
+
+class NavigationError(ValueError):
+    """Input the filter cannot run on; the message names the field or option."""
+
+
+def skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def exp_so3(phi: np.ndarray) -> np.ndarray:
+    th = float(np.linalg.norm(phi))
+    K = skew(phi)
+    if th < 1e-9:
+        return I3 + K + 0.5 * K @ K
+    return I3 + np.sin(th) / th * K + (1 - np.cos(th)) / th ** 2 * K @ K
+
+
+def reorthonormalise(C: np.ndarray) -> np.ndarray:
+    u, _, vt = np.linalg.svd(C)
+    return u @ vt
+
+
+@dataclasses.dataclass
+class NavConfig:
+    """Filter tuning, SI units. Noise densities from the IMU figures (auvsim.sensors.imu): σ_white² · dt."""
+
+    gravity: float = 9.81
+    accel_noise: float = 1e-3          # white accelerometer noise σ at the IMU rate [m/s²]
+    gyro_noise: float = 1e-5           # white gyro noise σ at the IMU rate [rad/s]
+    accel_bias_rw: float = 1e-6        # bias random-walk density [m/s² /√s]
+    gyro_bias_rw: float = 1e-8         # [rad/s /√s]
+    beam_sigma: float = 0.0141         # DVL per-beam σ [m/s]
+    depth_sigma: float = 0.05          # [m]
+    bridge_sigma0: float = 0.02        # bridge pseudo-measurement σ at the outage start [m/s]
+    bridge_sigma_rate: float = 0.03    # its growth per second of outage [m/s / s]: a typical estimator's
+    #                                    acceleration RMSE on sea data (docs/experiments.md)
+    bridge_sigma_rate_truth: float = 0.002  # the same for the true acceleration (integration error only)
+    accel_sigma: float = 0.03          # accel_update measurement σ [m/s²]
+    p0_pos: float = 0.1
+    p0_vel: float = 0.05
+    p0_att: float = np.deg2rad(0.05)
+    p0_ba: float = 5e-4
+    p0_bg: float = 1e-7
+    dvl_beams_b: np.ndarray = None     # [4, 3] beam unit vectors in body FRD (C_bd b_i)
+    dvl_lever_m: np.ndarray = None     # [3] body FRD
+    depth_lever_m: np.ndarray = None
+
+
+def nav_config(cfg: dict) -> NavConfig:
+    """Filter tuning that matches a generated dataset's sensors: IMU white noise and biases from its
+    IMU figures (auvsim.sensors.imu), DVL per-beam σ, geometry and lever arm, depth σ and lever arm,
+    gravity of its vehicle. (The filter knows the sensor classes, not the drawn errors.)"""
+    from auvsim.data.config import depth_config, dvl_config, imu_config
+    from auvsim.sensors.dvl import beam_geometry
+    from auvsim.sensors.imu import MG
+    from auvsim.vehicles.loader import load_vehicle
+    imu, dvl, dep = imu_config(cfg), dvl_config(cfg), depth_config(cfg)
+    h = 1.0 / imu.rate_hz
+    d2r = np.pi / 180
+    if imu.ideal:
+        acc_w, gyr_w, ba0, bg0 = 1e-6, 1e-9, 1e-9, 1e-12
+    else:
+        acc_w, gyr_w = imu.accel_vrw_mps_rth / 60 / np.sqrt(h), imu.gyro_arw_deg_rth * d2r / 60 / np.sqrt(h)
+        ba0 = np.hypot(imu.accel_turn_on_bias_mg, imu.accel_bias_instability_mg) * MG
+        bg0 = np.hypot(imu.gyro_turn_on_bias_degph, imu.gyro_bias_instability_degph) * d2r / 3600
+    tau = imu.bias_correlation_s
+    beams, lever = beam_geometry(dvl)
+    return NavConfig(gravity=load_vehicle(cfg["dataset"]["vehicle"]).hydro["hydro_gravity"],
+                     accel_noise=acc_w, gyro_noise=gyr_w,
+                     accel_bias_rw=(0 if imu.ideal else imu.accel_bias_instability_mg * MG) * np.sqrt(2 / tau),
+                     gyro_bias_rw=(0 if imu.ideal else imu.gyro_bias_instability_degph * d2r / 3600) * np.sqrt(2 / tau),
+                     beam_sigma=max(dvl.beam_sigma(), 1e-4) if not dvl.ideal else 1e-4,
+                     depth_sigma=max(dep.noise_m, 1e-3) if not dep.ideal else 1e-3,
+                     p0_ba=ba0, p0_bg=bg0, dvl_beams_b=beams, dvl_lever_m=lever,
+                     depth_lever_m=np.asarray(dep.lever_arm_m, float))
+
+
+class ErrorStateEKF:
+    """One vehicle's INS with an error-state EKF (module doc). State order: δp, δv, ψ, δb_a, δb_g."""
+
+    def __init__(self, cfg: NavConfig, p0, v0, C0):
+        self.cfg = cfg
+        self.p, self.v, self.C = np.array(p0, float), np.array(v0, float), np.array(C0, float)
+        self.ba, self.bg = np.zeros(3), np.zeros(3)
+        self.P = np.diag(np.r_[np.full(3, cfg.p0_pos ** 2), np.full(3, cfg.p0_vel ** 2), np.full(3, cfg.p0_att ** 2),
+                               np.full(3, cfg.p0_ba ** 2), np.full(3, cfg.p0_bg ** 2)])
+        self.g = np.array([0.0, 0.0, cfg.gravity])
+        self._f = None
+        self._w = None
+
+    # ------------------------------------------------------------ propagation
+    def propagate(self, f0, w0, f1, w1, h: float, w_prev=None, w_next=None) -> None:
+        """Mechanise from IMU sample (f0, w0) to (f1, w1) over h seconds and propagate P. With the
+        neighbouring rate samples w_prev, w_next the rotation angle uses the fourth-order rule
+        h (−ω_k−1 + 13 ω_k + 13 ω_k+1 − ω_k+2)/24 instead of the trapezoid (whose error
+        h²/12 · Δω̇, tilted by g, is the largest mechanisation error at 100 Hz)."""
+        c = self.cfg
+        C0 = self.C
+        wb0, wb1 = w0 - self.bg, w1 - self.bg
+        if w_prev is not None and w_next is not None:
+            mean = (13.0 * (wb0 + wb1) - (w_prev - self.bg) - (w_next - self.bg)) / 24.0
+        elif w_next is not None:    # first interval: quadratic through k, k+1, k+2
+            mean = (5.0 * wb0 + 8.0 * wb1 - (w_next - self.bg)) / 12.0
+        elif w_prev is not None:    # last interval: quadratic through k−1, k, k+1
+            mean = (8.0 * wb0 + 5.0 * wb1 - (w_prev - self.bg)) / 12.0
+        else:
+            mean = 0.5 * (wb0 + wb1)
+        phi = mean * h + np.cross(wb0, wb1) * h * h / 12.0
+        C1 = C0 @ exp_so3(phi)
+        a0 = C0 @ (f0 - self.ba) + self.g
+        a1 = C1 @ (f1 - self.ba) + self.g
+        v1 = self.v + 0.5 * h * (a0 + a1)
+        self.p = self.p + 0.5 * h * (self.v + v1)
+        self.v, self.C = v1, C1
+        F = np.zeros((15, 15))
+        F[0:3, 3:6] = I3
+        F[3:6, 6:9] = -skew(C0 @ (f0 - self.ba))
+        F[3:6, 9:12] = -C0
+        F[6:9, 12:15] = -C0
+        Phi = np.eye(15) + F * h + 0.5 * (F @ F) * h * h
+        Q = np.zeros((15, 15))
+        G_a, G_g = C0, C0
+        Q[3:6, 3:6] = G_a @ G_a.T * (c.accel_noise ** 2 * h) * h
+        Q[6:9, 6:9] = G_g @ G_g.T * (c.gyro_noise ** 2 * h) * h
+        Q[9:12, 9:12] = I3 * c.accel_bias_rw ** 2 * h
+        Q[12:15, 12:15] = I3 * c.gyro_bias_rw ** 2 * h
+        self.P = Phi @ self.P @ Phi.T + Q
+        self._w = w1
+
+    # ------------------------------------------------------------ updates
+    def _update(self, r: np.ndarray, H: np.ndarray, R: np.ndarray) -> float:
+        """EKF update with innovation r; returns the innovation's normalised square (NIS)."""
+        S = H @ self.P @ H.T + R
+        K = np.linalg.solve(S, H @ self.P).T
+        dx = K @ r
+        IKH = np.eye(15) - K @ H
+        self.P = IKH @ self.P @ IKH.T + K @ R @ K.T       # Joseph form
+        self.p += dx[0:3]
+        self.v += dx[3:6]
+        self.C = reorthonormalise((I3 + skew(dx[6:9])) @ self.C)
+        self.ba += dx[9:12]
+        self.bg += dx[12:15]
+        return float(r @ np.linalg.solve(S, r))
+
+    def _body_velocity_rows(self, w_meas, lever):
+        """v_dvl-in-body = C^T v + ω × r and its Jacobian [3, 15]."""
+        Ct = self.C.T
+        w = w_meas - self.bg
+        vb = Ct @ self.v + np.cross(w, lever)
+        H = np.zeros((3, 15))
+        H[:, 3:6] = Ct
+        H[:, 6:9] = Ct @ skew(self.v)
+        H[:, 12:15] = skew(lever)
+        return vb, H
+
+    def update_beams(self, y: np.ndarray, valid: np.ndarray, w_meas) -> float:
+        """DVL beam velocities y [4] (vehicle velocity along each beam, m/s); valid beams only."""
+        if not valid.any():
+            return np.nan
+        c = self.cfg
+        vb, Hb = self._body_velocity_rows(w_meas, c.dvl_lever_m)
+        B = c.dvl_beams_b[valid]
+        return self._update(y[valid] - B @ vb, B @ Hb, np.eye(int(valid.sum())) * c.beam_sigma ** 2)
+
+    def update_depth(self, z: float) -> float:
+        r = self.C @ self.cfg.depth_lever_m
+        H = np.zeros((1, 15))
+        H[0, 2] = 1.0
+        H[0, 6:9] = -skew(r)[2]
+        return self._update(np.array([z - (self.p[2] + r[2])]), H, np.eye(1) * self.cfg.depth_sigma ** 2)
+
+    def update_body_velocity(self, v_b: np.ndarray, sigma: float) -> float:
+        """A pseudo-measurement of the body-frame velocity of the body origin (bridge mode)."""
+        Ct = self.C.T
+        H = np.zeros((3, 15))
+        H[:, 3:6] = Ct
+        H[:, 6:9] = Ct @ skew(self.v)
+        return self._update(v_b - Ct @ self.v, H, np.eye(3) * sigma ** 2)
+
+    def update_vdot(self, a_b: np.ndarray, f_meas, w_meas, sigma: float) -> float:
+        """The estimated vdot_b [3] as a measurement (accel_update mode)."""
+        Ct = self.C.T
+        w = w_meas - self.bg
+        vb = Ct @ self.v
+        pred = (f_meas - self.ba) + Ct @ self.g - np.cross(w, vb)
+        H = np.zeros((3, 15))
+        H[:, 3:6] = -skew(w) @ Ct
+        H[:, 6:9] = Ct @ skew(self.g) - skew(w) @ Ct @ skew(self.v)
+        H[:, 9:12] = -I3
+        H[:, 12:15] = -skew(vb)
+        return self._update(a_b - pred, H, np.eye(3) * sigma ** 2)
+
+
+def mechanise(t, f, w, p0, v0, C0, gravity: float = 9.81):
+    """Pure strapdown INS (no filter, zero biases): positions [K, 3], velocities [K, 3], C [K, 3, 3]."""
+    cfg = NavConfig(gravity=gravity)
+    nav = ErrorStateEKF(cfg, p0, v0, C0)
+    K = len(t)
+    P, V, Cs = np.empty((K, 3)), np.empty((K, 3)), np.empty((K, 3, 3))
+    P[0], V[0], Cs[0] = nav.p, nav.v, nav.C
+    for k in range(K - 1):
+        nav.propagate(f[k], w[k], f[k + 1], w[k + 1], t[k + 1] - t[k], *_neighbours(w, k))
+        P[k + 1], V[k + 1], Cs[k + 1] = nav.p, nav.v, nav.C
+    return P, V, Cs
+
+
+def _neighbours(w, k):
+    """(ω_k−1, ω_k+2), each None where it does not exist (post-processing: one sample of look-ahead)."""
+    return (w[k - 1] if k > 0 else None), (w[k + 2] if k + 2 < len(w) else None)
+
+
+def _check_rates(t_imu, dt_expected=None):
+    d = np.diff(t_imu)
+    if len(d) == 0 or np.any(d <= 0):
+        raise NavigationError("imu/time_s: fewer than 2 samples or not increasing")
+    return float(np.median(d))
+
+
+def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: str = "ins_only",
+               estimator=None, window: int = 4, label_truth: np.ndarray | None = None,
+               stop_s: float | None = None) -> dict:
+    """Run the EKF over one trajectory's imu, dvl and depth groups (arrays of one vehicle).
+
+    outage (start_s, end_s): no DVL data inside; mode: what replaces it (module doc).
+    estimator: callable(X [M, N, 3], t [M, N], valid [M, N]) -> (a [M, 3], ok [M]) giving vdot_b
+    from DVL windows (auvsim.estimation.interface interface); label_truth: [J, 3] true vdot_b at the pings
+    (the `truth` estimator). Returns time_s [K], pos_ned_m and vel_ned_mps [K, 3], the P diagonal
+    [K, 15] and the position-velocity block of P [K, 6, 6] at each IMU sample."""
+    if mode not in MODES:
+        raise NavigationError(f"mode {mode!r}: one of {list(MODES)}")
+    for g in ("imu", "dvl", "truth"):
+        if g not in traj:
+            raise NavigationError(f"the trajectory has no {g} group (navigation needs imu, dvl and truth)")
+    imu, dvl, tr = traj["imu"], traj["dvl"], traj["truth"]
+    t = imu["time_s"]
+    _check_rates(t)
+    if outage is not None:
+        a, b = outage
+        if not (t[0] <= a < b <= t[-1]):
+            raise NavigationError(f"outage [{a:g}, {b:g}] s is not inside the run [{t[0]:g}, {t[-1]:g}] s")
+    if mode != "ins_only" and outage is not None and estimator is None and label_truth is None:
+        raise NavigationError(f"mode {mode!r} needs an estimator")
+    f, w = imu["specific_force_mps2"], imu["angular_rate_radps"]
+    k0 = int(np.searchsorted(tr["time_s"], t[0]))
+    C0 = frames.quat_to_rotmat(tr["q_nb"][k0])
+    nav = ErrorStateEKF(cfg, tr["pos_ned_m"][k0], C0 @ tr["v_b_mps"][k0], C0)
+    td, dvl_valid = dvl["time_s"], dvl["beam_valid"].astype(bool)   # stamps: what navigation knows
+    beam_v = dvl["beam_velocity_mps"]
+    v_body = dvl["velocity_body_mps"]
+    lock = dvl["bottom_lock"].astype(bool)
+    dep = traj.get("depth")
+    K = len(t) if stop_s is None else int(np.searchsorted(t, stop_s, side="right"))
+    P, V, Pd, Ppv = np.empty((K, 3)), np.empty((K, 3)), np.empty((K, 15)), np.empty((K, 6, 6))
+    P[0], V[0], Pd[0], Ppv[0] = nav.p, nav.v, np.diag(nav.P), nav.P[:6, :6]
+    j = int(np.searchsorted(td, t[0], side="right"))
+    jd = 0 if dep is None else int(np.searchsorted(dep["time_s"], t[0], side="right"))
+    from auvsim.estimation.interface import accepts_context
+    takes_context = estimator is not None and accepts_context(getattr(estimator, "__self__", estimator))
+
+    def in_out(s):
+        return outage is not None and outage[0] <= s < outage[1]
+    bridge_v, a_prev, t_prev = None, None, None
+    bridge_rate = cfg.bridge_sigma_rate_truth if label_truth is not None else cfg.bridge_sigma_rate
+    history_v, history_t = [], []
+    for k in range(K - 1):
+        nav.propagate(f[k], w[k], f[k + 1], w[k + 1], t[k + 1] - t[k], *_neighbours(w, k))
+        tk = t[k + 1]
+        while j < len(td) and td[j] <= tk + 1e-9:
+            if not in_out(td[j]):
+                nav.update_beams(beam_v[j], dvl_valid[j] & np.isfinite(beam_v[j]), w[k + 1])
+                if lock[j]:
+                    history_v.append(v_body[j])
+                    history_t.append(td[j])
+                    bridge_v = None
+            elif mode != "ins_only":
+                def context(t_from, k=k):
+                    sel = slice(int(np.searchsorted(t, t_from)), k + 2)
+                    last = None if dep is None or jd == 0 else float(dep["depth_m"][jd - 1])
+                    return {"imu": {"time_s": t[sel], "specific_force_mps2": f[sel], "angular_rate_radps": w[sel]},
+                            "C_nb": nav.C.copy(), "depth_m": last}
+                a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window,
+                                      context if takes_context else None)
+                if a_hat is not None:
+                    dt_ping = td[j] - history_t[-1] if history_t else 1.0
+                    if mode == "bridge":
+                        if bridge_v is None:     # start from the filter's body velocity, not one noisy ping
+                            bridge_v = nav.C.T @ nav.v
+                        else:                    # trapezoid over the ping interval
+                            bridge_v = bridge_v + 0.5 * (a_prev + a_hat) * (td[j] - t_prev)
+                        a_prev, t_prev = a_hat, td[j]
+                        sig = cfg.bridge_sigma0 + bridge_rate * (td[j] - outage[0])
+                        nav.update_body_velocity(bridge_v, sig)
+                    else:
+                        nav.update_vdot(a_hat, f[k + 1], w[k + 1], cfg.accel_sigma)
+                    # the estimator's next window continues with the propagated velocity
+                    history_v.append(history_v[-1] + a_hat * dt_ping if history_v else nav.C.T @ nav.v)
+                    history_t.append(td[j])
+            j += 1
+        if dep is not None:
+            while jd < len(dep["time_s"]) and dep["time_s"][jd] <= tk + 1e-9:
+                nav.update_depth(dep["depth_m"][jd])
+                jd += 1
+        P[k + 1], V[k + 1], Pd[k + 1], Ppv[k + 1] = nav.p, nav.v, np.diag(nav.P), nav.P[:6, :6]
+    return {"time_s": t[:K], "pos_ned_m": P, "vel_ned_mps": V, "P_diag": Pd, "P_pos_vel": Ppv,
+            "ba": nav.ba, "bg": nav.bg}
+
+
+def _acceleration(estimator, label_truth, j, history_v, history_t, window, context=None):
+    """vdot_b estimate at ping j from the last `window` (real or bridged) velocities, or the truth;
+    `context` (a callable giving the context dict, None for estimators without one) is passed on."""
+    if label_truth is not None:
+        return label_truth[j]
+    if len(history_v) < window:
+        return None
+    X = np.asarray(history_v[-window:])[None]
+    T = np.asarray(history_t[-window:])[None]
+    if context is not None:
+        a, ok = estimator(X, T, np.ones((1, window), bool), context=context(T[0, 0]))
+    else:
+        a, ok = estimator(X, T, np.ones((1, window), bool))
+    return np.asarray(a)[0] if bool(np.asarray(ok)[0]) else None

@@ -1,0 +1,1 @@
+"""Pictures of runs: mission plot, figures from datasets, MuJoCo renders."""

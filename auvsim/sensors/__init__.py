@@ -1,0 +1,1 @@
+"""Sensor models on the simulation grid: DVL (Janus beams), IMU, depth."""

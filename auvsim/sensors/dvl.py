@@ -1,0 +1,403 @@
+"""Doppler velocity log (bottom track): Janus beams ray-cast against the seabed, with errors and losses.
+
+Frames: the DVL frame is fixed to the instrument; with zero mounting angles it
+is aligned with the body FRD frame (z down, beams pointing down). C_bd rotates
+DVL vectors into body FRD; the true C_bd includes a small misalignment that
+the navigation side does not know. Beam i has unit vector
+b_i = [sin θ cos ψ_i, sin θ sin ψ_i, cos θ] in the DVL frame and measures the
+projection of the instrument's velocity over ground on it:
+
+    y_i = (1 + s) · b_iᵀ v_d + bias_i + n_i (+ outlier),   v_d = C_bdᵀ (v_b + ω × r_dvl)
+
+(vehicle velocity, positive along the beam; RDI's bottom velocity is −y).
+A beam is valid when its ray hits the seabed at a slant range within
+[min_range, max_range], at an incidence angle (between the beam and the
+seabed normal) below the limit, and no loss model drops it. With three or
+more valid beams the DVL reports the least-squares velocity in its own frame
+and bottom lock; with four, also the error velocity.
+
+Default noise: per-beam σ_b chosen so that the four-beam horizontal velocity
+noise is 0.02 m/s: σ_x = σ_b / (√2 sin θ), so σ_b = 0.02·√2·sin 30° = 0.01414 m/s
+(then σ_z = σ_b / (2 cos 30°) = 0.00816 m/s). For other geometries σ_b is
+derived from (HᵀH)⁻¹ the same way.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import mujoco
+import numpy as np
+
+from auvsim import frames
+from auvsim.rng import generators
+from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps, steps_on_grid
+
+
+def beam_matrix(beam_angle_deg: float, azimuths_deg) -> np.ndarray:
+    """H [n_beams, 3]: beam unit vectors in the DVL frame (rows)."""
+    th = np.deg2rad(beam_angle_deg)
+    az = np.deg2rad(np.asarray(azimuths_deg, float))
+    return np.column_stack([np.sin(th) * np.cos(az), np.sin(th) * np.sin(az), np.full(az.shape, np.cos(th))])
+
+
+def beam_geometry(config: "DVLConfig") -> tuple[np.ndarray, np.ndarray]:
+    """The nominal beam unit vectors in body FRD [n_beams, 3] (rows C_bd b_i) and the DVL's lever arm
+    [3] (m, body FRD) of a DVLConfig; the misalignment, unknown to navigation, is not in them."""
+    H = beam_matrix(config.beam_angle_deg, config.beam_azimuths_deg)
+    return H @ rotation_rpy(config.mounting_rpy_deg).T, np.asarray(config.lever_arm_m, float)
+
+
+def rotation_rpy(rpy_deg) -> np.ndarray:
+    """Rotation from ZYX angles [deg] (roll, pitch, yaw) — used for mounting and misalignment."""
+    r, p, y = np.deg2rad(np.asarray(rpy_deg, float))
+    return frames.euler_to_rotmat(r, p, y)
+
+
+@dataclasses.dataclass(frozen=True)
+class Outage:
+    """Beams (1-based indices, or 'all') lost for stamp times in [start_s, end_s)."""
+
+    start_s: float
+    end_s: float
+    beams: tuple | str = "all"
+
+
+@dataclasses.dataclass(frozen=True)
+class BurstLoss:
+    """Gilbert–Elliott loss per beam: a two-state Markov chain stepped once per ping."""
+
+    p_good_to_bad: float = 0.01
+    p_bad_to_good: float = 0.2
+    loss_in_bad: float = 1.0
+    loss_in_good: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class DVLConfig:
+    """DVL parameters (SI; angles in degrees; lever arm in body FRD)."""
+
+    rate_hz: float = 1.0
+    beam_angle_deg: float = 30.0
+    beam_azimuths_deg: tuple = (45.0, 135.0, 225.0, 315.0)
+    lever_arm_m: tuple = (0.0, 0.0, 0.0)
+    mounting_rpy_deg: tuple = (0.0, 0.0, 0.0)     # nominal DVL -> body rotation
+    misalignment_rpy_deg: tuple = (0.0, 0.0, 0.0)  # true mounting error, unknown to navigation
+    min_range_m: float = 0.7
+    max_range_m: float = 90.0
+    max_incidence_deg: float = 60.0
+    horizontal_noise_mps: float = 0.02            # sets the per-beam σ (see module doc)
+    beam_noise_mps: float | None = None           # overrides the derived per-beam σ
+    scale_factor: float = 0.0                     # fractional, e.g. 0.002 = 0.2 %
+    bias_mps: tuple | float = 0.0                 # per beam, or one value for all
+    latency_s: float = 0.0                        # stamp = measurement time + latency (signed: < 0 is
+    #                                               a DVL ahead of the reference, as on the Snapir)
+    loss_probability: float = 0.0                 # i.i.d. per beam and ping
+    burst: BurstLoss | None = None
+    outages: tuple = ()                           # Outage entries
+    outlier_probability: float = 0.0
+    outlier_sigma_mps: float = 0.5
+    axis_noise_mps: tuple = (0.0, 0.0, 0.0)       # extra per-axis velocity noise, DVL frame (x, y, z)
+    axis_noise_tau_s: float = 0.0                 # its correlation time: 0 white, > 0 Gauss–Markov
+    ideal: bool = False                           # True: no noise, scale, bias, misalignment,
+    #                                               latency, outliers or random/burst loss
+
+    def validate(self, duration_s: float | None = None) -> "DVLConfig":
+        """Check every field; raises SensorConfigError naming it. Returns self."""
+        check_number(self.rate_hz, "dvl.rate_hz", 0, 100, lo_open=True)
+        check_number(self.beam_angle_deg, "dvl.beam_angle_deg", 0, 80, lo_open=True)
+        az = np.asarray(self.beam_azimuths_deg, float)
+        if az.ndim != 1 or len(az) < 3:
+            raise SensorConfigError(f"dvl.beam_azimuths_deg: need at least 3 beams, got {len(np.atleast_1d(az))}")
+        H = beam_matrix(self.beam_angle_deg, az)
+        if np.linalg.matrix_rank(H) < 3:
+            raise SensorConfigError("dvl.beam_azimuths_deg: the beams do not span 3-D velocity")
+        for name in ("lever_arm_m", "mounting_rpy_deg", "misalignment_rpy_deg", "axis_noise_mps"):
+            v = getattr(self, name)
+            if len(v) != 3:
+                raise SensorConfigError(f"dvl.{name}: needs 3 values, got {len(v)}")
+            for i, x in enumerate(v):
+                check_number(x, f"dvl.{name}[{i}]")
+        for i, x in enumerate(self.axis_noise_mps):
+            check_number(x, f"dvl.axis_noise_mps[{i}]", 0, 10)
+        check_number(self.axis_noise_tau_s, "dvl.axis_noise_tau_s", 0, 1e6)
+        check_number(self.min_range_m, "dvl.min_range_m", 0)
+        check_number(self.max_range_m, "dvl.max_range_m", self.min_range_m, lo_open=True)
+        check_number(self.max_incidence_deg, "dvl.max_incidence_deg", 0, 90, lo_open=True)
+        check_number(self.horizontal_noise_mps, "dvl.horizontal_noise_mps", 0)
+        if self.beam_noise_mps is not None:
+            check_number(self.beam_noise_mps, "dvl.beam_noise_mps", 0)
+        check_number(self.scale_factor, "dvl.scale_factor", -0.5, 0.5)
+        bias = np.atleast_1d(np.asarray(self.bias_mps, float))
+        if bias.size not in (1, len(az)):
+            raise SensorConfigError(f"dvl.bias_mps: one value or one per beam ({len(az)}), got {bias.size}")
+        for x in bias:
+            check_number(float(x), "dvl.bias_mps")
+        check_number(self.latency_s, "dvl.latency_s", -10, 10)
+        check_number(self.loss_probability, "dvl.loss_probability", 0, 1)
+        check_number(self.outlier_probability, "dvl.outlier_probability", 0, 1)
+        check_number(self.outlier_sigma_mps, "dvl.outlier_sigma_mps", 0)
+        if self.burst is not None:
+            for f in dataclasses.fields(BurstLoss):
+                check_number(getattr(self.burst, f.name), f"dvl.burst.{f.name}", 0, 1)
+        for j, o in enumerate(self.outages):
+            where = f"dvl.outages[{j}]"
+            check_number(o.start_s, f"{where}.start_s", 0)
+            check_number(o.end_s, f"{where}.end_s", o.start_s, lo_open=True)
+            if duration_s is not None and o.start_s >= duration_s:
+                raise SensorConfigError(f"{where}: starts at {o.start_s} s, after the run ends ({duration_s} s)")
+            if duration_s is not None and o.end_s > duration_s + 1e-9:
+                raise SensorConfigError(f"{where}: ends at {o.end_s} s, after the run ends ({duration_s} s)")
+            if o.beams != "all":
+                beams = tuple(o.beams)
+                if not beams or any((not isinstance(b, (int, np.integer))) or b < 1 or b > len(az) for b in beams):
+                    raise SensorConfigError(f"{where}.beams: 1-based beam numbers in 1..{len(az)} or 'all', got {o.beams!r}")
+        return self
+
+    @property
+    def n_beams(self) -> int:
+        return len(self.beam_azimuths_deg)
+
+    def beam_sigma(self) -> float:
+        """Per-beam white-noise σ [m/s] (0 when ideal)."""
+        if self.ideal:
+            return 0.0
+        if self.beam_noise_mps is not None:
+            return float(self.beam_noise_mps)
+        H = beam_matrix(self.beam_angle_deg, self.beam_azimuths_deg)
+        cov = np.linalg.inv(H.T @ H)  # per unit beam variance
+        return self.horizontal_noise_mps / math.sqrt(0.5 * (cov[0, 0] + cov[1, 1]))
+
+
+#: fields of a DVL record: name -> (unit, frame, description); arrays are [pings, N, ...]
+RECORD_FIELDS = {
+    "time_s": ("s", "-", "time stamp (measurement time + latency)"),
+    "measured_at_s": ("s", "-", "simulation time the measurement refers to (time_s − latency)"),
+    "beam_velocity_mps": ("m/s", "beam", "velocity along each beam, NaN where invalid"),
+    "beam_range_m": ("m", "beam", "slant range to the seabed, NaN where invalid"),
+    "beam_valid": ("1", "beam", "per-beam validity"),
+    "velocity_dvl_mps": ("m/s", "DVL", "least-squares velocity from the valid beams, NaN with < 3"),
+    "velocity_body_mps": ("m/s", "body FRD", "velocity_dvl rotated with the nominal mounting"),
+    "bottom_lock": ("1", "-", "at least 3 valid beams"),
+    "error_velocity_mps": ("m/s", "-", "4-beam error velocity, NaN otherwise"),
+    "true_velocity_dvl_mps": ("m/s", "DVL", "true velocity of the DVL over ground at measured_at_s"),
+    "altitude_m": ("m", "-", "true vertical distance of the DVL above the seabed at measured_at_s"),
+    "vdot_b_mps2": ("m/s^2", "body FRD", "truth at time_s: d/dt of the body velocity"),
+    "a_inertial_b_mps2": ("m/s^2", "body FRD", "truth at time_s: inertial acceleration in body"),
+    "v_b_mps": ("m/s", "body FRD", "truth at time_s: velocity over ground of CO"),
+}
+
+
+_LABEL_KEYS = ("vdot_b_mps2", "a_inertial_b_mps2", "v_b_mps")
+
+
+#: DVL error terms that may differ per vehicle (DVL(per_vehicle=...), drawn per trajectory
+#: from [min, max] ranges of the dataset configuration)
+PER_VEHICLE_KEYS = ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "axis_noise_mps")
+
+
+class DVL:
+    """A DVL on each of a world's N vehicles; seeds: one per vehicle (batch-independent).
+
+    per_vehicle: optional list of N dicts overriding the error terms of PER_VEHICLE_KEYS for
+    each vehicle (e.g. drawn per trajectory); latency_range_s: (lo, hi) bounds the schedule uses
+    to choose which pings lie in the run (default: the vehicles' own latencies), so that a
+    vehicle's pings do not depend on the others in its batch."""
+
+    def __init__(self, config: DVLConfig, seeds, per_vehicle: list[dict] | None = None,
+                 latency_range_s: tuple | None = None):
+        self.config = config.validate()
+        c = config
+        self.H = beam_matrix(c.beam_angle_deg, c.beam_azimuths_deg)
+        self.nb = len(c.beam_azimuths_deg)
+        self.C_bd_nominal = rotation_rpy(c.mounting_rpy_deg)
+        self.rngs = generators(seeds, "dvl")
+        self.n = n = len(self.rngs)
+        pv = per_vehicle if per_vehicle is not None else [{}] * n
+        if len(pv) != n:
+            raise SensorConfigError(f"dvl: need one per-vehicle entry per vehicle ({n}), got {len(pv)}")
+        for j, d in enumerate(pv):
+            bad = sorted(set(d) - set(PER_VEHICLE_KEYS))
+            if bad:
+                raise SensorConfigError(f"dvl: per-vehicle key(s) {bad} unknown (known: {list(PER_VEHICLE_KEYS)})")
+            if d:
+                dataclasses.replace(c, **{k: (tuple(v) if k != "latency_s" and k != "scale_factor" else v)
+                                          for k, v in d.items()}).validate()
+        get = lambda key: [d.get(key, getattr(c, key)) for d in pv]  # noqa: E731
+        ideal = c.ideal
+        mis = np.zeros((n, 3)) if ideal else np.asarray(get("misalignment_rpy_deg"), float)
+        #: true DVL -> body rotation per vehicle [N, 3, 3] (nominal mounting times misalignment)
+        self.C_bd_true = np.stack([self.C_bd_nominal @ rotation_rpy(m) for m in mis])
+        self.r_dvl = np.asarray(get("lever_arm_m"), float).reshape(n, 3)
+        self.sigma = c.beam_sigma()
+        self.scale = np.zeros(n) if ideal else np.asarray(get("scale_factor"), float)
+        self.axis_sigma = np.zeros((n, 3)) if ideal else np.asarray(get("axis_noise_mps"), float).reshape(n, 3)
+        self.axis_state = np.zeros((n, 3))
+        bias = np.broadcast_to(np.asarray(c.bias_mps, float), (self.nb,))
+        self.bias = np.zeros(self.nb) if ideal else bias.copy()
+        self.latency = np.zeros(n) if ideal else np.asarray(get("latency_s"), float)
+        if latency_range_s is None or ideal:
+            latency_range_s = (float(self.latency.min()), float(self.latency.max()))
+        self.latency_range_s = (float(latency_range_s[0]), float(latency_range_s[1]))
+        if self.latency.min() < self.latency_range_s[0] - 1e-9 or self.latency.max() > self.latency_range_s[1] + 1e-9:
+            raise SensorConfigError(f"dvl.latency_s: vehicle latencies outside the range {self.latency_range_s}")
+        self.burst_bad = np.zeros((n, self.nb), bool)
+        # null vector of Hᵀ for the 4-beam error velocity
+        if self.nb == 4:
+            _, _, vt = np.linalg.svd(self.H.T)
+            nvec = vt[-1]
+            self.err_vec = nvec * np.sign(nvec[0]) / math.cos(math.radians(c.beam_angle_deg))
+        else:
+            self.err_vec = None
+        self._records: list[dict] = []
+        self._pending: dict[int, dict] = {}
+
+    # -------------------------------------------------------------- schedule
+    def steps(self, dt: float, n_steps: int) -> np.ndarray:
+        """Measurement and stamp steps of every ping within the run (checks the outage
+        windows against the run's duration first)."""
+        self.config.validate(duration_s=n_steps * dt)
+        stamps = periodic_steps(self.config.rate_hz, dt, n_steps, "dvl.rate_hz") * dt
+        # a ping is kept when the instants it measures lie inside the run for any latency of the
+        # range (latency < 0: the measurement refers to a later instant than its stamp, so the
+        # last pings are dropped)
+        lo, hi = self.latency_range_s
+        stamps = stamps[(stamps - hi >= -1e-9) & (stamps - lo <= n_steps * dt + 1e-9)]
+        self.k_stamp = steps_on_grid(stamps, dt, "dvl.rate_hz")
+        k_meas = steps_on_grid(stamps[:, None] - self.latency[None, :], dt, "dvl.latency_s")  # [pings, N]
+        self.dt = dt
+        self._stamp_of = {int(ks): p for p, ks in enumerate(self.k_stamp)}
+        self._meas_at: dict[int, list] = {}
+        for p in range(len(stamps)):
+            for km in np.unique(k_meas[p]):
+                self._meas_at.setdefault(int(km), []).append((p, np.flatnonzero(k_meas[p] == km)))
+        return np.union1d(k_meas.ravel(), self.k_stamp)
+
+    # -------------------------------------------------------------- sampling
+    def sample(self, k: int, world, ev, pos_ned, q_nb) -> None:
+        """A ping has two parts: the measurement of each vehicle at measured_at = stamp − latency
+        and the truth labels at its stamp. With latency ≥ 0 the measurement comes first, with
+        latency < 0 the stamp; the record is complete (and kept, in stamp order) once all parts
+        are taken."""
+        if k in self._stamp_of:
+            p = self._stamp_of[k]
+            part = self._part(p)
+            part["vdot_b_mps2"] = ev.nu_dot[:, :3].copy()
+            part["a_inertial_b_mps2"] = ev.nu_dot[:, :3] + frames.cross(ev.w_b, ev.v_b)
+            part["v_b_mps"] = ev.v_b.copy()
+            self._complete(p)
+        for p, sel in self._meas_at.get(k, ()):
+            part = self._part(p)
+            meas = self._measure(world, ev, pos_ned, self.k_stamp[p] * self.dt, k * self.dt, sel)
+            for key, v in meas.items():
+                if key not in part:
+                    part[key] = np.empty((self.n,) + v.shape[1:], v.dtype)
+                part[key][sel] = v
+            part["_measured"] += len(sel)
+            self._complete(p)
+
+    def _part(self, p: int) -> dict:
+        return self._pending.setdefault(p, {"_measured": 0})
+
+    def _complete(self, p: int) -> None:
+        part = self._pending[p]
+        if "v_b_mps" in part and part["_measured"] == self.n:
+            # the original field order: measurement fields first, then the truth labels
+            rec = {key: part[key] for key in part if key not in _LABEL_KEYS and key != "_measured"}
+            rec.update({key: part[key] for key in _LABEL_KEYS})
+            self._records.append(rec)
+            del self._pending[p]
+
+    def _measure(self, world, ev, pos_ned, stamp, t_meas, sel) -> dict:
+        """Measurements of the vehicles `sel` (indices) at the current state; arrays [len(sel), ...]."""
+        if world.seabed is None:
+            raise SensorConfigError("dvl: the world has no seabed to bottom-track (World(seabed=...))")
+        c, nb = self.config, self.nb
+        m_sel = len(sel)
+        C_nb = ev.C_nb[sel]
+        C_bd = self.C_bd_true[sel]
+        r_dvl = self.r_dvl[sel]
+        pos = pos_ned[sel]
+        v_point = ev.v_b[sel] + frames.cross(ev.w_b[sel], r_dvl)
+        # elementwise products throughout: a vehicle's numbers never depend on its batch
+        v_d = frames.apply_T(C_bd, v_point)
+        beam_true = np.stack([v_d[:, 0] * h[0] + v_d[:, 1] * h[1] + v_d[:, 2] * h[2] for h in self.H], axis=1)
+        origin_ned = pos + frames.apply(C_nb, r_dvl)
+        # beam directions in body FRD, then NED [m, nb, 3]
+        dirs_ned = np.stack([frames.apply(C_nb, frames.apply(C_bd, np.broadcast_to(h, (m_sel, 3))))
+                             for h in self.H], axis=1)
+        ranges = np.full((m_sel, nb), np.nan)
+        incid = np.full((m_sel, nb), np.nan)
+        m, d, gid = world.model, world.data, world.seabed_geom
+        normal = np.zeros(3)
+        for i in range(m_sel):
+            pnt = frames.ned_to_mj(origin_ned[i])
+            for b in range(nb):
+                dist = mujoco.mj_rayHfield(m, d, gid, pnt, frames.ned_to_mj(dirs_ned[i, b]), normal)
+                if dist >= 0:
+                    ranges[i, b] = dist
+                    cosi = abs(float(normal @ frames.ned_to_mj(dirs_ned[i, b])))
+                    incid[i, b] = math.degrees(math.acos(min(1.0, cosi)))
+        valid = (ranges >= c.min_range_m) & (ranges <= c.max_range_m) & (incid <= c.max_incidence_deg)
+        y = (1 + self.scale[sel, None]) * beam_true + self.bias
+        # losses and noise, per vehicle from its own stream
+        phi = math.exp(-1.0 / (c.rate_hz * c.axis_noise_tau_s)) if c.axis_noise_tau_s > 0 else 0.0
+        for i, v in enumerate(sel):
+            g = self.rngs[v]
+            if self.sigma > 0:
+                y[i] += self.sigma * g.standard_normal(nb)
+            if c.ideal:
+                continue
+            lost = np.zeros(nb, bool)
+            if c.loss_probability > 0:
+                lost |= g.random(nb) < c.loss_probability
+            if c.burst is not None:
+                bst = c.burst
+                u = g.random(nb)
+                bad = self.burst_bad[v]
+                self.burst_bad[v] = np.where(bad, u >= bst.p_bad_to_good, u < bst.p_good_to_bad)
+                p_loss = np.where(self.burst_bad[v], bst.loss_in_bad, bst.loss_in_good)
+                lost |= g.random(nb) < p_loss
+            if c.outlier_probability > 0:
+                spikes = g.random(nb) < c.outlier_probability
+                y[i] += spikes * c.outlier_sigma_mps * g.standard_normal(nb)
+            if self.axis_sigma[v].any():
+                # per-axis noise in the DVL frame (white, or first-order Gauss–Markov with
+                # correlation time axis_noise_tau_s), seen by every beam along its direction
+                w = g.standard_normal(3)
+                self.axis_state[v] = phi * self.axis_state[v] + math.sqrt(1 - phi * phi) * self.axis_sigma[v] * w
+                y[i] += self.H @ self.axis_state[v]
+            valid[i] &= ~lost
+        for o in c.outages:
+            if o.start_s - 1e-9 <= stamp < o.end_s - 1e-9:
+                if o.beams == "all":
+                    valid[:] = False
+                else:
+                    valid[:, [b - 1 for b in o.beams]] = False
+        v_hat = np.full((m_sel, 3), np.nan)
+        err = np.full(m_sel, np.nan)
+        for i in range(m_sel):
+            ok = valid[i]
+            if ok.sum() >= 3:
+                Hs = self.H[ok]
+                v_hat[i] = np.linalg.lstsq(Hs, y[i, ok], rcond=None)[0]
+                if ok.all() and self.err_vec is not None:
+                    err[i] = self.err_vec @ y[i]
+        altitude = world.seabed.altitude(origin_ned)
+        return {
+            "time_s": np.full(m_sel, stamp), "measured_at_s": np.full(m_sel, t_meas),
+            "beam_velocity_mps": np.where(valid, y, np.nan), "beam_range_m": np.where(valid, ranges, np.nan),
+            "beam_valid": valid, "velocity_dvl_mps": v_hat,
+            "velocity_body_mps": frames.apply(np.broadcast_to(self.C_bd_nominal, C_nb.shape), v_hat),
+            "bottom_lock": valid.sum(1) >= 3, "error_velocity_mps": err,
+            "true_velocity_dvl_mps": v_d, "altitude_m": altitude,
+        }
+
+    def result(self) -> dict:
+        """The pings as arrays [pings, N, ...] (time_s as [pings]; measured_at_s [pings, N],
+        since each vehicle may have its own latency)."""
+        if not self._records:
+            return {}
+        out = {k: np.stack([r[k] for r in self._records]) for k in self._records[0]}
+        out["time_s"] = out["time_s"][:, 0]
+        return out

@@ -1,0 +1,203 @@
+"""IMU (specific force and angular rate in body FRD) and depth (pressure) sensor models.
+
+IMU error model per axis: measurement = truth + turn-on bias + b(t) + white
+noise, with b(t) a first-order Gauss–Markov bias instability (stationary σ,
+correlation time τ). Figures are given in the units of data sheets and
+converted here: ARW [deg/√h] -> white σ = ARW·(π/180)/60/√dt [rad/s];
+VRW [m/s/√h] -> σ = VRW/60/√dt [m/s²]; biases in deg/h and mg (1 mg = 9.80665e-3 m/s²).
+The IMU sits at a lever arm r from CO: f = f_CO + ω̇ × r + ω × (ω × r).
+
+Presets (representative of their class, not of one product):
+- navigation_fog (Phins-class FOG INS): gyro ARW 0.0025 deg/√h, bias
+  instability 0.005 deg/h, turn-on 0.01 deg/h; accel VRW 0.01 m/s/√h, bias
+  instability 0.01 mg, turn-on 0.05 mg.
+- tactical (tactical-grade MEMS/FOG): gyro 0.1 deg/√h, 1 deg/h, 5 deg/h;
+  accel 0.05 m/s/√h, 0.05 mg, 1 mg.
+- consumer_mems: gyro 0.6 deg/√h, 10 deg/h, 1000 deg/h; accel 0.1 m/s/√h,
+  0.1 mg, 30 mg.
+Bias-instability correlation time: 300 s for all presets.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from auvsim import frames
+from auvsim.rng import BlockNormals, generators
+from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps
+
+MG = 9.80665e-3  # m/s² per milli-g
+
+
+@dataclasses.dataclass(frozen=True)
+class IMUConfig:
+    """IMU figures in data-sheet units; lever arm in body FRD [m]."""
+
+    rate_hz: float = 100.0
+    gyro_arw_deg_rth: float = 0.0025
+    gyro_bias_instability_degph: float = 0.005
+    gyro_turn_on_bias_degph: float = 0.01
+    accel_vrw_mps_rth: float = 0.01
+    accel_bias_instability_mg: float = 0.01
+    accel_turn_on_bias_mg: float = 0.05
+    bias_correlation_s: float = 300.0
+    lever_arm_m: tuple = (0.0, 0.0, 0.0)
+    ideal: bool = False  # True: no noise and no bias
+
+    def validate(self) -> "IMUConfig":
+        check_number(self.rate_hz, "imu.rate_hz", 0, 10000, lo_open=True)
+        for f in ("gyro_arw_deg_rth", "gyro_bias_instability_degph", "gyro_turn_on_bias_degph",
+                  "accel_vrw_mps_rth", "accel_bias_instability_mg", "accel_turn_on_bias_mg"):
+            check_number(getattr(self, f), f"imu.{f}", 0)
+        check_number(self.bias_correlation_s, "imu.bias_correlation_s", 0, lo_open=True)
+        if len(self.lever_arm_m) != 3:
+            raise SensorConfigError("imu.lever_arm_m: needs 3 values")
+        for i, x in enumerate(self.lever_arm_m):
+            check_number(x, f"imu.lever_arm_m[{i}]")
+        return self
+
+
+IMU_PRESETS = {
+    "navigation_fog": IMUConfig(),
+    "tactical": IMUConfig(gyro_arw_deg_rth=0.1, gyro_bias_instability_degph=1.0, gyro_turn_on_bias_degph=5.0,
+                          accel_vrw_mps_rth=0.05, accel_bias_instability_mg=0.05, accel_turn_on_bias_mg=1.0),
+    "consumer_mems": IMUConfig(gyro_arw_deg_rth=0.6, gyro_bias_instability_degph=10.0, gyro_turn_on_bias_degph=1000.0,
+                               accel_vrw_mps_rth=0.1, accel_bias_instability_mg=0.1, accel_turn_on_bias_mg=30.0),
+}
+
+
+class IMU:
+    """An IMU on each of N vehicles; seeds: one per vehicle (batch-independent streams)."""
+
+    VEHICLE_BLOCK = 16   # vehicles per block in result()
+
+    def __init__(self, config: IMUConfig, seeds, gravity: float = 9.81):
+        self.config = c = config.validate()
+        self.g = gravity
+        self.r = np.asarray(c.lever_arm_m, float)
+        self.n = len(seeds)
+        dt = 1.0 / c.rate_hz
+        on = not c.ideal
+        d2r = np.pi / 180
+        self.sig_gyro = on * c.gyro_arw_deg_rth * d2r / 60 / np.sqrt(dt)      # rad/s
+        self.sig_acc = on * c.accel_vrw_mps_rth / 60 / np.sqrt(dt)            # m/s²
+        self.bi_gyro = on * c.gyro_bias_instability_degph * d2r / 3600       # rad/s
+        self.bi_acc = on * c.accel_bias_instability_mg * MG                  # m/s²
+        self.phi = np.exp(-dt / c.bias_correlation_s)
+        self.rngs = generators(seeds, "imu_noise")
+        z = np.stack([g.standard_normal(12) for g in generators(seeds, "imu_bias")])
+        self.turn_on_gyro = on * c.gyro_turn_on_bias_degph * d2r / 3600 * z[:, :3]
+        self.turn_on_acc = on * c.accel_turn_on_bias_mg * MG * z[:, 3:6]
+        self.b0_gyro = self.bi_gyro * z[:, 6:9]   # start in the stationary distribution
+        self.b0_acc = self.bi_acc * z[:, 9:12]
+        self._cap, self._i, self._buf = 0, 0, None
+
+    def steps(self, dt: float, n_steps: int) -> np.ndarray:
+        ks = periodic_steps(self.config.rate_hz, dt, n_steps, "imu.rate_hz")
+        self._cap = int(np.count_nonzero(ks <= n_steps))   # the run samples these; storage is preallocated
+        return ks
+
+    def sample(self, k, world, ev, pos_ned, q_nb) -> None:
+        """Keep the true motion in preallocated arrays; errors are added for all samples at once in result()."""
+        if self._buf is None or self._i == len(self._buf["t"]):
+            self._grow(max(self._cap, 1) if self._buf is None else 2 * len(self._buf["t"]))
+        b, i = self._buf, self._i
+        b["t"][i] = ev.time_s
+        b["nu_dot"][i] = ev.nu_dot
+        b["v"][i] = ev.v_b
+        b["w"][i] = ev.w_b
+        b["down"][i] = ev.C_nb[:, 2, :]
+        self._i += 1
+
+    def _grow(self, size: int) -> None:
+        n = self.n
+        new = {"t": np.empty(size), "nu_dot": np.empty((size, n, 6)), "v": np.empty((size, n, 3)),
+               "w": np.empty((size, n, 3)), "down": np.empty((size, n, 3))}
+        if self._buf is not None:
+            for key, arr in self._buf.items():
+                new[key][:self._i] = arr[:self._i]
+        self._buf = new
+
+    def _gauss_markov(self, z: np.ndarray, b0: np.ndarray, sigma: float) -> np.ndarray:
+        """b_k = φ b_(k−1) + σ √(1−φ²) z_k along axis 0, from b0 [N, 3]."""
+        from scipy.signal import lfilter
+        if sigma == 0:
+            return np.zeros_like(z)
+        u = sigma * np.sqrt(1 - self.phi ** 2) * z
+        zi = (self.phi * b0)[None]
+        return lfilter([1.0], [1.0, -self.phi], u, axis=0, zi=zi)[0]
+
+    def result(self) -> dict:
+        """time_s [K]; specific_force_mps2, angular_rate_radps and their true values [K, N, 3], body FRD."""
+        if getattr(self, "_result", None) is not None:
+            return self._result
+        if self._buf is None:
+            self._grow(1)
+        K = self._i
+        shape = (K, self.n, 3)
+        out = {"time_s": self._buf["t"][:K].copy(), "specific_force_mps2": np.empty(shape),
+               "angular_rate_radps": np.empty(shape), "true_specific_force_mps2": np.empty(shape),
+               "true_angular_rate_radps": self._buf["w"][:K].copy()}
+        # vehicles in blocks (a large batch needs no full-size temporaries); each vehicle's noise
+        # from its own stream, so the numbers do not depend on the block size
+        for s in range(0, self.n, self.VEHICLE_BLOCK):
+            c = slice(s, min(self.n, s + self.VEHICLE_BLOCK))
+            nu_dot, v, w, down = (self._buf[key][:K, c] for key in ("nu_dot", "v", "w", "down"))
+            r = np.broadcast_to(self.r, w.shape)
+            wd = nu_dot[..., 3:]
+            acc = nu_dot[..., :3] + frames.cross(w, v) + frames.cross(wd, r) + frames.cross(w, frames.cross(w, r))
+            f_true = acc - self.g * down
+            z = np.stack([g.standard_normal((K, 12)) for g in self.rngs[c]], axis=1)     # [K, n_c, 12]
+            b_gyro = self._gauss_markov(z[..., 6:9], self.b0_gyro[c], self.bi_gyro)
+            b_acc = self._gauss_markov(z[..., 9:12], self.b0_acc[c], self.bi_acc)
+            out["specific_force_mps2"][:, c] = f_true + self.turn_on_acc[c] + b_acc + self.sig_acc * z[..., 3:6]
+            out["angular_rate_radps"][:, c] = w + self.turn_on_gyro[c] + b_gyro + self.sig_gyro * z[..., :3]
+            out["true_specific_force_mps2"][:, c] = f_true
+        self._buf, self._i = None, 0     # release the buffers (large batches: hundreds of MB)
+        self._result = out
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class DepthSensorConfig:
+    """Pressure depth sensor: white noise σ [m] and constant bias [m] at rate_hz; lever arm FRD [m]."""
+
+    rate_hz: float = 10.0
+    noise_m: float = 0.05
+    bias_m: float = 0.0
+    lever_arm_m: tuple = (0.0, 0.0, 0.0)
+    ideal: bool = False
+
+    def validate(self) -> "DepthSensorConfig":
+        check_number(self.rate_hz, "depth.rate_hz", 0, 1000, lo_open=True)
+        check_number(self.noise_m, "depth.noise_m", 0)
+        check_number(self.bias_m, "depth.bias_m")
+        if len(self.lever_arm_m) != 3:
+            raise SensorConfigError("depth.lever_arm_m: needs 3 values")
+        return self
+
+
+class DepthSensor:
+    """Depth (NED z of the sensor) on each of N vehicles."""
+
+    def __init__(self, config: DepthSensorConfig, seeds):
+        self.config = c = config.validate()
+        self.r = np.asarray(c.lever_arm_m, float)
+        self.sigma = 0.0 if c.ideal else c.noise_m
+        self.bias = 0.0 if c.ideal else c.bias_m
+        self.normals = BlockNormals(generators(seeds, "depth"), 1)
+        self._t, self._z, self._z_true = [], [], []
+
+    def steps(self, dt: float, n_steps: int) -> np.ndarray:
+        return periodic_steps(self.config.rate_hz, dt, n_steps, "depth.rate_hz")
+
+    def sample(self, k, world, ev, pos_ned, q_nb) -> None:
+        z_true = pos_ned[:, 2] + (ev.C_nb[:, 2, :] * self.r).sum(axis=1)
+        self._t.append(ev.time_s)
+        self._z_true.append(z_true)
+        self._z.append(z_true + self.bias + self.sigma * self.normals()[:, 0])
+
+    def result(self) -> dict:
+        """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m)."""
+        return {"time_s": np.array(self._t), "depth_m": np.array(self._z), "true_depth_m": np.array(self._z_true)}

@@ -1,0 +1,1 @@
+"""The stress-test harness: grids, scenarios, simulation, metrics and report; packaged grids."""
