@@ -19,18 +19,18 @@ import numpy as np
 import torch
 
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimation.interface import LeastSquares
-from train.data import Split
+from auvsim.estimation.least_squares import LeastSquares
+from train.data import Windows
 from train.loop import TrainConfig, fit
 
 
-def random_split(m: int, n: int, rng) -> Split:
+def random_split(m: int, n: int, rng) -> Windows:
     """m windows of n DVL velocities (body FRD, m/s) with accelerations (m/s²) as labels."""
     X = rng.normal([2.0, 0.0, 0.0], [0.4, 0.1, 0.05], (m, n, 3))
     t = np.broadcast_to(np.arange(n, dtype=float), (m, n)).copy()
     valid = np.ones((m, n), bool)
     y = rng.normal(0.0, 0.03, (m, 3))
-    return Split(X, t, valid, y, np.zeros(m, object), np.arange(m))
+    return Windows(X, t, valid, y, np.zeros(m, object), np.arange(m))
 
 
 def time_call(fn, repeats: int) -> float:

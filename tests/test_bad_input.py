@@ -27,7 +27,9 @@ from auvsim import jsonio
 from auvsim.data.config import ConfigError, load_preset, validate_config
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.interface import EstimatorError, call_predict, check_label
-from auvsim.importers.snapir import SNAPIR_MAPPING, SeaDataError, import_csv
+from auvsim.importers.csv import import_recording
+from auvsim.importers.mapping import load_mapping
+from auvsim.importers.recording import RecordingError
 from auvsim.stress.run import safe_predict
 from auvsim.vehicles.loader import MODELS_DIR
 
@@ -252,8 +254,9 @@ def _rewrite(path, fn):
 def test_sea_csv_in_wrong_units_or_too_short_is_refused(tmp_path, which, fn, needle):
     d = _trajectory1(tmp_path)
     _rewrite(d / f"{which}_trajectory1.csv", fn)
-    with pytest.raises(SeaDataError, match=re.escape(needle)):
-        import_csv(d / "DVL_trajectory1.csv", d / "GT_trajectory1.csv", SNAPIR_MAPPING)
+    with pytest.raises(RecordingError, match=re.escape(needle)):
+        import_recording({"dvl": d / "DVL_trajectory1.csv", "truth": d / "GT_trajectory1.csv"},
+                         load_mapping("snapir_akit"))
 
 
 @pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir sea data not beside the repository")

@@ -8,7 +8,8 @@ import pytest
 from auvsim.data import generate as datagen
 from auvsim.data.config import ConfigError, load_preset, validate_config
 from auvsim.data.generate_cli import main as generate_main
-from auvsim.data.reader import DatasetError, make_windows, open_dataset, window_tensor
+from auvsim.data.reader import DatasetError, open_dataset
+from auvsim.data.windows import load_windows
 
 
 def tiny(**dataset):
@@ -188,17 +189,15 @@ def test_presets_validate():
 
 def test_windows_policies_and_labels(reference):
     with open_dataset(reference) as ds:
-        w = make_windows(ds, split="train", window=5, label="vdot_b")
+        w = load_windows(ds, "train", 5, "vdot_b", label_source="stored")
         assert w.X.shape[1:] == (5, 3) and w.y.shape[1] == 3 and len(w.y) > 0
         assert np.isfinite(w.X).all() and w.valid.all()
-        tid, ping = w.trajectory[3], w.ping[3]
+        tid, ping = w.tid[3], w.ping[3]
         d = ds.load(tid, groups=("dvl",))["dvl"]
         np.testing.assert_array_equal(w.X[3], d["velocity_body_mps"][ping - 4: ping + 1])
         np.testing.assert_array_equal(w.y[3], d["vdot_b_mps2"][ping])
-        wi = make_windows(ds, split="train", window=5, label="a_inertial_b")
+        wi = load_windows(ds, "train", 5, "a_inertial_b", label_source="stored")
         np.testing.assert_array_equal(wi.y[3], d["a_inertial_b_mps2"][ping])
-        x = window_tensor(w)
-        assert x.shape == (len(w.y), 3, 5) and x.dtype == np.float32
 
 
 def test_mask_policy_keeps_windows_with_gaps(tmp_path):
@@ -207,12 +206,10 @@ def test_mask_policy_keeps_windows_with_gaps(tmp_path):
     p = tmp_path / "gaps.h5"
     datagen.generate(cfg, p, progress=False)
     with open_dataset(p) as ds:
-        drop = make_windows(ds, split=None, window=4)
-        mask = make_windows(ds, split=None, window=4, invalid="mask")
-        assert len(mask.y) > len(drop.y) and not mask.valid.all()
-        x = window_tensor(mask, mask_channel=True)
-        assert x.shape[1] == 4 and np.isfinite(x).all()
-        np.testing.assert_array_equal(x[:, 3, :], mask.valid)
+        drop = load_windows(ds, None, 4, "vdot_b")
+        mask = load_windows(ds, None, 4, "vdot_b", invalid="mask")
+        assert len(mask.y) > len(drop.y) and not mask.valid.all() and drop.valid.all()
+        assert np.isfinite(mask.X[mask.valid]).all() and not np.isfinite(mask.X[~mask.valid]).any()
 
 
 def test_unknown_preset_lists_dataset_presets_only():

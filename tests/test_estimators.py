@@ -4,7 +4,8 @@ import pytest
 import torch
 
 from auvsim.estimation.cnn_lstm import CNNLSTM, CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimation.interface import LeastSquares, ZeroPredictor, load_estimator, ls_slope, select_ls_window
+from auvsim.estimation.interface import load_estimator
+from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor, ls_slope, select_ls_window
 
 
 def random_windows(M=200, N=6, seed=0, p_invalid=0.0):

@@ -9,7 +9,8 @@ import pytest
 
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.estimation.hybrid import BOUND_SIGMAS, EDGE_PERCENTILE, HybridEstimator, window_amplitude
-from auvsim.estimation.interface import LeastSquares, load_estimator
+from auvsim.estimation.interface import load_estimator
+from auvsim.estimation.least_squares import LeastSquares
 
 
 def _windows(m=200, n=10, amp=0.05, seed=0):

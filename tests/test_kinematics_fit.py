@@ -8,7 +8,7 @@ import pytest
 
 from auvsim import frames
 from auvsim.calibration.kinematics import TURN_MIN_DEGPS, candidate_xml, get_numeric, kinematics, set_numeric
-from auvsim.importers.snapir import build_trajectory, write_dataset
+from auvsim.importers.recording import build_trajectory, write_dataset
 from auvsim.vehicles.loader import MODELS_DIR, load_vehicle
 
 SLOPE_M = -1.5

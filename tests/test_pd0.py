@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from auvsim.cli import main as auvsim
-from auvsim.data.reader import DatasetError, make_windows, open_dataset
+from auvsim.data.reader import DatasetError, open_dataset
+from auvsim.data.windows import load_windows
 from auvsim.importers.pd0 import INST_TO_DVL_DOWN, attitude_matrix, beam_validity, bottom_velocity_instrument
 from auvsim.importers.pd0_format import beam_to_instrument, read_pd0
 from auvsim.importers.pd0_writer import encode_ensemble, pd0_bytes
@@ -124,7 +125,7 @@ def test_bad_values_never_become_velocities(tmp_path):
         d = ds.load(tid)["dvl"]
         assert not ds.has_labels
         with pytest.raises(DatasetError, match="DVL data only"):
-            make_windows(ds, split="train", window=3)
+            load_windows(ds, "train", 3, "vdot_b", label_source="stored")
     bad = r.bt_velocity_bad[:, :3].any(axis=1)
     assert bad.sum() > 100
     assert np.isnan(d["velocity_dvl_mps"][bad]).all() and (d["bottom_lock"][bad] == 0).all()
@@ -249,7 +250,7 @@ def test_import_with_reference_navigation(tmp_path):
     with open_dataset(out) as ds:
         assert ds.has_labels
         d = ds.load("run")["dvl"]
-        w = make_windows(ds, split="train", window=3)
+        w = load_windows(ds, "train", 3, "vdot_b", label_source="stored")
     assert np.abs(d["velocity_dvl_mps"] - v_dvl).max() < 2e-3
     assert np.abs(d["v_b_mps"] - v_dvl).max() < 1e-9
     expect = np.gradient(v_dvl, t, axis=0)

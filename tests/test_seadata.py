@@ -5,8 +5,12 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.data.reader import make_windows, open_dataset
-from auvsim.importers.snapir import SNAPIR_MAPPING, SeaDataError, import_csv, import_snapir, lla_to_ned
+from auvsim.data.reader import open_dataset
+from auvsim.data.windows import load_windows
+from auvsim.importers.csv import import_recording
+from auvsim.importers.mapping import load_mapping
+from auvsim.importers.recording import RecordingError, lla_to_ned
+from auvsim.importers.snapir import import_snapir
 
 SNAPIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
 needs_data = pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir data not found beside the repository")
@@ -68,7 +72,7 @@ def test_acceleration_labels_match_published_statistics(sea):
 
 @needs_data
 def test_windows_from_sea_data(sea):
-    w = make_windows(sea, split="test", window=5)
+    w = load_windows(sea, "test", 5, "vdot_b")
     assert len(w.y) == 3 * (400 - 4)
 
 
@@ -85,12 +89,20 @@ def _write(path, header, rows):
     path.write_text(",".join(header) + "\n" + "\n".join(",".join(str(x) for x in r) for r in rows) + "\n")
 
 
+DVL_COLUMNS = ["Time [s]", "DVL X [m/s]", "DVL Y [m/s]", "DVL Z [m/s]"]
+GT_COLUMNS = ["Time [s]", "Longitude [rad]", "Latitude [rad]", "Altitude [m]", "V North [m/s]", "V East [m/s]",
+              "V Down [m/s]", "Roll [rad]", "Pitch [rad]", "Yaw [rad]"]
+
+
+def import_csv(dvl_csv, truth_csv):
+    """One recording in the Snapir layout through the shipped mapping."""
+    return import_recording({"dvl": dvl_csv, "truth": truth_csv}, load_mapping("snapir_akit"))
+
+
 def _fake(tmp_path, t_gt=None, nan_row=None, drop_col=None):
     t = np.arange(10.0) if t_gt is None else t_gt
-    dv = SNAPIR_MAPPING["dvl"]
-    gt = SNAPIR_MAPPING["truth"]
-    _write(tmp_path / "dvl.csv", list(dv.values()), [[ti, 1.0, 0.0, 0.0] for ti in np.arange(10.0)])
-    cols = [c for c in gt.values() if c != drop_col]
+    _write(tmp_path / "dvl.csv", DVL_COLUMNS, [[ti, 1.0, 0.0, 0.0] for ti in np.arange(10.0)])
+    cols = [c for c in GT_COLUMNS if c != drop_col]
     rows = []
     for i, ti in enumerate(t):
         vals = {"Time [s]": ti, "Longitude [rad]": 0.6, "Latitude [rad]": 0.57, "Altitude [m]": -10.0,
@@ -104,19 +116,19 @@ def _fake(tmp_path, t_gt=None, nan_row=None, drop_col=None):
 
 
 def test_generic_csv_importer_and_its_errors(tmp_path):
-    d = import_csv(*_fake(tmp_path), SNAPIR_MAPPING)
+    d = import_csv(*_fake(tmp_path))
     np.testing.assert_allclose(d["dvl"]["v_b_mps"], np.tile([1.0, 0, 0], (10, 1)), atol=1e-12)
     np.testing.assert_allclose(d["truth"]["vdot_b_mps2"], 0, atol=1e-12)
-    with pytest.raises(SeaDataError, match=r"missing column\(s\) \['V North \[m/s\]'\]"):
-        import_csv(*_fake(tmp_path, drop_col="V North [m/s]"), SNAPIR_MAPPING)
-    with pytest.raises(SeaDataError, match=r"column 'V East \[m/s\]' has NaN/inf at data row\(s\) \[4\]"):
-        import_csv(*_fake(tmp_path, nan_row=3), SNAPIR_MAPPING)
+    with pytest.raises(RecordingError, match=r"missing column\(s\) \['V North \[m/s\]'\]"):
+        import_csv(*_fake(tmp_path, drop_col="V North [m/s]"))
+    with pytest.raises(RecordingError, match=r"column 'V East \[m/s\]' has NaN/inf/blank at data row\(s\) \[4\]"):
+        import_csv(*_fake(tmp_path, nan_row=3))
     t = np.arange(10.0)
     t[6] = 4.5
-    with pytest.raises(SeaDataError, match=r"not strictly increasing at data row\(s\) \[7\]"):
-        import_csv(*_fake(tmp_path, t_gt=t), SNAPIR_MAPPING)
-    with pytest.raises(SeaDataError, match="no such file"):
-        import_csv(tmp_path / "none.csv", tmp_path / "gt.csv", SNAPIR_MAPPING)
+    with pytest.raises(RecordingError, match=r"not strictly increasing at data row\(s\) \[7\]"):
+        import_csv(*_fake(tmp_path, t_gt=t))
+    with pytest.raises(RecordingError, match="no such file"):
+        import_csv(tmp_path / "none.csv", tmp_path / "gt.csv")
 
 
 def test_heading_rotates_body_velocity(tmp_path):
@@ -127,7 +139,7 @@ def test_heading_rotates_body_velocity(tmp_path):
     yaw = cols.index("Yaw [rad]")
     lines = [text[0]] + [",".join(v if i != yaw else str(np.pi / 2) for i, v in enumerate(r.split(","))) for r in text[1:]]
     gt.write_text("\n".join(lines) + "\n")
-    d = import_csv(dvl, gt, SNAPIR_MAPPING)
+    d = import_csv(dvl, gt)
     np.testing.assert_allclose(d["truth"]["v_b_mps"][0], frames.euler_to_rotmat(0, 0, np.pi / 2).T @ [1, 0, 0], atol=1e-12)
     np.testing.assert_allclose(d["truth"]["v_b_mps"][0], [0, -1, 0], atol=1e-12)
 
@@ -144,11 +156,12 @@ def test_sea_heave_acceleration_lies_in_the_wave_band(sea):
 
 @needs_data
 def test_central_difference_labels_reproduce_the_imported_sea_labels(sea):
-    """train.data recomputes labels from the truth the way the importer did: on the sea data the
-    two must agree, for both definitions."""
-    from train.data import central_difference_labels
+    """Labels recomputed from the stored truth (auvsim.data.labels) equal those the importer stored:
+    on the sea data the two must agree, for both definitions."""
+    from auvsim.data.labels import central_difference_labels
     for tid in ("snapir01", "snapir09"):
-        d = sea.load(tid, groups=("dvl",))["dvl"]
+        both = sea.load(tid, groups=("dvl", "truth"))
+        d = both["dvl"]
         for label, key in (("vdot_b", "vdot_b_mps2"), ("a_inertial_b", "a_inertial_b_mps2")):
-            np.testing.assert_allclose(central_difference_labels(sea, tid, label, d["time_s"]), d[key],
+            np.testing.assert_allclose(central_difference_labels(both["truth"], label, d["time_s"]), d[key],
                                        rtol=1e-9, atol=1e-12)

@@ -7,9 +7,10 @@ import pytest
 from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset
 from auvsim.data.reader import open_dataset
+from auvsim.data.windows import Windows
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from train.cli import main as train_main
-from train.data import Augmentation, Split, train_val
+from train.data import Augmentation, train_val
 from train.evaluate import evaluate, table
 from train.loop import TrainConfig, fit
 
@@ -30,7 +31,7 @@ def ramp_split(M, N=10, seed=0):
     t = np.tile(np.arange(N, dtype=float), (M, 1))
     slope = rng.normal(0, 0.05, (M, 3))
     X = 1.0 + slope[:, None, :] * t[..., None] + rng.normal(0, 0.002, (M, N, 3))
-    return Split(X, t, np.ones((M, N), bool), slope, np.zeros(M, object), np.arange(M))
+    return Windows(X, t, np.ones((M, N), bool), slope, np.zeros(M, object), np.arange(M))
 
 
 def test_training_learns_and_keeps_the_best_checkpoint(tmp_path):
@@ -169,14 +170,14 @@ def test_metrics_correlation_against_numpy():
 
 
 def test_mask_channel_model_estimates_across_gaps_and_abstains_on_empty_windows(small, tmp_path):
-    from train.data import drop_samples, load_split
+    from train.data import drop_samples, load_windows
     out = tmp_path / "mask"
     assert train_main(["pretrain", "--data", str(small), "--out", str(out), "--epochs", "2", "--window", "6",
                        "--mask-channel", "--sample-dropout", "0.2", "--quiet"]) == 0
     est = CNNLSTMEstimator.load(out / "model.pt")
     assert est.cfg.mask_channel
     with open_dataset(small) as ds:
-        te = load_split(ds, "test", 6, "vdot_b")
+        te = load_windows(ds, "test", 6, "vdot_b")
     gappy = drop_samples(te, 0.5, seed=1)
     gappy.valid[:5] = False                     # five windows with no valid sample at all
     a, ok = est.predict(gappy.X, gappy.t, gappy.valid)
@@ -193,17 +194,18 @@ def test_mask_channel_model_estimates_across_gaps_and_abstains_on_empty_windows(
 def test_central_difference_labels_are_the_2s_average_of_the_dynamics_acceleration(small):
     """On synthetic data, (v(t+1) - v(t-1)) / 2 must equal the mean over [t-1, t+1] of the
     instantaneous d/dt v_b that the dynamics record at 100 Hz (trapezoid rule: 1e-4 m/s²)."""
-    from train.data import central_difference_labels, load_split
+    from auvsim.data.labels import central_difference_labels
+    from auvsim.data.windows import load_windows
     with open_dataset(small) as ds:
         tid = ds.trajectories()[0]
         d = ds.load(tid, groups=("dvl", "truth"))
         t_dvl, tr = d["dvl"]["time_s"], d["truth"]
-        cd = central_difference_labels(ds, tid, "vdot_b", t_dvl)
+        cd = central_difference_labels(tr, "vdot_b", t_dvl)
         for k in range(1, len(t_dvl) - 1):
             sel = (tr["time_s"] >= t_dvl[k - 1] - 1e-9) & (tr["time_s"] <= t_dvl[k + 1] + 1e-9)
             mean = np.trapezoid(tr["vdot_b_mps2"][sel], tr["time_s"][sel], axis=0) / (t_dvl[k + 1] - t_dvl[k - 1])
             np.testing.assert_allclose(cd[k], mean, atol=1e-4)
-        w = load_split(ds, "test", 10, "vdot_b", label_source="central_difference")
+        w = load_windows(ds, "test", 10, "vdot_b", label_source="central_difference")
         assert len(w) > 0 and np.isfinite(w.y).all()
         with pytest.raises(ValueError, match="label source"):
-            load_split(ds, "test", 10, "vdot_b", label_source="magic")
+            load_windows(ds, "test", 10, "vdot_b", label_source="magic")

@@ -11,10 +11,11 @@ import json
 import sys
 from pathlib import Path
 
-from auvsim.data.reader import LABELS, DatasetError, open_dataset
+from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES, LABELS
+from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 
-from .data import LABEL_SOURCES, Augmentation, drop_samples, train_val
+from .data import Augmentation, drop_samples, train_val
 from .evaluate import evaluate, save, table
 from .loop import TrainConfig, fit
 
@@ -32,7 +33,7 @@ def _common(p):
                    help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/model.pt")
-    p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+    p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
                    help="labels recomputed by central differences at the DVL rate, as the sea labels are "
                         "(default, as in the pipeline and experiments), or as stored in the file")
     p.add_argument("--sample-dropout", type=float, default=0.0, metavar="P",
@@ -115,7 +116,7 @@ def main(argv=None) -> int:
     p.add_argument("--split", default="test")
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--out", help="folder for results.json and figures")
-    p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES)
+    p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES)
     args = ap.parse_args(argv)
     try:
         if args.cmd in ("pretrain", "finetune"):

@@ -30,10 +30,12 @@ import numpy as np
 
 from auvsim import jsonio
 from auvsim.data.reader import DatasetError, open_dataset
+from auvsim.data.windows import Windows, load_windows
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimation.interface import LeastSquares, ZeroPredictor, load_estimator, select_ls_window
+from auvsim.estimation.interface import load_estimator
+from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor, select_ls_window
 
-from .data import Augmentation, Split, load_split, train_val
+from .data import Augmentation, train_val
 from .evaluate import evaluate
 from .experiments import finetune_by_validation, load_results
 from .hybrid import fit_hybrid
@@ -119,9 +121,9 @@ def run(args):
     print(f"wrote {path}")
 
 
-def _scaled(s: Split, k: float) -> Split:
+def _scaled(s: Windows, k: float) -> Windows:
     mean = np.nanmean(np.where(s.valid[..., None], s.X, np.nan), axis=1, keepdims=True)
-    return Split(mean + k * (s.X - mean), s.t, s.valid, k * s.y, s.tid, s.ping)
+    return Windows(mean + k * (s.X - mean), s.t, s.valid, k * s.y, s.tid, s.ping)
 
 
 def amplitude(args):
@@ -134,7 +136,7 @@ def amplitude(args):
         ests = {"zero": ZeroPredictor(), f"least squares (N={ls_syn})": LeastSquares(ls_syn),
                 "CNN-LSTM": CNNLSTMEstimator.load(cnn_path), "hybrid": load_estimator(str(corr_path))}
         n_max = max(e.window for e in ests.values())
-        test = load_split(syn, "test", n_max, args.label, label_source="central_difference")
+        test = load_windows(syn, "test", n_max, args.label, label_source="central_difference")
 
         def score(s, row):
             y_rms = float(np.sqrt(np.mean(np.sum(s.y ** 2, 1))))
@@ -153,7 +155,7 @@ def amplitude(args):
             tr, _ = train_val(syn, args.window, args.label, seed=seed, label_source="central_difference")
             ref = float(np.sqrt(np.mean(np.sum(tr.y ** 2, 1))))
             with open_dataset(args.rough) as rough:
-                w = load_split(rough, "test", n_max, args.label, label_source="central_difference")
+                w = load_windows(rough, "test", n_max, args.label, label_source="central_difference")
             mag = np.linalg.norm(w.y, axis=1) / ref
             for k, hi in ((1, 2), (2, 4), (4, 8), (8, np.inf)):
                 sel = (mag >= k) & (mag < hi)

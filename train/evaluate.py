@@ -16,16 +16,9 @@ import numpy as np
 
 from auvsim import jsonio
 from auvsim.data.reader import Dataset
-from auvsim.estimation.interface import (
-    EstimatorError,
-    ZeroPredictor,
-    call_predict,
-    check_label,
-    load_estimator,
-    select_ls_window,
-)
-
-from .data import load_split
+from auvsim.data.windows import load_windows
+from auvsim.estimation.interface import EstimatorError, call_predict, check_label, load_estimator
+from auvsim.estimation.least_squares import ZeroPredictor, select_ls_window
 
 LS_CANDIDATES = range(2, 11)
 
@@ -53,9 +46,9 @@ def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_
     ests = [load_estimator(m) for m in models]
     names = names or [getattr(e, "name", f"model{i}") for i, e in enumerate(ests)]
     n_max = max([e.window for e in ests] + [max(LS_CANDIDATES)])
-    train = load_split(ds, "train", n_max, label, trajectories=ls_train_trajectories, label_source=label_source)
+    train = load_windows(ds, "train", n_max, label, trajectories=ls_train_trajectories, label_source=label_source)
     ls = select_ls_window(train.X, train.t, train.valid, train.y, LS_CANDIDATES)
-    test = load_split(ds, split, n_max, label, trajectories=test_trajectories, label_source=label_source)
+    test = load_windows(ds, split, n_max, label, trajectories=test_trajectories, label_source=label_source)
     if len(test) == 0:
         raise ValueError(f"no {split} windows of length {n_max} in {ds.path}")
     rows, preds = {}, {}

@@ -31,10 +31,11 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import jsonio
+from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 
-from .data import LABEL_SOURCES, Augmentation, train_val
+from .data import Augmentation, train_val
 from .evaluate import evaluate
 from .loop import TrainConfig, fit, fit_best_lr
 
@@ -199,7 +200,7 @@ def main(argv=None):
     p.add_argument("--window", type=int, default=10)
     p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--efficiency", action="store_true", help="also train on 1 and 3 sea trajectories")
-    p.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+    p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
                    help="synthetic labels: central_difference (computed like the sea labels; default) or "
                         "stored (the dynamics' instantaneous accelerations)")
     p = sub.add_parser("report")

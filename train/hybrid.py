@@ -3,20 +3,20 @@ label − a_LS (m/s², body FRD) of least squares, then bound and gate are calib
 training windows."""
 from __future__ import annotations
 
+from auvsim.data.windows import Windows
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.estimation.hybrid import HybridEstimator
 
-from .data import Split
 from .loop import FINETUNE_LRS, fit_best_lr
 
 
-def residual_split(s: Split, ls_window: int) -> Split:
+def residual_split(s: Windows, ls_window: int) -> Windows:
     """The windows of s with the label replaced by the least-squares residual y − a_LS."""
     r, ok = HybridEstimator.residual_targets(ls_window, s.X, s.t, s.valid, s.y)
-    return Split(s.X[ok], s.t[ok], s.valid[ok], r[ok], s.tid[ok], s.ping[ok])
+    return Windows(s.X[ok], s.t[ok], s.valid[ok], r[ok], s.tid[ok], s.ping[ok])
 
 
-def fit_hybrid(tr: Split, va: Split, ls_window: int, seed: int, epochs: int, init=None, window: int = 10,
+def fit_hybrid(tr: Windows, va: Windows, ls_window: int, seed: int, epochs: int, init=None, window: int = 10,
                name: str = "hybrid") -> HybridEstimator:
     """Train the correction on residuals (from scratch at lr 1e-3, or from the checkpoint `init`
     with the learning rate chosen by validation loss) and calibrate bound and gate on `tr`."""

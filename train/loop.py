@@ -17,9 +17,8 @@ import numpy as np
 import torch
 
 from auvsim import jsonio
+from auvsim.data.windows import Windows
 from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
-
-from .data import Split
 
 
 @dataclasses.dataclass
@@ -33,7 +32,7 @@ class TrainConfig:
     threads: int = 1
 
 
-def fit(est: CNNLSTMEstimator, train: Split, val: Split, cfg: TrainConfig, out: Path | None = None,
+def fit(est: CNNLSTMEstimator, train: Windows, val: Windows, cfg: TrainConfig, out: Path | None = None,
         progress: bool = True, normalise: bool = True, extra: dict | None = None) -> dict:
     """Train `est` in place; returns the history. Writes model.pt, history.json, loss.png to out."""
     if len(train) == 0 or len(val) == 0:
@@ -121,7 +120,7 @@ def plot_loss(hist: dict, path: Path) -> None:
 FINETUNE_LRS = (1e-4, 3e-4, 1e-3)
 
 
-def fit_best_lr(make, train: Split, val: Split, seed: int, epochs: int, lrs=FINETUNE_LRS):
+def fit_best_lr(make, train: Windows, val: Windows, seed: int, epochs: int, lrs=FINETUNE_LRS):
     """Train a fresh estimator from `make()` at each learning rate in `lrs`, labels renormalised
     on `train`; return (estimator, lr, history) of the lowest validation loss (never the test set)."""
     best = None

@@ -31,13 +31,14 @@ from pathlib import Path
 from auvsim import jsonio
 from auvsim.data.config import load_preset, validate_config
 from auvsim.data.generate import generate
+from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimation.interface import select_ls_window
+from auvsim.estimation.least_squares import select_ls_window
 from auvsim.importers.snapir import import_snapir
 from auvsim.pictures import mission_plot as demo
 
-from .data import LABEL_SOURCES, Augmentation, train_val
+from .data import Augmentation, train_val
 from .evaluate import evaluate, save, table
 from .experiments import finetune_by_validation
 from .hybrid import fit_hybrid
@@ -54,7 +55,7 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=400.0)
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--label", default="vdot_b", choices=["vdot_b", "a_inertial_b"])
-    ap.add_argument("--label-source", default="central_difference", choices=LABEL_SOURCES,
+    ap.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
                     help="synthetic labels: central_difference (as the sea labels are computed; default) "
                          "or stored (the dynamics' instantaneous accelerations)")
     ap.add_argument("--workers", type=int, default=2)

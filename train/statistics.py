@@ -19,9 +19,8 @@ import sys
 import numpy as np
 from scipy.signal import welch
 
+from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES, central_difference_labels
 from auvsim.data.reader import DatasetError, open_dataset
-
-from .data import LABEL_SOURCES, central_difference_labels
 
 PERIOD_BANDS_S = ((60.0, np.inf), (20.0, 60.0), (8.0, 20.0), (4.0, 8.0), (2.0, 4.0))
 DEPTH_BINS_M = ((0.0, 8.0), (8.0, 14.0), (14.0, 20.0), (20.0, np.inf))
@@ -58,7 +57,7 @@ def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: 
 
 def motion_statistics(path, label_source: str = "stored") -> dict:
     """Statistics of one dataset (see module doc); label_source "central_difference" recomputes the
-    acceleration labels as train.data.central_difference_labels does."""
+    acceleration labels as auvsim.data.labels.central_difference_labels does."""
     sp, vd, ai, yr, dep, rates, vz = [], [], [], [], [], [], []
     with open_dataset(path) as ds:
         for tid in ds.trajectories():
@@ -73,8 +72,8 @@ def motion_statistics(path, label_source: str = "stored") -> dict:
                 vd.append(dv["vdot_b_mps2"])
                 ai.append(dv["a_inertial_b_mps2"])
             else:
-                vd.append(central_difference_labels(ds, tid, "vdot_b", dv["time_s"]))
-                ai.append(central_difference_labels(ds, tid, "a_inertial_b", dv["time_s"]))
+                vd.append(central_difference_labels(tr, "vdot_b", dv["time_s"], tid))
+                ai.append(central_difference_labels(tr, "a_inertial_b", dv["time_s"], tid))
             dep.append(np.interp(dv["time_s"], t, tr["pos_ned_m"][:, 2]))
             rates.append(1.0 / np.median(np.diff(dv["time_s"])))
     def summ(x):
@@ -123,7 +122,7 @@ def compare(paths, label_source: str = "stored") -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m train.statistics", description=__doc__.splitlines()[0])
     ap.add_argument("datasets", nargs="+", metavar="DATASET.h5")
-    ap.add_argument("--label-source", default="stored", choices=LABEL_SOURCES,
+    ap.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
                     help="acceleration labels as stored, or recomputed by central differences like the sea labels")
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:

@@ -7,7 +7,7 @@ accelerations are. `kinematics(path, ids)` measures these on any dataset
 (imported sea data or generated) the same way: everything at the DVL stamps
 (1 Hz at sea), yaw rate by central differences of the unwrapped truth yaw, the
 acceleration labels by central differences as the sea labels are
-(train.data.central_difference_labels). Units: deg/s, m/s, m/s², body FRD.
+(auvsim.data.labels.central_difference_labels). Units: deg/s, m/s, m/s², body FRD.
 
     python -m auvsim.calibration.kinematics measure --data data/snapir.h5 --trajectories 1-7
     python -m auvsim.calibration.kinematics fit --sea data/snapir.h5 --trajectories 1-7 --out docs/snapir_fit
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import frames, jsonio
+from auvsim.data.labels import differentiated_labels
 from auvsim.data.reader import open_dataset
-from auvsim.importers.snapir import differentiated_labels
 from auvsim.vehicles.loader import resolve_vehicle_path
 
 TURN_MIN_DEGPS = 2.0   # samples turning faster than this enter the sideslip slope

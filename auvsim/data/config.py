@@ -34,12 +34,12 @@ except ModuleNotFoundError:  # Python 3.10
 
 import numpy as np
 
-from auvsim.sensors.dvl import BurstLoss, DVLConfig, Outage
-from auvsim.sensors.imu import IMU_PRESETS, DepthSensorConfig, IMUConfig
-from auvsim.guidance.maneuvers import MANEUVERS
-from auvsim.sensors.common import SensorConfigError
 from auvsim.dynamics.steady import surge_speed
 from auvsim.environment.seabed import SeabedConfig
+from auvsim.guidance.maneuvers import MANEUVERS
+from auvsim.sensors.common import SensorConfigError
+from auvsim.sensors.dvl import BurstLoss, DVLConfig, Outage
+from auvsim.sensors.imu import IMU_PRESETS, DepthSensorConfig, IMUConfig
 from auvsim.vehicles.loader import VehicleConfigError, load_vehicle
 
 

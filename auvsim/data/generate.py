@@ -18,7 +18,6 @@ lzf, none) and dataset.float32 (docs/benchmarks.md measures them).
 from __future__ import annotations
 
 import dataclasses
-import datetime
 import json
 import os
 import shutil
@@ -29,33 +28,29 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from auvsim import __version__
-from auvsim.data.config import ConfigError, depth_config, draw_dvl_errors, dvl_config, dvl_error_ranges, imu_config, latency_grid_range, seabed_config, to_json, validate_config
+from auvsim.data.config import (
+    ConfigError,
+    depth_config,
+    draw_dvl_errors,
+    dvl_config,
+    dvl_error_ranges,
+    imu_config,
+    latency_grid_range,
+    seabed_config,
+    to_json,
+    validate_config,
+)
+from auvsim.data.schema import annotate_dataset, attach_time_scale, field_docs, write_root_attributes
+from auvsim.dynamics.simulate import run
+from auvsim.dynamics.world import SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
-from auvsim.sensors.dvl import DVL, RECORD_FIELDS
-from auvsim.data.schema import FORMAT_NAME, FORMAT_VERSION, annotate_dataset, attach_time_scale
-from auvsim.sensors.imu import IMU, DepthSensor
+from auvsim.environment.seabed import Seabed
+from auvsim.environment.waves import WaveConfig
 from auvsim.guidance.maneuvers import MissionController, random_mission
 from auvsim.rng import PLAN_STREAMS, SPLIT_STREAM
 from auvsim.sensors.common import SensorConfigError
-from auvsim.dynamics.simulate import run
-from auvsim.environment.seabed import Seabed
-from auvsim.dynamics.truth import FIELDS as TRUTH_FIELDS
-from auvsim.environment.waves import WaveConfig
-from auvsim.dynamics.world import SimulationDiverged, World
-
-IMU_FIELDS = {
-    "time_s": ("s", "-", "sample time"),
-    "specific_force_mps2": ("m/s^2", "body FRD", "measured specific force at the IMU"),
-    "angular_rate_radps": ("rad/s", "body FRD", "measured angular rate"),
-    "true_specific_force_mps2": ("m/s^2", "body FRD", "true specific force at the IMU"),
-    "true_angular_rate_radps": ("rad/s", "body FRD", "true angular rate"),
-}
-DEPTH_FIELDS = {
-    "time_s": ("s", "-", "sample time"),
-    "depth_m": ("m", "NED z", "measured depth of the sensor"),
-    "true_depth_m": ("m", "NED z", "true depth of the sensor"),
-}
+from auvsim.sensors.dvl import DVL
+from auvsim.sensors.imu import IMU, DepthSensor
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,9 +149,8 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
 
 
 # ------------------------------------------------------------------ HDF5
-FIELD_DOCS = {"truth": {"time_s": ("s", "-", "simulation time"),
-                        **{k: (u, f, d) for k, (_s, u, f, d) in TRUTH_FIELDS.items()}},
-              "dvl": RECORD_FIELDS, "imu": IMU_FIELDS, "depth": DEPTH_FIELDS}
+_FIELD_DOCS = field_docs()
+
 
 
 #: groups whose float arrays dataset.float32 narrows (time stamps stay float64)
@@ -200,7 +194,7 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
                 v = v.astype(np.float32)
             kw = kw_big if v.size > 64 else {}
             d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
-            annotate_dataset(d, *FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
+            annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
             nbytes += d.id.get_storage_size()
         if final:
             attach_time_scale(sub)
@@ -361,15 +355,8 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
             if not f[f"trajectories/{name}"].attrs.get("complete", False):
                 del f[f"trajectories/{name}"]
     else:
-        f.attrs["format"] = FORMAT_NAME
-        f.attrs["format_version"] = FORMAT_VERSION
-        f.attrs["auvsim_version"] = __version__
-        f.attrs["config"] = to_json(cfg)
-        f.attrs["seed"] = cfg["dataset"]["seed"]
-        f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
-        f.attrs["complete"] = False
-        f.attrs["splits"] = json.dumps({s.index: s.split for s in specs})
-        f.attrs["labels"] = "vdot_b,a_inertial_b"
+        write_root_attributes(f, to_json(cfg), cfg["dataset"]["seed"], {s.index: s.split for s in specs},
+                              "vdot_b,a_inertial_b")
         f.create_group("trajectories")
     done = {int(k) for k in f["trajectories"]}
     todo = [s for s in specs if s.index not in done]

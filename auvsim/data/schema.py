@@ -1,7 +1,13 @@
-"""Identity of the auvsim HDF5 dataset format (docs/FORMAT.md), shared by the writers
-(datagen, seadata) and the reader (dataset) without importing the simulator."""
+"""The auvsim HDF5 dataset format (docs/FORMAT.md): its name and version, the root attributes and the
+per-field attributes every writer stores. Shared by the generator (auvsim.data.generate), the importers
+and the reader (auvsim.data.reader); importing it does not import the simulator."""
+
+import datetime
+import json
 
 import numpy as np
+
+from auvsim import __version__
 
 FORMAT_NAME = "auvsim-dataset"
 #: bumped whenever stored bytes change meaning (2: one random stream per purpose, signed DVL latency;
@@ -50,3 +56,29 @@ def attach_time_scale(group) -> None:
             d.dims[0].attach_scale(t)
             for ax in range(1, d.ndim):
                 d.dims[ax].attach_scale(_axis_scale(root, d.shape[ax]))
+
+
+def write_root_attributes(f, config_json: str, seed, splits: dict, labels: str) -> None:
+    """The root attributes of a dataset file being written (`complete` stays False until the writer
+    sets it at the end): format name and version, package version, configuration (JSON), seed,
+    creation time (UTC), {trajectory id: split} and the labels it holds ("none" for DVL data only)."""
+    f.attrs["format"] = FORMAT_NAME
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["auvsim_version"] = __version__
+    f.attrs["config"] = config_json
+    f.attrs["seed"] = seed
+    f.attrs["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+    f.attrs["complete"] = False
+    f.attrs["splits"] = json.dumps(splits)
+    f.attrs["labels"] = labels
+
+
+def field_docs() -> dict:
+    """{group: {field: (unit, frame, description)}} for every field the generator stores, taken from
+    the modules that make them (truth, DVL, IMU, depth sensor)."""
+    from auvsim.dynamics.truth import FIELDS as TRUTH_FIELDS
+    from auvsim.sensors.dvl import RECORD_FIELDS
+    from auvsim.sensors.imu import DEPTH_FIELDS, IMU_FIELDS
+    return {"truth": {"time_s": ("s", "-", "simulation time"),
+                      **{k: (u, fr, d) for k, (_s, u, fr, d) in TRUTH_FIELDS.items()}},
+            "dvl": RECORD_FIELDS, "imu": IMU_FIELDS, "depth": DEPTH_FIELDS}

@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from auvsim.dynamics.hydrodynamics import MUNK_ENTRIES, HydroModel
+from auvsim.frames import mj_body_rotation
 
 # indices into the flat parameter vector
 (P_W, P_B, P_RGX, P_RGY, P_RGZ, P_RBX, P_RBY, P_RBZ, P_DECAY, P_RHO, P_S, P_CD0, P_CLA, P_KIND,
@@ -40,24 +41,6 @@ def kernel_params(hm: HydroModel):
     return (P, hm.strip_x.copy(), hm.d_lin.copy(), np.asarray(hm.d_quad, float).copy(),
             np.ascontiguousarray(hm.M_rb), np.ascontiguousarray(hm.M_a),
             np.ascontiguousarray(np.linalg.inv(hm.M)), munk_mask)
-
-
-@numba.njit(cache=True, inline="always")
-def mj_body_rotation(qpos, i, R):
-    """Write into R [3,3] the body FLU -> world NWU rotation of free-joint vehicle i (qpos as MuJoCo
-    stores it, the quaternion normalised here). C_nb (FRD -> NED) is R with rows/columns 1, 2 negated
-    against row/column 0 (frames.FLIP)."""
-    qw, qx, qy, qz = qpos[7 * i + 3], qpos[7 * i + 4], qpos[7 * i + 5], qpos[7 * i + 6]
-    inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-    R[0, 0] = 1 - 2 * (qy * qy + qz * qz) * inv
-    R[0, 1] = 2 * (qx * qy - qw * qz) * inv
-    R[0, 2] = 2 * (qx * qz + qw * qy) * inv
-    R[1, 0] = 2 * (qx * qy + qw * qz) * inv
-    R[1, 1] = 1 - 2 * (qx * qx + qz * qz) * inv
-    R[1, 2] = 2 * (qy * qz - qw * qx) * inv
-    R[2, 0] = 2 * (qx * qz - qw * qy) * inv
-    R[2, 1] = 2 * (qy * qz + qw * qx) * inv
-    R[2, 2] = 1 - 2 * (qx * qx + qy * qy) * inv
 
 
 @numba.njit(cache=True, fastmath=False)

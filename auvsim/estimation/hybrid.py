@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
-from auvsim.estimation.interface import LeastSquares
+from auvsim.estimation.least_squares import LeastSquares
 
 #: the correction bound b, in standard deviations of the training residual per axis
 BOUND_SIGMAS = 3.0

@@ -5,7 +5,7 @@ a directory given; otherwise the directory itself is one recording) whose files
 match the mapping's [dvl] and [truth] `file` globs, or one CSV file that holds
 every mapped column. Columns are converted to SI with the units the mapping
 declares (auvsim.importers.mapping) and checked for plausibility
-(auvsim.importers.snapir.check_plausible). A DVL row whose velocity is NaN or blank, or
+(auvsim.importers.recording.check_plausible). A DVL row whose velocity is NaN or blank, or
 whose `valid` column is 0, is a dropout: bottom lock 0 and velocity NaN, kept
 as data. Truth rows must be complete. Without a [truth] section the dataset
 holds DVL data only (root attribute labels = "none"), and tools that need
@@ -26,12 +26,8 @@ from auvsim import frames
 from auvsim.data.config import ConfigError
 from auvsim.data.generate import check_output_path
 from auvsim.importers.mapping import MappingError, load_mapping
-from auvsim.importers.snapir import SeaDataError, build_trajectory, parse_ranges, write_dataset
+from auvsim.importers.recording import RecordingError, build_trajectory, parse_ranges, write_dataset
 from auvsim.sensors.dvl import rotation_rpy
-
-
-class RecordingError(ValueError):
-    """Input that cannot be imported; the message names the file, column or row."""
 
 
 def _natural(s: str):
@@ -117,7 +113,7 @@ def select_splits(count: int, what: str, train: str = "", val: str = "", test: s
 
 
 def labelled_trajectory(dvl: dict, truth: dict) -> dict:
-    """A trajectory with truth and labels at the DVL stamps (seadata.build_trajectory), dropouts kept."""
+    """A trajectory with truth and labels at the DVL stamps (recording.build_trajectory), dropouts kept."""
     lock = dvl["bottom_lock"].astype(bool)
     v = dvl["velocity_body_mps"]
     proxy = {"time_s": dvl["time_s"], "vx": v[:, 0], "vy": v[:, 1], "vz": v[:, 2]}
@@ -194,7 +190,7 @@ def import_csv_recordings(paths, mapping_path, out, train="", val="", test="", o
         tid = ids(k, rid) if ids else rid
         try:
             trajs[tid] = import_recording(files, mapping)
-        except SeaDataError as exc:
+        except RecordingError as exc:
             raise RecordingError(f"{rid}: {exc}") from None
         split_of[tid] = splits[k]
     labels = "none" if mapping["truth"] is None else "vdot_b,a_inertial_b"
@@ -219,7 +215,7 @@ def main(argv=None) -> int:
     try:
         summary = import_csv_recordings(args.paths, args.mapping, args.out, args.train, args.val, args.test,
                                         args.overwrite)
-    except (RecordingError, MappingError, SeaDataError) as exc:
+    except (RecordingError, MappingError, RecordingError) as exc:
         print(f"auvsim import csv: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))

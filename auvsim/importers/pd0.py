@@ -37,7 +37,6 @@ from pathlib import Path
 import numpy as np
 
 from auvsim.importers.csv import (
-    RecordingError,
     check_output,
     labelled_trajectory,
     read_columns,
@@ -46,7 +45,7 @@ from auvsim.importers.csv import (
 )
 from auvsim.importers.mapping import MappingError, load_mapping
 from auvsim.importers.pd0_format import PD0Error, PD0Reading, read_pd0
-from auvsim.importers.snapir import SeaDataError, write_dataset
+from auvsim.importers.recording import RecordingError, write_dataset
 from auvsim.sensors.dvl import rotation_rpy
 
 #: instrument (X, Y, Z) -> DVL FRD for a downward-looking RDI head with beam 3 forward
@@ -200,7 +199,7 @@ def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL
             notes += more
             try:
                 groups = labelled_trajectory(dvl, truth)
-            except SeaDataError as exc:
+            except RecordingError as exc:
                 raise RecordingError(f"{f} with {ref}: {exc}") from None
         else:
             groups = {"dvl": dvl}
@@ -217,7 +216,7 @@ def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL
     write_dataset(out, trajs, split_of,
                   {"name": "pd0", "vehicle": (m or {}).get("vehicle", "unknown"), "files": [str(f) for f in files],
                    "reference": [str(x) for x in refs if x]}, labels=labels, attrs=attrs,
-                  field_docs=FIELD_DOCS)
+                  extra_docs=FIELD_DOCS)
     summary = {"file": str(out), "labels": labels, "trajectories": report}
     if m is not None and fit_latency:
         from auvsim.calibration.dvl import CalibrationError, load_tracks
@@ -266,7 +265,7 @@ def main(argv=None) -> int:
             raise RecordingError(f"--mounting-rpy-deg {args.mounting_rpy_deg}: not finite")
         summary = import_pd0(args.files, args.out, args.reference, args.mapping, A, args.mounting_rpy_deg,
                              args.train, args.val, args.test, args.overwrite)
-    except (PD0Error, RecordingError, MappingError, SeaDataError) as exc:
+    except (PD0Error, RecordingError, MappingError, RecordingError) as exc:
         print(f"auvsim import pd0: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))

@@ -201,3 +201,18 @@ class DepthSensor:
     def result(self) -> dict:
         """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m)."""
         return {"time_s": np.array(self._t), "depth_m": np.array(self._z), "true_depth_m": np.array(self._z_true)}
+
+
+#: stored fields of the imu and depth groups: name -> (unit, frame, description)
+IMU_FIELDS = {
+    "time_s": ("s", "-", "sample time"),
+    "specific_force_mps2": ("m/s^2", "body FRD", "measured specific force at the IMU"),
+    "angular_rate_radps": ("rad/s", "body FRD", "measured angular rate"),
+    "true_specific_force_mps2": ("m/s^2", "body FRD", "true specific force at the IMU"),
+    "true_angular_rate_radps": ("rad/s", "body FRD", "true angular rate"),
+}
+DEPTH_FIELDS = {
+    "time_s": ("s", "-", "sample time"),
+    "depth_m": ("m", "NED z", "measured depth of the sensor"),
+    "true_depth_m": ("m", "NED z", "true depth of the sensor"),
+}

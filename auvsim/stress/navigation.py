@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import frames, jsonio
-from auvsim.estimation.interface import LeastSquares, ZeroPredictor, check_label, load_estimator
+from auvsim.estimation.interface import check_label, load_estimator
+from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 from auvsim.navigation.filter import MODES, nav_config, run_filter
 
 GRID_KEYS = {"kind", "name", "seed", "preset", "vehicles", "duration_s", "maneuvers", "outages_s", "outage_start_s",

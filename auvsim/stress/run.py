@@ -38,7 +38,8 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from auvsim import jsonio
-from auvsim.data.reader import LABELS, windows_from_arrays
+from auvsim.data.labels import LABELS
+from auvsim.data.windows import windows_from_arrays
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
