@@ -78,7 +78,7 @@ def test_a_term_the_data_cannot_determine_is_not_a_number(tmp_path):
 
 @needs_data
 def test_snapir_latency_is_where_the_shift_measurement_puts_it(tmp_path):
-    """REFERENCES §7: best INS shift 1.5 s on 1-4 and 7, 0.5 s on 5 and 6, i.e. latency −1.5 / −0.5 s."""
+    """The timing measured on the Snapir data (shared/REFERENCES.md, section 7): best INS shift 1.5 s on 1-4 and 7, 0.5 s on 5 and 6, i.e. latency −1.5 / −0.5 s."""
     import_snapir(SNAPIR, tmp_path / "snapir.h5", train="1-7", test="")
     r = calibrate(tmp_path / "snapir.h5", tmp_path / "out", trajectories="1-7")
     lat = {p["trajectory"]: p["latency_s"]["value"] for p in r["per_trajectory"]}

@@ -85,7 +85,7 @@ def test_error_tails_plot_the_sorted_absolute_errors():
 
 
 def test_availability_figure_bars_are_the_means(tmp_path):
-    from auvsim.stress.run import availability_by_condition, availability_figure
+    from auvsim.stress.report import availability_by_condition, availability_figure
     rows = [{"condition": c, "estimator": e, "availability": v, "maneuver": m}
             for c, e, m, v in [("nominal", "ls4", "a", 1.0), ("nominal", "ls4", "b", 0.8), ("outage_30", "ls4", "a", 0.5),
                                ("nominal", "cnn", "a", 0.9), ("outage_30", "cnn", "a", 0.7),

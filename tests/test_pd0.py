@@ -234,7 +234,7 @@ def test_encode_ensemble_checksum():
 
 
 def test_import_with_reference_navigation(tmp_path):
-    """The vehicle's velocity is the negative of the stored bottom velocity (REFERENCES §6): a file
+    """The vehicle's velocity is the negative of the stored bottom velocity (RDI's bottom-track convention): a file
     written from a known forward motion imports as that motion, with labels from the reference."""
     t, v_dvl, beams, rng = _track(J=80)
     (tmp_path / "run.000").write_bytes(pd0_bytes(t, beams, rng, "beam", 30.0))

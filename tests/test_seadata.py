@@ -66,7 +66,7 @@ def test_acceleration_labels_match_published_statistics(sea):
     # README: per-axis std of d/dt(C_nbᵀ v_NED) 0.035–0.046 m/s² (horizontal), inertial about twice
     assert 0.03 < vd[:, 0].std() < 0.05 and 0.03 < vd[:, 1].std() < 0.05
     assert np.linalg.norm(ai.std(0)) > 1.7 * np.linalg.norm(vd.std(0))
-    # the zero predictor's RMSE (REFERENCES §5: about 0.067 m/s²; per-vector here)
+    # the zero predictor's RMSE (the seed paper's zero-predictor figure, about 0.067 m/s²; per-vector here)
     assert np.sqrt((vd ** 2).sum(1).mean()) == pytest.approx(0.065, abs=0.01)
 
 

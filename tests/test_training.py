@@ -157,7 +157,7 @@ def test_bad_inputs_give_clear_errors(tmp_path, capsys):
 
 
 def test_metrics_correlation_against_numpy():
-    from train.evaluate import metrics
+    from auvsim.estimation.metrics import metrics
     rng = np.random.default_rng(0)
     y = rng.normal(size=(200, 3))
     a = 0.5 * y + rng.normal(scale=0.3, size=(200, 3))

@@ -32,7 +32,7 @@ def test_spheroid_mass_and_added_mass(name, L, D):
 
 def test_remus_matches_published_figures():
     v = load_vehicle("remus100_fossen")
-    # REFERENCES §2: m = 31.03 kg, M_A ≈ diag(0.839, 29.44, 29.44, 0.0336, 3.426, 3.426)
+    # Fossen's REMUS 100 (remus100.py): m = 31.03 kg, M_A ≈ diag(0.839, 29.44, 29.44, 0.0336, 3.426, 3.426)
     assert v.mass_kg == pytest.approx(31.03, abs=0.005)
     np.testing.assert_allclose(np.diag(v.M_a), [0.839, 29.44, 29.44, 0.0336, 3.426, 3.426], rtol=2e-3)
     assert v.weight_n == pytest.approx(v.hydro["hydro_buoyancy"], rel=1e-12)  # neutral

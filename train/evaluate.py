@@ -19,22 +19,9 @@ from auvsim.data.reader import Dataset
 from auvsim.data.windows import load_windows
 from auvsim.estimation.interface import EstimatorError, call_predict, check_label, load_estimator
 from auvsim.estimation.least_squares import ZeroPredictor, select_ls_window
+from auvsim.estimation.metrics import metrics
 
 LS_CANDIDATES = range(2, 11)
-
-
-def metrics(a: np.ndarray, ok: np.ndarray, y: np.ndarray) -> dict:
-    """Vector and per-axis RMSE (m/s²), per-axis Pearson correlation of estimate and label
-    (NaN for a constant estimate, e.g. the zero predictor), availability."""
-    e = a[ok] - y[ok]
-    corr = [float("nan")] * 3
-    if ok.sum() > 1:
-        for i in range(3):
-            if np.std(a[ok, i]) > 0 and np.std(y[ok, i]) > 0:
-                corr[i] = float(np.corrcoef(a[ok, i], y[ok, i])[0, 1])
-    return {"rmse": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))) if ok.any() else float("nan"),
-            "rmse_xyz": np.sqrt(np.mean(e ** 2, axis=0)).tolist() if ok.any() else [float("nan")] * 3,
-            "corr_xyz": corr, "availability": float(ok.mean()), "windows": int(ok.sum())}
 
 
 def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_b",

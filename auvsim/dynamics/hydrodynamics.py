@@ -34,7 +34,8 @@ for _k, (_i, _j, _sgn) in enumerate([(1, 2, 1.0), (2, 0, 1.0), (0, 1, 1.0)]):
     _E[3 + _k, 3 + _i, 3 + _j] += _sgn     # −S(s2) block
     _E[3 + _k, 3 + _j, 3 + _i] -= _sgn
 
-#: zero-based entries of C_A that hold the Munk moments (REFERENCES §2)
+#: zero-based entries of C_A that hold the Munk moments (Fossen 2021, Handbook of Marine Craft
+#: Hydrodynamics and Motion Control, 2nd ed., the added-mass Coriolis matrix C_A of a slender body)
 MUNK_ENTRIES = [(4, 0), (0, 4), (4, 2), (2, 4), (5, 0), (0, 5), (5, 1), (1, 5)]
 
 

@@ -1,8 +1,8 @@
 """A MuJoCo world holding N non-interacting vehicles of one type, stepped together.
 
 MuJoCo integrates the rigid bodies (RK4 by default); the hydrodynamic wrench of
-all N vehicles is computed at once with numpy in MuJoCo's passive-force
-callback, so it is re-evaluated at every integrator stage. The wrench is
+all N vehicles is computed at once by the compiled kernel (auvsim.dynamics.kernel,
+numba) in MuJoCo's passive-force callback, so it is re-evaluated at every integrator stage. The wrench is
 τ_rb = M_RB ν̇ + C_RB(ν) ν with ν̇ the exact solution of the Fossen equations
 (see hydrodynamics.py), so MuJoCo's rigid body moves with exactly that ν̇ —
 added mass included, no lag. MuJoCo's gravity is off: weight and buoyancy are

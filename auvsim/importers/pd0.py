@@ -15,7 +15,8 @@ Per ensemble with a bottom track (auvsim.importers.pd0_format), in the dataset's
   error_velocity_mps     the fourth component (4-beam error velocity), NaN where absent
   instrument_{heading,pitch,roll}_deg   the instrument's attitude sensors
 Sign: PD0 stores the bottom moving past the instrument; the vehicle's velocity is its
-negative (../shared/REFERENCES.md §6), applied here once.
+negative (Teledyne RDI, WorkHorse Commands and Output Data Format, bottom-track
+velocity), applied here once.
 
 Frames. Beam coordinates go to the instrument frame (X, Y, Z) by least squares with
 the Janus geometry (PD0Reading.beam_to_instrument, RDI's transformation; 3 or 4 valid

@@ -4,7 +4,7 @@
     r.bt_velocity_mps   # [J, 4] as stored: the bottom relative to the instrument, file coordinates
     r.notes             # what the reader skipped or assumed, in words
 
-Layout (../shared/REFERENCES.md §6; Teledyne RDI "WorkHorse Commands and
+Layout (Teledyne RDI "WorkHorse Commands and
 Output Data Format"): little-endian ensembles, each `7F 7F`, uint16 length
 without the 2-byte checksum, byte 5 the number of data types, then uint16
 offsets of the data types from the ensemble start. The checksum is the sum of

@@ -4,7 +4,7 @@
         -> dir/000000.000 (PD0, beam coordinates) and dir/000000_nav.csv (reference navigation)
 
 The ensembles hold a fixed leader, a variable leader and a bottom track (the
-layout of auvsim.importers.pd0_format, ../shared/REFERENCES.md §6) and nothing
+layout of auvsim.importers.pd0_format) and nothing
 else; that is enough for auvsim's reader and for the worked example in
 docs/real_data.md. Velocities are quantised to 1 mm/s and ranges to 1 cm as in
 a real file; -32768 marks a bad value. The export maps the DVL frame to RDI's

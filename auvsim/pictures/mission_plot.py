@@ -1,4 +1,4 @@
-"""Main job (for now): simulate the embedded default mission and write a plot and a summary.
+"""The embedded default mission, simulated and plotted: a picture of the vehicle model at work.
 
     python -m auvsim.pictures.mission_plot --out out/demo [--vehicle snapir_a18d] [--seed 0]
 
