@@ -36,7 +36,7 @@ import numpy as np
 
 from auvsim.dynamics.steady import surge_speed
 from auvsim.environment.seabed import SeabedConfig
-from auvsim.guidance.maneuvers import MANEUVERS
+from auvsim.guidance.maneuvers import MissionError, random_kinds, validate_mission
 from auvsim.sensors.common import SensorConfigError
 from auvsim.sensors.dvl import BurstLoss, DVLConfig, Outage
 from auvsim.sensors.imu import IMU_PRESETS, DepthSensorConfig, IMUConfig
@@ -56,7 +56,8 @@ DATASET = {"trajectories": (int, 8, 1, 10 ** 6), "duration_s": (float, 400.0, 1.
 #: HDF5 compression of stored arrays (dataset.compression); gzip takes dataset.compression_level
 COMPRESSIONS = ("gzip", "lzf", "none")
 MISSION = {"speed_mps": (list, [1.0, 2.5], 0.05, 5.0), "depth_m": (list, [5.0, 30.0], 0.0, 3000.0),
-           "segment_s": (list, [30.0, 120.0], 1.0, 1e5), "maneuvers": (list, sorted(MANEUVERS), None, None)}
+           "segment_s": (list, [30.0, 120.0], 1.0, 1e5), "maneuvers": (list, sorted(random_kinds()), None, None),
+           "missions": (list, [], None, None)}
 CURRENT = {"speed_mps": (list, [0.0, 0.3], 0.0, 5.0), "sigma_mps": (float, 0.02, 0.0, 2.0),
            "tau_s": (float, 600.0, 1e-3, 1e7)}
 WAVES = {"significant_height_m": (list, [0.0, 0.0], 0.0, 20.0), "peak_period_s": (list, [6.0, 6.0], 1.0, 30.0),
@@ -192,9 +193,20 @@ def validate_config(raw: dict) -> dict:
     cfg["mission"] = ms = _check_section(raw.get("mission", {}), MISSION, "mission")
     if not all(isinstance(m, str) for m in ms["maneuvers"]):
         raise ConfigError(f"mission.maneuvers: expected a list of maneuver names, got {ms['maneuvers']!r}")
-    bad = sorted(set(ms["maneuvers"]) - set(MANEUVERS))
+    bad = sorted(set(ms["maneuvers"]) - set(random_kinds()))
     if bad or not ms["maneuvers"]:
-        raise ConfigError(f"mission.maneuvers: unknown {bad} (known: {sorted(MANEUVERS)})")
+        raise ConfigError(f"mission.maneuvers: unknown {bad} (those a random mission can draw: {sorted(random_kinds())})")
+    # explicit missions (a mission file: generate.py --mission) replace the random ones; trajectory j
+    # flies missions[j % len(missions)]. Absent from the stored configuration when there are none.
+    missions = ms.pop("missions")
+    if missions:
+        checked = []
+        for i, m in enumerate(missions):
+            try:
+                checked.append(validate_mission(m))
+            except MissionError as exc:
+                raise ConfigError(f"mission.missions[{i}]: {exc}") from None
+        ms["missions"] = checked
     cfg["current"] = _check_section(raw.get("current", {}), CURRENT, "current")
     cfg["waves"] = _check_section(raw.get("waves", {}), WAVES, "waves")
     try:
@@ -220,8 +232,12 @@ def validate_config(raw: dict) -> dict:
             raise
         raise ConfigError(str(exc)) from None
     sbc = cfg["seabed"]
-    if sbc["kind"] in ("flat", "rough") and ms["depth_m"][1] > sbc["depth_m"] - 3 * sbc["roughness_m"] - 2:
-        raise ConfigError(f"mission.depth_m: deepest mission depth {ms['depth_m'][1]} m would reach the "
+    deepest, what = ms["depth_m"][1], "mission.depth_m"
+    if "missions" in ms:
+        deepest = max(max([m["start"]["depth_m"]] + [g["depth_m"] for g in m["segments"]]) for m in ms["missions"])
+        what = "mission.missions"
+    if sbc["kind"] in ("flat", "rough") and deepest > sbc["depth_m"] - 3 * sbc["roughness_m"] - 2:
+        raise ConfigError(f"{what}: deepest mission depth {deepest} m would reach the "
                           f"seabed at {sbc['depth_m']} m")
     for name in ("imu", "depth", "dvl"):
         rate = cfg[name].get("rate_hz", {"imu": 100.0, "depth": 10.0, "dvl": 1.0}[name])

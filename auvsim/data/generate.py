@@ -95,9 +95,13 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
     specs = []
     for j in range(ds["trajectories"]):
         rng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["mission"]))
-        mission = random_mission(int(rng.integers(2 ** 31)), ds["duration_s"], speed_range=tuple(ms["speed_mps"]),
-                                 depth_range=tuple(ms["depth_m"]), kinds=tuple(ms["maneuvers"]),
-                                 segment_s=tuple(ms["segment_s"]))
+        mission_seed = int(rng.integers(2 ** 31))   # drawn either way: the streams below do not depend on it
+        if "missions" in ms:
+            mission = ms["missions"][j % len(ms["missions"])]
+        else:
+            mission = random_mission(mission_seed, ds["duration_s"], speed_range=tuple(ms["speed_mps"]),
+                                     depth_range=tuple(ms["depth_m"]), kinds=tuple(ms["maneuvers"]),
+                                     segment_s=tuple(ms["segment_s"]))
         current = CurrentConfig(speed_mps=float(rng.uniform(*cur["speed_mps"])),
                                 direction_deg=float(rng.uniform(0, 360)),
                                 sigma_mps=cur["sigma_mps"], tau_s=cur["tau_s"])

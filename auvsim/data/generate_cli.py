@@ -8,6 +8,7 @@ from pathlib import Path
 
 from auvsim.data.config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config
 from auvsim.data.generate import generate, planned_bytes
+from auvsim.guidance.maneuvers import MissionError, load_missions, mission_duration
 
 
 def build_config(args) -> dict:
@@ -16,6 +17,14 @@ def build_config(args) -> dict:
     else:
         cfg = load_preset(args.preset)
     ds = cfg.setdefault("dataset", {})
+    if args.mission:
+        try:
+            missions = load_missions(args.mission)
+        except MissionError as exc:
+            raise ConfigError(str(exc)) from None
+        cfg.setdefault("mission", {})["missions"] = missions
+        if args.duration is None:   # the longest mission; a shorter one holds its last segment to the end
+            ds["duration_s"] = max(mission_duration(m) for m in missions)
     for key, val in (("trajectories", args.trajectories), ("duration_s", args.duration), ("seed", args.seed),
                      ("vehicle", args.vehicle)):
         if val is not None:
@@ -34,7 +43,9 @@ def main(argv=None) -> int:
     ap.add_argument("--trajectories", type=int)
     ap.add_argument("--duration", type=float, help="seconds per trajectory")
     ap.add_argument("--seed", type=int)
-    ap.add_argument("--vehicle")
+    ap.add_argument("--vehicle", help="a shipped vehicle's name or the path of a vehicle file")
+    ap.add_argument("--mission", help="a mission file (TOML: one mission, or [[missions]] flown in turn by the "
+                                      "trajectories) instead of random missions; --duration defaults to the longest")
     ap.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     ap.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="override, e.g. dvl.loss_probability=0.1")
