@@ -11,7 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 #: the pipeline's stages, lowest first; a module may import its own stage and those listed before it
-LAYERS = ["auvsim.frames", "auvsim.rng", "auvsim.jsonio", "auvsim.vehicles", "auvsim.sensors",
+LAYERS = ["auvsim.frames", "auvsim.rng", "auvsim.jsonio", "auvsim.console", "auvsim.vehicles", "auvsim.sensors",
           "auvsim.environment", "auvsim.dynamics", "auvsim.guidance", "auvsim.data", "auvsim.estimation",
           "auvsim.calibration", "auvsim.importers", "auvsim.navigation", "auvsim.stress", "auvsim.pictures",
           "train", "auvsim.cli", "train.pd0_example"]  # the worked example drives the auvsim command

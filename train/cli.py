@@ -6,11 +6,11 @@
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
+from auvsim import console
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES, LABELS
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
@@ -31,7 +31,6 @@ def _common(p):
     p.add_argument("--trajectories", help="comma-separated training trajectory ids (default: the train split)")
     p.add_argument("--augment", type=int, default=0, metavar="COPIES",
                    help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)")
-    p.add_argument("--quiet", action="store_true")
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/model.pt")
     p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
                    help="labels recomputed by central differences at the DVL rate, as the sea labels are "
@@ -94,7 +93,7 @@ def _aug(args):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m train")
+    ap = console.parser(prog="python -m train")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("pretrain", help="train a CNN-LSTM from scratch (e.g. on synthetic data)")
     _common(p)

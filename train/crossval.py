@@ -21,14 +21,13 @@ relative to the label RMS: how it behaves outside its training range.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from auvsim import jsonio
+from auvsim import console, jsonio
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.data.windows import Windows, load_windows
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
@@ -250,7 +249,7 @@ def report(args) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m train.crossval", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m train.crossval", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     for name in ("run", "amplitude"):
         p = sub.add_parser(name)

@@ -23,14 +23,13 @@ the training trajectories) on identical windows.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from auvsim import jsonio
+from auvsim import console, jsonio
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
@@ -189,7 +188,7 @@ def report(args) -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m train.experiments")
+    ap = console.parser(prog="python -m train.experiments")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("run")
     p.add_argument("--synthetic", required=True)

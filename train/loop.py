@@ -9,14 +9,13 @@ Seeds fix the initialisation and the batch order (CPU, one thread).
 from __future__ import annotations
 
 import dataclasses
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from auvsim import jsonio
+from auvsim import console, jsonio
 from auvsim.data.windows import Windows
 from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
 
@@ -53,6 +52,7 @@ def fit(est: CNNLSTMEstimator, train: Windows, val: Windows, cfg: TrainConfig, o
     hist = {"train_loss": [], "val_loss": [], "epoch_s": []}
     best, best_state, since = np.inf, None, 0
     n = len(ytr)
+    bar = console.progress(total=cfg.epochs, desc="train", unit="epochs", enabled=progress)
     for epoch in range(cfg.epochs):
         t0 = time.perf_counter()
         est.model.train()
@@ -77,15 +77,13 @@ def fit(est: CNNLSTMEstimator, train: Windows, val: Windows, cfg: TrainConfig, o
             hist["best_epoch"] = epoch + 1
         else:
             since += 1
-        if progress:
-            bar = "#" * int(20 * (epoch + 1) / cfg.epochs)
-            print(f"\r  [{bar:<20}] epoch {epoch + 1}/{cfg.epochs} train {total / n:.4f} val {vloss:.4f} "
-                  f"(best {best:.4f} @ {hist['best_epoch']})", end="", file=sys.stderr, flush=True)
+        bar.set_postfix_str(f"train {total / n:.4f} val {vloss:.4f} (best {best:.4f} @ {hist['best_epoch']})",
+                            refresh=False)
+        bar.update()
         if since >= cfg.patience:
             hist["stopped_early"] = epoch + 1
             break
-    if progress:
-        print(file=sys.stderr)
+    bar.close()
     est.model.load_state_dict(best_state)
     hist["windows_train"], hist["windows_val"] = n, len(yva)
     hist["config"] = dataclasses.asdict(cfg)

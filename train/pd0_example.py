@@ -12,13 +12,13 @@ what the tool ran, in process, in this order.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import shlex
 import sys
 import time
 from pathlib import Path
 
+from auvsim import console
 from auvsim.cli import main as auvsim
 
 
@@ -31,7 +31,7 @@ def run(cmd: list[str], log: list) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m train.pd0_example", description=__doc__.split("\n\n")[0])
+    ap = console.parser(prog="python -m train.pd0_example", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="runs/pd0_example")
     ap.add_argument("--write", help="write the report (e.g. docs/real_data.md)")
     ap.add_argument("--seed", type=int, default=0)

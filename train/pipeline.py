@@ -22,13 +22,12 @@ About 3 minutes on 2 CPU cores.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
 from pathlib import Path
 
-from auvsim import jsonio
+from auvsim import console, jsonio
 from auvsim.data.config import load_preset, validate_config
 from auvsim.data.generate import generate
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES
@@ -46,9 +45,11 @@ from .loop import TrainConfig, fit
 
 DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
 
+LOG = console.logger("demo")
+
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m train.pipeline", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m train.pipeline", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/pipeline")
     ap.add_argument("--sea", default=str(DEFAULT_SEA), help="Snapir A-KIT folder (skipped if absent)")
     ap.add_argument("--trajectories", type=int, default=16)
@@ -82,15 +83,15 @@ def run(args) -> int:
     report = {"label": args.label, "synthetic_label_source": args.label_source, "seed": seed, "preset": args.preset}
     tables = []
 
-    print("== 0. default mission", flush=True)
+    LOG.info("0. default mission")
     demo.main(["--out", str(out / "mission")])
 
-    print(f"== 1. synthetic dataset ({args.preset} preset)", flush=True)
+    LOG.info(f"1. synthetic dataset ({args.preset} preset)")
     syn_path = out / "synthetic.h5"
     report["generate"] = generate(cfg, syn_path, workers=args.workers, overwrite=True)
-    print(json.dumps(report["generate"]), flush=True)
+    LOG.info(json.dumps(report["generate"]))
 
-    print("== 2. pre-train on synthetic", flush=True)
+    LOG.info("2. pre-train on synthetic")
     window = CNNLSTMConfig().window
     with open_dataset(syn_path) as syn:
         tr, va = train_val(syn, window, args.label, seed=seed, label_source=args.label_source)
@@ -102,7 +103,7 @@ def run(args) -> int:
         (out / "hybrid_pretrained").mkdir(exist_ok=True)
         hyb_pre.save(out / "hybrid_pretrained" / "model.pt", label=args.label)
         report["hybrid_pretrain"] = {"ls_window": ls_syn, **_hist(hyb_pre.history)}
-        print("== 3. evaluate on the synthetic test split", flush=True)
+        LOG.info("3. evaluate on the synthetic test split")
         res = evaluate(syn, [pre, hyb_pre], "test", args.label, label_source=args.label_source)
         save(res, out / "eval_synthetic")
         tables.append(("synthetic test", table(res)))
@@ -110,7 +111,7 @@ def run(args) -> int:
 
     sea = Path(args.sea)
     if (sea / "Trajectory1").exists():
-        print("== 4. Snapir sea data: import, sea-only, fine-tune, evaluate on 8-10", flush=True)
+        LOG.info("4. Snapir sea data: import, sea-only, fine-tune, evaluate on 8-10")
         sea_path = out / "snapir.h5"
         import_snapir(sea, sea_path, overwrite=True)  # the job's own copy
         with open_dataset(sea_path) as ds:
@@ -135,7 +136,7 @@ def run(args) -> int:
             tables.append(("Snapir test (trajectories 8-10)", table(res)))
             report["sea_test"] = res["results"]
     else:
-        print(f"== 4. skipped: no Snapir data at {sea}", flush=True)
+        LOG.info(f"4. skipped: no Snapir data at {sea}")
     report["wall_s"] = round(time.perf_counter() - t0, 1)
     text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
     recipe = (f"Recipe: synthetic pre-training set `{args.preset}` ({args.trajectories} x {args.duration:g} s, labels "

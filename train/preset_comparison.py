@@ -8,7 +8,6 @@ the runs.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections import defaultdict
@@ -16,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
+from auvsim import console
+
 ROWS = [("zero", "zero"), ("least squares", "least squares"), ("sim only", "pretrained (sim only)"),
         ("hybrid, sim only", "hybrid (sim only)"), ("sea only", "sea-only"), ("fine-tuned", "pretrained + fine-tuned"),
         ("hybrid, fine-tuned", "hybrid, fine-tuned")]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = console.parser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", help="pipeline output folders")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)

@@ -13,12 +13,12 @@ FRD, bottom-locked pings).
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
 from scipy.signal import welch
 
+from auvsim import console
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES, central_difference_labels
 from auvsim.data.reader import DatasetError, open_dataset
 
@@ -120,7 +120,7 @@ def compare(paths, label_source: str = "stored") -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m train.statistics", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m train.statistics", description=__doc__.splitlines()[0])
     ap.add_argument("datasets", nargs="+", metavar="DATASET.h5")
     ap.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
                     help="acceleration labels as stored, or recomputed by central differences like the sea labels")

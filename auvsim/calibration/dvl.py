@@ -38,6 +38,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from auvsim import console
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.sensors.dvl import rotation_rpy
 
@@ -452,7 +453,7 @@ def _round(x, n=4):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m auvsim.calibration.dvl", description=__doc__.splitlines()[0],
+    ap = console.parser(prog="python -m auvsim.calibration.dvl", description=__doc__.splitlines()[0],
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("--data", required=True, help="an auvsim dataset (imported recording or generated)")
     ap.add_argument("--trajectories", default=None, help="ids, or number ranges such as 1-7 (default: all)")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import frames, jsonio
+from auvsim import console, frames, jsonio
 from auvsim.data.labels import differentiated_labels
 from auvsim.data.reader import open_dataset
 from auvsim.vehicles.loader import resolve_vehicle_path
@@ -207,8 +207,7 @@ def report(result: dict, command: str) -> str:
 
 
 def main(argv=None) -> int:
-    import argparse
-    ap = argparse.ArgumentParser(prog="python -m auvsim.calibration.kinematics", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m auvsim.calibration.kinematics", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("measure", help="print the kinematics of a dataset")
     p.add_argument("--data", required=True)

@@ -21,13 +21,13 @@ import dataclasses
 import json
 import os
 import shutil
-import sys
 import time
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from auvsim import console
 from auvsim.data.config import (
     ConfigError,
     depth_config,
@@ -228,31 +228,21 @@ def simulate_and_stage(cfg: dict, specs: list, staging: str) -> tuple[str, list[
     return staging, [index for index, _ in results]
 
 
-class Progress:
-    """One status line: trajectories done, simulated seconds per wall second, ETA."""
+class _Progress:
+    """The console progress display counting trajectories, with the simulated seconds per wall second."""
 
-    def __init__(self, total: int, sim_s_each: float, enabled: bool = True, stream=sys.stderr):
-        self.total, self.each, self.enabled, self.stream = total, sim_s_each, enabled, stream
-        self.done = 0
-        self.t0 = time.perf_counter()
-        self._last = 0.0
+    def __init__(self, total: int, done: int, sim_s_each: float, enabled: bool):
+        self.bar = console.progress(total=total, desc="generate", unit="trajectories", initial=done, enabled=enabled)
+        self.each, self.new, self.t0 = sim_s_each, 0, time.perf_counter()
 
-    def update(self, k: int = 1):
-        self.done += k
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if now - self._last < 1.0 and self.done < self.total:
-            return
-        self._last = now
-        el = now - self.t0
-        rate = self.done * self.each / el if el > 0 else 0.0
-        eta = (self.total - self.done) * self.each / rate if rate > 0 else float("nan")
-        bar = "#" * int(30 * self.done / max(self.total, 1))
-        end = "\n" if self.done >= self.total or not self.stream.isatty() else "\r"
-        self.stream.write(f"[{bar:<30}] {self.done}/{self.total} trajectories, "
-                          f"{rate:,.0f} simulated s/s, ETA {eta:,.0f} s{end}")
-        self.stream.flush()
+    def update(self):
+        self.new += 1
+        el = time.perf_counter() - self.t0
+        self.bar.set_postfix_str(f"{self.new * self.each / el:,.0f} simulated s/s" if el > 0 else "", refresh=False)
+        self.bar.update(1)
+
+    def close(self):
+        self.bar.close()
 
 
 def _batches(specs, size):
@@ -364,8 +354,7 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
         f.create_group("trajectories")
     done = {int(k) for k in f["trajectories"]}
     todo = [s for s in specs if s.index not in done]
-    bar = Progress(len(specs), cfg["dataset"]["duration_s"], enabled=progress)
-    bar.done = len(done)
+    bar = _Progress(len(specs), len(done), cfg["dataset"]["duration_s"], enabled=progress)
     by_index = {s.index: s for s in specs}
     batches = _batches(todo, cfg["dataset"]["batch_size"])
     # Writing stays in line with the simulation: a writer thread was tried and was slower in a
@@ -390,6 +379,7 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
         for index, groups in _run_batches(cfg, batches, client):
             write_trajectory(f, by_index[index], groups, cfg)
             bar.update()
+    bar.close()
     f.attrs["n_trajectories"] = len(specs)
     f.attrs["complete"] = True
     return done

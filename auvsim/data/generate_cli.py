@@ -1,14 +1,16 @@
 """Command line of generate.py (kept in the package so that it is importable and tested)."""
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
+from auvsim import console
 from auvsim.data.config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config
 from auvsim.data.generate import generate, planned_bytes
 from auvsim.guidance.maneuvers import MissionError, load_missions, mission_duration
+
+LOG = console.logger("generate")
 
 
 def build_config(args) -> dict:
@@ -35,7 +37,7 @@ def build_config(args) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="generate.py", description="Generate an auvsim HDF5 dataset.")
+    ap = console.parser(prog="generate.py", description="Generate an auvsim HDF5 dataset.")
     src = ap.add_mutually_exclusive_group()
     src.add_argument("--preset", default="quick", help="preset name: paper, quick, stress (default quick)")
     src.add_argument("--config", help="a full configuration in TOML")
@@ -51,16 +53,14 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="override, e.g. dvl.loss_probability=0.1")
     ap.add_argument("--resume", action="store_true", help="continue an interrupted run, keeping finished trajectories")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    ap.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
     try:
         cfg = build_config(args)
         for w in seabed_warnings(cfg):
-            print(f"generate.py: warning: {w}", file=sys.stderr)
-        if not args.quiet:
-            ds = cfg["dataset"]
-            print(f"generate.py: {ds['trajectories']} trajectories x {ds['duration_s']:g} s of {ds['vehicle']}, "
-                  f"about {planned_bytes(cfg) / 1e6:,.0f} MB", file=sys.stderr)
+            LOG.warning(f"warning: {w}")
+        ds = cfg["dataset"]
+        LOG.info(f"{ds['trajectories']} trajectories x {ds['duration_s']:g} s of {ds['vehicle']}, "
+                 f"about {planned_bytes(cfg) / 1e6:,.0f} MB")
         summary = generate(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
                            resume=args.resume, overwrite=args.overwrite, progress=not args.quiet)
     except ConfigError as exc:

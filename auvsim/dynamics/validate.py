@@ -11,12 +11,12 @@ the last 150 s, the yaw rate the slope of the unwrapped yaw over that span.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 
 import numpy as np
 
+from auvsim import console
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.vehicles.loader import VehicleConfigError, load_vehicle
@@ -70,7 +70,7 @@ def validation_runs(vehicle_name: str, rpm: float | None = None, dt: float = 0.0
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m auvsim.dynamics.validate", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m auvsim.dynamics.validate", description=__doc__.splitlines()[0])
     ap.add_argument("vehicle", help="vehicle name in models_xml/ or path to an MJCF file")
     ap.add_argument("--rpm", type=float, default=None, help="propeller command [rpm]")
     args = ap.parse_args(argv)

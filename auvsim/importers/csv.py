@@ -13,7 +13,6 @@ labels refuse it by name.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import re
 import sys
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import frames
+from auvsim import console, frames
 from auvsim.data.config import ConfigError
 from auvsim.data.generate import check_output_path
 from auvsim.importers.mapping import MappingError, load_mapping
@@ -203,7 +202,7 @@ def import_csv_recordings(paths, mapping_path, out, train="", val="", test="", o
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="auvsim import csv", description=__doc__.split("\n\n")[0])
+    ap = console.parser(prog="auvsim import csv", description=__doc__.split("\n\n")[0])
     ap.add_argument("paths", nargs="+", help="recording folders (or a directory of them) or CSV files")
     ap.add_argument("--mapping", required=True, help="TOML mapping file, or a shipped one by name (snapir_akit)")
     ap.add_argument("--out", required=True)

@@ -30,13 +30,13 @@ run (the importer warns when the median forward velocity is negative).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from auvsim import console
 from auvsim.importers.csv import (
     check_output,
     labelled_trajectory,
@@ -245,7 +245,7 @@ def _matrix(text: str) -> np.ndarray:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="auvsim import pd0", description=__doc__.split("\n\n")[0])
+    ap = console.parser(prog="auvsim import pd0", description=__doc__.split("\n\n")[0])
     ap.add_argument("files", nargs="+", help="PD0 files (one trajectory each)")
     ap.add_argument("--out", required=True)
     ap.add_argument("--reference", nargs="+", help="reference navigation CSV (truth) per PD0 file, read with "

@@ -13,13 +13,13 @@ writes the bottom's velocity (the negative of the vehicle's) along RDI's beams 1
 """
 from __future__ import annotations
 
-import argparse
 import datetime
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from auvsim import console
 from auvsim.importers.pd0_format import BAD_VELOCITY, COORD_SYSTEMS, beam_to_instrument
 
 
@@ -163,7 +163,7 @@ yaw = ["yaw_deg", "deg"]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m auvsim.importers.pd0_writer", description=__doc__.split("\n\n")[0])
+    ap = console.parser(prog="python -m auvsim.importers.pd0_writer", description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", required=True)
     ap.add_argument("--trajectory", nargs="+", required=True)
     ap.add_argument("--out", required=True, help="output folder")

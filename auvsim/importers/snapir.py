@@ -8,11 +8,11 @@ trajectory (frames, labels, plausibility checks) is auvsim.importers.recording.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
+from auvsim import console
 from auvsim.importers.csv import import_csv_recordings
 from auvsim.importers.mapping import MappingError
 from auvsim.importers.recording import RecordingError, parse_ranges
@@ -35,7 +35,7 @@ def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool =
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m auvsim.importers.snapir", description="Import Snapir A-KIT sea data.")
+    ap = console.parser(prog="python -m auvsim.importers.snapir", description="Import Snapir A-KIT sea data.")
     ap.add_argument("--root", default="../shared/data/snapir_akit")
     ap.add_argument("--out", required=True)
     ap.add_argument("--train", default="1-7")

@@ -11,14 +11,13 @@ time: p_NED + C_nb (lever arm + slant range · beam unit vector), body FRD.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from auvsim import frames
+from auvsim import console, frames
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.environment.seabed import seabed_of_dataset
 
@@ -135,7 +134,7 @@ def write_figures(data, trajectory: str, out) -> list[str]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="auvsim figures", description=__doc__.split("\n\n")[0])
+    ap = console.parser(prog="auvsim figures", description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", required=True)
     ap.add_argument("--trajectory", default="000000")
     ap.add_argument("--out", required=True, help="output folder")

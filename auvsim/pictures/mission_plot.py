@@ -8,7 +8,6 @@ OUT/trajectory.png and OUT/summary.json (and prints the summary).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import jsonio
+from auvsim import console, jsonio
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
@@ -87,7 +86,7 @@ def plot(truth, path: Path, title: str) -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m auvsim.pictures.mission_plot", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m auvsim.pictures.mission_plot", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/demo", help="output folder")
     ap.add_argument("--vehicle", default="snapir_a18d")
     ap.add_argument("--seed", type=int, default=0, help="seed of the ocean current")

@@ -16,7 +16,6 @@ MUJOCO_GL=egl on these machines (osmesa is not installed).
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import tempfile
@@ -25,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import frames
+from auvsim import console, frames
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.environment.seabed import SEABED_GROUP, seabed_of_dataset
 from auvsim.sensors.dvl import beam_geometry
@@ -233,7 +232,7 @@ def render(data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="auvsim render", description=__doc__.split("\n\n")[0])
+    ap = console.parser(prog="auvsim render", description=__doc__.split("\n\n")[0])
     src = ap.add_mutually_exclusive_group()
     src.add_argument("--data", help="a generated dataset .h5")
     src.add_argument("--preset", default="quick", help="generate this preset's trajectory first (default quick)")

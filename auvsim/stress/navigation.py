@@ -20,14 +20,13 @@ outage per mode and estimator (mean over scenarios), one panel per length.
 """
 from __future__ import annotations
 
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from auvsim import frames, jsonio
+from auvsim import console, frames, jsonio
 from auvsim.estimation.interface import check_label, load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 from auvsim.navigation.filter import MODES, nav_config, run_filter
@@ -143,10 +142,10 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
                 for r in pool.map(run_scenario, jobs):
                     rows += r
         else:
-            for k, job in enumerate(jobs):
-                rows += run_scenario(job)
-                print(f"\r  navigated {k + 1}/{len(jobs)}", end="", file=sys.stderr, flush=True)
-            print(file=sys.stderr)
+            with console.progress(total=len(jobs), desc="navigation", unit="scenarios") as bar:
+                for job in jobs:
+                    rows += run_scenario(job)
+                    bar.update()
     wall = time.perf_counter() - t0
     (out / "results.json").write_text(jsonio.dumps({"grid": grid, "wall_s": wall, "rows": rows}, indent=2))
     figure(rows, out / "position_error.png")

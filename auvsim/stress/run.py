@@ -22,13 +22,13 @@ module:callable).
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from auvsim import console
 from auvsim.data.windows import windows_from_arrays
 from auvsim.estimation.interface import EstimatorError, call_predict, check_label, load_estimator
 from auvsim.estimation.metrics import metrics, rmse
@@ -37,6 +37,7 @@ from auvsim.stress.report import write_outputs
 from auvsim.stress.scenarios import plan_simulations, scenario_name, simulate
 
 DEFAULT_ESTIMATORS = ("zero", "ls:2", "ls:4", "ls:8")
+LOG = console.logger("stress")
 
 
 def safe_predict(est, X, t, valid, name: str = "estimator"):
@@ -81,7 +82,7 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
             a, ok, counts = safe_predict(est, X, T, V, ename)
             if counts["crash_reason"] and ename not in reported:
                 reported.add(ename)
-                print(f"stress: {counts['crash_reason']} (scenario {name}; counted as a crash)", file=sys.stderr)
+                LOG.warning(f"{counts['crash_reason']} (scenario {name}; counted as a crash)")
             m = metrics(a, ok, Y)
             rows.append({"scenario": name, "maneuver": rec["maneuver"], "condition": cond, "noise_mps": rec["noise_mps"],
                          "current_mps": rec["current_mps"], "estimator": ename, "windows": int(len(Y)),
@@ -113,10 +114,10 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
             for recs in pool.map(simulate, [grid] * len(sims), sims, range(len(sims))):
                 records += recs
     else:
-        for i, sim in enumerate(sims):
-            records += simulate(grid, sim, i)
-            print(f"\r  simulated {i + 1}/{len(sims)}", end="", file=sys.stderr, flush=True)
-        print(file=sys.stderr)
+        with console.progress(total=len(sims), desc="stress", unit="simulations") as bar:
+            for i, sim in enumerate(sims):
+                records += simulate(grid, sim, i)
+                bar.update()
     rows, preds = evaluate_scenarios(records, estimators, grid)
     extra = [str(s) for s in estimator_specs if str(s) not in DEFAULT_ESTIMATORS]
     text = write_outputs(rows, preds, grid, out, time.perf_counter() - t0, extra)
@@ -125,7 +126,7 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m auvsim.stress.run", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m auvsim.stress.run", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/stress")
     ap.add_argument("--grid", help="grid TOML file, or a packaged grid: default (a few minutes on 2 cores), "
                                     "overnight (full grid) or navigation (INS/DVL outage bridging, auvsim.stress.navigation)")

@@ -1,0 +1,125 @@
+"""What every command shows its user: one argument parser style, logging with -v/-q, one progress display.
+
+    ap = console.parser(prog="auvsim generate", description="...")   # -v/--verbose, -q/--quiet, defaults in --help
+    args = ap.parse_args(argv)                                          # configures logging
+    with console.progress(total=64, desc="trajectories") as bar:
+        bar.update()
+
+Messages go to stderr through `logging` (logger "auvsim"): warnings and
+errors always, information by default, debug with -vv; -q keeps warnings and
+errors only and hides the progress display. Results (JSON, tables) are the
+commands' stdout and are never hidden. The progress display is a tqdm bar on
+a terminal and a plain line every LOG_EVERY_S seconds (and at the end) when
+stderr is a file or a pipe, so that logs stay readable.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+
+LOG = logging.getLogger("auvsim")
+#: seconds between progress lines when stderr is not a terminal
+LOG_EVERY_S = 30.0
+_state = {"quiet": False}
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser with defaults shown in --help and -v/-q on every command and subcommand."""
+
+    def __init__(self, *args, **kw):
+        kw.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        super().__init__(*args, **kw)
+        # SUPPRESS: a subcommand's defaults must not overwrite -v/-q given before it
+        self.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
+                          help="more messages (-vv: debug)")
+        self.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                          help="warnings and errors only, no progress display")
+
+    def parse_args(self, args=None, namespace=None):
+        ns = super().parse_args(args, namespace)
+        ns.verbose, ns.quiet = getattr(ns, "verbose", 0), getattr(ns, "quiet", False)
+        configure(ns.verbose, ns.quiet)
+        return ns
+
+
+def parser(**kw) -> argparse.ArgumentParser:
+    """An argument parser for an auvsim command (see the module doc)."""
+    return _Parser(**kw)
+
+
+class _Stderr(logging.StreamHandler):
+    """A handler writing to whatever sys.stderr is when a message is emitted (tests and tools swap it)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
+def configure(verbose: int = 0, quiet: bool = False) -> None:
+    """Logging of the "auvsim" logger to stderr at the level -v/-q ask for."""
+    level = logging.WARNING if quiet else (logging.DEBUG if verbose >= 2 else logging.INFO)
+    _state["quiet"] = bool(quiet)
+    LOG.setLevel(level)
+    if not any(isinstance(h, _Stderr) for h in LOG.handlers):
+        h = _Stderr()
+        h.setFormatter(logging.Formatter("%(name)s: %(message)s"))
+        LOG.addHandler(h)
+        LOG.propagate = False
+
+
+def logger(name: str) -> logging.Logger:
+    """The logger of one module or command, under "auvsim"."""
+    return LOG.getChild(name)
+
+
+class _LogLines:
+    """Progress as plain lines for logs: one every LOG_EVERY_S seconds and one at the end."""
+
+    def __init__(self, total, desc, unit, initial=0, log=None):
+        self.total, self.desc, self.unit, self.n = total, desc, unit, initial
+        self.postfix = ""
+        self.t0 = self._last = time.perf_counter()
+        self.log = log or LOG
+
+    def update(self, k: int = 1):
+        self.n += k
+        now = time.perf_counter()
+        if now - self._last >= LOG_EVERY_S or (self.total is not None and self.n >= self.total):
+            self._last = now
+            of = f"/{self.total}" if self.total is not None else ""
+            extra = f", {self.postfix}" if self.postfix else ""
+            self.log.info(f"{self.desc}: {self.n}{of} {self.unit}, {now - self.t0:.0f} s{extra}")
+
+    def set_postfix_str(self, text: str, refresh: bool = True):
+        self.postfix = text
+
+    def close(self):
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class _Silent(_LogLines):
+    def update(self, k: int = 1):
+        self.n += k
+
+
+def progress(total=None, desc: str = "", unit: str = "it", initial: int = 0, enabled: bool = True):
+    """A progress display with update(k), set_postfix_str(text) and close() (also a context manager):
+    a tqdm bar on a terminal, periodic log lines otherwise, nothing when -q or enabled=False."""
+    if not enabled or _state["quiet"]:
+        return _Silent(total, desc, unit, initial)
+    if sys.stderr.isatty():
+        from tqdm import tqdm
+        return tqdm(total=total, desc=desc, unit=unit, initial=initial, file=sys.stderr, dynamic_ncols=True)
+    return _LogLines(total, desc, unit, initial)
