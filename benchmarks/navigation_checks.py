@@ -1,4 +1,4 @@
-"""Navigation figures of merit (not a test): what tests/test_navigation.py asserts, printed.
+"""Navigation figures of merit (not a test): what tests/navigation/test_navigation.py asserts, printed.
 
     python benchmarks/navigation_checks.py
 

@@ -22,8 +22,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 HYD, KER, WAV = "auvsim/dynamics/hydrodynamics.py", "auvsim/dynamics/kernel.py", "auvsim/environment/waves.py"
-TESTS = ["tests/test_hydro_physics.py", "tests/test_hydrodynamics.py", "tests/test_dynamics.py",
-         "tests/test_validation.py", "tests/test_waves.py", "tests/test_fin_rate_limit.py"]
+TESTS = ["tests/dynamics/test_hydro_physics.py", "tests/dynamics/test_hydrodynamics.py", "tests/dynamics/test_dynamics.py",
+         "tests/dynamics/test_validation.py", "tests/environment/test_waves.py", "tests/dynamics/test_fin_rate_limit.py"]
 
 # name: [(file, old text, new text), ...]; each old text must occur exactly once
 MUTATIONS: dict[str, list[tuple[str, str, str]]] = {

@@ -118,7 +118,7 @@ def report(log, res, data) -> str:
         "## Real PD0 files",
         "",
         "The reader is tested against dolfyn (MHKiT 1.1.2) on the RDI files in `../shared/data/pd0`",
-        "(tests/test_pd0.py): ensemble numbers, times, attitude, bottom-track velocity, range,",
+        "(tests/importers/test_pd0.py): ensemble numbers, times, attitude, bottom-track velocity, range,",
         "correlation, amplitude and percent good are equal to dolfyn's reading, and the earth-to-",
         "instrument rotation equals dolfyn's. `auvsim import pd0 ../shared/data/pd0/RDI_withBT.000 --out",
         "bt.h5` imports the real file as DVL data only (no reference navigation ships with it); the two",

@@ -2,7 +2,7 @@
 
 Same equations as hydrodynamics.py, written as one loop over vehicles so that
 a whole stage of the integrator costs one call and no temporary arrays. The
-numpy HydroModel stays the readable reference; tests/test_hydrodynamics.py
+numpy HydroModel stays the readable reference; tests/dynamics/test_hydrodynamics.py
 (test_compiled_kernel_matches_numpy) requires both to agree on random states.
 
 Inputs are MuJoCo's raw arrays (world NWU, body FLU); outputs are FRD/NED.

@@ -36,7 +36,7 @@ class AutopilotGains:
     pitch_kd: float          # rad planes per rad/s of pitch rate
 
 
-#: tuned by step responses (tests/test_autopilot.py checks them)
+#: tuned by step responses (tests/guidance/test_autopilot.py checks them)
 DEFAULT_GAINS = {
     "remus100_fossen": AutopilotGains(
         speed_kp=400.0, speed_ki=40.0,

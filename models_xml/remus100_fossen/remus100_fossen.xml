@@ -12,7 +12,7 @@
   Iy = Iz = 1/5 m (a^2 + b^2) about the CG, CG at [0, 0, 0.02] m FRD
   (pos="0 0 -0.02" in FLU). W = B (neutral).
   Added mass: diag(m k1, m k2, m k2, 0.3 Ix, k' Iy, k' Iy) with Lamb's
-  k-factors of the spheroid (tests/test_vehicle.py recomputes them).
+  k-factors of the spheroid (tests/vehicles/test_vehicle.py recomputes them).
   Munk moments: zeroed in C_A, as in Fossen's model.
   Cross-flow: Hoerner's 2-D coefficient at B/2T = 0.5 (1.1977), summed as
   Fossen's crossFlowDrag does (hydro_crossflow_quadrature = "fossen"): 21
@@ -70,7 +70,7 @@
     <numeric name="hydro_prop_max_rpm" data="1525"/>
     <numeric name="hydro_prop_time_constant" data="1.0"/>
     <numeric name="hydro_prop_roll_torque_fraction" data="0.1"/>
-    <!-- autopilot gains (SI: rpm per m/s, rad per rad, rad per m ...), tuned by step responses (tests/test_autopilot.py) -->
+    <!-- autopilot gains (SI: rpm per m/s, rad per rad, rad per m ...), tuned by step responses (tests/guidance/test_autopilot.py) -->
     <numeric name="autopilot_speed_kp" data="400.0"/>
     <numeric name="autopilot_speed_ki" data="40.0"/>
     <numeric name="autopilot_heading_kp" data="1.2"/>

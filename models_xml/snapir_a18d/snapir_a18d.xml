@@ -40,7 +40,7 @@
     vehicle uses to turn that tightly into the rudder.
   - Propeller: REMUS Wageningen fit on a 0.35 m propeller; 712 rpm gives a
     steady level speed of 2.80 m/s, the top speed seen in the Snapir sea data
-    (tests/test_validation.py checks this figure); T_n = 2 s.
+    (tests/dynamics/test_validation.py checks this figure); T_n = 2 s.
 -->
 <mujoco model="snapir_a18d">
   <custom>
@@ -83,7 +83,7 @@
     <numeric name="hydro_prop_max_rpm" data="712"/>
     <numeric name="hydro_prop_time_constant" data="2.0"/>
     <numeric name="hydro_prop_roll_torque_fraction" data="0.1"/>
-    <!-- autopilot gains (SI: rpm per m/s, rad per rad, rad per m ...), tuned by step responses (tests/test_autopilot.py) -->
+    <!-- autopilot gains (SI: rpm per m/s, rad per rad, rad per m ...), tuned by step responses (tests/guidance/test_autopilot.py) -->
     <numeric name="autopilot_speed_kp" data="200.0"/>
     <numeric name="autopilot_speed_ki" data="10.0"/>
     <numeric name="autopilot_heading_kp" data="1.5"/>

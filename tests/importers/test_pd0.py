@@ -21,7 +21,7 @@ from auvsim.importers.pd0 import INST_TO_DVL_DOWN, attitude_matrix, beam_validit
 from auvsim.importers.pd0_format import beam_to_instrument, read_pd0
 from auvsim.importers.pd0_writer import encode_ensemble, pd0_bytes
 
-PD0 = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "pd0"
+PD0 = Path(__file__).resolve().parents[3] / "shared" / "data" / "pd0"
 pytestmark = pytest.mark.skipif(not PD0.is_dir(), reason=f"{PD0} (shared data) is not beside the repository")
 
 #: MHKiT 1.1.2 dolfyn.read: (ensembles, first number, last number, last time as Unix s)

@@ -11,7 +11,7 @@ from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset, load_toml, validate_config
 from auvsim.importers.snapir import import_snapir
 
-SNAPIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
+SNAPIR = Path(__file__).resolve().parents[3] / "shared" / "data" / "snapir_akit"
 needs_data = pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir data not found beside the repository")
 
 INJECTED = {"latency_s": -1.3, "lever_arm_m": [-1.2, 0.1, 0.3], "misalignment_rpy_deg": [0.0, 0.5, 1.5],

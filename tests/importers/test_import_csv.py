@@ -10,7 +10,7 @@ import pytest
 from auvsim.cli import main as auvsim
 from auvsim.data.reader import open_dataset
 
-SNAPIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "snapir_akit"
+SNAPIR = Path(__file__).resolve().parents[3] / "shared" / "data" / "snapir_akit"
 
 MAPPING_SI = """
 vehicle = "testveh"

@@ -175,7 +175,7 @@ def test_generate_flies_a_mission_file_in_turn(tmp_path):
     from pathlib import Path
 
     import h5py
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     (tmp_path / "m.toml").write_text(MISSIONS_TOML)
     out = tmp_path / "m.h5"
     r = subprocess.run([sys.executable, str(root / "generate.py"), "--preset", "quick", "--trajectories", "3",
@@ -208,7 +208,7 @@ def test_bad_mission_files_are_refused_by_name(tmp_path, text, needle):
     import subprocess
     import sys
     from pathlib import Path
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     (tmp_path / "m.toml").write_text(text)
     out = tmp_path / "m.h5"
     r = subprocess.run([sys.executable, str(root / "generate.py"), "--preset", "quick", "--mission",

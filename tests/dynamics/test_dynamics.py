@@ -6,7 +6,7 @@ from auvsim import frames
 from auvsim.dynamics.world import SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
 from auvsim.rng import vehicle_seeds
-from tests.test_hydrodynamics import fossen_gvect
+from tests.dynamics.test_hydrodynamics import fossen_gvect
 
 
 @pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])

@@ -2,7 +2,7 @@
 import distributed  # noqa: E402  (a core dependency: fail, do not skip, if it is missing)
 
 from auvsim.data import generate as datagen
-from tests.test_datagen import arrays, assert_same, tiny
+from tests.data.test_datagen import arrays, assert_same, tiny
 
 
 def test_dask_local_cluster_gives_identical_dataset(tmp_path):

@@ -12,7 +12,7 @@ from auvsim.importers.mapping import load_mapping
 from auvsim.importers.recording import RecordingError, lla_to_ned
 from auvsim.importers.snapir import import_snapir
 
-SNAPIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
+SNAPIR = Path(__file__).resolve().parents[3] / "shared" / "data" / "snapir_akit"
 needs_data = pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir data not found beside the repository")
 
 
