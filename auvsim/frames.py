@@ -13,7 +13,6 @@ auvsim touches MuJoCo's frames.
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 #: diag(1, -1, -1) as a sign vector: NED<->NWU and FRD<->FLU for vectors.
@@ -140,22 +139,3 @@ def apply_T(R: np.ndarray, v: np.ndarray) -> np.ndarray:
 def wrap_angle(a):
     """Wrap angle(s) [rad] to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
-# compiled helper shared by the numba kernels of the hydrodynamics and the waves
-@numba.njit(cache=True, inline="always")
-def mj_body_rotation(qpos, i, R):
-    """Write into R [3,3] the body FLU -> world NWU rotation of free-joint vehicle i (qpos as MuJoCo
-    stores it, the quaternion normalised here). C_nb (FRD -> NED) is R with rows/columns 1, 2 negated
-    against row/column 0 (frames.FLIP)."""
-    qw, qx, qy, qz = qpos[7 * i + 3], qpos[7 * i + 4], qpos[7 * i + 5], qpos[7 * i + 6]
-    inv = 1.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-    R[0, 0] = 1 - 2 * (qy * qy + qz * qz) * inv
-    R[0, 1] = 2 * (qx * qy - qw * qz) * inv
-    R[0, 2] = 2 * (qx * qz + qw * qy) * inv
-    R[1, 0] = 2 * (qx * qy + qw * qz) * inv
-    R[1, 1] = 1 - 2 * (qx * qx + qz * qz) * inv
-    R[1, 2] = 2 * (qy * qz - qw * qx) * inv
-    R[2, 0] = 2 * (qx * qz - qw * qy) * inv
-    R[2, 1] = 2 * (qy * qz + qw * qx) * inv
-    R[2, 2] = 1 - 2 * (qx * qx + qy * qy) * inv

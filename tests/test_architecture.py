@@ -11,7 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 #: the pipeline's stages, lowest first; a module may import its own stage and those listed before it
-LAYERS = ["auvsim.frames", "auvsim.rng", "auvsim.jsonio", "auvsim.console", "auvsim.vehicles", "auvsim.sensors",
+LAYERS = ["auvsim.frames", "auvsim.frames_jit", "auvsim.rng", "auvsim.jsonio", "auvsim.console", "auvsim.vehicles", "auvsim.sensors",
           "auvsim.environment", "auvsim.dynamics", "auvsim.guidance", "auvsim.data", "auvsim.estimation",
           "auvsim.calibration", "auvsim.importers", "auvsim.navigation", "auvsim.stress", "auvsim.pictures",
           "train", "auvsim.cli", "train.pd0_example"]  # the worked example drives the auvsim command
@@ -110,3 +110,14 @@ def test_the_rule_can_fail(tmp_path):
     found = list(_imports("auvsim.sensors.probe", f))
     assert [t for _, t in found] == ["auvsim.data.generate.generate", "torch"]
     assert _layer(found[0][1]) > _layer("auvsim.sensors.probe")
+
+
+def test_reading_a_dataset_imports_no_simulator():
+    """The reader, windows and labels are what analysis code imports: no MuJoCo, numba or torch."""
+    import subprocess
+    import sys
+    code = ("import sys, auvsim.data.reader, auvsim.data.windows, auvsim.data.labels;"
+            "print(sorted(m for m in ('mujoco', 'numba', 'torch') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]", r.stdout

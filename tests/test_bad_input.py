@@ -82,12 +82,24 @@ def test_generate_refuses_bad_settings_before_writing(tmp_path, override, needle
     (r'(hydro_added_mass" data="\s*)16\.21635417676133 ', r"\g<1>", "hydro_added_mass needs 36"),
     (r"</mujoco>", "", "malformed XML"),
     (r'hydro_prop_max_rpm" data="712"', 'hydro_prop_max_rpm" data="10000000"', "no level speed"),
+    (r'<numeric name="autopilot_speed_kp".*name="autopilot_pitch_kd"[^>]*/>', "", "no autopilot gains"),
 ])
 def test_generate_refuses_bad_vehicle_files_by_field(tmp_path, pattern, repl, needle):
     veh = _vehicle_variant(tmp_path, pattern, repl)
     out = tmp_path / "d.h5"
     refused(GEN + ["--out", str(out), "--vehicle", str(veh)], "dataset.vehicle", needle)
     assert not out.exists() and not out.with_name("d.h5.partial").exists()
+
+
+def test_a_copy_of_a_shipped_vehicle_elsewhere_works_like_it(tmp_path):
+    """--vehicle PATH: the file's own gains and parameters, whatever its name and folder."""
+    (tmp_path / "elsewhere").mkdir()
+    veh = tmp_path / "elsewhere" / "my_auv.xml"
+    veh.write_text((MODELS_DIR / "snapir_a18d" / "snapir_a18d.xml").read_text())
+    rc, _, err = cli(GEN + ["--out", str(tmp_path / "d.h5"), "--vehicle", str(veh)])
+    assert rc == 0, err
+    with h5py.File(tmp_path / "d.h5") as f:
+        assert f["trajectories/000000"].attrs["vehicle"] == str(veh)
 
 
 def test_generate_refuses_bad_output_paths(tmp_path):

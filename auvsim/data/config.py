@@ -36,6 +36,7 @@ import numpy as np
 
 from auvsim.dynamics.steady import surge_speed
 from auvsim.environment.seabed import SeabedConfig
+from auvsim.guidance.autopilot import gains_for
 from auvsim.guidance.maneuvers import MissionError, random_kinds, validate_mission
 from auvsim.sensors.common import SensorConfigError
 from auvsim.sensors.dvl import BurstLoss, DVLConfig, Outage
@@ -177,7 +178,8 @@ def validate_config(raw: dict) -> dict:
     try:
         veh = load_vehicle(ds["vehicle"])      # the whole file is checked here, not in a worker
         surge_speed(veh, veh.max_rpm)          # and that its propeller and drag give a top speed
-    except VehicleConfigError as exc:
+        gains_for(veh)                         # and that its autopilot has gains
+    except (VehicleConfigError, ValueError) as exc:
         raise ConfigError(f"dataset.vehicle: {exc}") from None
     split = ds["split"]
     if set(split) != {"train", "val", "test"} or not all(isinstance(x, (int, float)) and 0 <= x <= 1 for x in split.values()):

@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from auvsim.dynamics.hydrodynamics import MUNK_ENTRIES, HydroModel
-from auvsim.frames import mj_body_rotation
+from auvsim.frames_jit import mj_body_rotation
 
 # indices into the flat parameter vector
 (P_W, P_B, P_RGX, P_RGY, P_RGZ, P_RBX, P_RBY, P_RBZ, P_DECAY, P_RHO, P_S, P_CD0, P_CLA, P_KIND,

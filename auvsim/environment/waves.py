@@ -30,7 +30,7 @@ import dataclasses
 import numba
 import numpy as np
 
-from auvsim.frames import mj_body_rotation
+from auvsim.frames_jit import mj_body_rotation
 from auvsim.rng import generators, vehicle_seeds
 
 
