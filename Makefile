@@ -20,6 +20,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check auvsim train tests benchmarks generate.py
+	$(VENV)/bin/ruff format --check auvsim train tests benchmarks generate.py
 	$(PY) -m pytest -q tests
 
 validate: $(STAMP)

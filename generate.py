@@ -5,6 +5,7 @@ Options: --preset NAME | --config FILE.toml, overrides --trajectories, --duratio
 --seed, --workers, --vehicle and --set section.key=value (repeatable), --scheduler
 ADDRESS for a Dask cluster, --resume to continue an interrupted run, --overwrite.
 """
+
 import sys
 
 from auvsim.data.generate_cli import main

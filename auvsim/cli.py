@@ -18,6 +18,7 @@
 `python -m` entry points (auvsim.dynamics.validate, auvsim.calibration.dvl, train, ...)
 remain as aliases.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -33,7 +34,7 @@ def _training(module: str):
 
 
 def _run(module: str, argv, prefix=()):
-    mod = _training(module[len("train."):]) if module.startswith("train.") else importlib.import_module(module)
+    mod = _training(module[len("train.") :]) if module.startswith("train.") else importlib.import_module(module)
     return mod.main(list(prefix) + list(argv))
 
 
@@ -61,13 +62,18 @@ def main(argv=None) -> int:
     cmd, rest = argv[0], argv[1:]
     if cmd == "import":
         if not rest or rest[0] not in IMPORTERS:
-            print(f"auvsim import: error: give a format, one of {sorted(IMPORTERS)} "
-                  f"(e.g. auvsim import snapir --out data/snapir.h5)", file=sys.stderr)
+            print(
+                f"auvsim import: error: give a format, one of {sorted(IMPORTERS)} "
+                f"(e.g. auvsim import snapir --out data/snapir.h5)",
+                file=sys.stderr,
+            )
             return 2
         return _run(IMPORTERS[rest[0]], rest[1:]) or 0
     if cmd not in COMMANDS:
-        print(f"auvsim: error: unknown command {cmd!r} (commands: {', '.join(sorted([*COMMANDS, 'import']))})",
-              file=sys.stderr)
+        print(
+            f"auvsim: error: unknown command {cmd!r} (commands: {', '.join(sorted([*COMMANDS, 'import']))})",
+            file=sys.stderr,
+        )
         return 2
     module, prefix = COMMANDS[cmd]
     return _run(module, rest, prefix) or 0

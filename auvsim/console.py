@@ -12,6 +12,7 @@ commands' stdout and are never hidden. The progress display is a tqdm bar on
 a terminal and a plain line every LOG_EVERY_S seconds (and at the end) when
 stderr is a file or a pipe, so that logs stay readable.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,10 +33,16 @@ class _Parser(argparse.ArgumentParser):
         kw.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
         super().__init__(*args, **kw)
         # SUPPRESS: a subcommand's defaults must not overwrite -v/-q given before it
-        self.add_argument("-v", "--verbose", action="count", default=argparse.SUPPRESS,
-                          help="more messages (-vv: debug)")
-        self.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
-                          help="warnings and errors only, no progress display")
+        self.add_argument(
+            "-v", "--verbose", action="count", default=argparse.SUPPRESS, help="more messages (-vv: debug)"
+        )
+        self.add_argument(
+            "-q",
+            "--quiet",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="warnings and errors only, no progress display",
+        )
 
     def parse_args(self, args=None, namespace=None):
         ns = super().parse_args(args, namespace)
@@ -121,5 +128,6 @@ def progress(total=None, desc: str = "", unit: str = "it", initial: int = 0, ena
         return _Silent(total, desc, unit, initial)
     if sys.stderr.isatty():
         from tqdm import tqdm
+
         return tqdm(total=total, desc=desc, unit=unit, initial=initial, file=sys.stderr, dynamic_ncols=True)
     return _LogLines(total, desc, unit, initial)

@@ -11,6 +11,7 @@ turned 180° about x, i.e. the constant matrix T = diag(1, -1, -1). Because T
 is its own inverse, every conversion below is a sign flip; nothing else in
 auvsim touches MuJoCo's frames.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -85,12 +86,15 @@ def euler_to_quat(roll, pitch, yaw) -> np.ndarray:
     cr, sr = np.cos(0.5 * np.asarray(roll)), np.sin(0.5 * np.asarray(roll))
     cp, sp = np.cos(0.5 * np.asarray(pitch)), np.sin(0.5 * np.asarray(pitch))
     cy, sy = np.cos(0.5 * np.asarray(yaw)), np.sin(0.5 * np.asarray(yaw))
-    return np.stack([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ], axis=-1)
+    return np.stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ],
+        axis=-1,
+    )
 
 
 def skew(a: np.ndarray) -> np.ndarray:
@@ -126,14 +130,16 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """R v for stacks R [..., 3, 3], v [..., 3], written elementwise so that each
     vehicle's result never depends on how many vehicles share the array."""
-    return np.stack([R[..., i, 0] * v[..., 0] + R[..., i, 1] * v[..., 1] + R[..., i, 2] * v[..., 2]
-                     for i in range(3)], axis=-1)
+    return np.stack(
+        [R[..., i, 0] * v[..., 0] + R[..., i, 1] * v[..., 1] + R[..., i, 2] * v[..., 2] for i in range(3)], axis=-1
+    )
 
 
 def apply_T(R: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rᵀ v for stacks R [..., 3, 3], v [..., 3] (elementwise, batch-independent)."""
-    return np.stack([R[..., 0, i] * v[..., 0] + R[..., 1, i] * v[..., 1] + R[..., 2, i] * v[..., 2]
-                     for i in range(3)], axis=-1)
+    return np.stack(
+        [R[..., 0, i] * v[..., 0] + R[..., 1, i] * v[..., 1] + R[..., 2, i] * v[..., 2] for i in range(3)], axis=-1
+    )
 
 
 def wrap_angle(a):

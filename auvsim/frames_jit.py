@@ -2,6 +2,7 @@
 
 Kept apart from auvsim.frames so that code which only reads data does not import numba.
 """
+
 import numba
 
 

@@ -1,5 +1,6 @@
 """Strict JSON for every result file: NaN and infinity become null, numpy scalars and arrays
 become numbers and lists, and the output never holds the non-standard tokens NaN/Infinity."""
+
 from __future__ import annotations
 
 import json

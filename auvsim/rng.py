@@ -5,6 +5,7 @@ Generator, so a vehicle simulated alone or at any place in a batch sees the
 same numbers. `BlockNormals` keeps that property at the simulation rate by
 drawing blocks per vehicle and serving one row per call for all vehicles.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,22 +17,22 @@ SeedLike = int | np.random.SeedSequence
 # Ids must never be shared; changing one changes the data (bump the dataset
 # format version). Waves once shared id 2 with the DVL (format version 1).
 STREAMS: dict[str, int] = {
-    "current": 1,        # Gauss-Markov current fluctuation
-    "dvl": 2,            # DVL beam noise, dropouts, outages
-    "imu_noise": 3,      # IMU white noise and bias random walk
-    "imu_bias": 4,       # IMU turn-on biases
-    "depth": 5,          # depth-sensor noise
-    "waves": 6,          # wave component frequencies, directions, phases
+    "current": 1,  # Gauss-Markov current fluctuation
+    "dvl": 2,  # DVL beam noise, dropouts, outages
+    "imu_noise": 3,  # IMU white noise and bias random walk
+    "imu_bias": 4,  # IMU turn-on biases
+    "depth": 5,  # depth-sensor noise
+    "waves": 6,  # wave component frequencies, directions, phases
 }
 
 # Per-trajectory planning streams (SeedSequence(dataset seed, spawn_key=(j, id))).
 PLAN_STREAMS: dict[str, int] = {
-    "mission": 0,        # mission, current, origin
-    "vehicle": 1,        # root of the vehicle's STREAMS above
-    "wave_config": 2,    # sea state of the trajectory
-    "dvl_errors": 3,     # the trajectory's DVL error terms drawn from the configured ranges
+    "mission": 0,  # mission, current, origin
+    "vehicle": 1,  # root of the vehicle's STREAMS above
+    "wave_config": 2,  # sea state of the trajectory
+    "dvl_errors": 3,  # the trajectory's DVL error terms drawn from the configured ranges
 }
-SPLIT_STREAM = 2 ** 31   # spawn key of the split permutation
+SPLIT_STREAM = 2**31  # spawn key of the split permutation
 
 
 def stream_id(purpose: str) -> int:

@@ -8,6 +8,7 @@ the raw mj_step rate of the same model with the forcing off, their ratio, and
 the rate of the numpy reference forcing for comparison. All figures are
 measured in this run on this machine.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -48,7 +49,9 @@ def main(argv=None):
     ap.add_argument("--vehicle", default="remus100_fossen")
     args = ap.parse_args(argv)
     print(f"mujoco {mujoco.__version__}, numpy {np.__version__}, RK4, dt = 0.01 s, vehicle {args.vehicle}")
-    print(f"{'N':>4} {'full [veh-steps/s]':>20} {'raw mj_step':>14} {'full/raw':>9} {'numpy forcing [veh-evals/s]':>28}")
+    print(
+        f"{'N':>4} {'full [veh-steps/s]':>20} {'raw mj_step':>14} {'full/raw':>9} {'numpy forcing [veh-evals/s]':>28}"
+    )
     for n in (1, 64):
         full = world_with_motion(args.vehicle, n, True)
         raw = world_with_motion(args.vehicle, n, False)

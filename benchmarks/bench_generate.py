@@ -13,6 +13,7 @@ resident memory of the process and its workers. `--scaling` also runs two
 workers and prints their rate against twice one worker's. The last line is one
 JSON object with these numbers.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -66,42 +67,64 @@ def main(argv=None):
     ap.add_argument("--batches", type=int, default=3, help="batches per run (writing overlaps the next batch)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--scaling", action="store_true", help="also run 2 workers against 1 (2x the batches)")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="configuration override, e.g. dataset.compression=lzf")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="configuration override, e.g. dataset.compression=lzf",
+    )
     args = ap.parse_args(argv)
     raw = load_preset(args.preset)
     for a in args.set:
         apply_override(raw, a)
     full_duration = raw["dataset"]["duration_s"]
     raw["dataset"].update(trajectories=args.batch * args.batches, batch_size=args.batch, duration_s=args.duration)
-    raw.setdefault("dvl", {})["outages"] = [o for o in raw.get("dvl", {}).get("outages", [])
-                                            if o["end_s"] <= args.duration]
+    raw.setdefault("dvl", {})["outages"] = [
+        o for o in raw.get("dvl", {}).get("outages", []) if o["end_s"] <= args.duration
+    ]
     cfg = validate_config(raw)
     end_to_end(dict(cfg, dataset=dict(cfg["dataset"], trajectories=1, batch_size=1, duration_s=2.0)), 1)  # warm-up
     gen_rate, summary = end_to_end(cfg, args.workers)
     raw_rate = raw_mj_step(cfg, args.batch)
     ds = cfg["dataset"]
     per_traj = summary["bytes_per_trajectory"] * full_duration / args.duration
-    print(f"preset {args.preset}, vehicle {ds['vehicle']}, {args.batches} batches of {args.batch} vehicles, "
-          f"{args.duration:g} s each, dt {ds['dt_s']} s, {args.workers} worker(s), compression "
-          f"{ds['compression']}{'' if ds['compression'] != 'gzip' else ' ' + str(ds['compression_level'])}, "
-          f"float32 {ds['float32']}, truth {ds['truth_rate_hz']:g} Hz")
+    print(
+        f"preset {args.preset}, vehicle {ds['vehicle']}, {args.batches} batches of {args.batch} vehicles, "
+        f"{args.duration:g} s each, dt {ds['dt_s']} s, {args.workers} worker(s), compression "
+        f"{ds['compression']}{'' if ds['compression'] != 'gzip' else ' ' + str(ds['compression_level'])}, "
+        f"float32 {ds['float32']}, truth {ds['truth_rate_hz']:g} Hz"
+    )
     print(f"end-to-end generation: {gen_rate:10,.0f} simulated vehicle-s per wall s (incl. HDF5 writing)")
     print(f"raw mj_step, same model: {raw_rate:10,.0f} simulated vehicle-s per wall s (forcing off, one process)")
     print(f"ratio generation / raw:  {gen_rate / raw_rate / args.workers:10.3f} (per worker)")
     print(f"HDF5 per trajectory:     {per_traj / 1e6:10.2f} MB for {full_duration:g} s")
-    result = {"preset": args.preset, "batch": args.batch, "batches": args.batches, "duration_s": args.duration,
-              "workers": args.workers, "compression": ds["compression"], "float32": ds["float32"],
-              "end_to_end_vehicle_s_per_s": round(gen_rate, 1), "raw_mj_step_vehicle_s_per_s": round(raw_rate, 1),
-              "ratio": round(gen_rate / raw_rate / args.workers, 4), "bytes_per_trajectory": int(per_traj)}
+    result = {
+        "preset": args.preset,
+        "batch": args.batch,
+        "batches": args.batches,
+        "duration_s": args.duration,
+        "workers": args.workers,
+        "compression": ds["compression"],
+        "float32": ds["float32"],
+        "end_to_end_vehicle_s_per_s": round(gen_rate, 1),
+        "raw_mj_step_vehicle_s_per_s": round(raw_rate, 1),
+        "ratio": round(gen_rate / raw_rate / args.workers, 4),
+        "bytes_per_trajectory": int(per_traj),
+    }
     if args.scaling:
         two = dict(cfg, dataset=dict(ds, trajectories=2 * ds["trajectories"]))
         rate2, _ = end_to_end(two, 2)
         rate1, _ = end_to_end(cfg, 1)
-        print(f"two workers: {rate2:,.0f} vs one worker {rate1:,.0f} vehicle-s/s: {rate2 / (2 * rate1):.3f} "
-              "of twice one worker")
-        result.update(one_worker_vehicle_s_per_s=round(rate1, 1), two_workers_vehicle_s_per_s=round(rate2, 1),
-                      two_worker_efficiency=round(rate2 / (2 * rate1), 3))
+        print(
+            f"two workers: {rate2:,.0f} vs one worker {rate1:,.0f} vehicle-s/s: {rate2 / (2 * rate1):.3f} "
+            "of twice one worker"
+        )
+        result.update(
+            one_worker_vehicle_s_per_s=round(rate1, 1),
+            two_workers_vehicle_s_per_s=round(rate2, 1),
+            two_worker_efficiency=round(rate2 / (2 * rate1), 3),
+        )
     result["peak_rss_mb"] = round(peak_rss_mb(), 1)
     print(f"peak resident memory:    {result['peak_rss_mb']:10.0f} MB (this process and its workers)")
     print(json.dumps(result))

@@ -9,6 +9,7 @@ windows per second, and inference latency of `CNNLSTMEstimator.predict`
 (normalisation and de-normalisation included) per window at batch 1 and per
 batch of 1024, beside the least-squares baseline on the same windows.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -54,15 +55,24 @@ def main(argv=None):
     rng = np.random.default_rng(0)
     cfg = CNNLSTMConfig()
     train, val = random_split(args.windows, cfg.window, rng), random_split(1000, cfg.window, rng)
-    print(f"CNN-LSTM (window {cfg.window}, {cfg.filters} filters, 2 x LSTM({cfg.lstm_hidden})), "
-          f"{sum(p.numel() for p in CNNLSTMEstimator(cfg).model.parameters()):,} parameters, "
-          f"torch {torch.__version__}, {args.threads} thread(s)")
+    print(
+        f"CNN-LSTM (window {cfg.window}, {cfg.filters} filters, 2 x LSTM({cfg.lstm_hidden})), "
+        f"{sum(p.numel() for p in CNNLSTMEstimator(cfg).model.parameters()):,} parameters, "
+        f"torch {torch.__version__}, {args.threads} thread(s)"
+    )
     for batch in (16, 256):
         est = CNNLSTMEstimator(cfg, seed=0)
-        hist = fit(est, train, val, TrainConfig(epochs=args.epochs, batch=batch, patience=args.epochs,
-                                                threads=args.threads), progress=False)
-        print(f"training, batch {batch:4d}: {hist['windows_per_s']:10,.0f} windows/s "
-              f"({args.windows} windows x {len(hist['epoch_s'])} epochs, validation pass included)")
+        hist = fit(
+            est,
+            train,
+            val,
+            TrainConfig(epochs=args.epochs, batch=batch, patience=args.epochs, threads=args.threads),
+            progress=False,
+        )
+        print(
+            f"training, batch {batch:4d}: {hist['windows_per_s']:10,.0f} windows/s "
+            f"({args.windows} windows x {len(hist['epoch_s'])} epochs, validation pass included)"
+        )
     est = CNNLSTMEstimator(cfg, seed=0)
     est.set_normalisation(train.X, train.valid, train.y)
     one = train.subset(np.arange(len(train)) < 1)

@@ -8,6 +8,7 @@
    Monte Carlo trajectories (quick preset, seed 3) at t = 20, 50, 80, 99 s, with the 95 % χ² bounds.
 Both use the same datasets and code as the tests.
 """
+
 from __future__ import annotations
 
 import tempfile
@@ -38,11 +39,20 @@ def main() -> int:
             for tid in ds.trajectories():
                 tr, imu = ds.load(tid)["truth"], ds.load(tid)["imu"]
                 C0 = frames.quat_to_rotmat(tr["q_nb"][0])
-                P, V, _ = mechanise(imu["time_s"], imu["specific_force_mps2"], imu["angular_rate_radps"],
-                                    tr["pos_ned_m"][0], C0 @ tr["v_b_mps"][0], C0, gravity=9.81)
+                P, V, _ = mechanise(
+                    imu["time_s"],
+                    imu["specific_force_mps2"],
+                    imu["angular_rate_radps"],
+                    tr["pos_ned_m"][0],
+                    C0 @ tr["v_b_mps"][0],
+                    C0,
+                    gravity=9.81,
+                )
                 v_ned = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
-                print(f"mechanisation, perfect IMU, trajectory {tid}, 100 s: max position error "
-                      f"{np.abs(P - tr['pos_ned_m']).max() * 1e3:.2f} mm, velocity {np.abs(V - v_ned).max():.2e} m/s")
+                print(
+                    f"mechanisation, perfect IMU, trajectory {tid}, 100 s: max position error "
+                    f"{np.abs(P - tr['pos_ned_m']).max() * 1e3:.2f} mm, velocity {np.abs(V - v_ned).max():.2e} m/s"
+                )
         nees_p, nees_v = [], []
         with open_dataset(generate(Path(d) / "mc.h5", 12, 100.0, seed=3)) as ds:
             nc = nav_config(ds.config)
@@ -57,8 +67,10 @@ def main() -> int:
                 nees_p.append(np.einsum("ka,kab,kb->k", ep, np.linalg.inv(B[:, :3, :3]), ep))
                 nees_v.append(np.einsum("ka,kab,kb->k", ev, np.linalg.inv(B[:, 3:, 3:]), ev))
     M = len(nees_p)
-    print(f"NEES over {M} runs at t = 20, 50, 80, 99 s; 95 % bounds [{chi2.ppf(0.025, 3 * M) / M:.2f}, "
-          f"{chi2.ppf(0.975, 3 * M) / M:.2f}]")
+    print(
+        f"NEES over {M} runs at t = 20, 50, 80, 99 s; 95 % bounds [{chi2.ppf(0.025, 3 * M) / M:.2f}, "
+        f"{chi2.ppf(0.975, 3 * M) / M:.2f}]"
+    )
     print("  position", np.round(np.mean(nees_p, axis=0), 2), " velocity", np.round(np.mean(nees_v, axis=0), 2))
     return 0
 

@@ -7,6 +7,7 @@ batched model (paper preset, 20 and 64 vehicles per batch) for each storage
 option, two workers against one, peak memory, and a profile of one 20-vehicle
 batch that says where the time goes. Every number in the report is from this run.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -27,19 +28,28 @@ from bench_generate import end_to_end, peak_rss_mb, raw_mj_step  # noqa: E402
 from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset, validate_config
 
-STORAGE = [("gzip level 1 (default)", {}), ("lzf", {"compression": "lzf"}), ("none", {"compression": "none"}),
-           ("gzip 1 + float32", {"float32": True}), ("lzf + float32", {"compression": "lzf", "float32": True})]
+STORAGE = [
+    ("gzip level 1 (default)", {}),
+    ("lzf", {"compression": "lzf"}),
+    ("none", {"compression": "none"}),
+    ("gzip 1 + float32", {"float32": True}),
+    ("lzf + float32", {"compression": "lzf", "float32": True}),
+]
 #: profile rows: which functions' own time belongs to which part of the work
-PARTS = [("HDF5 writing (h5py, compression, checksums)", ("h5py", "write_trajectory", "annotate_dataset",
-                                                          "attach_time_scale", "_axis_scale")),
-         ("mj_step (MuJoCo RK4, contact off)", ("mj_step",)),
-         ("hydrodynamic forcing (numba kernel + callback)", ("hydro_kernel", "_passive", "_dispatch_passive")),
-         ("waves (numba kernel)", ("waves.py",)),
-         ("ocean current update", ("current.py",)),
-         ("guidance and autopilots", ("maneuvers.py", "autopilot.py")),
-         ("DVL, IMU and depth sensors", ("dvl.py", "imu.py", "sensors.py")),
-         ("truth recording", ("truth.py",)),
-         ("world step loop, checks, kinematics", ("world.py", "simulate.py", "frames.py"))]
+PARTS = [
+    (
+        "HDF5 writing (h5py, compression, checksums)",
+        ("h5py", "write_trajectory", "annotate_dataset", "attach_time_scale", "_axis_scale"),
+    ),
+    ("mj_step (MuJoCo RK4, contact off)", ("mj_step",)),
+    ("hydrodynamic forcing (numba kernel + callback)", ("hydro_kernel", "_passive", "_dispatch_passive")),
+    ("waves (numba kernel)", ("waves.py",)),
+    ("ocean current update", ("current.py",)),
+    ("guidance and autopilots", ("maneuvers.py", "autopilot.py")),
+    ("DVL, IMU and depth sensors", ("dvl.py", "imu.py", "sensors.py")),
+    ("truth recording", ("truth.py",)),
+    ("world step loop, checks, kinematics", ("world.py", "simulate.py", "frames.py")),
+]
 
 
 def config(preset: str, batch: int, batches: int, duration: float, **dataset) -> dict:
@@ -75,9 +85,12 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
     """Peak RSS [MB] of a fresh process that generates one batch (the largest child's ru_maxrss)."""
     import resource
     import subprocess
-    code = ("import sys, tempfile; sys.path.insert(0, 'benchmarks'); from report_generation import config; "
-            "from auvsim import datagen; d = tempfile.mkdtemp(); "
-            f"datagen.generate(config({preset!r}, {batch}, 1, {duration}), d + '/m.h5', progress=False)")
+
+    code = (
+        "import sys, tempfile; sys.path.insert(0, 'benchmarks'); from report_generation import config; "
+        "from auvsim import datagen; d = tempfile.mkdtemp(); "
+        f"datagen.generate(config({preset!r}, {batch}, 1, {duration}), d + '/m.h5', progress=False)"
+    )
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent)
     after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
@@ -87,6 +100,7 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
 def callback_us(vehicle: str, n: int, calls: int = 20000) -> float:
     """Wall time of one passive-force callback (dispatcher -> numba kernel) for n vehicles [µs]."""
     from auvsim.dynamics.world import World, _dispatch_passive
+
     w = World(vehicle, n=n)
     _dispatch_passive(w.model, w.data)
     t0 = time.perf_counter()
@@ -101,18 +115,20 @@ def main(argv=None) -> int:
     ap.add_argument("--write", help="markdown report path (e.g. docs/benchmarks.md)")
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
-    big = batch_memory_mb(args.preset, 64, 400.0)   # first: no other child has run yet
-    end_to_end(config(args.preset, 1, 1, 2.0), 1)                      # warm-up (numba caches)
-    lines = [f"# Generation speed\n\nWritten by `python benchmarks/report_generation.py --write docs/benchmarks.md` "
-             f"on {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
-             f"{platform.python_version()}; every number below is from that one run. Rates are simulated "
-             "vehicle-seconds per wall second; `ratio` is end-to-end generation (dynamics, waves, guidance, "
-             "sensors, truth at 100 Hz, HDF5 writing) over raw `mj_step` of the same batched model with the "
-             "forcing off (same integrator, best of three), one worker. Also: `python benchmarks/bench_generate.py "
-             "--batch 20 --duration 100` prints one configuration with a JSON last line.\n",
-             "## Storage options (`dataset.compression`, `dataset.float32`)\n",
-             "| batch | storage | end-to-end | raw mj_step | ratio | MB per 400 s trajectory |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    big = batch_memory_mb(args.preset, 64, 400.0)  # first: no other child has run yet
+    end_to_end(config(args.preset, 1, 1, 2.0), 1)  # warm-up (numba caches)
+    lines = [
+        f"# Generation speed\n\nWritten by `python benchmarks/report_generation.py --write docs/benchmarks.md` "
+        f"on {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}; every number below is from that one run. Rates are simulated "
+        "vehicle-seconds per wall second; `ratio` is end-to-end generation (dynamics, waves, guidance, "
+        "sensors, truth at 100 Hz, HDF5 writing) over raw `mj_step` of the same batched model with the "
+        "forcing off (same integrator, best of three), one worker. Also: `python benchmarks/bench_generate.py "
+        "--batch 20 --duration 100` prints one configuration with a JSON last line.\n",
+        "## Storage options (`dataset.compression`, `dataset.float32`)\n",
+        "| batch | storage | end-to-end | raw mj_step | ratio | MB per 400 s trajectory |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     results = {}
     for batch, batches, duration in ((20, 3, 100.0), (64, 1, 50.0)):
         raw_rate = raw_mj_step(config(args.preset, batch, 1, duration), batch)
@@ -121,46 +137,67 @@ def main(argv=None) -> int:
             rate, summary = end_to_end(cfg, 1)
             mb = summary["bytes_per_trajectory"] * 400.0 / duration / 1e6
             results[(batch, label)] = rate
-            lines.append(f"| {batch} x {duration:g} s, {batches} batch(es) | {label} | {rate:,.0f} | {raw_rate:,.0f} "
-                         f"| {rate / raw_rate:.3f} | {mb:.2f} |")
+            lines.append(
+                f"| {batch} x {duration:g} s, {batches} batch(es) | {label} | {rate:,.0f} | {raw_rate:,.0f} "
+                f"| {rate / raw_rate:.3f} | {mb:.2f} |"
+            )
     again, _ = end_to_end(config(args.preset, 20, 3, 100.0), 1)
     first = results[(20, STORAGE[0][0])]
-    lines += ["", f"Run-to-run spread on this machine: the default configuration measured again at the end of the "
-              f"table gave {again:,.0f} against {first:,.0f} ({100 * (again / first - 1):+.0f} %); differences "
-              "smaller than that between rows are noise.", ""]
-    lines += ["", "The default stays gzip level 1: every HDF5 reader decodes it (lzf is h5py's own filter, which "
-              "netCDF-C and the HDF5 command-line tools lack); lzf or float32 trade portability or precision "
-              "for speed and size and are one setting away.", ""]
+    lines += [
+        "",
+        f"Run-to-run spread on this machine: the default configuration measured again at the end of the "
+        f"table gave {again:,.0f} against {first:,.0f} ({100 * (again / first - 1):+.0f} %); differences "
+        "smaller than that between rows are noise.",
+        "",
+    ]
+    lines += [
+        "",
+        "The default stays gzip level 1: every HDF5 reader decodes it (lzf is h5py's own filter, which "
+        "netCDF-C and the HDF5 command-line tools lack); lzf or float32 trade portability or precision "
+        "for speed and size and are one setting away.",
+        "",
+    ]
     cfg1 = config(args.preset, 20, 4, 100.0)
     ones, twos = [], []
-    for _ in range(2):          # best of two each: the machine's other load varies
+    for _ in range(2):  # best of two each: the machine's other load varies
         ones.append(end_to_end(cfg1, 1)[0])
         twos.append(end_to_end(config(args.preset, 20, 8, 100.0), 2)[0])
     one, two = max(ones), max(twos)
-    lines += ["## Two workers on two cores\n",
-              f"One worker {one:,.0f}, two workers {two:,.0f} vehicle-s per wall s: **{two / (2 * one):.2f}** of twice "
-              f"one worker (best of two runs each; one worker gave {', '.join(f'{x:,.0f}' for x in ones)}, two workers "
-              f"{', '.join(f'{x:,.0f}' for x in twos)}; 4 batches of 20 x 100 s per worker, worker start-up "
-              "included; each worker compresses its batch into a staging file, the parent copies the compressed "
-              "chunks into the dataset).", ""]
+    lines += [
+        "## Two workers on two cores\n",
+        f"One worker {one:,.0f}, two workers {two:,.0f} vehicle-s per wall s: **{two / (2 * one):.2f}** of twice "
+        f"one worker (best of two runs each; one worker gave {', '.join(f'{x:,.0f}' for x in ones)}, two workers "
+        f"{', '.join(f'{x:,.0f}' for x in twos)}; 4 batches of 20 x 100 s per worker, worker start-up "
+        "included; each worker compresses its batch into a staging file, the parent copies the compressed "
+        "chunks into the dataset).",
+        "",
+    ]
     rows, total = profile_parts(config(args.preset, 20, 1, 100.0))
-    lines += ["## Where the time goes (one batch of 20 x 100 s, cProfile, own time per part)\n",
-              "| part | share |", "| --- | --- |"]
+    lines += [
+        "## Where the time goes (one batch of 20 x 100 s, cProfile, own time per part)\n",
+        "| part | share |",
+        "| --- | --- |",
+    ]
     lines += [f"| {name} | {100 * t / total:.0f} % |" for name, t in rows if t > 0]
     cb = callback_us(cfg1["dataset"]["vehicle"], 20)
     raw20 = raw_mj_step(cfg1, 20)
     step_us = cfg1["dataset"]["dt_s"] * 20 / raw20 * 1e6
-    lines += ["", f"Peak resident memory: one batch of 64 vehicles x 400 s, generated alone in a fresh process, "
-              f"**{big:,.0f} MB**; this whole run (parent and workers) {peak_rss_mb():,.0f} MB.", "",
-              "What limits the ratio: after writing, the rest is the Python around each 10 ms step — the "
-              f"callback into the numba forcing kernel at each of RK4's four stages ({cb:.1f} µs per call for 20 "
-              "vehicles, measured here), the wave and current updates, fin slew limits and the "
-              "divergence check, then guidance every 0.1 s and the sensors at their rates. Raw `mj_step` of 20 "
-              f"vehicles takes {step_us:.0f} µs per step here, so each microsecond of Python per step costs about "
-              f"{100 / step_us:.0f} % of the ratio. "
-              "The ≥ 0.30 goal of issue 13 needs that loop compiled (a numba `cfunc` passive callback on "
-              "MuJoCo's pointers, the per-step updates fused into one kernel); not done.",
-              "", f"Report made in {time.perf_counter() - t_start:.0f} s."]
+    lines += [
+        "",
+        f"Peak resident memory: one batch of 64 vehicles x 400 s, generated alone in a fresh process, "
+        f"**{big:,.0f} MB**; this whole run (parent and workers) {peak_rss_mb():,.0f} MB.",
+        "",
+        "What limits the ratio: after writing, the rest is the Python around each 10 ms step — the "
+        f"callback into the numba forcing kernel at each of RK4's four stages ({cb:.1f} µs per call for 20 "
+        "vehicles, measured here), the wave and current updates, fin slew limits and the "
+        "divergence check, then guidance every 0.1 s and the sensors at their rates. Raw `mj_step` of 20 "
+        f"vehicles takes {step_us:.0f} µs per step here, so each microsecond of Python per step costs about "
+        f"{100 / step_us:.0f} % of the ratio. "
+        "The ≥ 0.30 goal of issue 13 needs that loop compiled (a numba `cfunc` passive callback on "
+        "MuJoCo's pointers, the per-step updates fused into one kernel); not done.",
+        "",
+        f"Report made in {time.perf_counter() - t_start:.0f} s.",
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write:

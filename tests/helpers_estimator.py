@@ -1,4 +1,5 @@
 """A user estimator for the plug-in test: predicts the last velocity difference."""
+
 import numpy as np
 
 
@@ -23,6 +24,7 @@ class Crashes:
 
 class SilentNaN:
     """Claims an estimate for every window but returns NaN where samples are missing."""
+
     name = "silent_nan"
     window = 3
 

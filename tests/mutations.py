@@ -10,6 +10,7 @@ the first failing test is reported. An unmutated run must pass first.
 Writes a markdown table (default docs/mutations.md). Takes a few minutes
 (every mutation recompiles the kernel); not part of the test suite.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,97 +23,133 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 HYD, KER, WAV = "auvsim/dynamics/hydrodynamics.py", "auvsim/dynamics/kernel.py", "auvsim/environment/waves.py"
-TESTS = ["tests/dynamics/test_hydro_physics.py", "tests/dynamics/test_hydrodynamics.py", "tests/dynamics/test_dynamics.py",
-         "tests/dynamics/test_validation.py", "tests/environment/test_waves.py", "tests/dynamics/test_fin_rate_limit.py"]
+TESTS = [
+    "tests/dynamics/test_hydro_physics.py",
+    "tests/dynamics/test_hydrodynamics.py",
+    "tests/dynamics/test_dynamics.py",
+    "tests/dynamics/test_validation.py",
+    "tests/environment/test_waves.py",
+    "tests/dynamics/test_fin_rate_limit.py",
+]
 
 # name: [(file, old text, new text), ...]; each old text must occur exactly once
 MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     "cross-flow strips at left ends (the old rule)": [
-        (HYD, "dx * (np.arange(strips) + 0.5)", "dx * np.arange(strips)")],
-    "cross-flow coefficient doubled": [
-        (HYD, 'h["hydro_crossflow_cd"] * dx', 'h["hydro_crossflow_cd"] * dx * 2')],
+        (HYD, "dx * (np.arange(strips) + 0.5)", "dx * np.arange(strips)")
+    ],
+    "cross-flow coefficient doubled": [(HYD, 'h["hydro_crossflow_cd"] * dx', 'h["hydro_crossflow_cd"] * dx * 2')],
     "rudder lift with u instead of the relative speed": [
         (HYD, "Y_r = -self.k_rudder * Urh2 * d_r", "Y_r = -self.k_rudder * u * u * d_r"),
-        (KER, "Y_r = -P[P_KR] * (ur * ur + vr * vr) * d_r", "Y_r = -P[P_KR] * (ur * ur) * d_r")],
+        (KER, "Y_r = -P[P_KR] * (ur * ur + vr * vr) * d_r", "Y_r = -P[P_KR] * (ur * ur) * d_r"),
+    ],
     "sign: propeller thrust": [
         (HYD, "(1 - self.t_prop) * X_p", "-(1 - self.t_prop) * X_p"),
-        (KER, "(1 - P[P_TPROP]) * X_p", "-(1 - P[P_TPROP]) * X_p")],
+        (KER, "(1 - P[P_TPROP]) * X_p", "-(1 - P[P_TPROP]) * X_p"),
+    ],
     "sign: propeller roll torque": [
         (HYD, "tau[:, 3] = self.roll_frac * Q_p", "tau[:, 3] = -self.roll_frac * Q_p"),
-        (KER, "rhs[3] += P[P_ROLL] * Q_p", "rhs[3] -= P[P_ROLL] * Q_p")],
+        (KER, "rhs[3] += P[P_ROLL] * Q_p", "rhs[3] -= P[P_ROLL] * Q_p"),
+    ],
     "sign: fin induced drag": [
         (HYD, "X_fins = Y_r * d_r + Z_s * d_s", "X_fins = -(Y_r * d_r + Z_s * d_s)"),
-        (KER, "+ Y_r * d_r + Z_s * d_s -", "- Y_r * d_r - Z_s * d_s -")],
+        (KER, "+ Y_r * d_r\n            + Z_s * d_s\n", "- Y_r * d_r\n            - Z_s * d_s\n"),
+    ],
     "sign: rudder sway force": [
         (HYD, "tau[:, 1] = Y_r -", "tau[:, 1] = -Y_r -"),
-        (KER, "rhs[1] += Y_r -", "rhs[1] += -Y_r -")],
+        (KER, "rhs[1] += Y_r -", "rhs[1] += -Y_r -"),
+    ],
     "sign: rudder yaw moment": [
         (HYD, "self.x_r * Y_r -", "-self.x_r * Y_r -"),
-        (KER, "P[P_XR] * Y_r - cf", "-P[P_XR] * Y_r - cf")],
+        (KER, "P[P_XR] * Y_r - cf", "-P[P_XR] * Y_r - cf"),
+    ],
     "sign: stern-plane heave force": [
         (HYD, "tau[:, 2] = Z_s -", "tau[:, 2] = -Z_s -"),
-        (KER, "rhs[2] += Z_s -", "rhs[2] += -Z_s -")],
+        (KER, "rhs[2] += Z_s -", "rhs[2] += -Z_s -"),
+    ],
     "sign: stern-plane pitch moment": [
         (HYD, "-self.x_s * Z_s", "self.x_s * Z_s"),
-        (KER, "-P[P_XS] * Z_s", "P[P_XS] * Z_s")],
+        (KER, "-P[P_XS] * Z_s", "P[P_XS] * Z_s"),
+    ],
     "sign: hull drag": [
         (HYD, "+ X_fins - ca * F_drag", "+ X_fins + ca * F_drag"),
-        (KER, "- ca * qS * CD", "+ ca * qS * CD")],
-    "sign: hull lift": [
-        (HYD, "- ca * F_lift", "+ ca * F_lift"),
-        (KER, "- ca * qS * CL", "+ ca * qS * CL")],
+        (KER, "- ca * qS * CD", "+ ca * qS * CD"),
+    ],
+    "sign: hull lift": [(HYD, "- ca * F_lift", "+ ca * F_lift"), (KER, "- ca * qS * CL", "+ ca * qS * CL")],
     "sign: cross-flow sway force": [
         (HYD, "- sb * F_side_drag - self.cf_gain * Uh.sum(1)", "- sb * F_side_drag + self.cf_gain * Uh.sum(1)"),
-        (KER, "- sb * F_side_drag - cf * Yc", "- sb * F_side_drag + cf * Yc")],
+        (KER, "- sb * F_side_drag - cf * Yc", "- sb * F_side_drag + cf * Yc"),
+    ],
     "sign: cross-flow heave force": [
         (HYD, "- self.cf_gain * Uv.sum(1)", "+ self.cf_gain * Uv.sum(1)"),
-        (KER, "- cf * Zc", "+ cf * Zc")],
+        (KER, "- cf * Zc", "+ cf * Zc"),
+    ],
     "sign: cross-flow pitch moment": [
         (HYD, "+ self.cf_gain * (Uv @ self.strip_x)", "- self.cf_gain * (Uv @ self.strip_x)"),
-        (KER, "Z_s + cf * Mc", "Z_s - cf * Mc")],
+        (KER, "Z_s + cf * Mc", "Z_s - cf * Mc"),
+    ],
     "sign: cross-flow yaw moment": [
         (HYD, "- self.cf_gain * (Uh @ self.strip_x)", "+ self.cf_gain * (Uh @ self.strip_x)"),
-        (KER, "Y_r - cf * Nc", "Y_r + cf * Nc")],
+        (KER, "Y_r - cf * Nc", "Y_r + cf * Nc"),
+    ],
     "sign: linear damping": [
         (HYD, "return d * nu_r + self.d_quad", "return -d * nu_r + self.d_quad"),
-        (KER, "- dl * nur[a] -", "+ dl * nur[a] -")],
+        (KER, "- dl * nur[a] -", "+ dl * nur[a] -"),
+    ],
     "sign: quadratic damping": [
         (HYD, "+ self.d_quad * np.abs(nu_r) * nu_r", "- self.d_quad * np.abs(nu_r) * nu_r"),
-        (KER, "- d_quad[a] * abs(nur[a]) * nur[a]", "+ d_quad[a] * abs(nur[a]) * nur[a]")],
+        (KER, "- d_quad[a] * abs(nur[a]) * nur[a]", "+ d_quad[a] * abs(nur[a]) * nur[a]"),
+    ],
     "sign: hull side lift": [
         (HYD, "tau[:, 1] = Y_r - cb * F_side", "tau[:, 1] = Y_r + cb * F_side"),
-        (KER, "rhs[1] += Y_r - cb * F_side", "rhs[1] += Y_r + cb * F_side")],
+        (KER, "rhs[1] += Y_r - cb * F_side", "rhs[1] += Y_r + cb * F_side"),
+    ],
     "hull side-lift induced drag dropped": [
         (HYD, "+ sb * F_side - cb * F_side_drag", "+ sb * F_side"),
-        (KER, "+ sb * F_side - cb * F_side_drag", "+ sb * F_side")],
+        (KER, "+ sb * F_side\n            - cb * F_side_drag\n", "+ sb * F_side\n"),
+    ],
     "fin rate limit ignored by the world": [
-        ("auvsim/dynamics/world.py", "c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)",
-         "c[:, :2] = self._fin_target")],
+        (
+            "auvsim/dynamics/world.py",
+            "c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)",
+            "c[:, :2] = self._fin_target",
+        )
+    ],
     "sign: restoring force": [
         (HYD, "g[:, :3] = -(f_g + f_b)", "g[:, :3] = (f_g + f_b)"),
         (KER, "rhs[0] += fgx + fbx", "rhs[0] -= fgx + fbx"),
         (KER, "rhs[1] += fgy + fby", "rhs[1] -= fgy + fby"),
-        (KER, "rhs[2] += fgz + fbz", "rhs[2] -= fgz + fbz")],
+        (KER, "rhs[2] += fgz + fbz", "rhs[2] -= fgz + fbz"),
+    ],
     "sign: restoring moment": [
         (HYD, "g[:, 3:] = -(cross(", "g[:, 3:] = (cross("),
         (KER, "rhs[3] += gy * fgz", "rhs[3] -= gy * fgz"),
         (KER, "rhs[4] += gz * fgx", "rhs[4] -= gz * fgx"),
-        (KER, "rhs[5] += gx * fgy", "rhs[5] -= gx * fgy")],
+        (KER, "rhs[5] += gx * fgy", "rhs[5] -= gx * fgy"),
+    ],
     "sign: rigid-body Coriolis": [
-        (HYD, "rhs = (self.external_forces(nu_r, act) - c_rb", "rhs = (self.external_forces(nu_r, act) + c_rb"),
-        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = crb[a] - acc")],
+        (
+            HYD,
+            "self.external_forces(nu_r, act)\n            - c_rb\n",
+            "self.external_forces(nu_r, act)\n            + c_rb\n",
+        ),
+        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = crb[a] - acc"),
+    ],
     "sign: added-mass Coriolis": [
         (HYD, "- self.coriolis(self.M_a_T, self._E_a_flat, nu_r)", "+ self.coriolis(self.M_a_T, self._E_a_flat, nu_r)"),
-        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = -crb[a] + acc")],
+        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = -crb[a] + acc"),
+    ],
     "sign: added mass of the rotating current (M_A nu_c_dot)": [
         (HYD, "rhs += nu_c_dot @ self.M_a_T", "rhs -= nu_c_dot @ self.M_a_T"),
-        (KER, "rhs[a] += M_a[a, 0] * ncx", "rhs[a] -= M_a[a, 0] * ncx")],
+        (KER, "rhs[a] += M_a[a, 0] * ncx", "rhs[a] -= M_a[a, 0] * ncx"),
+    ],
     "sign: wave Froude-Krylov force": [
         (WAV, "f_fk = displaced_mass_kg * a_b", "f_fk = -displaced_mass_kg * a_b"),
-        (WAV, "f[a] = m_disp * ab[a]", "f[a] = -m_disp * ab[a]")],
+        (WAV, "f[a] = m_disp * ab[a]", "f[a] = -m_disp * ab[a]"),
+    ],
     "sign: wave added-mass force": [
         (WAV, "out = a_b @ np.asarray(M_a)[:, :3].T", "out = -(a_b @ np.asarray(M_a)[:, :3].T)"),
-        (WAV, "acc += M_a[a, b] * ab[b]", "acc -= M_a[a, b] * ab[b]")],
+        (WAV, "acc += M_a[a, b] * ab[b]", "acc -= M_a[a, b] * ab[b]"),
+    ],
 }
 
 
@@ -136,9 +173,13 @@ def apply(dst: Path, edits) -> None:
 
 def run_tests(dst: Path) -> tuple[bool, str, float]:
     t0 = time.time()
-    proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *TESTS],
-                          cwd=dst, capture_output=True, text=True, env={"PYTHONPATH": str(dst), "PATH": "/usr/bin:/bin",
-                                                                         "NUMBA_CACHE_DIR": str(dst / ".numba")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *TESTS],
+        cwd=dst,
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(dst), "PATH": "/usr/bin:/bin", "NUMBA_CACHE_DIR": str(dst / ".numba")},
+    )
     failed = [ln.split(" ")[1] for ln in proc.stdout.splitlines() if ln.startswith(("FAILED ", "ERROR "))]
     return proc.returncode == 0, (failed[0] if failed else proc.stdout.strip().splitlines()[-1]), time.time() - t0
 
@@ -166,12 +207,18 @@ def main(argv=None) -> int:
             print(f"{'caught' if not passed else 'MISSED'}: {name} — {first} ({secs:.0f} s)", flush=True)
             shutil.rmtree(d)
     caught = sum(c for _, c, _ in rows)
-    lines = ["# Mutation check of the hydrodynamics", "",
-             "Made by `python tests/mutations.py` (each mutation applied to the numpy model and the compiled",
-             "kernel alike, in a copy of the repository; the physics tests run on each:",
-             f"`{' '.join(TESTS)}`).", "",
-             f"**{caught} of {len(rows)} mutations caught.**", "",
-             "| mutation | caught | first failing test |", "| --- | --- | --- |"]
+    lines = [
+        "# Mutation check of the hydrodynamics",
+        "",
+        "Made by `python tests/mutations.py` (each mutation applied to the numpy model and the compiled",
+        "kernel alike, in a copy of the repository; the physics tests run on each:",
+        f"`{' '.join(TESTS)}`).",
+        "",
+        f"**{caught} of {len(rows)} mutations caught.**",
+        "",
+        "| mutation | caught | first failing test |",
+        "| --- | --- | --- |",
+    ]
     lines += [f"| {n} | {'yes' if c else '**no**'} | `{f}` |" for n, c, f in rows]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print(f"{caught}/{len(rows)} caught; wrote {args.out}")

@@ -3,6 +3,7 @@
 Read from the source with `ast` (nothing is imported), so that a violation is named
 by file and line.
 """
+
 from __future__ import annotations
 
 import ast
@@ -11,10 +12,28 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 #: the pipeline's stages, lowest first; a module may import its own stage and those listed before it
-LAYERS = ["auvsim.frames", "auvsim.frames_jit", "auvsim.rng", "auvsim.jsonio", "auvsim.console", "auvsim.vehicles", "auvsim.sensors",
-          "auvsim.environment", "auvsim.dynamics", "auvsim.guidance", "auvsim.data", "auvsim.estimation",
-          "auvsim.calibration", "auvsim.importers", "auvsim.navigation", "auvsim.stress", "auvsim.pictures",
-          "train", "auvsim.cli", "train.pd0_example"]  # the worked example drives the auvsim command
+LAYERS = [
+    "auvsim.frames",
+    "auvsim.frames_jit",
+    "auvsim.rng",
+    "auvsim.jsonio",
+    "auvsim.console",
+    "auvsim.vehicles",
+    "auvsim.sensors",
+    "auvsim.environment",
+    "auvsim.dynamics",
+    "auvsim.guidance",
+    "auvsim.data",
+    "auvsim.estimation",
+    "auvsim.calibration",
+    "auvsim.importers",
+    "auvsim.navigation",
+    "auvsim.stress",
+    "auvsim.pictures",
+    "train",
+    "auvsim.cli",
+    "train.pd0_example",
+]  # the worked example drives the auvsim command
 #: torch is imported only in these stages
 TORCH = ("auvsim.estimation", "train")
 
@@ -32,7 +51,7 @@ def _imports(name: str, path: Path):
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
             if node.level:
-                base = pkg.split(".")[:len(pkg.split(".")) - node.level + 1]
+                base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module
@@ -85,7 +104,7 @@ def test_no_import_cycles_between_modules():
         stack.append(n)
         for d in graph[n]:
             if state.get(d) == 1:
-                cycles.append(" -> ".join(stack[stack.index(d):] + [d]))
+                cycles.append(" -> ".join(stack[stack.index(d) :] + [d]))
             elif d not in state:
                 visit(d)
         stack.pop()
@@ -98,8 +117,12 @@ def test_no_import_cycles_between_modules():
 
 
 def test_torch_only_in_estimation_and_training():
-    bad = [f"{p.relative_to(ROOT)}:{line}" for n, p in _modules() for line, t in _imports(n, p)
-           if t.split(".")[0] == "torch" and not n.startswith(TORCH)]
+    bad = [
+        f"{p.relative_to(ROOT)}:{line}"
+        for n, p in _modules()
+        for line, t in _imports(n, p)
+        if t.split(".")[0] == "torch" and not n.startswith(TORCH)
+    ]
     assert not bad, f"torch imported outside {TORCH}: {bad}"
 
 
@@ -116,8 +139,11 @@ def test_reading_a_dataset_imports_no_simulator():
     """The reader, windows and labels are what analysis code imports: no MuJoCo, numba or torch."""
     import subprocess
     import sys
-    code = ("import sys, auvsim.data.reader, auvsim.data.windows, auvsim.data.labels;"
-            "print(sorted(m for m in ('mujoco', 'numba', 'torch') if m in sys.modules))")
+
+    code = (
+        "import sys, auvsim.data.reader, auvsim.data.windows, auvsim.data.labels;"
+        "print(sorted(m for m in ('mujoco', 'numba', 'torch') if m in sys.modules))"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]", r.stdout

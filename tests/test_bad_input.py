@@ -4,6 +4,7 @@
 Command-line cases run the real entry points in a subprocess; library cases call the
 functions those entry points call. The property-based part (hypothesis) throws random
 values at every configuration key."""
+
 from __future__ import annotations
 
 import json
@@ -35,8 +36,17 @@ from auvsim.vehicles.loader import MODELS_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
 SNAPIR = ROOT.parent / "shared" / "data" / "snapir_akit"
-GEN = [sys.executable, str(ROOT / "generate.py"), "--preset", "quick", "--trajectories", "2", "--duration", "4",
-       "--quiet"]
+GEN = [
+    sys.executable,
+    str(ROOT / "generate.py"),
+    "--preset",
+    "quick",
+    "--trajectories",
+    "2",
+    "--duration",
+    "4",
+    "--quiet",
+]
 
 
 def cli(args, timeout=120, **kw):
@@ -63,27 +73,33 @@ def _vehicle_variant(tmp_path, pattern, repl, name="variant"):
 
 
 # ------------------------------------------------------------------ generate.py
-@pytest.mark.parametrize("override,needle", [
-    ("dvl.rate_hz=3", "dvl.rate_hz: 3 Hz must divide"),
-    ('mission.maneuvers=[["turn"]]', "mission.maneuvers: expected a list of maneuver names"),
-    ("depth.lever_arm_m=[nan,0,0]", "depth.lever_arm_m[0]: nan is not a finite number"),
-    ('depth.lever_arm_m=[0,0,"nan"]', "depth.lever_arm_m: expected numbers"),
-    ("dvl.noise_mps=inf", "dvl.noise_mps: inf is not a finite number"),
-    ("dataset.trajectories=0", "dataset.trajectories"),
-])
+@pytest.mark.parametrize(
+    "override,needle",
+    [
+        ("dvl.rate_hz=3", "dvl.rate_hz: 3 Hz must divide"),
+        ('mission.maneuvers=[["turn"]]', "mission.maneuvers: expected a list of maneuver names"),
+        ("depth.lever_arm_m=[nan,0,0]", "depth.lever_arm_m[0]: nan is not a finite number"),
+        ('depth.lever_arm_m=[0,0,"nan"]', "depth.lever_arm_m: expected numbers"),
+        ("dvl.noise_mps=inf", "dvl.noise_mps: inf is not a finite number"),
+        ("dataset.trajectories=0", "dataset.trajectories"),
+    ],
+)
 def test_generate_refuses_bad_settings_before_writing(tmp_path, override, needle):
     out = tmp_path / "d.h5"
     refused(GEN + ["--out", str(out), "--set", override], needle)
-    assert list(tmp_path.iterdir()) == []   # neither the file nor a .partial
+    assert list(tmp_path.iterdir()) == []  # neither the file nor a .partial
 
 
-@pytest.mark.parametrize("pattern,repl,needle", [
-    (r'hydro_buoyancy" data="[^"]*"', 'hydro_buoyancy" data="nan"', "hydro_buoyancy is not finite"),
-    (r'(hydro_added_mass" data="\s*)16\.21635417676133 ', r"\g<1>", "hydro_added_mass needs 36"),
-    (r"</mujoco>", "", "malformed XML"),
-    (r'hydro_prop_max_rpm" data="712"', 'hydro_prop_max_rpm" data="10000000"', "no level speed"),
-    (r'<numeric name="autopilot_speed_kp".*name="autopilot_pitch_kd"[^>]*/>', "", "no autopilot gains"),
-])
+@pytest.mark.parametrize(
+    "pattern,repl,needle",
+    [
+        (r'hydro_buoyancy" data="[^"]*"', 'hydro_buoyancy" data="nan"', "hydro_buoyancy is not finite"),
+        (r'(hydro_added_mass" data="\s*)16\.21635417676133 ', r"\g<1>", "hydro_added_mass needs 36"),
+        (r"</mujoco>", "", "malformed XML"),
+        (r'hydro_prop_max_rpm" data="712"', 'hydro_prop_max_rpm" data="10000000"', "no level speed"),
+        (r'<numeric name="autopilot_speed_kp".*name="autopilot_pitch_kd"[^>]*/>', "", "no autopilot gains"),
+    ],
+)
 def test_generate_refuses_bad_vehicle_files_by_field(tmp_path, pattern, repl, needle):
     veh = _vehicle_variant(tmp_path, pattern, repl)
     out = tmp_path / "d.h5"
@@ -119,8 +135,11 @@ def test_generate_refuses_bad_output_paths(tmp_path):
 
 
 def test_generate_refuses_a_plan_larger_than_the_disk(tmp_path):
-    err = refused(GEN[:4] + ["--trajectories", "1000000", "--duration", "36000", "--quiet", "--out",
-                             str(tmp_path / "d.h5")], "dataset.trajectories", "GB free")
+    err = refused(
+        GEN[:4] + ["--trajectories", "1000000", "--duration", "36000", "--quiet", "--out", str(tmp_path / "d.h5")],
+        "dataset.trajectories",
+        "GB free",
+    )
     assert not (tmp_path / "d.h5.partial").exists(), err
 
 
@@ -139,13 +158,14 @@ def test_damaged_partial_is_refused_on_resume(tmp_path):
     with open(partial, "r+b") as f:
         f.truncate(partial.stat().st_size // 2)
     refused(GEN + ["--out", str(out), "--resume"], str(partial))
-    assert partial.exists()   # left for the user to inspect or delete, never silently replaced
+    assert partial.exists()  # left for the user to inspect or delete, never silently replaced
 
 
 def test_divergence_names_the_trajectory(tmp_path, monkeypatch):
     from auvsim.data import generate as datagen
     from auvsim.dynamics.world import World
-    monkeypatch.setattr(World, "max_speed_mps", 0.5)   # every vehicle "diverges" when it speeds up
+
+    monkeypatch.setattr(World, "max_speed_mps", 0.5)  # every vehicle "diverges" when it speeds up
     cfg = load_preset("quick")
     cfg["dataset"].update(trajectories=3, duration_s=20.0, batch_size=2)
     with pytest.raises(ConfigError, match=r"trajectory 00000[0-2] \(seed \d+\) diverged at t = .*kept in .*partial"):
@@ -154,12 +174,21 @@ def test_divergence_names_the_trajectory(tmp_path, monkeypatch):
 
 def test_ctrl_c_leaves_a_resumable_file(tmp_path):
     out = tmp_path / "d.h5"
-    args = GEN[:4] + ["--trajectories", "6", "--duration", "120", "--quiet", "--out", str(out),
-                      "--set", "dataset.batch_size=1"]
+    args = GEN[:4] + [
+        "--trajectories",
+        "6",
+        "--duration",
+        "120",
+        "--quiet",
+        "--out",
+        str(out),
+        "--set",
+        "dataset.batch_size=1",
+    ]
     p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = tmp_path / "d.h5.partial"
     t0 = time.time()
-    while time.time() - t0 < 60:   # wait until the first trajectory is in the file
+    while time.time() - t0 < 60:  # wait until the first trajectory is in the file
         if partial.exists():
             try:
                 with h5py.File(partial, "r", locking=False) as f:
@@ -180,8 +209,19 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path):
 
 
 def test_workers_exit_when_the_parent_is_killed(tmp_path):
-    args = GEN[:4] + ["--trajectories", "4", "--duration", "600", "--quiet", "--out", str(tmp_path / "d.h5"),
-                      "--workers", "2", "--set", "dataset.batch_size=1"]
+    args = GEN[:4] + [
+        "--trajectories",
+        "4",
+        "--duration",
+        "600",
+        "--quiet",
+        "--out",
+        str(tmp_path / "d.h5"),
+        "--workers",
+        "2",
+        "--set",
+        "dataset.batch_size=1",
+    ]
     p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     def children():
@@ -191,19 +231,26 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
     t0 = time.time()
     kids = []
     while time.time() - t0 < 60 and len(kids) < 2:
-        kids = [k for k in children() if Path(f"/proc/{k}/cmdline").exists()
-                and b"multiprocessing" in Path(f"/proc/{k}/cmdline").read_bytes()
-                and b"resource_tracker" not in Path(f"/proc/{k}/cmdline").read_bytes()]
+        kids = [
+            k
+            for k in children()
+            if Path(f"/proc/{k}/cmdline").exists()
+            and b"multiprocessing" in Path(f"/proc/{k}/cmdline").read_bytes()
+            and b"resource_tracker" not in Path(f"/proc/{k}/cmdline").read_bytes()
+        ]
         time.sleep(0.2)
     assert kids, "no worker processes started"
     time.sleep(1.0)
     p.kill()
     p.wait()
     t1 = time.time()
-    while time.time() - t1 < 15 and any(Path(f"/proc/{k}").exists() and
-                                         "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2] for k in kids):
+    while time.time() - t1 < 15 and any(
+        Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2] for k in kids
+    ):
         time.sleep(0.2)
-    alive = [k for k in kids if Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2]]
+    alive = [
+        k for k in kids if Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2]
+    ]
     for k in alive:
         os.kill(k, signal.SIGKILL)
     assert not alive, f"workers {alive} outlived their parent by 15 s"
@@ -252,23 +299,43 @@ def _rewrite(path, fn):
 
 
 @pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir sea data not beside the repository")
-@pytest.mark.parametrize("which,fn,needle", [
-    ("GT", lambda h, r: None, "a header but no data rows"),
-    ("DVL", lambda h, r: r[:1], "1 data row(s)"),
-    ("GT", lambda h, r: np.where(np.isin(np.arange(r.shape[1]), [h.index("Roll [rad]"), h.index("Pitch [rad]"),
-                                                                 h.index("Yaw [rad]")]), np.rad2deg(r), r),
-     "exceeds 90 degrees"),
-    ("DVL", lambda h, r: np.where(np.arange(r.shape[1]) == h.index("Time [s]"), r * 1000, r), "time in milliseconds"),
-    ("DVL", lambda h, r: np.where(np.isin(np.arange(r.shape[1]), [h.index(c) for c in ("DVL X [m/s]", "DVL Y [m/s]",
-                                                                                       "DVL Z [m/s]")]), r * 1000, r),
-     "are the DVL velocities in m/s"),
-])
+@pytest.mark.parametrize(
+    "which,fn,needle",
+    [
+        ("GT", lambda h, r: None, "a header but no data rows"),
+        ("DVL", lambda h, r: r[:1], "1 data row(s)"),
+        (
+            "GT",
+            lambda h, r: np.where(
+                np.isin(np.arange(r.shape[1]), [h.index("Roll [rad]"), h.index("Pitch [rad]"), h.index("Yaw [rad]")]),
+                np.rad2deg(r),
+                r,
+            ),
+            "exceeds 90 degrees",
+        ),
+        (
+            "DVL",
+            lambda h, r: np.where(np.arange(r.shape[1]) == h.index("Time [s]"), r * 1000, r),
+            "time in milliseconds",
+        ),
+        (
+            "DVL",
+            lambda h, r: np.where(
+                np.isin(np.arange(r.shape[1]), [h.index(c) for c in ("DVL X [m/s]", "DVL Y [m/s]", "DVL Z [m/s]")]),
+                r * 1000,
+                r,
+            ),
+            "are the DVL velocities in m/s",
+        ),
+    ],
+)
 def test_sea_csv_in_wrong_units_or_too_short_is_refused(tmp_path, which, fn, needle):
     d = _trajectory1(tmp_path)
     _rewrite(d / f"{which}_trajectory1.csv", fn)
     with pytest.raises(RecordingError, match=re.escape(needle)):
-        import_recording({"dvl": d / "DVL_trajectory1.csv", "truth": d / "GT_trajectory1.csv"},
-                         load_mapping("snapir_akit"))
+        import_recording(
+            {"dvl": d / "DVL_trajectory1.csv", "truth": d / "GT_trajectory1.csv"}, load_mapping("snapir_akit")
+        )
 
 
 @pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir sea data not beside the repository")
@@ -282,25 +349,64 @@ def test_seadata_command_line(tmp_path):
     assert rc == 0, err
     before = out.read_bytes()
     refused(seadata + ["--train", "3", "--test", "4"], "exists; pass --overwrite")
-    assert out.read_bytes() == before   # the existing file is untouched
+    assert out.read_bytes() == before  # the existing file is untouched
 
 
 # ------------------------------------------------------------------ training and estimators
 def test_train_refuses_meaningless_numbers(tmp_path):
-    for opt, needle in ((["--epochs", "0"], "--epochs must be >= 1"), (["--batch", "0"], "--batch must be >= 1"),
-                        (["--lr", "-1"], "--lr must be in (0, 1)"),
-                        (["--trajectories", "999999"], "no trajectory '999999'")):
-        refused([sys.executable, "-m", "train", "pretrain", "--data", str(tmp_path / "none.h5"), "--out",
-                 str(tmp_path / "r"), *opt] if opt[0] != "--trajectories" else
-                [sys.executable, "-m", "train", "pretrain", "--data", str(_small_dataset(tmp_path)), "--out",
-                 str(tmp_path / "r"), "--epochs", "1", *opt], needle)
+    for opt, needle in (
+        (["--epochs", "0"], "--epochs must be >= 1"),
+        (["--batch", "0"], "--batch must be >= 1"),
+        (["--lr", "-1"], "--lr must be in (0, 1)"),
+        (["--trajectories", "999999"], "no trajectory '999999'"),
+    ):
+        refused(
+            [
+                sys.executable,
+                "-m",
+                "train",
+                "pretrain",
+                "--data",
+                str(tmp_path / "none.h5"),
+                "--out",
+                str(tmp_path / "r"),
+                *opt,
+            ]
+            if opt[0] != "--trajectories"
+            else [
+                sys.executable,
+                "-m",
+                "train",
+                "pretrain",
+                "--data",
+                str(_small_dataset(tmp_path)),
+                "--out",
+                str(tmp_path / "r"),
+                "--epochs",
+                "1",
+                *opt,
+            ],
+            needle,
+        )
 
 
 def _small_dataset(tmp_path):
     p = tmp_path / "small.h5"
     if not p.exists():
-        rc, _, err = cli(GEN[:4] + ["--trajectories", "4", "--duration", "40", "--quiet", "--out", str(p),
-                                    "--set", "dataset.split={train = 0.5, val = 0.0, test = 0.5}"])
+        rc, _, err = cli(
+            GEN[:4]
+            + [
+                "--trajectories",
+                "4",
+                "--duration",
+                "40",
+                "--quiet",
+                "--out",
+                str(p),
+                "--set",
+                "dataset.split={train = 0.5, val = 0.0, test = 0.5}",
+            ]
+        )
         assert rc == 0, err
     return p
 
@@ -329,21 +435,27 @@ class _Est:
         return np.zeros((m, 3)), np.ones(m, bool)
 
 
-@pytest.mark.parametrize("kind,needle", [("raises", "raised RuntimeError: sensor model exploded"),
-                                         ("shape", "of shape (5, 2), expected (5, 3)"),
-                                         ("scalar", "availability of shape ()"),
-                                         ("sleeps", "did not return within 0.5 s")])
+@pytest.mark.parametrize(
+    "kind,needle",
+    [
+        ("raises", "raised RuntimeError: sensor model exploded"),
+        ("shape", "of shape (5, 2), expected (5, 3)"),
+        ("scalar", "availability of shape ()"),
+        ("sleeps", "did not return within 0.5 s"),
+    ],
+)
 def test_estimator_faults_are_named(kind, needle):
     X, t, v = np.zeros((5, 3, 3)), np.zeros((5, 3)), np.ones((5, 3), bool)
     with pytest.raises(EstimatorError, match=re.escape("estimator mine: ") + ".*" + re.escape(needle)):
         call_predict(_Est(kind), "mine", X, t, v, timeout_s=0.5)
     a, ok, counts = safe_predict(_Est(kind), X, t, v, "mine") if kind != "sleeps" else (None, None, None)
-    if counts is not None:   # the stress harness counts it as a crash and keeps why
+    if counts is not None:  # the stress harness counts it as a crash and keeps why
         assert counts["crashes"] == 1 and needle in counts["crash_reason"] and not ok.any()
 
 
 def test_evaluate_refuses_inf_and_a_checkpoint_of_another_label(tmp_path):
     from train.evaluate import evaluate
+
     with open_dataset(_small_dataset(tmp_path)) as ds:
         with pytest.raises(EstimatorError, match="returned NaN or infinity for 1 of"):
             evaluate(ds, [_Est("inf")], "test", "vdot_b", ls_train_trajectories=ds.trajectories())
@@ -363,16 +475,21 @@ def test_stress_counts_inf_as_silent_not_as_a_number():
 # ------------------------------------------------------------------ strict JSON
 def _strict_loads(text):
     """json.loads that fails on the non-standard constants NaN, Infinity, -Infinity."""
+
     def refuse(name):
         raise AssertionError(f"non-standard JSON constant {name}")
+
     return json.loads(text, parse_constant=refuse)
 
 
-finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(), st.text(max_size=5),
-                          st.booleans(), st.none())
-nested = st.recursive(finite_or_not, lambda c: st.one_of(st.lists(c, max_size=4),
-                                                          st.dictionaries(st.text(max_size=4), c, max_size=4)),
-                      max_leaves=20)
+finite_or_not = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True), st.integers(), st.text(max_size=5), st.booleans(), st.none()
+)
+nested = st.recursive(
+    finite_or_not,
+    lambda c: st.one_of(st.lists(c, max_size=4), st.dictionaries(st.text(max_size=4), c, max_size=4)),
+    max_leaves=20,
+)
 
 
 @given(nested)
@@ -395,10 +512,15 @@ def test_result_json_is_strict(obj):
 # ------------------------------------------------------------------ configuration, property-based
 BASE = load_preset("quick")
 KEYS = [(s, k) for s, sec in validate_config(BASE).items() if isinstance(sec, dict) for k in sec]
-values = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10 ** 12, 10 ** 12), st.booleans(),
-                   st.text(max_size=8), st.lists(st.floats(-1e3, 1e3), max_size=4),
-                   st.lists(st.lists(st.integers(-5, 5), max_size=3), max_size=3),
-                   st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+values = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(10**12), 10**12),
+    st.booleans(),
+    st.text(max_size=8),
+    st.lists(st.floats(-1e3, 1e3), max_size=4),
+    st.lists(st.lists(st.integers(-5, 5), max_size=3), max_size=3),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+)
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -420,6 +542,7 @@ def test_seabed_traps_are_warned_about(tmp_path):
     """Data that would be written without a word before: a seabed beyond the DVL range, a slope
     that the mission passes through, vehicles that can leave the seabed grid."""
     from auvsim.data.config import seabed_warnings
+
     base = load_preset("quick")
     assert seabed_warnings(validate_config(base)) == []
     deep = json.loads(json.dumps(base))

@@ -1,4 +1,5 @@
 """One console for every command: -v/-q and defaults in --help everywhere, progress as log lines in a log."""
+
 import subprocess
 import sys
 from pathlib import Path
@@ -8,8 +9,11 @@ import pytest
 from auvsim.cli import COMMANDS, IMPORTERS, main
 
 ROOT = Path(__file__).resolve().parent.parent
-HELPS = [[c] for c in COMMANDS if c not in ("train", "experiments")] + [["import", i] for i in IMPORTERS] + \
-    [["train", "pretrain"], ["train", "finetune"], ["experiments", "run"], ["experiments", "report"]]
+HELPS = (
+    [[c] for c in COMMANDS if c not in ("train", "experiments")]
+    + [["import", i] for i in IMPORTERS]
+    + [["train", "pretrain"], ["train", "finetune"], ["experiments", "run"], ["experiments", "report"]]
+)
 
 
 @pytest.mark.parametrize("cmd", HELPS, ids=" ".join)
@@ -23,25 +27,42 @@ def test_every_command_has_verbosity_and_shows_defaults(cmd, capsys):
 
 
 def _generate(tmp_path, *extra):
-    return subprocess.run([sys.executable, str(ROOT / "generate.py"), "--preset", "quick", "--trajectories", "2",
-                           "--duration", "5", "--out", str(tmp_path / "x.h5"), "--overwrite", *extra],
-                          capture_output=True, text=True, cwd=ROOT)
+    return subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "generate.py"),
+            "--preset",
+            "quick",
+            "--trajectories",
+            "2",
+            "--duration",
+            "5",
+            "--out",
+            str(tmp_path / "x.h5"),
+            "--overwrite",
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
 
 
 def test_progress_in_a_log_is_plain_lines_and_quiet_hides_it(tmp_path):
     r = _generate(tmp_path)
     assert r.returncode == 0, r.stderr
-    assert "\r" not in r.stderr                                  # no carriage returns piling up in a log
+    assert "\r" not in r.stderr  # no carriage returns piling up in a log
     assert "auvsim.generate: 2 trajectories x 5 s" in r.stderr
-    assert "auvsim: generate: 2/2 trajectories" in r.stderr      # the last progress line
+    assert "auvsim: generate: 2/2 trajectories" in r.stderr  # the last progress line
     q = _generate(tmp_path, "-q")
     assert q.returncode == 0 and q.stderr == "", q.stderr
-    assert q.stdout.startswith("{")                              # the result is never hidden
+    assert q.stdout.startswith("{")  # the result is never hidden
 
 
 def test_verbosity_before_or_after_a_subcommand(tmp_path):
     """argparse subparsers would reset -q given before the subcommand; the shared parser keeps it."""
     from auvsim import console
+
     ap = console.parser(prog="x")
     sub = ap.add_subparsers(dest="cmd")
     sub.add_parser("run")

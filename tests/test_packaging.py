@@ -1,4 +1,5 @@
 """The wheel: vehicles inside, no bare top-level `train`, the `auvsim` command working outside the checkout."""
+
 import os
 import shutil
 import subprocess
@@ -18,22 +19,38 @@ def installed(tmp_path_factory):
         shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(ROOT / name, src / name)
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "--no-build-isolation",
-                        "-w", str(tmp / "dist"), "-q"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(src),
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(tmp / "dist"),
+            "-q",
+        ],
+        capture_output=True,
+        text=True,
+    )
     if r.returncode != 0 and "No module named" in r.stderr and "setuptools" in r.stderr:
         pytest.skip("setuptools is not installed in this environment (needed to build the wheel offline)")
     assert r.returncode == 0, r.stderr
     wheel = next((tmp / "dist").glob("auvsim-*.whl"))
     site = tmp / "site"
-    r = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(site), str(wheel), "-q"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--no-deps", "--target", str(site), str(wheel), "-q"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     elsewhere = tmp / "elsewhere"
     elsewhere.mkdir()
     # only the installed copy on the path: not the checkout, not its editable install
     env = {**os.environ, "PYTHONPATH": str(site), "PYTHONNOUSERSITE": "1"}
     return site, elsewhere, env
-
 
 
 def test_wheel_holds_the_vehicles_and_no_top_level_train(installed):
@@ -47,10 +64,12 @@ def test_wheel_holds_the_vehicles_and_no_top_level_train(installed):
 
 def test_installed_auvsim_validates_from_another_directory(installed):
     site, elsewhere, env = installed
-    code = ("import json, auvsim, auvsim.vehicles.loader as v; from auvsim.cli import main;"
-            "assert str(auvsim.__file__).startswith(%r), auvsim.__file__;"
-            "print(sorted(q.stem for q in v.MODELS_DIR.glob('*/*.xml')));"
-            "raise SystemExit(main(['validate', 'remus100_fossen']))") % str(site)
+    code = (
+        "import json, auvsim, auvsim.vehicles.loader as v; from auvsim.cli import main;"
+        "assert str(auvsim.__file__).startswith(%r), auvsim.__file__;"
+        "print(sorted(q.stem for q in v.MODELS_DIR.glob('*/*.xml')));"
+        "raise SystemExit(main(['validate', 'remus100_fossen']))"
+    ) % str(site)
     r = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "['remus100_fossen', 'snapir_a18d']" in r.stdout
@@ -59,12 +78,12 @@ def test_installed_auvsim_validates_from_another_directory(installed):
     assert r.returncode != 0 and "No module named 'train'" in r.stderr
 
 
-def test_reading_a_dataset_does_not_import_the_simulator():
-    """The reader (auvsim.data.reader) and the format identity load without MuJoCo or numba."""
-    import subprocess
-    import sys
-    code = ("import sys, auvsim.data.reader, auvsim.data.schema; "
-            "bad = [m for m in ('mujoco', 'numba', 'auvsim.dynamics.world', 'auvsim.data.generate') if m in sys.modules]; "
-            "assert not bad, bad")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert p.returncode == 0, p.stderr
+def test_installed_auvsim_generates_a_dataset_from_another_directory(installed):
+    site, elsewhere, env = installed
+    code = (
+        "from auvsim.cli import main; raise SystemExit(main(['generate', '--preset', 'quick', '--trajectories', "
+        "'2', '--duration', '5', '--out', 'x.h5', '-q']))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (elsewhere / "x.h5").stat().st_size > 0 and '"trajectories": 2' in r.stdout

@@ -1,4 +1,5 @@
 """Random streams: one registry, every purpose its own stream, batch-independent."""
+
 import numpy as np
 import pytest
 
@@ -16,7 +17,7 @@ def test_every_purpose_draws_a_different_stream():
     draws = {p: np.stack([g.standard_normal(8) for g in rng.generators(seeds, p)]) for p in rng.STREAMS}
     names = sorted(draws)
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             assert not np.allclose(draws[a], draws[b]), (a, b)
     # and vehicles differ within one purpose
     d = draws["dvl"]

@@ -9,6 +9,7 @@ that vehicle, then `train.crossval run` on that fold alone (seed 0, sim-only and
 and hybrid). The fold's test trajectories are used for nothing but the final scores, so these
 numbers are free of the tuning on Snapir 1-7 that the shared synthetic set of docs/crossval.md has.
 """
+
 import json
 import sys
 from pathlib import Path
@@ -23,7 +24,7 @@ from auvsim.vehicles.loader import resolve_vehicle_path
 
 from . import crossval
 
-RUDDER0 = ["0.94294921875", "0.5", "-2.75"]   # the rudder before the fit: the scale applies to it
+RUDDER0 = ["0.94294921875", "0.5", "-2.75"]  # the rudder before the fit: the scale applies to it
 
 
 def main(argv=None) -> int:
@@ -36,26 +37,71 @@ def main(argv=None) -> int:
 
     def run(tool, args):
         shown = "python generate.py" if tool is cli_generate else f"python -m {tool.__name__}"
-        print(f"{shown} {' '.join(args)}", flush=True)   # the equivalent command
+        print(f"{shown} {' '.join(args)}", flush=True)  # the equivalent command
         if tool.main(args) != 0:
             raise SystemExit(f"clean_fold: {tool.__name__} failed (see its message above)")
 
     run(calibrate, ["--data", "data/snapir.h5", "--trajectories", spec, "--out", str(out / "cal"), "--randomise"])
-    run(kinematics_fit, ["fit", "--sea", "data/snapir.h5", "--trajectories", spec, "--check", f"{a},{b}",
-         "--out", str(out / "fit"), "--rudder0", *RUDDER0, "--grid", "1.5,2", "1,1.2", "5,10"])
+    run(
+        kinematics_fit,
+        [
+            "fit",
+            "--sea",
+            "data/snapir.h5",
+            "--trajectories",
+            spec,
+            "--check",
+            f"{a},{b}",
+            "--out",
+            str(out / "fit"),
+            "--rudder0",
+            *RUDDER0,
+            "--grid",
+            "1.5,2",
+            "1,1.2",
+            "5,10",
+        ],
+    )
     params = json.loads((out / "fit" / "fit.json").read_text())["params"]
     base = resolve_vehicle_path("snapir_a18d").read_text()
     veh = out / "snapir_fold.xml"
     veh.write_text(candidate_xml(base, params, [float(x) for x in RUDDER0]))
     dvl = tomllib.loads((out / "cal" / "dvl.toml").read_text())["dvl"]
     sets = [f"dvl.{k}={json.dumps(v)}" for k, v in dvl.items()]
-    cmd = ["--preset", "snapir_calibrated", "--out", f"data/clean_{a}-{b}.h5", "--workers", "2",
-           "--overwrite", "--quiet", "--vehicle", str(veh)]
+    cmd = [
+        "--preset",
+        "snapir_calibrated",
+        "--out",
+        f"data/clean_{a}-{b}.h5",
+        "--workers",
+        "2",
+        "--overwrite",
+        "--quiet",
+        "--vehicle",
+        str(veh),
+    ]
     for s_ in sets:
         cmd += ["--set", s_]
     run(cli_generate, cmd)
-    run(crossval, ["run", "--synthetic", f"data/clean_{a}-{b}.h5", "--sea", "data/snapir.h5",
-         "--out", str(out / "cv"), "--label", "vdot_b", "--seeds", "0", "--folds", f"{a}-{b}", "--skip-sea-only"])
+    run(
+        crossval,
+        [
+            "run",
+            "--synthetic",
+            f"data/clean_{a}-{b}.h5",
+            "--sea",
+            "data/snapir.h5",
+            "--out",
+            str(out / "cv"),
+            "--label",
+            "vdot_b",
+            "--seeds",
+            "0",
+            "--folds",
+            f"{a}-{b}",
+            "--skip-sea-only",
+        ],
+    )
     print("done", a, b, params, flush=True)
     return 0
 

@@ -1,9 +1,10 @@
 """Command line: pretrain (train from scratch), finetune (from a checkpoint), evaluate.
 
-  python -m train pretrain --data synth.h5 --out runs/NAME [--label vdot_b] [--window 10] [--seed 0]
-  python -m train finetune --init runs/NAME/model.pt --data sea.h5 --out runs/NAME2 [--lr 1e-4] [--freeze]
-  python -m train evaluate --model runs/NAME2/model.pt [--model ...] --data sea.h5 --split test
+python -m train pretrain --data synth.h5 --out runs/NAME [--label vdot_b] [--window 10] [--seed 0]
+python -m train finetune --init runs/NAME/model.pt --data sea.h5 --out runs/NAME2 [--lr 1e-4] [--freeze]
+python -m train evaluate --model runs/NAME2/model.pt [--model ...] --data sea.h5 --split test
 """
+
 from __future__ import annotations
 
 import json
@@ -29,28 +30,57 @@ def _common(p):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--patience", type=int, default=8)
     p.add_argument("--trajectories", help="comma-separated training trajectory ids (default: the train split)")
-    p.add_argument("--augment", type=int, default=0, metavar="COPIES",
-                   help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)")
+    p.add_argument(
+        "--augment",
+        type=int,
+        default=0,
+        metavar="COPIES",
+        help="noisy copies per training trajectory (the paper's sea-data augmentation: 1)",
+    )
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/model.pt")
-    p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
-                   help="labels recomputed by central differences at the DVL rate, as the sea labels are "
-                        "(default, as in the pipeline and experiments), or as stored in the file")
-    p.add_argument("--sample-dropout", type=float, default=0.0, metavar="P",
-                   help="mark each training DVL sample invalid with probability P (mask-channel models)")
+    p.add_argument(
+        "--label-source",
+        default=DEFAULT_LABEL_SOURCE,
+        choices=LABEL_SOURCES,
+        help="labels recomputed by central differences at the DVL rate, as the sea labels are "
+        "(default, as in the pipeline and experiments), or as stored in the file",
+    )
+    p.add_argument(
+        "--sample-dropout",
+        type=float,
+        default=0.0,
+        metavar="P",
+        help="mark each training DVL sample invalid with probability P (mask-channel models)",
+    )
 
 
 def run_pretrain(args) -> dict:
     cfg = CNNLSTMConfig(window=args.window, filters=args.filters, mask_channel=args.mask_channel)
     est = CNNLSTMEstimator(cfg, name=Path(args.out).name, seed=args.seed)
     with open_dataset(args.data) as ds:
-        tr, va = train_val(ds, cfg.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed,
-                           invalid="mask" if cfg.mask_channel else "drop", label_source=args.label_source)
+        tr, va = train_val(
+            ds,
+            cfg.window,
+            args.label,
+            _tids(args),
+            augmentation=_aug(args),
+            seed=args.seed,
+            invalid="mask" if cfg.mask_channel else "drop",
+            label_source=args.label_source,
+        )
     if args.sample_dropout:
         if not cfg.mask_channel:
             raise ValueError("--sample-dropout needs --mask-channel (a model without one abstains on gaps)")
         tr = drop_samples(tr, args.sample_dropout, args.seed)
-    hist = fit(est, tr, va, TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed), args.out,
-               progress=not args.quiet, extra={"label": args.label, "data": str(args.data)})
+    hist = fit(
+        est,
+        tr,
+        va,
+        TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed),
+        args.out,
+        progress=not args.quiet,
+        extra={"label": args.label, "data": str(args.data)},
+    )
     return hist
 
 
@@ -61,15 +91,30 @@ def run_finetune(args) -> dict:
     if label != args.label:
         raise ValueError(f"finetune: checkpoint was trained on label {label!r}, asked for {args.label!r}")
     with open_dataset(args.data) as ds:
-        tr, va = train_val(ds, est.window, args.label, _tids(args), augmentation=_aug(args), seed=args.seed,
-                           invalid="mask" if est.cfg.mask_channel else "drop", label_source=args.label_source)
+        tr, va = train_val(
+            ds,
+            est.window,
+            args.label,
+            _tids(args),
+            augmentation=_aug(args),
+            seed=args.seed,
+            invalid="mask" if est.cfg.mask_channel else "drop",
+            label_source=args.label_source,
+        )
     if args.sample_dropout:
         if not est.cfg.mask_channel:
             raise ValueError("--sample-dropout needs a checkpoint with a mask channel")
         tr = drop_samples(tr, args.sample_dropout, args.seed)
-    return fit(est, tr, va, TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed, args.freeze),
-               args.out, progress=not args.quiet, normalise=args.renormalise,
-               extra={"label": args.label, "data": str(args.data), "init": str(args.init)})
+    return fit(
+        est,
+        tr,
+        va,
+        TrainConfig(args.epochs, args.batch, args.lr, args.patience, args.seed, args.freeze),
+        args.out,
+        progress=not args.quiet,
+        normalise=args.renormalise,
+        extra={"label": args.label, "data": str(args.data), "init": str(args.init)},
+    )
 
 
 def _check_numbers(args) -> None:
@@ -100,15 +145,22 @@ def main(argv=None) -> int:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--window", type=int, default=10)
     p.add_argument("--filters", type=int, default=64)
-    p.add_argument("--mask-channel", action="store_true",
-                   help="a 4th input channel with the DVL validity: the model estimates across gaps")
+    p.add_argument(
+        "--mask-channel",
+        action="store_true",
+        help="a 4th input channel with the DVL validity: the model estimates across gaps",
+    )
     p = sub.add_parser("finetune", help="continue training a checkpoint on new data (e.g. sea data)")
     _common(p)
     p.add_argument("--init", required=True, help="checkpoint .pt to start from")
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--freeze", action="store_true", help="freeze the convolution and the first LSTM layer")
-    p.add_argument("--keep-normalisation", dest="renormalise", action="store_false",
-                   help="keep the checkpoint's input/label normalisation (default: recompute it on the new data)")
+    p.add_argument(
+        "--keep-normalisation",
+        dest="renormalise",
+        action="store_false",
+        help="keep the checkpoint's input/label normalisation (default: recompute it on the new data)",
+    )
     p = sub.add_parser("evaluate", help="table of RMSE for zero, least squares and the given models")
     p.add_argument("--model", action="append", default=[], help="checkpoint .pt, ls:N, zero or module:callable")
     p.add_argument("--data", required=True)
@@ -136,6 +188,14 @@ def main(argv=None) -> int:
     except (DatasetError, FileNotFoundError, FileExistsError, ValueError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2
-    print(json.dumps({"best_epoch": hist.get("best_epoch"), "best_val_loss": min(hist["val_loss"]),
-                      "windows_train": hist["windows_train"], "windows_per_s": round(hist["windows_per_s"])}))
+    print(
+        json.dumps(
+            {
+                "best_epoch": hist.get("best_epoch"),
+                "best_val_loss": min(hist["val_loss"]),
+                "windows_train": hist["windows_train"],
+                "windows_per_s": round(hist["windows_per_s"]),
+            }
+        )
+    )
     return 0

@@ -19,6 +19,7 @@ hybrid sea-only and fine-tuned — all scored on the same test windows of the fo
 k = 1, 2, 4, 8 (accelerations, labels and noise scale by k) and reports each estimator's RMSE
 relative to the label RMS: how it behaves outside its training range.
 """
+
 from __future__ import annotations
 
 import json
@@ -41,7 +42,7 @@ from .hybrid import fit_hybrid
 from .loop import TrainConfig, fit
 
 SEA_IDS = [f"snapir{k:02d}" for k in range(1, 11)]
-FOLDS = [SEA_IDS[i:i + 2] for i in range(0, 10, 2)]
+FOLDS = [SEA_IDS[i : i + 2] for i in range(0, 10, 2)]
 HEADLINE = ["snapir08", "snapir09", "snapir10"]
 
 
@@ -50,11 +51,22 @@ def pretrain(syn, args, seed, out: Path):
     tag = f"{args.label}_s{seed}"
     tr, va = train_val(syn, args.window, args.label, seed=seed, label_source="central_difference")
     ls_syn = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
-    cnn = Path(args.pretrained) / f"pretrain_{tag}" / "model.pt" if args.pretrained else out / f"pretrain_{tag}" / "model.pt"
+    cnn = (
+        Path(args.pretrained) / f"pretrain_{tag}" / "model.pt"
+        if args.pretrained
+        else out / f"pretrain_{tag}" / "model.pt"
+    )
     if not cnn.exists():
         est = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="pretrained", seed=seed)
-        fit(est, tr, va, TrainConfig(seed=seed, epochs=args.epochs), cnn.parent, progress=False,
-            extra={"label": args.label})
+        fit(
+            est,
+            tr,
+            va,
+            TrainConfig(seed=seed, epochs=args.epochs),
+            cnn.parent,
+            progress=False,
+            extra={"label": args.label},
+        )
     corr = out / f"hybrid_pretrain_{tag}" / "model.pt"
     if not corr.exists():
         hyb = fit_hybrid(tr, va, ls_syn, seed, args.epochs, window=args.window)
@@ -95,28 +107,48 @@ def run(args):
                 tr, va = train_val(sea, args.window, args.label, tids, augmentation=Augmentation(copies=1), seed=seed)
                 ls_w = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
                 models = {"sim-only CNN-LSTM": pre, "sim-only hybrid": pre_h}
-                if not args.skip_sea_only:   # these do not depend on the synthetic data
-                    scratch = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="sea-only CNN-LSTM",
-                                               seed=seed)
+                if not args.skip_sea_only:  # these do not depend on the synthetic data
+                    scratch = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="sea-only CNN-LSTM", seed=seed)
                     fit(scratch, tr, va, TrainConfig(seed=seed, epochs=args.epochs), None, progress=False)
                     models["sea-only CNN-LSTM"] = scratch
                     models["sea-only hybrid"] = fit_hybrid(tr, va, ls_w, seed, args.epochs, window=args.window)
                 models["fine-tuned CNN-LSTM"] = finetune_by_validation(cnn_path, tr, va, seed, args.epochs)[0]
-                models["fine-tuned hybrid"] = fit_hybrid(tr, va, ls_w, seed, args.epochs, init=corr_path,
-                                                         window=args.window)
-                res = evaluate(sea, list(models.values()), "test", args.label, ls_train_trajectories=tids,
-                               names=list(models), test_trajectories=fold)
+                models["fine-tuned hybrid"] = fit_hybrid(
+                    tr, va, ls_w, seed, args.epochs, init=corr_path, window=args.window
+                )
+                res = evaluate(
+                    sea,
+                    list(models.values()),
+                    "test",
+                    args.label,
+                    ls_train_trajectories=tids,
+                    names=list(models),
+                    test_trajectories=fold,
+                )
                 r = res["results"]
-                row = {"label": args.label, "seed": seed, "fold": "-".join(fold), "n_train": n, "train": tids,
-                       "windows": res["windows"], "ls_window": res["ls_window"],
-                       "rmse": {k if not k.startswith("least squares") else "least squares": v["rmse"]
-                                for k, v in r.items()},
-                       "rmse_xyz": {k if not k.startswith("least squares") else "least squares": v["rmse_xyz"]
-                                    for k, v in r.items()}}
+                row = {
+                    "label": args.label,
+                    "seed": seed,
+                    "fold": "-".join(fold),
+                    "n_train": n,
+                    "train": tids,
+                    "windows": res["windows"],
+                    "ls_window": res["ls_window"],
+                    "rmse": {
+                        k if not k.startswith("least squares") else "least squares": v["rmse"] for k, v in r.items()
+                    },
+                    "rmse_xyz": {
+                        k if not k.startswith("least squares") else "least squares": v["rmse_xyz"] for k, v in r.items()
+                    },
+                }
                 results.append(row)
                 path.write_text(jsonio.dumps(results, indent=1))
-                print(json.dumps({"seed": seed, "fold": row["fold"], "n": n,
-                                  **{k: round(v, 4) for k, v in row["rmse"].items()}}), flush=True)
+                print(
+                    json.dumps(
+                        {"seed": seed, "fold": row["fold"], "n": n, **{k: round(v, 4) for k, v in row["rmse"].items()}}
+                    ),
+                    flush=True,
+                )
     print(f"wrote {path}")
 
 
@@ -132,13 +164,17 @@ def amplitude(args):
     rows = []
     for seed in args.seeds:
         cnn_path, corr_path, ls_syn = pretrain(syn, args, seed, out)
-        ests = {"zero": ZeroPredictor(), f"least squares (N={ls_syn})": LeastSquares(ls_syn),
-                "CNN-LSTM": CNNLSTMEstimator.load(cnn_path), "hybrid": load_estimator(str(corr_path))}
+        ests = {
+            "zero": ZeroPredictor(),
+            f"least squares (N={ls_syn})": LeastSquares(ls_syn),
+            "CNN-LSTM": CNNLSTMEstimator.load(cnn_path),
+            "hybrid": load_estimator(str(corr_path)),
+        }
         n_max = max(e.window for e in ests.values())
         test = load_windows(syn, "test", n_max, args.label, label_source="central_difference")
 
         def score(s, row):
-            y_rms = float(np.sqrt(np.mean(np.sum(s.y ** 2, 1))))
+            y_rms = float(np.sqrt(np.mean(np.sum(s.y**2, 1))))
             row["label_rms"], row["windows"], row["ls_window"] = y_rms, len(s), ls_syn
             for name, e in ests.items():
                 a, ok = e.predict(s.X, s.t, s.valid)
@@ -152,7 +188,7 @@ def amplitude(args):
             # real large accelerations: windows of a rougher, held-out synthetic set, binned by the
             # label's magnitude relative to the RMS label of the pre-training set's train split
             tr, _ = train_val(syn, args.window, args.label, seed=seed, label_source="central_difference")
-            ref = float(np.sqrt(np.mean(np.sum(tr.y ** 2, 1))))
+            ref = float(np.sqrt(np.mean(np.sum(tr.y**2, 1))))
             with open_dataset(args.rough) as rough:
                 w = load_windows(rough, "test", n_max, args.label, label_source="central_difference")
             mag = np.linalg.norm(w.y, axis=1) / ref
@@ -166,8 +202,10 @@ def amplitude(args):
 def ablation(folders, names, label="vdot_b") -> str:
     """Per synthetic set (one run folder each): mean and worst fold of the models that use it."""
     models = ["sim-only CNN-LSTM", "sim-only hybrid", "fine-tuned CNN-LSTM", "fine-tuned hybrid"]
-    lines = ["| synthetic set | " + " | ".join(f"{m} mean / worst" for m in models) + " | seeds |",
-             "| --- |" + " --- |" * (len(models) + 1)]
+    lines = [
+        "| synthetic set | " + " | ".join(f"{m} mean / worst" for m in models) + " | seeds |",
+        "| --- |" + " --- |" * (len(models) + 1),
+    ]
     runs = []
     for folder in folders:
         rows = [r for r in load_results(folder, "train.crossval") if r["label"] == label]
@@ -182,7 +220,9 @@ def ablation(folders, names, label="vdot_b") -> str:
         for m in models:
             per = [np.mean([r["rmse"][m] for r in rows if r["fold"] == f and m in r["rmse"]]) for f in folds]
             cells.append(f"{np.mean(per):.4f} / {max(per):.4f}")
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {','.join(map(str, sorted({r['seed'] for r in rows})))} |")
+        lines.append(
+            f"| {name} | " + " | ".join(cells) + f" | {','.join(map(str, sorted({r['seed'] for r in rows})))} |"
+        )
     return "\n".join(lines)
 
 
@@ -197,19 +237,25 @@ def report(args) -> str:
             sel = [r for r in rows if r["label"] == label and r["n_train"] == n]
             folds = list(dict.fromkeys(r["fold"] for r in sel))
             seeds = sorted({r["seed"] for r in sel})
-            lines += [f"### {label}, {n} sea training trajectories per fold (seeds {','.join(map(str, seeds))})", "",
-                      "| estimator | " + " | ".join(f"test {f}" for f in folds) + " | mean | worst fold | "
-                      "x / y / z (mean) | folds better than least squares |",
-                      "| --- |" + " --- |" * (len(folds) + 4)]
+            lines += [
+                f"### {label}, {n} sea training trajectories per fold (seeds {','.join(map(str, seeds))})",
+                "",
+                "| estimator | " + " | ".join(f"test {f}" for f in folds) + " | mean | worst fold | "
+                "x / y / z (mean) | folds better than least squares |",
+                "| --- |" + " --- |" * (len(folds) + 4),
+            ]
             for name in [m for m in names if all(m in r["rmse"] for r in sel)]:
                 per_fold = [np.mean([r["rmse"][name] for r in sel if r["fold"] == f]) for f in folds]
                 ls_fold = [np.mean([r["rmse"]["least squares"] for r in sel if r["fold"] == f]) for f in folds]
                 xyz = np.mean([r["rmse_xyz"][name] for r in sel], axis=0)
                 better = sum(p < q for p, q in zip(per_fold, ls_fold))
-                lines.append(f"| {name} | " + " | ".join(f"{v:.4f}" for v in per_fold)
-                             + f" | {np.mean(per_fold):.4f} | {max(per_fold):.4f} | "
-                             + " / ".join(f"{v:.4f}" for v in xyz)
-                             + f" | {'–' if name == 'least squares' else f'{better} of {len(folds)}'} |")
+                lines.append(
+                    f"| {name} | "
+                    + " | ".join(f"{v:.4f}" for v in per_fold)
+                    + f" | {np.mean(per_fold):.4f} | {max(per_fold):.4f} | "
+                    + " / ".join(f"{v:.4f}" for v in xyz)
+                    + f" | {'–' if name == 'least squares' else f'{better} of {len(folds)}'} |"
+                )
             ls_win = sorted({r["ls_window"] for r in sel})
             lines += ["", f"Least-squares windows chosen on the training trajectories: N = {ls_win}.", ""]
     for p in sorted(out.glob("amplitude_*.json")):
@@ -218,23 +264,37 @@ def report(args) -> str:
         ests = [k for k in amp[0] if k not in ("seed", "k", "label_rms", "ls_window", "source", "windows")]
         for source in dict.fromkeys(r.get("source", "scaled") for r in amp):
             part = [r for r in amp if r.get("source", "scaled") == source]
-            what = ("the synthetic test windows with their velocity variations scaled by k (accelerations, "
-                    "labels and noise × k)" if source == "scaled" else
-                    f"test windows of `{source.split(':', 1)[1]}` whose label magnitude is k to 2k times the "
-                    "RMS label of the pre-training set")
-            lines += [f"### Amplitude test ({label}): RMSE / label RMS on {what} (mean over seeds "
-                      f"{sorted({r['seed'] for r in part})})", "",
-                      "| k | windows | label RMS (m/s²) | " + " | ".join(ests) + " |",
-                      "| --- | --- | --- |" + " --- |" * len(ests)]
+            what = (
+                "the synthetic test windows with their velocity variations scaled by k (accelerations, "
+                "labels and noise × k)"
+                if source == "scaled"
+                else f"test windows of `{source.split(':', 1)[1]}` whose label magnitude is k to 2k times the "
+                "RMS label of the pre-training set"
+            )
+            lines += [
+                f"### Amplitude test ({label}): RMSE / label RMS on {what} (mean over seeds "
+                f"{sorted({r['seed'] for r in part})})",
+                "",
+                "| k | windows | label RMS (m/s²) | " + " | ".join(ests) + " |",
+                "| --- | --- | --- |" + " --- |" * len(ests),
+            ]
             for k in sorted({r["k"] for r in part}):
                 sel = [r for r in part if r["k"] == k]
-                lines.append(f"| {k} | {sel[0].get('windows', '')} | {np.mean([r['label_rms'] for r in sel]):.4f} | "
-                             + " | ".join(f"{np.mean([r[e] for r in sel]):.3f}" for e in ests) + " |")
+                lines.append(
+                    f"| {k} | {sel[0].get('windows', '')} | {np.mean([r['label_rms'] for r in sel]):.4f} | "
+                    + " | ".join(f"{np.mean([r[e] for r in sel]):.3f}" for e in ests)
+                    + " |"
+                )
             lines.append("")
     if len(folders) > 1:
         labels = args.names or [Path(f).name for f in folders]
-        lines += ["### Ablation of the synthetic pre-training set (vdot_b, all sea training trajectories of "
-                  "each fold; same folds and seeds)", "", ablation(folders, labels), ""]
+        lines += [
+            "### Ablation of the synthetic pre-training set (vdot_b, all sea training trajectories of "
+            "each fold; same folds and seeds)",
+            "",
+            ablation(folders, labels),
+            "",
+        ]
     text = "\n".join(lines)
     if args.write:
         Path(args.write).write_text(
@@ -243,7 +303,8 @@ def report(args) -> str:
             f"{' --names ' + ' '.join(args.names) if args.names else ''} --write {args.write}` "
             "(see the module docstring of train/crossval.py for the protocol; the commands of each run "
             "are in the docs that cite this file). Vector RMSE in m/s², body FRD, on each fold's test "
-            "trajectories; per-fold values are means over seeds.\n\n" + (args.preamble or "") + text + "\n")
+            "trajectories; per-fold values are means over seeds.\n\n" + (args.preamble or "") + text + "\n"
+        )
     print(text)
     return text
 
@@ -258,8 +319,11 @@ def main(argv=None) -> int:
             p.add_argument("--sea", required=True)
             p.add_argument("--efficiency", action="store_true", help="also n = 1 and 3 training trajectories")
             p.add_argument("--folds", help="only these folds, e.g. 9-10 or 1-2,5-6")
-            p.add_argument("--skip-sea-only", action="store_true",
-                           help="only the models that use the synthetic data (for ablations of the synthetic set)")
+            p.add_argument(
+                "--skip-sea-only",
+                action="store_true",
+                help="only the models that use the synthetic data (for ablations of the synthetic set)",
+            )
         p.add_argument("--out", required=True)
         p.add_argument("--label", default="vdot_b", choices=("vdot_b", "a_inertial_b"))
         p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])

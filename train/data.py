@@ -12,6 +12,7 @@ labels unchanged. The paper adds ten noisy segments to its ten (one copy per
 segment, doubling the set): copies = 1 by default. Defaults: scale_sigma
 0.01, bias_sigma_mps 0.01 m/s, noise_sigma_mps 0.02 m/s.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -41,9 +42,17 @@ def drop_samples(split: Windows, p: float, seed: int = 0) -> Windows:
     return dataclasses.replace(split, valid=valid)
 
 
-def train_val(ds: Dataset, window: int, label: str, trajectories: list[str] | None = None,
-              val_fraction: float = 0.2, augmentation: Augmentation | None = None, seed: int = 0,
-              invalid: str = "drop", label_source: str = DEFAULT_LABEL_SOURCE):
+def train_val(
+    ds: Dataset,
+    window: int,
+    label: str,
+    trajectories: list[str] | None = None,
+    val_fraction: float = 0.2,
+    augmentation: Augmentation | None = None,
+    seed: int = 0,
+    invalid: str = "drop",
+    label_source: str = DEFAULT_LABEL_SOURCE,
+):
     """(train Windows, val Windows): the dataset's val split if it has one, else the last
     val_fraction of each training trajectory; augmentation copies are added to train only."""
     tids = ds.trajectories("train") if trajectories is None else list(trajectories)
@@ -69,6 +78,9 @@ def train_val(ds: Dataset, window: int, label: str, trajectories: list[str] | No
                 if not has_val:
                     a = a.subset(a.ping < cut - window + 1)
                 train_parts.append(a)
-    val = (load_windows(ds, "val", window, label, invalid=invalid, label_source=label_source) if has_val
-           else Windows.concat(val_parts))
+    val = (
+        load_windows(ds, "val", window, label, invalid=invalid, label_source=label_source)
+        if has_val
+        else Windows.concat(val_parts)
+    )
     return Windows.concat(train_parts), val

@@ -8,6 +8,7 @@ vector RMSE √(mean ‖a − â‖²) and per-axis RMSE over the windows where 
 estimator gives an estimate, per-axis correlation of estimate and label (in
 the JSON); availability is that fraction.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,9 +25,16 @@ from auvsim.estimation.metrics import metrics
 LS_CANDIDATES = range(2, 11)
 
 
-def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_b",
-             ls_train_trajectories=None, names: list[str] | None = None, label_source: str = "stored",
-             test_trajectories=None) -> dict:
+def evaluate(
+    ds: Dataset,
+    models: list,
+    split: str = "test",
+    label: str = "vdot_b",
+    ls_train_trajectories=None,
+    names: list[str] | None = None,
+    label_source: str = "stored",
+    test_trajectories=None,
+) -> dict:
     """Score zero, least squares (window chosen on the training split, or on ls_train_trajectories)
     and each model on the `split` trajectories (or test_trajectories); label_source as in
     train.data.trajectory_windows."""
@@ -45,18 +53,31 @@ def evaluate(ds: Dataset, models: list, split: str = "test", label: str = "vdot_
         a, ok = call_predict(est, name, test.X, test.t, test.valid)
         bad = ok & ~np.isfinite(a).all(1)
         if bad.any():
-            raise EstimatorError(f"estimator {name}: returned NaN or infinity for {int(bad.sum())} of {len(ok)} "
-                                 "windows without abstaining (set available = False instead)")
+            raise EstimatorError(
+                f"estimator {name}: returned NaN or infinity for {int(bad.sum())} of {len(ok)} "
+                "windows without abstaining (set available = False instead)"
+            )
         rows[name] = metrics(a, ok, test.y)
         preds[name] = (a, ok)
-    return {"label": label, "label_source": label_source, "split": split, "dataset": str(ds.path), "windows": len(test), "window_length": n_max,
-            "ls_window": ls.window, "results": rows, "_preds": preds, "_test": test}
+    return {
+        "label": label,
+        "label_source": label_source,
+        "split": split,
+        "dataset": str(ds.path),
+        "windows": len(test),
+        "window_length": n_max,
+        "ls_window": ls.window,
+        "results": rows,
+        "_preds": preds,
+        "_test": test,
+    }
 
 
 def prediction_figure(test, preds, label: str, max_trajectories: int = 3):
     """prediction.png: truth and each model's estimate against time, one column per test trajectory
     (the first max_trajectories), one row per axis; gaps where an estimator abstains."""
     import matplotlib.pyplot as plt
+
     tids = list(dict.fromkeys(test.tid))[:max_trajectories]
     fig, ax = plt.subplots(3, len(tids), figsize=(6 * len(tids) + 2, 8), sharex="col", squeeze=False)
     for c, tid in enumerate(tids):
@@ -82,6 +103,7 @@ def error_tails(test, preds, label: str):
     one line style per estimator: the tails, where estimators differ, stay readable. Also marks each
     estimator's 95th percentile."""
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
     styles = ["-", "--", "-.", ":"]
     lows = [np.percentile(np.abs(a[ok] - test.y[ok]), 1) for a, ok in preds.values() if ok.any()]
@@ -92,10 +114,15 @@ def error_tails(test, preds, label: str):
             if not len(e):
                 continue
             frac = 1.0 - np.arange(len(e)) / len(e)
-            line, = ax[i].plot(np.maximum(e, 1e-6), frac, styles[k % 4], color=f"C{k % 10}", lw=1.5, label=name)
+            (line,) = ax[i].plot(np.maximum(e, 1e-6), frac, styles[k % 4], color=f"C{k % 10}", lw=1.5, label=name)
             ax[i].axvline(np.percentile(e, 95), color=line.get_color(), lw=0.6, alpha=0.6)
-        ax[i].set(xscale="log", yscale="log", ylim=(1.0 / max(len(test.y), 1), 1.05), xlim=(lo, None),
-                  xlabel=f"|estimate − label|, {axis} [m/s²] ({label}, body FRD)")
+        ax[i].set(
+            xscale="log",
+            yscale="log",
+            ylim=(1.0 / max(len(test.y), 1), 1.05),
+            xlim=(lo, None),
+            xlabel=f"|estimate − label|, {axis} [m/s²] ({label}, body FRD)",
+        )
         ax[i].grid(True, which="major", alpha=0.3)
     ax[0].set(ylabel="share of windows with a larger error")
     ax[0].legend(fontsize=8, loc="lower left")
@@ -106,10 +133,12 @@ def error_tails(test, preds, label: str):
 
 def table(res: dict) -> str:
     """The results as a text table (m/s²)."""
-    lines = [f"label {res['label']} ({'d/dt of body velocity' if res['label'] == 'vdot_b' else 'inertial acceleration in body'}),"
-             f"{' labels by central differences,' if res.get('label_source') == 'central_difference' else ''}"
-             f" {res['split']} split, {res['windows']} windows",
-             f"{'estimator':<34} {'RMSE':>8} {'x':>8} {'y':>8} {'z':>8} {'avail':>6}"]
+    lines = [
+        f"label {res['label']} ({'d/dt of body velocity' if res['label'] == 'vdot_b' else 'inertial acceleration in body'}),"
+        f"{' labels by central differences,' if res.get('label_source') == 'central_difference' else ''}"
+        f" {res['split']} split, {res['windows']} windows",
+        f"{'estimator':<34} {'RMSE':>8} {'x':>8} {'y':>8} {'z':>8} {'avail':>6}",
+    ]
     for name, r in res["results"].items():
         x, y, z = r["rmse_xyz"]
         lines.append(f"{name:<34} {r['rmse']:8.4f} {x:8.4f} {y:8.4f} {z:8.4f} {r['availability']:6.2f}")
@@ -122,8 +151,10 @@ def save(res: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(jsonio.dumps({k: v for k, v in res.items() if not k.startswith("_")}, indent=2))
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     test, preds = res["_test"], res["_preds"]
     fig = prediction_figure(test, preds, res["label"])
     fig.savefig(out / "prediction.png", dpi=80)

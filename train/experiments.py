@@ -21,6 +21,7 @@ trajectories 1–7 train, 8–10 test). Per label and seed:
 Every table also has the zero predictor and least squares (window chosen on
 the training trajectories) on identical windows.
 """
+
 from __future__ import annotations
 
 import json
@@ -44,13 +45,20 @@ SEA_TRAIN = [f"snapir{k:02d}" for k in range(1, 8)]
 def _row(res, name):
     r = res["results"]
     ls = next(k for k in r if k.startswith("least squares"))
-    return {"model": r[name]["rmse"], "model_xyz": r[name]["rmse_xyz"], "ls": r[ls]["rmse"],
-            "ls_window": res["ls_window"], "zero": r["zero"]["rmse"], "windows": res["windows"]}
+    return {
+        "model": r[name]["rmse"],
+        "model_xyz": r[name]["rmse_xyz"],
+        "ls": r[ls]["rmse"],
+        "ls_window": res["ls_window"],
+        "zero": r["zero"]["rmse"],
+        "windows": res["windows"],
+    }
 
 
 def finetune_by_validation(init, tr, va, seed, epochs, out=None, label=None):
     """Fine-tune from the checkpoint `init` with the labels renormalised on the new data, the
     learning rate chosen by validation loss (loop.fit_best_lr); saved to OUT/model.pt when out."""
+
     def load():
         est = CNNLSTMEstimator.load(init)
         est.name = "fine-tuned"
@@ -73,8 +81,15 @@ def run(args):
         tag = f"{args.label}_s{seed}"
         pre = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="pretrained", seed=seed)
         tr, va = train_val(syn, args.window, args.label, seed=seed, label_source=args.label_source)
-        fit(pre, tr, va, TrainConfig(seed=seed, epochs=args.epochs), out / f"pretrain_{tag}", progress=False,
-            extra={"label": args.label})
+        fit(
+            pre,
+            tr,
+            va,
+            TrainConfig(seed=seed, epochs=args.epochs),
+            out / f"pretrain_{tag}",
+            progress=False,
+            extra={"label": args.label},
+        )
         res = evaluate(syn, [pre], "test", args.label, names=["pretrained"], label_source=args.label_source)
         results.append({"experiment": "synthetic", "label": args.label, "seed": seed, **_row(res, "pretrained")})
         res = evaluate(sea, [pre], "test", args.label, names=["pretrained"])
@@ -84,17 +99,41 @@ def run(args):
             tids = SEA_TRAIN[:n]
             tr, va = train_val(sea, args.window, args.label, tids, augmentation=Augmentation(copies=1), seed=seed)
             scratch = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="sea-only", seed=seed)
-            fit(scratch, tr, va, TrainConfig(seed=seed, epochs=args.epochs), out / f"sea_{n}_{tag}", progress=False,
-                extra={"label": args.label})
-            tuned, lr = finetune_by_validation(out / f"pretrain_{tag}" / "model.pt", tr, va, seed, args.epochs,
-                                               out / f"finetune_{n}_{tag}", args.label)
-            res = evaluate(sea, [scratch, tuned], "test", args.label, ls_train_trajectories=tids,
-                           names=["sea-only", "fine-tuned"])
+            fit(
+                scratch,
+                tr,
+                va,
+                TrainConfig(seed=seed, epochs=args.epochs),
+                out / f"sea_{n}_{tag}",
+                progress=False,
+                extra={"label": args.label},
+            )
+            tuned, lr = finetune_by_validation(
+                out / f"pretrain_{tag}" / "model.pt", tr, va, seed, args.epochs, out / f"finetune_{n}_{tag}", args.label
+            )
+            res = evaluate(
+                sea, [scratch, tuned], "test", args.label, ls_train_trajectories=tids, names=["sea-only", "fine-tuned"]
+            )
             exp = "sea" if n == 7 else "efficiency"
-            results.append({"experiment": f"{exp}/sea-only", "label": args.label, "seed": seed, "n_train": n,
-                            **_row(res, "sea-only")})
-            results.append({"experiment": f"{exp}/fine-tuned", "label": args.label, "seed": seed, "n_train": n,
-                            "finetune_lr": lr, **_row(res, "fine-tuned")})
+            results.append(
+                {
+                    "experiment": f"{exp}/sea-only",
+                    "label": args.label,
+                    "seed": seed,
+                    "n_train": n,
+                    **_row(res, "sea-only"),
+                }
+            )
+            results.append(
+                {
+                    "experiment": f"{exp}/fine-tuned",
+                    "label": args.label,
+                    "seed": seed,
+                    "n_train": n,
+                    "finetune_lr": lr,
+                    **_row(res, "fine-tuned"),
+                }
+            )
             print(json.dumps(results[-2:]), flush=True)
     for r in results:
         r["label_source"] = args.label_source
@@ -116,32 +155,50 @@ def load_results(folder, tool: str = "train.experiments") -> list:
 def _table(rows) -> str:
     groups = {}
     for r in rows:
-        key = (r["experiment"] if not r["experiment"].startswith("efficiency") and r.get("n_train", 7) == 7
-               else f"{r['experiment'].split('/')[1]} (n={r['n_train']})", r["label"])
+        key = (
+            r["experiment"]
+            if not r["experiment"].startswith("efficiency") and r.get("n_train", 7) == 7
+            else f"{r['experiment'].split('/')[1]} (n={r['n_train']})",
+            r["label"],
+        )
         groups.setdefault(key, []).append(r)
-    lines = ["| experiment | label | CNN-LSTM RMSE | least squares | zero | seeds | test windows |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| experiment | label | CNN-LSTM RMSE | least squares | zero | seeds | test windows |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for (exp, label), rs in groups.items():
         m = np.array([r["model"] for r in rs])
         ls = np.array([r["ls"] for r in rs])
         z = np.array([r["zero"] for r in rs])
         lsw = sorted({r["ls_window"] for r in rs})
-        lines.append(f"| {exp} | {label} | {m.mean():.4f} ± {m.std():.4f} | {ls.mean():.4f} (N={','.join(map(str, lsw))})"
-                     f" | {z.mean():.4f} | {','.join(str(r['seed']) for r in rs)} | {rs[0]['windows']} |")
+        lines.append(
+            f"| {exp} | {label} | {m.mean():.4f} ± {m.std():.4f} | {ls.mean():.4f} (N={','.join(map(str, lsw))})"
+            f" | {z.mean():.4f} | {','.join(str(r['seed']) for r in rs)} | {rs[0]['windows']} |"
+        )
     return "\n".join(lines)
 
 
 def _mean_std(rows, exp, label, n=7):
-    v = np.array([r["model"] for r in rows if r["experiment"].partition("/")[2] == exp and r["label"] == label
-                  and r.get("n_train", 7) == n and r["experiment"].partition("/")[0] in ("sea", "efficiency")])
+    v = np.array(
+        [
+            r["model"]
+            for r in rows
+            if r["experiment"].partition("/")[2] == exp
+            and r["label"] == label
+            and r.get("n_train", 7) == n
+            and r["experiment"].partition("/")[0] in ("sea", "efficiency")
+        ]
+    )
     return (float(v.mean()), float(v.std()), len(v)) if len(v) else None
 
 
 def comparison(folders, names) -> str:
     """Before/after table: the sea results of each folder's runs side by side."""
     data = [load_results(f) for f in folders]
-    lines = ["| label | model (Snapir 8–10) | sea trajectories | " + " | ".join(names) + " | least squares | zero |",
-             "| --- | --- | --- | " + " --- |" * len(names) + " --- | --- |"]
+    lines = [
+        "| label | model (Snapir 8–10) | sea trajectories | " + " | ".join(names) + " | least squares | zero |",
+        "| --- | --- | --- | " + " --- |" * len(names) + " --- | --- |",
+    ]
     for label in ("vdot_b", "a_inertial_b"):
         for exp, ns in (("sim-only", (7,)), ("sea-only", (1, 3, 7)), ("fine-tuned", (1, 3, 7))):
             for n in ns:
@@ -149,19 +206,27 @@ def comparison(folders, names) -> str:
                 ref = None
                 for rows in data:
                     if exp == "sim-only":
-                        v = np.array([r["model"] for r in rows if r["experiment"] == "sea/sim-only" and r["label"] == label])
+                        v = np.array(
+                            [r["model"] for r in rows if r["experiment"] == "sea/sim-only" and r["label"] == label]
+                        )
                         ms = (float(v.mean()), float(v.std()), len(v)) if len(v) else None
                         match = [r for r in rows if r["experiment"] == "sea/sim-only" and r["label"] == label]
                     else:
                         ms = _mean_std(rows, exp, label, n)
-                        match = [r for r in rows if r["experiment"].endswith(exp) and r["label"] == label
-                                 and r.get("n_train", 7) == n]
+                        match = [
+                            r
+                            for r in rows
+                            if r["experiment"].endswith(exp) and r["label"] == label and r.get("n_train", 7) == n
+                        ]
                     cells.append(f"{ms[0]:.4f} ± {ms[1]:.4f} (n={ms[2]})" if ms else "–")
                     ref = ref or (match[0] if match else None)
                 if ref is None:
                     continue
-                lines.append(f"| {label} | {exp} | {0 if exp == 'sim-only' else n} | " + " | ".join(cells)
-                             + f" | {ref['ls']:.4f} (N={ref['ls_window']}) | {ref['zero']:.4f} |")
+                lines.append(
+                    f"| {label} | {exp} | {0 if exp == 'sim-only' else n} | "
+                    + " | ".join(cells)
+                    + f" | {ref['ls']:.4f} (N={ref['ls_window']}) | {ref['zero']:.4f} |"
+                )
     return "\n".join(lines)
 
 
@@ -174,15 +239,24 @@ def report(args) -> str:
     for f, n in zip(folders, names):
         parts.append(f"## {n}\n\n{_table(load_results(f))}")
     if len(folders) > 1:
-        parts.insert(0, "## Side by side (mean ± std over seeds; least squares window chosen on the same "
-                        "training trajectories)\n\n" + comparison(folders, names))
+        parts.insert(
+            0,
+            "## Side by side (mean ± std over seeds; least squares window chosen on the same "
+            "training trajectories)\n\n" + comparison(folders, names),
+        )
     text = "\n\n".join(parts)
     if args.write:
-        cmd = "python -m train.experiments report --out " + " ".join(folders) + \
-              (" --names " + " ".join(names) if args.names else "") + f" --write {args.write}"
-        Path(args.write).write_text(f"# Experiments\n\nWritten by `{cmd}` from the runs listed in "
-                                    f"each folder's results_*.json. Vector RMSE in m/s², body FRD.\n\n"
-                                    f"{args.preamble or ''}{text}\n")
+        cmd = (
+            "python -m train.experiments report --out "
+            + " ".join(folders)
+            + (" --names " + " ".join(names) if args.names else "")
+            + f" --write {args.write}"
+        )
+        Path(args.write).write_text(
+            f"# Experiments\n\nWritten by `{cmd}` from the runs listed in "
+            f"each folder's results_*.json. Vector RMSE in m/s², body FRD.\n\n"
+            f"{args.preamble or ''}{text}\n"
+        )
     print(text)
     return text
 
@@ -199,9 +273,13 @@ def main(argv=None):
     p.add_argument("--window", type=int, default=10)
     p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--efficiency", action="store_true", help="also train on 1 and 3 sea trajectories")
-    p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
-                   help="synthetic labels: central_difference (computed like the sea labels; default) or "
-                        "stored (the dynamics' instantaneous accelerations)")
+    p.add_argument(
+        "--label-source",
+        default=DEFAULT_LABEL_SOURCE,
+        choices=LABEL_SOURCES,
+        help="synthetic labels: central_difference (computed like the sea labels; default) or "
+        "stored (the dynamics' instantaneous accelerations)",
+    )
     p = sub.add_parser("report")
     p.add_argument("--out", required=True, nargs="+", help="one or more run folders")
     p.add_argument("--names", nargs="+", help="column names for the folders (default: folder names)")

@@ -1,6 +1,7 @@
 """Training the hybrid estimator (auvsim.estimation.hybrid): the correction network learns the residual
 label − a_LS (m/s², body FRD) of least squares, then bound and gate are calibrated on the
 training windows."""
+
 from __future__ import annotations
 
 from auvsim.data.windows import Windows
@@ -16,15 +17,19 @@ def residual_split(s: Windows, ls_window: int) -> Windows:
     return Windows(s.X[ok], s.t[ok], s.valid[ok], r[ok], s.tid[ok], s.ping[ok])
 
 
-def fit_hybrid(tr: Windows, va: Windows, ls_window: int, seed: int, epochs: int, init=None, window: int = 10,
-               name: str = "hybrid") -> HybridEstimator:
+def fit_hybrid(
+    tr: Windows, va: Windows, ls_window: int, seed: int, epochs: int, init=None, window: int = 10, name: str = "hybrid"
+) -> HybridEstimator:
     """Train the correction on residuals (from scratch at lr 1e-3, or from the checkpoint `init`
     with the learning rate chosen by validation loss) and calibrate bound and gate on `tr`."""
     rtr, rva = residual_split(tr, ls_window), residual_split(va, ls_window)
 
     def make():
-        est = CNNLSTMEstimator(CNNLSTMConfig(window=window), name=name, seed=seed) if init is None \
+        est = (
+            CNNLSTMEstimator(CNNLSTMConfig(window=window), name=name, seed=seed)
+            if init is None
             else CNNLSTMEstimator.load(init)
+        )
         est.name = name
         return est
 

@@ -6,6 +6,7 @@ the checkpoint with the lowest validation loss is kept (OUT/model.pt), with
 the training history (OUT/history.json) and the loss figure (OUT/loss.png).
 Seeds fix the initialisation and the batch order (CPU, one thread).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -31,12 +32,22 @@ class TrainConfig:
     threads: int = 1
 
 
-def fit(est: CNNLSTMEstimator, train: Windows, val: Windows, cfg: TrainConfig, out: Path | None = None,
-        progress: bool = True, normalise: bool = True, extra: dict | None = None) -> dict:
+def fit(
+    est: CNNLSTMEstimator,
+    train: Windows,
+    val: Windows,
+    cfg: TrainConfig,
+    out: Path | None = None,
+    progress: bool = True,
+    normalise: bool = True,
+    extra: dict | None = None,
+) -> dict:
     """Train `est` in place; returns the history. Writes model.pt, history.json, loss.png to out."""
     if len(train) == 0 or len(val) == 0:
-        raise ValueError(f"need training and validation windows, got {len(train)} and {len(val)} "
-                         f"(a window of {est.window} needs at least {est.window} consecutive valid DVL pings)")
+        raise ValueError(
+            f"need training and validation windows, got {len(train)} and {len(val)} "
+            f"(a window of {est.window} needs at least {est.window} consecutive valid DVL pings)"
+        )
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
@@ -59,7 +70,7 @@ def fit(est: CNNLSTMEstimator, train: Windows, val: Windows, cfg: TrainConfig, o
         order = torch.from_numpy(rng.permutation(n))
         total = 0.0
         for i in range(0, n, cfg.batch):
-            idx = order[i:i + cfg.batch]
+            idx = order[i : i + cfg.batch]
             opt.zero_grad()
             loss = loss_fn(est.model(Xtr[idx]), ytr[idx])
             loss.backward()
@@ -77,8 +88,9 @@ def fit(est: CNNLSTMEstimator, train: Windows, val: Windows, cfg: TrainConfig, o
             hist["best_epoch"] = epoch + 1
         else:
             since += 1
-        bar.set_postfix_str(f"train {total / n:.4f} val {vloss:.4f} (best {best:.4f} @ {hist['best_epoch']})",
-                            refresh=False)
+        bar.set_postfix_str(
+            f"train {total / n:.4f} val {vloss:.4f} (best {best:.4f} @ {hist['best_epoch']})", refresh=False
+        )
         bar.update()
         if since >= cfg.patience:
             hist["stopped_early"] = epoch + 1
@@ -99,8 +111,10 @@ def fit(est: CNNLSTMEstimator, train: Windows, val: Windows, cfg: TrainConfig, o
 
 def plot_loss(hist: dict, path: Path) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(6, 4))
     ep = np.arange(1, len(hist["train_loss"]) + 1)
     ax.plot(ep, hist["train_loss"], label="training")
@@ -128,4 +142,3 @@ def fit_best_lr(make, train: Windows, val: Windows, seed: int, epochs: int, lrs=
         if best is None or min(h["val_loss"]) < best[0]:
             best = (min(h["val_loss"]), est, lr, h)
     return best[1:]
-

@@ -10,6 +10,7 @@ PD0 files with their reference navigation, train a CNN-LSTM, evaluate it beside
 least squares and the zero predictor on held-out files. Each command below is
 what the tool ran, in process, in this order.
 """
+
 from __future__ import annotations
 
 import json
@@ -40,25 +41,101 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log: list = []
     synth = out / "vehicle_logs.h5"
-    run(["generate", "--preset", "paper", "--trajectories", "10", "--duration", "400", "--seed", str(args.seed),
-         "--out", str(synth), "--overwrite", "--quiet"], log)
+    run(
+        [
+            "generate",
+            "--preset",
+            "paper",
+            "--trajectories",
+            "10",
+            "--duration",
+            "400",
+            "--seed",
+            str(args.seed),
+            "--out",
+            str(synth),
+            "--overwrite",
+            "--quiet",
+        ],
+        log,
+    )
     from auvsim.importers.pd0_writer import main as export
+
     ids = [f"{k:06d}" for k in range(10)]
     t0 = time.perf_counter()
     if export(["--data", str(synth), "--trajectory", *ids, "--out", str(out / "logs")]):
         raise SystemExit("export failed")
-    log.append((f"python -m auvsim.importers.pd0_writer --data {synth} --trajectory {' '.join(ids)} "
-                f"--out {out / 'logs'}", time.perf_counter() - t0))
+    log.append(
+        (
+            f"python -m auvsim.importers.pd0_writer --data {synth} --trajectory {' '.join(ids)} --out {out / 'logs'}",
+            time.perf_counter() - t0,
+        )
+    )
     pd0 = [str(out / "logs" / f"{i}.000") for i in ids]
     nav = [str(out / "logs" / f"{i}_nav.csv") for i in ids]
     data = out / "imported.h5"
-    run(["import", "pd0", *pd0, "--reference", *nav, "--mapping", str(out / "logs" / "nav_mapping.toml"),
-         "--train", "1-6", "--val", "7", "--test", "8-10", "--out", str(data), "--overwrite"], log)
-    run(["train", "pretrain", "--data", str(data), "--out", str(out / "cnn"), "--label", "vdot_b",
-         "--label-source", "stored", "--seed", str(args.seed), "--epochs", "30", "--quiet", "--overwrite"], log)
-    run(["evaluate", "--model", str(out / "cnn" / "model.pt"), "--model", "ls:3",
-         "--data", str(data), "--split", "test", "--label", "vdot_b", "--label-source", "stored",
-         "--out", str(out / "eval")], log)
+    run(
+        [
+            "import",
+            "pd0",
+            *pd0,
+            "--reference",
+            *nav,
+            "--mapping",
+            str(out / "logs" / "nav_mapping.toml"),
+            "--train",
+            "1-6",
+            "--val",
+            "7",
+            "--test",
+            "8-10",
+            "--out",
+            str(data),
+            "--overwrite",
+        ],
+        log,
+    )
+    run(
+        [
+            "train",
+            "pretrain",
+            "--data",
+            str(data),
+            "--out",
+            str(out / "cnn"),
+            "--label",
+            "vdot_b",
+            "--label-source",
+            "stored",
+            "--seed",
+            str(args.seed),
+            "--epochs",
+            "30",
+            "--quiet",
+            "--overwrite",
+        ],
+        log,
+    )
+    run(
+        [
+            "evaluate",
+            "--model",
+            str(out / "cnn" / "model.pt"),
+            "--model",
+            "ls:3",
+            "--data",
+            str(data),
+            "--split",
+            "test",
+            "--label",
+            "vdot_b",
+            "--label-source",
+            "stored",
+            "--out",
+            str(out / "eval"),
+        ],
+        log,
+    )
     res = json.loads((out / "eval" / "results.json").read_text())
     if args.write:
         Path(args.write).write_text(report(log, res, data))
@@ -68,10 +145,13 @@ def main(argv=None) -> int:
 
 def report(log, res, data) -> str:
     from auvsim.data.reader import open_dataset
+
     with open_dataset(data) as ds:
         first = ds.attrs(ds.trajectories()[0])
-    rows = [f"| {name} | {r['rmse']:.4f} | {' / '.join(f'{x:.4f}' for x in r['rmse_xyz'])} | {r['availability']:.2f} |"
-            for name, r in res["results"].items()]
+    rows = [
+        f"| {name} | {r['rmse']:.4f} | {' / '.join(f'{x:.4f}' for x in r['rmse_xyz'])} | {r['availability']:.2f} |"
+        for name, r in res["results"].items()
+    ]
     lines = [
         "# From a PD0 file to a trained and evaluated estimator",
         "",
@@ -107,10 +187,16 @@ def report(log, res, data) -> str:
         "| --- | --- | --- | --- |",
         *rows,
         "",
-        *([f"Here the zero predictor ({res['results']['zero']['rmse']:.4f}) beats least squares over 3 pings "
-           f"({res['results']['ls3']['rmse']:.4f}): differencing three pings with 0.02 m/s noise at 1 Hz adds "
-           "more error than these missions' accelerations hold.", ""]
-          if res["results"]["zero"]["rmse"] < res["results"]["ls3"]["rmse"] else []),
+        *(
+            [
+                f"Here the zero predictor ({res['results']['zero']['rmse']:.4f}) beats least squares over 3 pings "
+                f"({res['results']['ls3']['rmse']:.4f}): differencing three pings with 0.02 m/s noise at 1 Hz adds "
+                "more error than these missions' accelerations hold.",
+                "",
+            ]
+            if res["results"]["zero"]["rmse"] < res["results"]["ls3"]["rmse"]
+            else []
+        ),
         "The CNN-LSTM here is trained on 6 simulated files only (about 2,400 windows), with no synthetic",
         "pre-training; it shows the path, not the method's best number (docs/experiments.md and",
         "docs/main_job.md measure that on sea data).",

@@ -20,6 +20,7 @@ Checkpoints: OUT/pretrained, OUT/hybrid_pretrained, OUT/sea_only, OUT/finetuned,
 (each model.pt; `python -m train evaluate --model OUT/hybrid/model.pt ...` reads any of them).
 About 3 minutes on 2 CPU cores.
 """
+
 from __future__ import annotations
 
 import json
@@ -56,13 +57,20 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=400.0)
     ap.add_argument("--epochs", type=int, default=30)
     ap.add_argument("--label", default="vdot_b", choices=["vdot_b", "a_inertial_b"])
-    ap.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
-                    help="synthetic labels: central_difference (as the sea labels are computed; default) "
-                         "or stored (the dynamics' instantaneous accelerations)")
+    ap.add_argument(
+        "--label-source",
+        default=DEFAULT_LABEL_SOURCE,
+        choices=LABEL_SOURCES,
+        help="synthetic labels: central_difference (as the sea labels are computed; default) "
+        "or stored (the dynamics' instantaneous accelerations)",
+    )
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--preset", default="snapir_calibrated",
-                    help="dataset preset of the synthetic data (default: the paper preset with the DVL "
-                         "calibrated to Snapir 1-7; docs/preset_comparison.md)")
+    ap.add_argument(
+        "--preset",
+        default="snapir_calibrated",
+        help="dataset preset of the synthetic data (default: the paper preset with the DVL "
+        "calibrated to Snapir 1-7; docs/preset_comparison.md)",
+    )
     ap.add_argument("--seed", type=int, default=0, help="dataset and training seed")
     args = ap.parse_args(argv)
     try:
@@ -96,8 +104,11 @@ def run(args) -> int:
     with open_dataset(syn_path) as syn:
         tr, va = train_val(syn, window, args.label, seed=seed, label_source=args.label_source)
         pre = CNNLSTMEstimator(CNNLSTMConfig(), name="pretrained (sim)")
-        report["pretrain"] = _hist(fit(pre, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "pretrained",
-                                       extra={"label": args.label}))
+        report["pretrain"] = _hist(
+            fit(
+                pre, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "pretrained", extra={"label": args.label}
+            )
+        )
         ls_syn = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
         hyb_pre = fit_hybrid(tr, va, ls_syn, seed, args.epochs, window=window, name="hybrid (sim)")
         (out / "hybrid_pretrained").mkdir(exist_ok=True)
@@ -117,21 +128,48 @@ def run(args) -> int:
         with open_dataset(sea_path) as ds:
             tr, va = train_val(ds, window, args.label, augmentation=Augmentation(copies=1), seed=seed)
             scratch = CNNLSTMEstimator(CNNLSTMConfig(), name="sea-only")
-            report["sea_only"] = _hist(fit(scratch, tr, va, TrainConfig(epochs=args.epochs, seed=seed), out / "sea_only",
-                                           extra={"label": args.label}))
-            tuned, lr = finetune_by_validation(out / "pretrained" / "model.pt", tr, va, seed, args.epochs,
-                                               out / "finetuned", args.label)
+            report["sea_only"] = _hist(
+                fit(
+                    scratch,
+                    tr,
+                    va,
+                    TrainConfig(epochs=args.epochs, seed=seed),
+                    out / "sea_only",
+                    extra={"label": args.label},
+                )
+            )
+            tuned, lr = finetune_by_validation(
+                out / "pretrained" / "model.pt", tr, va, seed, args.epochs, out / "finetuned", args.label
+            )
             tuned.name = "pretrained + fine-tuned"
             report["finetune"] = {"lr_chosen_by_validation": lr, **_hist(tuned.checkpoint_history)}
             ls_sea = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
-            hyb = fit_hybrid(tr, va, ls_sea, seed, args.epochs, init=out / "hybrid_pretrained" / "model.pt",
-                             window=window, name="hybrid, fine-tuned")
+            hyb = fit_hybrid(
+                tr,
+                va,
+                ls_sea,
+                seed,
+                args.epochs,
+                init=out / "hybrid_pretrained" / "model.pt",
+                window=window,
+                name="hybrid, fine-tuned",
+            )
             (out / "hybrid").mkdir(exist_ok=True)
             hyb.save(out / "hybrid" / "model.pt", label=args.label)
             report["hybrid_finetune"] = {"ls_window": ls_sea, "lr_chosen_by_validation": hyb.lr, **_hist(hyb.history)}
-            res = evaluate(ds, [pre, hyb_pre, scratch, tuned, hyb], "test", args.label,
-                           names=["pretrained (sim only)", "hybrid (sim only)", "sea-only", "pretrained + fine-tuned",
-                                  "hybrid, fine-tuned"])
+            res = evaluate(
+                ds,
+                [pre, hyb_pre, scratch, tuned, hyb],
+                "test",
+                args.label,
+                names=[
+                    "pretrained (sim only)",
+                    "hybrid (sim only)",
+                    "sea-only",
+                    "pretrained + fine-tuned",
+                    "hybrid, fine-tuned",
+                ],
+            )
             save(res, out / "eval_sea")
             tables.append(("Snapir test (trajectories 8-10)", table(res)))
             report["sea_test"] = res["results"]
@@ -139,15 +177,19 @@ def run(args) -> int:
         LOG.info(f"4. skipped: no Snapir data at {sea}")
     report["wall_s"] = round(time.perf_counter() - t0, 1)
     text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
-    recipe = (f"Recipe: synthetic pre-training set `{args.preset}` ({args.trajectories} x {args.duration:g} s, labels "
-              f"{'by central differences at the DVL rate, as the sea labels' if args.label_source == 'central_difference' else 'as stored'}); "
-              "the paper's CNN-LSTM pre-trained on it and fine-tuned on Snapir 1-7 (learning rate by validation loss); "
-              "the hybrid (least squares with its window chosen on the training data, plus a bounded correction that "
-              "fades outside its training range) pre-trained on the synthetic residuals and fine-tuned the same way. "
-              "Cross-validated comparison: docs/crossval.md.")
-    (out / "report.md").write_text(f"# auvsim pipeline (preset {args.preset}, seed {seed}, label {args.label})\n\n"
-                                   f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`"
-                                   f" in {report['wall_s']:.0f} s.\n\n{recipe}\n\n{text}\n\n{_figures(out)}\n")
+    recipe = (
+        f"Recipe: synthetic pre-training set `{args.preset}` ({args.trajectories} x {args.duration:g} s, labels "
+        f"{'by central differences at the DVL rate, as the sea labels' if args.label_source == 'central_difference' else 'as stored'}); "
+        "the paper's CNN-LSTM pre-trained on it and fine-tuned on Snapir 1-7 (learning rate by validation loss); "
+        "the hybrid (least squares with its window chosen on the training data, plus a bounded correction that "
+        "fades outside its training range) pre-trained on the synthetic residuals and fine-tuned the same way. "
+        "Cross-validated comparison: docs/crossval.md."
+    )
+    (out / "report.md").write_text(
+        f"# auvsim pipeline (preset {args.preset}, seed {seed}, label {args.label})\n\n"
+        f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`"
+        f" in {report['wall_s']:.0f} s.\n\n{recipe}\n\n{text}\n\n{_figures(out)}\n"
+    )
     (out / "report.json").write_text(jsonio.dumps(report, indent=2))
     print()
     for name, t in tables:
@@ -163,8 +205,10 @@ def _figures(out: Path) -> str:
 
 
 def _hist(h):
-    return {k: h[k] for k in ("best_epoch", "windows_train", "windows_val", "windows_per_s") if k in h} | \
-           {"best_val_loss": min(h["val_loss"]), "epochs_run": len(h["val_loss"])}
+    return {k: h[k] for k in ("best_epoch", "windows_train", "windows_val", "windows_per_s") if k in h} | {
+        "best_val_loss": min(h["val_loss"]),
+        "epochs_run": len(h["val_loss"]),
+    }
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM beside least square
 same windows, the hybrid's too, and the job's wall time. The table names the commands that made
 the runs.
 """
+
 from __future__ import annotations
 
 import json
@@ -17,9 +18,15 @@ import numpy as np
 
 from auvsim import console
 
-ROWS = [("zero", "zero"), ("least squares", "least squares"), ("sim only", "pretrained (sim only)"),
-        ("hybrid, sim only", "hybrid (sim only)"), ("sea only", "sea-only"), ("fine-tuned", "pretrained + fine-tuned"),
-        ("hybrid, fine-tuned", "hybrid, fine-tuned")]
+ROWS = [
+    ("zero", "zero"),
+    ("least squares", "least squares"),
+    ("sim only", "pretrained (sim only)"),
+    ("hybrid, sim only", "hybrid (sim only)"),
+    ("sea only", "sea-only"),
+    ("fine-tuned", "pretrained + fine-tuned"),
+    ("hybrid, fine-tuned", "hybrid, fine-tuned"),
+]
 
 
 def main(argv=None) -> int:
@@ -42,18 +49,28 @@ def main(argv=None) -> int:
             key = "least squares" if name.startswith("least squares") else name
             by[preset][key].append(res["rmse"])
     presets = sorted(by)
-    lines = ["# Main job by preset (Snapir 8-10, vdot_b RMSE m/s², mean ± std over seeds)", "",
-             "Made by `python -m train.preset_comparison " + " ".join(args.runs) + f" --out {args.out}` from:", ""]
-    lines += [f"    {c}" for c in cmds] + ["", "| estimator | " + " | ".join(presets) + " |",
-                                           "| --- |" + " --- |" * len(presets)]
+    lines = [
+        "# Main job by preset (Snapir 8-10, vdot_b RMSE m/s², mean ± std over seeds)",
+        "",
+        "Made by `python -m train.preset_comparison " + " ".join(args.runs) + f" --out {args.out}` from:",
+        "",
+    ]
+    lines += [f"    {c}" for c in cmds] + [
+        "",
+        "| estimator | " + " | ".join(presets) + " |",
+        "| --- |" + " --- |" * len(presets),
+    ]
     for label, key in ROWS:
         cells = []
         for p in presets:
             v = np.array(by[p].get(key, []))
             cells.append(f"{v.mean():.4f} ± {v.std():.4f} (n={len(v)})" if len(v) else "-")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines.append("| wall time of the whole job [s] | " + " | ".join(
-        f"{np.mean(by[p]['wall_s']):.0f} (max {np.max(by[p]['wall_s']):.0f})" for p in presets) + " |")
+    lines.append(
+        "| wall time of the whole job [s] | "
+        + " | ".join(f"{np.mean(by[p]['wall_s']):.0f} (max {np.max(by[p]['wall_s']):.0f})" for p in presets)
+        + " |"
+    )
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -11,6 +11,7 @@ axis, averaged over trajectories) in bands of period; the standard deviation of
 the heave acceleration in bins of depth; the DVL vertical velocity (m/s, body
 FRD, bottom-locked pings).
 """
+
 from __future__ import annotations
 
 import sys
@@ -76,27 +77,41 @@ def motion_statistics(path, label_source: str = "stored") -> dict:
                 ai.append(central_difference_labels(tr, "a_inertial_b", dv["time_s"], tid))
             dep.append(np.interp(dv["time_s"], t, tr["pos_ned_m"][:, 2]))
             rates.append(1.0 / np.median(np.diff(dv["time_s"])))
+
     def summ(x):
         x = np.asarray(x)
-        return {"mean": float(np.mean(x)), "std": float(np.std(x)),
-                "p5": float(np.percentile(x, 5)), "p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95))}
+        return {
+            "mean": float(np.mean(x)),
+            "std": float(np.std(x)),
+            "p5": float(np.percentile(x, 5)),
+            "p50": float(np.percentile(x, 50)),
+            "p95": float(np.percentile(x, 95)),
+        }
+
     try:
         bands = band_power_fractions(vd, float(np.median(rates)))
     except ValueError:  # trajectories too short for a spectrum
         bands = None
     vd, ai, dep, vz = np.concatenate(vd), np.concatenate(ai), np.concatenate(dep), np.concatenate(vz)
-    out = {"surge_mps": summ(np.concatenate(sp)), "depth_m": summ(dep),
-           "yaw_rate_degps_abs": summ(np.abs(np.concatenate(yr))),
-           "dvl_velocity_z_mps": summ(vz[np.isfinite(vz)])}
+    out = {
+        "surge_mps": summ(np.concatenate(sp)),
+        "depth_m": summ(dep),
+        "yaw_rate_degps_abs": summ(np.abs(np.concatenate(yr))),
+        "dvl_velocity_z_mps": summ(vz[np.isfinite(vz)]),
+    }
     for i, a in enumerate("xyz"):
         out[f"vdot_b_{a}"] = summ(vd[:, i])
         out[f"a_inertial_b_{a}"] = summ(ai[:, i])
     out["vdot_b_z_std_by_depth"] = {}
     for lo, hi in DEPTH_BINS_M:
         sel = (dep >= lo) & (dep < hi) & np.isfinite(vd[:, 2])
-        out["vdot_b_z_std_by_depth"][f"{lo:g}-{hi:g} m"] = float(np.std(vd[sel, 2])) if sel.sum() >= 20 else float("nan")
+        out["vdot_b_z_std_by_depth"][f"{lo:g}-{hi:g} m"] = (
+            float(np.std(vd[sel, 2])) if sel.sum() >= 20 else float("nan")
+        )
     if bands is not None:
-        out["vdot_b_power_fraction"] = {f"{lo:g}-{hi:g} s": frac.tolist() for (lo, hi), frac in zip(PERIOD_BANDS_S, bands)}
+        out["vdot_b_power_fraction"] = {
+            f"{lo:g}-{hi:g} s": frac.tolist() for (lo, hi), frac in zip(PERIOD_BANDS_S, bands)
+        }
     return out
 
 
@@ -105,8 +120,13 @@ def compare(paths, label_source: str = "stored") -> str:
     keys = [k for k in next(iter(stats.values())) if k not in ("vdot_b_power_fraction", "vdot_b_z_std_by_depth")]
     lines = [f"{'quantity':<22}" + "".join(f"{p[-28:]:>30}" for p in stats)]
     for k in keys:
-        lines.append(f"{k:<22}" + "".join(
-            f"{s[k]['mean']:>9.3f} ±{s[k]['std']:>6.3f} [{s[k]['p5']:>6.2f},{s[k]['p95']:>6.2f}]" for s in stats.values()))
+        lines.append(
+            f"{k:<22}"
+            + "".join(
+                f"{s[k]['mean']:>9.3f} ±{s[k]['std']:>6.3f} [{s[k]['p5']:>6.2f},{s[k]['p95']:>6.2f}]"
+                for s in stats.values()
+            )
+        )
     lines.append("std of vdot_b z (m/s^2) by depth:")
     for band in next(iter(stats.values()))["vdot_b_z_std_by_depth"]:
         lines.append(f"  {band:<20}" + "".join(f"{s['vdot_b_z_std_by_depth'][band]:>30.3f}" for s in stats.values()))
@@ -114,16 +134,22 @@ def compare(paths, label_source: str = "stored") -> str:
         return "\n".join(lines + ["(trajectories too short for acceleration spectra)"])
     lines.append("fraction of vdot_b power (x / y / z) by period band:")
     for band in next(iter(stats.values()))["vdot_b_power_fraction"]:
-        lines.append(f"  {band:<20}" + "".join(
-            f"{' / '.join(f'{v:.2f}' for v in s['vdot_b_power_fraction'][band]):>30}" for s in stats.values()))
+        lines.append(
+            f"  {band:<20}"
+            + "".join(f"{' / '.join(f'{v:.2f}' for v in s['vdot_b_power_fraction'][band]):>30}" for s in stats.values())
+        )
     return "\n".join(lines)
 
 
 def main(argv=None) -> int:
     ap = console.parser(prog="python -m train.statistics", description=__doc__.splitlines()[0])
     ap.add_argument("datasets", nargs="+", metavar="DATASET.h5")
-    ap.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES,
-                    help="acceleration labels as stored, or recomputed by central differences like the sea labels")
+    ap.add_argument(
+        "--label-source",
+        default=DEFAULT_LABEL_SOURCE,
+        choices=LABEL_SOURCES,
+        help="acceleration labels as stored, or recomputed by central differences like the sea labels",
+    )
     args = ap.parse_args(sys.argv[1:] if argv is None else argv)
     try:
         print(compare(args.datasets, args.label_source))

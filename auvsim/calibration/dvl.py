@@ -24,6 +24,7 @@ misalignment_rpy_deg, scale_factor, noise_mps, per_trajectory),
 DIR/dvl.toml (a [dvl] section for generate.py --config) and DIR/report.md
 with figures.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -45,10 +46,10 @@ from auvsim.sensors.dvl import rotation_rpy
 #: bootstrap standard deviation beyond which a term is "not determined by the data"
 DETERMINED_LIMITS = {"latency_s": 0.25, "lever_arm_m": 0.3, "misalignment_rpy_deg": 0.5, "scale_factor": 0.01}
 SHIFT_GRID_S = np.round(np.arange(-3.0, 3.0 + 1e-9, 0.05), 10)
-MIN_PINGS = 60          # a trajectory needs at least this many locked pings
-SEGMENT_S = 40.0        # bootstrap segment length
-BOOTSTRAP = 40          # bootstrap resamples
-EDGE_S = 3.5            # pings this close to the reference's ends are not used
+MIN_PINGS = 60  # a trajectory needs at least this many locked pings
+SEGMENT_S = 40.0  # bootstrap segment length
+BOOTSTRAP = 40  # bootstrap resamples
+EDGE_S = 3.5  # pings this close to the reference's ends are not used
 
 
 class CalibrationError(ValueError):
@@ -76,8 +77,11 @@ class Track:
             raise CalibrationError(f"trajectory {tid}: no DVL velocity (dvl/velocity_body_mps)")
         self.t_ref = np.asarray(truth["time_s"], float)
         self.v_ref = np.asarray(truth["v_b_mps"], float)
-        self.w_ref = (np.asarray(truth["w_b_radps"], float) if "w_b_radps" in truth
-                      else body_rates(self.t_ref, np.asarray(truth["q_nb"], float)))
+        self.w_ref = (
+            np.asarray(truth["w_b_radps"], float)
+            if "w_b_radps" in truth
+            else body_rates(self.t_ref, np.asarray(truth["q_nb"], float))
+        )
         y = np.asarray(dvl["velocity_body_mps"], float)
         t = np.asarray(dvl["time_s"], float)
         lock = np.asarray(dvl.get("bottom_lock", np.ones(len(t))), bool) & np.isfinite(y).all(1)
@@ -86,8 +90,10 @@ class Track:
         inside = (t >= self.t_ref[0] + EDGE_S) & (t <= self.t_ref[-1] - EDGE_S)
         keep = lock & inside
         if keep.sum() < MIN_PINGS:
-            raise CalibrationError(f"trajectory {tid}: {int(keep.sum())} usable DVL pings with bottom lock, "
-                                   f"the fit needs at least {MIN_PINGS}")
+            raise CalibrationError(
+                f"trajectory {tid}: {int(keep.sum())} usable DVL pings with bottom lock, "
+                f"the fit needs at least {MIN_PINGS}"
+            )
         self.t, self.y = t[keep], y[keep]
         self.M = mounting
 
@@ -110,9 +116,13 @@ class Track:
         if n:
             runs.append(n)
         dt = float(np.median(np.diff(self.t_all))) if len(self.t_all) > 1 else float("nan")
-        return {"pings": int(len(lock)), "bottom_lock_fraction": float(lock.mean()),
-                "outages": len(runs), "outage_mean_s": float(np.mean(runs) * dt) if runs else 0.0,
-                "outage_max_s": float(max(runs) * dt) if runs else 0.0}
+        return {
+            "pings": int(len(lock)),
+            "bottom_lock_fraction": float(lock.mean()),
+            "outages": len(runs),
+            "outage_mean_s": float(np.mean(runs) * dt) if runs else 0.0,
+            "outage_max_s": float(max(runs) * dt) if runs else 0.0,
+        }
 
 
 # ------------------------------------------------------------------ model
@@ -150,7 +160,7 @@ def formal_std(y, v, w, res) -> np.ndarray:
     variance: large where the data barely constrain a term (no rotation: lever arm; no sway or heave
     velocity: roll misalignment)."""
     J = jacobian(v, w)
-    cov = np.linalg.pinv(J.T @ J) * float(np.mean(res ** 2))
+    cov = np.linalg.pinv(J.T @ J) * float(np.mean(res**2))
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
     sd[1:4] = np.rad2deg(sd[1:4])
     return sd
@@ -197,8 +207,12 @@ def noise_statistics(res: np.ndarray, rate_hz: float) -> dict:
     rho = [float(np.corrcoef(res[:-1, i], res[1:, i])[0, 1]) for i in range(3)]
     white = [abs(r) < 2.5 / math.sqrt(K) for r in rho]
     tau = [None if wh or r <= 0 else float(-1.0 / (rate_hz * math.log(r))) for r, wh in zip(rho, white)]
-    return {"value": [float(x) for x in res.std(axis=0)], "lag1_autocorrelation": rho, "white": white,
-            "gauss_markov_tau_s": tau}
+    return {
+        "value": [float(x) for x in res.std(axis=0)],
+        "lag1_autocorrelation": rho,
+        "white": white,
+        "gauss_markov_tau_s": tau,
+    }
 
 
 def _segments(track: Track) -> list[np.ndarray]:
@@ -237,12 +251,16 @@ def calibrate_tracks(tracks, seed: int = 0) -> dict:
         lim = DETERMINED_LIMITS[key]
         det = [bool(s <= lim) for s in sds]
         value = [float(x) if d else None for x, d in zip(vals, det)]
-        out = {"value": value if len(value) > 1 else value[0],
-               "std": [float(s) for s in sds] if len(sds) > 1 else float(sds[0]),
-               "determined": det if len(det) > 1 else det[0]}
+        out = {
+            "value": value if len(value) > 1 else value[0],
+            "std": [float(s) for s in sds] if len(sds) > 1 else float(sds[0]),
+            "determined": det if len(det) > 1 else det[0],
+        }
         if not all(det):
-            out["note"] = (f"std above {lim} for the null entries: the data do not determine them "
-                           "(lever arm: too little rotation; roll misalignment: little sway/heave velocity)")
+            out["note"] = (
+                f"std above {lim} for the null entries: the data do not determine them "
+                "(lever arm: too little rotation; roll misalignment: little sway/heave velocity)"
+            )
         return out
 
     return {
@@ -251,10 +269,14 @@ def calibrate_tracks(tracks, seed: int = 0) -> dict:
         "misalignment_rpy_deg": term("misalignment_rpy_deg", theta[1:4], sd[2:5]),
         "scale_factor": term("scale_factor", [theta[0]], [sd[1]]),
         "noise_mps": noise_statistics(res, rate),
-        "_diagnostics": {"shift_grid_s": SHIFT_GRID_S.tolist(), "rms_vs_latency_mps": rms_curve.tolist(),
-                         "residual_rms_at_zero_mps": np.sqrt((res0 ** 2).mean(0)).tolist(),
-                         "residual_rms_fitted_mps": np.sqrt((res ** 2).mean(0)).tolist(),
-                         "pings": int(len(y)), "rate_hz": rate},
+        "_diagnostics": {
+            "shift_grid_s": SHIFT_GRID_S.tolist(),
+            "rms_vs_latency_mps": rms_curve.tolist(),
+            "residual_rms_at_zero_mps": np.sqrt((res0**2).mean(0)).tolist(),
+            "residual_rms_fitted_mps": np.sqrt((res**2).mean(0)).tolist(),
+            "pings": int(len(y)),
+            "rate_hz": rate,
+        },
         "_residuals": (res0, res),
     }
 
@@ -332,7 +354,9 @@ def dvl_toml(result: dict, source: str, randomise: dict | None = None, noise: li
     # 30° Janus: beam noise σ_b = √2 sin 30° σ_h gives σ_h in x and y and σ_b/(2 cos 30°) = 0.408 σ_h in z
     z_part = s_h * math.sqrt(2) * 0.5 / (2 * math.cos(math.radians(30)))
     lines.append(f"horizontal_noise_mps = {round(s_h, 4)}")
-    lines.append(f"axis_noise_mps = {json.dumps([0.0, round(math.sqrt(max(sy ** 2 - s_h ** 2, 0)), 4), round(math.sqrt(max(sz ** 2 - z_part ** 2, 0)), 4)])}")
+    lines.append(
+        f"axis_noise_mps = {json.dumps([0.0, round(math.sqrt(max(sy**2 - s_h**2, 0)), 4), round(math.sqrt(max(sz**2 - z_part**2, 0)), 4)])}"
+    )
     taus = [t for t in result["noise_mps"]["gauss_markov_tau_s"][1:] if t is not None]
     if taus:
         lines.append(f"axis_noise_tau_s = {round(float(np.median(taus)), 2)}")
@@ -341,6 +365,7 @@ def dvl_toml(result: dict, source: str, randomise: dict | None = None, noise: li
 
 def _figures(out: Path, pooled: dict, tracks) -> list[str]:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -390,8 +415,9 @@ def _figures(out: Path, pooled: dict, tracks) -> list[str]:
     return names
 
 
-def calibrate(path, out, trajectories: str | None = None, seed: int = 0, randomise: bool = False,
-              command: str = "") -> dict:
+def calibrate(
+    path, out, trajectories: str | None = None, seed: int = 0, randomise: bool = False, command: str = ""
+) -> dict:
     """Calibrate and write DIR/calibration.json, DIR/dvl.toml and DIR/report.md; returns the JSON dict."""
     t0 = time.perf_counter()
     tracks = load_tracks(path, trajectories)
@@ -401,11 +427,15 @@ def calibrate(path, out, trajectories: str | None = None, seed: int = 0, randomi
     per = []
     for tr in tracks:
         r = calibrate_tracks([tr], seed)
-        per.append({"trajectory": tr.tid, **{k: r[k] for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg",
-                                                              "scale_factor", "noise_mps")},
-                    "residual_rms_at_zero_mps": r["_diagnostics"]["residual_rms_at_zero_mps"],
-                    "residual_rms_fitted_mps": r["_diagnostics"]["residual_rms_fitted_mps"],
-                    "lock": tr.lock_statistics()})
+        per.append(
+            {
+                "trajectory": tr.tid,
+                **{k: r[k] for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "noise_mps")},
+                "residual_rms_at_zero_mps": r["_diagnostics"]["residual_rms_at_zero_mps"],
+                "residual_rms_fitted_mps": r["_diagnostics"]["residual_rms_fitted_mps"],
+                "lock": tr.lock_statistics(),
+            }
+        )
     result = {k: pooled[k] for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "noise_mps")}
     result["per_trajectory"] = per
     (out / "calibration.json").write_text(json.dumps(result, indent=2, allow_nan=False))
@@ -419,27 +449,43 @@ def calibrate(path, out, trajectories: str | None = None, seed: int = 0, randomi
         if lat:
             rnd["latency_s"] = [round(min(lat), 2), round(max(lat), 2)]
     source = command or f"python -m auvsim.calibration.dvl --data {path} --out {out}" + (
-        f" --trajectories {trajectories}" if trajectories else "")
+        f" --trajectories {trajectories}" if trajectories else ""
+    )
     (out / "dvl.toml").write_text(dvl_toml(pooled, source, rnd, noise))
     figs = _figures(out, pooled, tracks)
     wall = time.perf_counter() - t0
     d = pooled["_diagnostics"]
-    lines = [f"# DVL calibration of `{path}`", "", f"Made by `{source}` in {wall:.1f} s.", "",
-             f"{len(tracks)} trajectories, {d['pings']} pings with bottom lock.", "",
-             "| term | pooled value | std (bootstrap or formal, the larger) |", "| --- | --- | --- |"]
+    lines = [
+        f"# DVL calibration of `{path}`",
+        "",
+        f"Made by `{source}` in {wall:.1f} s.",
+        "",
+        f"{len(tracks)} trajectories, {d['pings']} pings with bottom lock.",
+        "",
+        "| term | pooled value | std (bootstrap or formal, the larger) |",
+        "| --- | --- | --- |",
+    ]
     for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor"):
         lines.append(f"| {k} | {json.dumps(_round(pooled[k]['value']))} | {json.dumps(_round(pooled[k]['std']))} |")
     nz = pooled["noise_mps"]
-    lines.append(f"| noise_mps (x, y, z) | {json.dumps(_round(nz['value']))} | lag-1 ρ {json.dumps(_round(nz['lag1_autocorrelation']))}, white {nz['white']} |")
-    lines += ["", f"Residual RMS x/y/z: {json.dumps(_round(d['residual_rms_at_zero_mps']))} m/s at τ = 0 with no "
-              f"error terms, {json.dumps(_round(d['residual_rms_fitted_mps']))} m/s after the fit.", "",
-              "| trajectory | latency [s] | lever arm [m] | misalignment [deg] | scale | noise x/y/z [m/s] | lock | outages |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines.append(
+        f"| noise_mps (x, y, z) | {json.dumps(_round(nz['value']))} | lag-1 ρ {json.dumps(_round(nz['lag1_autocorrelation']))}, white {nz['white']} |"
+    )
+    lines += [
+        "",
+        f"Residual RMS x/y/z: {json.dumps(_round(d['residual_rms_at_zero_mps']))} m/s at τ = 0 with no "
+        f"error terms, {json.dumps(_round(d['residual_rms_fitted_mps']))} m/s after the fit.",
+        "",
+        "| trajectory | latency [s] | lever arm [m] | misalignment [deg] | scale | noise x/y/z [m/s] | lock | outages |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for p in per:
-        lines.append(f"| {p['trajectory']} | {_round(p['latency_s']['value'])} | {json.dumps(_round(p['lever_arm_m']['value']))} "
-                     f"| {json.dumps(_round(p['misalignment_rpy_deg']['value']))} | {_round(p['scale_factor']['value'])} "
-                     f"| {json.dumps(_round(p['noise_mps']['value']))} | {p['lock']['bottom_lock_fraction']:.3f} "
-                     f"| {p['lock']['outages']} |")
+        lines.append(
+            f"| {p['trajectory']} | {_round(p['latency_s']['value'])} | {json.dumps(_round(p['lever_arm_m']['value']))} "
+            f"| {json.dumps(_round(p['misalignment_rpy_deg']['value']))} | {_round(p['scale_factor']['value'])} "
+            f"| {json.dumps(_round(p['noise_mps']['value']))} | {p['lock']['bottom_lock_fraction']:.3f} "
+            f"| {p['lock']['outages']} |"
+        )
     lines += [""] + [f"![{f}]({f})" for f in figs] + [""]
     (out / "report.md").write_text("\n".join(lines))
     result["_wall_s"] = wall
@@ -453,24 +499,43 @@ def _round(x, n=4):
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m auvsim.calibration.dvl", description=__doc__.splitlines()[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ap = console.parser(
+        prog="python -m auvsim.calibration.dvl",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     ap.add_argument("--data", required=True, help="an auvsim dataset (imported recording or generated)")
     ap.add_argument("--trajectories", default=None, help="ids, or number ranges such as 1-7 (default: all)")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
-    ap.add_argument("--randomise", action="store_true",
-                    help="dvl.toml gives the latency as the [min, max] of the per-trajectory fits and the "
-                         "median per-trajectory noise")
+    ap.add_argument(
+        "--randomise",
+        action="store_true",
+        help="dvl.toml gives the latency as the [min, max] of the per-trajectory fits and the "
+        "median per-trajectory noise",
+    )
     args = ap.parse_args(argv)
     try:
-        res = calibrate(args.data, args.out, args.trajectories, args.seed, args.randomise,
-                        command="python -m auvsim.calibration.dvl " + " ".join(argv if argv is not None else sys.argv[1:]))
+        res = calibrate(
+            args.data,
+            args.out,
+            args.trajectories,
+            args.seed,
+            args.randomise,
+            command="python -m auvsim.calibration.dvl " + " ".join(argv if argv is not None else sys.argv[1:]),
+        )
     except (CalibrationError, DatasetError) as exc:
         print(f"calibrate: error: {exc}", file=sys.stderr)
         return 2
-    print(json.dumps({k: res[k]["value"] for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg",
-                                                   "scale_factor", "noise_mps")} | {"wall_s": round(res["_wall_s"], 1)}))
+    print(
+        json.dumps(
+            {
+                k: res[k]["value"]
+                for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "noise_mps")
+            }
+            | {"wall_s": round(res["_wall_s"], 1)}
+        )
+    )
     return 0
 
 

@@ -12,6 +12,7 @@ acceleration labels by central differences as the sea labels are
     python -m auvsim.calibration.kinematics measure --data data/snapir.h5 --trajectories 1-7
     python -m auvsim.calibration.kinematics fit --sea data/snapir.h5 --trajectories 1-7 --out docs/snapir_fit
 """
+
 from __future__ import annotations
 
 import json
@@ -27,7 +28,7 @@ from auvsim.data.labels import differentiated_labels
 from auvsim.data.reader import open_dataset
 from auvsim.vehicles.loader import resolve_vehicle_path
 
-TURN_MIN_DEGPS = 2.0   # samples turning faster than this enter the sideslip slope
+TURN_MIN_DEGPS = 2.0  # samples turning faster than this enter the sideslip slope
 
 
 def _at(t, x, t_q):
@@ -65,8 +66,9 @@ def kinematics(path, ids=None) -> dict:
     sway velocity against yaw rate (m/s per rad/s, i.e. metres; least squares with an offset,
     over samples turning faster than TURN_MIN_DEGPS)."""
     with open_dataset(path) as ds:
-        if ids is None or isinstance(ids, str):   # None: all; "1-7": by trailing number
+        if ids is None or isinstance(ids, str):  # None: all; "1-7": by trailing number
             from auvsim.calibration.dvl import select_ids
+
             ids = select_ids(ds.trajectories(), ids)
         ids = list(ids)
         parts = [trajectory_kinematics(ds, tid) for tid in ids]
@@ -76,16 +78,21 @@ def kinematics(path, ids=None) -> dict:
     ok = np.isfinite(r) & np.isfinite(v)
     turn = ok & (np.abs(r) > TURN_MIN_DEGPS)
     if turn.sum() < 10:
-        raise ValueError(f"{path}: fewer than 10 samples turn faster than {TURN_MIN_DEGPS} deg/s; "
-                         "the sideslip slope is undetermined")
+        raise ValueError(
+            f"{path}: fewer than 10 samples turn faster than {TURN_MIN_DEGPS} deg/s; the sideslip slope is undetermined"
+        )
     A = np.stack([np.deg2rad(r[turn]), np.ones(turn.sum())], 1)
     coef, *_ = np.linalg.lstsq(A, v[turn], rcond=None)
     a = a[np.isfinite(a).all(1)]
     ra = np.abs(r[ok])
-    return {"trajectories": ids, "samples": int(ok.sum()),
-            "vdot_b_std": np.std(a, 0).tolist(),
-            "yaw_rate_abs_p50_p90_p99": np.percentile(ra, [50, 90, 99]).tolist(),
-            "sideslip_slope_m": float(coef[0]), "turn_samples": int(turn.sum())}
+    return {
+        "trajectories": ids,
+        "samples": int(ok.sum()),
+        "vdot_b_std": np.std(a, 0).tolist(),
+        "yaw_rate_abs_p50_p90_p99": np.percentile(ra, [50, 90, 99]).tolist(),
+        "sideslip_slope_m": float(coef[0]),
+        "turn_samples": int(turn.sum()),
+    }
 
 
 # ---------------------------------------------------------------------------
@@ -108,12 +115,19 @@ def get_numeric(xml: str, name: str) -> np.ndarray:
     return np.array(m.group(1).split(), float)
 
 
-def simulate_kinematics(xml: str, preset: str = "paper", trajectories: int = 10, seed: int = 0,
-                        workdir: str | Path | None = None, extra_set=()) -> dict:
+def simulate_kinematics(
+    xml: str,
+    preset: str = "paper",
+    trajectories: int = 10,
+    seed: int = 0,
+    workdir: str | Path | None = None,
+    extra_set=(),
+) -> dict:
     """Generate `trajectories` missions of `preset` with the vehicle file text `xml` (same seed,
     hence the same missions, for every candidate) and measure their kinematics."""
     from auvsim.data.config import apply_override, load_preset
     from auvsim.data.generate import generate
+
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
         veh = Path(tmp) / "candidate.xml"
         veh.write_text(xml)
@@ -141,8 +155,11 @@ REPORTED = {
 }
 
 #: the fitted fields and their grids: sway lift factor, rudder area scale, fin rate limit [deg/s]
-GRID = {"hydro_hull_sway_lift": (1.0, 1.5, 2.0), "rudder_area_scale": (0.8, 1.0, 1.2),
-        "hydro_fin_rate_max_degps": (3.0, 5.0, 10.0)}
+GRID = {
+    "hydro_hull_sway_lift": (1.0, 1.5, 2.0),
+    "rudder_area_scale": (0.8, 1.0, 1.2),
+    "hydro_fin_rate_max_degps": (3.0, 5.0, 10.0),
+}
 
 
 def candidate_xml(base: str, params: dict, rudder0) -> str:
@@ -152,8 +169,11 @@ def candidate_xml(base: str, params: dict, rudder0) -> str:
         if f'name="{name}"' in xml:
             xml = set_numeric(xml, name, params[name])
         else:
-            xml = xml.replace('<numeric name="hydro_fin_max_deg"',
-                              f'<numeric name="{name}" data="{params[name]:g}"/>\n    <numeric name="hydro_fin_max_deg"', 1)
+            xml = xml.replace(
+                '<numeric name="hydro_fin_max_deg"',
+                f'<numeric name="{name}" data="{params[name]:g}"/>\n    <numeric name="hydro_fin_max_deg"',
+                1,
+            )
     r = np.asarray(rudder0, float)
     return set_numeric(xml, "hydro_rudder", [r[0] * params["rudder_area_scale"], r[1], r[2]])
 
@@ -166,6 +186,7 @@ def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, 
     """Grid search over `grid` (default GRID) on the sea trajectories `train_ids`; `test_ids` are
     only measured."""
     import itertools
+
     grid = GRID if grid is None else grid
     base = resolve_vehicle_path(vehicle).read_text()
     rudder0 = get_numeric(base, "hydro_rudder") if base_rudder is None else base_rudder
@@ -177,32 +198,56 @@ def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, 
         rows.append({"params": params, "cost": cost(sim, sea_tr), "sim": sim})
         print(json.dumps({**params, "cost": round(rows[-1]["cost"], 4)}), flush=True)
     best = min(rows, key=lambda r: r["cost"])
-    return {"sea_train": sea_tr, "sea_test": sea_te, "rows": rows, "best": best,
-            "rudder0": np.asarray(rudder0).tolist()}
+    return {
+        "sea_train": sea_tr,
+        "sea_test": sea_te,
+        "rows": rows,
+        "best": best,
+        "rudder0": np.asarray(rudder0).tolist(),
+    }
 
 
 def report(result: dict, command: str) -> str:
     b = result["best"]
-    lines = ["# Snapir hull and rudder fitted to the sea kinematics", "",
-             f"Made by `{command}` (Snapir trajectories 1–7 fitted, 8–10 only checked; synthetic: the "
-             "`paper` preset, 10 trajectories, seed 0, the same missions for every candidate).", "",
-             "Fitted: " + ", ".join(f"`{k}` = {v:g}" for k, v in b["params"].items())
-             + f" (rudder area {result['rudder0'][0] * b['params']['rudder_area_scale']:.4g} m²); "
-             f"cost (sum of squared relative errors on the fitted quantities) {b['cost']:.4f}.", "",
-             "| quantity | fitted? | sea 1–7 | synthetic (fitted model) | error vs 1–7 | sea 8–10 | error vs 8–10 |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "# Snapir hull and rudder fitted to the sea kinematics",
+        "",
+        f"Made by `{command}` (Snapir trajectories 1–7 fitted, 8–10 only checked; synthetic: the "
+        "`paper` preset, 10 trajectories, seed 0, the same missions for every candidate).",
+        "",
+        "Fitted: "
+        + ", ".join(f"`{k}` = {v:g}" for k, v in b["params"].items())
+        + f" (rudder area {result['rudder0'][0] * b['params']['rudder_area_scale']:.4g} m²); "
+        f"cost (sum of squared relative errors on the fitted quantities) {b['cost']:.4f}.",
+        "",
+        "| quantity | fitted? | sea 1–7 | synthetic (fitted model) | error vs 1–7 | sea 8–10 | error vs 8–10 |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for name, f in {**TARGETS, **REPORTED}.items():
         s, m, t = f(result["sea_train"]), f(b["sim"]), f(result["sea_test"])
-        lines.append(f"| {name} | {'yes' if name in TARGETS else 'no'} | {s:.4g} | {m:.4g} | {100 * (m - s) / s:+.0f} % "
-                     f"| {t:.4g} | {100 * (m - t) / t:+.0f} % |")
-    lines += ["", "Units: m/s² (vdot_b std, central differences at 1 Hz), deg/s (|yaw rate| percentiles), "
-              "metres (slope of sway velocity against yaw rate, samples turning faster than "
-              f"{TURN_MIN_DEGPS:g} deg/s).", "", "All candidates:", "",
-              "| " + " | ".join(b["params"]) + " | cost | " + " | ".join(TARGETS) + " |",
-              "| " + " | ".join("---" for _ in range(len(b["params"]) + 1 + len(TARGETS))) + " |"]
+        lines.append(
+            f"| {name} | {'yes' if name in TARGETS else 'no'} | {s:.4g} | {m:.4g} | {100 * (m - s) / s:+.0f} % "
+            f"| {t:.4g} | {100 * (m - t) / t:+.0f} % |"
+        )
+    lines += [
+        "",
+        "Units: m/s² (vdot_b std, central differences at 1 Hz), deg/s (|yaw rate| percentiles), "
+        "metres (slope of sway velocity against yaw rate, samples turning faster than "
+        f"{TURN_MIN_DEGPS:g} deg/s).",
+        "",
+        "All candidates:",
+        "",
+        "| " + " | ".join(b["params"]) + " | cost | " + " | ".join(TARGETS) + " |",
+        "| " + " | ".join("---" for _ in range(len(b["params"]) + 1 + len(TARGETS))) + " |",
+    ]
     for r in sorted(result["rows"], key=lambda r: r["cost"]):
-        lines.append("| " + " | ".join(f"{v:g}" for v in r["params"].values()) + f" | {r['cost']:.4f} | "
-                     + " | ".join(f"{f(r['sim']):.4g}" for f in TARGETS.values()) + " |")
+        lines.append(
+            "| "
+            + " | ".join(f"{v:g}" for v in r["params"].values())
+            + f" | {r['cost']:.4f} | "
+            + " | ".join(f"{f(r['sim']):.4g}" for f in TARGETS.values())
+            + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -217,19 +262,30 @@ def main(argv=None) -> int:
     p.add_argument("--trajectories", default="1-7")
     p.add_argument("--check", default="8-10", help="sea trajectories only measured, never fitted")
     p.add_argument("--vehicle", default="snapir_a18d")
-    p.add_argument("--rudder0", type=float, nargs=3, default=None,
-                   help="rudder (area, lift slope, x) the area scale applies to (default: the file's)")
+    p.add_argument(
+        "--rudder0",
+        type=float,
+        nargs=3,
+        default=None,
+        help="rudder (area, lift slope, x) the area scale applies to (default: the file's)",
+    )
     p.add_argument("--out", required=True)
-    p.add_argument("--grid", nargs=3, metavar=("LIFTS", "RUDDER_SCALES", "RATES"),
-                   help="comma-separated grid values (default: "
-                        + " ".join(",".join(f"{v:g}" for v in g) for g in GRID.values()) + ")")
+    p.add_argument(
+        "--grid",
+        nargs=3,
+        metavar=("LIFTS", "RUDDER_SCALES", "RATES"),
+        help="comma-separated grid values (default: "
+        + " ".join(",".join(f"{v:g}" for v in g) for g in GRID.values())
+        + ")",
+    )
     args = ap.parse_args(argv)
     try:
         if args.cmd == "measure":
             print(json.dumps(kinematics(args.data, args.trajectories), indent=1))
             return 0
-        grid = None if args.grid is None else {k: tuple(float(x) for x in v.split(","))
-                                               for k, v in zip(GRID, args.grid)}
+        grid = (
+            None if args.grid is None else {k: tuple(float(x) for x in v.split(",")) for k, v in zip(GRID, args.grid)}
+        )
         res = fit(args.sea, args.trajectories, args.check, args.vehicle, args.rudder0, grid=grid)
     except (ValueError, OSError) as exc:
         print(f"kinematics_fit: error: {exc}", file=sys.stderr)
@@ -239,9 +295,18 @@ def main(argv=None) -> int:
     command = "python -m auvsim.calibration.kinematics " + " ".join(sys.argv[1:] if argv is None else argv)
     (out / "report.md").write_text(report(res, command))
     best = res["best"]
-    (out / "fit.json").write_text(jsonio.dumps({"params": best["params"], "cost": best["cost"],
-                                              "sea_train": res["sea_train"], "sea_test": res["sea_test"],
-                                              "synthetic": best["sim"]}, indent=1))
+    (out / "fit.json").write_text(
+        jsonio.dumps(
+            {
+                "params": best["params"],
+                "cost": best["cost"],
+                "sea_train": res["sea_train"],
+                "sea_test": res["sea_test"],
+                "synthetic": best["sim"],
+            },
+            indent=1,
+        )
+    )
     print(f"wrote {out / 'report.md'}")
     return 0
 

@@ -18,6 +18,7 @@ keys, wrong types and out-of-range values raise ConfigError naming the key
   imu      preset (navigation_fog | tactical | consumer_mems) plus any imu.IMUConfig field
   depth    the fields of imu.DepthSensorConfig
 """
+
 from __future__ import annotations
 
 import copy
@@ -48,21 +49,39 @@ class ConfigError(ValueError):
     """A configuration that cannot be run; the message names the key."""
 
 
-DATASET = {"trajectories": (int, 8, 1, 10 ** 6), "duration_s": (float, 400.0, 1.0, 86400.0),
-           "seed": (int, 0, 0, 2 ** 63 - 1), "vehicle": (str, "snapir_a18d", None, None),
-           "dt_s": (float, 0.01, 1e-4, 0.05), "truth_rate_hz": (float, 100.0, 0.1, 10000.0),
-           "batch_size": (int, 16, 1, 4096), "split": (dict, {"train": 0.7, "val": 0.15, "test": 0.15}, None, None),
-           "compression": (str, "gzip", None, None), "compression_level": (int, 1, 0, 9),
-           "float32": (bool, False, None, None)}
+DATASET = {
+    "trajectories": (int, 8, 1, 10**6),
+    "duration_s": (float, 400.0, 1.0, 86400.0),
+    "seed": (int, 0, 0, 2**63 - 1),
+    "vehicle": (str, "snapir_a18d", None, None),
+    "dt_s": (float, 0.01, 1e-4, 0.05),
+    "truth_rate_hz": (float, 100.0, 0.1, 10000.0),
+    "batch_size": (int, 16, 1, 4096),
+    "split": (dict, {"train": 0.7, "val": 0.15, "test": 0.15}, None, None),
+    "compression": (str, "gzip", None, None),
+    "compression_level": (int, 1, 0, 9),
+    "float32": (bool, False, None, None),
+}
 #: HDF5 compression of stored arrays (dataset.compression); gzip takes dataset.compression_level
 COMPRESSIONS = ("gzip", "lzf", "none")
-MISSION = {"speed_mps": (list, [1.0, 2.5], 0.05, 5.0), "depth_m": (list, [5.0, 30.0], 0.0, 3000.0),
-           "segment_s": (list, [30.0, 120.0], 1.0, 1e5), "maneuvers": (list, sorted(random_kinds()), None, None),
-           "missions": (list, [], None, None)}
-CURRENT = {"speed_mps": (list, [0.0, 0.3], 0.0, 5.0), "sigma_mps": (float, 0.02, 0.0, 2.0),
-           "tau_s": (float, 600.0, 1e-3, 1e7)}
-WAVES = {"significant_height_m": (list, [0.0, 0.0], 0.0, 20.0), "peak_period_s": (list, [6.0, 6.0], 1.0, 30.0),
-         "spread_deg": (float, 30.0, 0.0, 180.0), "components": (int, 24, 1, 1000)}
+MISSION = {
+    "speed_mps": (list, [1.0, 2.5], 0.05, 5.0),
+    "depth_m": (list, [5.0, 30.0], 0.0, 3000.0),
+    "segment_s": (list, [30.0, 120.0], 1.0, 1e5),
+    "maneuvers": (list, sorted(random_kinds()), None, None),
+    "missions": (list, [], None, None),
+}
+CURRENT = {
+    "speed_mps": (list, [0.0, 0.3], 0.0, 5.0),
+    "sigma_mps": (float, 0.02, 0.0, 2.0),
+    "tau_s": (float, 600.0, 1e-3, 1e7),
+}
+WAVES = {
+    "significant_height_m": (list, [0.0, 0.0], 0.0, 20.0),
+    "peak_period_s": (list, [6.0, 6.0], 1.0, 30.0),
+    "spread_deg": (float, 30.0, 0.0, 180.0),
+    "components": (int, 24, 1, 1000),
+}
 
 
 def load_preset(name: str) -> dict:
@@ -148,17 +167,26 @@ def _dataclass_section(raw: dict, cls, section: str, nested: dict | None = None,
             continue  # a [min, max] range of a scalar (checked by dvl_error_ranges)
         if isinstance(default, bool) and not isinstance(v, bool):
             raise ConfigError(f"{section}.{k}: expected true/false, got {v!r}")
-        if isinstance(default, (int, float)) and not isinstance(default, bool) and \
-                (isinstance(v, bool) or not isinstance(v, (int, float))):
+        if (
+            isinstance(default, (int, float))
+            and not isinstance(default, bool)
+            and (isinstance(v, bool) or not isinstance(v, (int, float)))
+        ):
             raise ConfigError(f"{section}.{k}: expected a number, got {v!r}")
         if isinstance(default, str) and not isinstance(v, str):
             raise ConfigError(f"{section}.{k}: expected a string, got {v!r}")
         if isinstance(default, tuple) and not isinstance(v, (list, tuple, int, float)):
             raise ConfigError(f"{section}.{k}: expected a list, got {v!r}")
-        if isinstance(default, tuple) and isinstance(v, (list, tuple)) and default and \
-                all(isinstance(d, (int, float)) for d in default):
+        if (
+            isinstance(default, tuple)
+            and isinstance(v, (list, tuple))
+            and default
+            and all(isinstance(d, (int, float)) for d in default)
+        ):
+
             def number(x):
                 return isinstance(x, (int, float)) and not isinstance(x, bool)
+
             if not all(number(x) or (isinstance(x, (list, tuple)) and all(map(number, x))) for x in v):
                 raise ConfigError(f"{section}.{k}: expected numbers or [min, max] pairs, got {v!r}")
     return dict(raw)
@@ -176,13 +204,15 @@ def validate_config(raw: dict) -> dict:
     cfg = {"name": str(raw.get("name", "custom"))}
     cfg["dataset"] = ds = _check_section(raw.get("dataset", {}), DATASET, "dataset")
     try:
-        veh = load_vehicle(ds["vehicle"])      # the whole file is checked here, not in a worker
-        surge_speed(veh, veh.max_rpm)          # and that its propeller and drag give a top speed
-        gains_for(veh)                         # and that its autopilot has gains
+        veh = load_vehicle(ds["vehicle"])  # the whole file is checked here, not in a worker
+        surge_speed(veh, veh.max_rpm)  # and that its propeller and drag give a top speed
+        gains_for(veh)  # and that its autopilot has gains
     except (VehicleConfigError, ValueError) as exc:
         raise ConfigError(f"dataset.vehicle: {exc}") from None
     split = ds["split"]
-    if set(split) != {"train", "val", "test"} or not all(isinstance(x, (int, float)) and 0 <= x <= 1 for x in split.values()):
+    if set(split) != {"train", "val", "test"} or not all(
+        isinstance(x, (int, float)) and 0 <= x <= 1 for x in split.values()
+    ):
         raise ConfigError(f"dataset.split: needs train, val and test fractions in [0, 1], got {split}")
     if abs(sum(split.values()) - 1) > 1e-9:
         raise ConfigError(f"dataset.split: fractions must sum to 1, got {sum(split.values())}")
@@ -190,14 +220,18 @@ def validate_config(raw: dict) -> dict:
         raise ConfigError(f"dataset.compression: {ds['compression']!r} is not one of {list(COMPRESSIONS)}")
     steps = 1.0 / (ds["truth_rate_hz"] * ds["dt_s"])
     if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
-        raise ConfigError(f"dataset.truth_rate_hz: {ds['truth_rate_hz']} Hz is not the simulation rate "
-                          f"{1 / ds['dt_s']:g} Hz divided by an integer")
+        raise ConfigError(
+            f"dataset.truth_rate_hz: {ds['truth_rate_hz']} Hz is not the simulation rate "
+            f"{1 / ds['dt_s']:g} Hz divided by an integer"
+        )
     cfg["mission"] = ms = _check_section(raw.get("mission", {}), MISSION, "mission")
     if not all(isinstance(m, str) for m in ms["maneuvers"]):
         raise ConfigError(f"mission.maneuvers: expected a list of maneuver names, got {ms['maneuvers']!r}")
     bad = sorted(set(ms["maneuvers"]) - set(random_kinds()))
     if bad or not ms["maneuvers"]:
-        raise ConfigError(f"mission.maneuvers: unknown {bad} (those a random mission can draw: {sorted(random_kinds())})")
+        raise ConfigError(
+            f"mission.maneuvers: unknown {bad} (those a random mission can draw: {sorted(random_kinds())})"
+        )
     # explicit missions (a mission file: generate.py --mission) replace the random ones; trajectory j
     # flies missions[j % len(missions)]. Absent from the stored configuration when there are none.
     missions = ms.pop("missions")
@@ -239,8 +273,7 @@ def validate_config(raw: dict) -> dict:
         deepest = max(max([m["start"]["depth_m"]] + [g["depth_m"] for g in m["segments"]]) for m in ms["missions"])
         what = "mission.missions"
     if sbc["kind"] in ("flat", "rough") and deepest > sbc["depth_m"] - 3 * sbc["roughness_m"] - 2:
-        raise ConfigError(f"{what}: deepest mission depth {deepest} m would reach the "
-                          f"seabed at {sbc['depth_m']} m")
+        raise ConfigError(f"{what}: deepest mission depth {deepest} m would reach the seabed at {sbc['depth_m']} m")
     for name in ("imu", "depth", "dvl"):
         rate = cfg[name].get("rate_hz", {"imu": 100.0, "depth": 10.0, "dvl": 1.0}[name])
         k = 1.0 / (rate * ds["dt_s"])
@@ -251,8 +284,7 @@ def validate_config(raw: dict) -> dict:
 
 #: DVL error terms that a configuration may give as [min, max] ranges, drawn per trajectory
 #: (uniform; the latency on the simulation grid): key -> number of values
-DVL_RANGE_KEYS = {"latency_s": 1, "scale_factor": 1, "lever_arm_m": 3, "misalignment_rpy_deg": 3,
-                  "axis_noise_mps": 3}
+DVL_RANGE_KEYS = {"latency_s": 1, "scale_factor": 1, "lever_arm_m": 3, "misalignment_rpy_deg": 3, "axis_noise_mps": 3}
 
 
 def _refuse_non_finite(x, where: str) -> None:
@@ -275,23 +307,32 @@ def seabed_warnings(cfg: dict) -> list[str]:
     reach = min(sb["size_m"] / 2, ms["speed_mps"][1] * cfg["dataset"]["duration_s"])
     floor = sb["depth_m"] + (sb["canyon_depth_m"] if sb["kind"] == "canyon" else 0.0)
     if floor - ms["depth_m"][0] > max_range:
-        out.append(f"seabed.depth_m: the seabed ({floor:g} m) lies more than dvl.max_range_m = {max_range:g} m "
-                   f"below the shallowest mission depth ({ms['depth_m'][0]:g} m): the DVL loses bottom lock there")
+        out.append(
+            f"seabed.depth_m: the seabed ({floor:g} m) lies more than dvl.max_range_m = {max_range:g} m "
+            f"below the shallowest mission depth ({ms['depth_m'][0]:g} m): the DVL loses bottom lock there"
+        )
     if sb["kind"] == "sloped":
         shallowest = sb["depth_m"] - np.tan(np.deg2rad(abs(sb["slope_deg"]))) * reach
         if shallowest < ms["depth_m"][1] + 2:
-            out.append(f"seabed.slope_deg: within {reach:g} m of the start the {sb['slope_deg']:g} deg slope rises to "
-                       f"{shallowest:.0f} m, above the deepest mission depth {ms['depth_m'][1]:g} m: a vehicle may "
-                       "pass through the seabed (check the altitude in the data)")
+            out.append(
+                f"seabed.slope_deg: within {reach:g} m of the start the {sb['slope_deg']:g} deg slope rises to "
+                f"{shallowest:.0f} m, above the deepest mission depth {ms['depth_m'][1]:g} m: a vehicle may "
+                "pass through the seabed (check the altitude in the data)"
+            )
     if ms["speed_mps"][1] * cfg["dataset"]["duration_s"] > sb["size_m"] / 2:
-        out.append(f"seabed.size_m: a vehicle at {ms['speed_mps'][1]:g} m/s for {cfg['dataset']['duration_s']:g} s may "
-                   f"leave the {sb['size_m']:g} m seabed grid (beyond it there is no seabed: no bottom lock)")
+        out.append(
+            f"seabed.size_m: a vehicle at {ms['speed_mps'][1]:g} m/s for {cfg['dataset']['duration_s']:g} s may "
+            f"leave the {sb['size_m']:g} m seabed grid (beyond it there is no seabed: no bottom lock)"
+        )
     return out
 
 
 def _is_pair(x) -> bool:
-    return isinstance(x, (list, tuple)) and len(x) == 2 and all(
-        isinstance(e, (int, float)) and not isinstance(e, bool) for e in x)
+    return (
+        isinstance(x, (list, tuple))
+        and len(x) == 2
+        and all(isinstance(e, (int, float)) and not isinstance(e, bool) for e in x)
+    )
 
 
 def dvl_error_ranges(cfg: dict) -> dict:
@@ -351,9 +392,14 @@ def dvl_config(cfg: dict, bound: str = "lo") -> DVLConfig:
         d[key] = v[0] if DVL_RANGE_KEYS[key] == 1 else list(v)
     try:
         if "outages" in d:
-            d["outages"] = tuple(Outage(float(o["start_s"]), float(o["end_s"]),
-                                        o.get("beams", "all") if o.get("beams", "all") == "all" else tuple(o["beams"]))
-                                 for o in d["outages"])
+            d["outages"] = tuple(
+                Outage(
+                    float(o["start_s"]),
+                    float(o["end_s"]),
+                    o.get("beams", "all") if o.get("beams", "all") == "all" else tuple(o["beams"]),
+                )
+                for o in d["outages"]
+            )
         if "burst" in d and d["burst"] is not None:
             d["burst"] = BurstLoss(**d["burst"])
     except (KeyError, TypeError) as exc:

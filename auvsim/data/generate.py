@@ -15,6 +15,7 @@ compressed chunks into FILE.partial (H5Ocopy), so compression scales with the
 workers; storage options: dataset.compression (gzip level dataset.compression_level,
 lzf, none) and dataset.float32 (docs/benchmarks.md measures them).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -78,8 +79,8 @@ def assign_splits(n: int, fractions: dict, seed: int) -> list[str]:
     n_val = int(round(n * fractions["val"]))
     labels = np.empty(n, dtype=object)
     labels[order[:n_train]] = "train"
-    labels[order[n_train:n_train + n_val]] = "val"
-    labels[order[n_train + n_val:]] = "test"
+    labels[order[n_train : n_train + n_val]] = "val"
+    labels[order[n_train + n_val :]] = "test"
     return list(labels)
 
 
@@ -95,22 +96,35 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
     specs = []
     for j in range(ds["trajectories"]):
         rng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["mission"]))
-        mission_seed = int(rng.integers(2 ** 31))   # drawn either way: the streams below do not depend on it
+        mission_seed = int(rng.integers(2**31))  # drawn either way: the streams below do not depend on it
         if "missions" in ms:
             mission = ms["missions"][j % len(ms["missions"])]
         else:
-            mission = random_mission(mission_seed, ds["duration_s"], speed_range=tuple(ms["speed_mps"]),
-                                     depth_range=tuple(ms["depth_m"]), kinds=tuple(ms["maneuvers"]),
-                                     segment_s=tuple(ms["segment_s"]))
-        current = CurrentConfig(speed_mps=float(rng.uniform(*cur["speed_mps"])),
-                                direction_deg=float(rng.uniform(0, 360)),
-                                sigma_mps=cur["sigma_mps"], tau_s=cur["tau_s"])
+            mission = random_mission(
+                mission_seed,
+                ds["duration_s"],
+                speed_range=tuple(ms["speed_mps"]),
+                depth_range=tuple(ms["depth_m"]),
+                kinds=tuple(ms["maneuvers"]),
+                segment_s=tuple(ms["segment_s"]),
+            )
+        current = CurrentConfig(
+            speed_mps=float(rng.uniform(*cur["speed_mps"])),
+            direction_deg=float(rng.uniform(0, 360)),
+            sigma_mps=cur["sigma_mps"],
+            tau_s=cur["tau_s"],
+        )
         origin = tuple(float(x) for x in rng.uniform(-box, box, 2))
-        wrng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["wave_config"]))  # own stream: calm presets keep their draws
-        waves = WaveConfig(significant_height_m=float(wrng.uniform(*wv["significant_height_m"])),
-                           peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
-                           direction_deg=float(wrng.uniform(0, 360)), spread_deg=wv["spread_deg"],
-                           components=wv["components"])
+        wrng = np.random.default_rng(
+            _ss(seed, j, PLAN_STREAMS["wave_config"])
+        )  # own stream: calm presets keep their draws
+        waves = WaveConfig(
+            significant_height_m=float(wrng.uniform(*wv["significant_height_m"])),
+            peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
+            direction_deg=float(wrng.uniform(0, 360)),
+            spread_deg=wv["spread_deg"],
+            components=wv["components"],
+        )
         erng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["dvl_errors"]))
         errors = draw_dvl_errors(ranges, erng, ds["dt_s"])
         specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed, waves, errors))
@@ -123,20 +137,38 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
     dt = ds["dt_s"]
     n = len(specs)
     seeds = [_ss(s.seed_entropy, s.index, PLAN_STREAMS["vehicle"]) for s in specs]
-    world = World(ds["vehicle"], n=n, dt=dt, currents=[s.current for s in specs], current_seed=seeds,
-                  seabed=Seabed(seabed_config(cfg)), waves=[s.waves for s in specs], wave_seed=seeds)
+    world = World(
+        ds["vehicle"],
+        n=n,
+        dt=dt,
+        currents=[s.current for s in specs],
+        current_seed=seeds,
+        seabed=Seabed(seabed_config(cfg)),
+        waves=[s.waves for s in specs],
+        wave_seed=seeds,
+    )
     missions = [s.mission for s in specs]
     MissionController.initial_state(world, missions, origin_ne_m=np.array([s.origin_ne_m for s in specs]))
     control_every = max(1, int(round(0.1 / dt)))
     controller = MissionController(world, missions, control_every * dt)
     dvl_cfg = dvl_config(cfg)
-    dvl = DVL(dvl_cfg, seeds, per_vehicle=[s.dvl_errors for s in specs],
-              latency_range_s=latency_grid_range(dvl_error_ranges(cfg), dvl_cfg.latency_s, dt))
+    dvl = DVL(
+        dvl_cfg,
+        seeds,
+        per_vehicle=[s.dvl_errors for s in specs],
+        latency_range_s=latency_grid_range(dvl_error_ranges(cfg), dvl_cfg.latency_s, dt),
+    )
     imu = IMU(imu_config(cfg), seeds, gravity=world.vehicle.hydro["hydro_gravity"])
     depth = DepthSensor(depth_config(cfg), seeds)
     try:
-        truth = run(world, ds["duration_s"], controller, control_every=control_every,
-                    record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))), sensors=[dvl, imu, depth])
+        truth = run(
+            world,
+            ds["duration_s"],
+            controller,
+            control_every=control_every,
+            record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))),
+            sensors=[dvl, imu, depth],
+        )
     except SimulationDiverged as exc:  # name the trajectory, not its place in the batch
         label = f"trajectory {specs[exc.vehicle].index:06d} (seed {ds['seed']})"
         raise SimulationDiverged(exc.vehicle, exc.detail, label) from None
@@ -146,15 +178,15 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
     for i, s in enumerate(specs):
         groups = {"truth": {"time_s": truth.time_s, **{k: v[:, i] for k, v in truth.arrays.items()}}}
         for g, rec in records.items():
-            groups[g] = {k: (v if k == "time_s" or (k == "measured_at_s" and v.ndim == 1) else v[:, i])
-                         for k, v in rec.items()}
+            groups[g] = {
+                k: (v if k == "time_s" or (k == "measured_at_s" and v.ndim == 1) else v[:, i]) for k, v in rec.items()
+            }
         out.append((s.index, groups))
     return out
 
 
 # ------------------------------------------------------------------ HDF5
 _FIELD_DOCS = field_docs()
-
 
 
 #: groups whose float arrays dataset.float32 narrows (time stamps stay float64)
@@ -246,11 +278,18 @@ class _Progress:
 
 
 def _batches(specs, size):
-    return [specs[i:i + size] for i in range(0, len(specs), size)]
+    return [specs[i : i + size] for i in range(0, len(specs), size)]
 
 
-def generate(cfg: dict, out: str | Path, workers: int = 1, scheduler: str | None = None,
-             resume: bool = False, overwrite: bool = False, progress: bool = True) -> dict:
+def generate(
+    cfg: dict,
+    out: str | Path,
+    workers: int = 1,
+    scheduler: str | None = None,
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> dict:
     """Generate the dataset of a configuration into `out`; returns a summary dict."""
     cfg = validate_config(cfg)
     out = Path(out)
@@ -279,7 +318,9 @@ def generate(cfg: dict, out: str | Path, workers: int = 1, scheduler: str | None
     except (OSError, KeyError) as exc:
         if mode != "a":
             raise
-        raise ConfigError(f"{tmp}: damaged, cannot resume ({type(exc).__name__}: {exc}); delete it to start over") from None
+        raise ConfigError(
+            f"{tmp}: damaged, cannot resume ({type(exc).__name__}: {exc}); delete it to start over"
+        ) from None
     finally:
         f.close()
         if client is not None:
@@ -324,8 +365,10 @@ def check_disk_space(cfg: dict, out: Path) -> None:
     need, free = planned_bytes(cfg), shutil.disk_usage(parent).free
     if need > free:
         ds = cfg["dataset"]
-        raise ConfigError(f"dataset.trajectories: {ds['trajectories']} x {ds['duration_s']:g} s needs about "
-                          f"{need / 1e9:.1f} GB, but {parent} has {free / 1e9:.1f} GB free")
+        raise ConfigError(
+            f"dataset.trajectories: {ds['trajectories']} x {ds['duration_s']:g} s needs about "
+            f"{need / 1e9:.1f} GB, but {parent} has {free / 1e9:.1f} GB free"
+        )
 
 
 def _connect(scheduler: str):
@@ -349,8 +392,9 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
             if not f[f"trajectories/{name}"].attrs.get("complete", False):
                 del f[f"trajectories/{name}"]
     else:
-        write_root_attributes(f, to_json(cfg), cfg["dataset"]["seed"], {s.index: s.split for s in specs},
-                              "vdot_b,a_inertial_b")
+        write_root_attributes(
+            f, to_json(cfg), cfg["dataset"]["seed"], {s.index: s.split for s in specs}, "vdot_b,a_inertial_b"
+        )
         f.create_group("trajectories")
     done = {int(k) for k in f["trajectories"]}
     todo = [s for s in specs if s.index not in done]
@@ -390,12 +434,18 @@ def _summary(out, specs, done, cfg, wall) -> dict:
     nbytes = out.stat().st_size
     todo = [s for s in specs if s.index not in done]
     sim_s = len(todo) * cfg["dataset"]["duration_s"]
-    return {"file": str(out), "trajectories": len(specs), "simulated_now": len(todo),
-            "resumed_kept": len(done), "simulated_s": sim_s, "wall_s": round(wall, 2),
-            "simulated_s_per_wall_s": round(sim_s / wall, 1) if wall > 0 else None,
-            "file_bytes": nbytes,
-            "bytes_per_trajectory": int(nbytes / max(len(specs), 1)),
-            "splits": {k: sum(1 for s in specs if s.split == k) for k in ("train", "val", "test")}}
+    return {
+        "file": str(out),
+        "trajectories": len(specs),
+        "simulated_now": len(todo),
+        "resumed_kept": len(done),
+        "simulated_s": sim_s,
+        "wall_s": round(wall, 2),
+        "simulated_s_per_wall_s": round(sim_s / wall, 1) if wall > 0 else None,
+        "file_bytes": nbytes,
+        "bytes_per_trajectory": int(nbytes / max(len(specs), 1)),
+        "splits": {k: sum(1 for s in specs if s.split == k) for k in ("train", "val", "test")},
+    }
 
 
 def _run_batches(cfg, batches, client):
@@ -403,6 +453,7 @@ def _run_batches(cfg, batches, client):
     client is given, else in this process (local workers go through _run_staged)."""
     if client is not None:
         from distributed import as_completed
+
         futures = [client.submit(simulate_batch, cfg, b, pure=False) for b in batches]
         for fut in as_completed(futures):
             yield from fut.result()
@@ -416,10 +467,15 @@ def _run_staged(cfg, batches, workers, partial: str):
     files of batches that never reach the parent are removed."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
+
     paths = [f"{partial}.batch{b[0].index:06d}.h5" for b in batches]
     try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_exit_with_parent, initargs=(os.getpid(),)) as pool:
+        with ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=_exit_with_parent,
+            initargs=(os.getpid(),),
+        ) as pool:
             futures = [pool.submit(simulate_and_stage, cfg, b, p) for b, p in zip(batches, paths)]
             for fut in as_completed(futures):
                 yield fut.result()

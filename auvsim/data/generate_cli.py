@@ -1,4 +1,5 @@
 """Command line of generate.py (kept in the package so that it is importable and tested)."""
+
 from __future__ import annotations
 
 import json
@@ -25,10 +26,14 @@ def build_config(args) -> dict:
         except MissionError as exc:
             raise ConfigError(str(exc)) from None
         cfg.setdefault("mission", {})["missions"] = missions
-        if args.duration is None:   # the longest mission; a shorter one holds its last segment to the end
+        if args.duration is None:  # the longest mission; a shorter one holds its last segment to the end
             ds["duration_s"] = max(mission_duration(m) for m in missions)
-    for key, val in (("trajectories", args.trajectories), ("duration_s", args.duration), ("seed", args.seed),
-                     ("vehicle", args.vehicle)):
+    for key, val in (
+        ("trajectories", args.trajectories),
+        ("duration_s", args.duration),
+        ("seed", args.seed),
+        ("vehicle", args.vehicle),
+    ):
         if val is not None:
             ds[key] = val
     for s in args.set or []:
@@ -46,8 +51,11 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, help="seconds per trajectory")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--vehicle", help="a shipped vehicle's name or the path of a vehicle file")
-    ap.add_argument("--mission", help="a mission file (TOML: one mission, or [[missions]] flown in turn by the "
-                                      "trajectories) instead of random missions; --duration defaults to the longest")
+    ap.add_argument(
+        "--mission",
+        help="a mission file (TOML: one mission, or [[missions]] flown in turn by the "
+        "trajectories) instead of random missions; --duration defaults to the longest",
+    )
     ap.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     ap.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="override, e.g. dvl.loss_probability=0.1")
@@ -59,10 +67,19 @@ def main(argv=None) -> int:
         for w in seabed_warnings(cfg):
             LOG.warning(f"warning: {w}")
         ds = cfg["dataset"]
-        LOG.info(f"{ds['trajectories']} trajectories x {ds['duration_s']:g} s of {ds['vehicle']}, "
-                 f"about {planned_bytes(cfg) / 1e6:,.0f} MB")
-        summary = generate(cfg, args.out, workers=args.workers, scheduler=args.scheduler,
-                           resume=args.resume, overwrite=args.overwrite, progress=not args.quiet)
+        LOG.info(
+            f"{ds['trajectories']} trajectories x {ds['duration_s']:g} s of {ds['vehicle']}, "
+            f"about {planned_bytes(cfg) / 1e6:,.0f} MB"
+        )
+        summary = generate(
+            cfg,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            progress=not args.quiet,
+        )
     except ConfigError as exc:
         print(f"generate.py: error: {exc}", file=sys.stderr)
         return 2

@@ -9,6 +9,7 @@ them (second-order central differences on the actual stamps, numpy.gradient,
 one-sided at the two ends). `central_difference_labels` applies the same rule
 to synthetic truth, so that synthetic and sea labels are alike.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,10 +1,11 @@
 """Read auvsim HDF5 datasets (docs/FORMAT.md); windows for estimators are cut by auvsim.data.windows.
 
-    ds = open_dataset("data/quick.h5")
-    ds.trajectories(split="train")            # ids
-    tr = ds.load("000003")                    # {group: {name: array}}
+ds = open_dataset("data/quick.h5")
+ds.trajectories(split="train")            # ids
+tr = ds.load("000003")                    # {group: {name: array}}
 
 """
+
 from __future__ import annotations
 
 import json
@@ -54,8 +55,10 @@ class Dataset:
     def require_labels(self, label: str) -> None:
         """Refuse, by name, a label from a file that has none."""
         if not self.has_labels:
-            raise DatasetError(f"{self.path}: holds DVL data only (imported without a reference navigation), so "
-                               f"it has no label {label!r}; re-import with --reference NAV.csv --mapping MAP.toml")
+            raise DatasetError(
+                f"{self.path}: holds DVL data only (imported without a reference navigation), so "
+                f"it has no label {label!r}; re-import with --reference NAV.csv --mapping MAP.toml"
+            )
 
     def __enter__(self):
         return self
@@ -90,7 +93,9 @@ class Dataset:
         try:
             return dict(self._group(tid).attrs)
         except _READ_ERRORS as exc:
-            raise DatasetError(f"{self.path}: trajectory {tid} attributes cannot be read — corrupted? ({exc})") from None
+            raise DatasetError(
+                f"{self.path}: trajectory {tid} attributes cannot be read — corrupted? ({exc})"
+            ) from None
 
     def load(self, tid: str, groups=("truth", "dvl", "imu", "depth")) -> dict:
         """All arrays of a trajectory: {group: {name: ndarray}} (absent groups skipped)."""
@@ -126,11 +131,13 @@ def to_xarray(path, trajectory: str, group: str | None = "dvl"):
     with open_dataset(path) as ds:
         groups = list(ds._group(trajectory)) if group is None else [group]
         if group is not None and group not in ds._group(trajectory):
-            raise DatasetError(f"{path}: trajectory {trajectory} has no group {group!r} "
-                               f"(has {sorted(ds._group(trajectory))})")
+            raise DatasetError(
+                f"{path}: trajectory {trajectory} has no group {group!r} (has {sorted(ds._group(trajectory))})"
+            )
     out = {}
     for g in groups:
-        with xr.open_dataset(path, group=f"trajectories/{trajectory}/{g}", engine="h5netcdf",
-                             phony_dims="sort", decode_timedelta=False) as x:
+        with xr.open_dataset(
+            path, group=f"trajectories/{trajectory}/{g}", engine="h5netcdf", phony_dims="sort", decode_timedelta=False
+        ) as x:
             out[g] = x.load()
     return out if group is None else out[group]

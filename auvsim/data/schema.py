@@ -15,8 +15,16 @@ FORMAT_NAME = "auvsim-dataset"
 FORMAT_VERSION = 3
 
 #: auvsim unit strings -> CF/UDUNITS strings stored in the `units` attribute (v3)
-CF_UNITS = {"m/s": "m s-1", "m/s^2": "m s-2", "rad/s": "rad s-1", "rad/s^2": "rad s-2", "-": "1", "deg": "degree",
-            "counts": "1", "%": "percent"}
+CF_UNITS = {
+    "m/s": "m s-1",
+    "m/s^2": "m s-2",
+    "rad/s": "rad s-1",
+    "rad/s^2": "rad s-2",
+    "-": "1",
+    "deg": "degree",
+    "counts": "1",
+    "%": "percent",
+}
 
 
 def annotate_dataset(d, unit: str, frame: str, description: str) -> None:
@@ -79,6 +87,13 @@ def field_docs() -> dict:
     from auvsim.dynamics.truth import FIELDS as TRUTH_FIELDS
     from auvsim.sensors.dvl import RECORD_FIELDS
     from auvsim.sensors.imu import DEPTH_FIELDS, IMU_FIELDS
-    return {"truth": {"time_s": ("s", "-", "simulation time"),
-                      **{k: (u, fr, d) for k, (_s, u, fr, d) in TRUTH_FIELDS.items()}},
-            "dvl": RECORD_FIELDS, "imu": IMU_FIELDS, "depth": DEPTH_FIELDS}
+
+    return {
+        "truth": {
+            "time_s": ("s", "-", "simulation time"),
+            **{k: (u, fr, d) for k, (_s, u, fr, d) in TRUTH_FIELDS.items()},
+        },
+        "dvl": RECORD_FIELDS,
+        "imu": IMU_FIELDS,
+        "depth": DEPTH_FIELDS,
+    }

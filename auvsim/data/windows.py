@@ -9,6 +9,7 @@ keeps them, with `valid` saying which samples to trust.
     with open_dataset("data/quick.h5") as ds:
         w = load_windows(ds, "train", window=5, label="vdot_b")   # Windows: X [M, 5, 3], y [M, 3] ...
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -36,8 +37,14 @@ class Windows:
 
     @staticmethod
     def empty(window: int) -> "Windows":
-        return Windows(np.zeros((0, window, 3)), np.zeros((0, window)), np.zeros((0, window), bool),
-                       np.zeros((0, 3)), np.zeros(0, object), np.zeros(0, int))
+        return Windows(
+            np.zeros((0, window, 3)),
+            np.zeros((0, window)),
+            np.zeros((0, window), bool),
+            np.zeros((0, 3)),
+            np.zeros(0, object),
+            np.zeros(0, int),
+        )
 
     @staticmethod
     def concat(parts) -> "Windows":
@@ -71,8 +78,15 @@ def windows_from_arrays(v_body, t, label, window: int, invalid: str = "drop", va
     return X[keep], T[keep], V[keep], Y[keep], idx[keep]
 
 
-def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: str = "drop",
-                       v_body=None, label_source: str = DEFAULT_LABEL_SOURCE) -> Windows:
+def trajectory_windows(
+    ds: Dataset,
+    tid: str,
+    window: int,
+    label: str,
+    invalid: str = "drop",
+    v_body=None,
+    label_source: str = DEFAULT_LABEL_SOURCE,
+) -> Windows:
     """Windows of one trajectory; label_source "stored" reads the file's labels, "central_difference"
     differentiates them from the truth (auvsim.data.labels); v_body [J, 3] replaces the DVL velocities."""
     if label_source not in LABEL_SOURCES:
@@ -82,8 +96,11 @@ def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: 
     ds.require_labels(label)
     d = ds.load(tid, groups=("dvl",))["dvl"]
     v = d["velocity_body_mps"] if v_body is None else v_body
-    y = d[LABELS[label]] if label_source == "stored" else \
-        central_difference_labels(ds.load(tid, groups=("truth",))["truth"], label, d["time_s"], tid)
+    y = (
+        d[LABELS[label]]
+        if label_source == "stored"
+        else central_difference_labels(ds.load(tid, groups=("truth",))["truth"], label, d["time_s"], tid)
+    )
     valid = d["bottom_lock"].astype(bool) if "bottom_lock" in d else None
     r = windows_from_arrays(v, d["time_s"], y, window, invalid, valid=valid)
     if r is None:
@@ -92,8 +109,15 @@ def trajectory_windows(ds: Dataset, tid: str, window: int, label: str, invalid: 
     return Windows(X, T, V, Y, np.full(len(Y), tid, dtype=object), idx)
 
 
-def load_windows(ds: Dataset, split: str | None, window: int, label: str, trajectories: list[str] | None = None,
-                 invalid: str = "drop", label_source: str = DEFAULT_LABEL_SOURCE) -> Windows:
+def load_windows(
+    ds: Dataset,
+    split: str | None,
+    window: int,
+    label: str,
+    trajectories: list[str] | None = None,
+    invalid: str = "drop",
+    label_source: str = DEFAULT_LABEL_SOURCE,
+) -> Windows:
     """All windows of a split (None: every trajectory) or of the trajectories named."""
     ds.require_labels(label)
     tids = ds.trajectories(split) if trajectories is None else trajectories

@@ -16,6 +16,7 @@ without current).
 body of mass matrix M_RB, produces exactly that ν̇: τ_rb = M_RB ν̇ + C_RB(ν) ν.
 The MuJoCo world applies τ_rb; the scipy reference integrates ν̇ directly.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,10 +29,10 @@ from auvsim.vehicles.loader import Vehicle
 _E = np.zeros((6, 6, 6))
 for _k, (_i, _j, _sgn) in enumerate([(1, 2, 1.0), (2, 0, 1.0), (0, 1, 1.0)]):
     # −S(a)[i, j] = −a_k·ε: S(a)[1,2] = −a0, S(a)[2,0] = −a1, S(a)[0,1] = −a2
-    for (r0, c0) in [(0, 3), (3, 0)]:      # −S(s1) blocks
+    for r0, c0 in [(0, 3), (3, 0)]:  # −S(s1) blocks
         _E[_k, r0 + _i, c0 + _j] += _sgn
         _E[_k, r0 + _j, c0 + _i] -= _sgn
-    _E[3 + _k, 3 + _i, 3 + _j] += _sgn     # −S(s2) block
+    _E[3 + _k, 3 + _i, 3 + _j] += _sgn  # −S(s2) block
     _E[3 + _k, 3 + _j, 3 + _i] -= _sgn
 
 #: zero-based entries of C_A that hold the Munk moments (Fossen 2021, Handbook of Marine Craft
@@ -80,7 +81,7 @@ class HydroModel:
         self.M_a_T = self.M_a.T
         E_a = _E.copy()
         if not h["hydro_munk_moments"]:
-            for (i, j) in MUNK_ENTRIES:
+            for i, j in MUNK_ENTRIES:
                 E_a[:, i, j] = 0.0
         self._E_flat = _E.reshape(6, 36)
         self._E_a_flat = E_a.reshape(6, 36)
@@ -96,22 +97,24 @@ class HydroModel:
         bg = self.W * self.r_g[2] - self.B * self.r_b[2]  # W z_g − B z_b [N m]
         w_roll = np.sqrt(max(bg, 0.0) / Md[3])
         w_pitch = np.sqrt(max(bg, 0.0) / Md[4])
-        self.d_lin = np.array([Md[0] / Ts, Md[1] / Tsw, Md[2] / Th,
-                               2 * zr * w_roll * Md[3], 2 * zp * w_pitch * Md[4], Md[5] / Ty])
+        self.d_lin = np.array(
+            [Md[0] / Ts, Md[1] / Tsw, Md[2] / Th, 2 * zr * w_roll * Md[3], 2 * zp * w_pitch * Md[4], Md[5] / Ty]
+        )
         self.d_decay = h["hydro_lin_damp_speed_decay"]
         self.d_quad = h["hydro_quad_damping"]
         # hull lift and drag (low-aspect-ratio wing, Beard & McLain)
         self.S = h["hydro_hull_ref_area"]
         self.CD0 = h["hydro_hull_cd0"]
         span = h["hydro_hull_diameter"]
-        self.AR = span ** 2 / self.S
+        self.AR = span**2 / self.S
         self.CL_alpha = np.pi * self.AR / (1 + np.sqrt(1 + (self.AR / 2) ** 2))
         self.k_induced = 1.0 / (np.pi * h["hydro_hull_oswald"] * self.AR)
-        self.CL_beta = h.get("hydro_hull_sway_lift", 0.0) * self.CL_alpha   # horizontal plane
+        self.CL_beta = h.get("hydro_hull_sway_lift", 0.0) * self.CL_alpha  # horizontal plane
         # cross-flow drag ∫ ½ρ D Cd (v + x r)|v + x r| dx over the hull, by equal-weight points
         # x_k, FRD [m] (crossflow_points); the same points and weight in the compiled kernel
-        self.strip_x, dx = crossflow_points(h["hydro_hull_length"], int(round(h["hydro_crossflow_strips"])),
-                                            h["hydro_crossflow_quadrature"])
+        self.strip_x, dx = crossflow_points(
+            h["hydro_hull_length"], int(round(h["hydro_crossflow_strips"])), h["hydro_crossflow_quadrature"]
+        )
         self.cf_gain = 0.5 * self.rho * h["hydro_hull_diameter"] * h["hydro_crossflow_cd"] * dx
         # fins
         Ar, CLr, xr = h["hydro_rudder"]
@@ -125,8 +128,8 @@ class HydroModel:
         self.KT0, self.KTm = h["hydro_prop_kt"]
         self.KQ0, self.KQm = h["hydro_prop_kq"]
         self.Jmax = h["hydro_prop_jmax"]
-        self.kT = self.rho * D ** 4
-        self.kQ = self.rho * D ** 5
+        self.kT = self.rho * D**4
+        self.kQ = self.rho * D**5
         self.t_prop = h["hydro_prop_thrust_deduction"]
         self.wake = h["hydro_prop_wake_factor"]
         self.roll_frac = h["hydro_prop_roll_torque_fraction"]
@@ -134,7 +137,7 @@ class HydroModel:
     # ------------------------------------------------------------------ forces
     def restoring(self, C_nb: np.ndarray) -> np.ndarray:
         """g(η) [N, 6]: gravity/buoyancy wrench as it enters the left-hand side."""
-        e_down_b = C_nb[:, 2, :]                      # NED z axis in body = C_nbᵀ e_z
+        e_down_b = C_nb[:, 2, :]  # NED z axis in body = C_nbᵀ e_z
         f_g = self.W * e_down_b
         f_b = -self.B * e_down_b
         g = np.empty((C_nb.shape[0], 6))
@@ -167,7 +170,7 @@ class HydroModel:
         Urv2 = u * u + w * w
         Y_r = -self.k_rudder * Urh2 * d_r
         Z_s = -self.k_stern * Urv2 * d_s
-        X_fins = Y_r * d_r + Z_s * d_s            # induced drag −½ρU²A·CL·δ²
+        X_fins = Y_r * d_r + Z_s * d_s  # induced drag −½ρU²A·CL·δ²
         # hull lift and drag in X and Z
         alpha = np.arctan2(w, u)
         CL = self.CL_alpha * alpha
@@ -182,8 +185,8 @@ class HydroModel:
         F_side, F_side_drag = qS * CLb, qS * self.k_induced * CLb * CLb
         cb, sb = np.cos(beta), np.sin(beta)
         # cross-flow drag by strips: dY at x gives dN = x dY, dZ gives dM = −x dZ
-        vh = v[:, None] + self.strip_x * r[:, None]      # local sway: v + x r
-        vv = w[:, None] - self.strip_x * q[:, None]      # local heave: w − x q
+        vh = v[:, None] + self.strip_x * r[:, None]  # local sway: v + x r
+        vv = w[:, None] - self.strip_x * q[:, None]  # local heave: w − x q
         Uh = np.abs(vh) * vh
         Uv = np.abs(vv) * vv
         tau[:, 0] = (1 - self.t_prop) * X_p + X_fins - ca * F_drag + sa * F_lift + sb * F_side - cb * F_side_drag
@@ -229,9 +232,13 @@ class HydroModel:
         nu_r = nu.copy()
         nu_r[:, :3] -= v_c_b
         c_rb = self.coriolis(self.M_rb_T, self._E_flat, nu)
-        rhs = (self.external_forces(nu_r, act) - c_rb
-               - self.coriolis(self.M_a_T, self._E_a_flat, nu_r)
-               - self.damping(nu_r) - self.restoring(C_nb))
+        rhs = (
+            self.external_forces(nu_r, act)
+            - c_rb
+            - self.coriolis(self.M_a_T, self._E_a_flat, nu_r)
+            - self.damping(nu_r)
+            - self.restoring(C_nb)
+        )
         if tau_ext is not None:
             rhs += tau_ext
         # M_A ν̇_r = M_A ν̇ − M_A ν̇_c with ν̇_c = [−ω × v_c, 0]

@@ -7,6 +7,7 @@ numpy HydroModel stays the readable reference; tests/dynamics/test_hydrodynamics
 
 Inputs are MuJoCo's raw arrays (world NWU, body FLU); outputs are FRD/NED.
 """
+
 from __future__ import annotations
 
 import numba
@@ -16,17 +17,48 @@ from auvsim.dynamics.hydrodynamics import MUNK_ENTRIES, HydroModel
 from auvsim.frames_jit import mj_body_rotation
 
 # indices into the flat parameter vector
-(P_W, P_B, P_RGX, P_RGY, P_RGZ, P_RBX, P_RBY, P_RBZ, P_DECAY, P_RHO, P_S, P_CD0, P_CLA, P_KIND,
- P_CF, P_KR, P_KS, P_XR, P_XS, P_DP, P_KT0, P_KTM, P_KQ0, P_KQM, P_JMAX, P_KTC, P_KQC, P_TPROP,
- P_WAKE, P_ROLL, P_CLB, P_COUNT) = range(32)
+(
+    P_W,
+    P_B,
+    P_RGX,
+    P_RGY,
+    P_RGZ,
+    P_RBX,
+    P_RBY,
+    P_RBZ,
+    P_DECAY,
+    P_RHO,
+    P_S,
+    P_CD0,
+    P_CLA,
+    P_KIND,
+    P_CF,
+    P_KR,
+    P_KS,
+    P_XR,
+    P_XS,
+    P_DP,
+    P_KT0,
+    P_KTM,
+    P_KQ0,
+    P_KQM,
+    P_JMAX,
+    P_KTC,
+    P_KQC,
+    P_TPROP,
+    P_WAKE,
+    P_ROLL,
+    P_CLB,
+    P_COUNT,
+) = range(32)
 
 
 def kernel_params(hm: HydroModel):
     """Pack a HydroModel into the arrays the kernel takes."""
     P = np.zeros(P_COUNT)
     P[P_W], P[P_B] = hm.W, hm.B
-    P[P_RGX:P_RGZ + 1] = hm.r_g
-    P[P_RBX:P_RBZ + 1] = hm.r_b
+    P[P_RGX : P_RGZ + 1] = hm.r_g
+    P[P_RBX : P_RBZ + 1] = hm.r_b
     P[P_DECAY], P[P_RHO], P[P_S], P[P_CD0] = hm.d_decay, hm.rho, hm.S, hm.CD0
     P[P_CLA], P[P_KIND], P[P_CF] = hm.CL_alpha, hm.k_induced, hm.cf_gain
     P[P_KR], P[P_KS], P[P_XR], P[P_XS] = hm.k_rudder, hm.k_stern, hm.x_r, hm.x_s
@@ -36,16 +68,42 @@ def kernel_params(hm: HydroModel):
     P[P_CLB] = hm.CL_beta
     munk_mask = np.ones((6, 6))
     if not hm.h["hydro_munk_moments"]:
-        for (i, j) in MUNK_ENTRIES:
+        for i, j in MUNK_ENTRIES:
             munk_mask[i, j] = 0.0
-    return (P, hm.strip_x.copy(), hm.d_lin.copy(), np.asarray(hm.d_quad, float).copy(),
-            np.ascontiguousarray(hm.M_rb), np.ascontiguousarray(hm.M_a),
-            np.ascontiguousarray(np.linalg.inv(hm.M)), munk_mask)
+    return (
+        P,
+        hm.strip_x.copy(),
+        hm.d_lin.copy(),
+        np.asarray(hm.d_quad, float).copy(),
+        np.ascontiguousarray(hm.M_rb),
+        np.ascontiguousarray(hm.M_a),
+        np.ascontiguousarray(np.linalg.inv(hm.M)),
+        munk_mask,
+    )
 
 
 @numba.njit(cache=True, fastmath=False)
-def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M_a, M_inv, munk,
-            qfrc, nu_dot_out, C_out, vb_out, wb_out, vcb_out):
+def forcing(
+    qpos,
+    qvel,
+    act,
+    vc_ned,
+    tau_ext,
+    P,
+    strip_x,
+    d_lin,
+    d_quad,
+    M_rb,
+    M_a,
+    M_inv,
+    munk,
+    qfrc,
+    nu_dot_out,
+    C_out,
+    vb_out,
+    wb_out,
+    vcb_out,
+):
     """For N vehicles (tau_ext [N,6]: extra wrench FRD at CO): add the wrench τ_rb to qfrc (MuJoCo free-joint coordinates) and
     write ν̇ [N,6] FRD, C_nb [N,3,3], v_b, w_b, v_c_b [N,3] FRD into the *_out arrays."""
     n = vc_ned.shape[0]
@@ -180,7 +238,15 @@ def forcing(qpos, qvel, act, vc_ned, tau_ext, P, strip_x, d_lin, d_quad, M_rb, M
             Mc += uv * x
             Nc += uh * x
         cf = P[P_CF]
-        rhs[0] += (1 - P[P_TPROP]) * X_p + Y_r * d_r + Z_s * d_s - ca * qS * CD + sa * qS * CL + sb * F_side - cb * F_side_drag
+        rhs[0] += (
+            (1 - P[P_TPROP]) * X_p
+            + Y_r * d_r
+            + Z_s * d_s
+            - ca * qS * CD
+            + sa * qS * CL
+            + sb * F_side
+            - cb * F_side_drag
+        )
         rhs[1] += Y_r - cb * F_side - sb * F_side_drag - cf * Yc
         rhs[2] += Z_s - sa * qS * CD - ca * qS * CL - cf * Zc
         rhs[3] += P[P_ROLL] * Q_p

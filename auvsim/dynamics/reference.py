@@ -5,6 +5,7 @@ Used to check the MuJoCo world: the state is integrated directly as
 quaternion kinematics q̇ = ½ q ⊗ [0, ω] and first-order saturated actuators,
 using the numpy HydroModel (not the compiled kernel) for ν̇.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,16 +21,27 @@ def quat_derivative(q: np.ndarray, w_b: np.ndarray) -> np.ndarray:
     """q̇ for q_nb (w, x, y, z) and body rate w_b FRD [rad/s]."""
     w, x, y, z = q
     p, qq, r = w_b
-    return 0.5 * np.array([
-        -x * p - y * qq - z * r,
-        w * p + y * r - z * qq,
-        w * qq + z * p - x * r,
-        w * r + x * qq - y * p,
-    ])
+    return 0.5 * np.array(
+        [
+            -x * p - y * qq - z * r,
+            w * p + y * r - z * qq,
+            w * qq + z * p - x * r,
+            w * r + x * qq - y * p,
+        ]
+    )
 
 
-def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned=(0.0, 0.0, 0.0),
-                        t_eval=None, rtol=1e-10, atol=1e-10, waves: WaveField | None = None):
+def integrate_reference(
+    vehicle: Vehicle,
+    t_knots,
+    commands,
+    state0,
+    current_ned=(0.0, 0.0, 0.0),
+    t_eval=None,
+    rtol=1e-10,
+    atol=1e-10,
+    waves: WaveField | None = None,
+):
     """Integrate one vehicle through piecewise-constant commands.
 
     t_knots: [K+1] times [s] where commands change; commands: [K, 3] rudder [rad],
@@ -49,7 +61,7 @@ def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned
     t_eval = t_knots if t_eval is None else np.asarray(t_eval, float)
 
     m_displaced = hm.B / h["hydro_gravity"]
-    rate = np.deg2rad(h.get("hydro_fin_rate_max_degps", 0.0))   # fin slew-rate limit [rad/s], 0: none
+    rate = np.deg2rad(h.get("hydro_fin_rate_max_degps", 0.0))  # fin slew-rate limit [rad/s], 0: none
     ramp = {"start": np.asarray(state0, float)[13:15].copy(), "t0": float(t_knots[0])}
 
     def fin_input(t, cmd):
@@ -84,8 +96,16 @@ def integrate_reference(vehicle: Vehicle, t_knots, commands, state0, current_ned
     out = np.empty((len(t_eval), 16))
     for k in range(len(t_knots) - 1):
         t0, t1 = t_knots[k], t_knots[k + 1]
-        sol = solve_ivp(rhs, (t0, t1), y, method="DOP853", rtol=rtol, atol=atol,
-                        dense_output=True, args=(np.asarray(commands[k], float),))
+        sol = solve_ivp(
+            rhs,
+            (t0, t1),
+            y,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            dense_output=True,
+            args=(np.asarray(commands[k], float),),
+        )
         if not sol.success:
             raise RuntimeError(f"reference integration failed on [{t0}, {t1}]: {sol.message}")
         last = k == len(t_knots) - 2

@@ -5,6 +5,7 @@ controller at its own rate, and records truth every `record_every` steps.
 A controller is any callable(t_s, world) that sets world controls; the
 mission runner in maneuvers.py is one.
 """
+
 from __future__ import annotations
 
 from typing import Callable
@@ -17,8 +18,14 @@ from auvsim.dynamics.world import World
 Controller = Callable[[float, World], None]
 
 
-def run(world: World, duration_s: float, controller: Controller | None = None,
-        control_every: int = 10, record_every: int = 1, sensors=()) -> GroundTruth:
+def run(
+    world: World,
+    duration_s: float,
+    controller: Controller | None = None,
+    control_every: int = 10,
+    record_every: int = 1,
+    sensors=(),
+) -> GroundTruth:
     """Simulate duration_s [s]; controller every `control_every` steps; truth every
     `record_every` steps (1 = the simulation rate); each sensor (dvl.DVL, imu.IMU,
     imu.DepthSensor) samples at its own steps and keeps its record (sensor.result()).

@@ -6,6 +6,7 @@ rate ψ̇, so ω_b = ψ̇ [−sin θ, cos θ sin φ, cos θ cos φ] and ν̇ = 0
 run, the steady turn and the steady planes-down glide independently of any
 integrator, to check the simulated figures against.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -69,12 +70,14 @@ def surge_speed(vehicle: Vehicle, rpm: float) -> float:
         raise VehicleConfigError(
             f"{vehicle.name}: no level speed in (0, 20] m/s balances thrust and drag at {rpm:g} rpm "
             f"(surge acceleration {lo:.3g} m/s² at rest, {hi:.3g} at 20 m/s): check hydro_prop_max_rpm, "
-            "hydro_prop_kt and the hull drag fields")
+            "hydro_prop_kt and the hull drag fields"
+        )
     return brentq(f, 1e-6, 20.0, xtol=1e-14)
 
 
-def solve_steady(vehicle: Vehicle, rudder_rad: float, stern_rad: float, rpm: float,
-                 guess: SteadyState | None = None) -> SteadyState:
+def solve_steady(
+    vehicle: Vehicle, rudder_rad: float, stern_rad: float, rpm: float, guess: SteadyState | None = None
+) -> SteadyState:
     """Steady helical motion for constant actuator states (no current); raises if none is found."""
     hm = HydroModel(vehicle)
     act = np.array([rudder_rad, stern_rad, rpm])

@@ -4,6 +4,7 @@ Every array is [K samples, N vehicles, ...]; names carry frame and unit.
 Both accelerations come from the equations of motion at the sampled state
 (the first integrator stage of the following step), never from differencing.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -58,8 +59,16 @@ class TruthRecorder:
     angles, both accelerations, specific force, current in NED, altitude) are
     computed for all samples at once in `result()`."""
 
-    RAW = {"pos_ned_m": 3, "q_nb": 4, "v_b_mps": 3, "w_b_radps": 3, "v_c_b": 3, "nu_dot": 6,
-           "actuators": 3, "commands": 3}
+    RAW = {
+        "pos_ned_m": 3,
+        "q_nb": 4,
+        "v_b_mps": 3,
+        "w_b_radps": 3,
+        "v_c_b": 3,
+        "nu_dot": 6,
+        "actuators": 3,
+        "commands": 3,
+    }
 
     def __init__(self, n_samples: int, n_vehicles: int, gravity: float, seabed=None):
         self.k = 0
@@ -90,14 +99,24 @@ class TruthRecorder:
         k = self.k
         full = k == len(self.time_s)
         r = {n: v[:k] for n, v in self.raw.items()}
-        own = (lambda x: x) if full else (lambda x: x.copy())   # a full buffer is handed over, not copied
+        own = (lambda x: x) if full else (lambda x: x.copy())  # a full buffer is handed over, not copied
         shape = r["pos_ned_m"].shape
-        a = {"pos_ned_m": own(r["pos_ned_m"]), "q_nb": own(r["q_nb"]), "euler_rad": np.empty(shape),
-             "v_b_mps": own(r["v_b_mps"]), "v_water_b_mps": np.empty(shape), "w_b_radps": own(r["w_b_radps"]),
-             "vdot_b_mps2": np.empty(shape), "a_inertial_b_mps2": np.empty(shape),
-             "specific_force_b_mps2": np.empty(shape), "wdot_b_radps2": np.empty(shape),
-             "current_ned_mps": np.empty(shape), "actuators": own(r["actuators"]), "commands": own(r["commands"]),
-             "altitude_m": np.empty(shape[:2])}
+        a = {
+            "pos_ned_m": own(r["pos_ned_m"]),
+            "q_nb": own(r["q_nb"]),
+            "euler_rad": np.empty(shape),
+            "v_b_mps": own(r["v_b_mps"]),
+            "v_water_b_mps": np.empty(shape),
+            "w_b_radps": own(r["w_b_radps"]),
+            "vdot_b_mps2": np.empty(shape),
+            "a_inertial_b_mps2": np.empty(shape),
+            "specific_force_b_mps2": np.empty(shape),
+            "wdot_b_radps2": np.empty(shape),
+            "current_ned_mps": np.empty(shape),
+            "actuators": own(r["actuators"]),
+            "commands": own(r["commands"]),
+            "altitude_m": np.empty(shape[:2]),
+        }
         for s in range(0, k, self.BLOCK):
             b = slice(s, min(k, s + self.BLOCK))
             C = frames.quat_to_rotmat(r["q_nb"][b])
@@ -111,5 +130,5 @@ class TruthRecorder:
             a["wdot_b_radps2"][b] = nu_dot[..., 3:]
             a["current_ned_mps"][b] = frames.apply(C, r["v_c_b"][b])
             a["altitude_m"][b] = self.seabed.altitude(r["pos_ned_m"][b]) if self.seabed is not None else np.nan
-        self.raw = None          # the buffers now belong to the result (or are garbage)
+        self.raw = None  # the buffers now belong to the result (or are garbage)
         return GroundTruth(self.time_s[:k].copy(), a)

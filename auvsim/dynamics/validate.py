@@ -9,6 +9,7 @@ Prints one JSON object. Steady values average the last 20 s of a run; the
 turning diameter is a least-squares circle through the horizontal track of
 the last 150 s, the yaw rate the slope of the unwrapped yaw over that span.
 """
+
 from __future__ import annotations
 
 import json

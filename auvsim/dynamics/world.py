@@ -13,6 +13,7 @@ integrated by the same integrator.
 Public state accessors return NED/FRD quantities; the MuJoCo frames (NWU/FLU)
 never leave this module and frames.py.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -64,7 +65,7 @@ class SimulationDiverged(RuntimeError):
     names it (for example its trajectory id; default "vehicle N")."""
 
     def __init__(self, vehicle: int, detail: str, label: str | None = None):
-        super().__init__(vehicle, detail, label)   # all in args, so that it pickles across processes
+        super().__init__(vehicle, detail, label)  # all in args, so that it pickles across processes
         self.vehicle, self.detail, self.label = vehicle, detail, label
 
     def __str__(self):
@@ -76,12 +77,12 @@ class Evaluation:
     """One evaluation of the dynamics for all vehicles (arrays [N, ...], FRD/NED, SI)."""
 
     time_s: float
-    C_nb: np.ndarray      # body FRD -> NED rotation [N, 3, 3]
-    v_b: np.ndarray       # ground velocity in body FRD [m/s]
-    w_b: np.ndarray       # angular rate in body FRD [rad/s]
-    v_c_b: np.ndarray     # water velocity (ocean current + wave orbital velocity) in body FRD [m/s]
-    act: np.ndarray       # actuator states: rudder [rad], stern planes [rad], propeller [rpm]
-    nu_dot: np.ndarray    # d/dt [v_b, w_b] in body FRD [m/s^2, rad/s^2]
+    C_nb: np.ndarray  # body FRD -> NED rotation [N, 3, 3]
+    v_b: np.ndarray  # ground velocity in body FRD [m/s]
+    w_b: np.ndarray  # angular rate in body FRD [rad/s]
+    v_c_b: np.ndarray  # water velocity (ocean current + wave orbital velocity) in body FRD [m/s]
+    act: np.ndarray  # actuator states: rudder [rad], stern planes [rad], propeller [rpm]
+    nu_dot: np.ndarray  # d/dt [v_b, w_b] in body FRD [m/s^2, rad/s^2]
 
 
 class World:
@@ -104,10 +105,19 @@ class World:
     max_speed_mps = 30.0
     max_rate_rps = 30.0
 
-    def __init__(self, vehicle: Vehicle | str, n: int = 1, dt: float = 0.01,
-                 integrator: str = "RK4", currents: list[CurrentConfig] | CurrentConfig | None = None,
-                 current_seed=0, seabed=None, hydro: bool = True,
-                 waves: list[WaveConfig] | WaveConfig | None = None, wave_seed=0):
+    def __init__(
+        self,
+        vehicle: Vehicle | str,
+        n: int = 1,
+        dt: float = 0.01,
+        integrator: str = "RK4",
+        currents: list[CurrentConfig] | CurrentConfig | None = None,
+        current_seed=0,
+        seabed=None,
+        hydro: bool = True,
+        waves: list[WaveConfig] | WaveConfig | None = None,
+        wave_seed=0,
+    ):
         if isinstance(vehicle, str):
             vehicle = load_vehicle(vehicle)
         if int(n) < 1:
@@ -129,8 +139,11 @@ class World:
         self.data = mujoco.MjData(self.model)
         _WORLDS[self.model._address] = self
         self.current = OceanCurrent(self._per_vehicle(currents, CurrentConfig, "current"), seeds=current_seed)
-        self.waves = WaveField(self._per_vehicle(waves, WaveConfig, "wave configuration"), seeds=wave_seed,
-                               gravity=vehicle.hydro["hydro_gravity"])
+        self.waves = WaveField(
+            self._per_vehicle(waves, WaveConfig, "wave configuration"),
+            seeds=wave_seed,
+            gravity=vehicle.hydro["hydro_gravity"],
+        )
         #: water velocity NED [N, 3] (m/s) the hydrodynamics see during the current step
         self.water_ned = self.current.v_ned.copy()
         self._wrench_total = np.zeros((self.n, 6))
@@ -181,9 +194,11 @@ class World:
         act = ET.SubElement(root, "actuator")
         template = ET.fromstring(v.body_xml)
         h = v.hydro
-        limits = {"rudder": (fin, h["hydro_fin_time_constant"]),
-                  "stern_planes": (fin, h["hydro_fin_time_constant"]),
-                  "propeller": (v.max_rpm, h["hydro_prop_time_constant"])}
+        limits = {
+            "rudder": (fin, h["hydro_fin_time_constant"]),
+            "stern_planes": (fin, h["hydro_fin_time_constant"]),
+            "propeller": (v.max_rpm, h["hydro_prop_time_constant"]),
+        }
         for i in range(self.n):
             body = ET.fromstring(ET.tostring(template))
             for el in body.iter():
@@ -198,9 +213,19 @@ class World:
             wb.append(body)
             for a in ACTUATORS:
                 lim, tau = limits[a]
-                ET.SubElement(act, "general", name=f"v{i}/{a}", joint=f"v{i}/root",
-                              dyntype="filter", dynprm=repr(float(tau)), gainprm="0", biasprm="0 0 0",
-                              gear="0 0 0 0 0 0", ctrllimited="true", ctrlrange=f"{-float(lim)!r} {float(lim)!r}")
+                ET.SubElement(
+                    act,
+                    "general",
+                    name=f"v{i}/{a}",
+                    joint=f"v{i}/root",
+                    dyntype="filter",
+                    dynprm=repr(float(tau)),
+                    gainprm="0",
+                    biasprm="0 0 0",
+                    gear="0 0 0 0 0 0",
+                    ctrllimited="true",
+                    ctrlrange=f"{-float(lim)!r} {float(lim)!r}",
+                )
         self._joint_names = [f"v{i}/root" for i in range(self.n)]
         return ET.tostring(root, encoding="unicode")
 
@@ -299,8 +324,7 @@ class World:
     # ------------------------------------------------------------ dynamics
     def _alloc_outputs(self):
         n = self.n
-        self._out = (np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)),
-                     np.empty((n, 3)))
+        self._out = (np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)))
 
     def _passive(self, m, d):
         """Passive-force callback: add the hydrodynamic wrench of all vehicles (one kernel call)."""
@@ -311,12 +335,19 @@ class World:
             water, wrench = self.water_ned, self._wrench_total
         else:
             water, wrench = self.current.v_ned, self.external_wrench_b
-        forcing(d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], act, water, wrench,
-                *self._kparams, d.qfrc_passive[self._qvel_slice], *self._out)
+        forcing(
+            d.qpos[self._qpos_slice],
+            d.qvel[self._qvel_slice],
+            act,
+            water,
+            wrench,
+            *self._kparams,
+            d.qfrc_passive[self._qvel_slice],
+            *self._out,
+        )
         if self._capture:
             nu_dot, C_nb, v_b, w_b, v_c_b = (x.copy() for x in self._out)
-            self.last_eval = Evaluation(float(d.time), C_nb, v_b, w_b, v_c_b,
-                                        act.reshape(self.n, 3).copy(), nu_dot)
+            self.last_eval = Evaluation(float(d.time), C_nb, v_b, w_b, v_c_b, act.reshape(self.n, 3).copy(), nu_dot)
             self._capture = False
 
     def evaluate(self) -> Evaluation:
@@ -348,18 +379,38 @@ class World:
         """Water velocity and wave wrench for the coming step, at its middle (see class doc);
         compiled (waves.wave_step_kernel), equal to the numpy WaveField.kinematics + wave_wrench."""
         f, half = self.waves, 0.5 * self.dt
-        wave_step_kernel(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice], self.time + half, half,
-                         f.amp_m, f.omega, f.k, f.dir_ne, f.phase,
-                         self._M_a, self._m_disp, self._r_b, self.current.v_ned, self.external_wrench_b,
-                         self.water_ned, self._wrench_total)
+        wave_step_kernel(
+            self.data.qpos[self._qpos_slice],
+            self.data.qvel[self._qvel_slice],
+            self.time + half,
+            half,
+            f.amp_m,
+            f.omega,
+            f.k,
+            f.dir_ne,
+            f.phase,
+            self._M_a,
+            self._m_disp,
+            self._r_b,
+            self.current.v_ned,
+            self.external_wrench_b,
+            self.water_ned,
+            self._wrench_total,
+        )
 
     def _check(self):
-        i = first_bad_vehicle(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice],
-                              self.max_speed_mps ** 2, self.max_rate_rps ** 2)
+        i = first_bad_vehicle(
+            self.data.qpos[self._qpos_slice],
+            self.data.qvel[self._qvel_slice],
+            self.max_speed_mps**2,
+            self.max_rate_rps**2,
+        )
         if i >= 0:
             pos, _, C, v_b, w_b = self.kinematics()
             eul = np.rad2deg(frames.rotmat_to_euler(C[i]))
             raise SimulationDiverged(
-                i, f"diverged at t = {self.time:.3f} s: pos_ned = {pos[i]} m, "
+                i,
+                f"diverged at t = {self.time:.3f} s: pos_ned = {pos[i]} m, "
                 f"euler_deg = {eul}, v_b = {v_b[i]} m/s, w_b = {w_b[i]} rad/s, "
-                f"actuators = {self.data.act.reshape(self.n, 3)[i]}")
+                f"actuators = {self.data.act.reshape(self.n, 3)[i]}",
+            )

@@ -4,6 +4,7 @@ The current is horizontal (no vertical component) and held constant over each
 simulation step (the hydrodynamics treat it as irrotational and constant in NED
 within a step). Velocities are NED [m/s], one row per vehicle.
 """
+
 from __future__ import annotations
 
 import dataclasses

@@ -9,6 +9,7 @@ MuJoCo triangulates each cell along the diagonal from its lowest-index
 corner (south-east) to the opposite one (north-west); `seabed_depth`
 interpolates the same triangles, so altitudes agree with ray casts.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,17 +25,17 @@ class SeabedConfig:
     """Seabed parameters (SI; angles in degrees)."""
 
     kind: str = "flat"
-    depth_m: float = 60.0            # NED depth of the reference level
-    size_m: float = 3000.0           # side of the square grid
-    resolution_m: float = 5.0        # grid spacing
+    depth_m: float = 60.0  # NED depth of the reference level
+    size_m: float = 3000.0  # side of the square grid
+    resolution_m: float = 5.0  # grid spacing
     seed: int = 0
-    slope_deg: float = 5.0           # sloped: rise angle towards slope_direction_deg
+    slope_deg: float = 5.0  # sloped: rise angle towards slope_direction_deg
     slope_direction_deg: float = 0.0
-    roughness_m: float = 1.0         # rough/canyon: RMS relief
-    correlation_m: float = 40.0      # rough/canyon: correlation length
-    canyon_depth_m: float = 30.0     # canyon: floor below the reference level
-    canyon_width_m: float = 120.0    # canyon: floor width
-    canyon_wall_m: float = 15.0      # canyon: horizontal extent of each wall (slope = depth/wall)
+    roughness_m: float = 1.0  # rough/canyon: RMS relief
+    correlation_m: float = 40.0  # rough/canyon: correlation length
+    canyon_depth_m: float = 30.0  # canyon: floor below the reference level
+    canyon_width_m: float = 120.0  # canyon: floor width
+    canyon_wall_m: float = 15.0  # canyon: horizontal extent of each wall (slope = depth/wall)
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -50,8 +51,9 @@ class SeabedConfig:
         if not -80 < self.slope_deg < 80:
             raise ValueError(f"seabed.slope_deg must be in (-80, 80), got {self.slope_deg}")
         if self.size_m / self.resolution_m > 4000:
-            raise ValueError(f"seabed: size_m / resolution_m = {self.size_m / self.resolution_m:.0f} "
-                             "exceeds 4000 cells per side")
+            raise ValueError(
+                f"seabed: size_m / resolution_m = {self.size_m / self.resolution_m:.0f} exceeds 4000 cells per side"
+            )
 
 
 class Seabed:
@@ -85,7 +87,7 @@ class Seabed:
         """Gaussian random field with a Gaussian spectrum of correlation length corr [m]."""
         k = np.fft.fftfreq(n, d=dx) * 2 * np.pi
         kk = k[:, None] ** 2 + k[None, :] ** 2
-        spec = np.exp(-kk * corr ** 2 / 4)
+        spec = np.exp(-kk * corr**2 / 4)
         f = np.fft.ifft2(np.fft.fft2(rng.standard_normal((n, n))) * spec).real
         s = f.std()
         return f * (rms / s) if s > 0 else f
@@ -98,11 +100,12 @@ class Seabed:
         top = max(hi - lo, 1e-3)
         n = h.shape[0]
         half, top = float(self.half), float(top)
-        asset = (f'<hfield name="seabed" nrow="{n}" ncol="{n}" '
-                 f'size="{half!r} {half!r} {top!r} 1.0"/>')
+        asset = f'<hfield name="seabed" nrow="{n}" ncol="{n}" size="{half!r} {half!r} {top!r} 1.0"/>'
         z = float(lo - self.config.depth_m)  # MuJoCo z (up) of the lowest point
-        body = (f'<geom name="seabed" type="hfield" hfield="seabed" pos="0 0 {z!r}" '
-                f'group="{SEABED_GROUP}" contype="0" conaffinity="0" rgba="0.45 0.4 0.3 1"/>')
+        body = (
+            f'<geom name="seabed" type="hfield" hfield="seabed" pos="0 0 {z!r}" '
+            f'group="{SEABED_GROUP}" contype="0" conaffinity="0" rgba="0.45 0.4 0.3 1"/>'
+        )
         return asset, body
 
     def normalized_elevation(self) -> np.ndarray:
@@ -127,8 +130,7 @@ class Seabed:
         H = self.relief_m
         h00, h10, h01, h11 = H[i, j], H[i, j + 1], H[i + 1, j], H[i + 1, j + 1]
         lower = ax >= ay  # triangle (00, 10, 11), else (00, 01, 11)
-        h = np.where(lower, h00 + ax * (h10 - h00) + ay * (h11 - h10),
-                     h00 + ay * (h01 - h00) + ax * (h11 - h01))
+        h = np.where(lower, h00 + ax * (h10 - h00) + ay * (h11 - h10), h00 + ay * (h01 - h00) + ax * (h11 - h01))
         return np.where(inside, self.config.depth_m - h, np.nan)
 
     def altitude(self, pos_ned) -> np.ndarray:

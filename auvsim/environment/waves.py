@@ -23,6 +23,7 @@ the added-mass term M_A·[C_nbᵀ a_f, 0] (the part of M_A ν̇_r that a
 time-varying flow contributes). A neutrally buoyant vehicle therefore follows
 the orbital motion. Above the surface (z < 0) the field is evaluated at z = 0.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -61,15 +62,16 @@ class WaveConfig:
             raise ValueError(f"waves.components must be an integer in [1, 1000], got {self.components}")
         lo, hi = self.band
         if not (0 < lo < 1 < hi <= 10):
-            raise ValueError(f"waves.band must satisfy 0 < lo < 1 < hi <= 10 (multiples of the peak frequency), "
-                             f"got {self.band}")
+            raise ValueError(
+                f"waves.band must satisfy 0 < lo < 1 < hi <= 10 (multiples of the peak frequency), got {self.band}"
+            )
 
 
 def pierson_moskowitz(omega, hs_m: float, tp_s: float):
     """Bretschneider / Pierson–Moskowitz spectrum S(ω) [m² s] for Hs [m] and Tp [s]."""
     wp = 2 * np.pi / tp_s
     omega = np.asarray(omega, float)
-    return 5.0 / 16.0 * hs_m ** 2 * wp ** 4 / omega ** 5 * np.exp(-1.25 * (wp / omega) ** 4)
+    return 5.0 / 16.0 * hs_m**2 * wp**4 / omega**5 * np.exp(-1.25 * (wp / omega) ** 4)
 
 
 class WaveField:
@@ -107,9 +109,9 @@ class WaveField:
             beta = np.deg2rad(c.direction_deg + rng.uniform(-c.spread_deg, c.spread_deg, mc))
             phase = rng.uniform(0, 2 * np.pi, mc)
             a = np.sqrt(2 * pierson_moskowitz(w, 1.0, c.peak_period_s) * dw)
-            a *= c.significant_height_m / (4 * np.sqrt(np.sum(a ** 2) / 2))
+            a *= c.significant_height_m / (4 * np.sqrt(np.sum(a**2) / 2))
             self.amp_m[i, :mc], self.omega[i, :mc], self.phase[i, :mc] = a, w, phase
-            self.k[i, :mc] = w ** 2 / gravity
+            self.k[i, :mc] = w**2 / gravity
             self.dir_ne[i, :mc] = np.stack([np.cos(beta), np.sin(beta)], axis=1)
         self.active = bool(np.any(self.amp_m > 0))
 
@@ -128,7 +130,7 @@ class WaveField:
         pos = np.asarray(pos_ned, float)
         th = self._theta(pos, t)
         depth = np.maximum(pos[:, 2], 0.0)[:, None]
-        aw = self.amp_m * self.omega * np.exp(-self.k * depth)       # velocity amplitude [N, M]
+        aw = self.amp_m * self.omega * np.exp(-self.k * depth)  # velocity amplitude [N, M]
         c, s = np.cos(th), np.sin(th)
         v = np.empty((len(pos), 3))
         a = np.empty((len(pos), 3))
@@ -155,8 +157,24 @@ def wave_wrench(C_nb, a_fluid_ned, M_a, displaced_mass_kg: float, r_b_m) -> np.n
 
 
 @numba.njit(cache=True)
-def wave_step_kernel(qpos, qvel, t_mid, half_dt, amp, omega, k, dir_ne, phase, M_a, m_disp, r_b,
-                     current_ned, wrench_ext, water_out, wrench_out):
+def wave_step_kernel(
+    qpos,
+    qvel,
+    t_mid,
+    half_dt,
+    amp,
+    omega,
+    k,
+    dir_ne,
+    phase,
+    M_a,
+    m_disp,
+    r_b,
+    current_ned,
+    wrench_ext,
+    water_out,
+    wrench_out,
+):
     """Compiled fast path of World's per-step wave update (same result as WaveField.kinematics and
     wave_wrench, tested to 1e-12). From MuJoCo's free-joint qpos/qvel of N vehicles at the step
     start (world NWU, body FLU), write the mid-step water velocity NED [N,3] (m/s) into
@@ -203,13 +221,13 @@ def wave_step_kernel(qpos, qvel, t_mid, half_dt, amp, omega, k, dir_ne, phase, M
         else:
             thn = np.sqrt(th2)
             c1, c2 = np.sin(thn) / thn, (1.0 - np.cos(thn)) / th2
-        qx_, qy_, qz_ = py * bz - pz * by, pz * bx - px * bz, px * by - py * bx          # φ × b
-        rx, ry, rz = py * qz_ - pz * qy_, pz * qx_ - px * qz_, px * qy_ - py * qx_       # φ × (φ × b)
+        qx_, qy_, qz_ = py * bz - pz * by, pz * bx - px * bz, px * by - py * bx  # φ × b
+        rx, ry, rz = py * qz_ - pz * qy_, pz * qx_ - px * qz_, px * qy_ - py * qx_  # φ × (φ × b)
         ab[0] = bx - c1 * qx_ + c2 * rx
         ab[1] = by - c1 * qy_ + c2 * ry
         ab[2] = bz - c1 * qz_ + c2 * rz
         for a in range(3):
-            f[a] = m_disp * ab[a]      # Froude–Krylov force at CB, body FRD [N]
+            f[a] = m_disp * ab[a]  # Froude–Krylov force at CB, body FRD [N]
         for a in range(6):
             acc = wrench_ext[i, a]
             for b in range(3):

@@ -8,6 +8,7 @@ or the filter count; defaults here: N = 10 samples (10 s at 1 Hz), 64 filters,
 hidden 32. The checkpoint stores the weights, this configuration and the
 input/label normalisation.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -44,7 +45,7 @@ class CNNLSTM(nn.Module):
         self.fc1 = nn.Linear(cfg.lstm_hidden, cfg.fc_hidden)
         self.fc2 = nn.Linear(cfg.fc_hidden, 3)
 
-    def forward(self, x):                      # x [B, C, N]
+    def forward(self, x):  # x [B, C, N]
         h = self.pool(self.act(self.conv(x)))  # [B, F, ceil(N/3)]
         out, _ = self.lstm(h.transpose(1, 2))  # [B, L, H]
         return self.fc2(self.act(self.fc1(out[:, -1])))
@@ -61,8 +62,17 @@ class CNNLSTM(nn.Module):
 class CNNLSTMEstimator:
     """A CNN-LSTM with its normalisation, behind the estimator interface."""
 
-    def __init__(self, cfg: CNNLSTMConfig, model: CNNLSTM | None = None, x_mean=None, x_std=None,
-                 y_mean=None, y_std=None, name: str = "cnn_lstm", seed: int = 0):
+    def __init__(
+        self,
+        cfg: CNNLSTMConfig,
+        model: CNNLSTM | None = None,
+        x_mean=None,
+        x_std=None,
+        y_mean=None,
+        y_std=None,
+        name: str = "cnn_lstm",
+        seed: int = 0,
+    ):
         self.cfg = cfg
         if model is None:  # seeded initialisation, without touching the global generator
             with torch.random.fork_rng():
@@ -111,14 +121,20 @@ class CNNLSTMEstimator:
             self.model.eval()
             with torch.no_grad():
                 xin = self.inputs(X[ok], valid[ok])
-                pred = torch.cat([self.model(xin[i:i + batch]) for i in range(0, len(xin), batch)]).numpy()
+                pred = torch.cat([self.model(xin[i : i + batch]) for i in range(0, len(xin), batch)]).numpy()
             out[ok] = pred * self.y_std + self.y_mean
         return out, ok
 
     def state(self) -> dict:
-        return {"config": dataclasses.asdict(self.cfg), "state_dict": self.model.state_dict(),
-                "x_mean": self.x_mean.tolist(), "x_std": self.x_std.tolist(),
-                "y_mean": self.y_mean.tolist(), "y_std": self.y_std.tolist(), "name": self.name}
+        return {
+            "config": dataclasses.asdict(self.cfg),
+            "state_dict": self.model.state_dict(),
+            "x_mean": self.x_mean.tolist(),
+            "x_std": self.x_std.tolist(),
+            "y_mean": self.y_mean.tolist(),
+            "y_std": self.y_std.tolist(),
+            "name": self.name,
+        }
 
     def save(self, path, **extra):
         torch.save({**self.state(), **extra}, path)

@@ -13,6 +13,7 @@ and the estimate falls back to least squares, which is linear and follows large
 accelerations, instead of to the network's saturated output (near zero).
 Frames and units: body FRD, m/s², like every estimator here.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -36,7 +37,7 @@ def window_amplitude(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int | N
     dt = np.diff(t, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         acc = np.diff(X, axis=1) / dt[..., None]
-    sq = np.where(both[..., None] & (dt[..., None] > 0), acc ** 2, 0.0).sum((1, 2))
+    sq = np.where(both[..., None] & (dt[..., None] > 0), acc**2, 0.0).sum((1, 2))
     k = (both & (dt > 0)).sum(1)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(k > 0, np.sqrt(sq / np.maximum(k, 1)), np.nan)
@@ -45,8 +46,15 @@ def window_amplitude(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int | N
 class HybridEstimator:
     """Least squares (window ls_window) plus a bounded, gated CNN-LSTM correction (see module doc)."""
 
-    def __init__(self, ls_window: int, correction: CNNLSTMEstimator, bound: np.ndarray, amp_edge: float,
-                 gate_factor: float = GATE_FACTOR, name: str = "hybrid"):
+    def __init__(
+        self,
+        ls_window: int,
+        correction: CNNLSTMEstimator,
+        bound: np.ndarray,
+        amp_edge: float,
+        gate_factor: float = GATE_FACTOR,
+        name: str = "hybrid",
+    ):
         self.ls = LeastSquares(ls_window)
         self.correction = correction
         self.bound = np.asarray(bound, float)
@@ -55,8 +63,10 @@ class HybridEstimator:
         self.window = max(self.ls.window, correction.window)
         self.name = name
         if self.bound.shape != (3,) or not np.all(self.bound > 0) or not self.amp_edge > 0 or self.gate_factor <= 1:
-            raise ValueError(f"hybrid: need bound > 0 per axis, amp_edge > 0, gate_factor > 1; got "
-                             f"{self.bound}, {self.amp_edge}, {self.gate_factor}")
+            raise ValueError(
+                f"hybrid: need bound > 0 per axis, amp_edge > 0, gate_factor > 1; got "
+                f"{self.bound}, {self.amp_edge}, {self.gate_factor}"
+            )
 
     def gate(self, X, t, valid) -> np.ndarray:
         amp = window_amplitude(X, t, valid, self.window)
@@ -87,8 +97,12 @@ class HybridEstimator:
         return cls(ls_window, correction, np.maximum(bound, 1e-6), edge, **kw)
 
     def hybrid_state(self) -> dict:
-        return {"ls_window": self.ls.window, "bound": self.bound.tolist(), "amp_edge": self.amp_edge,
-                "gate_factor": self.gate_factor}
+        return {
+            "ls_window": self.ls.window,
+            "bound": self.bound.tolist(),
+            "amp_edge": self.amp_edge,
+            "gate_factor": self.gate_factor,
+        }
 
     def save(self, path, **extra):
         """One checkpoint: the correction CNN-LSTM plus a 'hybrid' entry (load_estimator reads it)."""
@@ -97,7 +111,13 @@ class HybridEstimator:
     @classmethod
     def from_checkpoint(cls, correction: CNNLSTMEstimator) -> "HybridEstimator":
         h = correction.checkpoint["hybrid"]
-        est = cls(int(h["ls_window"]), correction, np.asarray(h["bound"]), float(h["amp_edge"]),
-                  float(h["gate_factor"]), name=correction.name)
+        est = cls(
+            int(h["ls_window"]),
+            correction,
+            np.asarray(h["bound"]),
+            float(h["amp_edge"]),
+            float(h["gate_factor"]),
+            name=correction.name,
+        )
         est.checkpoint = correction.checkpoint
         return est

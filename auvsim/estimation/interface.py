@@ -23,6 +23,7 @@ above (`accepts_context`).
 a CNN-LSTM checkpoint path (*.pt), or "package.module:callable" returning an
 estimator.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -36,6 +37,7 @@ from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 def accepts_context(est) -> bool:
     """True when est.predict takes a `context` keyword (see the module doc)."""
     import inspect
+
     try:
         params = inspect.signature(est.predict).parameters
     except (TypeError, ValueError, AttributeError):
@@ -54,11 +56,13 @@ def load_estimator(spec):
         return LeastSquares(int(s.split(":")[1]) if ":" in s else 4)
     if s.endswith(".pt"):
         from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
+
         if not Path(s).exists():
             raise FileNotFoundError(f"checkpoint {s} does not exist")
         est = CNNLSTMEstimator.load(s)
-        if "hybrid" in est.checkpoint:   # a hybrid checkpoint: least squares + this correction
+        if "hybrid" in est.checkpoint:  # a hybrid checkpoint: least squares + this correction
             from auvsim.estimation.hybrid import HybridEstimator
+
             return HybridEstimator.from_checkpoint(est)
         return est
     if ":" in s:
@@ -104,6 +108,7 @@ def call_predict(est, name: str, X, t, valid, timeout_s: float | None = PREDICT_
         target()
     else:
         import threading
+
         th = threading.Thread(target=target, daemon=True)
         th.start()
         th.join(timeout_s)
@@ -124,8 +129,10 @@ def call_predict(est, name: str, X, t, valid, timeout_s: float | None = PREDICT_
     if a.shape != (m, 3):
         raise EstimatorError(f"estimator {name}: predict() returned a of shape {a.shape}, expected ({m}, 3)")
     if ok.shape != (m,) or ok.dtype.kind not in "bui":
-        raise EstimatorError(f"estimator {name}: predict() returned availability of shape {ok.shape} "
-                             f"and dtype {ok.dtype}, expected a boolean array of shape ({m},)")
+        raise EstimatorError(
+            f"estimator {name}: predict() returned availability of shape {ok.shape} "
+            f"and dtype {ok.dtype}, expected a boolean array of shape ({m},)"
+        )
     return a, ok.astype(bool)
 
 
@@ -133,5 +140,7 @@ def check_label(est, name: str, label: str) -> None:
     """Refuse a checkpoint trained on another acceleration label than the one scored."""
     trained = (getattr(est, "checkpoint", None) or {}).get("label")
     if trained is not None and trained != label:
-        raise EstimatorError(f"estimator {name}: trained on label {trained!r}, scored against {label!r} "
-                             f"(pass --label {trained}, or a model trained on {label})")
+        raise EstimatorError(
+            f"estimator {name}: trained on label {trained!r}, scored against {label!r} "
+            f"(pass --label {trained}, or a model trained on {label})"
+        )

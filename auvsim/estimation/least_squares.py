@@ -5,6 +5,7 @@ velocity components over the last N valid samples (stamps in s, velocities in
 m/s, body FRD) and returns the slopes as the acceleration (m/s²). Both follow
 the interface of auvsim.estimation.interface.
 """
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,5 @@
 """How estimates are scored (m/s², body FRD), the same everywhere: evaluation, stress tests, experiments."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,10 +17,14 @@ def metrics(a: np.ndarray, ok: np.ndarray, y: np.ndarray) -> dict:
             if np.std(a[ok, i]) > 0 and np.std(y[ok, i]) > 0:
                 corr[i] = float(np.corrcoef(a[ok, i], y[ok, i])[0, 1])
     some = bool(ok.any())
-    return {"rmse": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))) if some else float("nan"),
-            "rmse_xyz": np.sqrt(np.mean(e ** 2, axis=0)).tolist() if some else [float("nan")] * 3,
-            "bias_xyz": np.mean(e, axis=0).tolist() if some else [float("nan")] * 3,
-            "corr_xyz": corr, "availability": float(ok.mean()), "windows": int(ok.sum())}
+    return {
+        "rmse": float(np.sqrt(np.mean(np.sum(e**2, axis=1)))) if some else float("nan"),
+        "rmse_xyz": np.sqrt(np.mean(e**2, axis=0)).tolist() if some else [float("nan")] * 3,
+        "bias_xyz": np.mean(e, axis=0).tolist() if some else [float("nan")] * 3,
+        "corr_xyz": corr,
+        "availability": float(ok.mean()),
+        "windows": int(ok.sum()),
+    }
 
 
 def rmse(a: np.ndarray, ok: np.ndarray, y: np.ndarray, select=None) -> float:

@@ -9,6 +9,7 @@ integration (frozen while the output is saturated in the same direction), so a
 long saturation does not wind up. Sign conventions (Fossen): positive rudder
 turns to starboard (ψ̇ > 0), positive stern planes pitch the nose down.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -24,28 +25,44 @@ from auvsim.vehicles.loader import Vehicle
 class AutopilotGains:
     """Gains in SI units (rad, s, m, rpm)."""
 
-    speed_kp: float          # rpm per m/s
-    speed_ki: float          # rpm per m
-    heading_kp: float        # rad rudder per rad error
-    heading_ki: float        # rad rudder per rad s
-    heading_kd: float        # rad rudder per rad/s of yaw rate
-    depth_kp: float          # rad pitch per m
-    depth_ki: float          # rad pitch per m s
-    pitch_max_deg: float     # pitch command limit
-    pitch_kp: float          # rad planes per rad pitch error
-    pitch_kd: float          # rad planes per rad/s of pitch rate
+    speed_kp: float  # rpm per m/s
+    speed_ki: float  # rpm per m
+    heading_kp: float  # rad rudder per rad error
+    heading_ki: float  # rad rudder per rad s
+    heading_kd: float  # rad rudder per rad/s of yaw rate
+    depth_kp: float  # rad pitch per m
+    depth_ki: float  # rad pitch per m s
+    pitch_max_deg: float  # pitch command limit
+    pitch_kp: float  # rad planes per rad pitch error
+    pitch_kd: float  # rad planes per rad/s of pitch rate
 
 
 #: tuned by step responses (tests/guidance/test_autopilot.py checks them)
 DEFAULT_GAINS = {
     "remus100_fossen": AutopilotGains(
-        speed_kp=400.0, speed_ki=40.0,
-        heading_kp=1.2, heading_ki=0.02, heading_kd=1.2,
-        depth_kp=0.08, depth_ki=0.001, pitch_max_deg=25.0, pitch_kp=1.5, pitch_kd=1.0),
+        speed_kp=400.0,
+        speed_ki=40.0,
+        heading_kp=1.2,
+        heading_ki=0.02,
+        heading_kd=1.2,
+        depth_kp=0.08,
+        depth_ki=0.001,
+        pitch_max_deg=25.0,
+        pitch_kp=1.5,
+        pitch_kd=1.0,
+    ),
     "snapir_a18d": AutopilotGains(
-        speed_kp=200.0, speed_ki=10.0,
-        heading_kp=1.5, heading_ki=0.01, heading_kd=4.0,
-        depth_kp=0.05, depth_ki=0.0005, pitch_max_deg=20.0, pitch_kp=1.5, pitch_kd=2.0),
+        speed_kp=200.0,
+        speed_ki=10.0,
+        heading_kp=1.5,
+        heading_ki=0.01,
+        heading_kd=4.0,
+        depth_kp=0.05,
+        depth_ki=0.0005,
+        pitch_max_deg=20.0,
+        pitch_kp=1.5,
+        pitch_kd=2.0,
+    ),
 }
 
 
@@ -56,8 +73,10 @@ def gains_for(vehicle: Vehicle) -> AutopilotGains:
         return AutopilotGains(**vehicle.autopilot)
     if vehicle.name in DEFAULT_GAINS:
         return DEFAULT_GAINS[vehicle.name]
-    raise ValueError(f"{vehicle.path}: no autopilot gains: add the autopilot_* fields "
-                     f"({', '.join(f.name for f in dataclasses.fields(AutopilotGains))}) to its <custom> section")
+    raise ValueError(
+        f"{vehicle.path}: no autopilot gains: add the autopilot_* fields "
+        f"({', '.join(f.name for f in dataclasses.fields(AutopilotGains))}) to its <custom> section"
+    )
 
 
 class Autopilot:
@@ -89,8 +108,9 @@ class Autopilot:
         """rpm that holds speed_mps [m/s] level and straight in still water."""
         return np.interp(speed_mps, self._ff_speed, self._ff_rpm)
 
-    def update(self, euler_rad, v_b, w_b, depth_m, speed_d, heading_d, depth_d,
-               rudder_override=None, stern_override=None):
+    def update(
+        self, euler_rad, v_b, w_b, depth_m, speed_d, heading_d, depth_d, rudder_override=None, stern_override=None
+    ):
         """Commands (rudder [rad], stern planes [rad], rpm), each [N].
 
         euler_rad [N,3] ZYX; v_b, w_b [N,3] FRD; depth_m [N] (NED z); targets [N]:

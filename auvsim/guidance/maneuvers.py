@@ -17,6 +17,7 @@ mission from the library; the seed fully determines it. Headings are NED yaw
 angles [deg], depths NED z [m], waypoint positions NED north/east [m] relative
 to where the vehicle starts its mission.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -53,11 +54,13 @@ MANEUVERS: dict[str, Maneuver] = {}
 
 def maneuver(name: str, fields: dict | None = None, draw=None, check=None, parse=None):
     """Register the decorated command as maneuver type `name` (see Maneuver)."""
+
     def register(command):
         if name in MANEUVERS:
             raise ValueError(f"maneuver type {name!r} is already registered")
         MANEUVERS[name] = Maneuver(dict(fields or {}), command, draw, check, dict(parse or {}))
         return command
+
     return register
 
 
@@ -116,16 +119,30 @@ def validate_mission(mission: dict, max_depth_m: float = 3000.0) -> dict:
             man.check(s, depth, where)
         speed, depth = s["speed_mps"], s["depth_m"]
         out.append(s)
-    return {"name": str(mission.get("name", "mission")),
-            "start": {"speed_mps": float(start.get("speed_mps", 1.5)),
-                      "depth_m": float(start.get("depth_m", 10.0)), "heading_deg": heading},
-            "segments": out}
+    return {
+        "name": str(mission.get("name", "mission")),
+        "start": {
+            "speed_mps": float(start.get("speed_mps", 1.5)),
+            "depth_m": float(start.get("depth_m", 10.0)),
+            "heading_deg": heading,
+        },
+        "segments": out,
+    }
 
 
-_RANGES = {"duration_s": (1e-3, 1e6), "speed_mps": (0.05, 5.0), "depth_m": (0.0, 3000.0),
-           "heading_deg": (-360.0, 360.0), "rudder_deg": (-45.0, 45.0), "switch_deg": (0.5, 90.0),
-           "delta_deg": (-360.0, 360.0), "leg_s": (1.0, 1e5), "turn_rate_degps": (0.1, 30.0),
-           "lookahead_m": (0.1, 1e4), "radius_m": (0.1, 1e4)}
+_RANGES = {
+    "duration_s": (1e-3, 1e6),
+    "speed_mps": (0.05, 5.0),
+    "depth_m": (0.0, 3000.0),
+    "heading_deg": (-360.0, 360.0),
+    "rudder_deg": (-45.0, 45.0),
+    "switch_deg": (0.5, 90.0),
+    "delta_deg": (-360.0, 360.0),
+    "leg_s": (1.0, 1e5),
+    "turn_rate_degps": (0.1, 30.0),
+    "lookahead_m": (0.1, 1e4),
+    "radius_m": (0.1, 1e4),
+}
 
 
 def _num(x, where, lo, hi):
@@ -140,6 +157,7 @@ def load_missions(path) -> list[dict]:
     """The missions of a TOML mission file: the file is one mission (start, segments) or holds a list
     of them as [[missions]] tables. Each is validated; errors name the file and the mission."""
     from pathlib import Path
+
     try:
         import tomllib
     except ModuleNotFoundError:  # Python 3.10
@@ -159,8 +177,9 @@ def load_missions(path) -> list[dict]:
         try:
             out.append(validate_mission(m))
         except MissionError as exc:
-            raise MissionError(f"mission file {p}" + (f", missions[{i}]" if len(missions) > 1 else "")
-                               + f": {exc}") from None
+            raise MissionError(
+                f"mission file {p}" + (f", missions[{i}]" if len(missions) > 1 else "") + f": {exc}"
+            ) from None
     return out
 
 
@@ -179,8 +198,9 @@ class _Plan:
     depth_range: tuple
 
 
-def random_mission(seed: int, duration_s: float, speed_range=(1.0, 2.5), depth_range=(5.0, 40.0),
-                   kinds=None, segment_s=(30.0, 120.0)) -> dict:
+def random_mission(
+    seed: int, duration_s: float, speed_range=(1.0, 2.5), depth_range=(5.0, 40.0), kinds=None, segment_s=(30.0, 120.0)
+) -> dict:
     """A mission of random maneuvers (kinds: default random_kinds()) filling duration_s [s]; the seed
     fully determines it."""
     kinds = tuple(random_kinds() if kinds is None else kinds)
@@ -190,8 +210,11 @@ def random_mission(seed: int, duration_s: float, speed_range=(1.0, 2.5), depth_r
     rng = np.random.default_rng(seed)
     speed = float(rng.uniform(*speed_range))
     depth = float(rng.uniform(*depth_range))
-    start = {"speed_mps": round(speed, 3), "depth_m": round(depth, 2),
-             "heading_deg": round(float(rng.uniform(-180, 180)), 1)}
+    start = {
+        "speed_mps": round(speed, 3),
+        "depth_m": round(depth, 2),
+        "heading_deg": round(float(rng.uniform(-180, 180)), 1),
+    }
     plan = _Plan(speed, depth, tuple(speed_range), tuple(depth_range))
     segs, t = [], 0.0
     while t < duration_s - 1e-9:
@@ -263,6 +286,7 @@ def _hold(g, s, ts, yaw, pos):
 def _rudder_draw(lo, hi):
     def draw(rng, plan, seg):
         seg["rudder_deg"] = round(float(rng.choice([-1, 1]) * rng.uniform(lo, hi)), 2)
+
     return draw
 
 
@@ -348,6 +372,7 @@ def _depth_draw(kind):
         else:
             seg["type"] = "straight"
         seg["depth_m"] = round(plan.depth, 2)
+
     return draw
 
 
@@ -384,8 +409,11 @@ def _parse_points(value, where):
     return out
 
 
-@maneuver("waypoints", {"points": (None, "m"), "lookahead_m": (10.0, "m"), "radius_m": (5.0, "m")},
-          parse={"points": _parse_points})
+@maneuver(
+    "waypoints",
+    {"points": (None, "m"), "lookahead_m": (10.0, "m"), "radius_m": (5.0, "m")},
+    parse={"points": _parse_points},
+)
 def _waypoints(g, s, ts, yaw, pos):
     """Line-of-sight path following through `points` (NED north/east [m] from the mission's start
     position): on the leg from the previous point P to the next Q, with path angle π = atan2(ΔE, ΔN)
@@ -429,8 +457,7 @@ class MissionController:
         self.targets = np.zeros((world.n, 4))
 
     @staticmethod
-    def initial_state(world: World, missions: list[dict], autopilot: Autopilot | None = None,
-                      origin_ne_m=None):
+    def initial_state(world: World, missions: list[dict], autopilot: Autopilot | None = None, origin_ne_m=None):
         """Put each vehicle at its mission start: depth, heading, speed, trimmed propeller,
         at horizontal NED positions origin_ne_m [N, 2] (default: the origin)."""
         ms = [validate_mission(m)["start"] for m in missions]

@@ -11,6 +11,7 @@ as data. Truth rows must be complete. Without a [truth] section the dataset
 holds DVL data only (root attribute labels = "none"), and tools that need
 labels refuse it by name.
 """
+
 from __future__ import annotations
 
 import json
@@ -47,8 +48,15 @@ def read_columns(path: Path, fields: dict, allow_nan=()) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            data = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float, invalid_raise=True,
-                                 missing_values="", filling_values=np.nan)
+            data = np.genfromtxt(
+                path,
+                delimiter=",",
+                skip_header=1,
+                dtype=float,
+                invalid_raise=True,
+                missing_values="",
+                filling_values=np.nan,
+            )
     except ValueError as exc:
         raise RecordingError(f"{path}: malformed rows ({exc})") from None
     if data.size == 0:
@@ -61,8 +69,9 @@ def read_columns(path: Path, fields: dict, allow_nan=()) -> dict:
         v = data[:, header.index(f["column"])] * f["scale"]
         bad = np.flatnonzero(np.isinf(v) | (np.isnan(v) & (name not in allow_nan)))
         if len(bad):
-            raise RecordingError(f"{path}: column {f['column']!r} has NaN/inf/blank at data row(s) "
-                               f"{(bad + 1).tolist()[:10]}")
+            raise RecordingError(
+                f"{path}: column {f['column']!r} has NaN/inf/blank at data row(s) {(bad + 1).tolist()[:10]}"
+            )
         out[name] = v
     t = out["time"]
     back = np.flatnonzero(np.diff(t) <= 0)
@@ -78,10 +87,13 @@ def dvl_record(cols: dict, frame: str, mounting_rpy_deg) -> dict:
     if "valid" in cols:
         lock &= np.nan_to_num(cols["valid"]) != 0
     v[~lock] = np.nan
-    v_body = frames.apply(np.broadcast_to(rotation_rpy(mounting_rpy_deg), (len(v), 3, 3)), v) \
-        if frame == "dvl" else v
-    return {"time_s": cols["time"], "velocity_dvl_mps": v, "velocity_body_mps": v_body,
-            "bottom_lock": lock.astype(np.uint8)}
+    v_body = frames.apply(np.broadcast_to(rotation_rpy(mounting_rpy_deg), (len(v), 3, 3)), v) if frame == "dvl" else v
+    return {
+        "time_s": cols["time"],
+        "velocity_dvl_mps": v,
+        "velocity_body_mps": v_body,
+        "bottom_lock": lock.astype(np.uint8),
+    }
 
 
 def truth_columns(cols: dict) -> dict:
@@ -117,8 +129,7 @@ def labelled_trajectory(dvl: dict, truth: dict) -> dict:
     v = dvl["velocity_body_mps"]
     proxy = {"time_s": dvl["time_s"], "vx": v[:, 0], "vy": v[:, 1], "vz": v[:, 2]}
     tr = build_trajectory(proxy, truth, "rad")
-    tr["dvl"].update(velocity_dvl_mps=dvl["velocity_dvl_mps"], velocity_body_mps=v,
-                     bottom_lock=lock.astype(np.uint8))
+    tr["dvl"].update(velocity_dvl_mps=dvl["velocity_dvl_mps"], velocity_body_mps=v, bottom_lock=lock.astype(np.uint8))
     for k, val in dvl.items():
         tr["dvl"].setdefault(k, val)
     return tr
@@ -133,8 +144,11 @@ def find_recordings(paths: list, mapping: dict) -> list[tuple[str, dict]]:
             continue
         if not p.is_dir():
             raise RecordingError(f"{p}: no such file or directory")
-        folders = sorted((d for d in p.glob(mapping["recordings"]) if d.is_dir()), key=lambda d: _natural(d.name)) \
-            if mapping["recordings"] else [p]
+        folders = (
+            sorted((d for d in p.glob(mapping["recordings"]) if d.is_dir()), key=lambda d: _natural(d.name))
+            if mapping["recordings"]
+            else [p]
+        )
         if not folders:
             raise RecordingError(f"{p}: no sub-folder matches recordings = {mapping['recordings']!r}")
         for d in folders:
@@ -170,8 +184,9 @@ def import_recording(files: dict, mapping: dict) -> dict:
     return labelled_trajectory(dvl, truth)
 
 
-def import_csv_recordings(paths, mapping_path, out, train="", val="", test="", overwrite=False,
-                          ids=None, source=None) -> dict:
+def import_csv_recordings(
+    paths, mapping_path, out, train="", val="", test="", overwrite=False, ids=None, source=None
+) -> dict:
     """Import recordings through a mapping into one dataset file. Splits by 1-based recording
     number in (natural) name order: with none given every recording is imported as train;
     otherwise only those listed. `ids(k, name)`, when given, names trajectory k."""
@@ -193,12 +208,26 @@ def import_csv_recordings(paths, mapping_path, out, train="", val="", test="", o
             raise RecordingError(f"{rid}: {exc}") from None
         split_of[tid] = splits[k]
     labels = "none" if mapping["truth"] is None else "vdot_b,a_inertial_b"
-    write_dataset(out, trajs, split_of, source or {"name": "csv", "vehicle": mapping["vehicle"],
-                                                   "mapping": mapping["path"], "inputs": [str(p) for p in paths]},
-                  labels=labels)
-    return {"file": str(out), "trajectories": len(trajs), "labels": labels,
-            "dropouts": int(sum(int((t["dvl"]["bottom_lock"] == 0).sum()) for t in trajs.values())),
-            "splits": {s: sum(v == s for v in split_of.values()) for s in ("train", "val", "test")}}
+    write_dataset(
+        out,
+        trajs,
+        split_of,
+        source
+        or {
+            "name": "csv",
+            "vehicle": mapping["vehicle"],
+            "mapping": mapping["path"],
+            "inputs": [str(p) for p in paths],
+        },
+        labels=labels,
+    )
+    return {
+        "file": str(out),
+        "trajectories": len(trajs),
+        "labels": labels,
+        "dropouts": int(sum(int((t["dvl"]["bottom_lock"] == 0).sum()) for t in trajs.values())),
+        "splits": {s: sum(v == s for v in split_of.values()) for s in ("train", "val", "test")},
+    }
 
 
 def main(argv=None) -> int:
@@ -212,8 +241,9 @@ def main(argv=None) -> int:
     ap.add_argument("--overwrite", action="store_true")
     args = ap.parse_args(argv)
     try:
-        summary = import_csv_recordings(args.paths, args.mapping, args.out, args.train, args.val, args.test,
-                                        args.overwrite)
+        summary = import_csv_recordings(
+            args.paths, args.mapping, args.out, args.train, args.val, args.test, args.overwrite
+        )
     except (RecordingError, MappingError, RecordingError) as exc:
         print(f"auvsim import csv: error: {exc}", file=sys.stderr)
         return 2

@@ -18,6 +18,7 @@ frame to body FRD, ZYX, deg; used when dvl.frame = "dvl").
 Units convert to SI on import: time s, ms, us; velocity m/s, cm/s, mm/s,
 knots; angles rad, deg; lengths m, cm, mm.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,10 +35,21 @@ UNITS = {
 }
 FIELDS = {
     "dvl": {"time": "time", "vx": "velocity", "vy": "velocity", "vz": "velocity", "valid": "flag"},
-    "truth": {"time": "time", "lat": "angle", "lon": "angle", "alt": "length",
-              "north": "length", "east": "length", "down": "length",
-              "vn": "velocity", "ve": "velocity", "vd": "velocity",
-              "roll": "angle", "pitch": "angle", "yaw": "angle"},
+    "truth": {
+        "time": "time",
+        "lat": "angle",
+        "lon": "angle",
+        "alt": "length",
+        "north": "length",
+        "east": "length",
+        "down": "length",
+        "vn": "velocity",
+        "ve": "velocity",
+        "vd": "velocity",
+        "roll": "angle",
+        "pitch": "angle",
+        "yaw": "angle",
+    },
 }
 REQUIRED = {"dvl": ("time", "vx", "vy", "vz"), "truth": ("time", "vn", "ve", "vd", "roll", "pitch", "yaw")}
 SHIPPED = Path(__file__).parent / "mappings"
@@ -77,8 +89,12 @@ def load_mapping(path) -> dict:
     unknown = set(raw) - {"vehicle", "recordings", "mounting_rpy_deg", "dvl", "truth"}
     if unknown:
         raise MappingError(f"{path}: unknown top-level key(s) {sorted(unknown)}")
-    out = {"path": str(path), "vehicle": str(raw.get("vehicle", "unknown")), "recordings": raw.get("recordings"),
-           "mounting_rpy_deg": raw.get("mounting_rpy_deg", [0.0, 0.0, 0.0])}
+    out = {
+        "path": str(path),
+        "vehicle": str(raw.get("vehicle", "unknown")),
+        "recordings": raw.get("recordings"),
+        "mounting_rpy_deg": raw.get("mounting_rpy_deg", [0.0, 0.0, 0.0]),
+    }
     m = out["mounting_rpy_deg"]
     if not (isinstance(m, list) and len(m) == 3 and all(isinstance(x, (int, float)) and math.isfinite(x) for x in m)):
         raise MappingError(f"{path}: mounting_rpy_deg must be three finite numbers, got {m!r}")
@@ -100,12 +116,16 @@ def load_mapping(path) -> dict:
             f = _column(f"{path}: {section}.{key}", spec)
             kind = FIELDS[section][key]
             if f["unit"] not in UNITS[kind]:
-                raise MappingError(f"{path}: {section}.{key}: unknown unit {f['unit']!r} for a {kind} "
-                                   f"(one of {', '.join(UNITS[kind])})")
+                raise MappingError(
+                    f"{path}: {section}.{key}: unknown unit {f['unit']!r} for a {kind} "
+                    f"(one of {', '.join(UNITS[kind])})"
+                )
             f["scale"] = UNITS[kind][f["unit"]]
             fields[key] = f
         missing = [k for k in REQUIRED[section] if k not in fields]
-        if section == "truth" and not ({"lat", "lon", "alt"} <= set(fields) or {"north", "east", "down"} <= set(fields)):
+        if section == "truth" and not (
+            {"lat", "lon", "alt"} <= set(fields) or {"north", "east", "down"} <= set(fields)
+        ):
             missing.append("lat/lon/alt or north/east/down")
         if missing:
             raise MappingError(f"{path}: [{section}] lacks {missing}")

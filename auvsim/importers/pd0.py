@@ -28,6 +28,7 @@ Z up for a downward-looking instrument, RDI's convention. That mapping is an
 assumption about how the instrument sits on the vehicle: check it on a straight
 run (the importer warns when the median forward velocity is negative).
 """
+
 from __future__ import annotations
 
 import json
@@ -51,15 +52,17 @@ from auvsim.sensors.dvl import rotation_rpy
 
 #: instrument (X, Y, Z) -> DVL FRD for a downward-looking RDI head with beam 3 forward
 INST_TO_DVL_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
-FIELD_DOCS = {"dvl": {
-    "beam_vertical_range_m": ("m", "beam", "vertical range to the bottom per beam as the PD0 file stores it"),
-    "instrument_heading_deg": ("deg", "-", "the instrument's heading sensor"),
-    "instrument_pitch_deg": ("deg", "-", "the instrument's pitch sensor"),
-    "instrument_roll_deg": ("deg", "-", "the instrument's roll sensor"),
-    "ensemble_number": ("1", "-", "PD0 ensemble number"),
-    "correlation": ("counts", "beam", "bottom-track correlation magnitude"),
-    "percent_good": ("%", "beam", "bottom-track percent good (beam coordinates: per beam)"),
-}}
+FIELD_DOCS = {
+    "dvl": {
+        "beam_vertical_range_m": ("m", "beam", "vertical range to the bottom per beam as the PD0 file stores it"),
+        "instrument_heading_deg": ("deg", "-", "the instrument's heading sensor"),
+        "instrument_pitch_deg": ("deg", "-", "the instrument's pitch sensor"),
+        "instrument_roll_deg": ("deg", "-", "the instrument's roll sensor"),
+        "ensemble_number": ("1", "-", "PD0 ensemble number"),
+        "correlation": ("counts", "beam", "bottom-track correlation magnitude"),
+        "percent_good": ("%", "beam", "bottom-track percent good (beam coordinates: per beam)"),
+    }
+}
 
 
 def attitude_matrix(heading_deg, pitch_deg, roll_deg) -> np.ndarray:
@@ -107,11 +110,15 @@ def dvl_arrays(r: PD0Reading, inst_to_dvl=INST_TO_DVL_DOWN, mounting_rpy_deg=(0.
     """The dataset's dvl arrays from a PD0 reading (module doc), and notes on what was done."""
     notes = []
     if not r.has_bottom_track.any():
-        raise PD0Error(f"{r.path}: no bottom-track data in any of its {len(r)} ensembles "
-                       "(a water-profile-only file); auvsim needs the bottom track")
+        raise PD0Error(
+            f"{r.path}: no bottom-track data in any of its {len(r)} ensembles "
+            "(a water-profile-only file); auvsim needs the bottom track"
+        )
     if (r.coord_sys == "ship").any():
-        raise PD0Error(f"{r.path}: {int((r.coord_sys == 'ship').sum())} ensemble(s) in ship coordinates: "
-                       "not supported; record or export in beam, instrument or earth coordinates")
+        raise PD0Error(
+            f"{r.path}: {int((r.coord_sys == 'ship').sum())} ensemble(s) in ship coordinates: "
+            "not supported; record or export in beam, instrument or earth coordinates"
+        )
     valid = beam_validity(r)
     v_dvl = -bottom_velocity_instrument(r, valid) @ np.asarray(inst_to_dvl, float).T
     lock = np.isfinite(v_dvl).all(axis=1)
@@ -120,31 +127,55 @@ def dvl_arrays(r: PD0Reading, inst_to_dvl=INST_TO_DVL_DOWN, mounting_rpy_deg=(0.
     th = np.deg2rad(r.beam_angle_deg)
     rng = np.where(valid, r.bt_range_m / np.cos(th), np.nan)
     err = np.where(r.bt_velocity_bad[:, 3] | ~r.has_bottom_track, np.nan, r.bt_velocity_mps[:, 3].astype(float))
-    out = {"time_s": r.time_s, "measured_at_s": r.time_s, "ensemble_number": r.number,
-           "velocity_dvl_mps": v_dvl, "velocity_body_mps": v_body, "bottom_lock": lock.astype(np.uint8),
-           "beam_valid": valid.astype(np.uint8), "beam_range_m": rng, "beam_vertical_range_m": r.bt_range_m,
-           "error_velocity_mps": err, "correlation": r.bt_correlation, "percent_good": r.bt_percent_good,
-           "instrument_heading_deg": r.heading_deg, "instrument_pitch_deg": r.pitch_deg,
-           "instrument_roll_deg": r.roll_deg}
+    out = {
+        "time_s": r.time_s,
+        "measured_at_s": r.time_s,
+        "ensemble_number": r.number,
+        "velocity_dvl_mps": v_dvl,
+        "velocity_body_mps": v_body,
+        "bottom_lock": lock.astype(np.uint8),
+        "beam_valid": valid.astype(np.uint8),
+        "beam_range_m": rng,
+        "beam_vertical_range_m": r.bt_range_m,
+        "error_velocity_mps": err,
+        "correlation": r.bt_correlation,
+        "percent_good": r.bt_percent_good,
+        "instrument_heading_deg": r.heading_deg,
+        "instrument_pitch_deg": r.pitch_deg,
+        "instrument_roll_deg": r.roll_deg,
+    }
     if (r.coord_sys == "beam").any():
         out["beam_velocity_mps"] = np.where(valid, -r.bt_velocity_mps.astype(float), np.nan)
     n_bad = int(r.bt_velocity_bad[r.has_bottom_track].sum())
-    notes.append(f"{int(lock.sum())} of {len(r)} ensembles have a bottom-track velocity; "
-                 f"{n_bad} bad-value flags (-32.768 m/s) marked invalid")
+    notes.append(
+        f"{int(lock.sum())} of {len(r)} ensembles have a bottom-track velocity; "
+        f"{n_bad} bad-value flags (-32.768 m/s) marked invalid"
+    )
     moving = lock & (np.hypot(v_dvl[:, 0], v_dvl[:, 1]) > 0.3)
     if moving.sum() >= 10 and np.median(v_dvl[moving, 0]) < 0:
-        notes.append("warning: the median forward DVL velocity while moving is negative: is --inst-to-dvl right "
-                     "for how the instrument is mounted?")
+        notes.append(
+            "warning: the median forward DVL velocity while moving is negative: is --inst-to-dvl right "
+            "for how the instrument is mounted?"
+        )
     return out, notes
 
 
 def _trajectory_attrs(r: PD0Reading, notes: list, inst_to_dvl, mounting) -> dict:
     coords = sorted(set(r.coord_sys.tolist()))
-    return {"pd0_file": r.path, "coord_sys": ",".join(coords), "time_source": r.time_source,
-            "start_time_utc": r.start_time_utc, "serial_number": r.serial_number, "firmware": r.firmware,
-            "beam_angle_deg": r.beam_angle_deg, "beam_pattern": r.beam_pattern, "orientation": r.orientation,
-            "inst_to_dvl": json.dumps(np.asarray(inst_to_dvl, float).tolist()),
-            "mounting_rpy_deg": json.dumps(list(map(float, mounting))), "notes": json.dumps(notes)}
+    return {
+        "pd0_file": r.path,
+        "coord_sys": ",".join(coords),
+        "time_source": r.time_source,
+        "start_time_utc": r.start_time_utc,
+        "serial_number": r.serial_number,
+        "firmware": r.firmware,
+        "beam_angle_deg": r.beam_angle_deg,
+        "beam_pattern": r.beam_pattern,
+        "orientation": r.orientation,
+        "inst_to_dvl": json.dumps(np.asarray(inst_to_dvl, float).tolist()),
+        "mounting_rpy_deg": json.dumps(list(map(float, mounting))),
+        "notes": json.dumps(notes),
+    }
 
 
 def align_reference(dvl: dict, truth: dict, origin: str, r: PD0Reading) -> tuple[dict, dict, list]:
@@ -152,23 +183,37 @@ def align_reference(dvl: dict, truth: dict, origin: str, r: PD0Reading) -> tuple
     notes = []
     if origin == "unix":
         if not r.start_time_utc or r.time_source != "clock":
-            raise RecordingError(f"{r.path}: the reference time is Unix time but the PD0 clock is unusable; "
-                               "give the reference time relative to the first ensemble (origin = 'relative')")
+            raise RecordingError(
+                f"{r.path}: the reference time is Unix time but the PD0 clock is unusable; "
+                "give the reference time relative to the first ensemble (origin = 'relative')"
+            )
         truth = dict(truth, time_s=truth["time_s"] - r.clock_unix_s[0])
     t, tr = dvl["time_s"], truth["time_s"]
     keep = (t >= tr[0]) & (t <= tr[-1])
     if keep.sum() < 3:
-        raise RecordingError(f"{r.path}: the reference covers [{tr[0]:.1f}, {tr[-1]:.1f}] s on the PD0 time base, "
-                           f"which holds {int(keep.sum())} of its pings [{t[0]:.1f}, {t[-1]:.1f}] s: "
-                           "time bases not aligned?")
+        raise RecordingError(
+            f"{r.path}: the reference covers [{tr[0]:.1f}, {tr[-1]:.1f}] s on the PD0 time base, "
+            f"which holds {int(keep.sum())} of its pings [{t[0]:.1f}, {t[-1]:.1f}] s: "
+            "time bases not aligned?"
+        )
     if not keep.all():
         notes.append(f"{int((~keep).sum())} ping(s) outside the reference's time span dropped")
     return {k: (v[keep] if np.ndim(v) and len(v) == len(t) else v) for k, v in dvl.items()}, truth, notes
 
 
-def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL_DOWN,
-               mounting_rpy_deg=(0.0, 0.0, 0.0), train="", val="", test="", overwrite=False,
-               fit_latency=True) -> dict:
+def import_pd0(
+    files,
+    out,
+    reference=None,
+    mapping=None,
+    inst_to_dvl=INST_TO_DVL_DOWN,
+    mounting_rpy_deg=(0.0, 0.0, 0.0),
+    train="",
+    val="",
+    test="",
+    overwrite=False,
+    fit_latency=True,
+) -> dict:
     """Import PD0 files (one trajectory each, id = file stem) into a dataset; see the module doc.
     `reference`: one navigation CSV per file (or None); splits by 1-based file number as in
     `auvsim import csv` (none given: all train; otherwise only those listed)."""
@@ -176,11 +221,14 @@ def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL
     check_output(out, overwrite)
     files = [Path(f) for f in files]
     if (reference is None) != (mapping is None):
-        raise RecordingError("--reference and --mapping go together (the mapping's [truth] section reads the "
-                           "reference CSV)")
-    refs = [None] * len(files) if reference is None else [Path(x) for x in
-                                                            ([reference] if isinstance(reference, (str, Path))
-                                                             else reference)]
+        raise RecordingError(
+            "--reference and --mapping go together (the mapping's [truth] section reads the reference CSV)"
+        )
+    refs = (
+        [None] * len(files)
+        if reference is None
+        else [Path(x) for x in ([reference] if isinstance(reference, (str, Path)) else reference)]
+    )
     if len(refs) != len(files):
         raise RecordingError(f"--reference: one navigation file per PD0 file ({len(files)} PD0, {len(refs)} given)")
     splits = select_splits(len(files), "file", train, val, test)
@@ -211,17 +259,33 @@ def import_pd0(files, out, reference=None, mapping=None, inst_to_dvl=INST_TO_DVL
         trajs[tid] = groups
         split_of[tid] = splits[k]
         attrs[tid] = _trajectory_attrs(r, notes, inst_to_dvl, mounting_rpy_deg)
-        report[tid] = {"ensembles": len(r), "bottom_lock": int(dvl["bottom_lock"].sum()),
-                       "time_source": r.time_source, "coord_sys": attrs[tid]["coord_sys"], "notes": notes}
+        report[tid] = {
+            "ensembles": len(r),
+            "bottom_lock": int(dvl["bottom_lock"].sum()),
+            "time_source": r.time_source,
+            "coord_sys": attrs[tid]["coord_sys"],
+            "notes": notes,
+        }
     labels = "none" if m is None else "vdot_b,a_inertial_b"
-    write_dataset(out, trajs, split_of,
-                  {"name": "pd0", "vehicle": (m or {}).get("vehicle", "unknown"), "files": [str(f) for f in files],
-                   "reference": [str(x) for x in refs if x]}, labels=labels, attrs=attrs,
-                  extra_docs=FIELD_DOCS)
+    write_dataset(
+        out,
+        trajs,
+        split_of,
+        {
+            "name": "pd0",
+            "vehicle": (m or {}).get("vehicle", "unknown"),
+            "files": [str(f) for f in files],
+            "reference": [str(x) for x in refs if x],
+        },
+        labels=labels,
+        attrs=attrs,
+        extra_docs=FIELD_DOCS,
+    )
     summary = {"file": str(out), "labels": labels, "trajectories": report}
     if m is not None and fit_latency:
         from auvsim.calibration.dvl import CalibrationError, load_tracks
         from auvsim.calibration.dvl import fit_latency as fit
+
         try:
             tau, _ = fit(load_tracks(out))
             summary["fitted_latency_s"] = round(float(tau), 3)
@@ -248,13 +312,23 @@ def main(argv=None) -> int:
     ap = console.parser(prog="auvsim import pd0", description=__doc__.split("\n\n")[0])
     ap.add_argument("files", nargs="+", help="PD0 files (one trajectory each)")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--reference", nargs="+", help="reference navigation CSV (truth) per PD0 file, read with "
-                    "--mapping's [truth]")
+    ap.add_argument(
+        "--reference", nargs="+", help="reference navigation CSV (truth) per PD0 file, read with --mapping's [truth]"
+    )
     ap.add_argument("--mapping", help="TOML mapping for the reference (auvsim.importers.mapping)")
-    ap.add_argument("--inst-to-dvl", default=None, help="instrument -> DVL frame rotation, 9 numbers row-major "
-                    "(default: 0 1 0  1 0 0  0 0 -1, beam 3 forward, down-looking)")
-    ap.add_argument("--mounting-rpy-deg", type=float, nargs=3, default=(0.0, 0.0, 0.0),
-                    help="DVL -> body FRD mounting, ZYX roll pitch yaw in degrees")
+    ap.add_argument(
+        "--inst-to-dvl",
+        default=None,
+        help="instrument -> DVL frame rotation, 9 numbers row-major "
+        "(default: 0 1 0  1 0 0  0 0 -1, beam 3 forward, down-looking)",
+    )
+    ap.add_argument(
+        "--mounting-rpy-deg",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        help="DVL -> body FRD mounting, ZYX roll pitch yaw in degrees",
+    )
     ap.add_argument("--train", default="", help="files (1-based, e.g. 1-4) for training (none given: all)")
     ap.add_argument("--val", default="")
     ap.add_argument("--test", default="")
@@ -264,8 +338,18 @@ def main(argv=None) -> int:
         A = INST_TO_DVL_DOWN if args.inst_to_dvl is None else _matrix(args.inst_to_dvl)
         if not np.isfinite(args.mounting_rpy_deg).all():
             raise RecordingError(f"--mounting-rpy-deg {args.mounting_rpy_deg}: not finite")
-        summary = import_pd0(args.files, args.out, args.reference, args.mapping, A, args.mounting_rpy_deg,
-                             args.train, args.val, args.test, args.overwrite)
+        summary = import_pd0(
+            args.files,
+            args.out,
+            args.reference,
+            args.mapping,
+            A,
+            args.mounting_rpy_deg,
+            args.train,
+            args.val,
+            args.test,
+            args.overwrite,
+        )
     except (PD0Error, RecordingError, MappingError, RecordingError) as exc:
         print(f"auvsim import pd0: error: {exc}", file=sys.stderr)
         return 2

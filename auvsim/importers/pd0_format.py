@@ -27,6 +27,7 @@ Units on output: m/s, m, degrees, seconds. Bad values are kept as read
 marks them, and the importer (auvsim.importers.pd0) turns them into
 invalid beams, never into velocities.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -54,32 +55,32 @@ class PD0Reading:
     earth: east, north, up, error), as the instrument wrote them."""
 
     path: str
-    number: np.ndarray            # [J] ensemble number (with its roll-over byte)
-    time_s: np.ndarray            # [J] seconds from the first ensemble
-    time_source: str              # "clock" or "ensemble_number"
-    start_time_utc: str           # ISO time of the first ensemble ('' when the clock is unusable)
-    clock_unix_s: np.ndarray      # [J] the ensemble clock as Unix time (NaN where not a valid date)
-    coord_sys: np.ndarray         # [J] one of COORD_SYSTEMS
+    number: np.ndarray  # [J] ensemble number (with its roll-over byte)
+    time_s: np.ndarray  # [J] seconds from the first ensemble
+    time_source: str  # "clock" or "ensemble_number"
+    start_time_utc: str  # ISO time of the first ensemble ('' when the clock is unusable)
+    clock_unix_s: np.ndarray  # [J] the ensemble clock as Unix time (NaN where not a valid date)
+    coord_sys: np.ndarray  # [J] one of COORD_SYSTEMS
     has_bottom_track: np.ndarray  # [J] bool: the ensemble holds a bottom-track data type
-    bt_velocity_mps: np.ndarray   # [J, 4] bottom relative to the instrument, file coordinates, as read
-    bt_velocity_bad: np.ndarray   # [J, 4] bool: the bad-value flag (-32768 mm/s)
-    bt_range_m: np.ndarray        # [J, 4] vertical range to the bottom per beam (0 = no detection)
-    bt_correlation: np.ndarray    # [J, 4] correlation magnitude, counts
-    bt_amplitude: np.ndarray      # [J, 4] evaluation amplitude, counts
-    bt_percent_good: np.ndarray   # [J, 4] percent good
-    bt_corr_min: np.ndarray       # [J] the bottom-track correlation threshold
-    heading_deg: np.ndarray       # [J]
-    pitch_deg: np.ndarray         # [J]
-    roll_deg: np.ndarray          # [J]
-    ping_interval_s: float        # time per ping x pings per ensemble (first configuration)
+    bt_velocity_mps: np.ndarray  # [J, 4] bottom relative to the instrument, file coordinates, as read
+    bt_velocity_bad: np.ndarray  # [J, 4] bool: the bad-value flag (-32768 mm/s)
+    bt_range_m: np.ndarray  # [J, 4] vertical range to the bottom per beam (0 = no detection)
+    bt_correlation: np.ndarray  # [J, 4] correlation magnitude, counts
+    bt_amplitude: np.ndarray  # [J, 4] evaluation amplitude, counts
+    bt_percent_good: np.ndarray  # [J, 4] percent good
+    bt_corr_min: np.ndarray  # [J] the bottom-track correlation threshold
+    heading_deg: np.ndarray  # [J]
+    pitch_deg: np.ndarray  # [J]
+    roll_deg: np.ndarray  # [J]
+    ping_interval_s: float  # time per ping x pings per ensemble (first configuration)
     beam_angle_deg: float
-    beam_pattern: str             # "convex" or "concave"
-    orientation: str              # "down" or "up"
+    beam_pattern: str  # "convex" or "concave"
+    orientation: str  # "down" or "up"
     n_beams: int
     serial_number: int
     firmware: str
-    n_skipped_bytes: int          # bytes outside good ensembles
-    n_bad_checksum: int           # candidate ensembles whose checksum failed
+    n_skipped_bytes: int  # bytes outside good ensembles
+    n_bad_checksum: int  # candidate ensembles whose checksum failed
     notes: list
 
     def __len__(self):
@@ -128,12 +129,17 @@ def _fixed(buf, fl):
     """The fixed-leader fields this reader uses, as a comparable tuple."""
     cfg = _u16(buf, fl + 4)
     tpp = buf[fl + 22] * 60 + buf[fl + 23] + buf[fl + 24] / 100
-    return {"coord": COORD_SYSTEMS[(buf[fl + 25] >> 3) & 3], "n_beams": buf[fl + 8],
-            "pings": _u16(buf, fl + 10), "tpp_s": tpp,
-            "pattern": "convex" if cfg & 0x0008 else "concave", "orientation": "up" if cfg & 0x0080 else "down",
-            "beam_angle": {0: 15.0, 1: 20.0, 2: 30.0}.get((cfg >> 8) & 3, np.nan),
-            "firmware": f"{buf[fl + 2]}.{buf[fl + 3]:02d}",
-            "serial": int.from_bytes(bytes(buf[fl + 54:fl + 58]), "little") if fl + 58 <= len(buf) else 0}
+    return {
+        "coord": COORD_SYSTEMS[(buf[fl + 25] >> 3) & 3],
+        "n_beams": buf[fl + 8],
+        "pings": _u16(buf, fl + 10),
+        "tpp_s": tpp,
+        "pattern": "convex" if cfg & 0x0008 else "concave",
+        "orientation": "up" if cfg & 0x0080 else "down",
+        "beam_angle": {0: 15.0, 1: 20.0, 2: 30.0}.get((cfg >> 8) & 3, np.nan),
+        "firmware": f"{buf[fl + 2]}.{buf[fl + 3]:02d}",
+        "serial": int.from_bytes(bytes(buf[fl + 54 : fl + 58]), "little") if fl + 58 <= len(buf) else 0,
+    }
 
 
 def read_pd0(path) -> PD0Reading:
@@ -159,16 +165,19 @@ def read_pd0(path) -> PD0Reading:
                 partial = True
                 first_overruns |= p == 0
             continue
-        if (int(buf[p:p + length].sum(dtype=np.int64)) & 0xFFFF) != (raw[p + length] | (raw[p + length + 1] << 8)):
+        if (int(buf[p : p + length].sum(dtype=np.int64)) & 0xFFFF) != (raw[p + length] | (raw[p + length + 1] << 8)):
             bad_ck += 1
             continue
-        ens = raw[p:p + length]
+        ens = raw[p : p + length]
         rows.append(_ensemble(ens, length))
         pos = p + length + 2
         covered += length + 2
     if not rows:
-        what = "truncated before its first complete ensemble" if first_overruns else \
-            "no PD0 ensemble (7F 7F header with a valid checksum) found — another format?"
+        what = (
+            "truncated before its first complete ensemble"
+            if first_overruns
+            else "no PD0 ensemble (7F 7F header with a valid checksum) found — another format?"
+        )
         raise PD0Error(f"{path}: {what}")
     rows = [r for r in rows if r is not None]
     if not rows:
@@ -202,20 +211,27 @@ def _ensemble(ens: bytes, length: int):
             bt = off
     if fl is None or vl is None or fl + 59 > length or vl + 34 > length:
         return None
-    row = {"fixed": _fixed(ens, fl), "number": _u16(ens, vl + 2) + (ens[vl + 11] << 16),
-           "clock": _clock(ens, vl, vl + 65 <= length),
-           "heading": _u16(ens, vl + 18) / 100, "pitch": _i16(ens, vl + 20) / 100, "roll": _i16(ens, vl + 22) / 100,
-           "bt": None}
+    row = {
+        "fixed": _fixed(ens, fl),
+        "number": _u16(ens, vl + 2) + (ens[vl + 11] << 16),
+        "clock": _clock(ens, vl, vl + 65 <= length),
+        "heading": _u16(ens, vl + 18) / 100,
+        "pitch": _i16(ens, vl + 20) / 100,
+        "roll": _i16(ens, vl + 22) / 100,
+        "bt": None,
+    }
     if bt is not None and bt + 44 <= length:
         rng = np.array([_u16(ens, bt + 16 + 2 * i) for i in range(4)], float)
-        if bt + 81 <= length:   # range MSBs (bytes 77-80) on firmware that writes them
+        if bt + 81 <= length:  # range MSBs (bytes 77-80) on firmware that writes them
             rng += np.array([ens[bt + 77 + i] for i in range(4)], float) * 65536
-        row["bt"] = {"range_cm": rng,
-                     "vel_mm": np.array([_i16(ens, bt + 24 + 2 * i) for i in range(4)]),
-                     "corr": np.array([ens[bt + 32 + i] for i in range(4)]),
-                     "amp": np.array([ens[bt + 36 + i] for i in range(4)]),
-                     "pg": np.array([ens[bt + 40 + i] for i in range(4)]),
-                     "corr_min": ens[bt + 6]}
+        row["bt"] = {
+            "range_cm": rng,
+            "vel_mm": np.array([_i16(ens, bt + 24 + 2 * i) for i in range(4)]),
+            "corr": np.array([ens[bt + 32 + i] for i in range(4)]),
+            "amp": np.array([ens[bt + 36 + i] for i in range(4)]),
+            "pg": np.array([ens[bt + 40 + i] for i in range(4)]),
+            "corr_min": ens[bt + 6],
+        }
     return row
 
 
@@ -225,8 +241,10 @@ def _assemble(path, rows, notes, skipped, bad_ck) -> PD0Reading:
     changes = [j for j in range(1, J) if rows[j]["fixed"] != rows[j - 1]["fixed"]]
     if changes:
         diff = sorted({k for j in changes for k in first if rows[j]["fixed"][k] != rows[j - 1]["fixed"][k]})
-        notes.append(f"the configuration changes at {len(changes)} ensemble(s) (first at index {changes[0]}; "
-                     f"fields {diff}); each ensemble keeps its own coordinate system")
+        notes.append(
+            f"the configuration changes at {len(changes)} ensemble(s) (first at index {changes[0]}; "
+            f"fields {diff}); each ensemble keeps its own coordinate system"
+        )
     number = np.array([r["number"] for r in rows], np.int64)
     clock = np.array([r["clock"] for r in rows], float)
     interval = first["tpp_s"] * max(first["pings"], 1)
@@ -240,29 +258,55 @@ def _assemble(path, rows, notes, skipped, bad_ck) -> PD0Reading:
             raise PD0Error(f"{path}: the ensemble clock is unusable and the ensemble numbers do not increase")
         time_s, source = (number - number[0]) * interval, "ensemble_number"
         bad = int((~np.isfinite(clock)).sum())
-        notes.append(f"the ensemble clock is unusable ({bad} ensemble(s) with an invalid date"
-                     f"{', or time running backwards' if bad == 0 else ''}); time taken from the ensemble numbers "
-                     f"x the ping interval {interval:g} s")
+        notes.append(
+            f"the ensemble clock is unusable ({bad} ensemble(s) with an invalid date"
+            f"{', or time running backwards' if bad == 0 else ''}); time taken from the ensemble numbers "
+            f"x the ping interval {interval:g} s"
+        )
         ok = np.flatnonzero(np.isfinite(clock))
-        start = datetime.datetime.fromtimestamp(clock[ok[0]] - time_s[ok[0]], datetime.timezone.utc).isoformat() \
-            if len(ok) else ""
+        start = (
+            datetime.datetime.fromtimestamp(clock[ok[0]] - time_s[ok[0]], datetime.timezone.utc).isoformat()
+            if len(ok)
+            else ""
+        )
     has_bt = np.array([r["bt"] is not None for r in rows])
-    nanrow = {"range_cm": np.zeros(4), "vel_mm": np.full(4, BAD_VELOCITY), "corr": np.zeros(4, int),
-              "amp": np.zeros(4, int), "pg": np.zeros(4, int), "corr_min": 0}
+    nanrow = {
+        "range_cm": np.zeros(4),
+        "vel_mm": np.full(4, BAD_VELOCITY),
+        "corr": np.zeros(4, int),
+        "amp": np.zeros(4, int),
+        "pg": np.zeros(4, int),
+        "corr_min": 0,
+    }
     bts = [r["bt"] or nanrow for r in rows]
     vel_mm = np.array([b["vel_mm"] for b in bts])
     return PD0Reading(
-        path=str(path), number=number, time_s=time_s, time_source=source, start_time_utc=start,
-        clock_unix_s=clock, coord_sys=np.array([r["fixed"]["coord"] for r in rows]), has_bottom_track=has_bt,
-        bt_velocity_mps=(vel_mm * 0.001).astype(np.float32), bt_velocity_bad=vel_mm == BAD_VELOCITY,
+        path=str(path),
+        number=number,
+        time_s=time_s,
+        time_source=source,
+        start_time_utc=start,
+        clock_unix_s=clock,
+        coord_sys=np.array([r["fixed"]["coord"] for r in rows]),
+        has_bottom_track=has_bt,
+        bt_velocity_mps=(vel_mm * 0.001).astype(np.float32),
+        bt_velocity_bad=vel_mm == BAD_VELOCITY,
         bt_range_m=(np.array([b["range_cm"] for b in bts]) * 0.01).astype(np.float32),
-        bt_correlation=np.array([b["corr"] for b in bts], np.uint8), bt_amplitude=np.array([b["amp"] for b in bts],
-                                                                                        np.uint8),
+        bt_correlation=np.array([b["corr"] for b in bts], np.uint8),
+        bt_amplitude=np.array([b["amp"] for b in bts], np.uint8),
         bt_percent_good=np.array([b["pg"] for b in bts], np.uint8),
         bt_corr_min=np.array([b["corr_min"] for b in bts], np.uint8),
         heading_deg=np.array([r["heading"] for r in rows], np.float32),
         pitch_deg=np.array([r["pitch"] for r in rows], np.float32),
         roll_deg=np.array([r["roll"] for r in rows], np.float32),
-        ping_interval_s=float(interval), beam_angle_deg=float(first["beam_angle"]), beam_pattern=first["pattern"],
-        orientation=first["orientation"], n_beams=int(first["n_beams"]), serial_number=int(first["serial"]),
-        firmware=first["firmware"], n_skipped_bytes=int(skipped), n_bad_checksum=int(bad_ck), notes=notes)
+        ping_interval_s=float(interval),
+        beam_angle_deg=float(first["beam_angle"]),
+        beam_pattern=first["pattern"],
+        orientation=first["orientation"],
+        n_beams=int(first["n_beams"]),
+        serial_number=int(first["serial"]),
+        firmware=first["firmware"],
+        n_skipped_bytes=int(skipped),
+        n_bad_checksum=int(bad_ck),
+        notes=notes,
+    )

@@ -10,6 +10,7 @@ interpolated to those stamps when the two time bases differ. Recordings whose
 units are evidently not the declared ones are refused (check_plausible).
 Every problem raises RecordingError naming the file, column or row.
 """
+
 from __future__ import annotations
 
 import json
@@ -55,22 +56,28 @@ def check_plausible(dvl: dict, truth: dict, angle_unit: str) -> None:
         dt = float(np.median(np.diff(rec["time_s"])))
         lo, hi = PLAUSIBLE_INTERVAL_S
         if not lo <= dt <= hi:
-            raise RecordingError(f"{name} time: median sampling interval {dt:g} s is outside [{lo:g}, {hi:g}] s "
-                               "(time in milliseconds, or another unit?)")
+            raise RecordingError(
+                f"{name} time: median sampling interval {dt:g} s is outside [{lo:g}, {hi:g}] s "
+                "(time in milliseconds, or another unit?)"
+            )
     k = 1.0 if angle_unit == "rad" else np.pi / 180
     for col in ("roll", "pitch"):
         worst = float(np.max(np.abs(truth[col]))) * k
         if worst > np.pi / 2 + 1e-6:
-            raise RecordingError(f"truth {col}: {worst:.3g} rad exceeds 90 degrees "
-                               f"(angles declared in {angle_unit}; are they in the other unit?)")
+            raise RecordingError(
+                f"truth {col}: {worst:.3g} rad exceeds 90 degrees "
+                f"(angles declared in {angle_unit}; are they in the other unit?)"
+            )
     nav = float(np.median(np.sqrt(truth["vn"] ** 2 + truth["ve"] ** 2 + truth["vd"] ** 2)))
     speed = np.sqrt(dvl["vx"] ** 2 + dvl["vy"] ** 2 + dvl["vz"] ** 2)
     if not np.isfinite(speed).any():
         raise RecordingError("DVL: every row is a dropout (no finite velocity)")
     dv = float(np.nanmedian(speed))
     if nav > 0.2 and not 0.5 <= dv / nav <= 2.0:
-        raise RecordingError(f"DVL speed (median {dv:.3g}) is {dv / nav:.3g} x the navigation speed "
-                           f"(median {nav:.3g} m/s): are the DVL velocities in m/s?")
+        raise RecordingError(
+            f"DVL speed (median {dv:.3g}) is {dv / nav:.3g} x the navigation speed "
+            f"(median {nav:.3g} m/s): are the DVL velocities in m/s?"
+        )
 
 
 def build_trajectory(dvl: dict, truth: dict, angle_unit: str = "rad") -> dict:
@@ -80,27 +87,51 @@ def build_trajectory(dvl: dict, truth: dict, angle_unit: str = "rad") -> dict:
     t = truth["time_s"]
     eul = np.column_stack([truth["roll"], truth["pitch"], truth["yaw"]]) * k
     v_ned = np.column_stack([truth["vn"], truth["ve"], truth["vd"]])
-    pos = lla_to_ned(truth["lat"] * k, truth["lon"] * k, truth["alt"]) if "lat" in truth else \
-        np.column_stack([truth["north"], truth["east"], truth["down"]])
+    pos = (
+        lla_to_ned(truth["lat"] * k, truth["lon"] * k, truth["alt"])
+        if "lat" in truth
+        else np.column_stack([truth["north"], truth["east"], truth["down"]])
+    )
     C = frames.euler_to_rotmat(eul[:, 0], eul[:, 1], eul[:, 2])
     v_b = frames.apply_T(C, v_ned)
     vdot_b, a_inertial_b = differentiated_labels(t, C, v_ned)
-    tr = {"time_s": t, "pos_ned_m": pos, "q_nb": frames.euler_to_quat(eul[:, 0], eul[:, 1], eul[:, 2]),
-          "euler_rad": eul, "v_b_mps": v_b, "vdot_b_mps2": vdot_b, "a_inertial_b_mps2": a_inertial_b}
+    tr = {
+        "time_s": t,
+        "pos_ned_m": pos,
+        "q_nb": frames.euler_to_quat(eul[:, 0], eul[:, 1], eul[:, 2]),
+        "euler_rad": eul,
+        "v_b_mps": v_b,
+        "vdot_b_mps2": vdot_b,
+        "a_inertial_b_mps2": a_inertial_b,
+    }
     td = dvl["time_s"]
     if td[0] < t[0] - 1e-9 or td[-1] > t[-1] + 1e-9:
         raise RecordingError(f"DVL stamps [{td[0]}, {td[-1]}] s reach outside the truth [{t[0]}, {t[-1]}] s")
     same = len(td) == len(t) and np.allclose(td, t, atol=1e-9)
     at = (lambda x: x) if same else (lambda x: np.column_stack([np.interp(td, t, c) for c in np.atleast_2d(x.T)]))
     v_dvl = np.column_stack([dvl["vx"], dvl["vy"], dvl["vz"]])
-    dv = {"time_s": td, "measured_at_s": td, "velocity_body_mps": v_dvl, "velocity_dvl_mps": v_dvl,
-          "bottom_lock": np.ones(len(td), np.uint8),
-          "vdot_b_mps2": at(vdot_b), "a_inertial_b_mps2": at(a_inertial_b), "v_b_mps": at(v_b)}
+    dv = {
+        "time_s": td,
+        "measured_at_s": td,
+        "velocity_body_mps": v_dvl,
+        "velocity_dvl_mps": v_dvl,
+        "bottom_lock": np.ones(len(td), np.uint8),
+        "vdot_b_mps2": at(vdot_b),
+        "a_inertial_b_mps2": at(a_inertial_b),
+        "v_b_mps": at(v_b),
+    }
     return {"truth": tr, "dvl": dv}
 
 
-def write_dataset(out, trajectories: dict, splits: dict, source: dict, labels: str = "vdot_b,a_inertial_b",
-                  attrs: dict | None = None, extra_docs: dict | None = None) -> None:
+def write_dataset(
+    out,
+    trajectories: dict,
+    splits: dict,
+    source: dict,
+    labels: str = "vdot_b,a_inertial_b",
+    attrs: dict | None = None,
+    extra_docs: dict | None = None,
+) -> None:
     """Write {id: arrays} with {id: split} as a complete dataset file (atomic rename). `labels`
     (root attribute) names the labels the file holds, "none" for DVL data only; `attrs`
     {id: {name: value}} adds trajectory attributes; `extra_docs` {group: {name: (unit, frame, text)}}
@@ -127,8 +158,9 @@ def write_dataset(out, trajectories: dict, splits: dict, source: dict, labels: s
                     v = np.asarray(v)
                     v = v.astype(np.uint8) if v.dtype == bool else v
                     d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
-                    annotate_dataset(d, *(docs.get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(
-                        k, ("-", "-", ""))))
+                    annotate_dataset(
+                        d, *(docs.get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(k, ("-", "-", "")))
+                    )
                 attach_time_scale(sub)
             g.attrs["complete"] = True
         f.attrs["n_trajectories"] = len(trajectories)
@@ -149,5 +181,3 @@ def parse_ranges(text: str) -> list[int]:
             raise RecordingError(f"{part!r}: need 1 <= first <= last")
         out.extend(range(lo, hi + 1))
     return out
-
-

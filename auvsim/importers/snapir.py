@@ -6,6 +6,7 @@ A thin layer over the CSV importer (auvsim.importers.csv) with the shipped
 mapping importers/mappings/snapir_akit.toml; how a recording becomes a
 trajectory (frames, labels, plausibility checks) is auvsim.importers.recording.
 """
+
 from __future__ import annotations
 
 import json
@@ -27,9 +28,17 @@ def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool =
     if not (parse_ranges(train) or parse_ranges(val) or parse_ranges(test)):
         raise RecordingError("--train, --val and --test select no trajectories")
     try:
-        return import_csv_recordings([root], "snapir_akit", out, train, val, test, overwrite,
-                                     ids=lambda k, rid: f"snapir{int(rid.removeprefix('Trajectory')):02d}",
-                                     source={"name": "snapir_akit", "vehicle": "snapir", "root": str(root)})
+        return import_csv_recordings(
+            [root],
+            "snapir_akit",
+            out,
+            train,
+            val,
+            test,
+            overwrite,
+            ids=lambda k, rid: f"snapir{int(rid.removeprefix('Trajectory')):02d}",
+            source={"name": "snapir_akit", "vehicle": "snapir", "root": str(root)},
+        )
     except MappingError as exc:
         raise RecordingError(str(exc)) from None
 

@@ -19,6 +19,7 @@ Measurements (each a function of the state, linearised at the estimate):
 Modes during a DVL outage: "ins_only" (no DVL), "bridge", "accel_update"; outside an outage
 every mode uses the DVL beams.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -44,7 +45,7 @@ def exp_so3(phi: np.ndarray) -> np.ndarray:
     K = skew(phi)
     if th < 1e-9:
         return I3 + K + 0.5 * K @ K
-    return I3 + np.sin(th) / th * K + (1 - np.cos(th)) / th ** 2 * K @ K
+    return I3 + np.sin(th) / th * K + (1 - np.cos(th)) / th**2 * K @ K
 
 
 def reorthonormalise(C: np.ndarray) -> np.ndarray:
@@ -57,24 +58,24 @@ class NavConfig:
     """Filter tuning, SI units. Noise densities from the IMU figures (auvsim.sensors.imu): σ_white² · dt."""
 
     gravity: float = 9.81
-    accel_noise: float = 1e-3          # white accelerometer noise σ at the IMU rate [m/s²]
-    gyro_noise: float = 1e-5           # white gyro noise σ at the IMU rate [rad/s]
-    accel_bias_rw: float = 1e-6        # bias random-walk density [m/s² /√s]
-    gyro_bias_rw: float = 1e-8         # [rad/s /√s]
-    beam_sigma: float = 0.0141         # DVL per-beam σ [m/s]
-    depth_sigma: float = 0.05          # [m]
-    bridge_sigma0: float = 0.02        # bridge pseudo-measurement σ at the outage start [m/s]
-    bridge_sigma_rate: float = 0.03    # its growth per second of outage [m/s / s]: a typical estimator's
+    accel_noise: float = 1e-3  # white accelerometer noise σ at the IMU rate [m/s²]
+    gyro_noise: float = 1e-5  # white gyro noise σ at the IMU rate [rad/s]
+    accel_bias_rw: float = 1e-6  # bias random-walk density [m/s² /√s]
+    gyro_bias_rw: float = 1e-8  # [rad/s /√s]
+    beam_sigma: float = 0.0141  # DVL per-beam σ [m/s]
+    depth_sigma: float = 0.05  # [m]
+    bridge_sigma0: float = 0.02  # bridge pseudo-measurement σ at the outage start [m/s]
+    bridge_sigma_rate: float = 0.03  # its growth per second of outage [m/s / s]: a typical estimator's
     #                                    acceleration RMSE on sea data (docs/experiments.md)
     bridge_sigma_rate_truth: float = 0.002  # the same for the true acceleration (integration error only)
-    accel_sigma: float = 0.03          # accel_update measurement σ [m/s²]
+    accel_sigma: float = 0.03  # accel_update measurement σ [m/s²]
     p0_pos: float = 0.1
     p0_vel: float = 0.05
     p0_att: float = np.deg2rad(0.05)
     p0_ba: float = 5e-4
     p0_bg: float = 1e-7
-    dvl_beams_b: np.ndarray = None     # [4, 3] beam unit vectors in body FRD (C_bd b_i)
-    dvl_lever_m: np.ndarray = None     # [3] body FRD
+    dvl_beams_b: np.ndarray = None  # [4, 3] beam unit vectors in body FRD (C_bd b_i)
+    dvl_lever_m: np.ndarray = None  # [3] body FRD
     depth_lever_m: np.ndarray = None
 
 
@@ -86,6 +87,7 @@ def nav_config(cfg: dict) -> NavConfig:
     from auvsim.sensors.dvl import beam_geometry
     from auvsim.sensors.imu import MG
     from auvsim.vehicles.loader import load_vehicle
+
     imu, dvl, dep = imu_config(cfg), dvl_config(cfg), depth_config(cfg)
     h = 1.0 / imu.rate_hz
     d2r = np.pi / 180
@@ -97,14 +99,20 @@ def nav_config(cfg: dict) -> NavConfig:
         bg0 = np.hypot(imu.gyro_turn_on_bias_degph, imu.gyro_bias_instability_degph) * d2r / 3600
     tau = imu.bias_correlation_s
     beams, lever = beam_geometry(dvl)
-    return NavConfig(gravity=load_vehicle(cfg["dataset"]["vehicle"]).hydro["hydro_gravity"],
-                     accel_noise=acc_w, gyro_noise=gyr_w,
-                     accel_bias_rw=(0 if imu.ideal else imu.accel_bias_instability_mg * MG) * np.sqrt(2 / tau),
-                     gyro_bias_rw=(0 if imu.ideal else imu.gyro_bias_instability_degph * d2r / 3600) * np.sqrt(2 / tau),
-                     beam_sigma=max(dvl.beam_sigma(), 1e-4) if not dvl.ideal else 1e-4,
-                     depth_sigma=max(dep.noise_m, 1e-3) if not dep.ideal else 1e-3,
-                     p0_ba=ba0, p0_bg=bg0, dvl_beams_b=beams, dvl_lever_m=lever,
-                     depth_lever_m=np.asarray(dep.lever_arm_m, float))
+    return NavConfig(
+        gravity=load_vehicle(cfg["dataset"]["vehicle"]).hydro["hydro_gravity"],
+        accel_noise=acc_w,
+        gyro_noise=gyr_w,
+        accel_bias_rw=(0 if imu.ideal else imu.accel_bias_instability_mg * MG) * np.sqrt(2 / tau),
+        gyro_bias_rw=(0 if imu.ideal else imu.gyro_bias_instability_degph * d2r / 3600) * np.sqrt(2 / tau),
+        beam_sigma=max(dvl.beam_sigma(), 1e-4) if not dvl.ideal else 1e-4,
+        depth_sigma=max(dep.noise_m, 1e-3) if not dep.ideal else 1e-3,
+        p0_ba=ba0,
+        p0_bg=bg0,
+        dvl_beams_b=beams,
+        dvl_lever_m=lever,
+        depth_lever_m=np.asarray(dep.lever_arm_m, float),
+    )
 
 
 class ErrorStateEKF:
@@ -114,8 +122,15 @@ class ErrorStateEKF:
         self.cfg = cfg
         self.p, self.v, self.C = np.array(p0, float), np.array(v0, float), np.array(C0, float)
         self.ba, self.bg = np.zeros(3), np.zeros(3)
-        self.P = np.diag(np.r_[np.full(3, cfg.p0_pos ** 2), np.full(3, cfg.p0_vel ** 2), np.full(3, cfg.p0_att ** 2),
-                               np.full(3, cfg.p0_ba ** 2), np.full(3, cfg.p0_bg ** 2)])
+        self.P = np.diag(
+            np.r_[
+                np.full(3, cfg.p0_pos**2),
+                np.full(3, cfg.p0_vel**2),
+                np.full(3, cfg.p0_att**2),
+                np.full(3, cfg.p0_ba**2),
+                np.full(3, cfg.p0_bg**2),
+            ]
+        )
         self.g = np.array([0.0, 0.0, cfg.gravity])
         self._f = None
         self._w = None
@@ -131,9 +146,9 @@ class ErrorStateEKF:
         wb0, wb1 = w0 - self.bg, w1 - self.bg
         if w_prev is not None and w_next is not None:
             mean = (13.0 * (wb0 + wb1) - (w_prev - self.bg) - (w_next - self.bg)) / 24.0
-        elif w_next is not None:    # first interval: quadratic through k, k+1, k+2
+        elif w_next is not None:  # first interval: quadratic through k, k+1, k+2
             mean = (5.0 * wb0 + 8.0 * wb1 - (w_next - self.bg)) / 12.0
-        elif w_prev is not None:    # last interval: quadratic through k−1, k, k+1
+        elif w_prev is not None:  # last interval: quadratic through k−1, k, k+1
             mean = (8.0 * wb0 + 5.0 * wb1 - (w_prev - self.bg)) / 12.0
         else:
             mean = 0.5 * (wb0 + wb1)
@@ -152,10 +167,10 @@ class ErrorStateEKF:
         Phi = np.eye(15) + F * h + 0.5 * (F @ F) * h * h
         Q = np.zeros((15, 15))
         G_a, G_g = C0, C0
-        Q[3:6, 3:6] = G_a @ G_a.T * (c.accel_noise ** 2 * h) * h
-        Q[6:9, 6:9] = G_g @ G_g.T * (c.gyro_noise ** 2 * h) * h
-        Q[9:12, 9:12] = I3 * c.accel_bias_rw ** 2 * h
-        Q[12:15, 12:15] = I3 * c.gyro_bias_rw ** 2 * h
+        Q[3:6, 3:6] = G_a @ G_a.T * (c.accel_noise**2 * h) * h
+        Q[6:9, 6:9] = G_g @ G_g.T * (c.gyro_noise**2 * h) * h
+        Q[9:12, 9:12] = I3 * c.accel_bias_rw**2 * h
+        Q[12:15, 12:15] = I3 * c.gyro_bias_rw**2 * h
         self.P = Phi @ self.P @ Phi.T + Q
         self._w = w1
 
@@ -166,7 +181,7 @@ class ErrorStateEKF:
         K = np.linalg.solve(S, H @ self.P).T
         dx = K @ r
         IKH = np.eye(15) - K @ H
-        self.P = IKH @ self.P @ IKH.T + K @ R @ K.T       # Joseph form
+        self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form
         self.p += dx[0:3]
         self.v += dx[3:6]
         self.C = reorthonormalise((I3 + skew(dx[6:9])) @ self.C)
@@ -192,14 +207,14 @@ class ErrorStateEKF:
         c = self.cfg
         vb, Hb = self._body_velocity_rows(w_meas, c.dvl_lever_m)
         B = c.dvl_beams_b[valid]
-        return self._update(y[valid] - B @ vb, B @ Hb, np.eye(int(valid.sum())) * c.beam_sigma ** 2)
+        return self._update(y[valid] - B @ vb, B @ Hb, np.eye(int(valid.sum())) * c.beam_sigma**2)
 
     def update_depth(self, z: float) -> float:
         r = self.C @ self.cfg.depth_lever_m
         H = np.zeros((1, 15))
         H[0, 2] = 1.0
         H[0, 6:9] = -skew(r)[2]
-        return self._update(np.array([z - (self.p[2] + r[2])]), H, np.eye(1) * self.cfg.depth_sigma ** 2)
+        return self._update(np.array([z - (self.p[2] + r[2])]), H, np.eye(1) * self.cfg.depth_sigma**2)
 
     def update_body_velocity(self, v_b: np.ndarray, sigma: float) -> float:
         """A pseudo-measurement of the body-frame velocity of the body origin (bridge mode)."""
@@ -207,7 +222,7 @@ class ErrorStateEKF:
         H = np.zeros((3, 15))
         H[:, 3:6] = Ct
         H[:, 6:9] = Ct @ skew(self.v)
-        return self._update(v_b - Ct @ self.v, H, np.eye(3) * sigma ** 2)
+        return self._update(v_b - Ct @ self.v, H, np.eye(3) * sigma**2)
 
     def update_vdot(self, a_b: np.ndarray, f_meas, w_meas, sigma: float) -> float:
         """The estimated vdot_b [3] as a measurement (accel_update mode)."""
@@ -220,7 +235,7 @@ class ErrorStateEKF:
         H[:, 6:9] = Ct @ skew(self.g) - skew(w) @ Ct @ skew(self.v)
         H[:, 9:12] = -I3
         H[:, 12:15] = -skew(vb)
-        return self._update(a_b - pred, H, np.eye(3) * sigma ** 2)
+        return self._update(a_b - pred, H, np.eye(3) * sigma**2)
 
 
 def mechanise(t, f, w, p0, v0, C0, gravity: float = 9.81):
@@ -248,9 +263,16 @@ def _check_rates(t_imu, dt_expected=None):
     return float(np.median(d))
 
 
-def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: str = "ins_only",
-               estimator=None, window: int = 4, label_truth: np.ndarray | None = None,
-               stop_s: float | None = None) -> dict:
+def run_filter(
+    traj: dict,
+    cfg: NavConfig,
+    outage: tuple | None = None,
+    mode: str = "ins_only",
+    estimator=None,
+    window: int = 4,
+    label_truth: np.ndarray | None = None,
+    stop_s: float | None = None,
+) -> dict:
     """Run the EKF over one trajectory's imu, dvl and depth groups (arrays of one vehicle).
 
     outage (start_s, end_s): no DVL data inside; mode: what replaces it (module doc).
@@ -276,7 +298,7 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
     k0 = int(np.searchsorted(tr["time_s"], t[0]))
     C0 = frames.quat_to_rotmat(tr["q_nb"][k0])
     nav = ErrorStateEKF(cfg, tr["pos_ned_m"][k0], C0 @ tr["v_b_mps"][k0], C0)
-    td, dvl_valid = dvl["time_s"], dvl["beam_valid"].astype(bool)   # stamps: what navigation knows
+    td, dvl_valid = dvl["time_s"], dvl["beam_valid"].astype(bool)  # stamps: what navigation knows
     beam_v = dvl["beam_velocity_mps"]
     v_body = dvl["velocity_body_mps"]
     lock = dvl["bottom_lock"].astype(bool)
@@ -287,10 +309,12 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
     j = int(np.searchsorted(td, t[0], side="right"))
     jd = 0 if dep is None else int(np.searchsorted(dep["time_s"], t[0], side="right"))
     from auvsim.estimation.interface import accepts_context
+
     takes_context = estimator is not None and accepts_context(getattr(estimator, "__self__", estimator))
 
     def in_out(s):
         return outage is not None and outage[0] <= s < outage[1]
+
     bridge_v, a_prev, t_prev = None, None, None
     bridge_rate = cfg.bridge_sigma_rate_truth if label_truth is not None else cfg.bridge_sigma_rate
     history_v, history_t = [], []
@@ -305,19 +329,25 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
                     history_t.append(td[j])
                     bridge_v = None
             elif mode != "ins_only":
+
                 def context(t_from, k=k):
                     sel = slice(int(np.searchsorted(t, t_from)), k + 2)
                     last = None if dep is None or jd == 0 else float(dep["depth_m"][jd - 1])
-                    return {"imu": {"time_s": t[sel], "specific_force_mps2": f[sel], "angular_rate_radps": w[sel]},
-                            "C_nb": nav.C.copy(), "depth_m": last}
-                a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window,
-                                      context if takes_context else None)
+                    return {
+                        "imu": {"time_s": t[sel], "specific_force_mps2": f[sel], "angular_rate_radps": w[sel]},
+                        "C_nb": nav.C.copy(),
+                        "depth_m": last,
+                    }
+
+                a_hat = _acceleration(
+                    estimator, label_truth, j, history_v, history_t, window, context if takes_context else None
+                )
                 if a_hat is not None:
                     dt_ping = td[j] - history_t[-1] if history_t else 1.0
                     if mode == "bridge":
-                        if bridge_v is None:     # start from the filter's body velocity, not one noisy ping
+                        if bridge_v is None:  # start from the filter's body velocity, not one noisy ping
                             bridge_v = nav.C.T @ nav.v
-                        else:                    # trapezoid over the ping interval
+                        else:  # trapezoid over the ping interval
                             bridge_v = bridge_v + 0.5 * (a_prev + a_hat) * (td[j] - t_prev)
                         a_prev, t_prev = a_hat, td[j]
                         sig = cfg.bridge_sigma0 + bridge_rate * (td[j] - outage[0])
@@ -333,8 +363,15 @@ def run_filter(traj: dict, cfg: NavConfig, outage: tuple | None = None, mode: st
                 nav.update_depth(dep["depth_m"][jd])
                 jd += 1
         P[k + 1], V[k + 1], Pd[k + 1], Ppv[k + 1] = nav.p, nav.v, np.diag(nav.P), nav.P[:6, :6]
-    return {"time_s": t[:K], "pos_ned_m": P, "vel_ned_mps": V, "P_diag": Pd, "P_pos_vel": Ppv,
-            "ba": nav.ba, "bg": nav.bg}
+    return {
+        "time_s": t[:K],
+        "pos_ned_m": P,
+        "vel_ned_mps": V,
+        "P_diag": Pd,
+        "P_pos_vel": Ppv,
+        "ba": nav.ba,
+        "bg": nav.bg,
+    }
 
 
 def _acceleration(estimator, label_truth, j, history_v, history_t, window, context=None):

@@ -9,6 +9,7 @@ positive down), time in s from the start of the trajectory, ranges in m.
 Footprints are where each valid beam met the seabed at the ping's measurement
 time: p_NED + C_nb (lever arm + slant range · beam unit vector), body FRD.
 """
+
 from __future__ import annotations
 
 import json
@@ -24,8 +25,10 @@ from auvsim.environment.seabed import seabed_of_dataset
 
 def _plt():
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     return plt
 
 
@@ -35,9 +38,9 @@ def footprints(truth: dict, dvl: dict, beams_b: np.ndarray, lever_b: np.ndarray)
     t = truth["time_s"]
     k = np.clip(np.searchsorted(t, dvl["measured_at_s"]), 0, len(t) - 1)
     k = np.where((k > 0) & (np.abs(t[k - 1] - dvl["measured_at_s"]) < np.abs(t[k] - dvl["measured_at_s"])), k - 1, k)
-    C = frames.quat_to_rotmat(truth["q_nb"][k])                         # [J, 3, 3]
+    C = frames.quat_to_rotmat(truth["q_nb"][k])  # [J, 3, 3]
     origin = truth["pos_ned_m"][k] + np.einsum("jab,b->ja", C, lever_b)
-    dirs = np.einsum("jab,ib->jia", C, beams_b)                          # [J, 4, 3]
+    dirs = np.einsum("jab,ib->jia", C, beams_b)  # [J, 4, 3]
     valid = dvl["beam_valid"].astype(bool) & np.isfinite(dvl["beam_range_m"])
     rng = np.where(valid, dvl["beam_range_m"], np.nan)
     return origin[:, None, :] + dirs * rng[..., None], valid
@@ -83,8 +86,12 @@ def beam_footprint_map(truth: dict, dvl: dict, beams_b, lever_b, seabed, title: 
         ok = valid[:, i]
         ax.scatter(pts[ok, i, 1], pts[ok, i, 0], s=6, color=f"C{i}", label=f"beam {i + 1} ({int(ok.sum())} valid)")
     lost = int((~valid).sum())
-    ax.set(xlabel="east [m]", ylabel="north [m]", aspect="equal",
-           title=title or f"beam footprints on the seabed\n({lost} invalid beam-pings not drawn)")
+    ax.set(
+        xlabel="east [m]",
+        ylabel="north [m]",
+        aspect="equal",
+        title=title or f"beam footprints on the seabed\n({lost} invalid beam-pings not drawn)",
+    )
     ax.legend(fontsize=8, loc="best", markerscale=2)
     return fig
 
@@ -96,8 +103,9 @@ def dvl_timeline(dvl: dict, truth: dict | None = None, title: str = ""):
     fig, ax = plt.subplots(3, 1, figsize=(10, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1, 2]})
     V = dvl["beam_valid"].astype(float).T
     nb = V.shape[0]
-    ax[0].imshow(V, aspect="auto", cmap="RdYlGn", vmin=0, vmax=1, interpolation="nearest",
-                 extent=(t[0], t[-1], nb + 0.5, 0.5))
+    ax[0].imshow(
+        V, aspect="auto", cmap="RdYlGn", vmin=0, vmax=1, interpolation="nearest", extent=(t[0], t[-1], nb + 0.5, 0.5)
+    )
     ax[0].set(ylabel="beam", yticks=range(1, nb + 1), title=title or "DVL validity (green: valid, red: invalid)")
     ax[1].step(t, dvl["bottom_lock"].astype(float), where="post", color="k")
     ax[1].set(ylabel="bottom lock", yticks=[0, 1], ylim=(-0.1, 1.1))
@@ -121,12 +129,14 @@ def write_figures(data, trajectory: str, out) -> list[str]:
     plt = _plt()
     from auvsim.data.config import dvl_config
     from auvsim.sensors.dvl import beam_geometry
+
     beams_b, lever_b = beam_geometry(dvl_config(cfg))
     made = []
-    for name, fig in (("track3d", track_3d(arr["truth"], seabed, f"trajectory {trajectory}: track over the seabed")),
-                      ("footprints", beam_footprint_map(arr["truth"], arr["dvl"], beams_b, lever_b, seabed)),
-                      ("dvl_timeline", dvl_timeline(arr["dvl"], arr["truth"],
-                                                    f"trajectory {trajectory}: DVL validity"))):
+    for name, fig in (
+        ("track3d", track_3d(arr["truth"], seabed, f"trajectory {trajectory}: track over the seabed")),
+        ("footprints", beam_footprint_map(arr["truth"], arr["dvl"], beams_b, lever_b, seabed)),
+        ("dvl_timeline", dvl_timeline(arr["dvl"], arr["truth"], f"trajectory {trajectory}: DVL validity")),
+    ):
         fig.savefig(out / f"{name}.png", dpi=90, bbox_inches="tight")
         plt.close(fig)
         made.append(str(out / f"{name}.png"))

@@ -6,6 +6,7 @@ The default mission is a Snapir-like 400 s survey: a lawnmower, a 10/10
 zigzag, a dive and a speed change, with a slowly varying current. Writes
 OUT/trajectory.png and OUT/summary.json (and prints the summary).
 """
+
 from __future__ import annotations
 
 import json
@@ -55,6 +56,7 @@ def summarize(truth, wall_s: float, vehicle: str, mission: dict) -> dict:
 
 def plot(truth, path: Path, title: str) -> None:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -97,8 +99,9 @@ def main(argv=None) -> int:
     world = World(args.vehicle, n=1, currents=CurrentConfig(0.2, 120.0, 0.05, 300.0), current_seed=args.seed)
     MissionController.initial_state(world, [mission])
     t0 = time.perf_counter()
-    truth = run(world, mission_duration(mission), MissionController(world, [mission], 0.1),
-                control_every=10, record_every=1)
+    truth = run(
+        world, mission_duration(mission), MissionController(world, [mission], 0.1), control_every=10, record_every=1
+    )
     wall = time.perf_counter() - t0
     summary = summarize(truth, wall, args.vehicle, mission)
     plot(truth, out / "trajectory.png", f"{args.vehicle}: {mission['name']}")

@@ -14,6 +14,7 @@ depth, altitude, speed and bottom lock. Encoded with PyAV (H.264 in the wheel;
 `pip install auvsim[render]`). Offscreen rendering needs an OpenGL backend:
 MUJOCO_GL=egl on these machines (osmesa is not installed).
 """
+
 from __future__ import annotations
 
 import os
@@ -43,6 +44,7 @@ def beam_hits(model, data, pos_ned, q_nb, beams_b, lever_b, max_range_m: float):
     """Seabed hit points [4, 3] (NED, m) of the beams from one pose by MuJoCo ray casts against the
     seabed geom group, and their slant ranges [4] (NaN where no seabed within max_range_m)."""
     import mujoco
+
     C = frames.quat_to_rotmat(np.asarray(q_nb, float))
     origin = np.asarray(pos_ned, float) + C @ lever_b
     dirs = beams_b @ C.T
@@ -59,27 +61,42 @@ def beam_hits(model, data, pos_ned, q_nb, beams_b, lever_b, max_range_m: float):
 
 def _connector(scene, a_ned, b_ned, width, rgba):
     import mujoco
+
     if scene.ngeom >= scene.maxgeom:
         return
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9),
-                        np.asarray(rgba, np.float32))
-    mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_CAPSULE, width, frames.ned_to_mj(np.asarray(a_ned, float)),
-                         frames.ned_to_mj(np.asarray(b_ned, float)))
+    mujoco.mjv_initGeom(
+        g, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3), np.zeros(9), np.asarray(rgba, np.float32)
+    )
+    mujoco.mjv_connector(
+        g,
+        mujoco.mjtGeom.mjGEOM_CAPSULE,
+        width,
+        frames.ned_to_mj(np.asarray(a_ned, float)),
+        frames.ned_to_mj(np.asarray(b_ned, float)),
+    )
     scene.ngeom += 1
 
 
 def _sphere(scene, p_ned, radius, rgba):
     import mujoco
+
     if scene.ngeom >= scene.maxgeom:
         return
-    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.full(3, radius),
-                        frames.ned_to_mj(np.asarray(p_ned, float)), np.eye(3).ravel(), np.asarray(rgba, np.float32))
+    mujoco.mjv_initGeom(
+        scene.geoms[scene.ngeom],
+        mujoco.mjtGeom.mjGEOM_SPHERE,
+        np.full(3, radius),
+        frames.ned_to_mj(np.asarray(p_ned, float)),
+        np.eye(3).ravel(),
+        np.asarray(rgba, np.float32),
+    )
     scene.ngeom += 1
 
 
 def _overlay(img: np.ndarray, lines: list[str]) -> np.ndarray:
     from PIL import Image, ImageDraw, ImageFont
+
     im = Image.fromarray(img)
     draw = ImageDraw.Draw(im, "RGBA")
     size = max(10, img.shape[0] // 32)
@@ -100,12 +117,14 @@ class MissionRenderer:
         import mujoco
 
         from auvsim.dynamics.world import World
+
         with open_dataset(data) as ds:
             self.cfg = ds.config
             seabed = seabed_of_dataset(ds)
             if seabed is None:
-                raise RenderError(f"{data}: no seabed model in the dataset (an imported recording?); "
-                                  "render needs a generated dataset")
+                raise RenderError(
+                    f"{data}: no seabed model in the dataset (an imported recording?); render needs a generated dataset"
+                )
             arrays = ds.load(trajectory, groups=("truth", "dvl"))
         self.truth, self.dvl = arrays["truth"], arrays["dvl"]
         self.world = World(self.cfg["dataset"]["vehicle"], n=1, seabed=seabed, hydro=False)
@@ -115,7 +134,7 @@ class MissionRenderer:
         self.model.vis.map.zfar = 40.0
         self.model.vis.headlight.ambient[:] = (0.45, 0.45, 0.5)
         self.model.vis.headlight.diffuse[:] = (0.6, 0.6, 0.6)
-        self.model.vis.rgba.fog[:] = (0.05, 0.18, 0.3, 1.0)      # underwater haze
+        self.model.vis.rgba.fog[:] = (0.05, 0.18, 0.3, 1.0)  # underwater haze
         extent = float(self.model.stat.extent)
         self.model.vis.map.fogstart, self.model.vis.map.fogend = 60.0 / extent, 260.0 / extent
         try:
@@ -123,6 +142,7 @@ class MissionRenderer:
         except Exception as exc:  # mujoco raises plain Exceptions for GL failures
             raise RenderError(f"no OpenGL context for offscreen rendering ({exc}); set MUJOCO_GL=egl") from None
         from auvsim.data.config import dvl_config
+
         dvl = dvl_config(self.cfg)
         self.beams_b, self.lever_b = beam_geometry(dvl)
         self.max_range = float(dvl.max_range_m)
@@ -140,6 +160,7 @@ class MissionRenderer:
 
     def frame(self, t_s: float) -> np.ndarray:
         import mujoco
+
         tr, dv = self.truth, self.dvl
         k = int(np.clip(np.searchsorted(tr["time_s"], t_s), 0, len(tr["time_s"]) - 1))
         pos, q = tr["pos_ned_m"][k], tr["q_nb"][k]
@@ -159,8 +180,7 @@ class MissionRenderer:
         scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
         j = int(np.searchsorted(dv["measured_at_s"], t_s, side="right")) - 1
         valid = dv["beam_valid"][j].astype(bool) if j >= 0 else np.zeros(len(self.beams_b), bool)
-        hits, rng, origin, dirs = beam_hits(self.model, self.data, pos, q, self.beams_b, self.lever_b,
-                                            self.max_range)
+        hits, rng, origin, dirs = beam_hits(self.model, self.data, pos, q, self.beams_b, self.lever_b, self.max_range)
         for i in range(len(dirs)):
             end = hits[i] if np.isfinite(rng[i]) else origin + dirs[i] * INVALID_STUB_M
             rgba = VALID_RGBA if valid[i] and np.isfinite(rng[i]) else INVALID_RGBA
@@ -173,9 +193,17 @@ class MissionRenderer:
         img = self.renderer.render()
         speed = float(np.linalg.norm(tr["v_b_mps"][k]))
         lock = bool(dv["bottom_lock"][j]) if j >= 0 else False
-        return _overlay(img, [f"t {t_s:6.1f} s", f"depth {pos[2]:5.1f} m", f"altitude {alt:5.1f} m",
-                              f"speed {speed:4.2f} m/s", f"bottom lock {'yes' if lock else 'NO'}",
-                              f"beams valid {int(valid.sum())}/4"])
+        return _overlay(
+            img,
+            [
+                f"t {t_s:6.1f} s",
+                f"depth {pos[2]:5.1f} m",
+                f"altitude {alt:5.1f} m",
+                f"speed {speed:4.2f} m/s",
+                f"bottom lock {'yes' if lock else 'NO'}",
+                f"beams valid {int(valid.sum())}/4",
+            ],
+        )
 
     def close(self):
         self.renderer.close()
@@ -216,6 +244,7 @@ def render(data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s
         try:
             r.times(start_s, None, fps)
             from PIL import Image
+
             Image.fromarray(r.frame(start_s)).save(out)
         finally:
             r.close()
@@ -227,8 +256,14 @@ def render(data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s
         wall = time.perf_counter() - t0
     finally:
         r.close()
-    return {"file": str(out), "frames": n, "seconds": round(n / fps, 2), "size": f"{width}x{height}",
-            "wall_s": round(wall, 1), "frames_per_wall_s": round(n / wall, 1)}
+    return {
+        "file": str(out),
+        "frames": n,
+        "seconds": round(n / fps, 2),
+        "size": f"{width}x{height}",
+        "wall_s": round(wall, 1),
+        "frames_per_wall_s": round(n / wall, 1),
+    }
 
 
 def main(argv=None) -> int:
@@ -249,13 +284,15 @@ def main(argv=None) -> int:
             w, h = (int(x) for x in args.size.lower().split("x"))
         except ValueError:
             raise RenderError(f"--size {args.size!r}: WIDTHxHEIGHT, e.g. 1280x720") from None
-        tid = f"{int(args.trajectory):06d}" if args.trajectory.isdigit() and len(args.trajectory) < 6 \
-            else args.trajectory
+        tid = (
+            f"{int(args.trajectory):06d}" if args.trajectory.isdigit() and len(args.trajectory) < 6 else args.trajectory
+        )
         if args.data:
             summary = render(args.data, tid, args.out, w, h, args.fps, args.start, args.duration)
         else:
             from auvsim.data.config import ConfigError, load_preset
             from auvsim.data.generate import generate
+
             try:
                 cfg = load_preset(args.preset)
                 cfg["dataset"]["trajectories"] = int(tid) + 1
@@ -272,6 +309,7 @@ def main(argv=None) -> int:
         print(f"auvsim render: error: {exc}", file=sys.stderr)
         return 2
     import json
+
     print(json.dumps(summary))
     return 0
 

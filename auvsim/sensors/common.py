@@ -5,6 +5,7 @@ the simulation steps it needs (`steps(dt, n_steps)`), captures the dynamics
 there and hands it the state (`sample`). Sensors keep their own records;
 `result()` returns them as arrays.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,8 +19,11 @@ class SensorConfigError(ValueError):
 
 def check_number(value, field: str, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False) -> float:
     """A finite number within [lo, hi] (open ends where asked), else SensorConfigError naming field."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(value):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating, np.integer))
+        or not math.isfinite(value)
+    ):
         raise SensorConfigError(f"{field}: expected a finite number, got {value!r}")
     if (value < lo or (lo_open and value == lo)) or (value > hi or (hi_open and value == hi)):
         lb = "(" if lo_open else "["

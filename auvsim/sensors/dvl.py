@@ -21,6 +21,7 @@ noise is 0.02 m/s: σ_x = σ_b / (√2 sin θ), so σ_b = 0.02·√2·sin 30° =
 (then σ_z = σ_b / (2 cos 30°) = 0.00816 m/s). For other geometries σ_b is
 derived from (HᵀH)⁻¹ the same way.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -81,25 +82,25 @@ class DVLConfig:
     beam_angle_deg: float = 30.0
     beam_azimuths_deg: tuple = (45.0, 135.0, 225.0, 315.0)
     lever_arm_m: tuple = (0.0, 0.0, 0.0)
-    mounting_rpy_deg: tuple = (0.0, 0.0, 0.0)     # nominal DVL -> body rotation
+    mounting_rpy_deg: tuple = (0.0, 0.0, 0.0)  # nominal DVL -> body rotation
     misalignment_rpy_deg: tuple = (0.0, 0.0, 0.0)  # true mounting error, unknown to navigation
     min_range_m: float = 0.7
     max_range_m: float = 90.0
     max_incidence_deg: float = 60.0
-    horizontal_noise_mps: float = 0.02            # sets the per-beam σ (see module doc)
-    beam_noise_mps: float | None = None           # overrides the derived per-beam σ
-    scale_factor: float = 0.0                     # fractional, e.g. 0.002 = 0.2 %
-    bias_mps: tuple | float = 0.0                 # per beam, or one value for all
-    latency_s: float = 0.0                        # stamp = measurement time + latency (signed: < 0 is
+    horizontal_noise_mps: float = 0.02  # sets the per-beam σ (see module doc)
+    beam_noise_mps: float | None = None  # overrides the derived per-beam σ
+    scale_factor: float = 0.0  # fractional, e.g. 0.002 = 0.2 %
+    bias_mps: tuple | float = 0.0  # per beam, or one value for all
+    latency_s: float = 0.0  # stamp = measurement time + latency (signed: < 0 is
     #                                               a DVL ahead of the reference, as on the Snapir)
-    loss_probability: float = 0.0                 # i.i.d. per beam and ping
+    loss_probability: float = 0.0  # i.i.d. per beam and ping
     burst: BurstLoss | None = None
-    outages: tuple = ()                           # Outage entries
+    outages: tuple = ()  # Outage entries
     outlier_probability: float = 0.0
     outlier_sigma_mps: float = 0.5
-    axis_noise_mps: tuple = (0.0, 0.0, 0.0)       # extra per-axis velocity noise, DVL frame (x, y, z)
-    axis_noise_tau_s: float = 0.0                 # its correlation time: 0 white, > 0 Gauss–Markov
-    ideal: bool = False                           # True: no noise, scale, bias, misalignment,
+    axis_noise_mps: tuple = (0.0, 0.0, 0.0)  # extra per-axis velocity noise, DVL frame (x, y, z)
+    axis_noise_tau_s: float = 0.0  # its correlation time: 0 white, > 0 Gauss–Markov
+    ideal: bool = False  # True: no noise, scale, bias, misalignment,
     #                                               latency, outliers or random/burst loss
 
     def validate(self, duration_s: float | None = None) -> "DVLConfig":
@@ -151,7 +152,9 @@ class DVLConfig:
             if o.beams != "all":
                 beams = tuple(o.beams)
                 if not beams or any((not isinstance(b, (int, np.integer))) or b < 1 or b > len(az) for b in beams):
-                    raise SensorConfigError(f"{where}.beams: 1-based beam numbers in 1..{len(az)} or 'all', got {o.beams!r}")
+                    raise SensorConfigError(
+                        f"{where}.beams: 1-based beam numbers in 1..{len(az)} or 'all', got {o.beams!r}"
+                    )
         return self
 
     @property
@@ -204,8 +207,9 @@ class DVL:
     to choose which pings lie in the run (default: the vehicles' own latencies), so that a
     vehicle's pings do not depend on the others in its batch."""
 
-    def __init__(self, config: DVLConfig, seeds, per_vehicle: list[dict] | None = None,
-                 latency_range_s: tuple | None = None):
+    def __init__(
+        self, config: DVLConfig, seeds, per_vehicle: list[dict] | None = None, latency_range_s: tuple | None = None
+    ):
         self.config = config.validate()
         c = config
         self.H = beam_matrix(c.beam_angle_deg, c.beam_azimuths_deg)
@@ -221,8 +225,9 @@ class DVL:
             if bad:
                 raise SensorConfigError(f"dvl: per-vehicle key(s) {bad} unknown (known: {list(PER_VEHICLE_KEYS)})")
             if d:
-                dataclasses.replace(c, **{k: (tuple(v) if k != "latency_s" and k != "scale_factor" else v)
-                                          for k, v in d.items()}).validate()
+                dataclasses.replace(
+                    c, **{k: (tuple(v) if k != "latency_s" and k != "scale_factor" else v) for k, v in d.items()}
+                ).validate()
         get = lambda key: [d.get(key, getattr(c, key)) for d in pv]  # noqa: E731
         ideal = c.ideal
         mis = np.zeros((n, 3)) if ideal else np.asarray(get("misalignment_rpy_deg"), float)
@@ -324,8 +329,9 @@ class DVL:
         beam_true = np.stack([v_d[:, 0] * h[0] + v_d[:, 1] * h[1] + v_d[:, 2] * h[2] for h in self.H], axis=1)
         origin_ned = pos + frames.apply(C_nb, r_dvl)
         # beam directions in body FRD, then NED [m, nb, 3]
-        dirs_ned = np.stack([frames.apply(C_nb, frames.apply(C_bd, np.broadcast_to(h, (m_sel, 3))))
-                             for h in self.H], axis=1)
+        dirs_ned = np.stack(
+            [frames.apply(C_nb, frames.apply(C_bd, np.broadcast_to(h, (m_sel, 3)))) for h in self.H], axis=1
+        )
         ranges = np.full((m_sel, nb), np.nan)
         incid = np.full((m_sel, nb), np.nan)
         m, d, gid = world.model, world.data, world.seabed_geom
@@ -385,12 +391,17 @@ class DVL:
                     err[i] = self.err_vec @ y[i]
         altitude = world.seabed.altitude(origin_ned)
         return {
-            "time_s": np.full(m_sel, stamp), "measured_at_s": np.full(m_sel, t_meas),
-            "beam_velocity_mps": np.where(valid, y, np.nan), "beam_range_m": np.where(valid, ranges, np.nan),
-            "beam_valid": valid, "velocity_dvl_mps": v_hat,
+            "time_s": np.full(m_sel, stamp),
+            "measured_at_s": np.full(m_sel, t_meas),
+            "beam_velocity_mps": np.where(valid, y, np.nan),
+            "beam_range_m": np.where(valid, ranges, np.nan),
+            "beam_valid": valid,
+            "velocity_dvl_mps": v_hat,
             "velocity_body_mps": frames.apply(np.broadcast_to(self.C_bd_nominal, C_nb.shape), v_hat),
-            "bottom_lock": valid.sum(1) >= 3, "error_velocity_mps": err,
-            "true_velocity_dvl_mps": v_d, "altitude_m": altitude,
+            "bottom_lock": valid.sum(1) >= 3,
+            "error_velocity_mps": err,
+            "true_velocity_dvl_mps": v_d,
+            "altitude_m": altitude,
         }
 
     def result(self) -> dict:

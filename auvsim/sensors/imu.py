@@ -17,6 +17,7 @@ Presets (representative of their class, not of one product):
   0.1 mg, 30 mg.
 Bias-instability correlation time: 300 s for all presets.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -47,8 +48,14 @@ class IMUConfig:
 
     def validate(self) -> "IMUConfig":
         check_number(self.rate_hz, "imu.rate_hz", 0, 10000, lo_open=True)
-        for f in ("gyro_arw_deg_rth", "gyro_bias_instability_degph", "gyro_turn_on_bias_degph",
-                  "accel_vrw_mps_rth", "accel_bias_instability_mg", "accel_turn_on_bias_mg"):
+        for f in (
+            "gyro_arw_deg_rth",
+            "gyro_bias_instability_degph",
+            "gyro_turn_on_bias_degph",
+            "accel_vrw_mps_rth",
+            "accel_bias_instability_mg",
+            "accel_turn_on_bias_mg",
+        ):
             check_number(getattr(self, f), f"imu.{f}", 0)
         check_number(self.bias_correlation_s, "imu.bias_correlation_s", 0, lo_open=True)
         if len(self.lever_arm_m) != 3:
@@ -60,17 +67,29 @@ class IMUConfig:
 
 IMU_PRESETS = {
     "navigation_fog": IMUConfig(),
-    "tactical": IMUConfig(gyro_arw_deg_rth=0.1, gyro_bias_instability_degph=1.0, gyro_turn_on_bias_degph=5.0,
-                          accel_vrw_mps_rth=0.05, accel_bias_instability_mg=0.05, accel_turn_on_bias_mg=1.0),
-    "consumer_mems": IMUConfig(gyro_arw_deg_rth=0.6, gyro_bias_instability_degph=10.0, gyro_turn_on_bias_degph=1000.0,
-                               accel_vrw_mps_rth=0.1, accel_bias_instability_mg=0.1, accel_turn_on_bias_mg=30.0),
+    "tactical": IMUConfig(
+        gyro_arw_deg_rth=0.1,
+        gyro_bias_instability_degph=1.0,
+        gyro_turn_on_bias_degph=5.0,
+        accel_vrw_mps_rth=0.05,
+        accel_bias_instability_mg=0.05,
+        accel_turn_on_bias_mg=1.0,
+    ),
+    "consumer_mems": IMUConfig(
+        gyro_arw_deg_rth=0.6,
+        gyro_bias_instability_degph=10.0,
+        gyro_turn_on_bias_degph=1000.0,
+        accel_vrw_mps_rth=0.1,
+        accel_bias_instability_mg=0.1,
+        accel_turn_on_bias_mg=30.0,
+    ),
 }
 
 
 class IMU:
     """An IMU on each of N vehicles; seeds: one per vehicle (batch-independent streams)."""
 
-    VEHICLE_BLOCK = 16   # vehicles per block in result()
+    VEHICLE_BLOCK = 16  # vehicles per block in result()
 
     def __init__(self, config: IMUConfig, seeds, gravity: float = 9.81):
         self.config = c = config.validate()
@@ -80,22 +99,22 @@ class IMU:
         dt = 1.0 / c.rate_hz
         on = not c.ideal
         d2r = np.pi / 180
-        self.sig_gyro = on * c.gyro_arw_deg_rth * d2r / 60 / np.sqrt(dt)      # rad/s
-        self.sig_acc = on * c.accel_vrw_mps_rth / 60 / np.sqrt(dt)            # m/s²
-        self.bi_gyro = on * c.gyro_bias_instability_degph * d2r / 3600       # rad/s
-        self.bi_acc = on * c.accel_bias_instability_mg * MG                  # m/s²
+        self.sig_gyro = on * c.gyro_arw_deg_rth * d2r / 60 / np.sqrt(dt)  # rad/s
+        self.sig_acc = on * c.accel_vrw_mps_rth / 60 / np.sqrt(dt)  # m/s²
+        self.bi_gyro = on * c.gyro_bias_instability_degph * d2r / 3600  # rad/s
+        self.bi_acc = on * c.accel_bias_instability_mg * MG  # m/s²
         self.phi = np.exp(-dt / c.bias_correlation_s)
         self.rngs = generators(seeds, "imu_noise")
         z = np.stack([g.standard_normal(12) for g in generators(seeds, "imu_bias")])
         self.turn_on_gyro = on * c.gyro_turn_on_bias_degph * d2r / 3600 * z[:, :3]
         self.turn_on_acc = on * c.accel_turn_on_bias_mg * MG * z[:, 3:6]
-        self.b0_gyro = self.bi_gyro * z[:, 6:9]   # start in the stationary distribution
+        self.b0_gyro = self.bi_gyro * z[:, 6:9]  # start in the stationary distribution
         self.b0_acc = self.bi_acc * z[:, 9:12]
         self._cap, self._i, self._buf = 0, 0, None
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
         ks = periodic_steps(self.config.rate_hz, dt, n_steps, "imu.rate_hz")
-        self._cap = int(np.count_nonzero(ks <= n_steps))   # the run samples these; storage is preallocated
+        self._cap = int(np.count_nonzero(ks <= n_steps))  # the run samples these; storage is preallocated
         return ks
 
     def sample(self, k, world, ev, pos_ned, q_nb) -> None:
@@ -112,19 +131,25 @@ class IMU:
 
     def _grow(self, size: int) -> None:
         n = self.n
-        new = {"t": np.empty(size), "nu_dot": np.empty((size, n, 6)), "v": np.empty((size, n, 3)),
-               "w": np.empty((size, n, 3)), "down": np.empty((size, n, 3))}
+        new = {
+            "t": np.empty(size),
+            "nu_dot": np.empty((size, n, 6)),
+            "v": np.empty((size, n, 3)),
+            "w": np.empty((size, n, 3)),
+            "down": np.empty((size, n, 3)),
+        }
         if self._buf is not None:
             for key, arr in self._buf.items():
-                new[key][:self._i] = arr[:self._i]
+                new[key][: self._i] = arr[: self._i]
         self._buf = new
 
     def _gauss_markov(self, z: np.ndarray, b0: np.ndarray, sigma: float) -> np.ndarray:
         """b_k = φ b_(k−1) + σ √(1−φ²) z_k along axis 0, from b0 [N, 3]."""
         from scipy.signal import lfilter
+
         if sigma == 0:
             return np.zeros_like(z)
-        u = sigma * np.sqrt(1 - self.phi ** 2) * z
+        u = sigma * np.sqrt(1 - self.phi**2) * z
         zi = (self.phi * b0)[None]
         return lfilter([1.0], [1.0, -self.phi], u, axis=0, zi=zi)[0]
 
@@ -136,9 +161,13 @@ class IMU:
             self._grow(1)
         K = self._i
         shape = (K, self.n, 3)
-        out = {"time_s": self._buf["t"][:K].copy(), "specific_force_mps2": np.empty(shape),
-               "angular_rate_radps": np.empty(shape), "true_specific_force_mps2": np.empty(shape),
-               "true_angular_rate_radps": self._buf["w"][:K].copy()}
+        out = {
+            "time_s": self._buf["t"][:K].copy(),
+            "specific_force_mps2": np.empty(shape),
+            "angular_rate_radps": np.empty(shape),
+            "true_specific_force_mps2": np.empty(shape),
+            "true_angular_rate_radps": self._buf["w"][:K].copy(),
+        }
         # vehicles in blocks (a large batch needs no full-size temporaries); each vehicle's noise
         # from its own stream, so the numbers do not depend on the block size
         for s in range(0, self.n, self.VEHICLE_BLOCK):
@@ -148,13 +177,13 @@ class IMU:
             wd = nu_dot[..., 3:]
             acc = nu_dot[..., :3] + frames.cross(w, v) + frames.cross(wd, r) + frames.cross(w, frames.cross(w, r))
             f_true = acc - self.g * down
-            z = np.stack([g.standard_normal((K, 12)) for g in self.rngs[c]], axis=1)     # [K, n_c, 12]
+            z = np.stack([g.standard_normal((K, 12)) for g in self.rngs[c]], axis=1)  # [K, n_c, 12]
             b_gyro = self._gauss_markov(z[..., 6:9], self.b0_gyro[c], self.bi_gyro)
             b_acc = self._gauss_markov(z[..., 9:12], self.b0_acc[c], self.bi_acc)
             out["specific_force_mps2"][:, c] = f_true + self.turn_on_acc[c] + b_acc + self.sig_acc * z[..., 3:6]
             out["angular_rate_radps"][:, c] = w + self.turn_on_gyro[c] + b_gyro + self.sig_gyro * z[..., :3]
             out["true_specific_force_mps2"][:, c] = f_true
-        self._buf, self._i = None, 0     # release the buffers (large batches: hundreds of MB)
+        self._buf, self._i = None, 0  # release the buffers (large batches: hundreds of MB)
         self._result = out
         return out
 

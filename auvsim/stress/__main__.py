@@ -1,4 +1,5 @@
 """`python -m auvsim.stress` runs the stress harness (auvsim.stress.run)."""
+
 import sys
 
 from auvsim.stress.run import main

@@ -18,6 +18,7 @@ near_max_range and steep_terrain (seabeds). A grid may define its own under
 beam numbers lost during the outage, default all), lost_beams (lost for the
 whole run), loss_probability, burst = [p_good_to_bad, p_bad_to_good].
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -34,14 +35,39 @@ from auvsim.data.labels import LABELS
 from auvsim.guidance.maneuvers import MissionError, validate_mission
 
 #: every key of a grid and its default
-DEFAULTS = {"name": "custom", "seed": 0, "vehicle": "snapir_a18d", "vehicles_per_scenario": 3, "duration_s": 300.0,
-            "label": "vdot_b", "window": 10, "maneuvers": None, "currents_mps": [0.0], "noise_mps": [0.02],
-            "conditions": None, "full_grid": False, "outage_start_s": 150.0, "after_outage_s": 20.0,
-            "dvl_conditions": {}, "missions": {}}
+DEFAULTS = {
+    "name": "custom",
+    "seed": 0,
+    "vehicle": "snapir_a18d",
+    "vehicles_per_scenario": 3,
+    "duration_s": 300.0,
+    "label": "vdot_b",
+    "window": 10,
+    "maneuvers": None,
+    "currents_mps": [0.0],
+    "noise_mps": [0.02],
+    "conditions": None,
+    "full_grid": False,
+    "outage_start_s": 150.0,
+    "after_outage_s": 20.0,
+    "dvl_conditions": {},
+    "missions": {},
+}
 #: library maneuvers the harness flies as repeating scenarios (auvsim.stress.scenarios.mission)
 SCENARIO_MANEUVERS = ("straight", "heading_change", "zigzag", "figure_eight", "dive", "speed_change")
-BUILTIN_CONDITIONS = ("nominal", "one_beam", "two_beams", "random_p05", "random_p20", "bursty", "outage_5",
-                      "outage_30", "outage_120", "near_max_range", "steep_terrain")
+BUILTIN_CONDITIONS = (
+    "nominal",
+    "one_beam",
+    "two_beams",
+    "random_p05",
+    "random_p20",
+    "bursty",
+    "outage_5",
+    "outage_30",
+    "outage_120",
+    "near_max_range",
+    "steep_terrain",
+)
 CUSTOM_CONDITION_KEYS = {"outage_start_s", "outage_s", "beams", "lost_beams", "loss_probability", "burst"}
 
 
@@ -91,7 +117,7 @@ def _outage_length(name: str) -> float | None:
     if not name.startswith("outage_"):
         return None
     try:
-        length = float(name[len("outage_"):])
+        length = float(name[len("outage_") :])
     except ValueError:
         return None
     return length if math.isfinite(length) and length > 0 else None
@@ -103,25 +129,33 @@ def condition(grid: dict, name: str) -> Condition:
     if name in grid["dvl_conditions"]:
         c = grid["dvl_conditions"][name]
         beams = c.get("beams", "all")
-        return Condition(name, lost_beams=tuple(c.get("lost_beams", ())),
-                         outage_start_s=float(c.get("outage_start_s", t0)) if "outage_s" in c else None,
-                         outage_s=float(c["outage_s"]) if "outage_s" in c else None,
-                         outage_beams=beams if beams == "all" else tuple(beams),
-                         loss_probability=float(c.get("loss_probability", 0.0)),
-                         burst=tuple(c["burst"]) if "burst" in c else None)
-    fixed = {"nominal": Condition("nominal"), "one_beam": Condition("one_beam", lost_beams=(1,)),
-             "two_beams": Condition("two_beams", lost_beams=(1, 2)),
-             "random_p05": Condition("random_p05", loss_probability=0.05),
-             "random_p20": Condition("random_p20", loss_probability=0.2),
-             "bursty": Condition("bursty", burst=(0.05, 0.2)),
-             "near_max_range": Condition("near_max_range", seabed="deep"),
-             "steep_terrain": Condition("steep_terrain", seabed="canyon")}
+        return Condition(
+            name,
+            lost_beams=tuple(c.get("lost_beams", ())),
+            outage_start_s=float(c.get("outage_start_s", t0)) if "outage_s" in c else None,
+            outage_s=float(c["outage_s"]) if "outage_s" in c else None,
+            outage_beams=beams if beams == "all" else tuple(beams),
+            loss_probability=float(c.get("loss_probability", 0.0)),
+            burst=tuple(c["burst"]) if "burst" in c else None,
+        )
+    fixed = {
+        "nominal": Condition("nominal"),
+        "one_beam": Condition("one_beam", lost_beams=(1,)),
+        "two_beams": Condition("two_beams", lost_beams=(1, 2)),
+        "random_p05": Condition("random_p05", loss_probability=0.05),
+        "random_p20": Condition("random_p20", loss_probability=0.2),
+        "bursty": Condition("bursty", burst=(0.05, 0.2)),
+        "near_max_range": Condition("near_max_range", seabed="deep"),
+        "steep_terrain": Condition("steep_terrain", seabed="canyon"),
+    }
     if name in fixed:
         return fixed[name]
     length = _outage_length(name)
     if length is None:
-        raise GridError(f"grid.conditions: unknown {name!r} (built in: {list(BUILTIN_CONDITIONS)}, any outage_<s>, "
-                        f"or define it under [dvl_conditions.{name}])")
+        raise GridError(
+            f"grid.conditions: unknown {name!r} (built in: {list(BUILTIN_CONDITIONS)}, any outage_<s>, "
+            f"or define it under [dvl_conditions.{name}])"
+        )
     if t0 + length > dur:
         raise GridError(f"grid.conditions: {name} starting at {t0:g} s does not fit in duration_s = {dur:g}")
     return Condition(name, outage_start_s=t0, outage_s=length)
@@ -129,8 +163,13 @@ def condition(grid: dict, name: str) -> Condition:
 
 def _positive(grid, key, integer=False):
     v = grid[key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0 \
-            or (integer and int(v) != v):
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float))
+        or not math.isfinite(v)
+        or v <= 0
+        or (integer and int(v) != v)
+    ):
         raise GridError(f"grid.{key}: expected a positive {'integer' if integer else 'number'}, got {v!r}")
 
 
@@ -145,8 +184,11 @@ def _check_custom(name: str, c, grid: dict) -> None:
         b = c.get(key, [])
         if key == "beams" and b == "all":
             continue
-        if not isinstance(b, list) or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 4
-                                              for x in b) or len(set(b)) != len(b):
+        if (
+            not isinstance(b, list)
+            or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 4 for x in b)
+            or len(set(b)) != len(b)
+        ):
             raise GridError(f"{where}.{key}: expected a list of distinct beam numbers 1-4, got {b!r}")
     if "beams" in c and "outage_s" not in c:
         raise GridError(f"{where}.beams: give outage_s, the length of the outage of these beams")
@@ -157,8 +199,9 @@ def _check_custom(name: str, c, grid: dict) -> None:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise GridError(f"{where}.{key}: expected a non-negative number, got {v!r}")
         if length <= 0 or start + length > dur:
-            raise GridError(f"{where}: an outage of {length} s starting at {start} s does not fit in "
-                            f"duration_s = {dur:g}")
+            raise GridError(
+                f"{where}: an outage of {length} s starting at {start} s does not fit in duration_s = {dur:g}"
+            )
     p = c.get("loss_probability", 0.0)
     if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p < 1.0:
         raise GridError(f"{where}.loss_probability: expected a number in [0, 1), got {p!r}")

@@ -20,6 +20,7 @@ outage.png, timeseries.png and availability.png. Estimators: zero, least
 squares with several windows, and any --estimator (checkpoint .pt, ls:N or
 module:callable).
 """
+
 from __future__ import annotations
 
 import sys
@@ -67,7 +68,13 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
             continue
         X, T, V, Y, idx = w
         s = by_scen.setdefault(scenario_name(rec), {"rec": rec, "X": [], "T": [], "V": [], "Y": [], "veh": []})
-        s["X"].append(X), s["T"].append(T), s["V"].append(V), s["Y"].append(Y), s["veh"].append(np.full(len(Y), rec["vehicle"]))
+        (
+            s["X"].append(X),
+            s["T"].append(T),
+            s["V"].append(V),
+            s["Y"].append(Y),
+            s["veh"].append(np.full(len(Y), rec["vehicle"])),
+        )
     rows, preds, reported = [], {}, set()
     for name, s in by_scen.items():
         X, T, V, Y = (np.concatenate(s[k]) for k in ("X", "T", "V", "Y"))
@@ -84,15 +91,28 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
                 reported.add(ename)
                 LOG.warning(f"{counts['crash_reason']} (scenario {name}; counted as a crash)")
             m = metrics(a, ok, Y)
-            rows.append({"scenario": name, "maneuver": rec["maneuver"], "condition": cond, "noise_mps": rec["noise_mps"],
-                         "current_mps": rec["current_mps"], "estimator": ename, "windows": int(len(Y)),
-                         "rmse": m["rmse"], **{f"rmse_{ax}": v for ax, v in zip("xyz", m["rmse_xyz"])},
-                         "rmse_in_outage": rmse(a, ok, Y, inside) if out_len else float("nan"),
-                         "rmse_after_outage": rmse(a, ok, Y, post) if out_len else float("nan"),
-                         "availability": m["availability"], **{f"bias_{ax}": v for ax, v in zip("xyz", m["bias_xyz"])},
-                         "estimates": int(ok.sum()), "abstentions": int((~ok).sum()) - counts["silent_nan"],
-                         "silent_nan": counts["silent_nan"], "crashes": counts["crashes"],
-                         "crash_reason": counts["crash_reason"]})
+            rows.append(
+                {
+                    "scenario": name,
+                    "maneuver": rec["maneuver"],
+                    "condition": cond,
+                    "noise_mps": rec["noise_mps"],
+                    "current_mps": rec["current_mps"],
+                    "estimator": ename,
+                    "windows": int(len(Y)),
+                    "rmse": m["rmse"],
+                    **{f"rmse_{ax}": v for ax, v in zip("xyz", m["rmse_xyz"])},
+                    "rmse_in_outage": rmse(a, ok, Y, inside) if out_len else float("nan"),
+                    "rmse_after_outage": rmse(a, ok, Y, post) if out_len else float("nan"),
+                    "availability": m["availability"],
+                    **{f"bias_{ax}": v for ax, v in zip("xyz", m["bias_xyz"])},
+                    "estimates": int(ok.sum()),
+                    "abstentions": int((~ok).sum()) - counts["silent_nan"],
+                    "silent_nan": counts["silent_nan"],
+                    "crashes": counts["crashes"],
+                    "crash_reason": counts["crash_reason"],
+                }
+            )
             preds[(name, ename)] = (stamp, a, ok, Y, np.concatenate(s["veh"]))
     return rows, preds
 
@@ -103,13 +123,14 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
     for spec in estimator_specs:
         est = load_estimator(spec)
         name = getattr(est, "name", str(spec))
-        check_label(est, str(spec), grid["label"])   # before anything is simulated
+        check_label(est, str(spec), grid["label"])  # before anything is simulated
         estimators[name if name not in estimators else str(spec)] = est
     sims = plan_simulations(grid)
     records = []
     if workers > 1:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
+
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
             for recs in pool.map(simulate, [grid] * len(sims), sims, range(len(sims))):
                 records += recs
@@ -128,10 +149,17 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
 def main(argv=None) -> int:
     ap = console.parser(prog="python -m auvsim.stress.run", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/stress")
-    ap.add_argument("--grid", help="grid TOML file, or a packaged grid: default (a few minutes on 2 cores), "
-                                    "overnight (full grid) or navigation (INS/DVL outage bridging, auvsim.stress.navigation)")
-    ap.add_argument("--estimator", action="append", default=[],
-                    help="extra estimator: checkpoint .pt, ls:N, zero or module:callable (repeatable)")
+    ap.add_argument(
+        "--grid",
+        help="grid TOML file, or a packaged grid: default (a few minutes on 2 cores), "
+        "overnight (full grid) or navigation (INS/DVL outage bridging, auvsim.stress.navigation)",
+    )
+    ap.add_argument(
+        "--estimator",
+        action="append",
+        default=[],
+        help="extra estimator: checkpoint .pt, ls:N, zero or module:callable (repeatable)",
+    )
     ap.add_argument("--seed", type=int, help="override the grid's seed")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args(argv)
@@ -139,6 +167,7 @@ def main(argv=None) -> int:
         raw = raw_grid(args.grid)
         if raw.get("kind") == "navigation":
             from auvsim.stress.navigation import run_navigation_grid
+
             if args.seed is not None:
                 raw["seed"] = args.seed
             rows = run_navigation_grid(raw, args.estimator, Path(args.out), args.workers)

@@ -4,6 +4,7 @@ Each maneuver × current × seabed is simulated once (seeded); every DVL
 condition × noise level on that seabed is a separate DVL on the same motion
 with the same noise streams, so conditions compare paired.
 """
+
 from __future__ import annotations
 
 import copy
@@ -47,12 +48,20 @@ def mission(kind: str, duration: float, heading_deg: float, grid: dict | None = 
         segs = [{"type": "figure_eight", "rudder_deg": 15.0, "duration_s": duration}]
     elif kind == "dive":
         n = int(duration // 75)
-        segs = [{"type": "dive" if k % 2 == 0 else "climb", "depth_m": DEPTH_M + 10.0 * ((k + 1) % 2),
-                 "duration_s": duration / n} for k in range(n)]
+        segs = [
+            {
+                "type": "dive" if k % 2 == 0 else "climb",
+                "depth_m": DEPTH_M + 10.0 * ((k + 1) % 2),
+                "duration_s": duration / n,
+            }
+            for k in range(n)
+        ]
     elif kind == "speed_change":
         n = int(duration // 60)
-        segs = [{"type": "speed_change", "speed_mps": 1.2 if k % 2 == 0 else 2.5, "duration_s": duration / n}
-                for k in range(n)]
+        segs = [
+            {"type": "speed_change", "speed_mps": 1.2 if k % 2 == 0 else 2.5, "duration_s": duration / n}
+            for k in range(n)
+        ]
     else:
         raise GridError(f"unknown maneuver {kind!r}")
     return {"name": kind, "start": start, "segments": segs}
@@ -80,11 +89,19 @@ def seabed_for(key: str) -> SeabedConfig:
     the cruise depth, so the lock comes and goes with the relief and the attitude; "canyon" a steep
     canyon; "nominal" a rough bottom at 60 m."""
     if key == "deep":
-        return SeabedConfig(kind="rough", depth_m=float(DEPTH_M + 0.99 * 90.0 * np.cos(np.radians(30))),
-                            size_m=3000, roughness_m=1.5)
+        return SeabedConfig(
+            kind="rough", depth_m=float(DEPTH_M + 0.99 * 90.0 * np.cos(np.radians(30))), size_m=3000, roughness_m=1.5
+        )
     if key == "canyon":
-        return SeabedConfig(kind="canyon", depth_m=45.0, size_m=3000, seed=3, canyon_depth_m=30.0,
-                            canyon_width_m=60.0, canyon_wall_m=12.0)
+        return SeabedConfig(
+            kind="canyon",
+            depth_m=45.0,
+            size_m=3000,
+            seed=3,
+            canyon_depth_m=30.0,
+            canyon_width_m=60.0,
+            canyon_wall_m=12.0,
+        )
     return SeabedConfig(kind="rough", depth_m=60.0, size_m=3000, roughness_m=1.0)
 
 
@@ -103,8 +120,9 @@ def plan_simulations(grid: dict) -> list[dict]:
                     if not full and noise != nominal_noise and ci > 0:
                         continue
                     key = condition(grid, name).seabed
-                    sims.setdefault((m, cur, key), {"maneuver": m, "current": cur, "seabed": seabed_for(key),
-                                                     "dvls": []})["dvls"].append((name, noise))
+                    sims.setdefault(
+                        (m, cur, key), {"maneuver": m, "current": cur, "seabed": seabed_for(key), "dvls": []}
+                    )["dvls"].append((name, noise))
     return list(sims.values())
 
 
@@ -116,25 +134,45 @@ def simulate(grid: dict, sim: dict, index: int) -> list[dict]:
     seeds = vehicle_seeds(ss, n)
     headings = np.random.default_rng(ss).uniform(-180, 180, n)
     missions = [mission(sim["maneuver"], dur, float(h), grid) for h in headings]
-    cur = [CurrentConfig(speed_mps=sim["current"], direction_deg=float(d), sigma_mps=0.0)
-           for d in np.random.default_rng(np.random.SeedSequence(ss.entropy, spawn_key=(index, 1))).uniform(0, 360, n)]
+    cur = [
+        CurrentConfig(speed_mps=sim["current"], direction_deg=float(d), sigma_mps=0.0)
+        for d in np.random.default_rng(np.random.SeedSequence(ss.entropy, spawn_key=(index, 1))).uniform(0, 360, n)
+    ]
     world = World(grid["vehicle"], n=n, currents=cur, current_seed=seeds, seabed=sim["seabed"])
     control_every, record_every = round(CONTROL_S / world.dt), round(RECORD_S / world.dt)
     if abs(control_every * world.dt - CONTROL_S) > 1e-9 or abs(record_every * world.dt - RECORD_S) > 1e-9:
-        raise GridError(f"the simulation step {world.dt} s must divide the control period {CONTROL_S} s "
-                        f"and the record period {RECORD_S} s")
+        raise GridError(
+            f"the simulation step {world.dt} s must divide the control period {CONTROL_S} s "
+            f"and the record period {RECORD_S} s"
+        )
     MissionController.initial_state(world, missions)
     dvls = [DVL(dvl_for(condition(grid, c), s, grid), seeds) for c, s in sim["dvls"]]
-    run(world, dur, MissionController(world, missions, CONTROL_S), control_every=control_every,
-        record_every=record_every, sensors=dvls)
+    run(
+        world,
+        dur,
+        MissionController(world, missions, CONTROL_S),
+        control_every=control_every,
+        record_every=record_every,
+        sensors=dvls,
+    )
     label = LABELS[grid["label"]]
     out = []
     for (cond, noise), dvl in zip(sim["dvls"], dvls):
         r = dvl.result()
         for i in range(n):
-            out.append({"maneuver": sim["maneuver"], "condition": cond, "noise_mps": noise, "current_mps": sim["current"],
-                        "vehicle": i, "time_s": r["time_s"], "v_body": r["velocity_body_mps"][:, i],
-                        "valid": r["bottom_lock"][:, i].astype(bool), "label": r[label][:, i]})
+            out.append(
+                {
+                    "maneuver": sim["maneuver"],
+                    "condition": cond,
+                    "noise_mps": noise,
+                    "current_mps": sim["current"],
+                    "vehicle": i,
+                    "time_s": r["time_s"],
+                    "v_body": r["velocity_body_mps"][:, i],
+                    "valid": r["bottom_lock"][:, i].astype(bool),
+                    "label": r[label][:, i],
+                }
+            )
     return out
 
 

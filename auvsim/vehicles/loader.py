@@ -6,6 +6,7 @@ parameters sit beside it in `<custom><numeric name="hydro_..."/>` fields, all
 in SI units and in Fossen's FRD body frame at CO. `load_vehicle` reads both,
 checks every field and builds the 6x6 mass matrices.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -22,6 +23,7 @@ def _models_dir() -> Path:
     """The shipped vehicles: package data `auvsim.models_xml` in an installed wheel (mapped from the
     top-level models_xml/ by pyproject.toml), else models_xml/ beside the package in a checkout."""
     from importlib import resources
+
     inside = Path(str(resources.files("auvsim") / "models_xml"))
     beside = Path(__file__).resolve().parents[2] / "models_xml"
     return inside if inside.is_dir() else beside
@@ -74,27 +76,45 @@ FIELDS = {
 # Optional numeric fields: name: (default, (lowest, highest), description). A value outside
 # the range is refused naming the field; the defaults reproduce Fossen's REMUS model.
 OPTIONAL_FIELDS = {
-    "hydro_hull_sway_lift": (0.0, (0.0, 2.0),
-                             "hull lift in the horizontal plane (sideslip) as a fraction of the vertical-plane "
-                             "lift slope [-]; 0 = Fossen's model (lift from angle of attack only), 1 = an "
-                             "axisymmetric hull"),
-    "hydro_fin_rate_max_degps": (0.0, (0.0, 1000.0),
-                                 "fin servo slew-rate limit [deg/s] on the command entering the fin's "
-                                 "first-order lag; 0 = no limit (Fossen's model)"),
+    "hydro_hull_sway_lift": (
+        0.0,
+        (0.0, 2.0),
+        "hull lift in the horizontal plane (sideslip) as a fraction of the vertical-plane "
+        "lift slope [-]; 0 = Fossen's model (lift from angle of attack only), 1 = an "
+        "axisymmetric hull",
+    ),
+    "hydro_fin_rate_max_degps": (
+        0.0,
+        (0.0, 1000.0),
+        "fin servo slew-rate limit [deg/s] on the command entering the fin's "
+        "first-order lag; 0 = no limit (Fossen's model)",
+    ),
 }
 
 
 #: optional autopilot gains `<custom><numeric name="autopilot_<gain>" data="..."/>` (all or none;
 #: SI units, see autopilot.AutopilotGains); each must be finite and >= 0 (pitch_max_deg > 0)
-AUTOPILOT_FIELDS = ("speed_kp", "speed_ki", "heading_kp", "heading_ki", "heading_kd", "depth_kp", "depth_ki",
-                    "pitch_max_deg", "pitch_kp", "pitch_kd")
+AUTOPILOT_FIELDS = (
+    "speed_kp",
+    "speed_ki",
+    "heading_kp",
+    "heading_ki",
+    "heading_kd",
+    "depth_kp",
+    "depth_ki",
+    "pitch_max_deg",
+    "pitch_kp",
+    "pitch_kd",
+)
 
 # Text fields `<custom><text name="hydro_..." data="..."/>`: name: (allowed values, default, description).
 TEXT_FIELDS = {
     "hydro_crossflow_quadrature": (
-        ("midpoint", "fossen"), "midpoint",
+        ("midpoint", "fossen"),
+        "midpoint",
         "cross-flow strip rule: 'midpoint' (n strip centres, the integral's midpoint rule) or "
-        "'fossen' (n + 1 full-weight points from -L/2 to +L/2, as Fossen's crossFlowDrag)"),
+        "'fossen' (n + 1 full-weight points from -L/2 to +L/2, as Fossen's crossFlowDrag)",
+    ),
 }
 
 
@@ -104,13 +124,13 @@ class Vehicle:
 
     name: str
     path: Path
-    body_xml: str              # the MJCF <body> element, FLU frame, without a joint
+    body_xml: str  # the MJCF <body> element, FLU frame, without a joint
     mass_kg: float
-    r_cg_frd_m: np.ndarray     # centre of gravity w.r.t. CO, FRD [m]
+    r_cg_frd_m: np.ndarray  # centre of gravity w.r.t. CO, FRD [m]
     inertia_cg_frd: np.ndarray  # 3x3 inertia about CG, FRD axes [kg m^2]
-    M_rb: np.ndarray           # 6x6 rigid-body mass matrix at CO, FRD
-    M_a: np.ndarray            # 6x6 added-mass matrix at CO, FRD
-    hydro: dict                # the hydro_* fields (floats or arrays), SI
+    M_rb: np.ndarray  # 6x6 rigid-body mass matrix at CO, FRD
+    M_a: np.ndarray  # 6x6 added-mass matrix at CO, FRD
+    hydro: dict  # the hydro_* fields (floats or arrays), SI
     description: str = ""
     autopilot: dict = dataclasses.field(default_factory=dict)  # autopilot_* gains from the file (or empty)
 
@@ -161,7 +181,7 @@ def _parse_autopilot(root: ET.Element, path: Path) -> dict:
         name = el.get("name") or ""
         if not name.startswith("autopilot_"):
             continue
-        key = name[len("autopilot_"):]
+        key = name[len("autopilot_") :]
         if key not in AUTOPILOT_FIELDS:
             raise VehicleConfigError(f"{path.name}: unknown field {name} (autopilot gains: {list(AUTOPILOT_FIELDS)})")
         try:
@@ -169,12 +189,15 @@ def _parse_autopilot(root: ET.Element, path: Path) -> dict:
         except ValueError:
             v = []
         if len(v) != 1 or not np.isfinite(v[0]) or v[0] < 0 or (key == "pitch_max_deg" and not 0 < v[0] <= 90):
-            raise VehicleConfigError(f"{path.name}: field {name} must be one finite number >= 0"
-                                     f"{' in (0, 90]' if key == 'pitch_max_deg' else ''}, got {el.get('data')!r}")
+            raise VehicleConfigError(
+                f"{path.name}: field {name} must be one finite number >= 0"
+                f"{' in (0, 90]' if key == 'pitch_max_deg' else ''}, got {el.get('data')!r}"
+            )
         gains[key] = v[0]
     if gains and set(gains) != set(AUTOPILOT_FIELDS):
-        raise VehicleConfigError(f"{path.name}: autopilot gains are all or none; missing "
-                                 f"{sorted(set(AUTOPILOT_FIELDS) - set(gains))}")
+        raise VehicleConfigError(
+            f"{path.name}: autopilot gains are all or none; missing {sorted(set(AUTOPILOT_FIELDS) - set(gains))}"
+        )
     return gains
 
 
@@ -201,22 +224,30 @@ def _parse_fields(root: ET.Element, path: Path) -> dict:
             raise VehicleConfigError(f"{path.name}: field {name} needs {count} value(s), got {v.size}")
         if not np.all(np.isfinite(v)):
             raise VehicleConfigError(f"{path.name}: field {name} is not finite: {v}")
-        bad = {"pos": v <= 0, "nonneg": v < 0, "bool": (v != 0) & (v != 1),
-               "unit": (v <= 0) | (v > 1), "strips": (v < 2) | (v != np.round(v)),
-               "any": np.zeros(v.shape, bool)}[check]
+        bad = {
+            "pos": v <= 0,
+            "nonneg": v < 0,
+            "bool": (v != 0) & (v != 1),
+            "unit": (v <= 0) | (v > 1),
+            "strips": (v < 2) | (v != np.round(v)),
+            "any": np.zeros(v.shape, bool),
+        }[check]
         if np.any(bad):
-            rule = {"pos": "> 0", "nonneg": ">= 0", "bool": "0 or 1", "unit": "in (0, 1]",
-                    "strips": "an integer >= 2"}[check]
+            rule = {"pos": "> 0", "nonneg": ">= 0", "bool": "0 or 1", "unit": "in (0, 1]", "strips": "an integer >= 2"}[
+                check
+            ]
             raise VehicleConfigError(f"{path.name}: field {name} must be {rule}, got {v.tolist()}")
         out[name] = float(v[0]) if count == 1 else v.copy()
     for name, (default, (lo, hi), desc) in OPTIONAL_FIELDS.items():
         v = numerics.get(name, np.array([default]))
         if v.size != 1 or not np.isfinite(v[0]) or not lo <= v[0] <= hi:
-            raise VehicleConfigError(f"{path.name}: field {name} must be one number in [{lo:g}, {hi:g}] "
-                                     f"({desc}), got {v.tolist()}")
+            raise VehicleConfigError(
+                f"{path.name}: field {name} must be one number in [{lo:g}, {hi:g}] ({desc}), got {v.tolist()}"
+            )
         out[name] = float(v[0])
-    texts = {el.get("name"): el.get("data", "") for el in root.iter("text")
-             if (el.get("name") or "").startswith("hydro_")}
+    texts = {
+        el.get("name"): el.get("data", "") for el in root.iter("text") if (el.get("name") or "").startswith("hydro_")
+    }
     unknown = sorted(set(texts) - set(TEXT_FIELDS))
     if unknown:
         raise VehicleConfigError(f"{path.name}: unknown field(s) {unknown}")
@@ -280,12 +311,21 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     if eig.min() <= 0:
         raise VehicleConfigError(
             f"{path.name}: field hydro_added_mass makes M_RB + M_A not positive definite "
-            f"(smallest eigenvalue {eig.min():.3g})")
+            f"(smallest eigenvalue {eig.min():.3g})"
+        )
     desc_el = root.find("custom/text[@name='description']")
     return Vehicle(
-        name=path.stem, path=path, body_xml=ET.tostring(body, encoding="unicode"),
-        mass_kg=m, r_cg_frd_m=r_g, inertia_cg_frd=I_g, M_rb=M_rb, M_a=M_a, hydro=hydro,
-        description=desc_el.get("data", "") if desc_el is not None else "", autopilot=autopilot,
+        name=path.stem,
+        path=path,
+        body_xml=ET.tostring(body, encoding="unicode"),
+        mass_kg=m,
+        r_cg_frd_m=r_g,
+        inertia_cg_frd=I_g,
+        M_rb=M_rb,
+        M_a=M_a,
+        hydro=hydro,
+        description=desc_el.get("data", "") if desc_el is not None else "",
+        autopilot=autopilot,
     )
 
 

@@ -1,4 +1,5 @@
 """DVL calibration: injected errors recovered from synthetic data, the Snapir latency, bad input."""
+
 import json
 from pathlib import Path
 
@@ -14,18 +15,30 @@ from auvsim.importers.snapir import import_snapir
 SNAPIR = Path(__file__).resolve().parents[3] / "shared" / "data" / "snapir_akit"
 needs_data = pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir data not found beside the repository")
 
-INJECTED = {"latency_s": -1.3, "lever_arm_m": [-1.2, 0.1, 0.3], "misalignment_rpy_deg": [0.0, 0.5, 1.5],
-            "scale_factor": 0.004, "horizontal_noise_mps": 0.03}
+INJECTED = {
+    "latency_s": -1.3,
+    "lever_arm_m": [-1.2, 0.1, 0.3],
+    "misalignment_rpy_deg": [0.0, 0.5, 1.5],
+    "scale_factor": 0.004,
+    "horizontal_noise_mps": 0.03,
+}
 
 
 @pytest.fixture(scope="module")
 def injected(tmp_path_factory):
     d = tmp_path_factory.mktemp("cal")
-    cfg = {"name": "inject",
-           "dataset": {"trajectories": 3, "duration_s": 300.0, "seed": 3, "vehicle": "snapir_a18d", "batch_size": 3},
-           "mission": {"speed_mps": [1.5, 2.5], "depth_m": [8.0, 25.0], "segment_s": [20.0, 60.0],
-                       "maneuvers": ["heading_change", "zigzag", "dive", "climb", "turn"]},
-           "seabed": {"kind": "flat", "depth_m": 60.0, "size_m": 4000.0}, "dvl": dict(INJECTED)}
+    cfg = {
+        "name": "inject",
+        "dataset": {"trajectories": 3, "duration_s": 300.0, "seed": 3, "vehicle": "snapir_a18d", "batch_size": 3},
+        "mission": {
+            "speed_mps": [1.5, 2.5],
+            "depth_m": [8.0, 25.0],
+            "segment_s": [20.0, 60.0],
+            "maneuvers": ["heading_change", "zigzag", "dive", "climb", "turn"],
+        },
+        "seabed": {"kind": "flat", "depth_m": 60.0, "size_m": 4000.0},
+        "dvl": dict(INJECTED),
+    }
     datagen.generate(cfg, d / "inj.h5", progress=False)
     res = calibrate(d / "inj.h5", d / "out")
     return d, res
@@ -37,7 +50,9 @@ def test_injected_errors_are_recovered(injected):
     _, r = injected
     assert r["latency_s"]["value"] == pytest.approx(-1.3, abs=0.1)
     lx, ly, lz = r["lever_arm_m"]["value"]
-    assert lx == pytest.approx(-1.2, abs=0.1) and ly == pytest.approx(0.1, abs=0.1) and lz == pytest.approx(0.3, abs=0.2)
+    assert (
+        lx == pytest.approx(-1.2, abs=0.1) and ly == pytest.approx(0.1, abs=0.1) and lz == pytest.approx(0.3, abs=0.2)
+    )
     _, pitch, yaw = r["misalignment_rpy_deg"]["value"]
     assert pitch == pytest.approx(0.5, abs=0.2) and yaw == pytest.approx(1.5, abs=0.2)
     assert r["scale_factor"]["value"] == pytest.approx(0.004, abs=0.002)
@@ -50,8 +65,14 @@ def test_outputs_have_the_stated_keys_and_the_toml_generates(injected):
     d, _ = injected
     out = d / "out"
     cal = json.loads((out / "calibration.json").read_text())
-    assert list(cal) == ["latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "noise_mps",
-                         "per_trajectory"]
+    assert list(cal) == [
+        "latency_s",
+        "lever_arm_m",
+        "misalignment_rpy_deg",
+        "scale_factor",
+        "noise_mps",
+        "per_trajectory",
+    ]
     assert len(cal["per_trajectory"]) == 3 and cal["per_trajectory"][0]["lock"]["bottom_lock_fraction"] > 0.9
     report = (out / "report.md").read_text()
     for fig in ("fit_vs_latency.png", "residuals.png", "residual_vs_yaw_rate.png"):
@@ -65,11 +86,13 @@ def test_outputs_have_the_stated_keys_and_the_toml_generates(injected):
 
 def test_a_term_the_data_cannot_determine_is_not_a_number(tmp_path):
     """Straight runs only: no rotation, so no lever arm; it is reported as null with a note."""
-    cfg = {"dataset": {"trajectories": 2, "duration_s": 200.0, "seed": 1, "vehicle": "snapir_a18d", "batch_size": 2},
-           "mission": {"maneuvers": ["straight"], "depth_m": [10.0, 10.0]},
-           "seabed": {"kind": "flat", "depth_m": 60.0, "size_m": 4000.0},
-           "current": {"speed_mps": [0.0, 0.0], "sigma_mps": 0.0},
-           "dvl": {"latency_s": -1.0, "lever_arm_m": [-1.5, 0.0, 0.0]}}
+    cfg = {
+        "dataset": {"trajectories": 2, "duration_s": 200.0, "seed": 1, "vehicle": "snapir_a18d", "batch_size": 2},
+        "mission": {"maneuvers": ["straight"], "depth_m": [10.0, 10.0]},
+        "seabed": {"kind": "flat", "depth_m": 60.0, "size_m": 4000.0},
+        "current": {"speed_mps": [0.0, 0.0], "sigma_mps": 0.0},
+        "dvl": {"latency_s": -1.0, "lever_arm_m": [-1.5, 0.0, 0.0]},
+    }
     datagen.generate(cfg, tmp_path / "s.h5", progress=False)
     r = calibrate(tmp_path / "s.h5", tmp_path / "out")
     assert None in r["lever_arm_m"]["value"] and "note" in r["lever_arm_m"]
@@ -113,8 +136,10 @@ def test_bad_input_is_named(tmp_path, injected, capsys):
     with pytest.raises(CalibrationError, match="no reference velocity"):
         calibrate(noref, tmp_path / "o2")
     # too short
-    cfg = {"dataset": {"trajectories": 1, "duration_s": 30.0, "vehicle": "snapir_a18d"},
-           "seabed": {"kind": "flat", "depth_m": 60.0, "size_m": 4000.0}}
+    cfg = {
+        "dataset": {"trajectories": 1, "duration_s": 30.0, "vehicle": "snapir_a18d"},
+        "seabed": {"kind": "flat", "depth_m": 60.0, "size_m": 4000.0},
+    }
     datagen.generate(cfg, tmp_path / "short.h5", progress=False)
     with pytest.raises(CalibrationError, match="the fit needs at least"):
         calibrate(tmp_path / "short.h5", tmp_path / "o3")

@@ -1,6 +1,7 @@
 """The kinematics the Snapir model is fitted to (auvsim/calibration/kinematics.py), against a recording
 built by hand: a vehicle at 2 m/s whose yaw rate is a known sine and whose sway velocity is
 exactly −1.5 m × yaw rate + 0.01 m/s."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,14 +17,24 @@ SLOPE_M = -1.5
 
 def _recording(path):
     t = np.arange(400.0)
-    r = np.deg2rad(10.0) * np.sin(2 * np.pi * t / 100.0)           # rad/s
-    yaw = np.deg2rad(10.0) * 100.0 / (2 * np.pi) * (1 - np.cos(2 * np.pi * t / 100.0))   # ∫ r dt
+    r = np.deg2rad(10.0) * np.sin(2 * np.pi * t / 100.0)  # rad/s
+    yaw = np.deg2rad(10.0) * 100.0 / (2 * np.pi) * (1 - np.cos(2 * np.pi * t / 100.0))  # ∫ r dt
     u, v = np.full_like(t, 2.0), SLOPE_M * r + 0.01
     zeros = np.zeros_like(t)
     C = frames.euler_to_rotmat(zeros, zeros, yaw)
     v_ned = frames.apply(C, np.column_stack([u, v, zeros]))
-    truth = {"time_s": t, "north": np.cumsum(v_ned[:, 0]), "east": np.cumsum(v_ned[:, 1]), "down": zeros + 10,
-             "vn": v_ned[:, 0], "ve": v_ned[:, 1], "vd": v_ned[:, 2], "roll": zeros, "pitch": zeros, "yaw": yaw}
+    truth = {
+        "time_s": t,
+        "north": np.cumsum(v_ned[:, 0]),
+        "east": np.cumsum(v_ned[:, 1]),
+        "down": zeros + 10,
+        "vn": v_ned[:, 0],
+        "ve": v_ned[:, 1],
+        "vd": v_ned[:, 2],
+        "roll": zeros,
+        "pitch": zeros,
+        "yaw": yaw,
+    }
     dvl = {"time_s": t, "vx": u, "vy": v, "vz": zeros}
     write_dataset(path, {"rec01": build_trajectory(dvl, truth)}, {"rec01": "train"}, {"name": "hand"})
     return t, np.rad2deg(r), v
@@ -46,8 +57,18 @@ def test_kinematics_of_a_hand_built_recording(tmp_path):
 def test_no_turns_means_no_slope(tmp_path):
     t = np.arange(100.0)
     zeros = np.zeros_like(t)
-    truth = {"time_s": t, "north": 2 * t, "east": zeros, "down": zeros + 5, "vn": zeros + 2, "ve": zeros, "vd": zeros,
-             "roll": zeros, "pitch": zeros, "yaw": zeros}
+    truth = {
+        "time_s": t,
+        "north": 2 * t,
+        "east": zeros,
+        "down": zeros + 5,
+        "vn": zeros + 2,
+        "ve": zeros,
+        "vd": zeros,
+        "roll": zeros,
+        "pitch": zeros,
+        "yaw": zeros,
+    }
     dvl = {"time_s": t, "vx": zeros + 2, "vy": zeros, "vz": zeros}
     write_dataset(tmp_path / "s.h5", {"s01": build_trajectory(dvl, truth)}, {"s01": "train"}, {"name": "hand"})
     with pytest.raises(ValueError, match="sideslip slope is undetermined"):
@@ -57,7 +78,9 @@ def test_no_turns_means_no_slope(tmp_path):
 def test_candidate_files_set_the_fitted_fields(tmp_path):
     base = (MODELS_DIR / "remus100_fossen" / "remus100_fossen.xml").read_text()
     r0 = get_numeric(base, "hydro_rudder")
-    xml = candidate_xml(base, {"hydro_hull_sway_lift": 1.5, "rudder_area_scale": 2.0, "hydro_fin_rate_max_degps": 7.0}, r0)
+    xml = candidate_xml(
+        base, {"hydro_hull_sway_lift": 1.5, "rudder_area_scale": 2.0, "hydro_fin_rate_max_degps": 7.0}, r0
+    )
     p = tmp_path / "cand.xml"
     p.write_text(xml)
     h = load_vehicle(p).hydro

@@ -1,4 +1,5 @@
 """generate.py and auvsim.data.generate: reproducible, safe, resumable HDF5 datasets."""
+
 import json
 
 import h5py
@@ -21,9 +22,11 @@ def tiny(**dataset):
 def arrays(path):
     out = {}
     with h5py.File(path, "r") as f:
+
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset):
                 out[name] = obj[()]
+
         f.visititems(visit)
     return out
 
@@ -70,6 +73,7 @@ def test_format_attributes_units_and_compression(reference):
             assert key in g.attrs
         assert set(g) == {"truth", "dvl", "imu", "depth"}
         n = 0
+
         def visit(name, obj):
             nonlocal n
             if isinstance(obj, h5py.Dataset):
@@ -77,6 +81,7 @@ def test_format_attributes_units_and_compression(reference):
                 assert obj.attrs["units"] and obj.attrs["frame"], name
                 if obj.size > 64:
                     assert obj.compression == "gzip", name
+
         f.visititems(visit)
         assert n > 40
         # the DVL group carries both acceleration labels at its stamps
@@ -99,7 +104,7 @@ def test_resume_keeps_finished_trajectories(reference, tmp_path, monkeypatch):
     monkeypatch.setattr(datagen, "simulate_batch", flaky)
     with pytest.raises(KeyboardInterrupt):
         datagen.generate(tiny(), p, progress=False)
-    assert not p.exists()                       # nothing that looks complete
+    assert not p.exists()  # nothing that looks complete
     partial = p.with_name(p.name + ".partial")
     with h5py.File(partial, "r") as f:
         assert not f.attrs["complete"] and len(f["trajectories"]) == 2
@@ -136,25 +141,33 @@ def test_truncated_or_corrupted_files_raise_clear_errors(reference, tmp_path):
         open_dataset(tmp_path / "missing.h5")
 
 
-@pytest.mark.parametrize("section,key,value,message", [
-    ("dataset", "trajectoriez", 3, "dataset: unknown key(s) ['trajectoriez']"),
-    ("dataset", "duration_s", "long", "dataset.duration_s: expected float"),
-    ("dataset", "trajectories", 0, "dataset.trajectories: 0 is outside"),
-    ("dvl", "loss_probability", 1.5, "dvl.loss_probability: 1.5 is outside [0, 1]"),
-    ("dvl", "horizontal_noise_mps", -0.1, "dvl.horizontal_noise_mps"),
-    ("dvl", "outages", [{"start_s": 500.0, "end_s": 600.0}], "dvl.outages[0]: starts at 500.0 s, after the run ends"),
-    ("dvl", "beam_azimuths_deg", [0.0, 90.0], "dvl.beam_azimuths_deg: need at least 3 beams"),
-    ("imu", "preset", "quantum", "imu.preset: unknown 'quantum'"),
-    ("mission", "depth_m", [5.0, 80.0], "mission.depth_m: deepest mission depth"),
-    ("seabed", "kind", "mountain", "seabed.kind"),
-    ("waves", "significant_height_m", [0.5, 0.2], "waves.significant_height_m: need 0.0 <= low <= high"),
-    ("waves", "components", 0, "waves.components: 0 is outside"),
-    ("dvl", "latency_s", [-0.5, -1.5], "dvl.latency_s: need min <= max"),
-    ("dvl", "latency_s", [-20.0, 0.0], "dvl.latency_s: -20.0 is outside [-10, 10]"),
-    ("dvl", "latency_s", [0.011, 0.019], "dvl.latency_s: the range [0.011, 0.019] holds no multiple"),
-    ("dvl", "lever_arm_m", [[-2.0, -1.0], 0.0, "x"], "dvl.lever_arm_m: expected numbers or [min, max]"),
-    ("dvl", "axis_noise_mps", [0.0, [0.01, 0.05], -0.1], "dvl.axis_noise_mps[2]: -0.1 is outside"),
-])
+@pytest.mark.parametrize(
+    "section,key,value,message",
+    [
+        ("dataset", "trajectoriez", 3, "dataset: unknown key(s) ['trajectoriez']"),
+        ("dataset", "duration_s", "long", "dataset.duration_s: expected float"),
+        ("dataset", "trajectories", 0, "dataset.trajectories: 0 is outside"),
+        ("dvl", "loss_probability", 1.5, "dvl.loss_probability: 1.5 is outside [0, 1]"),
+        ("dvl", "horizontal_noise_mps", -0.1, "dvl.horizontal_noise_mps"),
+        (
+            "dvl",
+            "outages",
+            [{"start_s": 500.0, "end_s": 600.0}],
+            "dvl.outages[0]: starts at 500.0 s, after the run ends",
+        ),
+        ("dvl", "beam_azimuths_deg", [0.0, 90.0], "dvl.beam_azimuths_deg: need at least 3 beams"),
+        ("imu", "preset", "quantum", "imu.preset: unknown 'quantum'"),
+        ("mission", "depth_m", [5.0, 80.0], "mission.depth_m: deepest mission depth"),
+        ("seabed", "kind", "mountain", "seabed.kind"),
+        ("waves", "significant_height_m", [0.5, 0.2], "waves.significant_height_m: need 0.0 <= low <= high"),
+        ("waves", "components", 0, "waves.components: 0 is outside"),
+        ("dvl", "latency_s", [-0.5, -1.5], "dvl.latency_s: need min <= max"),
+        ("dvl", "latency_s", [-20.0, 0.0], "dvl.latency_s: -20.0 is outside [-10, 10]"),
+        ("dvl", "latency_s", [0.011, 0.019], "dvl.latency_s: the range [0.011, 0.019] holds no multiple"),
+        ("dvl", "lever_arm_m", [[-2.0, -1.0], 0.0, "x"], "dvl.lever_arm_m: expected numbers or [min, max]"),
+        ("dvl", "axis_noise_mps", [0.0, [0.01, 0.05], -0.1], "dvl.axis_noise_mps[2]: -0.1 is outside"),
+    ],
+)
 def test_config_errors_name_the_key_before_simulating(tmp_path, section, key, value, message):
     cfg = tiny()
     cfg.setdefault(section, {})[key] = value
@@ -167,8 +180,23 @@ def test_config_errors_name_the_key_before_simulating(tmp_path, section, key, va
 
 def test_cli_overrides_and_errors(tmp_path, capsys):
     out = tmp_path / "cli.h5"
-    rc = generate_main(["--preset", "quick", "--out", str(out), "--trajectories", "2", "--duration", "10",
-                        "--set", "dvl.loss_probability=0.1", "--set", "dataset.batch_size=2", "--quiet"])
+    rc = generate_main(
+        [
+            "--preset",
+            "quick",
+            "--out",
+            str(out),
+            "--trajectories",
+            "2",
+            "--duration",
+            "10",
+            "--set",
+            "dvl.loss_probability=0.1",
+            "--set",
+            "dataset.batch_size=2",
+            "--quiet",
+        ]
+    )
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["trajectories"] == 2 and summary["bytes_per_trajectory"] > 0
@@ -194,7 +222,7 @@ def test_windows_policies_and_labels(reference):
         assert np.isfinite(w.X).all() and w.valid.all()
         tid, ping = w.tid[3], w.ping[3]
         d = ds.load(tid, groups=("dvl",))["dvl"]
-        np.testing.assert_array_equal(w.X[3], d["velocity_body_mps"][ping - 4: ping + 1])
+        np.testing.assert_array_equal(w.X[3], d["velocity_body_mps"][ping - 4 : ping + 1])
         np.testing.assert_array_equal(w.y[3], d["vdot_b_mps2"][ping])
         wi = load_windows(ds, "train", 5, "a_inertial_b", label_source="stored")
         np.testing.assert_array_equal(wi.y[3], d["a_inertial_b_mps2"][ping])
@@ -214,7 +242,11 @@ def test_mask_policy_keeps_windows_with_gaps(tmp_path):
 
 def test_unknown_preset_lists_dataset_presets_only():
     from auvsim.data.config import ConfigError, load_preset
-    with pytest.raises(ConfigError, match=r"known: \['paper', 'quick', 'snapir_calibrated', 'snapir_coverage', 'snapir_near_surface', 'stress'\]"):
+
+    with pytest.raises(
+        ConfigError,
+        match=r"known: \['paper', 'quick', 'snapir_calibrated', 'snapir_coverage', 'snapir_near_surface', 'stress'\]",
+    ):
         load_preset("nope")
 
 
@@ -237,9 +269,14 @@ def test_dvl_error_ranges_are_drawn_per_trajectory_and_independent_of_batching(t
     recorded in the trajectory's attributes, the latency on the simulation grid, the same whatever
     the batch, and the record obeys measured_at = stamp − latency."""
     cfg = tiny(batch_size=4)
-    cfg["dvl"] = {"latency_s": [-1.75, -0.5], "lever_arm_m": [[-2.0, -1.5], 0.0, [0.1, 0.3]],
-                  "misalignment_rpy_deg": [0.0, [-0.5, 0.5], [-2.0, 2.0]], "scale_factor": [-0.004, 0.004],
-                  "axis_noise_mps": [[0.0, 0.01], [0.02, 0.04], 0.0], "axis_noise_tau_s": 5.0}
+    cfg["dvl"] = {
+        "latency_s": [-1.75, -0.5],
+        "lever_arm_m": [[-2.0, -1.5], 0.0, [0.1, 0.3]],
+        "misalignment_rpy_deg": [0.0, [-0.5, 0.5], [-2.0, 2.0]],
+        "scale_factor": [-0.004, 0.004],
+        "axis_noise_mps": [[0.0, 0.01], [0.02, 0.04], 0.0],
+        "axis_noise_tau_s": 5.0,
+    }
     together = generate_together_and_apart(cfg, tmp_path, workers_apart=1)
     lat = []
     with h5py.File(together, "r") as f:
@@ -257,8 +294,15 @@ def test_dvl_error_ranges_are_drawn_per_trajectory_and_independent_of_batching(t
     assert len(set(lat)) == 4  # drawn, not shared
 
 
-@pytest.mark.parametrize("opts", [{"compression": "lzf"}, {"compression": "none"},
-                                  {"compression": "gzip", "compression_level": 6}, {"float32": True}])
+@pytest.mark.parametrize(
+    "opts",
+    [
+        {"compression": "lzf"},
+        {"compression": "none"},
+        {"compression": "gzip", "compression_level": 6},
+        {"float32": True},
+    ],
+)
 def test_storage_options_keep_the_arrays(reference, tmp_path, opts):
     p = tmp_path / "opt.h5"
     datagen.generate(tiny(**opts), p, workers=1, progress=False)
@@ -274,8 +318,12 @@ def test_storage_options_keep_the_arrays(reference, tmp_path, opts):
         assert f["trajectories/000000/dvl/velocity_dvl_mps"].dtype == np.float64
     for name, a in ref.items():
         b = got[name]
-        if opts.get("float32") and ("/truth/" in name or "/imu/" in name) and a.dtype == np.float64 \
-                and not name.endswith("time_s"):
+        if (
+            opts.get("float32")
+            and ("/truth/" in name or "/imu/" in name)
+            and a.dtype == np.float64
+            and not name.endswith("time_s")
+        ):
             assert b.dtype == np.float32, name
             assert np.array_equal(b, a.astype(np.float32), equal_nan=True), name
         else:

@@ -1,4 +1,5 @@
 """Datasets that open in standard tools: CF attributes, a time coordinate in xarray, the seabed rebuilt."""
+
 from __future__ import annotations
 
 import h5py
@@ -44,10 +45,12 @@ def test_every_group_has_a_time_coordinate_in_xarray(small):
 def test_units_are_cf_strings(small):
     seen = set()
     with h5py.File(small) as f:
+
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset) and name.startswith("trajectories"):
                 seen.add(obj.attrs["units"])
                 assert obj.attrs["long_name"], name
+
         f.visititems(visit)
     allowed = {"1", "m", "s", "rad", "m s-1", "m s-2", "rad s-1", "rad s-2"}
     assert seen <= allowed, seen - allowed
@@ -63,4 +66,4 @@ def test_seabed_rebuilt_from_the_dataset_gives_the_stored_altitudes(small):
             alt = sb.altitude(tr["pos_ned_m"])
             assert np.isfinite(alt).all()
             assert np.abs(alt - tr["altitude_m"]).max() < 1e-9
-            assert np.ptp(tr["altitude_m"]) > 0.1        # a rough seabed: altitude varies along the track
+            assert np.ptp(tr["altitude_m"]) > 0.1  # a rough seabed: altitude varies along the track

@@ -1,4 +1,5 @@
 """The MuJoCo world moves with the exact Fossen dynamics: added mass, batching, divergence."""
+
 import numpy as np
 import pytest
 
@@ -51,8 +52,10 @@ def _spread_states(n, seed):
     w_b = rng.normal(0, 0.05, (n, 3))
     ctrl = np.column_stack([rng.uniform(-0.25, 0.25, n), rng.uniform(-0.25, 0.25, n), rng.uniform(300, 1500, n)])
     pos = rng.normal(0, 50, (n, 3)) + [0, 0, 50]
-    currents = [CurrentConfig(speed_mps=float(s), direction_deg=float(d), sigma_mps=0.05, tau_s=100.0)
-                for s, d in zip(rng.uniform(0, 0.5, n), rng.uniform(0, 360, n))]
+    currents = [
+        CurrentConfig(speed_mps=float(s), direction_deg=float(d), sigma_mps=0.05, tau_s=100.0)
+        for s, d in zip(rng.uniform(0, 0.5, n), rng.uniform(0, 360, n))
+    ]
     return pos, q, v_b, w_b, ctrl, currents
 
 
@@ -64,7 +67,7 @@ def test_vehicle_alone_equals_vehicle_in_batch_of_64():
     batch.set_state(pos, q, v_b, w_b)
     batch.set_controls(*ctrl.T)
     alone = World("remus100_fossen", n=1, currents=currents[k], current_seed=[seeds[k]])
-    alone.set_state(pos[k:k + 1], q[k:k + 1], v_b[k:k + 1], w_b[k:k + 1])
+    alone.set_state(pos[k : k + 1], q[k : k + 1], v_b[k : k + 1], w_b[k : k + 1])
     alone.set_controls(*ctrl[k])
     for _ in range(30):  # 30 s, changing controls every second
         batch.step(100)

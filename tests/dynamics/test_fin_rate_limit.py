@@ -3,6 +3,7 @@
 A step command U to a fin with rate limit ρ and lag τ: the input ramps u(t) = min(ρt, U), and
 the first-order lag x' = (u − x)/τ gives x = ρ(t − τ(1 − e^{−t/τ})) up to T1 = U/ρ, then
 x = U + (x(T1) − U) e^{−(t − T1)/τ}."""
+
 from __future__ import annotations
 
 import math
@@ -15,13 +16,16 @@ from auvsim.dynamics.world import World
 from auvsim.vehicles.loader import MODELS_DIR, load_vehicle
 
 RATE_DEGPS = 10.0
-STEP_DEG = 12.0   # below the REMUS fin limit (15 deg)
+STEP_DEG = 12.0  # below the REMUS fin limit (15 deg)
 
 
 def _limited_vehicle(tmp_path):
     text = (MODELS_DIR / "remus100_fossen" / "remus100_fossen.xml").read_text()
-    text = text.replace('<numeric name="hydro_fin_max_deg"',
-                        f'<numeric name="hydro_fin_rate_max_degps" data="{RATE_DEGPS}"/><numeric name="hydro_fin_max_deg"', 1)
+    text = text.replace(
+        '<numeric name="hydro_fin_max_deg"',
+        f'<numeric name="hydro_fin_rate_max_degps" data="{RATE_DEGPS}"/><numeric name="hydro_fin_max_deg"',
+        1,
+    )
     p = tmp_path / "remus_rate_limited.xml"
     p.write_text(text)
     return load_vehicle(p)
@@ -30,8 +34,9 @@ def _limited_vehicle(tmp_path):
 def closed_form_deg(t, tau):
     T1 = STEP_DEG / RATE_DEGPS
     x1 = RATE_DEGPS * (T1 - tau * (1 - math.exp(-T1 / tau)))
-    return np.where(t <= T1, RATE_DEGPS * (t - tau * (1 - np.exp(-t / tau))),
-                    STEP_DEG + (x1 - STEP_DEG) * np.exp(-(t - T1) / tau))
+    return np.where(
+        t <= T1, RATE_DEGPS * (t - tau * (1 - np.exp(-t / tau))), STEP_DEG + (x1 - STEP_DEG) * np.exp(-(t - T1) / tau)
+    )
 
 
 def test_world_fin_follows_the_rate_limited_closed_form(tmp_path):
@@ -50,7 +55,7 @@ def test_world_fin_follows_the_rate_limited_closed_form(tmp_path):
     assert np.abs(x[:, 0] - ref).max() < RATE_DEGPS * 0.01
     assert np.abs(x[:, 1] + ref).max() < RATE_DEGPS * 0.01
     assert np.abs(np.diff(x, axis=0)).max() / 0.01 <= RATE_DEGPS * (1 + 1e-9)
-    assert np.degrees(w.controls[0, 0]) == pytest.approx(STEP_DEG)   # the command, not the ramp
+    assert np.degrees(w.controls[0, 0]) == pytest.approx(STEP_DEG)  # the command, not the ramp
     # without the limit the same step is far faster (Δ/τ = 60 deg/s at the start)
     w0 = World("remus100_fossen", n=1, dt=0.01, hydro=False)
     w0.set_controls(math.radians(STEP_DEG), 0.0, 0.0)

@@ -7,6 +7,7 @@ model agrees with itself (steady.solve_steady is built on HydroModel).
 tests/mutations.py applies deliberate errors to the model and the compiled
 kernel and lists which of these tests catch each one.
 """
+
 import math
 
 import numpy as np
@@ -27,7 +28,7 @@ def crossflow_exact(L, k, v, r):
         return -k * L * v * abs(v), 0.0
     a, b = v - r * L / 2, v + r * L / 2
     F = (abs(b) ** 3 - abs(a) ** 3) / 3 / r
-    T = ((b ** 3 * abs(b) - a ** 3 * abs(a)) / 4 - v * (abs(b) ** 3 - abs(a) ** 3) / 3) / r ** 2
+    T = ((b**3 * abs(b) - a**3 * abs(a)) / 4 - v * (abs(b) ** 3 - abs(a) ** 3) / 3) / r**2
     return -k * F, -k * T
 
 
@@ -48,11 +49,16 @@ def _kernel_external(hm, nu_r, act):
     qpos = np.concatenate([[0, 0, 0], frames.quat_nb_to_mj(np.array([[1.0, 0, 0, 0]]))[0]])
     qvel = np.concatenate([frames.ned_to_mj(v_b)[0], frames.ned_to_mj(w_b)[0]])
     outs = (np.empty((N, 6)), np.empty((N, 3, 3)), np.empty((N, 3)), np.empty((N, 3)), np.empty((N, 3)))
-    forcing(qpos, qvel, np.asarray(act, float), np.zeros((1, 3)), np.zeros((1, 6)), *kernel_params(hm),
-            np.zeros(6), *outs)
+    forcing(
+        qpos, qvel, np.asarray(act, float), np.zeros((1, 3)), np.zeros((1, 6)), *kernel_params(hm), np.zeros(6), *outs
+    )
     nu = np.concatenate([v_b, w_b], 1)
-    rest = (hm.coriolis(hm.M_rb_T, hm._E_flat, nu) + hm.coriolis(hm.M_a_T, hm._E_a_flat, nu)
-            + hm.damping(nu) + hm.restoring(C))
+    rest = (
+        hm.coriolis(hm.M_rb_T, hm._E_flat, nu)
+        + hm.coriolis(hm.M_a_T, hm._E_a_flat, nu)
+        + hm.damping(nu)
+        + hm.restoring(C)
+    )
     return (outs[0] @ hm.M.T + rest)[0]
 
 
@@ -64,7 +70,7 @@ def test_midpoint_crossflow_equals_the_integral(name, v, r):
     h = veh.hydro
     assert h["hydro_crossflow_quadrature"] == "midpoint"
     hm = HydroModel(veh)
-    hm.CL_beta = 0.0   # the side lift (tested by hand below) also depends on v; isolate the cross-flow
+    hm.CL_beta = 0.0  # the side lift (tested by hand below) also depends on v; isolate the cross-flow
     k = 0.5 * h["hydro_rho"] * h["hydro_hull_diameter"] * h["hydro_crossflow_cd"]
     Y, N = crossflow_exact(h["hydro_hull_length"], k, v, r)
     for tau in _forces(hm, [0.0, v, 0.0, 0.0, 0.0, r]):
@@ -194,7 +200,7 @@ def test_hull_side_lift_and_drag_by_hand(name):
     for tau in _forces(hm, [u, v, 0.0, 0.0, 0.0, 0.0]):
         assert tau[0] == pytest.approx(-q * h["hydro_hull_cd0"] + math.sin(beta) * Lh - math.cos(beta) * Dh, rel=1e-12)
         assert tau[1] == pytest.approx(-math.cos(beta) * Lh - math.sin(beta) * Dh + Ycf, rel=1e-12)
-        assert abs(tau[5]) < 1e-9 * abs(Ycf)   # symmetric strips: no yaw moment from pure sway
+        assert abs(tau[5]) < 1e-9 * abs(Ycf)  # symmetric strips: no yaw moment from pure sway
     if name == "snapir_a18d":
         assert k > 0 and abs(Lh) > 0.2 * abs(Ycf)  # the fitted side lift matters at this state
 
@@ -212,8 +218,8 @@ def test_propeller_thrust_and_roll_torque_by_hand(name):
     J = h["hydro_prop_wake_factor"] * u / (n * Dp)
     KT0, KTm = h["hydro_prop_kt"]
     KQ0, KQm = h["hydro_prop_kq"]
-    X = (1 - h["hydro_prop_thrust_deduction"]) * rho * Dp ** 4 * (KT0 + (KTm - KT0) / h["hydro_prop_jmax"] * J) * n * n
-    K = h["hydro_prop_roll_torque_fraction"] * rho * Dp ** 5 * (KQ0 + (KQm - KQ0) / h["hydro_prop_jmax"] * J) * n * n
+    X = (1 - h["hydro_prop_thrust_deduction"]) * rho * Dp**4 * (KT0 + (KTm - KT0) / h["hydro_prop_jmax"] * J) * n * n
+    K = h["hydro_prop_roll_torque_fraction"] * rho * Dp**5 * (KQ0 + (KQm - KQ0) / h["hydro_prop_jmax"] * J) * n * n
     state = [u, 0.0, 0.0, 0.0, 0.0, 0.0]
     for on, off in zip(_forces(hm, state, (0.0, 0.0, rpm)), _forces(hm, state)):
         np.testing.assert_allclose(on - off, [X, 0, 0, K, 0, 0], rtol=1e-12, atol=1e-9)
@@ -250,10 +256,18 @@ def test_damping_by_hand(name):
     Ts, Tsw, Th, Ty = h["hydro_lin_damp_time_constants"]
     zr, zp = h["hydro_lin_damp_zeta"]
     bg = veh.weight_n * veh.r_cg_frd_m[2] - h["hydro_buoyancy"] * h["hydro_r_cb"][2]
-    d_lin = np.array([Md[0] / Ts, Md[1] / Tsw, Md[2] / Th, 2 * zr * math.sqrt(bg / Md[3]) * Md[3],
-                      2 * zp * math.sqrt(bg / Md[4]) * Md[4], Md[5] / Ty])
+    d_lin = np.array(
+        [
+            Md[0] / Ts,
+            Md[1] / Tsw,
+            Md[2] / Th,
+            2 * zr * math.sqrt(bg / Md[3]) * Md[3],
+            2 * zp * math.sqrt(bg / Md[4]) * Md[4],
+            Md[5] / Ty,
+        ]
+    )
     nu = np.array([1.2, -0.3, 0.2, 0.4, -0.1, 0.25])
-    U = math.sqrt(1.2 ** 2 + 0.3 ** 2 + 0.2 ** 2)
+    U = math.sqrt(1.2**2 + 0.3**2 + 0.2**2)
     fade = np.array([math.exp(-h["hydro_lin_damp_speed_decay"] * U)] * 2 + [1.0] * 4)
     expected = d_lin * fade * nu + h["hydro_quad_damping"] * np.abs(nu) * nu
     np.testing.assert_allclose(hm.damping(nu[None])[0], expected, rtol=1e-12)

@@ -1,4 +1,5 @@
 """Force-model components against independent closed forms, and the compiled kernel against numpy."""
+
 import numpy as np
 import pytest
 
@@ -13,14 +14,16 @@ def fossen_gvect(W, B, theta, phi, r_bg, r_bb):
     sth, cth, sphi, cphi = np.sin(theta), np.cos(theta), np.sin(phi), np.cos(phi)
     xg, yg, zg = r_bg
     xb, yb, zb = r_bb
-    return np.array([
-        (W - B) * sth,
-        -(W - B) * cth * sphi,
-        -(W - B) * cth * cphi,
-        -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi,
-        (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi,
-        -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth,
-    ])
+    return np.array(
+        [
+            (W - B) * sth,
+            -(W - B) * cth * sphi,
+            -(W - B) * cth * cphi,
+            -(yg * W - yb * B) * cth * cphi + (zg * W - zb * B) * cth * sphi,
+            (zg * W - zb * B) * sth + (xg * W - xb * B) * cth * cphi,
+            -(xg * W - xb * B) * cth * sphi - (yg * W - yb * B) * sth,
+        ]
+    )
 
 
 @pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])
@@ -58,11 +61,11 @@ def test_propeller_and_fin_forces_match_formulas():
     KT = 0.4566 + (0.1798 - 0.4566) / 0.6632 * Ja
     KQ = 0.0700 + (0.0312 - 0.0700) / 0.6632 * Ja
     X, Q = hm.propeller(np.array([1525.0]), np.array([U]))
-    assert X[0] == pytest.approx(rho * D ** 4 * KT * n * n, rel=1e-12)
-    assert Q[0] == pytest.approx(rho * D ** 5 * KQ * n * n, rel=1e-12)
+    assert X[0] == pytest.approx(rho * D**4 * KT * n * n, rel=1e-12)
+    assert Q[0] == pytest.approx(rho * D**5 * KQ * n * n, rel=1e-12)
     # reverse: K_T0 only
     X, _ = hm.propeller(np.array([-600.0]), np.array([U]))
-    assert X[0] == pytest.approx(-rho * D ** 4 * 0.4566 * (10.0) ** 2, rel=1e-12)
+    assert X[0] == pytest.approx(-rho * D**4 * 0.4566 * (10.0) ** 2, rel=1e-12)
     # rudder at u = 2: Y = −½ρU²·A·CL·δ, N = x_r·Y
     nu_r = np.array([[2.0, 0, 0, 0, 0, 0]])
     tau = hm.external_forces(nu_r, np.array([[0.1, 0.0, 0.0]]))
@@ -122,7 +125,7 @@ def test_munk_switch_changes_only_those_entries():
     c_on = on.coriolis(on.M_a_T, on._E_a_flat, nu)[0]
     c_off = off.coriolis(off.M_a_T, off._E_a_flat, nu)[0]
     C = m2c(v.M_a, nu[0])
-    for (i, j) in [(4, 0), (0, 4), (4, 2), (2, 4), (5, 0), (0, 5), (5, 1), (1, 5)]:
+    for i, j in [(4, 0), (0, 4), (4, 2), (2, 4), (5, 0), (0, 5), (5, 1), (1, 5)]:
         C[i, j] = 0.0
     np.testing.assert_allclose(c_off, C @ nu[0], atol=1e-14)
     np.testing.assert_allclose(c_on, m2c(v.M_a, nu[0]) @ nu[0], atol=1e-14)

@@ -1,4 +1,5 @@
 """MuJoCo integration against scipy's solve_ivp (DOP853, rtol 1e-10) on a 120 s maneuvering run."""
+
 import numpy as np
 
 from auvsim import frames
@@ -34,8 +35,10 @@ def test_mujoco_matches_solve_ivp_over_120_s_with_current_and_moving_fins():
     err_v = np.abs(mj[:, 7:10] - ref[:, 7:10]).max()
     err_w = np.abs(mj[:, 10:13] - ref[:, 10:13]).max()
     print(f"max |error| over 120 s: pos {err_pos:.2e} m, quat {err_q:.2e}, vel {err_v:.2e} m/s, rate {err_w:.2e} rad/s")
-    assert np.hypot(ref[:, 0], ref[:, 1]).max() > 100 and np.ptp(np.rad2deg(frames.rotmat_to_euler(
-        frames.quat_to_rotmat(ref[:, 3:7]))[:, 2])) > 60, "the run must actually maneuver"
+    assert (
+        np.hypot(ref[:, 0], ref[:, 1]).max() > 100
+        and np.ptp(np.rad2deg(frames.rotmat_to_euler(frames.quat_to_rotmat(ref[:, 3:7]))[:, 2])) > 60
+    ), "the run must actually maneuver"
     assert err_pos < POS_TOL_M
     assert err_q < QUAT_TOL
     assert err_v < VEL_TOL_MPS

@@ -1,4 +1,5 @@
 """Ground truth: accelerations come from the dynamics and agree with differentiated motion."""
+
 import numpy as np
 import pytest
 
@@ -31,9 +32,9 @@ def test_body_acceleration_matches_differentiated_velocity(truth):
     fd = (v[2:] - v[:-2]) / (t[2:] - t[:-2])[:, None, None]
     err = np.abs(fd - a[1:-1])
     # the autopilot changes fin commands every 0.1 s; away from those kinks FD is O(dt²)
-    print(f"vdot_b: rms {np.sqrt((a ** 2).mean()):.3e}, max |FD − dynamics| {err.max():.2e} m/s^2")
+    print(f"vdot_b: rms {np.sqrt((a**2).mean()):.3e}, max |FD − dynamics| {err.max():.2e} m/s^2")
     assert np.percentile(err, 99) < 2e-3
-    assert np.sqrt((a ** 2).mean()) > 0.01  # the missions do accelerate
+    assert np.sqrt((a**2).mean()) > 0.01  # the missions do accelerate
 
 
 def test_inertial_acceleration_is_derivative_of_ned_velocity(truth):

@@ -1,4 +1,5 @@
 """The validation maneuvers against independent computations (closed forms and scipy equilibria)."""
+
 import json
 import math
 
@@ -21,12 +22,12 @@ def test_steady_surge_is_thrust_drag_equilibrium(remus):
     """Level straight run: (1 − t)·X_prop(u) = ½ρu²·S·CD0 + D11·e^(−3u)·u, written out here."""
     v = load_vehicle("remus100_fossen")
     rho, D, n = 1026.0, 0.14, 1525 / 60
-    S, CD0 = 0.7 * 1.6 * 0.19, 0.42 * math.pi * 0.095 ** 2 / (0.7 * 1.6 * 0.19)
+    S, CD0 = 0.7 * 1.6 * 0.19, 0.42 * math.pi * 0.095**2 / (0.7 * 1.6 * 0.19)
     M11 = v.M[0, 0]
 
     def net(u):
         Ja_term = 0.944 * u / D * n
-        X = rho * D ** 4 * (0.4566 * n * n + (0.1798 - 0.4566) / 0.6632 * Ja_term)
+        X = rho * D**4 * (0.4566 * n * n + (0.1798 - 0.4566) / 0.6632 * Ja_term)
         return 0.9 * X - 0.5 * rho * u * u * S * CD0 - M11 / 20 * math.exp(-3 * u) * u
 
     u_eq = brentq(net, 0.1, 5.0, xtol=1e-12)
@@ -40,7 +41,7 @@ def test_steady_roll_balances_propeller_torque(remus):
     """0.1·Q_prop = W·z_g·sin φ at the steady speed."""
     figures, _ = remus
     rho, D, n, u = 1026.0, 0.14, 1525 / 60, figures["steady_surge_mps"]
-    Q = rho * D ** 5 * (0.0700 * n * n + (0.0312 - 0.0700) / 0.6632 * 0.944 * u / D * n)
+    Q = rho * D**5 * (0.0700 * n * n + (0.0312 - 0.0700) / 0.6632 * 0.944 * u / D * n)
     W = 31.029384975800248 * 9.81
     phi = math.degrees(math.asin(0.1 * Q / (W * 0.02)))
     assert figures["steady_roll_deg"] == pytest.approx(phi, rel=1e-3)
@@ -56,7 +57,9 @@ def test_turn_matches_steady_turn_equilibrium(remus):
     t = truth.time_s
     last = t > 150
     U = np.hypot(*np.gradient(truth.pos_ned_m[last, 1, :2], t[last], axis=0).T).mean()
-    assert figures["turning_diameter_m"] == pytest.approx(2 * U / math.radians(figures["steady_yaw_rate_degps"]), rel=1e-3)
+    assert figures["turning_diameter_m"] == pytest.approx(
+        2 * U / math.radians(figures["steady_yaw_rate_degps"]), rel=1e-3
+    )
 
 
 def test_stern_planes_pitch_matches_steady_glide(remus):
@@ -68,6 +71,7 @@ def test_stern_planes_pitch_matches_steady_glide(remus):
 
 def test_snapir_top_speed_near_sea_data():
     from auvsim.dynamics.steady import surge_speed
+
     v = load_vehicle("snapir_a18d")
     assert surge_speed(v, v.max_rpm) == pytest.approx(2.8, abs=0.02)
 
@@ -81,11 +85,17 @@ def test_fit_circle_recovers_a_circle():
 def test_validate_cli_prints_json(capsys):
     assert main(["remus100_fossen"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) >= {"steady_surge_mps", "steady_roll_deg", "steady_yaw_rate_degps",
-                        "turning_diameter_m", "steady_pitch_deg"}
+    assert set(out) >= {
+        "steady_surge_mps",
+        "steady_roll_deg",
+        "steady_yaw_rate_degps",
+        "turning_diameter_m",
+        "steady_pitch_deg",
+    }
 
 
 def test_unknown_vehicle_is_a_clear_error(capsys):
     from auvsim.dynamics.validate import main
+
     assert main(["no_such_vehicle"]) == 2
     assert "unknown vehicle 'no_such_vehicle'" in capsys.readouterr().err

@@ -1,4 +1,5 @@
 """Gauss–Markov current statistics and reproducibility."""
+
 import numpy as np
 import pytest
 
@@ -31,6 +32,7 @@ def test_constant_current_and_seed():
     b = OceanCurrent([CurrentConfig(sigma_mps=0.1)] * 3, seeds=9)
     # a vehicle's stream does not depend on the batch: vehicle 1 of a batch of 3 = alone with its seed
     from auvsim.rng import vehicle_seeds
+
     alone = OceanCurrent([CurrentConfig(sigma_mps=0.1)], seeds=[vehicle_seeds(9, 3)[1]])
     for _ in range(3000):
         a.step(0.1)

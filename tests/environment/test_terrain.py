@@ -1,4 +1,5 @@
 """Seabed heightfields: kinds, reproducibility, and altitude queries that agree with MuJoCo rays."""
+
 import math
 
 import mujoco
@@ -30,7 +31,9 @@ def test_kinds_have_their_shape():
     assert np.all(flat.relief_m == 0) and flat.seabed_depth(10, -20) == pytest.approx(40)
     slope = Seabed(SeabedConfig(kind="sloped", slope_deg=5, slope_direction_deg=90, size_m=500))
     # rising towards the east: 100 m east is tan 5° · 100 m shallower
-    assert slope.seabed_depth(0, 0) - slope.seabed_depth(0, 100) == pytest.approx(100 * math.tan(math.radians(5)), rel=1e-9)
+    assert slope.seabed_depth(0, 0) - slope.seabed_depth(0, 100) == pytest.approx(
+        100 * math.tan(math.radians(5)), rel=1e-9
+    )
     rough = Seabed(SeabedConfig(kind="rough", roughness_m=2.0, size_m=1000))
     assert rough.relief_m.std() == pytest.approx(2.0, rel=1e-9)
     canyon = Seabed(SeabedConfig(kind="canyon", canyon_depth_m=30, size_m=1000, seed=1))
@@ -45,8 +48,14 @@ def test_seeded_and_bounded():
     assert np.isnan(Seabed(SeabedConfig(size_m=500)).seabed_depth(400, 0))  # off the grid
 
 
-@pytest.mark.parametrize("kwargs,field", [({"kind": "mountain"}, "seabed.kind"), ({"depth_m": -5}, "seabed.depth_m"),
-                                          ({"roughness_m": -1}, "seabed.roughness_m")])
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        ({"kind": "mountain"}, "seabed.kind"),
+        ({"depth_m": -5}, "seabed.depth_m"),
+        ({"roughness_m": -1}, "seabed.roughness_m"),
+    ],
+)
 def test_bad_seabed_config(kwargs, field):
     with pytest.raises(ValueError, match=field):
         SeabedConfig(**kwargs)

@@ -1,5 +1,6 @@
 """Wave kinematics (closed-form properties), wave forcing in MuJoCo against solve_ivp, and the
 vehicle following the orbital motion."""
+
 import numpy as np
 import pytest
 
@@ -12,18 +13,17 @@ G = 9.81
 
 
 def field(n=1, **kw):
-    return WaveField([WaveConfig(**{"significant_height_m": 1.5, "peak_period_s": 6.0, **kw})] * n, seeds=3,
-                     gravity=G)
+    return WaveField([WaveConfig(**{"significant_height_m": 1.5, "peak_period_s": 6.0, **kw})] * n, seeds=3, gravity=G)
 
 
 def test_spectrum_sets_the_significant_height_and_the_elevation_statistics():
     f = field(components=40)
-    np.testing.assert_allclose(4 * np.sqrt(np.sum(f.amp_m ** 2) / 2), 1.5, rtol=1e-12)
+    np.testing.assert_allclose(4 * np.sqrt(np.sum(f.amp_m**2) / 2), 1.5, rtol=1e-12)
     t = np.arange(0, 3600.0, 0.5)
     eta = np.array([f.elevation(np.zeros((1, 3)), ti)[0] for ti in t])
     # Hs = 4 std(η); over an hour of a 40-component field the sample std is within 10 %
     assert abs(4 * eta.std() / 1.5 - 1) < 0.1
-    np.testing.assert_allclose(f.k, f.omega ** 2 / G)  # deep-water dispersion
+    np.testing.assert_allclose(f.k, f.omega**2 / G)  # deep-water dispersion
 
 
 def test_acceleration_is_the_time_derivative_and_the_flow_is_incompressible():
@@ -128,20 +128,29 @@ def test_a_drifting_vehicle_follows_the_orbital_motion():
     hm = w.hydro_model
     m_disp = hm.B / w.vehicle.hydro["hydro_gravity"]
     ratio = (m_disp + hm.M_a[2, 2]) / (hm.M_rb[2, 2] + hm.M_a[2, 2])
-    print(f"heave velocity amplitude: vehicle {amp[0]:.4f} m/s, water at the vehicle {amp[1]:.4f} m/s, "
-          f"expected ratio {ratio:.4f}")
+    print(
+        f"heave velocity amplitude: vehicle {amp[0]:.4f} m/s, water at the vehicle {amp[1]:.4f} m/s, "
+        f"expected ratio {ratio:.4f}"
+    )
     assert abs(amp[0] / amp[1] / ratio - 1) < 0.02
 
 
 def test_compiled_wave_update_equals_the_numpy_reference():
     rng = np.random.default_rng(4)
     n = 5
-    cfgs = [WaveConfig(significant_height_m=h, peak_period_s=5.0, direction_deg=d, components=c)
-            for h, d, c in zip([0.5, 1.0, 0.0, 2.0, 0.3], rng.uniform(0, 360, n), [24, 10, 24, 5, 1])]
+    cfgs = [
+        WaveConfig(significant_height_m=h, peak_period_s=5.0, direction_deg=d, components=c)
+        for h, d, c in zip([0.5, 1.0, 0.0, 2.0, 0.3], rng.uniform(0, 360, n), [24, 10, 24, 5, 1])
+    ]
     w = World("snapir_a18d", n=n, waves=cfgs, wave_seed=9)
     q = rng.normal(size=(n, 4))
-    w.set_state(pos_ned=rng.uniform([-100, -100, 3], [100, 100, 30], (n, 3)), q_nb=q / np.linalg.norm(q, axis=1)[:, None],
-                v_b=rng.normal([2, 0, 0], 0.3, (n, 3)), w_b=rng.normal(0, 0.2, (n, 3)), time=37.0)
+    w.set_state(
+        pos_ned=rng.uniform([-100, -100, 3], [100, 100, 30], (n, 3)),
+        q_nb=q / np.linalg.norm(q, axis=1)[:, None],
+        v_b=rng.normal([2, 0, 0], 0.3, (n, 3)),
+        w_b=rng.normal(0, 0.2, (n, 3)),
+        time=37.0,
+    )
     w.external_wrench_b[:] = rng.normal(size=(n, 6))
     w._update_waves()
     # the numpy reference: WaveField.kinematics at the mid-step position and time, wave_wrench in the
@@ -152,7 +161,6 @@ def test_compiled_wave_update_equals_the_numpy_reference():
     C_mid = C_nb @ frames.rotvec_to_rotmat(half * w_b)
     hm = w.hydro_model
     water = w.current.v_ned + v_wave
-    wrench = w.external_wrench_b + wave_wrench(C_mid, a_wave, hm.M_a, hm.B / w.vehicle.hydro["hydro_gravity"],
-                                               hm.r_b)
+    wrench = w.external_wrench_b + wave_wrench(C_mid, a_wave, hm.M_a, hm.B / w.vehicle.hydro["hydro_gravity"], hm.r_b)
     np.testing.assert_allclose(w.water_ned, water, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(w._wrench_total, wrench, rtol=1e-12, atol=1e-11)

@@ -1,4 +1,5 @@
 """Estimators: least squares against numpy.polyfit, abstention, plug-ins, the CNN-LSTM and its checkpoint."""
+
 import numpy as np
 import pytest
 import torch
@@ -10,7 +11,7 @@ from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor, ls_slop
 
 def random_windows(M=200, N=6, seed=0, p_invalid=0.0):
     rng = np.random.default_rng(seed)
-    t = np.cumsum(rng.uniform(0.5, 1.5, (M, N)), axis=1)          # non-uniform stamps
+    t = np.cumsum(rng.uniform(0.5, 1.5, (M, N)), axis=1)  # non-uniform stamps
     X = rng.normal(size=(M, N, 3))
     valid = rng.random((M, N)) >= p_invalid
     return X, t, valid
@@ -19,12 +20,12 @@ def random_windows(M=200, N=6, seed=0, p_invalid=0.0):
 def test_least_squares_slope_equals_polyfit_on_valid_samples():
     X, t, valid = random_windows(p_invalid=0.3)
     valid[:4] = False
-    valid[:2, 3] = True          # windows with one valid sample, and with none
+    valid[:2, 3] = True  # windows with one valid sample, and with none
     a, ok = ls_slope(X, t, valid)
     for m in range(len(X)):
         sel = valid[m]
         if sel.sum() < 2:
-            assert not ok[m] and np.isnan(a[m]).all()   # abstains with fewer than two
+            assert not ok[m] and np.isnan(a[m]).all()  # abstains with fewer than two
             continue
         assert ok[m]
         for k in range(3):
@@ -37,7 +38,7 @@ def test_least_squares_uses_its_last_n_and_recovers_a_ramp():
     t = np.tile(np.arange(8.0), (5, 1))
     X = np.zeros((5, 8, 3))
     X[:, :, 0] = 0.3 * t
-    X[:, :4, 0] = 99.0       # older samples outside the LS window must not matter
+    X[:, :4, 0] = 99.0  # older samples outside the LS window must not matter
     a, ok = LeastSquares(4).predict(X, t, np.ones((5, 8), bool))
     np.testing.assert_allclose(a[:, 0], 0.3, rtol=1e-12)
     assert ok.all()
@@ -102,4 +103,11 @@ def test_freeze_front_freezes_conv_and_first_lstm_layer():
     m = CNNLSTM(CNNLSTMConfig())
     m.freeze_front()
     frozen = {n for n, p in m.named_parameters() if not p.requires_grad}
-    assert frozen == {"conv.weight", "conv.bias", "lstm.weight_ih_l0", "lstm.weight_hh_l0", "lstm.bias_ih_l0", "lstm.bias_hh_l0"}
+    assert frozen == {
+        "conv.weight",
+        "conv.bias",
+        "lstm.weight_ih_l0",
+        "lstm.weight_hh_l0",
+        "lstm.bias_ih_l0",
+        "lstm.bias_hh_l0",
+    }

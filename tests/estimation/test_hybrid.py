@@ -1,5 +1,6 @@
 """The hybrid estimator: least squares plus a bounded correction that fades outside the
 training range (auvsim/estimation/hybrid.py), and the cross-validation report (train/crossval.py)."""
+
 from __future__ import annotations
 
 import json
@@ -28,18 +29,18 @@ def _windows(m=200, n=10, amp=0.05, seed=0):
 
 def test_window_amplitude_by_hand():
     X = np.zeros((1, 4, 3))
-    X[0, :, 0] = [0.0, 0.1, 0.1, 0.4]        # accelerations 0.1, 0, 0.3 over 1 s steps
+    X[0, :, 0] = [0.0, 0.1, 0.1, 0.4]  # accelerations 0.1, 0, 0.3 over 1 s steps
     t = np.array([[0.0, 1.0, 2.0, 3.0]])
     v = np.ones((1, 4), bool)
     assert window_amplitude(X, t, v)[0] == pytest.approx(np.sqrt((0.01 + 0 + 0.09) / 3))
-    v[0, 2] = False                           # only the first step has both ends valid
+    v[0, 2] = False  # only the first step has both ends valid
     assert window_amplitude(X, t, v)[0] == pytest.approx(0.1)
     assert np.isnan(window_amplitude(X, t, np.zeros((1, 4), bool))[0])
 
 
 def _hybrid(seed=0):
     X, t, v, y = _windows()
-    cnn = CNNLSTMEstimator(CNNLSTMConfig(window=10), name="corr", seed=seed)   # untrained: some correction
+    cnn = CNNLSTMEstimator(CNNLSTMConfig(window=10), name="corr", seed=seed)  # untrained: some correction
     cnn.set_normalisation(X, v, y - LeastSquares(4).predict(X, t, v)[0])
     return HybridEstimator.calibrate(4, cnn, X, t, v, y), (X, t, v, y)
 
@@ -60,13 +61,13 @@ def test_inside_the_range_it_adds_the_bounded_correction():
     assert ok.all() and (g == 1).mean() > 0.9
     assert np.allclose(a, a_ls + g[:, None] * h.bound * np.tanh(c / h.bound), atol=1e-12)
     assert np.all(np.abs(a - a_ls) <= h.bound + 1e-12)
-    assert np.abs(a - a_ls).max() > 1e-4    # the correction is not trivially zero
+    assert np.abs(a - a_ls).max() > 1e-4  # the correction is not trivially zero
 
 
 @pytest.mark.parametrize("k", [2, 4, 8])
 def test_outside_the_range_it_falls_back_to_least_squares(k):
     h, _ = _hybrid()
-    X, t, v, y = _windows(amp=0.05 * 2 * k, seed=1)   # accelerations 2k x the training ones
+    X, t, v, y = _windows(amp=0.05 * 2 * k, seed=1)  # accelerations 2k x the training ones
     a, ok = h.predict(X, t, v)
     a_ls, ok_ls = LeastSquares(4).predict(X, t, v)
     assert np.array_equal(ok, ok_ls)
@@ -87,12 +88,21 @@ def test_checkpoint_round_trip(tmp_path):
 
 def test_crossval_report_counts_folds_against_least_squares(tmp_path):
     from train.crossval import main
+
     rows = []
     for seed in (0, 1):
         for i, fold in enumerate(["snapir01-snapir02", "snapir03-snapir04"]):
-            rows.append({"label": "vdot_b", "seed": seed, "fold": fold, "n_train": 8, "ls_window": 4,
-                         "rmse": {"zero": 0.07, "least squares": 0.04, "model": 0.03 if i == 0 else 0.05 + 0.01 * seed},
-                         "rmse_xyz": {"zero": [0.04] * 3, "least squares": [0.02] * 3, "model": [0.01, 0.02, 0.03]}})
+            rows.append(
+                {
+                    "label": "vdot_b",
+                    "seed": seed,
+                    "fold": fold,
+                    "n_train": 8,
+                    "ls_window": 4,
+                    "rmse": {"zero": 0.07, "least squares": 0.04, "model": 0.03 if i == 0 else 0.05 + 0.01 * seed},
+                    "rmse_xyz": {"zero": [0.04] * 3, "least squares": [0.02] * 3, "model": [0.01, 0.02, 0.03]},
+                }
+            )
     (tmp_path / "results_vdot_b.json").write_text(json.dumps(rows))
     assert main(["report", "--out", str(tmp_path), "--write", str(tmp_path / "cv.md")]) == 0
     text = (tmp_path / "cv.md").read_text()

@@ -1,4 +1,5 @@
 """Autopilot step responses: settling time, overshoot, actuator limits, no wind-up."""
+
 import numpy as np
 import pytest
 
@@ -8,8 +9,10 @@ from auvsim.dynamics.world import World
 from auvsim.guidance.autopilot import Autopilot
 
 # vehicle -> limits for (heading 30°, depth +10 m, speed +0.5 m/s): (settle 5 % [s], overshoot [%])
-LIMITS = {"remus100_fossen": {"heading": (15, 10), "depth": (40, 10), "speed": (10, 10)},
-          "snapir_a18d": {"heading": (40, 10), "depth": (60, 10), "speed": (20, 10)}}
+LIMITS = {
+    "remus100_fossen": {"heading": (15, 10), "depth": (40, 10), "speed": (10, 10)},
+    "snapir_a18d": {"heading": (40, 10), "depth": (60, 10), "speed": (20, 10)},
+}
 
 
 def step_metrics(t, y, target):

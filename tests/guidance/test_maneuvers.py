@@ -1,4 +1,5 @@
 """Maneuver library: missions as data, validation errors, seeded random missions, behaviour."""
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -22,16 +23,25 @@ from auvsim.guidance.maneuvers import (
 
 
 def one(kind, duration=200.0, **fields):
-    return {"start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
-            "segments": [{"type": kind, "duration_s": duration, **fields}]}
+    return {
+        "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
+        "segments": [{"type": kind, "duration_s": duration, **fields}],
+    }
 
 
 @pytest.fixture(scope="module")
 def library_run():
-    missions = [one("straight"), one("turn", rudder_deg=10), one("heading_change", delta_deg=90),
-                one("zigzag", rudder_deg=10, switch_deg=10), one("figure_eight", rudder_deg=15),
-                one("lawnmower", leg_s=40), one("dive", depth_m=30), one("speed_change", speed_mps=2.2),
-                {"start": {"speed_mps": 1.5, "depth_m": 30}, "segments": [{"type": "climb", "depth_m": 12, "duration_s": 200}]}]
+    missions = [
+        one("straight"),
+        one("turn", rudder_deg=10),
+        one("heading_change", delta_deg=90),
+        one("zigzag", rudder_deg=10, switch_deg=10),
+        one("figure_eight", rudder_deg=15),
+        one("lawnmower", leg_s=40),
+        one("dive", depth_m=30),
+        one("speed_change", speed_mps=2.2),
+        {"start": {"speed_mps": 1.5, "depth_m": 30}, "segments": [{"type": "climb", "depth_m": 12, "duration_s": 200}]},
+    ]
     w = World("remus100_fossen", n=len(missions))
     MissionController.initial_state(w, missions)
     truth = run(w, 200.0, MissionController(w, missions, 0.1), control_every=10, record_every=10)
@@ -39,46 +49,62 @@ def library_run():
 
 
 def test_every_maneuver_type_is_exercised(library_run):
-    kinds = {"straight", "turn", "heading_change", "zigzag", "figure_eight", "lawnmower", "dive", "climb", "speed_change"}
-    assert kinds | {"waypoints"} == set(MANEUVERS)   # waypoints: test_waypoints_are_followed
-    assert set(random_kinds()) == kinds                # waypoints need a place: never drawn at random
+    kinds = {
+        "straight",
+        "turn",
+        "heading_change",
+        "zigzag",
+        "figure_eight",
+        "lawnmower",
+        "dive",
+        "climb",
+        "speed_change",
+    }
+    assert kinds | {"waypoints"} == set(MANEUVERS)  # waypoints: test_waypoints_are_followed
+    assert set(random_kinds()) == kinds  # waypoints need a place: never drawn at random
 
 
 @pytest.mark.parametrize("vehicle", ["remus100_fossen", "snapir_a18d"])
 def test_waypoints_are_followed(vehicle):
     """Line-of-sight guidance through two points given relative to a start away from the origin: the
     vehicle passes the corner, stays near the first leg, then settles on the second (north = 100 m)."""
-    m = {"start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
-         "segments": [{"type": "waypoints", "points": [[100, 60], [100, 200]], "duration_s": 200}]}
+    m = {
+        "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
+        "segments": [{"type": "waypoints", "points": [[100, 60], [100, 200]], "duration_s": 200}],
+    }
     w = World(vehicle, n=1)
     MissionController.initial_state(w, [m], origin_ne_m=np.array([[500.0, -300.0]]))
     tr = run(w, 200.0, MissionController(w, [m], 0.1), control_every=10, record_every=10)
     p = tr.pos_ned_m[:, 0, :2] - [500.0, -300.0]
     d1 = np.hypot(*(p - [100.0, 60.0]).T)
-    assert d1.min() < 5.0                                   # within the acceptance radius
+    assert d1.min() < 5.0  # within the acceptance radius
     u = np.array([100.0, 60.0]) / np.hypot(100.0, 60.0)
     cross = -p[:, 0] * u[1] + p[:, 1] * u[0]
     first = tr.time_s < tr.time_s[d1.argmin()] - 5
-    assert np.abs(cross[first]).max() < 5.0                 # on the first leg (the heading starts 31° off it)
+    assert np.abs(cross[first]).max() < 5.0  # on the first leg (the heading starts 31° off it)
     settled = tr.time_s > tr.time_s[d1.argmin()] + 40
-    assert np.abs(p[settled, 0] - 100.0).max() < 1.0        # on the second leg
+    assert np.abs(p[settled, 0] - 100.0).max() < 1.0  # on the second leg
     assert abs(np.rad2deg(tr.euler_rad[-1, 0, 2]) - 90.0) < 3.0
 
 
 def test_a_new_maneuver_type_is_one_registration():
     """A user's maneuver: registered once, then validated, flown and refused like the shipped ones."""
+
     @maneuver("test_weave", {"amplitude_deg": (20.0, "deg"), "period_s": (None, "s")})
     def weave(g, s, ts, yaw, pos):
         return g.seg_heading0 + np.radians(s["amplitude_deg"]) * np.sin(2 * np.pi * ts / s["period_s"]), np.nan
+
     try:
-        m = {"start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
-             "segments": [{"type": "test_weave", "period_s": 60, "duration_s": 120}]}
+        m = {
+            "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
+            "segments": [{"type": "test_weave", "period_s": 60, "duration_s": 120}],
+        }
         assert validate_mission(m)["segments"][0]["amplitude_deg"] == 20.0
         w = World("remus100_fossen", n=1)
         MissionController.initial_state(w, [m])
         tr = run(w, 120.0, MissionController(w, [m], 0.1), control_every=10, record_every=10)
         yaw = np.rad2deg(tr.euler_rad[:, 0, 2])
-        assert yaw.max() > 10 and yaw.min() < -10          # it weaves both ways
+        assert yaw.max() > 10 and yaw.min() < -10  # it weaves both ways
         with pytest.raises(MissionError, match="missing field 'period_s'"):
             validate_mission({"segments": [{"type": "test_weave", "duration_s": 10}]})
         with pytest.raises(ValueError, match="already registered"):
@@ -92,19 +118,19 @@ def test_maneuver_behaviour(library_run):
     yaw = np.rad2deg(np.unwrap(tr.euler_rad, axis=0)[:, :, 2])
     z = tr.pos_ned_m[:, :, 2]
     u = tr.v_b_mps[:, :, 0]
-    assert np.abs(yaw[:, 0]).max() < 0.5                        # straight holds heading
-    assert yaw[-1, 1] > 360                                     # constant rudder keeps turning
-    assert yaw[-1, 2] == pytest.approx(90, abs=1.5)             # heading change
+    assert np.abs(yaw[:, 0]).max() < 0.5  # straight holds heading
+    assert yaw[-1, 1] > 360  # constant rudder keeps turning
+    assert yaw[-1, 2] == pytest.approx(90, abs=1.5)  # heading change
     zz = yaw[:, 3]
     assert zz.max() > 10 and zz.min() < -10 and np.abs(zz).max() < 20  # 10/10 zigzag
-    assert np.sum(np.diff(np.sign(zz[10:])) != 0) >= 4           # several swings
+    assert np.sum(np.diff(np.sign(zz[10:])) != 0) >= 4  # several swings
     f8 = yaw[:, 4]
-    assert f8.max() > 355 and f8[-1] < f8.max() - 90             # a full circle, then back the other way
+    assert f8.max() > 355 and f8[-1] < f8.max() - 90  # a full circle, then back the other way
     lm = np.mod(yaw[:, 5] + 90, 360) - 90
-    assert np.any(np.abs(lm - 180) < 3) and abs(lm[0]) < 1         # legs at 0° and 180°
-    assert z[-1, 6] == pytest.approx(30, abs=0.5)                # dive
-    assert z[-1, 8] == pytest.approx(12, abs=0.5)                # climb
-    assert u[-1, 7] == pytest.approx(2.2, abs=0.03)              # speed change
+    assert np.any(np.abs(lm - 180) < 3) and abs(lm[0]) < 1  # legs at 0° and 180°
+    assert z[-1, 6] == pytest.approx(30, abs=0.5)  # dive
+    assert z[-1, 8] == pytest.approx(12, abs=0.5)  # climb
+    assert u[-1, 7] == pytest.approx(2.2, abs=0.03)  # speed change
 
 
 def test_random_missions_are_seeded():
@@ -136,16 +162,25 @@ def test_mission_from_toml():
     assert validate_mission(m) == m  # normalised missions validate to themselves
 
 
-@pytest.mark.parametrize("mission,message", [
-    ({"segments": [{"type": "spiral", "duration_s": 5}]}, "segments[0].type: unknown maneuver 'spiral'"),
-    ({"segments": [{"type": "turn", "duration_s": 5}]}, "missing field 'rudder_deg'"),
-    ({"segments": [{"type": "turn", "rudder_deg": 5, "duration_s": 5, "colour": 1}]}, "unknown field(s) ['colour']"),
-    ({"segments": [{"type": "straight", "duration_s": -5}]}, "segments[0].duration_s: -5 is outside"),
-    ({"segments": [{"type": "straight", "duration_s": "long"}]}, "expected a finite number"),
-    ({"start": {"depth_m": 20}, "segments": [{"type": "dive", "depth_m": 10, "duration_s": 5}]}, "a dive must go deeper"),
-    ({"segments": []}, "non-empty list"),
-    ({"segments": [{"type": "straight", "duration_s": 5}], "extra": 1}, "unknown key(s) ['extra']"),
-])
+@pytest.mark.parametrize(
+    "mission,message",
+    [
+        ({"segments": [{"type": "spiral", "duration_s": 5}]}, "segments[0].type: unknown maneuver 'spiral'"),
+        ({"segments": [{"type": "turn", "duration_s": 5}]}, "missing field 'rudder_deg'"),
+        (
+            {"segments": [{"type": "turn", "rudder_deg": 5, "duration_s": 5, "colour": 1}]},
+            "unknown field(s) ['colour']",
+        ),
+        ({"segments": [{"type": "straight", "duration_s": -5}]}, "segments[0].duration_s: -5 is outside"),
+        ({"segments": [{"type": "straight", "duration_s": "long"}]}, "expected a finite number"),
+        (
+            {"start": {"depth_m": 20}, "segments": [{"type": "dive", "depth_m": 10, "duration_s": 5}]},
+            "a dive must go deeper",
+        ),
+        ({"segments": []}, "non-empty list"),
+        ({"segments": [{"type": "straight", "duration_s": 5}], "extra": 1}, "unknown key(s) ['extra']"),
+    ],
+)
 def test_bad_missions_name_the_field(mission, message):
     with pytest.raises(MissionError) as exc:
         validate_mission(mission)
@@ -175,12 +210,28 @@ def test_generate_flies_a_mission_file_in_turn(tmp_path):
     from pathlib import Path
 
     import h5py
+
     root = Path(__file__).resolve().parents[2]
     (tmp_path / "m.toml").write_text(MISSIONS_TOML)
     out = tmp_path / "m.h5"
-    r = subprocess.run([sys.executable, str(root / "generate.py"), "--preset", "quick", "--trajectories", "3",
-                        "--mission", str(tmp_path / "m.toml"), "--out", str(out), "--quiet"],
-                       capture_output=True, text=True, cwd=root)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(root / "generate.py"),
+            "--preset",
+            "quick",
+            "--trajectories",
+            "3",
+            "--mission",
+            str(tmp_path / "m.toml"),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=root,
+    )
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         names = [json.loads(f[f"trajectories/{t}"].attrs["mission"])["name"] for t in sorted(f["trajectories"])]
@@ -190,29 +241,51 @@ def test_generate_flies_a_mission_file_in_turn(tmp_path):
         pos = g["truth/pos_ned_m"][()]
         t = g["truth/time_s"][()]
         rel = pos[:, :2] - pos[0, :2]
-        assert np.hypot(*(rel - [80.0, 0.0]).T).min() < 5.0       # the first waypoint is reached
-        assert abs(rel[t <= 90.0][-1, 0] - 80.0) < 3.0            # and the second leg runs east along north = 80 m
+        assert np.hypot(*(rel - [80.0, 0.0]).T).min() < 5.0  # the first waypoint is reached
+        assert abs(rel[t <= 90.0][-1, 0] - 80.0) < 3.0  # and the second leg runs east along north = 80 m
         assert rel[t <= 90.0][-1, 1] > 40.0
         z = f["trajectories/000001/truth/pos_ned_m"][()][:, 2]
         assert z[0] == pytest.approx(8.0, abs=0.1) and z[-1] == pytest.approx(20.0, abs=1.0)
 
 
-@pytest.mark.parametrize("text,needle", [
-    ("[[missions]]\nsegments = [{type = 'loop', duration_s = 5.0}]\n[[missions]]\nsegments = []\n",
-     "missions[0]: segments[0].type: unknown maneuver 'loop'"),
-    ("segments = [{type = 'waypoints', points = [[1.0]], duration_s = 5.0}]\n", "points[0]: expected [north, east]"),
-    ("segments = [{type = 'dive', depth_m = 500.0, duration_s = 5.0}]\n", "would reach the seabed"),
-    ("segments = [", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        (
+            "[[missions]]\nsegments = [{type = 'loop', duration_s = 5.0}]\n[[missions]]\nsegments = []\n",
+            "missions[0]: segments[0].type: unknown maneuver 'loop'",
+        ),
+        (
+            "segments = [{type = 'waypoints', points = [[1.0]], duration_s = 5.0}]\n",
+            "points[0]: expected [north, east]",
+        ),
+        ("segments = [{type = 'dive', depth_m = 500.0, duration_s = 5.0}]\n", "would reach the seabed"),
+        ("segments = [", "not valid TOML"),
+    ],
+)
 def test_bad_mission_files_are_refused_by_name(tmp_path, text, needle):
     import subprocess
     import sys
     from pathlib import Path
+
     root = Path(__file__).resolve().parents[2]
     (tmp_path / "m.toml").write_text(text)
     out = tmp_path / "m.h5"
-    r = subprocess.run([sys.executable, str(root / "generate.py"), "--preset", "quick", "--mission",
-                        str(tmp_path / "m.toml"), "--out", str(out), "--quiet"], capture_output=True, text=True,
-                       cwd=root)
+    r = subprocess.run(
+        [
+            sys.executable,
+            str(root / "generate.py"),
+            "--preset",
+            "quick",
+            "--mission",
+            str(tmp_path / "m.toml"),
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=root,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr and needle in r.stderr, r.stderr
     assert not out.exists() and not out.with_name("m.h5.partial").exists()

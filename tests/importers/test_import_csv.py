@@ -1,4 +1,5 @@
 """`auvsim import csv`: mappings with units, dropouts as data, the Snapir layout as a shipped mapping."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -40,16 +41,29 @@ def _log(path: Path, scale=None, blank_rows=(), unlocked_rows=()):
     t = np.arange(60.0)
     yaw = 0.02 * t
     vn, ve, vd = 1.5 * np.cos(yaw), 1.5 * np.sin(yaw), 0.0 * t
-    cols = {"t": t, "u": np.full_like(t, 1.5), "v": 0 * t, "w": 0 * t, "lock": np.ones_like(t),
-            "n": np.cumsum(vn), "e": np.cumsum(ve), "d": 10 + 0 * t, "vn": vn, "ve": ve, "vd": vd,
-            "roll": 0 * t, "pitch": 0 * t, "yaw": yaw}
+    cols = {
+        "t": t,
+        "u": np.full_like(t, 1.5),
+        "v": 0 * t,
+        "w": 0 * t,
+        "lock": np.ones_like(t),
+        "n": np.cumsum(vn),
+        "e": np.cumsum(ve),
+        "d": 10 + 0 * t,
+        "vn": vn,
+        "ve": ve,
+        "vd": vd,
+        "roll": 0 * t,
+        "pitch": 0 * t,
+        "yaw": yaw,
+    }
     for k, f in (scale or {}).items():
         cols[k] = cols[k] * f
     rows = []
     for j in range(len(t)):
         vals = [f"{cols[k][j]:.10g}" for k in cols]
         if j in blank_rows:
-            vals[1] = ""                                   # a blank DVL velocity: a dropout
+            vals[1] = ""  # a blank DVL velocity: a dropout
         if j in unlocked_rows:
             vals[4] = "0"
         rows.append(",".join(vals))
@@ -75,14 +89,20 @@ def test_dropouts_are_data_not_errors(tmp_path):
 
 def test_units_convert_on_import(tmp_path):
     (tmp_path / "m.toml").write_text(MAPPING_SI)
-    other = (MAPPING_SI.replace('["t", "s"]', '["t", "ms"]').replace('["u", "m/s"]', '["u", "mm/s"]')
-             .replace('["yaw", "rad"]', '["yaw", "deg"]').replace('["n", "m"]', '["n", "cm"]')
-             .replace('["vn", "m/s"]', '["vn", "knots"]'))
+    other = (
+        MAPPING_SI.replace('["t", "s"]', '["t", "ms"]')
+        .replace('["u", "m/s"]', '["u", "mm/s"]')
+        .replace('["yaw", "rad"]', '["yaw", "deg"]')
+        .replace('["n", "m"]', '["n", "cm"]')
+        .replace('["vn", "m/s"]', '["vn", "knots"]')
+    )
     (tmp_path / "m2.toml").write_text(other)
     (tmp_path / "si").mkdir()
     (tmp_path / "other").mkdir()
     a = _log(tmp_path / "si" / "run.csv")
-    b = _log(tmp_path / "other" / "run.csv", scale={"t": 1e3, "u": 1e3, "yaw": 180 / np.pi, "n": 100.0, "vn": 3600 / 1852})
+    b = _log(
+        tmp_path / "other" / "run.csv", scale={"t": 1e3, "u": 1e3, "yaw": 180 / np.pi, "n": 100.0, "vn": 3600 / 1852}
+    )
     for src, m, out in ((a, "m.toml", "a.h5"), (b, "m2.toml", "b.h5")):
         assert auvsim(["import", "csv", str(src), "--mapping", str(tmp_path / m), "--out", str(tmp_path / out)]) == 0
     with h5py.File(tmp_path / "a.h5") as fa, h5py.File(tmp_path / "b.h5") as fb:
@@ -91,13 +111,16 @@ def test_units_convert_on_import(tmp_path):
             assert np.allclose(x, y, rtol=1e-8, atol=1e-9), name
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda m: m.replace('["u", "m/s"]', '["speed_u", "m/s"]'), "missing column(s) ['speed_u']"),
-    (lambda m: m.replace('["u", "m/s"]', '["u", "furlong/s"]'), "unknown unit 'furlong/s' for a velocity"),
-    (lambda m: m.replace('vx = ', 'vq = '), "dvl.vq is not a field"),
-    (lambda m: m.replace('roll = ["roll", "rad"]\n', ''), "lacks ['roll']"),
-    (lambda m: m + "\n[extra\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda m: m.replace('["u", "m/s"]', '["speed_u", "m/s"]'), "missing column(s) ['speed_u']"),
+        (lambda m: m.replace('["u", "m/s"]', '["u", "furlong/s"]'), "unknown unit 'furlong/s' for a velocity"),
+        (lambda m: m.replace("vx = ", "vq = "), "dvl.vq is not a field"),
+        (lambda m: m.replace('roll = ["roll", "rad"]\n', ""), "lacks ['roll']"),
+        (lambda m: m + "\n[extra\n", "not valid TOML"),
+    ],
+)
 def test_bad_mappings_are_named_and_leave_no_file(tmp_path, capsys, edit, message):
     log = _log(tmp_path / "run.csv")
     (tmp_path / "m.toml").write_text(edit(MAPPING_SI))
@@ -112,12 +135,13 @@ def test_truth_gap_is_an_error_naming_the_row(tmp_path, capsys):
     log = _log(tmp_path / "run.csv")
     lines = log.read_text().splitlines()
     cells = lines[8].split(",")
-    cells[8] = ""                                           # vn blank in data row 8
+    cells[8] = ""  # vn blank in data row 8
     lines[8] = ",".join(cells)
     log.write_text("\n".join(lines) + "\n")
     (tmp_path / "m.toml").write_text(MAPPING_SI)
-    assert auvsim(["import", "csv", str(log), "--mapping", str(tmp_path / "m.toml"), "--out",
-                   str(tmp_path / "x.h5")]) == 2
+    assert (
+        auvsim(["import", "csv", str(log), "--mapping", str(tmp_path / "m.toml"), "--out", str(tmp_path / "x.h5")]) == 2
+    )
     assert "column 'vn' has NaN/inf/blank at data row(s) [8]" in capsys.readouterr().err
 
 
@@ -125,8 +149,12 @@ def test_truth_gap_is_an_error_naming_the_row(tmp_path, capsys):
 def test_snapir_through_the_shipped_mapping_equals_import_snapir(tmp_path):
     a, b = tmp_path / "a.h5", tmp_path / "b.h5"
     assert auvsim(["import", "snapir", "--root", str(SNAPIR), "--out", str(a), "--train", "1-2", "--test", "9"]) == 0
-    assert auvsim(["import", "csv", str(SNAPIR), "--mapping", "snapir_akit", "--out", str(b),
-                   "--train", "1-2", "--test", "9"]) == 0
+    assert (
+        auvsim(
+            ["import", "csv", str(SNAPIR), "--mapping", "snapir_akit", "--out", str(b), "--train", "1-2", "--test", "9"]
+        )
+        == 0
+    )
     with h5py.File(a) as fa, h5py.File(b) as fb:
         assert sorted(fa["trajectories"]) == ["snapir01", "snapir02", "snapir09"]
         assert sorted(fb["trajectories"]) == ["Trajectory1", "Trajectory2", "Trajectory9"]

@@ -5,6 +5,7 @@ ensembles). Whole-file counts and end times below are MHKiT 1.1.2's
 `dolfyn.read` of the same files (run on 2026-12-14); with mhkit installed,
 test_equals_live_dolfyn repeats the comparison on every ensemble.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -25,8 +26,11 @@ PD0 = Path(__file__).resolve().parents[3] / "shared" / "data" / "pd0"
 pytestmark = pytest.mark.skipif(not PD0.is_dir(), reason=f"{PD0} (shared data) is not beside the repository")
 
 #: MHKiT 1.1.2 dolfyn.read: (ensembles, first number, last number, last time as Unix s)
-DOLFYN_WHOLE = {"RDI_withBT.000": (1721, 1, 1721, 1495629193.4), "vmdas01_wh.ENX": (3713, 1, 3713, 1597823868.01),
-                "RDI_7f79.000": (60, 1, 60, 1363680059.0)}
+DOLFYN_WHOLE = {
+    "RDI_withBT.000": (1721, 1, 1721, 1495629193.4),
+    "vmdas01_wh.ENX": (3713, 1, 3713, 1597823868.01),
+    "RDI_7f79.000": (60, 1, 60, 1363680059.0),
+}
 
 
 @pytest.fixture(scope="module")
@@ -81,11 +85,14 @@ def test_whole_file_counts_and_times_equal_dolfyn(name):
     assert np.all(np.diff(r.time_s) >= 0) and r.time_s[0] == 0
 
 
-@pytest.mark.skipif(importlib.util.find_spec("mhkit") is None, reason="mhkit (dolfyn) not installed: "
-                    "the golden .nc files and DOLFYN_WHOLE stand in for it")
+@pytest.mark.skipif(
+    importlib.util.find_spec("mhkit") is None,
+    reason="mhkit (dolfyn) not installed: the golden .nc files and DOLFYN_WHOLE stand in for it",
+)
 @pytest.mark.parametrize("name", sorted(DOLFYN_WHOLE))
 def test_equals_live_dolfyn(name):
     from mhkit import dolfyn
+
     ds = dolfyn.read(str(PD0 / name))
     r = read_pd0(PD0 / name)
     t = ds["time"].values.astype("datetime64[ns]").astype(np.int64) / 1e9
@@ -94,7 +101,7 @@ def test_equals_live_dolfyn(name):
     if "vel_bt" in ds:
         assert np.array_equal(ds["vel_bt"].values.T, r.bt_velocity_mps)
         assert np.array_equal(ds["dist_bt"].values.T, r.bt_range_m)
-        dolfyn.rotate2(ds, "inst")                      # earth -> instrument, dolfyn's way
+        dolfyn.rotate2(ds, "inst")  # earth -> instrument, dolfyn's way
         ok = ~r.bt_velocity_bad[:, :3].any(axis=1)
         ours = bottom_velocity_instrument(r, beam_validity(r))
         assert np.allclose(ours[ok], ds["vel_bt"].values[:3, ok].T, atol=1e-5)
@@ -142,14 +149,14 @@ def _track(J=40, seed=0):
     t = np.arange(J) * 1.0
     v_dvl = np.column_stack([1.5 + 0.1 * np.sin(t / 5), 0.2 * np.cos(t / 7), 0.05 * rng.standard_normal(J)])
     U = np.linalg.inv(beam_to_instrument(30.0))[:, :3]
-    beams = -(v_dvl @ INST_TO_DVL_DOWN) @ U.T          # bottom relative to the instrument, along RDI beams
+    beams = -(v_dvl @ INST_TO_DVL_DOWN) @ U.T  # bottom relative to the instrument, along RDI beams
     return t, v_dvl, beams, np.full((J, 4), 25.0)
 
 
 def test_beam_coordinates_round_trip_with_three_beams(tmp_path):
     t, v_dvl, beams, rng = _track()
-    beams[5, 2] = np.nan                                # one beam lost: a 3-beam solution
-    beams[9, :2] = np.nan                               # two lost: no solution
+    beams[5, 2] = np.nan  # one beam lost: a 3-beam solution
+    beams[9, :2] = np.nan  # two lost: no solution
     f = tmp_path / "a.000"
     f.write_bytes(pd0_bytes(t, beams, rng, "beam", 30.0))
     r = read_pd0(f)
@@ -158,7 +165,7 @@ def test_beam_coordinates_round_trip_with_three_beams(tmp_path):
     v = -bottom_velocity_instrument(r, valid) @ INST_TO_DVL_DOWN.T
     ok = np.ones(len(t), bool)
     ok[9] = False
-    assert np.abs(v[ok] - v_dvl[ok]).max() < 2e-3     # 1 mm/s quantisation per beam
+    assert np.abs(v[ok] - v_dvl[ok]).max() < 2e-3  # 1 mm/s quantisation per beam
     assert np.isnan(v[9]).all()
 
 
@@ -178,9 +185,9 @@ def test_partial_last_ensemble_garbage_and_bad_checksum_are_skipped(tmp_path):
     data = bytearray(pd0_bytes(t, beams, rng))
     size = len(data) // len(t)
     corrupt = 10 * size + 30
-    data[corrupt] ^= 0xFF                               # ensemble 10: checksum fails
-    data[20 * size:20 * size] = b"\x00garbage\x7f\x7f\x01"  # bytes between ensembles 19 and 20
-    data = data[:-size // 2]                            # the last ensemble cut in half
+    data[corrupt] ^= 0xFF  # ensemble 10: checksum fails
+    data[20 * size : 20 * size] = b"\x00garbage\x7f\x7f\x01"  # bytes between ensembles 19 and 20
+    data = data[: -size // 2]  # the last ensemble cut in half
     f = tmp_path / "messy.000"
     f.write_bytes(bytes(data))
     r = read_pd0(f)
@@ -191,7 +198,7 @@ def test_partial_last_ensemble_garbage_and_bad_checksum_are_skipped(tmp_path):
 
 def test_configuration_change_mid_file(tmp_path):
     t, v_dvl, beams, rng = _track()
-    inst = -(v_dvl @ INST_TO_DVL_DOWN)                  # bottom velocity, instrument frame
+    inst = -(v_dvl @ INST_TO_DVL_DOWN)  # bottom velocity, instrument frame
     inst4 = np.column_stack([inst, np.zeros(len(t))])
     a = pd0_bytes(t[:20], beams[:20], rng[:20], "beam")
     b = pd0_bytes(t[20:], inst4[20:], rng[20:], "inst", numbers=np.arange(21, 41), tpp_s=1.0)
@@ -206,17 +213,24 @@ def test_configuration_change_mid_file(tmp_path):
 
 
 # ----------------------------------------------------------------- refusals
-@pytest.mark.parametrize("case, message", [
-    ("truncated", "truncated before its first complete ensemble"),
-    ("other_format", "another format"),
-    ("vmdas", "no bottom-track data"),
-    ("beam_profile", "no bottom-track data"),
-    ("missing", "no such file"),
-])
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("truncated", "truncated before its first complete ensemble"),
+        ("other_format", "another format"),
+        ("vmdas", "no bottom-track data"),
+        ("beam_profile", "no bottom-track data"),
+        ("missing", "no such file"),
+    ],
+)
 def test_refusals_are_named_and_leave_no_file(tmp_path, capsys, case, message):
     t, _, beams, rng = _track()
-    src = {"vmdas": PD0 / "vmdas01_wh.ENX", "beam_profile": PD0 / "RDI_7f79.000",
-           "other_format": PD0 / "RDI_withBT.nc", "missing": tmp_path / "nope.000"}.get(case)
+    src = {
+        "vmdas": PD0 / "vmdas01_wh.ENX",
+        "beam_profile": PD0 / "RDI_7f79.000",
+        "other_format": PD0 / "RDI_withBT.nc",
+        "missing": tmp_path / "nope.000",
+    }.get(case)
     if case == "truncated":
         src = tmp_path / "cut.000"
         src.write_bytes(pd0_bytes(t, beams, rng)[:100])
@@ -238,15 +252,37 @@ def test_import_with_reference_navigation(tmp_path):
     written from a known forward motion imports as that motion, with labels from the reference."""
     t, v_dvl, beams, rng = _track(J=80)
     (tmp_path / "run.000").write_bytes(pd0_bytes(t, beams, rng, "beam", 30.0))
-    nav = np.column_stack([t, np.cumsum(v_dvl[:, 0]), np.cumsum(v_dvl[:, 1]), 10 + np.cumsum(v_dvl[:, 2]),
-                           v_dvl, np.zeros((len(t), 3))])
-    np.savetxt(tmp_path / "nav.csv", nav, delimiter=",", comments="", fmt="%.10g",
-               header="t_s,north_m,east_m,down_m,vn_mps,ve_mps,vd_mps,roll_deg,pitch_deg,yaw_deg")
+    nav = np.column_stack(
+        [t, np.cumsum(v_dvl[:, 0]), np.cumsum(v_dvl[:, 1]), 10 + np.cumsum(v_dvl[:, 2]), v_dvl, np.zeros((len(t), 3))]
+    )
+    np.savetxt(
+        tmp_path / "nav.csv",
+        nav,
+        delimiter=",",
+        comments="",
+        fmt="%.10g",
+        header="t_s,north_m,east_m,down_m,vn_mps,ve_mps,vd_mps,roll_deg,pitch_deg,yaw_deg",
+    )
     from auvsim.importers.pd0_writer import NAV_MAPPING
+
     (tmp_path / "nav.toml").write_text(NAV_MAPPING)
     out = tmp_path / "x.h5"
-    assert auvsim(["import", "pd0", str(tmp_path / "run.000"), "--reference", str(tmp_path / "nav.csv"),
-                   "--mapping", str(tmp_path / "nav.toml"), "--out", str(out)]) == 0
+    assert (
+        auvsim(
+            [
+                "import",
+                "pd0",
+                str(tmp_path / "run.000"),
+                "--reference",
+                str(tmp_path / "nav.csv"),
+                "--mapping",
+                str(tmp_path / "nav.toml"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     with open_dataset(out) as ds:
         assert ds.has_labels
         d = ds.load("run")["dvl"]

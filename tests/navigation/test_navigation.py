@@ -1,4 +1,5 @@
 """INS/DVL EKF: mechanisation against the simulated truth, NEES consistency, outage bridging, errors."""
+
 from __future__ import annotations
 
 import json
@@ -45,8 +46,15 @@ def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
             d = ds.load(tid)
             imu, tr = d["imu"], d["truth"]
             C0 = frames.quat_to_rotmat(tr["q_nb"][0])
-            P, V, _ = mechanise(imu["time_s"], imu["specific_force_mps2"], imu["angular_rate_radps"],
-                                tr["pos_ned_m"][0], C0 @ tr["v_b_mps"][0], C0, gravity=9.81)
+            P, V, _ = mechanise(
+                imu["time_s"],
+                imu["specific_force_mps2"],
+                imu["angular_rate_radps"],
+                tr["pos_ned_m"][0],
+                C0 @ tr["v_b_mps"][0],
+                C0,
+                gravity=9.81,
+            )
             assert np.abs(P - tr["pos_ned_m"]).max() < 5e-3, tid
             assert np.abs(V - _v_ned(tr)).max() < 2e-4, tid
 
@@ -54,13 +62,21 @@ def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
 def test_the_fourth_order_rotation_rule_is_what_makes_it_accurate(ideal, monkeypatch):
     """Without the look-ahead samples (the plain trapezoid) the same run drifts 30 times more."""
     import auvsim.navigation.filter as nav
+
     monkeypatch.setattr(nav, "_neighbours", lambda w, k: (None, None))
     with open_dataset(ideal) as ds:
         d = ds.load("000000")
     imu, tr = d["imu"], d["truth"]
     C0 = frames.quat_to_rotmat(tr["q_nb"][0])
-    P, _, _ = nav.mechanise(imu["time_s"], imu["specific_force_mps2"], imu["angular_rate_radps"],
-                            tr["pos_ned_m"][0], C0 @ tr["v_b_mps"][0], C0, gravity=9.81)
+    P, _, _ = nav.mechanise(
+        imu["time_s"],
+        imu["specific_force_mps2"],
+        imu["angular_rate_radps"],
+        tr["pos_ned_m"][0],
+        C0 @ tr["v_b_mps"][0],
+        C0,
+        gravity=9.81,
+    )
     assert np.abs(P - tr["pos_ned_m"]).max() > 0.03
 
 
@@ -124,19 +140,26 @@ def test_imu_rate_not_a_multiple_of_dt_is_refused(tmp_path):
 
 def test_navigation_grid_writes_records_and_a_figure(tmp_path):
     grid = tmp_path / "g.toml"
-    grid.write_text('kind = "navigation"\nname = "tiny"\nseed = 0\npreset = "quick"\nimu = "tactical"\n'
-                    'vehicles = 1\nduration_s = 60.0\nmaneuvers = ["zigzag"]\noutage_start_s = 30.0\n'
-                    'outages_s = [5.0, 20.0]\nmodes = ["ins_only", "bridge"]\nestimators = ["zero"]\n')
+    grid.write_text(
+        'kind = "navigation"\nname = "tiny"\nseed = 0\npreset = "quick"\nimu = "tactical"\n'
+        'vehicles = 1\nduration_s = 60.0\nmaneuvers = ["zigzag"]\noutage_start_s = 30.0\n'
+        'outages_s = [5.0, 20.0]\nmodes = ["ins_only", "bridge"]\nestimators = ["zero"]\n'
+    )
     out = tmp_path / "out"
     assert auvsim(["stress", "--grid", str(grid), "--out", str(out)]) == 0
     rows = json.loads((out / "results.json").read_text())["rows"]
-    assert {(r["nav_mode"], r["estimator"]) for r in rows} == {("ins_only", "none"), ("bridge", "truth"),
-                                                               ("bridge", "zero")}
+    assert {(r["nav_mode"], r["estimator"]) for r in rows} == {
+        ("ins_only", "none"),
+        ("bridge", "truth"),
+        ("bridge", "zero"),
+    }
     for r in rows:
         for k in ("pos_error_end_m", "nav_mode", "outage_s", "estimator", "scenario", "vertical_error_end_m"):
             assert k in r
         assert len(r["growth_m"]) == int(r["outage_s"]) + 1 and r["growth_m"][-1] == r["pos_error_end_m"]
-    assert (out / "position_error.png").stat().st_size > 10_000 and "| bridge / truth |" in (out / "report.md").read_text()
+    assert (out / "position_error.png").stat().st_size > 10_000 and "| bridge / truth |" in (
+        out / "report.md"
+    ).read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(grid.read_text().replace("outages_s = [5.0, 20.0]", "outages_s = [50.0]"))
     assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o2")]) == 2
@@ -156,8 +179,9 @@ def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
 
         def predict(self, X, t, valid, context=None):
             imu = context["imu"]
-            seen.append((t[0, 0], t[0, -1], imu["time_s"][0], imu["time_s"][-1], context["C_nb"].shape,
-                         context["depth_m"]))
+            seen.append(
+                (t[0, 0], t[0, -1], imu["time_s"][0], imu["time_s"][-1], context["C_nb"].shape, context["depth_m"])
+            )
             n = max(1, int(round(0.2 / np.median(np.diff(imu["time_s"])))))
             f, w = imu["specific_force_mps2"][-n:].mean(0), imu["angular_rate_radps"][-n:].mean(0)
             g = np.array([0.0, 0.0, nc.gravity])

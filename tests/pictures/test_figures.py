@@ -1,4 +1,5 @@
 """Trajectory figures: the plotted arrays are the data, and footprints lie on the seabed."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -70,6 +71,7 @@ def test_error_tails_plot_the_sorted_absolute_errors():
     from types import SimpleNamespace
 
     from train.evaluate import error_tails
+
     rng = np.random.default_rng(0)
     y = rng.normal(size=(200, 3))
     a = y + rng.normal(scale=0.1, size=(200, 3))
@@ -86,10 +88,18 @@ def test_error_tails_plot_the_sorted_absolute_errors():
 
 def test_availability_figure_bars_are_the_means(tmp_path):
     from auvsim.stress.report import availability_by_condition, availability_figure
-    rows = [{"condition": c, "estimator": e, "availability": v, "maneuver": m}
-            for c, e, m, v in [("nominal", "ls4", "a", 1.0), ("nominal", "ls4", "b", 0.8), ("outage_30", "ls4", "a", 0.5),
-                               ("nominal", "cnn", "a", 0.9), ("outage_30", "cnn", "a", 0.7),
-                               ("outage_30", "cnn", "b", float("nan"))]]
+
+    rows = [
+        {"condition": c, "estimator": e, "availability": v, "maneuver": m}
+        for c, e, m, v in [
+            ("nominal", "ls4", "a", 1.0),
+            ("nominal", "ls4", "b", 0.8),
+            ("outage_30", "ls4", "a", 0.5),
+            ("nominal", "cnn", "a", 0.9),
+            ("outage_30", "cnn", "a", 0.7),
+            ("outage_30", "cnn", "b", float("nan")),
+        ]
+    ]
     conds, ests, A = availability_by_condition(rows)
     assert conds == ["nominal", "outage_30"] and ests == ["ls4", "cnn"]
     assert np.allclose(A, [[0.9, 0.9], [0.5, 0.7]])
@@ -103,6 +113,7 @@ def test_prediction_figure_has_a_column_per_test_trajectory():
     from types import SimpleNamespace
 
     from train.evaluate import prediction_figure
+
     tid = np.array(["a"] * 5 + ["b"] * 5, dtype=object)
     t = np.tile(np.arange(5.0), 2)[:, None] * np.ones((1, 3))
     y = np.arange(30.0).reshape(10, 3)
@@ -117,6 +128,6 @@ def test_prediction_figure_has_a_column_per_test_trajectory():
             truth, est = axes[i, c].lines[0].get_ydata(), axes[i, c].lines[1].get_ydata()
             assert np.array_equal(truth, y[sel, i])
             assert np.array_equal(est, np.where(ok[sel], a[sel, i], np.nan), equal_nan=True)
-            assert len(axes[i, c].lines) == 2          # the zero predictor is not drawn
+            assert len(axes[i, c].lines) == 2  # the zero predictor is not drawn
         assert name in axes[0, c].get_title() and "vdot_b" in axes[0, c].get_title()
     assert "m/s²" in axes[0, 0].get_ylabel()

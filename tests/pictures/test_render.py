@@ -1,4 +1,5 @@
 """`auvsim render`: beam geometry against the seabed model, frames that are not blank, an MP4 that decodes."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -42,9 +43,17 @@ def test_beam_hits_lie_on_the_seabed_and_match_the_simulated_ranges(small, rende
         assert abs(tr["time_s"][k] - dv["measured_at_s"][j]) < 1e-9
         renderer.world.set_state(pos_ned=tr["pos_ned_m"][k], q_nb=tr["q_nb"][k])
         import mujoco
+
         mujoco.mj_forward(renderer.model, renderer.data)
-        hits, rng, _, _ = beam_hits(renderer.model, renderer.data, tr["pos_ned_m"][k], tr["q_nb"][k],
-                                    renderer.beams_b, renderer.lever_b, renderer.max_range)
+        hits, rng, _, _ = beam_hits(
+            renderer.model,
+            renderer.data,
+            tr["pos_ned_m"][k],
+            tr["q_nb"][k],
+            renderer.beams_b,
+            renderer.lever_b,
+            renderer.max_range,
+        )
         ok = np.isfinite(rng)
         assert ok.all()
         # independent of MuJoCo's ray cast: the terrain's own triangle interpolation
@@ -62,15 +71,30 @@ def test_frames_are_not_blank_and_show_the_beams(renderer):
         assert img.std() > 5.0
         r, g, b = (img[..., c].astype(int) for c in range(3))
         green = (g > r + 40) & (g > b + 30)
-        assert green.sum() >= 5, t      # the valid beams are drawn in VALID_RGBA
+        assert green.sum() >= 5, t  # the valid beams are drawn in VALID_RGBA
     assert VALID_RGBA != INVALID_RGBA
 
 
 def test_cli_writes_an_mp4_that_decodes(small, tmp_path, capsys):
     av = pytest.importorskip("av", reason="PyAV not installed (pip install 'auvsim[render]')")
     out = tmp_path / "m.mp4"
-    rc = auvsim(["render", "--data", str(small), "--trajectory", "0", "--duration", "2", "--fps", "10",
-                 "--size", "160x96", "--out", str(out)])
+    rc = auvsim(
+        [
+            "render",
+            "--data",
+            str(small),
+            "--trajectory",
+            "0",
+            "--duration",
+            "2",
+            "--fps",
+            "10",
+            "--size",
+            "160x96",
+            "--out",
+            str(out),
+        ]
+    )
     if rc == 2 and "OpenGL" in capsys.readouterr().err:
         pytest.skip("no offscreen OpenGL here")
     assert rc == 0
@@ -80,12 +104,15 @@ def test_cli_writes_an_mp4_that_decodes(small, tmp_path, capsys):
     assert not list(tmp_path.glob("*.partial*"))
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--size", "161x96"], "must be even"),
-    (["--fps", "0"], "between 1 and 60"),
-    (["--out", "m.gif"], "give an .mp4 file name"),
-    (["--start", "500"], "outside the trajectory"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--size", "161x96"], "must be even"),
+        (["--fps", "0"], "between 1 and 60"),
+        (["--out", "m.gif"], "give an .mp4 file name"),
+        (["--start", "500"], "outside the trajectory"),
+    ],
+)
 def test_bad_options_are_named(small, tmp_path, capsys, args, message):
     base = ["render", "--data", str(small), "--duration", "1", "--size", "64x48", "--out", str(tmp_path / "m.mp4")]
     rc = auvsim(base + args if "--out" not in args else base[:-2] + args)

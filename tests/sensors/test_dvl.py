@@ -4,6 +4,7 @@ Statistical bounds: with n independent samples, the relative standard error of a
 sample standard deviation is 1/√(2n), of a proportion √(p(1−p)/n); every bound
 below is at least 4.5 standard errors (false-failure odds below 1e-5).
 """
+
 import math
 
 import numpy as np
@@ -18,8 +19,19 @@ from auvsim.sensors.common import SensorConfigError
 from auvsim.sensors.dvl import DVL, BurstLoss, DVLConfig, Outage, beam_matrix
 
 
-def cruise(n, duration, config, depth=40.0, seabed_depth=60.0, kind="flat", seed=0, w_b=(0, 0, 0),
-           q_nb=(1, 0, 0, 0), vehicle="remus100_fossen", dt=0.01):
+def cruise(
+    n,
+    duration,
+    config,
+    depth=40.0,
+    seabed_depth=60.0,
+    kind="flat",
+    seed=0,
+    w_b=(0, 0, 0),
+    q_nb=(1, 0, 0, 0),
+    vehicle="remus100_fossen",
+    dt=0.01,
+):
     """n vehicles cruising straight (or spinning at w_b), a DVL on each; returns the DVL record."""
     w = World(vehicle, n=n, dt=dt, seabed=SeabedConfig(kind=kind, depth_m=seabed_depth, size_m=1500, seed=seed))
     w.set_state(pos_ned=[0, 0, depth], q_nb=q_nb, v_b=[1.5, 0.1, 0.05], w_b=w_b, act=[0, 0, 900])
@@ -32,7 +44,7 @@ def cruise(n, duration, config, depth=40.0, seabed_depth=60.0, kind="flat", seed
 def test_beam_matrix_is_30_degree_janus():
     H = beam_matrix(30.0, (45, 135, 225, 315))
     np.testing.assert_allclose(np.linalg.norm(H, axis=1), 1.0)
-    np.testing.assert_allclose(np.degrees(np.arccos(H[:, 2])), 30.0)   # 30° from vertical (down)
+    np.testing.assert_allclose(np.degrees(np.arccos(H[:, 2])), 30.0)  # 30° from vertical (down)
     np.testing.assert_allclose(np.degrees(np.arctan2(H[:, 1], H[:, 0])), [45, 135, -135, -45])
     np.testing.assert_allclose(H[0] + H[2], [0, 0, 2 * math.cos(math.radians(30))], atol=1e-15)  # opposite pairs
     s, c = math.sin(math.radians(30)), math.cos(math.radians(30))
@@ -113,8 +125,16 @@ def test_bottom_lock_lost_above_max_range_times_cos30():
 def test_noise_free_dvl_reproduces_truth_and_lever_arm_term():
     """ideal=True switches every error off, even when configured; lever arm adds ω × r."""
     r = np.array([-1.8, 0.2, 0.4])
-    cfg = DVLConfig(ideal=True, lever_arm_m=tuple(r), misalignment_rpy_deg=(1, 2, 3), scale_factor=0.01,
-                    bias_mps=0.05, latency_s=0.5, loss_probability=0.5, outlier_probability=0.5)
+    cfg = DVLConfig(
+        ideal=True,
+        lever_arm_m=tuple(r),
+        misalignment_rpy_deg=(1, 2, 3),
+        scale_factor=0.01,
+        bias_mps=0.05,
+        latency_s=0.5,
+        loss_probability=0.5,
+        outlier_probability=0.5,
+    )
     q = frames.euler_to_quat(0.1, -0.15, 0.8)
     rec, w = cruise(3, 20.0, cfg, w_b=(0.05, -0.04, 0.1), q_nb=q)
     assert rec["bottom_lock"].all()
@@ -166,24 +186,35 @@ def test_attitude_and_steep_terrain_lose_beams():
     # steep terrain: beams that land on canyon walls hit them beyond the incidence limit
     lost = {}
     for limit in (30.0, 89.0):
-        rec, w = cruise(8, 60.0, DVLConfig(ideal=True, max_incidence_deg=limit), kind="canyon", seed=4,
-                        depth=20, seabed_depth=40, vehicle="snapir_a18d")
+        rec, w = cruise(
+            8,
+            60.0,
+            DVLConfig(ideal=True, max_incidence_deg=limit),
+            kind="canyon",
+            seed=4,
+            depth=20,
+            seabed_depth=40,
+            vehicle="snapir_a18d",
+        )
         lost[limit] = 1 - rec["beam_valid"].mean()
     print(f"canyon (max slope {w.seabed.max_slope_deg():.0f}°): beams lost {lost}")
     assert w.seabed.max_slope_deg() > 45
     assert lost[30.0] > 0.01 and lost[30.0] > 2 * lost[89.0]
 
 
-@pytest.mark.parametrize("kwargs,field", [
-    ({"horizontal_noise_mps": -0.01}, "dvl.horizontal_noise_mps"),
-    ({"loss_probability": 1.5}, "dvl.loss_probability"),
-    ({"burst": BurstLoss(p_good_to_bad=-0.1)}, "dvl.burst.p_good_to_bad"),
-    ({"beam_azimuths_deg": (0.0, 120.0)}, "dvl.beam_azimuths_deg"),
-    ({"outages": (Outage(5.0, 2.0),)}, "dvl.outages[0].end_s"),
-    ({"min_range_m": 10.0, "max_range_m": 5.0}, "dvl.max_range_m"),
-    ({"bias_mps": (0.1, 0.2)}, "dvl.bias_mps"),
-    ({"outages": (Outage(1.0, 2.0, (5,)),)}, "dvl.outages[0].beams"),
-])
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        ({"horizontal_noise_mps": -0.01}, "dvl.horizontal_noise_mps"),
+        ({"loss_probability": 1.5}, "dvl.loss_probability"),
+        ({"burst": BurstLoss(p_good_to_bad=-0.1)}, "dvl.burst.p_good_to_bad"),
+        ({"beam_azimuths_deg": (0.0, 120.0)}, "dvl.beam_azimuths_deg"),
+        ({"outages": (Outage(5.0, 2.0),)}, "dvl.outages[0].end_s"),
+        ({"min_range_m": 10.0, "max_range_m": 5.0}, "dvl.max_range_m"),
+        ({"bias_mps": (0.1, 0.2)}, "dvl.bias_mps"),
+        ({"outages": (Outage(1.0, 2.0, (5,)),)}, "dvl.outages[0].beams"),
+    ],
+)
 def test_bad_config_names_the_field(kwargs, field):
     with pytest.raises(SensorConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
         DVL(DVLConfig(**kwargs), [0])
@@ -216,6 +247,7 @@ def test_scale_bias_and_misalignment_closed_forms():
     mis = (0.0, 0.0, 2.0)
     rec, _ = cruise(1, 5.0, DVLConfig(beam_noise_mps=0.0, misalignment_rpy_deg=mis))
     from auvsim.sensors.dvl import rotation_rpy
+
     v_b = rec["v_b_mps"][0, 0]
     np.testing.assert_allclose(rec["velocity_body_mps"][0, 0], rotation_rpy(mis).T @ v_b, atol=1e-12)
     assert np.linalg.norm(rec["velocity_body_mps"][0, 0] - v_b) > 0.03
@@ -234,7 +266,7 @@ def test_signed_latency_measures_the_instant_stamp_minus_latency(latency):
     t = rec["time_s"]
     np.testing.assert_allclose(t[:, None] - rec["measured_at_s"], latency, atol=1e-12)
     assert rec["measured_at_s"].min() >= 0 and rec["measured_at_s"].max() <= 10.0 + 1e-9
-    assert len(t) == 10 - int(math.ceil(abs(latency))) + 1   # pings whose measured instant lies in the run
+    assert len(t) == 10 - int(math.ceil(abs(latency))) + 1  # pings whose measured instant lies in the run
     idx = lambda times: np.round(times / 0.1).astype(int)  # noqa: E731
     v_meas = truth.v_b_mps[idx(rec["measured_at_s"][:, 0]), 0]
     np.testing.assert_allclose(rec["velocity_dvl_mps"][:, 0], v_meas, atol=1e-12)

@@ -1,4 +1,5 @@
 """IMU and depth sensor: noise levels, biases, the at-rest reading, bad input."""
+
 import math
 
 import numpy as np
@@ -21,14 +22,22 @@ def test_noise_free_imu_at_rest_reads_minus_g():
     imu = IMU(IMUConfig(ideal=True), vehicle_seeds(0, 2))
     at_rest(2, 1.0, [imu])
     r = imu.result()
-    np.testing.assert_allclose(r["specific_force_mps2"], np.broadcast_to([0, 0, -9.81], r["specific_force_mps2"].shape), atol=1e-12)
+    np.testing.assert_allclose(
+        r["specific_force_mps2"], np.broadcast_to([0, 0, -9.81], r["specific_force_mps2"].shape), atol=1e-12
+    )
     np.testing.assert_allclose(r["angular_rate_radps"], 0, atol=1e-15)
     assert len(r["time_s"]) == 101  # 100 Hz, both ends
 
 
 def test_white_noise_levels_match_arw_and_vrw():
-    cfg = IMUConfig(gyro_arw_deg_rth=0.1, accel_vrw_mps_rth=0.05, gyro_bias_instability_degph=0,
-                    gyro_turn_on_bias_degph=0, accel_bias_instability_mg=0, accel_turn_on_bias_mg=0)
+    cfg = IMUConfig(
+        gyro_arw_deg_rth=0.1,
+        accel_vrw_mps_rth=0.05,
+        gyro_bias_instability_degph=0,
+        gyro_turn_on_bias_degph=0,
+        accel_bias_instability_mg=0,
+        accel_turn_on_bias_mg=0,
+    )
     imu = IMU(cfg, vehicle_seeds(1, 10))
     at_rest(10, 20.0, [imu])
     r = imu.result()
@@ -42,14 +51,20 @@ def test_white_noise_levels_match_arw_and_vrw():
 
 
 def test_turn_on_bias_is_constant_and_spread_across_units():
-    cfg = IMUConfig(gyro_arw_deg_rth=0, accel_vrw_mps_rth=0, gyro_bias_instability_degph=0,
-                    accel_bias_instability_mg=0, accel_turn_on_bias_mg=1.0, gyro_turn_on_bias_degph=5.0)
+    cfg = IMUConfig(
+        gyro_arw_deg_rth=0,
+        accel_vrw_mps_rth=0,
+        gyro_bias_instability_degph=0,
+        accel_bias_instability_mg=0,
+        accel_turn_on_bias_mg=1.0,
+        gyro_turn_on_bias_degph=5.0,
+    )
     n = 400
     imu = IMU(cfg, vehicle_seeds(2, n))
     at_rest(n, 1.0, [imu])
     r = imu.result()
     ba = r["specific_force_mps2"] - r["true_specific_force_mps2"]
-    assert np.ptp(ba, axis=0).max() < 1e-12            # constant over the run
+    assert np.ptp(ba, axis=0).max() < 1e-12  # constant over the run
     tol = 4.5 / math.sqrt(2 * 3 * n)
     assert ba[0].std() == pytest.approx(1.0 * MG, rel=tol)
     bg = r["angular_rate_radps"] - r["true_angular_rate_radps"]
@@ -57,12 +72,19 @@ def test_turn_on_bias_is_constant_and_spread_across_units():
 
 
 def test_bias_instability_is_gauss_markov():
-    cfg = IMUConfig(rate_hz=10.0, gyro_arw_deg_rth=0, accel_vrw_mps_rth=0, gyro_turn_on_bias_degph=0,
-                    accel_turn_on_bias_mg=0, accel_bias_instability_mg=0.1, bias_correlation_s=5.0)
+    cfg = IMUConfig(
+        rate_hz=10.0,
+        gyro_arw_deg_rth=0,
+        accel_vrw_mps_rth=0,
+        gyro_turn_on_bias_degph=0,
+        accel_turn_on_bias_mg=0,
+        accel_bias_instability_mg=0.1,
+        bias_correlation_s=5.0,
+    )
     imu = IMU(cfg, vehicle_seeds(3, 50))
     at_rest(50, 200.0, [imu])
     r = imu.result()
-    b = (r["specific_force_mps2"] - r["true_specific_force_mps2"])
+    b = r["specific_force_mps2"] - r["true_specific_force_mps2"]
     # 2001 samples x 150 series, correlation 50 samples: ~ 6000 effective samples
     assert b.std() == pytest.approx(0.1 * MG, rel=0.06)
     x = b.reshape(b.shape[0], -1)
@@ -88,11 +110,14 @@ def test_depth_sensor_noise_and_bias():
     np.testing.assert_allclose(r["true_depth_m"], 10.0, atol=1e-9)
 
 
-@pytest.mark.parametrize("make,field", [
-    (lambda: IMU(IMUConfig(gyro_arw_deg_rth=-1), [0]), "imu.gyro_arw_deg_rth"),
-    (lambda: IMU(IMUConfig(rate_hz=0), [0]), "imu.rate_hz"),
-    (lambda: DepthSensor(DepthSensorConfig(noise_m=-0.1), [0]), "depth.noise_m"),
-])
+@pytest.mark.parametrize(
+    "make,field",
+    [
+        (lambda: IMU(IMUConfig(gyro_arw_deg_rth=-1), [0]), "imu.gyro_arw_deg_rth"),
+        (lambda: IMU(IMUConfig(rate_hz=0), [0]), "imu.rate_hz"),
+        (lambda: DepthSensor(DepthSensorConfig(noise_m=-0.1), [0]), "depth.noise_m"),
+    ],
+)
 def test_bad_config_names_the_field(make, field):
     with pytest.raises(SensorConfigError, match=field):
         make()
@@ -109,11 +134,13 @@ def test_lever_arm_specific_force_closed_form():
     the centripetal ω × (ω × r) minus gravity along body down, by hand for ω = [0, 0, 0.5] rad/s, r = [2, 0, 0] m:
     ω × (ω × r) = [−0.5, 0, 0] m/s², so f = [−0.5, 0, −g] with the body level."""
     from types import SimpleNamespace
+
     imu = IMU(IMUConfig(ideal=True, lever_arm_m=(2.0, 0.0, 0.0)), seeds=[0, 1], gravity=9.81)
     C = np.broadcast_to(np.eye(3), (2, 3, 3))
     for k in range(3):
-        ev = SimpleNamespace(time_s=0.01 * k, nu_dot=np.zeros((2, 6)), v_b=np.zeros((2, 3)),
-                             w_b=np.tile([0.0, 0.0, 0.5], (2, 1)), C_nb=C)
+        ev = SimpleNamespace(
+            time_s=0.01 * k, nu_dot=np.zeros((2, 6)), v_b=np.zeros((2, 3)), w_b=np.tile([0.0, 0.0, 0.5], (2, 1)), C_nb=C
+        )
         imu.sample(k, None, ev, None, None)
     f = imu.result()["specific_force_mps2"]
     assert f.shape == (3, 2, 3)

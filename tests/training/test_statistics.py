@@ -1,4 +1,5 @@
 """Band-power fractions of train.statistics against sinusoids of known period."""
+
 import numpy as np
 import pytest
 
@@ -11,8 +12,8 @@ def test_sinusoids_land_in_their_period_band():
     x = np.stack([np.sin(2 * np.pi * t / 5.5), np.sin(2 * np.pi * t / 40.0), 0.1 * rng.normal(size=t.size)], axis=1)
     frac = band_power_fractions([x, x[::-1].copy()], 1.0)
     assert frac.shape == (5, 3)
-    assert frac[3, 0] > 0.9    # 5.5 s -> 4-8 s band
-    assert frac[1, 1] > 0.9    # 40 s -> 20-60 s band
+    assert frac[3, 0] > 0.9  # 5.5 s -> 4-8 s band
+    assert frac[1, 1] > 0.9  # 40 s -> 20-60 s band
     # white noise: power spread evenly over frequency, so the 2-4 s band (0.25-0.5 Hz) holds about half
     assert 0.35 < frac[4, 2] < 0.65
     np.testing.assert_allclose(frac.sum(0), 1.0, atol=1e-12)

@@ -1,4 +1,5 @@
 """Training, augmentation, evaluation and the train CLI on a small generated dataset."""
+
 import json
 
 import numpy as np
@@ -19,8 +20,9 @@ from train.loop import TrainConfig, fit
 def small(tmp_path_factory):
     p = tmp_path_factory.mktemp("train") / "small.h5"
     cfg = load_preset("quick")
-    cfg["dataset"].update(trajectories=8, duration_s=120.0, batch_size=8,
-                          split={"train": 0.5, "val": 0.25, "test": 0.25})
+    cfg["dataset"].update(
+        trajectories=8, duration_s=120.0, batch_size=8, split={"train": 0.5, "val": 0.25, "test": 0.25}
+    )
     datagen.generate(cfg, p, progress=False)
     return p
 
@@ -36,10 +38,11 @@ def ramp_split(M, N=10, seed=0):
 
 def test_training_learns_and_keeps_the_best_checkpoint(tmp_path):
     est = CNNLSTMEstimator(CNNLSTMConfig())
-    hist = fit(est, ramp_split(2000), ramp_split(300, seed=1), TrainConfig(epochs=12, batch=32), tmp_path,
-               progress=False)
+    hist = fit(
+        est, ramp_split(2000), ramp_split(300, seed=1), TrainConfig(epochs=12, batch=32), tmp_path, progress=False
+    )
     assert (tmp_path / "model.pt").exists() and (tmp_path / "loss.png").exists()
-    assert hist["val_loss"][-1] < 0.2 * hist["val_loss"][0]      # normalised MSE: zero predictor = 1
+    assert hist["val_loss"][-1] < 0.2 * hist["val_loss"][0]  # normalised MSE: zero predictor = 1
     best = int(np.argmin(hist["val_loss"]))
     assert hist["best_epoch"] == best + 1
     back = CNNLSTMEstimator.load(tmp_path / "model.pt")
@@ -53,7 +56,11 @@ def test_training_is_seeded(tmp_path):
     runs = []
     for k in range(2):
         est = CNNLSTMEstimator(CNNLSTMConfig())
-        runs.append(fit(est, ramp_split(300), ramp_split(100, seed=1), TrainConfig(epochs=2, seed=5), progress=False)["val_loss"])
+        runs.append(
+            fit(est, ramp_split(300), ramp_split(100, seed=1), TrainConfig(epochs=2, seed=5), progress=False)[
+                "val_loss"
+            ]
+        )
     assert runs[0] == runs[1]
 
 
@@ -66,16 +73,16 @@ def test_augmentation_adds_noisy_copies_with_unchanged_labels(small):
         y0, x0 = tr0.y[tr0.tid == tid], tr0.X[tr0.tid == tid]
         y1, x1 = tr1.y[tr1.tid == tid], tr1.X[tr1.tid == tid]
         m = len(y0)
-        np.testing.assert_array_equal(y1, np.concatenate([y0, y0, y0]))   # labels unchanged
-        np.testing.assert_array_equal(x1[:m], x0)                         # the original first
+        np.testing.assert_array_equal(y1, np.concatenate([y0, y0, y0]))  # labels unchanged
+        np.testing.assert_array_equal(x1[:m], x0)  # the original first
         d = x1[m:] - np.concatenate([x0, x0])
-        assert 0.015 < d.std() < 0.08   # 0.02 m/s noise plus per-copy scale (1 %) and bias (0.01 m/s)
+        assert 0.015 < d.std() < 0.08  # 0.02 m/s noise plus per-copy scale (1 %) and bias (0.01 m/s)
 
 
 def test_sea_style_validation_has_no_shared_pings(small):
     with open_dataset(small) as ds:
         tids = ds.trajectories("train")
-        tr, va = train_val(ds, 5, "vdot_b", trajectories=tids)   # no val split given: carve 20 %
+        tr, va = train_val(ds, 5, "vdot_b", trajectories=tids)  # no val split given: carve 20 %
     for tid in tids:
         last_train = tr.ping[tr.tid == tid].max()
         first_val_window_start = va.ping[va.tid == tid].min() - 4
@@ -87,12 +94,13 @@ def test_evaluate_scores_everyone_on_identical_windows(small, tmp_path):
     with open_dataset(small) as ds:
         tr, va = train_val(ds, 6, "vdot_b")
         fit(est, tr, va, TrainConfig(epochs=2), progress=False)
-        res = evaluate(ds, [est, "ls:3", "tests.helpers_estimator:LastDifference"], "test", "vdot_b",
-                       names=["cnn", "ls3", "user"])
+        res = evaluate(
+            ds, [est, "ls:3", "tests.helpers_estimator:LastDifference"], "test", "vdot_b", names=["cnn", "ls3", "user"]
+        )
     rows = res["results"]
     assert set(rows) >= {"zero", "cnn", "ls3", "user"} and any(k.startswith("least squares") for k in rows)
-    assert len({r["windows"] for r in rows.values()}) == 1            # identical windows
-    assert res["window_length"] == 10                                  # the LS candidates reach 10
+    assert len({r["windows"] for r in rows.values()}) == 1  # identical windows
+    assert res["window_length"] == 10  # the LS candidates reach 10
     z = np.sqrt(np.mean(np.sum(res["_test"].y ** 2, 1)))
     assert rows["zero"]["rmse"] == pytest.approx(z)
     assert "label vdot_b (d/dt of body velocity)" in table(res)
@@ -105,19 +113,56 @@ def test_evaluate_refuses_silent_nans(small):
         def predict(self, X, t, valid):
             return np.full((len(X), 3), np.nan), np.ones(len(X), bool)
 
-    with open_dataset(small) as ds, pytest.raises(ValueError, match="returned NaN or infinity for .* without abstaining"):
+    with (
+        open_dataset(small) as ds,
+        pytest.raises(ValueError, match="returned NaN or infinity for .* without abstaining"),
+    ):
         evaluate(ds, [Bad()], "test")
 
 
 def test_cli_pretrain_finetune_evaluate(small, tmp_path, capsys):
     pre, ft, ev = tmp_path / "pre", tmp_path / "ft", tmp_path / "ev"
-    assert train_main(["pretrain", "--data", str(small), "--out", str(pre), "--epochs", "2", "--window", "5",
-                       "--quiet"]) == 0
-    assert train_main(["finetune", "--init", str(pre / "model.pt"), "--data", str(small), "--out", str(ft),
-                       "--epochs", "2", "--freeze", "--augment", "1", "--quiet"]) == 0
+    assert (
+        train_main(["pretrain", "--data", str(small), "--out", str(pre), "--epochs", "2", "--window", "5", "--quiet"])
+        == 0
+    )
+    assert (
+        train_main(
+            [
+                "finetune",
+                "--init",
+                str(pre / "model.pt"),
+                "--data",
+                str(small),
+                "--out",
+                str(ft),
+                "--epochs",
+                "2",
+                "--freeze",
+                "--augment",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    assert train_main(["evaluate", "--model", str(pre / "model.pt"), "--model", str(ft / "model.pt"),
-                       "--data", str(small), "--out", str(ev)]) == 0
+    assert (
+        train_main(
+            [
+                "evaluate",
+                "--model",
+                str(pre / "model.pt"),
+                "--model",
+                str(ft / "model.pt"),
+                "--data",
+                str(small),
+                "--out",
+                str(ev),
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "zero" in out and "least squares" in out and "ft" in out
     res = json.loads((ev / "results.json").read_text())
@@ -126,12 +171,43 @@ def test_cli_pretrain_finetune_evaluate(small, tmp_path, capsys):
     # an existing checkpoint is never replaced silently (fine-tuning into the init folder included)
     before = (pre / "model.pt").read_bytes()
     capsys.readouterr()
-    assert train_main(["finetune", "--init", str(pre / "model.pt"), "--data", str(small), "--out", str(pre),
-                       "--epochs", "1", "--quiet"]) == 2
+    assert (
+        train_main(
+            [
+                "finetune",
+                "--init",
+                str(pre / "model.pt"),
+                "--data",
+                str(small),
+                "--out",
+                str(pre),
+                "--epochs",
+                "1",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     assert "model.pt exists" in capsys.readouterr().err
     assert (pre / "model.pt").read_bytes() == before
-    assert train_main(["pretrain", "--data", str(small), "--out", str(pre), "--epochs", "1", "--window", "5",
-                       "--quiet", "--overwrite"]) == 0
+    assert (
+        train_main(
+            [
+                "pretrain",
+                "--data",
+                str(small),
+                "--out",
+                str(pre),
+                "--epochs",
+                "1",
+                "--window",
+                "5",
+                "--quiet",
+                "--overwrite",
+            ]
+        )
+        == 0
+    )
 
 
 def test_bad_inputs_give_clear_errors(tmp_path, capsys):
@@ -158,6 +234,7 @@ def test_bad_inputs_give_clear_errors(tmp_path, capsys):
 
 def test_metrics_correlation_against_numpy():
     from auvsim.estimation.metrics import metrics
+
     rng = np.random.default_rng(0)
     y = rng.normal(size=(200, 3))
     a = 0.5 * y + rng.normal(scale=0.3, size=(200, 3))
@@ -166,29 +243,63 @@ def test_metrics_correlation_against_numpy():
     m = metrics(a, ok, y)
     for i in range(3):
         assert m["corr_xyz"][i] == pytest.approx(np.corrcoef(a[10:, i], y[10:, i])[0, 1])
-    assert np.isnan(metrics(np.zeros((200, 3)), ok, y)["corr_xyz"]).all()   # the zero predictor
+    assert np.isnan(metrics(np.zeros((200, 3)), ok, y)["corr_xyz"]).all()  # the zero predictor
 
 
 def test_mask_channel_model_estimates_across_gaps_and_abstains_on_empty_windows(small, tmp_path):
     from train.data import drop_samples, load_windows
+
     out = tmp_path / "mask"
-    assert train_main(["pretrain", "--data", str(small), "--out", str(out), "--epochs", "2", "--window", "6",
-                       "--mask-channel", "--sample-dropout", "0.2", "--quiet"]) == 0
+    assert (
+        train_main(
+            [
+                "pretrain",
+                "--data",
+                str(small),
+                "--out",
+                str(out),
+                "--epochs",
+                "2",
+                "--window",
+                "6",
+                "--mask-channel",
+                "--sample-dropout",
+                "0.2",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     est = CNNLSTMEstimator.load(out / "model.pt")
     assert est.cfg.mask_channel
     with open_dataset(small) as ds:
         te = load_windows(ds, "test", 6, "vdot_b")
     gappy = drop_samples(te, 0.5, seed=1)
-    gappy.valid[:5] = False                     # five windows with no valid sample at all
+    gappy.valid[:5] = False  # five windows with no valid sample at all
     a, ok = est.predict(gappy.X, gappy.t, gappy.valid)
     n_valid = gappy.valid[:, -6:].sum(1)
     np.testing.assert_array_equal(ok, n_valid >= 2)
     assert np.isfinite(a[ok]).all() and np.isnan(a[~ok]).all()
     with_gaps = (n_valid >= 2) & (n_valid < 6)
-    assert with_gaps.sum() > 100 and ok[with_gaps].all()    # it estimates across gaps
+    assert with_gaps.sum() > 100 and ok[with_gaps].all()  # it estimates across gaps
     # dropout is refused for a model without a mask channel
-    assert train_main(["pretrain", "--data", str(small), "--out", str(tmp_path / "nomask"), "--epochs", "1",
-                       "--sample-dropout", "0.2", "--quiet"]) == 2
+    assert (
+        train_main(
+            [
+                "pretrain",
+                "--data",
+                str(small),
+                "--out",
+                str(tmp_path / "nomask"),
+                "--epochs",
+                "1",
+                "--sample-dropout",
+                "0.2",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
 
 
 def test_central_difference_labels_are_the_2s_average_of_the_dynamics_acceleration(small):
@@ -196,6 +307,7 @@ def test_central_difference_labels_are_the_2s_average_of_the_dynamics_accelerati
     instantaneous d/dt v_b that the dynamics record at 100 Hz (trapezoid rule: 1e-4 m/s²)."""
     from auvsim.data.labels import central_difference_labels
     from auvsim.data.windows import load_windows
+
     with open_dataset(small) as ds:
         tid = ds.trajectories()[0]
         d = ds.load(tid, groups=("dvl", "truth"))

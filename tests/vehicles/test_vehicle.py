@@ -1,4 +1,5 @@
 """Vehicle files: parameters reproduce Fossen's REMUS 100, bad files are rejected by field."""
+
 import math
 import re
 
@@ -15,10 +16,10 @@ def lamb_added_mass(L, D, rho=1026.0):
     Ix, Iy = 2 / 5 * m * b * b, 1 / 5 * m * (a * a + b * b)
     e = math.sqrt(1 - (b / a) ** 2)
     lg = math.log((1 + e) / (1 - e))
-    alpha0 = 2 * (1 - e * e) / e ** 3 * (0.5 * lg - e)
-    beta0 = 1 / e ** 2 - (1 - e * e) / (2 * e ** 3) * lg
+    alpha0 = 2 * (1 - e * e) / e**3 * (0.5 * lg - e)
+    beta0 = 1 / e**2 - (1 - e * e) / (2 * e**3) * lg
     k1, k2 = alpha0 / (2 - alpha0), beta0 / (2 - beta0)
-    kp = e ** 4 * (beta0 - alpha0) / ((2 - e * e) * (2 * e * e - (2 - e * e) * (beta0 - alpha0)))
+    kp = e**4 * (beta0 - alpha0) / ((2 - e * e) * (2 * e * e - (2 - e * e) * (beta0 - alpha0)))
     return m, np.diag([m * k1, m * k2, m * k2, 0.3 * Ix, kp * Iy, kp * Iy])
 
 
@@ -40,7 +41,7 @@ def test_remus_matches_published_figures():
     # M_RB at CO = Hᵀ diag(m, m, m, Ix, Iy, Iz) H: the CG offset couples surge-pitch and sway-roll
     assert v.M_rb[0, 4] == pytest.approx(v.mass_kg * 0.02)
     assert v.M_rb[1, 3] == pytest.approx(-v.mass_kg * 0.02)
-    assert v.M_rb[3, 3] == pytest.approx(2 / 5 * v.mass_kg * 0.095 ** 2 + v.mass_kg * 0.02 ** 2)
+    assert v.M_rb[3, 3] == pytest.approx(2 / 5 * v.mass_kg * 0.095**2 + v.mass_kg * 0.02**2)
 
 
 def _write_variant(tmp_path, name, pattern, repl):
@@ -52,28 +53,55 @@ def _write_variant(tmp_path, name, pattern, repl):
     return p
 
 
-@pytest.mark.parametrize("pattern,repl,message", [
-    (r'mass="31\.029384975800248"', 'mass="-1"', "inertial mass must be > 0"),
-    (r'<numeric name="hydro_prop_jmax" data="0.6632"/>', "", "missing field hydro_prop_jmax"),
-    (r'hydro_rho" data="1026"', 'hydro_rho" data="0"', "hydro_rho must be > 0"),
-    (r'hydro_rudder" data="0.0133 0.5 -0.8"', 'hydro_rudder" data="0.0133 0.5"', "hydro_rudder needs 3"),
-    (r'hydro_munk_moments" data="0"', 'hydro_munk_moments" data="0.5"', "hydro_munk_moments must be 0 or 1"),
-    (r'(hydro_added_mass" data="\s*)0.8389085933377654 0', r'\g<1>0.8389085933377654 5', "not symmetric"),
-    (r'(hydro_added_mass" data="\s*)0.8389085933377654', r'\g<1>-40', "not positive definite"),
-    (r'hydro_rho"', 'hydro_rhoo"', "unknown field"),
-    (r'hydro_prop_kt" data="0.4566 0.1798"', 'hydro_prop_kt" data="0.4566 abc"', "hydro_prop_kt: not numeric"),
-    (r'hydro_crossflow_quadrature" data="fossen"', 'hydro_crossflow_quadrature" data="simpson"',
-     "hydro_crossflow_quadrature must be one of ['midpoint', 'fossen'], got 'simpson'"),
-    (r'hydro_crossflow_strips" data="20"', 'hydro_crossflow_strips" data="1"', "hydro_crossflow_strips must be an integer >= 2"),
-    (r'hydro_crossflow_strips" data="20"', 'hydro_crossflow_strips" data="20.5"', "hydro_crossflow_strips must be an integer >= 2"),
-    (r'name="hydro_crossflow_quadrature"', 'name="hydro_crossflow_rule"', "unknown field(s) ['hydro_crossflow_rule']"),
-    (r'<numeric name="hydro_fin_max_deg"', '<numeric name="hydro_hull_sway_lift" data="3"/><numeric name="hydro_fin_max_deg"',
-     "hydro_hull_sway_lift must be one number in [0, 2]"),
-    (r'<numeric name="hydro_fin_max_deg"', '<numeric name="hydro_fin_rate_max_degps" data="-1"/><numeric name="hydro_fin_max_deg"',
-     "hydro_fin_rate_max_degps must be one number in [0, 1000]"),
-    (r'<numeric name="hydro_fin_max_deg"', '<numeric name="hydro_fin_rate_max_degps" data="nan"/><numeric name="hydro_fin_max_deg"',
-     "hydro_fin_rate_max_degps must be one number in [0, 1000]"),
-])
+@pytest.mark.parametrize(
+    "pattern,repl,message",
+    [
+        (r'mass="31\.029384975800248"', 'mass="-1"', "inertial mass must be > 0"),
+        (r'<numeric name="hydro_prop_jmax" data="0.6632"/>', "", "missing field hydro_prop_jmax"),
+        (r'hydro_rho" data="1026"', 'hydro_rho" data="0"', "hydro_rho must be > 0"),
+        (r'hydro_rudder" data="0.0133 0.5 -0.8"', 'hydro_rudder" data="0.0133 0.5"', "hydro_rudder needs 3"),
+        (r'hydro_munk_moments" data="0"', 'hydro_munk_moments" data="0.5"', "hydro_munk_moments must be 0 or 1"),
+        (r'(hydro_added_mass" data="\s*)0.8389085933377654 0', r"\g<1>0.8389085933377654 5", "not symmetric"),
+        (r'(hydro_added_mass" data="\s*)0.8389085933377654', r"\g<1>-40", "not positive definite"),
+        (r'hydro_rho"', 'hydro_rhoo"', "unknown field"),
+        (r'hydro_prop_kt" data="0.4566 0.1798"', 'hydro_prop_kt" data="0.4566 abc"', "hydro_prop_kt: not numeric"),
+        (
+            r'hydro_crossflow_quadrature" data="fossen"',
+            'hydro_crossflow_quadrature" data="simpson"',
+            "hydro_crossflow_quadrature must be one of ['midpoint', 'fossen'], got 'simpson'",
+        ),
+        (
+            r'hydro_crossflow_strips" data="20"',
+            'hydro_crossflow_strips" data="1"',
+            "hydro_crossflow_strips must be an integer >= 2",
+        ),
+        (
+            r'hydro_crossflow_strips" data="20"',
+            'hydro_crossflow_strips" data="20.5"',
+            "hydro_crossflow_strips must be an integer >= 2",
+        ),
+        (
+            r'name="hydro_crossflow_quadrature"',
+            'name="hydro_crossflow_rule"',
+            "unknown field(s) ['hydro_crossflow_rule']",
+        ),
+        (
+            r'<numeric name="hydro_fin_max_deg"',
+            '<numeric name="hydro_hull_sway_lift" data="3"/><numeric name="hydro_fin_max_deg"',
+            "hydro_hull_sway_lift must be one number in [0, 2]",
+        ),
+        (
+            r'<numeric name="hydro_fin_max_deg"',
+            '<numeric name="hydro_fin_rate_max_degps" data="-1"/><numeric name="hydro_fin_max_deg"',
+            "hydro_fin_rate_max_degps must be one number in [0, 1000]",
+        ),
+        (
+            r'<numeric name="hydro_fin_max_deg"',
+            '<numeric name="hydro_fin_rate_max_degps" data="nan"/><numeric name="hydro_fin_max_deg"',
+            "hydro_fin_rate_max_degps must be one number in [0, 1000]",
+        ),
+    ],
+)
 def test_bad_vehicle_files_name_the_field(tmp_path, pattern, repl, message):
     p = _write_variant(tmp_path, "remus100_fossen", pattern, repl)
     with pytest.raises(VehicleConfigError, match=re.escape(message)):
@@ -93,6 +121,7 @@ def test_a_copy_under_another_name_is_a_vehicle(tmp_path):
     """A byte-for-byte copy of a shipped file in another folder and name loads with the same physics and
     autopilot gains (they live in the file), and drives an autopilot."""
     from auvsim.guidance.autopilot import DEFAULT_GAINS, AutopilotGains, gains_for
+
     src = load_vehicle("snapir_a18d")
     p = tmp_path / "elsewhere" / "myveh.xml"
     p.parent.mkdir()
@@ -109,11 +138,18 @@ def test_a_copy_under_another_name_is_a_vehicle(tmp_path):
         gains_for(load_vehicle(q))
 
 
-@pytest.mark.parametrize("pattern,repl,message", [
-    (r'autopilot_heading_kp" data="1.2"', 'autopilot_heading_kp" data="nan"', "autopilot_heading_kp must be one finite"),
-    (r'<numeric name="autopilot_depth_ki" data="0.001"/>', "", "autopilot gains are all or none"),
-    (r'autopilot_pitch_kd"', 'autopilot_pitch_kdd"', "unknown field autopilot_pitch_kdd"),
-])
+@pytest.mark.parametrize(
+    "pattern,repl,message",
+    [
+        (
+            r'autopilot_heading_kp" data="1.2"',
+            'autopilot_heading_kp" data="nan"',
+            "autopilot_heading_kp must be one finite",
+        ),
+        (r'<numeric name="autopilot_depth_ki" data="0.001"/>', "", "autopilot gains are all or none"),
+        (r'autopilot_pitch_kd"', 'autopilot_pitch_kdd"', "unknown field autopilot_pitch_kdd"),
+    ],
+)
 def test_bad_autopilot_fields_are_named(tmp_path, pattern, repl, message):
     with pytest.raises(VehicleConfigError, match=re.escape(message)):
         load_vehicle(_write_variant(tmp_path, "remus100_fossen", pattern, repl))
