@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import jsonio
+from auvsim.data.labels import DEFAULT_LABEL_SOURCE
 from auvsim.data.reader import Dataset
 from auvsim.data.windows import load_windows
 from auvsim.estimation.interface import EstimatorError, call_predict, check_label, load_estimator
@@ -32,12 +33,12 @@ def evaluate(
     label: str = "vdot_b",
     ls_train_trajectories=None,
     names: list[str] | None = None,
-    label_source: str = "stored",
+    label_source: str = DEFAULT_LABEL_SOURCE,
     test_trajectories=None,
 ) -> dict:
     """Score zero, least squares (window chosen on the training split, or on ls_train_trajectories)
     and each model on the `split` trajectories (or test_trajectories); label_source as in
-    train.data.trajectory_windows."""
+    auvsim.data.windows.trajectory_windows."""
     ests = [load_estimator(m) for m in models]
     names = names or [getattr(e, "name", f"model{i}") for i, e in enumerate(ests)]
     n_max = max([e.window for e in ests] + [max(LS_CANDIDATES)])

@@ -56,7 +56,7 @@ def band_power_fractions(series, rate_hz: float, bands=PERIOD_BANDS_S, nperseg: 
     return frac / total[f > 0].sum(0)
 
 
-def motion_statistics(path, label_source: str = "stored") -> dict:
+def motion_statistics(path, label_source: str = DEFAULT_LABEL_SOURCE) -> dict:
     """Statistics of one dataset (see module doc); label_source "central_difference" recomputes the
     acceleration labels as auvsim.data.labels.central_difference_labels does."""
     sp, vd, ai, yr, dep, rates, vz = [], [], [], [], [], [], []
@@ -115,7 +115,7 @@ def motion_statistics(path, label_source: str = "stored") -> dict:
     return out
 
 
-def compare(paths, label_source: str = "stored") -> str:
+def compare(paths, label_source: str = DEFAULT_LABEL_SOURCE) -> str:
     stats = {str(p): motion_statistics(p, label_source) for p in paths}
     keys = [k for k in next(iter(stats.values())) if k not in ("vdot_b_power_fraction", "vdot_b_z_std_by_depth")]
     lines = [f"{'quantity':<22}" + "".join(f"{p[-28:]:>30}" for p in stats)]
