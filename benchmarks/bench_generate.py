@@ -38,10 +38,13 @@ def peak_rss_mb() -> float:
     return max(own, kids) / 1024.0
 
 
-def end_to_end(cfg: dict, workers: int) -> tuple[float, dict]:
+def end_to_end(cfg: dict, workers: int, writer_process: bool | None = False) -> tuple[float, dict]:
+    """(simulated vehicle-s per wall s, summary); writer_process as generate()'s (default off: one process)."""
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        summary = datagen.generate(cfg, Path(d) / "bench.h5", workers=workers, progress=False)
+        summary = datagen.generate(
+            cfg, Path(d) / "bench.h5", workers=workers, progress=False, writer_process=writer_process
+        )
         wall = time.perf_counter() - t0
     ds = cfg["dataset"]
     return ds["trajectories"] * ds["duration_s"] / wall, summary
@@ -68,6 +71,12 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--scaling", action="store_true", help="also run 2 workers against 1 (2x the batches)")
     ap.add_argument(
+        "--writer",
+        choices=("off", "on", "auto"),
+        default="off",
+        help="one worker: compress and write in a second process while the next batch is simulated",
+    )
+    ap.add_argument(
         "--set",
         action="append",
         default=[],
@@ -85,7 +94,8 @@ def main(argv=None):
     ]
     cfg = validate_config(raw)
     end_to_end(dict(cfg, dataset=dict(cfg["dataset"], trajectories=1, batch_size=1, duration_s=2.0)), 1)  # warm-up
-    gen_rate, summary = end_to_end(cfg, args.workers)
+    writer = {"off": False, "on": True, "auto": None}[args.writer]
+    gen_rate, summary = end_to_end(cfg, args.workers, writer)
     raw_rate = raw_mj_step(cfg, args.batch)
     ds = cfg["dataset"]
     per_traj = summary["bytes_per_trajectory"] * full_duration / args.duration
@@ -105,6 +115,7 @@ def main(argv=None):
         "batches": args.batches,
         "duration_s": args.duration,
         "workers": args.workers,
+        "writer_process": args.writer,
         "compression": ds["compression"],
         "float32": ds["float32"],
         "end_to_end_vehicle_s_per_s": round(gen_rate, 1),

@@ -39,16 +39,16 @@ STORAGE = [
 PARTS = [
     (
         "HDF5 writing (h5py, compression, checksums)",
-        ("h5py", "write_trajectory", "annotate_dataset", "attach_time_scale", "_axis_scale"),
+        ("h5py", "write_trajectory", "annotate_dataset", "attach_time_scale", "_axis_scale", "data/schema.py"),
     ),
     ("mj_step (MuJoCo RK4, contact off)", ("mj_step",)),
-    ("hydrodynamic forcing (numba kernel + callback)", ("hydro_kernel", "_passive", "_dispatch_passive")),
+    ("hydrodynamic forcing (numba kernel + callback)", ("dynamics/kernel.py", "_passive", "_dispatch_passive")),
     ("waves (numba kernel)", ("waves.py",)),
     ("ocean current update", ("current.py",)),
     ("guidance and autopilots", ("maneuvers.py", "autopilot.py")),
-    ("DVL, IMU and depth sensors", ("dvl.py", "imu.py", "sensors.py")),
+    ("DVL, IMU and depth sensors", ("sensors/",)),
     ("truth recording", ("truth.py",)),
-    ("world step loop, checks, kinematics", ("world.py", "simulate.py", "frames.py")),
+    ("world step loop, checks, kinematics", ("world.py", "simulate.py", "frames.py", "frames_jit.py")),
 ]
 
 
@@ -88,7 +88,7 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
 
     code = (
         "import sys, tempfile; sys.path.insert(0, 'benchmarks'); from report_generation import config; "
-        "from auvsim import datagen; d = tempfile.mkdtemp(); "
+        "from auvsim.data import generate as datagen; d = tempfile.mkdtemp(); "
         f"datagen.generate(config({preset!r}, {batch}, 1, {duration}), d + '/m.h5', progress=False)"
     )
     before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
@@ -129,9 +129,9 @@ def main(argv=None) -> int:
         "| batch | storage | end-to-end | raw mj_step | ratio | MB per 400 s trajectory |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
-    results = {}
+    results, raw_rates = {}, {}
     for batch, batches, duration in ((20, 3, 100.0), (64, 1, 50.0)):
-        raw_rate = raw_mj_step(config(args.preset, batch, 1, duration), batch)
+        raw_rate = raw_rates[batch] = raw_mj_step(config(args.preset, batch, 1, duration), batch)
         for label, opts in STORAGE if batch == 20 else STORAGE[:2]:
             cfg = config(args.preset, batch, batches, duration, **opts)
             rate, summary = end_to_end(cfg, 1)
@@ -170,6 +170,30 @@ def main(argv=None) -> int:
         f"{', '.join(f'{x:,.0f}' for x in twos)}; 4 batches of 20 x 100 s per worker, worker start-up "
         "included; each worker compresses its batch into a staging file, the parent copies the compressed "
         "chunks into the dataset).",
+        "",
+    ]
+    cfg6 = config(args.preset, 20, 6, 100.0)
+    offs, ons = [], []
+    for _ in range(2):
+        offs.append(end_to_end(cfg6, 1, False)[0])
+        ons.append(end_to_end(cfg6, 1, True)[0])
+    raw6 = raw_rates[20]  # the same 20-vehicle model as the storage table, measured there
+    off, on = max(offs), max(ons)
+    lines += [
+        "## Writing off the simulation's path (one worker and a writer process)\n",
+        "With one worker and several batches, `generate` (by default, when the machine has more than one "
+        "CPU) hands each simulated batch to a writer process, which compresses it into a staging file "
+        "while the next batch is simulated; the parent copies the compressed chunks (`writer_process` of "
+        "`generate`, `--writer` of bench_generate.py). Six batches of 20 x 100 s, best of two runs each:\n",
+        "| writing | end-to-end | ratio to raw mj_step (as measured for the storage table) |",
+        "| --- | --- | --- |",
+        f"| in line (one process) | {off:,.0f} | {off / raw6:.3f} |",
+        f"| writer process (a second core) | {on:,.0f} | {on / raw6:.3f} |",
+        "",
+        f"The writer process gains {100 * (on / off - 1):+.0f} % (runs: in line "
+        f"{', '.join(f'{x:,.0f}' for x in offs)}, writer {', '.join(f'{x:,.0f}' for x in ons)}); it uses a second "
+        "core, so the per-core ratio of the table above is the fair comparison with raw `mj_step`. Arrays are "
+        "identical either way (tests/data/test_datagen.py).",
         "",
     ]
     rows, total = profile_parts(config(args.preset, 20, 1, 100.0))

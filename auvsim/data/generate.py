@@ -251,7 +251,13 @@ def finish_trajectory(g: h5py.Group) -> None:
 def simulate_and_stage(cfg: dict, specs: list, staging: str) -> tuple[str, list[int]]:
     """Worker side of local parallel generation: simulate a batch and write it, compressed, to its
     own staging file, so that compression runs in the workers and only a path crosses processes."""
-    results = simulate_batch(cfg, specs)
+    return stage(cfg, specs, simulate_batch(cfg, specs), staging)
+
+
+def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, list[int]]:
+    """Write simulated trajectories, compressed, to a staging file (no scales, no complete mark);
+    returns (staging, indices). The writer process of a one-worker run calls it while the
+    parent simulates the next batch."""
     by_index = {s.index: s for s in specs}
     with h5py.File(staging, "w") as f:
         f.create_group("trajectories")
@@ -289,8 +295,11 @@ def generate(
     resume: bool = False,
     overwrite: bool = False,
     progress: bool = True,
+    writer_process: bool | None = None,
 ) -> dict:
-    """Generate the dataset of a configuration into `out`; returns a summary dict."""
+    """Generate the dataset of a configuration into `out`; returns a summary dict. writer_process:
+    with one worker, compress and write in a second process while the next batch is simulated
+    (None: when there are several batches and more than one CPU)."""
     cfg = validate_config(cfg)
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
@@ -312,7 +321,7 @@ def generate(
             raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None
         raise ConfigError(f"{tmp}: cannot be created ({exc})") from None
     try:
-        done = _fill(f, mode, cfg, specs, workers, client, progress)
+        done = _fill(f, mode, cfg, specs, workers, client, progress, writer_process)
     except (SimulationDiverged, SensorConfigError) as exc:
         raise ConfigError(f"{exc}; the trajectories finished so far are kept in {tmp} (--resume continues)") from None
     except (OSError, KeyError) as exc:
@@ -382,7 +391,7 @@ def _connect(scheduler: str):
         raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
 
 
-def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
+def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
     """Write the missing trajectories of `specs` into the open file; returns the indices that
     were already complete."""
     if mode == "a":
@@ -404,10 +413,18 @@ def _fill(f, mode, cfg, specs, workers, client, progress) -> set:
     # Writing stays in line with the simulation: a writer thread was tried and was slower in a
     # one-off comparison (the simulation loop and h5py share the GIL); local workers write their
     # own staging files instead.
-    if workers > 1 and client is None:
-        # local workers compress into staging files beside the output; the parent copies the
+    if writer is None:  # a writer process pays when there is a next batch to simulate meanwhile
+        writer = workers == 1 and client is None and len(batches) > 1 and (os.cpu_count() or 1) > 1
+    if (workers > 1 and client is None) or writer:
+        # staging files beside the output, compressed by local workers (or, with one worker, by a
+        # writer process while the parent simulates the next batch); the parent copies the
         # compressed chunks as they are (H5Ocopy) and adds the scales and the complete mark
-        for staging, indices in _run_staged(cfg, batches, workers, f.filename):
+        staged = (
+            _run_staged(cfg, batches, workers, f.filename)
+            if workers > 1
+            else _run_with_writer(cfg, batches, f.filename)
+        )
+        for staging, indices in staged:
             try:
                 with h5py.File(staging, "r") as src:
                     for index in indices:
@@ -482,6 +499,50 @@ def _run_staged(cfg, batches, workers, partial: str):
     finally:
         for p in paths:
             Path(p).unlink(missing_ok=True)
+
+
+def _run_with_writer(cfg, batches, partial: str):
+    """One worker: simulate batch after batch here while a writer process compresses the previous
+    one into its staging file; yield (staging file, indices) in batch order. The parent holds at
+    most the batch being written and the one being simulated; staging files that never reach the
+    parent are removed."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    paths = [f"{partial}.batch{b[0].index:06d}.h5" for b in batches]
+    try:
+        with ProcessPoolExecutor(
+            max_workers=1,
+            mp_context=mp.get_context("spawn"),
+            initializer=_writer_init,
+            initargs=(os.getpid(),),
+        ) as writer:
+            pending = None
+            for b, path in zip(batches, paths):
+                try:
+                    results = simulate_batch(cfg, b)
+                except BaseException:  # Ctrl-C or a divergence: keep the batch already simulated
+                    if pending is not None:
+                        yield pending.result()
+                    raise
+                if pending is not None:
+                    yield pending.result()
+                pending = writer.submit(stage, cfg, b, results, path)
+                del results
+            if pending is not None:
+                yield pending.result()
+    finally:
+        for p in paths:
+            Path(p).unlink(missing_ok=True)
+
+
+def _writer_init(parent_pid: int) -> None:
+    """Writer process initialiser: Ctrl-C is the parent's to handle (it then collects the batch being
+    written), and the writer ends with its parent."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _exit_with_parent(parent_pid)
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:

@@ -62,6 +62,18 @@ def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path):
     assert_same(arrays(reference), arrays(p))
 
 
+def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch):
+    """One worker with a writer process (compression while the next batch is simulated): same arrays,
+    no staging file left behind."""
+    used = []
+    real = datagen._run_with_writer
+    monkeypatch.setattr(datagen, "_run_with_writer", lambda *a: (used.append(1), (yield from real(*a)))[1])
+    p = tmp_path / "writer.h5"
+    datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer_process=True)
+    assert used and sorted(x.name for x in tmp_path.iterdir()) == ["writer.h5"]
+    assert_same(arrays(reference), arrays(p))
+
+
 def test_format_attributes_units_and_compression(reference):
     with h5py.File(reference, "r") as f:
         assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 3
