@@ -3,7 +3,8 @@
     python benchmarks/navigation_checks.py
 
 1. Strapdown mechanisation with a perfect IMU against the simulated truth (quick preset,
-   ideal IMU and DVL, 2 trajectories x 100 s): maximum position [m] and velocity [m/s] error.
+   ideal IMU and DVL, 2 trajectories x 100 s), from the 100 Hz samples and from the IMU's
+   increments: maximum position [mm] and velocity [m/s] error.
 2. Filter consistency: NEES of position and velocity (3x3 blocks of P) averaged over 12
    Monte Carlo trajectories (quick preset, seed 3) at t = 20, 50, 80, 99 s, with the 95 % χ² bounds.
 Both use the same datasets and code as the tests.
@@ -28,7 +29,7 @@ def generate(path, n, duration, seed=0, ideal=False):
     cfg = load_preset("quick")
     cfg["dataset"].update(trajectories=n, duration_s=duration, batch_size=n, seed=seed)
     if ideal:
-        cfg["imu"], cfg["dvl"] = {"ideal": True}, {"ideal": True}
+        cfg["imu"], cfg["dvl"] = {"ideal": True, "increments": True}, {"ideal": True}
     datagen.generate(cfg, path, progress=False)
     return path
 
@@ -39,20 +40,18 @@ def main() -> int:
             for tid in ds.trajectories():
                 tr, imu = ds.load(tid)["truth"], ds.load(tid)["imu"]
                 C0 = frames.quat_to_rotmat(tr["q_nb"][0])
-                P, V, _ = mechanise(
-                    imu["time_s"],
-                    imu["specific_force_mps2"],
-                    imu["angular_rate_radps"],
-                    tr["pos_ned_m"][0],
-                    C0 @ tr["v_b_mps"][0],
-                    C0,
-                    gravity=9.81,
-                )
                 v_ned = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
-                print(
-                    f"mechanisation, perfect IMU, trajectory {tid}, 100 s: max position error "
-                    f"{np.abs(P - tr['pos_ned_m']).max() * 1e3:.2f} mm, velocity {np.abs(V - v_ned).max():.2e} m/s"
-                )
+                p0, v0 = tr["pos_ned_m"][0], C0 @ tr["v_b_mps"][0]
+                f, w = imu["specific_force_mps2"], imu["angular_rate_radps"]
+                for what, kw in (
+                    ("samples", {}),
+                    ("increments", {"dtheta": imu["delta_angle_rad"], "dv": imu["delta_velocity_mps"]}),
+                ):
+                    P, V, _ = mechanise(imu["time_s"], f, w, p0, v0, C0, gravity=9.81, **kw)
+                    print(
+                        f"mechanisation, perfect IMU {what}, trajectory {tid}, 100 s: max position error "
+                        f"{np.abs(P - tr['pos_ned_m']).max() * 1e3:.4f} mm, velocity {np.abs(V - v_ned).max():.2e} m/s"
+                    )
         nees_p, nees_v = [], []
         with open_dataset(generate(Path(d) / "mc.h5", 12, 100.0, seed=3)) as ds:
             nc = nav_config(ds.config)

@@ -181,8 +181,8 @@ def main(argv=None) -> int:
     off, on = max(offs), max(ons)
     lines += [
         "## Writing off the simulation's path (one worker and a writer process)\n",
-        "With one worker and several batches, `generate` (by default, when the machine has more than one "
-        "CPU) hands each simulated batch to a writer process, which compresses it into a staging file "
+        "With one worker and several batches, `generate` (by default, from 20,000 simulated vehicle-seconds "
+        "on a machine with more than one CPU) hands each simulated batch to a writer process, which compresses it into a staging file "
         "while the next batch is simulated; the parent copies the compressed chunks (`writer_process` of "
         "`generate`, `--writer` of bench_generate.py). Six batches of 20 x 100 s, best of two runs each:\n",
         "| writing | end-to-end | ratio to raw mj_step (as measured for the storage table) |",

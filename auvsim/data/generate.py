@@ -266,6 +266,11 @@ def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, lis
     return staging, [index for index, _ in results]
 
 
+#: simulated vehicle-seconds from which a one-worker run writes in a second process by default (about
+#: 40 s of generation; the writer's start-up, about 2 s, would not pay on less)
+WRITER_MIN_VEHICLE_S = 20000.0
+
+
 class _Progress:
     """The console progress display counting trajectories, with the simulated seconds per wall second."""
 
@@ -299,7 +304,8 @@ def generate(
 ) -> dict:
     """Generate the dataset of a configuration into `out`; returns a summary dict. writer_process:
     with one worker, compress and write in a second process while the next batch is simulated
-    (None: when there are several batches and more than one CPU)."""
+    (None: when there are several batches, at least WRITER_MIN_VEHICLE_S of simulation and more
+    than one CPU)."""
     cfg = validate_config(cfg)
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
@@ -413,8 +419,15 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
     # Writing stays in line with the simulation: a writer thread was tried and was slower in a
     # one-off comparison (the simulation loop and h5py share the GIL); local workers write their
     # own staging files instead.
-    if writer is None:  # a writer process pays when there is a next batch to simulate meanwhile
-        writer = workers == 1 and client is None and len(batches) > 1 and (os.cpu_count() or 1) > 1
+    if writer is None:  # pays when there is a next batch to simulate meanwhile and enough work for its start-up
+        work = len(todo) * cfg["dataset"]["duration_s"]
+        writer = (
+            workers == 1
+            and client is None
+            and len(batches) > 1
+            and work >= WRITER_MIN_VEHICLE_S
+            and (os.cpu_count() or 1) > 1
+        )
     if (workers > 1 and client is None) or writer:
         # staging files beside the output, compressed by local workers (or, with one worker, by a
         # writer process while the parent simulates the next batch); the parent copies the

@@ -174,6 +174,31 @@ class ErrorStateEKF:
         self.P = Phi @ self.P @ Phi.T + Q
         self._w = w1
 
+    def propagate_increment(self, dtheta, dv, h: float) -> None:
+        """Mechanise over one IMU interval of h seconds from its increments (what strapdown IMUs output;
+        auvsim.sensors.imu): rotation vector dtheta [rad] and specific-force integral dv [m/s], both in
+        the body frame at the interval start. C1 = C0 exp(dθ − b_g h), v1 = v0 + C0 (dv − b_a h) + g h,
+        p1 = p0 + h (v0 + v1)/2; P as in propagate, with the mean specific force dv/h."""
+        c = self.cfg
+        C0 = self.C
+        C1 = C0 @ exp_so3(dtheta - self.bg * h)
+        v1 = self.v + C0 @ (dv - self.ba * h) + self.g * h
+        self.p = self.p + 0.5 * h * (self.v + v1)
+        self.v, self.C = v1, C1
+        f0 = dv / h - self.ba
+        F = np.zeros((15, 15))
+        F[0:3, 3:6] = I3
+        F[3:6, 6:9] = -skew(C0 @ f0)
+        F[3:6, 9:12] = -C0
+        F[6:9, 12:15] = -C0
+        Phi = np.eye(15) + F * h + 0.5 * (F @ F) * h * h
+        Q = np.zeros((15, 15))
+        Q[3:6, 3:6] = C0 @ C0.T * (c.accel_noise**2 * h) * h
+        Q[6:9, 6:9] = C0 @ C0.T * (c.gyro_noise**2 * h) * h
+        Q[9:12, 9:12] = I3 * c.accel_bias_rw**2 * h
+        Q[12:15, 12:15] = I3 * c.gyro_bias_rw**2 * h
+        self.P = Phi @ self.P @ Phi.T + Q
+
     # ------------------------------------------------------------ updates
     def _update(self, r: np.ndarray, H: np.ndarray, R: np.ndarray) -> float:
         """EKF update with innovation r; returns the innovation's normalised square (NIS)."""
@@ -238,15 +263,20 @@ class ErrorStateEKF:
         return self._update(a_b - pred, H, np.eye(3) * sigma**2)
 
 
-def mechanise(t, f, w, p0, v0, C0, gravity: float = 9.81):
-    """Pure strapdown INS (no filter, zero biases): positions [K, 3], velocities [K, 3], C [K, 3, 3]."""
+def mechanise(t, f, w, p0, v0, C0, gravity: float = 9.81, dtheta=None, dv=None):
+    """Pure strapdown INS (no filter, zero biases): positions [K, 3], velocities [K, 3], C [K, 3, 3].
+    From the rate and specific-force samples w, f [K, 3], or, when given, from the IMU's increments
+    dtheta, dv [K, 3] (row k: the interval ending at sample k; auvsim.sensors.imu)."""
     cfg = NavConfig(gravity=gravity)
     nav = ErrorStateEKF(cfg, p0, v0, C0)
     K = len(t)
     P, V, Cs = np.empty((K, 3)), np.empty((K, 3)), np.empty((K, 3, 3))
     P[0], V[0], Cs[0] = nav.p, nav.v, nav.C
     for k in range(K - 1):
-        nav.propagate(f[k], w[k], f[k + 1], w[k + 1], t[k + 1] - t[k], *_neighbours(w, k))
+        if dtheta is not None:
+            nav.propagate_increment(dtheta[k + 1], dv[k + 1], t[k + 1] - t[k])
+        else:
+            nav.propagate(f[k], w[k], f[k + 1], w[k + 1], t[k + 1] - t[k], *_neighbours(w, k))
         P[k + 1], V[k + 1], Cs[k + 1] = nav.p, nav.v, nav.C
     return P, V, Cs
 
@@ -295,6 +325,8 @@ def run_filter(
     if mode != "ins_only" and outage is not None and estimator is None and label_truth is None:
         raise NavigationError(f"mode {mode!r} needs an estimator")
     f, w = imu["specific_force_mps2"], imu["angular_rate_radps"]
+    # strapdown increments where the IMU gives them (imu.increments), else the samples
+    incr = (imu["delta_angle_rad"], imu["delta_velocity_mps"]) if "delta_angle_rad" in imu else None
     k0 = int(np.searchsorted(tr["time_s"], t[0]))
     C0 = frames.quat_to_rotmat(tr["q_nb"][k0])
     nav = ErrorStateEKF(cfg, tr["pos_ned_m"][k0], C0 @ tr["v_b_mps"][k0], C0)
@@ -319,7 +351,10 @@ def run_filter(
     bridge_rate = cfg.bridge_sigma_rate_truth if label_truth is not None else cfg.bridge_sigma_rate
     history_v, history_t = [], []
     for k in range(K - 1):
-        nav.propagate(f[k], w[k], f[k + 1], w[k + 1], t[k + 1] - t[k], *_neighbours(w, k))
+        if incr is not None:
+            nav.propagate_increment(incr[0][k + 1], incr[1][k + 1], t[k + 1] - t[k])
+        else:
+            nav.propagate(f[k], w[k], f[k + 1], w[k + 1], t[k + 1] - t[k], *_neighbours(w, k))
         tk = t[k + 1]
         while j < len(td) and td[j] <= tk + 1e-9:
             if not in_out(td[j]):

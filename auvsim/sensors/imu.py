@@ -45,6 +45,7 @@ class IMUConfig:
     bias_correlation_s: float = 300.0
     lever_arm_m: tuple = (0.0, 0.0, 0.0)
     ideal: bool = False  # True: no noise and no bias
+    increments: bool = False  # also store delta_angle_rad and delta_velocity_mps (see IMU)
 
     def validate(self) -> "IMUConfig":
         check_number(self.rate_hz, "imu.rate_hz", 0, 10000, lo_open=True)
@@ -87,7 +88,15 @@ IMU_PRESETS = {
 
 
 class IMU:
-    """An IMU on each of N vehicles; seeds: one per vehicle (batch-independent streams)."""
+    """An IMU on each of N vehicles; seeds: one per vehicle (batch-independent streams).
+
+    With config.increments it also gives what strapdown IMUs output: over each interval from
+    sample k−1 to k, the rotation increment delta_angle_rad (rotation vector of C_b(k−1)b(k),
+    coning included) and the specific-force integral delta_velocity_mps = C_b(k−1)ᵀ(v_k − v_k−1
+    − g·Δt) of the IMU point, both in the body frame at k−1 (row 0: NaN, no interval yet). They are
+    exact for the simulated motion, so a strapdown integration of them reproduces it; errors: the
+    rate and specific-force errors of sample k−1 times Δt.
+    """
 
     VEHICLE_BLOCK = 16  # vehicles per block in result()
 
@@ -111,6 +120,7 @@ class IMU:
         self.b0_gyro = self.bi_gyro * z[:, 6:9]  # start in the stationary distribution
         self.b0_acc = self.bi_acc * z[:, 9:12]
         self._cap, self._i, self._buf = 0, 0, None
+        self._prev = None  # (q_nb, IMU-point velocity NED, time) of the last sample (increments)
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
         ks = periodic_steps(self.config.rate_hz, dt, n_steps, "imu.rate_hz")
@@ -127,6 +137,17 @@ class IMU:
         b["v"][i] = ev.v_b
         b["w"][i] = ev.w_b
         b["down"][i] = ev.C_nb[:, 2, :]
+        if self.config.increments:
+            v_imu = frames.apply(ev.C_nb, ev.v_b + frames.cross(ev.w_b, np.broadcast_to(self.r, ev.w_b.shape)))
+            if self._prev is None:
+                b["dth"][i] = b["dv"][i] = np.nan
+            else:
+                q0, v0, t0 = self._prev
+                b["dth"][i] = _relative_rotvec(q0, q_nb)
+                g = np.array([0.0, 0.0, self.g])
+                C0 = frames.quat_to_rotmat(q0)
+                b["dv"][i] = frames.apply_T(C0, v_imu - v0 - g * (ev.time_s - t0))
+            self._prev = (np.array(q_nb, float), v_imu, ev.time_s)
         self._i += 1
 
     def _grow(self, size: int) -> None:
@@ -138,6 +159,8 @@ class IMU:
             "w": np.empty((size, n, 3)),
             "down": np.empty((size, n, 3)),
         }
+        if self.config.increments:
+            new["dth"], new["dv"] = np.empty((size, n, 3)), np.empty((size, n, 3))
         if self._buf is not None:
             for key, arr in self._buf.items():
                 new[key][: self._i] = arr[: self._i]
@@ -168,6 +191,8 @@ class IMU:
             "true_specific_force_mps2": np.empty(shape),
             "true_angular_rate_radps": self._buf["w"][:K].copy(),
         }
+        if self.config.increments:
+            out["delta_angle_rad"], out["delta_velocity_mps"] = np.empty(shape), np.empty(shape)
         # vehicles in blocks (a large batch needs no full-size temporaries); each vehicle's noise
         # from its own stream, so the numbers do not depend on the block size
         for s in range(0, self.n, self.VEHICLE_BLOCK):
@@ -183,6 +208,12 @@ class IMU:
             out["specific_force_mps2"][:, c] = f_true + self.turn_on_acc[c] + b_acc + self.sig_acc * z[..., 3:6]
             out["angular_rate_radps"][:, c] = w + self.turn_on_gyro[c] + b_gyro + self.sig_gyro * z[..., :3]
             out["true_specific_force_mps2"][:, c] = f_true
+            if self.config.increments:
+                h = np.diff(out["time_s"], prepend=np.nan)[:, None, None]
+                err_w = out["angular_rate_radps"][:, c] - w
+                err_f = out["specific_force_mps2"][:, c] - f_true
+                out["delta_angle_rad"][:, c] = self._buf["dth"][:K, c] + np.roll(err_w, 1, axis=0) * h
+                out["delta_velocity_mps"][:, c] = self._buf["dv"][:K, c] + np.roll(err_f, 1, axis=0) * h
         self._buf, self._i = None, 0  # release the buffers (large batches: hundreds of MB)
         self._result = out
         return out
@@ -239,9 +270,29 @@ IMU_FIELDS = {
     "angular_rate_radps": ("rad/s", "body FRD", "measured angular rate"),
     "true_specific_force_mps2": ("m/s^2", "body FRD", "true specific force at the IMU"),
     "true_angular_rate_radps": ("rad/s", "body FRD", "true angular rate"),
+    "delta_angle_rad": ("rad", "body FRD at the interval start", "rotation increment since the previous sample"),
+    "delta_velocity_mps": (
+        "m/s",
+        "body FRD at the interval start",
+        "specific-force integral since the previous sample",
+    ),
 }
 DEPTH_FIELDS = {
     "time_s": ("s", "-", "sample time"),
     "depth_m": ("m", "NED z", "measured depth of the sensor"),
     "true_depth_m": ("m", "NED z", "true depth of the sensor"),
 }
+
+
+def _relative_rotvec(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Rotation vectors [N, 3] of q0⁻¹ ⊗ q1 ([N, 4] each, [w, x, y, z]): the rotation from frame 0 to
+    frame 1 expressed in frame 0 (angles below π)."""
+    w0, v0 = q0[:, :1], q0[:, 1:]
+    w1, v1 = q1[:, :1], q1[:, 1:]
+    w = w0 * w1 + np.sum(v0 * v1, axis=1, keepdims=True)
+    v = w0 * v1 - w1 * v0 - np.cross(v0, v1)
+    sign = np.where(w < 0, -1.0, 1.0)  # the shorter way round
+    w, v = w * sign, v * sign
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    scale = np.where(n > 1e-300, 2.0 * np.arctan2(n, w) / np.where(n > 1e-300, n, 1.0), 2.0)
+    return v * scale

@@ -22,7 +22,7 @@ def _generate(path, n, duration, seed=0, imu=None, ideal=False):
     if imu:
         cfg["imu"] = {"preset": imu}
     if ideal:
-        cfg["imu"] = {"ideal": True}
+        cfg["imu"] = {"ideal": True, "increments": True}
         cfg["dvl"] = {"ideal": True}
     datagen.generate(cfg, path, progress=False)
     return path
@@ -39,8 +39,10 @@ def _v_ned(tr):
 
 def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
     """Perfect IMU, no filter: the strapdown solution against the simulated truth over 100 s.
-    Measured 2.8 and 1.6 mm (benchmarks/navigation_checks.py; issue 16 asks 1 mm): the IMU is sampled at 100 Hz from piecewise-smooth
-    dynamics, and a tilt error of 1e-7 rad alone gives g t²/2 · 1e-7 = 5 mm after 100 s."""
+    Measured 2.8 and 1.6 mm from the 100 Hz samples (benchmarks/navigation_checks.py): the samples of
+    piecewise-smooth dynamics fix each interval's rotation to about 3e-10 rad, the attitude drifts
+    0.1-0.2 µrad, and a tilt of 1e-7 rad alone gives g t²/2 · 1e-7 = 5 mm after 100 s. The IMU's
+    increments do better (next test)."""
     with open_dataset(ideal) as ds:
         for tid in ds.trajectories():
             d = ds.load(tid)
@@ -57,6 +59,22 @@ def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
             )
             assert np.abs(P - tr["pos_ned_m"]).max() < 5e-3, tid
             assert np.abs(V - _v_ned(tr)).max() < 2e-4, tid
+
+
+def test_mechanisation_of_perfect_increments_reproduces_the_truth_to_a_millimetre(ideal):
+    """Issue 16's must-hold: with a perfect IMU that outputs increments (Δθ, Δv over each interval, as
+    strapdown IMUs do) the mechanisation follows the simulated truth to 1e-3 m over 100 s (measured
+    4.8 and 2.5 µm); from the 100 Hz samples alone it cannot (test above)."""
+    with open_dataset(ideal) as ds:
+        for tid in ds.trajectories():
+            d = ds.load(tid)
+            imu, tr = d["imu"], d["truth"]
+            C0 = frames.quat_to_rotmat(tr["q_nb"][0])
+            args = (imu["time_s"], None, None, tr["pos_ned_m"][0], C0 @ tr["v_b_mps"][0], C0, 9.81)
+            P, V, _ = mechanise(*args, dtheta=imu["delta_angle_rad"], dv=imu["delta_velocity_mps"])
+            assert tr["time_s"][-1] >= 99.99
+            assert np.abs(P - tr["pos_ned_m"]).max() < 1e-3, tid
+            assert np.abs(V - _v_ned(tr)).max() < 1e-9, tid
 
 
 def test_the_fourth_order_rotation_rule_is_what_makes_it_accurate(ideal, monkeypatch):

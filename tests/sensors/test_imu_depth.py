@@ -1,5 +1,6 @@
 """IMU and depth sensor: noise levels, biases, the at-rest reading, bad input."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -145,3 +146,37 @@ def test_lever_arm_specific_force_closed_form():
     f = imu.result()["specific_force_mps2"]
     assert f.shape == (3, 2, 3)
     np.testing.assert_allclose(f, np.broadcast_to([-0.5, 0.0, -9.81], (3, 2, 3)), atol=1e-12)
+
+
+def test_increments_match_an_independent_computation_from_the_truth():
+    """A vehicle turning and pitching, IMU at r = (0.5, 0.2, 0.1): Δθ_k is the rotation vector of
+    C_nb(k−1)ᵀ C_nb(k) and Δv_k = C_nb(k−1)ᵀ (v_k − v_k−1 − g h) of the IMU point, v = C_nb (v_b + ω × r),
+    here computed with scipy's rotations from the recorded truth (another code path)."""
+    from scipy.spatial.transform import Rotation
+
+    r, h = np.array([0.5, 0.2, 0.1]), 0.01
+    world = World("remus100_fossen", n=1)
+    world.set_state(pos_ned=[0, 0, 10], v_b=[1.5, 0, 0], w_b=[0.05, 0.02, 0.2], act=[0.2, 0.1, 1000.0])
+    imu = IMU(IMUConfig(ideal=True, increments=True, lever_arm_m=tuple(r)), vehicle_seeds(0, 1))
+    tr = run(world, 3.0, record_every=1, sensors=[imu])
+    res = imu.result()
+    assert len(res["time_s"]) == len(tr.time_s) == 301
+    rot = Rotation.from_quat(tr.q_nb[:, 0][:, [1, 2, 3, 0]])
+    dth = (rot[:-1].inv() * rot[1:]).as_rotvec()
+    v_imu = rot.apply(tr.v_b_mps[:, 0] + np.cross(tr.w_b_radps[:, 0], r))
+    dv = rot[:-1].inv().apply(v_imu[1:] - v_imu[:-1] - np.array([0, 0, 9.81]) * h)
+    assert np.abs(dth).max() > 1e-3  # it does turn
+    assert np.isnan(res["delta_angle_rad"][0]).all() and np.isnan(res["delta_velocity_mps"][0]).all()
+    np.testing.assert_allclose(res["delta_angle_rad"][1:, 0], dth, atol=1e-13)
+    np.testing.assert_allclose(res["delta_velocity_mps"][1:, 0], dv, atol=1e-12)
+
+
+def test_increments_carry_the_rate_and_force_errors_times_the_interval():
+    cfg = IMUConfig(gyro_arw_deg_rth=0.1, accel_vrw_mps_rth=0.05, increments=True)
+    ideal = IMU(dataclasses.replace(cfg, ideal=True), vehicle_seeds(3, 2))
+    noisy = IMU(cfg, vehicle_seeds(3, 2))
+    at_rest(2, 1.0, [ideal, noisy])
+    a, b = ideal.result(), noisy.result()
+    err_w = b["angular_rate_radps"] - b["true_angular_rate_radps"]
+    np.testing.assert_allclose(b["delta_angle_rad"][1:] - a["delta_angle_rad"][1:], err_w[:-1] * 0.01, atol=1e-15)
+    assert "delta_angle_rad" not in IMU(IMUConfig(ideal=True), vehicle_seeds(3, 1)).result()
