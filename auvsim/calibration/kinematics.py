@@ -288,7 +288,7 @@ def main(argv=None) -> int:
         )
         res = fit(args.sea, args.trajectories, args.check, args.vehicle, args.rudder0, grid=grid)
     except (ValueError, OSError) as exc:
-        print(f"kinematics_fit: error: {exc}", file=sys.stderr)
+        print(f"kinematics: error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

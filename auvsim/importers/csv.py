@@ -97,7 +97,7 @@ def dvl_record(cols: dict, frame: str, mounting_rpy_deg) -> dict:
 
 
 def truth_columns(cols: dict) -> dict:
-    """Truth columns renamed to what seadata.build_trajectory reads (angles already in rad)."""
+    """Truth columns renamed to what auvsim.importers.recording.build_trajectory reads (angles already in rad)."""
     return {("time_s" if k == "time" else k): v for k, v in cols.items()}
 
 
