@@ -1,6 +1,7 @@
 """The `auvsim` command: one entry point for every stage of the pipeline.
 
     auvsim generate --preset quick --out data/quick.h5      synthetic dataset (generate.py)
+    auvsim generate --mission m.toml --vehicle my.xml --out X.h5   your missions and vehicle file
     auvsim import snapir --out data/snapir.h5                sea data (Snapir A-KIT layout)
     auvsim import pd0 FILE.000 --out X.h5 [--reference nav.csv --mapping map.toml]   RDI PD0 DVL logs
     auvsim import csv DIR --mapping map.toml --out X.h5      CSV logs through a column mapping
@@ -9,14 +10,15 @@
     auvsim train pretrain|finetune ...                       CNN-LSTM training
     auvsim evaluate --model CKPT|ls:N|zero --data FILE --split test
     auvsim experiments run|report ...                        the docs' experiments
-    auvsim stress --out out/stress                           stress-test harness
+    auvsim stress --out out/stress [--grid navigation]       stress-test harness (grids: default, overnight, navigation)
     auvsim demo --out out/pipeline                           the main job, end to end
     auvsim render --preset quick --duration 60 --out m.mp4   mission video (MUJOCO_GL=egl)
     auvsim figures --data X.h5 --trajectory 000000 --out DIR  3-D track, beam footprints, DVL timeline
 
-`auvsim COMMAND --help` shows each command's options and defaults. The
-`python -m` entry points (auvsim.dynamics.validate, auvsim.calibration.dvl, train, ...)
-remain as aliases.
+`auvsim COMMAND --help` shows each command's options and defaults; every
+command takes -v (more messages) and -q (warnings only, no progress display).
+The `python -m` entry points (auvsim.dynamics.validate, auvsim.calibration.dvl,
+auvsim.stress, train, ...) remain as aliases.
 """
 
 from __future__ import annotations
