@@ -17,6 +17,7 @@ LAYERS = [
     "auvsim.frames_jit",
     "auvsim.rng",
     "auvsim.jsonio",
+    "auvsim.tomlio",
     "auvsim.console",
     "auvsim.vehicles",
     "auvsim.sensors",

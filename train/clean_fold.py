@@ -14,8 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-import tomllib
-
+from auvsim import tomlio
 from auvsim.calibration import dvl as calibrate
 from auvsim.calibration import kinematics as kinematics_fit
 from auvsim.calibration.kinematics import candidate_xml
@@ -66,7 +65,7 @@ def main(argv=None) -> int:
     base = resolve_vehicle_path("snapir_a18d").read_text()
     veh = out / "snapir_fold.xml"
     veh.write_text(candidate_xml(base, params, [float(x) for x in RUDDER0]))
-    dvl = tomllib.loads((out / "cal" / "dvl.toml").read_text())["dvl"]
+    dvl = tomlio.loads((out / "cal" / "dvl.toml").read_text())["dvl"]
     sets = [f"dvl.{k}={json.dumps(v)}" for k, v in dvl.items()]
     cmd = [
         "--preset",

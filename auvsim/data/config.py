@@ -28,13 +28,9 @@ import math
 from importlib import resources
 from pathlib import Path
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
 import numpy as np
 
+from auvsim import tomlio
 from auvsim.dynamics.steady import surge_speed
 from auvsim.environment.seabed import SeabedConfig
 from auvsim.guidance.autopilot import gains_for
@@ -89,17 +85,11 @@ def load_preset(name: str) -> dict:
     names = sorted(p.name[:-5] for p in resources.files("auvsim.data.presets").iterdir() if p.name.endswith(".toml"))
     if name not in names:
         raise ConfigError(f"unknown preset {name!r} (known: {names})")
-    return tomllib.loads(resources.files("auvsim.data.presets").joinpath(f"{name}.toml").read_text())
+    return tomlio.loads(resources.files("auvsim.data.presets").joinpath(f"{name}.toml").read_text())
 
 
 def load_toml(path: str | Path) -> dict:
-    p = Path(path)
-    if not p.exists():
-        raise ConfigError(f"config file {p} does not exist")
-    try:
-        return tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {p} is not valid TOML: {exc}") from None
+    return tomlio.read(path, "config file", ConfigError)
 
 
 def apply_override(cfg: dict, assignment: str) -> None:
@@ -111,8 +101,8 @@ def apply_override(cfg: dict, assignment: str) -> None:
     if len(parts) < 2 or not all(parts):
         raise ConfigError(f"--set key must be section.key, got {key!r}")
     try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
+        value = tomlio.loads(f"v = {raw}")["v"]
+    except tomlio.TOMLDecodeError:
         value = raw
     d = cfg
     for p in parts[:-1]:

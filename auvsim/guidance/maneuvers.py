@@ -26,7 +26,7 @@ from typing import Callable
 
 import numpy as np
 
-from auvsim import frames
+from auvsim import frames, tomlio
 from auvsim.dynamics.world import World
 from auvsim.guidance.autopilot import Autopilot
 
@@ -156,19 +156,8 @@ def _num(x, where, lo, hi):
 def load_missions(path) -> list[dict]:
     """The missions of a TOML mission file: the file is one mission (start, segments) or holds a list
     of them as [[missions]] tables. Each is validated; errors name the file and the mission."""
-    from pathlib import Path
-
-    try:
-        import tomllib
-    except ModuleNotFoundError:  # Python 3.10
-        import tomli as tomllib
-    p = Path(path)
-    if not p.is_file():
-        raise MissionError(f"mission file {p}: no such file")
-    try:
-        raw = tomllib.loads(p.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise MissionError(f"mission file {p}: not valid TOML ({exc})") from None
+    p = path
+    raw = tomlio.read(path, "mission file", MissionError)
     missions = raw["missions"] if set(raw) == {"missions"} else [raw]
     if not isinstance(missions, list) or not missions:
         raise MissionError(f"mission file {p}: [[missions]] must be a non-empty list of missions")

@@ -244,7 +244,7 @@ def main(argv=None) -> int:
         summary = import_csv_recordings(
             args.paths, args.mapping, args.out, args.train, args.val, args.test, args.overwrite
         )
-    except (RecordingError, MappingError, RecordingError) as exc:
+    except (RecordingError, MappingError) as exc:
         print(f"auvsim import csv: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))

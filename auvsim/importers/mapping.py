@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import tomllib
+from auvsim import tomlio
 
 UNITS = {
     "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6},
@@ -79,13 +79,8 @@ def load_mapping(path) -> dict:
     path = Path(path)
     if not path.is_file() and (SHIPPED / f"{path}.toml").is_file():
         path = SHIPPED / f"{path}.toml"
-    if not path.is_file():
-        shipped = sorted(p.stem for p in SHIPPED.glob("*.toml"))
-        raise MappingError(f"--mapping {path}: no such file (shipped mappings: {shipped})")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise MappingError(f"{path}: not valid TOML ({exc})") from None
+    shipped = sorted(p.stem for p in SHIPPED.glob("*.toml"))
+    raw = tomlio.read(path, "--mapping", MappingError, f" (shipped mappings: {shipped})")
     unknown = set(raw) - {"vehicle", "recordings", "mounting_rpy_deg", "dvl", "truth"}
     if unknown:
         raise MappingError(f"{path}: unknown top-level key(s) {sorted(unknown)}")

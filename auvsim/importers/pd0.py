@@ -350,7 +350,7 @@ def main(argv=None) -> int:
             args.test,
             args.overwrite,
         )
-    except (PD0Error, RecordingError, MappingError, RecordingError) as exc:
+    except (PD0Error, RecordingError, MappingError) as exc:
         print(f"auvsim import pd0: error: {exc}", file=sys.stderr)
         return 2
     print(json.dumps(summary, indent=2))

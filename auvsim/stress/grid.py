@@ -24,13 +24,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from importlib import resources
-from pathlib import Path
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
+from auvsim import tomlio
 from auvsim.data.labels import LABELS
 from auvsim.guidance.maneuvers import MissionError, validate_mission
 
@@ -103,14 +98,8 @@ def packaged_grids() -> list[str]:
 def raw_grid(path=None) -> dict:
     """The grid's TOML as a dict, unvalidated (its `kind` decides which harness runs it)."""
     if path is None or path in packaged_grids():
-        return tomllib.loads(resources.files("auvsim.stress.grids").joinpath(f"{path or 'default'}.toml").read_text())
-    p = Path(path)
-    if not p.exists():
-        raise GridError(f"grid file {p} does not exist (packaged grids: {packaged_grids()})")
-    try:
-        return tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise GridError(f"grid file {p}: not valid TOML ({exc})") from None
+        return tomlio.loads(resources.files("auvsim.stress.grids").joinpath(f"{path or 'default'}.toml").read_text())
+    return tomlio.read(path, "grid file", GridError, f" (packaged grids: {packaged_grids()})")
 
 
 def _outage_length(name: str) -> float | None:

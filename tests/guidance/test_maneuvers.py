@@ -1,13 +1,9 @@
 """Maneuver library: missions as data, validation errors, seeded random missions, behaviour."""
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
-
 import numpy as np
 import pytest
 
+from auvsim import tomlio
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.guidance.maneuvers import (
@@ -157,7 +153,7 @@ def test_mission_from_toml():
     switch_deg = 20
     duration_s = 100
     """
-    m = validate_mission(tomllib.loads(text))
+    m = validate_mission(tomlio.loads(text))
     assert m["segments"][1]["speed_mps"] == 1.8 and m["segments"][0]["turn_rate_degps"] == 4.0
     assert validate_mission(m) == m  # normalised missions validate to themselves
 
