@@ -18,6 +18,7 @@ lzf, none) and dataset.float32 (docs/benchmarks.md measures them).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -492,61 +493,53 @@ def _run_batches(cfg, batches, client):
         yield from simulate_batch(cfg, b)
 
 
-def _run_staged(cfg, batches, workers, partial: str):
-    """Yield (staging file, indices) as local worker batches finish, in completion order; staging
-    files of batches that never reach the parent are removed."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    paths = [f"{partial}.batch{b[0].index:06d}.h5" for b in batches]
-    try:
-        with ProcessPoolExecutor(
-            max_workers=workers,
-            mp_context=mp.get_context("spawn"),
-            initializer=_exit_with_parent,
-            initargs=(os.getpid(),),
-        ) as pool:
-            futures = [pool.submit(simulate_and_stage, cfg, b, p) for b, p in zip(batches, paths)]
-            for fut in as_completed(futures):
-                yield fut.result()
-    finally:
-        for p in paths:
-            Path(p).unlink(missing_ok=True)
-
-
-def _run_with_writer(cfg, batches, partial: str):
-    """One worker: simulate batch after batch here while a writer process compresses the previous
-    one into its staging file; yield (staging file, indices) in batch order. The parent holds at
-    most the batch being written and the one being simulated; staging files that never reach the
-    parent are removed."""
+@contextlib.contextmanager
+def _staging_pool(batches, partial: str, workers: int, initializer):
+    """(pool, staging paths): local worker processes (spawned, ending with the parent) and one staging
+    file name per batch beside the output; staging files that never reach the parent are removed."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     paths = [f"{partial}.batch{b[0].index:06d}.h5" for b in batches]
     try:
         with ProcessPoolExecutor(
-            max_workers=1,
-            mp_context=mp.get_context("spawn"),
-            initializer=_writer_init,
-            initargs=(os.getpid(),),
-        ) as writer:
-            pending = None
-            for b, path in zip(batches, paths):
-                try:
-                    results = simulate_batch(cfg, b)
-                except BaseException:  # Ctrl-C or a divergence: keep the batch already simulated
-                    if pending is not None:
-                        yield pending.result()
-                    raise
-                if pending is not None:
-                    yield pending.result()
-                pending = writer.submit(stage, cfg, b, results, path)
-                del results
-            if pending is not None:
-                yield pending.result()
+            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=initializer, initargs=(os.getpid(),)
+        ) as pool:
+            yield pool, paths
     finally:
         for p in paths:
             Path(p).unlink(missing_ok=True)
+
+
+def _run_staged(cfg, batches, workers, partial: str):
+    """Yield (staging file, indices) as local worker batches finish, in completion order."""
+    from concurrent.futures import as_completed
+
+    with _staging_pool(batches, partial, workers, _exit_with_parent) as (pool, paths):
+        futures = [pool.submit(simulate_and_stage, cfg, b, p) for b, p in zip(batches, paths)]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+
+def _run_with_writer(cfg, batches, partial: str):
+    """One worker: simulate batch after batch here while a writer process compresses the previous
+    one into its staging file; yield (staging file, indices) in batch order. The parent holds at
+    most the batch being written and the one being simulated."""
+    with _staging_pool(batches, partial, 1, _writer_init) as (writer, paths):
+        pending = None
+        for b, path in zip(batches, paths):
+            try:
+                results = simulate_batch(cfg, b)
+            except BaseException:  # Ctrl-C or a divergence: keep the batch already simulated
+                if pending is not None:
+                    yield pending.result()
+                raise
+            if pending is not None:
+                yield pending.result()
+            pending = writer.submit(stage, cfg, b, results, path)
+            del results
+        if pending is not None:
+            yield pending.result()
 
 
 def _writer_init(parent_pid: int) -> None:

@@ -121,6 +121,7 @@ class IMU:
         self.b0_acc = self.bi_acc * z[:, 9:12]
         self._cap, self._i, self._buf = 0, 0, None
         self._prev = None  # (q_nb, IMU-point velocity NED, time) of the last sample (increments)
+        self._g_ned = np.array([0.0, 0.0, gravity])  # gravity, NED [m/s²]
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
         ks = periodic_steps(self.config.rate_hz, dt, n_steps, "imu.rate_hz")
@@ -144,9 +145,8 @@ class IMU:
             else:
                 q0, v0, t0 = self._prev
                 b["dth"][i] = _relative_rotvec(q0, q_nb)
-                g = np.array([0.0, 0.0, self.g])
                 C0 = frames.quat_to_rotmat(q0)
-                b["dv"][i] = frames.apply_T(C0, v_imu - v0 - g * (ev.time_s - t0))
+                b["dv"][i] = frames.apply_T(C0, v_imu - v0 - self._g_ned * (ev.time_s - t0))
             self._prev = (np.array(q_nb, float), v_imu, ev.time_s)
         self._i += 1
 
