@@ -150,15 +150,14 @@ def condition(grid: dict, name: str) -> Condition:
     return Condition(name, outage_start_s=t0, outage_s=length)
 
 
+def _is_number(v) -> bool:
+    """A finite int or float (TOML booleans are not numbers)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def _positive(grid, key, integer=False):
     v = grid[key]
-    if (
-        isinstance(v, bool)
-        or not isinstance(v, (int, float))
-        or not math.isfinite(v)
-        or v <= 0
-        or (integer and int(v) != v)
-    ):
+    if not _is_number(v) or v <= 0 or (integer and int(v) != v):
         raise GridError(f"grid.{key}: expected a positive {'integer' if integer else 'number'}, got {v!r}")
 
 
@@ -185,18 +184,18 @@ def _check_custom(name: str, c, grid: dict) -> None:
     if "outage_s" in c:
         start, length = c.get("outage_start_s", grid["outage_start_s"]), c["outage_s"]
         for key, v in (("outage_start_s", start), ("outage_s", length)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            if not _is_number(v) or v < 0:
                 raise GridError(f"{where}.{key}: expected a non-negative number, got {v!r}")
         if length <= 0 or start + length > dur:
             raise GridError(
                 f"{where}: an outage of {length} s starting at {start} s does not fit in duration_s = {dur:g}"
             )
     p = c.get("loss_probability", 0.0)
-    if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p < 1.0:
+    if not _is_number(p) or not 0.0 <= p < 1.0:
         raise GridError(f"{where}.loss_probability: expected a number in [0, 1), got {p!r}")
     if "burst" in c:
         b = c["burst"]
-        if not (isinstance(b, list) and len(b) == 2 and all(isinstance(x, (int, float)) and 0 < x <= 1 for x in b)):
+        if not (isinstance(b, list) and len(b) == 2 and all(_is_number(x) and 0 < x <= 1 for x in b)):
             raise GridError(f"{where}.burst: expected [p_good_to_bad, p_bad_to_good], each in (0, 1], got {b!r}")
 
 

@@ -1,5 +1,11 @@
 """Maneuver library: missions as data, validation errors, seeded random missions, behaviour."""
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
 import numpy as np
 import pytest
 
@@ -16,6 +22,8 @@ from auvsim.guidance.maneuvers import (
     random_mission,
     validate_mission,
 )
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def one(kind, duration=200.0, **fields):
@@ -197,37 +205,20 @@ segments = [{type = "dive", depth_m = 20.0, duration_s = 60.0}]
 """
 
 
+def _generate_with_missions(tmp_path, text, *extra):
+    """generate.py --preset quick --mission FILE (written from `text`) --out tmp/m.h5; the finished process."""
+    (tmp_path / "m.toml").write_text(text)
+    cmd = [sys.executable, str(ROOT / "generate.py"), "--preset", "quick", "--mission", str(tmp_path / "m.toml")]
+    return subprocess.run(
+        [*cmd, *extra, "--out", str(tmp_path / "m.h5"), "-q"], capture_output=True, text=True, cwd=ROOT
+    )
+
+
 def test_generate_flies_a_mission_file_in_turn(tmp_path):
     """generate.py --mission: trajectory j flies missions[j % 2]; the duration is the longest mission's;
     the waypoint mission goes where its points say, relative to its random start point."""
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    import h5py
-
-    root = Path(__file__).resolve().parents[2]
-    (tmp_path / "m.toml").write_text(MISSIONS_TOML)
+    r = _generate_with_missions(tmp_path, MISSIONS_TOML, "--trajectories", "3")
     out = tmp_path / "m.h5"
-    r = subprocess.run(
-        [
-            sys.executable,
-            str(root / "generate.py"),
-            "--preset",
-            "quick",
-            "--trajectories",
-            "3",
-            "--mission",
-            str(tmp_path / "m.toml"),
-            "--out",
-            str(out),
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=root,
-    )
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         names = [json.loads(f[f"trajectories/{t}"].attrs["mission"])["name"] for t in sorted(f["trajectories"])]
@@ -260,28 +251,7 @@ def test_generate_flies_a_mission_file_in_turn(tmp_path):
     ],
 )
 def test_bad_mission_files_are_refused_by_name(tmp_path, text, needle):
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[2]
-    (tmp_path / "m.toml").write_text(text)
+    r = _generate_with_missions(tmp_path, text)
     out = tmp_path / "m.h5"
-    r = subprocess.run(
-        [
-            sys.executable,
-            str(root / "generate.py"),
-            "--preset",
-            "quick",
-            "--mission",
-            str(tmp_path / "m.toml"),
-            "--out",
-            str(out),
-            "--quiet",
-        ],
-        capture_output=True,
-        text=True,
-        cwd=root,
-    )
     assert r.returncode == 2 and "Traceback" not in r.stderr and needle in r.stderr, r.stderr
     assert not out.exists() and not out.with_name("m.h5.partial").exists()
