@@ -4,7 +4,8 @@
 
 1. Strapdown mechanisation with a perfect IMU against the simulated truth (quick preset,
    ideal IMU and DVL, 2 trajectories x 100 s), from the 100 Hz samples and from the IMU's
-   increments: maximum position [mm] and velocity [m/s] error.
+   increments: maximum position [mm], velocity [m/s] and attitude [µrad] error, and the median
+   error of each interval's rotation [rad].
 2. Filter consistency: NEES of position and velocity (3x3 blocks of P) averaged over 12
    Monte Carlo trajectories (quick preset, seed 3) at t = 20, 50, 80, 99 s, with the 95 % χ² bounds.
 Both use the same datasets and code as the tests.
@@ -16,6 +17,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from auvsim import frames
@@ -43,14 +45,22 @@ def main() -> int:
                 v_ned = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
                 p0, v0 = tr["pos_ned_m"][0], C0 @ tr["v_b_mps"][0]
                 f, w = imu["specific_force_mps2"], imu["angular_rate_radps"]
+                truth_rot = Rotation.from_quat(tr["q_nb"][:, [1, 2, 3, 0]])  # scipy: [x, y, z, w]
                 for what, kw in (
                     ("samples", {}),
                     ("increments", {"dtheta": imu["delta_angle_rad"], "dv": imu["delta_velocity_mps"]}),
                 ):
-                    P, V, _ = mechanise(imu["time_s"], f, w, p0, v0, C0, gravity=9.81, **kw)
+                    P, V, Cs = mechanise(imu["time_s"], f, w, p0, v0, C0, gravity=9.81, **kw)
+                    # attitude error and, per IMU interval, the error of the interval's rotation [rad]
+                    err = (truth_rot.inv() * Rotation.from_matrix(Cs)).magnitude()
+                    mech_rot = Rotation.from_matrix(Cs)
+                    step = (
+                        (truth_rot[:-1].inv() * truth_rot[1:]).inv() * (mech_rot[:-1].inv() * mech_rot[1:])
+                    ).magnitude()
                     print(
                         f"mechanisation, perfect IMU {what}, trajectory {tid}, 100 s: max position error "
-                        f"{np.abs(P - tr['pos_ned_m']).max() * 1e3:.4f} mm, velocity {np.abs(V - v_ned).max():.2e} m/s"
+                        f"{np.abs(P - tr['pos_ned_m']).max() * 1e3:.4f} mm, velocity {np.abs(V - v_ned).max():.2e} m/s, "
+                        f"attitude {err.max() * 1e6:.3f} µrad, per-interval rotation error median {np.median(step):.1e} rad"
                     )
         nees_p, nees_v = [], []
         with open_dataset(generate(Path(d) / "mc.h5", 12, 100.0, seed=3)) as ds:

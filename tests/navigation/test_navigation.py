@@ -41,7 +41,7 @@ def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
     """Perfect IMU, no filter: the strapdown solution against the simulated truth over 100 s.
     Measured 2.8 and 1.6 mm from the 100 Hz samples (benchmarks/navigation_checks.py): the samples of
     piecewise-smooth dynamics fix each interval's rotation to about 3e-10 rad, the attitude drifts
-    0.1-0.2 µrad, and a tilt of 1e-7 rad alone gives g t²/2 · 1e-7 = 5 mm after 100 s. The IMU's
+    0.07-0.12 µrad, and a tilt of 1e-7 rad alone gives g t²/2 · 1e-7 = 5 mm after 100 s. The IMU's
     increments do better (next test)."""
     with open_dataset(ideal) as ds:
         for tid in ds.trajectories():
