@@ -64,7 +64,7 @@ MISSION = {
     "speed_mps": (list, [1.0, 2.5], 0.05, 5.0),
     "depth_m": (list, [5.0, 30.0], 0.0, 3000.0),
     "segment_s": (list, [30.0, 120.0], 1.0, 1e5),
-    "maneuvers": (list, sorted(random_kinds()), None, None),
+    "maneuvers": (list, sorted(random_kinds(default_only=True)), None, None),
     "missions": (list, [], None, None),
 }
 CURRENT = {

@@ -39,34 +39,37 @@ class Maneuver:
     heading reached; command(state, segment, ts, yaw, pos_ne) -> (heading [rad], rudder override [rad]
     or NaN); draw(rng, plan, segment) fills a random mission's segment (None: never drawn at random);
     check(segment, depth_before, where) refuses impossible segments; parse: field -> parser for
-    fields that are not numbers."""
+    fields that are not numbers; in_default: drawn by a random mission that names no maneuvers
+    (types added later are not, so default missions stay what they were)."""
 
     fields: dict
     command: Callable
     draw: Callable | None = None
     check: Callable | None = None
     parse: dict = dataclasses.field(default_factory=dict)
+    in_default: bool = True
 
 
 #: maneuver type -> Maneuver
 MANEUVERS: dict[str, Maneuver] = {}
 
 
-def maneuver(name: str, fields: dict | None = None, draw=None, check=None, parse=None):
+def maneuver(name: str, fields: dict | None = None, draw=None, check=None, parse=None, in_default=True):
     """Register the decorated command as maneuver type `name` (see Maneuver)."""
 
     def register(command):
         if name in MANEUVERS:
             raise ValueError(f"maneuver type {name!r} is already registered")
-        MANEUVERS[name] = Maneuver(dict(fields or {}), command, draw, check, dict(parse or {}))
+        MANEUVERS[name] = Maneuver(dict(fields or {}), command, draw, check, dict(parse or {}), in_default)
         return command
 
     return register
 
 
-def random_kinds() -> list[str]:
-    """The maneuver types a random mission may draw (those with a draw rule), in registration order."""
-    return [k for k, m in MANEUVERS.items() if m.draw is not None]
+def random_kinds(default_only: bool = False) -> list[str]:
+    """The maneuver types a random mission may draw (those with a draw rule), in registration order;
+    default_only: those drawn when a mission names none."""
+    return [k for k, m in MANEUVERS.items() if m.draw is not None and (m.in_default or not default_only)]
 
 
 class MissionError(ValueError):
@@ -140,6 +143,7 @@ _RANGES = {
     "delta_deg": (-360.0, 360.0),
     "leg_s": (1.0, 1e5),
     "turn_rate_degps": (0.1, 30.0),
+    "rate_degps": (-30.0, 30.0),
     "lookahead_m": (0.1, 1e4),
     "radius_m": (0.1, 1e4),
 }
@@ -190,9 +194,9 @@ class _Plan:
 def random_mission(
     seed: int, duration_s: float, speed_range=(1.0, 2.5), depth_range=(5.0, 40.0), kinds=None, segment_s=(30.0, 120.0)
 ) -> dict:
-    """A mission of random maneuvers (kinds: default random_kinds()) filling duration_s [s]; the seed
-    fully determines it."""
-    kinds = tuple(random_kinds() if kinds is None else kinds)
+    """A mission of random maneuvers (kinds: default random_kinds(default_only=True)) filling
+    duration_s [s]; the seed fully determines it."""
+    kinds = tuple(random_kinds(default_only=True) if kinds is None else kinds)
     bad = [k for k in kinds if k not in MANEUVERS or MANEUVERS[k].draw is None]
     if bad:
         raise MissionError(f"maneuvers {bad} cannot be drawn at random (those that can: {sorted(random_kinds())})")
@@ -349,6 +353,22 @@ def _lawnmower(g, s, ts, yaw, pos):
     if leg == 0:
         return h0, math.nan
     return (h0 + ramp if leg % 2 else h0 + math.pi - ramp), math.nan
+
+
+def _draw_arc(rng, plan, seg):
+    seg["rate_degps"] = round(float(rng.choice([-1, 1]) * rng.uniform(*ARC_RATES_DEGPS)), 3)
+
+
+#: |rate| [deg/s] a random arc draws: the long gentle arcs of the Snapir sea data (trajectories 1–7
+#: hold 0.5–1.3 deg/s for minutes at a time; their yaw-rate series, docs/snapir_fit)
+ARC_RATES_DEGPS = (0.5, 1.3)
+
+
+@maneuver("arc", {"rate_degps": (None, "deg/s")}, draw=_draw_arc, in_default=False)
+def _arc(g, s, ts, yaw, pos):
+    """A steady turn under heading control: the heading reference turns at rate_degps (positive to
+    starboard) from the heading held when the segment begins."""
+    return g.seg_heading0 + math.radians(s["rate_degps"]) * ts, math.nan
 
 
 def _depth_draw(kind):

@@ -45,6 +45,7 @@ def library_run():
         one("dive", depth_m=30),
         one("speed_change", speed_mps=2.2),
         {"start": {"speed_mps": 1.5, "depth_m": 30}, "segments": [{"type": "climb", "depth_m": 12, "duration_s": 200}]},
+        one("arc", rate_degps=-1.0),
     ]
     w = World("remus100_fossen", n=len(missions))
     MissionController.initial_state(w, missions)
@@ -63,9 +64,12 @@ def test_every_maneuver_type_is_exercised(library_run):
         "dive",
         "climb",
         "speed_change",
+        "arc",
     }
     assert kinds | {"waypoints"} == set(MANEUVERS)  # waypoints: test_waypoints_are_followed
     assert set(random_kinds()) == kinds  # waypoints need a place: never drawn at random
+    # arcs came later: drawn only where a mission names them, so default missions stay as they were
+    assert set(random_kinds(default_only=True)) == kinds - {"arc"}
 
 
 @pytest.mark.parametrize("vehicle", ["remus100_fossen", "snapir_a18d"])
@@ -135,6 +139,14 @@ def test_maneuver_behaviour(library_run):
     assert z[-1, 6] == pytest.approx(30, abs=0.5)  # dive
     assert z[-1, 8] == pytest.approx(12, abs=0.5)  # climb
     assert u[-1, 7] == pytest.approx(2.2, abs=0.03)  # speed change
+    # arc: the heading reference turns at −1 deg/s; once the autopilot has caught up, the vehicle
+    # turns at that rate (central differences of the recorded yaw, 1 s apart) and lags by a constant
+    t = tr.time_s
+    rate = np.gradient(yaw[:, 9], t)
+    late = t > 100
+    assert rate[late] == pytest.approx(-1.0, abs=0.015)  # the heading integral converges slowly
+    lag = yaw[late, 9] - (-1.0 * t[late])
+    assert np.ptp(lag) < 1.0 and abs(lag.mean()) < 5
 
 
 def test_random_missions_are_seeded():
@@ -142,7 +154,10 @@ def test_random_missions_are_seeded():
     assert a == b and a != c
     assert mission_duration(a) == pytest.approx(400)
     kinds = {s["type"] for seed in range(20) for s in random_mission(seed, 600)["segments"]}
-    assert kinds == set(random_kinds())
+    assert kinds == set(random_kinds(default_only=True))
+    arcs = [s for seed in range(5) for s in random_mission(seed, 600, kinds=("arc",))["segments"]]
+    rates = np.abs([s["rate_degps"] for s in arcs])
+    assert rates.min() >= 0.5 and rates.max() <= 1.3 and {np.sign(s["rate_degps"]) for s in arcs} == {-1, 1}
 
 
 def test_mission_from_toml():
