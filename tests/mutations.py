@@ -107,6 +107,14 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         (HYD, "+ sb * F_side - cb * F_side_drag", "+ sb * F_side"),
         (KER, "+ sb * F_side\n            - cb * F_side_drag\n", "+ sb * F_side\n"),
     ],
+    "sign: fin drag": [
+        (HYD, "X_fins = X_fins - self.k_rudder_drag", "X_fins = X_fins + self.k_rudder_drag"),
+        (KER, "- P[P_KRD] * (ur * ur + vr * vr)", "+ P[P_KRD] * (ur * ur + vr * vr)"),
+    ],
+    "fin drag on the rudder's speed without sway": [
+        (HYD, "self.k_rudder_drag * Urh2 * d_r", "self.k_rudder_drag * u * u * d_r"),
+        (KER, "P[P_KRD] * (ur * ur + vr * vr)", "P[P_KRD] * (ur * ur)"),
+    ],
     "fin rate limit ignored by the world": [
         (
             "auvsim/dynamics/world.py",

@@ -121,6 +121,10 @@ class HydroModel:
         As, CLs, xs = h["hydro_stern_planes"]
         self.k_rudder = 0.5 * self.rho * Ar * CLr
         self.k_stern = 0.5 * self.rho * As * CLs
+        # fin drag beside the lift's projection: X = −½ρU²A·cd·δ² per fin
+        cd_fin = h.get("hydro_fin_drag_cd", 0.0)
+        self.k_rudder_drag = 0.5 * self.rho * Ar * cd_fin
+        self.k_stern_drag = 0.5 * self.rho * As * cd_fin
         self.x_r, self.x_s = xr, xs
         # propeller
         D = h["hydro_prop_diameter"]
@@ -170,7 +174,8 @@ class HydroModel:
         Urv2 = u * u + w * w
         Y_r = -self.k_rudder * Urh2 * d_r
         Z_s = -self.k_stern * Urv2 * d_s
-        X_fins = Y_r * d_r + Z_s * d_s  # induced drag −½ρU²A·CL·δ²
+        X_fins = Y_r * d_r + Z_s * d_s  # lift projected on x: −½ρU²A·CL·δ²
+        X_fins = X_fins - self.k_rudder_drag * Urh2 * d_r * d_r - self.k_stern_drag * Urv2 * d_s * d_s
         # hull lift and drag in X and Z
         alpha = np.arctan2(w, u)
         CL = self.CL_alpha * alpha

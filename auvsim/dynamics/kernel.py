@@ -49,8 +49,10 @@ from auvsim.frames_jit import mj_body_rotation
     P_WAKE,
     P_ROLL,
     P_CLB,
+    P_KRD,
+    P_KSD,
     P_COUNT,
-) = range(32)
+) = range(34)
 
 
 def kernel_params(hm: HydroModel):
@@ -66,6 +68,7 @@ def kernel_params(hm: HydroModel):
     P[P_JMAX], P[P_KTC], P[P_KQC] = hm.Jmax, hm.kT, hm.kQ
     P[P_TPROP], P[P_WAKE], P[P_ROLL] = hm.t_prop, hm.wake, hm.roll_frac
     P[P_CLB] = hm.CL_beta
+    P[P_KRD], P[P_KSD] = hm.k_rudder_drag, hm.k_stern_drag
     munk_mask = np.ones((6, 6))
     if not hm.h["hydro_munk_moments"]:
         for i, j in MUNK_ENTRIES:
@@ -242,6 +245,8 @@ def forcing(
             (1 - P[P_TPROP]) * X_p
             + Y_r * d_r
             + Z_s * d_s
+            - P[P_KRD] * (ur * ur + vr * vr) * d_r * d_r
+            - P[P_KSD] * (ur * ur + wr * wr) * d_s * d_s
             - ca * qS * CD
             + sa * qS * CL
             + sb * F_side

@@ -89,6 +89,13 @@ OPTIONAL_FIELDS = {
         "fin servo slew-rate limit [deg/s] on the command entering the fin's "
         "first-order lag; 0 = no limit (Fossen's model)",
     ),
+    "hydro_fin_drag_cd": (
+        0.0,
+        (0.0, 5.0),
+        "fin drag coefficient per rad^2 of deflection on each fin's area, X = -1/2 rho U^2 A cd delta^2, "
+        "beside the projection of the fin lift (profile and separation drag of a deflected fin) [1/rad^2]; "
+        "0 = Fossen's model",
+    ),
 }
 
 

@@ -130,7 +130,8 @@ def test_quadrature_rules_converge_to_the_integral():
 @pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])
 def test_fin_forces_by_hand(name):
     """Rudder and stern planes at u = 2, v = 0.3, w = 0.2, δr = 0.1, δs = −0.05 rad: Y_r = −½ρA_r CL_r (u²+v²) δr,
-    Z_s = −½ρA_s CL_s (u²+w²) δs, N = x_r Y_r, M = −x_s Z_s, X gains Y_r δr + Z_s δs (induced drag).
+    Z_s = −½ρA_s CL_s (u²+w²) δs, N = x_r Y_r, M = −x_s Z_s, X gains Y_r δr + Z_s δs (the lift's projection)
+    and the fin drag −½ρ cd (A_r (u²+v²) δr² + A_s (u²+w²) δs²) (cd = hydro_fin_drag_cd, 0 for Fossen's REMUS).
     The hull and cross-flow parts at the same state are removed by the run with the fins centred."""
     veh = load_vehicle(name)
     h = veh.hydro
@@ -138,14 +139,20 @@ def test_fin_forces_by_hand(name):
     rho = h["hydro_rho"]
     Ar, CLr, xr = h["hydro_rudder"]
     As, CLs, xs = h["hydro_stern_planes"]
+    cd = h["hydro_fin_drag_cd"]
     u, v, w, dr, ds = 2.0, 0.3, 0.2, 0.1, -0.05
     Yr = -0.5 * rho * Ar * CLr * (u * u + v * v) * dr
     Zs = -0.5 * rho * As * CLs * (u * u + w * w) * ds
+    Xd = -0.5 * rho * cd * (Ar * (u * u + v * v) * dr * dr + As * (u * u + w * w) * ds * ds)
     state = [u, v, w, 0.0, 0.0, 0.0]
     for with_fins, without in zip(_forces(hm, state, (dr, ds, 0.0)), _forces(hm, state)):
         d = with_fins - without
-        np.testing.assert_allclose(d, [Yr * dr + Zs * ds, Yr, Zs, 0.0, -xs * Zs, xr * Yr], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(d, [Yr * dr + Zs * ds + Xd, Yr, Zs, 0.0, -xs * Zs, xr * Yr], rtol=1e-12, atol=1e-12)
     assert xr * Yr > 0  # positive rudder yaws to starboard
+    if name == "snapir_a18d":
+        assert cd > 0 and abs(Xd) > 0.5 * abs(Yr * dr)  # the fitted fin drag matters at this state
+    else:
+        assert cd == 0  # Fossen's model
 
 
 def _hull_by_hand(h):

@@ -100,6 +100,16 @@ def _write_variant(tmp_path, name, pattern, repl):
             '<numeric name="hydro_fin_rate_max_degps" data="nan"/><numeric name="hydro_fin_max_deg"',
             "hydro_fin_rate_max_degps must be one number in [0, 1000]",
         ),
+        (
+            r'<numeric name="hydro_fin_max_deg"',
+            '<numeric name="hydro_fin_drag_cd" data="-0.5"/><numeric name="hydro_fin_max_deg"',
+            "hydro_fin_drag_cd must be one number in [0, 5]",
+        ),
+        (
+            r'<numeric name="hydro_fin_max_deg"',
+            '<numeric name="hydro_fin_drag_cd" data="1 2"/><numeric name="hydro_fin_max_deg"',
+            "hydro_fin_drag_cd must be one number in [0, 5]",
+        ),
     ],
 )
 def test_bad_vehicle_files_name_the_field(tmp_path, pattern, repl, message):
