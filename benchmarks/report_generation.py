@@ -41,8 +41,8 @@ PARTS = [
         "HDF5 writing (h5py, compression, checksums)",
         ("h5py", "write_trajectory", "annotate_dataset", "attach_time_scale", "_axis_scale", "data/schema.py"),
     ),
-    ("mj_step (MuJoCo RK4, contact off)", ("mj_step",)),
-    ("hydrodynamic forcing (numba kernel + callback)", ("dynamics/kernel.py", "_passive", "_dispatch_passive")),
+    ("mj_step (MuJoCo RK4, contact off; the compiled forcing callback runs inside it)", ("mj_step",)),
+    ("hydrodynamic forcing called from Python (evaluate, divergence check)", ("dynamics/kernel.py",)),
     ("waves (numba kernel)", ("waves.py",)),
     ("ocean current update", ("current.py",)),
     ("guidance and autopilots", ("maneuvers.py", "autopilot.py")),
@@ -97,16 +97,23 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
     return max(after, before) / 1024.0
 
 
-def callback_us(vehicle: str, n: int, calls: int = 20000) -> float:
-    """Wall time of one passive-force callback (dispatcher -> numba kernel) for n vehicles [µs]."""
-    from auvsim.dynamics.world import World, _dispatch_passive
+def world_step_us(vehicle: str, n: int, callback: str, steps: int = 3000, repeats: int = 3) -> float:
+    """Wall time of one World.step (RK4: four forcing evaluations) for n vehicles in waves [µs], best of
+    `repeats`, with the compiled or the Python passive-force callback."""
+    from auvsim.dynamics.world import World
+    from auvsim.environment.waves import WaveConfig
 
-    w = World(vehicle, n=n)
-    _dispatch_passive(w.model, w.data)
-    t0 = time.perf_counter()
-    for _ in range(calls):
-        _dispatch_passive(w.model, w.data)
-    return (time.perf_counter() - t0) / calls * 1e6
+    w = World(vehicle, n=n, callback=callback, waves=WaveConfig(significant_height_m=0.6, peak_period_s=5.0))
+    w.set_state(v_b=[2.0, 0.0, 0.0])
+    w.set_controls(0.1, 0.05, 600)
+    best = float("inf")
+    with w.stepping():
+        w.step(100)
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            w.step(steps)
+            best = min(best, (time.perf_counter() - t0) / steps * 1e6)
+    return best
 
 
 def main(argv=None) -> int:
@@ -203,7 +210,8 @@ def main(argv=None) -> int:
         "| --- | --- |",
     ]
     lines += [f"| {name} | {100 * t / total:.0f} % |" for name, t in rows if t > 0]
-    cb = callback_us(cfg1["dataset"]["vehicle"], 20)
+    veh = cfg1["dataset"]["vehicle"]
+    py_us, cf_us = world_step_us(veh, 20, "python"), world_step_us(veh, 20, "compiled")
     raw20 = raw_mj_step(cfg1, 20)
     step_us = cfg1["dataset"]["dt_s"] * 20 / raw20 * 1e6
     lines += [
@@ -211,14 +219,26 @@ def main(argv=None) -> int:
         f"Peak resident memory: one batch of 64 vehicles x 400 s, generated alone in a fresh process, "
         f"**{big:,.0f} MB**; this whole run (parent and workers) {peak_rss_mb():,.0f} MB.",
         "",
-        "What limits the ratio: after writing, the rest is the Python around each 10 ms step — the "
-        f"callback into the numba forcing kernel at each of RK4's four stages ({cb:.1f} µs per call for 20 "
-        "vehicles, measured here), the wave and current updates, fin slew limits and the "
-        "divergence check, then guidance every 0.1 s and the sensors at their rates. Raw `mj_step` of 20 "
-        f"vehicles takes {step_us:.0f} µs per step here, so each microsecond of Python per step costs about "
-        f"{100 / step_us:.0f} % of the ratio. "
-        "The ≥ 0.30 goal of issue 13 needs that loop compiled (a numba `cfunc` passive callback on "
-        "MuJoCo's pointers, the per-step updates fused into one kernel); not done.",
+        "## The passive-force callback: compiled against Python\n",
+        "MuJoCo calls the passive-force callback at each of RK4's four stages. `World(callback=...)`: "
+        "`python` is a Python callable that calls the numba kernel; `compiled` (the default) is a numba "
+        "`cfunc` MuJoCo calls directly, which finds the World's arrays through a table of addresses "
+        "(auvsim/dynamics/passive_callback.py; bit-identical states, tests/dynamics/test_passive_callback.py). "
+        "One `World.step` of 20 vehicles in waves, best of three runs of 3,000 steps:\n",
+        "| callback | µs per step | raw `mj_step`, forcing off |",
+        "| --- | --- | --- |",
+        f"| python | {py_us:.1f} | {step_us:.1f} |",
+        f"| compiled | {cf_us:.1f} | {step_us:.1f} |",
+        "",
+        f"The compiled callback takes {100 * (1 - cf_us / py_us):.0f} % off each world step ({py_us - cf_us:.1f} µs).",
+        "",
+        "What limits the ratio now: the Python around each 10 ms step — the truth sample at 100 Hz "
+        "(pose, commands, the captured evaluation, the recorder), the wave and current updates, the fin "
+        "slew limit and the divergence check, then guidance every 0.1 s and the sensors at their rates. "
+        f"Raw `mj_step` of 20 vehicles takes {step_us:.0f} µs per step here, so each microsecond of "
+        f"Python per step costs about {100 / step_us:.0f} % of the ratio. Reaching 0.30 needs the step "
+        "loop itself compiled (mj_step called from numba through ctypes, truth and sensors recorded "
+        "inside it); not done.",
         "",
         f"Report made in {time.perf_counter() - t_start:.0f} s.",
     ]

@@ -174,9 +174,9 @@ def test_divergence_names_the_trajectory(tmp_path, monkeypatch):
 
 def test_ctrl_c_leaves_a_resumable_file(tmp_path):
     out = tmp_path / "d.h5"
-    args = GEN[:4] + [
+    args = GEN[:4] + [  # far more work than the first trajectory: interrupted long before the end
         "--trajectories",
-        "6",
+        "12",
         "--duration",
         "120",
         "--quiet",
@@ -189,6 +189,7 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path):
     partial = tmp_path / "d.h5.partial"
     t0 = time.time()
     while time.time() - t0 < 60:  # wait until the first trajectory is in the file
+        assert p.poll() is None, "generation ended before it could be interrupted"
         if partial.exists():
             try:
                 with h5py.File(partial, "r", locking=False) as f:
@@ -205,7 +206,7 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path):
     rc, _, err = cli(args + ["--resume"])
     assert rc == 0, err
     with open_dataset(out) as ds:
-        assert len(ds.trajectories()) == 6
+        assert len(ds.trajectories()) == 12
 
 
 def test_workers_exit_when_the_parent_is_killed(tmp_path):

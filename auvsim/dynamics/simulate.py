@@ -44,6 +44,12 @@ def run(
         ks = ks[ks <= n_steps]
         sensor_steps.append(set(int(k) for k in ks))
         due[ks] = True
+    with world.stepping():
+        _loop(world, n_steps, controller, control_every, record_every, sensors, sensor_steps, due, rec)
+    return rec.result()
+
+
+def _loop(world, n_steps, controller, control_every, record_every, sensors, sensor_steps, due, rec):
     for k in range(n_steps + 1):
         if controller is not None and k % control_every == 0:
             controller(world.time, world)
@@ -62,4 +68,3 @@ def run(
                     s.sample(k, world, ev, pos, q)
         elif k < n_steps:
             world.step()
-    return rec.result()

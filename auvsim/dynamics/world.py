@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from auvsim import frames
+from auvsim.dynamics import passive_callback
 from auvsim.dynamics.hydrodynamics import HydroModel
 from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params
 from auvsim.environment.current import CurrentConfig, OceanCurrent
@@ -36,8 +37,10 @@ ACTUATORS = ("rudder", "stern_planes", "propeller")
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
 
 
-# MuJoCo's passive callback is process-global: one dispatcher serves every
-# World, looked up by the address of the model being stepped.
+# MuJoCo's passive callback is process-global. The compiled one
+# (auvsim.dynamics.passive_callback, the default) serves the World that installed it;
+# the Python dispatcher (callback="python") serves every World, looked up by the address
+# of the model being stepped.
 _WORLDS: "weakref.WeakValueDictionary[int, World]" = weakref.WeakValueDictionary()
 
 
@@ -95,7 +98,8 @@ class World:
     terrain.Seabed or SeabedConfig placed in the scene (for ray casting; vehicles
     never collide with it); waves: one WaveConfig per vehicle (or one for all;
     default calm) with wave_seed like current_seed; hydro=False turns the forcing
-    off (benchmarks).
+    off (benchmarks); callback: "compiled" (default, a numba cfunc MuJoCo calls
+    directly) or "python" (a Python callable; the same kernel, bit-identical, slower).
 
     Within a step the water velocity and the wave wrench are held at their
     values at the middle of the step (time t + dt/2, position extrapolated by
@@ -117,7 +121,11 @@ class World:
         hydro: bool = True,
         waves: list[WaveConfig] | WaveConfig | None = None,
         wave_seed=0,
+        callback: str = "compiled",
     ):
+        if callback not in ("compiled", "python"):
+            raise ValueError(f"callback must be 'compiled' or 'python', got {callback!r}")
+        self.callback = callback
         if isinstance(vehicle, str):
             vehicle = load_vehicle(vehicle)
         if int(n) < 1:
@@ -152,9 +160,10 @@ class World:
         self._m_disp = float(self.hydro_model.B / vehicle.hydro["hydro_gravity"])  # ρ∇ [kg]
         self.hydro_enabled = hydro
         self._kparams = kernel_params(self.hydro_model)
-        #: extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests
-        self.external_wrench_b = np.zeros((self.n, 6))
+        self._external_wrench_b = np.zeros((self.n, 6))
         self._alloc_outputs()
+        self._row = None  # the compiled callback's table row, built on first use
+        self._installed = False
         # fin servo slew-rate limit [rad per step] (0: none); the fin commands then ramp
         # towards their targets before entering the first-order fin lag
         self._fin_step = np.deg2rad(self.vehicle.hydro.get("hydro_fin_rate_max_degps", 0.0)) * self.dt
@@ -166,6 +175,51 @@ class World:
         self._qpos_slice = slice(nq0, nq0 + 7 * self.n)
         self._qvel_slice = slice(nv0, nv0 + 6 * self.n)
         self.set_state()
+
+    @property
+    def external_wrench_b(self) -> np.ndarray:
+        """Extra wrench on each vehicle [N, 6], FRD at CO [N, N m]: disturbances, tests. Assigning
+        copies into the same buffer (the compiled callback holds its address)."""
+        return self._external_wrench_b
+
+    @external_wrench_b.setter
+    def external_wrench_b(self, value):
+        self._external_wrench_b[:] = value
+
+    def stepping(self):
+        """Context that keeps MuJoCo's passive callback on this World while it is entered, so steps
+        and evaluations inside it do not install it each time (simulate.run steps inside one)."""
+        return self._callback()
+
+    @contextlib.contextmanager
+    def _callback(self):
+        """Context in which MuJoCo's passive callback serves this World (a no-op when already in one)."""
+        if self._installed:
+            yield
+            return
+        self._installed = True
+        try:
+            with self._install():
+                yield
+        finally:
+            self._installed = False
+
+    def _install(self):
+        if self.callback == "python":
+            return _passive_callback()
+        if self._row is None:
+            water, wrench = self._forcing_inputs()
+            d, qs, vs = self.data, self._qpos_slice, self._qvel_slice
+            arrays = (d.qpos[qs], d.qvel[vs], d.act, water, wrench, *self._kparams, d.qfrc_passive[vs])
+            self._row = passive_callback.table_row(d, self.n, arrays, self._out, self._scratch)
+        self._row[passive_callback.ENABLED] = int(self.hydro_enabled)
+        return passive_callback.installed(self._row)
+
+    def _forcing_inputs(self):
+        """(water velocity NED [N, 3], extra wrench FRD [N, 6]) the kernel reads."""
+        if self.waves.active:
+            return self.water_ned, self._wrench_total
+        return self.current.v_ned, self._external_wrench_b
 
     def _per_vehicle(self, configs, cls, what: str) -> list:
         """One configuration per vehicle from None (the default), one for all, or a list of N."""
@@ -264,7 +318,7 @@ class World:
         d.time = time
         if self.waves.active:
             self._update_waves()
-        with _passive_callback():
+        with self._callback():
             mujoco.mj_forward(self.model, d)
 
     def set_controls(self, rudder_rad, stern_rad, rpm):
@@ -325,16 +379,19 @@ class World:
     def _alloc_outputs(self):
         n = self.n
         self._out = (np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)))
+        self._scratch = tuple(np.empty_like(a) for a in self._out)
+
+    def _evaluation(self, time_s: float, act: np.ndarray, copy_act: bool = True) -> Evaluation:
+        nu_dot, C_nb, v_b, w_b, v_c_b = (x.copy() for x in self._out)
+        act = act.reshape(self.n, 3)
+        return Evaluation(time_s, C_nb, v_b, w_b, v_c_b, act.copy() if copy_act else act, nu_dot)
 
     def _passive(self, m, d):
         """Passive-force callback: add the hydrodynamic wrench of all vehicles (one kernel call)."""
         if not self.hydro_enabled:
             return
         act = d.act
-        if self.waves.active:
-            water, wrench = self.water_ned, self._wrench_total
-        else:
-            water, wrench = self.current.v_ned, self.external_wrench_b
+        water, wrench = self._forcing_inputs()
         forcing(
             d.qpos[self._qpos_slice],
             d.qvel[self._qvel_slice],
@@ -346,33 +403,45 @@ class World:
             *self._out,
         )
         if self._capture:
-            nu_dot, C_nb, v_b, w_b, v_c_b = (x.copy() for x in self._out)
-            self.last_eval = Evaluation(float(d.time), C_nb, v_b, w_b, v_c_b, act.reshape(self.n, 3).copy(), nu_dot)
+            self.last_eval = self._evaluation(float(d.time), act)
             self._capture = False
 
     def evaluate(self) -> Evaluation:
         """Evaluate the dynamics at the current state (mj_forward) and return it."""
         if self.waves.active:
             self._update_waves()
-        self._capture = True
-        with _passive_callback():
+        if self.callback == "python":
+            self._capture = True
+            with _passive_callback():
+                mujoco.mj_forward(self.model, self.data)
+            return self.last_eval
+        with self._callback():
+            passive_callback.request_capture()
             mujoco.mj_forward(self.model, self.data)
+        self.last_eval = self._evaluation(self.time, self.data.act) if self.hydro_enabled else None
         return self.last_eval
 
     def step(self, n_steps: int = 1, capture: bool = False) -> None:
         """Advance all vehicles by n_steps * dt. With capture, `last_eval` holds the
         dynamics evaluated at the state before the last step (its first RK4 stage)."""
         m, d = self.model, self.data
-        with _passive_callback():
+        compiled = self.callback == "compiled"
+        with self._callback():
             for _ in range(n_steps):
-                self._capture = capture
+                self._capture = capture and not compiled
                 self.current.step(self.dt)
                 if self.waves.active:
                     self._update_waves()
                 if self._fin_step > 0:
                     c = d.ctrl.reshape(self.n, 3)
                     c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)
+                if capture and compiled:
+                    # the first RK4 stage evaluates the state before the step: keep its time and actuators
+                    t0, act0 = float(d.time), d.act.copy()
+                    passive_callback.request_capture()
                 mujoco.mj_step(m, d)
+                if capture and compiled and self.hydro_enabled:
+                    self.last_eval = self._evaluation(t0, act0, copy_act=False)
                 self._check()
 
     def _update_waves(self):
