@@ -37,7 +37,7 @@ def _at(t, x, t_q):
 
 def trajectory_kinematics(ds, tid: str) -> dict:
     """Per-ping arrays of one trajectory: yaw rate r (deg/s), sway v and surge u (m/s, truth,
-    body FRD, over ground), vdot_b (m/s², central differences at the DVL stamps)."""
+    body FRD, over ground), vdot_b (m/s², central differences at the DVL stamps), depth (m, NED z)."""
     d = ds.load(tid, groups=("truth", "dvl"))
     tr, dv = d["truth"], d["dvl"]
     t = dv["time_s"]
@@ -49,22 +49,29 @@ def trajectory_kinematics(ds, tid: str) -> dict:
         q = tr["q_nb"][idx]
         v_b = tr["v_b_mps"][idx]
         yaw = np.unwrap(tr["euler_rad"][idx, 2])
+        depth = tr["pos_ned_m"][idx, 2]
     else:
         q = _at(tt, tr["q_nb"], t)
         q /= np.linalg.norm(q, axis=1, keepdims=True)
         v_b = _at(tt, tr["v_b_mps"], t)
         yaw = np.interp(t, tt, np.unwrap(tr["euler_rad"][:, 2]))
+        depth = np.interp(t, tt, tr["pos_ned_m"][:, 2])
     r = np.rad2deg(np.gradient(yaw, t))
     C = frames.quat_to_rotmat(q)
     vdot_b, _ = differentiated_labels(t, C, frames.apply(C, v_b))
-    return {"r_degps": r, "u_mps": v_b[:, 0], "v_mps": v_b[:, 1], "vdot_b": vdot_b}
+    return {"r_degps": r, "u_mps": v_b[:, 0], "v_mps": v_b[:, 1], "vdot_b": vdot_b, "depth_m": depth}
+
+
+#: depth bands [m] of the heave-acceleration std (wave motion falls off with depth)
+DEPTH_BANDS_M = ((0.0, 8.0), (8.0, 14.0), (14.0, 20.0), (20.0, 1e4))
 
 
 def kinematics(path, ids=None) -> dict:
     """Summary of the manoeuvring kinematics over the trajectories `ids` (all when None):
     vdot_b std per axis (m/s²), |yaw rate| percentiles 50/90/99 (deg/s), and the slope of
     sway velocity against yaw rate (m/s per rad/s, i.e. metres; least squares with an offset,
-    over samples turning faster than TURN_MIN_DEGPS)."""
+    over samples turning faster than TURN_MIN_DEGPS), and per DEPTH_BANDS_M band the fraction of
+    samples and their heave-acceleration std (m/s², None for an empty band)."""
     with open_dataset(path) as ds:
         if ids is None or isinstance(ids, str):  # None: all; "1-7": by trailing number
             from auvsim.calibration.dvl import select_ids
@@ -75,6 +82,7 @@ def kinematics(path, ids=None) -> dict:
     r = np.concatenate([p["r_degps"] for p in parts])
     v = np.concatenate([p["v_mps"] for p in parts])
     a = np.concatenate([p["vdot_b"] for p in parts])
+    z = np.concatenate([p["depth_m"] for p in parts])
     ok = np.isfinite(r) & np.isfinite(v)
     turn = ok & (np.abs(r) > TURN_MIN_DEGPS)
     if turn.sum() < 10:
@@ -83,7 +91,12 @@ def kinematics(path, ids=None) -> dict:
         )
     A = np.stack([np.deg2rad(r[turn]), np.ones(turn.sum())], 1)
     coef, *_ = np.linalg.lstsq(A, v[turn], rcond=None)
-    a = a[np.isfinite(a).all(1)]
+    fin = np.isfinite(a).all(1)
+    bands = []
+    for lo, hi in DEPTH_BANDS_M:
+        m = fin & (z >= lo) & (z < hi)
+        bands.append([lo, hi, float(m.mean()), float(np.std(a[m, 2])) if m.sum() > 1 else None])
+    a = a[fin]
     ra = np.abs(r[ok])
     return {
         "trajectories": ids,
@@ -92,6 +105,7 @@ def kinematics(path, ids=None) -> dict:
         "yaw_rate_abs_p50_p90_p99": np.percentile(ra, [50, 90, 99]).tolist(),
         "sideslip_slope_m": float(coef[0]),
         "turn_samples": int(turn.sum()),
+        "heave_std_by_depth": bands,
     }
 
 
@@ -118,7 +132,7 @@ def get_numeric(xml: str, name: str) -> np.ndarray:
 def simulate_kinematics(
     xml: str,
     preset: str = "paper",
-    trajectories: int = 10,
+    trajectories: int = 20,
     seed: int = 0,
     workdir: str | Path | None = None,
     extra_set=(),
@@ -142,30 +156,34 @@ def simulate_kinematics(
 #: the kinematic quantities the hull and rudder coefficients pin down, and how each is read
 #: from a kinematics() summary; the fit minimises the sum of squared relative errors
 TARGETS = {
+    "vdot_b_x_std": lambda k: k["vdot_b_std"][0],
     "vdot_b_y_std": lambda k: k["vdot_b_std"][1],
     "yaw_rate_abs_p90": lambda k: k["yaw_rate_abs_p50_p90_p99"][1],
     "yaw_rate_abs_p99": lambda k: k["yaw_rate_abs_p50_p90_p99"][2],
     "sideslip_slope_m": lambda k: k["sideslip_slope_m"],
 }
-#: reported beside the targets, not fitted (set by the mission and the waves, not the hull)
+#: reported beside the targets, not fitted (set by the preset's waves and arcs, not the hull)
 REPORTED = {
-    "vdot_b_x_std": lambda k: k["vdot_b_std"][0],
     "vdot_b_z_std": lambda k: k["vdot_b_std"][2],
     "yaw_rate_abs_p50": lambda k: k["yaw_rate_abs_p50_p90_p99"][0],
 }
 
-#: the fitted fields and their grids: sway lift factor, rudder area scale, fin rate limit [deg/s]
+#: the fitted fields and their grids: sway lift factor, rudder area scale (on the file's area
+#: or --rudder0), fin rate limit [deg/s], fin drag coefficient [1/rad²]
 GRID = {
-    "hydro_hull_sway_lift": (1.0, 1.5, 2.0),
-    "rudder_area_scale": (0.8, 1.0, 1.2),
-    "hydro_fin_rate_max_degps": (3.0, 5.0, 10.0),
+    "hydro_hull_sway_lift": (1.5, 2.0),
+    "rudder_area_scale": (0.9, 1.0, 1.15),
+    "hydro_fin_rate_max_degps": (5.0, 10.0),
+    "hydro_fin_drag_cd": (0.5, 1.0, 1.5),
 }
+#: the fitted fields that are optional in a vehicle file (inserted when absent)
+_OPTIONAL = ("hydro_hull_sway_lift", "hydro_fin_rate_max_degps", "hydro_fin_drag_cd")
 
 
 def candidate_xml(base: str, params: dict, rudder0) -> str:
     """The base vehicle file with the fitted fields set (optional fields inserted if absent)."""
     xml = base
-    for name in ("hydro_hull_sway_lift", "hydro_fin_rate_max_degps"):
+    for name in (n for n in _OPTIONAL if n in params):
         if f'name="{name}"' in xml:
             xml = set_numeric(xml, name, params[name])
         else:
@@ -182,7 +200,7 @@ def cost(sim: dict, sea: dict) -> float:
     return float(sum(((f(sim) - f(sea)) / f(sea)) ** 2 for f in TARGETS.values()))
 
 
-def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, trajectories=10, grid=None) -> dict:
+def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, trajectories=20, grid=None) -> dict:
     """Grid search over `grid` (default GRID) on the sea trajectories `train_ids`; `test_ids` are
     only measured."""
     import itertools
@@ -213,7 +231,7 @@ def report(result: dict, command: str) -> str:
         "# Snapir hull and rudder fitted to the sea kinematics",
         "",
         f"Made by `{command}` (Snapir trajectories 1–7 fitted, 8–10 only checked; synthetic: the "
-        "`paper` preset, 10 trajectories, seed 0, the same missions for every candidate).",
+        "`paper` preset, 20 trajectories, seed 0, the same missions for every candidate).",
         "",
         "Fitted: "
         + ", ".join(f"`{k}` = {v:g}" for k, v in b["params"].items())
@@ -235,6 +253,23 @@ def report(result: dict, command: str) -> str:
         "metres (slope of sway velocity against yaw rate, samples turning faster than "
         f"{TURN_MIN_DEGPS:g} deg/s).",
         "",
+        "Heave acceleration by depth band (wave motion; set by the preset's sea state, not fitted): "
+        "share of samples and std [m/s²]:",
+        "",
+        "| depth [m] | sea 1–7 | synthetic | sea 8–10 |",
+        "| --- | --- | --- | --- |",
+    ]
+    cells = [result["sea_train"], b["sim"], result["sea_test"]]
+    for i, (lo, hi) in enumerate(DEPTH_BANDS_M):
+        row = []
+        for k in cells:
+            _, _, frac, std = k["heave_std_by_depth"][i]
+            row.append("–" if std is None else f"{100 * frac:.0f} %: {std:.4f}")
+        lines.append(
+            f"| {lo:g}–{hi:g} | " + " | ".join(row) + " |" if hi < 1e4 else f"| ≥ {lo:g} | " + " | ".join(row) + " |"
+        )
+    lines += [
+        "",
         "All candidates:",
         "",
         "| " + " | ".join(b["params"]) + " | cost | " + " | ".join(TARGETS) + " |",
@@ -251,12 +286,51 @@ def report(result: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _relative(value: float, reference: float) -> float:
+    """(value − reference) / reference, NaN for a zero reference."""
+    return (value - reference) / reference if reference != 0 else float("nan")
+
+
+def check_report(data_path, sea_path, train_ids, test_ids, command: str) -> tuple[str, dict]:
+    """Markdown comparison of a dataset's kinematics (all its trajectories) with the sea's, and the
+    worst relative error on train_ids over every quantity of TARGETS and REPORTED."""
+    syn, tr, te = kinematics(data_path), kinematics(sea_path, train_ids), kinematics(sea_path, test_ids)
+    lines = [
+        f"# Kinematics of {Path(data_path).name} against the Snapir sea data",
+        "",
+        f"Made by `{command}`: {len(syn['trajectories'])} synthetic trajectories, all of them; sea "
+        f"trajectories {train_ids} (fitted) and {test_ids} (the test split, only checked).",
+        "",
+        f"| quantity | sea {train_ids} | synthetic | error | sea {test_ids} | error |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    errors = {}
+    for name, f in {**TARGETS, **REPORTED}.items():
+        a, m, t = f(tr), f(syn), f(te)
+        errors[name] = _relative(m, a)
+        lines.append(
+            f"| {name} | {a:.4g} | {m:.4g} | {100 * errors[name]:+.0f} % | {t:.4g} | {100 * _relative(m, t):+.0f} % |"
+        )
+    worst = max(errors, key=lambda k: abs(errors[k]) if np.isfinite(errors[k]) else -1.0)
+    lines += [
+        "",
+        f"Largest error against sea {train_ids}: {worst} {100 * errors[worst]:+.0f} %. Units as in report.md.",
+    ]
+    return "\n".join(lines) + "\n", {"synthetic": syn, "sea_train": tr, "sea_test": te, "errors": errors}
+
+
 def main(argv=None) -> int:
     ap = console.parser(prog="python -m auvsim.calibration.kinematics", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("measure", help="print the kinematics of a dataset")
     p.add_argument("--data", required=True)
     p.add_argument("--trajectories", default=None, help="ids such as 1-7 (default: all)")
+    p = sub.add_parser("check", help="compare a generated dataset's kinematics with the sea's (markdown)")
+    p.add_argument("--data", required=True)
+    p.add_argument("--sea", required=True)
+    p.add_argument("--trajectories", default="1-7")
+    p.add_argument("--check", default="8-10")
+    p.add_argument("--out", required=True, help="markdown file to write")
     p = sub.add_parser("fit", help="grid-search the Snapir hull/rudder fields against sea kinematics")
     p.add_argument("--sea", required=True)
     p.add_argument("--trajectories", default="1-7")
@@ -272,8 +346,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument(
         "--grid",
-        nargs=3,
-        metavar=("LIFTS", "RUDDER_SCALES", "RATES"),
+        nargs=len(GRID),
+        metavar=("LIFTS", "RUDDER_SCALES", "RATES", "FIN_CDS"),
         help="comma-separated grid values (default: "
         + " ".join(",".join(f"{v:g}" for v in g) for g in GRID.values())
         + ")",
@@ -282,6 +356,13 @@ def main(argv=None) -> int:
     try:
         if args.cmd == "measure":
             print(json.dumps(kinematics(args.data, args.trajectories), indent=1))
+            return 0
+        if args.cmd == "check":
+            command = "python -m auvsim.calibration.kinematics " + " ".join(sys.argv[1:] if argv is None else argv)
+            text, _ = check_report(args.data, args.sea, args.trajectories, args.check, command)
+            Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.out).write_text(text)
+            print(text)
             return 0
         grid = (
             None if args.grid is None else {k: tuple(float(x) for x in v.split(",")) for k, v in zip(GRID, args.grid)}

@@ -23,12 +23,17 @@
   - Hull lift/drag and cross-flow: REMUS formulas on the scaled hull
     (S = 0.7 L D, CD0 = 0.42 pi b^2 / S, Hoerner 1.1977, 20 strips).
   - Fitted to the sea kinematics of Snapir trajectories 1-7 (docs/snapir_fit/report.md, made by
-    python -m auvsim.kinematics_fit fit ...): hull side lift hydro_hull_sway_lift = 2 (twice the
-    vertical-plane lift slope of the low-aspect-ratio hull formula: an effective value, at the top
-    of the searched grid, that lumps appendages and viscous side force), rudder area 1.2x the
-    previous 0.943 m^2, and an effective fin slew-rate limit of 5 deg/s (no servo data exist; the
-    value fits the sway acceleration and yaw-rate distribution of turn entries and exits).
-    Grid: side lift 1/1.5/2, rudder 0.8/1/1.2, rate 3/5/10 deg/s.
+    python -m auvsim.calibration.kinematics fit ...; 8-10 only checked): hull side lift
+    hydro_hull_sway_lift = 2 (twice the vertical-plane lift slope of the low-aspect-ratio hull
+    formula: an effective value at the top of the allowed range that lumps appendages and viscous
+    side force), rudder area 1.018 m^2 (0.9 x the previous 1.132 m^2), an effective fin slew-rate
+    limit of 10 deg/s (no servo data exist), and a fin drag coefficient hydro_fin_drag_cd = 1 per
+    rad^2 (X = -1/2 rho U^2 A cd delta^2 per fin, beside the projection of the fin lift that is
+    Fossen's only fin drag). The fin drag is where this model leaves Fossen's: at sea the vehicle
+    loses 30-45 % of its speed in a hard turn (surge acceleration std in turns 0.075 m/s^2, the
+    model without it 0.043); cd = 1 gives a deflected fin at 25 deg a drag coefficient of 0.19, the
+    order of a stalled symmetric foil (about 0.2-0.4 at 20-30 deg). Grid: side lift 1.5/2, rudder
+    0.9/1/1.15 x 1.132 m^2, rate 5/10 deg/s, fin cd 0.5/1/1.5.
   - Fins (before the fit): REMUS lift slopes at x = -L/2, +-25 deg, slower actuators (T = 0.2 s).
     Areas are NOT simply scaled: REMUS fins scaled by (5.5/1.6)^2 (2 x 0.0786 m^2
     per pair) let this hull turn at only 2-3 deg/s, while the Snapir sea data
@@ -68,10 +73,11 @@
     <numeric name="hydro_hull_oswald" data="0.7"/>
     <numeric name="hydro_crossflow_cd" data="1.1977"/>
     <numeric name="hydro_crossflow_strips" data="40"/>
-    <numeric name="hydro_rudder" data="1.13154 0.5 -2.75"/>
+    <numeric name="hydro_rudder" data="1.01839 0.5 -2.75"/>
     <numeric name="hydro_stern_planes" data="0.157158203125 0.7 -2.75"/>
     <numeric name="hydro_hull_sway_lift" data="2"/>
-    <numeric name="hydro_fin_rate_max_degps" data="5"/>
+    <numeric name="hydro_fin_rate_max_degps" data="10"/>
+    <numeric name="hydro_fin_drag_cd" data="1"/>
     <numeric name="hydro_fin_max_deg" data="25"/>
     <numeric name="hydro_fin_time_constant" data="0.2"/>
     <numeric name="hydro_prop_diameter" data="0.35"/>

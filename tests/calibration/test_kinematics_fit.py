@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from auvsim import frames
-from auvsim.calibration.kinematics import TURN_MIN_DEGPS, candidate_xml, get_numeric, kinematics, set_numeric
+from auvsim.calibration.kinematics import (
+    TURN_MIN_DEGPS,
+    candidate_xml,
+    check_report,
+    get_numeric,
+    kinematics,
+    set_numeric,
+)
 from auvsim.importers.recording import build_trajectory, write_dataset
 from auvsim.vehicles.loader import MODELS_DIR, load_vehicle
 
@@ -88,3 +95,14 @@ def test_candidate_files_set_the_fitted_fields(tmp_path):
     assert h["hydro_rudder"][0] == pytest.approx(2 * r0[0]) and h["hydro_rudder"][2] == r0[2]
     with pytest.raises(ValueError, match="expected one"):
         set_numeric(base, "hydro_nonexistent", 1.0)
+
+
+def test_check_report_of_a_recording_against_itself(tmp_path):
+    """A dataset checked against itself: zero error on every quantity with a nonzero sea value, NaN
+    (not a crash) where the sea value is zero (this recording has no heave)."""
+    _recording(tmp_path / "rec.h5")
+    text, res = check_report(tmp_path / "rec.h5", tmp_path / "rec.h5", "1", "1", "cmd")
+    errs = res["errors"]
+    assert np.isnan(errs["vdot_b_z_std"])
+    assert all(abs(e) < 1e-12 for k, e in errs.items() if k != "vdot_b_z_std")
+    assert "| sideslip_slope_m |" in text and "Made by `cmd`" in text
