@@ -116,11 +116,7 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         (KER, "P[P_KRD] * (ur * ur + vr * vr)", "P[P_KRD] * (ur * ur)"),
     ],
     "fin rate limit ignored by the world": [
-        (
-            "auvsim/dynamics/world.py",
-            "c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)",
-            "c[:, :2] = self._fin_target",
-        )
+        (KER, "            ctrl[3 * i + j] += d", "            ctrl[3 * i + j] = target[i, j]"),
     ],
     "sign: restoring force": [
         (HYD, "g[:, :3] = -(f_g + f_b)", "g[:, :3] = (f_g + f_b)"),

@@ -118,6 +118,7 @@ def forcing(
     crb = np.empty(6)
     rhs = np.empty(6)
     nd = np.empty(6)
+    tau = np.empty(6)
     CA = np.zeros((6, 6))
     for i in range(n):
         mj_body_rotation(qpos, i, R)  # MuJoCo FLU -> NWU
@@ -273,7 +274,6 @@ def forcing(
             nd[a] = acc
             nu_dot_out[i, a] = acc
         # τ_rb = M_RB ν̇ + C_RB ν, FRD -> MuJoCo: force to world NWU, torque to body FLU
-        tau = np.empty(6)
         for a in range(6):
             acc = crb[a]
             for b in range(6):
@@ -286,6 +286,20 @@ def forcing(
         qfrc[6 * i + 3] += tau[3]
         qfrc[6 * i + 4] += -tau[4]
         qfrc[6 * i + 5] += -tau[5]
+
+
+@numba.njit(cache=True)
+def slew_fins(ctrl, target, max_step):
+    """Move each vehicle's fin inputs (ctrl [3N]: rudder, stern planes, propeller per vehicle) towards
+    target [N, 2] by at most max_step [rad] (the fin servo's slew-rate limit over one step)."""
+    for i in range(target.shape[0]):
+        for j in range(2):
+            d = target[i, j] - ctrl[3 * i + j]
+            if d < -max_step:
+                d = -max_step
+            elif d > max_step:
+                d = max_step
+            ctrl[3 * i + j] += d
 
 
 @numba.njit(cache=True)

@@ -27,7 +27,7 @@ import numpy as np
 from auvsim import frames
 from auvsim.dynamics import passive_callback
 from auvsim.dynamics.hydrodynamics import HydroModel
-from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params
+from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params, slew_fins
 from auvsim.environment.current import CurrentConfig, OceanCurrent
 from auvsim.environment.seabed import Seabed, SeabedConfig
 from auvsim.environment.waves import WaveConfig, WaveField, wave_step_kernel
@@ -426,15 +426,14 @@ class World:
         dynamics evaluated at the state before the last step (its first RK4 stage)."""
         m, d = self.model, self.data
         compiled = self.callback == "compiled"
-        with self._callback():
+        with contextlib.nullcontext() if self._installed else self._callback():
             for _ in range(n_steps):
                 self._capture = capture and not compiled
                 self.current.step(self.dt)
                 if self.waves.active:
                     self._update_waves()
                 if self._fin_step > 0:
-                    c = d.ctrl.reshape(self.n, 3)
-                    c[:, :2] += np.clip(self._fin_target - c[:, :2], -self._fin_step, self._fin_step)
+                    slew_fins(d.ctrl, self._fin_target, self._fin_step)
                 if capture and compiled:
                     # the first RK4 stage evaluates the state before the step: keep its time and actuators
                     t0, act0 = float(d.time), d.act.copy()

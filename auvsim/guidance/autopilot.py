@@ -79,6 +79,27 @@ def gains_for(vehicle: Vehicle) -> AutopilotGains:
     )
 
 
+#: feed-forward tables already solved in this process, by vehicle (name and hydrodynamic fields)
+_FF_TABLES: dict = {}
+
+
+def _feedforward_table(vehicle: Vehicle):
+    """(level speeds [m/s], rpms): the steady straight-run speed at 33 rpms from 0 to the limit
+    (one brentq each), solved once per vehicle definition in a process."""
+    key = (
+        vehicle.name,
+        np.asarray(vehicle.M_rb).tobytes(),
+        np.asarray(vehicle.M_a).tobytes(),
+        repr(sorted((k, np.asarray(v).tolist()) for k, v in vehicle.hydro.items())),
+    )
+    if key not in _FF_TABLES:
+        rpms = np.linspace(0.0, vehicle.max_rpm, 33)
+        speeds = np.array([0.0] + [surge_speed(vehicle, r) for r in rpms[1:]])
+        _FF_TABLES[key] = (speeds, rpms)
+    speeds, rpms = _FF_TABLES[key]
+    return speeds.copy(), rpms.copy()
+
+
 class Autopilot:
     """Closed-loop commands for N vehicles of one type; call `update` at a fixed period dt_s."""
 
@@ -91,10 +112,7 @@ class Autopilot:
         self.g = gains
         self.fin_max = vehicle.fin_max_rad
         self.rpm_max = vehicle.max_rpm
-        # feed-forward: steady level speed as a function of rpm, inverted by interpolation
-        rpms = np.linspace(0.0, self.rpm_max, 33)
-        speeds = np.array([0.0] + [surge_speed(vehicle, r) for r in rpms[1:]])
-        self._ff_speed, self._ff_rpm = speeds, rpms
+        self._ff_speed, self._ff_rpm = _feedforward_table(vehicle)
         self.i_speed = np.zeros(n)
         self.i_heading = np.zeros(n)
         self.i_depth = np.zeros(n)
