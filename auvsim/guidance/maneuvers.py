@@ -20,6 +20,7 @@ to where the vehicle starts its mission.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from typing import Callable
@@ -220,6 +221,11 @@ def random_mission(
     return validate_mission({"name": f"random-{seed}", "start": start, "segments": segs})
 
 
+def _wrap(a: float) -> float:
+    """frames.wrap_angle for one float (the same operations, without numpy's per-call cost)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
 class MissionGuidance:
     """Turns one vehicle's mission into autopilot targets as time goes on."""
 
@@ -227,6 +233,7 @@ class MissionGuidance:
         self.mission = validate_mission(mission)
         self.segments = self.mission["segments"]
         self.starts = np.concatenate([[0.0], np.cumsum([s["duration_s"] for s in self.segments])])
+        self._starts = self.starts.tolist()  # for bisect: called per vehicle at every control step
         self.index = -1
         self.heading = math.radians(self.mission["start"]["heading_deg"])
         self._yaw_prev = None
@@ -241,11 +248,11 @@ class MissionGuidance:
         """(speed [m/s], heading [rad], depth [m], rudder override [rad] or NaN) at time t [s], given the
         vehicle's yaw [rad] and its NED north/east position [m] (needed by waypoint segments)."""
         if self._yaw_prev is not None:
-            self._yaw_acc += frames.wrap_angle(yaw - self._yaw_prev)
+            self._yaw_acc += _wrap(yaw - self._yaw_prev)
         self._yaw_prev = yaw
         if pos_ne is not None and self.origin_ne is None:
             self.origin_ne = np.array(pos_ne[:2], float)
-        k = int(np.searchsorted(self.starts, t, side="right") - 1)
+        k = bisect.bisect_right(self._starts, t) - 1
         k = min(max(k, 0), len(self.segments) - 1)
         if k != self.index:
             self._enter(k, yaw, pos_ne)

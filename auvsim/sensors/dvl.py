@@ -336,13 +336,15 @@ class DVL:
         incid = np.full((m_sel, nb), np.nan)
         m, d, gid = world.model, world.data, world.seabed_geom
         normal = np.zeros(3)
+        pnts = frames.ned_to_mj(origin_ned)  # [m, 3] and [m, nb, 3], MuJoCo world frame
+        dirs_mj = frames.ned_to_mj(dirs_ned)
         for i in range(m_sel):
-            pnt = frames.ned_to_mj(origin_ned[i])
+            pnt = pnts[i]
             for b in range(nb):
-                dist = mujoco.mj_rayHfield(m, d, gid, pnt, frames.ned_to_mj(dirs_ned[i, b]), normal)
+                dist = mujoco.mj_rayHfield(m, d, gid, pnt, dirs_mj[i, b], normal)
                 if dist >= 0:
                     ranges[i, b] = dist
-                    cosi = abs(float(normal @ frames.ned_to_mj(dirs_ned[i, b])))
+                    cosi = abs(float(normal @ dirs_mj[i, b]))
                     incid[i, b] = math.degrees(math.acos(min(1.0, cosi)))
         valid = (ranges >= c.min_range_m) & (ranges <= c.max_range_m) & (incid <= c.max_incidence_deg)
         y = (1 + self.scale[sel, None]) * beam_true + self.bias
