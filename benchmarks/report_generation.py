@@ -97,6 +97,22 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
     return max(after, before) / 1024.0
 
 
+def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
+    """Wall seconds to simulate one batch (datagen.simulate_batch) and to compress and write it
+    (datagen.stage, what the writer process does), best of `repeats` each, in this process."""
+    specs = datagen.plan(cfg)
+    sim = write = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        results = datagen.simulate_batch(cfg, specs)
+        sim = min(sim, time.perf_counter() - t0)
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            datagen.stage(cfg, specs, results, str(Path(d) / "s.h5"))
+            write = min(write, time.perf_counter() - t0)
+    return {"simulate_s": sim, "write_s": write}
+
+
 def world_step_us(vehicle: str, n: int, callback: str, steps: int = 3000, repeats: int = 3) -> float:
     """Wall time of one World.step (RK4: four forcing evaluations) for n vehicles in waves [µs], best of
     `repeats`, with the compiled or the Python passive-force callback."""
@@ -203,7 +219,32 @@ def main(argv=None) -> int:
         "identical either way (tests/data/test_datagen.py).",
         "",
     ]
-    rows, total = profile_parts(config(args.preset, 20, 1, 100.0))
+    cfg_b = config(args.preset, 20, 1, 100.0)
+    veh_s = 20 * 100.0
+    raw_s = veh_s / raw_rates[20]
+    lines += [
+        "## Simulating against writing (one batch of 20 x 100 s)\n",
+        "With the writer process the two overlap, so the slower one sets the pace; raw `mj_step` of the "
+        "same 10,000 steps, forcing off, for scale (best of two each):\n",
+        "| storage | simulate [s] | compress and write [s] | raw mj_step [s] | ratio bound if the other were free |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    bounds = {}
+    for label, opts in (STORAGE[0], STORAGE[4]):
+        t = simulate_vs_write(config(args.preset, 20, 1, 100.0, **opts))
+        bounds[label] = t
+        lines.append(
+            f"| {label} | {t['simulate_s']:.2f} | {t['write_s']:.2f} | {raw_s:.2f} | simulation "
+            f"{raw_s / t['simulate_s']:.2f}, writing {raw_s / t['write_s']:.2f} |"
+        )
+    lines += [
+        "",
+        "The ratio of the storage table can reach the smaller of the two bounds at best (on two cores, "
+        "with the writer process); the ≥ 0.30 goal needs both the simulation and the writing of a "
+        "batch to take less than 3.3 times raw `mj_step`.",
+        "",
+    ]
+    rows, total = profile_parts(cfg_b)
     lines += [
         "## Where the time goes (one batch of 20 x 100 s, cProfile, own time per part)\n",
         "| part | share |",
