@@ -3,8 +3,8 @@
     python -m train.clean_fold 9-10        # one fold; writes runs/clean/f9-10/ and data/clean_9-10.h5
 
 For the fold's eight training trajectories: the DVL calibration (auvsim.calibration.dvl --randomise),
-the Snapir hull/rudder/fin-rate fit to their kinematics (auvsim.calibration.kinematics, a 2 x 2 x 2 grid
-around the full fit's values), a 40-trajectory `snapir_calibrated` set with that DVL section and
+the Snapir hull/rudder/fin-rate/fin-drag fit to their kinematics (auvsim.calibration.kinematics, a
+2 x 2 x 2 x 2 grid around the full fit's values), a 40-trajectory `snapir_calibrated` set with that DVL section and
 that vehicle, then `train.crossval run` on that fold alone (seed 0, sim-only and fine-tuned CNN-LSTM
 and hybrid). The fold's test trajectories are used for nothing but the final scores, so these
 numbers are free of the tuning on Snapir 1-7 that the shared synthetic set of docs/crossval.md has.
@@ -23,7 +23,7 @@ from auvsim.vehicles.loader import resolve_vehicle_path
 
 from . import crossval
 
-RUDDER0 = ["0.94294921875", "0.5", "-2.75"]  # the rudder before the fit: the scale applies to it
+RUDDER0 = ["1.13154", "0.5", "-2.75"]  # the rudder the full fit scaled (docs/snapir_fit): the scale applies to it
 
 
 def main(argv=None) -> int:
@@ -57,8 +57,9 @@ def main(argv=None) -> int:
             *RUDDER0,
             "--grid",
             "1.5,2",
-            "1,1.2",
+            "0.9,1",
             "5,10",
+            "0.5,1",
         ],
     )
     params = json.loads((out / "fit" / "fit.json").read_text())["params"]

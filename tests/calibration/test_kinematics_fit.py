@@ -106,3 +106,28 @@ def test_check_report_of_a_recording_against_itself(tmp_path):
     assert np.isnan(errs["vdot_b_z_std"])
     assert all(abs(e) < 1e-12 for k, e in errs.items() if k != "vdot_b_z_std")
     assert "| sideslip_slope_m |" in text and "Made by `cmd`" in text
+
+
+def test_fit_cli_takes_one_grid_list_per_fitted_field(tmp_path, monkeypatch):
+    """`fit --grid` takes one comma-separated list per field of GRID, in order (train.clean_fold passes
+    four); a wrong count is refused by the parser (exit 2)."""
+    from auvsim.calibration import kinematics as km
+
+    seen = {}
+
+    def fake_fit(sea, train, check, vehicle, rudder0, grid=None):
+        seen["grid"] = grid
+        raise ValueError("stop here")
+
+    monkeypatch.setattr(km, "fit", fake_fit)
+    args = ["fit", "--sea", "x.h5", "--out", str(tmp_path), "--grid", "1.5,2", "0.9,1", "5,10", "0.5,1"]
+    assert km.main(args) == 2  # the fake fit's ValueError, reported by name
+    assert seen["grid"] == {
+        "hydro_hull_sway_lift": (1.5, 2.0),
+        "rudder_area_scale": (0.9, 1.0),
+        "hydro_fin_rate_max_degps": (5.0, 10.0),
+        "hydro_fin_drag_cd": (0.5, 1.0),
+    }
+    with pytest.raises(SystemExit) as exc:
+        km.main(args[:-1])
+    assert exc.value.code == 2
