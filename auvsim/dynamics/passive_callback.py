@@ -18,6 +18,7 @@ callback's (tests/dynamics/test_passive_callback.py).
 from __future__ import annotations
 
 import contextlib
+import threading
 
 import mujoco
 import numba
@@ -137,17 +138,30 @@ def table_row(data, n, arrays, outputs, scratch, enabled=True) -> np.ndarray:
     return row
 
 
+_owner = {"thread": None, "depth": 0}  # the thread the table serves, and how deep its blocks nest
+
+
 @contextlib.contextmanager
 def installed(row: np.ndarray):
     """Serve the World whose row this is while the block runs; restore the previous callback and
-    table after (so a World stepped inside another's block leaves the outer one served)."""
+    table after (so a World stepped inside another's block leaves the outer one served). One thread
+    at a time: another thread's block is refused (the table holds one World; World(callback="python")
+    serves several threads)."""
+    me = threading.get_ident()
+    if _owner["depth"] and _owner["thread"] != me:
+        raise RuntimeError(
+            "the compiled passive-force callback is serving a World in another thread; step Worlds from "
+            "several threads with World(callback='python')"
+        )
     cf = compiled_callback()
     previous, previous_row = mujoco.get_mjcb_passive(), TABLE.copy()
     TABLE[:] = row
     mujoco.set_mjcb_passive(cf.ctypes)
+    _owner["thread"], _owner["depth"] = me, _owner["depth"] + 1
     try:
         yield
     finally:
+        _owner["depth"] -= 1
         mujoco.set_mjcb_passive(previous)
         TABLE[:] = previous_row
 

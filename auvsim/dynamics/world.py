@@ -99,7 +99,8 @@ class World:
     never collide with it); waves: one WaveConfig per vehicle (or one for all;
     default calm) with wave_seed like current_seed; hydro=False turns the forcing
     off (benchmarks); callback: "compiled" (default, a numba cfunc MuJoCo calls
-    directly) or "python" (a Python callable; the same kernel, bit-identical, slower).
+    directly; one thread at a time) or "python" (a Python callable; the same kernel,
+    bit-identical, slower; use it for every World when several threads step Worlds).
 
     Within a step the water velocity and the wave wrench are held at their
     values at the middle of the step (time t + dt/2, position extrapolated by

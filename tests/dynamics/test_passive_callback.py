@@ -98,3 +98,30 @@ def test_external_wrench_assignment_reaches_the_compiled_callback():
 def test_unknown_callback_is_refused():
     with pytest.raises(ValueError, match="callback must be 'compiled' or 'python'"):
         World("remus100_fossen", callback="fortran")
+
+
+def test_a_second_thread_is_refused_while_the_first_steps():
+    """The table serves one World of one thread: another thread stepping a compiled World meanwhile
+    gets a named error instead of silently unforced dynamics; the Python callback is allowed."""
+    import threading
+
+    a = _world("compiled")
+    errors = []
+
+    def other(callback):
+        try:
+            _world(callback).step(5)
+        except RuntimeError as exc:
+            errors.append(str(exc))
+
+    with a.stepping():
+        a.step(5)
+        for cb in ("compiled", "python"):
+            t = threading.Thread(target=other, args=(cb,))
+            t.start()
+            t.join()
+        a.step(5)
+    assert len(errors) == 1 and "another thread" in errors[0]
+    ref = _world("compiled")
+    ref.step(10)
+    np.testing.assert_array_equal(_state(a), _state(ref))
