@@ -42,7 +42,13 @@ from auvsim.data.config import (
     to_json,
     validate_config,
 )
-from auvsim.data.schema import annotate_dataset, attach_time_scale, field_docs, write_root_attributes
+from auvsim.data.schema import (
+    annotate_dataset,
+    attach_time_scale,
+    field_docs,
+    open_for_writing,
+    write_root_attributes,
+)
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
@@ -260,7 +266,7 @@ def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, lis
     returns (staging, indices). The writer process of a one-worker run calls it while the
     parent simulates the next batch."""
     by_index = {s.index: s for s in specs}
-    with h5py.File(staging, "w") as f:
+    with open_for_writing(staging) as f:
         f.create_group("trajectories")
         for index, groups in results:
             write_trajectory(f, by_index[index], groups, cfg, final=False)
@@ -322,7 +328,7 @@ def generate(
     t0 = time.perf_counter()
     mode = "a" if (resume and tmp.exists()) else "w"
     try:
-        f = h5py.File(tmp, mode)
+        f = open_for_writing(tmp, mode)
     except OSError as exc:
         if mode == "a":
             raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None

@@ -11,8 +11,22 @@ from auvsim import __version__
 
 FORMAT_NAME = "auvsim-dataset"
 #: bumped whenever stored bytes change meaning (2: one random stream per purpose, signed DVL latency;
-#: 3: CF units strings and long_name, time_s as a dimension scale of each group, labels root attribute)
-FORMAT_VERSION = 3
+#: 3: CF units strings and long_name, time_s as a dimension scale of each group, labels root attribute;
+#: 4: the HDF5 1.10 file format, LIBVER)
+FORMAT_VERSION = 4
+
+#: HDF5 file-format bounds of every file written: 1.10 (2016) and newer. In the oldest format, the
+#: default, a dimension scale keeps the list of arrays attached to it in one 64 kB object header,
+#: which the shared /axisN scales fill after about 4,000 arrays (some 160 trajectories): a larger
+#: dataset failed at the end of its generation. The 1.10 format stores large attribute lists densely.
+LIBVER = ("v110", "latest")
+
+
+def open_for_writing(path, mode: str = "w"):
+    """h5py.File for writing a dataset (mode "w", or "a" to resume), in the LIBVER format."""
+    import h5py
+
+    return h5py.File(path, mode, libver=LIBVER)
 
 #: auvsim unit strings -> CF/UDUNITS strings stored in the `units` attribute (v3)
 CF_UNITS = {

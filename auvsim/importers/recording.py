@@ -17,12 +17,17 @@ import json
 import os
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from auvsim import frames
 from auvsim.data.labels import differentiated_labels
-from auvsim.data.schema import annotate_dataset, attach_time_scale, field_docs, write_root_attributes
+from auvsim.data.schema import (
+    annotate_dataset,
+    attach_time_scale,
+    field_docs,
+    open_for_writing,
+    write_root_attributes,
+)
 
 WGS84_A = 6378137.0
 WGS84_E2 = 6.69437999014e-3
@@ -140,7 +145,7 @@ def write_dataset(
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
     out.parent.mkdir(parents=True, exist_ok=True)
-    with h5py.File(tmp, "w") as f:
+    with open_for_writing(tmp) as f:
         write_root_attributes(f, json.dumps({"source": source}, sort_keys=True), -1, splits, labels)
         for tid, groups in trajectories.items():
             g = f.create_group(f"trajectories/{tid}")
