@@ -113,6 +113,20 @@ def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
     return {"simulate_s": sim, "write_s": write}
 
 
+def worker_startup_s(vehicle: str) -> float:
+    """Wall seconds for a fresh process to import the generator, build a World of `vehicle` and step it
+    once (what each spawned worker pays before its first batch: imports, numba caches, the compiled
+    callback)."""
+    import subprocess
+
+    code = (
+        f"import auvsim.data.generate; from auvsim.dynamics.world import World; w = World({vehicle!r}, n=2); w.step(1)"
+    )
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent)
+    return time.perf_counter() - t0
+
+
 def world_step_us(vehicle: str, n: int, callback: str, steps: int = 3000, repeats: int = 3) -> float:
     """Wall time of one World.step (RK4: four forcing evaluations) for n vehicles in waves [µs], best of
     `repeats`, with the compiled or the Python passive-force callback."""
@@ -181,20 +195,30 @@ def main(argv=None) -> int:
         "",
     ]
     cfg1 = config(args.preset, 20, 4, 100.0)
-    ones, twos = [], []
-    for _ in range(2):  # best of two each: the machine's other load varies
-        ones.append(end_to_end(cfg1, 1)[0])
-        twos.append(end_to_end(config(args.preset, 20, 8, 100.0), 2)[0])
-    one, two = max(ones), max(twos)
+    scaling = []
+    for per_worker in (4, 8):
+        ones, twos = [], []
+        for _ in range(2):  # best of two each: the machine's other load varies
+            ones.append(end_to_end(config(args.preset, 20, per_worker, 100.0), 1)[0])
+            twos.append(end_to_end(config(args.preset, 20, 2 * per_worker, 100.0), 2)[0])
+        scaling.append((per_worker, ones, twos))
+    startup = worker_startup_s(cfg1["dataset"]["vehicle"])
     lines += [
         "## Two workers on two cores\n",
-        f"One worker {one:,.0f}, two workers {two:,.0f} vehicle-s per wall s: **{two / (2 * one):.2f}** of twice "
-        f"one worker (best of two runs each; one worker gave {', '.join(f'{x:,.0f}' for x in ones)}, two workers "
-        f"{', '.join(f'{x:,.0f}' for x in twos)}; 4 batches of 20 x 100 s per worker, worker start-up "
-        "included; each worker compresses its batch into a staging file, the parent copies the compressed "
-        "chunks into the dataset).",
-        "",
+        "Batches of 20 x 100 s, best of two runs each; worker start-up included (a fresh process takes "
+        f"{startup:.1f} s here to import the generator, build a World and step it: imports, numba caches, "
+        "the compiled callback), which more batches per worker amortise; each worker compresses its batch "
+        "into a staging file, the parent copies the compressed chunks into the dataset.\n",
+        "| batches per worker | one worker | two workers | two / (2 x one) |",
+        "| --- | --- | --- | --- |",
     ]
+    for per_worker, ones, twos in scaling:
+        one, two = max(ones), max(twos)
+        lines.append(
+            f"| {per_worker} | {one:,.0f} ({', '.join(f'{x:,.0f}' for x in ones)}) | {two:,.0f} "
+            f"({', '.join(f'{x:,.0f}' for x in twos)}) | **{two / (2 * one):.2f}** |"
+        )
+    lines.append("")
     cfg6 = config(args.preset, 20, 6, 100.0)
     offs, ons = [], []
     for _ in range(2):
@@ -273,7 +297,8 @@ def main(argv=None) -> int:
         "",
         f"The compiled callback takes {100 * (1 - cf_us / py_us):.0f} % off each world step ({py_us - cf_us:.1f} µs).",
         "",
-        "What limits the ratio now: the Python around each 10 ms step — the truth sample at 100 Hz "
+        "What limits the ratio now: writing (with gzip, the bound of the table above) and the Python "
+        "around each 10 ms step — the truth sample at 100 Hz "
         "(pose, commands, the captured evaluation, the recorder), the wave and current updates, the fin "
         "slew limit and the divergence check, then guidance every 0.1 s and the sensors at their rates. "
         f"Raw `mj_step` of 20 vehicles takes {step_us:.0f} µs per step here, so each microsecond of "
