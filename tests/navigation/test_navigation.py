@@ -39,9 +39,9 @@ def _v_ned(tr):
 
 def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
     """Perfect IMU, no filter: the strapdown solution against the simulated truth over 100 s.
-    Measured 2.8 and 1.6 mm from the 100 Hz samples (benchmarks/navigation_checks.py): the samples of
+    Measured 2.1 and 1.9 mm from the 100 Hz samples (benchmarks/navigation_checks.py): the samples of
     piecewise-smooth dynamics fix each interval's rotation to about 3e-10 rad, the attitude drifts
-    0.07-0.12 µrad, and a tilt of 1e-7 rad alone gives g t²/2 · 1e-7 = 5 mm after 100 s. The IMU's
+    0.06-0.07 µrad, and a tilt of 1e-7 rad alone gives g t²/2 · 1e-7 = 5 mm after 100 s. The IMU's
     increments do better (next test)."""
     with open_dataset(ideal) as ds:
         for tid in ds.trajectories():
@@ -64,7 +64,7 @@ def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
 def test_mechanisation_of_perfect_increments_reproduces_the_truth_to_a_millimetre(ideal):
     """Issue 16's must-hold: with a perfect IMU that outputs increments (Δθ, Δv over each interval, as
     strapdown IMUs do) the mechanisation follows the simulated truth to 1e-3 m over 100 s (measured
-    4.8 and 2.5 µm); from the 100 Hz samples alone it cannot (test above)."""
+    4.6 and 2.4 µm); from the 100 Hz samples alone it cannot (test above)."""
     with open_dataset(ideal) as ds:
         for tid in ds.trajectories():
             d = ds.load(tid)
