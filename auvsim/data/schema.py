@@ -28,6 +28,7 @@ def open_for_writing(path, mode: str = "w"):
 
     return h5py.File(path, mode, libver=LIBVER)
 
+
 #: auvsim unit strings -> CF/UDUNITS strings stored in the `units` attribute (v3)
 CF_UNITS = {
     "m/s": "m s-1",
