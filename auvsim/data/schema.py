@@ -12,14 +12,16 @@ from auvsim import __version__
 FORMAT_NAME = "auvsim-dataset"
 #: bumped whenever stored bytes change meaning (2: one random stream per purpose, signed DVL latency;
 #: 3: CF units strings and long_name, time_s as a dimension scale of each group, labels root attribute;
-#: 4: the HDF5 1.10 file format, LIBVER)
+#: 4: the HDF5 1.8 file format, LIBVER)
 FORMAT_VERSION = 4
 
-#: HDF5 file-format bounds of every file written: 1.10 (2016) and newer. In the oldest format, the
+#: HDF5 file-format bounds of every file written: 1.8 (2008) and newer. In the oldest format, the
 #: default, a dimension scale keeps the list of arrays attached to it in one 64 kB object header,
 #: which the shared /axisN scales fill after about 4,000 arrays (some 160 trajectories): a larger
-#: dataset failed at the end of its generation. The 1.10 format stores large attribute lists densely.
-LIBVER = ("v110", "latest")
+#: dataset failed at the end of its generation. The 1.8 format stores large attribute lists densely.
+#: Not 1.10: its superblock marks a file open for writing, so a .partial left by a killed run could
+#: not be reopened to resume (nor read while being written) without h5clear.
+LIBVER = ("v108", "latest")
 
 
 def open_for_writing(path, mode: str = "w"):

@@ -2,8 +2,11 @@
 
 In HDF5's oldest file format (h5py's default) a scale lists its attached arrays in one 64 kB object
 header, which the shared /axis3 scale filled after about 4,000 arrays (some 160 trajectories); a
-larger dataset then failed at the end of its generation. Files are written in the 1.10 format
-(auvsim.data.schema.LIBVER)."""
+larger dataset then failed at the end of its generation. Files are written in the 1.8 format
+(auvsim.data.schema.LIBVER), which also leaves a file a killed run left open reopenable (1.10 does not)."""
+
+import subprocess
+import sys
 
 import h5py
 import numpy as np
@@ -24,3 +27,19 @@ def test_shared_axis_scale_takes_five_thousand_arrays(tmp_path):
         assert f["t199/a24"].dims[1][0].name == "/axis3"
         assert len(f["axis3"].attrs["REFERENCE_LIST"]) == 200 * 25
         assert f["t000/a0"].dims[0][0].name == "/t000/time_s"
+
+
+def test_a_file_left_open_by_a_killed_writer_reopens_for_resume(tmp_path):
+    """generate --resume reopens the .partial of a run killed with -9 (mode "a"); the HDF5 1.10 format
+    would refuse it as 'already open for write'."""
+    path = tmp_path / "killed.h5"
+    code = (
+        "import os, numpy as np; from auvsim.data.schema import open_for_writing; "
+        f"f = open_for_writing({str(path)!r}); f.create_dataset('x', data=np.arange(3)); f.flush(); os._exit(9)"
+    )
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 9
+    with open_for_writing(path, "a") as f:
+        assert list(f["x"][()]) == [0, 1, 2]
+        f.create_dataset("y", data=np.zeros(2))
+    with h5py.File(path, "r") as f:
+        assert sorted(f) == ["x", "y"]
