@@ -76,11 +76,17 @@ def attach_time_scale(group) -> None:
         return
     t.make_scale("time_s")
     root = group.file
+    k = t.shape[0]
+    scales = {}  # width -> /axisN, looked up once per group (the parent of a parallel run does this per trajectory)
     for name, d in group.items():
-        if name != "time_s" and d.ndim >= 1 and d.shape[0] == t.shape[0]:
+        shape = d.shape
+        if name != "time_s" and len(shape) >= 1 and shape[0] == k:
             d.dims[0].attach_scale(t)
-            for ax in range(1, d.ndim):
-                d.dims[ax].attach_scale(_axis_scale(root, d.shape[ax]))
+            for ax in range(1, len(shape)):
+                n = shape[ax]
+                if n not in scales:
+                    scales[n] = _axis_scale(root, n)
+                d.dims[ax].attach_scale(scales[n])
 
 
 def write_root_attributes(f, config_json: str, seed, splits: dict, labels: str) -> None:
