@@ -39,26 +39,23 @@ SIZE = 30
 TABLE = np.zeros(SIZE, np.int64)
 
 
-@intrinsic
-def _f64(typingctx, address):
-    """int64 address -> float64 pointer."""
-    sig = types.CPointer(types.float64)(types.int64)
+def _pointer_intrinsic(item):
+    """An intrinsic turning an int64 address into a pointer to `item` (a numba type)."""
 
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+    @intrinsic
+    def to_pointer(typingctx, address):
+        sig = types.CPointer(item)(types.int64)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(item)))
+
+        return sig, codegen
+
+    return to_pointer
 
 
-@intrinsic
-def _i64(typingctx, address):
-    """int64 address -> int64 pointer."""
-    sig = types.CPointer(types.int64)(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
-
-    return sig, codegen
+_f64 = _pointer_intrinsic(types.float64)  # address -> float64 pointer
+_i64 = _pointer_intrinsic(types.int64)  # address -> int64 pointer
 
 
 @intrinsic
