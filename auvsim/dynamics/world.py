@@ -192,12 +192,13 @@ class World:
         and evaluations inside it do not install it each time (simulate.run steps inside one)."""
         return self._callback()
 
-    @contextlib.contextmanager
     def _callback(self):
-        """Context in which MuJoCo's passive callback serves this World (a no-op when already in one)."""
-        if self._installed:
-            yield
-            return
+        """Context in which MuJoCo's passive callback serves this World (a no-op when already in one:
+        steps inside simulate.run's stepping block cost no generator)."""
+        return contextlib.nullcontext() if self._installed else self._installing()
+
+    @contextlib.contextmanager
+    def _installing(self):
         self._installed = True
         try:
             with self._install():
@@ -426,21 +427,21 @@ class World:
         """Advance all vehicles by n_steps * dt. With capture, `last_eval` holds the
         dynamics evaluated at the state before the last step (its first RK4 stage)."""
         m, d = self.model, self.data
-        compiled = self.callback == "compiled"
-        with contextlib.nullcontext() if self._installed else self._callback():
+        compiled_capture = capture and self.callback == "compiled"
+        with self._callback():
             for _ in range(n_steps):
-                self._capture = capture and not compiled
+                self._capture = capture and not compiled_capture  # the Python callback captures itself
                 self.current.step(self.dt)
                 if self.waves.active:
                     self._update_waves()
                 if self._fin_step > 0:
                     slew_fins(d.ctrl, self._fin_target, self._fin_step)
-                if capture and compiled:
+                if compiled_capture:
                     # the first RK4 stage evaluates the state before the step: keep its time and actuators
                     t0, act0 = float(d.time), d.act.copy()
                     passive_callback.request_capture()
                 mujoco.mj_step(m, d)
-                if capture and compiled and self.hydro_enabled:
+                if compiled_capture and self.hydro_enabled:
                     self.last_eval = self._evaluation(t0, act0, copy_act=False)
                 self._check()
 
