@@ -225,6 +225,25 @@ def fit(sea_path, train_ids, test_ids, vehicle="snapir_a18d", base_rudder=None, 
     }
 
 
+def _relative(value: float, reference: float) -> float:
+    """(value − reference) / reference, NaN for a zero reference."""
+    return (value - reference) / reference if reference != 0 else float("nan")
+
+
+def _comparison_rows(train: dict, syn: dict, test: dict, fitted_column: bool) -> list[str]:
+    """Markdown rows, one per quantity of TARGETS and REPORTED: sea train, synthetic, its relative
+    error, sea test, its relative error (and, with fitted_column, whether the fit used it)."""
+    rows = []
+    for name, f in {**TARGETS, **REPORTED}.items():
+        a, m, t = f(train), f(syn), f(test)
+        fitted = f" {'yes' if name in TARGETS else 'no'} |" if fitted_column else ""
+        rows.append(
+            f"| {name} |{fitted} {a:.4g} | {m:.4g} | {100 * _relative(m, a):+.0f} % "
+            f"| {t:.4g} | {100 * _relative(m, t):+.0f} % |"
+        )
+    return rows
+
+
 def report(result: dict, command: str) -> str:
     b = result["best"]
     lines = [
@@ -241,12 +260,7 @@ def report(result: dict, command: str) -> str:
         "| quantity | fitted? | sea 1–7 | synthetic (fitted model) | error vs 1–7 | sea 8–10 | error vs 8–10 |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, f in {**TARGETS, **REPORTED}.items():
-        s, m, t = f(result["sea_train"]), f(b["sim"]), f(result["sea_test"])
-        lines.append(
-            f"| {name} | {'yes' if name in TARGETS else 'no'} | {s:.4g} | {m:.4g} | {100 * (m - s) / s:+.0f} % "
-            f"| {t:.4g} | {100 * (m - t) / t:+.0f} % |"
-        )
+    lines += _comparison_rows(result["sea_train"], b["sim"], result["sea_test"], fitted_column=True)
     lines += [
         "",
         "Units: m/s² (vdot_b std, central differences at 1 Hz), deg/s (|yaw rate| percentiles), "
@@ -259,15 +273,13 @@ def report(result: dict, command: str) -> str:
         "| depth [m] | sea 1–7 | synthetic | sea 8–10 |",
         "| --- | --- | --- | --- |",
     ]
-    cells = [result["sea_train"], b["sim"], result["sea_test"]]
     for i, (lo, hi) in enumerate(DEPTH_BANDS_M):
-        row = []
-        for k in cells:
+        cells = []
+        for k in (result["sea_train"], b["sim"], result["sea_test"]):
             _, _, frac, std = k["heave_std_by_depth"][i]
-            row.append("–" if std is None else f"{100 * frac:.0f} %: {std:.4f}")
-        lines.append(
-            f"| {lo:g}–{hi:g} | " + " | ".join(row) + " |" if hi < 1e4 else f"| ≥ {lo:g} | " + " | ".join(row) + " |"
-        )
+            cells.append("–" if std is None else f"{100 * frac:.0f} %: {std:.4f}")
+        band = f"{lo:g}–{hi:g}" if hi < 1e4 else f"≥ {lo:g}"
+        lines.append(f"| {band} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "All candidates:",
@@ -286,11 +298,6 @@ def report(result: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _relative(value: float, reference: float) -> float:
-    """(value − reference) / reference, NaN for a zero reference."""
-    return (value - reference) / reference if reference != 0 else float("nan")
-
-
 def check_report(data_path, sea_path, train_ids, test_ids, command: str) -> tuple[str, dict]:
     """Markdown comparison of a dataset's kinematics (all its trajectories) with the sea's, and the
     worst relative error on train_ids over every quantity of TARGETS and REPORTED."""
@@ -304,13 +311,8 @@ def check_report(data_path, sea_path, train_ids, test_ids, command: str) -> tupl
         f"| quantity | sea {train_ids} | synthetic | error | sea {test_ids} | error |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
-    errors = {}
-    for name, f in {**TARGETS, **REPORTED}.items():
-        a, m, t = f(tr), f(syn), f(te)
-        errors[name] = _relative(m, a)
-        lines.append(
-            f"| {name} | {a:.4g} | {m:.4g} | {100 * errors[name]:+.0f} % | {t:.4g} | {100 * _relative(m, t):+.0f} % |"
-        )
+    lines += _comparison_rows(tr, syn, te, fitted_column=False)
+    errors = {name: _relative(f(syn), f(tr)) for name, f in {**TARGETS, **REPORTED}.items()}
     worst = max(errors, key=lambda k: abs(errors[k]) if np.isfinite(errors[k]) else -1.0)
     lines += [
         "",
