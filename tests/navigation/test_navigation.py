@@ -37,6 +37,21 @@ def _v_ned(tr):
     return frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
 
 
+def _mechanise_samples(mech, imu, tr):
+    """Strapdown solution (P, V, C) from the IMU's rate and specific-force samples, started at the
+    truth's first state (NED position, velocity, attitude)."""
+    C0 = frames.quat_to_rotmat(tr["q_nb"][0])
+    return mech(
+        imu["time_s"],
+        imu["specific_force_mps2"],
+        imu["angular_rate_radps"],
+        tr["pos_ned_m"][0],
+        C0 @ tr["v_b_mps"][0],
+        C0,
+        gravity=9.81,
+    )
+
+
 def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
     """Perfect IMU, no filter: the strapdown solution against the simulated truth over 100 s.
     Measured 2.1 and 1.9 mm from the 100 Hz samples (benchmarks/navigation_checks.py): the samples of
@@ -46,17 +61,8 @@ def test_mechanisation_with_a_perfect_imu_follows_the_truth(ideal):
     with open_dataset(ideal) as ds:
         for tid in ds.trajectories():
             d = ds.load(tid)
-            imu, tr = d["imu"], d["truth"]
-            C0 = frames.quat_to_rotmat(tr["q_nb"][0])
-            P, V, _ = mechanise(
-                imu["time_s"],
-                imu["specific_force_mps2"],
-                imu["angular_rate_radps"],
-                tr["pos_ned_m"][0],
-                C0 @ tr["v_b_mps"][0],
-                C0,
-                gravity=9.81,
-            )
+            tr = d["truth"]
+            P, V, _ = _mechanise_samples(mechanise, d["imu"], tr)
             assert np.abs(P - tr["pos_ned_m"]).max() < 5e-3, tid
             assert np.abs(V - _v_ned(tr)).max() < 2e-4, tid
 
@@ -84,17 +90,8 @@ def test_the_fourth_order_rotation_rule_is_what_makes_it_accurate(ideal, monkeyp
     monkeypatch.setattr(nav, "_neighbours", lambda w, k: (None, None))
     with open_dataset(ideal) as ds:
         d = ds.load("000000")
-    imu, tr = d["imu"], d["truth"]
-    C0 = frames.quat_to_rotmat(tr["q_nb"][0])
-    P, _, _ = nav.mechanise(
-        imu["time_s"],
-        imu["specific_force_mps2"],
-        imu["angular_rate_radps"],
-        tr["pos_ned_m"][0],
-        C0 @ tr["v_b_mps"][0],
-        C0,
-        gravity=9.81,
-    )
+    tr = d["truth"]
+    P, _, _ = _mechanise_samples(nav.mechanise, d["imu"], tr)
     assert np.abs(P - tr["pos_ned_m"]).max() > 0.03
 
 
