@@ -70,10 +70,25 @@ class BlockNormals:
         self.i = block
 
     def __call__(self) -> np.ndarray:
+        self._refill_if_used()
+        out = self.buf[:, self.i]
+        self.i += 1
+        return out
+
+    def _refill_if_used(self) -> None:
         if self.i == self.block:
             for v, g in enumerate(self.rngs):
                 self.buf[v] = g.standard_normal((self.block, self.dim))
             self.i = 0
-        out = self.buf[:, self.i]
-        self.i += 1
-        return out
+
+    def rows(self, k: int) -> tuple[np.ndarray, int, int]:
+        """For compiled consumers: (buffer [N, block, dim], first unused row, rows usable now, at most k).
+        Taking them (`take`) gives the same numbers as that many calls."""
+        self._refill_if_used()
+        return self.buf, self.i, min(k, self.block - self.i)
+
+    def take(self, k: int) -> None:
+        """Mark k rows of `rows` as used."""
+        if not 0 <= k <= self.block - self.i:
+            raise ValueError(f"cannot take {k} rows: {self.block - self.i} left in the block")
+        self.i += k

@@ -91,6 +91,14 @@ class TruthRecorder:
         r["commands"][k] = commands
         self.k += 1
 
+    def rows(self) -> tuple:
+        """The buffers World.advance writes samples into: (time [K], then RAW's arrays in order)."""
+        return (self.time_s, *self.raw.values())
+
+    def filled(self, k: int) -> None:
+        """Samples 0..k-1 are now in the buffers (written by World.advance)."""
+        self.k = k
+
     #: samples per block in result(): the derived fields are computed block by block into
     #: preallocated arrays, so a large batch needs no full-size temporaries
     BLOCK = 4096

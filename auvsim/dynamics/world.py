@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 
 from auvsim import frames
-from auvsim.dynamics import passive_callback
+from auvsim.dynamics import passive_callback, stepper
 from auvsim.dynamics.hydrodynamics import HydroModel
 from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params, slew_fins
 from auvsim.environment.current import CurrentConfig, OceanCurrent
@@ -35,6 +35,7 @@ from auvsim.vehicles.loader import Vehicle, load_vehicle
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
+_NO_NORMALS = np.zeros((0, 0, 2))  # World.advance with a constant current
 
 
 # MuJoCo's passive callback is process-global. The compiled one
@@ -444,6 +445,51 @@ class World:
                 if compiled_capture and self.hydro_enabled:
                     self.last_eval = self._evaluation(t0, act0, copy_act=False)
                 self._check()
+
+    @property
+    def can_advance(self) -> bool:
+        """Whether `advance` can step this World (the compiled callback, forcing on)."""
+        return self.callback == "compiled" and self.hydro_enabled
+
+    def advance(self, n_steps: int, truth_rows, truth: tuple, tap_rows, taps: tuple) -> None:
+        """`step` n_steps times in one compiled call (auvsim.dynamics.stepper), inside `stepping()`.
+        Step j captures the dynamics where truth_rows[j] or a tap_rows[m, j] is >= 0 and writes, at
+        that row, the state before the step into `truth` (time [K], pos_ned [K,N,3], q_nb [K,N,4],
+        v_b, w_b, v_c_b [K,N,3], ν̇ [K,N,6], actuators, commands [K,N,3]) and into tap m of `taps`
+        (time [K], pos_ned [K,N,3], ν̇ [K,N,6], v_b, w_b [K,N,3], C_nb's third row [K,N,3]; a
+        field of length 0 is not kept). Bit-identical to `step` with `pose`, `controls` and
+        `last_eval` read before and after each step. Raises SimulationDiverged like `step`."""
+        if not self.can_advance:
+            raise RuntimeError("World.advance needs callback='compiled' and the forcing on")
+        if not self._installed:
+            raise RuntimeError("World.advance runs inside World.stepping()")
+        d, cur, f = self.data, self.current, self.waves
+        mj = (d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], d.ctrl, d.act)
+        calls = (stepper.mj_step_address(), self.model._address, d._address)
+        phi, base, kick = cur.coefficients(self.dt)
+        waves = (f.active, f.amp_m, f.omega, f.k, f.dir_ne, f.phase, self._M_a, self._m_disp, self._r_b)
+        waves = (*waves, self._external_wrench_b, self.water_ned, self._wrench_total)
+        fins = (self._fin_step, self._fin_target)
+        limits = (self.max_speed_mps**2, self.max_rate_rps**2)
+        truth_rows, tap_rows = np.asarray(truth_rows, np.int64), np.asarray(tap_rows, np.int64).reshape(len(taps), -1)
+        j = 0
+        while j < n_steps:
+            if cur.varying:
+                normals, row0, k = cur.normals.rows(n_steps - j)
+            else:
+                normals, row0, k = _NO_NORMALS, 0, n_steps - j
+            current = (cur.v_ned, cur.varying, phi, base, kick, normals, row0)
+            done, t, bad = stepper.advance(
+                calls, k, d.time, self.dt, mj, passive_callback.TABLE, current, waves, fins, limits,
+                self._out, truth_rows[j : j + k], truth, tap_rows[:, j : j + k], taps,
+            )  # fmt: skip
+            if cur.varying:
+                cur.normals.take(done)
+            if t != d.time:
+                raise RuntimeError(f"compiled stepping lost MuJoCo's time: {t!r} against {d.time!r}")
+            if bad >= 0:
+                self._check()
+            j += k
 
     def _update_waves(self):
         """Water velocity and wave wrench for the coming step, at its middle (see class doc);

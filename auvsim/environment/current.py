@@ -67,12 +67,28 @@ class OceanCurrent:
         """Advance the Gauss–Markov deviation by dt [s] (exact discretisation)."""
         if not self._varying:
             return
+        phi, base, kick = self.coefficients(dt)
+        h = self.v_ned[:, :2]
+        h *= phi
+        h += base
+        h += kick * self._normals()
+
+    def coefficients(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(φ [N,1], (1 − φ) mean [N,2] m/s, kick σ√(1−φ²) [N,1] m/s) of one step of dt [s]:
+        v ← φ v + (1 − φ) mean + kick z (horizontal NED components, z standard normal)."""
         if dt != getattr(self, "_dt", None):
             self._dt = dt
             self._phi = np.exp(-dt / self.tau)[:, None]
             self._kick = (self.sigma * np.sqrt(1 - np.exp(-2 * dt / self.tau)))[:, None]
             self._base = (1 - self._phi) * self.mean_ned[:, :2]
-        h = self.v_ned[:, :2]
-        h *= self._phi
-        h += self._base
-        h += self._kick * self._normals()
+        return self._phi, self._base, self._kick
+
+    @property
+    def varying(self) -> bool:
+        """Whether the current fluctuates (some σ > 0); a constant current needs no step."""
+        return self._varying
+
+    @property
+    def normals(self):
+        """The per-vehicle standard normal stream of the fluctuation (rng.BlockNormals), or None."""
+        return self._normals if self._varying else None

@@ -150,6 +150,21 @@ class IMU:
             self._prev = (np.array(q_nb, float), v_imu, ev.time_s)
         self._i += 1
 
+    def tap(self):
+        """For compiled stepping (World.advance): the evaluation tap (time [K], no position, ν̇
+        [K,N,6], v_b, w_b [K,N,3], C_nb's third row [K,N,3]) preallocated for every sample of the
+        run, or None when a sample needs more than a copy of the dynamics (increments).
+        `tapped(k)`: rows 0..k-1 are written."""
+        if self.config.increments:
+            return None
+        if self._buf is None:
+            self._grow(max(self._cap, 1))
+        b = self._buf
+        return (b["t"], NO_FIELD, b["nu_dot"], b["v"], b["w"], b["down"])
+
+    def tapped(self, k: int) -> None:
+        self._i = k
+
     def _grow(self, size: int) -> None:
         n = self.n
         new = {
@@ -247,20 +262,58 @@ class DepthSensor:
         self.sigma = 0.0 if c.ideal else c.noise_m
         self.bias = 0.0 if c.ideal else c.bias_m
         self.normals = BlockNormals(generators(seeds, "depth"), 1)
-        self._t, self._z, self._z_true = [], [], []
+        self.n = len(seeds)
+        self._cap, self._i = 0, 0
+        self._t = self._pos = self._down = None
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
-        return periodic_steps(self.config.rate_hz, dt, n_steps, "depth.rate_hz")
+        ks = periodic_steps(self.config.rate_hz, dt, n_steps, "depth.rate_hz")
+        self._cap = int(np.count_nonzero(ks <= n_steps))
+        return ks
+
+    def _buffers(self):
+        if self._t is None:
+            k = max(self._cap, 1)
+            self._t, self._pos, self._down = np.empty(k), np.empty((k, self.n, 3)), np.empty((k, self.n, 3))
+        elif self._i == len(self._t):  # more samples than steps() planned
+            self._t = np.concatenate([self._t, np.empty_like(self._t)])
+            self._pos = np.concatenate([self._pos, np.empty_like(self._pos)])
+            self._down = np.concatenate([self._down, np.empty_like(self._down)])
 
     def sample(self, k, world, ev, pos_ned, q_nb) -> None:
-        z_true = pos_ned[:, 2] + (ev.C_nb[:, 2, :] * self.r).sum(axis=1)
-        self._t.append(ev.time_s)
-        self._z_true.append(z_true)
-        self._z.append(z_true + self.bias + self.sigma * self.normals()[:, 0])
+        """Keep time, position and C_nb's third row; depth and noise for all samples in result()."""
+        self._buffers()
+        self._t[self._i] = ev.time_s
+        self._pos[self._i] = pos_ned
+        self._down[self._i] = ev.C_nb[:, 2, :]
+        self._i += 1
+
+    def tap(self):
+        """For compiled stepping (World.advance): the evaluation tap (time [K], pos_ned [K,N,3], no ν̇,
+        v_b or w_b, C_nb's third row [K,N,3]) preallocated for every sample. `tapped(k)`: rows 0..k-1
+        are written."""
+        self._buffers()
+        return (self._t, self._pos, NO_FIELD_6, NO_FIELD, NO_FIELD, self._down)
+
+    def tapped(self, k: int) -> None:
+        self._i = k
 
     def result(self) -> dict:
         """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m)."""
-        return {"time_s": np.array(self._t), "depth_m": np.array(self._z), "true_depth_m": np.array(self._z_true)}
+        self._buffers()
+        k = self._i
+        z_true = self._pos[:k, :, 2] + (self._down[:k] * self.r).sum(axis=2)
+        noise = np.array([self.normals()[:, 0] for _ in range(k)]).reshape(k, self.n)
+        return {
+            "time_s": self._t[:k].copy(),
+            "depth_m": z_true + self.bias + self.sigma * noise,
+            "true_depth_m": z_true,
+        }
+
+
+#: a field an evaluation tap does not keep (World.advance)
+NO_FIELD = np.zeros((0, 0, 3))
+NO_FIELD_6 = np.zeros((0, 0, 6))
 
 
 #: stored fields of the imu and depth groups: name -> (unit, frame, description)

@@ -1,0 +1,94 @@
+"""Compiled stepping (World.advance, auvsim.dynamics.stepper) against stepping in Python.
+
+simulate.run(compiled=True) steps the runs between the controller's and the Python
+sensors' steps in one compiled call and records truth, the IMU and the depth sensor
+inside it; every recorded array must equal, bit for bit, what the Python loop
+(compiled=False, one World.step per step) records."""
+
+import numpy as np
+import pytest
+
+from auvsim.dynamics.simulate import run
+from auvsim.dynamics.world import SimulationDiverged, World
+from auvsim.environment.current import CurrentConfig
+from auvsim.environment.seabed import Seabed, SeabedConfig
+from auvsim.environment.waves import WaveConfig
+from auvsim.guidance.maneuvers import MissionController, random_mission
+from auvsim.sensors.dvl import DVL, DVLConfig
+from auvsim.sensors.imu import IMU, DepthSensor, DepthSensorConfig, IMUConfig
+
+SEEDS = [11, 12, 13]
+
+
+def _setup(compiled_callback=True, waves=True, increments=False):
+    n = len(SEEDS)
+    world = World(
+        "snapir_a18d",
+        n=n,
+        callback="compiled" if compiled_callback else "python",
+        currents=CurrentConfig(speed_mps=0.3, direction_deg=40, sigma_mps=0.05, tau_s=50),
+        current_seed=SEEDS,
+        waves=WaveConfig(significant_height_m=1.0, peak_period_s=5.0) if waves else None,
+        wave_seed=SEEDS,
+        seabed=Seabed(SeabedConfig(kind="rough", depth_m=40.0, size_m=1000.0)),
+    )
+    missions = [random_mission(s, 30.0) for s in SEEDS]
+    MissionController.initial_state(world, missions, origin_ne_m=np.array([[0, 0], [50, 0], [0, 50]]))
+    controller = MissionController(world, missions, 0.1)
+    sensors = [
+        DVL(DVLConfig(), SEEDS),
+        IMU(IMUConfig(increments=increments), SEEDS),
+        DepthSensor(DepthSensorConfig(lever_arm_m=(0.3, 0.0, -0.1)), SEEDS),
+    ]
+    return world, controller, sensors
+
+
+def _record(compiled, **kw):
+    world, controller, sensors = _setup(**kw)
+    truth = run(world, 30.0, controller, control_every=10, record_every=2, sensors=sensors, compiled=compiled)
+    out = {f"truth/{k}": v for k, v in truth.arrays.items()}
+    out["truth/time_s"] = truth.time_s
+    for name, s in zip(("dvl", "imu", "depth"), sensors):
+        out.update({f"{name}/{k}": np.asarray(v) for k, v in s.result().items()})
+    out["state"] = np.concatenate([world.data.qpos, world.data.qvel, world.data.act, [world.data.time]])
+    return out
+
+
+@pytest.mark.parametrize("waves, increments", [(True, False), (False, False), (True, True)])
+def test_compiled_stepping_records_bit_identical_arrays(waves, increments):
+    py, fast = _record(False, waves=waves, increments=increments), _record(True, waves=waves, increments=increments)
+    assert py.keys() == fast.keys()
+    for key in py:
+        np.testing.assert_array_equal(fast[key], py[key], err_msg=key)
+    assert py["truth/time_s"][-1] == pytest.approx(30.0)
+    assert np.ptp(py["truth/pos_ned_m"][:, :, 0]) > 10  # the vehicles moved
+    assert np.isfinite(py["depth/depth_m"]).all() and np.ptp(py["imu/specific_force_mps2"]) > 0.1
+
+
+def test_run_uses_the_compiled_loop_only_where_the_world_can():
+    world, controller, sensors = _setup(compiled_callback=False)
+    assert not world.can_advance
+    with pytest.raises(RuntimeError, match="compiled"):
+        run(world, 1.0, controller, sensors=sensors, compiled=True)
+    run(world, 1.0, controller, sensors=sensors)  # the default falls back to the Python loop
+    assert _setup()[0].can_advance
+
+
+def test_advance_outside_stepping_is_refused():
+    world = _setup()[0]
+    with pytest.raises(RuntimeError, match="stepping"):
+        world.advance(1, [-1], (), [], ())
+
+
+def _divergence(compiled) -> str:
+    world, controller, sensors = _setup()
+    world.external_wrench_b = np.array([[0, 0, 0, 0, 0, 0], [0, 0, 0, 1e9, 0, 0], [0, 0, 0, 0, 0, 0]])
+    with pytest.raises(SimulationDiverged) as info:
+        run(world, 5.0, None, sensors=sensors, compiled=compiled)
+    assert info.value.vehicle == 1 and "diverged at t = " in str(info.value)
+    return str(info.value)
+
+
+def test_divergence_is_reported_the_same_way():
+    """A vehicle spun up by a huge roll moment diverges at the same step with the same message."""
+    assert _divergence(True) == _divergence(False)
