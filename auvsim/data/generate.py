@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import itertools
 import json
 import os
 import shutil
@@ -30,6 +31,7 @@ import h5py
 import numpy as np
 
 from auvsim import console
+from auvsim.data.chunks import create_gzip, write_chunks
 from auvsim.data.config import (
     ConfigError,
     depth_config,
@@ -43,6 +45,7 @@ from auvsim.data.config import (
     validate_config,
 )
 from auvsim.data.schema import (
+    LIBVER,
     annotate_dataset,
     attach_time_scale,
     field_docs,
@@ -220,24 +223,18 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
         g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
     nbytes = 0
     ds = cfg["dataset"]
-    comp = ds.get("compression", "gzip")
-    kw_big = {"fletcher32": True, "shuffle": comp != "none"}
-    if comp != "none":
-        kw_big["compression"] = comp
-    if comp == "gzip":
-        kw_big["compression_opts"] = ds.get("compression_level", 1)
+    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
     for gname, arrays in groups.items():
-        sub = g.create_group(gname)
         narrow = ds.get("float32", False) and gname in FLOAT32_GROUPS
+        arrays = {k: _stored(v, narrow and k != "time_s") for k, v in arrays.items()}
+        g.copy(_group_template(gname, arrays, *storage), gname)  # empty arrays with their attributes
+        sub = g[gname]
         for k, v in arrays.items():
-            v = np.asarray(v)
-            if v.dtype == bool:
-                v = v.astype(np.uint8)
-            elif narrow and v.dtype == np.float64 and k != "time_s":
-                v = v.astype(np.float32)
-            kw = kw_big if v.size > 64 else {}
-            d = sub.create_dataset(k, data=v, chunks=True if v.size > 64 else None, **kw)
-            annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
+            d = sub[k]
+            if d.compression == "gzip":
+                write_chunks(d, v)  # DEFLATE by ISA-L (chunks.py)
+            elif v.size:
+                d[...] = v
             nbytes += d.id.get_storage_size()
         if final:
             attach_time_scale(sub)
@@ -245,6 +242,48 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
         g.attrs["complete"] = True
         f.flush()
     return nbytes
+
+
+def _stored(v, narrow: bool) -> np.ndarray:
+    """An array as stored: booleans as uint8, float64 as float32 where dataset.float32 narrows it."""
+    v = np.asarray(v)
+    if v.dtype == bool:
+        return v.astype(np.uint8)
+    if narrow and v.dtype == np.float64:
+        return v.astype(np.float32)
+    return v
+
+
+#: empty groups of arrays with their attributes, one per layout, in memory (HDF5 core driver): a
+#: trajectory's group is copied from one (H5Ocopy) and filled, about ten times faster than creating
+#: its arrays and attributes one by one
+_TEMPLATES: dict = {}
+_TEMPLATE_IDS = itertools.count()
+
+
+def _group_template(gname: str, arrays: dict, comp: str, level: int) -> h5py.Group:
+    key = (gname, comp, level, tuple((k, v.shape, v.dtype.str) for k, v in arrays.items()))
+    if key not in _TEMPLATES:
+        if len(_TEMPLATES) >= 64:  # one per group and duration in practice; keep it bounded
+            for mem, _ in _TEMPLATES.values():
+                mem.close()
+            _TEMPLATES.clear()
+        name = f"auvsim-template-{os.getpid()}-{next(_TEMPLATE_IDS)}"
+        mem = h5py.File(name, "w", driver="core", backing_store=False, libver=LIBVER)
+        sub = mem.create_group(gname)
+        filters = {"fletcher32": True, "shuffle": comp != "none"}
+        if comp != "none":
+            filters["compression"] = comp
+        for k, v in arrays.items():
+            if v.size > 64 and comp == "gzip" and v.dtype.kind in "iuf":
+                d = create_gzip(sub, k, v.shape, v.dtype, level)
+            elif v.size > 64:
+                d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype, chunks=True, **filters)
+            else:
+                d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype)
+            annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
+        _TEMPLATES[key] = (mem, sub)
+    return _TEMPLATES[key][1]
 
 
 def finish_trajectory(g: h5py.Group) -> None:

@@ -76,7 +76,7 @@ def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch
 
 def test_format_attributes_units_and_compression(reference):
     with h5py.File(reference, "r") as f:
-        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 4
+        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 5
         assert f.attrs["complete"] and f.attrs["n_trajectories"] == 4
         cfg = json.loads(f.attrs["config"])
         assert cfg["dataset"]["trajectories"] == 4 and f.attrs["seed"] == 0 and "created" in f.attrs

@@ -1,0 +1,121 @@
+"""Gzip-compressed HDF5 arrays written chunk by chunk, with DEFLATE from ISA-L.
+
+A stored array passes HDF5's filter pipeline shuffle → deflate → Fletcher-32. Zlib's
+DEFLATE at level 1 took most of a generation's writing time; ISA-L's (the `isal`
+package) is about ten times faster for streams 2 % larger, and any zlib inflates
+them. So `write_gzip` creates the dataset with exactly those filters (every HDF5
+reader decodes it as before) and writes each chunk already encoded
+(`write_direct_chunk`): the byte shuffle in numpy, DEFLATE in zlib format by ISA-L
+(levels 1–3; zlib for 4–9), then HDF5's Fletcher-32 checksum, stored little-endian.
+Chunks are whole rows of about CHUNK_BYTES (64 kB gave 6 % larger files). tests/data/test_chunks.py checks the
+encoding against HDF5's own filters.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numba
+import numpy as np
+
+try:
+    from isal import isal_zlib
+except ImportError:  # pragma: no cover - isal is a dependency; zlib gives the same format, slower
+    isal_zlib = None
+
+#: target bytes per chunk (whole rows; h5py's guess gave 10 kB chunks of one column)
+CHUNK_BYTES = 256 * 1024
+
+
+def chunk_shape(shape: tuple, itemsize: int) -> tuple:
+    """Whole rows (all trailing axes) per chunk, about CHUNK_BYTES, at most the array's rows."""
+    row = int(np.prod(shape[1:], dtype=np.int64)) * itemsize
+    rows = max(1, min(int(shape[0]), CHUNK_BYTES // max(row, 1)))
+    return (rows,) + tuple(int(s) for s in shape[1:])
+
+
+@numba.njit(cache=True)
+def fletcher32(data) -> int:
+    """HDF5's Fletcher-32 checksum (H5_checksum_fletcher32) of a uint8 array: 16-bit big-endian
+    words summed in blocks of 360 with 32-bit unsigned arithmetic."""
+    n = data.size // 2
+    s1 = 0
+    s2 = 0
+    i = 0
+    mask = 0xFFFFFFFF
+    while n > 0:
+        t = 360 if n > 360 else n
+        n -= t
+        for _ in range(t):
+            s1 = (s1 + ((np.int64(data[i]) << 8) | np.int64(data[i + 1]))) & mask
+            s2 = (s2 + s1) & mask
+            i += 2
+        s1 = (s1 & 0xFFFF) + (s1 >> 16)
+        s2 = (s2 & 0xFFFF) + (s2 >> 16)
+    if data.size % 2:
+        s1 = (s1 + (np.int64(data[data.size - 1]) << 8)) & mask
+        s2 = (s2 + s1) & mask
+        s1 = (s1 & 0xFFFF) + (s1 >> 16)
+        s2 = (s2 & 0xFFFF) + (s2 >> 16)
+    s1 = (s1 & 0xFFFF) + (s1 >> 16)
+    s2 = (s2 & 0xFFFF) + (s2 >> 16)
+    return (s2 << 16) | s1
+
+
+def _deflate(level: int):
+    if isal_zlib is not None and level <= 3:
+        return lambda b: isal_zlib.compress(b, level)
+    return lambda b: zlib.compress(b, level)
+
+
+def encode_chunk(block: np.ndarray, deflate) -> bytes:
+    """One full chunk (C-contiguous) through shuffle, deflate (a callable on bytes) and Fletcher-32."""
+    raw = block.view(np.uint8).reshape(-1, block.dtype.itemsize)
+    packed = deflate(np.ascontiguousarray(raw.T).tobytes() if raw.shape[1] > 1 else raw.tobytes())
+    return packed + struct.pack("<I", fletcher32(np.frombuffer(packed, np.uint8)))
+
+
+def create_gzip(group, name: str, shape: tuple, dtype, level: int = 1):
+    """An empty dataset group[name] with gzip `level`, shuffle, Fletcher-32 and whole-row chunks,
+    for `write_chunks`."""
+    dtype = np.dtype(dtype)
+    if dtype.kind not in "biuf" or len(shape) == 0 or shape[0] == 0:
+        raise ValueError(f"{name}: a gzip array here is numeric with rows, got {dtype} {shape}")
+    return group.create_dataset(
+        name,
+        shape=shape,
+        dtype=dtype,
+        chunks=chunk_shape(shape, dtype.itemsize),
+        compression="gzip",
+        compression_opts=level,
+        shuffle=True,
+        fletcher32=True,
+    )
+
+
+def write_chunks(d, data: np.ndarray) -> None:
+    """Fill a dataset made by create_gzip (or one like it) with `data`, chunk by chunk."""
+    data = np.ascontiguousarray(data, dtype=d.dtype)
+    if data.shape != d.shape:
+        raise ValueError(f"{d.name}: shape {data.shape} does not fit the dataset's {d.shape}")
+    deflate = _deflate(d.compression_opts)
+    chunks = d.chunks
+    rows = chunks[0]
+    zero = (0,) * (data.ndim - 1)
+    for start in range(0, data.shape[0], rows):
+        block = data[start : start + rows]
+        if len(block) < rows:  # the edge chunk is stored full size
+            full = np.zeros(chunks, data.dtype)
+            full[: len(block)] = block
+            block = full
+        d.id.write_direct_chunk((start, *zero), encode_chunk(block, deflate))
+
+
+def write_gzip(group, name: str, data: np.ndarray, level: int = 1):
+    """Create group[name] from a numeric array ([K, ...], K >= 1), gzip `level` with shuffle and
+    Fletcher-32, written by chunks; returns the dataset."""
+    data = np.asarray(data)
+    d = create_gzip(group, name, data.shape, data.dtype, level)
+    write_chunks(d, data)
+    return d
