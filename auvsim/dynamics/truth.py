@@ -104,6 +104,15 @@ class TruthRecorder:
     BLOCK = 4096
 
     def result(self) -> GroundTruth:
+        """The recorded samples with their derived fields (compiled, frames_jit.truth_derived;
+        result_numpy is the reference)."""
+        return self._result(compiled=True)
+
+    def result_numpy(self) -> GroundTruth:
+        """`result` with the derived fields in numpy (frames.py), for tests."""
+        return self._result(compiled=False)
+
+    def _result(self, compiled: bool) -> GroundTruth:
         k = self.k
         full = k == len(self.time_s)
         r = {n: v[:k] for n, v in self.raw.items()}
@@ -125,18 +134,28 @@ class TruthRecorder:
             "commands": own(r["commands"]),
             "altitude_m": np.empty(shape[:2]),
         }
+        from auvsim.frames_jit import truth_derived  # numba: not imported by readers of FIELDS
+
+        names = ("v_water_b_mps", "vdot_b_mps2", "a_inertial_b_mps2", "specific_force_b_mps2", "wdot_b_radps2")
+        C = np.empty((min(k, self.BLOCK),) + shape[1:2] + (3, 3))
         for s in range(0, k, self.BLOCK):
             b = slice(s, min(k, s + self.BLOCK))
-            C = frames.quat_to_rotmat(r["q_nb"][b])
-            v_b, w_b, nu_dot = r["v_b_mps"][b], r["w_b_radps"][b], r["nu_dot"][b]
-            acc = nu_dot[..., :3] + frames.cross(w_b, v_b)
-            a["euler_rad"][b] = frames.rotmat_to_euler(C)
-            a["v_water_b_mps"][b] = v_b - r["v_c_b"][b]
-            a["vdot_b_mps2"][b] = nu_dot[..., :3]
-            a["a_inertial_b_mps2"][b] = acc
-            a["specific_force_b_mps2"][b] = acc - self.g * C[..., 2, :]
-            a["wdot_b_radps2"][b] = nu_dot[..., 3:]
-            a["current_ned_mps"][b] = frames.apply(C, r["v_c_b"][b])
+            q, v_b, w_b, nu_dot, v_c_b = (r[n][b] for n in ("q_nb", "v_b_mps", "w_b_radps", "nu_dot", "v_c_b"))
+            if compiled:
+                Cb = C[: b.stop - b.start]
+                truth_derived(
+                    q, v_b, w_b, nu_dot, v_c_b, self.g, Cb, *(a[n][b] for n in names), a["current_ned_mps"][b]
+                )
+            else:
+                Cb = frames.quat_to_rotmat(q)
+                acc = nu_dot[..., :3] + frames.cross(w_b, v_b)
+                a["v_water_b_mps"][b] = v_b - v_c_b
+                a["vdot_b_mps2"][b] = nu_dot[..., :3]
+                a["a_inertial_b_mps2"][b] = acc
+                a["specific_force_b_mps2"][b] = acc - self.g * Cb[..., 2, :]
+                a["wdot_b_radps2"][b] = nu_dot[..., 3:]
+                a["current_ned_mps"][b] = frames.apply(Cb, v_c_b)
+            a["euler_rad"][b] = frames.rotmat_to_euler(Cb)
             a["altitude_m"][b] = self.seabed.altitude(r["pos_ned_m"][b]) if self.seabed is not None else np.nan
         self.raw = None  # the buffers now belong to the result (or are garbage)
         return GroundTruth(self.time_s[:k].copy(), a)

@@ -31,6 +31,7 @@ from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params, sl
 from auvsim.environment.current import CurrentConfig, OceanCurrent
 from auvsim.environment.seabed import Seabed, SeabedConfig
 from auvsim.environment.waves import WaveConfig, WaveField, wave_step_kernel
+from auvsim.frames_jit import mj_kinematics
 from auvsim.vehicles.loader import Vehicle, load_vehicle
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
@@ -357,7 +358,15 @@ class World:
         return frames.mj_to_ned(qpos[:, :3]), frames.quat_mj_to_nb(qpos[:, 3:])
 
     def kinematics(self):
-        """(pos_ned [N,3] m, q_nb [N,4], C_nb [N,3,3], v_b FRD [N,3] m/s, w_b FRD [N,3] rad/s)."""
+        """(pos_ned [N,3] m, q_nb [N,4], C_nb [N,3,3], v_b FRD [N,3] m/s, w_b FRD [N,3] rad/s); new
+        arrays, compiled (frames_jit.mj_kinematics, bit-identical to kinematics_numpy)."""
+        n = self.n
+        out = (np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)))
+        mj_kinematics(self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice], *out)
+        return out
+
+    def kinematics_numpy(self):
+        """`kinematics` in numpy with frames.py (the reference the compiled one is tested against)."""
         qpos = self.data.qpos[self._qpos_slice].reshape(self.n, 7)
         qvel = self.data.qvel[self._qvel_slice].reshape(self.n, 6)
         q_mj = qpos[:, 3:]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 
 from auvsim.dynamics.steady import surge_speed
@@ -135,6 +136,38 @@ class Autopilot:
         speed_d [m/s], heading_d [rad], depth_d [m]. Overrides [N] (NaN = autopilot)
         give open-loop fin angles [rad] for maneuvers like constant-rudder turns.
         """
+        ff = self.feedforward_rpm(speed_d)  # numpy: np.interp and the wrap stay as in update_numpy
+        e_psi = wrap_angle(heading_d - euler_rad[:, 2])
+        nan = np.full(self.n, np.nan)
+        out = np.empty((3, self.n))
+        g = self.g
+        gains = (g.speed_kp, g.speed_ki, g.heading_kp, g.heading_ki, g.heading_kd)
+        gains = (*gains, g.depth_kp, g.depth_ki, g.pitch_kp, g.pitch_kd, np.deg2rad(g.pitch_max_deg))
+        _update_kernel(
+            ff,
+            e_psi,
+            np.ascontiguousarray(euler_rad[:, 1]),
+            np.ascontiguousarray(w_b[:, 1]),
+            np.ascontiguousarray(w_b[:, 2]),
+            np.ascontiguousarray(v_b[:, 0]),
+            np.asarray(depth_m, float),
+            np.broadcast_to(np.asarray(speed_d, float), (self.n,)),
+            np.broadcast_to(np.asarray(depth_d, float), (self.n,)),
+            nan if rudder_override is None else np.broadcast_to(np.asarray(rudder_override, float), (self.n,)),
+            nan if stern_override is None else np.broadcast_to(np.asarray(stern_override, float), (self.n,)),
+            gains,
+            (self.dt, self.fin_max, float(self.rpm_max)),
+            self.i_speed,
+            self.i_heading,
+            self.i_depth,
+            out,
+        )
+        return out[0], out[1], out[2]
+
+    def update_numpy(
+        self, euler_rad, v_b, w_b, depth_m, speed_d, heading_d, depth_d, rudder_override=None, stern_override=None
+    ):
+        """`update` in numpy (the reference the compiled kernel is tested against, bit for bit)."""
         g, dt = self.g, self.dt
         pitch, yaw = euler_rad[:, 1], euler_rad[:, 2]
         q, r = w_b[:, 1], w_b[:, 2]
@@ -163,3 +196,46 @@ class Autopilot:
         if stern_override is not None:
             stern = np.where(np.isnan(stern_override), stern, np.clip(stern_override, -self.fin_max, self.fin_max))
         return rudder, stern, rpm
+
+
+@numba.njit(cache=True, inline="always")
+def _clip(x, lo, hi):
+    """np.clip for one finite float: max(x, lo) then min(., hi), ties to the bound as numpy."""
+    t = x if x > lo else lo
+    return t if t < hi else hi
+
+
+@numba.njit(cache=True, inline="always")
+def _sign(x):
+    return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
+
+
+@numba.njit(cache=True)
+def _update_kernel(ff, e_psi, pitch, q, r, u, depth, speed_d, depth_d, rud_ov, st_ov, gains, lim, i_u, i_psi, i_z, out):
+    """Autopilot.update for N vehicles after the feed-forward rpm `ff` and the wrapped heading error:
+    the same operations in the same order as update_numpy; writes rudder, stern [rad], rpm into
+    out [3, N] and advances the integrators in place."""
+    kp_u, ki_u, kp_psi, ki_psi, kd_psi, kp_z, ki_z, kp_th, kd_th, pmax = gains
+    dt, fin, rpm_max = lim
+    for i in range(ff.shape[0]):
+        e_u = speed_d[i] - u[i]
+        raw = ff[i] + kp_u * e_u + ki_u * i_u[i]
+        rpm = _clip(raw, 0.0, rpm_max)
+        free = raw == rpm or _sign(e_u) != _sign(raw - rpm)
+        i_u[i] += e_u * dt if free else 0.0
+        e = e_psi[i]
+        raw = kp_psi * e + ki_psi * i_psi[i] - kd_psi * r[i]
+        rudder = _clip(raw, -fin, fin)
+        free = raw == rudder or _sign(e) != _sign(raw - rudder)
+        i_psi[i] += e * dt if free else 0.0
+        e_z = depth_d[i] - depth[i]
+        raw_p = -(kp_z * e_z + ki_z * i_z[i])
+        pitch_d = _clip(raw_p, -pmax, pmax)
+        free = raw_p == pitch_d or _sign(-e_z) != _sign(raw_p - pitch_d)
+        i_z[i] += e_z * dt if free else 0.0
+        stern = _clip(kp_th * (pitch[i] - pitch_d) + kd_th * q[i], -fin, fin)
+        if not np.isnan(rud_ov[i]):
+            rudder = _clip(rud_ov[i], -fin, fin)
+        if not np.isnan(st_ov[i]):
+            stern = _clip(st_ov[i], -fin, fin)
+        out[0, i], out[1, i], out[2, i] = rudder, stern, rpm

@@ -495,7 +495,7 @@ class MissionController:
     def __call__(self, t: float, world: World):
         pos, _q, C, v_b, w_b = world.kinematics()
         eul = frames.rotmat_to_euler(C)
-        for i, g in enumerate(self.guidance):
-            self.targets[i] = g.targets(t, eul[i, 2], pos[i, :2])
+        yaw = eul[:, 2].tolist()
+        self.targets = np.array([g.targets(t, yaw[i], pos[i, :2]) for i, g in enumerate(self.guidance)])
         sp, hd, dp, rud = self.targets.T
         world.set_controls(*self.autopilot.update(eul, v_b, w_b, pos[:, 2], sp, hd, dp, rudder_override=rud))

@@ -25,6 +25,7 @@ import dataclasses
 import numpy as np
 
 from auvsim import frames
+from auvsim.frames_jit import point_specific_force
 from auvsim.rng import BlockNormals, generators
 from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps
 
@@ -213,10 +214,8 @@ class IMU:
         for s in range(0, self.n, self.VEHICLE_BLOCK):
             c = slice(s, min(self.n, s + self.VEHICLE_BLOCK))
             nu_dot, v, w, down = (self._buf[key][:K, c] for key in ("nu_dot", "v", "w", "down"))
-            r = np.broadcast_to(self.r, w.shape)
-            wd = nu_dot[..., 3:]
-            acc = nu_dot[..., :3] + frames.cross(w, v) + frames.cross(wd, r) + frames.cross(w, frames.cross(w, r))
-            f_true = acc - self.g * down
+            f_true = np.empty(w.shape)
+            point_specific_force(nu_dot, v, w, down, self.r, self.g, f_true)
             z = np.stack([g.standard_normal((K, 12)) for g in self.rngs[c]], axis=1)  # [K, n_c, 12]
             b_gyro = self._gauss_markov(z[..., 6:9], self.b0_gyro[c], self.bi_gyro)
             b_acc = self._gauss_markov(z[..., 9:12], self.b0_acc[c], self.bi_acc)

@@ -92,3 +92,13 @@ def _divergence(compiled) -> str:
 def test_divergence_is_reported_the_same_way():
     """A vehicle spun up by a huge roll moment diverges at the same step with the same message."""
     assert _divergence(True) == _divergence(False)
+
+
+def test_compiled_kinematics_is_bit_identical_to_numpy():
+    """World.kinematics (frames_jit.mj_kinematics) against the numpy reference on a moving, turning
+    batch whose quaternions MuJoCo has integrated (not exactly unit)."""
+    world = _setup()[0]
+    world.step(137)
+    for a, b in zip(world.kinematics(), world.kinematics_numpy()):
+        np.testing.assert_array_equal(a, b)
+    assert np.abs(world.kinematics()[4]).max() > 1e-3  # the vehicles turn

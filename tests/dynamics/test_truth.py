@@ -5,9 +5,10 @@ import pytest
 
 from auvsim import frames
 from auvsim.dynamics.simulate import run
-from auvsim.dynamics.truth import FIELDS
+from auvsim.dynamics.truth import FIELDS, TruthRecorder
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
+from auvsim.frames_jit import point_specific_force
 from auvsim.guidance.maneuvers import MissionController, random_mission
 
 
@@ -60,3 +61,38 @@ def test_water_velocity_is_ground_minus_current(truth):
     C = frames.quat_to_rotmat(truth.q_nb)
     cur_b = np.einsum("knji,knj->kni", C, truth.current_ned_mps)
     np.testing.assert_allclose(truth.v_water_b_mps, truth.v_b_mps - cur_b, atol=1e-12)
+
+
+def _filled_recorder(seed: int, k: int, n: int = 4) -> TruthRecorder:
+    rng = np.random.default_rng(seed)
+    rec = TruthRecorder(k + 7, n, 9.81)
+    rec.time_s[:k] = np.arange(k) * 0.01
+    for name, arr in rec.raw.items():
+        arr[:k] = rng.normal(size=arr[:k].shape)
+    rec.raw["q_nb"][:k] /= np.linalg.norm(rec.raw["q_nb"][:k], axis=-1, keepdims=True) * 1.0001  # not unit
+    rec.filled(k)
+    return rec
+
+
+def test_compiled_derived_fields_are_bit_identical_to_numpy():
+    """TruthRecorder.result (frames_jit.truth_derived) against result_numpy, over two blocks."""
+    k = TruthRecorder.BLOCK + 300
+    a, b = _filled_recorder(5, k).result(), _filled_recorder(5, k).result_numpy()
+    np.testing.assert_array_equal(a.time_s, b.time_s)
+    assert a.arrays.keys() == b.arrays.keys() == FIELDS.keys()
+    for name in FIELDS:
+        np.testing.assert_array_equal(a.arrays[name], b.arrays[name], err_msg=name)
+    assert np.abs(a.specific_force_b_mps2).max() > 1.0
+
+
+def test_compiled_point_specific_force_is_bit_identical_to_numpy():
+    rng = np.random.default_rng(8)
+    nu_dot, v, w, down = rng.normal(size=(50, 3, 6)), *rng.normal(size=(3, 50, 3, 3))
+    r = np.array([0.4, -0.1, 0.25])
+    out = np.empty((50, 3, 3))
+    point_specific_force(nu_dot, v, w, down, r, 9.81, out)
+    rb = np.broadcast_to(r, w.shape)
+    acc = (
+        nu_dot[..., :3] + frames.cross(w, v) + frames.cross(nu_dot[..., 3:], rb) + frames.cross(w, frames.cross(w, rb))
+    )
+    np.testing.assert_array_equal(out, acc - 9.81 * down)

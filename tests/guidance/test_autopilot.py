@@ -7,6 +7,7 @@ from auvsim import frames
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.guidance.autopilot import Autopilot
+from auvsim.vehicles.loader import load_vehicle
 
 # vehicle -> limits for (heading 30°, depth +10 m, speed +0.5 m/s): (settle 5 % [s], overshoot [%])
 LIMITS = {
@@ -93,3 +94,31 @@ def test_commands_respect_actuator_limits(responses):
 def test_depth_holds_while_turning(responses):
     name, _v, tr, _ = responses
     assert np.abs(tr.pos_ned_m[-1, :2, 2] - 10).max() < 0.3, name
+
+
+def test_compiled_update_is_bit_identical_to_numpy():
+    """Autopilot.update (numba) against update_numpy over 300 control steps of random states that
+    saturate every loop both ways, with overrides on some vehicles and NaN (autopilot) on others."""
+    v = load_vehicle("snapir_a18d")
+    a, b = Autopilot(v, 16, 0.1), Autopilot(v, 16, 0.1)
+    rng = np.random.default_rng(4)
+    saturated = 0
+    for _ in range(300):
+        eul = rng.normal(0, 0.6, (16, 3))
+        vb, wb = rng.normal(1, 1, (16, 3)), rng.normal(0, 0.3, (16, 3))
+        depth, sp, hd, dp = (
+            rng.uniform(0, 30, 16),
+            rng.uniform(0, 3, 16),
+            rng.uniform(-4, 4, 16),
+            rng.uniform(0, 30, 16),
+        )
+        ov = np.where(rng.random(16) < 0.3, rng.normal(0, 0.5, 16), np.nan)
+        ra = a.update(eul, vb, wb, depth, sp, hd, dp, rudder_override=ov, stern_override=ov[::-1].copy())
+        rb = b.update_numpy(eul, vb, wb, depth, sp, hd, dp, rudder_override=ov, stern_override=ov[::-1].copy())
+        for x, y in zip(ra, rb):
+            np.testing.assert_array_equal(x, y)
+        saturated += int(np.sum(np.abs(ra[0]) == a.fin_max) + np.sum(ra[2] == 0) + np.sum(ra[2] == a.rpm_max))
+        np.testing.assert_array_equal(
+            np.c_[a.i_speed, a.i_heading, a.i_depth], np.c_[b.i_speed, b.i_heading, b.i_depth]
+        )
+    assert saturated > 100
