@@ -117,6 +117,11 @@ class Autopilot:
         self.i_speed = np.zeros(n)
         self.i_heading = np.zeros(n)
         self.i_depth = np.zeros(n)
+        g = gains  # as the compiled update takes them, and its limits
+        self._gains = (g.speed_kp, g.speed_ki, g.heading_kp, g.heading_ki, g.heading_kd, g.depth_kp, g.depth_ki)
+        self._gains += (g.pitch_kp, g.pitch_kd, float(np.deg2rad(g.pitch_max_deg)), dt_s, self.fin_max, self.rpm_max)
+        self._gains = tuple(float(x) for x in self._gains)
+        self._no_override = np.full(n, np.nan)
 
     def reset(self):
         self.i_speed[:] = 0
@@ -138,31 +143,32 @@ class Autopilot:
         """
         ff = self.feedforward_rpm(speed_d)  # numpy: np.interp and the wrap stay as in update_numpy
         e_psi = wrap_angle(heading_d - euler_rad[:, 2])
-        nan = np.full(self.n, np.nan)
         out = np.empty((3, self.n))
-        g = self.g
-        gains = (g.speed_kp, g.speed_ki, g.heading_kp, g.heading_ki, g.heading_kd)
-        gains = (*gains, g.depth_kp, g.depth_ki, g.pitch_kp, g.pitch_kd, np.deg2rad(g.pitch_max_deg))
         _update_kernel(
             ff,
             e_psi,
-            np.ascontiguousarray(euler_rad[:, 1]),
-            np.ascontiguousarray(w_b[:, 1]),
-            np.ascontiguousarray(w_b[:, 2]),
-            np.ascontiguousarray(v_b[:, 0]),
+            euler_rad,
+            v_b,
+            w_b,
             np.asarray(depth_m, float),
-            np.broadcast_to(np.asarray(speed_d, float), (self.n,)),
-            np.broadcast_to(np.asarray(depth_d, float), (self.n,)),
-            nan if rudder_override is None else np.broadcast_to(np.asarray(rudder_override, float), (self.n,)),
-            nan if stern_override is None else np.broadcast_to(np.asarray(stern_override, float), (self.n,)),
-            gains,
-            (self.dt, self.fin_max, float(self.rpm_max)),
+            self._per_vehicle(speed_d),
+            self._per_vehicle(depth_d),
+            self._per_vehicle(rudder_override),
+            self._per_vehicle(stern_override),
+            self._gains,
             self.i_speed,
             self.i_heading,
             self.i_depth,
             out,
         )
         return out[0], out[1], out[2]
+
+    def _per_vehicle(self, x) -> np.ndarray:
+        """A target or override as float64 [N] (None: NaN, no override)."""
+        if x is None:
+            return self._no_override
+        x = np.asarray(x, float)
+        return x if x.shape == (self.n,) else np.broadcast_to(x, (self.n,))
 
     def update_numpy(
         self, euler_rad, v_b, w_b, depth_m, speed_d, heading_d, depth_d, rudder_override=None, stern_override=None
@@ -211,20 +217,19 @@ def _sign(x):
 
 
 @numba.njit(cache=True)
-def _update_kernel(ff, e_psi, pitch, q, r, u, depth, speed_d, depth_d, rud_ov, st_ov, gains, lim, i_u, i_psi, i_z, out):
+def _update_kernel(ff, e_psi, euler, v_b, w_b, depth, speed_d, depth_d, rud_ov, st_ov, gains, i_u, i_psi, i_z, out):
     """Autopilot.update for N vehicles after the feed-forward rpm `ff` and the wrapped heading error:
     the same operations in the same order as update_numpy; writes rudder, stern [rad], rpm into
     out [3, N] and advances the integrators in place."""
-    kp_u, ki_u, kp_psi, ki_psi, kd_psi, kp_z, ki_z, kp_th, kd_th, pmax = gains
-    dt, fin, rpm_max = lim
+    kp_u, ki_u, kp_psi, ki_psi, kd_psi, kp_z, ki_z, kp_th, kd_th, pmax, dt, fin, rpm_max = gains
     for i in range(ff.shape[0]):
-        e_u = speed_d[i] - u[i]
+        e_u = speed_d[i] - v_b[i, 0]
         raw = ff[i] + kp_u * e_u + ki_u * i_u[i]
         rpm = _clip(raw, 0.0, rpm_max)
         free = raw == rpm or _sign(e_u) != _sign(raw - rpm)
         i_u[i] += e_u * dt if free else 0.0
         e = e_psi[i]
-        raw = kp_psi * e + ki_psi * i_psi[i] - kd_psi * r[i]
+        raw = kp_psi * e + ki_psi * i_psi[i] - kd_psi * w_b[i, 2]
         rudder = _clip(raw, -fin, fin)
         free = raw == rudder or _sign(e) != _sign(raw - rudder)
         i_psi[i] += e * dt if free else 0.0
@@ -233,7 +238,7 @@ def _update_kernel(ff, e_psi, pitch, q, r, u, depth, speed_d, depth_d, rud_ov, s
         pitch_d = _clip(raw_p, -pmax, pmax)
         free = raw_p == pitch_d or _sign(-e_z) != _sign(raw_p - pitch_d)
         i_z[i] += e_z * dt if free else 0.0
-        stern = _clip(kp_th * (pitch[i] - pitch_d) + kd_th * q[i], -fin, fin)
+        stern = _clip(kp_th * (euler[i, 1] - pitch_d) + kd_th * w_b[i, 1], -fin, fin)
         if not np.isnan(rud_ov[i]):
             rudder = _clip(rud_ov[i], -fin, fin)
         if not np.isnan(st_ov[i]):
