@@ -1,7 +1,7 @@
 """Generation benchmark (not a test): end-to-end dataset generation vs raw mj_step.
 
     python benchmarks/bench_generate.py [--preset paper] [--batch 20] [--duration 100] [--batches 3]
-        [--workers 1] [--set dataset.compression=lzf ...] [--scaling]
+        [--workers 1] [--writer on] [--cpu 0] [--set dataset.compression=lzf ...] [--scaling]
 
 Prints, measured in this run: the end-to-end generation rate (simulated
 vehicle-seconds per wall second: dynamics, autopilots, guidance, waves,
@@ -17,7 +17,9 @@ JSON object with these numbers.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import resource
 import tempfile
 import time
@@ -36,6 +38,21 @@ def peak_rss_mb() -> float:
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     return max(own, kids) / 1024.0
+
+
+@contextlib.contextmanager
+def pinned(cpu: int | None):
+    """Run the block (and processes started in it) on one CPU (Linux sched_setaffinity); None: as is.
+    Cores of a virtual machine can differ in speed: compare rates measured on the same one."""
+    if cpu is None or not hasattr(os, "sched_setaffinity"):
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {cpu})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
 
 
 def end_to_end(cfg: dict, workers: int, writer_process: bool | None = False) -> tuple[float, dict]:
@@ -76,6 +93,7 @@ def main(argv=None):
         default="off",
         help="one worker: compress and write in a second process while the next batch is simulated",
     )
+    ap.add_argument("--cpu", type=int, help="one worker, in line: run on this CPU only (and raw mj_step too)")
     ap.add_argument(
         "--set",
         action="append",
@@ -95,8 +113,11 @@ def main(argv=None):
     cfg = validate_config(raw)
     end_to_end(dict(cfg, dataset=dict(cfg["dataset"], trajectories=1, batch_size=1, duration_s=2.0)), 1)  # warm-up
     writer = {"off": False, "on": True, "auto": None}[args.writer]
-    gen_rate, summary = end_to_end(cfg, args.workers, writer)
-    raw_rate = raw_mj_step(cfg, args.batch)
+    if args.cpu is not None and (args.workers > 1 or writer is not False):
+        ap.error("--cpu pins one process: use it with --workers 1 --writer off")
+    with pinned(args.cpu):
+        gen_rate, summary = end_to_end(cfg, args.workers, writer)
+        raw_rate = raw_mj_step(cfg, args.batch)
     ds = cfg["dataset"]
     per_traj = summary["bytes_per_trajectory"] * full_duration / args.duration
     print(
@@ -116,6 +137,7 @@ def main(argv=None):
         "duration_s": args.duration,
         "workers": args.workers,
         "writer_process": args.writer,
+        "cpu": args.cpu,
         "compression": ds["compression"],
         "float32": ds["float32"],
         "end_to_end_vehicle_s_per_s": round(gen_rate, 1),

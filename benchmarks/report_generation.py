@@ -21,9 +21,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_generate import end_to_end, peak_rss_mb, raw_mj_step  # noqa: E402
+from bench_generate import end_to_end, peak_rss_mb, pinned, raw_mj_step  # noqa: E402
 
 from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset, validate_config
@@ -38,17 +40,22 @@ STORAGE = [
 #: profile rows: which functions' own time belongs to which part of the work
 PARTS = [
     (
-        "HDF5 writing (h5py, compression, checksums)",
+        "HDF5 writing (h5py, templates, dimension scales)",
         ("h5py", "write_trajectory", "annotate_dataset", "attach_time_scale", "_axis_scale", "data/schema.py"),
     ),
-    ("mj_step (MuJoCo RK4, contact off; the compiled forcing callback runs inside it)", ("mj_step",)),
-    ("hydrodynamic forcing called from Python (evaluate, divergence check)", ("dynamics/kernel.py",)),
-    ("waves (numba kernel)", ("waves.py",)),
-    ("ocean current update", ("current.py",)),
+    ("compressing and checksumming chunks (ISA-L, shuffle, Fletcher-32)", ("data/chunks.py", "isal")),
+    (
+        "compiled stepping (World.advance: mj_step with the compiled forcing callback, waves, current, "
+        "fin slew, checks, truth and IMU/depth rows)",
+        ("stepper.py",),
+    ),
+    ("mj_step called from Python (the DVL's steps, evaluations)", ("mj_step", "mj_forward")),
+    ("waves and current outside compiled stepping", ("waves.py", "current.py")),
     ("guidance and autopilots", ("maneuvers.py", "autopilot.py")),
-    ("DVL, IMU and depth sensors", ("sensors/",)),
-    ("truth recording", ("truth.py",)),
-    ("world step loop, checks, kinematics", ("world.py", "simulate.py", "frames.py", "frames_jit.py")),
+    ("DVL sensor (ray casts, noise, least squares per vehicle)", ("sensors/dvl.py", "mj_rayHfield", "lstsq")),
+    ("IMU and depth sensors (noise and bias for all samples)", ("sensors/imu.py", "_linear_filter")),
+    ("truth recorder (derived fields)", ("truth.py",)),
+    ("world, run loop, frames", ("world.py", "simulate.py", "frames.py", "frames_jit.py", "dynamics/kernel.py")),
 ]
 
 
@@ -98,19 +105,26 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
 
 
 def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
-    """Wall seconds to simulate one batch (datagen.simulate_batch) and to compress and write it
-    (datagen.stage, what the writer process does), best of `repeats` each, in this process."""
+    """Wall seconds to simulate one batch (datagen.simulate_batch), to compress and write it
+    (datagen.stage, what the writer process does) and of raw mj_step of the same steps (measured
+    around them); from the repeat with the best simulation bound."""
     specs = datagen.plan(cfg)
-    sim = write = float("inf")
+    ds = cfg["dataset"]
+    veh_s = len(specs) * ds["duration_s"]
+    best = None
     for _ in range(repeats):
+        before = raw_mj_step(cfg, len(specs), steps=1000)
         t0 = time.perf_counter()
         results = datagen.simulate_batch(cfg, specs)
-        sim = min(sim, time.perf_counter() - t0)
+        sim = time.perf_counter() - t0
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             datagen.stage(cfg, specs, results, str(Path(d) / "s.h5"))
-            write = min(write, time.perf_counter() - t0)
-    return {"simulate_s": sim, "write_s": write}
+            write = time.perf_counter() - t0
+        raw_s = veh_s / (0.5 * (before + raw_mj_step(cfg, len(specs), steps=1000)))
+        if best is None or raw_s / sim > best["raw_s"] / best["simulate_s"]:
+            best = {"simulate_s": sim, "write_s": write, "raw_s": raw_s}
+    return best
 
 
 def worker_startup_s(vehicle: str) -> float:
@@ -127,23 +141,53 @@ def worker_startup_s(vehicle: str) -> float:
     return time.perf_counter() - t0
 
 
-def world_step_us(vehicle: str, n: int, callback: str, steps: int = 3000, repeats: int = 3) -> float:
-    """Wall time of one World.step (RK4: four forcing evaluations) for n vehicles in waves [µs], best of
-    `repeats`, with the compiled or the Python passive-force callback."""
+def world_step_us(vehicle: str, n: int, how: str, steps: int = 3000, repeats: int = 3) -> float:
+    """Wall time per step of n vehicles in waves with a varying current [µs], best of `repeats`:
+    `python` (World.step, Python callback), `compiled` (World.step, compiled callback) or `advance`
+    (World.advance: the whole run of steps in one compiled call); a truth row captured every step."""
+    from auvsim.dynamics.simulate import _NO_TAP
+    from auvsim.dynamics.truth import TruthRecorder
     from auvsim.dynamics.world import World
+    from auvsim.environment.current import CurrentConfig
     from auvsim.environment.waves import WaveConfig
 
-    w = World(vehicle, n=n, callback=callback, waves=WaveConfig(significant_height_m=0.6, peak_period_s=5.0))
+    w = World(
+        vehicle,
+        n=n,
+        callback="python" if how == "python" else "compiled",
+        waves=WaveConfig(significant_height_m=0.6, peak_period_s=5.0),
+        currents=CurrentConfig(speed_mps=0.2, sigma_mps=0.02, tau_s=300.0),
+    )
     w.set_state(v_b=[2.0, 0.0, 0.0])
     w.set_controls(0.1, 0.05, 600)
+    rec = TruthRecorder(steps + 1, n, 9.81)
     best = float("inf")
     with w.stepping():
         w.step(100)
         for _ in range(repeats):
             t0 = time.perf_counter()
-            w.step(steps)
+            if how == "advance":
+                w.advance(steps, np.arange(steps), rec.rows(), np.full((1, steps), -1), (_NO_TAP,))
+            else:
+                w.step(steps, capture=True)
             best = min(best, (time.perf_counter() - t0) / steps * 1e6)
     return best
+
+
+def paired(cfg: dict, batch: int, run, repeats: int = 2) -> tuple[float, float, list]:
+    """(rate, raw mj_step rate, all ratios) of the best of `repeats` pairs: `run()` (a rate) between two
+    raw mj_step measurements of the same model, its ratio taken to their mean. The machine has slow
+    phases lasting seconds; a ratio of two adjacent measurements survives them, a ratio of two
+    measurements minutes apart does not."""
+    best, ratios = None, []
+    for _ in range(repeats):
+        before = raw_mj_step(cfg, batch, steps=1000)
+        rate = run()
+        raw = 0.5 * (before + raw_mj_step(cfg, batch, steps=1000))
+        ratios.append(rate / raw)
+        if best is None or rate / raw > best[0] / best[1]:
+            best = (rate, raw)
+    return best[0], best[1], ratios
 
 
 def main(argv=None) -> int:
@@ -154,157 +198,186 @@ def main(argv=None) -> int:
     t_start = time.perf_counter()
     big = batch_memory_mb(args.preset, 64, 400.0)  # first: no other child has run yet
     end_to_end(config(args.preset, 1, 1, 2.0), 1)  # warm-up (numba caches)
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [None]
+    per_cpu = {}
+    for cpu in cpus[:2]:
+        with pinned(cpu):
+            per_cpu[cpu] = raw_mj_step(config(args.preset, 20, 1, 100.0), 20)
+    fast = max(per_cpu, key=per_cpu.get)
+    cpu_note = ", ".join(f"CPU {c}: {r:,.0f}" for c, r in per_cpu.items())
     lines = [
-        f"# Generation speed\n\nWritten by `python benchmarks/report_generation.py --write docs/benchmarks.md` "
+        "# Generation speed\n\nWritten by `python benchmarks/report_generation.py --write docs/benchmarks.md` "
         f"on {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
         f"{platform.python_version()}; every number below is from that one run. Rates are simulated "
         "vehicle-seconds per wall second; `ratio` is end-to-end generation (dynamics, waves, guidance, "
         "sensors, truth at 100 Hz, HDF5 writing) over raw `mj_step` of the same batched model with the "
-        "forcing off (same integrator, best of three), one worker. Also: `python benchmarks/bench_generate.py "
-        "--batch 20 --duration 100` prints one configuration with a JSON last line.\n",
-        "## Storage options (`dataset.compression`, `dataset.float32`)\n",
-        "| batch | storage | end-to-end | raw mj_step | ratio | MB per 400 s trajectory |",
+        "forcing off (same integrator, best of three). Also: `python benchmarks/bench_generate.py "
+        "--batch 20 --duration 100 [--cpu 0 | --writer on]` prints one configuration with a JSON last line.\n",
+        f"The two cores of this virtual machine are not equally fast: raw `mj_step` of 20 vehicles runs at "
+        f"{cpu_note} vehicle-s/s (each pinned, best of three). A process that moves between them measures a "
+        f"mixture, so the one-process tables below run pinned to the faster core (CPU {fast}), raw `mj_step` "
+        "included.\n",
+        f"## Storage options, one process on CPU {fast} (`dataset.compression`, `dataset.float32`)\n",
+        "Each ratio is the best of two runs, each taken to raw `mj_step` measured just before and after it "
+        "(all runs' ratios in brackets).\n",
+        "| batch | storage | end-to-end | raw mj_step | ratio (runs) | MB per 400 s trajectory |",
         "| --- | --- | --- | --- | --- | --- |",
     ]
     results, raw_rates = {}, {}
-    for batch, batches, duration in ((20, 3, 100.0), (64, 1, 50.0)):
-        raw_rate = raw_rates[batch] = raw_mj_step(config(args.preset, batch, 1, duration), batch)
-        for label, opts in STORAGE if batch == 20 else STORAGE[:2]:
-            cfg = config(args.preset, batch, batches, duration, **opts)
-            rate, summary = end_to_end(cfg, 1)
-            mb = summary["bytes_per_trajectory"] * 400.0 / duration / 1e6
-            results[(batch, label)] = rate
-            lines.append(
-                f"| {batch} x {duration:g} s, {batches} batch(es) | {label} | {rate:,.0f} | {raw_rate:,.0f} "
-                f"| {rate / raw_rate:.3f} | {mb:.2f} |"
-            )
-    again, _ = end_to_end(config(args.preset, 20, 3, 100.0), 1)
+    with pinned(fast):
+        for batch, batches, duration in ((20, 3, 100.0), (64, 1, 50.0)):
+            raw_rates[batch] = raw_mj_step(config(args.preset, batch, 1, duration), batch)
+            for label, opts in STORAGE if batch == 20 else STORAGE[:2]:
+                cfg = config(args.preset, batch, batches, duration, **opts)
+                summary = {}
+
+                def once(cfg=cfg, summary=summary):
+                    rate, summary["s"] = end_to_end(cfg, 1)
+                    return rate
+
+                rate, raw_rate, ratios = paired(cfg, batch, once)
+                mb = summary["s"]["bytes_per_trajectory"] * 400.0 / duration / 1e6
+                results[(batch, label)] = rate / raw_rate
+                lines.append(
+                    f"| {batch} x {duration:g} s, {batches} batch(es) | {label} | {rate:,.0f} | {raw_rate:,.0f} "
+                    f"| {rate / raw_rate:.3f} ({', '.join(f'{r:.3f}' for r in ratios)}) | {mb:.2f} |"
+                )
+        cfg_again = config(args.preset, 20, 3, 100.0)
+        again = paired(cfg_again, 20, lambda: end_to_end(cfg_again, 1)[0])
+        again = again[0] / again[1]
+        bounds = {
+            label: simulate_vs_write(config(args.preset, 20, 1, 100.0, **o)) for label, o in (STORAGE[0], STORAGE[4])
+        }
+        rows, total = profile_parts(config(args.preset, 20, 1, 100.0))
+        veh = config(args.preset, 20, 1, 100.0)["dataset"]["vehicle"]
+        step = {how: world_step_us(veh, 20, how) for how in ("python", "compiled", "advance")}
+        raw20 = raw_mj_step(config(args.preset, 20, 1, 100.0), 20)
     first = results[(20, STORAGE[0][0])]
     lines += [
         "",
-        f"Run-to-run spread on this machine: the default configuration measured again at the end of the "
-        f"table gave {again:,.0f} against {first:,.0f} ({100 * (again / first - 1):+.0f} %); differences "
-        "smaller than that between rows are noise.",
-        "",
-    ]
-    lines += [
+        f"Run-to-run spread: the default configuration measured again at the end of the table gave a ratio "
+        f"of {again:.3f} against {first:.3f} ({100 * (again / first - 1):+.0f} %); smaller differences "
+        "between rows are noise.",
         "",
         "The default stays gzip level 1: every HDF5 reader decodes it (lzf is h5py's own filter, which "
-        "netCDF-C and the HDF5 command-line tools lack); lzf or float32 trade portability or precision "
-        "for speed and size and are one setting away.",
+        "netCDF-C and the HDF5 command-line tools lack). Its chunks are deflated by ISA-L (auvsim/data/chunks.py, "
+        "format version 5), about ten times faster than zlib for files about 3 % larger; lzf or float32 "
+        "trade portability or precision for speed and size and are one setting away.",
         "",
     ]
-    cfg1 = config(args.preset, 20, 4, 100.0)
-    scaling = []
-    for per_worker in (4, 8):
-        ones, twos = [], []
-        for _ in range(2):  # best of two each: the machine's other load varies
-            ones.append(end_to_end(config(args.preset, 20, per_worker, 100.0), 1)[0])
-            twos.append(end_to_end(config(args.preset, 20, 2 * per_worker, 100.0), 2)[0])
-        scaling.append((per_worker, ones, twos))
-    startup = worker_startup_s(cfg1["dataset"]["vehicle"])
     lines += [
-        "## Two workers on two cores\n",
-        "Batches of 20 x 100 s, best of two runs each; worker start-up included (a fresh process takes "
-        f"{startup:.1f} s here to import the generator, build a World and step it: imports, numba caches, "
-        "the compiled callback), which more batches per worker amortise; each worker compresses its batch "
-        "into a staging file, the parent copies the compressed chunks into the dataset.\n",
-        "| batches per worker | one worker | two workers | two / (2 x one) |",
-        "| --- | --- | --- | --- |",
-    ]
-    for per_worker, ones, twos in scaling:
-        one, two = max(ones), max(twos)
-        lines.append(
-            f"| {per_worker} | {one:,.0f} ({', '.join(f'{x:,.0f}' for x in ones)}) | {two:,.0f} "
-            f"({', '.join(f'{x:,.0f}' for x in twos)}) | **{two / (2 * one):.2f}** |"
-        )
-    lines.append("")
-    cfg6 = config(args.preset, 20, 6, 100.0)
-    offs, ons = [], []
-    for _ in range(2):
-        offs.append(end_to_end(cfg6, 1, False)[0])
-        ons.append(end_to_end(cfg6, 1, True)[0])
-    raw6 = raw_rates[20]  # the same 20-vehicle model as the storage table, measured there
-    off, on = max(offs), max(ons)
-    lines += [
-        "## Writing off the simulation's path (one worker and a writer process)\n",
-        "With one worker and several batches, `generate` (by default, from 20,000 simulated vehicle-seconds "
-        "on a machine with more than one CPU) hands each simulated batch to a writer process, which compresses it into a staging file "
-        "while the next batch is simulated; the parent copies the compressed chunks (`writer_process` of "
-        "`generate`, `--writer` of bench_generate.py). Six batches of 20 x 100 s, best of two runs each:\n",
-        "| writing | end-to-end | ratio to raw mj_step (as measured for the storage table) |",
-        "| --- | --- | --- |",
-        f"| in line (one process) | {off:,.0f} | {off / raw6:.3f} |",
-        f"| writer process (a second core) | {on:,.0f} | {on / raw6:.3f} |",
-        "",
-        f"The writer process gains {100 * (on / off - 1):+.0f} % (runs: in line "
-        f"{', '.join(f'{x:,.0f}' for x in offs)}, writer {', '.join(f'{x:,.0f}' for x in ons)}); it uses a second "
-        "core, so the per-core ratio of the table above is the fair comparison with raw `mj_step`. Arrays are "
-        "identical either way (tests/data/test_datagen.py).",
-        "",
-    ]
-    cfg_b = config(args.preset, 20, 1, 100.0)
-    veh_s = 20 * 100.0
-    raw_s = veh_s / raw_rates[20]
-    lines += [
-        "## Simulating against writing (one batch of 20 x 100 s)\n",
+        f"## Simulating against writing (one batch of 20 x 100 s, CPU {fast})\n",
         "With the writer process the two overlap, so the slower one sets the pace; raw `mj_step` of the "
-        "same 10,000 steps, forcing off, for scale (best of two each):\n",
+        "same 10,000 steps, forcing off, measured around them, for scale (the better of two repeats):\n",
         "| storage | simulate [s] | compress and write [s] | raw mj_step [s] | ratio bound if the other were free |",
         "| --- | --- | --- | --- | --- |",
     ]
-    bounds = {}
-    for label, opts in (STORAGE[0], STORAGE[4]):
-        t = simulate_vs_write(config(args.preset, 20, 1, 100.0, **opts))
-        bounds[label] = t
+    for label, t in bounds.items():
+        raw_s = t["raw_s"]
         lines.append(
             f"| {label} | {t['simulate_s']:.2f} | {t['write_s']:.2f} | {raw_s:.2f} | simulation "
             f"{raw_s / t['simulate_s']:.2f}, writing {raw_s / t['write_s']:.2f} |"
         )
     lines += [
         "",
-        "The ratio of the storage table can reach the smaller of the two bounds at best (on two cores, "
-        "with the writer process); the ≥ 0.30 goal needs both the simulation and the writing of a "
-        "batch to take less than 3.3 times raw `mj_step`.",
+        "With a writer process the ratio can reach the smaller of the two bounds at best; the ≥ 0.30 goal "
+        "needs both the simulation and the writing of a batch to take less than 3.3 times raw `mj_step`.",
         "",
     ]
-    rows, total = profile_parts(cfg_b)
+    # writing off the simulation's path: not pinned (two processes), 20 and 64 vehicles per batch
+    writer_rows = []
+    for batch, batches, duration in ((20, 6, 100.0), (64, 3, 50.0)):
+        cfg = config(args.preset, batch, batches, duration)
+        off = paired(cfg, batch, lambda cfg=cfg: end_to_end(cfg, 1, False)[0])
+        on = paired(cfg, batch, lambda cfg=cfg: end_to_end(cfg, 1, True)[0])
+        writer_rows.append((batch, batches, duration, off, on))
     lines += [
-        "## Where the time goes (one batch of 20 x 100 s, cProfile, own time per part)\n",
+        "## Writing off the simulation's path (one worker and a writer process, both cores)\n",
+        "With one worker and several batches, `generate` (by default, from 20,000 simulated vehicle-seconds "
+        "on a machine with more than one CPU) hands each simulated batch to a writer process, which "
+        "compresses it into a staging file while the next batch is simulated; the parent copies the "
+        "compressed chunks (`writer_process` of `generate`, `--writer` of bench_generate.py). Not pinned "
+        "(the system places the two processes, and raw `mj_step` around each run); best of two runs each:\n",
+        "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for batch, batches, duration, off, on in writer_rows:
+        for label, (rate, raw, ratios) in (("in line", off), ("writer process", on)):
+            lines.append(
+                f"| {batches} x {batch} x {duration:g} s | {label} | {rate:,.0f} | {raw:,.0f} | "
+                f"**{rate / raw:.3f}** ({', '.join(f'{r:.3f}' for r in ratios)}) |"
+            )
+    lines += [
+        "",
+        "The writer process uses the second core, so the per-core ratio of the storage table is the fair "
+        "comparison with raw `mj_step`. Arrays are identical either way (tests/data/test_datagen.py).",
+        "",
+    ]
+    scaling = []
+    for per_worker in (4, 8):
+        runs = []
+        for _ in range(2):  # one repeat: each core alone, then both; the ratio within a repeat
+            one = {}
+            for cpu in per_cpu:
+                with pinned(cpu):
+                    one[cpu] = end_to_end(config(args.preset, 20, per_worker, 100.0), 1)[0]
+            runs.append((one, end_to_end(config(args.preset, 20, 2 * per_worker, 100.0), 2)[0]))
+        scaling.append((per_worker, max(runs, key=lambda r: r[1] / sum(r[0].values())), runs))
+    startup = worker_startup_s(veh)
+    lines += [
+        "## Two workers on two cores\n",
+        "Batches of 20 x 100 s; worker start-up included (a fresh process takes "
+        f"{startup:.1f} s here to import the generator, build a World and step it), which more batches per "
+        "worker amortise; each worker compresses its batch into a staging file, the parent copies the "
+        "compressed chunks into the dataset. Each repeat measures one worker pinned to each core, then two "
+        "workers; with unequal cores, two workers can at best match the sum of the two cores' rates, so "
+        "the table gives that reference beside twice the faster core (the better of two repeats; all "
+        "repeats' two / sum in brackets):\n",
+        "| batches per worker | one worker, " + ", ".join(f"CPU {c}" for c in per_cpu) + " | two workers | "
+        "two / (2 x faster one) | two / (sum of the two cores) |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for per_worker, (one, two), runs in scaling:
+        all_sum = ", ".join(f"{t / sum(o.values()):.2f}" for o, t in runs)
+        lines.append(
+            f"| {per_worker} | {', '.join(f'{one[c]:,.0f}' for c in one)} | {two:,.0f} | "
+            f"**{two / (2 * max(one.values())):.2f}** | **{two / sum(one.values()):.2f}** ({all_sum}) |"
+        )
+    lines += [
+        "",
+        f"## Where the time goes (one batch of 20 x 100 s in line, CPU {fast}, cProfile, own time per part)\n",
         "| part | share |",
         "| --- | --- |",
     ]
     lines += [f"| {name} | {100 * t / total:.0f} % |" for name, t in rows if t > 0]
-    veh = cfg1["dataset"]["vehicle"]
-    py_us, cf_us = world_step_us(veh, 20, "python"), world_step_us(veh, 20, "compiled")
-    raw20 = raw_mj_step(cfg1, 20)
-    step_us = cfg1["dataset"]["dt_s"] * 20 / raw20 * 1e6
+    step_us = 0.01 * 20 / raw20 * 1e6
     lines += [
         "",
         f"Peak resident memory: one batch of 64 vehicles x 400 s, generated alone in a fresh process, "
         f"**{big:,.0f} MB**; this whole run (parent and workers) {peak_rss_mb():,.0f} MB.",
         "",
-        "## The passive-force callback: compiled against Python\n",
-        "MuJoCo calls the passive-force callback at each of RK4's four stages. `World(callback=...)`: "
-        "`python` is a Python callable that calls the numba kernel; `compiled` (the default) is a numba "
-        "`cfunc` MuJoCo calls directly, which finds the World's arrays through a table of addresses "
-        "(auvsim/dynamics/passive_callback.py; bit-identical states, tests/dynamics/test_passive_callback.py). "
-        "One `World.step` of 20 vehicles in waves, best of three runs of 3,000 steps:\n",
-        "| callback | µs per step | raw `mj_step`, forcing off |",
+        f"## One simulation step of 20 vehicles in waves (CPU {fast}, µs, best of three runs of 3,000 steps)\n",
+        'MuJoCo calls the passive-force callback at each of RK4\'s four stages. `World(callback="python")` '
+        "calls the numba kernel from a Python callable; the default is a numba `cfunc` MuJoCo calls "
+        "directly (auvsim/dynamics/passive_callback.py). `World.advance` (auvsim/dynamics/stepper.py), "
+        "which `simulate.run` uses between the controller's and the DVL's steps, also keeps the rest of "
+        "the step out of Python: it calls MuJoCo's C `mj_step` from numba and does the current, waves, "
+        "fin slew, divergence check and truth row inside. All three are bit-identical "
+        "(tests/dynamics/test_passive_callback.py, tests/dynamics/test_stepper.py).\n",
+        "| stepping | µs per step | x raw `mj_step` |",
         "| --- | --- | --- |",
-        f"| python | {py_us:.1f} | {step_us:.1f} |",
-        f"| compiled | {cf_us:.1f} | {step_us:.1f} |",
+        f"| World.step, Python callback | {step['python']:.1f} | {step['python'] / step_us:.2f} |",
+        f"| World.step, compiled callback | {step['compiled']:.1f} | {step['compiled'] / step_us:.2f} |",
+        f"| World.advance | {step['advance']:.1f} | {step['advance'] / step_us:.2f} |",
+        f"| raw `mj_step`, forcing off | {step_us:.1f} | 1.00 |",
         "",
-        f"The compiled callback takes {100 * (1 - cf_us / py_us):.0f} % off each world step ({py_us - cf_us:.1f} µs).",
-        "",
-        "What limits the ratio now: writing (with gzip, the bound of the table above) and the Python "
-        "around each 10 ms step — the truth sample at 100 Hz "
-        "(pose, commands, the captured evaluation, the recorder), the wave and current updates, the fin "
-        "slew limit and the divergence check, then guidance every 0.1 s and the sensors at their rates. "
-        f"Raw `mj_step` of 20 vehicles takes {step_us:.0f} µs per step here, so each microsecond of "
-        f"Python per step costs about {100 / step_us:.0f} % of the ratio. Reaching 0.30 needs the step "
-        "loop itself compiled (mj_step called from numba through ctypes, truth and sensors recorded "
-        "inside it); not done.",
+        "What limits the ratio now: the physics itself. Inside `World.advance` a step costs about "
+        f"{step['advance'] / step_us:.1f} times raw `mj_step`: the hydrodynamic forcing at RK4's four stages "
+        "(trigonometry and the cross-flow strips per vehicle) and the wave kernel (24 components per vehicle, "
+        "an exponential, a sine and a cosine each). Both are compiled and kept bit-identical to the "
+        "reference models, so they are not approximated for speed. The Python left per batch (guidance "
+        "and autopilot every 0.1 s, the DVL at 1 Hz with its per-vehicle ray casts, noise and least squares, "
+        "the noise of the IMU) takes the rest of the simulate time above.",
         "",
         f"Report made in {time.perf_counter() - t_start:.0f} s.",
     ]

@@ -16,6 +16,7 @@ from __future__ import annotations
 import struct
 import zlib
 
+import h5py
 import numba
 import numpy as np
 
@@ -94,13 +95,16 @@ def create_gzip(group, name: str, shape: tuple, dtype, level: int = 1):
     )
 
 
-def write_chunks(d, data: np.ndarray) -> None:
-    """Fill a dataset made by create_gzip (or one like it) with `data`, chunk by chunk."""
-    data = np.ascontiguousarray(data, dtype=d.dtype)
-    if data.shape != d.shape:
-        raise ValueError(f"{d.name}: shape {data.shape} does not fit the dataset's {d.shape}")
-    deflate = _deflate(d.compression_opts)
-    chunks = d.chunks
+def write_chunks(d, data: np.ndarray, chunks: tuple | None = None, level: int | None = None) -> None:
+    """Fill a dataset made by create_gzip (an h5py Dataset, or its low-level DatasetID with its chunk
+    shape and level given) with `data`, chunk by chunk."""
+    if chunks is None:
+        chunks, level = d.chunks, d.compression_opts
+    dsid = d.id if isinstance(d, h5py.Dataset) else d
+    data = np.ascontiguousarray(data)
+    if data.shape != dsid.shape or data.dtype != dsid.dtype:
+        raise ValueError(f"an array {data.dtype} {data.shape} does not fit the dataset's {dsid.dtype} {dsid.shape}")
+    deflate = _deflate(level)
     rows = chunks[0]
     zero = (0,) * (data.ndim - 1)
     for start in range(0, data.shape[0], rows):
@@ -109,7 +113,7 @@ def write_chunks(d, data: np.ndarray) -> None:
             full = np.zeros(chunks, data.dtype)
             full[: len(block)] = block
             block = full
-        d.id.write_direct_chunk((start, *zero), encode_chunk(block, deflate))
+        dsid.write_direct_chunk((start, *zero), encode_chunk(block, deflate))
 
 
 def write_gzip(group, name: str, data: np.ndarray, level: int = 1):

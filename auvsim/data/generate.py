@@ -227,15 +227,16 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
     for gname, arrays in groups.items():
         narrow = ds.get("float32", False) and gname in FLOAT32_GROUPS
         arrays = {k: _stored(v, narrow and k != "time_s") for k, v in arrays.items()}
-        g.copy(_group_template(gname, arrays, *storage), gname)  # empty arrays with their attributes
+        template, gzip_chunks = _group_template(gname, arrays, *storage)
+        g.copy(template, gname)  # empty arrays with their attributes
         sub = g[gname]
         for k, v in arrays.items():
-            d = sub[k]
-            if d.compression == "gzip":
-                write_chunks(d, v)  # DEFLATE by ISA-L (chunks.py)
+            d = h5py.h5d.open(sub.id, k.encode())  # low level: no Dataset object, no property-list reads
+            if k in gzip_chunks:
+                write_chunks(d, v, gzip_chunks[k], storage[1])  # DEFLATE by ISA-L (chunks.py)
             elif v.size:
-                d[...] = v
-            nbytes += d.id.get_storage_size()
+                d.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(v))
+            nbytes += d.get_storage_size()
         if final:
             attach_time_scale(sub)
     if final:
@@ -261,11 +262,12 @@ _TEMPLATES: dict = {}
 _TEMPLATE_IDS = itertools.count()
 
 
-def _group_template(gname: str, arrays: dict, comp: str, level: int) -> h5py.Group:
+def _group_template(gname: str, arrays: dict, comp: str, level: int) -> tuple[h5py.Group, dict]:
+    """(the template group for these arrays, {name: chunk shape} of its gzip arrays)."""
     key = (gname, comp, level, tuple((k, v.shape, v.dtype.str) for k, v in arrays.items()))
     if key not in _TEMPLATES:
         if len(_TEMPLATES) >= 64:  # one per group and duration in practice; keep it bounded
-            for mem, _ in _TEMPLATES.values():
+            for mem, _, _ in _TEMPLATES.values():
                 mem.close()
             _TEMPLATES.clear()
         name = f"auvsim-template-{os.getpid()}-{next(_TEMPLATE_IDS)}"
@@ -274,16 +276,18 @@ def _group_template(gname: str, arrays: dict, comp: str, level: int) -> h5py.Gro
         filters = {"fletcher32": True, "shuffle": comp != "none"}
         if comp != "none":
             filters["compression"] = comp
+        gzip_chunks = {}
         for k, v in arrays.items():
             if v.size > 64 and comp == "gzip" and v.dtype.kind in "iuf":
                 d = create_gzip(sub, k, v.shape, v.dtype, level)
+                gzip_chunks[k] = d.chunks
             elif v.size > 64:
                 d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype, chunks=True, **filters)
             else:
                 d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype)
             annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
-        _TEMPLATES[key] = (mem, sub)
-    return _TEMPLATES[key][1]
+        _TEMPLATES[key] = (mem, sub, gzip_chunks)
+    return _TEMPLATES[key][1:]
 
 
 def finish_trajectory(g: h5py.Group) -> None:

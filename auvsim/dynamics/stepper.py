@@ -7,7 +7,8 @@ recorded, a copy of the captured dynamics. For 20 vehicles that Python costs abo
 much as MuJoCo's own step. `advance` below does the same work for a run of steps in one
 compiled call: it calls MuJoCo's C `mj_step` directly (its address from libmujoco, the
 library the Python bindings load) and writes the recorded rows straight into the
-ground-truth recorder's arrays and an evaluation tap (the IMU's buffer). `simulate.run`
+ground-truth recorder's arrays and the evaluation taps (the IMU's and the depth sensor's
+buffers). `simulate.run`
 calls it between the steps where Python must run (the controller, the DVL and depth
 sensors); the result is bit-identical to stepping with `World.step`
 (tests/dynamics/test_stepper.py).

@@ -78,3 +78,7 @@ def test_write_gzip_refuses_what_it_cannot_chunk(tmp_path):
             chunks.write_gzip(f, "s", np.array(["a", "b"]))
         with pytest.raises(ValueError, match="numeric with rows"):
             chunks.write_gzip(f, "e", np.zeros((0, 3)))
+        d = chunks.create_gzip(f, "x", (10, 3), np.float64)
+        for wrong in (np.zeros((10, 4)), np.zeros((9, 3)), np.zeros((10, 3), np.float32)):
+            with pytest.raises(ValueError, match="does not fit"):
+                chunks.write_chunks(d, wrong)
