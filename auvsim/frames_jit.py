@@ -57,7 +57,7 @@ def mj_kinematics(qpos, qvel, pos, q, C, v_b, w_b):
         q[i, 0], q[i, 1], q[i, 2], q[i, 3] = w * 1.0, x * 1.0, y * -1.0, z * -1.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def truth_derived(q, v_b, w_b, nu_dot, v_c_b, g, C, v_water, vdot, a_in, f_sp, wdot, cur):
     """TruthRecorder.result's derived fields for samples [K, N] (FRD/NED, SI): C_nb from q_nb as
     frames.quat_to_rotmat, v_water = v_b − v_c,b, v̇ and ω̇ from ν̇, a = v̇ + ω × v, specific force
@@ -94,7 +94,7 @@ def truth_derived(q, v_b, w_b, nu_dot, v_c_b, g, C, v_water, vdot, a_in, f_sp, w
             f_sp[k, i, 2] = az - g * c[2, 2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def point_specific_force(nu_dot, v, w, down, r, g, out):
     """Specific force [K, N, 3] FRD (m/s²) at lever arm r [3] (m, FRD) from ν̇ [K,N,6], v_b, w_b and
     C_nb's third row [K,N,3]: v̇ + ω × v + ω̇ × r + ω × (ω × r) − g·row, in the order of the numpy

@@ -1,7 +1,7 @@
 """Generation benchmark (not a test): end-to-end dataset generation vs raw mj_step.
 
     python benchmarks/bench_generate.py [--preset paper] [--batch 20] [--duration 100] [--batches 3]
-        [--workers 1] [--writer on] [--cpu 0] [--set dataset.compression=lzf ...] [--scaling]
+        [--workers 1] [--writer thread] [--cpu 0] [--set dataset.compression=lzf ...] [--scaling]
 
 Prints, measured in this run: the end-to-end generation rate (simulated
 vehicle-seconds per wall second: dynamics, autopilots, guidance, waves,
@@ -55,13 +55,11 @@ def pinned(cpu: int | None):
         os.sched_setaffinity(0, before)
 
 
-def end_to_end(cfg: dict, workers: int, writer_process: bool | None = False) -> tuple[float, dict]:
-    """(simulated vehicle-s per wall s, summary); writer_process as generate()'s (default off: one process)."""
+def end_to_end(cfg: dict, workers: int, writer: str | None = "inline") -> tuple[float, dict]:
+    """(simulated vehicle-s per wall s, summary); writer as generate()'s (default inline: one thread)."""
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        summary = datagen.generate(
-            cfg, Path(d) / "bench.h5", workers=workers, progress=False, writer_process=writer_process
-        )
+        summary = datagen.generate(cfg, Path(d) / "bench.h5", workers=workers, progress=False, writer=writer)
         wall = time.perf_counter() - t0
     ds = cfg["dataset"]
     return ds["trajectories"] * ds["duration_s"] / wall, summary
@@ -89,9 +87,10 @@ def main(argv=None):
     ap.add_argument("--scaling", action="store_true", help="also run 2 workers against 1 (2x the batches)")
     ap.add_argument(
         "--writer",
-        choices=("off", "on", "auto"),
-        default="off",
-        help="one worker: compress and write in a second process while the next batch is simulated",
+        choices=("inline", "thread", "process", "auto"),
+        default="inline",
+        help="one worker: write after each batch, or in a thread or a second process while the next batch "
+        "is simulated (auto: generate's default)",
     )
     ap.add_argument("--cpu", type=int, help="one worker, in line: run on this CPU only (and raw mj_step too)")
     ap.add_argument(
@@ -112,9 +111,9 @@ def main(argv=None):
     ]
     cfg = validate_config(raw)
     end_to_end(dict(cfg, dataset=dict(cfg["dataset"], trajectories=1, batch_size=1, duration_s=2.0)), 1)  # warm-up
-    writer = {"off": False, "on": True, "auto": None}[args.writer]
-    if args.cpu is not None and (args.workers > 1 or writer is not False):
-        ap.error("--cpu pins one process: use it with --workers 1 --writer off")
+    writer = None if args.writer == "auto" else args.writer
+    if args.cpu is not None and (args.workers > 1 or writer != "inline"):
+        ap.error("--cpu pins one thread of work: use it with --workers 1 --writer inline")
     with pinned(args.cpu):
         gen_rate, summary = end_to_end(cfg, args.workers, writer)
         raw_rate = raw_mj_step(cfg, args.batch)
@@ -136,7 +135,7 @@ def main(argv=None):
         "batches": args.batches,
         "duration_s": args.duration,
         "workers": args.workers,
-        "writer_process": args.writer,
+        "writer": args.writer,
         "cpu": args.cpu,
         "compression": ds["compression"],
         "float32": ds["float32"],

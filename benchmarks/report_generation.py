@@ -212,7 +212,7 @@ def main(argv=None) -> int:
         "vehicle-seconds per wall second; `ratio` is end-to-end generation (dynamics, waves, guidance, "
         "sensors, truth at 100 Hz, HDF5 writing) over raw `mj_step` of the same batched model with the "
         "forcing off (same integrator, best of three). Also: `python benchmarks/bench_generate.py "
-        "--batch 20 --duration 100 [--cpu 0 | --writer on]` prints one configuration with a JSON last line.\n",
+        "--batch 20 --duration 100 [--cpu 0 | --writer thread]` prints one configuration with a JSON last line.\n",
         f"The two cores of this virtual machine are not equally fast: raw `mj_step` of 20 vehicles runs at "
         f"{cpu_note} vehicle-s/s (each pinned, best of three). A process that moves between them measures a "
         f"mixture, so the one-process tables below run pinned to the faster core (CPU {fast}), raw `mj_step` "
@@ -267,7 +267,7 @@ def main(argv=None) -> int:
     ]
     lines += [
         f"## Simulating against writing (one batch of 20 x 100 s, CPU {fast})\n",
-        "With the writer process the two overlap, so the slower one sets the pace; raw `mj_step` of the "
+        "Written by a thread or process beside the simulation, the two overlap, so the slower one sets the pace; raw `mj_step` of the "
         "same 10,000 steps, forcing off, measured around them, for scale (the better of two repeats):\n",
         "| storage | simulate [s] | compress and write [s] | raw mj_step [s] | ratio bound if the other were free |",
         "| --- | --- | --- | --- | --- |",
@@ -280,7 +280,7 @@ def main(argv=None) -> int:
         )
     lines += [
         "",
-        "With a writer process the ratio can reach the smaller of the two bounds at best; the ≥ 0.30 goal "
+        "Writing beside the simulation (below), the ratio can reach the smaller of the two bounds at best; the ≥ 0.30 goal "
         "needs both the simulation and the writing of a batch to take less than 3.3 times raw `mj_step`.",
         "",
     ]
@@ -288,29 +288,32 @@ def main(argv=None) -> int:
     writer_rows = []
     for batch, batches, duration in ((20, 6, 100.0), (64, 3, 50.0)):
         cfg = config(args.preset, batch, batches, duration)
-        off = paired(cfg, batch, lambda cfg=cfg: end_to_end(cfg, 1, False)[0])
-        on = paired(cfg, batch, lambda cfg=cfg: end_to_end(cfg, 1, True)[0])
-        writer_rows.append((batch, batches, duration, off, on))
+        runs = {w: paired(cfg, batch, lambda cfg=cfg, w=w: end_to_end(cfg, 1, w)[0]) for w in datagen.WRITERS}
+        writer_rows.append((batch, batches, duration, runs))
     lines += [
-        "## Writing off the simulation's path (one worker and a writer process, both cores)\n",
-        "With one worker and several batches, `generate` (by default, from 20,000 simulated vehicle-seconds "
-        "on a machine with more than one CPU) hands each simulated batch to a writer process, which "
-        "compresses it into a staging file while the next batch is simulated; the parent copies the "
-        "compressed chunks (`writer_process` of `generate`, `--writer` of bench_generate.py). Not pinned "
-        "(the system places the two processes, and raw `mj_step` around each run); best of two runs each:\n",
+        "## Writing beside the simulation (one worker; a writer thread or process)\n",
+        "With one worker, `generate(writer=...)` writes each batch `inline` after simulating it, in a "
+        "`thread` while the next batch is simulated (the default for several batches: the compiled "
+        "stepping releases the GIL, so the thread compresses and writes on the second core meanwhile), or "
+        "in a writer `process` through a staging file whose compressed chunks the parent copies "
+        "(`--writer` of bench_generate.py). Not pinned (the system places the threads and processes, and "
+        "raw `mj_step` around each run); the better of two runs each:\n",
         "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
         "| --- | --- | --- | --- | --- |",
     ]
-    for batch, batches, duration, off, on in writer_rows:
-        for label, (rate, raw, ratios) in (("in line", off), ("writer process", on)):
+    for batch, batches, duration, runs in writer_rows:
+        for label, (rate, raw, ratios) in runs.items():
             lines.append(
                 f"| {batches} x {batch} x {duration:g} s | {label} | {rate:,.0f} | {raw:,.0f} | "
                 f"**{rate / raw:.3f}** ({', '.join(f'{r:.3f}' for r in ratios)}) |"
             )
     lines += [
         "",
-        "The writer process uses the second core, so the per-core ratio of the storage table is the fair "
-        "comparison with raw `mj_step`. Arrays are identical either way (tests/data/test_datagen.py).",
+        "The thread and the process use the second core for writing, so per core the storage table's "
+        "ratio is the one to compare with raw `mj_step`. Arrays are identical every way "
+        "(tests/data/test_datagen.py). The process pays for handing the batch over (pickling some 76 MB "
+        "per 20 x 100 s batch) and for the parent's copy of the staged chunks; since ISA-L made writing "
+        "cheap, that costs about what it saves.",
         "",
     ]
     scaling = []

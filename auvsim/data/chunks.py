@@ -36,7 +36,7 @@ def chunk_shape(shape: tuple, itemsize: int) -> tuple:
     return (rows,) + tuple(int(s) for s in shape[1:])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def fletcher32(data) -> int:
     """HDF5's Fletcher-32 checksum (H5_checksum_fletcher32) of a uint8 array: 16-bit big-endian
     words summed in blocks of 360 with 32-bit unsigned arithmetic."""

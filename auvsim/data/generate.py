@@ -316,9 +316,8 @@ def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, lis
     return staging, [index for index, _ in results]
 
 
-#: simulated vehicle-seconds from which a one-worker run writes in a second process by default (about
-#: 40 s of generation; the writer's start-up, about 2 s, would not pay on less)
-WRITER_MIN_VEHICLE_S = 20000.0
+#: how a one-worker run writes its batches (generate's `writer`)
+WRITERS = ("inline", "thread", "process")
 
 
 class _Progress:
@@ -350,12 +349,15 @@ def generate(
     resume: bool = False,
     overwrite: bool = False,
     progress: bool = True,
-    writer_process: bool | None = None,
+    writer: str | None = None,
 ) -> dict:
-    """Generate the dataset of a configuration into `out`; returns a summary dict. writer_process:
-    with one worker, compress and write in a second process while the next batch is simulated
-    (None: when there are several batches, at least WRITER_MIN_VEHICLE_S of simulation and more
-    than one CPU)."""
+    """Generate the dataset of a configuration into `out`; returns a summary dict. writer (one
+    worker): "thread" compresses and writes batch b in a thread while batch b + 1 is simulated (the
+    compiled stepping releases the GIL), "process" does it in a second process through a staging
+    file, "inline" after each batch; None: "thread" when there are several batches and more than
+    one CPU, else "inline" (docs/benchmarks.md measures the three)."""
+    if writer not in (None, *WRITERS):
+        raise ConfigError(f"writer must be one of {', '.join(WRITERS)}, got {writer!r}")
     cfg = validate_config(cfg)
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
@@ -377,7 +379,7 @@ def generate(
             raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None
         raise ConfigError(f"{tmp}: cannot be created ({exc})") from None
     try:
-        done = _fill(f, mode, cfg, specs, workers, client, progress, writer_process)
+        done = _fill(f, mode, cfg, specs, workers, client, progress, writer)
     except (SimulationDiverged, SensorConfigError) as exc:
         raise ConfigError(f"{exc}; the trajectories finished so far are kept in {tmp} (--resume continues)") from None
     except (OSError, KeyError) as exc:
@@ -466,19 +468,11 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
     bar = _Progress(len(specs), len(done), cfg["dataset"]["duration_s"], enabled=progress)
     by_index = {s.index: s for s in specs}
     batches = _batches(todo, cfg["dataset"]["batch_size"])
-    # Writing stays in line with the simulation: a writer thread was tried and was slower in a
-    # one-off comparison (the simulation loop and h5py share the GIL); local workers write their
-    # own staging files instead.
-    if writer is None:  # pays when there is a next batch to simulate meanwhile and enough work for its start-up
-        work = len(todo) * cfg["dataset"]["duration_s"]
-        writer = (
-            workers == 1
-            and client is None
-            and len(batches) > 1
-            and work >= WRITER_MIN_VEHICLE_S
-            and (os.cpu_count() or 1) > 1
-        )
-    if (workers > 1 and client is None) or writer:
+    if writer is None:  # a thread costs no start-up; it pays when there is a next batch to simulate meanwhile
+        writer = "thread" if len(batches) > 1 and (os.cpu_count() or 1) > 1 else "inline"
+    if workers > 1 or client is not None:
+        writer = "inline"  # local workers stage their own batches; a cluster's come back here
+    if (workers > 1 and client is None) or writer == "process":
         # staging files beside the output, compressed by local workers (or, with one worker, by a
         # writer process while the parent simulates the next batch); the parent copies the
         # compressed chunks as they are (H5Ocopy) and adds the scales and the complete mark
@@ -499,6 +493,8 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
                         bar.update()
             finally:
                 Path(staging).unlink(missing_ok=True)
+    elif writer == "thread":
+        _write_in_thread(f, cfg, batches, by_index, bar)
     else:
         for index, groups in _run_batches(cfg, batches, client):
             write_trajectory(f, by_index[index], groups, cfg)
@@ -507,6 +503,33 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
     f.attrs["n_trajectories"] = len(specs)
     f.attrs["complete"] = True
     return done
+
+
+def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
+    """One worker: simulate batch after batch here while a thread writes the previous one into `f`
+    (World.advance, most of a batch's simulation, runs without the GIL). The file is only touched
+    by the thread; a batch being written when the simulation fails or is interrupted is finished
+    first, so the file holds whole trajectories only."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def write(results):
+        for index, groups in results:
+            write_trajectory(f, by_index[index], groups, cfg)
+            bar.update()
+
+    with ThreadPoolExecutor(1, thread_name_prefix="auvsim-writer") as pool:
+        pending = None
+        for b in batches:
+            try:
+                results = simulate_batch(cfg, b)
+            finally:
+                if pending is not None:
+                    pending.result()  # the previous batch is written (or its error raised) first
+                    pending = None
+            pending = pool.submit(write, results)
+            del results
+        if pending is not None:
+            pending.result()
 
 
 def _summary(out, specs, done, cfg, wall) -> dict:

@@ -70,7 +70,7 @@ def _call_mj_step(typingctx, function, model, data):
     return sig, codegen
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def advance(
     calls,
     n_steps,

@@ -69,9 +69,24 @@ def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch
     real = datagen._run_with_writer
     monkeypatch.setattr(datagen, "_run_with_writer", lambda *a: (used.append(1), (yield from real(*a)))[1])
     p = tmp_path / "writer.h5"
-    datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer_process=True)
+    datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer="process")
     assert used and sorted(x.name for x in tmp_path.iterdir()) == ["writer.h5"]
     assert_same(arrays(reference), arrays(p))
+
+
+@pytest.mark.parametrize("writer", ["thread", "inline"])
+def test_each_writer_gives_the_same_arrays(reference, tmp_path, writer):
+    """A writer thread (batch b written while b + 1 is simulated; the default for several batches)
+    and writing in line after each batch store the same arrays as the reference."""
+    p = tmp_path / f"{writer}.h5"
+    datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer=writer)
+    assert_same(arrays(reference), arrays(p))
+
+
+def test_an_unknown_writer_is_refused_by_name(tmp_path):
+    with pytest.raises(ConfigError, match="writer must be one of inline, thread, process"):
+        datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fast")
+    assert not list(tmp_path.iterdir())
 
 
 def test_format_attributes_units_and_compression(reference):
