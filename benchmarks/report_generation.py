@@ -213,10 +213,11 @@ def main(argv=None) -> int:
         "sensors, truth at 100 Hz, HDF5 writing) over raw `mj_step` of the same batched model with the "
         "forcing off (same integrator, best of three). Also: `python benchmarks/bench_generate.py "
         "--batch 20 --duration 100 [--cpu 0 | --writer thread]` prints one configuration with a JSON last line.\n",
-        f"The two cores of this virtual machine are not equally fast: raw `mj_step` of 20 vehicles runs at "
-        f"{cpu_note} vehicle-s/s (each pinned, best of three). A process that moves between them measures a "
-        f"mixture, so the one-process tables below run pinned to the faster core (CPU {fast}), raw `mj_step` "
-        "included.\n",
+        f"Raw `mj_step` of 20 vehicles runs at {cpu_note} vehicle-s/s on the two cores (each pinned, best "
+        f"of three; they differ by {100 * (max(per_cpu.values()) / min(per_cpu.values()) - 1):.0f} % in this "
+        "run). The cores of a virtual machine need not be equally fast, and a process that moves between "
+        f"them measures a mixture, so the one-process tables below run pinned to the faster one (CPU {fast}), "
+        "raw `mj_step` included.\n",
         f"## Storage options, one process on CPU {fast} (`dataset.compression`, `dataset.float32`)\n",
         "Each ratio is the best of two runs, each taken to raw `mj_step` measured just before and after it "
         "(all runs' ratios in brackets).\n",
@@ -261,7 +262,7 @@ def main(argv=None) -> int:
         "",
         "The default stays gzip level 1: every HDF5 reader decodes it (lzf is h5py's own filter, which "
         "netCDF-C and the HDF5 command-line tools lack). Its chunks are deflated by ISA-L (auvsim/data/chunks.py, "
-        "format version 5), about ten times faster than zlib for files about 3 % larger; lzf or float32 "
+        "format version 5), about ten times faster than zlib, for files about 4 % larger (11.69 MB per 400 s trajectory with zlib at format version 4); lzf or float32 "
         "trade portability or precision for speed and size and are one setting away.",
         "",
     ]
@@ -333,8 +334,8 @@ def main(argv=None) -> int:
         f"{startup:.1f} s here to import the generator, build a World and step it), which more batches per "
         "worker amortise; each worker compresses its batch into a staging file, the parent copies the "
         "compressed chunks into the dataset. Each repeat measures one worker pinned to each core, then two "
-        "workers; with unequal cores, two workers can at best match the sum of the two cores' rates, so "
-        "the table gives that reference beside twice the faster core (the better of two repeats; all "
+        "workers; two workers can at best match the sum of the two cores' rates (less than twice the faster one "
+        "where the cores differ), so the table gives both references (the better of two repeats; all "
         "repeats' two / sum in brackets):\n",
         "| batches per worker | one worker, " + ", ".join(f"CPU {c}" for c in per_cpu) + " | two workers | "
         "two / (2 x faster one) | two / (sum of the two cores) |",

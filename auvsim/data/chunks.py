@@ -2,7 +2,7 @@
 
 A stored array passes HDF5's filter pipeline shuffle → deflate → Fletcher-32. Zlib's
 DEFLATE at level 1 took most of a generation's writing time; ISA-L's (the `isal`
-package) is about ten times faster for streams 2 % larger, and any zlib inflates
+package) is about ten times faster, for files about 4 % larger, and any zlib inflates
 them. So `write_gzip` creates the dataset with exactly those filters (every HDF5
 reader decodes it as before) and writes each chunk already encoded
 (`write_direct_chunk`): the byte shuffle in numpy, DEFLATE in zlib format by ISA-L

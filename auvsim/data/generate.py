@@ -12,8 +12,10 @@ finished trajectories and drops a half-written one. The format is described
 in docs/FORMAT.md. With local workers (workers > 1), each worker compresses its
 batch into a staging file FILE.partial.batchNNNNNN.h5 and the parent copies the
 compressed chunks into FILE.partial (H5Ocopy), so compression scales with the
-workers; storage options: dataset.compression (gzip level dataset.compression_level,
-lzf, none) and dataset.float32 (docs/benchmarks.md measures them).
+workers. With one worker, a batch is written by a thread while the next is simulated
+(`writer`). Storage options: dataset.compression (gzip level dataset.compression_level, its
+chunks deflated by ISA-L, auvsim/data/chunks.py; lzf; none) and dataset.float32
+(docs/benchmarks.md measures them).
 """
 
 from __future__ import annotations
