@@ -481,6 +481,14 @@ class World:
         fins = (self._fin_step, self._fin_target)
         limits = (self.max_speed_mps**2, self.max_rate_rps**2)
         truth_rows, tap_rows = np.asarray(truth_rows, np.int64), np.asarray(tap_rows, np.int64).reshape(len(taps), -1)
+        # compiled code does not check bounds: refuse rows outside the buffers here
+        if truth_rows.shape != (n_steps,) or tap_rows.shape[1] != n_steps:
+            raise ValueError(f"World.advance: need {n_steps} truth rows and {n_steps} rows per tap")
+        for rows, buffers in ((truth_rows, truth), *zip(tap_rows, taps)):
+            top = int(rows.max()) if rows.size else -1
+            kept = [b for b in buffers if len(b)]  # a tap's fields of length 0 are not written
+            if top >= 0 and any(len(b) <= top or (b.ndim > 1 and b.shape[1] != self.n) for b in kept):
+                raise ValueError(f"World.advance: row {top} or {self.n} vehicles do not fit the buffers")
         j = 0
         while j < n_steps:
             if cur.varying:

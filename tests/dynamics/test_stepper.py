@@ -102,3 +102,21 @@ def test_compiled_kinematics_is_bit_identical_to_numpy():
     for a, b in zip(world.kinematics(), world.kinematics_numpy()):
         np.testing.assert_array_equal(a, b)
     assert np.abs(world.kinematics()[4]).max() > 1e-3  # the vehicles turn
+
+
+def test_advance_refuses_rows_outside_its_buffers():
+    """The compiled loop does not check bounds; World.advance refuses what would write past a buffer."""
+    from auvsim.dynamics.simulate import _NO_TAP
+    from auvsim.dynamics.truth import TruthRecorder
+
+    world = _setup()[0]
+    rec = TruthRecorder(5, world.n, 9.81)
+    with world.stepping():
+        with pytest.raises(ValueError, match="row 5"):
+            world.advance(2, [4, 5], rec.rows(), [[-1, -1]], (_NO_TAP,))
+        with pytest.raises(ValueError, match="do not fit"):
+            world.advance(1, [0], TruthRecorder(5, world.n + 1, 9.81).rows(), [[-1]], (_NO_TAP,))
+        with pytest.raises(ValueError, match="need 2 truth rows"):
+            world.advance(2, [0], rec.rows(), [[-1, -1]], (_NO_TAP,))
+        world.advance(2, [3, 4], rec.rows(), [[-1, -1]], (_NO_TAP,))  # the last rows fit
+    assert rec.time_s[4] == pytest.approx(0.01)
