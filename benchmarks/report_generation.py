@@ -364,7 +364,7 @@ def main(argv=None) -> int:
         'MuJoCo calls the passive-force callback at each of RK4\'s four stages. `World(callback="python")` '
         "calls the numba kernel from a Python callable; the default is a numba `cfunc` MuJoCo calls "
         "directly (auvsim/dynamics/passive_callback.py). `World.advance` (auvsim/dynamics/stepper.py), "
-        "which `simulate.run` uses between the controller's and the DVL's steps, also keeps the rest of "
+        "which `simulate.run` uses between the controller's steps, also keeps the rest of "
         "the step out of Python: it calls MuJoCo's C `mj_step` from numba and does the current, waves, "
         "fin slew, divergence check and truth row inside. All three are bit-identical "
         "(tests/dynamics/test_passive_callback.py, tests/dynamics/test_stepper.py).\n",

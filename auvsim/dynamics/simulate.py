@@ -32,8 +32,8 @@ def run(
     imu.DepthSensor) samples at its own steps and keeps its record (sensor.result()).
     compiled: step the runs of steps between the controller's and the Python sensors' steps
     in one compiled call each (World.advance; default: where the World can), recording truth
-    and the tapped sensors (those whose `tap()` gives buffers: the IMU without increments, the
-    depth sensor) inside it; bit-identical to stepping in Python. Raises SimulationDiverged."""
+    and the tapped sensors (those whose `tap(world)` gives buffers: the IMU without increments,
+    the depth sensor, the DVL) inside it; bit-identical to stepping in Python. Raises SimulationDiverged."""
     if not np.isfinite(duration_s) or duration_s <= 0:
         raise ValueError(f"duration_s must be > 0, got {duration_s}")
     n_steps = int(round(duration_s / world.dt))
@@ -91,14 +91,14 @@ def _rows(n_steps: int, steps: np.ndarray) -> np.ndarray:
 
 def _compiled_loop(world, n_steps, controller, control_every, record_every, sensors, sensor_steps, due, rec):
     """Like _loop, with the runs of steps where no Python has to run done by World.advance: Python
-    runs at the controller's steps, at the steps of the sensors that are not tapped (the DVL), and
-    at the last step (an evaluation, no step)."""
+    runs at the controller's steps, at the steps of the sensors that are not tapped, and at the
+    last step (an evaluation, no step)."""
     truth_rows = _rows(n_steps, np.arange(0, n_steps + 1, record_every))
     tapped, taps, tap_rows = [], [], []
     python = np.zeros(n_steps + 1, bool)
     python[n_steps] = True
     for s, (ks, _) in zip(sensors, sensor_steps):
-        tap = s.tap() if hasattr(s, "tap") else None
+        tap = s.tap(world) if hasattr(s, "tap") else None
         if tap is not None and len(tap[0]) >= len(ks):
             tapped.append(s)
             taps.append(tap)
@@ -137,4 +137,5 @@ _NO_TAP = (
     np.zeros((0, 0, 3)),
     np.zeros((0, 0, 3)),
     np.zeros((0, 0, 3)),
+    np.zeros((0, 0, 3, 3)),
 )

@@ -7,8 +7,8 @@ recorded, a copy of the captured dynamics. For 20 vehicles that Python costs abo
 much as MuJoCo's own step. `advance` below does the same work for a run of steps in one
 compiled call: it calls MuJoCo's C `mj_step` directly (its address from libmujoco, the
 library the Python bindings load) and writes the recorded rows straight into the
-ground-truth recorder's arrays and the evaluation taps (the IMU's and the depth sensor's
-buffers). `simulate.run`
+ground-truth recorder's arrays and the evaluation taps (the IMU's, the depth sensor's and
+the DVL's buffers). `simulate.run`
 calls it between the steps where Python must run (the controller, the DVL and depth
 sensors); the result is bit-identical to stepping with `World.step`
 (tests/dynamics/test_stepper.py).
@@ -97,8 +97,8 @@ def advance(
     limits: (max speed², max rate²); out: the callback's captured outputs (ν̇, C_nb, v_b, w_b,
     v_c_b). Step j (0-based) is captured when truth_rows[j] or a tap_rows[., j] is >= 0 and
     written to that row of truth (time [K], pos_ned, q_nb, v_b, w_b, v_c_b, ν̇, actuators,
-    commands) and of each tap (time [K], pos_ned, ν̇, v_b, w_b, C_nb's third row; a field of
-    length 0 is not kept). Returns (steps done, time after them, index of a diverged vehicle or
+    commands) and of each tap (time [K], pos_ned, ν̇, v_b, w_b, C_nb's third row, C_nb; a field
+    of length 0 is not kept). Returns (steps done, time after them, index of a diverged vehicle or
     -1); it stops after the step where a vehicle diverged."""
     f_step, m_addr, d_addr = calls
     qpos, qvel, ctrl, act = mj
@@ -187,8 +187,12 @@ def _tap_pose(tap, row, t, qpos):
 @numba.njit(cache=True)
 def _tap_evaluation(tap, row, o_nd, o_vb, o_wb, o_C):
     """The captured evaluation into a tap's row (fields of length 0 are skipped)."""
-    p_nd, p_v, p_w, p_down = tap[2], tap[3], tap[4], tap[5]
+    p_nd, p_v, p_w, p_down, p_C = tap[2], tap[3], tap[4], tap[5], tap[6]
     for i in range(o_nd.shape[0]):
+        if p_C.shape[0]:
+            for a in range(3):
+                for b in range(3):
+                    p_C[row, i, a, b] = o_C[i, a, b]
         for a in range(3):
             if p_v.shape[0]:
                 p_v[row, i, a] = o_vb[i, a]

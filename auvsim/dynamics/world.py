@@ -465,8 +465,8 @@ class World:
         Step j captures the dynamics where truth_rows[j] or a tap_rows[m, j] is >= 0 and writes, at
         that row, the state before the step into `truth` (time [K], pos_ned [K,N,3], q_nb [K,N,4],
         v_b, w_b, v_c_b [K,N,3], ν̇ [K,N,6], actuators, commands [K,N,3]) and into tap m of `taps`
-        (time [K], pos_ned [K,N,3], ν̇ [K,N,6], v_b, w_b [K,N,3], C_nb's third row [K,N,3]; a
-        field of length 0 is not kept). Bit-identical to `step` with `pose`, `controls` and
+        (time [K], pos_ned [K,N,3], ν̇ [K,N,6], v_b, w_b [K,N,3], C_nb's third row [K,N,3], C_nb
+        [K,N,3,3]; a field of length 0 is not kept). Bit-identical to `step` with `pose`, `controls` and
         `last_eval` read before and after each step. Raises SimulationDiverged like `step`."""
         if not self.can_advance:
             raise RuntimeError("World.advance needs callback='compiled' and the forcing on")

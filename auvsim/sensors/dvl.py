@@ -191,12 +191,18 @@ RECORD_FIELDS = {
 }
 
 
-_LABEL_KEYS = ("vdot_b_mps2", "a_inertial_b_mps2", "v_b_mps")
 
 
 #: DVL error terms that may differ per vehicle (DVL(per_vehicle=...), drawn per trajectory
 #: from [min, max] ranges of the dataset configuration)
 PER_VEHICLE_KEYS = ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "axis_noise_mps")
+
+
+class _State:
+    """The part of a dynamics evaluation a DVL measurement reads (arrays [N, ...], FRD/NED)."""
+
+    def __init__(self, C_nb, v_b, w_b):
+        self.C_nb, self.v_b, self.w_b = C_nb, v_b, w_b
 
 
 class DVL:
@@ -255,7 +261,7 @@ class DVL:
         else:
             self.err_vec = None
         self._records: list[dict] = []
-        self._pending: dict[int, dict] = {}
+        self._buf, self._i, self._world = None, 0, None
 
     # -------------------------------------------------------------- schedule
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
@@ -271,47 +277,70 @@ class DVL:
         self.k_stamp = steps_on_grid(stamps, dt, "dvl.rate_hz")
         k_meas = steps_on_grid(stamps[:, None] - self.latency[None, :], dt, "dvl.latency_s")  # [pings, N]
         self.dt = dt
-        self._stamp_of = {int(ks): p for p, ks in enumerate(self.k_stamp)}
-        self._meas_at: dict[int, list] = {}
-        for p in range(len(stamps)):
-            for km in np.unique(k_meas[p]):
-                self._meas_at.setdefault(int(km), []).append((p, np.flatnonzero(k_meas[p] == km)))
-        return np.union1d(k_meas.ravel(), self.k_stamp)
+        self.k_meas = k_meas
+        self._steps = np.union1d(k_meas.ravel(), self.k_stamp)
+        self._steps_run = self._steps[self._steps <= n_steps]
+        self._buf, self._i = None, 0
+        return self._steps
 
     # -------------------------------------------------------------- sampling
+    # A ping has two parts: the measurement of each vehicle at measured_at = stamp − latency and
+    # the truth labels at its stamp. Sampling keeps the state at those steps (time, position,
+    # ν̇, v_b, w_b, C_nb of every vehicle, in a buffer World.advance can also fill: `tap`); the
+    # pings are computed from it in `result`, in stamp order, each vehicle's noise from its own
+    # stream in its own order, so the numbers are those of measuring during the run.
+    def _buffers(self, world):
+        if world.seabed is None:
+            raise SensorConfigError("dvl: the world has no seabed to bottom-track (World(seabed=...))")
+        self._world = world
+        if self._buf is None:
+            k, n = max(len(self._steps_run), 1), self.n
+            self._buf = (
+                np.empty(k),
+                np.empty((k, n, 3)),
+                np.empty((k, n, 6)),
+                np.empty((k, n, 3)),
+                np.empty((k, n, 3)),
+                np.zeros((0, 0, 3)),
+                np.empty((k, n, 3, 3)),
+            )
+        return self._buf
+
     def sample(self, k: int, world, ev, pos_ned, q_nb) -> None:
-        """A ping has two parts: the measurement of each vehicle at measured_at = stamp − latency
-        and the truth labels at its stamp. With latency ≥ 0 the measurement comes first, with
-        latency < 0 the stamp; the record is complete (and kept, in stamp order) once all parts
-        are taken."""
-        if k in self._stamp_of:
-            p = self._stamp_of[k]
-            part = self._part(p)
-            part["vdot_b_mps2"] = ev.nu_dot[:, :3].copy()
-            part["a_inertial_b_mps2"] = ev.nu_dot[:, :3] + frames.cross(ev.w_b, ev.v_b)
-            part["v_b_mps"] = ev.v_b.copy()
-            self._complete(p)
-        for p, sel in self._meas_at.get(k, ()):
-            part = self._part(p)
-            meas = self._measure(world, ev, pos_ned, self.k_stamp[p] * self.dt, k * self.dt, sel)
-            for key, v in meas.items():
-                if key not in part:
-                    part[key] = np.empty((self.n,) + v.shape[1:], v.dtype)
-                part[key][sel] = v
-            part["_measured"] += len(sel)
-            self._complete(p)
+        """Keep the state at step k (one of `steps`); the pings are computed in `result`."""
+        t, pos, nu_dot, v, w, _, C = self._buffers(world)
+        i = self._i
+        t[i], pos[i], nu_dot[i], v[i], w[i], C[i] = ev.time_s, pos_ned, ev.nu_dot, ev.v_b, ev.w_b, ev.C_nb
+        self._i += 1
 
-    def _part(self, p: int) -> dict:
-        return self._pending.setdefault(p, {"_measured": 0})
+    def tap(self, world):
+        """For compiled stepping (World.advance): the evaluation tap (time [K], pos_ned [K,N,3], ν̇
+        [K,N,6], v_b, w_b [K,N,3], no third row, C_nb [K,N,3,3]) for every step of `steps` in the
+        run. `tapped(k)`: rows 0..k-1 are written."""
+        return self._buffers(world)
 
-    def _complete(self, p: int) -> None:
-        part = self._pending[p]
-        if "v_b_mps" in part and part["_measured"] == self.n:
-            # the original field order: measurement fields first, then the truth labels
-            rec = {key: part[key] for key in part if key not in _LABEL_KEYS and key != "_measured"}
-            rec.update({key: part[key] for key in _LABEL_KEYS})
+    def tapped(self, k: int) -> None:
+        self._i = k
+
+    def _pings(self) -> None:
+        """The pings whose steps were all sampled, from the kept states, in stamp order."""
+        if self._buf is None or self._i == 0:
+            return
+        t, pos, nu_dot, v, w, _, C = self._buf
+        sampled = self._steps_run[: self._i]
+        row = {int(k): r for r, k in enumerate(sampled)}
+        every = np.arange(self.n)
+        for p, ks in enumerate(self.k_stamp):
+            km = self.k_meas[p]
+            if int(ks) not in row or any(int(k) not in row for k in km):
+                continue
+            rs, rm = row[int(ks)], np.array([row[int(k)] for k in km])
+            ev = _State(C[rm, every], v[rm, every], w[rm, every])
+            rec = self._measure(self._world, ev, pos[rm, every], ks * self.dt, km * self.dt, every)
+            rec["vdot_b_mps2"] = nu_dot[rs, :, :3].copy()  # the truth labels at the stamp
+            rec["a_inertial_b_mps2"] = nu_dot[rs, :, :3] + frames.cross(w[rs], v[rs])
+            rec["v_b_mps"] = v[rs].copy()
             self._records.append(rec)
-            del self._pending[p]
 
     def _measure(self, world, ev, pos_ned, stamp, t_meas, sel) -> dict:
         """Measurements of the vehicles `sel` (indices) at the current state; arrays [len(sel), ...]."""
@@ -394,7 +423,7 @@ class DVL:
         altitude = world.seabed.altitude(origin_ned)
         return {
             "time_s": np.full(m_sel, stamp),
-            "measured_at_s": np.full(m_sel, t_meas),
+            "measured_at_s": np.broadcast_to(np.asarray(t_meas, float), (m_sel,)).copy(),
             "beam_velocity_mps": np.where(valid, y, np.nan),
             "beam_range_m": np.where(valid, ranges, np.nan),
             "beam_valid": valid,
@@ -409,6 +438,8 @@ class DVL:
     def result(self) -> dict:
         """The pings as arrays [pings, N, ...] (time_s as [pings]; measured_at_s [pings, N],
         since each vehicle may have its own latency)."""
+        if not self._records:
+            self._pings()
         if not self._records:
             return {}
         out = {k: np.stack([r[k] for r in self._records]) for k in self._records[0]}

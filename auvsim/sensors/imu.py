@@ -151,7 +151,7 @@ class IMU:
             self._prev = (np.array(q_nb, float), v_imu, ev.time_s)
         self._i += 1
 
-    def tap(self):
+    def tap(self, world=None):
         """For compiled stepping (World.advance): the evaluation tap (time [K], no position, ν̇
         [K,N,6], v_b, w_b [K,N,3], C_nb's third row [K,N,3]) preallocated for every sample of the
         run, or None when a sample needs more than a copy of the dynamics (increments).
@@ -161,7 +161,7 @@ class IMU:
         if self._buf is None:
             self._grow(max(self._cap, 1))
         b = self._buf
-        return (b["t"], NO_FIELD, b["nu_dot"], b["v"], b["w"], b["down"])
+        return (b["t"], NO_FIELD, b["nu_dot"], b["v"], b["w"], b["down"], NO_FIELD_33)
 
     def tapped(self, k: int) -> None:
         self._i = k
@@ -287,12 +287,12 @@ class DepthSensor:
         self._down[self._i] = ev.C_nb[:, 2, :]
         self._i += 1
 
-    def tap(self):
+    def tap(self, world=None):
         """For compiled stepping (World.advance): the evaluation tap (time [K], pos_ned [K,N,3], no ν̇,
         v_b or w_b, C_nb's third row [K,N,3]) preallocated for every sample. `tapped(k)`: rows 0..k-1
         are written."""
         self._buffers()
-        return (self._t, self._pos, NO_FIELD_6, NO_FIELD, NO_FIELD, self._down)
+        return (self._t, self._pos, NO_FIELD_6, NO_FIELD, NO_FIELD, self._down, NO_FIELD_33)
 
     def tapped(self, k: int) -> None:
         self._i = k
@@ -313,6 +313,7 @@ class DepthSensor:
 #: a field an evaluation tap does not keep (World.advance)
 NO_FIELD = np.zeros((0, 0, 3))
 NO_FIELD_6 = np.zeros((0, 0, 6))
+NO_FIELD_33 = np.zeros((0, 0, 3, 3))
 
 
 #: stored fields of the imu and depth groups: name -> (unit, frame, description)

@@ -36,7 +36,9 @@ def _setup(compiled_callback=True, waves=True, increments=False):
     MissionController.initial_state(world, missions, origin_ne_m=np.array([[0, 0], [50, 0], [0, 50]]))
     controller = MissionController(world, missions, 0.1)
     sensors = [
-        DVL(DVLConfig(), SEEDS),
+        DVL(
+            DVLConfig(), SEEDS, per_vehicle=[{"latency_s": 0.23}, {"latency_s": -0.1}, {}], latency_range_s=(-0.1, 0.3)
+        ),
         IMU(IMUConfig(increments=increments), SEEDS),
         DepthSensor(DepthSensorConfig(lever_arm_m=(0.3, 0.0, -0.1)), SEEDS),
     ]
@@ -63,6 +65,9 @@ def test_compiled_stepping_records_bit_identical_arrays(waves, increments):
     assert py["truth/time_s"][-1] == pytest.approx(30.0)
     assert np.ptp(py["truth/pos_ned_m"][:, :, 0]) > 10  # the vehicles moved
     assert np.isfinite(py["depth/depth_m"]).all() and np.ptp(py["imu/specific_force_mps2"]) > 0.1
+    lag = py["dvl/time_s"][:, None] - py["dvl/measured_at_s"]  # each vehicle's own latency
+    np.testing.assert_allclose(lag, np.broadcast_to([0.23, -0.1, 0.0], lag.shape), atol=1e-9)
+    assert np.isfinite(py["dvl/velocity_dvl_mps"]).mean() > 0.5
 
 
 def test_run_uses_the_compiled_loop_only_where_the_world_can():
