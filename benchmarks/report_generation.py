@@ -46,13 +46,16 @@ PARTS = [
     ("compressing and checksumming chunks (ISA-L, shuffle, Fletcher-32)", ("data/chunks.py", "isal")),
     (
         "compiled stepping (World.advance: mj_step with the compiled forcing callback, waves, current, "
-        "fin slew, checks, truth and IMU/depth rows)",
+        "fin slew, checks, truth and sensor rows)",
         ("stepper.py",),
     ),
-    ("mj_step called from Python (the DVL's steps, evaluations)", ("mj_step", "mj_forward")),
+    ("mj_step and mj_forward called from Python (the last step's evaluation)", ("mj_step", "mj_forward")),
     ("waves and current outside compiled stepping", ("waves.py", "current.py")),
     ("guidance and autopilots", ("maneuvers.py", "autopilot.py")),
-    ("DVL sensor (ray casts, noise, least squares per vehicle)", ("sensors/dvl.py", "mj_rayHfield", "lstsq")),
+    (
+        "DVL pings computed after the run (ray casts, noise, least squares per vehicle)",
+        ("sensors/dvl.py", "mj_rayHfield", "lstsq"),
+    ),
     ("IMU and depth sensors (noise and bias for all samples)", ("sensors/imu.py", "_linear_filter")),
     ("truth recorder (derived fields)", ("truth.py",)),
     ("world, run loop, frames", ("world.py", "simulate.py", "frames.py", "frames_jit.py", "dynamics/kernel.py")),
@@ -366,7 +369,7 @@ def main(argv=None) -> int:
         "directly (auvsim/dynamics/passive_callback.py). `World.advance` (auvsim/dynamics/stepper.py), "
         "which `simulate.run` uses between the controller's steps, also keeps the rest of "
         "the step out of Python: it calls MuJoCo's C `mj_step` from numba and does the current, waves, "
-        "fin slew, divergence check and truth row inside. All three are bit-identical "
+        "fin slew, divergence check and the truth and sensor rows inside. All three are bit-identical "
         "(tests/dynamics/test_passive_callback.py, tests/dynamics/test_stepper.py).\n",
         "| stepping | µs per step | x raw `mj_step` |",
         "| --- | --- | --- |",

@@ -191,8 +191,6 @@ RECORD_FIELDS = {
 }
 
 
-
-
 #: DVL error terms that may differ per vehicle (DVL(per_vehicle=...), drawn per trajectory
 #: from [min, max] ranges of the dataset configuration)
 PER_VEHICLE_KEYS = ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "axis_noise_mps")
@@ -343,7 +341,8 @@ class DVL:
             self._records.append(rec)
 
     def _measure(self, world, ev, pos_ned, stamp, t_meas, sel) -> dict:
-        """Measurements of the vehicles `sel` (indices) at the current state; arrays [len(sel), ...]."""
+        """Measurements of the vehicles `sel` (indices) in the state `ev` (C_nb, v_b, w_b) and pos_ned,
+        stamped `stamp` and measured at t_meas [s] (a number or one per vehicle); arrays [len(sel), ...]."""
         if world.seabed is None:
             raise SensorConfigError("dvl: the world has no seabed to bottom-track (World(seabed=...))")
         c, nb = self.config, self.nb
