@@ -24,6 +24,32 @@ def mj_body_rotation(qpos, i, R):
     R[2, 2] = 1 - 2 * (qx * qx + qy * qy) * inv
 
 
+@numba.njit(cache=True, inline="always")
+def quat_to_rotmat9(w, x, y, z):
+    """The nine entries (row by row) of frames.quat_to_rotmat for one quaternion (w, x, y, z), not
+    normalised, in the same operations (bit-identical)."""
+    return (
+        1 - 2 * (y * y + z * z),
+        2 * (x * y - w * z),
+        2 * (x * z + w * y),
+        2 * (x * y + w * z),
+        1 - 2 * (x * x + z * z),
+        2 * (y * z - w * x),
+        2 * (x * z - w * y),
+        2 * (y * z + w * x),
+        1 - 2 * (x * x + y * y),
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def mj_pos_to_ned(qpos, i, out):
+    """Vehicle i's position from MuJoCo's free-joint qpos (world NWU) into out [3] (NED, m), as
+    frames.mj_to_ned."""
+    out[0] = qpos[7 * i] * 1.0
+    out[1] = qpos[7 * i + 1] * -1.0
+    out[2] = qpos[7 * i + 2] * -1.0
+
+
 @numba.njit(cache=True)
 def mj_kinematics(qpos, qvel, pos, q, C, v_b, w_b):
     """World.kinematics for free-joint vehicles from MuJoCo's qpos [7N] / qvel [6N] (world NWU, body
@@ -32,15 +58,7 @@ def mj_kinematics(qpos, qvel, pos, q, C, v_b, w_b):
     the FLIP sign flips, so the results are bit-identical to the numpy path."""
     for i in range(pos.shape[0]):
         w, x, y, z = qpos[7 * i + 3], qpos[7 * i + 4], qpos[7 * i + 5], qpos[7 * i + 6]
-        r00 = 1 - 2 * (y * y + z * z)
-        r01 = 2 * (x * y - w * z)
-        r02 = 2 * (x * z + w * y)
-        r10 = 2 * (x * y + w * z)
-        r11 = 1 - 2 * (x * x + z * z)
-        r12 = 2 * (y * z - w * x)
-        r20 = 2 * (x * z - w * y)
-        r21 = 2 * (y * z + w * x)
-        r22 = 1 - 2 * (x * x + y * y)
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = quat_to_rotmat9(w, x, y, z)
         C[i, 0, 0], C[i, 0, 1], C[i, 0, 2] = r00 * 1.0, r01 * -1.0, r02 * -1.0
         C[i, 1, 0], C[i, 1, 1], C[i, 1, 2] = r10 * -1.0, r11 * 1.0, r12 * 1.0
         C[i, 2, 0], C[i, 2, 1], C[i, 2, 2] = r20 * -1.0, r21 * 1.0, r22 * 1.0
@@ -51,9 +69,7 @@ def mj_kinematics(qpos, qvel, pos, q, C, v_b, w_b):
         w_b[i, 0] = qvel[6 * i + 3] * 1.0
         w_b[i, 1] = qvel[6 * i + 4] * -1.0
         w_b[i, 2] = qvel[6 * i + 5] * -1.0
-        pos[i, 0] = qpos[7 * i] * 1.0
-        pos[i, 1] = qpos[7 * i + 1] * -1.0
-        pos[i, 2] = qpos[7 * i + 2] * -1.0
+        mj_pos_to_ned(qpos, i, pos[i])
         q[i, 0], q[i, 1], q[i, 2], q[i, 3] = w * 1.0, x * 1.0, y * -1.0, z * -1.0
 
 
@@ -67,15 +83,9 @@ def truth_derived(q, v_b, w_b, nu_dot, v_c_b, g, C, v_water, vdot, a_in, f_sp, w
         for i in range(q.shape[1]):
             w, x, y, z = q[k, i, 0], q[k, i, 1], q[k, i, 2], q[k, i, 3]
             c = C[k, i]
-            c[0, 0] = 1 - 2 * (y * y + z * z)
-            c[0, 1] = 2 * (x * y - w * z)
-            c[0, 2] = 2 * (x * z + w * y)
-            c[1, 0] = 2 * (x * y + w * z)
-            c[1, 1] = 1 - 2 * (x * x + z * z)
-            c[1, 2] = 2 * (y * z - w * x)
-            c[2, 0] = 2 * (x * z - w * y)
-            c[2, 1] = 2 * (y * z + w * x)
-            c[2, 2] = 1 - 2 * (x * x + y * y)
+            c[0, 0], c[0, 1], c[0, 2], c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2] = quat_to_rotmat9(
+                w, x, y, z
+            )
             vx, vy, vz = v_b[k, i, 0], v_b[k, i, 1], v_b[k, i, 2]
             p, qq, r = w_b[k, i, 0], w_b[k, i, 1], w_b[k, i, 2]
             cx = qq * vz - r * vy

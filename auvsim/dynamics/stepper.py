@@ -33,6 +33,7 @@ from numba.extending import intrinsic
 from auvsim.dynamics.kernel import first_bad_vehicle, slew_fins
 from auvsim.dynamics.passive_callback import CAPTURE
 from auvsim.environment.waves import wave_step_kernel
+from auvsim.frames_jit import mj_pos_to_ned
 
 
 def _libmujoco() -> ctypes.CDLL:
@@ -121,9 +122,7 @@ def advance(
         if rt >= 0:  # the state before the step, as World.pose and World.controls give it
             t_time[rt] = t
             for i in range(n):
-                t_pos[rt, i, 0] = qpos[7 * i] * 1.0
-                t_pos[rt, i, 1] = qpos[7 * i + 1] * -1.0
-                t_pos[rt, i, 2] = qpos[7 * i + 2] * -1.0
+                mj_pos_to_ned(qpos, i, t_pos[rt, i])
                 t_q[rt, i, 0] = qpos[7 * i + 3] * 1.0
                 t_q[rt, i, 1] = qpos[7 * i + 4] * 1.0
                 t_q[rt, i, 2] = qpos[7 * i + 5] * -1.0
@@ -179,9 +178,7 @@ def _tap_pose(tap, row, t, qpos):
     p_time[row] = t
     if p_pos.shape[0]:
         for i in range(p_pos.shape[1]):
-            p_pos[row, i, 0] = qpos[7 * i] * 1.0
-            p_pos[row, i, 1] = qpos[7 * i + 1] * -1.0
-            p_pos[row, i, 2] = qpos[7 * i + 2] * -1.0
+            mj_pos_to_ned(qpos, i, p_pos[row, i])
 
 
 @numba.njit(cache=True)

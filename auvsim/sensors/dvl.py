@@ -325,14 +325,14 @@ class DVL:
         if self._buf is None or self._i == 0:
             return
         t, pos, nu_dot, v, w, _, C = self._buf
-        sampled = self._steps_run[: self._i]
-        row = {int(k): r for r, k in enumerate(sampled)}
+        sampled = self._steps_run[: self._i]  # sorted
         every = np.arange(self.n)
         for p, ks in enumerate(self.k_stamp):
-            km = self.k_meas[p]
-            if int(ks) not in row or any(int(k) not in row for k in km):
-                continue
-            rs, rm = row[int(ks)], np.array([row[int(k)] for k in km])
+            steps = np.append(self.k_meas[p], ks)  # each vehicle's measurement step, then the stamp
+            rows = np.minimum(np.searchsorted(sampled, steps), len(sampled) - 1)
+            if not np.array_equal(sampled[rows], steps):
+                continue  # a step of this ping was not reached
+            km, rm, rs = self.k_meas[p], rows[:-1], rows[-1]
             ev = _State(C[rm, every], v[rm, every], w[rm, every])
             rec = self._measure(self._world, ev, pos[rm, every], ks * self.dt, km * self.dt, every)
             rec["vdot_b_mps2"] = nu_dot[rs, :, :3].copy()  # the truth labels at the stamp
