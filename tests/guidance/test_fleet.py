@@ -1,0 +1,107 @@
+"""FleetGuidance (all vehicles at once) gives MissionGuidance's targets (one vehicle at a time) bit for bit."""
+
+import math
+
+import numpy as np
+import pytest
+
+from auvsim.guidance.maneuvers import MANEUVERS, FleetGuidance, MissionGuidance, maneuver, random_kinds, random_mission
+
+
+def _missions():
+    kinds = tuple(random_kinds())  # every kind a random mission draws, arcs included
+    ms = [random_mission(seed, 300.0, kinds=kinds, segment_s=(10.0, 40.0)) for seed in range(12)]
+    ms.append(  # several legs and U-turns, a whole figure eight
+        {
+            "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": -170},
+            "segments": [
+                {"type": "lawnmower", "leg_s": 8, "turn_rate_degps": 20, "duration_s": 150},
+                {"type": "figure_eight", "rudder_deg": 12, "duration_s": 150},
+            ],
+        }
+    )
+    ms.append(
+        {
+            "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 30},
+            "segments": [
+                {"type": "waypoints", "points": [[40, 0], [40, 40], [0, 40]], "duration_s": 120, "radius_m": 8},
+                {"type": "straight", "heading_deg": -45, "duration_s": 60},
+                {"type": "straight", "duration_s": 60},
+                {"type": "turn", "rudder_deg": -12, "duration_s": 60},
+            ],
+        }
+    )
+    return ms
+
+
+def _drive(guides, fleet, steps, seed, dt=0.1):
+    """Yaw random walks with drifts (so zigzags reverse and figure eights complete) and positions
+    following the yaw; the same inputs to both, every target compared."""
+    rng = np.random.default_rng(seed)
+    n = len(guides)
+    yaw = rng.uniform(-math.pi, math.pi, n)
+    drift = rng.choice([-1, 1], n) * rng.uniform(0.005, 0.06, n)
+    pos = rng.uniform(-50, 50, (n, 2))
+    for k in range(steps):
+        t = k * dt
+        want = np.array([g.targets(t, float(yaw[i]), pos[i]) for i, g in enumerate(guides)])
+        got = fleet.targets(t, yaw, pos)
+        np.testing.assert_array_equal(got, want, err_msg=f"step {k}, t = {t} s")
+        if k % 300 == 0:
+            drift = -drift
+        yaw = np.remainder(yaw + drift + rng.normal(0, 0.02, n) + math.pi, 2 * math.pi) - math.pi
+        pos = pos + 0.15 * np.stack([np.cos(yaw), np.sin(yaw)], axis=1)
+    return want
+
+
+def test_fleet_targets_are_the_per_vehicle_targets_bit_for_bit():
+    ms = _missions()
+    last = _drive([MissionGuidance(m) for m in ms], FleetGuidance(ms), 3000, seed=1)
+    # the comparison saw what it should: segments past their end hold the last one, rudders both ways
+    assert np.isfinite(last[:, 1]).all()
+    assert {s["type"] for m in ms for s in m["segments"]} >= set(random_kinds()) | {"waypoints"}
+
+
+def test_a_kind_without_vectorised_command_is_flown_per_vehicle():
+    """A user's maneuver with state of its own (set on `g`) runs through the per-vehicle view."""
+
+    @maneuver("test_pulse", {"rudder_deg": (5.0, "deg")})
+    def pulse(g, s, ts, yaw, pos):
+        g.count = getattr(g, "count", 0) + 1  # state of the command's own, kept per vehicle
+        g.zig_sign = -g.zig_sign if g.count % 7 == 0 else g.zig_sign
+        return g.seg_heading0 + 0.01 * g.count, g.zig_sign * math.radians(s["rudder_deg"])
+
+    try:
+        assert MANEUVERS["test_pulse"].many is None and MANEUVERS["zigzag"].many is not None
+        m = {
+            "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
+            "segments": [
+                {"type": "zigzag", "duration_s": 20},
+                {"type": "test_pulse", "duration_s": 20},
+                {"type": "arc", "rate_degps": 1.0, "duration_s": 20},
+            ],
+        }
+        other = random_mission(5, 60.0)
+        _drive([MissionGuidance(x) for x in (m, other, m)], FleetGuidance([m, other, m]), 600, seed=2)
+    finally:
+        MANEUVERS.pop("test_pulse")
+
+
+@pytest.mark.parametrize("kind", ["zigzag", "lawnmower", "arc", "heading_change"])
+def test_a_wrong_vectorised_command_is_caught(kind, monkeypatch):
+    """The comparison can fail: the vectorised command's last bit changed (one more rounding)."""
+    many = MANEUVERS[kind].many
+
+    def off_by_a_bit(f, idx, ts):
+        h, r = many(f, idx, ts)
+        return np.nextafter(h, np.inf), r
+
+    monkeypatch.setitem(
+        MANEUVERS, kind, MANEUVERS[kind].__class__(**{**MANEUVERS[kind].__dict__, "many": off_by_a_bit})
+    )
+    m = {"start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 10}, "segments": [{"type": kind, "duration_s": 60}]}
+    m["segments"][0].update(
+        {"lawnmower": {"leg_s": 5.0}, "arc": {"rate_degps": 2.0}, "heading_change": {"delta_deg": 30}}.get(kind, {})
+    )
+    with pytest.raises(AssertionError):
+        _drive([MissionGuidance(m)], FleetGuidance([m]), 200, seed=3)
