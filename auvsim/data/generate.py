@@ -145,6 +145,24 @@ def plan(cfg: dict) -> list[TrajectorySpec]:
 
 def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, dict]]:
     """Simulate trajectories together in one world; returns (index, {group: {name: array}})."""
+    return finish_batch(run_batch(cfg, specs))
+
+
+@dataclasses.dataclass
+class RanBatch:
+    """A simulated batch before its records are computed: the ground-truth recorder and the sensors
+    hold their raw samples (finish_batch turns them into arrays; the DVL still ray-casts into the
+    batch's world then)."""
+
+    specs: list
+    truth: object  # dynamics.truth.TruthRecorder
+    dvl: DVL
+    imu: IMU
+    depth: DepthSensor
+
+
+def run_batch(cfg: dict, specs: list[TrajectorySpec]) -> RanBatch:
+    """The simulation of a batch (simulate_batch without finish_batch)."""
     ds = cfg["dataset"]
     dt = ds["dt_s"]
     n = len(specs)
@@ -180,14 +198,21 @@ def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, di
             control_every=control_every,
             record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))),
             sensors=[dvl, imu, depth],
+            finish=False,
         )
     except SimulationDiverged as exc:  # name the trajectory, not its place in the batch
         label = f"trajectory {specs[exc.vehicle].index:06d} (seed {ds['seed']})"
         raise SimulationDiverged(exc.vehicle, exc.detail, label) from None
-    imu_rec = {k: v for k, v in imu.result().items() if not k.startswith("true_")}  # truth/ has them at CO
-    records = {"dvl": dvl.result(), "imu": imu_rec, "depth": depth.result()}
+    return RanBatch(list(specs), truth, dvl, imu, depth)
+
+
+def finish_batch(batch: RanBatch) -> list[tuple[int, dict]]:
+    """A simulated batch's records per trajectory: (index, {group: {name: array}})."""
+    truth = batch.truth.result()
+    imu_rec = {k: v for k, v in batch.imu.result().items() if not k.startswith("true_")}  # truth/ has them at CO
+    records = {"dvl": batch.dvl.result(), "imu": imu_rec, "depth": batch.depth.result()}
     out = []
-    for i, s in enumerate(specs):
+    for i, s in enumerate(batch.specs):
         groups = {"truth": {"time_s": truth.time_s, **{k: v[:, i] for k, v in truth.arrays.items()}}}
         for g, rec in records.items():
             groups[g] = {
@@ -508,14 +533,15 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
 
 
 def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
-    """One worker: simulate batch after batch here while a thread writes the previous one into `f`
-    (World.advance, most of a batch's simulation, runs without the GIL). The file is only touched
-    by the thread; a batch being written when the simulation fails or is interrupted is finished
-    first, so the file holds whole trajectories only."""
+    """One worker: simulate batch after batch here while a thread computes the records of the
+    previous one (finish_batch: the sensors' pings and noise, the truth's derived fields) and writes
+    them into `f` (World.advance, most of a batch's simulation, runs without the GIL). The file is
+    only touched by the thread; a batch being written when the simulation fails or is interrupted is
+    finished first, so the file holds whole trajectories only."""
     from concurrent.futures import ThreadPoolExecutor
 
-    def write(results):
-        for index, groups in results:
+    def write(ran):
+        for index, groups in finish_batch(ran):
             write_trajectory(f, by_index[index], groups, cfg)
             bar.update()
 
@@ -523,13 +549,13 @@ def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
         pending = None
         for b in batches:
             try:
-                results = simulate_batch(cfg, b)
+                ran = run_batch(cfg, b)
             finally:
                 if pending is not None:
                     pending.result()  # the previous batch is written (or its error raised) first
                     pending = None
-            pending = pool.submit(write, results)
-            del results
+            pending = pool.submit(write, ran)
+            del ran
         if pending is not None:
             pending.result()
 

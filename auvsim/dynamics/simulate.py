@@ -26,7 +26,8 @@ def run(
     record_every: int = 1,
     sensors=(),
     compiled: bool | None = None,
-) -> GroundTruth:
+    finish: bool = True,
+) -> GroundTruth | TruthRecorder:
     """Simulate duration_s [s]; controller every `control_every` steps; truth every
     `record_every` steps (1 = the simulation rate); each sensor (dvl.DVL, imu.IMU,
     imu.DepthSensor) samples at its own steps and keeps its record (sensor.result()).
@@ -57,7 +58,7 @@ def run(
             _loop(
                 world, 0, n_steps + 1, n_steps, controller, control_every, record_every, sensors, sensor_steps, due, rec
             )
-    return rec.result()
+    return rec.result() if finish else rec
 
 
 def _loop(world, k0, k1, n_steps, controller, control_every, record_every, sensors, sensor_steps, due, rec):

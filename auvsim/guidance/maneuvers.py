@@ -41,10 +41,7 @@ class Maneuver:
     or NaN); draw(rng, plan, segment) fills a random mission's segment (None: never drawn at random);
     check(segment, depth_before, where) refuses impossible segments; parse: field -> parser for
     fields that are not numbers; in_default: drawn by a random mission that names no maneuvers
-    (types added later are not, so default missions stay what they were); many(fleet, idx, ts) ->
-    (heading [rad], rudder [rad] or NaN) for the vehicles idx of a FleetGuidance at once, the same
-    operations as command (set by `@vectorised(name)`; None: MissionController calls command per
-    vehicle)."""
+    (types added later are not, so default missions stay what they were)."""
 
     fields: dict
     command: Callable
@@ -52,7 +49,6 @@ class Maneuver:
     check: Callable | None = None
     parse: dict = dataclasses.field(default_factory=dict)
     in_default: bool = True
-    many: Callable | None = None
 
 
 #: maneuver type -> Maneuver
@@ -67,19 +63,6 @@ def maneuver(name: str, fields: dict | None = None, draw=None, check=None, parse
             raise ValueError(f"maneuver type {name!r} is already registered")
         MANEUVERS[name] = Maneuver(dict(fields or {}), command, draw, check, dict(parse or {}), in_default)
         return command
-
-    return register
-
-
-def vectorised(name: str):
-    """Register the decorated function as maneuver `name`'s command for many vehicles at once
-    (Maneuver.many): many(fleet, idx, ts) with fleet a FleetGuidance, idx the vehicles [k] in such a
-    segment and ts [k] the time into it [s]. It must do, elementwise, exactly the float operations of
-    the scalar command (tests/guidance/test_fleet.py compares them bit for bit)."""
-
-    def register(many):
-        MANEUVERS[name] = dataclasses.replace(MANEUVERS[name], many=many)
-        return many
 
     return register
 
@@ -431,80 +414,6 @@ def _draw_speed_change(rng, plan, seg):
 maneuver("speed_change", draw=_draw_speed_change)(_hold)
 
 
-# ---- the same commands for many vehicles at once (FleetGuidance): elementwise, the same float
-# operations in the same order as the scalar commands above, so the targets are bit-identical
-_DEG = math.pi / 180.0  # what math.radians multiplies by
-_TO_DEG = 180.0 / math.pi  # what math.degrees multiplies by
-
-
-def _no_rudder(idx):
-    return np.full(len(idx), math.nan)
-
-
-def _held_many(f, idx, ts):
-    return f.heading[idx], _no_rudder(idx)
-
-
-for _kind in ("dive", "climb", "speed_change"):
-    vectorised(_kind)(_held_many)
-
-
-@vectorised("straight")
-def _straight_many(f, idx, ts):
-    hd = f.field("heading_deg")[idx]  # NaN: hold the heading reached
-    return np.where(np.isnan(hd), f.heading[idx], hd * _DEG), _no_rudder(idx)
-
-
-@vectorised("turn")
-def _turn_many(f, idx, ts):
-    return f.heading[idx], f.field("rudder_deg")[idx] * _DEG
-
-
-@vectorised("heading_change")
-def _heading_change_many(f, idx, ts):
-    return f.seg_heading0[idx] + f.field("delta_deg")[idx] * _DEG, _no_rudder(idx)
-
-
-def _reversing_many(f, idx, high, low, rudder_deg):
-    """zigzag and figure_eight: the rudder's sign reverses at yaw changes high and low [deg]."""
-    dev = (f.yaw_acc[idx] - f.seg_yaw0[idx]) * _TO_DEG  # yaw_change_deg
-    sign = f.zig_sign[idx]
-    sign = np.where((sign > 0) & (dev >= high), -1, np.where((sign < 0) & (dev <= low), 1, sign))
-    f.zig_sign[idx] = sign
-    return f.heading[idx], sign * (rudder_deg * _DEG)
-
-
-@vectorised("zigzag")
-def _zigzag_many(f, idx, ts):
-    switch = f.field("switch_deg")[idx]
-    return _reversing_many(f, idx, switch, -switch, f.field("rudder_deg")[idx])
-
-
-@vectorised("figure_eight")
-def _figure_eight_many(f, idx, ts):
-    return _reversing_many(f, idx, 360.0, 0.0, f.field("rudder_deg")[idx])
-
-
-@vectorised("lawnmower")
-def _lawnmower_many(f, idx, ts):
-    leg_s = f.field("leg_s")[idx]
-    rate = f.field("turn_rate_degps")[idx] * _DEG
-    turn_s = math.pi / rate
-    later = ~(ts < leg_s)
-    into, period = ts - leg_s, leg_s + turn_s
-    leg = np.where(later, 1 + np.floor_divide(into, period), 0.0)
-    t_leg = np.where(later, np.remainder(into, period), 0.0)
-    ramp = np.minimum(math.pi, rate * t_leg)
-    h0 = f.seg_heading0[idx]
-    odd = np.remainder(leg, 2.0) == 1.0
-    return np.where(leg == 0, h0, np.where(odd, h0 + ramp, h0 + math.pi - ramp)), _no_rudder(idx)
-
-
-@vectorised("arc")
-def _arc_many(f, idx, ts):
-    return f.seg_heading0[idx] + (f.field("rate_degps")[idx] * _DEG) * ts, _no_rudder(idx)
-
-
 def _parse_points(value, where):
     if not isinstance(value, list) or not value:
         raise MissionError(f"{where}: expected a non-empty list of [north, east] positions in m")
@@ -549,140 +458,8 @@ def _waypoints(g, s, ts, yaw, pos):
     return path - math.atan(cross / s["lookahead_m"]), math.nan
 
 
-class FleetGuidance:
-    """MissionGuidance for N vehicles at once, with the same targets bit for bit
-    (tests/guidance/test_fleet.py). The vehicles whose segment's maneuver has a vectorised command
-    (`@vectorised`) are done together in numpy; the others call their scalar command one by one,
-    through a view of their row (_VehicleState) that reads and writes the fleet's state arrays.
-    Segment changes are found by comparing t with each vehicle's current segment [start, end)."""
-
-    def __init__(self, missions: list[dict]):
-        self.reference = [MissionGuidance(m) for m in missions]  # parsed missions and segment starts
-        n = self.n = len(missions)
-        self.heading = np.array([g.heading for g in self.reference], float)
-        self.yaw_prev = None
-        self.yaw_acc = np.zeros(n)
-        self.origin_ne = None
-        self.index = np.full(n, -1)
-        self._from = np.full(n, np.inf)  # the current segment's [from, until) in time [s]: none yet
-        self._until = np.full(n, -np.inf)
-        self._start = np.zeros(n)  # starts[k] of the current segment [s]
-        self.seg_heading0 = np.zeros(n)
-        self.seg_yaw0 = np.zeros(n)
-        self.zig_sign = np.ones(n, np.int64)
-        self.leg = np.zeros(n, np.int64)
-        self.leg_from = [None] * n
-        self.extra = [{} for _ in range(n)]  # attributes a scalar command sets on its vehicle
-        self.segment = [None] * n
-        self._speed, self._depth = np.zeros(n), np.zeros(n)
-        self._fields: dict[str, np.ndarray] = {}
-        self._vector, self._scalar = [], []
-
-    def field(self, name: str) -> np.ndarray:
-        """Each vehicle's value of its current segment's field `name` [N] (NaN where it has none)."""
-        if name not in self._fields:
-            self._fields[name] = np.full(self.n, np.nan)
-        return self._fields[name]
-
-    def targets(self, t: float, yaw, pos_ne=None) -> np.ndarray:
-        """[N, 4]: speed [m/s], heading [rad], depth [m], rudder override [rad] or NaN, at time t [s],
-        given the vehicles' yaw [N] (rad) and NED north/east positions [N, 2] (m)."""
-        yaw = np.array(yaw, float)
-        if self.yaw_prev is not None:
-            self.yaw_acc += np.remainder(yaw - self.yaw_prev + math.pi, 2 * math.pi) - math.pi  # _wrap
-        self.yaw_prev = yaw
-        if pos_ne is not None and self.origin_ne is None:
-            self.origin_ne = np.array(np.asarray(pos_ne)[:, :2], float)
-        moved = np.flatnonzero(~((self._from <= t) & (t < self._until)))
-        for i in moved:
-            self._enter(int(i), t, pos_ne)
-        if len(moved):
-            self._group()
-        ts = t - self._start
-        heading, rudder = np.empty(self.n), np.empty(self.n)
-        for kind, idx in self._vector:
-            heading[idx], rudder[idx] = MANEUVERS[kind].many(self, idx, ts[idx])
-        for i in self._scalar:
-            s = self.segment[i]
-            pos = None if pos_ne is None else np.asarray(pos_ne)[i, :2]
-            heading[i], rudder[i] = MANEUVERS[s["type"]].command(_VehicleState(self, i), s, ts[i], float(yaw[i]), pos)
-        self.heading = np.where(np.isnan(rudder), heading, yaw)  # after an open-loop segment, hold its heading
-        return np.stack([self._speed, heading, self._depth, rudder], axis=1)
-
-    def _enter(self, i: int, t: float, pos_ne):
-        """Vehicle i's segment at time t: where it changed, enter it as MissionGuidance._enter does."""
-        ref = self.reference[i]
-        k = bisect.bisect_right(ref._starts, t) - 1
-        k = min(max(k, 0), len(ref.segments) - 1)
-        last = len(ref.segments) - 1
-        self._from[i] = -np.inf if k == 0 else ref.starts[k]
-        self._until[i] = np.inf if k == last else ref.starts[k + 1]
-        if k == self.index[i]:
-            return
-        self.index[i], self._start[i] = k, ref.starts[k]
-        self.seg_heading0[i], self.seg_yaw0[i] = self.heading[i], self.yaw_acc[i]
-        self.zig_sign[i], self.leg[i] = 1, 0
-        self.leg_from[i] = None if pos_ne is None else np.array(np.asarray(pos_ne)[i, :2], float)
-        s = self.segment[i] = ref.segments[k]
-        self._speed[i], self._depth[i] = s["speed_mps"], s["depth_m"]
-        for name in MANEUVERS[s["type"]].fields:
-            v = s[name]
-            number = isinstance(v, (int, float)) and not isinstance(v, bool)
-            self.field(name)[i] = float(v) if number else math.nan
-
-    def _group(self):
-        kinds = [s["type"] for s in self.segment]
-        self._vector = [
-            (k, np.array([i for i, x in enumerate(kinds) if x == k]))
-            for k in dict.fromkeys(kinds)
-            if MANEUVERS[k].many is not None
-        ]
-        self._scalar = [i for i, k in enumerate(kinds) if MANEUVERS[k].many is None]
-
-
-class _VehicleState:
-    """Vehicle i of a FleetGuidance as a scalar command sees a MissionGuidance: its heading,
-    segment start heading and yaw, zigzag sign, leg, leg start, origin and yaw_change_deg read and
-    written in the fleet's arrays; other attributes it sets are kept per vehicle."""
-
-    _ROWS = ("heading", "seg_heading0", "seg_yaw0", "zig_sign", "leg", "index")
-
-    def __init__(self, fleet: FleetGuidance, i: int):
-        object.__setattr__(self, "_fleet", fleet)
-        object.__setattr__(self, "_i", i)
-
-    @property
-    def yaw_change_deg(self) -> float:
-        f, i = self._fleet, self._i
-        return math.degrees(f.yaw_acc[i] - f.seg_yaw0[i])
-
-    @property
-    def origin_ne(self):
-        f = self._fleet
-        return None if f.origin_ne is None else f.origin_ne[self._i]
-
-    def __getattr__(self, name):
-        f, i = self._fleet, self._i
-        if name in self._ROWS:
-            return getattr(f, name)[i].item()
-        if name == "leg_from":
-            return f.leg_from[i]
-        if name in f.extra[i]:
-            return f.extra[i][name]
-        return getattr(f.reference[i], name)  # the mission, its segments and starts
-
-    def __setattr__(self, name, value):
-        f, i = self._fleet, self._i
-        if name in self._ROWS:
-            getattr(f, name)[i] = value
-        elif name == "leg_from":
-            f.leg_from[i] = value
-        else:
-            f.extra[i][name] = value
-
-
 class MissionController:
-    """Controller for simulate.run: guidance (FleetGuidance) and autopilot, vectorised over vehicles.
+    """Controller for simulate.run: guidance (fleet.FleetGuidance) and autopilot, vectorised over vehicles.
 
     missions: one mission dict per vehicle of the world; control period dt_s [s]
     (must match run()'s control_every * world.dt).
@@ -691,6 +468,8 @@ class MissionController:
     def __init__(self, world: World, missions: list[dict], dt_s: float, autopilot: Autopilot | None = None):
         if len(missions) != world.n:
             raise MissionError(f"need one mission per vehicle ({world.n}), got {len(missions)}")
+        from auvsim.guidance.fleet import FleetGuidance  # it builds on this module's library
+
         self.guidance = FleetGuidance(missions)
         self.autopilot = autopilot or Autopilot(world.vehicle, world.n, dt_s)
         self.targets = np.zeros((world.n, 4))

@@ -119,7 +119,7 @@ def test_format_attributes_units_and_compression(reference):
 
 def test_resume_keeps_finished_trajectories(reference, tmp_path, monkeypatch):
     p = tmp_path / "r.h5"
-    real = datagen.simulate_batch
+    real = datagen.run_batch
     calls = []
 
     def flaky(cfg, specs):
@@ -128,7 +128,7 @@ def test_resume_keeps_finished_trajectories(reference, tmp_path, monkeypatch):
             raise KeyboardInterrupt("simulated interruption")
         return real(cfg, specs)
 
-    monkeypatch.setattr(datagen, "simulate_batch", flaky)
+    monkeypatch.setattr(datagen, "run_batch", flaky)
     with pytest.raises(KeyboardInterrupt):
         datagen.generate(tiny(), p, progress=False)
     assert not p.exists()  # nothing that looks complete
@@ -141,7 +141,7 @@ def test_resume_keeps_finished_trajectories(reference, tmp_path, monkeypatch):
         datagen.generate(tiny(), p, progress=False)
     with pytest.raises(ConfigError, match="another configuration"):
         datagen.generate(tiny(seed=5), p, resume=True, progress=False)
-    monkeypatch.setattr(datagen, "simulate_batch", real)
+    monkeypatch.setattr(datagen, "run_batch", real)
     summary = datagen.generate(tiny(), p, resume=True, progress=False)
     assert summary["resumed_kept"] == 2 and summary["simulated_now"] == 2
     assert_same(arrays(reference), arrays(p))

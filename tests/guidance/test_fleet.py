@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from auvsim.guidance.maneuvers import MANEUVERS, FleetGuidance, MissionGuidance, maneuver, random_kinds, random_mission
+from auvsim.guidance import fleet
+from auvsim.guidance.fleet import FleetGuidance
+from auvsim.guidance.maneuvers import MANEUVERS, MissionGuidance, maneuver, random_kinds, random_mission
 
 
 def _missions():
@@ -72,7 +74,7 @@ def test_a_kind_without_vectorised_command_is_flown_per_vehicle():
         return g.seg_heading0 + 0.01 * g.count, g.zig_sign * math.radians(s["rudder_deg"])
 
     try:
-        assert MANEUVERS["test_pulse"].many is None and MANEUVERS["zigzag"].many is not None
+        assert pulse not in fleet._COMPILED and MANEUVERS["zigzag"].command in fleet._COMPILED
         m = {
             "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
             "segments": [
@@ -87,21 +89,46 @@ def test_a_kind_without_vectorised_command_is_flown_per_vehicle():
         MANEUVERS.pop("test_pulse")
 
 
-@pytest.mark.parametrize("kind", ["zigzag", "lawnmower", "arc", "heading_change"])
-def test_a_wrong_vectorised_command_is_caught(kind, monkeypatch):
-    """The comparison can fail: the vectorised command's last bit changed (one more rounding)."""
-    many = MANEUVERS[kind].many
+def test_a_replaced_shipped_command_is_flown_per_vehicle(monkeypatch):
+    """A shipped kind whose command was replaced is not the compiled loop's any more."""
+    zig = MANEUVERS["zigzag"]
 
-    def off_by_a_bit(f, idx, ts):
-        h, r = many(f, idx, ts)
-        return np.nextafter(h, np.inf), r
+    def wide(g, s, ts, yaw, pos):
+        h, r = zig.command(g, s, ts, yaw, pos)
+        return h, 2 * r
 
-    monkeypatch.setitem(
-        MANEUVERS, kind, MANEUVERS[kind].__class__(**{**MANEUVERS[kind].__dict__, "many": off_by_a_bit})
-    )
-    m = {"start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 10}, "segments": [{"type": kind, "duration_s": 60}]}
-    m["segments"][0].update(
-        {"lawnmower": {"leg_s": 5.0}, "arc": {"rate_degps": 2.0}, "heading_change": {"delta_deg": 30}}.get(kind, {})
-    )
+    monkeypatch.setitem(MANEUVERS, "zigzag", zig.__class__(**{**zig.__dict__, "command": wide}))
+    m = {
+        "start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 0},
+        "segments": [{"type": "zigzag", "duration_s": 60}],
+    }
+    last = _drive([MissionGuidance(m)], FleetGuidance([m]), 300, seed=4)
+    assert abs(last[0, 3]) == pytest.approx(math.radians(20))
+
+
+@pytest.mark.parametrize(
+    "segment",
+    [
+        {"type": "zigzag"},
+        {"type": "figure_eight"},
+        {"type": "lawnmower", "leg_s": 5.0},
+        {"type": "arc", "rate_degps": 2.0},
+        {"type": "heading_change", "delta_deg": 30},
+        {"type": "straight", "heading_deg": 20},
+        {"type": "turn", "rudder_deg": 5},
+    ],
+)
+def test_the_comparison_sees_one_bit(segment, monkeypatch):
+    """The comparison can fail: the compiled loop's heading or rudder one bit off, for each kind."""
+    commands = fleet._commands
+
+    def off_by_a_bit(*args):
+        commands(*args)
+        out_heading, out_rudder = args[-2:]
+        out_heading[:] = np.nextafter(out_heading, np.inf)
+        out_rudder[:] = np.nextafter(out_rudder, np.inf)
+
+    monkeypatch.setattr(fleet, "_commands", off_by_a_bit)
+    m = {"start": {"speed_mps": 1.5, "depth_m": 10, "heading_deg": 10}, "segments": [{**segment, "duration_s": 60}]}
     with pytest.raises(AssertionError):
         _drive([MissionGuidance(m)], FleetGuidance([m]), 200, seed=3)
