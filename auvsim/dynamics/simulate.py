@@ -114,6 +114,7 @@ def _compiled_loop(world, n_steps, controller, control_every, record_every, sens
     if controller is not None:
         control[::control_every] = True
     stops = np.flatnonzero(python | control)  # where each compiled run ends
+    advance = world.advancer(truth_rows, rec.rows(), tap_rows, taps)  # the rows checked once
     k = 0
     while k <= n_steps:
         if python[k]:
@@ -123,7 +124,7 @@ def _compiled_loop(world, n_steps, controller, control_every, record_every, sens
         if control[k]:
             controller(world.time, world)
         stop = int(stops[np.searchsorted(stops, k, side="right")])
-        world.advance(stop - k, truth_rows[k:stop], rec.rows(), tap_rows[:, k:stop], taps)
+        advance(k, stop)
         rec.filled(int(truth_count[stop - 1]))
         for m, s in enumerate(tapped):
             s.tapped(int(tap_count[m, stop - 1]))

@@ -166,6 +166,7 @@ class World:
         self._external_wrench_b = np.zeros((self.n, 6))
         self._alloc_outputs()
         self._row = None  # the compiled callback's table row, built on first use
+        self._advance_static = None  # World.advance's fixed arguments, built on first use
         self._installed = False
         # fin servo slew-rate limit [rad per step] (0: none); the fin commands then ramp
         # towards their targets before entering the first-order fin lag
@@ -468,45 +469,31 @@ class World:
         (time [K], pos_ned [K,N,3], ν̇ [K,N,6], v_b, w_b [K,N,3], C_nb's third row [K,N,3], C_nb
         [K,N,3,3]; a field of length 0 is not kept). Bit-identical to `step` with `pose`, `controls` and
         `last_eval` read before and after each step. Raises SimulationDiverged like `step`."""
+        truth_rows = np.asarray(truth_rows, np.int64)
+        if truth_rows.shape != (n_steps,):
+            raise ValueError(f"World.advance: need {n_steps} truth rows and {n_steps} rows per tap")
+        self.advancer(truth_rows, truth, tap_rows, taps)(0, n_steps)
+
+    def advancer(self, truth_rows, truth: tuple, tap_rows, taps: tuple) -> "Advancer":
+        """`advance` over a plan of steps: the rows of every step (truth_rows [K], tap_rows [taps, K])
+        and the buffers, checked once; advancer(j0, j1) then steps j0..j1-1 of the plan (simulate.run
+        calls it between the controller's steps, with no per-call checks to pay)."""
         if not self.can_advance:
             raise RuntimeError("World.advance needs callback='compiled' and the forcing on")
         if not self._installed:
             raise RuntimeError("World.advance runs inside World.stepping()")
-        d, cur, f = self.data, self.current, self.waves
-        mj = (d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], d.ctrl, d.act)
-        calls = (stepper.mj_step_address(), self.model._address, d._address)
-        phi, base, kick = cur.coefficients(self.dt)
-        waves = (f.active, f.amp_m, f.omega, f.k, f.dir_ne, f.phase, self._M_a, self._m_disp, self._r_b)
-        waves = (*waves, self._external_wrench_b, self.water_ned, self._wrench_total)
-        fins = (self._fin_step, self._fin_target)
-        limits = (self.max_speed_mps**2, self.max_rate_rps**2)
-        truth_rows, tap_rows = np.asarray(truth_rows, np.int64), np.asarray(tap_rows, np.int64).reshape(len(taps), -1)
-        # compiled code does not check bounds: refuse rows outside the buffers here
-        if truth_rows.shape != (n_steps,) or tap_rows.shape[1] != n_steps:
-            raise ValueError(f"World.advance: need {n_steps} truth rows and {n_steps} rows per tap")
-        for rows, buffers in ((truth_rows, truth), *zip(tap_rows, taps)):
-            top = int(rows.max()) if rows.size else -1
-            kept = [b for b in buffers if len(b)]  # a tap's fields of length 0 are not written
-            if top >= 0 and any(len(b) <= top or (b.ndim > 1 and b.shape[1] != self.n) for b in kept):
-                raise ValueError(f"World.advance: row {top} or {self.n} vehicles do not fit the buffers")
-        j = 0
-        while j < n_steps:
-            if cur.varying:
-                normals, row0, k = cur.normals.rows(n_steps - j)
-            else:
-                normals, row0, k = _NO_NORMALS, 0, n_steps - j
-            current = (cur.v_ned, cur.varying, phi, base, kick, normals, row0)
-            done, t, bad = stepper.advance(
-                calls, k, d.time, self.dt, mj, passive_callback.TABLE, current, waves, fins, limits,
-                self._out, truth_rows[j : j + k], truth, tap_rows[:, j : j + k], taps,
-            )  # fmt: skip
-            if cur.varying:
-                cur.normals.take(done)
-            if t != d.time:
-                raise RuntimeError(f"compiled stepping lost MuJoCo's time: {t!r} against {d.time!r}")
-            if bad >= 0:
-                self._check()
-            j += k
+        return Advancer(self, truth_rows, truth, tap_rows, taps)
+
+    def _advance_args(self) -> tuple:
+        """advance's arguments that stay the same for the World's life (fixed-address arrays), built once."""
+        if self._advance_static is None:
+            d, f = self.data, self.waves
+            mj = (d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], d.ctrl, d.act)
+            calls = (stepper.mj_step_address(), self.model._address, d._address)
+            waves = (f.active, f.amp_m, f.omega, f.k, f.dir_ne, f.phase, self._M_a, self._m_disp, self._r_b)
+            waves = (*waves, self._external_wrench_b, self.water_ned, self._wrench_total)
+            self._advance_static = (calls, mj, waves, (self._fin_step, self._fin_target))
+        return self._advance_static
 
     def _update_waves(self):
         """Water velocity and wave wrench for the coming step, at its middle (see class doc);
@@ -547,3 +534,47 @@ class World:
                 f"euler_deg = {eul}, v_b = {v_b[i]} m/s, w_b = {w_b[i]} rad/s, "
                 f"actuators = {self.data.act.reshape(self.n, 3)[i]}",
             )
+
+
+class Advancer:
+    """World.advance over a plan of steps (World.advancer): the compiled stepper's arguments and the
+    plan's rows, checked against the buffers once (compiled code does not check bounds)."""
+
+    def __init__(self, world: World, truth_rows, truth: tuple, tap_rows, taps: tuple):
+        truth_rows = np.asarray(truth_rows, np.int64)
+        tap_rows = np.asarray(tap_rows, np.int64).reshape(len(taps), -1)
+        if truth_rows.ndim != 1 or tap_rows.shape[1] != len(truth_rows):
+            raise ValueError(f"World.advance: need {len(truth_rows)} truth rows and {len(truth_rows)} rows per tap")
+        for rows, buffers in ((truth_rows, truth), *zip(tap_rows, taps)):
+            top = int(rows.max()) if rows.size else -1
+            kept = [b for b in buffers if len(b)]  # a tap's fields of length 0 are not written
+            if top >= 0 and any(len(b) <= top or (b.ndim > 1 and b.shape[1] != world.n) for b in kept):
+                raise ValueError(f"World.advance: row {top} or {world.n} vehicles do not fit the buffers")
+        self.world = world
+        self.truth_rows, self.truth, self.tap_rows, self.taps = truth_rows, truth, tap_rows, taps
+        self.calls, self.mj, self.waves, self.fins = world._advance_args()
+
+    def __call__(self, j0: int, j1: int) -> None:
+        """Steps j0..j1-1 of the plan. Raises SimulationDiverged like World.step."""
+        w = self.world
+        d, cur = w.data, w.current
+        phi, base, kick = cur.coefficients(w.dt)
+        limits = (w.max_speed_mps**2, w.max_rate_rps**2)
+        j = j0
+        while j < j1:
+            if cur.varying:
+                normals, row0, k = cur.normals.rows(j1 - j)
+            else:
+                normals, row0, k = _NO_NORMALS, 0, j1 - j
+            current = (cur.v_ned, cur.varying, phi, base, kick, normals, row0)
+            done, t, diverged = stepper.advance(
+                self.calls, k, d.time, w.dt, self.mj, passive_callback.TABLE, current, self.waves, self.fins,
+                limits, w._out, self.truth_rows[j : j + k], self.truth, self.tap_rows[:, j : j + k], self.taps,
+            )  # fmt: skip
+            if cur.varying:
+                cur.normals.take(done)
+            if t != d.time:
+                raise RuntimeError(f"compiled stepping lost MuJoCo's time: {t!r} against {d.time!r}")
+            if diverged >= 0:
+                w._check()
+            j += k

@@ -124,4 +124,18 @@ def test_advance_refuses_rows_outside_its_buffers():
         with pytest.raises(ValueError, match="need 2 truth rows"):
             world.advance(2, [0], rec.rows(), [[-1, -1]], (_NO_TAP,))
         world.advance(2, [3, 4], rec.rows(), [[-1, -1]], (_NO_TAP,))  # the last rows fit
+        small = TruthRecorder(4, world.n, 9.81)  # other buffers after these: their own sizes count
+        with pytest.raises(ValueError, match="row 4"):
+            world.advance(1, [4], small.rows(), [[-1]], (_NO_TAP,))
+        n = world.n
+        tap = (
+            np.zeros(3),
+            np.zeros((3, n, 3)),
+            np.zeros((3, n, 6)),
+            *(np.zeros((3, n, 3)),) * 3,
+            np.zeros((3, n, 3, 3)),
+        )
+        with pytest.raises(ValueError, match="row 3"):
+            world.advance(2, [-1, -1], rec.rows(), [[2, 3]], (tap,))
+        world.advance(0, [], rec.rows(), [[]], (tap,))  # no steps: nothing to check
     assert rec.time_s[4] == pytest.approx(0.01)
