@@ -49,7 +49,7 @@ from auvsim.data.config import (
 from auvsim.data.schema import (
     LIBVER,
     annotate_dataset,
-    attach_time_scale,
+    attach_scales_low,
     field_docs,
     open_for_writing,
     write_root_attributes,
@@ -265,7 +265,7 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
                 d.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(v))
             nbytes += d.get_storage_size()
         if final:
-            attach_time_scale(sub)
+            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, f)
     if final:
         g.attrs["complete"] = True
         f.flush()
@@ -320,7 +320,7 @@ def _group_template(gname: str, arrays: dict, comp: str, level: int) -> tuple[h5
 def finish_trajectory(g: h5py.Group) -> None:
     """Dimension scales and the `complete` mark of a trajectory group copied from a staging file."""
     for sub in g.values():
-        attach_time_scale(sub)
+        attach_scales_low(sub.id, {k: d.shape for k, d in sub.items()}, g.file)
     g.attrs["complete"] = True
     g.file.flush()
 

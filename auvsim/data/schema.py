@@ -89,6 +89,31 @@ def attach_time_scale(group) -> None:
                 d.dims[ax].attach_scale(scales[n])
 
 
+def attach_scales_low(group_id, shapes: dict, root) -> None:
+    """attach_time_scale for a group being written, through HDF5's low-level calls (the same
+    H5DSset_scale / H5DSattach_scale, in the same order, without high-level objects): group_id an
+    h5py GroupID, shapes {array name: shape} of its arrays, root the open file (its /axisN scales)."""
+    import h5py
+
+    if "time_s" not in shapes or len(shapes["time_s"]) != 1:
+        return
+    t = h5py.h5d.open(group_id, b"time_s")
+    h5py.h5ds.set_scale(t, b"time_s")
+    k = shapes["time_s"][0]
+    axes = {}  # width -> /axisN's id
+    for name in sorted(shapes):  # HDF5's link order, as group.items() gives it
+        shape = shapes[name]
+        if name == "time_s" or len(shape) < 1 or shape[0] != k:
+            continue
+        d = h5py.h5d.open(group_id, name.encode())
+        h5py.h5ds.attach_scale(d, t, 0)
+        for ax in range(1, len(shape)):
+            n = shape[ax]
+            if n not in axes:
+                axes[n] = _axis_scale(root, n).id
+            h5py.h5ds.attach_scale(d, axes[n], ax)
+
+
 def write_root_attributes(f, config_json: str, seed, splits: dict, labels: str) -> None:
     """The root attributes of a dataset file being written (`complete` stays False until the writer
     sets it at the end): format name and version, package version, configuration (JSON), seed,
