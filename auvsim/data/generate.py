@@ -265,7 +265,7 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
                 d.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(v))
             nbytes += d.get_storage_size()
         if final:
-            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, f)
+            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, g)
     if final:
         g.attrs["complete"] = True
         f.flush()
@@ -319,8 +319,8 @@ def _group_template(gname: str, arrays: dict, comp: str, level: int) -> tuple[h5
 
 def finish_trajectory(g: h5py.Group) -> None:
     """Dimension scales and the `complete` mark of a trajectory group copied from a staging file."""
-    for sub in g.values():
-        attach_scales_low(sub.id, {k: d.shape for k, d in sub.items()}, g.file)
+    for sub in [v for v in g.values() if isinstance(v, h5py.Group)]:  # not the axisN scales it adds
+        attach_scales_low(sub.id, {k: d.shape for k, d in sub.items()}, g)
     g.attrs["complete"] = True
     g.file.flush()
 

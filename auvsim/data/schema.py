@@ -12,8 +12,9 @@ from auvsim import __version__
 FORMAT_NAME = "auvsim-dataset"
 #: bumped whenever stored bytes change meaning (2: one random stream per purpose, signed DVL latency;
 #: 3: CF units strings and long_name, time_s as a dimension scale of each group, labels root attribute;
-#: 4: the HDF5 1.8 file format, LIBVER; 5: gzip chunks of whole rows deflated by ISA-L, data/chunks.py)
-FORMAT_VERSION = 5
+#: 4: the HDF5 1.8 file format, LIBVER; 5: gzip chunks of whole rows deflated by ISA-L, data/chunks.py;
+#: 6: the axisN scales in each trajectory's group instead of the file's root)
+FORMAT_VERSION = 6
 
 #: HDF5 file-format bounds of every file written: 1.8 (2008) and newer. In the oldest format, the
 #: default, a dimension scale keeps the list of arrays attached to it in one 64 kB object header,
@@ -56,28 +57,31 @@ def annotate_dataset(d, unit: str, frame: str, description: str) -> None:
     d.attrs["description"] = description
 
 
-def _axis_scale(root, n: int):
-    """The file's shared scale /axisN (component index 0 … N−1) for the second axis of [K, N] arrays."""
+def _axis_scale(home, n: int):
+    """The scale axisN (component index 0 … N−1) in group `home` for the other axes of [K, N] arrays of
+    its subgroups (a trajectory's own: a scale shared by the whole file lists every array attached to it,
+    and each attachment rewrites that list, so a file's writing time grew with the square of its size)."""
     name = f"axis{n}"
-    if name not in root:
-        d = root.create_dataset(name, data=np.arange(n, dtype=np.int32))
+    if name not in home:
+        d = home.create_dataset(name, data=np.arange(n, dtype=np.int32))
         d.attrs["long_name"] = f"component index of {n}-wide arrays (their `frame` attribute names the axes)"
         d.attrs["units"], d.attrs["frame"], d.attrs["description"] = "1", "-", d.attrs["long_name"]
         d.make_scale(name)
-    return root[name]
+    return home[name]
 
 
 def attach_time_scale(group) -> None:
     """Make the group's `time_s` an HDF5 dimension scale and attach it to the first axis of every
-    array of the same length, and the file's /axisN scales to their second axis, so that xarray
-    (engine h5netcdf) sees a real time coordinate (h5netcdf refuses labelled and unlabelled axes mixed)."""
+    array of the same length, and the axisN scales of its parent group (the trajectory) to their other
+    axes, so that xarray (engine h5netcdf) sees a real time coordinate (h5netcdf refuses labelled and
+    unlabelled axes mixed)."""
     t = group.get("time_s")
     if t is None or t.ndim != 1:
         return
     t.make_scale("time_s")
-    root = group.file
+    home = group.parent
     k = t.shape[0]
-    scales = {}  # width -> /axisN, looked up once per group (the parent of a parallel run does this per trajectory)
+    scales = {}  # width -> axisN, looked up once per group
     for name, d in group.items():
         shape = d.shape
         if name != "time_s" and len(shape) >= 1 and shape[0] == k:
@@ -85,14 +89,14 @@ def attach_time_scale(group) -> None:
             for ax in range(1, len(shape)):
                 n = shape[ax]
                 if n not in scales:
-                    scales[n] = _axis_scale(root, n)
+                    scales[n] = _axis_scale(home, n)
                 d.dims[ax].attach_scale(scales[n])
 
 
-def attach_scales_low(group_id, shapes: dict, root) -> None:
+def attach_scales_low(group_id, shapes: dict, home) -> None:
     """attach_time_scale for a group being written, through HDF5's low-level calls (the same
     H5DSset_scale / H5DSattach_scale, in the same order, without high-level objects): group_id an
-    h5py GroupID, shapes {array name: shape} of its arrays, root the open file (its /axisN scales)."""
+    h5py GroupID, shapes {array name: shape} of its arrays, home its parent group (the axisN scales)."""
     import h5py
 
     if "time_s" not in shapes or len(shapes["time_s"]) != 1:
@@ -100,7 +104,7 @@ def attach_scales_low(group_id, shapes: dict, root) -> None:
     t = h5py.h5d.open(group_id, b"time_s")
     h5py.h5ds.set_scale(t, b"time_s")
     k = shapes["time_s"][0]
-    axes = {}  # width -> /axisN's id
+    axes = {}  # width -> axisN's id
     for name in sorted(shapes):  # HDF5's link order, as group.items() gives it
         shape = shapes[name]
         if name == "time_s" or len(shape) < 1 or shape[0] != k:
@@ -110,7 +114,7 @@ def attach_scales_low(group_id, shapes: dict, root) -> None:
         for ax in range(1, len(shape)):
             n = shape[ax]
             if n not in axes:
-                axes[n] = _axis_scale(root, n).id
+                axes[n] = _axis_scale(home, n).id
             h5py.h5ds.attach_scale(d, axes[n], ax)
 
 

@@ -91,14 +91,22 @@ def test_an_unknown_writer_is_refused_by_name(tmp_path):
 
 def test_format_attributes_units_and_compression(reference):
     with h5py.File(reference, "r") as f:
-        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 5
+        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 6
         assert f.attrs["complete"] and f.attrs["n_trajectories"] == 4
         cfg = json.loads(f.attrs["config"])
         assert cfg["dataset"]["trajectories"] == 4 and f.attrs["seed"] == 0 and "created" in f.attrs
         g = f["trajectories/000000"]
         for key in ("vehicle", "mission", "seed", "duration_s", "split", "complete"):
             assert key in g.attrs
-        assert set(g) == {"truth", "dvl", "imu", "depth"}
+        # each trajectory has its own axisN scales (v6): attaching never rewrites a file-wide list
+        assert not any(k.startswith("axis") for k in f)
+        for tid in ("000000", "000003"):
+            t = f[f"trajectories/{tid}"]
+            assert t["truth/pos_ned_m"].dims[0][0].name == f"/trajectories/{tid}/truth/time_s"
+            assert t["truth/pos_ned_m"].dims[1][0].name == f"/trajectories/{tid}/axis3"
+            attached = [f[r].name for r, _ in t["axis3"].attrs["REFERENCE_LIST"]]
+            assert len(attached) > 10 and all(name.startswith(f"/trajectories/{tid}/") for name in attached)
+        assert set(g) - {"axis3", "axis4", "axis6", "axis9"} == {"truth", "dvl", "imu", "depth"}  # and its scales
         n = 0
 
         def visit(name, obj):
