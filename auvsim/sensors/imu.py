@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 
 from auvsim import frames
@@ -184,13 +185,11 @@ class IMU:
 
     def _gauss_markov(self, z: np.ndarray, b0: np.ndarray, sigma: float) -> np.ndarray:
         """b_k = φ b_(k−1) + σ √(1−φ²) z_k along axis 0, from b0 [N, 3]."""
-        from scipy.signal import lfilter
-
         if sigma == 0:
             return np.zeros_like(z)
         u = sigma * np.sqrt(1 - self.phi**2) * z
-        zi = (self.phi * b0)[None]
-        return lfilter([1.0], [1.0, -self.phi], u, axis=0, zi=zi)[0]
+        zi = self.phi * b0
+        return first_order_filter(np.ascontiguousarray(u), np.ascontiguousarray(zi), -self.phi)
 
     def result(self) -> dict:
         """time_s [K]; specific_force_mps2, angular_rate_radps and their true values [K, N, 3], body FRD."""
@@ -349,3 +348,22 @@ def _relative_rotvec(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v, axis=1, keepdims=True)
     scale = np.where(n > 1e-300, 2.0 * np.arctan2(n, w) / np.where(n > 1e-300, n, 1.0), 2.0)
     return v * scale
+
+
+@numba.njit(cache=True, nogil=True)
+def first_order_filter(u, zi, a1):
+    """y_k = u_k + z, z ← u_k · 0 − y_k · a1 along axis 0 of u [K, ...], from the state zi [...]: the
+    filter 1 / (1 + a1 q⁻¹) with the operations of scipy.signal.lfilter([1], [1, a1], u, axis=0, zi=zi)
+    in their order (its direct form II transposed), so the same bits (tests/sensors/test_imu_depth.py) without
+    importing scipy.signal (most of a second) in every generating process."""
+    out = np.empty_like(u)
+    flat_u = u.reshape(u.shape[0], -1)
+    flat_y = out.reshape(u.shape[0], -1)
+    z = zi.copy().reshape(-1)
+    for k in range(flat_u.shape[0]):
+        for j in range(flat_u.shape[1]):
+            x = flat_u[k, j]
+            y = z[j] + 1.0 * x
+            flat_y[k, j] = y
+            z[j] = x * 0.0 - y * a1
+    return out

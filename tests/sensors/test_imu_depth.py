@@ -180,3 +180,20 @@ def test_increments_carry_the_rate_and_force_errors_times_the_interval():
     err_w = b["angular_rate_radps"] - b["true_angular_rate_radps"]
     np.testing.assert_allclose(b["delta_angle_rad"][1:] - a["delta_angle_rad"][1:], err_w[:-1] * 0.01, atol=1e-15)
     assert "delta_angle_rad" not in IMU(IMUConfig(ideal=True), vehicle_seeds(3, 1)).result()
+
+
+def test_first_order_filter_is_lfilter_bit_for_bit():
+    """The IMU's bias recursion gives scipy.signal.lfilter's numbers exactly (it replaced it)."""
+    from scipy.signal import lfilter
+
+    from auvsim.sensors.imu import first_order_filter
+
+    rng = np.random.default_rng(7)
+    for phi in (0.999, 0.5, np.exp(-0.01 / 300.0)):
+        u = rng.normal(size=(20000, 8, 3)) * rng.uniform(1e-6, 1.0)
+        zi = rng.normal(size=(8, 3))
+        want = lfilter([1.0], [1.0, -phi], u, axis=0, zi=(phi * zi)[None])[0]
+        got = first_order_filter(u, phi * zi, -phi)
+        np.testing.assert_array_equal(got, want)
+    # and it can fail: one rounding more in the recursion is seen
+    assert not np.array_equal(first_order_filter(u, phi * zi, -phi * (1 + 2**-52)), want)
