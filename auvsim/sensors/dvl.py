@@ -35,6 +35,24 @@ from auvsim.rng import generators
 from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps, steps_on_grid
 
 
+def lstsq_stack(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Least-squares solutions x [G, n] of A [G, m, n] x = b [G, m], each the bits np.linalg.lstsq(A[g],
+    b[g], rcond=None)[0] gives: numpy's own LAPACK gufunc (gelsd) called once on the stack (lstsq
+    calls it on one matrix at a time). Falls back to that loop where numpy lacks the gufunc."""
+    A, b = np.asarray(A, float), np.asarray(b, float)
+    g, m, n = A.shape
+    if g == 0:
+        return np.empty((0, n))
+    try:
+        from numpy.linalg import _umath_linalg
+    except ImportError:  # pragma: no cover - numpy's private module moved
+        return np.array([np.linalg.lstsq(A[i], b[i], rcond=None)[0] for i in range(g)])
+    rcond = np.finfo(float).eps * max(n, m)
+    with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
+        x = _umath_linalg.lstsq(A, b[..., None], rcond, signature="ddd->ddid")[0]
+    return x[..., 0].copy()
+
+
 def beam_matrix(beam_angle_deg: float, azimuths_deg) -> np.ndarray:
     """H [n_beams, 3]: beam unit vectors in the DVL frame (rows)."""
     th = np.deg2rad(beam_angle_deg)
@@ -412,13 +430,15 @@ class DVL:
                     valid[:, [b - 1 for b in o.beams]] = False
         v_hat = np.full((m_sel, 3), np.nan)
         err = np.full(m_sel, np.nan)
-        for i in range(m_sel):
-            ok = valid[i]
-            if ok.sum() >= 3:
-                Hs = self.H[ok]
-                v_hat[i] = np.linalg.lstsq(Hs, y[i, ok], rcond=None)[0]
-                if ok.all() and self.err_vec is not None:
-                    err[i] = self.err_vec @ y[i]
+        counts = valid.sum(1)
+        for m_valid in range(3, nb + 1):  # the vehicles with m_valid beams, solved together
+            rows = np.flatnonzero(counts == m_valid)
+            if rows.size:
+                Hs = np.broadcast_to(self.H, (rows.size, nb, 3))[valid[rows]].reshape(rows.size, m_valid, 3)
+                v_hat[rows] = lstsq_stack(Hs, y[rows][valid[rows]].reshape(rows.size, m_valid))
+        if self.err_vec is not None:
+            for i in np.flatnonzero(counts == nb) if nb >= 3 else ():
+                err[i] = self.err_vec @ y[i]
         altitude = world.seabed.altitude(origin_ned)
         return {
             "time_s": np.full(m_sel, stamp),

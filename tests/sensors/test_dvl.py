@@ -272,3 +272,20 @@ def test_signed_latency_measures_the_instant_stamp_minus_latency(latency):
     np.testing.assert_allclose(rec["velocity_dvl_mps"][:, 0], v_meas, atol=1e-12)
     np.testing.assert_allclose(rec["v_b_mps"][:, 0], truth.v_b_mps[idx(t), 0], atol=1e-12)
     assert np.abs(v_meas - truth.v_b_mps[idx(t), 0]).max() > 0.01  # the shift is visible
+
+
+def test_stacked_least_squares_is_lstsq_bit_for_bit():
+    """The DVL solves each ping's vehicles together (lstsq_stack); each solution has the bits of
+    np.linalg.lstsq on that vehicle alone, for three and four beams and badly conditioned beams."""
+    from auvsim.sensors.dvl import beam_matrix, lstsq_stack
+
+    rng = np.random.default_rng(3)
+    H = beam_matrix(25.0, [45, 135, 225, 315])
+    for m, scale in ((4, 1.0), (3, 1.0), (3, 1e-7), (4, 1e6)):
+        A = np.stack([H[np.sort(rng.choice(4, m, replace=False))] for _ in range(200)])
+        A[::7] += scale * 1e-9 * rng.normal(size=A[::7].shape)  # some not exactly the beam rows
+        b = scale * rng.normal(size=(200, m))
+        got = lstsq_stack(A, b)
+        want = np.array([np.linalg.lstsq(A[i], b[i], rcond=None)[0] for i in range(200)])
+        np.testing.assert_array_equal(got, want)
+    assert lstsq_stack(np.zeros((0, 3, 3)), np.zeros((0, 3))).shape == (0, 3)
