@@ -41,7 +41,7 @@ STORAGE = [
 PARTS = [
     (
         "HDF5 writing (h5py, templates, dimension scales)",
-        ("h5py", "write_trajectory", "annotate_dataset", "attach_time_scale", "_axis_scale", "data/schema.py"),
+        ("h5py", "write_trajectory", "annotate_dataset", "attach_scales_low", "_axis_scale", "data/schema.py"),
     ),
     ("compressing and checksumming chunks (ISA-L, shuffle, Fletcher-32)", ("data/chunks.py", "isal")),
     (
@@ -51,7 +51,7 @@ PARTS = [
     ),
     ("mj_step and mj_forward called from Python (the last step's evaluation)", ("mj_step", "mj_forward")),
     ("waves and current outside compiled stepping", ("waves.py", "current.py")),
-    ("guidance and autopilots", ("maneuvers.py", "autopilot.py")),
+    ("guidance and autopilots", ("maneuvers.py", "fleet.py", "autopilot.py")),
     (
         "DVL pings computed after the run (ray casts, noise, least squares per vehicle)",
         ("sensors/dvl.py", "mj_rayHfield", "lstsq"),
@@ -265,7 +265,7 @@ def main(argv=None) -> int:
         "",
         "The default stays gzip level 1: every HDF5 reader decodes it (lzf is h5py's own filter, which "
         "netCDF-C and the HDF5 command-line tools lack). Its chunks are deflated by ISA-L (auvsim/data/chunks.py, "
-        "format version 5), about ten times faster than zlib, for files about 4 % larger (11.69 MB per 400 s trajectory with zlib at format version 4); lzf or float32 "
+        "since format version 5), about ten times faster than zlib, for files about 4 % larger (11.69 MB per 400 s trajectory with zlib at format version 4); lzf or float32 "
         "trade portability or precision for speed and size and are one setting away.",
         "",
     ]
@@ -290,18 +290,21 @@ def main(argv=None) -> int:
     ]
     # writing off the simulation's path: not pinned (two processes), 20 and 64 vehicles per batch
     writer_rows = []
-    for batch, batches, duration in ((20, 6, 100.0), (64, 3, 50.0)):
+    for batch, batches, duration in ((20, 8, 100.0), (64, 6, 50.0)):
         cfg = config(args.preset, batch, batches, duration)
         runs = {w: paired(cfg, batch, lambda cfg=cfg, w=w: end_to_end(cfg, 1, w)[0]) for w in datagen.WRITERS}
         writer_rows.append((batch, batches, duration, runs))
     lines += [
         "## Writing beside the simulation (one worker; a writer thread or process)\n",
-        "With one worker, `generate(writer=...)` writes each batch `inline` after simulating it, in a "
-        "`thread` while the next batch is simulated (the default for several batches: the compiled "
-        "stepping releases the GIL, so the thread compresses and writes on the second core meanwhile), or "
-        "in a writer `process` through a staging file whose compressed chunks the parent copies "
-        "(`--writer` of bench_generate.py). Not pinned (the system places the threads and processes, and "
-        "raw `mj_step` around each run); the better of two runs each:\n",
+        "With one worker, `generate(writer=...)` finishes and writes each batch `inline` after simulating "
+        "it; in a `thread` while the next batch is simulated (the default for several batches: the compiled "
+        "stepping releases the GIL, so the thread computes the batch's records — the DVL's pings and noise, "
+        "the IMU's noise, the truth's derived fields — and compresses and writes them on the second core "
+        "meanwhile); or in a writer `process` through a staging file whose compressed chunks the parent "
+        "copies (`--writer` of bench_generate.py). Not pinned (the system places the threads and processes, "
+        "and raw `mj_step` around each run); the better of two runs each. A thread or process overlaps "
+        "batch b's writing with batch b + 1's simulation, so the last batch's writing is not overlapped: "
+        "more batches amortise it:\n",
         "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
         "| --- | --- | --- | --- | --- |",
     ]
