@@ -26,6 +26,7 @@ import itertools
 import json
 import os
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -535,27 +536,46 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
 def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
     """One worker: simulate batch after batch here while a thread computes the records of the
     previous one (finish_batch: the sensors' pings and noise, the truth's derived fields) and writes
-    them into `f` (World.advance, most of a batch's simulation, runs without the GIL). The file is
-    only touched by the thread; a batch being written when the simulation fails or is interrupted is
-    finished first, so the file holds whole trajectories only."""
+    them into `f` (World.advance, most of a batch's simulation, runs without the GIL); the last batch's
+    records are computed here, while the thread writes the one before. The file is only touched by
+    the thread; a batch being written when the simulation fails or is interrupted is finished first,
+    so the file holds whole trajectories only."""
+    interval = sys.getswitchinterval()
+    # after each compiled run between controller steps, the simulation waits for the GIL the writer
+    # holds: Python's 5 ms switch interval bounds that wait, a 1 ms one shortens it (5 % less wall
+    # time over six alternating pairs of 6 x 20 x 100 s runs here: a one-off measurement, noisy host)
+    sys.setswitchinterval(min(interval, WRITER_SWITCH_INTERVAL_S))
+    try:
+        _simulate_beside_writer(f, cfg, batches, by_index, bar)
+    finally:
+        sys.setswitchinterval(interval)
+
+
+#: Python's thread switch interval [s] while a writer thread runs beside the simulation
+WRITER_SWITCH_INTERVAL_S = 0.001
+
+
+def _simulate_beside_writer(f, cfg, batches, by_index, bar) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
-    def write(ran):
-        for index, groups in finish_batch(ran):
+    def write(batch):
+        for index, groups in finish_batch(batch) if isinstance(batch, RanBatch) else batch:
             write_trajectory(f, by_index[index], groups, cfg)
             bar.update()
 
     with ThreadPoolExecutor(1, thread_name_prefix="auvsim-writer") as pool:
         pending = None
-        for b in batches:
+        for j, b in enumerate(batches):
             try:
-                ran = run_batch(cfg, b)
+                batch = run_batch(cfg, b)
+                if j == len(batches) - 1 and pending is not None:
+                    batch = finish_batch(batch)  # the last: here, while the thread still writes the one before
             finally:
                 if pending is not None:
                     pending.result()  # the previous batch is written (or its error raised) first
                     pending = None
-            pending = pool.submit(write, ran)
-            del ran
+            pending = pool.submit(write, batch)
+            del batch
         if pending is not None:
             pending.result()
 

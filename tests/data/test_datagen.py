@@ -1,6 +1,7 @@
 """generate.py and auvsim.data.generate: reproducible, safe, resumable HDF5 datasets."""
 
 import json
+import sys
 
 import h5py
 import numpy as np
@@ -79,8 +80,10 @@ def test_each_writer_gives_the_same_arrays(reference, tmp_path, writer):
     """A writer thread (batch b written while b + 1 is simulated; the default for several batches)
     and writing in line after each batch store the same arrays as the reference."""
     p = tmp_path / f"{writer}.h5"
+    interval = sys.getswitchinterval()
     datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer=writer)
     assert_same(arrays(reference), arrays(p))
+    assert sys.getswitchinterval() == interval  # the thread's shorter switch interval is restored
 
 
 def test_an_unknown_writer_is_refused_by_name(tmp_path):
