@@ -556,6 +556,8 @@ class Advancer:
 
     def __call__(self, j0: int, j1: int) -> None:
         """Steps j0..j1-1 of the plan. Raises SimulationDiverged like World.step."""
+        if not 0 <= j0 <= j1 <= len(self.truth_rows):
+            raise ValueError(f"World.advance: steps {j0}..{j1} are outside the plan's {len(self.truth_rows)}")
         w = self.world
         d, cur = w.data, w.current
         phi, base, kick = cur.coefficients(w.dt)

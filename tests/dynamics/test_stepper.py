@@ -138,4 +138,7 @@ def test_advance_refuses_rows_outside_its_buffers():
         with pytest.raises(ValueError, match="row 3"):
             world.advance(2, [-1, -1], rec.rows(), [[2, 3]], (tap,))
         world.advance(0, [], rec.rows(), [[]], (tap,))  # no steps: nothing to check
+        plan = world.advancer([0, 1], rec.rows(), [[-1, -1]], (_NO_TAP,))
+        with pytest.raises(ValueError, match="outside the plan"):
+            plan(1, 3)  # the compiled loop would read the rows past the plan
     assert rec.time_s[4] == pytest.approx(0.01)
