@@ -385,9 +385,10 @@ def main(argv=None) -> int:
         f"{step['advance'] / step_us:.1f} times raw `mj_step`: the hydrodynamic forcing at RK4's four stages "
         "(trigonometry and the cross-flow strips per vehicle) and the wave kernel (24 components per vehicle, "
         "an exponential, a sine and a cosine each). Both are compiled and kept bit-identical to the "
-        "reference models, so they are not approximated for speed. The Python left per batch (guidance "
-        "and autopilot every 0.1 s, the DVL at 1 Hz with its per-vehicle ray casts, noise and least squares, "
-        "the noise of the IMU) takes the rest of the simulate time above.",
+        "reference models, so they are not approximated for speed. The Python left per batch (the "
+        "controller's numpy every 0.1 s, the DVL at 1 Hz with its per-vehicle ray casts and noise, the noise "
+        "of the IMU) takes the rest of the simulate time above; with the writer thread the DVL's and the "
+        "IMU's part runs in the thread, and the simulation waits for the GIL that the thread's HDF5 calls hold.",
         "",
         f"Report made in {time.perf_counter() - t_start:.0f} s.",
     ]
