@@ -60,7 +60,8 @@ from auvsim.dynamics.world import SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import Seabed
 from auvsim.environment.waves import WaveConfig
-from auvsim.guidance.maneuvers import MissionController, random_mission
+from auvsim.guidance.fleet import MissionController
+from auvsim.guidance.maneuvers import random_mission
 from auvsim.rng import PLAN_STREAMS, SPLIT_STREAM
 from auvsim.sensors.common import SensorConfigError
 from auvsim.sensors.dvl import DVL

@@ -1,4 +1,4 @@
-"""Mission guidance for all vehicles of a World at once (what MissionController calls at 10 Hz).
+"""Mission guidance for all vehicles of a World at once, and the mission controller that flies it.
 
 `FleetGuidance(missions).targets(t, yaw, pos_ne)` gives, for N vehicles, what N
 `maneuvers.MissionGuidance` objects give one by one, bit for bit
@@ -8,6 +8,9 @@ operations in their order, so the same bits); a maneuver registered by a user,
 or a shipped one whose command was replaced, runs its scalar command per vehicle
 through `_VehicleState`, a view of that vehicle's row of the fleet's state.
 Headings and yaw [rad] NED, positions NED north/east [m], times [s].
+
+`MissionController(world, missions, dt_s)` is the controller simulate.run calls
+at 10 Hz: this guidance, then the vectorised autopilot.
 """
 
 from __future__ import annotations
@@ -18,7 +21,10 @@ import math
 import numba
 import numpy as np
 
+from auvsim import frames
+from auvsim.dynamics.world import World
 from auvsim.guidance import maneuvers as lib
+from auvsim.guidance.autopilot import Autopilot
 
 _DEG = math.pi / 180.0  # what math.radians multiplies by
 _TO_DEG = 180.0 / math.pi  # what math.degrees multiplies by
@@ -200,3 +206,45 @@ class _VehicleState:
             f.leg_from[i] = value
         else:
             f.extra[i][name] = value
+
+
+class MissionController:
+    """Controller for simulate.run: guidance (FleetGuidance) and autopilot, vectorised over vehicles.
+
+    missions: one mission dict per vehicle of the world; control period dt_s [s]
+    (must match run()'s control_every * world.dt).
+    """
+
+    def __init__(self, world: World, missions: list[dict], dt_s: float, autopilot: Autopilot | None = None):
+        if len(missions) != world.n:
+            raise lib.MissionError(f"need one mission per vehicle ({world.n}), got {len(missions)}")
+        self.guidance = FleetGuidance(missions)
+        self.autopilot = autopilot or Autopilot(world.vehicle, world.n, dt_s)
+        self.targets = np.zeros((world.n, 4))
+
+    @staticmethod
+    def initial_state(world: World, missions: list[dict], autopilot: Autopilot | None = None, origin_ne_m=None):
+        """Put each vehicle at its mission start: depth, heading, speed, trimmed propeller,
+        at horizontal NED positions origin_ne_m [N, 2] (default: the origin)."""
+        ms = [lib.validate_mission(m)["start"] for m in missions]
+        depth = np.array([m["depth_m"] for m in ms])
+        yaw = np.deg2rad([m["heading_deg"] for m in ms])
+        speed = np.array([m["speed_mps"] for m in ms])
+        ap = autopilot or Autopilot(world.vehicle, world.n, 0.1)
+        pos = np.zeros((world.n, 3))
+        if origin_ne_m is not None:
+            pos[:, :2] = origin_ne_m
+        pos[:, 2] = depth
+        q = frames.euler_to_quat(np.zeros_like(yaw), np.zeros_like(yaw), yaw)
+        act = np.zeros((world.n, 3))
+        act[:, 2] = ap.feedforward_rpm(speed)
+        v_b = np.zeros((world.n, 3))
+        v_b[:, 0] = speed
+        world.set_state(pos_ned=pos, q_nb=q, v_b=v_b, act=act)
+
+    def __call__(self, t: float, world: World):
+        pos, _q, C, v_b, w_b = world.kinematics()
+        eul = frames.rotmat_to_euler(C)
+        self.targets = self.guidance.targets(t, eul[:, 2], pos[:, :2])
+        sp, hd, dp, rud = self.targets.T
+        world.set_controls(*self.autopilot.update(eul, v_b, w_b, pos[:, 2], sp, hd, dp, rudder_override=rud))

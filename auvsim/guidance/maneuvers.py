@@ -1,4 +1,4 @@
-"""Maneuver library as a registry, missions composed of maneuvers, and the mission controller.
+"""Maneuver library as a registry, and missions composed of maneuvers (flown by fleet.MissionController).
 
 A mission is plain data (a dict, or TOML: see load_missions):
 
@@ -27,9 +27,7 @@ from typing import Callable
 
 import numpy as np
 
-from auvsim import frames, tomlio
-from auvsim.dynamics.world import World
-from auvsim.guidance.autopilot import Autopilot
+from auvsim import tomlio
 
 COMMON = {"duration_s": (None, "s"), "speed_mps": ("carry", "m/s"), "depth_m": ("carry", "m")}
 
@@ -456,47 +454,3 @@ def _waypoints(g, s, ts, yaw, pos):
     path = math.atan2(d[1], d[0])
     cross = -(here[0] - p[0]) * math.sin(path) + (here[1] - p[1]) * math.cos(path)
     return path - math.atan(cross / s["lookahead_m"]), math.nan
-
-
-class MissionController:
-    """Controller for simulate.run: guidance (fleet.FleetGuidance) and autopilot, vectorised over vehicles.
-
-    missions: one mission dict per vehicle of the world; control period dt_s [s]
-    (must match run()'s control_every * world.dt).
-    """
-
-    def __init__(self, world: World, missions: list[dict], dt_s: float, autopilot: Autopilot | None = None):
-        if len(missions) != world.n:
-            raise MissionError(f"need one mission per vehicle ({world.n}), got {len(missions)}")
-        from auvsim.guidance.fleet import FleetGuidance  # it builds on this module's library
-
-        self.guidance = FleetGuidance(missions)
-        self.autopilot = autopilot or Autopilot(world.vehicle, world.n, dt_s)
-        self.targets = np.zeros((world.n, 4))
-
-    @staticmethod
-    def initial_state(world: World, missions: list[dict], autopilot: Autopilot | None = None, origin_ne_m=None):
-        """Put each vehicle at its mission start: depth, heading, speed, trimmed propeller,
-        at horizontal NED positions origin_ne_m [N, 2] (default: the origin)."""
-        ms = [validate_mission(m)["start"] for m in missions]
-        depth = np.array([m["depth_m"] for m in ms])
-        yaw = np.deg2rad([m["heading_deg"] for m in ms])
-        speed = np.array([m["speed_mps"] for m in ms])
-        ap = autopilot or Autopilot(world.vehicle, world.n, 0.1)
-        pos = np.zeros((world.n, 3))
-        if origin_ne_m is not None:
-            pos[:, :2] = origin_ne_m
-        pos[:, 2] = depth
-        q = frames.euler_to_quat(np.zeros_like(yaw), np.zeros_like(yaw), yaw)
-        act = np.zeros((world.n, 3))
-        act[:, 2] = ap.feedforward_rpm(speed)
-        v_b = np.zeros((world.n, 3))
-        v_b[:, 0] = speed
-        world.set_state(pos_ned=pos, q_nb=q, v_b=v_b, act=act)
-
-    def __call__(self, t: float, world: World):
-        pos, _q, C, v_b, w_b = world.kinematics()
-        eul = frames.rotmat_to_euler(C)
-        self.targets = self.guidance.targets(t, eul[:, 2], pos[:, :2])
-        sp, hd, dp, rud = self.targets.T
-        world.set_controls(*self.autopilot.update(eul, v_b, w_b, pos[:, 2], sp, hd, dp, rudder_override=rud))

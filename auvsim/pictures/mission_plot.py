@@ -20,7 +20,8 @@ from auvsim import console, jsonio
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
-from auvsim.guidance.maneuvers import MissionController, mission_duration, validate_mission
+from auvsim.guidance.fleet import MissionController
+from auvsim.guidance.maneuvers import mission_duration, validate_mission
 
 DEFAULT_MISSION = {
     "name": "demo-survey",

@@ -17,7 +17,7 @@ from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import SeabedConfig
-from auvsim.guidance.maneuvers import MissionController
+from auvsim.guidance.fleet import MissionController
 from auvsim.rng import vehicle_seeds
 from auvsim.sensors.dvl import DVL, BurstLoss, DVLConfig, Outage
 from auvsim.stress.grid import Condition, GridError, condition

@@ -13,7 +13,8 @@ from auvsim.dynamics.world import SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import Seabed, SeabedConfig
 from auvsim.environment.waves import WaveConfig
-from auvsim.guidance.maneuvers import MissionController, random_mission
+from auvsim.guidance.fleet import MissionController
+from auvsim.guidance.maneuvers import random_mission
 from auvsim.sensors.dvl import DVL, DVLConfig
 from auvsim.sensors.imu import IMU, DepthSensor, DepthSensorConfig, IMUConfig
 

@@ -9,7 +9,8 @@ from auvsim.dynamics.truth import FIELDS, TruthRecorder
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
 from auvsim.frames_jit import point_specific_force
-from auvsim.guidance.maneuvers import MissionController, random_mission
+from auvsim.guidance.fleet import MissionController
+from auvsim.guidance.maneuvers import random_mission
 
 
 @pytest.fixture(scope="module")

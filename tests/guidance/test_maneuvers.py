@@ -12,9 +12,9 @@ import pytest
 from auvsim import tomlio
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
+from auvsim.guidance.fleet import MissionController
 from auvsim.guidance.maneuvers import (
     MANEUVERS,
-    MissionController,
     MissionError,
     maneuver,
     mission_duration,
