@@ -48,9 +48,13 @@ def lstsq_stack(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     except ImportError:  # pragma: no cover - numpy's private module moved
         return np.array([np.linalg.lstsq(A[i], b[i], rcond=None)[0] for i in range(g)])
     rcond = np.finfo(float).eps * max(n, m)
-    with np.errstate(invalid="raise", over="ignore", divide="ignore", under="ignore"):
+    with np.errstate(call=_lstsq_failed, invalid="call", over="ignore", divide="ignore", under="ignore"):
         x = _umath_linalg.lstsq(A, b[..., None], rcond, signature="ddd->ddid")[0]
     return x[..., 0].copy()
+
+
+def _lstsq_failed(err, flag):
+    raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")  # as np.linalg.lstsq says
 
 
 def beam_matrix(beam_angle_deg: float, azimuths_deg) -> np.ndarray:

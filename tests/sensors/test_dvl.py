@@ -289,3 +289,6 @@ def test_stacked_least_squares_is_lstsq_bit_for_bit():
         want = np.array([np.linalg.lstsq(A[i], b[i], rcond=None)[0] for i in range(200)])
         np.testing.assert_array_equal(got, want)
     assert lstsq_stack(np.zeros((0, 3, 3)), np.zeros((0, 3))).shape == (0, 3)
+    nan = np.full((2, 4), np.nan)  # what lstsq does with NaN, it does too
+    want = np.array([np.linalg.lstsq(A[i], nan[i], rcond=None)[0] for i in range(2)])
+    np.testing.assert_array_equal(lstsq_stack(A[:2], nan), want)
