@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -123,9 +124,12 @@ def run(args) -> int:
     sea = Path(args.sea)
     if (sea / "Trajectory1").exists():
         LOG.info("4. Snapir sea data: import, sea-only, fine-tune, evaluate on 8-10")
-        sea_path = out / "snapir.h5"
-        import_snapir(sea, sea_path, overwrite=True)  # the job's own copy
-        with open_dataset(sea_path) as ds:
+        # imported from the folder each run into a temporary directory outside the repository and
+        # removed after the job: no copy of the sea data is kept
+        tmp_dir = tempfile.TemporaryDirectory(prefix="auvsim-sea-")
+        sea_path = Path(tmp_dir.name) / "snapir.h5"
+        import_snapir(sea, sea_path, overwrite=True)
+        with tmp_dir, open_dataset(sea_path) as ds:
             tr, va = train_val(ds, window, args.label, augmentation=Augmentation(copies=1), seed=seed)
             scratch = CNNLSTMEstimator(CNNLSTMConfig(), name="sea-only")
             report["sea_only"] = _hist(

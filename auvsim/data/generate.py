@@ -51,6 +51,7 @@ from auvsim.data.schema import (
     LIBVER,
     annotate_dataset,
     attach_scales_low,
+    attach_time_scale,
     field_docs,
     open_for_writing,
     write_root_attributes,
@@ -322,7 +323,7 @@ def _group_template(gname: str, arrays: dict, comp: str, level: int) -> tuple[h5
 def finish_trajectory(g: h5py.Group) -> None:
     """Dimension scales and the `complete` mark of a trajectory group copied from a staging file."""
     for sub in [v for v in g.values() if isinstance(v, h5py.Group)]:  # not the axisN scales it adds
-        attach_scales_low(sub.id, {k: d.shape for k, d in sub.items()}, g)
+        attach_time_scale(sub)
     g.attrs["complete"] = True
     g.file.flush()
 

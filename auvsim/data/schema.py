@@ -74,29 +74,15 @@ def attach_time_scale(group) -> None:
     """Make the group's `time_s` an HDF5 dimension scale and attach it to the first axis of every
     array of the same length, and the axisN scales of its parent group (the trajectory) to their other
     axes, so that xarray (engine h5netcdf) sees a real time coordinate (h5netcdf refuses labelled and
-    unlabelled axes mixed)."""
-    t = group.get("time_s")
-    if t is None or t.ndim != 1:
-        return
-    t.make_scale("time_s")
-    home = group.parent
-    k = t.shape[0]
-    scales = {}  # width -> axisN, looked up once per group
-    for name, d in group.items():
-        shape = d.shape
-        if name != "time_s" and len(shape) >= 1 and shape[0] == k:
-            d.dims[0].attach_scale(t)
-            for ax in range(1, len(shape)):
-                n = shape[ax]
-                if n not in scales:
-                    scales[n] = _axis_scale(home, n)
-                d.dims[ax].attach_scale(scales[n])
+    unlabelled axes mixed). The importers' entry; the generator, which knows the shapes, calls
+    attach_scales_low directly."""
+    attach_scales_low(group.id, {name: d.shape for name, d in group.items() if hasattr(d, "shape")}, group.parent)
 
 
 def attach_scales_low(group_id, shapes: dict, home) -> None:
-    """attach_time_scale for a group being written, through HDF5's low-level calls (the same
-    H5DSset_scale / H5DSattach_scale, in the same order, without high-level objects): group_id an
-    h5py GroupID, shapes {array name: shape} of its arrays, home its parent group (the axisN scales)."""
+    """attach_time_scale through HDF5's low-level calls (H5DSset_scale, H5DSattach_scale; no
+    high-level objects): group_id an h5py GroupID, shapes {array name: shape} of its arrays, home its
+    parent group (where the axisN scales are)."""
     import h5py
 
     if "time_s" not in shapes or len(shapes["time_s"]) != 1:
