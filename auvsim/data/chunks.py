@@ -6,7 +6,7 @@ package) is about ten times faster, for files about 4 % larger, and any zlib inf
 them. So `write_gzip` creates the dataset with exactly those filters (every HDF5
 reader decodes it as before) and writes each chunk already encoded
 (`write_direct_chunk`): the byte shuffle in numpy, DEFLATE in zlib format by ISA-L
-(levels 1–3; zlib for 4–9), then HDF5's Fletcher-32 checksum, stored little-endian.
+(levels 1–3, its streaming encoder, which runs without the GIL; zlib for 4–9), then HDF5's Fletcher-32 checksum, stored little-endian.
 Chunks are whole rows of about CHUNK_BYTES (64 kB gave 6 % larger files). tests/data/test_chunks.py checks the
 encoding against HDF5's own filters.
 """
@@ -65,15 +65,24 @@ def fletcher32(data) -> int:
 
 
 def _deflate(level: int):
+    """DEFLATE in zlib format of a buffer: ISA-L's for levels 1-3 through a compression object, whose
+    compress() releases the GIL (isal_zlib.compress holds it), so that a writer thread compresses while
+    the simulation steps; zlib for levels 4-9. The streaming encoder's bytes differ from the one-shot
+    isal_zlib.compress's for some chunks (format 7); any inflater gives the same data."""
     if isal_zlib is not None and level <= 3:
-        return lambda b: isal_zlib.compress(b, level)
+
+        def isal(b) -> bytes:
+            c = isal_zlib.compressobj(level)
+            return c.compress(b) + c.flush()
+
+        return isal
     return lambda b: zlib.compress(b, level)
 
 
 def encode_chunk(block: np.ndarray, deflate) -> bytes:
     """One full chunk (C-contiguous) through shuffle, deflate (a callable on bytes) and Fletcher-32."""
     raw = block.view(np.uint8).reshape(-1, block.dtype.itemsize)
-    packed = deflate(np.ascontiguousarray(raw.T).tobytes() if raw.shape[1] > 1 else raw.tobytes())
+    packed = deflate(np.ascontiguousarray(raw.T) if raw.shape[1] > 1 else raw)  # a buffer: no bytes copy
     return packed + struct.pack("<I", fletcher32(np.frombuffer(packed, np.uint8)))
 
 

@@ -233,10 +233,13 @@ _FIELD_DOCS = field_docs()
 FLOAT32_GROUPS = ("truth", "imu")
 
 
-def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, final: bool = True) -> int:
+def write_trajectory(
+    f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, final: bool = True, flush: bool = True
+) -> int:
     """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
     final=False (a worker's staging file): no dimension scales and no `complete` mark; the
-    parent copies the group and finishes it (finish_trajectory)."""
+    parent copies the group and finishes it (finish_trajectory). flush=False: the caller flushes
+    the file (the writer thread, once per batch)."""
     name = f"trajectories/{spec.index:06d}"
     if name in f:
         del f[name]
@@ -271,7 +274,8 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
             attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, g)
     if final:
         g.attrs["complete"] = True
-        f.flush()
+        if flush:
+            f.flush()
     return nbytes
 
 
@@ -320,30 +324,37 @@ def _group_template(gname: str, arrays: dict, comp: str, level: int) -> tuple[h5
     return _TEMPLATES[key][1:]
 
 
-def finish_trajectory(g: h5py.Group) -> None:
-    """Dimension scales and the `complete` mark of a trajectory group copied from a staging file."""
-    for sub in [v for v in g.values() if isinstance(v, h5py.Group)]:  # not the axisN scales it adds
-        attach_time_scale(sub)
+def finish_trajectory(g: h5py.Group, shapes: dict | None = None) -> None:
+    """Dimension scales and the `complete` mark of a trajectory group copied from a staging file;
+    shapes {group: {array: shape}} as stage() reports them (None: read from the file). The caller
+    flushes the file (once per staging file)."""
+    if shapes is None:
+        for sub in [v for v in g.values() if isinstance(v, h5py.Group)]:  # not the axisN scales it adds
+            attach_time_scale(sub)
+    else:
+        for gname, arrays in shapes.items():
+            attach_scales_low(h5py.h5g.open(g.id, gname.encode()), arrays, g)
     g.attrs["complete"] = True
-    g.file.flush()
 
 
-def simulate_and_stage(cfg: dict, specs: list, staging: str) -> tuple[str, list[int]]:
+def simulate_and_stage(cfg: dict, specs: list, staging: str) -> tuple[str, list[int], list[dict]]:
     """Worker side of local parallel generation: simulate a batch and write it, compressed, to its
     own staging file, so that compression runs in the workers and only a path crosses processes."""
     return stage(cfg, specs, simulate_batch(cfg, specs), staging)
 
 
-def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, list[int]]:
+def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, list[int], list[dict]]:
     """Write simulated trajectories, compressed, to a staging file (no scales, no complete mark);
-    returns (staging, indices). The writer process of a one-worker run calls it while the
+    returns (staging, indices, their {group: {array: shape}}, which the parent's finish_trajectory
+    needs and need not read back). The writer process of a one-worker run calls it while the
     parent simulates the next batch."""
     by_index = {s.index: s for s in specs}
     with open_for_writing(staging) as f:
         f.create_group("trajectories")
         for index, groups in results:
             write_trajectory(f, by_index[index], groups, cfg, final=False)
-    return staging, [index for index, _ in results]
+    shapes = [{g: {k: np.shape(v) for k, v in arrays.items()} for g, arrays in groups.items()} for _, groups in results]
+    return staging, [index for index, _ in results], shapes
 
 
 #: how a one-worker run writes its batches (generate's `writer`)
@@ -511,16 +522,17 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
             if workers > 1
             else _run_with_writer(cfg, batches, f.filename)
         )
-        for staging, indices in staged:
+        for staging, indices, shapes in staged:
             try:
                 with h5py.File(staging, "r") as src:
-                    for index in indices:
-                        name = f"{index:06d}"
-                        if f"trajectories/{name}" in f:
-                            del f[f"trajectories/{name}"]
-                        f.copy(src[f"trajectories/{name}"], f["trajectories"], name=name)
-                        finish_trajectory(f[f"trajectories/{name}"])
+                    for index, arrays in zip(indices, shapes):
+                        name = f"trajectories/{index:06d}"
+                        if name in f:
+                            del f[name]
+                        f.copy(src[name], f["trajectories"], name=name.rsplit("/", 1)[1])  # chunks as they are
+                        finish_trajectory(f[name], arrays)
                         bar.update()
+                f.flush()  # once per batch: a batch is the unit an interrupted run loses
             finally:
                 Path(staging).unlink(missing_ok=True)
     elif writer == "thread":
@@ -562,8 +574,9 @@ def _simulate_beside_writer(f, cfg, batches, by_index, bar) -> None:
 
     def write(batch):
         for index, groups in finish_batch(batch) if isinstance(batch, RanBatch) else batch:
-            write_trajectory(f, by_index[index], groups, cfg)
+            write_trajectory(f, by_index[index], groups, cfg, flush=False)
             bar.update()
+        f.flush()  # once per batch, the unit an interrupted run loses (HDF5 calls hold the GIL)
 
     with ThreadPoolExecutor(1, thread_name_prefix="auvsim-writer") as pool:
         pending = None

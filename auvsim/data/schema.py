@@ -13,8 +13,9 @@ FORMAT_NAME = "auvsim-dataset"
 #: bumped whenever stored bytes change meaning (2: one random stream per purpose, signed DVL latency;
 #: 3: CF units strings and long_name, time_s as a dimension scale of each group, labels root attribute;
 #: 4: the HDF5 1.8 file format, LIBVER; 5: gzip chunks of whole rows deflated by ISA-L, data/chunks.py;
-#: 6: the axisN scales in each trajectory's group instead of the file's root)
-FORMAT_VERSION = 6
+#: 6: the axisN scales in each trajectory's group instead of the file's root; 7: ISA-L's streaming
+#: encoder, which runs without the GIL: some chunks' deflated bytes differ, the arrays do not)
+FORMAT_VERSION = 7
 
 #: HDF5 file-format bounds of every file written: 1.8 (2008) and newer. In the oldest format, the
 #: default, a dimension scale keeps the list of arrays attached to it in one 64 kB object header,

@@ -44,7 +44,7 @@ CASES = [
 
 
 @pytest.mark.parametrize("data", CASES, ids=lambda a: f"{a.dtype}{a.shape}")
-@pytest.mark.parametrize("level", [1, 6])
+@pytest.mark.parametrize("level", [1, 3, 6])
 def test_write_gzip_reads_back_exactly_with_hdf5s_filters(tmp_path, data, level):
     with h5py.File(tmp_path / "x.h5", "w") as f:
         d = chunks.write_gzip(f, "x", data, level)

@@ -38,6 +38,21 @@ def assert_same(a, b):
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
 
 
+def scales(path):
+    """{array: [scale names per axis], is_scale} of every array but the axisN scales: the dimension
+    scales as a reader of the file sees them, trajectory prefix removed."""
+    out = {}
+    with h5py.File(path, "r") as f:
+
+        def visit(name, obj):
+            if isinstance(obj, h5py.Dataset) and not name.rsplit("/", 1)[-1].startswith("axis"):
+                home = "/" + "/".join(name.split("/")[:2]) + "/"
+                out[name] = [[s.name.replace(home, "") for s in d.values()] for d in obj.dims], obj.is_scale
+
+        f.visititems(visit)
+    return out
+
+
 def generate_together_and_apart(cfg, tmp_path, workers_apart=1):
     """Generate cfg in one batch and again one trajectory per batch; assert the arrays are identical.
     Returns the path of the batched file."""
@@ -61,6 +76,7 @@ def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path):
     p = tmp_path / "w2.h5"
     datagen.generate(tiny(batch_size=1), p, workers=2, progress=False)
     assert_same(arrays(reference), arrays(p))
+    assert scales(p) == scales(reference)  # attached by the parent to the copied groups
 
 
 def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch):
@@ -73,6 +89,7 @@ def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch
     datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer="process")
     assert used and sorted(x.name for x in tmp_path.iterdir()) == ["writer.h5"]
     assert_same(arrays(reference), arrays(p))
+    assert scales(p) == scales(reference)
 
 
 @pytest.mark.parametrize("writer", ["thread", "inline"])
@@ -83,6 +100,7 @@ def test_each_writer_gives_the_same_arrays(reference, tmp_path, writer):
     interval = sys.getswitchinterval()
     datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer=writer)
     assert_same(arrays(reference), arrays(p))
+    assert scales(p) == scales(reference)
     assert sys.getswitchinterval() == interval  # the thread's shorter switch interval is restored
 
 
@@ -94,7 +112,7 @@ def test_an_unknown_writer_is_refused_by_name(tmp_path):
 
 def test_format_attributes_units_and_compression(reference):
     with h5py.File(reference, "r") as f:
-        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 6
+        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 7
         assert f.attrs["complete"] and f.attrs["n_trajectories"] == 4
         cfg = json.loads(f.attrs["config"])
         assert cfg["dataset"]["trajectories"] == 4 and f.attrs["seed"] == 0 and "created" in f.attrs
