@@ -172,7 +172,10 @@ def test_divergence_names_the_trajectory(tmp_path, monkeypatch):
         datagen.generate(cfg, tmp_path / "d.h5", progress=False)
 
 
-def test_ctrl_c_leaves_a_resumable_file(tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers):
+    """Ctrl-C of the parent (one worker with its writer thread, or two workers writing into the file
+    themselves: the batches being written are finished, the rest cancelled)."""
     out = tmp_path / "d.h5"
     args = GEN[:4] + [  # far more work than the first trajectory: interrupted long before the end
         "--trajectories",
@@ -184,6 +187,8 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path):
         str(out),
         "--set",
         "dataset.batch_size=1",
+        "--workers",
+        str(workers),
     ]
     p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     partial = tmp_path / "d.h5.partial"

@@ -9,11 +9,11 @@ the dataset seed); trajectories start at different places on it.
 Output is written to FILE.partial and renamed to FILE only when complete;
 each trajectory group gets its `complete` attribute last, so `resume` keeps
 finished trajectories and drops a half-written one. The format is described
-in docs/FORMAT.md. With local workers (workers > 1), each worker compresses its
-batch into a staging file FILE.partial.batchNNNNNN.h5 and the parent copies the
-compressed chunks into FILE.partial (H5Ocopy), so compression scales with the
-workers. With one worker, a batch is written by a thread while the next is simulated
-(`writer`). Storage options: dataset.compression (gzip level dataset.compression_level, its
+in docs/FORMAT.md. With local workers (workers > 1), each worker finishes, compresses
+and writes its batch into FILE.partial itself, one worker at a time (a lock they share),
+so everything but the file's root scales with the workers. With one worker, a batch is
+written by a thread while the next is simulated (`writer`; or by a writer process
+through a staging file FILE.partial.batchNNNNNN.h5 whose chunks the parent copies). Storage options: dataset.compression (gzip level dataset.compression_level, its
 chunks deflated by ISA-L, auvsim/data/chunks.py; lzf; none) and dataset.float32
 (docs/benchmarks.md measures them).
 """
@@ -27,6 +27,7 @@ import json
 import os
 import shutil
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -337,12 +338,6 @@ def finish_trajectory(g: h5py.Group, shapes: dict | None = None) -> None:
     g.attrs["complete"] = True
 
 
-def simulate_and_stage(cfg: dict, specs: list, staging: str) -> tuple[str, list[int], list[dict]]:
-    """Worker side of local parallel generation: simulate a batch and write it, compressed, to its
-    own staging file, so that compression runs in the workers and only a path crosses processes."""
-    return stage(cfg, specs, simulate_batch(cfg, specs), staging)
-
-
 def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, list[int], list[dict]]:
     """Write simulated trajectories, compressed, to a staging file (no scales, no complete mark);
     returns (staging, indices, their {group: {array: shape}}, which the parent's finish_trajectory
@@ -396,7 +391,8 @@ def generate(
     worker): "thread" compresses and writes batch b in a thread while batch b + 1 is simulated (the
     compiled stepping releases the GIL), "process" does it in a second process through a staging
     file, "inline" after each batch; None: "thread" when there are several batches and more than
-    one CPU, else "inline" (docs/benchmarks.md measures the three)."""
+    one CPU, else "inline" (docs/benchmarks.md measures the three). Several local workers write
+    their batches into the file themselves, one at a time."""
     if writer not in (None, *WRITERS):
         raise ConfigError(f"writer must be one of {', '.join(WRITERS)}, got {writer!r}")
     cfg = validate_config(cfg)
@@ -414,13 +410,13 @@ def generate(
     t0 = time.perf_counter()
     mode = "a" if (resume and tmp.exists()) else "w"
     try:
-        f = open_for_writing(tmp, mode)
+        output = _PartialFile(tmp, mode)
     except OSError as exc:
         if mode == "a":
             raise ConfigError(f"{tmp}: cannot be opened to resume ({exc}); delete it to start over") from None
         raise ConfigError(f"{tmp}: cannot be created ({exc})") from None
     try:
-        done = _fill(f, mode, cfg, specs, workers, client, progress, writer)
+        done = _fill(output, mode, cfg, specs, workers, client, progress, writer)
     except (SimulationDiverged, SensorConfigError) as exc:
         raise ConfigError(f"{exc}; the trajectories finished so far are kept in {tmp} (--resume continues)") from None
     except (OSError, KeyError) as exc:
@@ -430,7 +426,7 @@ def generate(
             f"{tmp}: damaged, cannot resume ({type(exc).__name__}: {exc}); delete it to start over"
         ) from None
     finally:
-        f.close()
+        output.close()
         if client is not None:
             client.close()
     os.replace(tmp, out)
@@ -490,9 +486,32 @@ def _connect(scheduler: str):
         raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
 
 
-def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
-    """Write the missing trajectories of `specs` into the open file; returns the indices that
-    were already complete."""
+class _PartialFile:
+    """The .partial file being filled: `f` is its open h5py.File, except while local workers write
+    into it themselves (lent): an HDF5 file has one writer at a time, so this process closes it and
+    reopens it after them."""
+
+    def __init__(self, path: Path, mode: str):
+        self.path = path
+        self.f = open_for_writing(path, mode)
+
+    @contextlib.contextmanager
+    def lent(self):
+        self.f.flush()
+        self.f.close()
+        try:
+            yield str(self.path)
+        finally:
+            self.f = open_for_writing(self.path, "a")
+
+    def close(self):
+        self.f.close()
+
+
+def _fill(output, mode, cfg, specs, workers, client, progress, writer=None) -> set:
+    """Write the missing trajectories of `specs` into the open file (output: a _PartialFile); returns
+    the indices that were already complete."""
+    f = output.f
     if mode == "a":
         if f.attrs.get("config") != to_json(cfg):
             raise ConfigError(f"{f.filename} was started with another configuration; cannot resume it")
@@ -512,17 +531,16 @@ def _fill(f, mode, cfg, specs, workers, client, progress, writer=None) -> set:
     if writer is None:  # a thread costs no start-up; it pays when there is a next batch to simulate meanwhile
         writer = "thread" if len(batches) > 1 and (os.cpu_count() or 1) > 1 else "inline"
     if workers > 1 or client is not None:
-        writer = "inline"  # local workers stage their own batches; a cluster's come back here
-    if (workers > 1 and client is None) or writer == "process":
-        # staging files beside the output, compressed by local workers (or, with one worker, by a
-        # writer process while the parent simulates the next batch); the parent copies the
-        # compressed chunks as they are (H5Ocopy) and adds the scales and the complete mark
-        staged = (
-            _run_staged(cfg, batches, workers, f.filename)
-            if workers > 1
-            else _run_with_writer(cfg, batches, f.filename)
-        )
-        for staging, indices, shapes in staged:
+        writer = "inline"  # local workers write their own batches; a cluster's come back here
+    if workers > 1 and client is None:
+        with output.lent() as path:  # the workers write into it, one at a time
+            _run_writing_workers(cfg, batches, workers, path, bar)
+        f = output.f
+    elif writer == "process":
+        # a writer process compresses each batch into a staging file while this process simulates the
+        # next; this process copies the compressed chunks as they are (H5Ocopy) and adds the scales
+        # and the complete mark
+        for staging, indices, shapes in _run_with_writer(cfg, batches, f.filename):
             try:
                 with h5py.File(staging, "r") as src:
                     for index, arrays in zip(indices, shapes):
@@ -616,7 +634,7 @@ def _summary(out, specs, done, cfg, wall) -> dict:
 
 def _run_batches(cfg, batches, client):
     """Yield (index, groups) as batches finish, in completion order: on a Dask cluster when a
-    client is given, else in this process (local workers go through _run_staged)."""
+    client is given, else in this process (local workers go through _run_writing_workers)."""
     if client is not None:
         from distributed import as_completed
 
@@ -646,14 +664,48 @@ def _staging_pool(batches, partial: str, workers: int, initializer):
             Path(p).unlink(missing_ok=True)
 
 
-def _run_staged(cfg, batches, workers, partial: str):
-    """Yield (staging file, indices) as local worker batches finish, in completion order."""
-    from concurrent.futures import as_completed
+#: in a local worker process: the lock of the output file the workers share (set by
+#: _writing_worker_init), and this process's own, held while it writes (its watchdog waits for it)
+_WRITE_LOCK = None
+_WRITING = threading.Lock()
 
-    with _staging_pool(batches, partial, workers, _exit_with_parent) as (pool, paths):
-        futures = [pool.submit(simulate_and_stage, cfg, b, p) for b, p in zip(batches, paths)]
+
+def _run_writing_workers(cfg, batches, workers: int, path: str, bar) -> None:
+    """Local parallel generation: worker processes simulate batches and each writes its own into the
+    dataset at `path` (closed here meanwhile), holding a lock they share, so that nothing is copied
+    twice and this process does no per-trajectory work. On an error or Ctrl-C the batches not started
+    are cancelled and the ones being written are finished first, so the file holds whole trajectories."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("spawn")
+    lock = ctx.Lock()
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_writing_worker_init, initargs=(os.getpid(), lock))
+    try:
+        futures = [pool.submit(simulate_and_write, cfg, b, path) for b in batches]
         for fut in as_completed(futures):
-            yield fut.result()
+            for _ in fut.result():
+                bar.update()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _writing_worker_init(parent_pid: int, lock) -> None:
+    global _WRITE_LOCK
+    _WRITE_LOCK = lock
+    _exit_with_parent(parent_pid, guard=_WRITING)
+
+
+def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
+    """Worker side of local parallel generation: simulate a batch, then append it to the dataset at
+    `path` while holding the workers' lock (finished, compressed and written as in one process: the
+    same bytes); returns the trajectory indices written."""
+    results = simulate_batch(cfg, specs)
+    by_index = {s.index: s for s in specs}
+    with _WRITING, _WRITE_LOCK, open_for_writing(path, "a") as f:
+        for index, groups in results:
+            write_trajectory(f, by_index[index], groups, cfg, flush=False)  # closing the file flushes it
+    return [index for index, _ in results]
 
 
 def _run_with_writer(cfg, batches, partial: str):
@@ -686,15 +738,18 @@ def _writer_init(parent_pid: int) -> None:
     _exit_with_parent(parent_pid)
 
 
-def _exit_with_parent(parent_pid: int, period_s: float = 1.0) -> None:
+def _exit_with_parent(parent_pid: int, period_s: float = 1.0, guard: threading.Lock | None = None) -> None:
     """Worker initialiser: a daemon thread that ends the worker once its parent is gone
-    (kill -9 of generate.py would otherwise leave the workers simulating for minutes)."""
-    import threading
+    (kill -9 of generate.py would otherwise leave the workers simulating for minutes); with a
+    guard (the lock this worker holds while it writes), never in the middle of a write (it waits
+    for the guard, at most a minute)."""
 
     def watch():
         while True:
             time.sleep(period_s)
             if os.getppid() != parent_pid:
+                if guard is not None:
+                    guard.acquire(timeout=60.0)
                 os._exit(3)
 
     threading.Thread(target=watch, daemon=True).start()
