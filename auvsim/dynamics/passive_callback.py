@@ -9,8 +9,10 @@ wrench, parameter and output buffers, all of fixed address for the World's life)
 and calls the same compiled kernel (auvsim.dynamics.kernel.forcing) on them. A call
 for any other MjData does nothing.
 
-The table's address is compiled into the function, so it is compiled once per
-process (about half a second) and never cached on disk. World.step installs its
+The table's address is compiled into the function. Where Linux maps the table at
+the same fixed address in every process (FIXED_TABLE_ADDRESS), the function is cached
+on disk like the other kernels; elsewhere it is compiled once per process (about half
+a second). World.step installs its
 row of the table, then the callback; results are bit-identical to the Python
 callback's (tests/dynamics/test_passive_callback.py).
 """
@@ -18,6 +20,9 @@ callback's (tests/dynamics/test_passive_callback.py).
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import inspect
+import sys
 import threading
 
 import mujoco
@@ -35,8 +40,43 @@ OUT = 20  # five output arrays from here: ν̇, C_nb, v_b, w_b, v_c_b (the captu
 SCRATCH = 25  # five more: where the uncaptured stages write
 SIZE = 30
 
-#: the process's table (int64); the compiled callback reads it through its fixed address
-TABLE = np.zeros(SIZE, np.int64)
+#: where the table is mapped when Linux allows (mmap with MAP_FIXED_NOREPLACE, which never replaces a
+#: mapping): the same address in every process, so the compiled callback, whose code holds the address,
+#: is cached on disk like the other kernels instead of compiled in each process (about 0.6 s, paid by
+#: every generate.py run and every worker); a page far below the 47- and 39-bit address spaces' tops
+#: where Linux places libraries and mappings, and above the executable and heap of a 64-bit process
+FIXED_TABLE_ADDRESS = 0x5A00000000
+_PAGE = 4096
+
+
+def _map_fixed_table() -> np.ndarray | None:
+    """SIZE int64 at FIXED_TABLE_ADDRESS (zeros, never unmapped), or None where that cannot be had
+    (not Linux, no mmap, the address taken, or a kernel older than 4.17 that maps elsewhere)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        mmap, munmap = libc.mmap, libc.munmap
+    except (OSError, AttributeError):
+        return None
+    mmap.restype = ctypes.c_void_p
+    mmap.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_long]
+    munmap.argtypes = [ctypes.c_void_p, ctypes.c_size_t]
+    prot_rw, map_private_anonymous, map_fixed_noreplace = 0x1 | 0x2, 0x02 | 0x20, 0x100000
+    addr = mmap(FIXED_TABLE_ADDRESS, _PAGE, prot_rw, map_private_anonymous | map_fixed_noreplace, -1, 0)
+    if addr != FIXED_TABLE_ADDRESS:
+        if addr is not None and addr != ctypes.c_void_p(-1).value:  # mapped elsewhere: give it back
+            munmap(addr, _PAGE)
+        return None
+    return np.frombuffer((ctypes.c_int64 * SIZE).from_address(addr), np.int64)
+
+
+#: the process's table (int64); the compiled callback reads it through its address
+_FIXED = _map_fixed_table()
+TABLE = _FIXED if _FIXED is not None else np.zeros(SIZE, np.int64)
+CACHED = _FIXED is not None  # whether the compiled callback is cached on disk (else compiled here)
 
 
 def _pointer_intrinsic(item):
@@ -69,13 +109,30 @@ def _address(typingctx, pointer):
     return sig, codegen
 
 
+#: the modules whose code and constants the compiled callback holds (forcing and what it calls)
+INLINED_MODULES = ("auvsim.dynamics.kernel", "auvsim.frames_jit", "auvsim.dynamics.hydrodynamics")
+
+
+def kernel_stamp() -> int:
+    """A 62-bit digest of the source of INLINED_MODULES. numba keys a cached function on its own
+    file only, and the cfunc inlines forcing from auvsim.dynamics.kernel; the digest is a constant
+    of its code, hence of its cache key, so an edit of any of them recompiles it."""
+    import importlib
+
+    h = hashlib.sha256()
+    for name in INLINED_MODULES:
+        h.update(inspect.getsource(importlib.import_module(name)).encode())
+    return int.from_bytes(h.digest()[:8], "little") >> 2
+
+
 def _compile():
     table_address = TABLE.ctypes.data
+    stamp = kernel_stamp()  # >= 0: the test below never returns; it keeps the stamp in the key
 
-    @numba.cfunc(types.void(types.voidptr, types.voidptr))
+    @numba.cfunc(types.void(types.voidptr, types.voidptr), cache=CACHED)
     def passive(m, d):
         tab = carray(_i64(table_address), SIZE)
-        if tab[ENABLED] == 0 or _address(d) != tab[DATA]:
+        if tab[ENABLED] == 0 or _address(d) != tab[DATA] or stamp < 0:
             return
         n, ns = tab[N], tab[NS]
         o = OUT if tab[CAPTURE] != 0 else SCRATCH

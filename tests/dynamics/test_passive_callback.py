@@ -3,9 +3,12 @@
 Both call the same kernel; the compiled one must give bit-identical states and captured
 evaluations, serve only the World that installed it, and let several Worlds take turns."""
 
+import sys
+
 import numpy as np
 import pytest
 
+from auvsim.dynamics import passive_callback
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.waves import WaveConfig
@@ -125,3 +128,30 @@ def test_a_second_thread_is_refused_while_the_first_steps():
     ref = _world("compiled")
     ref.step(10)
     np.testing.assert_array_equal(_state(a), _state(ref))
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the fixed-address table is Linux's")
+def test_the_table_is_at_its_fixed_address_and_a_second_mapping_replaces_nothing():
+    """The compiled callback is cached on disk only because its table lies at the same address in every
+    process; mapping that address again must fail (MAP_FIXED_NOREPLACE), leaving the table as it is."""
+    assert passive_callback.CACHED and passive_callback.TABLE.ctypes.data == passive_callback.FIXED_TABLE_ADDRESS
+    saved = passive_callback.TABLE.copy()
+    passive_callback.TABLE[passive_callback.SIZE - 1] = 123456789
+    try:
+        assert passive_callback._map_fixed_table() is None
+        assert passive_callback.TABLE[passive_callback.SIZE - 1] == 123456789
+    finally:
+        passive_callback.TABLE[:] = saved
+
+
+def test_the_cache_key_follows_the_inlined_kernels_source(monkeypatch):
+    """numba keys a cached function on its own file; the callback's key also holds a digest of the
+    modules it inlines, so an edit of the forcing kernel is never served from a stale cache."""
+    import inspect
+
+    before = passive_callback.kernel_stamp()
+    real = inspect.getsource
+    monkeypatch.setattr(
+        inspect, "getsource", lambda m: real(m) + ("# edited\n" if m.__name__.endswith("kernel") else "")
+    )
+    assert passive_callback.kernel_stamp() != before >= 0
