@@ -85,7 +85,9 @@ def kernel_params(hm: HydroModel):
     )
 
 
-@numba.njit(cache=True, fastmath=False)
+# error_model numpy: no check of each divisor for zero (a zero gives inf or NaN, which the
+# divergence check reports), the same bits otherwise; about 3 % off a step (docs/benchmarks.md)
+@numba.njit(cache=True, fastmath=False, error_model="numpy")
 def forcing(
     qpos,
     qvel,

@@ -71,7 +71,9 @@ def _call_mj_step(typingctx, function, model, data):
     return sig, codegen
 
 
-@numba.njit(cache=True, nogil=True)
+# error_model numpy: no check of each divisor for zero (a zero gives inf or NaN, which the
+# divergence check reports), the same bits otherwise; about 3 % off a step (docs/benchmarks.md)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def advance(
     calls,
     n_steps,

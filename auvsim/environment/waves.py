@@ -156,7 +156,9 @@ def wave_wrench(C_nb, a_fluid_ned, M_a, displaced_mass_kg: float, r_b_m) -> np.n
     return out
 
 
-@numba.njit(cache=True)
+# error_model numpy: no check of each divisor for zero (a zero gives inf or NaN, which the
+# divergence check reports), the same bits otherwise; about 3 % off a step (docs/benchmarks.md)
+@numba.njit(cache=True, error_model="numpy")
 def wave_step_kernel(
     qpos,
     qvel,
