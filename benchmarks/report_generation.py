@@ -144,6 +144,25 @@ def worker_startup_s(vehicle: str) -> float:
     return time.perf_counter() - t0
 
 
+def fresh_run_rate(preset: str, batch: int, batches: int, duration: float, workers: int, cpu=None) -> float:
+    """Simulated vehicle-s per wall s of a fresh Python process that generates the dataset, timed from
+    outside as a user times generate.py: interpreter start, imports, worker start-up and the first
+    batch's warm-up (numba caches) included. One worker writes in line, on CPU `cpu` if given."""
+    import subprocess
+
+    code = (
+        "import pathlib, sys, tempfile; sys.path.insert(0, 'benchmarks'); from report_generation import config; "
+        "from auvsim.data import generate as g\n"
+        "with tempfile.TemporaryDirectory() as d:\n"
+        f"    g.generate(config({preset!r}, {batch}, {batches}, {duration}), pathlib.Path(d) / 'x.h5', "
+        f"workers={workers}, progress=False, writer='inline')"
+    )
+    pin = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent, preexec_fn=pin)
+    return batch * batches * duration / (time.perf_counter() - t0)
+
+
 def world_step_us(vehicle: str, n: int, how: str, steps: int = 3000, repeats: int = 3) -> float:
     """Wall time per step of n vehicles in waves with a varying current [µs], best of `repeats`:
     `python` (World.step, Python callback), `compiled` (World.step, compiled callback) or `advance`
@@ -333,26 +352,51 @@ def main(argv=None) -> int:
                     one[cpu] = end_to_end(config(args.preset, 20, per_worker, 100.0), 1)[0]
             runs.append((one, end_to_end(config(args.preset, 20, 2 * per_worker, 100.0), 2)[0]))
         scaling.append((per_worker, max(runs, key=lambda r: r[1] / sum(r[0].values())), runs))
+    fresh = []
+    for per_worker in (4, 8):
+        runs = []
+        for _ in range(2):
+            one = {cpu: fresh_run_rate(args.preset, 20, per_worker, 100.0, 1, cpu) for cpu in per_cpu}
+            runs.append((one, fresh_run_rate(args.preset, 20, 2 * per_worker, 100.0, 2)))
+        fresh.append((per_worker, max(runs, key=lambda r: r[1] / sum(r[0].values())), runs))
     startup = worker_startup_s(veh)
+    head = (
+        "| batches per worker | one worker, " + ", ".join(f"CPU {c}" for c in per_cpu) + " | two workers | "
+        "two / (2 x faster one) | two / (sum of the two cores) |"
+    )
     lines += [
         "## Two workers on two cores\n",
-        "Batches of 20 x 100 s; worker start-up included (a fresh process takes "
-        f"{startup:.1f} s here to import the generator, build a World and step it), which more batches per "
-        "worker amortise; each worker compresses its batch into a staging file, the parent copies the "
-        "compressed chunks into the dataset. Each repeat measures one worker pinned to each core, then two "
-        "workers; two workers can at best match the sum of the two cores' rates (less than twice the faster one "
-        "where the cores differ), so the table gives both references (the better of two repeats; all "
-        "repeats' two / sum in brackets):\n",
-        "| batches per worker | one worker, " + ", ".join(f"CPU {c}" for c in per_cpu) + " | two workers | "
-        "two / (2 x faster one) | two / (sum of the two cores) |",
+        "Batches of 20 x 100 s. Each worker process simulates a batch, then finishes, compresses and writes it "
+        "into the dataset itself, one worker at a time (a lock they share; the parent does no per-trajectory "
+        "work). Each repeat measures one worker pinned to each core, then two workers; two workers can at best "
+        "match the sum of the two cores' rates (less than twice the faster one where the cores differ), so the "
+        "tables give both references (the better of two repeats; all repeats' two / sum in brackets).\n",
+        "**Every run a fresh process**, timed from outside as a user times `generate.py` (interpreter start, "
+        "imports, worker start-up and each process's first-batch warm-up in both; one worker writes in line):\n",
+        head,
         "| --- | --- | --- | --- | --- |",
     ]
-    for per_worker, (one, two), runs in scaling:
-        all_sum = ", ".join(f"{t / sum(o.values()):.2f}" for o, t in runs)
-        lines.append(
-            f"| {per_worker} | {', '.join(f'{one[c]:,.0f}' for c in one)} | {two:,.0f} | "
-            f"**{two / (2 * max(one.values())):.2f}** | **{two / sum(one.values()):.2f}** ({all_sum}) |"
-        )
+
+    def rows_of(table):
+        out = []
+        for per_worker, (one, two), runs in table:
+            all_sum = ", ".join(f"{t / sum(o.values()):.2f}" for o, t in runs)
+            out.append(
+                f"| {per_worker} | {', '.join(f'{one[c]:,.0f}' for c in one)} | {two:,.0f} | "
+                f"**{two / (2 * max(one.values())):.2f}** | **{two / sum(one.values()):.2f}** ({all_sum}) |"
+            )
+        return out
+
+    lines += rows_of(fresh)
+    lines += [
+        "",
+        "**One worker warm, in this process** (after a warm-up run, so it pays no start-up), two workers "
+        f"fresh: the workers' start-up counts against them alone (a fresh process takes {startup:.1f} s here to "
+        "import the generator, build a World and step it), which more batches per worker amortise:\n",
+        head,
+        "| --- | --- | --- | --- | --- |",
+    ]
+    lines += rows_of(scaling)
     lines += [
         "",
         f"## Where the time goes (one batch of 20 x 100 s in line, CPU {fast}, cProfile, own time per part)\n",

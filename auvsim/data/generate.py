@@ -694,6 +694,23 @@ def _writing_worker_init(parent_pid: int, lock) -> None:
     global _WRITE_LOCK
     _WRITE_LOCK = lock
     _exit_with_parent(parent_pid, guard=_WRITING)
+    _skip_teardown()
+
+
+def _skip_teardown() -> None:
+    """Worker initialiser: end the process at exit without tearing its interpreter down (numba's,
+    MuJoCo's and h5py's modules: about 0.2 s the parent waits for after the last batch). It exits
+    when the pool tells it to, after its last task: its files are closed by then and its results
+    sent (the pool's result queue writes synchronously); no queue of its own is left to flush."""
+    import atexit
+
+    def leave():
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+        os._exit(0)
+
+    atexit.register(leave)
 
 
 def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
@@ -736,6 +753,7 @@ def _writer_init(parent_pid: int) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _exit_with_parent(parent_pid)
+    _skip_teardown()
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0, guard: threading.Lock | None = None) -> None:
