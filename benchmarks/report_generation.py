@@ -29,6 +29,7 @@ from bench_generate import end_to_end, peak_rss_mb, pinned, raw_mj_step  # noqa:
 
 from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset, validate_config
+from auvsim.data.schema import open_for_writing
 
 STORAGE = [
     ("gzip level 1 (default)", {}),
@@ -109,7 +110,7 @@ def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
 
 def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
     """Wall seconds to simulate one batch (datagen.simulate_batch), to compress and write it
-    (datagen.stage, what the writer process does) and of raw mj_step of the same steps (measured
+    (datagen.write_trajectory, what a writer does) and of raw mj_step of the same steps (measured
     around them); from the repeat with the best simulation bound."""
     specs = datagen.plan(cfg)
     ds = cfg["dataset"]
@@ -120,9 +121,13 @@ def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
         t0 = time.perf_counter()
         results = datagen.simulate_batch(cfg, specs)
         sim = time.perf_counter() - t0
-        with tempfile.TemporaryDirectory() as d:
+        by_index = {s.index: s for s in specs}
+        with tempfile.TemporaryDirectory() as d, open_for_writing(Path(d) / "s.h5") as f:
+            f.create_group("trajectories")
             t0 = time.perf_counter()
-            datagen.stage(cfg, specs, results, str(Path(d) / "s.h5"))
+            for index, groups in results:  # what the writer thread or process does with a batch
+                datagen.write_trajectory(f, by_index[index], groups, cfg, flush=False)
+            f.flush()
             write = time.perf_counter() - t0
         raw_s = veh_s / (0.5 * (before + raw_mj_step(cfg, len(specs), steps=1000)))
         if best is None or raw_s / sim > best["raw_s"] / best["simulate_s"]:

@@ -12,10 +12,11 @@ finished trajectories and drops a half-written one. The format is described
 in docs/FORMAT.md. With local workers (workers > 1), each worker finishes, compresses
 and writes its batch into FILE.partial itself, one worker at a time (a lock they share),
 so everything but the file's root scales with the workers. With one worker, a batch is
-written by a thread while the next is simulated (`writer`; or by a writer process
-through a staging file FILE.partial.batchNNNNNN.h5 whose chunks the parent copies). Storage options: dataset.compression (gzip level dataset.compression_level, its
-chunks deflated by ISA-L, auvsim/data/chunks.py; lzf; none) and dataset.float32
-(docs/benchmarks.md measures them).
+finished and written by a thread while the next is simulated (`writer`; or finished by
+a thread and written by a writer process it feeds through a pipe). Storage options:
+dataset.compression (gzip level dataset.compression_level, its chunks deflated by
+ISA-L, auvsim/data/chunks.py; lzf; none) and dataset.float32 (docs/benchmarks.md
+measures them).
 """
 
 from __future__ import annotations
@@ -52,7 +53,6 @@ from auvsim.data.schema import (
     LIBVER,
     annotate_dataset,
     attach_scales_low,
-    attach_time_scale,
     field_docs,
     open_for_writing,
     write_root_attributes,
@@ -234,13 +234,9 @@ _FIELD_DOCS = field_docs()
 FLOAT32_GROUPS = ("truth", "imu")
 
 
-def write_trajectory(
-    f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, final: bool = True, flush: bool = True
-) -> int:
+def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, flush: bool = True) -> int:
     """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
-    final=False (a worker's staging file): no dimension scales and no `complete` mark; the
-    parent copies the group and finishes it (finish_trajectory). flush=False: the caller flushes
-    the file (the writer thread, once per batch)."""
+    flush=False: the caller flushes the file (the writers beside the simulation, once per batch)."""
     name = f"trajectories/{spec.index:06d}"
     if name in f:
         del f[name]
@@ -271,12 +267,10 @@ def write_trajectory(
             elif v.size:
                 d.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(v))
             nbytes += d.get_storage_size()
-        if final:
-            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, g)
-    if final:
-        g.attrs["complete"] = True
-        if flush:
-            f.flush()
+        attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, g)
+    g.attrs["complete"] = True
+    if flush:
+        f.flush()
     return nbytes
 
 
@@ -325,33 +319,6 @@ def _group_template(gname: str, arrays: dict, comp: str, level: int) -> tuple[h5
     return _TEMPLATES[key][1:]
 
 
-def finish_trajectory(g: h5py.Group, shapes: dict | None = None) -> None:
-    """Dimension scales and the `complete` mark of a trajectory group copied from a staging file;
-    shapes {group: {array: shape}} as stage() reports them (None: read from the file). The caller
-    flushes the file (once per staging file)."""
-    if shapes is None:
-        for sub in [v for v in g.values() if isinstance(v, h5py.Group)]:  # not the axisN scales it adds
-            attach_time_scale(sub)
-    else:
-        for gname, arrays in shapes.items():
-            attach_scales_low(h5py.h5g.open(g.id, gname.encode()), arrays, g)
-    g.attrs["complete"] = True
-
-
-def stage(cfg: dict, specs: list, results: list, staging: str) -> tuple[str, list[int], list[dict]]:
-    """Write simulated trajectories, compressed, to a staging file (no scales, no complete mark);
-    returns (staging, indices, their {group: {array: shape}}, which the parent's finish_trajectory
-    needs and need not read back). The writer process of a one-worker run calls it while the
-    parent simulates the next batch."""
-    by_index = {s.index: s for s in specs}
-    with open_for_writing(staging) as f:
-        f.create_group("trajectories")
-        for index, groups in results:
-            write_trajectory(f, by_index[index], groups, cfg, final=False)
-    shapes = [{g: {k: np.shape(v) for k, v in arrays.items()} for g, arrays in groups.items()} for _, groups in results]
-    return staging, [index for index, _ in results], shapes
-
-
 #: how a one-worker run writes its batches (generate's `writer`)
 WRITERS = ("inline", "thread", "process")
 
@@ -389,8 +356,8 @@ def generate(
 ) -> dict:
     """Generate the dataset of a configuration into `out`; returns a summary dict. writer (one
     worker): "thread" compresses and writes batch b in a thread while batch b + 1 is simulated (the
-    compiled stepping releases the GIL), "process" does it in a second process through a staging
-    file, "inline" after each batch; None: "thread" when there are several batches and more than
+    compiled stepping releases the GIL), "process" finishes it in a thread and writes it in a
+    second process (whose HDF5 calls then leave this process's GIL alone), "inline" after each batch; None: "thread" when there are several batches and more than
     one CPU, else "inline" (docs/benchmarks.md measures the three). Several local workers write
     their batches into the file themselves, one at a time."""
     if writer not in (None, *WRITERS):
@@ -417,7 +384,7 @@ def generate(
         raise ConfigError(f"{tmp}: cannot be created ({exc})") from None
     try:
         done = _fill(output, mode, cfg, specs, workers, client, progress, writer)
-    except (SimulationDiverged, SensorConfigError) as exc:
+    except (SimulationDiverged, SensorConfigError, WriteFailed) as exc:
         raise ConfigError(f"{exc}; the trajectories finished so far are kept in {tmp} (--resume continues)") from None
     except (OSError, KeyError) as exc:
         if mode != "a":
@@ -537,22 +504,9 @@ def _fill(output, mode, cfg, specs, workers, client, progress, writer=None) -> s
             _run_writing_workers(cfg, batches, workers, path, bar)
         f = output.f
     elif writer == "process":
-        # a writer process compresses each batch into a staging file while this process simulates the
-        # next; this process copies the compressed chunks as they are (H5Ocopy) and adds the scales
-        # and the complete mark
-        for staging, indices, shapes in _run_with_writer(cfg, batches, f.filename):
-            try:
-                with h5py.File(staging, "r") as src:
-                    for index, arrays in zip(indices, shapes):
-                        name = f"trajectories/{index:06d}"
-                        if name in f:
-                            del f[name]
-                        f.copy(src[name], f["trajectories"], name=name.rsplit("/", 1)[1])  # chunks as they are
-                        finish_trajectory(f[name], arrays)
-                        bar.update()
-                f.flush()  # once per batch: a batch is the unit an interrupted run loses
-            finally:
-                Path(staging).unlink(missing_ok=True)
+        with output.lent() as path:  # the writer process writes into it
+            _simulate_beside_writer_process(cfg, batches, by_index, path, bar)
+        f = output.f
     elif writer == "thread":
         _write_in_thread(f, cfg, batches, by_index, bar)
     else:
@@ -613,6 +567,131 @@ def _simulate_beside_writer(f, cfg, batches, by_index, bar) -> None:
             pending.result()
 
 
+def _simulate_beside_writer_process(cfg, batches, by_index, path: str, bar) -> None:
+    """One worker: simulate batch after batch here while a thread finishes the previous one (it needs
+    the batch's world) and hands its trajectories to a writer process that writes them into `path`
+    (lent to it); the last batch is finished here. A batch being written when the simulation fails or
+    is interrupted is handed over whole first, and the writer finishes it before it exits."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    writer = WriterProcess(path, cfg)
+    try:
+
+        def hand_over(batch):
+            records = finish_batch(batch) if isinstance(batch, RanBatch) else batch
+            for k, (index, groups) in enumerate(records):
+                writer.send(by_index[index], groups, end_of_batch=k == len(records) - 1)
+                bar.update()
+
+        with ThreadPoolExecutor(1, thread_name_prefix="auvsim-finisher") as pool:
+            pending = None
+            for j, b in enumerate(batches):
+                try:
+                    batch = run_batch(cfg, b)
+                    if j == len(batches) - 1 and pending is not None:
+                        batch = finish_batch(batch)
+                finally:
+                    if pending is not None:
+                        pending.result()
+                        pending = None
+                pending = pool.submit(hand_over, batch)
+                del batch
+            if pending is not None:
+                pending.result()
+    finally:
+        writer.close()
+
+
+class WriteFailed(OSError):
+    """The writer process could not write a trajectory (its error in the message)."""
+
+
+class WriterProcess:
+    """A process that writes finished trajectories into a dataset file (which no one else has open
+    meanwhile), fed through a pipe: per trajectory its spec and array layout (pickled), then each
+    array's bytes. The pipe's writes release the GIL and block while the writer is behind, which
+    bounds what is in flight. close() waits for the writer and raises its error, if any."""
+
+    def __init__(self, path: str, cfg: dict):
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(
+            target=_writer_main, args=(child, path, cfg, os.getpid()), name="auvsim-writer", daemon=True
+        )
+        self.proc.start()
+        child.close()
+        self.closed = False
+
+    def send(self, spec: TrajectorySpec, groups: dict, end_of_batch: bool = False) -> None:
+        arrays = [(g, k, np.ascontiguousarray(v)) for g, a in groups.items() for k, v in a.items()]
+        try:
+            self.conn.send((spec, [(g, k, v.dtype.str, v.shape) for g, k, v in arrays], end_of_batch))
+            for _, _, v in arrays:
+                if v.nbytes:
+                    self.conn.send_bytes(v.reshape(-1).view(np.uint8))
+        except (BrokenPipeError, ConnectionError, EOFError):
+            self._raise_failure()
+
+    def _raise_failure(self):
+        message = "the writer process ended unexpectedly"
+        try:
+            if self.conn.poll(5.0):
+                message = self.conn.recv()
+        except (EOFError, OSError):
+            pass
+        self.closed = True
+        self.proc.join(10.0)
+        raise WriteFailed(f"the writer process failed: {message}")
+
+    def close(self) -> None:
+        """No more trajectories: wait until every one is written and the file closed."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self.conn.send(None)
+            answer = self.conn.recv()
+        except (BrokenPipeError, ConnectionError, EOFError):
+            answer = "the writer process ended unexpectedly"
+        self.proc.join()
+        self.conn.close()
+        if answer != "done":
+            raise WriteFailed(f"the writer process failed: {answer}")
+
+
+def _writer_main(conn, path: str, cfg: dict, parent_pid: int) -> None:
+    """The writer process: write each trajectory it receives into `path` (flushed at each batch's end),
+    answer "done" when told there are no more, or the error that stopped it. Ctrl-C is the parent's
+    to handle (it hands over the batch in hand and closes); the writer ends with its parent, though
+    never in the middle of a trajectory."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    writing = threading.Lock()
+    _exit_with_parent(parent_pid, guard=writing)
+    try:
+        with open_for_writing(path, "a") as f:
+            while (message := conn.recv()) is not None:
+                spec, layout, end_of_batch = message
+                groups: dict = {}
+                for g, k, dtype, shape in layout:
+                    v = np.empty(shape, np.dtype(dtype))
+                    if v.nbytes and conn.recv_bytes_into(v.reshape(-1).view(np.uint8)) != v.nbytes:
+                        raise ValueError(f"trajectory {spec.index:06d}: {g}/{k} arrived short")
+                    groups.setdefault(g, {})[k] = v
+                with writing:
+                    write_trajectory(f, spec, groups, cfg, flush=end_of_batch)
+        conn.send("done")
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, which raises it
+        try:
+            conn.send(f"{type(exc).__name__}: {exc}")
+        except OSError:
+            pass
+        raise SystemExit(1) from None
+
+
 def _summary(out, specs, done, cfg, wall) -> dict:
     """What generate() did: `done` are the indices that were complete before this run."""
     nbytes = out.stat().st_size
@@ -644,24 +723,6 @@ def _run_batches(cfg, batches, client):
         return
     for b in batches:
         yield from simulate_batch(cfg, b)
-
-
-@contextlib.contextmanager
-def _staging_pool(batches, partial: str, workers: int, initializer):
-    """(pool, staging paths): local worker processes (spawned, ending with the parent) and one staging
-    file name per batch beside the output; staging files that never reach the parent are removed."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    paths = [f"{partial}.batch{b[0].index:06d}.h5" for b in batches]
-    try:
-        with ProcessPoolExecutor(
-            max_workers=workers, mp_context=mp.get_context("spawn"), initializer=initializer, initargs=(os.getpid(),)
-        ) as pool:
-            yield pool, paths
-    finally:
-        for p in paths:
-            Path(p).unlink(missing_ok=True)
 
 
 #: in a local worker process: the lock of the output file the workers share (set by
@@ -723,37 +784,6 @@ def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
         for index, groups in results:
             write_trajectory(f, by_index[index], groups, cfg, flush=False)  # closing the file flushes it
     return [index for index, _ in results]
-
-
-def _run_with_writer(cfg, batches, partial: str):
-    """One worker: simulate batch after batch here while a writer process compresses the previous
-    one into its staging file; yield (staging file, indices) in batch order. The parent holds at
-    most the batch being written and the one being simulated."""
-    with _staging_pool(batches, partial, 1, _writer_init) as (writer, paths):
-        pending = None
-        for b, path in zip(batches, paths):
-            try:
-                results = simulate_batch(cfg, b)
-            except BaseException:  # Ctrl-C or a divergence: keep the batch already simulated
-                if pending is not None:
-                    yield pending.result()
-                raise
-            if pending is not None:
-                yield pending.result()
-            pending = writer.submit(stage, cfg, b, results, path)
-            del results
-        if pending is not None:
-            yield pending.result()
-
-
-def _writer_init(parent_pid: int) -> None:
-    """Writer process initialiser: Ctrl-C is the parent's to handle (it then collects the batch being
-    written), and the writer ends with its parent."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _exit_with_parent(parent_pid)
-    _skip_teardown()
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0, guard: threading.Lock | None = None) -> None:

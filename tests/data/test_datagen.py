@@ -80,16 +80,38 @@ def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path):
 
 
 def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch):
-    """One worker with a writer process (compression while the next batch is simulated): same arrays,
-    no staging file left behind."""
-    used = []
-    real = datagen._run_with_writer
-    monkeypatch.setattr(datagen, "_run_with_writer", lambda *a: (used.append(1), (yield from real(*a)))[1])
+    """One worker with a writer process (batch b finished in a thread and written by a second process
+    while b + 1 is simulated): same arrays and scales, nothing left beside the output."""
+    started = []
+    real = datagen.WriterProcess.__init__
+    monkeypatch.setattr(datagen.WriterProcess, "__init__", lambda self, *a: (started.append(1), real(self, *a))[1])
     p = tmp_path / "writer.h5"
     datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer="process")
-    assert used and sorted(x.name for x in tmp_path.iterdir()) == ["writer.h5"]
+    assert started and sorted(x.name for x in tmp_path.iterdir()) == ["writer.h5"]
     assert_same(arrays(reference), arrays(p))
     assert scales(p) == scales(reference)
+
+
+def test_a_failing_writer_process_is_reported_and_keeps_what_it_wrote(tmp_path, monkeypatch):
+    """The writer process stops at a trajectory it cannot write: generation raises its error, and the
+    .partial keeps the trajectories written before, whole, for --resume."""
+    cfg = tiny(batch_size=1)
+    real = datagen.WriterProcess.send
+
+    def send(self, spec, groups, end_of_batch=False):
+        if spec.index == 2:  # a layout the writer cannot meet: the bytes of one array missing
+            self.conn.send((spec, [("truth", "time_s", "<f8", (10,))], end_of_batch))
+            self.conn.send_bytes(b"short")
+            return
+        real(self, spec, groups, end_of_batch)
+
+    monkeypatch.setattr(datagen.WriterProcess, "send", send)
+    out = tmp_path / "d.h5"
+    with pytest.raises(ConfigError, match=r"writer process failed: ValueError: trajectory 000002: .* short.*kept in"):
+        datagen.generate(cfg, out, workers=1, progress=False, writer="process")
+    with h5py.File(tmp_path / "d.h5.partial", "r") as f:
+        kept = sorted(f["trajectories"])
+        assert kept == ["000000", "000001"] and all(f[f"trajectories/{k}"].attrs["complete"] for k in kept)
 
 
 @pytest.mark.parametrize("writer", ["thread", "inline"])
