@@ -324,8 +324,8 @@ def main(argv=None) -> int:
         "it; in a `thread` while the next batch is simulated (the default for several batches: the compiled "
         "stepping releases the GIL, so the thread computes the batch's records — the DVL's pings and noise, "
         "the IMU's noise, the truth's derived fields — and compresses and writes them on the second core "
-        "meanwhile); or in a writer `process` through a staging file whose compressed chunks the parent "
-        "copies (`--writer` of bench_generate.py). Not pinned (the system places the threads and processes, "
+        "meanwhile); or finished in a thread and written by a writer `process` the thread feeds through a pipe, "
+        "so that the writer's HDF5 calls do not hold this process's GIL (`--writer` of bench_generate.py). Not pinned (the system places the threads and processes, "
         "and raw `mj_step` around each run); the better of two runs each. A thread or process overlaps "
         "batch b's writing with batch b + 1's simulation, so the last batch's writing is not overlapped: "
         "more batches amortise it:\n",
@@ -342,9 +342,9 @@ def main(argv=None) -> int:
         "",
         "The thread and the process use the second core for writing, so per core the storage table's "
         "ratio is the one to compare with raw `mj_step`. Arrays are identical every way "
-        "(tests/data/test_datagen.py). The process pays for handing the batch over (pickling some 76 MB "
-        "per 20 x 100 s batch) and for the parent's copy of the staged chunks; since ISA-L made writing "
-        "cheap, that costs about what it saves.",
+        "(tests/data/test_datagen.py). The process frees the GIL of the writing but pays for sending every "
+        "array through the pipe, and its writing, the thread's finishing and the pipe share the second core; "
+        "on two cores that costs about what it saves, so the thread stays the default.",
         "",
     ]
     scaling = []
