@@ -357,9 +357,10 @@ def generate(
     """Generate the dataset of a configuration into `out`; returns a summary dict. writer (one
     worker): "thread" compresses and writes batch b in a thread while batch b + 1 is simulated (the
     compiled stepping releases the GIL), "process" finishes it in a thread and writes it in a
-    second process (whose HDF5 calls then leave this process's GIL alone), "inline" after each batch; None: "thread" when there are several batches and more than
-    one CPU, else "inline" (docs/benchmarks.md measures the three). Several local workers write
-    their batches into the file themselves, one at a time."""
+    second process (whose HDF5 calls then leave this process's GIL alone), "inline" after each
+    batch; None: "thread" when there are several batches and more than one CPU, else "inline"
+    (docs/benchmarks.md measures the three). Several local workers write their batches into the
+    file themselves, one at a time."""
     if writer not in (None, *WRITERS):
         raise ConfigError(f"writer must be one of {', '.join(WRITERS)}, got {writer!r}")
     cfg = validate_config(cfg)
@@ -683,7 +684,8 @@ def _writer_main(conn, path: str, cfg: dict, parent_pid: int) -> None:
                     groups.setdefault(g, {})[k] = v
                 with writing:
                     write_trajectory(f, spec, groups, cfg, flush=end_of_batch)
-        conn.send("done")
+        conn.send("done")  # the file is closed
+        _leave(0)  # no interpreter teardown (0.2 s) for the parent to wait for
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, which raises it
         try:
             conn.send(f"{type(exc).__name__}: {exc}")
@@ -765,13 +767,15 @@ def _skip_teardown() -> None:
     sent (the pool's result queue writes synchronously); no queue of its own is left to flush."""
     import atexit
 
-    def leave():
-        for stream in (sys.stdout, sys.stderr):
-            if stream is not None:
-                stream.flush()
-        os._exit(0)
+    atexit.register(_leave, 0)
 
-    atexit.register(leave)
+
+def _leave(code: int) -> None:
+    """End this (worker) process at once, its output streams flushed: no interpreter teardown."""
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:
+            stream.flush()
+    os._exit(code)
 
 
 def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
