@@ -514,6 +514,7 @@ def _fill(output, mode, cfg, specs, workers, client, progress, writer=None) -> s
         for index, groups in _run_batches(cfg, batches, client):
             write_trajectory(f, by_index[index], groups, cfg)
             bar.update()
+            del groups  # views of the whole batch's arrays: the next batch is simulated without them
     bar.close()
     f.attrs["n_trajectories"] = len(specs)
     f.attrs["complete"] = True

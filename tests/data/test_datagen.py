@@ -126,6 +126,41 @@ def test_each_writer_gives_the_same_arrays(reference, tmp_path, writer):
     assert sys.getswitchinterval() == interval  # the thread's shorter switch interval is restored
 
 
+@pytest.mark.parametrize("writer", ["inline", "thread"])
+def test_a_written_batch_is_freed_before_the_batch_after_next_is_simulated(tmp_path, monkeypatch, writer):
+    """A trajectory's arrays are views of its whole batch's: holding one (the loop variable of the
+    last trajectory written) kept the batch alive while the next was simulated, and a 2 x 64 x 400 s
+    run in line peaked at 2.8 GB instead of 1.9. In line, batch b is gone when b + 1 starts; with the
+    writer thread (b written while b + 1 simulates) when b + 2 starts."""
+    import weakref
+
+    run, finish, bases, recorders, leaks = datagen.run_batch, datagen.finish_batch, [], [], []
+    lag = 1 if writer == "inline" else 2
+
+    def spy_run(cfg, specs):  # batch j starts: the records and recorders of batches up to j - lag are gone
+        j = spy_run.calls
+        spy_run.calls += 1
+        for refs in (bases, recorders):
+            leaks.extend(k for k, ref in enumerate(refs) if k <= j - lag and ref() is not None)
+        batch = run(cfg, specs)
+        recorders.append(weakref.ref(batch.truth))
+        return batch
+
+    def spy_finish(batch):
+        out = finish(batch)
+        root = out[0][1]["truth"]["pos_ned_m"]
+        while root.base is not None:  # the whole batch's array the trajectory's is a view of
+            root = root.base
+        bases.append(weakref.ref(root))
+        return out
+
+    spy_run.calls = 0
+    monkeypatch.setattr(datagen, "run_batch", spy_run)
+    monkeypatch.setattr(datagen, "finish_batch", spy_finish)
+    datagen.generate(tiny(trajectories=4, batch_size=1), tmp_path / "x.h5", progress=False, writer=writer)
+    assert len(bases) == len(recorders) == 4 and not leaks, f"batches {sorted(set(leaks))} still alive"
+
+
 def test_an_unknown_writer_is_refused_by_name(tmp_path):
     with pytest.raises(ConfigError, match="writer must be one of inline, thread, process"):
         datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fast")
