@@ -92,20 +92,22 @@ def profile_parts(cfg: dict) -> tuple[list, float]:
     return rows, total
 
 
-def batch_memory_mb(preset: str, batch: int, duration: float) -> float:
-    """Peak RSS [MB] of a fresh process that generates one batch (the largest child's ru_maxrss)."""
-    import resource
+def batch_memory_mb(preset: str, batch: int, duration: float, batches: int = 1) -> float:
+    """Peak RSS [MB] of a fresh process that generates `batches` batches (the default writer: in line for
+    one, the writer thread for several, so that a batch is written while the next is simulated)."""
     import subprocess
 
     code = (
-        "import sys, tempfile; sys.path.insert(0, 'benchmarks'); from report_generation import config; "
-        "from auvsim.data import generate as datagen; d = tempfile.mkdtemp(); "
-        f"datagen.generate(config({preset!r}, {batch}, 1, {duration}), d + '/m.h5', progress=False)"
+        "import resource, sys, tempfile; sys.path.insert(0, 'benchmarks'); from report_generation import config; "
+        "from auvsim.data import generate as datagen\n"
+        "with tempfile.TemporaryDirectory() as d:\n"
+        f"    datagen.generate(config({preset!r}, {batch}, {batches}, {duration}), d + '/m.h5', progress=False)\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
     )
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent)
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return max(after, before) / 1024.0
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent, capture_output=True
+    )
+    return int(out.stdout.split()[-1]) / 1024.0
 
 
 def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
@@ -223,7 +225,8 @@ def main(argv=None) -> int:
     ap.add_argument("--write", help="markdown report path (e.g. docs/benchmarks.md)")
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
-    big = batch_memory_mb(args.preset, 64, 400.0)  # first: no other child has run yet
+    big = batch_memory_mb(args.preset, 64, 400.0)
+    big2 = batch_memory_mb(args.preset, 64, 400.0, batches=2)
     end_to_end(config(args.preset, 1, 1, 2.0), 1)  # warm-up (numba caches)
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [None]
     per_cpu = {}
@@ -412,8 +415,10 @@ def main(argv=None) -> int:
     step_us = 0.01 * 20 / raw20 * 1e6
     lines += [
         "",
-        f"Peak resident memory: one batch of 64 vehicles x 400 s, generated alone in a fresh process, "
-        f"**{big:,.0f} MB**; this whole run (parent and workers) {peak_rss_mb():,.0f} MB.",
+        f"Peak resident memory of a fresh process generating batches of 64 vehicles x 400 s: one batch "
+        f"**{big:,.0f} MB**; two batches, the first written by the writer thread while the second is "
+        f"simulated, **{big2:,.0f} MB** (the recorder fills as the simulation runs, so the two batches' "
+        f"peaks do not add up); this whole run (parent and workers) {peak_rss_mb():,.0f} MB.",
         "",
         f"## One simulation step of 20 vehicles in waves (CPU {fast}, µs, best of three runs of 3,000 steps)\n",
         'MuJoCo calls the passive-force callback at each of RK4\'s four stages. `World(callback="python")` '
