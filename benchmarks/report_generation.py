@@ -346,8 +346,15 @@ def main(argv=None) -> int:
         "The thread and the process use the second core for writing, so per core the storage table's "
         "ratio is the one to compare with raw `mj_step`. Arrays are identical every way "
         "(tests/data/test_datagen.py). The process frees the GIL of the writing but pays for sending every "
-        "array through the pipe, and its writing, the thread's finishing and the pipe share the second core; "
-        "on two cores that costs about what it saves, so the thread stays the default.",
+        "array through the pipe, and its writing, the thread's finishing and the pipe share the second core. "
+        "In this run the process's ratio was "
+        + ", ".join(
+            f"{100 * (r['process'][0] / r['process'][1]) / (r['thread'][0] / r['thread'][1]) - 100:+.0f} % "
+            f"against the thread's at {b} vehicles"
+            for b, _, _, r in writer_rows
+        )
+        + ". The thread stays the default: a writer process is spawned, and spawning needs the calling script "
+        'guarded by `if __name__ == "__main__":`, which a thread does not.',
         "",
     ]
     scaling = []

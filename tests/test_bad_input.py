@@ -214,7 +214,9 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers):
         assert len(ds.trajectories()) == 12
 
 
-def test_workers_exit_when_the_parent_is_killed(tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_workers_exit_when_the_parent_is_killed(tmp_path, workers):
+    """Two workers, or one worker's writer process (the command line's default for several batches)."""
     args = GEN[:4] + [
         "--trajectories",
         "4",
@@ -224,7 +226,7 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
         "--out",
         str(tmp_path / "d.h5"),
         "--workers",
-        "2",
+        str(workers),
         "--set",
         "dataset.batch_size=1",
     ]
@@ -236,7 +238,7 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
 
     t0 = time.time()
     kids = []
-    while time.time() - t0 < 60 and len(kids) < 2:
+    while time.time() - t0 < 60 and len(kids) < workers:
         kids = [
             k
             for k in children()

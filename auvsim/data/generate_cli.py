@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
 from auvsim import console
 from auvsim.data.config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config
-from auvsim.data.generate import generate, planned_bytes
+from auvsim.data.generate import WRITERS, generate, planned_bytes
 from auvsim.guidance.maneuvers import MissionError, load_missions, mission_duration
 
 LOG = console.logger("generate")
@@ -41,6 +42,15 @@ def build_config(args) -> dict:
     return validate_config(cfg)
 
 
+def cli_writer(cfg: dict, workers: int, scheduler) -> str | None:
+    """The command line's writer: a writer process when one worker simulates several batches on a
+    machine with several CPUs (about 5 % faster than generate()'s default thread here, docs/benchmarks.md;
+    generate.py's main is guarded, as spawning a process needs), else generate()'s own choice."""
+    ds = cfg["dataset"]
+    several = -(-ds["trajectories"] // ds["batch_size"]) > 1
+    return "process" if several and workers == 1 and scheduler is None and (os.cpu_count() or 1) > 1 else None
+
+
 def main(argv=None) -> int:
     ap = console.parser(prog="generate.py", description="Generate an auvsim HDF5 dataset.")
     src = ap.add_mutually_exclusive_group()
@@ -57,6 +67,13 @@ def main(argv=None) -> int:
         "trajectories) instead of random missions; --duration defaults to the longest",
     )
     ap.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    ap.add_argument(
+        "--writer",
+        choices=("auto", *WRITERS),
+        default="auto",
+        help="one worker: write each batch in line, in a thread or in a writer process while the next is "
+        "simulated; auto: a process for several batches on several CPUs (docs/benchmarks.md)",
+    )
     ap.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="override, e.g. dvl.loss_probability=0.1")
     ap.add_argument("--resume", action="store_true", help="continue an interrupted run, keeping finished trajectories")
@@ -79,6 +96,7 @@ def main(argv=None) -> int:
             resume=args.resume,
             overwrite=args.overwrite,
             progress=not args.quiet,
+            writer=cli_writer(cfg, args.workers, args.scheduler) if args.writer == "auto" else args.writer,
         )
     except ConfigError as exc:
         print(f"generate.py: error: {exc}", file=sys.stderr)
