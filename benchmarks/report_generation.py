@@ -324,7 +324,8 @@ def main(argv=None) -> int:
     lines += [
         "## Writing beside the simulation (one worker; a writer thread or process)\n",
         "With one worker, `generate(writer=...)` finishes and writes each batch `inline` after simulating "
-        "it; in a `thread` while the next batch is simulated (the default for several batches: the compiled "
+        "it; in a `thread` while the next batch is simulated (`generate()`'s default for several batches: the "
+        "compiled "
         "stepping releases the GIL, so the thread computes the batch's records — the DVL's pings and noise, "
         "the IMU's noise, the truth's derived fields — and compresses and writes them on the second core "
         "meanwhile); or finished in a thread and written by a writer `process` the thread feeds through a pipe, "
@@ -353,8 +354,9 @@ def main(argv=None) -> int:
             f"against the thread's at {b} vehicles"
             for b, _, _, r in writer_rows
         )
-        + ". The thread stays the default: a writer process is spawned, and spawning needs the calling script "
-        'guarded by `if __name__ == "__main__":`, which a thread does not.',
+        + ". `generate.py` (`--writer auto`) uses the process for several batches; `generate()` called from "
+        "Python keeps the thread as its default, since spawning a process needs the calling script guarded by "
+        '`if __name__ == "__main__":` and a thread does not.',
         "",
     ]
     scaling = []
