@@ -416,6 +416,13 @@ def main(argv=None) -> int:
     lines += rows_of(scaling)
     lines += [
         "",
+        "What two workers lose against the sum of the cores: each worker's start-up above and its first "
+        "batch's numba warm-up (loading the cached kernels, numba's own initialisation: about 0.3 s), and the "
+        "wait for the lock when two workers finish a batch at once (their first batches do: one waits for the "
+        "other's whole write, about 0.3 s per 20 x 100 s batch here).",
+    ]
+    lines += [
+        "",
         f"## Where the time goes (one batch of 20 x 100 s in line, CPU {fast}, cProfile, own time per part)\n",
         "| part | share |",
         "| --- | --- |",
@@ -424,10 +431,10 @@ def main(argv=None) -> int:
     step_us = 0.01 * 20 / raw20 * 1e6
     lines += [
         "",
-        f"Peak resident memory of a fresh process generating batches of 64 vehicles x 400 s: one batch "
-        f"**{big:,.0f} MB**; two batches, the first written by the writer thread while the second is "
-        f"simulated, **{big2:,.0f} MB** (the recorder fills as the simulation runs, so the two batches' "
-        f"peaks do not add up); this whole run (parent and workers) {peak_rss_mb():,.0f} MB.",
+        f"Peak resident memory (ru_maxrss, MiB) of a fresh process generating batches of 64 vehicles x 400 s: "
+        f"one batch **{big:,.0f} MiB**; two batches, the first written by the writer thread while the second "
+        f"is simulated, **{big2:,.0f} MiB** (the recorder fills as the simulation runs, so the two batches' "
+        f"peaks do not add up); this whole run (parent and workers) {peak_rss_mb():,.0f} MiB.",
         "",
         f"## One simulation step of 20 vehicles in waves (CPU {fast}, µs, best of three runs of 3,000 steps)\n",
         'MuJoCo calls the passive-force callback at each of RK4\'s four stages. `World(callback="python")` '
