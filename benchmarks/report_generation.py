@@ -350,7 +350,7 @@ def main(argv=None) -> int:
         "array through the pipe, and its writing, the thread's finishing and the pipe share the second core. "
         "In this run the process's ratio was "
         + ", ".join(
-            f"{100 * (r['process'][0] / r['process'][1]) / (r['thread'][0] / r['thread'][1]) - 100:+.0f} % "
+            f"{round(100 * (r['process'][0] / r['process'][1]) / (r['thread'][0] / r['thread'][1]) - 100) + 0:+d} % "
             f"against the thread's at {b} vehicles"
             for b, _, _, r in writer_rows
         )

@@ -44,7 +44,7 @@ def build_config(args) -> dict:
 
 def cli_writer(cfg: dict, workers: int, scheduler) -> str | None:
     """The command line's writer: a writer process when one worker simulates several batches on a
-    machine with several CPUs (about 5 % faster than generate()'s default thread here, docs/benchmarks.md;
+    machine with several CPUs (a few per cent faster than generate()'s default thread here, docs/benchmarks.md;
     generate.py's main is guarded, as spawning a process needs), else generate()'s own choice."""
     ds = cfg["dataset"]
     several = -(-ds["trajectories"] // ds["batch_size"]) > 1
