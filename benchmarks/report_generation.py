@@ -324,7 +324,7 @@ def main(argv=None) -> int:
     lines += [
         "## Writing beside the simulation (one worker; a writer thread or process)\n",
         "With one worker, `generate(writer=...)` finishes and writes each batch `inline` after simulating "
-        "it; in a `thread` while the next batch is simulated (`generate()`'s default for several batches: the "
+        "it; in a `thread` while the next batch is simulated (the default for several batches: the "
         "compiled "
         "stepping releases the GIL, so the thread computes the batch's records — the DVL's pings and noise, "
         "the IMU's noise, the truth's derived fields — and compresses and writes them on the second core "
@@ -354,9 +354,10 @@ def main(argv=None) -> int:
             f"against the thread's at {b} vehicles"
             for b, _, _, r in writer_rows
         )
-        + ". `generate.py` (`--writer auto`) uses the process for several batches; `generate()` called from "
-        "Python keeps the thread as its default, since spawning a process needs the calling script guarded by "
-        '`if __name__ == "__main__":` and a thread does not.',
+        + ". The thread stays the default (`generate.py --writer auto`, `generate(writer=None)`): across the "
+        "paired runs made here the process ranged from a few per cent faster to markedly slower at 64 vehicles, "
+        'and spawning a process needs the calling script guarded by `if __name__ == "__main__":`; '
+        "`--writer process` chooses it.",
         "",
     ]
     scaling = []

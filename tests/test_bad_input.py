@@ -216,20 +216,24 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers):
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_workers_exit_when_the_parent_is_killed(tmp_path, workers):
-    """Two workers, or one worker's writer process (the command line's default for several batches)."""
-    args = GEN[:4] + [
-        "--trajectories",
-        "4",
-        "--duration",
-        "600",
-        "--quiet",
-        "--out",
-        str(tmp_path / "d.h5"),
-        "--workers",
-        str(workers),
-        "--set",
-        "dataset.batch_size=1",
-    ]
+    """Two workers, or one worker's writer process."""
+    args = (
+        GEN[:4]
+        + [
+            "--trajectories",
+            "4",
+            "--duration",
+            "600",
+            "--quiet",
+            "--out",
+            str(tmp_path / "d.h5"),
+            "--workers",
+            str(workers),
+            "--set",
+            "dataset.batch_size=1",
+        ]
+        + (["--writer", "process"] if workers == 1 else [])
+    )
     p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     def children():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -42,15 +41,6 @@ def build_config(args) -> dict:
     return validate_config(cfg)
 
 
-def cli_writer(cfg: dict, workers: int, scheduler) -> str | None:
-    """The command line's writer: a writer process when one worker simulates several batches on a
-    machine with several CPUs (a few per cent faster than generate()'s default thread here, docs/benchmarks.md;
-    generate.py's main is guarded, as spawning a process needs), else generate()'s own choice."""
-    ds = cfg["dataset"]
-    several = -(-ds["trajectories"] // ds["batch_size"]) > 1
-    return "process" if several and workers == 1 and scheduler is None and (os.cpu_count() or 1) > 1 else None
-
-
 def main(argv=None) -> int:
     ap = console.parser(prog="generate.py", description="Generate an auvsim HDF5 dataset.")
     src = ap.add_mutually_exclusive_group()
@@ -72,7 +62,7 @@ def main(argv=None) -> int:
         choices=("auto", *WRITERS),
         default="auto",
         help="one worker: write each batch in line, in a thread or in a writer process while the next is "
-        "simulated; auto: a process for several batches on several CPUs (docs/benchmarks.md)",
+        "simulated; auto: the thread for several batches on several CPUs, else in line (docs/benchmarks.md)",
     )
     ap.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="override, e.g. dvl.loss_probability=0.1")
@@ -96,7 +86,7 @@ def main(argv=None) -> int:
             resume=args.resume,
             overwrite=args.overwrite,
             progress=not args.quiet,
-            writer=cli_writer(cfg, args.workers, args.scheduler) if args.writer == "auto" else args.writer,
+            writer=None if args.writer == "auto" else args.writer,
         )
     except ConfigError as exc:
         print(f"generate.py: error: {exc}", file=sys.stderr)

@@ -321,18 +321,18 @@ def test_cli_overrides_and_errors(tmp_path, capsys):
     assert rc == 2 and "unknown preset 'nope'" in capsys.readouterr().err
 
 
-def test_the_command_line_writes_several_batches_with_a_writer_process(monkeypatch):
-    """generate.py (guarded, as spawning needs) picks the writer process where it pays: one worker,
-    several batches, several CPUs; otherwise generate()'s own choice (None)."""
-    from auvsim.data.generate_cli import cli_writer
-
-    cfg = validate_config(tiny(trajectories=4, batch_size=2))
-    monkeypatch.setattr("os.cpu_count", lambda: 2)
-    assert cli_writer(cfg, 1, None) == "process"
-    assert cli_writer(cfg, 2, None) is None and cli_writer(cfg, 1, "tcp://x:8786") is None
-    assert cli_writer(validate_config(tiny(trajectories=2, batch_size=2)), 1, None) is None  # one batch
-    monkeypatch.setattr("os.cpu_count", lambda: 1)
-    assert cli_writer(cfg, 1, None) is None
+def test_the_command_line_passes_its_writer(tmp_path, monkeypatch):
+    """--writer reaches generate(); auto leaves the choice to it (None: the thread for several batches)."""
+    seen = []
+    real = datagen.generate
+    monkeypatch.setattr(
+        "auvsim.data.generate_cli.generate", lambda *a, **k: (seen.append(k["writer"]), real(*a, **k))[1]
+    )
+    for choice in ("auto", "inline"):
+        out = tmp_path / f"{choice}.h5"
+        args = ["--preset", "quick", "--trajectories", "2", "--duration", "5", "--out", str(out), "--quiet"]
+        assert generate_main(args + ["--writer", choice]) == 0
+    assert seen == [None, "inline"]
 
 
 def test_presets_validate():
