@@ -6,8 +6,9 @@ package) is about ten times faster, for files about 4 % larger, and any zlib inf
 them. So `write_gzip` creates the dataset with exactly those filters (every HDF5
 reader decodes it as before) and writes each chunk already encoded
 (`write_direct_chunk`): the byte shuffle in numpy, DEFLATE in zlib format by ISA-L
-(levels 1–3, its streaming encoder, which runs without the GIL; zlib for 4–9), then HDF5's Fletcher-32 checksum, stored little-endian.
-Chunks are whole rows of about CHUNK_BYTES (64 kB gave 6 % larger files). tests/data/test_chunks.py checks the
+(levels 1–3, its streaming encoder, which runs without the GIL; zlib for 4–9), then
+HDF5's Fletcher-32 checksum, stored little-endian. Chunks are whole rows of about
+CHUNK_BYTES (64 kB gave 6 % larger files). tests/data/test_chunks.py checks the
 encoding against HDF5's own filters.
 """
 

@@ -127,9 +127,12 @@ def kernel_stamp() -> int:
 
 def _compile():
     table_address = TABLE.ctypes.data
-    stamp = kernel_stamp()  # >= 0: the test below never returns; it keeps the stamp in the key
+    try:
+        stamp, cache = kernel_stamp(), CACHED  # >= 0: the test below never returns; it keeps the stamp in the key
+    except (OSError, TypeError):  # no source to digest (an install without .py files): compiled here, not cached
+        stamp, cache = 0, False
 
-    @numba.cfunc(types.void(types.voidptr, types.voidptr), cache=CACHED)
+    @numba.cfunc(types.void(types.voidptr, types.voidptr), cache=cache)
     def passive(m, d):
         tab = carray(_i64(table_address), SIZE)
         if tab[ENABLED] == 0 or _address(d) != tab[DATA] or stamp < 0:

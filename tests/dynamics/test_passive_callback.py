@@ -155,3 +155,17 @@ def test_the_cache_key_follows_the_inlined_kernels_source(monkeypatch):
         inspect, "getsource", lambda m: real(m) + ("# edited\n" if m.__name__.endswith("kernel") else "")
     )
     assert passive_callback.kernel_stamp() != before >= 0
+
+
+def test_without_source_to_digest_the_callback_is_compiled_uncached(monkeypatch):
+    """An install without .py files gives inspect nothing to digest: the callback is then compiled in the
+    process (as on other systems), never served from a cache keyed without the kernel's source."""
+
+    def no_source():
+        raise OSError("could not get source code")
+
+    monkeypatch.setattr(passive_callback, "kernel_stamp", no_source)
+    cf = passive_callback._compile()
+    assert cf.address != 0 and type(cf._cache).__name__ == "NullCache"  # numba's no-cache
+    usual = "FunctionCache" if passive_callback.CACHED else "NullCache"  # on disk where the table is at its address
+    assert type(passive_callback.compiled_callback()._cache).__name__ == usual
