@@ -371,7 +371,7 @@ def main(argv=None) -> int:
             runs.append((one, end_to_end(config(args.preset, 20, 2 * per_worker, 100.0), 2)[0]))
         scaling.append((per_worker, max(runs, key=lambda r: r[1] / sum(r[0].values())), runs))
     fresh = []
-    for per_worker in (4, 8):
+    for per_worker in (4, 8, 16):
         runs = []
         for _ in range(2):
             one = {cpu: fresh_run_rate(args.preset, 20, per_worker, 100.0, 1, cpu) for cpu in per_cpu}
