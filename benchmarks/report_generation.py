@@ -419,8 +419,9 @@ def main(argv=None) -> int:
         "",
         "What two workers lose against the sum of the cores: each worker's start-up above and its first "
         "batch's numba warm-up (loading the cached kernels, numba's own initialisation: about 0.3 s), and the "
-        "wait for the lock when two workers finish a batch at once (their first batches do: one waits for the "
-        "other's whole write, about 0.3 s per 20 x 100 s batch here).",
+        "wait for the lock when two workers want to write at once (their first batches do). A worker compresses "
+        "its batch before it takes the lock (up to 128 MiB of compressed chunks, all of a 20 x 100 s batch), so the "
+        "lock covers the HDF5 calls only.",
     ]
     lines += [
         "",

@@ -105,19 +105,44 @@ def create_gzip(group, name: str, shape: tuple, dtype, level: int = 1):
     )
 
 
+def encode_chunks(data: np.ndarray, chunks: tuple, level: int) -> list[tuple[tuple, bytes]]:
+    """(offset, stored bytes) of every chunk of `data` ([K, ...]) in chunk shape `chunks` at gzip `level`:
+    the CPU-heavy part of writing an array, no HDF5 call (write_encoded stores them)."""
+    data = np.ascontiguousarray(data)
+    deflate = _deflate(level)
+    rows = chunks[0]
+    zero = (0,) * (data.ndim - 1)
+    out = []
+    for start in range(0, data.shape[0], rows):
+        block = data[start : start + rows]
+        if len(block) < rows:  # the edge chunk is stored full size
+            full = np.zeros(chunks, data.dtype)
+            full[: len(block)] = block
+            block = full
+        out.append(((start, *zero), encode_chunk(block, deflate)))
+    return out
+
+
+def write_encoded(dsid, encoded: list[tuple[tuple, bytes]]) -> None:
+    """Store chunks from encode_chunks in a dataset made by create_gzip (its low-level DatasetID)."""
+    for offset, stored in encoded:
+        dsid.write_direct_chunk(offset, stored)
+
+
 def write_chunks(d, data: np.ndarray, chunks: tuple | None = None, level: int | None = None) -> None:
     """Fill a dataset made by create_gzip (an h5py Dataset, or its low-level DatasetID with its chunk
     shape and level given) with `data`, chunk by chunk."""
     if chunks is None:
         chunks, level = d.chunks, d.compression_opts
     dsid = d.id if isinstance(d, h5py.Dataset) else d
-    data = np.ascontiguousarray(data)
-    if data.shape != dsid.shape or data.dtype != dsid.dtype:
+    if np.shape(data) != dsid.shape or np.asarray(data).dtype != dsid.dtype:
+        data = np.asarray(data)
         raise ValueError(f"an array {data.dtype} {data.shape} does not fit the dataset's {dsid.dtype} {dsid.shape}")
     deflate = _deflate(level)
     rows = chunks[0]
+    data = np.ascontiguousarray(data)
     zero = (0,) * (data.ndim - 1)
-    for start in range(0, data.shape[0], rows):
+    for start in range(0, data.shape[0], rows):  # one chunk in memory at a time
         block = data[start : start + rows]
         if len(block) < rows:  # the edge chunk is stored full size
             full = np.zeros(chunks, data.dtype)

@@ -36,7 +36,7 @@ import h5py
 import numpy as np
 
 from auvsim import console
-from auvsim.data.chunks import create_gzip, write_chunks
+from auvsim.data.chunks import create_gzip, encode_chunks, write_chunks, write_encoded
 from auvsim.data.config import (
     ConfigError,
     depth_config,
@@ -234,9 +234,12 @@ _FIELD_DOCS = field_docs()
 FLOAT32_GROUPS = ("truth", "imu")
 
 
-def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, flush: bool = True) -> int:
+def write_trajectory(
+    f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict, flush: bool = True, encoded: dict | None = None
+) -> int:
     """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
-    flush=False: the caller flushes the file (the writers beside the simulation, once per batch)."""
+    flush=False: the caller flushes the file (the writers beside the simulation, once per batch).
+    encoded: its gzip arrays' chunks from encode_trajectory (the same bytes, compressed beforehand)."""
     name = f"trajectories/{spec.index:06d}"
     if name in f:
         del f[name]
@@ -262,7 +265,9 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
         sub = g[gname]
         for k, v in arrays.items():
             d = h5py.h5d.open(sub.id, k.encode())  # low level: no Dataset object, no property-list reads
-            if k in gzip_chunks:
+            if encoded is not None and (gname, k) in encoded:
+                write_encoded(d, encoded[(gname, k)])
+            elif k in gzip_chunks:
                 write_chunks(d, v, gzip_chunks[k], storage[1])  # DEFLATE by ISA-L (chunks.py)
             elif v.size:
                 d.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(v))
@@ -272,6 +277,21 @@ def write_trajectory(f: h5py.File, spec: TrajectorySpec, groups: dict, cfg: dict
     if flush:
         f.flush()
     return nbytes
+
+
+def encode_trajectory(groups: dict, cfg: dict) -> dict:
+    """{(group, array): chunks} of a trajectory's gzip arrays, compressed as write_trajectory would
+    (chunks.encode_chunks): the CPU-heavy part of writing, done before the file is touched."""
+    ds = cfg["dataset"]
+    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
+    out = {}
+    for gname, arrays in groups.items():
+        narrow = ds.get("float32", False) and gname in FLOAT32_GROUPS
+        arrays = {k: _stored(v, narrow and k != "time_s") for k, v in arrays.items()}
+        _, gzip_chunks = _group_template(gname, arrays, *storage)
+        for k, shape in gzip_chunks.items():
+            out[(gname, k)] = encode_chunks(arrays[k], shape, storage[1])
+    return out
 
 
 def _stored(v, narrow: bool) -> np.ndarray:
@@ -785,10 +805,20 @@ def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
     same bytes); returns the trajectory indices written."""
     results = simulate_batch(cfg, specs)
     by_index = {s.index: s for s in specs}
+    encoded, budget = [], ENCODE_AHEAD_BYTES
+    for _, groups in results:  # compressed before taking the lock, up to the budget: the lock is held for less
+        enc = encode_trajectory(groups, cfg) if budget > 0 else None
+        budget -= sum(len(b) for chunks in (enc or {}).values() for _, b in chunks)
+        encoded.append(enc)
     with _WRITING, _WRITE_LOCK, open_for_writing(path, "a") as f:
-        for index, groups in results:
-            write_trajectory(f, by_index[index], groups, cfg, flush=False)  # closing the file flushes it
+        for (index, groups), enc in zip(results, encoded):
+            write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=enc)  # closing flushes
     return [index for index, _ in results]
+
+
+#: compressed bytes a local worker holds per batch before it takes the file's lock (the rest of the batch
+#: is compressed while it holds it): two workers' writes collide less when the lock covers HDF5 calls only
+ENCODE_AHEAD_BYTES = 128 * 2**20
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0, guard: threading.Lock | None = None) -> None:

@@ -161,6 +161,34 @@ def test_a_written_batch_is_freed_before_the_batch_after_next_is_simulated(tmp_p
     assert len(bases) == len(recorders) == 4 and not leaks, f"batches {sorted(set(leaks))} still alive"
 
 
+def test_chunks_compressed_beforehand_are_stored_byte_for_byte(tmp_path):
+    """A worker compresses a batch before it takes the file's lock (encode_trajectory): every stored
+    chunk is the one write_trajectory makes by itself."""
+    cfg = validate_config(tiny())
+    spec = datagen.plan(cfg)[0]
+    (_, groups), *_ = datagen.simulate_batch(cfg, [spec])
+    stored = []
+    for name, encoded in (("plain", None), ("ahead", datagen.encode_trajectory(groups, cfg))):
+        with h5py.File(tmp_path / f"{name}.h5", "w") as f:
+            datagen.write_trajectory(f, spec, groups, cfg, encoded=encoded)
+            chunks = {}
+            f.visititems(
+                lambda k, d: (
+                    chunks.update(
+                        {
+                            (k, i): d.id.read_direct_chunk(d.id.get_chunk_info(i).chunk_offset)
+                            for i in range(d.id.get_num_chunks())
+                        }
+                    )
+                    if isinstance(d, h5py.Dataset) and d.compression == "gzip"
+                    else None
+                )
+            )
+            stored.append(chunks)
+    assert stored[0] and stored[0] == stored[1]
+    assert len(datagen.encode_trajectory(groups, cfg)) == len({k for k, _ in stored[0]})  # every gzip array
+
+
 def test_an_unknown_writer_is_refused_by_name(tmp_path):
     with pytest.raises(ConfigError, match="writer must be one of inline, thread, process"):
         datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fast")
