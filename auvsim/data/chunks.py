@@ -135,20 +135,10 @@ def write_chunks(d, data: np.ndarray, chunks: tuple | None = None, level: int | 
     if chunks is None:
         chunks, level = d.chunks, d.compression_opts
     dsid = d.id if isinstance(d, h5py.Dataset) else d
-    if np.shape(data) != dsid.shape or np.asarray(data).dtype != dsid.dtype:
-        data = np.asarray(data)
+    data = np.asarray(data)
+    if data.shape != dsid.shape or data.dtype != dsid.dtype:
         raise ValueError(f"an array {data.dtype} {data.shape} does not fit the dataset's {dsid.dtype} {dsid.shape}")
-    deflate = _deflate(level)
-    rows = chunks[0]
-    data = np.ascontiguousarray(data)
-    zero = (0,) * (data.ndim - 1)
-    for start in range(0, data.shape[0], rows):  # one chunk in memory at a time
-        block = data[start : start + rows]
-        if len(block) < rows:  # the edge chunk is stored full size
-            full = np.zeros(chunks, data.dtype)
-            full[: len(block)] = block
-            block = full
-        dsid.write_direct_chunk((start, *zero), encode_chunk(block, deflate))
+    write_encoded(dsid, encode_chunks(data, chunks, level))
 
 
 def write_gzip(group, name: str, data: np.ndarray, level: int = 1):

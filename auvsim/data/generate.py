@@ -542,19 +542,23 @@ def _fill(output, mode, cfg, specs, workers, client, progress, writer=None) -> s
 
 
 def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
-    """One worker: simulate batch after batch here while a thread computes the records of the
-    previous one (finish_batch: the sensors' pings and noise, the truth's derived fields) and writes
-    them into `f` (World.advance, most of a batch's simulation, runs without the GIL); the last batch's
-    records are computed here, while the thread writes the one before. The file is only touched by
-    the thread; a batch being written when the simulation fails or is interrupted is finished first,
-    so the file holds whole trajectories only."""
+    """One worker: a thread finishes each batch and writes it into `f` while the next is simulated
+    (_simulate_beside; World.advance, most of a batch's simulation, runs without the GIL). The file
+    is only touched by the thread."""
+
+    def write(records):
+        for index, groups in records:
+            write_trajectory(f, by_index[index], groups, cfg, flush=False)
+            bar.update()
+        f.flush()  # once per batch, the unit an interrupted run loses (HDF5 calls hold the GIL)
+
     interval = sys.getswitchinterval()
     # after each compiled run between controller steps, the simulation waits for the GIL the writer
     # holds: Python's 5 ms switch interval bounds that wait, a 1 ms one shortens it (5 % less wall
     # time over six alternating pairs of 6 x 20 x 100 s runs here: a one-off measurement, noisy host)
     sys.setswitchinterval(min(interval, WRITER_SWITCH_INTERVAL_S))
     try:
-        _simulate_beside_writer(f, cfg, batches, by_index, bar)
+        _simulate_beside(cfg, batches, write, "auvsim-writer")
     finally:
         sys.setswitchinterval(interval)
 
@@ -563,63 +567,47 @@ def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
 WRITER_SWITCH_INTERVAL_S = 0.001
 
 
-def _simulate_beside_writer(f, cfg, batches, by_index, bar) -> None:
+def _simulate_beside(cfg, batches, deliver, thread_name: str) -> None:
+    """One worker: simulate batch after batch here while one thread finishes the previous one
+    (finish_batch: the sensors' pings and noise, the truth's derived fields; it needs the batch's
+    world) and calls deliver(records) with its trajectories. The last batch is finished here while
+    the thread still delivers the one before. A batch in the thread when the simulation fails or is
+    interrupted is delivered whole first, so the file holds whole trajectories only."""
     from concurrent.futures import ThreadPoolExecutor
 
-    def write(batch):
-        for index, groups in finish_batch(batch) if isinstance(batch, RanBatch) else batch:
-            write_trajectory(f, by_index[index], groups, cfg, flush=False)
-            bar.update()
-        f.flush()  # once per batch, the unit an interrupted run loses (HDF5 calls hold the GIL)
+    def finish_and_deliver(batch):
+        deliver(finish_batch(batch) if isinstance(batch, RanBatch) else batch)
 
-    with ThreadPoolExecutor(1, thread_name_prefix="auvsim-writer") as pool:
+    with ThreadPoolExecutor(1, thread_name_prefix=thread_name) as pool:
         pending = None
         for j, b in enumerate(batches):
             try:
                 batch = run_batch(cfg, b)
                 if j == len(batches) - 1 and pending is not None:
-                    batch = finish_batch(batch)  # the last: here, while the thread still writes the one before
+                    batch = finish_batch(batch)  # the last: here, while the thread still delivers the one before
             finally:
                 if pending is not None:
-                    pending.result()  # the previous batch is written (or its error raised) first
+                    pending.result()  # the previous batch is delivered (or its error raised) first
                     pending = None
-            pending = pool.submit(write, batch)
+            pending = pool.submit(finish_and_deliver, batch)
             del batch
         if pending is not None:
             pending.result()
 
 
 def _simulate_beside_writer_process(cfg, batches, by_index, path: str, bar) -> None:
-    """One worker: simulate batch after batch here while a thread finishes the previous one (it needs
-    the batch's world) and hands its trajectories to a writer process that writes them into `path`
-    (lent to it); the last batch is finished here. A batch being written when the simulation fails or
-    is interrupted is handed over whole first, and the writer finishes it before it exits."""
-    from concurrent.futures import ThreadPoolExecutor
-
+    """The writer process's side: the thread hands each finished batch's trajectories to a writer
+    process that writes them into `path` (lent to it), which finishes what it was given before it
+    exits."""
     writer = WriterProcess(path, cfg)
     try:
 
-        def hand_over(batch):
-            records = finish_batch(batch) if isinstance(batch, RanBatch) else batch
+        def hand_over(records):
             for k, (index, groups) in enumerate(records):
                 writer.send(by_index[index], groups, end_of_batch=k == len(records) - 1)
                 bar.update()
 
-        with ThreadPoolExecutor(1, thread_name_prefix="auvsim-finisher") as pool:
-            pending = None
-            for j, b in enumerate(batches):
-                try:
-                    batch = run_batch(cfg, b)
-                    if j == len(batches) - 1 and pending is not None:
-                        batch = finish_batch(batch)
-                finally:
-                    if pending is not None:
-                        pending.result()
-                        pending = None
-                pending = pool.submit(hand_over, batch)
-                del batch
-            if pending is not None:
-                pending.result()
+        _simulate_beside(cfg, batches, hand_over, "auvsim-finisher")
     finally:
         writer.close()
 
