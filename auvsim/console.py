@@ -16,6 +16,7 @@ stderr is a file or a pipe, so that logs stay readable.
 from __future__ import annotations
 
 import argparse
+import functools
 import logging
 import sys
 import time
@@ -127,7 +128,17 @@ def progress(total=None, desc: str = "", unit: str = "it", initial: int = 0, ena
     if not enabled or _state["quiet"]:
         return _Silent(total, desc, unit, initial)
     if sys.stderr.isatty():
-        from tqdm import tqdm
-
-        return tqdm(total=total, desc=desc, unit=unit, initial=initial, file=sys.stderr, dynamic_ncols=True)
+        return _bar_class()(total=total, desc=desc, unit=unit, initial=initial, file=sys.stderr, dynamic_ncols=True)
     return _LogLines(total, desc, unit, initial)
+
+
+@functools.cache
+def _bar_class():
+    """tqdm without its monitor thread (which only retunes the refresh of stalled bars): a progress
+    bar starts no thread, so local workers can still be forked (generate.process_context)."""
+    from tqdm import tqdm
+
+    class Bar(tqdm):
+        monitor_interval = 0
+
+    return Bar

@@ -151,10 +151,13 @@ def worker_startup_s(vehicle: str) -> float:
     return time.perf_counter() - t0
 
 
-def fresh_run_rate(preset: str, batch: int, batches: int, duration: float, workers: int, cpu=None) -> float:
+def fresh_run_rate(
+    preset: str, batch: int, batches: int, duration: float, workers: int, cpu=None, start: str | None = None
+) -> float:
     """Simulated vehicle-s per wall s of a fresh Python process that generates the dataset, timed from
     outside as a user times generate.py: interpreter start, imports, worker start-up and the first
-    batch's warm-up (numba caches) included. One worker writes in line, on CPU `cpu` if given."""
+    batch's warm-up (numba caches) included. One worker writes in line, on CPU `cpu` if given; workers
+    start as generate.process_context chooses, or by `start` (fork, spawn)."""
     import subprocess
 
     code = (
@@ -165,8 +168,10 @@ def fresh_run_rate(preset: str, batch: int, batches: int, duration: float, worke
         f"workers={workers}, progress=False, writer='inline')"
     )
     pin = (lambda: os.sched_setaffinity(0, {cpu})) if cpu is not None else None
+    env = dict(os.environ, AUVSIM_START_METHOD=start) if start else None
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent, preexec_fn=pin)
+    root = Path(__file__).resolve().parent.parent
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=root, preexec_fn=pin, env=env)
     return batch * batches * duration / (time.perf_counter() - t0)
 
 
@@ -355,12 +360,11 @@ def main(argv=None) -> int:
             for b, _, _, r in writer_rows
         )
         + ". The thread stays the default (`generate.py --writer auto`, `generate(writer=None)`): across the "
-        "paired runs made here the process ranged from a few per cent faster to markedly slower at 64 vehicles, "
-        'and spawning a process needs the calling script guarded by `if __name__ == "__main__":`; '
+        "paired runs made here the process ranged from a few per cent faster to markedly slower at 64 vehicles; "
         "`--writer process` chooses it.",
         "",
     ]
-    scaling = []
+    scaling, warm_start = [], datagen.process_context().get_start_method()
     for per_worker in (4, 8):
         runs = []
         for _ in range(2):  # one repeat: each core alone, then both; the ratio within a repeat
@@ -370,12 +374,15 @@ def main(argv=None) -> int:
                     one[cpu] = end_to_end(config(args.preset, 20, per_worker, 100.0), 1)[0]
             runs.append((one, end_to_end(config(args.preset, 20, 2 * per_worker, 100.0), 2)[0]))
         scaling.append((per_worker, max(runs, key=lambda r: r[1] / sum(r[0].values())), runs))
-    fresh = []
+    fresh, spawned = [], {}
     for per_worker in (4, 8, 16):
         runs = []
         for _ in range(2):
             one = {cpu: fresh_run_rate(args.preset, 20, per_worker, 100.0, 1, cpu) for cpu in per_cpu}
             runs.append((one, fresh_run_rate(args.preset, 20, 2 * per_worker, 100.0, 2)))
+            spawned.setdefault(per_worker, []).append(
+                (sum(one.values()), fresh_run_rate(args.preset, 20, 2 * per_worker, 100.0, 2, start="spawn"))
+            )
         fresh.append((per_worker, max(runs, key=lambda r: r[1] / sum(r[0].values())), runs))
     startup = worker_startup_s(veh)
     head = (
@@ -408,17 +415,34 @@ def main(argv=None) -> int:
     lines += rows_of(fresh)
     lines += [
         "",
+        "The workers above are forked (generate.process_context: Linux, and the parent runs no other Python "
+        "thread and has not imported torch), so they start with the parent's imports. Spawned instead "
+        "(`AUVSIM_START_METHOD=spawn`, what a process with threads or torch gets), each starts an interpreter "
+        "and imports the generator; two spawned workers / sum of the two cores, in the same repeats: "
+        + "; ".join(
+            f"{per_worker} per worker {', '.join(f'{two / one:.2f}' for one, two in pairs)}"
+            for per_worker, pairs in spawned.items()
+        )
+        + ".",
+    ]
+    lines += [
+        "",
         "**One worker warm, in this process** (after a warm-up run, so it pays no start-up), two workers "
-        f"fresh: the workers' start-up counts against them alone (a fresh process takes {startup:.1f} s here to "
-        "import the generator, build a World and step it), which more batches per worker amortise:\n",
+        + (
+            "forked from this process, so they start with its imports and loaded kernels:\n"
+            if warm_start == "fork"
+            else f"spawned: their start-up counts against them alone (a fresh process takes {startup:.1f} s here "
+            "to import the generator, build a World and step it), which more batches per worker amortise:\n"
+        ),
         head,
         "| --- | --- | --- | --- | --- |",
     ]
     lines += rows_of(scaling)
     lines += [
         "",
-        "What two workers lose against the sum of the cores: each worker's start-up above and its first "
-        "batch's numba warm-up (loading the cached kernels, numba's own initialisation: about 0.3 s), and the "
+        "What forked workers lose against the sum of the cores: each one's first batch's numba warm-up (loading "
+        "the cached kernels, numba's own initialisation: about 0.3 s, which a fresh one-worker process pays once "
+        "too), the pool's start, and the "
         "wait for the lock when two workers want to write at once (their first batches do). A worker compresses "
         "its batch before it takes the lock (up to 128 MiB of compressed chunks, all of a 20 x 100 s batch), so the "
         "lock covers the HDF5 calls only.",

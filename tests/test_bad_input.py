@@ -214,9 +214,9 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers):
         assert len(ds.trajectories()) == 12
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_workers_exit_when_the_parent_is_killed(tmp_path, workers):
-    """Two workers, or one worker's writer process."""
+@pytest.mark.parametrize("workers, method", [(1, "fork"), (2, "fork"), (2, "spawn")])
+def test_workers_exit_when_the_parent_is_killed(tmp_path, workers, method):
+    """Two workers, or one worker's writer process, forked or spawned."""
     args = (
         GEN[:4]
         + [
@@ -234,7 +234,8 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path, workers):
         ]
         + (["--writer", "process"] if workers == 1 else [])
     )
-    p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = dict(os.environ, AUVSIM_START_METHOD=method)
+    p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
 
     def children():
         out = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
@@ -243,11 +244,10 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path, workers):
     t0 = time.time()
     kids = []
     while time.time() - t0 < 60 and len(kids) < workers:
-        kids = [
+        kids = [  # forked ones run the parent's command line, spawned ones multiprocessing's
             k
             for k in children()
             if Path(f"/proc/{k}/cmdline").exists()
-            and b"multiprocessing" in Path(f"/proc/{k}/cmdline").read_bytes()
             and b"resource_tracker" not in Path(f"/proc/{k}/cmdline").read_bytes()
         ]
         time.sleep(0.2)

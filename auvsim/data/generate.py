@@ -623,9 +623,7 @@ class WriterProcess:
     bounds what is in flight. close() waits for the writer and raises its error, if any."""
 
     def __init__(self, path: str, cfg: dict):
-        import multiprocessing as mp
-
-        ctx = mp.get_context("spawn")
+        ctx = process_context()
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(
             target=_writer_main, args=(child, path, cfg, os.getpid()), name="auvsim-writer", daemon=True
@@ -747,10 +745,9 @@ def _run_writing_workers(cfg, batches, workers: int, path: str, bar) -> None:
     dataset at `path` (closed here meanwhile), holding a lock they share, so that nothing is copied
     twice and this process does no per-trajectory work. On an error or Ctrl-C the batches not started
     are cancelled and the ones being written are finished first, so the file holds whole trajectories."""
-    import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    ctx = mp.get_context("spawn")
+    ctx = process_context()
     lock = ctx.Lock()
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_writing_worker_init, initargs=(os.getpid(), lock))
     try:
@@ -760,6 +757,29 @@ def _run_writing_workers(cfg, batches, workers: int, path: str, bar) -> None:
                 bar.update()
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+#: environment variable that sets how local workers and the writer process start: fork or spawn
+START_METHOD_ENV = "AUVSIM_START_METHOD"
+
+
+def process_context():
+    """How local workers and the writer process start. Forked on Linux when this process runs no other
+    Python thread and has not loaded torch (whose thread pools are not fork-safe), else spawned;
+    AUVSIM_START_METHOD=fork|spawn overrides. A forked child starts with this process's imports and
+    loaded numba caches: two workers in a fresh process measured 0.94-1.01 of the two cores' sum forked,
+    0.83-0.85 spawned (each spawned child starts an interpreter and imports the generator, 0.5-0.8 s).
+    The native threads numpy's and scipy's OpenBLAS start at import are fork-safe (OpenBLAS resets its
+    pool in the child). Both ways compute the same bytes."""
+    import multiprocessing as mp
+
+    method = os.environ.get(START_METHOD_ENV, "").strip()
+    if method not in ("", "fork", "spawn"):
+        raise ConfigError(f"{START_METHOD_ENV}={method!r}: use fork or spawn")
+    if not method:
+        alone = threading.active_count() == 1 and "torch" not in sys.modules
+        method = "fork" if sys.platform.startswith("linux") and alone else "spawn"
+    return mp.get_context(method)
 
 
 def _writing_worker_init(parent_pid: int, lock) -> None:

@@ -1,6 +1,7 @@
 """generate.py and auvsim.data.generate: reproducible, safe, resumable HDF5 datasets."""
 
 import json
+import os
 import sys
 
 import h5py
@@ -72,11 +73,78 @@ def reference(tmp_path_factory):
     return p
 
 
-def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path):
+def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path, monkeypatch):
+    """Two spawned workers here (a fresh process forks them: the next test)."""
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "spawn")
     p = tmp_path / "w2.h5"
     datagen.generate(tiny(batch_size=1), p, workers=2, progress=False)
     assert_same(arrays(reference), arrays(p))
     assert scales(p) == scales(reference)  # attached by the parent to the copied groups
+
+
+FORKED = """
+import json, sys
+from auvsim.data import generate as g
+cfg, out, how = json.loads(sys.argv[1]), sys.argv[2], sys.argv[3]
+print(g.process_context().get_start_method())
+g.generate(cfg, out, progress=False, **({"workers": 2} if how == "workers" else {"writer": "process"}))
+"""
+
+
+@pytest.mark.parametrize("how", ["workers", "writer"])
+def test_forked_workers_and_writer_give_the_same_arrays(reference, tmp_path, how):
+    """A fresh process (one thread, no torch) forks its two workers, or its writer process: the
+    arrays and scales of one process writing in line."""
+    import subprocess
+
+    p = tmp_path / "forked.h5"
+    env = {k: v for k, v in os.environ.items() if k != datagen.START_METHOD_ENV}
+    run = subprocess.run(
+        [sys.executable, "-c", FORKED, json.dumps(tiny(batch_size=1)), str(p), how],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["fork"]
+    assert_same(arrays(reference), arrays(p))
+    assert scales(p) == scales(reference)
+
+
+def test_workers_are_spawned_beside_threads_or_torch(monkeypatch):
+    """Forking is kept for a process with no other Python thread and no torch; the environment
+    variable overrides, and a wrong value is refused by name."""
+    import threading
+
+    monkeypatch.delenv(datagen.START_METHOD_ENV, raising=False)
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    monkeypatch.delitem(sys.modules, "torch", raising=False)
+    assert datagen.process_context().get_start_method() == "fork"
+    monkeypatch.setattr(threading, "active_count", lambda: 2)  # e.g. a tqdm monitor or a user's thread
+    assert datagen.process_context().get_start_method() == "spawn"
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    monkeypatch.setitem(sys.modules, "torch", object())
+    assert datagen.process_context().get_start_method() == "spawn"
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
+    assert datagen.process_context().get_start_method() == "fork"
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "forkserver")
+    with pytest.raises(ConfigError, match="AUVSIM_START_METHOD='forkserver': use fork or spawn"):
+        datagen.process_context()
+
+
+def test_a_progress_bar_starts_no_thread():
+    """tqdm's monitor thread would make generation spawn its workers instead of forking them."""
+    import io
+    import threading
+
+    from auvsim import console
+
+    before = threading.active_count()
+    bar = console._bar_class()(total=3, file=io.StringIO())
+    bar.update()
+    assert threading.active_count() == before
+    bar.close()
 
 
 def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch):
