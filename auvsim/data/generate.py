@@ -51,6 +51,7 @@ from auvsim.data.config import (
 )
 from auvsim.data.schema import (
     LIBVER,
+    ScaleLinks,
     annotate_dataset,
     attach_scales_low,
     field_docs,
@@ -243,36 +244,35 @@ def write_trajectory(
     name = f"trajectories/{spec.index:06d}"
     if name in f:
         del f[name]
-    g = f.create_group(name)
-    g.attrs["vehicle"] = cfg["dataset"]["vehicle"]
+    ds = cfg["dataset"]
+    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
+    stored = _stored_groups(groups, ds)
+    template = _trajectory_template(stored, *storage)
+    f.copy(template.root, name)  # empty arrays with their attributes, the scales not yet attached
+    g = f[name]
+    template.links.write(g.id)
+    g.attrs["vehicle"] = ds["vehicle"]
     g.attrs["mission"] = json.dumps(spec.mission, sort_keys=True)
     g.attrs["current"] = json.dumps(dataclasses.asdict(spec.current), sort_keys=True)
     g.attrs["waves"] = json.dumps(dataclasses.asdict(spec.waves), sort_keys=True)
     g.attrs["origin_ne_m"] = np.array(spec.origin_ne_m)
     g.attrs["seed"] = json.dumps({"entropy": spec.seed_entropy, "spawn_key": [spec.index]})
-    g.attrs["duration_s"] = cfg["dataset"]["duration_s"]
+    g.attrs["duration_s"] = ds["duration_s"]
     g.attrs["split"] = spec.split
     if spec.dvl_errors:
         g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
     nbytes = 0
-    ds = cfg["dataset"]
-    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
-    for gname, arrays in groups.items():
-        narrow = ds.get("float32", False) and gname in FLOAT32_GROUPS
-        arrays = {k: _stored(v, narrow and k != "time_s") for k, v in arrays.items()}
-        template, gzip_chunks = _group_template(gname, arrays, *storage)
-        g.copy(template, gname)  # empty arrays with their attributes
-        sub = g[gname]
+    for gname, arrays in stored.items():
+        sub = h5py.h5g.open(g.id, gname.encode())
         for k, v in arrays.items():
-            d = h5py.h5d.open(sub.id, k.encode())  # low level: no Dataset object, no property-list reads
+            d = h5py.h5d.open(sub, k.encode())  # low level: no Dataset object, no property-list reads
             if encoded is not None and (gname, k) in encoded:
                 write_encoded(d, encoded[(gname, k)])
-            elif k in gzip_chunks:
-                write_chunks(d, v, gzip_chunks[k], storage[1])  # DEFLATE by ISA-L (chunks.py)
+            elif (gname, k) in template.gzip_chunks:
+                write_chunks(d, v, template.gzip_chunks[(gname, k)], storage[1])  # DEFLATE by ISA-L (chunks.py)
             elif v.size:
                 d.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(v))
             nbytes += d.get_storage_size()
-        attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, g)
     g.attrs["complete"] = True
     if flush:
         f.flush()
@@ -284,18 +284,22 @@ def encode_trajectory(groups: dict, cfg: dict) -> dict:
     (chunks.encode_chunks): the CPU-heavy part of writing, done before the file is touched."""
     ds = cfg["dataset"]
     storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
-    out = {}
-    for gname, arrays in groups.items():
-        narrow = ds.get("float32", False) and gname in FLOAT32_GROUPS
-        arrays = {k: _stored(v, narrow and k != "time_s") for k, v in arrays.items()}
-        _, gzip_chunks = _group_template(gname, arrays, *storage)
-        for k, shape in gzip_chunks.items():
-            out[(gname, k)] = encode_chunks(arrays[k], shape, storage[1])
-    return out
+    stored = _stored_groups(groups, ds)
+    template = _trajectory_template(stored, *storage)
+    return {(g, k): encode_chunks(stored[g][k], shape, storage[1]) for (g, k), shape in template.gzip_chunks.items()}
+
+
+def _stored_groups(groups: dict, ds: dict) -> dict:
+    """{group: {name: array as stored}}: dataset.float32 narrows the float arrays of FLOAT32_GROUPS."""
+    narrow = ds.get("float32", False)
+    return {
+        g: {k: _stored(v, narrow and g in FLOAT32_GROUPS and k != "time_s") for k, v in arrays.items()}
+        for g, arrays in groups.items()
+    }
 
 
 def _stored(v, narrow: bool) -> np.ndarray:
-    """An array as stored: booleans as uint8, float64 as float32 where dataset.float32 narrows it."""
+    """An array as stored: booleans as uint8, float64 as float32 where narrow."""
     v = np.asarray(v)
     if v.dtype == bool:
         return v.astype(np.uint8)
@@ -304,39 +308,56 @@ def _stored(v, narrow: bool) -> np.ndarray:
     return v
 
 
-#: empty groups of arrays with their attributes, one per layout, in memory (HDF5 core driver): a
-#: trajectory's group is copied from one (H5Ocopy) and filled, about ten times faster than creating
-#: its arrays and attributes one by one
+@dataclasses.dataclass
+class _Template:
+    """An empty trajectory group in memory: root (its arrays with their attributes, the groups'
+    time_s and the trajectory's axisN dimension scales), gzip_chunks {(group, array): chunk shape} and
+    links (schema.ScaleLinks: the scales' attachments, written into each copy)."""
+
+    file: h5py.File
+    root: h5py.Group
+    gzip_chunks: dict
+    links: ScaleLinks
+
+
+#: empty trajectory groups, one per layout, in memory (HDF5 core driver): a trajectory's group is
+#: copied from one (H5Ocopy), its scales attached (ScaleLinks) and its arrays filled, faster than
+#: creating its arrays and attributes and attaching each scale one by one (format 8)
 _TEMPLATES: dict = {}
 _TEMPLATE_IDS = itertools.count()
 
 
-def _group_template(gname: str, arrays: dict, comp: str, level: int) -> tuple[h5py.Group, dict]:
-    """(the template group for these arrays, {name: chunk shape} of its gzip arrays)."""
-    key = (gname, comp, level, tuple((k, v.shape, v.dtype.str) for k, v in arrays.items()))
+def _trajectory_template(stored: dict, comp: str, level: int) -> _Template:
+    """The template for trajectories of these groups of stored arrays, made on first use."""
+    key = (comp, level, tuple((g, tuple((k, v.shape, v.dtype.str) for k, v in a.items())) for g, a in stored.items()))
     if key not in _TEMPLATES:
-        if len(_TEMPLATES) >= 64:  # one per group and duration in practice; keep it bounded
-            for mem, _, _ in _TEMPLATES.values():
-                mem.close()
+        if len(_TEMPLATES) >= 16:  # one per duration in practice; keep it bounded
+            for t in _TEMPLATES.values():
+                t.file.close()
             _TEMPLATES.clear()
         name = f"auvsim-template-{os.getpid()}-{next(_TEMPLATE_IDS)}"
         mem = h5py.File(name, "w", driver="core", backing_store=False, libver=LIBVER)
-        sub = mem.create_group(gname)
+        root = mem.create_group("trajectory")
         filters = {"fletcher32": True, "shuffle": comp != "none"}
         if comp != "none":
             filters["compression"] = comp
         gzip_chunks = {}
-        for k, v in arrays.items():
-            if v.size > 64 and comp == "gzip" and v.dtype.kind in "iuf":
-                d = create_gzip(sub, k, v.shape, v.dtype, level)
-                gzip_chunks[k] = d.chunks
-            elif v.size > 64:
-                d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype, chunks=True, **filters)
-            else:
-                d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype)
-            annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
-        _TEMPLATES[key] = (mem, sub, gzip_chunks)
-    return _TEMPLATES[key][1:]
+        for gname, arrays in stored.items():
+            sub = root.create_group(gname)
+            for k, v in arrays.items():
+                if v.size > 64 and comp == "gzip" and v.dtype.kind in "iuf":
+                    d = create_gzip(sub, k, v.shape, v.dtype, level)
+                    gzip_chunks[(gname, k)] = d.chunks
+                elif v.size > 64:
+                    d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype, chunks=True, **filters)
+                else:
+                    d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype)
+                annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
+            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, root)
+        links = ScaleLinks(root)
+        links.remove_from(root)  # a copy's own are written after the copy
+        _TEMPLATES[key] = _Template(mem, root, gzip_chunks, links)
+    return _TEMPLATES[key]
 
 
 #: how a one-worker run writes its batches (generate's `writer`)

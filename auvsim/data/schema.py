@@ -14,8 +14,10 @@ FORMAT_NAME = "auvsim-dataset"
 #: 3: CF units strings and long_name, time_s as a dimension scale of each group, labels root attribute;
 #: 4: the HDF5 1.8 file format, LIBVER; 5: gzip chunks of whole rows deflated by ISA-L, data/chunks.py;
 #: 6: the axisN scales in each trajectory's group instead of the file's root; 7: ISA-L's streaming
-#: encoder, which runs without the GIL: some chunks' deflated bytes differ, the arrays do not)
-FORMAT_VERSION = 7
+#: encoder, which runs without the GIL: some chunks' deflated bytes differ, the arrays do not;
+#: 8: each trajectory group copied whole from a template, its scales attached after (ScaleLinks): the
+#: same arrays, attributes and scales, laid out otherwise in the file)
+FORMAT_VERSION = 8
 
 #: HDF5 file-format bounds of every file written: 1.8 (2008) and newer. In the oldest format, the
 #: default, a dimension scale keeps the list of arrays attached to it in one 64 kB object header,
@@ -103,6 +105,62 @@ def attach_scales_low(group_id, shapes: dict, home) -> None:
             if n not in axes:
                 axes[n] = _axis_scale(home, n).id
             h5py.h5ds.attach_scale(d, axes[n], ax)
+
+
+class ScaleLinks:
+    """The dimension-scale references of a group tree whose scales H5DS attached (attach_scales_low),
+    as paths relative to its root, for a copy of the tree without them (H5Ocopy would keep each
+    reference's target, the source's object): write(copy) gives every array its DIMENSION_LIST and
+    every scale its REFERENCE_LIST whole, in H5DS's order and types, one attribute per object, where
+    H5DSattach_scale reads and rewrites the scale's list at every attachment."""
+
+    def __init__(self, root):
+        import h5py
+
+        self.dimension_lists, self.reference_lists = [], []
+        f, cut = root.file, len(root.name.rstrip("/")) + 1
+
+        def path(ref) -> bytes:
+            return f[ref].name[cut:].encode()
+
+        def visit(name, obj):
+            if not isinstance(obj, h5py.Dataset):
+                return
+            if "DIMENSION_LIST" in obj.attrs:
+                dims = [[path(r) for r in dim] for dim in obj.attrs["DIMENSION_LIST"]]
+                self.dimension_lists.append((name.encode(), dims, obj.attrs.get_id("DIMENSION_LIST").get_type()))
+            if "REFERENCE_LIST" in obj.attrs:
+                a = obj.attrs.get_id("REFERENCE_LIST")
+                entries = [(path(r), int(k)) for r, k in obj.attrs["REFERENCE_LIST"]]
+                self.reference_lists.append((name.encode(), entries, a.get_type(), a.dtype))
+
+        root.visititems(visit)
+        self.objects = sorted({e[0] for e in self.dimension_lists} | {e[0] for e in self.reference_lists})
+
+    def remove_from(self, root) -> None:
+        """Delete the lists from the tree they were read from (a template to be copied)."""
+        import h5py
+
+        for p, *_ in self.dimension_lists:
+            h5py.h5a.delete(h5py.h5o.open(root.id, p), b"DIMENSION_LIST")
+        for p, *_ in self.reference_lists:
+            h5py.h5a.delete(h5py.h5o.open(root.id, p), b"REFERENCE_LIST")
+
+    def write(self, group_id) -> None:
+        """Attach the scales of the copy at group_id (an h5py GroupID) to its own arrays."""
+        import h5py
+
+        ref = {p: h5py.h5r.create(group_id, p, h5py.h5r.OBJECT) for p in self.objects}
+        for p, dims, tid in self.dimension_lists:
+            value = np.empty(len(dims), dtype=object)
+            for i, dim in enumerate(dims):
+                value[i] = np.array([ref[q] for q in dim], dtype=h5py.ref_dtype)
+            space = h5py.h5s.create_simple((len(dims),))
+            h5py.h5a.create(h5py.h5o.open(group_id, p), b"DIMENSION_LIST", tid, space).write(value)
+        for p, entries, tid, dtype in self.reference_lists:
+            value = np.array([(ref[q], k) for q, k in entries], dtype=dtype)
+            space = h5py.h5s.create_simple((len(entries),))
+            h5py.h5a.create(h5py.h5o.open(group_id, p), b"REFERENCE_LIST", tid, space).write(value)
 
 
 def write_root_attributes(f, config_json: str, seed, splits: dict, labels: str) -> None:

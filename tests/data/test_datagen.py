@@ -263,9 +263,51 @@ def test_an_unknown_writer_is_refused_by_name(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+def scale_links(group):
+    """{array: (scale names per axis, [(attached array, axis)] of a scale)} of a trajectory's group,
+    names relative to it, read through the references themselves (DIMENSION_LIST, REFERENCE_LIST)."""
+    out, f, home = {}, group.file, group.name + "/"
+
+    def rel(ref):
+        name = f[ref].name
+        assert name.startswith(home), f"{name} lies outside {home}"
+        return name[len(home) :]
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset):
+            dims = [[rel(r) for r in d] for d in obj.attrs["DIMENSION_LIST"]] if "DIMENSION_LIST" in obj.attrs else None
+            refs = [(rel(r), int(k)) for r, k in obj.attrs["REFERENCE_LIST"]] if "REFERENCE_LIST" in obj.attrs else None
+            out[name] = (dims, refs)
+
+    group.visititems(visit)
+    return out
+
+
+def test_a_trajectory_copied_from_its_template_links_its_own_scales(reference, tmp_path):
+    """Each trajectory group is copied from a template and its scales relinked (schema.ScaleLinks):
+    every reference points into its own trajectory, and the links are those H5DS makes when the same
+    arrays' scales are attached one by one (schema.attach_scales_low)."""
+    from auvsim.data.schema import attach_scales_low
+
+    with h5py.File(reference, "r") as f, h5py.File(tmp_path / "h5ds.h5", "w") as g:
+        names = sorted(f["trajectories"])
+        assert len(names) == 4
+        for name in names:
+            src, dst = f["trajectories"][name], g.create_group(name)
+            for gname in ("truth", "dvl", "imu", "depth"):  # the generator's order (finish_batch), attached in it
+                sub, new = src[gname], dst.create_group(gname)
+                shapes = {k: d.shape for k, d in sub.items()}
+                for k, d in sub.items():
+                    new.create_dataset(k, shape=d.shape, dtype=d.dtype)
+                attach_scales_low(new.id, shapes, dst)
+            links = scale_links(src)
+            assert sum(d is not None for d, _ in links.values()) > 20 and sum(r is not None for _, r in links.values())
+            assert links == scale_links(dst), name
+
+
 def test_format_attributes_units_and_compression(reference):
     with h5py.File(reference, "r") as f:
-        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 7
+        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 8
         assert f.attrs["complete"] and f.attrs["n_trajectories"] == 4
         cfg = json.loads(f.attrs["config"])
         assert cfg["dataset"]["trajectories"] == 4 and f.attrs["seed"] == 0 and "created" in f.attrs
