@@ -567,9 +567,9 @@ def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
     (_simulate_beside; World.advance, most of a batch's simulation, runs without the GIL). The file
     is only touched by the thread."""
 
-    def write(records):
-        for index, groups in records:
-            write_trajectory(f, by_index[index], groups, cfg, flush=False)
+    def write(records, encoded):
+        for k, (index, groups) in enumerate(records):
+            write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=encoded and encoded[k])
             bar.update()
         f.flush()  # once per batch, the unit an interrupted run loses (HDF5 calls hold the GIL)
 
@@ -579,7 +579,7 @@ def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
     # time over six alternating pairs of 6 x 20 x 100 s runs here: a one-off measurement, noisy host)
     sys.setswitchinterval(min(interval, WRITER_SWITCH_INTERVAL_S))
     try:
-        _simulate_beside(cfg, batches, write, "auvsim-writer")
+        _simulate_beside(cfg, batches, write, "auvsim-writer", encode_last=True)
     finally:
         sys.setswitchinterval(interval)
 
@@ -588,24 +588,31 @@ def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
 WRITER_SWITCH_INTERVAL_S = 0.001
 
 
-def _simulate_beside(cfg, batches, deliver, thread_name: str) -> None:
+def _simulate_beside(cfg, batches, deliver, thread_name: str, encode_last: bool = False) -> None:
     """One worker: simulate batch after batch here while one thread finishes the previous one
     (finish_batch: the sensors' pings and noise, the truth's derived fields; it needs the batch's
-    world) and calls deliver(records) with its trajectories. The last batch is finished here while
-    the thread still delivers the one before. A batch in the thread when the simulation fails or is
-    interrupted is delivered whole first, so the file holds whole trajectories only."""
+    world) and calls deliver(records, encoded) with its trajectories (encoded: None, or their
+    chunks from encode_ahead). The last batch is finished here while the thread still delivers the
+    one before, and with encode_last compressed here too (up to ENCODE_AHEAD_BYTES): nothing
+    overlaps its writing. A batch in the thread when the simulation fails or is interrupted is
+    delivered whole first, so the file holds whole trajectories only."""
     from concurrent.futures import ThreadPoolExecutor
 
     def finish_and_deliver(batch):
-        deliver(finish_batch(batch) if isinstance(batch, RanBatch) else batch)
+        if isinstance(batch, RanBatch):
+            deliver(finish_batch(batch), None)
+        else:
+            deliver(*batch)
 
     with ThreadPoolExecutor(1, thread_name_prefix=thread_name) as pool:
         pending = None
         for j, b in enumerate(batches):
             try:
                 batch = run_batch(cfg, b)
-                if j == len(batches) - 1 and pending is not None:
-                    batch = finish_batch(batch)  # the last: here, while the thread still delivers the one before
+                if j == len(batches) - 1 and pending is not None:  # here, while the thread delivers the one before
+                    records = finish_batch(batch)
+                    batch = (records, encode_ahead(records, cfg) if encode_last else None)
+                    del records
             finally:
                 if pending is not None:
                     pending.result()  # the previous batch is delivered (or its error raised) first
@@ -623,7 +630,7 @@ def _simulate_beside_writer_process(cfg, batches, by_index, path: str, bar) -> N
     writer = WriterProcess(path, cfg)
     try:
 
-        def hand_over(records):
+        def hand_over(records, _encoded):
             for k, (index, groups) in enumerate(records):
                 writer.send(by_index[index], groups, end_of_batch=k == len(records) - 1)
                 bar.update()
@@ -834,20 +841,27 @@ def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
     same bytes); returns the trajectory indices written."""
     results = simulate_batch(cfg, specs)
     by_index = {s.index: s for s in specs}
-    encoded, budget = [], ENCODE_AHEAD_BYTES
-    for _, groups in results:  # compressed before taking the lock, up to the budget: the lock is held for less
-        enc = encode_trajectory(groups, cfg) if budget > 0 else None
-        budget -= sum(len(b) for chunks in (enc or {}).values() for _, b in chunks)
-        encoded.append(enc)
+    encoded = encode_ahead(results, cfg)  # compressed before taking the lock: the lock is held for less
     with _WRITING, _WRITE_LOCK, open_for_writing(path, "a") as f:
         for (index, groups), enc in zip(results, encoded):
             write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=enc)  # closing flushes
     return [index for index, _ in results]
 
 
-#: compressed bytes a local worker holds per batch before it takes the file's lock (the rest of the batch
-#: is compressed while it holds it): two workers' writes collide less when the lock covers HDF5 calls only
+#: compressed bytes encode_ahead holds per batch: a local worker's before it takes the file's lock (two
+#: workers' writes collide less when the lock covers HDF5 calls only), the writer thread's last batch
 ENCODE_AHEAD_BYTES = 128 * 2**20
+
+
+def encode_ahead(records: list, cfg: dict, budget: int = ENCODE_AHEAD_BYTES) -> list:
+    """encode_trajectory's chunks of each of a batch's trajectories, in order, until `budget` bytes of
+    them are held; None for the rest (compressed as they are written)."""
+    out = []
+    for _, groups in records:
+        enc = encode_trajectory(groups, cfg) if budget > 0 else None
+        budget -= sum(len(b) for chunks in (enc or {}).values() for _, b in chunks)
+        out.append(enc)
+    return out
 
 
 def _exit_with_parent(parent_pid: int, period_s: float = 1.0, guard: threading.Lock | None = None) -> None:

@@ -3,6 +3,7 @@
 import json
 import os
 import sys
+import threading
 
 import h5py
 import numpy as np
@@ -192,6 +193,29 @@ def test_each_writer_gives_the_same_arrays(reference, tmp_path, writer):
     assert_same(arrays(reference), arrays(p))
     assert scales(p) == scales(reference)
     assert sys.getswitchinterval() == interval  # the thread's shorter switch interval is restored
+
+
+def test_the_writer_thread_gets_the_last_batch_compressed(reference, tmp_path, monkeypatch):
+    """Nothing overlaps the last batch's writing, so the simulating thread compresses it after finishing
+    it (encode_ahead); the writer thread stores those chunks: the reference's arrays."""
+    threads, written = [], {}
+    real_encode, real_write = datagen.encode_ahead, datagen.write_trajectory
+
+    def encode_ahead(records, cfg, **kw):
+        threads.append((threading.current_thread().name, [i for i, _ in records]))
+        return real_encode(records, cfg, **kw)
+
+    def write_trajectory(f, spec, groups, cfg, flush=True, encoded=None):
+        written[spec.index] = encoded is not None
+        return real_write(f, spec, groups, cfg, flush=flush, encoded=encoded)
+
+    monkeypatch.setattr(datagen, "encode_ahead", encode_ahead)
+    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    p = tmp_path / "thread.h5"
+    datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer="thread")
+    assert threads == [(threading.main_thread().name, [3])]
+    assert written == {0: False, 1: False, 2: False, 3: True}
+    assert_same(arrays(reference), arrays(p))
 
 
 @pytest.mark.parametrize("writer", ["inline", "thread"])
