@@ -569,7 +569,7 @@ def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
 
     def write(records, encoded):
         for k, (index, groups) in enumerate(records):
-            write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=encoded and encoded[k])
+            write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=encoded[k] if encoded else None)
             bar.update()
         f.flush()  # once per batch, the unit an interrupted run loses (HDF5 calls hold the GIL)
 
@@ -795,8 +795,8 @@ def process_context():
     """How local workers and the writer process start. Forked on Linux when this process runs no other
     Python thread and has not loaded torch (whose thread pools are not fork-safe), else spawned;
     AUVSIM_START_METHOD=fork|spawn overrides. A forked child starts with this process's imports and
-    loaded numba caches: two workers in a fresh process measured 0.94-1.01 of the two cores' sum forked,
-    0.83-0.85 spawned (each spawned child starts an interpreter and imports the generator, 0.5-0.8 s).
+    loaded numba caches; a spawned one first starts an interpreter and imports the generator
+    (docs/benchmarks.md times both).
     The native threads numpy's and scipy's OpenBLAS start at import are fork-safe (OpenBLAS resets its
     pool in the child). Both ways compute the same bytes."""
     import multiprocessing as mp

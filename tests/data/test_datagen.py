@@ -116,8 +116,6 @@ def test_forked_workers_and_writer_give_the_same_arrays(reference, tmp_path, how
 def test_workers_are_spawned_beside_threads_or_torch(monkeypatch):
     """Forking is kept for a process with no other Python thread and no torch; the environment
     variable overrides, and a wrong value is refused by name."""
-    import threading
-
     monkeypatch.delenv(datagen.START_METHOD_ENV, raising=False)
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     monkeypatch.delitem(sys.modules, "torch", raising=False)
@@ -137,7 +135,6 @@ def test_workers_are_spawned_beside_threads_or_torch(monkeypatch):
 def test_a_progress_bar_starts_no_thread():
     """tqdm's monitor thread would make generation spawn its workers instead of forking them."""
     import io
-    import threading
 
     from auvsim import console
 
