@@ -1,7 +1,7 @@
 """Generation benchmark (not a test): end-to-end dataset generation vs raw mj_step.
 
     python benchmarks/bench_generate.py [--preset paper] [--batch 20] [--duration 100] [--batches 3]
-        [--workers 1] [--writer thread] [--cpu 0] [--set dataset.compression=lzf ...] [--scaling]
+        [--workers 1] [--writer fork] [--cpu 0] [--set dataset.compression=lzf ...] [--scaling]
 
 Prints, measured in this run: the end-to-end generation rate (simulated
 vehicle-seconds per wall second: dynamics, autopilots, guidance, waves,
@@ -87,10 +87,10 @@ def main(argv=None):
     ap.add_argument("--scaling", action="store_true", help="also run 2 workers against 1 (2x the batches)")
     ap.add_argument(
         "--writer",
-        choices=("inline", "thread", "process", "auto"),
+        choices=(*datagen.WRITERS, "auto"),
         default="inline",
-        help="one worker: write after each batch, or in a thread or a second process while the next batch "
-        "is simulated (auto: generate's default)",
+        help="one worker: write after each batch, or in a forked child, a thread or a second process while "
+        "the next batch is simulated (auto: generate's default)",
     )
     ap.add_argument("--cpu", type=int, help="one worker, in line: run on this CPU only (and raw mj_step too)")
     ap.add_argument(

@@ -92,22 +92,25 @@ def profile_parts(cfg: dict) -> tuple[list, float]:
     return rows, total
 
 
-def batch_memory_mb(preset: str, batch: int, duration: float, batches: int = 1) -> float:
-    """Peak RSS [MB] of a fresh process that generates `batches` batches (the default writer: in line for
-    one, the writer thread for several, so that a batch is written while the next is simulated)."""
+def batch_memory_mb(preset: str, batch: int, duration: float, batches: int = 1, writer: str = "auto") -> tuple:
+    """Peak RSS [MB] of a fresh process that generates `batches` batches, and the largest of its children's
+    (writer as generate.py's: auto is in line for one batch; for several, a forked child writes each batch
+    while the next is simulated)."""
     import subprocess
 
     code = (
         "import resource, sys, tempfile; sys.path.insert(0, 'benchmarks'); from report_generation import config; "
         "from auvsim.data import generate as datagen\n"
         "with tempfile.TemporaryDirectory() as d:\n"
-        f"    datagen.generate(config({preset!r}, {batch}, {batches}, {duration}), d + '/m.h5', progress=False)\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        f"    datagen.generate(config({preset!r}, {batch}, {batches}, {duration}), d + '/m.h5', progress=False, "
+        f"writer={None if writer == 'auto' else writer!r})\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent, capture_output=True
     )
-    return int(out.stdout.split()[-1]) / 1024.0
+    own, kids = out.stdout.split()[-2:]
+    return int(own) / 1024.0, int(kids) / 1024.0
 
 
 def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
@@ -230,8 +233,9 @@ def main(argv=None) -> int:
     ap.add_argument("--write", help="markdown report path (e.g. docs/benchmarks.md)")
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
-    big = batch_memory_mb(args.preset, 64, 400.0)
-    big2 = batch_memory_mb(args.preset, 64, 400.0, batches=2)
+    big, _ = batch_memory_mb(args.preset, 64, 400.0)
+    big2, big2_child = batch_memory_mb(args.preset, 64, 400.0, batches=2)
+    big2_thread, _ = batch_memory_mb(args.preset, 64, 400.0, batches=2, writer="thread")
     end_to_end(config(args.preset, 1, 1, 2.0), 1)  # warm-up (numba caches)
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [None]
     per_cpu = {}
@@ -247,7 +251,7 @@ def main(argv=None) -> int:
         "vehicle-seconds per wall second; `ratio` is end-to-end generation (dynamics, waves, guidance, "
         "sensors, truth at 100 Hz, HDF5 writing) over raw `mj_step` of the same batched model with the "
         "forcing off (same integrator, best of three). Also: `python benchmarks/bench_generate.py "
-        "--batch 20 --duration 100 [--cpu 0 | --writer thread]` prints one configuration with a JSON last line.\n",
+        "--batch 20 --duration 100 [--cpu 0 | --writer fork]` prints one configuration with a JSON last line.\n",
         f"Raw `mj_step` of 20 vehicles runs at {cpu_note} vehicle-s/s on the two cores (each pinned, best "
         f"of three; they differ by {100 * (max(per_cpu.values()) / min(per_cpu.values()) - 1):.0f} % in this "
         "run). The cores of a virtual machine need not be equally fast, and a process that moves between "
@@ -327,17 +331,18 @@ def main(argv=None) -> int:
         runs = {w: paired(cfg, batch, lambda cfg=cfg, w=w: end_to_end(cfg, 1, w)[0]) for w in datagen.WRITERS}
         writer_rows.append((batch, batches, duration, runs))
     lines += [
-        "## Writing beside the simulation (one worker; a writer thread or process)\n",
-        "With one worker, `generate(writer=...)` finishes and writes each batch `inline` after simulating "
-        "it; in a `thread` while the next batch is simulated (the default for several batches: the "
-        "compiled "
-        "stepping releases the GIL, so the thread computes the batch's records — the DVL's pings and noise, "
-        "the IMU's noise, the truth's derived fields — and compresses and writes them on the second core "
-        "meanwhile); or finished in a thread and written by a writer `process` the thread feeds through a pipe, "
-        "so that the writer's HDF5 calls do not hold this process's GIL (`--writer` of bench_generate.py). Not pinned (the system places the threads and processes, "
-        "and raw `mj_step` around each run); the better of two runs each. A thread or process overlaps "
-        "batch b's writing with batch b + 1's simulation, so the last batch's writing is not overlapped: "
-        "more batches amortise it:\n",
+        "## Writing beside the simulation (one worker: a forked child, a thread or a writer process)\n",
+        "With one worker, `generate(writer=...)` finishes (the DVL's pings and noise, the IMU's noise, the "
+        "truth's derived fields), compresses and writes each batch `inline` after simulating it, or beside the "
+        "simulation of the next batch, on the second core: in a child forked after each batch (`fork`: it finds "
+        "the batch in its copy of the parent's memory and runs under its own GIL); in a `thread` (the compiled "
+        "stepping releases the GIL, but after each compiled run between the controller's steps the simulation "
+        "waits for the GIL the thread holds); or in a thread that feeds a writer `process` through a pipe. "
+        "`--writer` of bench_generate.py and generate.py chooses. Not pinned (the system places the threads "
+        "and processes, and raw `mj_step` around each run); the better of two runs each. The last batch's "
+        "writing overlaps no simulation: with the thread, the simulating thread finishes and compresses it while "
+        "the thread stores the batch before; the forked writer splits it between a child and the parent. More "
+        "batches amortise it:\n",
         "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
         "| --- | --- | --- | --- | --- |",
     ]
@@ -347,21 +352,24 @@ def main(argv=None) -> int:
                 f"| {batches} x {batch} x {duration:g} s | {label} | {rate:,.0f} | {raw:,.0f} | "
                 f"**{rate / raw:.3f}** ({', '.join(f'{r:.3f}' for r in ratios)}) |"
             )
+
+    def against_thread(r, w):
+        return round(100 * (r[w][0] / r[w][1]) / (r["thread"][0] / r["thread"][1]) - 100) + 0
+
     lines += [
         "",
-        "The thread and the process use the second core for writing, so per core the storage table's "
-        "ratio is the one to compare with raw `mj_step`. Arrays are identical every way "
-        "(tests/data/test_datagen.py). The process frees the GIL of the writing but pays for sending every "
-        "array through the pipe, and its writing, the thread's finishing and the pipe share the second core. "
-        "In this run the process's ratio was "
-        + ", ".join(
-            f"{round(100 * (r['process'][0] / r['process'][1]) / (r['thread'][0] / r['thread'][1]) - 100) + 0:+d} % "
-            f"against the thread's at {b} vehicles"
+        "The writers use the second core, so per core the storage table's ratio is the one to compare with "
+        "raw `mj_step`. Arrays are identical every way (tests/data/test_datagen.py). Against the thread's "
+        "ratio in this run: "
+        + "; ".join(
+            f"at {b} vehicles the forked writer {against_thread(r, 'fork'):+d} %, the process "
+            f"{against_thread(r, 'process'):+d} %"
             for b, _, _, r in writer_rows
         )
-        + ". The thread stays the default (`generate.py --writer auto`, `generate(writer=None)`): across the "
-        "paired runs made here the process ranged from a few per cent faster to markedly slower at 64 vehicles; "
-        "`--writer process` chooses it.",
+        + ". The forked writer is the default for several batches where the process may fork "
+        "(`generate.py --writer auto`, `generate(writer=None)`: Linux, no other Python thread, torch not "
+        "loaded; generate.default_writer), the thread elsewhere. The process pays for sending every array "
+        "through the pipe; the thread makes the simulation wait for the GIL.",
         "",
     ]
     scaling, warm_start = [], datagen.process_context().get_start_method()
@@ -458,9 +466,12 @@ def main(argv=None) -> int:
     lines += [
         "",
         f"Peak resident memory (ru_maxrss, MiB) of a fresh process generating batches of 64 vehicles x 400 s: "
-        f"one batch **{big:,.0f} MiB**; two batches, the first written by the writer thread while the second "
-        f"is simulated, **{big2:,.0f} MiB** (the recorder fills as the simulation runs, so the two batches' "
-        f"peaks do not add up); this whole run (parent and workers) {peak_rss_mb():,.0f} MiB.",
+        f"one batch **{big:,.0f} MiB**; two batches, the first written by a forked child while the second is "
+        f"simulated (the default), **{big2:,.0f} MiB** in the parent and **{big2_child:,.0f} MiB** in the child "
+        "(its resident set counts the pages it shares with the parent until either writes them, so the two "
+        "overstate what the machine holds when added up); two batches with the writer thread instead "
+        f"{big2_thread:,.0f} MiB (the recorder fills as the simulation runs, so the two batches' peaks do not "
+        f"add up); this whole run (parent and workers) {peak_rss_mb():,.0f} MiB.",
         "",
         f"## One simulation step of 20 vehicles in waves (CPU {fast}, µs, best of three runs of 3,000 steps)\n",
         'MuJoCo calls the passive-force callback at each of RK4\'s four stages. `World(callback="python")` '
@@ -483,8 +494,8 @@ def main(argv=None) -> int:
         "an exponential, a sine and a cosine each). Both are compiled and kept bit-identical to the "
         "reference models, so they are not approximated for speed. The Python left per batch (the "
         "controller's numpy every 0.1 s, the DVL at 1 Hz with its per-vehicle ray casts and noise, the noise "
-        "of the IMU) takes the rest of the simulate time above; with the writer thread the DVL's and the "
-        "IMU's part runs in the thread, and the simulation waits for the GIL that the thread's HDF5 calls hold.",
+        "of the IMU) takes the rest of the simulate time above; writing beside the simulation, the DVL's and "
+        "the IMU's part runs with the writing on the second core.",
         "",
         f"Report made in {time.perf_counter() - t_start:.0f} s.",
     ]

@@ -12,8 +12,9 @@ finished trajectories and drops a half-written one. The format is described
 in docs/FORMAT.md. With local workers (workers > 1), each worker finishes, compresses
 and writes its batch into FILE.partial itself, one worker at a time (a lock they share),
 so everything but the file's root scales with the workers. With one worker, a batch is
-finished and written by a thread while the next is simulated (`writer`; or finished by
-a thread and written by a writer process it feeds through a pipe). Storage options:
+finished and written while the next is simulated, by a child forked after each batch
+(`writer` "fork", the default where this process may fork), a thread, or a thread
+feeding a writer process through a pipe. Storage options:
 dataset.compression (gzip level dataset.compression_level, its chunks deflated by
 ISA-L, auvsim/data/chunks.py; lzf; none) and dataset.float32 (docs/benchmarks.md
 measures them).
@@ -361,7 +362,16 @@ def _trajectory_template(stored: dict, comp: str, level: int) -> _Template:
 
 
 #: how a one-worker run writes its batches (generate's `writer`)
-WRITERS = ("inline", "thread", "process")
+WRITERS = ("inline", "thread", "process", "fork")
+
+
+def default_writer(n_batches: int) -> str:
+    """generate's writer when none is given: with several batches and more than one CPU, "fork" where
+    this process may fork (process_context), else "thread"; "inline" when there is no next batch to
+    simulate while one is written, or no second CPU to write it on."""
+    if n_batches < 2 or (os.cpu_count() or 1) < 2:
+        return "inline"
+    return "fork" if process_context().get_start_method() == "fork" else "thread"
 
 
 class _Progress:
@@ -396,14 +406,18 @@ def generate(
     writer: str | None = None,
 ) -> dict:
     """Generate the dataset of a configuration into `out`; returns a summary dict. writer (one
-    worker): "thread" compresses and writes batch b in a thread while batch b + 1 is simulated (the
-    compiled stepping releases the GIL), "process" finishes it in a thread and writes it in a
-    second process (whose HDF5 calls then leave this process's GIL alone), "inline" after each
-    batch; None: "thread" when there are several batches and more than one CPU, else "inline"
-    (docs/benchmarks.md measures the three). Several local workers write their batches into the
-    file themselves, one at a time."""
+    worker): "fork" finishes, compresses and writes batch b in a forked child while batch b + 1 is
+    simulated, "thread" does it in a thread (the compiled stepping releases the GIL), "process"
+    finishes it in a thread and writes it in a second process fed through a pipe, "inline" after
+    each batch; None: default_writer (docs/benchmarks.md measures the four). Several local workers
+    write their batches into the file themselves, one at a time."""
     if writer not in (None, *WRITERS):
         raise ConfigError(f"writer must be one of {', '.join(WRITERS)}, got {writer!r}")
+    if writer == "fork" and process_context().get_start_method() != "fork":
+        raise ConfigError(
+            "writer fork: this process may not fork (it is not on Linux, runs another Python thread or has "
+            f"loaded torch); use the thread writer, or set {START_METHOD_ENV}=fork to fork anyway"
+        )
     cfg = validate_config(cfg)
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
@@ -537,8 +551,8 @@ def _fill(output, mode, cfg, specs, workers, client, progress, writer=None) -> s
     bar = _Progress(len(specs), len(done), cfg["dataset"]["duration_s"], enabled=progress)
     by_index = {s.index: s for s in specs}
     batches = _batches(todo, cfg["dataset"]["batch_size"])
-    if writer is None:  # a thread costs no start-up; it pays when there is a next batch to simulate meanwhile
-        writer = "thread" if len(batches) > 1 and (os.cpu_count() or 1) > 1 else "inline"
+    if writer is None:
+        writer = default_writer(len(batches))
     if workers > 1 or client is not None:
         writer = "inline"  # local workers write their own batches; a cluster's come back here
     if workers > 1 and client is None:
@@ -548,6 +562,10 @@ def _fill(output, mode, cfg, specs, workers, client, progress, writer=None) -> s
     elif writer == "process":
         with output.lent() as path:  # the writer process writes into it
             _simulate_beside_writer_process(cfg, batches, by_index, path, bar)
+        f = output.f
+    elif writer == "fork":
+        with output.lent() as path:  # each batch's forked writer writes into it, one at a time
+            _write_in_forks(cfg, batches, by_index, path, bar)
         f = output.f
     elif writer == "thread":
         _write_in_thread(f, cfg, batches, by_index, bar)
@@ -621,6 +639,119 @@ def _simulate_beside(cfg, batches, deliver, thread_name: str, encode_last: bool 
             del batch
         if pending is not None:
             pending.result()
+
+
+def _write_in_forks(cfg, batches, by_index, path: str, bar) -> None:
+    """One worker: after each batch's simulation a forked child (_BatchWriter) finishes, compresses and
+    writes that batch into `path` (closed here meanwhile) while this process simulates the next. The
+    child finds the batch in its copy of this process's memory (nothing is pickled or sent) and runs
+    under its own GIL, so neither waits for the other's Python. One child at a time: the one before is
+    waited for, and its error raised, before the next is forked. Nothing overlaps the last batch's
+    writing, so this process finishes it, forks a child for its first LAST_BATCH_CHILD_SHARE of the
+    trajectories, compresses the rest meanwhile (encode_ahead) and writes them after the child. A
+    child ignores Ctrl-C and writes its batch to the end, and is waited for when the simulation fails
+    or is interrupted, so the file holds whole trajectories."""
+    child = None
+    try:
+        for j, b in enumerate(batches):
+            batch = run_batch(cfg, b)
+            if child is not None:
+                child, last = None, child
+                last.join(bar)
+            if j < len(batches) - 1:
+                child = _BatchWriter(batch, path, cfg, by_index)
+                del batch  # the child has it: this process simulates the next without it
+                continue
+            records = finish_batch(batch)
+            del batch
+            m = max(1, int(round(LAST_BATCH_CHILD_SHARE * len(records))))  # one: all of it
+            own = records[m:]
+            child = _BatchWriter(records[:m], path, cfg, by_index)
+            del records
+            encoded = encode_ahead(own, cfg)  # while the child writes its share
+            child, last = None, child
+            last.join(bar)
+            with open_for_writing(path, "a") as f:
+                for (index, groups), enc in zip(own, encoded):
+                    write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=enc)
+                    bar.update()
+    except BaseException:
+        if child is not None:  # the batch in hand is written whole first
+            child.join(bar, raise_error=False)
+        raise
+
+
+#: the share of the last batch's trajectories its child writes while this process compresses the
+#: others, which it writes after the child: compressing (c per trajectory) and the HDF5 calls (h) cost
+#: about the same (docs/benchmarks.md), and with c = h a third ends both at once (the child's third
+#: takes (c + h) / 3, this process's c * 2 / 3), then h * 2 / 3 more: 4/3 c in all against 2 c
+LAST_BATCH_CHILD_SHARE = 1 / 3
+
+
+class _BatchWriter:
+    """A forked child that finishes one simulated batch (a RanBatch, or its finished records), writes
+    its trajectories into the dataset at `path` and exits. join() waits for it (a Ctrl-C meanwhile is
+    raised after it) and raises WriteFailed with its error."""
+
+    def __init__(self, batch, path: str, cfg: dict, by_index: dict):
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        self.answer, child_end = ctx.Pipe(duplex=False)
+        self.n = len(batch.specs) if isinstance(batch, RanBatch) else len(batch)
+        self.proc = ctx.Process(target=_write_batch, args=(batch, path, cfg, by_index, child_end), name="auvsim-batch")
+        self.proc.start()
+        child_end.close()
+
+    def join(self, bar, raise_error: bool = True) -> None:
+        """Wait for the child; the bar counts its trajectories once they are written."""
+        interrupted = False
+        while True:  # the file is this process's again only once the child has closed it
+            try:
+                message = self.answer.recv()
+                break
+            except EOFError:
+                message = None
+                break
+            except KeyboardInterrupt:
+                interrupted = True
+        while True:
+            try:
+                self.proc.join()
+                break
+            except KeyboardInterrupt:
+                interrupted = True
+        self.answer.close()
+        if message == "done":
+            for _ in range(self.n):
+                bar.update()
+        if interrupted:
+            raise KeyboardInterrupt
+        if message != "done" and raise_error:
+            why = message or f"it ended unexpectedly (exit code {self.proc.exitcode})"
+            raise WriteFailed(f"the batch writer failed: {why}")
+
+
+def _write_batch(batch, path: str, cfg: dict, by_index: dict, answer) -> None:
+    """A batch writer's life (forked): finish the batch, write its trajectories (each one's `complete`
+    attribute last; closing the file flushes it), answer "done", or the error that stopped it."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and waits for this batch
+    try:
+        records = finish_batch(batch) if isinstance(batch, RanBatch) else batch
+        del batch
+        with open_for_writing(path, "a") as f:
+            for index, groups in records:
+                write_trajectory(f, by_index[index], groups, cfg, flush=False)
+        answer.send("done")
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent, which raises it
+        try:
+            answer.send(f"{type(exc).__name__}: {exc}")
+        except OSError:
+            pass
+        _leave(1)
+    _leave(0)
 
 
 def _simulate_beside_writer_process(cfg, batches, by_index, path: str, bar) -> None:

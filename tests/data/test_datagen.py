@@ -88,14 +88,14 @@ import json, sys
 from auvsim.data import generate as g
 cfg, out, how = json.loads(sys.argv[1]), sys.argv[2], sys.argv[3]
 print(g.process_context().get_start_method())
-g.generate(cfg, out, progress=False, **({"workers": 2} if how == "workers" else {"writer": "process"}))
+g.generate(cfg, out, progress=False, **({"workers": 2} if how == "workers" else {"writer": how}))
 """
 
 
-@pytest.mark.parametrize("how", ["workers", "writer"])
+@pytest.mark.parametrize("how", ["workers", "process", "fork"])
 def test_forked_workers_and_writer_give_the_same_arrays(reference, tmp_path, how):
-    """A fresh process (one thread, no torch) forks its two workers, or its writer process: the
-    arrays and scales of one process writing in line."""
+    """A fresh process (one thread, no torch) forks its two workers, its writer process, or a writer
+    child per batch: the arrays and scales of one process writing in line."""
     import subprocess
 
     p = tmp_path / "forked.h5"
@@ -178,6 +178,124 @@ def test_a_failing_writer_process_is_reported_and_keeps_what_it_wrote(tmp_path, 
     with h5py.File(tmp_path / "d.h5.partial", "r") as f:
         kept = sorted(f["trajectories"])
         assert kept == ["000000", "000001"] and all(f[f"trajectories/{k}"].attrs["complete"] for k in kept)
+
+
+def test_forked_batch_writers_give_the_same_arrays(reference, tmp_path, monkeypatch):
+    """writer="fork": a child forked after each batch writes it while the next is simulated, and the
+    last batch is split: a child writes its first trajectory while this process compresses the second,
+    which it stores after the child (the only trajectory written here). The reference's arrays and
+    scales; every trajectory counted on the bar; each batch freed here once its child has it."""
+    import weakref
+
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
+    parent, written, counted, recorders, leaks = os.getpid(), [], [], [], []
+    real_write, real_run, real_update = datagen.write_trajectory, datagen.run_batch, datagen._Progress.update
+
+    def write_trajectory(f, spec, groups, cfg, flush=True, encoded=None):
+        if os.getpid() == parent:
+            written.append((spec.index, encoded is not None))
+        return real_write(f, spec, groups, cfg, flush=flush, encoded=encoded)
+
+    def run_batch(cfg, specs):  # batch j starts: the batches before it are gone from this process
+        import gc
+
+        gc.collect()
+        leaks.extend(k for k, ref in enumerate(recorders) if ref() is not None)
+        batch = real_run(cfg, specs)
+        recorders.append(weakref.ref(batch.truth))
+        return batch
+
+    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(datagen, "run_batch", run_batch)
+    monkeypatch.setattr(datagen._Progress, "update", lambda self: (counted.append(1), real_update(self))[1])
+    p = tmp_path / "fork.h5"
+    datagen.generate(tiny(), p, workers=1, progress=False, writer="fork")  # batches (0, 1) and (2, 3)
+    assert written == [(3, True)]
+    assert len(counted) == 4 and len(recorders) == 2 and not leaks
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["fork.h5"]
+    assert_same(arrays(reference), arrays(p))
+    assert scales(p) == scales(reference)
+
+
+@pytest.mark.parametrize("how", ["raises", "dies"])
+def test_a_failing_batch_writer_is_reported_and_keeps_what_it_wrote(tmp_path, monkeypatch, how):
+    """The child writing batch 2 fails (an error, or it dies): generation raises that, and the .partial
+    keeps the trajectories of the batches before, whole, for --resume."""
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
+    parent, real = os.getpid(), datagen.write_trajectory
+
+    def write_trajectory(f, spec, groups, cfg, **kw):
+        if spec.index == 2 and os.getpid() != parent:
+            if how == "dies":
+                os._exit(7)
+            raise OSError("no space left on device")
+        return real(f, spec, groups, cfg, **kw)
+
+    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    out = tmp_path / "d.h5"
+    why = r"OSError: no space left on device" if how == "raises" else r"it ended unexpectedly \(exit code 7\)"
+    with pytest.raises(ConfigError, match=rf"batch writer failed: {why}.*kept in"):
+        datagen.generate(tiny(batch_size=1), out, workers=1, progress=False, writer="fork")
+    with h5py.File(tmp_path / "d.h5.partial", "r") as f:
+        complete = sorted(k for k in f["trajectories"] if f[f"trajectories/{k}"].attrs.get("complete", False))
+    assert complete == ["000000", "000001"]
+
+
+def test_a_ctrl_c_while_waiting_for_a_batch_writer_lets_it_finish(reference, tmp_path, monkeypatch):
+    """Ctrl-C lands while this process waits for the (slow) child writing batch 0: the child still
+    writes its batch whole, and the interruption is raised only once the child is gone; --resume
+    completes the file."""
+    import multiprocessing as mp
+    import multiprocessing.connection
+    import time
+
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
+    parent, real_write, real_recv = os.getpid(), datagen.write_trajectory, mp.connection.Connection.recv
+    interrupts = []
+
+    def write_trajectory(f, spec, groups, cfg, **kw):
+        if os.getpid() != parent:
+            time.sleep(1.0)  # still writing when the interruption comes
+        return real_write(f, spec, groups, cfg, **kw)
+
+    def recv(self):
+        if not interrupts:
+            interrupts.append(1)
+            raise KeyboardInterrupt
+        return real_recv(self)
+
+    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(mp.connection.Connection, "recv", recv)
+    out = tmp_path / "d.h5"
+    with pytest.raises(KeyboardInterrupt):
+        datagen.generate(tiny(batch_size=1), out, workers=1, progress=False, writer="fork")
+    assert interrupts and not mp.active_children()  # the child was waited for before the raise
+    with h5py.File(tmp_path / "d.h5.partial", "r") as f:
+        assert sorted(f["trajectories"]) == ["000000"] and f["trajectories/000000"].attrs["complete"]
+    monkeypatch.setattr(datagen, "write_trajectory", real_write)
+    datagen.generate(tiny(batch_size=1), out, resume=True, progress=False, writer="fork")
+    assert_same(arrays(reference), arrays(out))
+
+
+def test_the_default_writer_forks_where_this_process_may(monkeypatch):
+    """Several batches on several CPUs: a forked child per batch, the thread where forking is not safe;
+    one batch, or one CPU: in line."""
+    monkeypatch.delenv(datagen.START_METHOD_ENV, raising=False)
+    monkeypatch.delitem(sys.modules, "torch", raising=False)
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert [datagen.default_writer(n) for n in (1, 2)] == ["inline", "fork"]
+    monkeypatch.setattr(threading, "active_count", lambda: 2)
+    assert datagen.default_writer(2) == "thread"
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    assert datagen.default_writer(2) == "inline"
+
+
+def test_the_fork_writer_is_refused_where_this_process_may_not_fork(tmp_path, monkeypatch):
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "spawn")
+    with pytest.raises(ConfigError, match="writer fork: this process may not fork"):
+        datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fork")
+    assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize("writer", ["thread", "inline"])
@@ -481,17 +599,18 @@ def test_cli_overrides_and_errors(tmp_path, capsys):
 
 
 def test_the_command_line_passes_its_writer(tmp_path, monkeypatch):
-    """--writer reaches generate(); auto leaves the choice to it (None: the thread for several batches)."""
+    """--writer reaches generate(); auto leaves the choice to it (None: default_writer)."""
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")  # torch may be loaded by other tests
     seen = []
     real = datagen.generate
     monkeypatch.setattr(
         "auvsim.data.generate_cli.generate", lambda *a, **k: (seen.append(k["writer"]), real(*a, **k))[1]
     )
-    for choice in ("auto", "inline"):
+    for choice in ("auto", "inline", "fork"):
         out = tmp_path / f"{choice}.h5"
         args = ["--preset", "quick", "--trajectories", "2", "--duration", "5", "--out", str(out), "--quiet"]
         assert generate_main(args + ["--writer", choice]) == 0
-    assert seen == [None, "inline"]
+    assert seen == [None, "inline", "fork"]
 
 
 def test_presets_validate():
