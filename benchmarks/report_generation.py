@@ -93,9 +93,10 @@ def profile_parts(cfg: dict) -> tuple[list, float]:
 
 
 def batch_memory_mb(preset: str, batch: int, duration: float, batches: int = 1, writer: str = "auto") -> tuple:
-    """Peak RSS [MB] of a fresh process that generates `batches` batches, and the largest of its children's
-    (writer as generate.py's: auto is in line for one batch; for several, a forked child writes each batch
-    while the next is simulated)."""
+    """(peak RSS of a fresh process that generates `batches` batches, the largest of its children's, the
+    peak of their proportional set sizes added up, sampled every 50 ms) [MiB]. writer as generate.py's:
+    auto is in line for one batch; for several, a forked child writes each batch while the next is
+    simulated. A child's RSS counts the pages it shares with its parent; the PSS sum splits them."""
     import subprocess
 
     code = (
@@ -106,11 +107,31 @@ def batch_memory_mb(preset: str, batch: int, duration: float, batches: int = 1, 
         f"writer={None if writer == 'auto' else writer!r})\n"
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], check=True, cwd=Path(__file__).resolve().parent.parent, capture_output=True
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], cwd=Path(__file__).resolve().parent.parent, stdout=subprocess.PIPE, text=True
     )
-    own, kids = out.stdout.split()[-2:]
-    return int(own) / 1024.0, int(kids) / 1024.0
+    total = 0.0
+    while proc.poll() is None:
+        kids = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+        pids = [proc.pid] + ([int(k) for k in kids.read_text().split()] if kids.exists() else [])
+        total = max(total, sum(_pss_mib(pid) for pid in pids))
+        time.sleep(0.05)
+    out, _ = proc.communicate()
+    if proc.returncode:
+        raise RuntimeError(f"the memory run failed (exit code {proc.returncode})")
+    own, kids = out.split()[-2:]
+    return int(own) / 1024.0, int(kids) / 1024.0, total
+
+
+def _pss_mib(pid: int) -> float:
+    """A live process's proportional set size [MiB] (Linux smaps_rollup; 0 once it is gone)."""
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError):
+        pass
+    return 0.0
 
 
 def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
@@ -233,9 +254,9 @@ def main(argv=None) -> int:
     ap.add_argument("--write", help="markdown report path (e.g. docs/benchmarks.md)")
     args = ap.parse_args(argv)
     t_start = time.perf_counter()
-    big, _ = batch_memory_mb(args.preset, 64, 400.0)
-    big2, big2_child = batch_memory_mb(args.preset, 64, 400.0, batches=2)
-    big2_thread, _ = batch_memory_mb(args.preset, 64, 400.0, batches=2, writer="thread")
+    big, _, _ = batch_memory_mb(args.preset, 64, 400.0)
+    big2, big2_child, big2_pss = batch_memory_mb(args.preset, 64, 400.0, batches=2)
+    big2_thread, _, big2_thread_pss = batch_memory_mb(args.preset, 64, 400.0, batches=2, writer="thread")
     end_to_end(config(args.preset, 1, 1, 2.0), 1)  # warm-up (numba caches)
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else [None]
     per_cpu = {}
@@ -467,11 +488,13 @@ def main(argv=None) -> int:
         "",
         f"Peak resident memory (ru_maxrss, MiB) of a fresh process generating batches of 64 vehicles x 400 s: "
         f"one batch **{big:,.0f} MiB**; two batches, the first written by a forked child while the second is "
-        f"simulated (the default), **{big2:,.0f} MiB** in the parent and **{big2_child:,.0f} MiB** in the child "
-        "(its resident set counts the pages it shares with the parent until either writes them, so the two "
-        "overstate what the machine holds when added up); two batches with the writer thread instead "
-        f"{big2_thread:,.0f} MiB (the recorder fills as the simulation runs, so the two batches' peaks do not "
-        f"add up); this whole run (parent and workers) {peak_rss_mb():,.0f} MiB.",
+        f"simulated (the default), **{big2:,.0f} MiB** in the parent and **{big2_child:,.0f} MiB** in the child. "
+        "A child's resident set counts the pages it shares with its parent, so the two overstate what the "
+        "machine holds; the peak of the two processes' proportional set sizes added up (sampled every 50 ms) "
+        f"was {big2_pss:,.0f} MiB. With the writer thread instead: {big2_thread:,.0f} MiB ({big2_thread_pss:,.0f} "
+        "MiB sampled). The recorder fills as the simulation runs and a child is done before the next batch "
+        f"is far along, so two batches' peaks do not add up. This whole run (parent and workers): "
+        f"{peak_rss_mb():,.0f} MiB.",
         "",
         f"## One simulation step of 20 vehicles in waves (CPU {fast}, µs, best of three runs of 3,000 steps)\n",
         'MuJoCo calls the passive-force callback at each of RK4\'s four stages. `World(callback="python")` '
