@@ -13,6 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: the pipeline's stages, lowest first; a module may import its own stage and those listed before it
 LAYERS = [
+    "auvsim.jitcache",
     "auvsim.frames",
     "auvsim.frames_jit",
     "auvsim.rng",

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from auvsim import jitcache
 from auvsim.dynamics.hydrodynamics import MUNK_ENTRIES, HydroModel
 from auvsim.frames_jit import mj_body_rotation
 
@@ -320,3 +321,6 @@ def first_bad_vehicle(qpos, qvel, max_speed2, max_rate2):
         if not ok:
             return i
     return -1
+
+
+jitcache.depends_on(forcing, mj_body_rotation)  # numba's cache would not see an edit of frames_jit

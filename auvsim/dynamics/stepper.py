@@ -30,6 +30,8 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from auvsim import jitcache
+from auvsim.dynamics import passive_callback
 from auvsim.dynamics.kernel import first_bad_vehicle, slew_fins
 from auvsim.dynamics.passive_callback import CAPTURE
 from auvsim.environment.waves import wave_step_kernel
@@ -202,3 +204,10 @@ def _tap_evaluation(tap, row, o_nd, o_vb, o_wb, o_C):
         if p_nd.shape[0]:
             for a in range(6):
                 p_nd[row, i, a] = o_nd[i, a]
+
+
+# numba's cache keys advance on this file only; it inlines these functions and passive_callback's CAPTURE
+jitcache.depends_on(_tap_pose, mj_pos_to_ned)
+jitcache.depends_on(
+    advance, _tap_pose, _tap_evaluation, first_bad_vehicle, slew_fins, wave_step_kernel, mj_pos_to_ned, passive_callback
+)

@@ -31,6 +31,7 @@ import dataclasses
 import numba
 import numpy as np
 
+from auvsim import jitcache
 from auvsim.frames_jit import mj_body_rotation
 from auvsim.rng import generators, vehicle_seeds
 
@@ -241,3 +242,6 @@ def wave_step_kernel(
         wrench_out[i, 3] += r_b[1] * f[2] - r_b[2] * f[1]
         wrench_out[i, 4] += r_b[2] * f[0] - r_b[0] * f[2]
         wrench_out[i, 5] += r_b[0] * f[1] - r_b[1] * f[0]
+
+
+jitcache.depends_on(wave_step_kernel, mj_body_rotation)  # numba's cache would not see an edit of frames_jit
