@@ -232,6 +232,10 @@ def world_step_us(vehicle: str, n: int, how: str, steps: int = 3000, repeats: in
     return best
 
 
+#: repeats of the writers' table (each runs every writer once)
+WRITER_REPEATS = 3
+
+
 def paired(cfg: dict, batch: int, run, repeats: int = 2) -> tuple[float, float, list]:
     """(rate, raw mj_step rate, all ratios) of the best of `repeats` pairs: `run()` (a rate) between two
     raw mj_step measurements of the same model, its ratio taken to their mean. The machine has slow
@@ -349,8 +353,16 @@ def main(argv=None) -> int:
     writer_rows = []
     for batch, batches, duration in ((20, 8, 100.0), (64, 6, 50.0)):
         cfg = config(args.preset, batch, batches, duration)
-        runs = {w: paired(cfg, batch, lambda cfg=cfg, w=w: end_to_end(cfg, 1, w)[0]) for w in datagen.WRITERS}
-        writer_rows.append((batch, batches, duration, runs))
+        repeats = [  # the writers in turn within each repeat, so that a slow phase of the host hits all
+            {w: paired(cfg, batch, lambda cfg=cfg, w=w: end_to_end(cfg, 1, w)[0], repeats=1) for w in datagen.WRITERS}
+            for _ in range(WRITER_REPEATS)
+        ]
+        runs = {}
+        for w in datagen.WRITERS:
+            rate, raw, _ = max((r[w] for r in repeats), key=lambda x: x[0] / x[1])
+            runs[w] = (rate, raw, [r[w][2][0] for r in repeats])
+        forked = [r["fork"][2][0] / r["thread"][2][0] for r in repeats]
+        writer_rows.append((batch, batches, duration, runs, forked))
     lines += [
         "## Writing beside the simulation (one worker: a forked child, a thread or a writer process)\n",
         "With one worker, `generate(writer=...)` finishes (the DVL's pings and noise, the IMU's noise, the "
@@ -360,14 +372,15 @@ def main(argv=None) -> int:
         "stepping releases the GIL, but after each compiled run between the controller's steps the simulation "
         "waits for the GIL the thread holds); or in a thread that feeds a writer `process` through a pipe. "
         "`--writer` of bench_generate.py and generate.py chooses. Not pinned (the system places the threads "
-        "and processes, and raw `mj_step` around each run); the better of two runs each. The last batch's "
+        f"and processes, and raw `mj_step` around each run); {WRITER_REPEATS} repeats, each running the writers in "
+        "turn; the best repeat of each (all in brackets). The last batch's "
         "writing overlaps no simulation: with the thread, the simulating thread finishes and compresses it while "
         "the thread stores the batch before; the forked writer splits it between a child and the parent. More "
         "batches amortise it:\n",
         "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
         "| --- | --- | --- | --- | --- |",
     ]
-    for batch, batches, duration, runs in writer_rows:
+    for batch, batches, duration, runs, _ in writer_rows:
         for label, (rate, raw, ratios) in runs.items():
             lines.append(
                 f"| {batches} x {batch} x {duration:g} s | {label} | {rate:,.0f} | {raw:,.0f} | "
@@ -380,12 +393,14 @@ def main(argv=None) -> int:
     lines += [
         "",
         "The writers use the second core, so per core the storage table's ratio is the one to compare with "
-        "raw `mj_step`. Arrays are identical every way (tests/data/test_datagen.py). Against the thread's "
-        "ratio in this run: "
+        "raw `mj_step`. Arrays are identical every way (tests/data/test_datagen.py). The forked writer's "
+        "ratio over the thread's, repeat by repeat: "
+        + "; ".join(f"{b} vehicles {', '.join(f'{x:.2f}' for x in fk)}" for b, _, _, _, fk in writer_rows)
+        + ". Best against best: "
         + "; ".join(
             f"at {b} vehicles the forked writer {against_thread(r, 'fork'):+d} %, the process "
             f"{against_thread(r, 'process'):+d} %"
-            for b, _, _, r in writer_rows
+            for b, _, _, r, _ in writer_rows
         )
         + ". The forked writer is the default for several batches where the process may fork "
         "(`generate.py --writer auto`, `generate(writer=None)`: Linux, no other Python thread, torch not "
