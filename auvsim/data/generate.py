@@ -414,9 +414,15 @@ def generate(
     if writer not in (None, *WRITERS):
         raise ConfigError(f"writer must be one of {', '.join(WRITERS)}, got {writer!r}")
     if writer == "fork" and process_context().get_start_method() != "fork":
+        told = os.environ.get(START_METHOD_ENV, "").strip() == "spawn"
+        why = (
+            f"{START_METHOD_ENV}=spawn"
+            if told
+            else "it is not on Linux, runs another Python thread or has loaded torch"
+        )
         raise ConfigError(
-            "writer fork: this process may not fork (it is not on Linux, runs another Python thread or has "
-            f"loaded torch); use the thread writer, or set {START_METHOD_ENV}=fork to fork anyway"
+            f"writer fork: this process may not fork ({why}); use the thread writer, or set {START_METHOD_ENV}=fork "
+            "to fork anyway"
         )
     cfg = validate_config(cfg)
     out = Path(out)

@@ -292,8 +292,13 @@ def test_the_default_writer_forks_where_this_process_may(monkeypatch):
 
 
 def test_the_fork_writer_is_refused_where_this_process_may_not_fork(tmp_path, monkeypatch):
+    """Refused by name, with the reason, before anything is written."""
     monkeypatch.setenv(datagen.START_METHOD_ENV, "spawn")
-    with pytest.raises(ConfigError, match="writer fork: this process may not fork"):
+    with pytest.raises(ConfigError, match=r"writer fork: this process may not fork \(AUVSIM_START_METHOD=spawn\)"):
+        datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fork")
+    monkeypatch.delenv(datagen.START_METHOD_ENV)
+    monkeypatch.setattr(threading, "active_count", lambda: 2)
+    with pytest.raises(ConfigError, match="may not fork .*another Python thread"):
         datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fork")
     assert not list(tmp_path.iterdir())
 
