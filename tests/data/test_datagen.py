@@ -277,6 +277,37 @@ def test_a_ctrl_c_while_waiting_for_a_batch_writer_lets_it_finish(reference, tmp
     assert_same(arrays(reference), arrays(out))
 
 
+def test_a_simulation_that_fails_waits_for_the_batch_being_written(tmp_path, monkeypatch):
+    """Batch 1 diverges while the (slow) child still writes batch 0: the error is raised once the
+    child has written batch 0 whole, which the .partial keeps for --resume."""
+    import multiprocessing as mp
+    import time
+
+    from auvsim.dynamics.world import SimulationDiverged
+
+    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
+    parent, real_write, real_run, calls = os.getpid(), datagen.write_trajectory, datagen.run_batch, []
+
+    def write_trajectory(f, spec, groups, cfg, **kw):
+        if os.getpid() != parent:
+            time.sleep(1.0)  # still writing when the simulation fails
+        return real_write(f, spec, groups, cfg, **kw)
+
+    def run_batch(cfg, specs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise SimulationDiverged(0, "diverged at t = 1 s: test", "trajectory 000001")
+        return real_run(cfg, specs)
+
+    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(datagen, "run_batch", run_batch)
+    with pytest.raises(ConfigError, match=r"trajectory 000001 diverged.*kept in"):
+        datagen.generate(tiny(batch_size=1), tmp_path / "d.h5", workers=1, progress=False, writer="fork")
+    assert not mp.active_children()
+    with h5py.File(tmp_path / "d.h5.partial", "r") as f:
+        assert sorted(f["trajectories"]) == ["000000"] and f["trajectories/000000"].attrs["complete"]
+
+
 def test_the_default_writer_forks_where_this_process_may(monkeypatch):
     """Several batches on several CPUs: a forked child per batch, the thread where forking is not safe;
     one batch, or one CPU: in line."""
