@@ -280,6 +280,16 @@ def write_trajectory(
     return nbytes
 
 
+def write_records(f: h5py.File, records: list, by_index: dict, cfg: dict, encoded=None, written=None) -> None:
+    """Write a batch's trajectories, records [(index, groups)] in order, into `f` (flushed by the caller
+    or when it is closed); encoded: encode_ahead's list (None, or None for a trajectory: compressed as
+    it is written); written(): called after each trajectory (a progress bar's update)."""
+    for k, (index, groups) in enumerate(records):
+        write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=encoded[k] if encoded else None)
+        if written is not None:
+            written()
+
+
 def encode_trajectory(groups: dict, cfg: dict) -> dict:
     """{(group, array): chunks} of a trajectory's gzip arrays, compressed as write_trajectory would
     (chunks.encode_chunks): the CPU-heavy part of writing, done before the file is touched."""
@@ -592,9 +602,7 @@ def _write_in_thread(f, cfg, batches, by_index, bar) -> None:
     is only touched by the thread."""
 
     def write(records, encoded):
-        for k, (index, groups) in enumerate(records):
-            write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=encoded[k] if encoded else None)
-            bar.update()
+        write_records(f, records, by_index, cfg, encoded, written=bar.update)
         f.flush()  # once per batch, the unit an interrupted run loses (HDF5 calls hold the GIL)
 
     interval = sys.getswitchinterval()
@@ -678,9 +686,7 @@ def _write_in_forks(cfg, batches, by_index, path: str, bar) -> None:
             child, last = None, child
             last.join(bar)
             with open_for_writing(path, "a") as f:
-                for (index, groups), enc in zip(own, encoded):
-                    write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=enc)
-                    bar.update()
+                write_records(f, own, by_index, cfg, encoded, written=bar.update)
     except BaseException:
         if child is not None:  # the batch in hand is written whole first
             child.join(bar, raise_error=False)
@@ -712,21 +718,16 @@ class _BatchWriter:
     def join(self, bar, raise_error: bool = True) -> None:
         """Wait for the child; the bar counts its trajectories once they are written."""
         interrupted = False
-        while True:  # the file is this process's again only once the child has closed it
-            try:
-                message = self.answer.recv()
-                break
-            except EOFError:
-                message = None
-                break
-            except KeyboardInterrupt:
-                interrupted = True
-        while True:
+        while True:  # the file is this process's again only once the child has ended
             try:
                 self.proc.join()
                 break
             except KeyboardInterrupt:
                 interrupted = True
+        try:  # its answer (short: it fits the pipe, so the child did not wait for it to be read)
+            message = self.answer.recv() if self.answer.poll() else None
+        except EOFError:
+            message = None
         self.answer.close()
         if message == "done":
             for _ in range(self.n):
@@ -748,12 +749,11 @@ def _write_batch(batch, path: str, cfg: dict, by_index: dict, answer) -> None:
         records = finish_batch(batch) if isinstance(batch, RanBatch) else batch
         del batch
         with open_for_writing(path, "a") as f:
-            for index, groups in records:
-                write_trajectory(f, by_index[index], groups, cfg, flush=False)
+            write_records(f, records, by_index, cfg)
         answer.send("done")
     except BaseException as exc:  # noqa: BLE001 - reported to the parent, which raises it
         try:
-            answer.send(f"{type(exc).__name__}: {exc}")
+            answer.send(f"{type(exc).__name__}: {exc}"[:2000])  # fits the pipe: sent without the parent reading
         except OSError:
             pass
         _leave(1)
@@ -980,8 +980,7 @@ def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
     by_index = {s.index: s for s in specs}
     encoded = encode_ahead(results, cfg)  # compressed before taking the lock: the lock is held for less
     with _WRITING, _WRITE_LOCK, open_for_writing(path, "a") as f:
-        for (index, groups), enc in zip(results, encoded):
-            write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=enc)  # closing flushes
+        write_records(f, results, by_index, cfg, encoded)  # closing flushes
     return [index for index, _ in results]
 
 

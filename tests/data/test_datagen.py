@@ -246,11 +246,11 @@ def test_a_ctrl_c_while_waiting_for_a_batch_writer_lets_it_finish(reference, tmp
     writes its batch whole, and the interruption is raised only once the child is gone; --resume
     completes the file."""
     import multiprocessing as mp
-    import multiprocessing.connection
+    import multiprocessing.process
     import time
 
     monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
-    parent, real_write, real_recv = os.getpid(), datagen.write_trajectory, mp.connection.Connection.recv
+    parent, real_write, real_join = os.getpid(), datagen.write_trajectory, mp.process.BaseProcess.join
     interrupts = []
 
     def write_trajectory(f, spec, groups, cfg, **kw):
@@ -258,14 +258,14 @@ def test_a_ctrl_c_while_waiting_for_a_batch_writer_lets_it_finish(reference, tmp
             time.sleep(1.0)  # still writing when the interruption comes
         return real_write(f, spec, groups, cfg, **kw)
 
-    def recv(self):
+    def join(self, timeout=None):
         if not interrupts:
             interrupts.append(1)
             raise KeyboardInterrupt
-        return real_recv(self)
+        return real_join(self, timeout)
 
     monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
-    monkeypatch.setattr(mp.connection.Connection, "recv", recv)
+    monkeypatch.setattr(mp.process.BaseProcess, "join", join)
     out = tmp_path / "d.h5"
     with pytest.raises(KeyboardInterrupt):
         datagen.generate(tiny(batch_size=1), out, workers=1, progress=False, writer="fork")
