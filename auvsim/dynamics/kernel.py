@@ -1,9 +1,13 @@
 """Compiled (numba) fast path of hydrodynamics.HydroModel for the MuJoCo world.
 
-Same equations as hydrodynamics.py, written as one loop over vehicles so that
-a whole stage of the integrator costs one call and no temporary arrays. The
-numpy HydroModel stays the readable reference; tests/dynamics/test_hydrodynamics.py
-(test_compiled_kernel_matches_numpy) requires both to agree on random states.
+Same equations as hydrodynamics.py, for all vehicles in one call per stage of
+the integrator. The matrix products and the cross-flow strip sums run with the
+loop over vehicles innermost, which the compiler vectorises (one vehicle per
+lane, each vehicle's sums in the same order, so the same bits as one vehicle at
+a time); the trigonometry and the rest run one vehicle at a time. The numpy
+HydroModel stays the readable reference; tests/dynamics/test_hydrodynamics.py
+requires both to agree on random states (test_compiled_kernel_matches_numpy)
+and the kernel's bits not to depend on how many vehicles it is given.
 
 Inputs are MuJoCo's raw arrays (world NWU, body FLU); outputs are FRD/NED.
 """
@@ -54,6 +58,14 @@ from auvsim.frames_jit import mj_body_rotation
     P_KSD,
     P_COUNT,
 ) = range(34)
+
+
+# rows of forcing's per-vehicle scratch pv [row, vehicle]: ν, ν_r, M_RB ν, M_A ν_r, C_RB ν (then τ_rb),
+# the four cross-flow sums, rhs, ν̇
+PV_NU, PV_NUR, PV_SRB, PV_SA, PV_CRB, PV_STRIP, PV_RHS, PV_ND = 0, 6, 12, 18, 24, 30, 34, 40
+PV_ROWS = 46
+#: from this many vehicles on, forcing's loops over vehicles are the inner ones (vectorised)
+VECTOR_MIN = 8
 
 
 def kernel_params(hm: HydroModel):
@@ -113,16 +125,13 @@ def forcing(
     """For N vehicles (tau_ext [N,6]: extra wrench FRD at CO): add the wrench τ_rb to qfrc (MuJoCo free-joint coordinates) and
     write ν̇ [N,6] FRD, C_nb [N,3,3], v_b, w_b, v_c_b [N,3] FRD into the *_out arrays."""
     n = vc_ned.shape[0]
-    ns = strip_x.shape[0]
     R = np.empty((3, 3))
-    nu = np.empty(6)
     nur = np.empty(6)
     s = np.empty(6)
-    crb = np.empty(6)
     rhs = np.empty(6)
-    nd = np.empty(6)
-    tau = np.empty(6)
     CA = np.zeros((6, 6))
+    pv = np.empty((PV_ROWS, n))  # per-vehicle quantities as rows [row, vehicle] (see the module doc)
+    # kinematics: C_nb, ν and ν_r = ν − [v_c,b, 0] (FRD)
     for i in range(n):
         mj_body_rotation(qpos, i, R)  # MuJoCo FLU -> NWU
         for a in range(3):
@@ -131,41 +140,43 @@ def forcing(
                 C_out[i, a, b] = R[a, b] * sgn
         vx, vy, vz = qvel[6 * i], qvel[6 * i + 1], qvel[6 * i + 2]
         # v_b (FLU) = Rᵀ v_world, then to FRD
-        nu[0] = R[0, 0] * vx + R[1, 0] * vy + R[2, 0] * vz
-        nu[1] = -(R[0, 1] * vx + R[1, 1] * vy + R[2, 1] * vz)
-        nu[2] = -(R[0, 2] * vx + R[1, 2] * vy + R[2, 2] * vz)
-        nu[3] = qvel[6 * i + 3]
-        nu[4] = -qvel[6 * i + 4]
-        nu[5] = -qvel[6 * i + 5]
+        pv[PV_NU + 0, i] = R[0, 0] * vx + R[1, 0] * vy + R[2, 0] * vz
+        pv[PV_NU + 1, i] = -(R[0, 1] * vx + R[1, 1] * vy + R[2, 1] * vz)
+        pv[PV_NU + 2, i] = -(R[0, 2] * vx + R[1, 2] * vy + R[2, 2] * vz)
+        pv[PV_NU + 3, i] = qvel[6 * i + 3]
+        pv[PV_NU + 4, i] = -qvel[6 * i + 4]
+        pv[PV_NU + 5, i] = -qvel[6 * i + 5]
         C = C_out[i]
         for a in range(3):
             vcb = C[0, a] * vc_ned[i, 0] + C[1, a] * vc_ned[i, 1] + C[2, a] * vc_ned[i, 2]
             vcb_out[i, a] = vcb
-            vb_out[i, a] = nu[a]
-            wb_out[i, a] = nu[3 + a]
-            nur[a] = nu[a] - vcb
-            nur[3 + a] = nu[3 + a]
-        # rigid-body Coriolis C_RB(ν)ν = [ω × s1; v × s1 + ω × s2], s = M_RB ν
+            vb_out[i, a] = pv[PV_NU + a, i]
+            wb_out[i, a] = pv[PV_NU + 3 + a, i]
+            pv[PV_NUR + a, i] = pv[PV_NU + a, i] - vcb
+            pv[PV_NUR + 3 + a, i] = pv[PV_NU + 3 + a, i]
+    # M_RB ν and M_A ν_r
+    _matvec(M_rb, pv, PV_NU, PV_SRB, n, False)
+    _matvec(M_a, pv, PV_NUR, PV_SA, n, False)
+    # rigid-body Coriolis C_RB(ν)ν = [ω × s1; v × s1 + ω × s2], s = M_RB ν
+    for i in range(n):
+        u, v, w = pv[PV_NU, i], pv[PV_NU + 1, i], pv[PV_NU + 2, i]
+        p, q, r = pv[PV_NU + 3, i], pv[PV_NU + 4, i], pv[PV_NU + 5, i]
+        s0, s1, s2 = pv[PV_SRB, i], pv[PV_SRB + 1, i], pv[PV_SRB + 2, i]
+        s3, s4, s5 = pv[PV_SRB + 3, i], pv[PV_SRB + 4, i], pv[PV_SRB + 5, i]
+        pv[PV_CRB + 0, i] = q * s2 - r * s1
+        pv[PV_CRB + 1, i] = r * s0 - p * s2
+        pv[PV_CRB + 2, i] = p * s1 - q * s0
+        pv[PV_CRB + 3, i] = v * s2 - w * s1 + q * s5 - r * s4
+        pv[PV_CRB + 4, i] = w * s0 - u * s2 + r * s3 - p * s5
+        pv[PV_CRB + 5, i] = u * s1 - v * s0 + p * s4 - q * s3
+    _crossflow(strip_x, pv, n)  # the cross-flow strips' sums
+    # the generalised forces rhs = τ − C_RB ν − C_A ν_r − D ν_r − g + M_A ν̇_c, one vehicle at a time
+    for i in range(n):
         for a in range(6):
-            acc = 0.0
-            for b in range(6):
-                acc += M_rb[a, b] * nu[b]
-            s[a] = acc
-        p, q, r = nu[3], nu[4], nu[5]
-        u, v, w = nu[0], nu[1], nu[2]
-        crb[0] = q * s[2] - r * s[1]
-        crb[1] = r * s[0] - p * s[2]
-        crb[2] = p * s[1] - q * s[0]
-        crb[3] = v * s[2] - w * s[1] + q * s[5] - r * s[4]
-        crb[4] = w * s[0] - u * s[2] + r * s[3] - p * s[5]
-        crb[5] = u * s[1] - v * s[0] + p * s[4] - q * s[3]
-        # added-mass Coriolis as a masked matrix (Munk switch)
-        for a in range(6):
-            acc = 0.0
-            for b in range(6):
-                acc += M_a[a, b] * nur[b]
-            s[a] = acc
-        # C_A = [[0, -S(s1)], [-S(s1), -S(s2)]]
+            nur[a] = pv[PV_NUR + a, i]
+            s[a] = pv[PV_SA + a, i]
+        p, q, r = pv[PV_NU + 3, i], pv[PV_NU + 4, i], pv[PV_NU + 5, i]
+        # added-mass Coriolis as a masked matrix (Munk switch); C_A = [[0, -S(s1)], [-S(s1), -S(s2)]]
         for blk in range(2):
             ro = 3 * blk
             co = 3 - ro
@@ -190,8 +201,9 @@ def forcing(
             for b in range(6):
                 acc += munk[a, b] * CA[a, b] * nur[b]
             dl = d_lin[a] * fade if a < 2 else d_lin[a]
-            rhs[a] = -crb[a] - acc - dl * nur[a] - d_quad[a] * abs(nur[a]) * nur[a]
+            rhs[a] = -pv[PV_CRB + a, i] - acc - dl * nur[a] - d_quad[a] * abs(nur[a]) * nur[a]
         # restoring: f_g = W e, f_b = -B e with e = C_nbᵀ [0,0,1] (third row of C)
+        C = C_out[i]
         ex, ey, ez = C[2, 0], C[2, 1], C[2, 2]
         fgx, fgy, fgz = P[P_W] * ex, P[P_W] * ey, P[P_W] * ez
         fbx, fby, fbz = -P[P_B] * ex, -P[P_B] * ey, -P[P_B] * ez
@@ -228,22 +240,7 @@ def forcing(
         F_side = qS * CLb
         F_side_drag = qS * P[P_KIND] * CLb * CLb
         cb, sb = np.cos(beta), np.sin(beta)
-        # cross-flow strips
-        Yc = 0.0
-        Zc = 0.0
-        Mc = 0.0
-        Nc = 0.0
-        qr, rr = nur[4], nur[5]
-        for k in range(ns):
-            x = strip_x[k]
-            vh = vr + x * rr
-            vv = wr - x * qr
-            uh = abs(vh) * vh
-            uv = abs(vv) * vv
-            Yc += uh
-            Zc += uv
-            Mc += uv * x
-            Nc += uh * x
+        Yc, Zc, Mc, Nc = pv[PV_STRIP, i], pv[PV_STRIP + 1, i], pv[PV_STRIP + 2, i], pv[PV_STRIP + 3, i]
         cf = P[P_CF]
         rhs[0] += (
             (1 - P[P_TPROP]) * X_p
@@ -271,24 +268,84 @@ def forcing(
         for a in range(6):
             rhs[a] += M_a[a, 0] * ncx + M_a[a, 1] * ncy + M_a[a, 2] * ncz
         for a in range(6):
-            acc = 0.0
-            for b in range(6):
-                acc += M_inv[a, b] * rhs[b]
-            nd[a] = acc
-            nu_dot_out[i, a] = acc
-        # τ_rb = M_RB ν̇ + C_RB ν, FRD -> MuJoCo: force to world NWU, torque to body FLU
+            pv[PV_RHS + a, i] = rhs[a]
+    # ν̇ = M⁻¹ rhs; τ_rb = M_RB ν̇ + C_RB ν
+    _matvec(M_inv, pv, PV_RHS, PV_ND, n, False)
+    _matvec(M_rb, pv, PV_ND, PV_CRB, n, True)
+    # FRD -> MuJoCo: force to world NWU, torque to body FLU
+    for i in range(n):
+        C = C_out[i]
+        for a in range(3):
+            for b in range(3):
+                sgn = 1.0 if (a == 0) == (b == 0) else -1.0
+                R[a, b] = C[a, b] * sgn
         for a in range(6):
-            acc = crb[a]
-            for b in range(6):
-                acc += M_rb[a, b] * nd[b]
-            tau[a] = acc
-        fx, fy, fz = tau[0], -tau[1], -tau[2]
+            nu_dot_out[i, a] = pv[PV_ND + a, i]
+        fx, fy, fz = pv[PV_CRB, i], -pv[PV_CRB + 1, i], -pv[PV_CRB + 2, i]
         qfrc[6 * i] += R[0, 0] * fx + R[0, 1] * fy + R[0, 2] * fz
         qfrc[6 * i + 1] += R[1, 0] * fx + R[1, 1] * fy + R[1, 2] * fz
         qfrc[6 * i + 2] += R[2, 0] * fx + R[2, 1] * fy + R[2, 2] * fz
-        qfrc[6 * i + 3] += tau[3]
-        qfrc[6 * i + 4] += -tau[4]
-        qfrc[6 * i + 5] += -tau[5]
+        qfrc[6 * i + 3] += pv[PV_CRB + 3, i]
+        qfrc[6 * i + 4] += -pv[PV_CRB + 4, i]
+        qfrc[6 * i + 5] += -pv[PV_CRB + 5, i]
+
+
+@numba.njit(cache=True, inline="always")
+def _matvec(M, pv, src, dst, n, add):
+    """Rows dst..dst+5 of pv = M [6,6] @ rows src..src+5 (add: += instead of =), each vehicle's sum in
+    the order of M's columns; vehicles in the inner loop from VECTOR_MIN on (the same bits either way)."""
+    if n >= VECTOR_MIN:
+        for a in range(6):
+            if not add:
+                for i in range(n):
+                    pv[dst + a, i] = 0.0
+            for b in range(6):
+                m = M[a, b]
+                for i in range(n):
+                    pv[dst + a, i] += m * pv[src + b, i]
+    else:
+        for i in range(n):
+            for a in range(6):
+                acc = pv[dst + a, i] if add else 0.0
+                for b in range(6):
+                    acc += M[a, b] * pv[src + b, i]
+                pv[dst + a, i] = acc
+
+
+@numba.njit(cache=True, inline="always")
+def _crossflow(strip_x, pv, n):
+    """Rows PV_STRIP..+3 of pv: each vehicle's Σ over the strips (in their order) of |v_h| v_h, |v_v| v_v,
+    x |v_v| v_v and x |v_h| v_h, v_h = v_r + x r_r and v_v = w_r − x q_r (ν_r from rows PV_NUR)."""
+    for a in range(4):
+        for i in range(n):
+            pv[PV_STRIP + a, i] = 0.0
+    if n >= VECTOR_MIN:
+        for k in range(strip_x.shape[0]):
+            x = strip_x[k]
+            for i in range(n):
+                vh = pv[PV_NUR + 1, i] + x * pv[PV_NUR + 5, i]
+                vv = pv[PV_NUR + 2, i] - x * pv[PV_NUR + 4, i]
+                uh = abs(vh) * vh
+                uv = abs(vv) * vv
+                pv[PV_STRIP + 0, i] += uh
+                pv[PV_STRIP + 1, i] += uv
+                pv[PV_STRIP + 2, i] += uv * x
+                pv[PV_STRIP + 3, i] += uh * x
+    else:
+        for i in range(n):
+            vr, wr, qr, rr = pv[PV_NUR + 1, i], pv[PV_NUR + 2, i], pv[PV_NUR + 4, i], pv[PV_NUR + 5, i]
+            Yc = Zc = Mc = Nc = 0.0
+            for k in range(strip_x.shape[0]):
+                x = strip_x[k]
+                vh = vr + x * rr
+                vv = wr - x * qr
+                uh = abs(vh) * vh
+                uv = abs(vv) * vv
+                Yc += uh
+                Zc += uv
+                Mc += uv * x
+                Nc += uh * x
+            pv[PV_STRIP, i], pv[PV_STRIP + 1, i], pv[PV_STRIP + 2, i], pv[PV_STRIP + 3, i] = Yc, Zc, Mc, Nc
 
 
 @numba.njit(cache=True)

@@ -130,3 +130,43 @@ def test_munk_switch_changes_only_those_entries():
     np.testing.assert_allclose(c_off, C @ nu[0], atol=1e-14)
     np.testing.assert_allclose(c_on, m2c(v.M_a, nu[0]) @ nu[0], atol=1e-14)
     assert not np.allclose(c_on, c_off)
+
+
+@pytest.mark.parametrize("name", ["remus100_fossen", "snapir_a18d"])
+def test_compiled_kernel_bits_do_not_depend_on_the_vehicle_count(name):
+    """forcing runs its loops over vehicles as the inner loops (vectorised) from kernel.VECTOR_MIN vehicles
+    on, and one vehicle at a time below: each vehicle's outputs must be the same bits either way (what
+    keeps datasets bit-identical across batch sizes). Also a vehicle at rest (exact zeros) and an existing
+    qfrc to add to."""
+    from auvsim.dynamics.kernel import VECTOR_MIN
+
+    hm = HydroModel(load_vehicle(name))
+    params = kernel_params(hm)
+    rng = np.random.default_rng(5)
+    N = 3 * VECTOR_MIN + 3
+    q = rng.normal(size=(N, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    qpos = np.column_stack([rng.normal(size=(N, 3)), q]).ravel()
+    qvel = (rng.normal(scale=0.5, size=(N, 6)) + [1.5, 0, 0, 0, 0, 0]).ravel()
+    act = np.column_stack([rng.uniform(-0.2, 0.2, N), rng.uniform(-0.2, 0.2, N), rng.uniform(-500, 1500, N)])
+    vc, tau_ext = rng.normal(scale=0.3, size=(N, 3)), rng.normal(size=(N, 6))
+    qvel[:6], act[0], vc[0], tau_ext[0] = 0.0, 0.0, 0.0, 0.0  # vehicle 0 at rest in still water
+    qfrc0 = rng.normal(size=6 * N)
+
+    def run(sl):
+        n = sl.stop - sl.start
+        qfrc = qfrc0[6 * sl.start : 6 * sl.stop].copy()
+        outs = (np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)))
+        forcing(
+            qpos[7 * sl.start : 7 * sl.stop], qvel[6 * sl.start : 6 * sl.stop], act[sl].ravel(), vc[sl],
+            tau_ext[sl], *params, qfrc, *outs,
+        )  # fmt: skip
+        return [qfrc.reshape(n, 6), *outs]
+
+    together = run(slice(0, N))
+    pieces = [run(slice(i, i + 1)) for i in range(N)]  # one at a time
+    small = [run(slice(i, min(N, i + VECTOR_MIN - 1))) for i in range(0, N, VECTOR_MIN - 1)]
+    for parts in (pieces, small):
+        for a, whole in enumerate(together):
+            joined = np.concatenate([p[a] for p in parts])
+            assert whole.tobytes() == joined.tobytes(), f"output {a} differs in its bits"
