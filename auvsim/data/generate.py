@@ -212,13 +212,16 @@ def run_batch(cfg: dict, specs: list[TrajectorySpec]) -> RanBatch:
     return RanBatch(list(specs), truth, dvl, imu, depth)
 
 
-def finish_batch(batch: RanBatch) -> list[tuple[int, dict]]:
-    """A simulated batch's records per trajectory: (index, {group: {name: array}})."""
-    truth = batch.truth.result()
-    imu_rec = {k: v for k, v in batch.imu.result().items() if not k.startswith("true_")}  # truth/ has them at CO
-    records = {"dvl": batch.dvl.result(), "imu": imu_rec, "depth": batch.depth.result()}
+def finish_batch(batch: RanBatch, vehicles: slice | None = None) -> list[tuple[int, dict]]:
+    """A simulated batch's records per trajectory: (index, {group: {name: array}}); vehicles: those
+    trajectories only (a slice of the batch, step 1), the same bits as in the whole batch's records.
+    Once per batch, or once per vehicle: the sensors draw their noise here."""
+    truth = batch.truth.result(vehicles)
+    imu_all = batch.imu.result(vehicles)
+    imu_rec = {k: v for k, v in imu_all.items() if not k.startswith("true_")}  # truth/ has them at CO
+    records = {"dvl": batch.dvl.result(vehicles), "imu": imu_rec, "depth": batch.depth.result(vehicles)}
     out = []
-    for i, s in enumerate(batch.specs):
+    for i, s in enumerate(batch.specs[vehicles or slice(None)]):
         groups = {"truth": {"time_s": truth.time_s, **{k: v[:, i] for k, v in truth.arrays.items()}}}
         for g, rec in records.items():
             groups[g] = {
@@ -661,8 +664,8 @@ def _write_in_forks(cfg, batches, by_index, path: str, bar) -> None:
     child finds the batch in its copy of this process's memory (nothing is pickled or sent) and runs
     under its own GIL, so neither waits for the other's Python. One child at a time: the one before is
     waited for, and its error raised, before the next is forked. Nothing overlaps the last batch's
-    writing, so this process finishes it, forks a child for its first LAST_BATCH_CHILD_SHARE of the
-    trajectories, compresses the rest meanwhile (encode_ahead) and writes them after the child. A
+    writing, so a child finishes and writes its first LAST_BATCH_CHILD_SHARE of the trajectories while
+    this process finishes and compresses the rest (encode_ahead), which it writes after the child. A
     child ignores Ctrl-C and writes its batch to the end, and is waited for when the simulation fails
     or is interrupted, so the file holds whole trajectories."""
     child = None
@@ -676,13 +679,12 @@ def _write_in_forks(cfg, batches, by_index, path: str, bar) -> None:
                 child = _BatchWriter(batch, path, cfg, by_index)
                 del batch  # the child has it: this process simulates the next without it
                 continue
-            records = finish_batch(batch)
+            n = len(batch.specs)
+            m = max(1, int(round(LAST_BATCH_CHILD_SHARE * n)))  # one: all of it
+            child = _BatchWriter(batch, path, cfg, by_index, vehicles=slice(0, m))
+            own = finish_batch(batch, slice(m, n)) if m < n else []  # while the child does its share
             del batch
-            m = max(1, int(round(LAST_BATCH_CHILD_SHARE * len(records))))  # one: all of it
-            own = records[m:]
-            child = _BatchWriter(records[:m], path, cfg, by_index)
-            del records
-            encoded = encode_ahead(own, cfg)  # while the child writes its share
+            encoded = encode_ahead(own, cfg)
             child, last = None, child
             last.join(bar)
             with open_for_writing(path, "a") as f:
@@ -693,11 +695,14 @@ def _write_in_forks(cfg, batches, by_index, path: str, bar) -> None:
         raise
 
 
-#: the share of the last batch's trajectories its child writes while this process compresses the
-#: others, which it writes after the child: compressing (c per trajectory) and the HDF5 calls (h) cost
-#: about the same (docs/benchmarks.md), and with c = h a third ends both at once (the child's third
-#: takes (c + h) / 3, this process's c * 2 / 3), then h * 2 / 3 more: 4/3 c in all against 2 c
-LAST_BATCH_CHILD_SHARE = 1 / 3
+#: the share of the last batch's trajectories its child finishes and writes while this process
+#: finishes and compresses the others, which it writes after the child (nothing else is left to
+#: overlap them with). Per trajectory: the child's whole work w_c, this process's finishing and
+#: compressing p, its HDF5 calls h; both end together at x = p / (w_c + p), then h (1 − x) more.
+#: Timed here (2 cores, one timeline each, ms per trajectory): 400 s trajectories w_c 141, p 101 (x =
+#: 0.42); 50 s ones w_c 25, p 15 (x = 0.38). The child finished a trajectory more slowly than this
+#: process in both (cause not isolated), so a share of 0.5 would keep this process waiting
+LAST_BATCH_CHILD_SHARE = 0.4
 
 
 class _BatchWriter:
@@ -705,13 +710,14 @@ class _BatchWriter:
     its trajectories into the dataset at `path` and exits. join() waits for it (a Ctrl-C meanwhile is
     raised after it) and raises WriteFailed with its error."""
 
-    def __init__(self, batch, path: str, cfg: dict, by_index: dict):
+    def __init__(self, batch, path: str, cfg: dict, by_index: dict, vehicles: slice | None = None):
         import multiprocessing as mp
 
         ctx = mp.get_context("fork")
         self.answer, child_end = ctx.Pipe(duplex=False)
-        self.n = len(batch.specs) if isinstance(batch, RanBatch) else len(batch)
-        self.proc = ctx.Process(target=_write_batch, args=(batch, path, cfg, by_index, child_end), name="auvsim-batch")
+        self.n = len(batch.specs[vehicles or slice(None)]) if isinstance(batch, RanBatch) else len(batch)
+        args = (batch, path, cfg, by_index, child_end, vehicles)
+        self.proc = ctx.Process(target=_write_batch, args=args, name="auvsim-batch")
         self.proc.start()
         child_end.close()
 
@@ -739,14 +745,15 @@ class _BatchWriter:
             raise WriteFailed(f"the batch writer failed: {why}")
 
 
-def _write_batch(batch, path: str, cfg: dict, by_index: dict, answer) -> None:
-    """A batch writer's life (forked): finish the batch, write its trajectories (each one's `complete`
-    attribute last; closing the file flushes it), answer "done", or the error that stopped it."""
+def _write_batch(batch, path: str, cfg: dict, by_index: dict, answer, vehicles: slice | None = None) -> None:
+    """A batch writer's life (forked): finish the batch (or those of its vehicles), write their
+    trajectories (each one's `complete` attribute last; closing the file flushes it), answer "done",
+    or the error that stopped it."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and waits for this batch
     try:
-        records = finish_batch(batch) if isinstance(batch, RanBatch) else batch
+        records = finish_batch(batch, vehicles) if isinstance(batch, RanBatch) else batch
         del batch
         with open_for_writing(path, "a") as f:
             write_records(f, records, by_index, cfg)

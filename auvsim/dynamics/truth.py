@@ -76,6 +76,7 @@ class TruthRecorder:
         self.seabed = seabed
         self.time_s = np.empty(n_samples)
         self.raw = {name: np.empty((n_samples, n_vehicles, d)) for name, d in self.RAW.items()}
+        self._made = np.zeros(n_vehicles, bool)  # vehicles whose result was asked for on its own
 
     def record(self, pos_ned, q_nb, ev, commands):
         """Store one sample: position/attitude and the Evaluation `ev` at the same instant."""
@@ -103,19 +104,27 @@ class TruthRecorder:
     #: preallocated arrays, so a large batch needs no full-size temporaries
     BLOCK = 4096
 
-    def result(self) -> GroundTruth:
+    def result(self, vehicles: slice | None = None) -> GroundTruth:
         """The recorded samples with their derived fields (compiled, frames_jit.truth_derived;
-        result_numpy is the reference)."""
-        return self._result(compiled=True)
+        result_numpy is the reference); vehicles: only those (a slice of the N; their arrays are the
+        same bits as in the whole result). It hands its buffers over: once, or once all vehicles
+        were asked for."""
+        return self._result(compiled=True, vehicles=vehicles)
 
     def result_numpy(self) -> GroundTruth:
         """`result` with the derived fields in numpy (frames.py), for tests."""
         return self._result(compiled=False)
 
-    def _result(self, compiled: bool) -> GroundTruth:
+    def _result(self, compiled: bool, vehicles: slice | None = None) -> GroundTruth:
+        if self.raw is None:
+            raise RuntimeError("TruthRecorder.result: its buffers were handed over by an earlier call (one call)")
         k = self.k
-        full = k == len(self.time_s)
-        r = {n: v[:k] for n, v in self.raw.items()}
+        if vehicles is None:
+            full = k == len(self.time_s)
+            r = {n: v[:k] for n, v in self.raw.items()}
+        else:  # copies of those vehicles' columns, contiguous like the whole buffers
+            full = True
+            r = {n: np.ascontiguousarray(v[:k, vehicles]) for n, v in self.raw.items()}
         own = (lambda x: x) if full else (lambda x: x.copy())  # a full buffer is handed over, not copied
         shape = r["pos_ned_m"].shape
         a = {
@@ -157,5 +166,8 @@ class TruthRecorder:
                 a["current_ned_mps"][b] = frames.apply(Cb, v_c_b)
             a["euler_rad"][b] = frames.rotmat_to_euler(Cb)
             a["altitude_m"][b] = self.seabed.altitude(r["pos_ned_m"][b]) if self.seabed is not None else np.nan
-        self.raw = None  # the buffers now belong to the result (or are garbage)
+        if vehicles is not None:
+            self._made[vehicles] = True
+        if vehicles is None or self._made.all():
+            self.raw = None  # the buffers now belong to the result (or are garbage)
         return GroundTruth(self.time_s[:k].copy(), a)

@@ -32,7 +32,7 @@ import numpy as np
 
 from auvsim import frames
 from auvsim.rng import generators
-from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps, steps_on_grid
+from auvsim.sensors.common import SensorConfigError, VehicleLedger, check_number, periodic_steps, steps_on_grid
 
 
 def lstsq_stack(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -280,7 +280,8 @@ class DVL:
             self.err_vec = nvec * np.sign(nvec[0]) / math.cos(math.radians(c.beam_angle_deg))
         else:
             self.err_vec = None
-        self._records: list[dict] = []
+        self._records: list[dict] | None = None  # all vehicles' pings, once made
+        self._ledger = VehicleLedger(n, "DVL")
         self._buf, self._i, self._world = None, 0, None
 
     # -------------------------------------------------------------- schedule
@@ -342,25 +343,28 @@ class DVL:
     def tapped(self, k: int) -> None:
         self._i = k
 
-    def _pings(self) -> None:
-        """The pings whose steps were all sampled, from the kept states, in stamp order."""
+    def _pings(self, sel: np.ndarray) -> list[dict]:
+        """The pings of the vehicles `sel` (indices) whose steps were all sampled, from the kept states,
+        in stamp order; arrays [len(sel), ...]. Each vehicle's noise is drawn as its pings are made."""
         if self._buf is None or self._i == 0:
-            return
+            return []
         t, pos, nu_dot, v, w, _, C = self._buf
         sampled = self._steps_run[: self._i]  # sorted
         every = np.arange(self.n)
+        records = []
         for p, ks in enumerate(self.k_stamp):
             steps = np.append(self.k_meas[p], ks)  # each vehicle's measurement step, then the stamp
             rows = np.minimum(np.searchsorted(sampled, steps), len(sampled) - 1)
             if not np.array_equal(sampled[rows], steps):
-                continue  # a step of this ping was not reached
-            km, rm, rs = self.k_meas[p], rows[:-1], rows[-1]
+                continue  # a step of this ping was not reached (by any vehicle: the same pings for all)
+            km, rm, rs = self.k_meas[p][sel], rows[:-1], rows[-1]
             ev = _State(C[rm, every], v[rm, every], w[rm, every])
-            rec = self._measure(self._world, ev, pos[rm, every], ks * self.dt, km * self.dt, every)
-            rec["vdot_b_mps2"] = nu_dot[rs, :, :3].copy()  # the truth labels at the stamp
-            rec["a_inertial_b_mps2"] = nu_dot[rs, :, :3] + frames.cross(w[rs], v[rs])
-            rec["v_b_mps"] = v[rs].copy()
-            self._records.append(rec)
+            rec = self._measure(self._world, ev, pos[rm, every], ks * self.dt, km * self.dt, sel)
+            rec["vdot_b_mps2"] = nu_dot[rs, sel, :3]  # the truth labels at the stamp (copies: fancy index)
+            rec["a_inertial_b_mps2"] = nu_dot[rs, sel, :3] + frames.cross(w[rs, sel], v[rs, sel])
+            rec["v_b_mps"] = v[rs, sel]
+            records.append(rec)
+        return records
 
     def _measure(self, world, ev, pos_ned, stamp, t_meas, sel) -> dict:
         """Measurements of the vehicles `sel` (indices) in the state `ev` (C_nb, v_b, w_b) and pos_ned,
@@ -458,13 +462,19 @@ class DVL:
             "altitude_m": altitude,
         }
 
-    def result(self) -> dict:
+    def result(self, vehicles: slice | None = None) -> dict:
         """The pings as arrays [pings, N, ...] (time_s as [pings]; measured_at_s [pings, N],
-        since each vehicle may have its own latency)."""
-        if not self._records:
-            self._pings()
-        if not self._records:
+        since each vehicle may have its own latency). vehicles: only those (a slice of the N,
+        [pings, len, ...]: the same bits as in the whole result); each vehicle's pings are made
+        once, so ask for each vehicle once."""
+        if vehicles is None:
+            if self._records is None:
+                self._records = self._pings(self._ledger.take(None))
+            records = self._records
+        else:
+            records = self._pings(self._ledger.take(vehicles))
+        if not records:
             return {}
-        out = {k: np.stack([r[k] for r in self._records]) for k in self._records[0]}
+        out = {k: np.stack([r[k] for r in records]) for k in records[0]}
         out["time_s"] = out["time_s"][:, 0]
         return out

@@ -28,7 +28,7 @@ import numpy as np
 from auvsim import frames
 from auvsim.frames_jit import point_specific_force
 from auvsim.rng import BlockNormals, generators
-from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps
+from auvsim.sensors.common import SensorConfigError, VehicleLedger, check_number, periodic_steps
 
 MG = 9.80665e-3  # m/s² per milli-g
 
@@ -122,6 +122,7 @@ class IMU:
         self.b0_gyro = self.bi_gyro * z[:, 6:9]  # start in the stationary distribution
         self.b0_acc = self.bi_acc * z[:, 9:12]
         self._cap, self._i, self._buf = 0, 0, None
+        self._ledger = VehicleLedger(self.n, "IMU")
         self._prev = None  # (q_nb, IMU-point velocity NED, time) of the last sample (increments)
         self._g_ned = np.array([0.0, 0.0, gravity])  # gravity, NED [m/s²]
 
@@ -191,44 +192,54 @@ class IMU:
         zi = self.phi * b0
         return first_order_filter(np.ascontiguousarray(u), np.ascontiguousarray(zi), -self.phi)
 
-    def result(self) -> dict:
-        """time_s [K]; specific_force_mps2, angular_rate_radps and their true values [K, N, 3], body FRD."""
-        if getattr(self, "_result", None) is not None:
+    def result(self, vehicles: slice | None = None) -> dict:
+        """time_s [K]; specific_force_mps2, angular_rate_radps and their true values [K, N, 3], body FRD.
+        vehicles: only those (a slice of the N, step 1: [K, len, 3], the same bits as in the whole
+        result); each vehicle's noise is drawn once, so ask for each vehicle once."""
+        if vehicles is None and getattr(self, "_result", None) is not None:
             return self._result
+        first, stop, step = (vehicles or slice(None)).indices(self.n)
+        if step != 1:
+            raise ValueError(f"IMU.result: vehicles must be a slice with step 1, got {vehicles}")
+        self._ledger.take(vehicles)
         if self._buf is None:
             self._grow(1)
         K = self._i
-        shape = (K, self.n, 3)
+        shape = (K, max(0, stop - first), 3)
         out = {
             "time_s": self._buf["t"][:K].copy(),
             "specific_force_mps2": np.empty(shape),
             "angular_rate_radps": np.empty(shape),
             "true_specific_force_mps2": np.empty(shape),
-            "true_angular_rate_radps": self._buf["w"][:K].copy(),
+            "true_angular_rate_radps": self._buf["w"][:K, first:stop].copy(),
         }
         if self.config.increments:
             out["delta_angle_rad"], out["delta_velocity_mps"] = np.empty(shape), np.empty(shape)
         # vehicles in blocks (a large batch needs no full-size temporaries); each vehicle's noise
         # from its own stream, so the numbers do not depend on the block size
-        for s in range(0, self.n, self.VEHICLE_BLOCK):
-            c = slice(s, min(self.n, s + self.VEHICLE_BLOCK))
+        for s in range(first, stop, self.VEHICLE_BLOCK):
+            c = slice(s, min(stop, s + self.VEHICLE_BLOCK))
+            o = slice(c.start - first, c.stop - first)  # the block's place in out
             nu_dot, v, w, down = (self._buf[key][:K, c] for key in ("nu_dot", "v", "w", "down"))
             f_true = np.empty(w.shape)
             point_specific_force(nu_dot, v, w, down, self.r, self.g, f_true)
             z = np.stack([g.standard_normal((K, 12)) for g in self.rngs[c]], axis=1)  # [K, n_c, 12]
             b_gyro = self._gauss_markov(z[..., 6:9], self.b0_gyro[c], self.bi_gyro)
             b_acc = self._gauss_markov(z[..., 9:12], self.b0_acc[c], self.bi_acc)
-            out["specific_force_mps2"][:, c] = f_true + self.turn_on_acc[c] + b_acc + self.sig_acc * z[..., 3:6]
-            out["angular_rate_radps"][:, c] = w + self.turn_on_gyro[c] + b_gyro + self.sig_gyro * z[..., :3]
-            out["true_specific_force_mps2"][:, c] = f_true
+            out["specific_force_mps2"][:, o] = f_true + self.turn_on_acc[c] + b_acc + self.sig_acc * z[..., 3:6]
+            out["angular_rate_radps"][:, o] = w + self.turn_on_gyro[c] + b_gyro + self.sig_gyro * z[..., :3]
+            out["true_specific_force_mps2"][:, o] = f_true
             if self.config.increments:
                 h = np.diff(out["time_s"], prepend=np.nan)[:, None, None]
-                err_w = out["angular_rate_radps"][:, c] - w
-                err_f = out["specific_force_mps2"][:, c] - f_true
-                out["delta_angle_rad"][:, c] = self._buf["dth"][:K, c] + np.roll(err_w, 1, axis=0) * h
-                out["delta_velocity_mps"][:, c] = self._buf["dv"][:K, c] + np.roll(err_f, 1, axis=0) * h
+                err_w = out["angular_rate_radps"][:, o] - w
+                err_f = out["specific_force_mps2"][:, o] - f_true
+                out["delta_angle_rad"][:, o] = self._buf["dth"][:K, c] + np.roll(err_w, 1, axis=0) * h
+                out["delta_velocity_mps"][:, o] = self._buf["dv"][:K, c] + np.roll(err_f, 1, axis=0) * h
+        if not self._ledger.made.all():
+            return out  # the other vehicles' records still need the buffers
         self._buf, self._i = None, 0  # release the buffers (large batches: hundreds of MB)
-        self._result = out
+        if vehicles is None:
+            self._result = out
         return out
 
 
@@ -263,6 +274,7 @@ class DepthSensor:
         self.n = len(seeds)
         self._cap, self._i = 0, 0
         self._t = self._pos = self._down = None
+        self._noise, self._ledger = None, VehicleLedger(self.n, "DepthSensor")
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
         ks = periodic_steps(self.config.rate_hz, dt, n_steps, "depth.rate_hz")
@@ -296,17 +308,26 @@ class DepthSensor:
     def tapped(self, k: int) -> None:
         self._i = k
 
-    def result(self) -> dict:
-        """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m)."""
+    def result(self, vehicles: slice | None = None) -> dict:
+        """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m); vehicles: only those (a slice of the N,
+        [K, len]: the same bits as in the whole result). Once per sensor: it draws the noise."""
+        if vehicles is None and getattr(self, "_result", None) is not None:
+            return self._result
+        self._ledger.take(vehicles)
         self._buffers()
         k = self._i
-        z_true = self._pos[:k, :, 2] + (self._down[:k] * self.r).sum(axis=2)
-        noise = np.array([self.normals()[:, 0] for _ in range(k)]).reshape(k, self.n)
-        return {
+        sl = slice(None) if vehicles is None else vehicles
+        z_true = self._pos[:k, sl, 2] + (self._down[:k, sl] * self.r).sum(axis=2)
+        if self._noise is None:  # drawn once for all vehicles, each from its own stream
+            self._noise = np.array([self.normals()[:, 0] for _ in range(k)]).reshape(k, self.n)
+        out = {
             "time_s": self._t[:k].copy(),
-            "depth_m": z_true + self.bias + self.sigma * noise,
+            "depth_m": z_true + self.bias + self.sigma * self._noise[:, sl],
             "true_depth_m": z_true,
         }
+        if vehicles is None:
+            self._result = out
+        return out
 
 
 #: a field an evaluation tap does not keep (World.advance)

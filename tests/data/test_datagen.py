@@ -182,14 +182,21 @@ def test_a_failing_writer_process_is_reported_and_keeps_what_it_wrote(tmp_path, 
 
 def test_forked_batch_writers_give_the_same_arrays(reference, tmp_path, monkeypatch):
     """writer="fork": a child forked after each batch writes it while the next is simulated, and the
-    last batch is split: a child writes its first trajectory while this process compresses the second,
-    which it stores after the child (the only trajectory written here). The reference's arrays and
-    scales; every trajectory counted on the bar; each batch freed here once its child has it."""
+    last batch is split: a child finishes and writes its first trajectory while this process finishes
+    and compresses the second, which it stores after the child (the only trajectory finished and
+    written here). The reference's arrays and scales; every trajectory counted on the bar; each batch
+    freed here once its child has it."""
     import weakref
 
     monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
-    parent, written, counted, recorders, leaks = os.getpid(), [], [], [], []
+    parent, written, counted, recorders, leaks, finished = os.getpid(), [], [], [], [], []
     real_write, real_run, real_update = datagen.write_trajectory, datagen.run_batch, datagen._Progress.update
+    real_finish = datagen.finish_batch
+
+    def finish_batch(batch, vehicles=None):
+        if os.getpid() == parent:
+            finished.append([s.index for s in batch.specs[vehicles or slice(None)]])
+        return real_finish(batch, vehicles)
 
     def write_trajectory(f, spec, groups, cfg, flush=True, encoded=None):
         if os.getpid() == parent:
@@ -207,14 +214,53 @@ def test_forked_batch_writers_give_the_same_arrays(reference, tmp_path, monkeypa
 
     monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
     monkeypatch.setattr(datagen, "run_batch", run_batch)
+    monkeypatch.setattr(datagen, "finish_batch", finish_batch)
     monkeypatch.setattr(datagen._Progress, "update", lambda self: (counted.append(1), real_update(self))[1])
     p = tmp_path / "fork.h5"
     datagen.generate(tiny(), p, workers=1, progress=False, writer="fork")  # batches (0, 1) and (2, 3)
-    assert written == [(3, True)]
+    assert written == [(3, True)] and finished == [[3]]
     assert len(counted) == 4 and len(recorders) == 2 and not leaks
     assert sorted(x.name for x in tmp_path.iterdir()) == ["fork.h5"]
     assert_same(arrays(reference), arrays(p))
     assert scales(p) == scales(reference)
+
+
+def test_a_batch_finished_in_parts_gives_the_same_bits():
+    """finish_batch(batch, vehicles): the records of some of a batch's trajectories, bit for bit those of
+    the whole batch, with every sensor's noise, losses, outliers, bursts, axis noise, per-vehicle DVL
+    errors and IMU increments on (each part draws its vehicles' noise from their own streams)."""
+    raw = tiny(trajectories=5, batch_size=5)
+    raw["dvl"].update(
+        loss_probability=0.2,
+        outlier_probability=0.1,
+        burst={"p_good_to_bad": 0.1, "p_bad_to_good": 0.3, "loss_in_bad": 0.8, "loss_in_good": 0.0},
+        axis_noise_mps=[0.01, 0.01, 0.02],
+        axis_noise_tau_s=5.0,
+        scale_factor=[-0.01, 0.01],
+        latency_s=[-0.05, 0.2],
+    )
+    raw["imu"]["increments"] = True
+    cfg = validate_config(raw)
+    specs = datagen.plan(cfg)
+    whole = datagen.finish_batch(datagen.run_batch(cfg, specs))
+    parts = []
+    for vehicles in (slice(0, 2), slice(2, 3), slice(3, 5)):  # each part from its own run of the batch
+        parts += datagen.finish_batch(datagen.run_batch(cfg, specs), vehicles)
+    assert [i for i, _ in parts] == [i for i, _ in whole] == [s.index for s in specs]
+    assert len({g["dvl"]["time_s"][0] - g["dvl"]["measured_at_s"][0] for _, g in whole}) > 1  # latencies differ
+    for (_, a), (_, b) in zip(whole, parts):
+        assert a.keys() == b.keys()
+        for group in a:
+            assert a[group].keys() == b[group].keys(), group
+            for name in a[group]:
+                x, y = np.asarray(a[group][name]), np.asarray(b[group][name])
+                assert x.shape == y.shape and x.tobytes() == y.tobytes(), f"{group}/{name}"
+    # a vehicle's record twice would draw its noise again: refused, naming the vehicles
+    batch = datagen.run_batch(cfg, specs)
+    datagen.finish_batch(batch, slice(0, 2))
+    for sensor in (batch.imu, batch.dvl, batch.depth):
+        with pytest.raises(RuntimeError, match=r"records of vehicles \[1\] were made already"):
+            sensor.result(slice(1, 3))
 
 
 @pytest.mark.parametrize("how", ["raises", "dies"])
