@@ -88,9 +88,10 @@ def main(argv=None):
     ap.add_argument(
         "--writer",
         choices=(*datagen.WRITERS, "auto"),
-        default="inline",
+        default="auto",
         help="one worker: write after each batch, or in a forked child, a thread or a second process while "
-        "the next batch is simulated (auto: generate's default)",
+        "the next batch is simulated (auto, the default: generate's default, as generate.py runs; inline "
+        "with --cpu)",
     )
     ap.add_argument("--cpu", type=int, help="one worker, in line: run on this CPU only (and raw mj_step too)")
     ap.add_argument(
@@ -112,6 +113,8 @@ def main(argv=None):
     cfg = validate_config(raw)
     end_to_end(dict(cfg, dataset=dict(cfg["dataset"], trajectories=1, batch_size=1, duration_s=2.0)), 1)  # warm-up
     writer = None if args.writer == "auto" else args.writer
+    if args.cpu is not None and args.writer == "auto":
+        writer = "inline"
     if args.cpu is not None and (args.workers > 1 or writer != "inline"):
         ap.error("--cpu pins one thread of work: use it with --workers 1 --writer inline")
     with pinned(args.cpu):
@@ -135,7 +138,7 @@ def main(argv=None):
         "batches": args.batches,
         "duration_s": args.duration,
         "workers": args.workers,
-        "writer": args.writer,
+        "writer": writer or datagen.default_writer(args.batches),
         "cpu": args.cpu,
         "compression": ds["compression"],
         "float32": ds["float32"],

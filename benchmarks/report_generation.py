@@ -276,7 +276,8 @@ def main(argv=None) -> int:
         "vehicle-seconds per wall second; `ratio` is end-to-end generation (dynamics, waves, guidance, "
         "sensors, truth at 100 Hz, HDF5 writing) over raw `mj_step` of the same batched model with the "
         "forcing off (same integrator, best of three). Also: `python benchmarks/bench_generate.py "
-        "--batch 20 --duration 100 [--cpu 0 | --writer fork]` prints one configuration with a JSON last line.\n",
+        "--batch 20 --duration 100 [--batches 3] [--writer thread | --cpu 0]` prints one configuration with a JSON "
+        "last line (generate's default writer unless told).\n",
         f"Raw `mj_step` of 20 vehicles runs at {cpu_note} vehicle-s/s on the two cores (each pinned, best "
         f"of three; they differ by {100 * (max(per_cpu.values()) / min(per_cpu.values()) - 1):.0f} % in this "
         "run). The cores of a virtual machine need not be equally fast, and a process that moves between "
