@@ -179,7 +179,7 @@ def run_batch(cfg: dict, specs: list[TrajectorySpec]) -> RanBatch:
         dt=dt,
         currents=[s.current for s in specs],
         current_seed=seeds,
-        seabed=Seabed(seabed_config(cfg)),
+        seabed=Seabed.shared(seabed_config(cfg)),  # the same for every batch
         waves=[s.waves for s in specs],
         wave_seed=seeds,
     )

@@ -13,6 +13,7 @@ interpolates the same triangles, so altitudes agree with ray casts.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -81,6 +82,13 @@ class Seabed:
             frac = np.clip((c.canyon_width_m / 2 + c.canyon_wall_m - dist) / c.canyon_wall_m, 0.0, 1.0)
             h = h - c.canyon_depth_m * frac
         self.relief_m = h  # [rows = west, cols = north], positive up
+
+    @classmethod
+    def shared(cls, config: SeabedConfig) -> "Seabed":
+        """The Seabed of `config`, made once per process and configuration (about 20 ms for a 400 x 400
+        rough grid, otherwise paid by every batch of a dataset), its arrays read-only: the same object
+        for every caller, so none may change it."""
+        return _shared_seabed(config)
 
     @staticmethod
     def _random_field(rng, n, dx, corr, rms):
@@ -151,3 +159,12 @@ def seabed_of_dataset(ds) -> Seabed | None:
     `ds`: an open auvsim.data.reader.Dataset. None for imported recordings, which have no seabed model."""
     params = ds.config.get("seabed")
     return None if params is None else Seabed(SeabedConfig(**params))
+
+
+@functools.lru_cache(maxsize=4)
+def _shared_seabed(config: SeabedConfig) -> Seabed:
+    bed = Seabed(config)
+    for value in vars(bed).values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return bed

@@ -59,3 +59,15 @@ def test_seeded_and_bounded():
 def test_bad_seabed_config(kwargs, field):
     with pytest.raises(ValueError, match=field):
         SeabedConfig(**kwargs)
+
+
+def test_shared_seabed_is_made_once_per_configuration_and_read_only():
+    """Seabed.shared: what generate's batches use, one object per configuration, equal to a fresh one,
+    and no caller may change it (its arrays refuse writes)."""
+    c = SeabedConfig(kind="rough", size_m=400.0, resolution_m=10.0, seed=3)
+    a, b = Seabed.shared(c), Seabed.shared(SeabedConfig(kind="rough", size_m=400.0, resolution_m=10.0, seed=3))
+    assert a is b and Seabed.shared(SeabedConfig(kind="rough", size_m=400.0, resolution_m=10.0, seed=4)) is not a
+    fresh = Seabed(c)
+    np.testing.assert_array_equal(a.relief_m, fresh.relief_m)
+    with pytest.raises(ValueError, match="read-only"):
+        a.relief_m[0, 0] = 1.0
