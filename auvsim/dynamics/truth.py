@@ -119,13 +119,11 @@ class TruthRecorder:
         if self.raw is None:
             raise RuntimeError("TruthRecorder.result: its buffers were handed over by an earlier call (one call)")
         k = self.k
-        if vehicles is None:
-            full = k == len(self.time_s)
-            r = {n: v[:k] for n, v in self.raw.items()}
-        else:  # copies of those vehicles' columns, contiguous like the whole buffers
-            full = True
-            r = {n: np.ascontiguousarray(v[:k, vehicles]) for n, v in self.raw.items()}
-        own = (lambda x: x) if full else (lambda x: x.copy())  # a full buffer is handed over, not copied
+        full = k == len(self.time_s)
+        r = {n: v[:k] if vehicles is None else v[:k, vehicles] for n, v in self.raw.items()}
+        own = (lambda x: x) if full else (lambda x: x.copy())  # a full buffer (or view) is handed over, not copied
+        # the compiled kernel's inputs block by block: contiguous (some vehicles' columns copied)
+        block = (lambda x: x) if vehicles is None else np.ascontiguousarray
         shape = r["pos_ned_m"].shape
         a = {
             "pos_ned_m": own(r["pos_ned_m"]),
@@ -149,7 +147,7 @@ class TruthRecorder:
         C = np.empty((min(k, self.BLOCK),) + shape[1:2] + (3, 3))
         for s in range(0, k, self.BLOCK):
             b = slice(s, min(k, s + self.BLOCK))
-            q, v_b, w_b, nu_dot, v_c_b = (r[n][b] for n in ("q_nb", "v_b_mps", "w_b_radps", "nu_dot", "v_c_b"))
+            q, v_b, w_b, nu_dot, v_c_b = (block(r[n][b]) for n in ("q_nb", "v_b_mps", "w_b_radps", "nu_dot", "v_c_b"))
             if compiled:
                 Cb = C[: b.stop - b.start]
                 truth_derived(
