@@ -82,3 +82,27 @@ def test_write_gzip_refuses_what_it_cannot_chunk(tmp_path):
         for wrong in (np.zeros((10, 4)), np.zeros((9, 3)), np.zeros((10, 3), np.float32)):
             with pytest.raises(ValueError, match="does not fit"):
                 chunks.write_chunks(d, wrong)
+
+
+@pytest.mark.parametrize("layout", ["contiguous", "a column of a batch", "one value per row", "an edge chunk"])
+def test_chunks_of_any_layout_encode_byte_for_byte_as_hdf5(tmp_path, layout):
+    """encode_chunks of a contiguous array, of a strided slice like a trajectory's v[:, i] of a batch's
+    [K, N, 3] or [K, N], and of a padded edge chunk: the stored chunks are HDF5's own, byte for byte
+    (zlib level 4: HDF5 deflates the same way)."""
+    rng = np.random.default_rng(7)
+    batch = rng.normal(size=(600, 5, 3)).cumsum(axis=0)
+    data = {
+        "contiguous": batch[:, 1].copy(),
+        "a column of a batch": batch[:, 1],
+        "one value per row": batch[:, 2, 1],
+        "an edge chunk": rng.normal(size=(601, 2)).astype(np.float32),
+    }[layout]
+    shape = (256,) + data.shape[1:] if layout == "an edge chunk" else data.shape
+    with h5py.File(tmp_path / "ref.h5", "w") as f:
+        d = f.create_dataset(
+            "x", data=data, chunks=shape, compression="gzip", compression_opts=4, shuffle=True, fletcher32=True
+        )
+        ref = [d.id.read_direct_chunk((s,) + (0,) * (data.ndim - 1))[1] for s in range(0, len(data), shape[0])]
+    ours = chunks.encode_chunks(data, shape, 4)
+    assert [o for o, _ in ours] == [(s,) + (0,) * (data.ndim - 1) for s in range(0, len(data), shape[0])]
+    assert [b for _, b in ours] == ref
