@@ -62,8 +62,18 @@ from auvsim.frames_jit import mj_body_rotation
 
 # rows of forcing's per-vehicle scratch pv [row, vehicle]: ν, ν_r, M_RB ν, M_A ν_r, C_RB ν (then τ_rb),
 # the four cross-flow sums, rhs, ν̇
-PV_NU, PV_NUR, PV_SRB, PV_SA, PV_CRB, PV_STRIP, PV_RHS, PV_ND = 0, 6, 12, 18, 24, 30, 34, 40
-PV_ROWS = 46
+PV_NU, PV_NUR, PV_SRB, PV_SA, PV_CRB, PV_STRIP, PV_RHS, PV_ND, PV_CA = 0, 6, 12, 18, 24, 30, 34, 40, 46
+PV_ROWS = 52
+# C_A(ν_r) = [[0, −S(s1)], [−S(s1), −S(s2)]], s = M_A ν_r: entry [a, b] is CA_SIGN[a, b] s[CA_FROM[a, b]],
+# or 0 where CA_FROM is −1
+CA_FROM = np.full((6, 6), -1, np.int64)
+CA_SIGN = np.zeros((6, 6))
+for _a, _b, _k, _sign in (
+    (0, 4, 2, 1), (0, 5, 1, -1), (1, 3, 2, -1), (1, 5, 0, 1), (2, 3, 1, 1), (2, 4, 0, -1),
+    (3, 1, 2, 1), (3, 2, 1, -1), (4, 0, 2, -1), (4, 2, 0, 1), (5, 0, 1, 1), (5, 1, 0, -1),
+    (3, 4, 5, 1), (3, 5, 4, -1), (4, 3, 5, -1), (4, 5, 3, 1), (5, 3, 4, 1), (5, 4, 3, -1),
+):  # fmt: skip
+    CA_FROM[_a, _b], CA_SIGN[_a, _b] = _k, _sign
 #: from this many vehicles on, forcing's loops over vehicles are the inner ones (vectorised)
 VECTOR_MIN = 8
 
@@ -127,9 +137,7 @@ def forcing(
     n = vc_ned.shape[0]
     R = np.empty((3, 3))
     nur = np.empty(6)
-    s = np.empty(6)
     rhs = np.empty(6)
-    CA = np.zeros((6, 6))
     pv = np.empty((PV_ROWS, n))  # per-vehicle quantities as rows [row, vehicle] (see the module doc)
     # kinematics: C_nb, ν and ν_r = ν − [v_c,b, 0] (FRD)
     for i in range(n):
@@ -170,38 +178,19 @@ def forcing(
         pv[PV_CRB + 4, i] = w * s0 - u * s2 + r * s3 - p * s5
         pv[PV_CRB + 5, i] = u * s1 - v * s0 + p * s4 - q * s3
     _crossflow(strip_x, pv, n)  # the cross-flow strips' sums
+    _added_mass_coriolis(munk, pv, n)  # C_A(ν_r) ν_r, masked (Munk switch)
     # the generalised forces rhs = τ − C_RB ν − C_A ν_r − D ν_r − g + M_A ν̇_c, one vehicle at a time
     for i in range(n):
         for a in range(6):
             nur[a] = pv[PV_NUR + a, i]
-            s[a] = pv[PV_SA + a, i]
         p, q, r = pv[PV_NU + 3, i], pv[PV_NU + 4, i], pv[PV_NU + 5, i]
-        # added-mass Coriolis as a masked matrix (Munk switch); C_A = [[0, -S(s1)], [-S(s1), -S(s2)]]
-        for blk in range(2):
-            ro = 3 * blk
-            co = 3 - ro
-            CA[ro + 0, co + 1] = s[2]
-            CA[ro + 0, co + 2] = -s[1]
-            CA[ro + 1, co + 0] = -s[2]
-            CA[ro + 1, co + 2] = s[0]
-            CA[ro + 2, co + 0] = s[1]
-            CA[ro + 2, co + 1] = -s[0]
-        CA[3, 4] = s[5]
-        CA[3, 5] = -s[4]
-        CA[4, 3] = -s[5]
-        CA[4, 5] = s[3]
-        CA[5, 3] = s[4]
-        CA[5, 4] = -s[3]
         ur, vr, wr = nur[0], nur[1], nur[2]
         U2 = ur * ur + vr * vr + wr * wr
         Ur = np.sqrt(U2)
         fade = np.exp(-P[P_DECAY] * Ur)
         for a in range(6):
-            acc = 0.0
-            for b in range(6):
-                acc += munk[a, b] * CA[a, b] * nur[b]
             dl = d_lin[a] * fade if a < 2 else d_lin[a]
-            rhs[a] = -pv[PV_CRB + a, i] - acc - dl * nur[a] - d_quad[a] * abs(nur[a]) * nur[a]
+            rhs[a] = -pv[PV_CRB + a, i] - pv[PV_CA + a, i] - dl * nur[a] - d_quad[a] * abs(nur[a]) * nur[a]
         # restoring: f_g = W e, f_b = -B e with e = C_nbᵀ [0,0,1] (third row of C)
         C = C_out[i]
         ex, ey, ez = C[2, 0], C[2, 1], C[2, 2]
@@ -310,6 +299,37 @@ def _matvec(M, pv, src, dst, n, add):
                 for b in range(6):
                     acc += M[a, b] * pv[src + b, i]
                 pv[dst + a, i] = acc
+
+
+@numba.njit(cache=True, inline="always")
+def _added_mass_coriolis(munk, pv, n):
+    """Rows PV_CA..+5 of pv: each vehicle's Σ_b munk[a, b] C_A[a, b] ν_r[b] in the order of b, C_A =
+    [[0, −S(s1)], [−S(s1), −S(s2)]] from s = M_A ν_r (rows PV_SA), its zeros included (they keep the
+    signs of zeros and NaNs as a full product does); vehicles in the inner loop from VECTOR_MIN on."""
+    if n >= VECTOR_MIN:
+        for a in range(6):
+            for i in range(n):
+                pv[PV_CA + a, i] = 0.0
+            for b in range(6):
+                mk, k, sign = munk[a, b], CA_FROM[a, b], CA_SIGN[a, b]
+                if k < 0:
+                    for i in range(n):
+                        pv[PV_CA + a, i] += mk * 0.0 * pv[PV_NUR + b, i]
+                elif sign > 0:
+                    for i in range(n):
+                        pv[PV_CA + a, i] += mk * pv[PV_SA + k, i] * pv[PV_NUR + b, i]
+                else:
+                    for i in range(n):
+                        pv[PV_CA + a, i] += mk * -pv[PV_SA + k, i] * pv[PV_NUR + b, i]
+    else:
+        for i in range(n):
+            for a in range(6):
+                acc = 0.0
+                for b in range(6):
+                    k = CA_FROM[a, b]
+                    c = 0.0 if k < 0 else (pv[PV_SA + k, i] if CA_SIGN[a, b] > 0 else -pv[PV_SA + k, i])
+                    acc += munk[a, b] * c * pv[PV_NUR + b, i]
+                pv[PV_CA + a, i] = acc
 
 
 @numba.njit(cache=True, inline="always")
