@@ -352,7 +352,8 @@ def main(argv=None) -> int:
     ]
     # writing off the simulation's path: not pinned (two processes), 20 and 64 vehicles per batch
     writer_rows = []
-    for batch, batches, duration in ((20, 8, 100.0), (64, 6, 50.0)):
+    # the third: the paper preset's own shape (40 trajectories of 400 s in two batches)
+    for batch, batches, duration in ((20, 8, 100.0), (64, 6, 50.0), (20, 2, 400.0)):
         cfg = config(args.preset, batch, batches, duration)
         repeats = [  # the writers in turn within each repeat, so that a slow phase of the host hits all
             {w: paired(cfg, batch, lambda cfg=cfg, w=w: end_to_end(cfg, 1, w)[0], repeats=1) for w in datagen.WRITERS}
@@ -376,7 +377,8 @@ def main(argv=None) -> int:
         f"and processes, and raw `mj_step` around each run); {WRITER_REPEATS} repeats, each running the writers in "
         "turn; the best repeat of each (all in brackets). The last batch's "
         "writing overlaps no simulation: with the thread, the simulating thread finishes and compresses it while "
-        "the thread stores the batch before; the forked writer splits it between a child and the parent. More "
+        "the thread stores the batch before; with the forked writer a child finishes and writes its first 40 % "
+        "while the parent finishes and compresses the rest, which it writes after the child. More "
         "batches amortise it:\n",
         "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
         "| --- | --- | --- | --- | --- |",
@@ -396,12 +398,12 @@ def main(argv=None) -> int:
         "The writers use the second core, so per core the storage table's ratio is the one to compare with "
         "raw `mj_step`. Arrays are identical every way (tests/data/test_datagen.py). The forked writer's "
         "ratio over the thread's, repeat by repeat: "
-        + "; ".join(f"{b} vehicles {', '.join(f'{x:.2f}' for x in fk)}" for b, _, _, _, fk in writer_rows)
+        + "; ".join(f"{n} x {b} x {d:g} s {', '.join(f'{x:.2f}' for x in fk)}" for b, n, d, _, fk in writer_rows)
         + ". Best against best: "
         + "; ".join(
-            f"at {b} vehicles the forked writer {against_thread(r, 'fork'):+d} %, the process "
+            f"at {n} x {b} x {d:g} s the forked writer {against_thread(r, 'fork'):+d} %, the process "
             f"{against_thread(r, 'process'):+d} %"
-            for b, _, _, r, _ in writer_rows
+            for b, n, d, r, _ in writer_rows
         )
         + ". The forked writer is the default for several batches where the process may fork "
         "(`generate.py --writer auto`, `generate(writer=None)`: Linux, no other Python thread, torch not "
@@ -529,9 +531,10 @@ def main(argv=None) -> int:
         "",
         "What limits the ratio now: the physics itself. Inside `World.advance` a step costs about "
         f"{step['advance'] / step_us:.1f} times raw `mj_step`: the hydrodynamic forcing at RK4's four stages "
-        "(trigonometry and the cross-flow strips per vehicle) and the wave kernel (24 components per vehicle, "
-        "an exponential, a sine and a cosine each). Both are compiled and kept bit-identical to the "
-        "reference models, so they are not approximated for speed. The Python left per batch (the "
+        "(trigonometry per vehicle; its matrix products and cross-flow strip sums run vectorised across the "
+        "vehicles) and the wave kernel (24 components per vehicle, an exponential, a sine and a cosine "
+        "each). Both are compiled and kept bit-identical to the reference models, so they are not "
+        "approximated for speed. The Python left per batch (the "
         "controller's numpy every 0.1 s, the DVL at 1 Hz with its per-vehicle ray casts and noise, the noise "
         "of the IMU) takes the rest of the simulate time above; writing beside the simulation, the DVL's and "
         "the IMU's part runs with the writing on the second core.",
