@@ -310,7 +310,8 @@ class DepthSensor:
 
     def result(self, vehicles: slice | None = None) -> dict:
         """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m); vehicles: only those (a slice of the N,
-        [K, len]: the same bits as in the whole result). Once per sensor: it draws the noise."""
+        [K, len]: the same bits as in the whole result). The noise of all vehicles is drawn at the first
+        call; each vehicle's record is made once (the whole result is kept)."""
         if vehicles is None and getattr(self, "_result", None) is not None:
             return self._result
         self._ledger.take(vehicles)
