@@ -706,16 +706,16 @@ LAST_BATCH_CHILD_SHARE = 0.4
 
 
 class _BatchWriter:
-    """A forked child that finishes one simulated batch (a RanBatch, or its finished records), writes
-    its trajectories into the dataset at `path` and exits. join() waits for it (a Ctrl-C meanwhile is
+    """A forked child that finishes one simulated batch (or those of its vehicles), writes their
+    trajectories into the dataset at `path` and exits. join() waits for it (a Ctrl-C meanwhile is
     raised after it) and raises WriteFailed with its error."""
 
-    def __init__(self, batch, path: str, cfg: dict, by_index: dict, vehicles: slice | None = None):
+    def __init__(self, batch: RanBatch, path: str, cfg: dict, by_index: dict, vehicles: slice | None = None):
         import multiprocessing as mp
 
         ctx = mp.get_context("fork")
         self.answer, child_end = ctx.Pipe(duplex=False)
-        self.n = len(batch.specs[vehicles or slice(None)]) if isinstance(batch, RanBatch) else len(batch)
+        self.n = len(batch.specs[vehicles or slice(None)])
         args = (batch, path, cfg, by_index, child_end, vehicles)
         self.proc = ctx.Process(target=_write_batch, args=args, name="auvsim-batch")
         self.proc.start()
@@ -745,7 +745,7 @@ class _BatchWriter:
             raise WriteFailed(f"the batch writer failed: {why}")
 
 
-def _write_batch(batch, path: str, cfg: dict, by_index: dict, answer, vehicles: slice | None = None) -> None:
+def _write_batch(batch: RanBatch, path: str, cfg: dict, by_index: dict, answer, vehicles: slice | None = None) -> None:
     """A batch writer's life (forked): finish the batch (or those of its vehicles), write their
     trajectories (each one's `complete` attribute last; closing the file flushes it), answer "done",
     or the error that stopped it."""
@@ -753,7 +753,7 @@ def _write_batch(batch, path: str, cfg: dict, by_index: dict, answer, vehicles: 
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and waits for this batch
     try:
-        records = finish_batch(batch, vehicles) if isinstance(batch, RanBatch) else batch
+        records = finish_batch(batch, vehicles)
         del batch
         with open_for_writing(path, "a") as f:
             write_records(f, records, by_index, cfg)

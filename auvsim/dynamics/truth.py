@@ -76,7 +76,6 @@ class TruthRecorder:
         self.seabed = seabed
         self.time_s = np.empty(n_samples)
         self.raw = {name: np.empty((n_samples, n_vehicles, d)) for name, d in self.RAW.items()}
-        self._made = np.zeros(n_vehicles, bool)  # vehicles whose result was asked for on its own
 
     def record(self, pos_ned, q_nb, ev, commands):
         """Store one sample: position/attitude and the Evaluation `ev` at the same instant."""
@@ -107,8 +106,8 @@ class TruthRecorder:
     def result(self, vehicles: slice | None = None) -> GroundTruth:
         """The recorded samples with their derived fields (compiled, frames_jit.truth_derived;
         result_numpy is the reference); vehicles: only those (a slice of the N; their arrays are the
-        same bits as in the whole result). It hands its buffers over: once, or once all vehicles
-        were asked for."""
+        same bits as in the whole result). The whole result hands the buffers over: one call; some
+        vehicles' results leave them to the recorder's owner."""
         return self._result(compiled=True, vehicles=vehicles)
 
     def result_numpy(self) -> GroundTruth:
@@ -164,8 +163,6 @@ class TruthRecorder:
                 a["current_ned_mps"][b] = frames.apply(Cb, v_c_b)
             a["euler_rad"][b] = frames.rotmat_to_euler(Cb)
             a["altitude_m"][b] = self.seabed.altitude(r["pos_ned_m"][b]) if self.seabed is not None else np.nan
-        if vehicles is not None:
-            self._made[vehicles] = True
-        if vehicles is None or self._made.all():
+        if vehicles is None:
             self.raw = None  # the buffers now belong to the result (or are garbage)
         return GroundTruth(self.time_s[:k].copy(), a)
