@@ -60,8 +60,9 @@ from auvsim.frames_jit import mj_body_rotation
 ) = range(34)
 
 
-# rows of forcing's per-vehicle scratch pv [row, vehicle]: ν, ν_r, M_RB ν, M_A ν_r, C_RB ν (then τ_rb),
-# the four cross-flow sums, rhs, ν̇
+# rows of forcing's per-vehicle scratch pv [row, vehicle], body FRD, SI: ν and ν_r = ν − [v_c,b, 0]
+# [m/s, rad/s], M_RB ν and M_A ν_r [kg m/s, kg m²/s], C_RB ν (then τ_rb) [N, N m], the four cross-flow
+# sums [m²/s², m³/s²], rhs [N, N m], ν̇ [m/s², rad/s²], C_A(ν_r) ν_r [N, N m]
 PV_NU, PV_NUR, PV_SRB, PV_SA, PV_CRB, PV_STRIP, PV_RHS, PV_ND, PV_CA = 0, 6, 12, 18, 24, 30, 34, 40, 46
 PV_ROWS = 52
 # C_A(ν_r) = [[0, −S(s1)], [−S(s1), −S(s2)]], s = M_A ν_r: entry [a, b] is CA_SIGN[a, b] s[CA_FROM[a, b]],
@@ -335,7 +336,8 @@ def _added_mass_coriolis(munk, pv, n):
 @numba.njit(cache=True, inline="always")
 def _crossflow(strip_x, pv, n):
     """Rows PV_STRIP..+3 of pv: each vehicle's Σ over the strips (in their order) of |v_h| v_h, |v_v| v_v,
-    x |v_v| v_v and x |v_h| v_h, v_h = v_r + x r_r and v_v = w_r − x q_r (ν_r from rows PV_NUR)."""
+    x |v_v| v_v and x |v_h| v_h, v_h = v_r + x r_r and v_v = w_r − x q_r [m/s] (ν_r from rows PV_NUR,
+    body FRD; x [m] the strip's station along the hull, forward positive)."""
     for a in range(4):
         for i in range(n):
             pv[PV_STRIP + a, i] = 0.0
