@@ -12,11 +12,14 @@ input/label normalisation.
 from __future__ import annotations
 
 import dataclasses
+import pickle
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
+
+from auvsim import jsonio
 
 
 @dataclasses.dataclass
@@ -137,14 +140,26 @@ class CNNLSTMEstimator:
         }
 
     def save(self, path, **extra):
-        torch.save({**self.state(), **extra}, path)
+        """A weights-only checkpoint: the state_dict's tensors plus plain data (numbers, strings,
+        lists, dicts; numpy values converted), so that `load` never needs to unpickle objects."""
+        state = self.state()
+        weights = state.pop("state_dict")
+        torch.save({**jsonio.clean({**state, **extra}), "state_dict": weights}, path)
 
     @classmethod
     def load(cls, path) -> "CNNLSTMEstimator":
+        """Read a checkpoint with torch's weights-only unpickler: tensors and plain data only, so a
+        file handed in cannot run code; anything else is refused by name (ValueError)."""
         if not Path(path).is_file():
             raise FileNotFoundError(f"checkpoint {path} does not exist")
         try:
-            ck = torch.load(path, map_location="cpu", weights_only=False)
+            ck = torch.load(path, map_location="cpu", weights_only=True)
+        except pickle.UnpicklingError as exc:
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise ValueError(
+                f"{path}: refused: the checkpoint holds objects other than tensors and plain data, "
+                f"which weights-only loading does not run ({first})"
+            ) from None
         except Exception as exc:  # a truncated file, or something else than a torch checkpoint
             raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
         if not isinstance(ck, dict):
@@ -152,8 +167,23 @@ class CNNLSTMEstimator:
         for key in ("config", "state_dict", "x_mean", "x_std", "y_mean", "y_std"):
             if key not in ck:
                 raise ValueError(f"{path}: not a CNN-LSTM checkpoint (missing {key!r})")
-        cfg = CNNLSTMConfig(**ck["config"])
-        est = cls(cfg, None, ck["x_mean"], ck["x_std"], ck["y_mean"], ck["y_std"], ck.get("name", "cnn_lstm"))
-        est.model.load_state_dict(ck["state_dict"])
+        known = {f.name for f in dataclasses.fields(CNNLSTMConfig)}
+        if not isinstance(ck["config"], dict) or set(ck["config"]) - known:
+            raise ValueError(f"{path}: 'config' must be a dict with keys among {sorted(known)}")
+        for key in ("x_mean", "x_std", "y_mean", "y_std"):
+            v = np.asarray(ck[key], dtype=object)
+            try:
+                v = v.astype(float)
+            except (TypeError, ValueError):
+                v = None
+            if v is None or v.shape != (3,) or not np.isfinite(v).all() or (key.endswith("std") and (v <= 0).any()):
+                raise ValueError(f"{path}: {key!r} must be 3 finite numbers{' > 0' if key.endswith('std') else ''}")
+        try:
+            cfg = CNNLSTMConfig(**ck["config"])
+            est = cls(cfg, None, ck["x_mean"], ck["x_std"], ck["y_mean"], ck["y_std"], str(ck.get("name", "cnn_lstm")))
+            est.model.load_state_dict(ck["state_dict"])
+        except (TypeError, ValueError, RuntimeError) as exc:
+            first = str(exc).strip().splitlines()[0]
+            raise ValueError(f"{path}: the weights do not fit the CNN-LSTM its config describes ({first})") from None
         est.checkpoint = ck
         return est

@@ -62,9 +62,16 @@ class HybridEstimator:
         self.gate_factor = float(gate_factor)
         self.window = max(self.ls.window, correction.window)
         self.name = name
-        if self.bound.shape != (3,) or not np.all(self.bound > 0) or not self.amp_edge > 0 or self.gate_factor <= 1:
+        finite = np.isfinite([*self.bound.ravel(), self.amp_edge, self.gate_factor]).all()
+        if (
+            not finite
+            or self.bound.shape != (3,)
+            or not np.all(self.bound > 0)
+            or not self.amp_edge > 0
+            or self.gate_factor <= 1
+        ):
             raise ValueError(
-                f"hybrid: need bound > 0 per axis, amp_edge > 0, gate_factor > 1; got "
+                f"hybrid: need finite bound > 0 per axis, amp_edge > 0, gate_factor > 1; got "
                 f"{self.bound}, {self.amp_edge}, {self.gate_factor}"
             )
 
@@ -111,13 +118,15 @@ class HybridEstimator:
     @classmethod
     def from_checkpoint(cls, correction: CNNLSTMEstimator) -> "HybridEstimator":
         h = correction.checkpoint["hybrid"]
-        est = cls(
-            int(h["ls_window"]),
-            correction,
-            np.asarray(h["bound"]),
-            float(h["amp_edge"]),
-            float(h["gate_factor"]),
-            name=correction.name,
-        )
+        if not isinstance(h, dict) or not {"ls_window", "bound", "amp_edge", "gate_factor"} <= set(h):
+            raise ValueError(
+                f"checkpoint {correction.name!r}: 'hybrid' must hold ls_window, bound, amp_edge, gate_factor"
+            )
+        if not isinstance(h["ls_window"], int) or h["ls_window"] < 2:
+            raise ValueError(f"checkpoint {correction.name!r}: hybrid ls_window must be an integer >= 2")
+        try:
+            est = cls(h["ls_window"], correction, h["bound"], h["amp_edge"], h["gate_factor"], name=correction.name)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"checkpoint {correction.name!r}: bad hybrid entry ({exc})") from None
         est.checkpoint = correction.checkpoint
         return est
