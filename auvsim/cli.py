@@ -7,6 +7,7 @@
     auvsim import csv DIR --mapping map.toml --out X.h5      CSV logs through a column mapping
     auvsim validate remus100_fossen                          open-loop validation figures (JSON)
     auvsim calibrate --data data/snapir.h5 --trajectories 1-7 --out out/cal
+    auvsim align --data data/snapir.h5 --calibration out/cal/calibration.json --out data/snapir_aligned.h5
     auvsim train pretrain|finetune ...                       CNN-LSTM training
     auvsim evaluate --model CKPT|ls:N|zero --data FILE --split test
     auvsim experiments run|report ...                        the docs' experiments
@@ -44,6 +45,7 @@ COMMANDS = {
     "generate": ("auvsim.data.generate_cli", ()),
     "validate": ("auvsim.dynamics.validate", ()),
     "calibrate": ("auvsim.calibration.dvl", ()),
+    "align": ("auvsim.importers.align", ()),
     "stress": ("auvsim.stress.run", ()),
     "train": ("train.cli", ()),
     "evaluate": ("train.cli", ("evaluate",)),

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 from auvsim import console
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES, LABELS
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.importers.align import align_dataset
 
 from .data import Augmentation, drop_samples, train_val
 from .evaluate import evaluate, save, table
@@ -117,6 +119,27 @@ def run_finetune(args) -> dict:
     )
 
 
+def run_evaluate(args) -> None:
+    """Print (and with --out save) the table as recorded and, with --calibration, aligned."""
+    files = [("as recorded", Path(args.data), Path(args.out) if args.out else None)]
+    with tempfile.TemporaryDirectory(prefix="auvsim-align-") as tmp:
+        if args.calibration:
+            aligned = Path(tmp) / "aligned.h5"
+            align_dataset(args.data, aligned, args.calibration)
+            files.append(("aligned (each trajectory by its own calibrated latency)", aligned, None))
+            if args.out:
+                files[-1] = (*files[-1][:2], Path(args.out) / "aligned")
+        for protocol, data, out in files:
+            with open_dataset(data) as ds:
+                res = evaluate(ds, args.model, args.split, args.label, label_source=args.label_source)
+            if args.calibration:
+                print(f"--- {protocol}")
+            print(table(res))
+            if out is not None:
+                save(res, out)
+                print(f"wrote {out / 'results.json'}, {out / 'prediction.png'} and {out / 'errors.png'}")
+
+
 def _check_numbers(args) -> None:
     """Training options outside their meaningful range are refused by name."""
     for name, lo in (("epochs", 1), ("batch", 1), ("patience", 1), ("augment", 0)):
@@ -168,6 +191,12 @@ def main(argv=None) -> int:
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--out", help="folder for results.json and figures")
     p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES)
+    p.add_argument(
+        "--calibration",
+        metavar="CAL.json",
+        help="also score the aligned protocol: the data with each trajectory's DVL timing corrected by "
+        "its latency in this calibration.json of the same file (auvsim calibrate, auvsim align)",
+    )
     args = ap.parse_args(argv)
     try:
         if args.cmd in ("pretrain", "finetune"):
@@ -179,11 +208,7 @@ def main(argv=None) -> int:
         elif args.cmd == "finetune":
             hist = run_finetune(args)
         else:
-            with open_dataset(args.data) as ds:
-                res = evaluate(ds, args.model, args.split, args.label, label_source=args.label_source)
-            print(table(res))
-            if args.out:
-                save(res, Path(args.out))
+            run_evaluate(args)
             return 0
     except (DatasetError, FileNotFoundError, FileExistsError, ValueError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)

@@ -3,7 +3,9 @@
 All estimators are scored on the same label instants: windows of the longest
 window length any of them needs, each estimator reading its own last N
 samples. Least squares gets its window chosen on the training split of the
-same dataset (lowest vector RMSE over N = 2 … 10). Metrics (m/s², body FRD):
+same dataset (lowest vector RMSE over N = 2 … 10); beside it, the window that would
+have been best on the test windows themselves, labelled as an oracle (no estimator
+can choose it: it shows how much the score depends on the window's timing). Metrics (m/s², body FRD):
 vector RMSE √(mean ‖a − â‖²) and per-axis RMSE over the windows where the
 estimator gives an estimate, per-axis correlation of estimate and label (in
 the JSON); availability is that fraction.
@@ -60,6 +62,8 @@ def evaluate(
             )
         rows[name] = metrics(a, ok, test.y)
         preds[name] = (a, ok)
+    oracle = select_ls_window(test.X, test.t, test.valid, test.y, LS_CANDIDATES)
+    rows[oracle_name(oracle.window)] = metrics(*oracle.predict(test.X, test.t, test.valid), test.y) | {"oracle": True}
     return {
         "label": label,
         "label_source": label_source,
@@ -68,10 +72,15 @@ def evaluate(
         "windows": len(test),
         "window_length": n_max,
         "ls_window": ls.window,
+        "ls_oracle_window": oracle.window,
         "results": rows,
         "_preds": preds,
         "_test": test,
     }
+
+
+def oracle_name(window: int) -> str:
+    return f"LS oracle N={window} (test-chosen)"
 
 
 def prediction_figure(test, preds, label: str, max_trajectories: int = 3):
@@ -138,7 +147,7 @@ def table(res: dict) -> str:
         f"label {res['label']} ({'d/dt of body velocity' if res['label'] == 'vdot_b' else 'inertial acceleration in body'}),"
         f"{' labels by central differences,' if res.get('label_source') == 'central_difference' else ''}"
         f" {res['split']} split, {res['windows']} windows",
-        f"{'estimator':<34} {'RMSE':>8} {'x':>8} {'y':>8} {'z':>8} {'avail':>6}",
+        f"{'estimator (RMSE in m/s²)':<34} {'RMSE':>8} {'x':>8} {'y':>8} {'z':>8} {'avail':>6}",
     ]
     for name, r in res["results"].items():
         x, y, z = r["rmse_xyz"]

@@ -58,7 +58,9 @@ def fit(
     Xtr, ytr = est.inputs(train.X, train.valid), est.targets(train.y)
     Xva, yva = est.inputs(val.X, val.valid), est.targets(val.y)
     params = [p for p in est.model.parameters() if p.requires_grad]
-    opt = torch.optim.Adam(params, lr=cfg.lr)
+    # fused: one kernel for the whole update, about a fifth of a step's time less at batch 16 on
+    # one CPU thread (the same algorithm; the last bits differ from the per-tensor loop)
+    opt = torch.optim.Adam(params, lr=cfg.lr, fused=True)
     loss_fn = torch.nn.MSELoss()
     hist = {"train_loss": [], "val_loss": [], "epoch_s": []}
     best, best_state, since = np.inf, None, 0

@@ -20,7 +20,8 @@ DETERMINED_LIMITS is reported as
 undetermined (null) with the reason, not as a number.
 
 Writes DIR/calibration.json (top level: latency_s, lever_arm_m,
-misalignment_rpy_deg, scale_factor, noise_mps, per_trajectory),
+misalignment_rpy_deg, scale_factor, noise_mps, per_trajectory with each entry's
+dvl_fingerprint, data: the file fitted),
 DIR/dvl.toml (a [dvl] section for generate.py --config) and DIR/report.md
 with figures.
 """
@@ -28,6 +29,7 @@ with figures.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import re
@@ -66,6 +68,15 @@ def body_rates(t_s: np.ndarray, q_nb: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(t_s, t_mid, w_mid[:, i]) for i in range(3)])
 
 
+def dvl_fingerprint(dvl: dict) -> str:
+    """SHA-256 (hex, first 16 digits) of a trajectory's DVL stamps and body velocities as float64:
+    ties a calibration to the data it was fitted on, whatever file holds them."""
+    h = hashlib.sha256()
+    for key in ("time_s", "velocity_body_mps"):
+        h.update(np.ascontiguousarray(dvl[key], dtype="<f8").tobytes())
+    return h.hexdigest()[:16]
+
+
 class Track:
     """One trajectory's DVL pings and reference, ready for fitting (SI, body FRD)."""
 
@@ -84,6 +95,7 @@ class Track:
         )
         y = np.asarray(dvl["velocity_body_mps"], float)
         t = np.asarray(dvl["time_s"], float)
+        self.fingerprint = dvl_fingerprint(dvl)
         lock = np.asarray(dvl.get("bottom_lock", np.ones(len(t))), bool) & np.isfinite(y).all(1)
         self.lock = lock
         self.t_all = t
@@ -430,6 +442,7 @@ def calibrate(
         per.append(
             {
                 "trajectory": tr.tid,
+                "dvl_fingerprint": tr.fingerprint,
                 **{k: r[k] for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "noise_mps")},
                 "residual_rms_at_zero_mps": r["_diagnostics"]["residual_rms_at_zero_mps"],
                 "residual_rms_fitted_mps": r["_diagnostics"]["residual_rms_fitted_mps"],
@@ -438,6 +451,7 @@ def calibrate(
         )
     result = {k: pooled[k] for k in ("latency_s", "lever_arm_m", "misalignment_rpy_deg", "scale_factor", "noise_mps")}
     result["per_trajectory"] = per
+    result["data"] = str(path)
     (out / "calibration.json").write_text(json.dumps(result, indent=2, allow_nan=False))
     rnd, noise = None, None
     if randomise:

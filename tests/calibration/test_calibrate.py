@@ -44,6 +44,23 @@ def injected(tmp_path_factory):
     return d, res
 
 
+def test_aligning_removes_the_latency_the_calibration_then_finds_none(injected, tmp_path):
+    """auvsim align on a generated file, by its known latency and by its calibration: calibrating the
+    aligned copy finds a latency of 0 within the bar, the other terms unchanged (the lever arm is not
+    corrected by the alignment)."""
+    from auvsim.importers.align import align_dataset
+
+    d, r = injected
+    known = align_dataset(d / "inj.h5", tmp_path / "known.h5", known_latency=True)
+    assert list(known["latency_s"].values()) == pytest.approx([-1.3] * 3, abs=1e-9)
+    align_dataset(d / "inj.h5", tmp_path / "cal.h5", d / "out" / "calibration.json")
+    for name in ("known.h5", "cal.h5"):
+        again = calibrate(tmp_path / name, tmp_path / f"out_{name}")
+        assert again["latency_s"]["value"] == pytest.approx(0.0, abs=0.1), name
+        np.testing.assert_allclose(again["lever_arm_m"]["value"][:2], r["lever_arm_m"]["value"][:2], atol=0.1)
+        assert again["scale_factor"]["value"] == pytest.approx(r["scale_factor"]["value"], abs=0.002)
+
+
 def test_injected_errors_are_recovered(injected):
     """Latency ±0.1 s, lever arm x, y ±0.1 m and z ±0.2 m, yaw and pitch misalignment ±0.2°,
     scale ±0.002, noise ±20 % (Janus 0.03 m/s horizontal: z = 0.408 × 0.03)."""
@@ -72,7 +89,11 @@ def test_outputs_have_the_stated_keys_and_the_toml_generates(injected):
         "scale_factor",
         "noise_mps",
         "per_trajectory",
+        "data",
     ]
+    assert cal["data"] == str(d / "inj.h5")
+    # each entry names the DVL data it was fitted on (auvsim align checks it)
+    assert all(len(p["dvl_fingerprint"]) == 16 for p in cal["per_trajectory"])
     assert len(cal["per_trajectory"]) == 3 and cal["per_trajectory"][0]["lock"]["bottom_lock_fraction"] > 0.9
     report = (out / "report.md").read_text()
     for fig in ("fit_vs_latency.png", "residuals.png", "residual_vs_yaw_rate.png"):

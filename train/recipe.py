@@ -1,0 +1,97 @@
+"""The main job's training recipe for one scoring protocol: pre-train on a synthetic file, fine-tune on a
+sea file, evaluate on both test splits.
+
+A protocol is the pair of files it reads: *as recorded* (the synthetic set and the
+sea import as they are) or *aligned* (both with each trajectory's DVL timing
+corrected by `auvsim align`). Steps, all seeded, one torch thread:
+  1. pre-train the CNN-LSTM and the hybrid (least squares with its window chosen on the
+     synthetic train split, plus a bounded correction) on the synthetic train split;
+  2. evaluate both on the synthetic test split beside zero and least squares;
+  3. with a sea file: train a sea-only model, fine-tune the pre-trained one (learning rate
+     by validation loss), fine-tune the hybrid, and evaluate all of them and the
+     pre-trained models on the sea test split (least squares' window chosen on the sea
+     train split; the oracle window, chosen on the test split, beside it).
+Checkpoints: OUT/{pretrained,hybrid_pretrained,sea_only,finetuned,hybrid}/model.pt.
+`run_recipe` takes and returns plain data, so the main job runs the protocols side by side,
+one process each.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from auvsim.data.reader import open_dataset
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.least_squares import select_ls_window
+
+from .data import Augmentation, train_val
+from .evaluate import evaluate, save, table
+from .experiments import finetune_by_validation
+from .hybrid import fit_hybrid
+from .loop import TrainConfig, fit
+
+SEA_NAMES = ["pretrained (sim only)", "hybrid (sim only)", "sea-only", "pretrained + fine-tuned", "hybrid, fine-tuned"]
+
+
+def run_recipe(job: dict) -> dict:
+    """job: {"protocol", "synthetic", "sea" (path or None), "out", "label", "label_source", "seed",
+    "epochs"}; returns {"report": {...}, "tables": [(title, text), ...]}."""
+    out, seed, label, epochs = Path(job["out"]), job["seed"], job["label"], job["epochs"]
+    out.mkdir(parents=True, exist_ok=True)
+    window = CNNLSTMConfig().window
+    report, tables = {"protocol": job["protocol"]}, []
+    with open_dataset(job["synthetic"]) as syn:
+        tr, va = train_val(syn, window, label, seed=seed, label_source=job["label_source"])
+        pre = CNNLSTMEstimator(CNNLSTMConfig(), name="pretrained (sim)")
+        report["pretrain"] = _hist(
+            fit(pre, tr, va, TrainConfig(epochs=epochs, seed=seed), out / "pretrained", False, extra={"label": label})
+        )
+        ls_syn = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
+        hyb_pre = fit_hybrid(tr, va, ls_syn, seed, epochs, window=window, name="hybrid (sim)")
+        (out / "hybrid_pretrained").mkdir(exist_ok=True)
+        hyb_pre.save(out / "hybrid_pretrained" / "model.pt", label=label)
+        report["hybrid_pretrain"] = {"ls_window": ls_syn, **_hist(hyb_pre.history)}
+        res = evaluate(syn, [pre, hyb_pre], "test", label, label_source=job["label_source"])
+        save(res, out / "eval_synthetic")
+        tables.append((f"synthetic test, {job['protocol']}", table(res)))
+        report["synthetic_test"] = res["results"]
+    if job.get("sea"):
+        with open_dataset(job["sea"]) as ds:
+            tr, va = train_val(ds, window, label, augmentation=Augmentation(copies=1), seed=seed)
+            scratch = CNNLSTMEstimator(CNNLSTMConfig(), name="sea-only")
+            report["sea_only"] = _hist(
+                fit(
+                    scratch,
+                    tr,
+                    va,
+                    TrainConfig(epochs=epochs, seed=seed),
+                    out / "sea_only",
+                    False,
+                    extra={"label": label},
+                )
+            )
+            tuned, lr = finetune_by_validation(
+                out / "pretrained" / "model.pt", tr, va, seed, epochs, out / "finetuned", label
+            )
+            report["finetune"] = {"lr_chosen_by_validation": lr, **_hist(tuned.checkpoint_history)}
+            ls_sea = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
+            hyb = fit_hybrid(
+                tr, va, ls_sea, seed, epochs, init=out / "hybrid_pretrained" / "model.pt", window=window, name="hybrid"
+            )
+            (out / "hybrid").mkdir(exist_ok=True)
+            hyb.save(out / "hybrid" / "model.pt", label=label)
+            report["hybrid_finetune"] = {"ls_window": ls_sea, "lr_chosen_by_validation": hyb.lr, **_hist(hyb.history)}
+            res = evaluate(ds, [pre, hyb_pre, scratch, tuned, hyb], "test", label, names=SEA_NAMES)
+            save(res, out / "eval_sea")
+            tables.append((f"Snapir test (trajectories 8-10), {job['protocol']}", table(res)))
+            report["sea_test"] = res["results"]
+            report["sea_ls_window"] = res["ls_window"]
+            report["sea_ls_oracle_window"] = res["ls_oracle_window"]
+    return {"report": report, "tables": tables}
+
+
+def _hist(h):
+    return {k: h[k] for k in ("best_epoch", "windows_train", "windows_val", "windows_per_s") if k in h} | {
+        "best_val_loss": min(h["val_loss"]),
+        "epochs_run": len(h["val_loss"]),
+    }
