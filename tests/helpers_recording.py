@@ -53,3 +53,32 @@ def write_recording(path, latencies: dict, splits: dict | None = None, n: int = 
     """A dataset file at path with one trajectory per {id: latency_s}; splits {id: split} (default train)."""
     trajs = {tid: recording_arrays(lat, n, seed=i) for i, (tid, lat) in enumerate(latencies.items())}
     write_dataset(path, trajs, splits or dict.fromkeys(latencies, "train"), {"name": "hand", "vehicle": "hand"})
+
+
+def write_snapir_like_folder(root, leads: list[float], n: int = 120) -> None:
+    """TrajectoryK/{DVL,GT}_trajectoryK.csv folders in the Snapir A-KIT layout (shared/data/snapir_akit),
+    K = 1 … len(leads), each the hand-built vehicle with its DVL leading by leads[K-1] seconds."""
+    from pathlib import Path
+
+    r_earth = 6371000.0
+    lat0, lon0 = 0.5733, 0.6090
+    for k, lead in enumerate(leads, start=1):
+        d = Path(root) / f"Trajectory{k}"
+        d.mkdir(parents=True, exist_ok=True)
+        rec = recording_arrays(lead, n, seed=k)
+        t, tr, dv = rec["truth"]["time_s"], rec["truth"], rec["dvl"]
+        pos, eul = tr["pos_ned_m"], tr["euler_rad"]
+        v_ned = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
+        lat = lat0 + pos[:, 0] / r_earth
+        lon = lon0 + pos[:, 1] / (r_earth * np.cos(lat0))
+        gt = np.column_stack([t, lon, lat, -pos[:, 2], v_ned, eul])
+        head = "Time [s],Longitude [rad],Latitude [rad],Altitude [m],V North [m/s],V East [m/s],V Down [m/s],Roll [rad],Pitch [rad],Yaw [rad]"
+        np.savetxt(d / f"GT_trajectory{k}.csv", gt, delimiter=",", header=head, comments="", fmt="%.12g")
+        np.savetxt(
+            d / f"DVL_trajectory{k}.csv",
+            np.column_stack([dv["time_s"], dv["velocity_body_mps"]]),
+            delimiter=",",
+            header="Time [s],DVL X [m/s],DVL Y [m/s],DVL Z [m/s]",
+            comments="",
+            fmt="%.12g",
+        )

@@ -1,9 +1,10 @@
-"""Scripted mutations of the hydrodynamics: does the test suite catch wrong physics?
+"""Scripted mutations of the hydrodynamics, sensors and labels: does the test suite catch wrong physics?
 
     python tests/mutations.py [--only NAME ...] [--out docs/mutations.md]
 
 Each mutation edits the numpy model (auvsim/dynamics/hydrodynamics.py) and the compiled
-kernel (auvsim/dynamics/kernel.py, auvsim/environment/waves.py) alike, in a copy of the
+kernel (auvsim/dynamics/kernel.py, auvsim/environment/waves.py) alike, or a sensor or label
+(auvsim/sensors/), in a copy of the
 repository in a temporary folder, and runs the physics tests there; the
 working tree is never touched. A mutation is *caught* when a test fails, and
 the first failing test is reported. An unmutated run must pass first.
@@ -23,6 +24,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 HYD, KER, WAV = "auvsim/dynamics/hydrodynamics.py", "auvsim/dynamics/kernel.py", "auvsim/environment/waves.py"
+IMU, DVL = "auvsim/sensors/imu.py", "auvsim/sensors/dvl.py"
 TESTS = [
     "tests/dynamics/test_hydro_physics.py",
     "tests/dynamics/test_hydrodynamics.py",
@@ -30,6 +32,9 @@ TESTS = [
     "tests/dynamics/test_validation.py",
     "tests/environment/test_waves.py",
     "tests/dynamics/test_fin_rate_limit.py",
+    "tests/sensors/test_closed_form_labels.py",
+    "tests/sensors/test_imu_depth.py",
+    "tests/sensors/test_dvl.py",
 ]
 
 # name: [(file, old text, new text), ...]; each old text must occur exactly once
@@ -150,6 +155,35 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         (WAV, "f_fk = displaced_mass_kg * a_b", "f_fk = -displaced_mass_kg * a_b"),
         (WAV, "f[a] = m_disp * ab[a]", "f[a] = -m_disp * ab[a]"),
     ],
+    "added-mass Coriolis on the ground velocity instead of the water-relative one": [
+        (HYD, "- self.coriolis(self.M_a_T, self._E_a_flat, nu_r)", "- self.coriolis(self.M_a_T, self._E_a_flat, nu)"),
+        (KER, "_matvec(M_a, pv, PV_NUR, PV_SA, n, False)", "_matvec(M_a, pv, PV_NU, PV_SA, n, False)"),
+        (
+            KER,
+            'vehicles in the inner loop from VECTOR_MIN on."""\n',
+            'vehicles in the inner loop from VECTOR_MIN on."""\n    PV_NUR = PV_NU\n',
+        ),
+    ],
+    "wave fluid acceleration not rotated into the body frame": [
+        (WAV, 'a_b = np.einsum("nji,nj->ni", C_nb, a_fluid_ned)', "a_b = np.array(a_fluid_ned, float)"),
+        (
+            WAV,
+            "bx = R[0, 0] * ax - R[1, 0] * ay - R[2, 0] * az\n"
+            "        by = -(R[0, 1] * ax - R[1, 1] * ay - R[2, 1] * az)\n"
+            "        bz = -(R[0, 2] * ax - R[1, 2] * ay - R[2, 2] * az)\n",
+            "bx, by, bz = ax, ay, az\n",
+        ),
+    ],
+    "depth sensor ignores its lever arm": [
+        (
+            IMU,
+            "z_true = self._pos[:k, sl, 2] + (self._down[:k, sl] * self.r).sum(axis=2)",
+            "z_true = self._pos[:k, sl, 2] + 0.0",
+        ),
+    ],
+    "DVL inertial-acceleration label without ω × v": [
+        (DVL, "nu_dot[rs, sel, :3] + frames.cross(w[rs, sel], v[rs, sel])", "nu_dot[rs, sel, :3].copy()"),
+    ],
     "sign: wave added-mass force": [
         (WAV, "out = a_b @ np.asarray(M_a)[:, :3].T", "out = -(a_b @ np.asarray(M_a)[:, :3].T)"),
         (WAV, "acc += M_a[a, b] * ab[b]", "acc -= M_a[a, b] * ab[b]"),
@@ -212,10 +246,11 @@ def main(argv=None) -> int:
             shutil.rmtree(d)
     caught = sum(c for _, c, _ in rows)
     lines = [
-        "# Mutation check of the hydrodynamics",
+        "# Mutation check of the hydrodynamics, sensors and labels",
         "",
         "Made by `python tests/mutations.py` (each mutation applied to the numpy model and the compiled",
-        "kernel alike, in a copy of the repository; the physics tests run on each:",
+        "kernel alike, or to a sensor or label, in a copy of the repository; the physics and sensor tests",
+        "run on each:",
         f"`{' '.join(TESTS)}`).",
         "",
         f"**{caught} of {len(rows)} mutations caught.**",

@@ -1,10 +1,11 @@
-"""Compare main-job runs of two presets over seeds: `python -m train.preset_comparison DIR... --out FILE.md`.
+"""Compare main-job runs over seeds: `python -m train.preset_comparison DIR... --out FILE.md`.
 
 Reads each run's OUT/report.json (from `python -m train.pipeline --out OUT --preset P --seed S`)
-and writes a markdown table of the Snapir 8-10 test RMSE (vdot_b, m/s²) per preset: mean ± std
-over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM beside least squares and zero on the
-same windows, the hybrid's too, and the job's wall time. The table names the commands that made
-the runs.
+and writes a markdown table of the Snapir 8-10 test RMSE (vdot_b, m/s²) per preset and scoring
+protocol (as recorded; aligned: every trajectory's DVL timing corrected by its own calibrated
+latency): mean ± std over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM and the hybrids
+beside zero, least squares (window chosen on 1-7) and the oracle window (chosen on 8-10) on the
+same windows, and the job's wall time. The table names the commands that made the runs.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ from auvsim import console
 
 ROWS = [
     ("zero", "zero"),
-    ("least squares", "least squares"),
+    ("least squares (window chosen on 1-7)", "least squares"),
+    ("least squares, oracle window (chosen on 8-10)", "LS oracle"),
     ("sim only", "pretrained (sim only)"),
     ("hybrid, sim only", "hybrid (sim only)"),
     ("sea only", "sea-only"),
@@ -44,13 +46,17 @@ def main(argv=None) -> int:
         r = json.loads(p.read_text())
         preset = r.get("preset", "paper")
         cmds.append(f"python -m train.pipeline --out {d} --preset {preset} --seed {r['seed']}")
-        by[preset]["wall_s"].append(r.get("wall_s", float("nan")))
-        for name, res in r["sea_test"].items():
-            key = "least squares" if name.startswith("least squares") else name
-            by[preset][key].append(res["rmse"])
-    presets = sorted(by)
+        # a report of the two-protocol job (train/recipe.py), or an older one: as recorded only
+        protocols = r.get("protocols") or {"as recorded": {"sea_test": r["sea_test"]}}
+        for protocol, pr in protocols.items():
+            col = f"{preset}, {protocol}"
+            by[col]["wall_s"].append(r.get("wall_s", float("nan")))
+            for name, res in pr.get("sea_test", {}).items():
+                key = next((k for k in ("least squares", "LS oracle") if name.startswith(k)), name)
+                by[col][key].append(res["rmse"])
+    presets = list(by)  # in the order the runs name them
     lines = [
-        "# Main job by preset (Snapir 8-10, vdot_b RMSE m/s², mean ± std over seeds)",
+        "# Main job by preset and protocol (Snapir 8-10, vdot_b RMSE m/s², mean ± std over seeds)",
         "",
         "Made by `python -m train.preset_comparison " + " ".join(args.runs) + f" --out {args.out}` from:",
         "",
@@ -71,6 +77,15 @@ def main(argv=None) -> int:
         + " | ".join(f"{np.mean(by[p]['wall_s']):.0f} (max {np.max(by[p]['wall_s']):.0f})" for p in presets)
         + " |"
     )
+    lines += [
+        "",
+        "*As recorded*: the files as they are (the sea DVL leads its labels by 0.5-1.5 s, differently per",
+        "recording, so these scores also measure how well a window's timing matches that lead). *Aligned*:",
+        "each trajectory's DVL moved by its own calibrated latency (`auvsim calibrate` on that 400 s",
+        "trajectory alone, then `auvsim align`; one number per trajectory, 8-10 included), models trained",
+        "and selected on aligned 1-7. The oracle window is chosen on the test trajectories themselves:",
+        "no estimator could choose it; it shows how much of a least-squares score is timing.",
+    ]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -155,11 +155,14 @@ class CNNLSTMEstimator:
         try:
             ck = torch.load(path, map_location="cpu", weights_only=True)
         except pickle.UnpicklingError as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ValueError(
-                f"{path}: refused: the checkpoint holds objects other than tensors and plain data, "
-                f"which weights-only loading does not run ({first})"
-            ) from None
+            text = str(exc)
+            why = text.partition("WeightsUnpickler error:")[2].strip().split(". ")[0].split("\n")[0] or "unreadable"
+            if "Unsupported global" in text:
+                raise ValueError(
+                    f"{path}: refused: the checkpoint holds objects other than tensors and plain data, "
+                    f"which weights-only loading does not run ({why})"
+                ) from None
+            raise ValueError(f"{path}: not a readable checkpoint ({why})") from None
         except Exception as exc:  # a truncated file, or something else than a torch checkpoint
             raise ValueError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
         if not isinstance(ck, dict):
