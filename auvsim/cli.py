@@ -80,7 +80,14 @@ def main(argv=None) -> int:
         )
         return 2
     module, prefix = COMMANDS[cmd]
-    return _run(module, rest, prefix) or 0
+    try:
+        return _run(module, rest, prefix) or 0
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (console.Terminated), not handled by the command
+        from auvsim import console
+
+        what, code = console.stopped(exc)
+        print(f"auvsim {cmd}: {what}", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":

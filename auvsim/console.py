@@ -18,7 +18,9 @@ from __future__ import annotations
 import argparse
 import functools
 import logging
+import signal
 import sys
+import threading
 import time
 
 LOG = logging.getLogger("auvsim")
@@ -49,7 +51,28 @@ class _Parser(argparse.ArgumentParser):
         ns = super().parse_args(args, namespace)
         ns.verbose, ns.quiet = getattr(ns, "verbose", 0), getattr(ns, "quiet", False)
         configure(ns.verbose, ns.quiet)
+        handle_sigterm()
         return ns
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like Ctrl-C (a KeyboardInterrupt), so that a command cleans up
+    as it does for Ctrl-C: whole trajectories kept, a message, exit code 143 (128 + 15)."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+def handle_sigterm() -> None:
+    """From now on SIGTERM raises Terminated in the main thread (every command's parse_args calls this)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def stopped(exc: KeyboardInterrupt) -> tuple[str, int]:
+    """(what happened, exit code) for Ctrl-C (130) or SIGTERM (143)."""
+    return ("terminated (SIGTERM)", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
 
 
 def parser(**kw) -> argparse.ArgumentParser:

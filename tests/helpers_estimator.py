@@ -30,3 +30,16 @@ class SilentNaN:
 
     def predict(self, X, t, valid):
         return X[:, -1] - X[:, -2], np.ones(len(X), bool)
+
+
+class Hangs:
+    """Never returns in any time a person would wait (a hung estimator)."""
+
+    name = "hangs"
+    window = 2
+
+    def predict(self, X, t, valid):
+        import time
+
+        time.sleep(60.0)
+        return np.zeros((len(X), 3)), np.ones(len(X), bool)

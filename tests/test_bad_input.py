@@ -172,10 +172,17 @@ def test_divergence_names_the_trajectory(tmp_path, monkeypatch):
         datagen.generate(cfg, tmp_path / "d.h5", progress=False)
 
 
-@pytest.mark.parametrize("workers", [1, 2])
-def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers):
-    """Ctrl-C of the parent (one worker with its writer thread, or two workers writing into the file
-    themselves: the batches being written are finished, the rest cancelled)."""
+@pytest.mark.parametrize(
+    "workers, sig, code, said",
+    [
+        (1, signal.SIGINT, 130, "interrupted"),
+        (2, signal.SIGINT, 130, "interrupted"),
+        (1, signal.SIGTERM, 143, "terminated (SIGTERM)"),
+    ],
+)
+def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers, sig, code, said):
+    """Ctrl-C or SIGTERM of the parent (one worker with its batch writer, or two workers writing into
+    the file themselves: the batches being written are finished, the rest cancelled)."""
     out = tmp_path / "d.h5"
     args = GEN[:4] + [  # far more work than the first trajectory: interrupted long before the end
         "--trajectories",
@@ -203,10 +210,10 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers):
             except (OSError, KeyError):
                 pass
         time.sleep(0.2)
-    p.send_signal(signal.SIGINT)
+    p.send_signal(sig)
     _, err = p.communicate(timeout=60)
     assert "Traceback" not in err, err
-    assert p.returncode == 130 and "interrupted" in err and "--resume" in err, err
+    assert p.returncode == code and said in err and "--resume" in err, err
     assert partial.exists() and not out.exists()
     rc, _, err = cli(args + ["--resume"])
     assert rc == 0, err
@@ -568,3 +575,21 @@ def test_seabed_traps_are_warned_about(tmp_path):
     assert any("seabed.size_m" in w for w in seabed_warnings(validate_config(small)))
     rc, _, err = cli(GEN + ["--out", str(tmp_path / "d.h5"), "--set", "seabed.depth_m=400"])
     assert rc == 0 and "warning: seabed.depth_m" in err, err
+
+
+def test_the_estimator_timeout_is_an_option_scaled_by_the_windows(tmp_path, capsys):
+    from auvsim.estimation.interface import PREDICT_TIMEOUT_S, predict_limit_s
+    from tests.helpers_recording import write_recording
+    from train.cli import main as train_main
+
+    assert PREDICT_TIMEOUT_S == 120.0  # the documented default, per 10,000 windows
+    assert predict_limit_s(500, 120.0) == 120.0 and predict_limit_s(50_000, 120.0) == 600.0
+    write_recording(tmp_path / "r.h5", {"r01": 0.0, "r02": 0.0}, {"r01": "train", "r02": "test"}, n=80)
+    t0 = time.time()
+    argv = ["evaluate", "--model", "tests.helpers_estimator:Hangs", "--data", str(tmp_path / "r.h5")]
+    assert train_main([*argv, "--estimator-timeout", "0.5"]) == 2
+    assert time.time() - t0 < 20
+    err = capsys.readouterr().err
+    assert "estimator hangs: predict() did not return within 0.5 s" in err and "--estimator-timeout" in err
+    assert train_main([*argv, "--estimator-timeout", "0"]) == 2
+    assert "--estimator-timeout must be > 0" in capsys.readouterr().err

@@ -16,6 +16,7 @@ from auvsim import console
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES, LABELS
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.interface import PREDICT_TIMEOUT_S
 from auvsim.importers.align import align_dataset
 
 from .data import Augmentation, drop_samples, train_val
@@ -121,6 +122,8 @@ def run_finetune(args) -> dict:
 
 def run_evaluate(args) -> None:
     """Print (and with --out save) the table as recorded and, with --calibration, aligned."""
+    if not args.estimator_timeout > 0:
+        raise ValueError(f"--estimator-timeout must be > 0 s, got {args.estimator_timeout:g}")
     files = [("as recorded", Path(args.data), Path(args.out) if args.out else None)]
     with tempfile.TemporaryDirectory(prefix="auvsim-align-") as tmp:
         if args.calibration:
@@ -131,7 +134,14 @@ def run_evaluate(args) -> None:
                 files[-1] = (*files[-1][:2], Path(args.out) / "aligned")
         for protocol, data, out in files:
             with open_dataset(data) as ds:
-                res = evaluate(ds, args.model, args.split, args.label, label_source=args.label_source)
+                res = evaluate(
+                    ds,
+                    args.model,
+                    args.split,
+                    args.label,
+                    label_source=args.label_source,
+                    timeout_s=args.estimator_timeout,
+                )
             if args.calibration:
                 print(f"--- {protocol}")
             print(table(res))
@@ -191,6 +201,13 @@ def main(argv=None) -> int:
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--out", help="folder for results.json and figures")
     p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES)
+    p.add_argument(
+        "--estimator-timeout",
+        type=float,
+        default=PREDICT_TIMEOUT_S,
+        metavar="S",
+        help="seconds a model's predict() may take per 10,000 windows (at least S) before it is reported as hung",
+    )
     p.add_argument(
         "--calibration",
         metavar="CAL.json",

@@ -21,7 +21,13 @@ from auvsim import jsonio
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE
 from auvsim.data.reader import Dataset
 from auvsim.data.windows import load_windows
-from auvsim.estimation.interface import EstimatorError, call_predict, check_label, load_estimator
+from auvsim.estimation.interface import (
+    PREDICT_TIMEOUT_S,
+    EstimatorError,
+    call_predict,
+    check_label,
+    load_estimator,
+)
 from auvsim.estimation.least_squares import ZeroPredictor, select_ls_window
 from auvsim.estimation.metrics import metrics
 
@@ -37,6 +43,7 @@ def evaluate(
     names: list[str] | None = None,
     label_source: str = DEFAULT_LABEL_SOURCE,
     test_trajectories=None,
+    timeout_s: float = PREDICT_TIMEOUT_S,
 ) -> dict:
     """Score zero, least squares (window chosen on the training split, or on ls_train_trajectories)
     and each model on the `split` trajectories (or test_trajectories); label_source as in
@@ -53,7 +60,7 @@ def evaluate(
     for name, est in zip(names, ests):
         check_label(est, name, label)
     for name, est in [("zero", ZeroPredictor()), (f"least squares (N={ls.window})", ls)] + list(zip(names, ests)):
-        a, ok = call_predict(est, name, test.X, test.t, test.valid)
+        a, ok = call_predict(est, name, test.X, test.t, test.valid, timeout_s)
         bad = ok & ~np.isfinite(a).all(1)
         if bad.any():
             raise EstimatorError(

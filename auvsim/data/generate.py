@@ -723,13 +723,13 @@ class _BatchWriter:
 
     def join(self, bar, raise_error: bool = True) -> None:
         """Wait for the child; the bar counts its trajectories once they are written."""
-        interrupted = False
+        interrupted = None
         while True:  # the file is this process's again only once the child has ended
             try:
                 self.proc.join()
                 break
-            except KeyboardInterrupt:
-                interrupted = True
+            except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: raised again once the child is gone
+                interrupted = exc
         try:  # its answer (short: it fits the pipe, so the child did not wait for it to be read)
             message = self.answer.recv() if self.answer.poll() else None
         except EOFError:
@@ -738,8 +738,8 @@ class _BatchWriter:
         if message == "done":
             for _ in range(self.n):
                 bar.update()
-        if interrupted:
-            raise KeyboardInterrupt
+        if interrupted is not None:
+            raise interrupted
         if message != "done" and raise_error:
             why = message or f"it ended unexpectedly (exit code {self.proc.exitcode})"
             raise WriteFailed(f"the batch writer failed: {why}")

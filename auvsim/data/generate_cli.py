@@ -92,10 +92,11 @@ def main(argv=None) -> int:
     except ConfigError as exc:
         print(f"generate.py: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (console.Terminated)
+        what, code = console.stopped(exc)
         partial = Path(args.out).with_name(Path(args.out).name + ".partial")
         kept = f"; finished trajectories are kept in {partial} (rerun with --resume)" if partial.exists() else ""
-        print(f"generate.py: interrupted{kept}", file=sys.stderr)
-        return 130
+        print(f"generate.py: {what}{kept}", file=sys.stderr)
+        return code
     print(json.dumps(summary, indent=2))
     return 0

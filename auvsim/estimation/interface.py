@@ -88,14 +88,21 @@ class EstimatorError(ValueError):
     on another label; the message names the estimator."""
 
 
-#: seconds one predict() call may take before it is reported as hung (None: no limit)
-PREDICT_TIMEOUT_S = 600.0
+#: seconds a predict() call may take per 10,000 windows (and at least this long) before it is reported
+#: as hung; `auvsim evaluate` and `auvsim stress` take it as --estimator-timeout (None: no limit)
+PREDICT_TIMEOUT_S = 120.0
+
+
+def predict_limit_s(windows: int, timeout_s: float) -> float:
+    """The time one predict() call of `windows` windows may take: timeout_s per 10,000, at least timeout_s."""
+    return timeout_s * max(1.0, windows / 10_000)
 
 
 def call_predict(est, name: str, X, t, valid, timeout_s: float | None = PREDICT_TIMEOUT_S):
     """est.predict(X, t, valid) checked: (a [M, 3] float, available [M] bool). Raises
-    EstimatorError naming the estimator when it raises, hangs past timeout_s (run in a daemon
-    thread, abandoned on timeout), or returns anything but an [M, 3] array and an [M] mask."""
+    EstimatorError naming the estimator when it raises, hangs past predict_limit_s(M, timeout_s)
+    (run in a daemon thread, abandoned on timeout), or returns anything but an [M, 3] array and an
+    [M] mask."""
     box = {}
 
     def target():
@@ -111,9 +118,13 @@ def call_predict(est, name: str, X, t, valid, timeout_s: float | None = PREDICT_
 
         th = threading.Thread(target=target, daemon=True)
         th.start()
-        th.join(timeout_s)
+        limit = predict_limit_s(len(X), timeout_s)
+        th.join(limit)
         if th.is_alive():
-            raise EstimatorError(f"estimator {name}: predict() did not return within {timeout_s:g} s")
+            raise EstimatorError(
+                f"estimator {name}: predict() did not return within {limit:g} s for {len(X)} windows "
+                f"(--estimator-timeout {timeout_s:g} s per 10,000 windows)"
+            )
     if "exc" in box:
         e = box["exc"]
         raise EstimatorError(f"estimator {name}: predict() raised {type(e).__name__}: {e}") from None

@@ -31,7 +31,13 @@ import numpy as np
 
 from auvsim import console
 from auvsim.data.windows import windows_from_arrays
-from auvsim.estimation.interface import EstimatorError, call_predict, check_label, load_estimator
+from auvsim.estimation.interface import (
+    PREDICT_TIMEOUT_S,
+    EstimatorError,
+    call_predict,
+    check_label,
+    load_estimator,
+)
 from auvsim.estimation.metrics import metrics, rmse
 from auvsim.stress.grid import GridError, condition, load_grid, raw_grid
 from auvsim.stress.report import write_outputs
@@ -41,13 +47,13 @@ DEFAULT_ESTIMATORS = ("zero", "ls:2", "ls:4", "ls:8")
 LOG = console.logger("stress")
 
 
-def safe_predict(est, X, t, valid, name: str = "estimator"):
+def safe_predict(est, X, t, valid, name: str = "estimator", timeout_s: float = PREDICT_TIMEOUT_S):
     """(a, available, counts): never raises; NaN or infinity returned as available is counted
-    and dropped; a crash, a hang (estimators.PREDICT_TIMEOUT_S) or wrong shapes count as a crash
+    and dropped; a crash, a hang (past timeout_s per 10,000 windows) or wrong shapes count as a crash
     with its reason in counts["crash_reason"]."""
     counts = {"crashes": 0, "silent_nan": 0, "crash_reason": None}
     try:
-        a, ok = call_predict(est, name, X, t, valid)
+        a, ok = call_predict(est, name, X, t, valid, timeout_s)
     except EstimatorError as exc:  # a failing estimator is a result, not a harness failure
         counts["crashes"] = 1
         counts["crash_reason"] = str(exc)
@@ -57,7 +63,7 @@ def safe_predict(est, X, t, valid, name: str = "estimator"):
     return a, ok & ~silent, counts
 
 
-def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
+def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict, timeout_s: float = PREDICT_TIMEOUT_S):
     """Metrics per (scenario, estimator) and the per-window predictions for the figures."""
     n_max = max([int(grid["window"])] + [getattr(e, "window", 1) for e in estimators.values()])
     after = float(grid["after_outage_s"])
@@ -86,7 +92,7 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
         inside = (stamp >= t0) & (stamp < t0 + out_len) if out_len else np.zeros(len(Y), bool)
         post = (stamp >= t0 + out_len) & (stamp < t0 + out_len + after) if out_len else np.zeros(len(Y), bool)
         for ename, est in estimators.items():
-            a, ok, counts = safe_predict(est, X, T, V, ename)
+            a, ok, counts = safe_predict(est, X, T, V, ename, timeout_s)
             if counts["crash_reason"] and ename not in reported:
                 reported.add(ename)
                 LOG.warning(f"{counts['crash_reason']} (scenario {name}; counted as a crash)")
@@ -117,7 +123,9 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict):
     return rows, preds
 
 
-def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[dict]:
+def run_grid(
+    grid: dict, estimator_specs, out: Path, workers: int = 1, timeout_s: float = PREDICT_TIMEOUT_S
+) -> list[dict]:
     t0 = time.perf_counter()
     estimators = {}
     for spec in estimator_specs:
@@ -139,7 +147,7 @@ def run_grid(grid: dict, estimator_specs, out: Path, workers: int = 1) -> list[d
             for i, sim in enumerate(sims):
                 records += simulate(grid, sim, i)
                 bar.update()
-    rows, preds = evaluate_scenarios(records, estimators, grid)
+    rows, preds = evaluate_scenarios(records, estimators, grid, timeout_s)
     extra = [str(s) for s in estimator_specs if str(s) not in DEFAULT_ESTIMATORS]
     text = write_outputs(rows, preds, grid, out, time.perf_counter() - t0, extra)
     print(text)
@@ -161,7 +169,14 @@ def main(argv=None) -> int:
         help="extra estimator: checkpoint .pt, ls:N, zero or module:callable (repeatable)",
     )
     ap.add_argument("--seed", type=int, help="override the grid's seed")
-    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=1, help="processes simulating the scenarios")
+    ap.add_argument(
+        "--estimator-timeout",
+        type=float,
+        default=PREDICT_TIMEOUT_S,
+        metavar="S",
+        help="seconds an estimator's predict() may take per 10,000 windows (at least S) before it counts as hung",
+    )
     args = ap.parse_args(argv)
     try:
         raw = raw_grid(args.grid)
@@ -177,7 +192,9 @@ def main(argv=None) -> int:
         grid = load_grid(args.grid)
         if args.seed is not None:
             grid["seed"] = args.seed
-        run_grid(grid, list(DEFAULT_ESTIMATORS) + args.estimator, Path(args.out), args.workers)
+        if not args.estimator_timeout > 0:
+            raise ValueError(f"--estimator-timeout must be > 0 s, got {args.estimator_timeout:g}")
+        run_grid(grid, list(DEFAULT_ESTIMATORS) + args.estimator, Path(args.out), args.workers, args.estimator_timeout)
     except (GridError, ValueError, FileNotFoundError) as exc:
         print(f"stress: error: {exc}", file=sys.stderr)
         return 2
