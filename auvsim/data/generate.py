@@ -50,6 +50,7 @@ from auvsim.data.config import (
     to_json,
     validate_config,
 )
+from auvsim.data.resume import keep_verified, stamp_partial
 from auvsim.data.schema import (
     LIBVER,
     ScaleLinks,
@@ -555,15 +556,12 @@ def _fill(output, mode, cfg, specs, workers, client, progress, writer=None) -> s
     the indices that were already complete."""
     f = output.f
     if mode == "a":
-        if f.attrs.get("config") != to_json(cfg):
-            raise ConfigError(f"{f.filename} was started with another configuration; cannot resume it")
-        for name in list(f.get("trajectories", {})):
-            if not f[f"trajectories/{name}"].attrs.get("complete", False):
-                del f[f"trajectories/{name}"]
+        keep_verified(f, to_json(cfg), cfg)  # config, vehicle file, format, checksums
     else:
         write_root_attributes(
             f, to_json(cfg), cfg["dataset"]["seed"], {s.index: s.split for s in specs}, "vdot_b,a_inertial_b"
         )
+        stamp_partial(f, cfg)
         f.create_group("trajectories")
     done = {int(k) for k in f["trajectories"]}
     todo = [s for s in specs if s.index not in done]

@@ -821,3 +821,52 @@ def test_unknown_compression_is_named(tmp_path):
     with pytest.raises(ConfigError, match="dataset.compression: 'zstd' is not one of"):
         datagen.generate(tiny(compression="zstd"), tmp_path / "x.h5", progress=False)
     assert not list(tmp_path.iterdir())
+
+
+def _interrupted_partial(cfg, p, monkeypatch):
+    """A .partial with the first batch (2 trajectories) finished, as a run interrupted at its second."""
+    real, calls = datagen.run_batch, []
+
+    def flaky(cfg, specs):
+        calls.append(len(specs))
+        if len(calls) == 2:
+            raise KeyboardInterrupt("simulated interruption")
+        return real(cfg, specs)
+
+    monkeypatch.setattr(datagen, "run_batch", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        datagen.generate(cfg, p, progress=False, writer="inline")
+    monkeypatch.setattr(datagen, "run_batch", real)
+    return p.with_name(p.name + ".partial")
+
+
+def test_resume_refuses_an_edited_vehicle_file_and_another_format(tmp_path, monkeypatch):
+    from auvsim.vehicles.loader import resolve_vehicle_path
+
+    xml = tmp_path / "myauv.xml"
+    xml.write_text(resolve_vehicle_path("remus100_fossen").read_text())
+    cfg = tiny(vehicle=str(xml))
+    partial = _interrupted_partial(cfg, tmp_path / "v.h5", monkeypatch)
+    xml.write_text(xml.read_text().replace("</mujoco>", "<!-- edited -->\n</mujoco>"))
+    with pytest.raises(ConfigError, match="the vehicle file .*myauv.xml is not the one the run started with"):
+        datagen.generate(cfg, tmp_path / "v.h5", resume=True, progress=False)
+    with h5py.File(partial, "a") as f:
+        f.attrs["format_version"] = 7
+    with pytest.raises(ConfigError, match="written in dataset format 7"):
+        datagen.generate(cfg, tmp_path / "v.h5", resume=True, progress=False)
+    assert partial.exists()  # left as it was for the user
+
+
+def test_resume_simulates_a_damaged_trajectory_again(reference, tmp_path, monkeypatch, caplog):
+    partial = _interrupted_partial(tiny(), tmp_path / "d.h5", monkeypatch)
+    with h5py.File(partial, "r") as f:
+        d = f["trajectories/000001/truth/v_b_mps"]
+        offset, size = d.id.get_chunk_info(0).byte_offset, d.id.get_chunk_info(0).size
+    with open(partial, "r+b") as fh:  # damage a few bytes in the middle of a stored chunk
+        fh.seek(offset + size // 2)
+        fh.write(bytes(b ^ 0xFF for b in fh.read(8))[:8])
+    with caplog.at_level("WARNING"):
+        summary = datagen.generate(tiny(), tmp_path / "d.h5", resume=True, progress=False)
+    assert "trajectory 000001" in caplog.text and "damaged" in caplog.text
+    assert summary["resumed_kept"] == 1 and summary["simulated_now"] == 3
+    assert_same(arrays(reference), arrays(tmp_path / "d.h5"))
