@@ -35,7 +35,7 @@ SEA_NAMES = ["pretrained (sim only)", "hybrid (sim only)", "sea-only", "pretrain
 
 def run_recipe(job: dict) -> dict:
     """job: {"protocol", "synthetic", "sea" (path or None), "out", "label", "label_source", "seed",
-    "epochs"}; returns {"report": {...}, "tables": [(title, text), ...]}."""
+    "epochs", optional "sea_title"}; returns {"report": {...}, "tables": [(title, text), ...]}."""
     out, seed, label, epochs = Path(job["out"]), job["seed"], job["label"], job["epochs"]
     out.mkdir(parents=True, exist_ok=True)
     window = CNNLSTMConfig().window
@@ -83,7 +83,8 @@ def run_recipe(job: dict) -> dict:
             report["hybrid_finetune"] = {"ls_window": ls_sea, "lr_chosen_by_validation": hyb.lr, **_hist(hyb.history)}
             res = evaluate(ds, [pre, hyb_pre, scratch, tuned, hyb], "test", label, names=SEA_NAMES)
             save(res, out / "eval_sea")
-            tables.append((f"Snapir test (trajectories 8-10), {job['protocol']}", table(res)))
+            title = job.get("sea_title", "Snapir test (trajectories 8-10)")
+            tables.append((f"{title}, {job['protocol']}", table(res)))
             report["sea_test"] = res["results"]
             report["sea_ls_window"] = res["ls_window"]
             report["sea_ls_oracle_window"] = res["ls_oracle_window"]

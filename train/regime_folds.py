@@ -1,0 +1,281 @@
+"""Leave-one-regime-out folds on Snapir 1-10: `python -m train.regime_folds run --out runs/regimes --seeds 0`.
+
+    python -m train.regime_folds run --out runs/regimes --seeds 0 1 2 [--sea ../shared/data/snapir_akit]
+    python -m train.regime_folds report --out runs/regimes --write docs/regime_folds.md
+
+Regimes are defined from the recordings themselves by rules fixed in REGIMES (turning
+intensity, nearness to the surface, vertical-acceleration energy, DVL lead), each a set of
+whole 400 s trajectories; a trajectory may belong to several. Each fold tests on one regime
+and trains on every other trajectory of 1-10 (the last 20 % of each for validation), so
+the regime is unseen in training, in validation and in the synthetic set: per fold the
+synthetic set is rebuilt from the fold's training trajectories only, as train/clean_fold.py
+does — the `snapir_calibrated` preset with its [dvl] section from `auvsim calibrate
+--randomise` of those trajectories and, with --refit-vehicle (the default), the Snapir
+hull/rudder/fin fit (auvsim.calibration.kinematics, a 2 x 2 x 2 x 2 grid) to their
+kinematics; TRAJECTORIES x 400 s. Then the main job's recipe (train/recipe.py) for both
+protocols side by side: as recorded, and aligned (each trajectory's DVL moved by its own
+calibrated latency, auvsim align; the synthetic set by its known latencies). Every fold
+reports zero, least squares with its window chosen on the fold's training trajectories, the
+oracle window (chosen on the fold's test trajectories), the sim-only and sea-only models,
+and the fine-tuned CNN-LSTM and hybrid, all on the same windows. Sea data is imported
+into a temporary folder per run and removed after it.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from auvsim import console, jsonio, tomlio
+from auvsim.calibration import kinematics
+from auvsim.calibration.dvl import calibrate
+from auvsim.data.config import load_preset, validate_config
+from auvsim.data.generate import generate
+from auvsim.data.reader import open_dataset
+from auvsim.importers.align import align_dataset
+from auvsim.importers.snapir import import_snapir
+from auvsim.vehicles.loader import resolve_vehicle_path
+
+from .recipe import run_recipe
+
+LOG = console.logger("regimes")
+DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
+SEA = range(1, 11)
+#: synthetic trajectories per fold (400 s each)
+TRAJECTORIES = 16
+#: regime name -> (feature, comparison, threshold, what it means); fixed before any model is scored
+REGIMES = {
+    "hard turning": ("yaw_rate_p90_degps", ">", 9.0, "90th percentile of the absolute yaw rate above 9 deg/s"),
+    "shallow": ("depth_mean_m", "<", 12.0, "mean depth below 12 m (nearer the surface and its waves)"),
+    "heave": ("vdot_z_std_mps2", ">", 0.03, "vertical acceleration std above 0.03 m/s²"),
+    "short DVL lead": ("dvl_lead_s", "<", 1.0, "the DVL leads its labels by less than 1 s"),
+}
+RUDDER0 = ["1.13154", "0.5", "-2.75"]  # as train/clean_fold.py
+
+
+def features(sea_path, cal: dict) -> dict:
+    """{trajectory id: {feature: value}} of the recordings (truth at 1 Hz, per-trajectory latency)."""
+    lat = {p["trajectory"]: p["latency_s"]["value"] for p in cal["per_trajectory"]}
+    out = {}
+    with open_dataset(sea_path) as ds:
+        for tid in ds.trajectories():
+            tr = ds.load(tid, groups=("truth",))["truth"]
+            r = np.gradient(np.unwrap(tr["euler_rad"][:, 2]), tr["time_s"])
+            out[tid] = {
+                "yaw_rate_p90_degps": float(np.degrees(np.percentile(np.abs(r), 90))),
+                "depth_mean_m": float(tr["pos_ned_m"][:, 2].mean()),
+                "vdot_z_std_mps2": float(tr["vdot_b_mps2"][:, 2].std()),
+                "dvl_lead_s": float(-lat[tid]),
+            }
+    return out
+
+
+def regimes(feats: dict) -> dict:
+    """{regime: [trajectory numbers]} by the rules of REGIMES."""
+    out = {}
+    for name, (key, op, thr, _) in REGIMES.items():
+        members = [tid for tid, f in feats.items() if (f[key] > thr if op == ">" else f[key] < thr)]
+        out[name] = sorted(int(t.removeprefix("snapir")) for t in members)
+    return out
+
+
+def _spec(nums) -> str:
+    return ",".join(str(k) for k in nums)
+
+
+def synthetic_for_fold(
+    sea_path, train: list[int], out: Path, seed: int, refit_vehicle: bool, trajectories: int = TRAJECTORIES
+) -> tuple[Path, dict]:
+    """A synthetic set made from the fold's training trajectories only (module doc), and its aligned copy."""
+    spec = _spec(train)
+    calibrate(sea_path, out / "cal", spec, seed, randomise=True, command=f"regime fold, trajectories {spec}")
+    cfg = load_preset("snapir_calibrated")
+    cfg["dvl"].update(tomlio.loads((out / "cal" / "dvl.toml").read_text())["dvl"])
+    cfg["dataset"].update(trajectories=trajectories, duration_s=400.0, seed=seed)
+    made = {"dvl_from": spec}
+    if refit_vehicle:
+        t0 = time.perf_counter()
+        grid = dict(zip(kinematics.GRID, [(1.5, 2.0), (0.9, 1.0), (5.0, 10.0), (0.5, 1.0)]))
+        rudder0 = [float(x) for x in RUDDER0]
+        # the fit's "only measured" trajectories are its training ones too: the test regime is not read
+        params = kinematics.fit(sea_path, spec, spec, base_rudder=rudder0, grid=grid)["best"]["params"]
+        xml = out / "snapir_fold.xml"
+        xml.write_text(kinematics.candidate_xml(resolve_vehicle_path("snapir_a18d").read_text(), params, rudder0))
+        cfg["dataset"]["vehicle"] = str(xml)
+        made |= {"vehicle_fit": params, "vehicle_fit_s": round(time.perf_counter() - t0, 1)}
+    validate_config(cfg)
+    syn = out / "synthetic.h5"
+    generate(cfg, syn, workers=2, overwrite=True, progress=False)
+    align_dataset(syn, out / "synthetic_aligned.h5", known_latency=True, overwrite=True)
+    return syn, made
+
+
+def run(args) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="auvsim-sea-") as tmp:
+        tmp = Path(tmp)
+        whole = tmp / "snapir.h5"
+        import_snapir(args.sea, whole, train="1-10", test="")
+        cal = calibrate(whole, out / "sea_calibration", command="regime folds: every trajectory on its own")
+        feats = features(whole, cal)
+        regs = regimes(feats)
+        (out / "regimes.json").write_text(jsonio.dumps({"features": feats, "regimes": regs}, indent=2))
+        LOG.info(f"regimes: {regs}")
+        for seed in args.seeds:
+            for name in args.folds or list(regs):
+                test = regs[name]
+                train = [k for k in SEA if k not in test]
+                fold = out / f"s{seed}" / name.replace(" ", "_")
+                if (fold / "result.json").exists():
+                    continue
+                fold.mkdir(parents=True, exist_ok=True)
+                t0 = time.perf_counter()
+                LOG.info(f"seed {seed}, fold {name!r}: test {test}, train {train}")
+                sea = {"as recorded": tmp / f"{fold.name}.h5", "aligned": tmp / f"{fold.name}_aligned.h5"}
+                import_snapir(args.sea, sea["as recorded"], train=_spec(train), test=_spec(test), overwrite=True)
+                align_dataset(sea["as recorded"], sea["aligned"], cal, overwrite=True)
+                syn, made = synthetic_for_fold(
+                    sea["as recorded"], train, fold, seed, args.refit_vehicle, args.trajectories
+                )
+                jobs = [
+                    {
+                        "protocol": protocol,
+                        "synthetic": str(syn if protocol == "as recorded" else fold / "synthetic_aligned.h5"),
+                        "sea": str(sea[protocol]),
+                        "out": str(fold / protocol.replace(" ", "_")),
+                        "label": "vdot_b",
+                        "label_source": "central_difference",
+                        "seed": seed,
+                        "epochs": args.epochs,
+                        "sea_title": f"regime {name!r} (Snapir {_spec(test)})",
+                    }
+                    for protocol in ("as recorded", "aligned")
+                ]
+                with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+                    done = list(pool.map(run_recipe, jobs))
+                result = {
+                    "regime": name,
+                    "seed": seed,
+                    "test": test,
+                    "train": train,
+                    "synthetic": made,
+                    "wall_s": round(time.perf_counter() - t0, 1),
+                    "protocols": {d["report"]["protocol"]: d["report"] for d in done},
+                }
+                (fold / "result.json").write_text(jsonio.dumps(result, indent=2))
+                for d in done:
+                    for title, text in d["tables"]:
+                        print(f"--- seed {seed}, {title}\n{text}\n", flush=True)
+    return 0
+
+
+ROWS = [
+    ("zero", "zero"),
+    ("least squares, window chosen on training", "least squares"),
+    ("least squares, oracle window (test-chosen)", "LS oracle"),
+    ("sim only", "pretrained (sim only)"),
+    ("hybrid, sim only", "hybrid (sim only)"),
+    ("sea only", "sea-only"),
+    ("fine-tuned", "pretrained + fine-tuned"),
+    ("hybrid, fine-tuned", "hybrid, fine-tuned"),
+]
+
+
+def report(args) -> int:
+    out = Path(args.out)
+    meta = json.loads((out / "regimes.json").read_text())
+    results = [json.loads(p.read_text()) for p in sorted(out.glob("s*/*/result.json"))]
+    if not results:
+        print(f"regime_folds: error: no fold results under {out}", file=sys.stderr)
+        return 2
+    seeds = sorted({r["seed"] for r in results})
+    lines = [
+        "# Leave-one-regime-out folds on Snapir 1-10 (vdot_b RMSE, m/s², mean ± std over seeds)",
+        "",
+        f"Made by `python -m train.regime_folds run --out {args.out} --seeds {' '.join(map(str, seeds))}` and "
+        f"`python -m train.regime_folds report --out {args.out} --write {args.write}`.",
+        "",
+        "Each fold tests on one regime's trajectories and trains on all the others (train/regime_folds.py: the "
+        "synthetic set rebuilt from the fold's training trajectories only). *As recorded*: the files as they are; "
+        "*aligned*: each trajectory's DVL moved by its own calibrated latency (one number per 400 s trajectory, "
+        "the test trajectories' included). The oracle window is chosen on the test trajectories themselves.",
+        "",
+        "| regime | rule | trajectories |",
+        "| --- | --- | --- |",
+    ]
+    for name, (_, _, _, text) in REGIMES.items():
+        lines.append(f"| {name} | {text} | {', '.join(map(str, meta['regimes'][name]))} |")
+    lines += ["", "| trajectory | " + " | ".join(next(iter(meta["features"].values()))) + " |"]
+    lines.append("| --- |" + " --- |" * len(next(iter(meta["features"].values()))))
+    for tid, f in meta["features"].items():
+        lines.append(f"| {tid} | " + " | ".join(f"{v:.3g}" for v in f.values()) + " |")
+    for name in REGIMES:
+        rs = [r for r in results if r["regime"] == name]
+        if not rs:
+            continue
+        lines += ["", f"## {name} (test {', '.join(map(str, rs[0]['test']))}; n = {len(rs)} seeds)", ""]
+        lines += ["| estimator | as recorded | aligned |", "| --- | --- | --- |"]
+        for label, key in ROWS:
+            cells = []
+            for protocol in ("as recorded", "aligned"):
+                v = [
+                    res["rmse"]
+                    for r in rs
+                    for k, res in r["protocols"][protocol]["sea_test"].items()
+                    if k.startswith(key) or k == key
+                ]
+                cells.append(f"{np.mean(v):.4f} ± {np.std(v):.4f}" if v else "-")
+            lines.append(f"| {label} | {cells[0]} | {cells[1]} |")
+        windows = {p: sorted({r["protocols"][p]["sea_ls_window"] for r in rs}) for p in ("as recorded", "aligned")}
+        oracle = {
+            p: sorted({r["protocols"][p]["sea_ls_oracle_window"] for r in rs}) for p in ("as recorded", "aligned")
+        }
+        lines.append(
+            f"| least-squares window: chosen / oracle | {windows['as recorded']} / {oracle['as recorded']} "
+            f"| {windows['aligned']} / {oracle['aligned']} |"
+        )
+        lines.append(f"| fold wall time [s] | {np.mean([r['wall_s'] for r in rs]):.0f} | |")
+    text = "\n".join(lines) + "\n"
+    if args.write:
+        Path(args.write).write_text(text)
+    print(text)
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = console.parser(prog="python -m train.regime_folds", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("run", help="train and score every regime fold")
+    p.add_argument("--out", required=True, help="output folder (folds already done there are kept)")
+    p.add_argument("--sea", default=str(DEFAULT_SEA), help="Snapir A-KIT folder")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0], help="dataset and training seeds")
+    p.add_argument("--folds", nargs="*", help=f"regimes to run (default all: {', '.join(REGIMES)})")
+    p.add_argument("--epochs", type=int, default=30, help="training epochs (the paper's 30)")
+    p.add_argument("--trajectories", type=int, default=TRAJECTORIES, help="synthetic 400 s trajectories per fold")
+    p.add_argument(
+        "--no-refit-vehicle",
+        dest="refit_vehicle",
+        action="store_false",
+        help="keep the Snapir vehicle fitted on 1-7 instead of refitting it on each fold's training trajectories",
+    )
+    p = sub.add_parser("report", help="the markdown table of the folds run")
+    p.add_argument("--out", required=True, help="the run's output folder")
+    p.add_argument("--write", help="markdown file to write (e.g. docs/regime_folds.md)")
+    args = ap.parse_args(argv)
+    try:
+        return run(args) if args.cmd == "run" else report(args)
+    except (ValueError, FileNotFoundError, OSError) as exc:
+        print(f"regime_folds: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
