@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset
@@ -321,3 +322,20 @@ def test_central_difference_labels_are_the_2s_average_of_the_dynamics_accelerati
         assert len(w) > 0 and np.isfinite(w.y).all()
         with pytest.raises(ValueError, match="label source"):
             load_windows(ds, "test", 10, "vdot_b", label_source="magic")
+
+
+def test_the_same_seed_and_thread_count_give_the_same_checkpoint(tmp_path):
+    """Training twice from the same seed, on one torch thread, gives bit-identical weights and history;
+    another seed does not (so the comparison can fail)."""
+
+    def train(seed, out):
+        est = CNNLSTMEstimator(CNNLSTMConfig(), seed=seed)
+        fit(est, ramp_split(600), ramp_split(100, seed=1), TrainConfig(epochs=3, seed=seed), out, progress=False)
+        return CNNLSTMEstimator.load(out / "model.pt")
+
+    a, b, c = train(0, tmp_path / "a"), train(0, tmp_path / "b"), train(1, tmp_path / "c")
+    sa, sb, sc = (e.model.state_dict() for e in (a, b, c))
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    assert a.checkpoint["history"]["val_loss"] == b.checkpoint["history"]["val_loss"]
+    assert a.checkpoint["history"]["config"]["threads"] == 1
+    assert not all(torch.equal(sa[k], sc[k]) for k in sa)
