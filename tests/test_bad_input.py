@@ -593,3 +593,23 @@ def test_the_estimator_timeout_is_an_option_scaled_by_the_windows(tmp_path, caps
     assert "estimator hangs: predict() did not return within 0.5 s" in err and "--estimator-timeout" in err
     assert train_main([*argv, "--estimator-timeout", "0"]) == 2
     assert "--estimator-timeout must be > 0" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not SNAPIR.exists(), reason="Snapir sea data not beside the repository")
+def test_a_time_unit_off_by_1000_or_yaw_in_degrees_is_named_and_force_imports_it(tmp_path, caplog):
+    """The mapping declares ms while the data are in s: every interval is 1 ms, inside the plausible
+    range, but the velocities then change at thousands of times an AUV's acceleration. Yaw in degrees
+    declared as rad: a yaw rate of hundreds of deg/s. --force imports with the warnings."""
+    d = _trajectory1(tmp_path)
+    files = {"dvl": d / "DVL_trajectory1.csv", "truth": d / "GT_trajectory1.csv"}
+    text = (ROOT / "auvsim/importers/mappings/snapir_akit.toml").read_text()
+    ms = tmp_path / "ms.toml"
+    ms.write_text(text.replace('time = ["Time [s]", "s"]', 'time = ["Time [s]", "ms"]'))
+    with pytest.raises(RecordingError, match=r"imply accelerations of .* m/s² .*is the time in the unit declared"):
+        import_recording(files, load_mapping(str(ms)))
+    with caplog.at_level("WARNING"):
+        tr = import_recording(files, load_mapping(str(ms)), force=True)
+    assert "imported anyway: --force" in caplog.text and len(tr["dvl"]["time_s"]) == 400
+    _rewrite(files["truth"], lambda h, r: np.where(np.arange(r.shape[1]) == h.index("Yaw [rad]"), np.rad2deg(r), r))
+    with pytest.raises(RecordingError, match=r"truth yaw: rates of .* deg/s"):
+        import_recording(files, load_mapping("snapir_akit"))

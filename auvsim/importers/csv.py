@@ -26,7 +26,7 @@ from auvsim import console, frames
 from auvsim.data.config import ConfigError
 from auvsim.data.generate import check_output_path
 from auvsim.importers.mapping import MappingError, load_mapping
-from auvsim.importers.recording import RecordingError, build_trajectory, parse_ranges, write_dataset
+from auvsim.importers.recording import FORCE_HELP, RecordingError, build_trajectory, parse_ranges, write_dataset
 from auvsim.sensors.dvl import rotation_rpy
 
 
@@ -123,12 +123,13 @@ def select_splits(count: int, what: str, train: str = "", val: str = "", test: s
     return splits or {k: "train" for k in range(1, count + 1)}
 
 
-def labelled_trajectory(dvl: dict, truth: dict) -> dict:
-    """A trajectory with truth and labels at the DVL stamps (recording.build_trajectory), dropouts kept."""
+def labelled_trajectory(dvl: dict, truth: dict, force: bool = False) -> dict:
+    """A trajectory with truth and labels at the DVL stamps (recording.build_trajectory), dropouts kept;
+    force: implausible units warned about instead of refused."""
     lock = dvl["bottom_lock"].astype(bool)
     v = dvl["velocity_body_mps"]
     proxy = {"time_s": dvl["time_s"], "vx": v[:, 0], "vy": v[:, 1], "vz": v[:, 2]}
-    tr = build_trajectory(proxy, truth, "rad")
+    tr = build_trajectory(proxy, truth, "rad", force)
     tr["dvl"].update(velocity_dvl_mps=dvl["velocity_dvl_mps"], velocity_body_mps=v, bottom_lock=lock.astype(np.uint8))
     for k, val in dvl.items():
         tr["dvl"].setdefault(k, val)
@@ -170,7 +171,7 @@ def find_recordings(paths: list, mapping: dict) -> list[tuple[str, dict]]:
     return recs
 
 
-def import_recording(files: dict, mapping: dict) -> dict:
+def import_recording(files: dict, mapping: dict, force: bool = False) -> dict:
     """One recording's groups: {"dvl": ...} or {"truth": ..., "dvl": ...}."""
     dvl = None
     if mapping["dvl"]:
@@ -181,11 +182,11 @@ def import_recording(files: dict, mapping: dict) -> dict:
     truth = truth_columns(read_columns(files["truth"], mapping["truth"]["fields"]))
     if dvl is None:
         raise RecordingError(f"{mapping['path']}: a [truth] section without [dvl]: nothing to estimate from")
-    return labelled_trajectory(dvl, truth)
+    return labelled_trajectory(dvl, truth, force)
 
 
 def import_csv_recordings(
-    paths, mapping_path, out, train="", val="", test="", overwrite=False, ids=None, source=None
+    paths, mapping_path, out, train="", val="", test="", overwrite=False, ids=None, source=None, force=False
 ) -> dict:
     """Import recordings through a mapping into one dataset file. Splits by 1-based recording
     number in (natural) name order: with none given every recording is imported as train;
@@ -203,7 +204,7 @@ def import_csv_recordings(
             continue
         tid = ids(k, rid) if ids else rid
         try:
-            trajs[tid] = import_recording(files, mapping)
+            trajs[tid] = import_recording(files, mapping, force)
         except RecordingError as exc:
             raise RecordingError(f"{rid}: {exc}") from None
         split_of[tid] = splits[k]
@@ -238,11 +239,12 @@ def main(argv=None) -> int:
     ap.add_argument("--train", default="", help="recordings (1-based, e.g. 1-7) for training (none given: all)")
     ap.add_argument("--val", default="")
     ap.add_argument("--test", default="")
-    ap.add_argument("--overwrite", action="store_true")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
     args = ap.parse_args(argv)
     try:
         summary = import_csv_recordings(
-            args.paths, args.mapping, args.out, args.train, args.val, args.test, args.overwrite
+            args.paths, args.mapping, args.out, args.train, args.val, args.test, args.overwrite, force=args.force
         )
     except (RecordingError, MappingError) as exc:
         print(f"auvsim import csv: error: {exc}", file=sys.stderr)

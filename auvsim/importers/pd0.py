@@ -47,7 +47,7 @@ from auvsim.importers.csv import (
 )
 from auvsim.importers.mapping import MappingError, load_mapping
 from auvsim.importers.pd0_format import PD0Error, PD0Reading, read_pd0
-from auvsim.importers.recording import RecordingError, write_dataset
+from auvsim.importers.recording import FORCE_HELP, RecordingError, write_dataset
 from auvsim.sensors.dvl import rotation_rpy
 
 #: instrument (X, Y, Z) -> DVL FRD for a downward-looking RDI head with beam 3 forward
@@ -213,6 +213,7 @@ def import_pd0(
     test="",
     overwrite=False,
     fit_latency=True,
+    force=False,
 ) -> dict:
     """Import PD0 files (one trajectory each, id = file stem) into a dataset; see the module doc.
     `reference`: one navigation CSV per file (or None); splits by 1-based file number as in
@@ -247,7 +248,7 @@ def import_pd0(
             dvl, truth, more = align_reference(dvl, truth, m["truth"]["fields"]["time"]["origin"], r)
             notes += more
             try:
-                groups = labelled_trajectory(dvl, truth)
+                groups = labelled_trajectory(dvl, truth, force)
             except RecordingError as exc:
                 raise RecordingError(f"{f} with {ref}: {exc}") from None
         else:
@@ -332,7 +333,8 @@ def main(argv=None) -> int:
     ap.add_argument("--train", default="", help="files (1-based, e.g. 1-4) for training (none given: all)")
     ap.add_argument("--val", default="")
     ap.add_argument("--test", default="")
-    ap.add_argument("--overwrite", action="store_true")
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
     args = ap.parse_args(argv)
     try:
         A = INST_TO_DVL_DOWN if args.inst_to_dvl is None else _matrix(args.inst_to_dvl)
@@ -349,6 +351,7 @@ def main(argv=None) -> int:
             args.val,
             args.test,
             args.overwrite,
+            force=args.force,
         )
     except (PD0Error, RecordingError, MappingError) as exc:
         print(f"auvsim import pd0: error: {exc}", file=sys.stderr)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import frames
+from auvsim import console, frames
 from auvsim.data.labels import differentiated_labels
 from auvsim.data.schema import (
     annotate_dataset,
@@ -29,6 +29,7 @@ from auvsim.data.schema import (
     write_root_attributes,
 )
 
+LOG = console.logger("import")
 WGS84_A = 6378137.0
 WGS84_E2 = 6.69437999014e-3
 
@@ -48,12 +49,36 @@ def lla_to_ned(lat, lon, alt):
 
 #: plausible sampling intervals of a navigation or DVL recording [s]
 PLAUSIBLE_INTERVAL_S = (1e-3, 60.0)
+#: the largest acceleration [m/s²] (99th percentile of |Δv/Δt| between rows) an AUV's navigation
+#: solution plausibly shows; sea-state heave stays below 1 m/s², manoeuvres below 0.5
+MAX_NAV_ACCEL_MPS2 = 2.0
+#: the same for the DVL velocity, whose 0.02 m/s noise at 1 Hz adds about 0.03 m/s²
+MAX_DVL_ACCEL_MPS2 = 5.0
+#: the largest attitude rate [deg/s] (99th percentile of roll, pitch, yaw rates between rows)
+MAX_ATTITUDE_RATE_DEGPS = 60.0
 
 
-def check_plausible(dvl: dict, truth: dict, angle_unit: str) -> None:
-    """Refuse recordings whose units are evidently not the ones declared: too few rows,
-    sampling intervals outside PLAUSIBLE_INTERVAL_S (time in ms?), roll or pitch beyond ±90°
-    (degrees read as radians?), DVL speed far from the navigation speed (mm/s, cm/s?)."""
+#: the --force option of the importers
+FORCE_HELP = "import a recording whose units look implausible (accelerations, rates, speeds), with a warning"
+
+
+def _p99_rate(x: np.ndarray, t: np.ndarray) -> float:
+    """99th percentile of |Δx/Δt| between consecutive rows where both are finite (x [K] or [K, n])."""
+    x = np.asarray(x, float).reshape(len(t), -1)
+    dt = np.diff(t)
+    d = np.linalg.norm(np.diff(x, axis=0), axis=1)
+    ok = np.isfinite(d) & (dt > 0)
+    return float(np.percentile(d[ok] / dt[ok], 99)) if ok.sum() >= 3 else 0.0
+
+
+def check_plausible(dvl: dict, truth: dict, angle_unit: str, force: bool = False) -> list[str]:
+    """Refuse recordings whose units are evidently not the ones declared: sampling intervals outside
+    PLAUSIBLE_INTERVAL_S (time in ms?), roll or pitch beyond ±90° (degrees read as radians?), DVL speed
+    far from the navigation speed (mm/s, cm/s?), accelerations implied by the time base beyond
+    MAX_NAV_ACCEL_MPS2 / MAX_DVL_ACCEL_MPS2 and attitude rates beyond MAX_ATTITUDE_RATE_DEGPS (a time
+    or angle unit off by 1000 or 57). With force, these become warnings (returned and logged); too
+    few rows, or a DVL with no finite velocity, are refused always."""
+    problems = []
     for name, rec in (("DVL", dvl), ("truth", truth)):
         n = len(rec["time_s"])
         if n < 3:
@@ -61,7 +86,7 @@ def check_plausible(dvl: dict, truth: dict, angle_unit: str) -> None:
         dt = float(np.median(np.diff(rec["time_s"])))
         lo, hi = PLAUSIBLE_INTERVAL_S
         if not lo <= dt <= hi:
-            raise RecordingError(
+            problems.append(
                 f"{name} time: median sampling interval {dt:g} s is outside [{lo:g}, {hi:g}] s "
                 "(time in milliseconds, or another unit?)"
             )
@@ -69,7 +94,7 @@ def check_plausible(dvl: dict, truth: dict, angle_unit: str) -> None:
     for col in ("roll", "pitch"):
         worst = float(np.max(np.abs(truth[col]))) * k
         if worst > np.pi / 2 + 1e-6:
-            raise RecordingError(
+            problems.append(
                 f"truth {col}: {worst:.3g} rad exceeds 90 degrees "
                 f"(angles declared in {angle_unit}; are they in the other unit?)"
             )
@@ -79,15 +104,46 @@ def check_plausible(dvl: dict, truth: dict, angle_unit: str) -> None:
         raise RecordingError("DVL: every row is a dropout (no finite velocity)")
     dv = float(np.nanmedian(speed))
     if nav > 0.2 and not 0.5 <= dv / nav <= 2.0:
-        raise RecordingError(
+        problems.append(
             f"DVL speed (median {dv:.3g}) is {dv / nav:.3g} x the navigation speed "
             f"(median {nav:.3g} m/s): are the DVL velocities in m/s?"
         )
+    t = np.asarray(truth["time_s"], float)
+    a_nav = _p99_rate(np.column_stack([truth["vn"], truth["ve"], truth["vd"]]), t)
+    if a_nav > MAX_NAV_ACCEL_MPS2:
+        problems.append(
+            f"truth: the velocities and the time base imply accelerations of {a_nav:.3g} m/s² (99th "
+            f"percentile), more than an AUV's {MAX_NAV_ACCEL_MPS2:g}: is the time in the unit declared, "
+            "and the velocity in m/s?"
+        )
+    a_dvl = _p99_rate(np.column_stack([dvl["vx"], dvl["vy"], dvl["vz"]]), np.asarray(dvl["time_s"], float))
+    if a_dvl > MAX_DVL_ACCEL_MPS2:
+        problems.append(
+            f"DVL: the velocities and the time base imply accelerations of {a_dvl:.3g} m/s² (99th "
+            f"percentile), more than {MAX_DVL_ACCEL_MPS2:g}: is the DVL time in the unit declared?"
+        )
+    for col in ("roll", "pitch", "yaw"):
+        rate = np.degrees(_p99_rate(np.unwrap(np.asarray(truth[col], float) * k), t))
+        if rate > MAX_ATTITUDE_RATE_DEGPS:
+            problems.append(
+                f"truth {col}: rates of {rate:.3g} deg/s (99th percentile), more than {MAX_ATTITUDE_RATE_DEGPS:g}: "
+                f"are the angles in {angle_unit} and the time in the unit declared?"
+            )
+    if problems and not force:
+        raise RecordingError(
+            problems[0]
+            + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else "")
+            + "; pass --force to import it anyway"
+        )
+    for p in problems:
+        LOG.warning(f"warning: {p} (imported anyway: --force)")
+    return problems
 
 
-def build_trajectory(dvl: dict, truth: dict, angle_unit: str = "rad") -> dict:
-    """Arrays of one trajectory in the dataset layout: {"truth": {...}, "dvl": {...}}."""
-    check_plausible(dvl, truth, angle_unit)
+def build_trajectory(dvl: dict, truth: dict, angle_unit: str = "rad", force: bool = False) -> dict:
+    """Arrays of one trajectory in the dataset layout: {"truth": {...}, "dvl": {...}}; force: implausible
+    units are warned about instead of refused (check_plausible)."""
+    check_plausible(dvl, truth, angle_unit, force)
     k = 1.0 if angle_unit == "rad" else np.pi / 180
     t = truth["time_s"]
     eul = np.column_stack([truth["roll"], truth["pitch"], truth["yaw"]]) * k

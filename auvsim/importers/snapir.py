@@ -16,10 +16,10 @@ from pathlib import Path
 from auvsim import console
 from auvsim.importers.csv import import_csv_recordings
 from auvsim.importers.mapping import MappingError
-from auvsim.importers.recording import RecordingError, parse_ranges
+from auvsim.importers.recording import FORCE_HELP, RecordingError, parse_ranges
 
 
-def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool = False) -> dict:
+def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool = False, force: bool = False) -> dict:
     """Import Snapir A-KIT trajectories (folders TrajectoryK) with the given split, through the
     shipped mapping importers/mappings/snapir_akit.toml; ids snapir01 ... by folder number."""
     root = Path(root)
@@ -38,6 +38,7 @@ def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool =
             overwrite,
             ids=lambda k, rid: f"snapir{int(rid.removeprefix('Trajectory')):02d}",
             source={"name": "snapir_akit", "vehicle": "snapir", "root": str(root)},
+            force=force,
         )
     except MappingError as exc:
         raise RecordingError(str(exc)) from None
@@ -51,9 +52,15 @@ def main(argv=None) -> int:
     ap.add_argument("--val", default="")
     ap.add_argument("--test", default="8-10")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
     args = ap.parse_args(argv)
     try:
-        print(json.dumps(import_snapir(args.root, args.out, args.train, args.val, args.test, args.overwrite), indent=2))
+        print(
+            json.dumps(
+                import_snapir(args.root, args.out, args.train, args.val, args.test, args.overwrite, args.force),
+                indent=2,
+            )
+        )
     except RecordingError as exc:
         print(f"auvsim import snapir: error: {exc}", file=sys.stderr)
         return 2
