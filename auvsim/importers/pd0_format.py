@@ -151,26 +151,10 @@ def read_pd0(path) -> PD0Reading:
     raw = path.read_bytes()
     buf = np.frombuffer(raw, np.uint8)
     n = len(raw)
-    starts = np.flatnonzero((buf[:-1] == 0x7F) & (buf[1:] == 0x7F)) if n > 1 else np.zeros(0, int)
-    rows, notes = [], []
-    pos, covered, bad_ck, partial = 0, 0, 0, False
-    first_overruns = False
-    for p in starts:
-        p = int(p)
-        if p < pos or p + 6 > n:
-            continue
-        length = raw[p + 2] | (raw[p + 3] << 8)
-        if length < 6 or p + length + 2 > n:
-            if p + length + 2 > n and length >= 6:
-                partial = True
-                first_overruns |= p == 0
-            continue
-        if (int(buf[p : p + length].sum(dtype=np.int64)) & 0xFFFF) != (raw[p + length] | (raw[p + length + 1] << 8)):
-            bad_ck += 1
-            continue
-        ens = raw[p : p + length]
-        rows.append(_ensemble(ens, length))
-        pos = p + length + 2
+    accepted, partial, first_overruns, bad_ck = _scan(buf)
+    rows, notes, covered = [], [], 0
+    for p, length in accepted:
+        rows.append(_ensemble(raw[p : p + length], length))
         covered += length + 2
     if not rows:
         what = (
@@ -182,6 +166,23 @@ def read_pd0(path) -> PD0Reading:
     rows = [r for r in rows if r is not None]
     if not rows:
         raise PD0Error(f"{path}: no ensemble holds both a fixed and a variable leader")
+    undefined = sorted({f for r in rows for f in r["undefined"]})
+    kept = [r for r in rows if not r["undefined"]]
+    if len(kept) < len(rows):
+        notes.append(
+            f"{len(rows) - len(kept)} ensemble(s) with values the PD0 format does not define were skipped "
+            f"({', '.join(undefined)})"
+        )
+    seen, rows = set(), []
+    for r in kept:  # a record written twice (same ensemble number and clock) is kept once
+        key = (r["number"], r["clock"])
+        if key not in seen:
+            seen.add(key)
+            rows.append(r)
+    if len(rows) < len(kept):
+        notes.append(f"{len(kept) - len(rows)} repeated ensemble(s) (same number and clock) were dropped")
+    if not rows:
+        raise PD0Error(f"{path}: every ensemble holds values the PD0 format does not define ({', '.join(undefined)})")
     if partial:
         notes.append("the last ensemble is incomplete (file cut short) and was skipped")
     if bad_ck:
@@ -190,6 +191,43 @@ def read_pd0(path) -> PD0Reading:
     if skipped and not partial:
         notes.append(f"{skipped} byte(s) outside complete ensembles were skipped")
     return _assemble(path, rows, notes, skipped, bad_ck)
+
+
+def _scan(buf: np.ndarray):
+    """The complete ensembles of a PD0 byte string, in one pass of numpy over every 7F 7F candidate
+    (linear in the file size, whatever its bytes): a candidate is an ensemble when its length fits the
+    file and its checksum (the byte sum mod 2^16, from a running uint16 sum) matches; candidates that
+    start inside an accepted ensemble are not looked at. Returns ([(start, length)], whether a
+    candidate overruns the file's end, whether the first one at byte 0 does, bad-checksum count)."""
+    n = len(buf)
+    starts = np.flatnonzero((buf[:-1] == 0x7F) & (buf[1:] == 0x7F)) if n > 1 else np.zeros(0, np.int64)
+    starts = starts[starts + 6 <= n]
+    length = buf[starts + 2].astype(np.int64) | (buf[starts + 3].astype(np.int64) << 8)
+    fits = (length >= 6) & (starts + length + 2 <= n)
+    over = (length >= 6) & ~fits
+    run = np.cumsum(buf, dtype=np.uint16)  # wraps mod 2^16: the checksum's own arithmetic
+    p, L = starts[fits], length[fits]
+    before = np.where(p > 0, run[np.maximum(p - 1, 0)], 0).astype(np.uint16)
+    total = (run[p + L - 1] - before).astype(np.uint16)
+    stored = buf[p + L].astype(np.uint16) | (buf[p + L + 1].astype(np.uint16) << 8)
+    good = total == stored
+    accepted, end = [], 0
+    for q, m in zip(p[good].tolist(), L[good].tolist()):
+        if q >= end:
+            accepted.append((q, m))
+            end = q + m + 2
+    spans = np.array([(a, a + m + 2) for a, m in accepted], np.int64).reshape(-1, 2)
+
+    def outside(x):  # candidates not inside an accepted ensemble (the ones a reader would look at)
+        if not len(spans):
+            return np.ones(len(x), bool)
+        i = np.searchsorted(spans[:, 0], x, side="right") - 1
+        return (i < 0) | (x >= spans[np.maximum(i, 0), 1])
+
+    bad_ck = int(outside(p[~good]).sum()) if len(p) else 0
+    partial = bool(outside(starts[over]).any()) if over.any() else False
+    first_overruns = bool(over.any() and starts[over][0] == 0)
+    return accepted, partial, first_overruns, bad_ck
 
 
 def _ensemble(ens: bytes, length: int):
@@ -220,6 +258,18 @@ def _ensemble(ens: bytes, length: int):
         "roll": _i16(ens, vl + 22) / 100,
         "bt": None,
     }
+    fixed = row["fixed"]
+    row["undefined"] = [
+        name
+        for name, bad in (
+            ("beam angle code 3", np.isnan(fixed["beam_angle"])),
+            ("number of beams", fixed["n_beams"] not in (3, 4)),
+            ("heading >= 360 deg", not 0 <= row["heading"] < 360),
+            ("|pitch| > 90 deg", abs(row["pitch"]) > 90),
+            ("|roll| > 180 deg", abs(row["roll"]) > 180),
+        )
+        if bad
+    ]
     if bt is not None and bt + 44 <= length:
         rng = np.array([_u16(ens, bt + 16 + 2 * i) for i in range(4)], float)
         if bt + 81 <= length:  # range MSBs (bytes 77-80) on firmware that writes them
@@ -232,6 +282,8 @@ def _ensemble(ens: bytes, length: int):
             "pg": np.array([ens[bt + 40 + i] for i in range(4)]),
             "corr_min": ens[bt + 6],
         }
+        if (row["bt"]["pg"] > 100).any():
+            row["undefined"].append("percent good > 100")
     return row
 
 

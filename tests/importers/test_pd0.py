@@ -19,7 +19,7 @@ from auvsim.cli import main as auvsim
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.data.windows import load_windows
 from auvsim.importers.pd0 import INST_TO_DVL_DOWN, attitude_matrix, beam_validity, bottom_velocity_instrument
-from auvsim.importers.pd0_format import beam_to_instrument, read_pd0
+from auvsim.importers.pd0_format import PD0Error, beam_to_instrument, read_pd0
 from auvsim.importers.pd0_writer import encode_ensemble, pd0_bytes
 
 PD0 = Path(__file__).resolve().parents[3] / "shared" / "data" / "pd0"
@@ -292,3 +292,45 @@ def test_import_with_reference_navigation(tmp_path):
     expect = np.gradient(v_dvl, t, axis=0)
     assert np.abs(d["vdot_b_mps2"] - expect).max() < 1e-6
     assert len(w.y) == len(t) - 2
+
+
+def _patch_heading(data: bytearray, k: int, heading_hundredths: int) -> None:
+    """Set ensemble k's variable-leader heading (bytes 18-19) and fix its checksum."""
+    from auvsim.importers.pd0_format import VARIABLE_LEADER, _scan
+
+    start, length = _scan(np.frombuffer(bytes(data), np.uint8))[0][k]
+    for j in range(data[start + 5]):
+        off = start + (data[start + 6 + 2 * j] | (data[start + 7 + 2 * j] << 8))
+        if (data[off] | (data[off + 1] << 8)) == VARIABLE_LEADER:
+            data[off + 18 : off + 20] = heading_hundredths.to_bytes(2, "little")
+    ck = sum(data[start : start + length]) & 0xFFFF
+    data[start + length : start + length + 2] = ck.to_bytes(2, "little")
+
+
+def test_undefined_values_and_repeated_ensembles_are_dropped_by_name(tmp_path):
+    t, _, beams, rng = _track()
+    data = bytearray(pd0_bytes(t, beams, rng))
+    size = len(data) // len(t)
+    _patch_heading(data, 7, 40000)  # 400.00 deg: not a heading
+    data[12 * size : 12 * size] = data[12 * size : 13 * size]  # ensemble 12 written twice
+    f = tmp_path / "odd.000"
+    f.write_bytes(bytes(data))
+    r = read_pd0(f)
+    assert len(r) == len(t) - 1 and 8 not in r.number  # ensemble numbers start at 1
+    assert list(r.number).count(13) == 1
+    assert any("do not define" in n or "does not define" in n for n in r.notes)
+    assert any("heading >= 360" in n for n in r.notes) and any("repeated" in n for n in r.notes)
+
+
+@pytest.mark.parametrize("pattern", [b"\x7f", b"\x7f\x7f\x06\x00", b"\x7f\x7f\xff\xff"])
+def test_adversarial_bytes_are_scanned_in_linear_time(tmp_path, pattern):
+    """8 MB of 7F 7F headers: every byte a candidate with a long claimed length (quadratic for a
+    scan that sums each candidate's bytes: hours); refused by name within the bound."""
+    import time
+
+    f = tmp_path / "junk.000"
+    f.write_bytes(pattern * (8_000_000 // len(pattern)))
+    t0 = time.perf_counter()
+    with pytest.raises(PD0Error, match="another format"):
+        read_pd0(f)
+    assert time.perf_counter() - t0 < 30
