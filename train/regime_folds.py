@@ -10,9 +10,9 @@ and trains on every other trajectory of 1-10 (the last 20 % of each for validati
 the regime is unseen in training, in validation and in the synthetic set: per fold the
 synthetic set is rebuilt from the fold's training trajectories only, as train/clean_fold.py
 does — the `snapir_calibrated` preset with its [dvl] section from `auvsim calibrate
---randomise` of those trajectories and, with --refit-vehicle (the default), the Snapir
-hull/rudder/fin fit (auvsim.calibration.kinematics, a 2 x 2 x 2 x 2 grid) to their
-kinematics; TRAJECTORIES x 400 s. Then the main job's recipe (train/recipe.py) for both
+--randomise` of those trajectories and (unless --no-refit-vehicle) the Snapir
+hull/rudder/fin fit (auvsim.calibration.kinematics, a 2 x 2 x 2 x 2 grid, FIT_TRAJECTORIES
+simulated per candidate) to their kinematics; TRAJECTORIES x 400 s. Then the main job's recipe (train/recipe.py) for both
 protocols side by side: as recorded, and aligned (each trajectory's DVL moved by its own
 calibrated latency, auvsim align; the synthetic set by its known latencies). Every fold
 reports zero, least squares with its window chosen on the fold's training trajectories, the
@@ -48,8 +48,9 @@ from .recipe import run_recipe
 LOG = console.logger("regimes")
 DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
 SEA = range(1, 11)
-#: synthetic trajectories per fold (400 s each)
+#: synthetic trajectories per fold (400 s each), and per candidate of the vehicle fit (20 in the full fit)
 TRAJECTORIES = 16
+FIT_TRAJECTORIES = 8
 #: regime name -> (feature, comparison, threshold, what it means); fixed before any model is scored
 REGIMES = {
     "hard turning": ("yaw_rate_p90_degps", ">", 9.0, "90th percentile of the absolute yaw rate above 9 deg/s"),
@@ -91,7 +92,13 @@ def _spec(nums) -> str:
 
 
 def synthetic_for_fold(
-    sea_path, train: list[int], out: Path, seed: int, refit_vehicle: bool, trajectories: int = TRAJECTORIES
+    sea_path,
+    train: list[int],
+    out: Path,
+    seed: int,
+    refit_vehicle: bool,
+    trajectories: int = TRAJECTORIES,
+    fit_trajectories: int = FIT_TRAJECTORIES,
 ) -> tuple[Path, dict]:
     """A synthetic set made from the fold's training trajectories only (module doc), and its aligned copy."""
     spec = _spec(train)
@@ -105,7 +112,9 @@ def synthetic_for_fold(
         grid = dict(zip(kinematics.GRID, [(1.5, 2.0), (0.9, 1.0), (5.0, 10.0), (0.5, 1.0)]))
         rudder0 = [float(x) for x in RUDDER0]
         # the fit's "only measured" trajectories are its training ones too: the test regime is not read
-        params = kinematics.fit(sea_path, spec, spec, base_rudder=rudder0, grid=grid)["best"]["params"]
+        params = kinematics.fit(sea_path, spec, spec, base_rudder=rudder0, trajectories=fit_trajectories, grid=grid)[
+            "best"
+        ]["params"]
         xml = out / "snapir_fold.xml"
         xml.write_text(kinematics.candidate_xml(resolve_vehicle_path("snapir_a18d").read_text(), params, rudder0))
         cfg["dataset"]["vehicle"] = str(xml)
@@ -143,7 +152,7 @@ def run(args) -> int:
                 import_snapir(args.sea, sea["as recorded"], train=_spec(train), test=_spec(test), overwrite=True)
                 align_dataset(sea["as recorded"], sea["aligned"], cal, overwrite=True)
                 syn, made = synthetic_for_fold(
-                    sea["as recorded"], train, fold, seed, args.refit_vehicle, args.trajectories
+                    sea["as recorded"], train, fold, seed, args.refit_vehicle, args.trajectories, FIT_TRAJECTORIES
                 )
                 jobs = [
                     {
