@@ -613,3 +613,31 @@ def test_a_time_unit_off_by_1000_or_yaw_in_degrees_is_named_and_force_imports_it
     _rewrite(files["truth"], lambda h, r: np.where(np.arange(r.shape[1]) == h.index("Yaw [rad]"), np.rad2deg(r), r))
     with pytest.raises(RecordingError, match=r"truth yaw: rates of .* deg/s"):
         import_recording(files, load_mapping("snapir_akit"))
+
+
+def test_plans_that_do_not_fit_the_memory_are_refused_up_front(tmp_path, monkeypatch):
+    """generate, stress and training estimate their peak memory before anything runs and refuse with
+    both numbers and the option to change (the machine's memory is pretended to be 200 MB)."""
+    from auvsim import memory
+    from auvsim.data import generate as datagen
+    from auvsim.stress.grid import load_grid
+    from auvsim.stress.run import run_grid
+    from tests.helpers_recording import write_recording
+    from train.data import train_val
+
+    write_recording(tmp_path / "r.h5", {"r01": 0.0}, n=400)  # before the memory is made small
+    monkeypatch.setattr(memory, "available_bytes", lambda: 200_000_000)
+    cfg = load_preset("quick")
+    cfg["dataset"].update(trajectories=64, duration_s=400.0, batch_size=64)
+    with pytest.raises(ConfigError, match=r"dataset.batch_size: .* needs about .* GB of memory, but 0.2 GB"):
+        datagen.generate(cfg, tmp_path / "big.h5", progress=False)
+    assert not list(tmp_path.glob("big.h5*"))  # nothing written
+    cfg["dataset"].update(batch_size=1, trajectories=2, duration_s=20.0)
+    datagen.generate(cfg, tmp_path / "small.h5", progress=False)  # a plan that fits still runs
+    grid = load_grid(None)
+    grid["vehicles_per_scenario"], grid["duration_s"] = 5000, 3600.0
+    with pytest.raises(memory.MemoryPlanError, match="lower vehicles_per_scenario"):
+        run_grid(grid, ["zero"], tmp_path / "stress")
+    monkeypatch.setattr(memory, "available_bytes", lambda: 100_000)
+    with open_dataset(tmp_path / "r.h5") as ds, pytest.raises(memory.MemoryPlanError, match="training on 400 windows"):
+        train_val(ds, 10, "vdot_b")

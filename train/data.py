@@ -19,6 +19,7 @@ import dataclasses
 
 import numpy as np
 
+from auvsim import memory
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE
 from auvsim.data.reader import Dataset
 from auvsim.data.windows import Windows, load_windows, trajectory_windows
@@ -42,6 +43,22 @@ def drop_samples(split: Windows, p: float, seed: int = 0) -> Windows:
     return dataclasses.replace(split, valid=valid)
 
 
+def check_memory(ds: Dataset, window: int, trajectories=None, copies: int = 0) -> None:
+    """Refuse, before any window is cut, a training set whose windows do not fit the memory: each
+    window holds window x (3 velocities + a stamp, float64, + a flag) and a label, twice over while
+    the parts are joined, plus its float32 network input."""
+    tids = ds.trajectories("train") if trajectories is None else list(trajectories)
+    have = set(ds.trajectories())
+    pings = sum(int(ds.file[f"trajectories/{t}/dvl/time_s"].shape[0]) for t in tids if t in have)
+    windows = pings * (1 + max(copies, 0))
+    per = 2 * (window * (3 * 8 + 8 + 1) + 3 * 8 + 16) + window * 3 * 4
+    memory.check(
+        windows * per,
+        f"training on {windows:,} windows of {window} samples ({len(tids)} trajectories x {1 + copies} copies)",
+        "train on fewer trajectories (--trajectories) or fewer --augment copies",
+    )
+
+
 def train_val(
     ds: Dataset,
     window: int,
@@ -56,6 +73,7 @@ def train_val(
     """(train Windows, val Windows): the dataset's val split if it has one, else the last
     val_fraction of each training trajectory; augmentation copies are added to train only."""
     tids = ds.trajectories("train") if trajectories is None else list(trajectories)
+    check_memory(ds, window, tids, augmentation.copies if augmentation is not None else 0)
     has_val = len(ds.trajectories("val")) > 0 and trajectories is None
     rng = np.random.default_rng(seed)
     train_parts, val_parts = [], []

@@ -36,7 +36,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from auvsim import console
+from auvsim import console, memory
 from auvsim.data.chunks import create_gzip, encode_chunks, write_chunks, write_encoded
 from auvsim.data.config import (
     ConfigError,
@@ -447,6 +447,7 @@ def generate(
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     check_disk_space(cfg, out)
+    check_memory(cfg, workers)
     client = _connect(scheduler) if scheduler else None
     specs = plan(cfg)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -516,6 +517,23 @@ def check_disk_space(cfg: dict, out: Path) -> None:
             f"dataset.trajectories: {ds['trajectories']} x {ds['duration_s']:g} s needs about "
             f"{need / 1e9:.1f} GB, but {parent} has {free / 1e9:.1f} GB free"
         )
+
+
+def check_memory(cfg: dict, workers: int) -> None:
+    """Refuse, before anything runs, a batch size whose batches in flight do not fit the memory: each
+    worker (or this process) holds up to two batches (one simulated while the last is written)."""
+    ds = cfg["dataset"]
+    n = min(int(ds["batch_size"]), int(ds["trajectories"]))
+    need = 2 * max(workers, 1) * memory.simulation_bytes(n, ds["duration_s"], ds["truth_rate_hz"])
+    try:
+        memory.check(
+            need,
+            f"dataset.batch_size: {max(workers, 1)} worker(s) x 2 batches of {n} vehicles x {ds['duration_s']:g} s "
+            f"at {ds['truth_rate_hz']:g} Hz",
+            "lower dataset.batch_size (--set dataset.batch_size=N) or --workers",
+        )
+    except memory.MemoryPlanError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def _connect(scheduler: str):

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import console
+from auvsim import console, memory
 from auvsim.data.windows import windows_from_arrays
 from auvsim.estimation.interface import (
     PREDICT_TIMEOUT_S,
@@ -41,7 +41,7 @@ from auvsim.estimation.interface import (
 from auvsim.estimation.metrics import metrics, rmse
 from auvsim.stress.grid import GridError, condition, load_grid, raw_grid
 from auvsim.stress.report import write_outputs
-from auvsim.stress.scenarios import plan_simulations, scenario_name, simulate
+from auvsim.stress.scenarios import RECORD_S, plan_simulations, scenario_name, simulate
 
 DEFAULT_ESTIMATORS = ("zero", "ls:2", "ls:4", "ls:8")
 LOG = console.logger("stress")
@@ -123,6 +123,19 @@ def evaluate_scenarios(records: list[dict], estimators: dict, grid: dict, timeou
     return rows, preds
 
 
+#: memory per vehicle-second of one stress simulation, and per DVL on it, and of a kept DVL record
+#: (measured here: 32 against 4 vehicles x 300 s with 11 DVLs, peak RSS +27 MB)
+SIM_BYTES_PER_VEHICLE_S, DVL_BYTES_PER_VEHICLE_S, RECORD_BYTES_PER_VEHICLE_S = 400, 300, 64
+
+
+def stress_bytes(grid: dict, sims: list, workers: int) -> int:
+    """Peak memory [bytes] of a grid: its largest simulations in flight plus every DVL record kept."""
+    vs = int(grid["vehicles_per_scenario"]) * float(grid["duration_s"]) / RECORD_S
+    most = max((len(s["dvls"]) for s in sims), default=0)
+    in_flight = max(workers, 1) * vs * (SIM_BYTES_PER_VEHICLE_S + DVL_BYTES_PER_VEHICLE_S * most)
+    return int(in_flight + sum(len(s["dvls"]) for s in sims) * vs * RECORD_BYTES_PER_VEHICLE_S)
+
+
 def run_grid(
     grid: dict, estimator_specs, out: Path, workers: int = 1, timeout_s: float = PREDICT_TIMEOUT_S
 ) -> list[dict]:
@@ -134,6 +147,12 @@ def run_grid(
         check_label(est, str(spec), grid["label"])  # before anything is simulated
         estimators[name if name not in estimators else str(spec)] = est
     sims = plan_simulations(grid)
+    memory.check(
+        stress_bytes(grid, sims, workers),
+        f"the grid ({len(sims)} simulations of {grid['vehicles_per_scenario']} vehicles x {grid['duration_s']:g} s, "
+        f"{max(workers, 1)} at a time, and their DVL records)",
+        "lower vehicles_per_scenario, duration_s, the conditions or --workers",
+    )
     records = []
     if workers > 1:
         import multiprocessing as mp
