@@ -20,6 +20,7 @@ LAYERS = [
     "auvsim.jsonio",
     "auvsim.tomlio",
     "auvsim.console",
+    "auvsim.memory",
     "auvsim.vehicles",
     "auvsim.sensors",
     "auvsim.environment",
