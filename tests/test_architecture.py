@@ -21,6 +21,7 @@ LAYERS = [
     "auvsim.tomlio",
     "auvsim.console",
     "auvsim.memory",
+    "auvsim.checks",
     "auvsim.vehicles",
     "auvsim.sensors",
     "auvsim.environment",

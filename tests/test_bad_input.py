@@ -641,3 +641,69 @@ def test_plans_that_do_not_fit_the_memory_are_refused_up_front(tmp_path, monkeyp
     monkeypatch.setattr(memory, "available_bytes", lambda: 100_000)
     with open_dataset(tmp_path / "r.h5") as ds, pytest.raises(memory.MemoryPlanError, match="training on 400 windows"):
         train_val(ds, 10, "vdot_b")
+
+
+# ------------------------------------------------------------------ grids and missions, property-based
+def _grid_cases():
+    from auvsim.stress.grid import KINDS, GridError, raw_grid, validate_grid
+    from auvsim.stress.navigation import KINDS as NAV_KINDS
+    from auvsim.stress.navigation import NavGridError, check_grid
+
+    return {
+        "stress grid": (raw_grid("default"), KINDS, validate_grid, GridError),
+        "navigation grid": (raw_grid("navigation"), NAV_KINDS, check_grid, NavGridError),
+    }
+
+
+GRID_CASES = _grid_cases()
+GRID_KEYS = [(kind, key) for kind, (_, kinds, _, _) in GRID_CASES.items() for key in kinds]
+any_value = st.one_of(
+    values, st.just([]), st.just("false"), st.just("1.5"), st.lists(st.text(max_size=3), min_size=1, max_size=2)
+)
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(GRID_KEYS), any_value)
+def test_any_grid_value_is_accepted_with_its_kind_or_refused_by_name(case, value):
+    """A wrong type, shape or an empty list for any key of a stress or navigation grid: a GridError
+    naming the key, never another exception; an accepted value has the key's declared kind (a
+    boolean written as a string is refused, not read as true)."""
+    from auvsim.checks import _is
+
+    kind, key = case
+    base, kinds, validate, error = GRID_CASES[kind]
+    grid = json.loads(json.dumps(base))
+    grid[key] = value
+    try:
+        validate(grid)
+    except error as exc:
+        assert f"grid.{key}" in str(exc) or "grid:" in str(exc) or "grid." in str(exc), exc
+        return
+    assert _is(kinds[key], value), (key, value)
+
+
+MISSION = {
+    "name": "m",
+    "start": {"speed_mps": 1.5, "depth_m": 10.0, "heading_deg": 0.0},
+    "segments": [{"type": "straight", "duration_s": 60.0, "speed_mps": 1.5}],
+}
+MISSION_PATHS = [("name",), ("start",), ("segments",), ("start", "speed_mps"), ("start", "depth_m")]
+MISSION_PATHS += [("segments", 0, k) for k in MISSION["segments"][0]]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(MISSION_PATHS), any_value)
+def test_any_mission_value_is_accepted_or_refused_by_name(path, value):
+    from auvsim.guidance.maneuvers import MissionError, validate_mission
+
+    m = json.loads(json.dumps(MISSION))
+    d = m
+    for p in path[:-1]:
+        d = d[p]
+    d[path[-1]] = value
+    try:
+        out = validate_mission(m)
+    except MissionError as exc:
+        assert str(path[-1]) in str(exc) or "segments" in str(exc) or "mission" in str(exc), exc
+        return
+    _strict_loads(json.dumps(out))  # accepted: finite numbers only

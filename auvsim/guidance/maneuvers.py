@@ -28,6 +28,7 @@ from typing import Callable
 import numpy as np
 
 from auvsim import tomlio
+from auvsim.checks import check_kinds
 
 COMMON = {"duration_s": (None, "s"), "speed_mps": ("carry", "m/s"), "depth_m": ("carry", "m")}
 
@@ -82,6 +83,7 @@ def validate_mission(mission: dict, max_depth_m: float = 3000.0) -> dict:
     unknown = set(mission) - {"start", "segments", "name"}
     if unknown:
         raise MissionError(f"mission: unknown key(s) {sorted(unknown)}")
+    check_kinds(mission, {"name": "str", "start": "table", "segments": None}, "mission", MissionError)
     start = dict(mission.get("start", {}))
     for k in set(start) - {"speed_mps", "depth_m", "heading_deg"}:
         raise MissionError(f"mission.start: unknown key {k!r}")
@@ -96,6 +98,7 @@ def validate_mission(mission: dict, max_depth_m: float = 3000.0) -> dict:
         where = f"segments[{i}]"
         if not isinstance(seg, dict) or "type" not in seg:
             raise MissionError(f"{where}: needs a 'type' (one of {sorted(MANEUVERS)})")
+        check_kinds(seg, {"type": "str"}, where, MissionError)
         kind = seg["type"]
         if kind not in MANEUVERS:
             raise MissionError(f"{where}.type: unknown maneuver {kind!r} (known: {sorted(MANEUVERS)})")

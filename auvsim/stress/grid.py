@@ -26,6 +26,7 @@ import math
 from importlib import resources
 
 from auvsim import tomlio
+from auvsim.checks import check_kinds
 from auvsim.data.labels import LABELS
 from auvsim.guidance.maneuvers import MissionError, validate_mission
 
@@ -47,6 +48,25 @@ DEFAULTS = {
     "after_outage_s": 20.0,
     "dvl_conditions": {},
     "missions": {},
+}
+#: the kind of each key (auvsim.checks)
+KINDS = {
+    "name": "str",
+    "seed": "int",
+    "vehicle": "str",
+    "vehicles_per_scenario": "int",
+    "duration_s": "number",
+    "label": "str",
+    "window": "int",
+    "maneuvers": "strs",
+    "currents_mps": "numbers",
+    "noise_mps": "numbers",
+    "conditions": "strs",
+    "full_grid": "bool",
+    "outage_start_s": "number",
+    "after_outage_s": "number",
+    "dvl_conditions": "table",
+    "missions": "table",
 }
 #: library maneuvers the harness flies as repeating scenarios (auvsim.stress.scenarios.mission)
 SCENARIO_MANEUVERS = ("straight", "heading_change", "zigzag", "figure_eight", "dive", "speed_change")
@@ -201,7 +221,12 @@ def _check_custom(name: str, c, grid: dict) -> None:
 
 def load_grid(path=None) -> dict:
     """A validated grid (every key filled in from DEFAULTS) from a TOML file or a packaged grid's name."""
-    raw = raw_grid(path)
+    return validate_grid(raw_grid(path))
+
+
+def validate_grid(raw: dict) -> dict:
+    """A grid's TOML dict checked key by key (GridError naming the key) and filled in from DEFAULTS."""
+    check_kinds(raw, KINDS, "grid", GridError)
     unknown = sorted(set(raw) - set(DEFAULTS))
     if unknown:
         raise GridError(f"grid: unknown key(s) {unknown} (known: {sorted(DEFAULTS)})")

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import console, frames, jsonio
+from auvsim.checks import check_kinds
 from auvsim.estimation.interface import check_label, load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 from auvsim.navigation.filter import MODES, nav_config, run_filter
@@ -53,7 +54,35 @@ class NavGridError(ValueError):
     """A navigation grid that cannot run; the message names the key."""
 
 
+#: the kind of each key (auvsim.checks)
+KINDS = {
+    "kind": "str",
+    "name": "str",
+    "seed": "int",
+    "preset": "str",
+    "vehicles": "int",
+    "duration_s": "number",
+    "maneuvers": "strs",
+    "outages_s": "numbers",
+    "outage_start_s": "number",
+    "modes": "strs",
+    "estimators": "strs",
+    "window": "int",
+    "imu": "str",
+}
+
+
 def check_grid(grid: dict) -> dict:
+    """A navigation grid checked key by key (NavGridError naming the key)."""
+    check_kinds(grid, KINDS, "grid", NavGridError)
+    missing = sorted({"duration_s", "outage_start_s", "outages_s"} - set(grid))
+    if missing:
+        raise NavGridError(f"grid: missing key(s) {missing}")
+    for key in ("vehicles", "window"):
+        if key in grid and grid[key] < 1:
+            raise NavGridError(f"grid.{key}: must be >= 1, got {grid[key]}")
+    if not grid["duration_s"] > 0:
+        raise NavGridError(f"grid.duration_s: must be > 0, got {grid['duration_s']}")
     unknown = sorted(set(grid) - GRID_KEYS)
     if unknown:
         raise NavGridError(f"grid: unknown key(s) {unknown} (known: {sorted(GRID_KEYS)})")
