@@ -141,11 +141,11 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
             "self.external_forces(nu_r, act)\n            - c_rb\n",
             "self.external_forces(nu_r, act)\n            + c_rb\n",
         ),
-        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = crb[a] - acc"),
+        (KER, "rhs[a] = -pv[PV_CRB + a, i] - pv[PV_CA + a, i]", "rhs[a] = pv[PV_CRB + a, i] - pv[PV_CA + a, i]"),
     ],
     "sign: added-mass Coriolis": [
         (HYD, "- self.coriolis(self.M_a_T, self._E_a_flat, nu_r)", "+ self.coriolis(self.M_a_T, self._E_a_flat, nu_r)"),
-        (KER, "rhs[a] = -crb[a] - acc", "rhs[a] = -crb[a] + acc"),
+        (KER, "rhs[a] = -pv[PV_CRB + a, i] - pv[PV_CA + a, i]", "rhs[a] = -pv[PV_CRB + a, i] + pv[PV_CA + a, i]"),
     ],
     "sign: added mass of the rotating current (M_A nu_c_dot)": [
         (HYD, "rhs += nu_c_dot @ self.M_a_T", "rhs -= nu_c_dot @ self.M_a_T"),

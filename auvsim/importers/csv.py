@@ -14,10 +14,12 @@ labels refuse it by name.
 
 from __future__ import annotations
 
+import csv
+import datetime
 import json
+import math
 import re
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -34,39 +36,62 @@ def _natural(s: str):
     return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", s)]
 
 
-def read_columns(path: Path, fields: dict, allow_nan=()) -> dict:
-    """Mapped columns of a CSV file with a header row, in SI units ({name: float array}).
-    NaN (or a blank cell) is refused except in the fields named in allow_nan."""
+def _cell(text: str, iso: bool) -> float:
+    """One cell as a float: blank or nan -> NaN; an ISO-8601 stamp (iso) -> POSIX seconds, UTC if no zone."""
+    text = text.strip()
+    if not text:
+        return math.nan
+    if iso:
+        t = datetime.datetime.fromisoformat(text.replace("Z", "+00:00"))
+        return (t if t.tzinfo else t.replace(tzinfo=datetime.timezone.utc)).timestamp()
+    return float(text)
+
+
+def read_columns(path: Path, fields: dict, allow_nan=(), encoding: str = "utf-8", delimiter: str = ",") -> dict:
+    """Mapped columns of a CSV file with a header row, in SI units ({name: float array}), read with the
+    csv module (quoting, the mapping's delimiter and encoding). A blank or nan cell is NaN, refused
+    except in the fields named in allow_nan; text that is not a number is refused naming its cell."""
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
-    with open(path, newline="") as fh:
-        header = [h.strip() for h in fh.readline().strip().split(",")]
+    try:
+        with open(path, newline="", encoding=encoding) as fh:
+            rows = list(csv.reader(fh, delimiter=delimiter))
+    except UnicodeDecodeError as exc:
+        raise RecordingError(
+            f"{path}: not {encoding} text ({exc.reason} at byte {exc.start}); declare the file's encoding in the "
+            'mapping (e.g. encoding = "latin-1")'
+        ) from None
+    except csv.Error as exc:
+        raise RecordingError(f"{path}: not readable as CSV ({exc})") from None
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    if not rows:
+        raise RecordingError(f"{path}: empty file (no header row)")
+    header = [h.strip() for h in rows[0]]
     missing = [f["column"] for f in fields.values() if f["column"] not in header]
     if missing:
         raise RecordingError(f"{path}: missing column(s) {missing} (the file has {header})")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            data = np.genfromtxt(
-                path,
-                delimiter=",",
-                skip_header=1,
-                dtype=float,
-                invalid_raise=True,
-                missing_values="",
-                filling_values=np.nan,
-            )
-    except ValueError as exc:
-        raise RecordingError(f"{path}: malformed rows ({exc})") from None
-    if data.size == 0:
+    body = rows[1:]
+    if not body:
         raise RecordingError(f"{path}: a header but no data rows")
-    data = np.atleast_2d(data)
-    if data.shape[1] != len(header):
-        raise RecordingError(f"{path}: rows have {data.shape[1]} values, the header names {len(header)} columns")
+    wrong = next((i for i, r in enumerate(body) if len(r) != len(header)), None)
+    if wrong is not None:
+        raise RecordingError(
+            f"{path}: data row {wrong + 1} has {len(body[wrong])} values, the header names {len(header)} columns"
+        )
     out = {}
     for name, f in fields.items():
-        v = data[:, header.index(f["column"])] * f["scale"]
+        col, iso = header.index(f["column"]), f["unit"] == "iso8601"
+        v = np.empty(len(body))
+        for i, r in enumerate(body):
+            try:
+                v[i] = _cell(r[col], iso)
+            except ValueError:
+                what = "an ISO-8601 time stamp" if iso else "a number"
+                raise RecordingError(
+                    f"{path}: column {f['column']!r}, data row {i + 1}: {r[col].strip()!r} is not {what}"
+                ) from None
+        v *= f["scale"]
         bad = np.flatnonzero(np.isinf(v) | (np.isnan(v) & (name not in allow_nan)))
         if len(bad):
             raise RecordingError(
@@ -175,11 +200,25 @@ def import_recording(files: dict, mapping: dict, force: bool = False) -> dict:
     """One recording's groups: {"dvl": ...} or {"truth": ..., "dvl": ...}."""
     dvl = None
     if mapping["dvl"]:
-        cols = read_columns(files["dvl"], mapping["dvl"]["fields"], allow_nan=("vx", "vy", "vz", "valid"))
+        cols = read_columns(
+            files["dvl"],
+            mapping["dvl"]["fields"],
+            ("vx", "vy", "vz", "valid"),
+            mapping.get("encoding", "utf-8"),
+            mapping.get("delimiter", ","),
+        )
         dvl = dvl_record(cols, mapping["dvl"]["frame"], mapping["mounting_rpy_deg"])
     if not mapping["truth"]:
         return {"dvl": dvl}
-    truth = truth_columns(read_columns(files["truth"], mapping["truth"]["fields"]))
+    truth = truth_columns(
+        read_columns(
+            files["truth"],
+            mapping["truth"]["fields"],
+            (),
+            mapping.get("encoding", "utf-8"),
+            mapping.get("delimiter", ","),
+        )
+    )
     if dvl is None:
         raise RecordingError(f"{mapping['path']}: a [truth] section without [dvl]: nothing to estimate from")
     return labelled_trajectory(dvl, truth, force)

@@ -14,20 +14,25 @@
 
 Top level: `vehicle` (name recorded in the dataset), `recordings` (glob of the
 sub-folders of a directory, one recording each), `mounting_rpy_deg` (DVL
-frame to body FRD, ZYX, deg; used when dvl.frame = "dvl").
-Units convert to SI on import: time s, ms, us; velocity m/s, cm/s, mm/s,
-knots; angles rad, deg; lengths m, cm, mm.
+frame to body FRD, ZYX, deg; used when dvl.frame = "dvl"), `encoding` of the
+CSV files (default "utf-8"; e.g. "latin-1") and their `delimiter` (default ",";
+quoted cells are read as the csv module does).
+Units convert to SI on import: time s, ms, us, or "iso8601" (time stamps such as
+2026-06-08T10:00:00.5Z, read as seconds; a stamp without a zone is taken as UTC);
+velocity m/s, cm/s, mm/s, knots; angles rad, deg; lengths m, cm, mm.
 """
 
 from __future__ import annotations
 
+import codecs
 import math
 from pathlib import Path
 
 from auvsim import tomlio
+from auvsim.checks import check_kinds
 
 UNITS = {
-    "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6},
+    "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "iso8601": 1.0},
     "velocity": {"m/s": 1.0, "cm/s": 1e-2, "mm/s": 1e-3, "knots": 1852.0 / 3600.0},
     "angle": {"rad": 1.0, "deg": math.pi / 180.0},
     "length": {"m": 1.0, "cm": 1e-2, "mm": 1e-3},
@@ -81,15 +86,38 @@ def load_mapping(path) -> dict:
         path = SHIPPED / f"{path}.toml"
     shipped = sorted(p.stem for p in SHIPPED.glob("*.toml"))
     raw = tomlio.read(path, "--mapping", MappingError, f" (shipped mappings: {shipped})")
-    unknown = set(raw) - {"vehicle", "recordings", "mounting_rpy_deg", "dvl", "truth"}
+    unknown = set(raw) - {"vehicle", "recordings", "mounting_rpy_deg", "dvl", "truth", "encoding", "delimiter"}
     if unknown:
         raise MappingError(f"{path}: unknown top-level key(s) {sorted(unknown)}")
+    check_kinds(
+        raw,
+        {
+            "vehicle": "str",
+            "recordings": "str",
+            "encoding": "str",
+            "delimiter": "str",
+            "dvl": "table",
+            "truth": "table",
+        },
+        str(path),
+        MappingError,
+    )
     out = {
         "path": str(path),
         "vehicle": str(raw.get("vehicle", "unknown")),
         "recordings": raw.get("recordings"),
         "mounting_rpy_deg": raw.get("mounting_rpy_deg", [0.0, 0.0, 0.0]),
+        "encoding": raw.get("encoding", "utf-8"),
+        "delimiter": raw.get("delimiter", ","),
     }
+    try:
+        codecs.lookup(out["encoding"])
+    except LookupError:
+        raise MappingError(f"{path}: encoding {out['encoding']!r} is not a known text encoding") from None
+    if len(out["delimiter"]) != 1 or out["delimiter"] in '"\r\n':
+        raise MappingError(
+            f"{path}: delimiter must be one character (not a quote or newline), got {out['delimiter']!r}"
+        )
     m = out["mounting_rpy_deg"]
     if not (isinstance(m, list) and len(m) == 3 and all(isinstance(x, (int, float)) and math.isfinite(x) for x in m)):
         raise MappingError(f"{path}: mounting_rpy_deg must be three finite numbers, got {m!r}")
@@ -105,6 +133,8 @@ def load_mapping(path) -> dict:
             raise MappingError(f"{path}: dvl.frame {meta['frame']!r} is not 'body' or 'dvl'")
         for key, spec in sec.items():
             if key in ("file", "frame"):
+                if not isinstance(spec, str):
+                    raise MappingError(f"{path}: {section}.{key}: expected a string, got {spec!r}")
                 continue
             if key not in FIELDS[section]:
                 raise MappingError(f"{path}: {section}.{key} is not a field (one of {sorted(FIELDS[section])})")
@@ -115,6 +145,8 @@ def load_mapping(path) -> dict:
                     f"{path}: {section}.{key}: unknown unit {f['unit']!r} for a {kind} "
                     f"(one of {', '.join(UNITS[kind])})"
                 )
+            if f["unit"] == "iso8601" and key != "time":
+                raise MappingError(f"{path}: {section}.{key}: iso8601 is a unit of the time column only")
             f["scale"] = UNITS[kind][f["unit"]]
             fields[key] = f
         missing = [k for k in REQUIRED[section] if k not in fields]

@@ -244,7 +244,7 @@ def import_pd0(
         dvl, notes = dvl_arrays(r, inst_to_dvl, mounting_rpy_deg)
         notes = r.notes + notes
         if m is not None:
-            truth = truth_columns(read_columns(ref, m["truth"]["fields"]))
+            truth = truth_columns(read_columns(ref, m["truth"]["fields"], (), m["encoding"], m["delimiter"]))
             dvl, truth, more = align_reference(dvl, truth, m["truth"]["fields"]["time"]["origin"], r)
             notes += more
             try:
