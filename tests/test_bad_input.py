@@ -24,7 +24,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from auvsim import jsonio
+from auvsim import jsonio, tomlio
 from auvsim.data.config import ConfigError, load_preset, validate_config
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.interface import EstimatorError, call_predict, check_label
@@ -707,3 +707,48 @@ def test_any_mission_value_is_accepted_or_refused_by_name(path, value):
         assert str(path[-1]) in str(exc) or "segments" in str(exc) or "mission" in str(exc), exc
         return
     _strict_loads(json.dumps(out))  # accepted: finite numbers only
+
+
+def _toml(v) -> str:
+    """A TOML value (inline) for the mapping property test."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v) if math.isfinite(v) else ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(v, str):  # a basic string: quotes, backslashes and control characters escaped
+        return (
+            '"' + "".join(f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F or c in '"\\' else c for c in v) + '"'
+        )
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    return "{" + ", ".join(f"{_toml(k)} = {_toml(x)}" for k, x in v.items()) + "}"
+
+
+MAPPING = tomlio.loads((ROOT / "auvsim/importers/mappings/snapir_akit.toml").read_text())
+MAPPING_KEYS = [("", k) for k in ("vehicle", "recordings", "mounting_rpy_deg", "encoding", "delimiter")]
+MAPPING_KEYS += [(s, k) for s in ("dvl", "truth") for k in MAPPING[s]]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(MAPPING_KEYS), any_value.filter(lambda v: not (isinstance(v, dict) and not v)))
+def test_any_mapping_value_is_accepted_or_refused_by_name(tmp_path_factory, key, value):
+    """A CSV mapping with a wrong type or shape at any key: a MappingError naming the key, never another exception."""
+    from auvsim.importers.mapping import MappingError, load_mapping
+
+    m = json.loads(json.dumps(MAPPING))
+    (m[key[0]] if key[0] else m)[key[1]] = value
+    top = [f"{k} = {_toml(v)}" for k, v in m.items() if not isinstance(v, dict) or not key[0] and k == key[1]]
+    tables = [f"[{s}]\n" + "\n".join(f"{k} = {_toml(v)}" for k, v in m[s].items()) for s in ("dvl", "truth")]
+    p = tmp_path_factory.mktemp("map") / "m.toml"
+    p.write_text("\n".join(top) + "\n\n" + "\n\n".join(tables) + "\n")
+    try:
+        out = load_mapping(p)
+    except MappingError as exc:
+        assert key[1] in str(exc) or (key[0] and key[0] in str(exc)), exc
+        return
+    # accepted: every value the importer reads has the type it needs
+    assert out["recordings"] is None or isinstance(out["recordings"], str)
+    assert isinstance(out["encoding"], str) and isinstance(out["delimiter"], str) and isinstance(out["vehicle"], str)
+    for s in ("dvl", "truth"):
+        assert out[s]["file"] is None or isinstance(out[s]["file"], str)
+        assert all(isinstance(f["column"], str) and isinstance(f["scale"], float) for f in out[s]["fields"].values())

@@ -121,6 +121,7 @@ def synthetic_for_fold(
         made |= {"vehicle_fit": params, "vehicle_fit_s": round(time.perf_counter() - t0, 1)}
     validate_config(cfg)
     syn = out / "synthetic.h5"
+    syn.with_name(syn.name + ".partial").unlink(missing_ok=True)  # a fold starts over as a whole
     generate(cfg, syn, workers=2, overwrite=True, progress=False)
     align_dataset(syn, out / "synthetic_aligned.h5", known_latency=True, overwrite=True)
     return syn, made
