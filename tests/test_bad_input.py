@@ -752,3 +752,47 @@ def test_any_mapping_value_is_accepted_or_refused_by_name(tmp_path_factory, key,
     for s in ("dvl", "truth"):
         assert out[s]["file"] is None or isinstance(out[s]["file"], str)
         assert all(isinstance(f["column"], str) and isinstance(f["scale"], float) for f in out[s]["fields"].values())
+
+
+def _vehicle_numerics():
+    from auvsim.vehicles.loader import resolve_vehicle_path as resolve
+
+    text = resolve("remus100_fossen").read_text()
+    return text, re.findall(r'<numeric name="([^"]+)"', text)
+
+
+VEHICLE_TEXT, VEHICLE_NUMERICS = _vehicle_numerics()
+
+
+@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.sampled_from(VEHICLE_NUMERICS),
+    st.one_of(
+        st.sampled_from(["abc", "", "nan", "inf", "1e400", "-1", "0", "1 2", " ".join(["1"] * 37)]),
+        st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), max_size=8).map(
+            lambda xs: " ".join(map(repr, xs))
+        ),
+    ),
+)
+def test_any_vehicle_numeric_is_accepted_or_refused_by_name(tmp_path_factory, name, data):
+    """A vehicle file with any numeric field's data replaced (text, blank, NaN, overflow, negative, wrong
+    length): a VehicleConfigError naming the field, or a vehicle whose numbers are all finite."""
+    from auvsim.vehicles.loader import VehicleConfigError, load_vehicle
+
+    text = re.sub(
+        rf'(<numeric name="{re.escape(name)}" data=")[^"]*(")',
+        lambda m: m.group(1) + data + m.group(2),
+        VEHICLE_TEXT,
+        count=1,
+        flags=re.S,
+    )
+    p = tmp_path_factory.mktemp("veh") / "v.xml"
+    p.write_text(text)
+    try:
+        v = load_vehicle(p)
+    except VehicleConfigError as exc:
+        assert name in str(exc) or "v.xml" in str(exc), exc
+        return
+    for k, val in v.hydro.items():
+        if not isinstance(val, str):
+            assert np.isfinite(np.asarray(val, float)).all(), (k, val)
