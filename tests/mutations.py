@@ -25,14 +25,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 HYD, KER, WAV = "auvsim/dynamics/hydrodynamics.py", "auvsim/dynamics/kernel.py", "auvsim/environment/waves.py"
 IMU, DVL = "auvsim/sensors/imu.py", "auvsim/sensors/dvl.py"
-TESTS = [
+TESTS = [  # closed forms first, so that the first failing test names the closed form a mutation breaks
     "tests/dynamics/test_hydro_physics.py",
+    "tests/sensors/test_closed_form_labels.py",
     "tests/dynamics/test_hydrodynamics.py",
     "tests/dynamics/test_dynamics.py",
     "tests/dynamics/test_validation.py",
     "tests/environment/test_waves.py",
     "tests/dynamics/test_fin_rate_limit.py",
-    "tests/sensors/test_closed_form_labels.py",
     "tests/sensors/test_imu_depth.py",
     "tests/sensors/test_dvl.py",
 ]

@@ -282,13 +282,16 @@ def test_damping_by_hand(name):
         assert h["hydro_quad_damping"][3] > 0  # the quadratic term is exercised
 
 
-def test_a_vehicle_moving_with_the_water_stays_with_it_while_it_turns():
+@pytest.mark.parametrize("munk", [0.0, 1.0])
+def test_a_vehicle_moving_with_the_water_stays_with_it_while_it_turns(munk):
     """Uniform current, water-relative velocity zero, yawing at r: the vehicle must keep moving with
     the water, v̇_b = −ω × v_b (the body-frame image of a constant NED velocity), whatever its added mass.
     This needs the M_A ν̇_c term: without it the added mass would resist the rotation of v_c in the
-    body frame. Snapir (symmetric midpoint strips: pure yaw gives no sway force); x and y only (it is
-    positively buoyant)."""
+    body frame. With the Munk terms on, it also needs the added-mass Coriolis term on the water-relative
+    velocity: C_A(ν_r) ν_r = 0 here, while C_A(ν) ν would add ω × (A v) and a Munk moment. Snapir
+    (symmetric midpoint strips: pure yaw gives no sway force); x and y only (it is positively buoyant)."""
     veh = load_vehicle("snapir_a18d")
+    veh.hydro["hydro_munk_moments"] = munk
     hm = HydroModel(veh)
     yaw = 0.7
     q = frames.euler_to_quat(0.0, 0.0, yaw)
