@@ -16,7 +16,7 @@
     auvsim render --preset quick --duration 60 --out m.mp4   mission video (MUJOCO_GL=egl)
     auvsim figures --data X.h5 --trajectory 000000 --out DIR  3-D track, beam footprints, DVL timeline
 
-`auvsim COMMAND --help` shows each command's options and defaults; every
+`auvsim --version` prints the version; `auvsim COMMAND --help` shows each command's options and defaults; every
 command takes -v (more messages) and -q (warnings only, no progress display).
 The `python -m` entry points (auvsim.dynamics.validate, auvsim.calibration.dvl,
 auvsim.stress, train, ...) remain as aliases.
@@ -63,6 +63,11 @@ def main(argv=None) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0 if argv else 2
+    if argv[0] in ("--version", "-V"):
+        from auvsim import __version__
+
+        print(f"auvsim {__version__}")
+        return 0
     cmd, rest = argv[0], argv[1:]
     if cmd == "import":
         if not rest or rest[0] not in IMPORTERS:

@@ -69,3 +69,18 @@ def test_verbosity_before_or_after_a_subcommand(tmp_path):
     assert ap.parse_args(["-q", "run"]).quiet is True
     assert ap.parse_args(["run", "-q"]).quiet is True
     assert ap.parse_args(["run"]).quiet is False and ap.parse_args(["-vv", "run"]).verbose == 2
+
+
+def test_version_and_one_program_name_in_every_usage_line(capsys):
+    """`auvsim --version` prints the version; each command's usage line starts with `auvsim`."""
+    from auvsim import __version__
+    from auvsim.cli import COMMANDS, IMPORTERS
+    from auvsim.cli import main as auvsim_main
+
+    assert auvsim_main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"auvsim {__version__}"
+    for cmd in [*COMMANDS, *(f"import {k}" for k in IMPORTERS)]:
+        with pytest.raises(SystemExit):
+            auvsim_main([*cmd.split(), "--help"])
+        usage = capsys.readouterr().out.splitlines()[0]
+        assert usage.startswith("usage: auvsim "), (cmd, usage)

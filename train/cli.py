@@ -171,7 +171,7 @@ def _aug(args):
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train")
+    ap = console.parser(prog="auvsim train")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("pretrain", help="train a CNN-LSTM from scratch (e.g. on synthetic data)")
     _common(p)
@@ -228,7 +228,7 @@ def main(argv=None) -> int:
             run_evaluate(args)
             return 0
     except (DatasetError, FileNotFoundError, FileExistsError, ValueError) as exc:
-        print(f"train: error: {exc}", file=sys.stderr)
+        print(f"auvsim train: error: {exc}", file=sys.stderr)
         return 2
     print(
         json.dumps(

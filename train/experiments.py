@@ -262,7 +262,7 @@ def report(args) -> str:
 
 
 def main(argv=None):
-    ap = console.parser(prog="python -m train.experiments")
+    ap = console.parser(prog="auvsim experiments")
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("run")
     p.add_argument("--synthetic", required=True)

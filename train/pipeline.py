@@ -52,7 +52,7 @@ LOG = console.logger("demo")
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train.pipeline", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="auvsim demo", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/pipeline")
     ap.add_argument("--sea", default=str(DEFAULT_SEA), help="Snapir A-KIT folder (skipped if absent)")
     ap.add_argument("--trajectories", type=int, default=16)
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     try:
         return run(args)
     except (DatasetError, CalibrationError, AlignError, FileNotFoundError, ValueError) as exc:
-        print(f"pipeline: error: {exc}", file=sys.stderr)
+        print(f"auvsim demo: error: {exc}", file=sys.stderr)
         return 2
 
 

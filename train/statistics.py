@@ -142,7 +142,7 @@ def compare(paths, label_source: str = DEFAULT_LABEL_SOURCE) -> str:
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train.statistics", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="auvsim statistics", description=__doc__.splitlines()[0])
     ap.add_argument("datasets", nargs="+", metavar="DATASET.h5")
     ap.add_argument(
         "--label-source",

@@ -514,7 +514,7 @@ def _round(x, n=4):
 
 def main(argv=None) -> int:
     ap = console.parser(
-        prog="python -m auvsim.calibration.dvl",
+        prog="auvsim calibrate",
         description=__doc__.splitlines()[0],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
@@ -539,7 +539,7 @@ def main(argv=None) -> int:
             command="python -m auvsim.calibration.dvl " + " ".join(argv if argv is not None else sys.argv[1:]),
         )
     except (CalibrationError, DatasetError) as exc:
-        print(f"calibrate: error: {exc}", file=sys.stderr)
+        print(f"auvsim calibrate: error: {exc}", file=sys.stderr)
         return 2
     print(
         json.dumps(

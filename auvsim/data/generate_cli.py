@@ -42,7 +42,7 @@ def build_config(args) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="generate.py", description="Generate an auvsim HDF5 dataset.")
+    ap = console.parser(prog="auvsim generate", description="Generate an auvsim HDF5 dataset.")
     src = ap.add_mutually_exclusive_group()
     src.add_argument("--preset", default="quick", help="preset name: paper, quick, stress (default quick)")
     src.add_argument("--config", help="a full configuration in TOML")
@@ -90,13 +90,13 @@ def main(argv=None) -> int:
             writer=None if args.writer == "auto" else args.writer,
         )
     except ConfigError as exc:
-        print(f"generate.py: error: {exc}", file=sys.stderr)
+        print(f"auvsim generate: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (console.Terminated)
         what, code = console.stopped(exc)
         partial = Path(args.out).with_name(Path(args.out).name + ".partial")
         kept = f"; finished trajectories are kept in {partial} (rerun with --resume)" if partial.exists() else ""
-        print(f"generate.py: {what}{kept}", file=sys.stderr)
+        print(f"auvsim generate: {what}{kept}", file=sys.stderr)
         return code
     print(json.dumps(summary, indent=2))
     return 0

@@ -71,14 +71,14 @@ def validation_runs(vehicle_name: str, rpm: float | None = None, dt: float = 0.0
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m auvsim.dynamics.validate", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="auvsim validate", description=__doc__.splitlines()[0])
     ap.add_argument("vehicle", help="vehicle name in models_xml/ or path to an MJCF file")
     ap.add_argument("--rpm", type=float, default=None, help="propeller command [rpm]")
     args = ap.parse_args(argv)
     try:
         figures, _ = validation_runs(args.vehicle, args.rpm)
     except (VehicleConfigError, FileNotFoundError) as exc:
-        print(f"validate: error: {exc}", file=sys.stderr)
+        print(f"auvsim validate: error: {exc}", file=sys.stderr)
         return 2
     json.dump(figures, sys.stdout, indent=2)
     print()

@@ -45,7 +45,7 @@ def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool =
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m auvsim.importers.snapir", description="Import Snapir A-KIT sea data.")
+    ap = console.parser(prog="auvsim import snapir", description="Import Snapir A-KIT sea data.")
     ap.add_argument("--root", default="../shared/data/snapir_akit")
     ap.add_argument("--out", required=True)
     ap.add_argument("--train", default="1-7")

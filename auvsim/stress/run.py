@@ -174,7 +174,7 @@ def run_grid(
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m auvsim.stress.run", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="auvsim stress", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/stress")
     ap.add_argument(
         "--grid",
@@ -215,7 +215,7 @@ def main(argv=None) -> int:
             raise ValueError(f"--estimator-timeout must be > 0 s, got {args.estimator_timeout:g}")
         run_grid(grid, list(DEFAULT_ESTIMATORS) + args.estimator, Path(args.out), args.workers, args.estimator_timeout)
     except (GridError, ValueError, FileNotFoundError) as exc:
-        print(f"stress: error: {exc}", file=sys.stderr)
+        print(f"auvsim stress: error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {Path(args.out) / 'report.md'}")
     return 0

@@ -167,5 +167,5 @@ def test_bad_input_is_named(tmp_path, injected, capsys):
     # the command line: exit 2, one line, no traceback
     assert main(["--data", str(tmp_path / "missing.h5"), "--out", str(tmp_path / "o4")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("calibrate: error:") and "Traceback" not in err
+    assert err.startswith("auvsim calibrate: error:") and "Traceback" not in err
     assert main(["--data", str(d / "inj.h5"), "--trajectories", "7", "--out", str(tmp_path / "o5")]) == 2
