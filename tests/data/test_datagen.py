@@ -564,20 +564,8 @@ def test_format_attributes_units_and_compression(reference):
 
 def test_resume_keeps_finished_trajectories(reference, tmp_path, monkeypatch):
     p = tmp_path / "r.h5"
-    real = datagen.run_batch
-    calls = []
-
-    def flaky(cfg, specs):
-        calls.append(len(specs))
-        if len(calls) == 2:
-            raise KeyboardInterrupt("simulated interruption")
-        return real(cfg, specs)
-
-    monkeypatch.setattr(datagen, "run_batch", flaky)
-    with pytest.raises(KeyboardInterrupt):
-        datagen.generate(tiny(), p, progress=False)
+    partial = _interrupted_partial(tiny(), p, monkeypatch, writer=None)
     assert not p.exists()  # nothing that looks complete
-    partial = p.with_name(p.name + ".partial")
     with h5py.File(partial, "r") as f:
         assert not f.attrs["complete"] and len(f["trajectories"]) == 2
     with pytest.raises(DatasetError, match="not an auvsim dataset|incomplete"):
@@ -586,7 +574,6 @@ def test_resume_keeps_finished_trajectories(reference, tmp_path, monkeypatch):
         datagen.generate(tiny(), p, progress=False)
     with pytest.raises(ConfigError, match="another configuration"):
         datagen.generate(tiny(seed=5), p, resume=True, progress=False)
-    monkeypatch.setattr(datagen, "run_batch", real)
     summary = datagen.generate(tiny(), p, resume=True, progress=False)
     assert summary["resumed_kept"] == 2 and summary["simulated_now"] == 2
     assert_same(arrays(reference), arrays(p))
@@ -823,8 +810,9 @@ def test_unknown_compression_is_named(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-def _interrupted_partial(cfg, p, monkeypatch):
-    """A .partial with the first batch (2 trajectories) finished, as a run interrupted at its second."""
+def _interrupted_partial(cfg, p, monkeypatch, writer="inline"):
+    """A .partial with the first batch (2 trajectories) finished, as a run interrupted at its second
+    (writer None: generate's default writer)."""
     real, calls = datagen.run_batch, []
 
     def flaky(cfg, specs):
@@ -835,7 +823,7 @@ def _interrupted_partial(cfg, p, monkeypatch):
 
     monkeypatch.setattr(datagen, "run_batch", flaky)
     with pytest.raises(KeyboardInterrupt):
-        datagen.generate(cfg, p, progress=False, writer="inline")
+        datagen.generate(cfg, p, progress=False, writer=writer)
     monkeypatch.setattr(datagen, "run_batch", real)
     return p.with_name(p.name + ".partial")
 
