@@ -171,7 +171,7 @@ def _recipe(args, report) -> str:
             "differently per recording, so a score also measures how well a window's timing matches that lead. "
             "*Aligned*: every trajectory's DVL moved by its own calibrated latency (`auvsim calibrate` on that "
             "400 s trajectory alone, then `auvsim align`; the synthetic set by its known latencies), models trained "
-            "and selected on aligned 1-7 and data only, and scored on aligned 8-10 (checkpoints under `aligned/`). "
+            "and selected on aligned 1-7 only, and scored on aligned 8-10 (checkpoints under `aligned/`). "
             f"The latencies, one number per 400 s trajectory [s]: {lat}."
         )
     return text
@@ -179,7 +179,7 @@ def _recipe(args, report) -> str:
 
 def _figures(out: Path) -> str:
     """Markdown links to the figures the job wrote, relative to OUT."""
-    found = sorted(p.relative_to(out) for p in out.glob("*/*.png"))
+    found = sorted(p.relative_to(out) for p in [*out.glob("*/*.png"), *out.glob("aligned/*/*.png")])
     return "\n".join(f"![{p.parent}: {p.stem}]({p.as_posix()})" for p in found)
 
 
