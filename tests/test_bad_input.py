@@ -197,7 +197,16 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers, sig, code, said):
         "--workers",
         str(workers),
     ]
-    p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT at its default in the child, so that Python turns it into KeyboardInterrupt even when the suite
+    # itself was started in the background (where the shell hands SIGINT down ignored)
+    p = subprocess.Popen(
+        args,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     partial = tmp_path / "d.h5.partial"
     t0 = time.time()
     while time.time() - t0 < 60:  # wait until the first trajectory is in the file
