@@ -218,6 +218,10 @@ def report(args) -> int:
         "*aligned*: each trajectory's DVL moved by its own calibrated latency (one number per 400 s trajectory, "
         "the test trajectories' included). The oracle window is chosen on the test trajectories themselves.",
         "",
+        f"Limits: the rules' thresholds were set after looking at these features of 1-10 (no model had been "
+        f"scored); the per-fold vehicle fit simulates {FIT_TRAJECTORIES} trajectories per candidate (the full fit "
+        "20); a trajectory can belong to several regimes, so folds overlap.",
+        "",
         "| regime | rule | trajectories |",
         "| --- | --- | --- |",
     ]
