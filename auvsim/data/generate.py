@@ -27,7 +27,6 @@ import dataclasses
 import itertools
 import json
 import os
-import shutil
 import sys
 import threading
 import time
@@ -36,7 +35,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from auvsim import console, memory
+from auvsim import console
 from auvsim.data.chunks import create_gzip, encode_chunks, write_chunks, write_encoded
 from auvsim.data.config import (
     ConfigError,
@@ -50,6 +49,7 @@ from auvsim.data.config import (
     to_json,
     validate_config,
 )
+from auvsim.data.plan import check_disk_space, check_memory, check_output_path
 from auvsim.data.resume import keep_verified, stamp_partial
 from auvsim.data.schema import (
     LIBVER,
@@ -475,65 +475,6 @@ def generate(
             client.close()
     os.replace(tmp, out)
     return _summary(out, specs, done, cfg, time.perf_counter() - t0)
-
-
-#: rough size of the stored data per truth sample (measured: the paper preset stores about
-#: 28 kB per simulated second at 100 Hz truth rate, IMU and sensors included)
-BYTES_PER_TRUTH_SAMPLE = 300
-
-
-def planned_bytes(cfg: dict) -> int:
-    ds = cfg["dataset"]
-    return int(ds["trajectories"] * ds["duration_s"] * ds["truth_rate_hz"] * BYTES_PER_TRUTH_SAMPLE)
-
-
-def check_output_path(out: Path, overwrite: bool) -> None:
-    """Refuse an output path that cannot be written, before anything is simulated."""
-    if out.is_dir():
-        raise ConfigError(f"--out {out}: is a directory; give a file name such as {out / 'data.h5'}")
-    if out.exists() and not overwrite:
-        raise ConfigError(f"{out} exists; pass --overwrite to replace it")
-    parent = _existing_ancestor(out)
-    if not parent.is_dir():
-        raise ConfigError(f"--out {out}: {parent} is a file, not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ConfigError(f"--out {out}: the directory {parent} is not writable")
-
-
-def _existing_ancestor(path: Path) -> Path:
-    """The nearest folder above `path` that exists (where it will be created)."""
-    parent = path.parent
-    while not parent.exists():
-        parent = parent.parent
-    return parent
-
-
-def check_disk_space(cfg: dict, out: Path) -> None:
-    parent = _existing_ancestor(out)
-    need, free = planned_bytes(cfg), shutil.disk_usage(parent).free
-    if need > free:
-        ds = cfg["dataset"]
-        raise ConfigError(
-            f"dataset.trajectories: {ds['trajectories']} x {ds['duration_s']:g} s needs about "
-            f"{need / 1e9:.1f} GB, but {parent} has {free / 1e9:.1f} GB free"
-        )
-
-
-def check_memory(cfg: dict, workers: int) -> None:
-    """Refuse, before anything runs, a batch size whose batches in flight do not fit the memory: each
-    worker (or this process) holds up to two batches (one simulated while the last is written)."""
-    ds = cfg["dataset"]
-    n = min(int(ds["batch_size"]), int(ds["trajectories"]))
-    need = 2 * max(workers, 1) * memory.simulation_bytes(n, ds["duration_s"], ds["truth_rate_hz"])
-    try:
-        memory.check(
-            need,
-            f"dataset.batch_size: {max(workers, 1)} worker(s) x 2 batches of {n} vehicles x {ds['duration_s']:g} s "
-            f"at {ds['truth_rate_hz']:g} Hz",
-            "lower dataset.batch_size (--set dataset.batch_size=N) or --workers",
-        )
-    except memory.MemoryPlanError as exc:
-        raise ConfigError(str(exc)) from None
 
 
 def _connect(scheduler: str):

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from auvsim import console
 from auvsim.data.config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config
-from auvsim.data.generate import WRITERS, generate, planned_bytes
+from auvsim.data.generate import WRITERS, generate
+from auvsim.data.plan import planned_bytes
 from auvsim.guidance.maneuvers import MissionError, load_missions, mission_duration
 
 LOG = console.logger("generate")

@@ -26,7 +26,7 @@ import numpy as np
 
 from auvsim import console, frames
 from auvsim.data.config import ConfigError
-from auvsim.data.generate import check_output_path
+from auvsim.data.plan import check_output_path
 from auvsim.importers.mapping import MappingError, load_mapping
 from auvsim.importers.recording import FORCE_HELP, RecordingError, build_trajectory, parse_ranges, write_dataset
 from auvsim.sensors.dvl import rotation_rpy
