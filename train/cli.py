@@ -16,7 +16,7 @@ from auvsim import console
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES, LABELS
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimation.interface import PREDICT_TIMEOUT_S
+from auvsim.estimation.interface import add_timeout_option, check_timeout
 from auvsim.importers.align import align_dataset
 
 from .data import Augmentation, drop_samples, train_val
@@ -122,17 +122,15 @@ def run_finetune(args) -> dict:
 
 def run_evaluate(args) -> None:
     """Print (and with --out save) the table as recorded and, with --calibration, aligned."""
-    if not args.estimator_timeout > 0:
-        raise ValueError(f"--estimator-timeout must be > 0 s, got {args.estimator_timeout:g}")
-    files = [("as recorded", Path(args.data), Path(args.out) if args.out else None)]
+    timeout_s = check_timeout(args.estimator_timeout)
+    out = Path(args.out) if args.out else None
+    files = [("as recorded", Path(args.data), out)]
     with tempfile.TemporaryDirectory(prefix="auvsim-align-") as tmp:
         if args.calibration:
             aligned = Path(tmp) / "aligned.h5"
             align_dataset(args.data, aligned, args.calibration)
-            files.append(("aligned (each trajectory by its own calibrated latency)", aligned, None))
-            if args.out:
-                files[-1] = (*files[-1][:2], Path(args.out) / "aligned")
-        for protocol, data, out in files:
+            files.append(("aligned (each trajectory by its own calibrated latency)", aligned, out and out / "aligned"))
+        for protocol, data, where in files:
             with open_dataset(data) as ds:
                 res = evaluate(
                     ds,
@@ -140,14 +138,14 @@ def run_evaluate(args) -> None:
                     args.split,
                     args.label,
                     label_source=args.label_source,
-                    timeout_s=args.estimator_timeout,
+                    timeout_s=timeout_s,
                 )
             if args.calibration:
                 print(f"--- {protocol}")
             print(table(res))
-            if out is not None:
-                save(res, out)
-                print(f"wrote {out / 'results.json'}, {out / 'prediction.png'} and {out / 'errors.png'}")
+            if where is not None:
+                save(res, where)
+                print(f"wrote {where / 'results.json'}, {where / 'prediction.png'} and {where / 'errors.png'}")
 
 
 def _check_numbers(args) -> None:
@@ -201,13 +199,7 @@ def main(argv=None) -> int:
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--out", help="folder for results.json and figures")
     p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES)
-    p.add_argument(
-        "--estimator-timeout",
-        type=float,
-        default=PREDICT_TIMEOUT_S,
-        metavar="S",
-        help="seconds a model's predict() may take per 10,000 windows (at least S) before it is reported as hung",
-    )
+    add_timeout_option(p)
     p.add_argument(
         "--calibration",
         metavar="CAL.json",

@@ -24,11 +24,9 @@ About 3 minutes on 2 CPU cores.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from auvsim import console, jsonio
@@ -41,10 +39,7 @@ from auvsim.importers.align import AlignError, align_dataset
 from auvsim.importers.snapir import import_snapir
 from auvsim.pictures import mission_plot as demo
 
-from .recipe import run_recipe
-
-#: the scoring protocols of sea data (train/recipe.py): the files as recorded, and DVL timing aligned
-PROTOCOLS = ("as recorded", "aligned")
+from .recipe import run_protocols
 
 DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
 
@@ -118,23 +113,19 @@ def run(args) -> int:
         else:
             LOG.info(f"2. skipped: no Snapir data at {sea}")
         LOG.info("3. both protocols side by side: pre-train, fine-tune, evaluate (one process each)")
-        jobs = [
+        done = run_protocols(
             {
-                "protocol": protocol,
-                "synthetic": str(syn_path if protocol == "as recorded" else out / "synthetic_aligned.h5"),
-                "sea": None if sea_files[protocol] is None else str(sea_files[protocol]),
-                "out": str(out if protocol == "as recorded" else out / "aligned"),
-                "label": args.label,
-                "label_source": args.label_source,
-                "seed": seed,
-                "epochs": args.epochs,
-            }
-            for protocol in PROTOCOLS
-        ]
-        with ProcessPoolExecutor(len(jobs), mp_context=multiprocessing.get_context("spawn")) as pool:
-            done = list(pool.map(run_recipe, jobs))
-    tables = [t for d in done for t in d["tables"]]
-    report["protocols"] = {d["report"]["protocol"]: d["report"] for d in done}
+                "as recorded": (syn_path, sea_files["as recorded"]),
+                "aligned": (out / "synthetic_aligned.h5", sea_files["aligned"]),
+            },
+            {"as recorded": out, "aligned": out / "aligned"},
+            label=args.label,
+            label_source=args.label_source,
+            seed=seed,
+            epochs=args.epochs,
+        )
+    tables = [t for d in done.values() for t in d["tables"]]
+    report["protocols"] = {p: d["report"] for p, d in done.items()}
     report["wall_s"] = round(time.perf_counter() - t0, 1)
     text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
     (out / "report.md").write_text(

@@ -19,16 +19,7 @@ import numpy as np
 
 from auvsim import console
 
-ROWS = [
-    ("zero", "zero"),
-    ("least squares (window chosen on 1-7)", "least squares"),
-    ("least squares, oracle window (chosen on 8-10)", "LS oracle"),
-    ("sim only", "pretrained (sim only)"),
-    ("hybrid, sim only", "hybrid (sim only)"),
-    ("sea only", "sea-only"),
-    ("fine-tuned", "pretrained + fine-tuned"),
-    ("hybrid, fine-tuned", "hybrid, fine-tuned"),
-]
+from .recipe import ROWS, row_key
 
 
 def main(argv=None) -> int:
@@ -52,8 +43,7 @@ def main(argv=None) -> int:
             col = f"{preset}, {protocol}"
             by[col]["wall_s"].append(r.get("wall_s", float("nan")))
             for name, res in pr.get("sea_test", {}).items():
-                key = next((k for k in ("least squares", "LS oracle") if name.startswith(k)), name)
-                by[col][key].append(res["rmse"])
+                by[col][row_key(name)].append(res["rmse"])
     presets = list(by)  # in the order the runs name them
     lines = [
         "# Main job by preset and protocol (Snapir 8-10, vdot_b RMSE m/s², mean ± std over seeds)",

@@ -11,6 +11,7 @@ corrected by `auvsim align`). Steps, all seeded, one torch thread:
      by validation loss), fine-tune the hybrid, and evaluate all of them and the
      pre-trained models on the sea test split (least squares' window chosen on the sea
      train split; the oracle window, chosen on the test split, beside it).
+Labels and scores: vdot_b or a_inertial_b in body FRD, RMSE in m/s².
 Checkpoints: OUT/{pretrained,hybrid_pretrained,sea_only,finetuned,hybrid}/model.pt.
 `run_recipe` takes and returns plain data, so the main job runs the protocols side by side,
 one process each.
@@ -18,6 +19,8 @@ one process each.
 
 from __future__ import annotations
 
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from auvsim.data.reader import open_dataset
@@ -30,6 +33,8 @@ from .experiments import finetune_by_validation
 from .hybrid import fit_hybrid
 from .loop import TrainConfig, fit
 
+#: the scoring protocols of sea data: the files as recorded, and with their DVL timing aligned
+PROTOCOLS = ("as recorded", "aligned")
 SEA_NAMES = ["pretrained (sim only)", "hybrid (sim only)", "sea-only", "pretrained + fine-tuned", "hybrid, fine-tuned"]
 
 
@@ -89,6 +94,37 @@ def run_recipe(job: dict) -> dict:
             report["sea_ls_window"] = res["ls_window"]
             report["sea_ls_oracle_window"] = res["ls_oracle_window"]
     return {"report": report, "tables": tables}
+
+
+def run_protocols(files: dict, outs: dict, **common) -> dict:
+    """The recipe once per protocol, side by side in spawned processes (one torch thread each): files
+    {protocol: (synthetic path, sea path or None)}, outs {protocol: folder}, common: the other job keys
+    (run_recipe). Returns {protocol: run_recipe's answer}, in PROTOCOLS order."""
+    jobs = [
+        {"protocol": p, "synthetic": str(files[p][0]), "sea": files[p][1] and str(files[p][1]), "out": str(outs[p])}
+        | common
+        for p in PROTOCOLS
+    ]
+    with ProcessPoolExecutor(len(jobs), mp_context=multiprocessing.get_context("spawn")) as pool:
+        return dict(zip(PROTOCOLS, pool.map(run_recipe, jobs)))
+
+
+#: the rows of a sea table across runs: (label, result name or the start of one), for the reports
+ROWS = [
+    ("zero", "zero"),
+    ("least squares, window chosen on training", "least squares"),
+    ("least squares, oracle window (chosen on test)", "LS oracle"),
+    ("sim only", "pretrained (sim only)"),
+    ("hybrid, sim only", "hybrid (sim only)"),
+    ("sea only", "sea-only"),
+    ("fine-tuned", "pretrained + fine-tuned"),
+    ("hybrid, fine-tuned", "hybrid, fine-tuned"),
+]
+
+
+def row_key(name: str) -> str:
+    """The ROWS key of a result name (least squares and the oracle carry their window in the name)."""
+    return next((k for k in ("least squares", "LS oracle") if name.startswith(k)), name)
 
 
 def _hist(h):

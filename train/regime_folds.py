@@ -24,11 +24,9 @@ into a temporary folder per run and removed after it.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +41,7 @@ from auvsim.importers.align import align_dataset
 from auvsim.importers.snapir import import_snapir
 from auvsim.vehicles.loader import resolve_vehicle_path
 
-from .recipe import run_recipe
+from .recipe import PROTOCOLS, ROWS, row_key, run_protocols
 
 LOG = console.logger("regimes")
 DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
@@ -155,22 +153,18 @@ def run(args) -> int:
                 syn, made = synthetic_for_fold(
                     sea["as recorded"], train, fold, seed, args.refit_vehicle, args.trajectories, FIT_TRAJECTORIES
                 )
-                jobs = [
+                done = run_protocols(
                     {
-                        "protocol": protocol,
-                        "synthetic": str(syn if protocol == "as recorded" else fold / "synthetic_aligned.h5"),
-                        "sea": str(sea[protocol]),
-                        "out": str(fold / protocol.replace(" ", "_")),
-                        "label": "vdot_b",
-                        "label_source": "central_difference",
-                        "seed": seed,
-                        "epochs": args.epochs,
-                        "sea_title": f"regime {name!r} (Snapir {_spec(test)})",
-                    }
-                    for protocol in ("as recorded", "aligned")
-                ]
-                with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
-                    done = list(pool.map(run_recipe, jobs))
+                        "as recorded": (syn, sea["as recorded"]),
+                        "aligned": (fold / "synthetic_aligned.h5", sea["aligned"]),
+                    },
+                    {p: fold / p.replace(" ", "_") for p in PROTOCOLS},
+                    label="vdot_b",
+                    label_source="central_difference",
+                    seed=seed,
+                    epochs=args.epochs,
+                    sea_title=f"regime {name!r} (Snapir {_spec(test)})",
+                )
                 result = {
                     "regime": name,
                     "seed": seed,
@@ -178,25 +172,13 @@ def run(args) -> int:
                     "train": train,
                     "synthetic": made,
                     "wall_s": round(time.perf_counter() - t0, 1),
-                    "protocols": {d["report"]["protocol"]: d["report"] for d in done},
+                    "protocols": {p: d["report"] for p, d in done.items()},
                 }
                 (fold / "result.json").write_text(jsonio.dumps(result, indent=2))
-                for d in done:
+                for d in done.values():
                     for title, text in d["tables"]:
                         print(f"--- seed {seed}, {title}\n{text}\n", flush=True)
     return 0
-
-
-ROWS = [
-    ("zero", "zero"),
-    ("least squares, window chosen on training", "least squares"),
-    ("least squares, oracle window (test-chosen)", "LS oracle"),
-    ("sim only", "pretrained (sim only)"),
-    ("hybrid, sim only", "hybrid (sim only)"),
-    ("sea only", "sea-only"),
-    ("fine-tuned", "pretrained + fine-tuned"),
-    ("hybrid, fine-tuned", "hybrid, fine-tuned"),
-]
 
 
 def report(args) -> int:
@@ -239,12 +221,12 @@ def report(args) -> int:
         lines += ["| estimator | as recorded | aligned |", "| --- | --- | --- |"]
         for label, key in ROWS:
             cells = []
-            for protocol in ("as recorded", "aligned"):
+            for protocol in PROTOCOLS:
                 v = [
                     res["rmse"]
                     for r in rs
                     for k, res in r["protocols"][protocol]["sea_test"].items()
-                    if k.startswith(key) or k == key
+                    if row_key(k) == key
                 ]
                 cells.append(f"{np.mean(v):.4f} ± {np.std(v):.4f}" if v else "-")
             lines.append(f"| {label} | {cells[0]} | {cells[1]} |")

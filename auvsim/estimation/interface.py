@@ -93,6 +93,24 @@ class EstimatorError(ValueError):
 PREDICT_TIMEOUT_S = 120.0
 
 
+def add_timeout_option(parser) -> None:
+    """The --estimator-timeout option (s per 10,000 windows) of the commands that call estimators."""
+    parser.add_argument(
+        "--estimator-timeout",
+        type=float,
+        default=PREDICT_TIMEOUT_S,
+        metavar="S",
+        help="seconds an estimator's predict() may take per 10,000 windows (at least S) before it counts as hung",
+    )
+
+
+def check_timeout(timeout_s: float) -> float:
+    """The --estimator-timeout value, refused by name unless > 0 s."""
+    if not timeout_s > 0:
+        raise ValueError(f"--estimator-timeout must be > 0 s, got {timeout_s:g}")
+    return timeout_s
+
+
 def predict_limit_s(windows: int, timeout_s: float) -> float:
     """The time one predict() call of `windows` windows may take: timeout_s per 10,000, at least timeout_s."""
     return timeout_s * max(1.0, windows / 10_000)

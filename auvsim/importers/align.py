@@ -7,9 +7,8 @@ each trajectory's DVL readings are moved to the instants they measured,
 m = stamp − τ, and read back on the trajectory's own DVL stamps by linear
 interpolation between the two readings around each stamp (exactly the reading
 when τ is a whole number of ping intervals). So the DVL time base is kept, and
-the labels, which are the reference's at those stamps, stay valid as they are
-(they are recomputed from the reference on that same time base; nothing else
-moves). Validity flags (bottom_lock, beam_valid) need both readings valid;
+the labels, which are the reference's at those stamps, stay valid unchanged
+(as does the truth group). Validity flags (bottom_lock, beam_valid) need both readings valid;
 stamps with no reading on both sides (the first or last |τ| seconds) become
 invalid (NaN velocity, no bottom lock). measured_at_s becomes the stamp.
 Interpolating between two pings averages their noise: at half-interval shifts
@@ -144,10 +143,10 @@ def _sha256(path) -> str:
     return h.hexdigest()
 
 
-def align_dataset(data, out, calibration=None, known_latency: bool = False, overwrite: bool = False, only=None) -> dict:
+def align_dataset(data, out, calibration=None, known_latency: bool = False, overwrite: bool = False) -> dict:
     """Write an aligned copy of `data` to `out` (module doc): latencies from `calibration` (a path to
-    calibration.json or its dict) or, with known_latency, from a generated file's own record. `only`:
-    trajectory ids to align (default all; the others are copied as they are). Returns a summary."""
+    calibration.json or its dict) or, with known_latency, from a generated file's own record (s).
+    Returns a summary."""
     data, out = Path(data), Path(out)
     if (calibration is None) == (not known_latency):
         raise AlignError("give either a calibration (--calibration CAL.json) or --known-latency")
@@ -169,12 +168,9 @@ def align_dataset(data, out, calibration=None, known_latency: bool = False, over
     with open_dataset(data) as ds:
         if "alignment" in ds.file.attrs:
             raise AlignError(f"{data}: already aligned ({ds.file.attrs['alignment']}); align the raw recording")
-        tids = ds.trajectories() if only is None else list(only)
-        missing = sorted(set(tids) - set(ds.trajectories()))
-        if missing:
-            raise AlignError(f"{data}: no trajectories {missing}")
+        tids = ds.trajectories()
         for tid in tids:
-            if "dvl" not in ds._group(tid):
+            if "dvl" not in ds.file[f"trajectories/{tid}"]:
                 raise AlignError(f"{data}: trajectory {tid} has no dvl group")
         if known_latency:
             lat, how = known_latencies(ds, tids), dict.fromkeys(tids, "known")

@@ -204,8 +204,8 @@ def import_recording(files: dict, mapping: dict, force: bool = False) -> dict:
             files["dvl"],
             mapping["dvl"]["fields"],
             ("vx", "vy", "vz", "valid"),
-            mapping.get("encoding", "utf-8"),
-            mapping.get("delimiter", ","),
+            mapping["encoding"],
+            mapping["delimiter"],
         )
         dvl = dvl_record(cols, mapping["dvl"]["frame"], mapping["mounting_rpy_deg"])
     if not mapping["truth"]:
@@ -215,8 +215,8 @@ def import_recording(files: dict, mapping: dict, force: bool = False) -> dict:
             files["truth"],
             mapping["truth"]["fields"],
             (),
-            mapping.get("encoding", "utf-8"),
-            mapping.get("delimiter", ","),
+            mapping["encoding"],
+            mapping["delimiter"],
         )
     )
     if dvl is None:

@@ -34,8 +34,10 @@ from auvsim.data.windows import windows_from_arrays
 from auvsim.estimation.interface import (
     PREDICT_TIMEOUT_S,
     EstimatorError,
+    add_timeout_option,
     call_predict,
     check_label,
+    check_timeout,
     load_estimator,
 )
 from auvsim.estimation.metrics import metrics, rmse
@@ -189,13 +191,7 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--seed", type=int, help="override the grid's seed")
     ap.add_argument("--workers", type=int, default=1, help="processes simulating the scenarios")
-    ap.add_argument(
-        "--estimator-timeout",
-        type=float,
-        default=PREDICT_TIMEOUT_S,
-        metavar="S",
-        help="seconds an estimator's predict() may take per 10,000 windows (at least S) before it counts as hung",
-    )
+    add_timeout_option(ap)
     args = ap.parse_args(argv)
     try:
         raw = raw_grid(args.grid)
@@ -211,9 +207,8 @@ def main(argv=None) -> int:
         grid = load_grid(args.grid)
         if args.seed is not None:
             grid["seed"] = args.seed
-        if not args.estimator_timeout > 0:
-            raise ValueError(f"--estimator-timeout must be > 0 s, got {args.estimator_timeout:g}")
-        run_grid(grid, list(DEFAULT_ESTIMATORS) + args.estimator, Path(args.out), args.workers, args.estimator_timeout)
+        timeout_s = check_timeout(args.estimator_timeout)
+        run_grid(grid, list(DEFAULT_ESTIMATORS) + args.estimator, Path(args.out), args.workers, timeout_s)
     except (GridError, ValueError, FileNotFoundError) as exc:
         print(f"auvsim stress: error: {exc}", file=sys.stderr)
         return 2
