@@ -158,7 +158,7 @@ def progress(total=None, desc: str = "", unit: str = "it", initial: int = 0, ena
 @functools.cache
 def _bar_class():
     """tqdm without its monitor thread (which only retunes the refresh of stalled bars): a progress
-    bar starts no thread, so local workers can still be forked (generate.process_context)."""
+    bar starts no thread, so local workers can still be forked (data.workers.process_context)."""
     from tqdm import tqdm
 
     class Bar(tqdm):

@@ -27,7 +27,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_generate import end_to_end, peak_rss_mb, pinned, raw_mj_step  # noqa: E402
 
+from auvsim.data import batches as gen_batches
 from auvsim.data import generate as datagen
+from auvsim.data import store
+from auvsim.data import workers as gen_workers
 from auvsim.data.config import load_preset, validate_config
 from auvsim.data.schema import open_for_writing
 
@@ -135,24 +138,24 @@ def _pss_mib(pid: int) -> float:
 
 
 def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
-    """Wall seconds to simulate one batch (datagen.simulate_batch), to compress and write it
-    (datagen.write_trajectory, what a writer does) and of raw mj_step of the same steps (measured
+    """Wall seconds to simulate one batch (batches.simulate_batch), to compress and write it
+    (store.write_trajectory, what a writer does) and of raw mj_step of the same steps (measured
     around them); from the repeat with the best simulation bound."""
-    specs = datagen.plan(cfg)
+    specs = gen_batches.plan(cfg)
     ds = cfg["dataset"]
     veh_s = len(specs) * ds["duration_s"]
     best = None
     for _ in range(repeats):
         before = raw_mj_step(cfg, len(specs), steps=1000)
         t0 = time.perf_counter()
-        results = datagen.simulate_batch(cfg, specs)
+        results = gen_batches.simulate_batch(cfg, specs)
         sim = time.perf_counter() - t0
         by_index = {s.index: s for s in specs}
         with tempfile.TemporaryDirectory() as d, open_for_writing(Path(d) / "s.h5") as f:
             f.create_group("trajectories")
             t0 = time.perf_counter()
-            for index, groups in results:  # what the writer thread or process does with a batch
-                datagen.write_trajectory(f, by_index[index], groups, cfg, flush=False)
+            for index, groups in results:  # what a writer does with a batch
+                store.write_trajectory(f, by_index[index], groups, cfg, flush=False)
             f.flush()
             write = time.perf_counter() - t0
         raw_s = veh_s / (0.5 * (before + raw_mj_step(cfg, len(specs), steps=1000)))
@@ -181,7 +184,7 @@ def fresh_run_rate(
     """Simulated vehicle-s per wall s of a fresh Python process that generates the dataset, timed from
     outside as a user times generate.py: interpreter start, imports, worker start-up and the first
     batch's warm-up (numba caches) included. One worker writes in line, on CPU `cpu` if given; workers
-    start as generate.process_context chooses, or by `start` (fork, spawn)."""
+    start as workers.process_context chooses, or by `start` (fork, spawn)."""
     import subprocess
 
     code = (
@@ -366,20 +369,18 @@ def main(argv=None) -> int:
         forked = [r["fork"][2][0] / r["thread"][2][0] for r in repeats]
         writer_rows.append((batch, batches, duration, runs, forked))
     lines += [
-        "## Writing beside the simulation (one worker: a forked child, a thread or a writer process)\n",
+        "## Writing beside the simulation (one worker: a forked child or a thread)\n",
         "With one worker, `generate(writer=...)` finishes (the DVL's pings and noise, the IMU's noise, the "
         "truth's derived fields), compresses and writes each batch `inline` after simulating it, or beside the "
         "simulation of the next batch, on the second core: in a child forked after each batch (`fork`: it finds "
         "the batch in its copy of the parent's memory and runs under its own GIL); in a `thread` (the compiled "
         "stepping releases the GIL, but after each compiled run between the controller's steps the simulation "
-        "waits for the GIL the thread holds); or in a thread that feeds a writer `process` through a pipe. "
+        "waits for the GIL the thread holds). "
         "`--writer` of bench_generate.py and generate.py chooses. Not pinned (the system places the threads "
         f"and processes, and raw `mj_step` around each run); {WRITER_REPEATS} repeats, each running the writers in "
         "turn; the best repeat of each (all in brackets). The last batch's "
-        "writing overlaps no simulation: with the thread, the simulating thread finishes and compresses it while "
-        "the thread stores the batch before; with the forked writer a child finishes and writes its first 40 % "
-        "while the parent finishes and compresses the rest, which it writes after the child. More "
-        "batches amortise it:\n",
+        "writing overlaps no simulation: either way this process finishes and compresses it while the batch "
+        "before is written, then stores it (auvsim/data/writers.py). More batches amortise it:\n",
         "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
         "| --- | --- | --- | --- | --- |",
     ]
@@ -401,17 +402,15 @@ def main(argv=None) -> int:
         + "; ".join(f"{n} x {b} x {d:g} s {', '.join(f'{x:.2f}' for x in fk)}" for b, n, d, _, fk in writer_rows)
         + ". Best against best: "
         + "; ".join(
-            f"at {n} x {b} x {d:g} s the forked writer {against_thread(r, 'fork'):+d} %, the process "
-            f"{against_thread(r, 'process'):+d} %"
+            f"at {n} x {b} x {d:g} s the forked writer {against_thread(r, 'fork'):+d} %"
             for b, n, d, r, _ in writer_rows
         )
         + ". The forked writer is the default for several batches where the process may fork "
         "(`generate.py --writer auto`, `generate(writer=None)`: Linux, no other Python thread, torch not "
-        "loaded; generate.default_writer), the thread elsewhere. The process pays for sending every array "
-        "through the pipe; the thread makes the simulation wait for the GIL.",
+        "loaded; generate.default_writer), the thread elsewhere; the thread makes the simulation wait for the GIL.",
         "",
     ]
-    scaling, warm_start = [], datagen.process_context().get_start_method()
+    scaling, warm_start = [], gen_workers.process_context().get_start_method()
     for per_worker in (4, 8):
         runs = []
         for _ in range(2):  # one repeat: each core alone, then both; the ratio within a repeat
@@ -462,7 +461,7 @@ def main(argv=None) -> int:
     lines += rows_of(fresh)
     lines += [
         "",
-        "The workers above are forked (generate.process_context: Linux, and the parent runs no other Python "
+        "The workers above are forked (workers.process_context: Linux, and the parent runs no other Python "
         "thread and has not imported torch), so they start with the parent's imports. Spawned instead "
         "(`AUVSIM_START_METHOD=spawn`, what a process with threads or torch gets), each starts an interpreter "
         "and imports the generator; two spawned workers / sum of the two cores, in the same repeats: "

@@ -28,6 +28,14 @@ LAYERS = [
     "auvsim.dynamics",
     "auvsim.guidance",
     "auvsim.data",
+    # generation within auvsim.data, in data-flow order: a trajectory stored, batches simulated, a
+    # batch written, batches on workers, the whole run, its command line
+    "auvsim.data.store",
+    "auvsim.data.batches",
+    "auvsim.data.writers",
+    "auvsim.data.workers",
+    "auvsim.data.generate",
+    "auvsim.data.generate_cli",
     "auvsim.estimation",
     "auvsim.calibration",
     "auvsim.importers",

@@ -230,26 +230,23 @@ def test_ctrl_c_leaves_a_resumable_file(tmp_path, workers, sig, code, said):
         assert len(ds.trajectories()) == 12
 
 
-@pytest.mark.parametrize("workers, method", [(1, "fork"), (2, "fork"), (2, "spawn")])
+@pytest.mark.parametrize("workers, method", [(2, "fork"), (2, "spawn")])
 def test_workers_exit_when_the_parent_is_killed(tmp_path, workers, method):
-    """Two workers, or one worker's writer process, forked or spawned."""
-    args = (
-        GEN[:4]
-        + [
-            "--trajectories",
-            "4",
-            "--duration",
-            "600",
-            "--quiet",
-            "--out",
-            str(tmp_path / "d.h5"),
-            "--workers",
-            str(workers),
-            "--set",
-            "dataset.batch_size=1",
-        ]
-        + (["--writer", "process"] if workers == 1 else [])
-    )
+    """Two workers, forked or spawned (a forked batch writer is not among them: it writes its one
+    batch to the end and exits, so that the file keeps it whole)."""
+    args = GEN[:4] + [
+        "--trajectories",
+        "4",
+        "--duration",
+        "600",
+        "--quiet",
+        "--out",
+        str(tmp_path / "d.h5"),
+        "--workers",
+        str(workers),
+        "--set",
+        "dataset.batch_size=1",
+    ]
     env = dict(os.environ, AUVSIM_START_METHOD=method)
     p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
 

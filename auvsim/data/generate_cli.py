@@ -62,9 +62,9 @@ def main(argv=None) -> int:
         "--writer",
         choices=("auto", *WRITERS),
         default="auto",
-        help="one worker: write each batch in line, or while the next is simulated in a forked child, a "
-        "thread or a writer process; auto: for several batches on several CPUs the forked child where this "
-        "process may fork (Linux), else the thread; in line otherwise (docs/benchmarks.md)",
+        help="one worker: write each batch in line, or while the next is simulated in a forked child or a "
+        "thread; auto: for several batches on several CPUs the forked child where this process may fork "
+        "(Linux), else the thread; in line otherwise (docs/benchmarks.md)",
     )
     ap.add_argument("--scheduler", help="address of a Dask distributed scheduler")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="override, e.g. dvl.loss_probability=0.1")

@@ -103,26 +103,22 @@ class TruthRecorder:
     #: preallocated arrays, so a large batch needs no full-size temporaries
     BLOCK = 4096
 
-    def result(self, vehicles: slice | None = None) -> GroundTruth:
+    def result(self) -> GroundTruth:
         """The recorded samples with their derived fields (compiled, frames_jit.truth_derived;
-        result_numpy is the reference); vehicles: only those (a slice of the N; their arrays are the
-        same bits as in the whole result). The whole result hands the buffers over: one call; some
-        vehicles' results leave them to the recorder's owner."""
-        return self._result(compiled=True, vehicles=vehicles)
+        result_numpy is the reference). It hands the buffers over: one call."""
+        return self._result(compiled=True)
 
     def result_numpy(self) -> GroundTruth:
         """`result` with the derived fields in numpy (frames.py), for tests."""
         return self._result(compiled=False)
 
-    def _result(self, compiled: bool, vehicles: slice | None = None) -> GroundTruth:
+    def _result(self, compiled: bool) -> GroundTruth:
         if self.raw is None:
             raise RuntimeError("TruthRecorder.result: its buffers were handed over by an earlier call (one call)")
         k = self.k
         full = k == len(self.time_s)
-        r = {n: v[:k] if vehicles is None else v[:k, vehicles] for n, v in self.raw.items()}
+        r = {n: v[:k] for n, v in self.raw.items()}
         own = (lambda x: x) if full else (lambda x: x.copy())  # a full buffer (or view) is handed over, not copied
-        # the compiled kernel's inputs block by block: contiguous (some vehicles' columns copied)
-        block = (lambda x: x) if vehicles is None else np.ascontiguousarray
         shape = r["pos_ned_m"].shape
         a = {
             "pos_ned_m": own(r["pos_ned_m"]),
@@ -146,7 +142,7 @@ class TruthRecorder:
         C = np.empty((min(k, self.BLOCK),) + shape[1:2] + (3, 3))
         for s in range(0, k, self.BLOCK):
             b = slice(s, min(k, s + self.BLOCK))
-            q, v_b, w_b, nu_dot, v_c_b = (block(r[n][b]) for n in ("q_nb", "v_b_mps", "w_b_radps", "nu_dot", "v_c_b"))
+            q, v_b, w_b, nu_dot, v_c_b = (r[n][b] for n in ("q_nb", "v_b_mps", "w_b_radps", "nu_dot", "v_c_b"))
             if compiled:
                 Cb = C[: b.stop - b.start]
                 truth_derived(
@@ -163,6 +159,5 @@ class TruthRecorder:
                 a["current_ned_mps"][b] = frames.apply(Cb, v_c_b)
             a["euler_rad"][b] = frames.rotmat_to_euler(Cb)
             a["altitude_m"][b] = self.seabed.altitude(r["pos_ned_m"][b]) if self.seabed is not None else np.nan
-        if vehicles is None:
-            self.raw = None  # the buffers now belong to the result (or are garbage)
+        self.raw = None  # the buffers now belong to the result (or are garbage)
         return GroundTruth(self.time_s[:k].copy(), a)

@@ -48,24 +48,3 @@ def periodic_steps(rate_hz: float, dt: float, n_steps: int, field: str, offset_s
         raise SensorConfigError(f"{field}: 1/rate = {period} s must be a multiple of the simulation step {dt} s")
     t = np.arange(offset_s, n_steps * dt + 1e-9, period)
     return steps_on_grid(t, dt, field)
-
-
-class VehicleLedger:
-    """The vehicles whose records a sensor's result() has made: each vehicle's noise is drawn from its
-    stream as its record is made, so a second record of the same vehicle would silently differ."""
-
-    def __init__(self, n: int, sensor: str):
-        self.made = np.zeros(n, bool)
-        self.sensor = sensor
-
-    def take(self, vehicles: slice | None) -> np.ndarray:
-        """The indices of `vehicles` (a slice of the N, or None: all), marked made; RuntimeError naming
-        the vehicles already made."""
-        sel = np.arange(len(self.made))[slice(None) if vehicles is None else vehicles]
-        again = sel[self.made[sel]]
-        if again.size:
-            raise RuntimeError(
-                f"{self.sensor}.result: the records of vehicles {again.tolist()} were made already (once per vehicle)"
-            )
-        self.made[sel] = True
-        return sel

@@ -32,7 +32,7 @@ import numpy as np
 
 from auvsim import frames
 from auvsim.rng import generators
-from auvsim.sensors.common import SensorConfigError, VehicleLedger, check_number, periodic_steps, steps_on_grid
+from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps, steps_on_grid
 
 
 def lstsq_stack(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -281,7 +281,6 @@ class DVL:
         else:
             self.err_vec = None
         self._records: list[dict] | None = None  # all vehicles' pings, once made
-        self._ledger = VehicleLedger(n, "DVL")
         self._buf, self._i, self._world = None, 0, None
 
     # -------------------------------------------------------------- schedule
@@ -462,17 +461,13 @@ class DVL:
             "altitude_m": altitude,
         }
 
-    def result(self, vehicles: slice | None = None) -> dict:
+    def result(self) -> dict:
         """The pings as arrays [pings, N, ...] (time_s as [pings]; measured_at_s [pings, N],
-        since each vehicle may have its own latency). vehicles: only those (a slice of the N,
-        [pings, len, ...]: the same bits as in the whole result); each vehicle's pings are made
-        once, so ask for each vehicle once."""
-        if vehicles is None:
-            if self._records is None:
-                self._records = self._pings(self._ledger.take(None))
-            records = self._records
-        else:
-            records = self._pings(self._ledger.take(vehicles))
+        since each vehicle may have its own latency). The pings (and their noise) are made at the
+        first call and kept."""
+        if self._records is None:
+            self._records = self._pings(np.arange(self.n))
+        records = self._records
         if not records:
             return {}
         out = {k: np.stack([r[k] for r in records]) for k in records[0]}

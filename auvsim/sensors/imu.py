@@ -28,7 +28,7 @@ import numpy as np
 from auvsim import frames
 from auvsim.frames_jit import point_specific_force
 from auvsim.rng import BlockNormals, generators
-from auvsim.sensors.common import SensorConfigError, VehicleLedger, check_number, periodic_steps
+from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps
 
 MG = 9.80665e-3  # m/s² per milli-g
 
@@ -122,7 +122,6 @@ class IMU:
         self.b0_gyro = self.bi_gyro * z[:, 6:9]  # start in the stationary distribution
         self.b0_acc = self.bi_acc * z[:, 9:12]
         self._cap, self._i, self._buf = 0, 0, None
-        self._ledger = VehicleLedger(self.n, "IMU")
         self._prev = None  # (q_nb, IMU-point velocity NED, time) of the last sample (increments)
         self._g_ned = np.array([0.0, 0.0, gravity])  # gravity, NED [m/s²]
 
@@ -192,16 +191,12 @@ class IMU:
         zi = self.phi * b0
         return first_order_filter(np.ascontiguousarray(u), np.ascontiguousarray(zi), -self.phi)
 
-    def result(self, vehicles: slice | None = None) -> dict:
+    def result(self) -> dict:
         """time_s [K]; specific_force_mps2, angular_rate_radps and their true values [K, N, 3], body FRD.
-        vehicles: only those (a slice of the N, step 1: [K, len, 3], the same bits as in the whole
-        result); each vehicle's noise is drawn once, so ask for each vehicle once."""
-        if vehicles is None and getattr(self, "_result", None) is not None:
+        The noise is drawn at the first call; the result is kept (the buffers released)."""
+        if getattr(self, "_result", None) is not None:
             return self._result
-        first, stop, step = (vehicles or slice(None)).indices(self.n)
-        if step != 1:
-            raise ValueError(f"IMU.result: vehicles must be a slice with step 1, got {vehicles}")
-        self._ledger.take(vehicles)
+        first, stop = 0, self.n
         if self._buf is None:
             self._grow(1)
         K = self._i
@@ -235,11 +230,8 @@ class IMU:
                 err_f = out["specific_force_mps2"][:, o] - f_true
                 out["delta_angle_rad"][:, o] = self._buf["dth"][:K, c] + np.roll(err_w, 1, axis=0) * h
                 out["delta_velocity_mps"][:, o] = self._buf["dv"][:K, c] + np.roll(err_f, 1, axis=0) * h
-        if not self._ledger.made.all():
-            return out  # the other vehicles' records still need the buffers
         self._buf, self._i = None, 0  # release the buffers (large batches: hundreds of MB)
-        if vehicles is None:
-            self._result = out
+        self._result = out
         return out
 
 
@@ -274,7 +266,7 @@ class DepthSensor:
         self.n = len(seeds)
         self._cap, self._i = 0, 0
         self._t = self._pos = self._down = None
-        self._noise, self._ledger = None, VehicleLedger(self.n, "DepthSensor")
+        self._noise = None
 
     def steps(self, dt: float, n_steps: int) -> np.ndarray:
         ks = periodic_steps(self.config.rate_hz, dt, n_steps, "depth.rate_hz")
@@ -308,26 +300,22 @@ class DepthSensor:
     def tapped(self, k: int) -> None:
         self._i = k
 
-    def result(self, vehicles: slice | None = None) -> dict:
-        """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m); vehicles: only those (a slice of the N,
-        [K, len]: the same bits as in the whole result). The noise of all vehicles is drawn at the first
-        call; each vehicle's record is made once (the whole result is kept)."""
-        if vehicles is None and getattr(self, "_result", None) is not None:
+    def result(self) -> dict:
+        """time_s [K]; depth_m and true_depth_m [K, N] (NED z, m). The noise is drawn at the first
+        call; the result is kept."""
+        if getattr(self, "_result", None) is not None:
             return self._result
-        self._ledger.take(vehicles)
         self._buffers()
         k = self._i
-        sl = slice(None) if vehicles is None else vehicles
-        z_true = self._pos[:k, sl, 2] + (self._down[:k, sl] * self.r).sum(axis=2)
+        z_true = self._pos[:k, :, 2] + (self._down[:k] * self.r).sum(axis=2)
         if self._noise is None:  # drawn once for all vehicles, each from its own stream
             self._noise = np.array([self.normals()[:, 0] for _ in range(k)]).reshape(k, self.n)
         out = {
             "time_s": self._t[:k].copy(),
-            "depth_m": z_true + self.bias + self.sigma * self._noise[:, sl],
+            "depth_m": z_true + self.bias + self.sigma * self._noise,
             "true_depth_m": z_true,
         }
-        if vehicles is None:
-            self._result = out
+        self._result = out
         return out
 
 

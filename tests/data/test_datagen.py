@@ -9,7 +9,9 @@ import h5py
 import numpy as np
 import pytest
 
+from auvsim.data import batches, store, writers
 from auvsim.data import generate as datagen
+from auvsim.data import workers as genworkers
 from auvsim.data.config import ConfigError, load_preset, validate_config
 from auvsim.data.generate_cli import main as generate_main
 from auvsim.data.reader import DatasetError, open_dataset
@@ -76,7 +78,7 @@ def reference(tmp_path_factory):
 
 def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path, monkeypatch):
     """Two spawned workers here (a fresh process forks them: the next test)."""
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "spawn")
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "spawn")
     p = tmp_path / "w2.h5"
     datagen.generate(tiny(batch_size=1), p, workers=2, progress=False)
     assert_same(arrays(reference), arrays(p))
@@ -85,21 +87,21 @@ def test_same_arrays_whatever_workers_and_batch_size(reference, tmp_path, monkey
 
 FORKED = """
 import json, sys
-from auvsim.data import generate as g
+from auvsim.data import generate as g, workers as w
 cfg, out, how = json.loads(sys.argv[1]), sys.argv[2], sys.argv[3]
-print(g.process_context().get_start_method())
+print(w.process_context().get_start_method())
 g.generate(cfg, out, progress=False, **({"workers": 2} if how == "workers" else {"writer": how}))
 """
 
 
-@pytest.mark.parametrize("how", ["workers", "process", "fork"])
+@pytest.mark.parametrize("how", ["workers", "fork"])
 def test_forked_workers_and_writer_give_the_same_arrays(reference, tmp_path, how):
-    """A fresh process (one thread, no torch) forks its two workers, its writer process, or a writer
-    child per batch: the arrays and scales of one process writing in line."""
+    """A fresh process (one thread, no torch) forks its two workers, or a writer child per batch:
+    the arrays and scales of one process writing in line."""
     import subprocess
 
     p = tmp_path / "forked.h5"
-    env = {k: v for k, v in os.environ.items() if k != datagen.START_METHOD_ENV}
+    env = {k: v for k, v in os.environ.items() if k != genworkers.START_METHOD_ENV}
     run = subprocess.run(
         [sys.executable, "-c", FORKED, json.dumps(tiny(batch_size=1)), str(p), how],
         capture_output=True,
@@ -116,20 +118,20 @@ def test_forked_workers_and_writer_give_the_same_arrays(reference, tmp_path, how
 def test_workers_are_spawned_beside_threads_or_torch(monkeypatch):
     """Forking is kept for a process with no other Python thread and no torch; the environment
     variable overrides, and a wrong value is refused by name."""
-    monkeypatch.delenv(datagen.START_METHOD_ENV, raising=False)
+    monkeypatch.delenv(genworkers.START_METHOD_ENV, raising=False)
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     monkeypatch.delitem(sys.modules, "torch", raising=False)
-    assert datagen.process_context().get_start_method() == "fork"
+    assert genworkers.process_context().get_start_method() == "fork"
     monkeypatch.setattr(threading, "active_count", lambda: 2)  # e.g. a tqdm monitor or a user's thread
-    assert datagen.process_context().get_start_method() == "spawn"
+    assert genworkers.process_context().get_start_method() == "spawn"
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     monkeypatch.setitem(sys.modules, "torch", object())
-    assert datagen.process_context().get_start_method() == "spawn"
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
-    assert datagen.process_context().get_start_method() == "fork"
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "forkserver")
+    assert genworkers.process_context().get_start_method() == "spawn"
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "fork")
+    assert genworkers.process_context().get_start_method() == "fork"
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "forkserver")
     with pytest.raises(ConfigError, match="AUVSIM_START_METHOD='forkserver': use fork or spawn"):
-        datagen.process_context()
+        genworkers.process_context()
 
 
 def test_a_progress_bar_starts_no_thread():
@@ -145,58 +147,22 @@ def test_a_progress_bar_starts_no_thread():
     bar.close()
 
 
-def test_a_writer_process_gives_the_same_arrays(reference, tmp_path, monkeypatch):
-    """One worker with a writer process (batch b finished in a thread and written by a second process
-    while b + 1 is simulated): same arrays and scales, nothing left beside the output."""
-    started = []
-    real = datagen.WriterProcess.__init__
-    monkeypatch.setattr(datagen.WriterProcess, "__init__", lambda self, *a: (started.append(1), real(self, *a))[1])
-    p = tmp_path / "writer.h5"
-    datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer="process")
-    assert started and sorted(x.name for x in tmp_path.iterdir()) == ["writer.h5"]
-    assert_same(arrays(reference), arrays(p))
-    assert scales(p) == scales(reference)
-
-
-def test_a_failing_writer_process_is_reported_and_keeps_what_it_wrote(tmp_path, monkeypatch):
-    """The writer process stops at a trajectory it cannot write: generation raises its error, and the
-    .partial keeps the trajectories written before, whole, for --resume."""
-    cfg = tiny(batch_size=1)
-    real = datagen.WriterProcess.send
-
-    def send(self, spec, groups, end_of_batch=False):
-        if spec.index == 2:  # a layout the writer cannot meet: the bytes of one array missing
-            self.conn.send((spec, [("truth", "time_s", "<f8", (10,))], end_of_batch))
-            self.conn.send_bytes(b"short")
-            return
-        real(self, spec, groups, end_of_batch)
-
-    monkeypatch.setattr(datagen.WriterProcess, "send", send)
-    out = tmp_path / "d.h5"
-    with pytest.raises(ConfigError, match=r"writer process failed: ValueError: trajectory 000002: .* short.*kept in"):
-        datagen.generate(cfg, out, workers=1, progress=False, writer="process")
-    with h5py.File(tmp_path / "d.h5.partial", "r") as f:
-        kept = sorted(f["trajectories"])
-        assert kept == ["000000", "000001"] and all(f[f"trajectories/{k}"].attrs["complete"] for k in kept)
-
-
 def test_forked_batch_writers_give_the_same_arrays(reference, tmp_path, monkeypatch):
-    """writer="fork": a child forked after each batch writes it while the next is simulated, and the
-    last batch is split: a child finishes and writes its first trajectory while this process finishes
-    and compresses the second, which it stores after the child (the only trajectory finished and
-    written here). The reference's arrays and scales; every trajectory counted on the bar; each batch
-    freed here once its child has it."""
+    """writer="fork": a child forked after each batch writes it while the next is simulated; the last
+    batch is cut in two (nothing overlaps the last one's writing), and its second half is finished and
+    compressed here while the child writes the first, then stored here. The reference's arrays and
+    scales; every trajectory counted on the bar; each batch freed here once its child has it."""
     import weakref
 
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "fork")
     parent, written, counted, recorders, leaks, finished = os.getpid(), [], [], [], [], []
-    real_write, real_run, real_update = datagen.write_trajectory, datagen.run_batch, datagen._Progress.update
-    real_finish = datagen.finish_batch
+    real_write, real_run, real_update = store.write_trajectory, batches.run_batch, datagen._Progress.update
+    real_finish = batches.RanBatch.finish
 
-    def finish_batch(batch, vehicles=None):
+    def finish(self):
         if os.getpid() == parent:
-            finished.append([s.index for s in batch.specs[vehicles or slice(None)]])
-        return real_finish(batch, vehicles)
+            finished.append([s.index for s in self.specs])
+        return real_finish(self)
 
     def write_trajectory(f, spec, groups, cfg, flush=True, encoded=None):
         if os.getpid() == parent:
@@ -212,63 +178,25 @@ def test_forked_batch_writers_give_the_same_arrays(reference, tmp_path, monkeypa
         recorders.append(weakref.ref(batch.truth))
         return batch
 
-    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
-    monkeypatch.setattr(datagen, "run_batch", run_batch)
-    monkeypatch.setattr(datagen, "finish_batch", finish_batch)
+    monkeypatch.setattr(store, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(batches, "run_batch", run_batch)
+    monkeypatch.setattr(batches.RanBatch, "finish", finish)
     monkeypatch.setattr(datagen._Progress, "update", lambda self: (counted.append(1), real_update(self))[1])
     p = tmp_path / "fork.h5"
-    datagen.generate(tiny(), p, workers=1, progress=False, writer="fork")  # batches (0, 1) and (2, 3)
+    datagen.generate(tiny(), p, workers=1, progress=False, writer="fork")  # batches (0, 1), (2) and (3)
     assert written == [(3, True)] and finished == [[3]]
-    assert len(counted) == 4 and len(recorders) == 2 and not leaks
+    assert len(counted) == 4 and len(recorders) == 3 and not leaks
     assert sorted(x.name for x in tmp_path.iterdir()) == ["fork.h5"]
     assert_same(arrays(reference), arrays(p))
     assert scales(p) == scales(reference)
-
-
-def test_a_batch_finished_in_parts_gives_the_same_bits():
-    """finish_batch(batch, vehicles): the records of some of a batch's trajectories, bit for bit those of
-    the whole batch, with every sensor's noise, losses, outliers, bursts, axis noise, per-vehicle DVL
-    errors and IMU increments on (each part draws its vehicles' noise from their own streams)."""
-    raw = tiny(trajectories=5, batch_size=5)
-    raw["dvl"].update(
-        loss_probability=0.2,
-        outlier_probability=0.1,
-        burst={"p_good_to_bad": 0.1, "p_bad_to_good": 0.3, "loss_in_bad": 0.8, "loss_in_good": 0.0},
-        axis_noise_mps=[0.01, 0.01, 0.02],
-        axis_noise_tau_s=5.0,
-        scale_factor=[-0.01, 0.01],
-        latency_s=[-0.05, 0.2],
-    )
-    raw["imu"]["increments"] = True
-    cfg = validate_config(raw)
-    specs = datagen.plan(cfg)
-    whole = datagen.finish_batch(datagen.run_batch(cfg, specs))
-    parts = []
-    for vehicles in (slice(0, 2), slice(2, 3), slice(3, 5)):  # each part from its own run of the batch
-        parts += datagen.finish_batch(datagen.run_batch(cfg, specs), vehicles)
-    assert [i for i, _ in parts] == [i for i, _ in whole] == [s.index for s in specs]
-    assert len({g["dvl"]["time_s"][0] - g["dvl"]["measured_at_s"][0] for _, g in whole}) > 1  # latencies differ
-    for (_, a), (_, b) in zip(whole, parts):
-        assert a.keys() == b.keys()
-        for group in a:
-            assert a[group].keys() == b[group].keys(), group
-            for name in a[group]:
-                x, y = np.asarray(a[group][name]), np.asarray(b[group][name])
-                assert x.shape == y.shape and x.tobytes() == y.tobytes(), f"{group}/{name}"
-    # a vehicle's record twice would draw its noise again: refused, naming the vehicles
-    batch = datagen.run_batch(cfg, specs)
-    datagen.finish_batch(batch, slice(0, 2))
-    for sensor in (batch.imu, batch.dvl, batch.depth):
-        with pytest.raises(RuntimeError, match=r"records of vehicles \[1\] were made already"):
-            sensor.result(slice(1, 3))
 
 
 @pytest.mark.parametrize("how", ["raises", "dies"])
 def test_a_failing_batch_writer_is_reported_and_keeps_what_it_wrote(tmp_path, monkeypatch, how):
     """The child writing batch 2 fails (an error, or it dies): generation raises that, and the .partial
     keeps the trajectories of the batches before, whole, for --resume."""
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
-    parent, real = os.getpid(), datagen.write_trajectory
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "fork")
+    parent, real = os.getpid(), store.write_trajectory
 
     def write_trajectory(f, spec, groups, cfg, **kw):
         if spec.index == 2 and os.getpid() != parent:
@@ -277,7 +205,7 @@ def test_a_failing_batch_writer_is_reported_and_keeps_what_it_wrote(tmp_path, mo
             raise OSError("no space left on device")
         return real(f, spec, groups, cfg, **kw)
 
-    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(store, "write_trajectory", write_trajectory)
     out = tmp_path / "d.h5"
     why = r"OSError: no space left on device" if how == "raises" else r"it ended unexpectedly \(exit code 7\)"
     with pytest.raises(ConfigError, match=rf"batch writer failed: {why}.*kept in"):
@@ -295,8 +223,8 @@ def test_a_ctrl_c_while_waiting_for_a_batch_writer_lets_it_finish(reference, tmp
     import multiprocessing.process
     import time
 
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
-    parent, real_write, real_join = os.getpid(), datagen.write_trajectory, mp.process.BaseProcess.join
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "fork")
+    parent, real_write, real_join = os.getpid(), store.write_trajectory, mp.process.BaseProcess.join
     interrupts = []
 
     def write_trajectory(f, spec, groups, cfg, **kw):
@@ -310,7 +238,7 @@ def test_a_ctrl_c_while_waiting_for_a_batch_writer_lets_it_finish(reference, tmp
             raise KeyboardInterrupt
         return real_join(self, timeout)
 
-    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(store, "write_trajectory", write_trajectory)
     monkeypatch.setattr(mp.process.BaseProcess, "join", join)
     out = tmp_path / "d.h5"
     with pytest.raises(KeyboardInterrupt):
@@ -318,7 +246,7 @@ def test_a_ctrl_c_while_waiting_for_a_batch_writer_lets_it_finish(reference, tmp
     assert interrupts and not mp.active_children()  # the child was waited for before the raise
     with h5py.File(tmp_path / "d.h5.partial", "r") as f:
         assert sorted(f["trajectories"]) == ["000000"] and f["trajectories/000000"].attrs["complete"]
-    monkeypatch.setattr(datagen, "write_trajectory", real_write)
+    monkeypatch.setattr(store, "write_trajectory", real_write)
     datagen.generate(tiny(batch_size=1), out, resume=True, progress=False, writer="fork")
     assert_same(arrays(reference), arrays(out))
 
@@ -331,8 +259,8 @@ def test_a_simulation_that_fails_waits_for_the_batch_being_written(tmp_path, mon
 
     from auvsim.dynamics.world import SimulationDiverged
 
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")
-    parent, real_write, real_run, calls = os.getpid(), datagen.write_trajectory, datagen.run_batch, []
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "fork")
+    parent, real_write, real_run, calls = os.getpid(), store.write_trajectory, batches.run_batch, []
 
     def write_trajectory(f, spec, groups, cfg, **kw):
         if os.getpid() != parent:
@@ -345,8 +273,8 @@ def test_a_simulation_that_fails_waits_for_the_batch_being_written(tmp_path, mon
             raise SimulationDiverged(0, "diverged at t = 1 s: test", "trajectory 000001")
         return real_run(cfg, specs)
 
-    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
-    monkeypatch.setattr(datagen, "run_batch", run_batch)
+    monkeypatch.setattr(store, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(batches, "run_batch", run_batch)
     with pytest.raises(ConfigError, match=r"trajectory 000001 diverged.*kept in"):
         datagen.generate(tiny(batch_size=1), tmp_path / "d.h5", workers=1, progress=False, writer="fork")
     assert not mp.active_children()
@@ -357,7 +285,7 @@ def test_a_simulation_that_fails_waits_for_the_batch_being_written(tmp_path, mon
 def test_the_default_writer_forks_where_this_process_may(monkeypatch):
     """Several batches on several CPUs: a forked child per batch, the thread where forking is not safe;
     one batch, or one CPU: in line."""
-    monkeypatch.delenv(datagen.START_METHOD_ENV, raising=False)
+    monkeypatch.delenv(genworkers.START_METHOD_ENV, raising=False)
     monkeypatch.delitem(sys.modules, "torch", raising=False)
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     monkeypatch.setattr(os, "cpu_count", lambda: 2)
@@ -370,10 +298,10 @@ def test_the_default_writer_forks_where_this_process_may(monkeypatch):
 
 def test_the_fork_writer_is_refused_where_this_process_may_not_fork(tmp_path, monkeypatch):
     """Refused by name, with the reason, before anything is written."""
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "spawn")
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "spawn")
     with pytest.raises(ConfigError, match=r"writer fork: this process may not fork \(AUVSIM_START_METHOD=spawn\)"):
         datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fork")
-    monkeypatch.delenv(datagen.START_METHOD_ENV)
+    monkeypatch.delenv(genworkers.START_METHOD_ENV)
     monkeypatch.setattr(threading, "active_count", lambda: 2)
     with pytest.raises(ConfigError, match="may not fork .*another Python thread"):
         datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fork")
@@ -393,10 +321,11 @@ def test_each_writer_gives_the_same_arrays(reference, tmp_path, writer):
 
 
 def test_the_writer_thread_gets_the_last_batch_compressed(reference, tmp_path, monkeypatch):
-    """Nothing overlaps the last batch's writing, so the simulating thread compresses it after finishing
-    it (encode_ahead); the writer thread stores those chunks: the reference's arrays."""
+    """Nothing overlaps the last batch's writing, so the simulating thread finishes and compresses it
+    (encode_ahead) while the writer thread stores the batch before, then stores those chunks: the
+    reference's arrays."""
     threads, written = [], {}
-    real_encode, real_write = datagen.encode_ahead, datagen.write_trajectory
+    real_encode, real_write = writers.encode_ahead, store.write_trajectory
 
     def encode_ahead(records, cfg, **kw):
         threads.append((threading.current_thread().name, [i for i, _ in records]))
@@ -406,8 +335,8 @@ def test_the_writer_thread_gets_the_last_batch_compressed(reference, tmp_path, m
         written[spec.index] = encoded is not None
         return real_write(f, spec, groups, cfg, flush=flush, encoded=encoded)
 
-    monkeypatch.setattr(datagen, "encode_ahead", encode_ahead)
-    monkeypatch.setattr(datagen, "write_trajectory", write_trajectory)
+    monkeypatch.setattr(writers, "encode_ahead", encode_ahead)
+    monkeypatch.setattr(store, "write_trajectory", write_trajectory)
     p = tmp_path / "thread.h5"
     datagen.generate(tiny(batch_size=1), p, workers=1, progress=False, writer="thread")
     assert threads == [(threading.main_thread().name, [3])]
@@ -423,7 +352,7 @@ def test_a_written_batch_is_freed_before_the_batch_after_next_is_simulated(tmp_p
     writer thread (b written while b + 1 simulates) when b + 2 starts."""
     import weakref
 
-    run, finish, bases, recorders, leaks = datagen.run_batch, datagen.finish_batch, [], [], []
+    run, finish, bases, recorders, leaks = batches.run_batch, batches.RanBatch.finish, [], [], []
     lag = 1 if writer == "inline" else 2
 
     def spy_run(cfg, specs):  # batch j starts: the records and recorders of batches up to j - lag are gone
@@ -444,8 +373,8 @@ def test_a_written_batch_is_freed_before_the_batch_after_next_is_simulated(tmp_p
         return out
 
     spy_run.calls = 0
-    monkeypatch.setattr(datagen, "run_batch", spy_run)
-    monkeypatch.setattr(datagen, "finish_batch", spy_finish)
+    monkeypatch.setattr(batches, "run_batch", spy_run)
+    monkeypatch.setattr(batches.RanBatch, "finish", spy_finish)
     datagen.generate(tiny(trajectories=4, batch_size=1), tmp_path / "x.h5", progress=False, writer=writer)
     assert len(bases) == len(recorders) == 4 and not leaks, f"batches {sorted(set(leaks))} still alive"
 
@@ -454,12 +383,12 @@ def test_chunks_compressed_beforehand_are_stored_byte_for_byte(tmp_path):
     """A worker compresses a batch before it takes the file's lock (encode_trajectory): every stored
     chunk is the one write_trajectory makes by itself."""
     cfg = validate_config(tiny())
-    spec = datagen.plan(cfg)[0]
-    (_, groups), *_ = datagen.simulate_batch(cfg, [spec])
+    spec = batches.plan(cfg)[0]
+    (_, groups), *_ = batches.simulate_batch(cfg, [spec])
     stored = []
-    for name, encoded in (("plain", None), ("ahead", datagen.encode_trajectory(groups, cfg))):
+    for name, encoded in (("plain", None), ("ahead", store.encode_trajectory(groups, cfg))):
         with h5py.File(tmp_path / f"{name}.h5", "w") as f:
-            datagen.write_trajectory(f, spec, groups, cfg, encoded=encoded)
+            store.write_trajectory(f, spec, groups, cfg, encoded=encoded)
             chunks = {}
             f.visititems(
                 lambda k, d: (
@@ -475,11 +404,11 @@ def test_chunks_compressed_beforehand_are_stored_byte_for_byte(tmp_path):
             )
             stored.append(chunks)
     assert stored[0] and stored[0] == stored[1]
-    assert len(datagen.encode_trajectory(groups, cfg)) == len({k for k, _ in stored[0]})  # every gzip array
+    assert len(store.encode_trajectory(groups, cfg)) == len({k for k, _ in stored[0]})  # every gzip array
 
 
 def test_an_unknown_writer_is_refused_by_name(tmp_path):
-    with pytest.raises(ConfigError, match="writer must be one of inline, thread, process"):
+    with pytest.raises(ConfigError, match="writer must be one of inline, thread, fork"):
         datagen.generate(tiny(), tmp_path / "x.h5", progress=False, writer="fast")
     assert not list(tmp_path.iterdir())
 
@@ -669,7 +598,7 @@ def test_cli_overrides_and_errors(tmp_path, capsys):
 
 def test_the_command_line_passes_its_writer(tmp_path, monkeypatch):
     """--writer reaches generate(); auto leaves the choice to it (None: default_writer)."""
-    monkeypatch.setenv(datagen.START_METHOD_ENV, "fork")  # torch may be loaded by other tests
+    monkeypatch.setenv(genworkers.START_METHOD_ENV, "fork")  # torch may be loaded by other tests
     seen = []
     real = datagen.generate
     monkeypatch.setattr(
@@ -813,7 +742,7 @@ def test_unknown_compression_is_named(tmp_path):
 def _interrupted_partial(cfg, p, monkeypatch, writer="inline"):
     """A .partial with the first batch (2 trajectories) finished, as a run interrupted at its second
     (writer None: generate's default writer)."""
-    real, calls = datagen.run_batch, []
+    real, calls = batches.run_batch, []
 
     def flaky(cfg, specs):
         calls.append(len(specs))
@@ -821,10 +750,10 @@ def _interrupted_partial(cfg, p, monkeypatch, writer="inline"):
             raise KeyboardInterrupt("simulated interruption")
         return real(cfg, specs)
 
-    monkeypatch.setattr(datagen, "run_batch", flaky)
+    monkeypatch.setattr(batches, "run_batch", flaky)
     with pytest.raises(KeyboardInterrupt):
         datagen.generate(cfg, p, progress=False, writer=writer)
-    monkeypatch.setattr(datagen, "run_batch", real)
+    monkeypatch.setattr(batches, "run_batch", real)
     return p.with_name(p.name + ".partial")
 
 
@@ -858,3 +787,13 @@ def test_resume_simulates_a_damaged_trajectory_again(reference, tmp_path, monkey
     assert "trajectory 000001" in caplog.text and "damaged" in caplog.text
     assert summary["resumed_kept"] == 1 and summary["simulated_now"] == 3
     assert_same(arrays(reference), arrays(tmp_path / "d.h5"))
+
+
+def test_a_writer_beside_the_simulation_gets_the_last_batch_cut_in_two():
+    """Nothing overlaps the last batch's writing, so a thread or fork writer gets it in two halves;
+    in line, or with a last batch of one, the batches are the configuration's."""
+    assert datagen._batches(list(range(4)), 2, taper=True) == [[0, 1], [2], [3]]
+    assert datagen._batches(list(range(5)), 2, taper=True) == [[0, 1], [2, 3], [4]]
+    assert datagen._batches(list(range(7)), 3, taper=True) == [[0, 1, 2], [3, 4, 5], [6]]
+    assert datagen._batches(list(range(6)), 3, taper=True) == [[0, 1, 2], [3], [4, 5]]
+    assert datagen._batches(list(range(4)), 2) == [[0, 1], [2, 3]]

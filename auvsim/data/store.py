@@ -1,0 +1,174 @@
+"""How a trajectory is stored in a dataset file: its group copied from an in-memory template,
+its arrays compressed (gzip by ISA-L, auvsim/data/chunks.py; lzf; none) and written, its `complete`
+attribute last. Every way of generating writes through these (auvsim/data/writers.py); the format
+is docs/FORMAT.md."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import os
+
+import h5py
+import numpy as np
+
+from auvsim.data.chunks import create_gzip, encode_chunks, write_chunks, write_encoded
+from auvsim.data.schema import LIBVER, ScaleLinks, annotate_dataset, attach_scales_low, field_docs
+
+_FIELD_DOCS = field_docs()
+
+
+#: groups whose float arrays dataset.float32 narrows (time stamps stay float64)
+FLOAT32_GROUPS = ("truth", "imu")
+
+
+def write_trajectory(
+    f: h5py.File, spec, groups: dict, cfg: dict, flush: bool = True, encoded: dict | None = None
+) -> int:
+    """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
+    flush=False: the caller flushes the file (the writers beside the simulation, once per batch).
+    encoded: its gzip arrays' chunks from encode_trajectory (the same bytes, compressed beforehand)."""
+    name = f"trajectories/{spec.index:06d}"
+    if name in f:
+        del f[name]
+    ds = cfg["dataset"]
+    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
+    stored = _stored_groups(groups, ds)
+    template = _trajectory_template(stored, *storage)
+    f.copy(template.root, name)  # empty arrays with their attributes, the scales not yet attached
+    g = f[name]
+    template.links.write(g.id)
+    g.attrs["vehicle"] = ds["vehicle"]
+    g.attrs["mission"] = json.dumps(spec.mission, sort_keys=True)
+    g.attrs["current"] = json.dumps(dataclasses.asdict(spec.current), sort_keys=True)
+    g.attrs["waves"] = json.dumps(dataclasses.asdict(spec.waves), sort_keys=True)
+    g.attrs["origin_ne_m"] = np.array(spec.origin_ne_m)
+    g.attrs["seed"] = json.dumps({"entropy": spec.seed_entropy, "spawn_key": [spec.index]})
+    g.attrs["duration_s"] = ds["duration_s"]
+    g.attrs["split"] = spec.split
+    if spec.dvl_errors:
+        g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
+    nbytes = 0
+    for gname, arrays in stored.items():
+        sub = h5py.h5g.open(g.id, gname.encode())
+        for k, v in arrays.items():
+            d = h5py.h5d.open(sub, k.encode())  # low level: no Dataset object, no property-list reads
+            if encoded is not None and (gname, k) in encoded:
+                write_encoded(d, encoded[(gname, k)])
+            elif (gname, k) in template.gzip_chunks:
+                write_chunks(d, v, template.gzip_chunks[(gname, k)], storage[1])  # DEFLATE by ISA-L (chunks.py)
+            elif v.size:
+                d.write(h5py.h5s.ALL, h5py.h5s.ALL, np.ascontiguousarray(v))
+            nbytes += d.get_storage_size()
+    g.attrs["complete"] = True
+    if flush:
+        f.flush()
+    return nbytes
+
+
+def write_records(f: h5py.File, records: list, by_index: dict, cfg: dict, encoded=None, written=None) -> None:
+    """Write a batch's trajectories, records [(index, groups)] in order, into `f` (flushed by the caller
+    or when it is closed); encoded: encode_ahead's list (None, or None for a trajectory: compressed as
+    it is written); written(): called after each trajectory (a progress bar's update)."""
+    for k, (index, groups) in enumerate(records):
+        write_trajectory(f, by_index[index], groups, cfg, flush=False, encoded=encoded[k] if encoded else None)
+        if written is not None:
+            written()
+
+
+def encode_trajectory(groups: dict, cfg: dict) -> dict:
+    """{(group, array): chunks} of a trajectory's gzip arrays, compressed as write_trajectory would
+    (chunks.encode_chunks): the CPU-heavy part of writing, done before the file is touched."""
+    ds = cfg["dataset"]
+    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
+    stored = _stored_groups(groups, ds)
+    template = _trajectory_template(stored, *storage)
+    return {(g, k): encode_chunks(stored[g][k], shape, storage[1]) for (g, k), shape in template.gzip_chunks.items()}
+
+
+def _stored_groups(groups: dict, ds: dict) -> dict:
+    """{group: {name: array as stored}}: dataset.float32 narrows the float arrays of FLOAT32_GROUPS."""
+    narrow = ds.get("float32", False)
+    return {
+        g: {k: _stored(v, narrow and g in FLOAT32_GROUPS and k != "time_s") for k, v in arrays.items()}
+        for g, arrays in groups.items()
+    }
+
+
+def _stored(v, narrow: bool) -> np.ndarray:
+    """An array as stored: booleans as uint8, float64 as float32 where narrow."""
+    v = np.asarray(v)
+    if v.dtype == bool:
+        return v.astype(np.uint8)
+    if narrow and v.dtype == np.float64:
+        return v.astype(np.float32)
+    return v
+
+
+@dataclasses.dataclass
+class _Template:
+    """An empty trajectory group in memory: root (its arrays with their attributes, the groups'
+    time_s and the trajectory's axisN dimension scales), gzip_chunks {(group, array): chunk shape} and
+    links (schema.ScaleLinks: the scales' attachments, written into each copy)."""
+
+    file: h5py.File
+    root: h5py.Group
+    gzip_chunks: dict
+    links: ScaleLinks
+
+
+#: empty trajectory groups, one per layout, in memory (HDF5 core driver): a trajectory's group is
+#: copied from one (H5Ocopy), its scales attached (ScaleLinks) and its arrays filled, faster than
+#: creating its arrays and attributes and attaching each scale one by one (format 8)
+_TEMPLATES: dict = {}
+_TEMPLATE_IDS = itertools.count()
+
+
+def _trajectory_template(stored: dict, comp: str, level: int) -> _Template:
+    """The template for trajectories of these groups of stored arrays, made on first use."""
+    key = (comp, level, tuple((g, tuple((k, v.shape, v.dtype.str) for k, v in a.items())) for g, a in stored.items()))
+    if key not in _TEMPLATES:
+        if len(_TEMPLATES) >= 16:  # one per duration in practice; keep it bounded
+            for t in _TEMPLATES.values():
+                t.file.close()
+            _TEMPLATES.clear()
+        name = f"auvsim-template-{os.getpid()}-{next(_TEMPLATE_IDS)}"
+        mem = h5py.File(name, "w", driver="core", backing_store=False, libver=LIBVER)
+        root = mem.create_group("trajectory")
+        filters = {"fletcher32": True, "shuffle": comp != "none"}
+        if comp != "none":
+            filters["compression"] = comp
+        gzip_chunks = {}
+        for gname, arrays in stored.items():
+            sub = root.create_group(gname)
+            for k, v in arrays.items():
+                if v.size > 64 and comp == "gzip" and v.dtype.kind in "iuf":
+                    d = create_gzip(sub, k, v.shape, v.dtype, level)
+                    gzip_chunks[(gname, k)] = d.chunks
+                elif v.size > 64:
+                    d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype, chunks=True, **filters)
+                else:
+                    d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype)
+                annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
+            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, root)
+        links = ScaleLinks(root)
+        links.remove_from(root)  # a copy's own are written after the copy
+        _TEMPLATES[key] = _Template(mem, root, gzip_chunks, links)
+    return _TEMPLATES[key]
+
+
+#: compressed bytes encode_ahead holds per batch: a local worker's before it takes the file's lock (two
+#: workers' writes collide less when the lock covers HDF5 calls only), the writer thread's last batch
+ENCODE_AHEAD_BYTES = 128 * 2**20
+
+
+def encode_ahead(records: list, cfg: dict, budget: int = ENCODE_AHEAD_BYTES) -> list:
+    """encode_trajectory's chunks of each of a batch's trajectories, in order, until `budget` bytes of
+    them are held; None for the rest (compressed as they are written)."""
+    out = []
+    for _, groups in records:
+        enc = encode_trajectory(groups, cfg) if budget > 0 else None
+        budget -= sum(len(b) for chunks in (enc or {}).values() for _, b in chunks)
+        out.append(enc)
+    return out
