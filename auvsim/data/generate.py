@@ -57,15 +57,8 @@ class _Progress:
         self.bar.close()
 
 
-def _batches(specs: list, size: int, taper: bool = False) -> list[list]:
-    """specs cut into batches of `size`; with taper the last one is cut in two: a writer beside the
-    simulation has nothing to overlap the last batch's writing with, and half a batch at the end
-    leaves half as much (a trajectory's bytes do not depend on its batch)."""
-    out = [specs[i : i + size] for i in range(0, len(specs), size)]
-    if taper and out and len(out[-1]) > 1:
-        last = out.pop()
-        out += [last[: len(last) // 2], last[len(last) // 2 :]]
-    return out
+def _batches(specs: list, size: int) -> list[list]:
+    return [specs[i : i + size] for i in range(0, len(specs), size)]
 
 
 def generate(
@@ -158,16 +151,15 @@ def _fill(output: DatasetFile, mode, cfg, specs, workers, client, progress, writ
     todo = [s for s in specs if s.index not in done]
     bar = _Progress(len(specs), len(done), cfg["dataset"]["duration_s"], enabled=progress)
     by_index = {s.index: s for s in specs}
-    size = cfg["dataset"]["batch_size"]
+    todo = _batches(todo, cfg["dataset"]["batch_size"])
     if workers > 1 and client is None:
         with output.lent() as path:  # the workers write into it, one at a time
-            local_workers.run_local_workers(cfg, _batches(todo, size), workers, path, bar.update)
+            local_workers.run_local_workers(cfg, todo, workers, path, bar.update)
     elif client is not None:
         with Writer(output, cfg, by_index, "inline", bar.update) as w:
-            local_workers.run_on_cluster(client, cfg, _batches(todo, size), w)
+            local_workers.run_on_cluster(client, cfg, todo, w)
     else:
-        with Writer(output, cfg, by_index, writer or default_writer(len(_batches(todo, size))), bar.update) as w:
-            todo = _batches(todo, size, taper=w.executor.beside)
+        with Writer(output, cfg, by_index, writer or default_writer(len(todo)), bar.update) as w:
             for j, b in enumerate(todo):
                 w.submit(batches.run_batch(cfg, b), last=j == len(todo) - 1)
     bar.close()

@@ -13,8 +13,9 @@ and which lock guards the file: none in one process; local worker processes (dat
 each write their own batches in line under the lock they share, and a Dask cluster's finished
 batches are stored here in line (store()). One batch is in flight at a time: submit waits for the
 one before and raises its error. Nothing overlaps the last batch's writing, so a thread or fork
-writer finishes and compresses the last batch here while the one before is written, then stores
-it here. A batch in flight when the simulation fails or is interrupted is written whole first, so
+writer gets the last batch finished here (while the one before is written), stores its first
+LAST_BATCH_SHARE of trajectories while this process compresses the rest, and the rest is stored
+here after it. A batch in flight when the simulation fails or is interrupted is written whole first, so
 the file holds whole trajectories only. docs/benchmarks.md measures the executors.
 """
 
@@ -30,6 +31,12 @@ from auvsim.data.store import encode_ahead, write_records
 
 #: the executors a one-worker run may choose (generate's `writer`)
 EXECUTORS = ("inline", "thread", "fork")
+
+#: the share of the last batch's trajectories that a writer beside the simulation stores while this
+#: process compresses the others (then stores them): nothing else is left to overlap. Per 20 x 100 s
+#: batch, timed once here (2 cores): finishing 0.3 s, compressing c = 0.35 s, HDF5 calls h = 0.25 s;
+#: both sides end together at c / (2c + h) = 0.37
+LAST_BATCH_SHARE = 0.4
 
 #: Python's thread switch interval [s] while a writer thread runs beside the simulation: after
 #: each compiled run between controller steps the simulation waits for the GIL the writer holds;
@@ -105,9 +112,15 @@ class Writer:
         if last and self.executor.beside:
             records = batch.finish()  # here, while the batch before is written
             del batch
-            encoded = encode_ahead(records, self.cfg)
+            m = int(round(LAST_BATCH_SHARE * len(records)))
             self.executor.wait()
-            self.store(records, encoded)
+            if m:
+                self.executor.start_records(records[:m])
+            rest = records[m:]
+            del records
+            encoded = encode_ahead(rest, self.cfg)  # while the executor stores the first share
+            self.executor.wait()
+            self.store(rest, encoded)
             return
         self.executor.wait()
         self.executor.start(batch)
@@ -130,11 +143,11 @@ class Writer:
         finally:
             self.executor.close()
 
-    def _finish_and_store(self, batch, written) -> int:
-        records = batch.finish()
+    def _finish_and_store(self, batch, written) -> None:
+        """Finish a RanBatch and store its records; or store records already finished (a list)."""
+        records = batch if isinstance(batch, list) else batch.finish()
         del batch
         self._store(records, None, written)
-        return len(records)
 
     def _store(self, records, encoded, written) -> None:
         if self.lock is not None and encoded is None:
@@ -154,7 +167,11 @@ class _Inline:
         pass
 
     def start(self, batch):
+        """Finish and store a RanBatch, or store a list of finished records."""
         self.writer._finish_and_store(batch, self.writer.written)
+
+    def start_records(self, records: list):
+        self.start(records)
 
     def wait(self, raise_error: bool = True):
         pass
@@ -220,7 +237,7 @@ class _Fork(_Inline):
 
 
 class _BatchChild:
-    """A forked child that finishes one batch, stores it and exits. join() waits for it (a Ctrl-C
+    """A forked child that finishes one batch (or takes finished records), stores it and exits. join() waits for it (a Ctrl-C
     meanwhile is raised after it), counts its trajectories and raises WriteFailed with its error."""
 
     def __init__(self, writer: Writer, batch):
@@ -229,7 +246,7 @@ class _BatchChild:
         ctx = mp.get_context("fork")
         self.writer = writer
         self.answer, child_end = ctx.Pipe(duplex=False)
-        self.n = len(batch.specs)
+        self.n = len(batch) if isinstance(batch, list) else len(batch.specs)
         self.proc = ctx.Process(target=self._life, args=(batch, child_end), name="auvsim-batch")
         self.proc.start()
         child_end.close()

@@ -149,8 +149,8 @@ def test_a_progress_bar_starts_no_thread():
 
 def test_forked_batch_writers_give_the_same_arrays(reference, tmp_path, monkeypatch):
     """writer="fork": a child forked after each batch writes it while the next is simulated; the last
-    batch is cut in two (nothing overlaps the last one's writing), and its second half is finished and
-    compressed here while the child writes the first, then stored here. The reference's arrays and
+    batch (nothing left to overlap) is finished here, a child stores its first trajectory while this
+    process compresses the second, which it stores after the child. The reference's arrays and
     scales; every trajectory counted on the bar; each batch freed here once its child has it."""
     import weakref
 
@@ -183,9 +183,9 @@ def test_forked_batch_writers_give_the_same_arrays(reference, tmp_path, monkeypa
     monkeypatch.setattr(batches.RanBatch, "finish", finish)
     monkeypatch.setattr(datagen._Progress, "update", lambda self: (counted.append(1), real_update(self))[1])
     p = tmp_path / "fork.h5"
-    datagen.generate(tiny(), p, workers=1, progress=False, writer="fork")  # batches (0, 1), (2) and (3)
-    assert written == [(3, True)] and finished == [[3]]
-    assert len(counted) == 4 and len(recorders) == 3 and not leaks
+    datagen.generate(tiny(), p, workers=1, progress=False, writer="fork")  # batches (0, 1) and (2, 3)
+    assert written == [(3, True)] and finished == [[2, 3]]
+    assert len(counted) == 4 and len(recorders) == 2 and not leaks
     assert sorted(x.name for x in tmp_path.iterdir()) == ["fork.h5"]
     assert_same(arrays(reference), arrays(p))
     assert scales(p) == scales(reference)
@@ -787,13 +787,3 @@ def test_resume_simulates_a_damaged_trajectory_again(reference, tmp_path, monkey
     assert "trajectory 000001" in caplog.text and "damaged" in caplog.text
     assert summary["resumed_kept"] == 1 and summary["simulated_now"] == 3
     assert_same(arrays(reference), arrays(tmp_path / "d.h5"))
-
-
-def test_a_writer_beside_the_simulation_gets_the_last_batch_cut_in_two():
-    """Nothing overlaps the last batch's writing, so a thread or fork writer gets it in two halves;
-    in line, or with a last batch of one, the batches are the configuration's."""
-    assert datagen._batches(list(range(4)), 2, taper=True) == [[0, 1], [2], [3]]
-    assert datagen._batches(list(range(5)), 2, taper=True) == [[0, 1], [2, 3], [4]]
-    assert datagen._batches(list(range(7)), 3, taper=True) == [[0, 1, 2], [3, 4, 5], [6]]
-    assert datagen._batches(list(range(6)), 3, taper=True) == [[0, 1, 2], [3], [4, 5]]
-    assert datagen._batches(list(range(4)), 2) == [[0, 1], [2, 3]]
