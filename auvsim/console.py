@@ -75,6 +75,13 @@ def stopped(exc: KeyboardInterrupt) -> tuple[str, int]:
     return ("terminated (SIGTERM)", 143) if isinstance(exc, Terminated) else ("interrupted", 130)
 
 
+def error(prog: str, message) -> int:
+    """Report a command's bad input or failure as `PROG: error: MESSAGE` on stderr (no traceback)
+    and give its exit code, 2: `return console.error("auvsim generate", exc)`."""
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    return 2
+
+
 def parser(**kw) -> argparse.ArgumentParser:
     """An argument parser for an auvsim command (see the module doc)."""
     return _Parser(**kw)

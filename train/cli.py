@@ -8,7 +8,6 @@ python -m train evaluate --model runs/NAME2/model.pt [--model ...] --data sea.h5
 from __future__ import annotations
 
 import json
-import sys
 import tempfile
 from pathlib import Path
 
@@ -220,8 +219,7 @@ def main(argv=None) -> int:
             run_evaluate(args)
             return 0
     except (DatasetError, FileNotFoundError, FileExistsError, ValueError) as exc:
-        print(f"auvsim train: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim train", exc)
     print(
         json.dumps(
             {

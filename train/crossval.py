@@ -341,8 +341,7 @@ def main(argv=None) -> int:
     try:
         {"run": run, "amplitude": amplitude, "report": report}[args.cmd](args)
     except (DatasetError, FileNotFoundError, ValueError) as exc:
-        print(f"crossval: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("crossval", exc)
     return 0
 
 

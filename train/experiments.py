@@ -289,8 +289,7 @@ def main(argv=None):
     try:
         run(args) if args.cmd == "run" else report(args)
     except (DatasetError, FileNotFoundError, ValueError) as exc:
-        print(f"experiments: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("experiments", exc)
     return 0
 
 

@@ -66,15 +66,14 @@ def main(argv=None) -> int:
         "--preset",
         default="snapir_calibrated",
         help="dataset preset of the synthetic data (default: the paper preset with the DVL "
-        "calibrated to Snapir 1-7; docs/preset_comparison.md)",
+        "calibrated to Snapir 1-7; docs/main_job.md)",
     )
     ap.add_argument("--seed", type=int, default=0, help="dataset and training seed")
     args = ap.parse_args(argv)
     try:
         return run(args)
     except (DatasetError, CalibrationError, AlignError, FileNotFoundError, ValueError) as exc:
-        print(f"auvsim demo: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim demo", exc)
 
 
 def run(args) -> int:

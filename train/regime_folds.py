@@ -269,8 +269,7 @@ def main(argv=None) -> int:
     try:
         return run(args) if args.cmd == "run" else report(args)
     except (ValueError, FileNotFoundError, OSError) as exc:
-        print(f"regime_folds: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("regime_folds", exc)
 
 
 if __name__ == "__main__":

@@ -154,8 +154,7 @@ def main(argv=None) -> int:
     try:
         print(compare(args.datasets, args.label_source))
     except (DatasetError, FileNotFoundError, KeyError, ValueError) as exc:
-        print(f"statistics: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("statistics", exc)
     return 0
 
 

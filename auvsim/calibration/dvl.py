@@ -539,8 +539,7 @@ def main(argv=None) -> int:
             command="python -m auvsim.calibration.dvl " + " ".join(argv if argv is not None else sys.argv[1:]),
         )
     except (CalibrationError, DatasetError) as exc:
-        print(f"auvsim calibrate: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim calibrate", exc)
     print(
         json.dumps(
             {

@@ -371,8 +371,7 @@ def main(argv=None) -> int:
         )
         res = fit(args.sea, args.trajectories, args.check, args.vehicle, args.rudder0, grid=grid)
     except (ValueError, OSError) as exc:
-        print(f"kinematics: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("kinematics", exc)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m auvsim.calibration.kinematics " + " ".join(sys.argv[1:] if argv is None else argv)

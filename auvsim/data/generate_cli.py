@@ -91,8 +91,7 @@ def main(argv=None) -> int:
             writer=None if args.writer == "auto" else args.writer,
         )
     except ConfigError as exc:
-        print(f"auvsim generate: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim generate", exc)
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (console.Terminated)
         what, code = console.stopped(exc)
         partial = Path(args.out).with_name(Path(args.out).name + ".partial")

@@ -78,8 +78,7 @@ def main(argv=None) -> int:
     try:
         figures, _ = validation_runs(args.vehicle, args.rpm)
     except (VehicleConfigError, FileNotFoundError) as exc:
-        print(f"auvsim validate: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim validate", exc)
     json.dump(figures, sys.stdout, indent=2)
     print()
     return 0

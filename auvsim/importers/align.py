@@ -226,8 +226,7 @@ def main(argv=None) -> int:
     try:
         res = align_dataset(args.data, args.out, args.calibration, args.known_latency, args.overwrite)
     except (AlignError, DatasetError, OSError) as exc:
-        print(f"auvsim align: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim align", exc)
     print(json.dumps(res, indent=2))
     return 0
 

@@ -286,8 +286,7 @@ def main(argv=None) -> int:
             args.paths, args.mapping, args.out, args.train, args.val, args.test, args.overwrite, force=args.force
         )
     except (RecordingError, MappingError) as exc:
-        print(f"auvsim import csv: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim import csv", exc)
     print(json.dumps(summary, indent=2))
     return 0
 

@@ -354,8 +354,7 @@ def main(argv=None) -> int:
             force=args.force,
         )
     except (PD0Error, RecordingError, MappingError) as exc:
-        print(f"auvsim import pd0: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim import pd0", exc)
     print(json.dumps(summary, indent=2))
     return 0
 

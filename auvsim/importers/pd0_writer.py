@@ -197,8 +197,7 @@ def main(argv=None) -> int:
             pd0, nav = export_trajectory(args.data, tid, args.out)
             print(f"{pd0}  {nav}")
     except DatasetError as exc:
-        print(f"pd0_writer: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("pd0_writer", exc)
     (Path(args.out) / "nav_mapping.toml").write_text(NAV_MAPPING)
     print(Path(args.out) / "nav_mapping.toml")
     return 0

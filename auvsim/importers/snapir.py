@@ -62,8 +62,7 @@ def main(argv=None) -> int:
             )
         )
     except RecordingError as exc:
-        print(f"auvsim import snapir: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim import snapir", exc)
     return 0
 
 

@@ -152,8 +152,7 @@ def main(argv=None) -> int:
     try:
         print(json.dumps(write_figures(args.data, args.trajectory, args.out)))
     except DatasetError as exc:
-        print(f"auvsim figures: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim figures", exc)
     return 0
 
 

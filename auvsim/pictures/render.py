@@ -306,8 +306,7 @@ def main(argv=None) -> int:
             except ConfigError as exc:
                 raise RenderError(str(exc)) from None
     except (RenderError, DatasetError) as exc:
-        print(f"auvsim render: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim render", exc)
     import json
 
     print(json.dumps(summary))

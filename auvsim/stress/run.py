@@ -210,8 +210,7 @@ def main(argv=None) -> int:
         timeout_s = check_timeout(args.estimator_timeout)
         run_grid(grid, list(DEFAULT_ESTIMATORS) + args.estimator, Path(args.out), args.workers, timeout_s)
     except (GridError, ValueError, FileNotFoundError) as exc:
-        print(f"auvsim stress: error: {exc}", file=sys.stderr)
-        return 2
+        return console.error("auvsim stress", exc)
     print(f"wrote {Path(args.out) / 'report.md'}")
     return 0
 
