@@ -87,3 +87,13 @@ def test_installed_auvsim_generates_a_dataset_from_another_directory(installed):
     r = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (elsewhere / "x.h5").stat().st_size > 0 and '"trajectories": 2' in r.stdout
+
+
+def test_installed_training_runs_as_a_module_from_another_directory(installed):
+    """`python -m auvsim.training` is train/ installed: its entry imports its own package, not `train`."""
+    site, elsewhere, env = installed
+    r = subprocess.run(
+        [sys.executable, "-m", "auvsim.training", "--help"], cwd=elsewhere, env=env, capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr
+    assert "pretrain" in r.stdout and "finetune" in r.stdout

@@ -1,7 +1,8 @@
-"""python -m train {pretrain,finetune,evaluate} — see train/cli.py."""
+"""python -m train {pretrain,finetune,evaluate} in a checkout, python -m auvsim.training ... when
+installed (train/ installs as auvsim.training) — see cli.py."""
 
 import sys
 
-from train.cli import main
+from .cli import main
 
 sys.exit(main())
