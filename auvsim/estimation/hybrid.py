@@ -5,12 +5,16 @@
 a_LS is the least-squares slope of the last N DVL velocities (estimators.LeastSquares),
 c the CNN-LSTM's estimate of the residual (label − a_LS) it was trained on, b a per-axis
 bound (a multiple of the training residual's standard deviation), and g a gate that is 1
-while the window's dynamic amplitude lies within the training range and falls linearly to
-0 at `gate_factor` times its edge. The window amplitude is the RMS of the finite-difference
-accelerations of its valid samples (m/s², all axes): it grows with the accelerations the
-window holds (and with noise). Outside the training range the correction therefore fades
-and the estimate falls back to least squares, which is linear and follows large
-accelerations, instead of to the network's saturated output (near zero).
+while the window's dynamic amplitude lies within the training range and falls linearly to 0
+at `gate_factor` times its edge. The window amplitude is the RMS of the finite-difference
+accelerations of its valid samples (m/s²): it grows with the accelerations the window holds
+(and with noise). Outside the training range the correction therefore fades and the estimate
+falls back to least squares, which is linear and follows large accelerations, instead of to
+the network's saturated output (near zero). `gate_axes` "all" (the default): one amplitude
+over the three axes and one edge; "each": an amplitude and an edge per axis, so that a regime
+whose heave exceeds the training data's leaves surge and sway corrected. On the regime folds'
+checkpoints the per-axis gate scored level or worse in 14 of 16 cases (docs/gate_check.md), so
+it is not the default.
 Frames and units: body FRD, m/s², like every estimator here.
 """
 
@@ -28,17 +32,24 @@ GATE_FACTOR = 1.5
 EDGE_PERCENTILE = 99.0
 
 
-def window_amplitude(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int | None = None) -> np.ndarray:
-    """RMS [M] of the finite-difference accelerations (m/s²) between consecutive valid samples
-    of the last n samples of each window (all of it when None); NaN with fewer than 2."""
+def window_amplitude(
+    X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int | None = None, per_axis: bool = False
+) -> np.ndarray:
+    """RMS of the finite-difference accelerations (m/s²) between consecutive valid samples of the
+    last n samples of each window (all of it when None): [M] over the three axes' squares summed,
+    or [M, 3] per axis; NaN with fewer than 2."""
     if n is not None:
         X, t, valid = X[:, -n:], t[:, -n:], valid[:, -n:]
     both = valid[:, 1:] & valid[:, :-1]
     dt = np.diff(t, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         acc = np.diff(X, axis=1) / dt[..., None]
-    sq = np.where(both[..., None] & (dt[..., None] > 0), acc**2, 0.0).sum((1, 2))
+    sq = np.where(both[..., None] & (dt[..., None] > 0), acc**2, 0.0).sum(1)  # [M, 3]
     k = (both & (dt > 0)).sum(1)
+    if not per_axis:
+        sq = sq.sum(1)
+    else:
+        k = k[:, None]
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(k > 0, np.sqrt(sq / np.maximum(k, 1)), np.nan)
 
@@ -51,40 +62,47 @@ class HybridEstimator:
         ls_window: int,
         correction: CNNLSTMEstimator,
         bound: np.ndarray,
-        amp_edge: float,
+        amp_edge,
         gate_factor: float = GATE_FACTOR,
         name: str = "hybrid",
+        gate_axes: str = "all",
     ):
         self.ls = LeastSquares(ls_window)
         self.correction = correction
         self.bound = np.asarray(bound, float)
-        self.amp_edge = float(amp_edge)
+        self.amp_edge = np.asarray(amp_edge, float)
         self.gate_factor = float(gate_factor)
+        self.gate_axes = gate_axes
         self.window = max(self.ls.window, correction.window)
         self.name = name
-        finite = np.isfinite([*self.bound.ravel(), self.amp_edge, self.gate_factor]).all()
+        edge_shape = (3,) if gate_axes == "each" else ()
+        finite = np.isfinite([*self.bound.ravel(), *self.amp_edge.ravel(), self.gate_factor]).all()
         if (
-            not finite
+            gate_axes not in ("each", "all")
+            or not finite
             or self.bound.shape != (3,)
+            or self.amp_edge.shape != edge_shape
             or not np.all(self.bound > 0)
-            or not self.amp_edge > 0
+            or not np.all(self.amp_edge > 0)
             or self.gate_factor <= 1
         ):
             raise ValueError(
-                f"hybrid: need finite bound > 0 per axis, amp_edge > 0, gate_factor > 1; got "
-                f"{self.bound}, {self.amp_edge}, {self.gate_factor}"
+                "hybrid: need gate_axes 'each' (an edge per axis) or 'all' (one edge), finite bound > 0 per axis, "
+                f"amp_edge > 0, gate_factor > 1; got {gate_axes!r}, {self.bound}, {self.amp_edge}, {self.gate_factor}"
             )
 
     def gate(self, X, t, valid) -> np.ndarray:
-        amp = window_amplitude(X, t, valid, self.window)
+        """The gate [M, 3] of each window and axis (the same on the three axes for gate_axes "all")."""
+        amp = window_amplitude(X, t, valid, self.window, per_axis=self.gate_axes == "each")
         g = (self.gate_factor * self.amp_edge - amp) / ((self.gate_factor - 1) * self.amp_edge)
-        return np.clip(np.nan_to_num(g, nan=0.0), 0.0, 1.0)
+        g = np.clip(np.nan_to_num(g, nan=0.0), 0.0, 1.0)
+        return g if g.ndim == 2 else np.repeat(g[:, None], 3, axis=1)
 
     def predict(self, X, t, valid):
         a, ok = self.ls.predict(X, t, valid)
         c, ok_c = self.correction.predict(X, t, valid)
         corr = self.bound * np.tanh(np.where(ok_c[:, None], c, 0.0) / self.bound)
-        return np.where(ok[:, None], a + self.gate(X, t, valid)[:, None] * corr, np.nan), ok
+        return np.where(ok[:, None], a + self.gate(X, t, valid) * corr, np.nan), ok
 
     # ------------------------------------------------------------ training data
     @staticmethod
@@ -96,19 +114,22 @@ class HybridEstimator:
     @classmethod
     def calibrate(cls, ls_window: int, correction: CNNLSTMEstimator, X, t, valid, y, **kw) -> "HybridEstimator":
         """Bound and gate from training windows: b = BOUND_SIGMAS × std of the residual per axis,
-        the amplitude edge = its EDGE_PERCENTILE-th percentile over the training windows."""
+        the amplitude edge = its EDGE_PERCENTILE-th percentile over the training windows (with
+        gate_axes="each", per axis)."""
         r, ok = cls.residual_targets(ls_window, X, t, valid, y)
         bound = BOUND_SIGMAS * np.std(r[ok], axis=0)
-        amp = window_amplitude(X, t, valid, max(ls_window, correction.window))
-        edge = float(np.nanpercentile(amp[ok], EDGE_PERCENTILE))
-        return cls(ls_window, correction, np.maximum(bound, 1e-6), edge, **kw)
+        each = kw.get("gate_axes", "all") == "each"
+        amp = window_amplitude(X, t, valid, max(ls_window, correction.window), per_axis=each)
+        edge = np.nanpercentile(amp[ok], EDGE_PERCENTILE, axis=0)
+        return cls(ls_window, correction, np.maximum(bound, 1e-6), np.maximum(edge, 1e-9), **kw)
 
     def hybrid_state(self) -> dict:
         return {
             "ls_window": self.ls.window,
             "bound": self.bound.tolist(),
-            "amp_edge": self.amp_edge,
+            "amp_edge": self.amp_edge.tolist(),
             "gate_factor": self.gate_factor,
+            "gate_axes": self.gate_axes,
         }
 
     def save(self, path, **extra):
@@ -125,7 +146,15 @@ class HybridEstimator:
         if not isinstance(h["ls_window"], int) or h["ls_window"] < 2:
             raise ValueError(f"checkpoint {correction.name!r}: hybrid ls_window must be an integer >= 2")
         try:
-            est = cls(h["ls_window"], correction, h["bound"], h["amp_edge"], h["gate_factor"], name=correction.name)
+            est = cls(
+                h["ls_window"],
+                correction,
+                h["bound"],
+                h["amp_edge"],
+                h["gate_factor"],
+                name=correction.name,
+                gate_axes=h.get("gate_axes", "all"),  # checkpoints before gate_axes existed: one edge
+            )
         except (TypeError, ValueError) as exc:
             raise ValueError(f"checkpoint {correction.name!r}: bad hybrid entry ({exc})") from None
         est.checkpoint = correction.checkpoint

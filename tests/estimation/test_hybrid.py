@@ -36,13 +36,19 @@ def test_window_amplitude_by_hand():
     v[0, 2] = False  # only the first step has both ends valid
     assert window_amplitude(X, t, v)[0] == pytest.approx(0.1)
     assert np.isnan(window_amplitude(X, t, np.zeros((1, 4), bool))[0])
+    X[0, :, 2] = [0.0, 0.2, 0.0, 0.0]  # a second axis: 0.2, -0.2 over the first two steps
+    v[:] = True
+    assert window_amplitude(X, t, v, per_axis=True)[0] == pytest.approx(
+        [np.sqrt((0.01 + 0 + 0.09) / 3), 0.0, np.sqrt((0.04 + 0.04 + 0) / 3)]
+    )
+    assert window_amplitude(X, t, v)[0] == pytest.approx(np.sqrt((0.01 + 0.09 + 0.04 + 0.04) / 3))
 
 
-def _hybrid(seed=0):
+def _hybrid(seed=0, gate_axes="all"):
     X, t, v, y = _windows()
     cnn = CNNLSTMEstimator(CNNLSTMConfig(window=10), name="corr", seed=seed)  # untrained: some correction
     cnn.set_normalisation(X, v, y - LeastSquares(4).predict(X, t, v)[0])
-    return HybridEstimator.calibrate(4, cnn, X, t, v, y), (X, t, v, y)
+    return HybridEstimator.calibrate(4, cnn, X, t, v, y, gate_axes=gate_axes), (X, t, v, y)
 
 
 def test_calibration_bound_and_edge():
@@ -50,6 +56,10 @@ def test_calibration_bound_and_edge():
     r = y - LeastSquares(4).predict(X, t, v)[0]
     assert np.allclose(h.bound, BOUND_SIGMAS * r.std(0))
     assert h.amp_edge == pytest.approx(np.percentile(window_amplitude(X, t, v, 10), EDGE_PERCENTILE))
+    each, _ = _hybrid(gate_axes="each")
+    per_axis = window_amplitude(X, t, v, 10, per_axis=True)
+    assert each.amp_edge == pytest.approx(np.percentile(per_axis, EDGE_PERCENTILE, axis=0))
+    assert np.allclose(each.bound, h.bound)
 
 
 def test_inside_the_range_it_adds_the_bounded_correction():
@@ -58,8 +68,8 @@ def test_inside_the_range_it_adds_the_bounded_correction():
     a_ls, _ = LeastSquares(4).predict(X, t, v)
     c, _ = h.correction.predict(X, t, v)
     g = h.gate(X, t, v)
-    assert ok.all() and (g == 1).mean() > 0.9
-    assert np.allclose(a, a_ls + g[:, None] * h.bound * np.tanh(c / h.bound), atol=1e-12)
+    assert ok.all() and g.shape == a.shape and (g == 1).mean() > 0.9
+    assert np.allclose(a, a_ls + g * h.bound * np.tanh(c / h.bound), atol=1e-12)
     assert np.all(np.abs(a - a_ls) <= h.bound + 1e-12)
     assert np.abs(a - a_ls).max() > 1e-4  # the correction is not trivially zero
 
@@ -76,6 +86,42 @@ def test_outside_the_range_it_falls_back_to_least_squares(k):
     err_h = np.sqrt(np.mean(np.sum((a - y) ** 2, 1)))
     err_ls = np.sqrt(np.mean(np.sum((a_ls - y) ** 2, 1)))
     assert err_h <= err_ls * 1.01
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_one_axis_outside_the_range_falls_back_on_that_axis_only(axis):
+    """gate_axes="each": one axis's accelerations 8 x the training ones (the others as trained):
+    that axis's correction fades and its estimate is least squares', the other axes keep theirs.
+    The gate over all axes at once (the default) fades all three."""
+    h, (X, t, v, y) = _hybrid(gate_axes="each")
+    Xs = X.copy()
+    mean = X[:, :, axis].mean(1, keepdims=True)
+    Xs[:, :, axis] = mean + 8 * (X[:, :, axis] - mean)
+    a, _ = h.predict(Xs, t, v)
+    a_in, _ = h.predict(X, t, v)
+    a_ls, _ = LeastSquares(4).predict(Xs, t, v)
+    g = h.gate(Xs, t, v)
+    others = [k for k in range(3) if k != axis]
+    assert np.mean(g[:, axis] == 0) > 0.95 and np.mean(g[:, others] == 1) > 0.9
+    assert np.allclose(a[g[:, axis] == 0, axis], a_ls[g[:, axis] == 0, axis], atol=1e-12)
+    c, _ = h.correction.predict(Xs, t, v)  # the correction sees the scaled window on the other axes too
+    assert np.allclose(a[:, others], a_ls[:, others] + (g * h.bound * np.tanh(c / h.bound))[:, others], atol=1e-12)
+    assert np.abs(a[:, others] - a_ls[:, others]).max() > 1e-4 and not np.allclose(a_in, a_ls)
+    old = HybridEstimator(4, h.correction, h.bound, np.percentile(window_amplitude(X, t, v, 10), 99), gate_axes="all")
+    g_old = old.gate(Xs, t, v)
+    assert np.array_equal(g_old[:, 0], g_old[:, 1]) and np.mean(g_old[:, others] == 0) > 0.9
+
+
+def test_a_checkpoint_without_gate_axes_keeps_its_one_edge(tmp_path):
+    """A hybrid saved before gate_axes existed (one amplitude edge, no gate_axes) loads with that gate."""
+    h, (X, t, v, y) = _hybrid()
+    edge = float(np.percentile(window_amplitude(X, t, v, 10), EDGE_PERCENTILE))
+    old = HybridEstimator(4, h.correction, h.bound, edge, gate_axes="all")
+    state = {k: v for k, v in old.hybrid_state().items() if k != "gate_axes"}
+    h.correction.save(tmp_path / "old.pt", hybrid=state)
+    back = load_estimator(str(tmp_path / "old.pt"))
+    assert back.gate_axes == "all" and back.amp_edge.shape == ()
+    assert np.allclose(back.predict(X, t, v)[0], old.predict(X, t, v)[0], atol=1e-12)
 
 
 def test_checkpoint_round_trip(tmp_path):

@@ -1,0 +1,204 @@
+"""Does the hybrid fall back to its least-squares core out of regime? The gate over all axes at once
+against the per-axis gate, on the regime folds' own checkpoints (no retraining).
+
+    python -m train.gate_check --runs out/regimes --seeds 0 1 [--sea ../shared/data/snapir_akit] --write docs/gate_check.md
+
+For each fold of `python -m train.regime_folds run` (its OUT/sS/REGIME/{as_recorded,aligned}/
+{hybrid,hybrid_pretrained}/model.pt) the hybrid as it was trained (one amplitude edge over the
+three axes, `gate_axes` "all", the default) and the same network with the per-axis gate
+(auvsim/estimation/hybrid.py, `gate_axes` "each"), its bound and edges calibrated on the very
+windows the checkpoint was calibrated on (the fold's augmented sea training windows for the
+fine-tuned hybrid, its synthetic training windows for the sim-only one), are scored beside their
+least-squares core on the fold's test regime, and on its test windows with one axis's velocity
+variations scaled by 2 and 4 (the label scaled with them; the DVL noise too). Sea data is imported
+into a temporary folder and removed after; nothing outside Snapir 1-10 is read.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from auvsim import console
+from auvsim.data.reader import open_dataset
+from auvsim.estimation.hybrid import HybridEstimator
+from auvsim.estimation.interface import load_estimator
+from auvsim.estimation.least_squares import LeastSquares
+from auvsim.importers.align import align_dataset
+from auvsim.importers.snapir import import_snapir
+
+from .data import Augmentation, train_val
+from .evaluate import evaluate
+from .regime_folds import DEFAULT_SEA, REGIMES, SEA, _spec
+
+LOG = console.logger("gate_check")
+PROTOCOL_DIRS = {"as recorded": "as_recorded", "aligned": "aligned"}
+#: checkpoint folder -> (row name, calibrated on sea training windows?)
+HYBRIDS = {"hybrid": ("hybrid, fine-tuned", True), "hybrid_pretrained": ("hybrid, sim only", False)}
+SCALES = (2.0, 4.0)
+
+
+def per_axis(h: HybridEstimator, tr) -> HybridEstimator:
+    """The same network and least-squares window with the per-axis gate, calibrated on `tr`."""
+    out = HybridEstimator.calibrate(h.ls.window, h.correction, tr.X, tr.t, tr.valid, tr.y, gate_axes="each")
+    out.name = h.name
+    return out
+
+
+def scaled(test, axis: int, s: float):
+    """Test windows with axis `axis`'s velocity variations about each window's mean scaled by s, and
+    the label with them."""
+    X = test.X.copy()
+    m = X[:, :, axis].mean(1, keepdims=True)
+    X[:, :, axis] = m + s * (X[:, :, axis] - m)
+    y = test.y.copy()
+    y[:, axis] *= s
+    return X, y
+
+
+def axis_rmse(est, X, t, valid, y, axis: int, ok_all) -> float:
+    a, ok = est.predict(X, t, valid)
+    keep = ok_all & ok
+    return float(np.sqrt(np.mean((a[keep, axis] - y[keep, axis]) ** 2)))
+
+
+def check_fold(fold: Path, sea: Path, syn: Path, seed: int, protocol: str) -> dict:
+    """Scores of one fold and protocol: {row: {"rmse", "rmse_xyz"}}, and the scaled-axis test."""
+    pdir = fold / PROTOCOL_DIRS[protocol]
+    rows, scaled_rows = {}, {}
+    with open_dataset(sea) as ds:
+        for folder, (row, on_sea) in HYBRIDS.items():
+            h = load_estimator(str(pdir / folder / "model.pt"))
+            window = h.correction.window
+            if on_sea:
+                tr, _ = train_val(ds, window, "vdot_b", augmentation=Augmentation(copies=1), seed=seed)
+            else:
+                with open_dataset(syn) as s:
+                    tr, _ = train_val(s, window, "vdot_b", seed=seed, label_source="central_difference")
+            each = per_axis(h, tr)
+            core = LeastSquares(h.ls.window)
+            core.name = f"{row}: its least-squares core (N={h.ls.window})"
+            res = evaluate(
+                ds,
+                [h, each, core],
+                "test",
+                "vdot_b",
+                names=[f"{row}: gate over all axes", f"{row}: gate per axis", core.name],
+            )
+            rows.update({k: {"rmse": v["rmse"], "rmse_xyz": v["rmse_xyz"]} for k, v in res["results"].items()})
+            test = res["_test"]
+            ok_all = np.ones(len(test), bool)
+            for axis in range(3):
+                for s in SCALES:
+                    X, y = scaled(test, axis, s)
+                    for name, est in (("gate over all axes", h), ("gate per axis", each), ("core", core)):
+                        key = f"{row} | {'xyz'[axis]} x {s:g} | {name}"
+                        scaled_rows[key] = axis_rmse(est, X, test.t, test.valid, y, axis, ok_all)
+    return {"rows": rows, "scaled": scaled_rows}
+
+
+def run(args) -> dict:
+    runs = Path(args.runs)
+    cal = json.loads((runs / "sea_calibration" / "calibration.json").read_text())
+    regs = json.loads((runs / "regimes.json").read_text())["regimes"]
+    results = []
+    with tempfile.TemporaryDirectory(prefix="auvsim-gate-") as tmp:
+        for name in REGIMES:
+            test = regs[name]
+            train = [k for k in SEA if k not in test]
+            raw, aligned = Path(tmp) / "fold.h5", Path(tmp) / "fold_aligned.h5"
+            import_snapir(args.sea, raw, train=_spec(train), test=_spec(test), overwrite=True)
+            align_dataset(raw, aligned, cal, overwrite=True)
+            for seed in args.seeds:
+                fold = runs / f"s{seed}" / name.replace(" ", "_")
+                if not (fold / "result.json").exists():
+                    LOG.warning(f"no fold {fold}: skipped")
+                    continue
+                for protocol, sea, syn in (
+                    ("as recorded", raw, fold / "synthetic.h5"),
+                    ("aligned", aligned, fold / "synthetic_aligned.h5"),
+                ):
+                    LOG.info(f"seed {seed}, {name}, {protocol}")
+                    r = check_fold(fold, sea, syn, seed, protocol)
+                    results.append({"regime": name, "seed": seed, "protocol": protocol, **r})
+    return {"results": results, "seeds": args.seeds, "runs": str(runs)}
+
+
+def report(data: dict, command: str) -> str:
+    res = data["results"]
+    lines = [
+        "# The hybrid's gate out of regime: over all axes, or per axis (vdot_b RMSE, m/s², mean over seeds)",
+        "",
+        f"Made by `{command}` from the regime folds' checkpoints (docs/regime_folds.md; seeds "
+        f"{' '.join(map(str, data['seeds']))}). Each hybrid is scored with the gate it was trained with (one "
+        "amplitude edge over the three axes) and with the per-axis gate calibrated on the same training windows, "
+        "beside its own least-squares core, on the same test windows. A learned estimator that degrades "
+        "gracefully is no worse than its core where its inputs leave the training range.",
+        "",
+    ]
+    for protocol in ("as recorded", "aligned"):
+        lines += [
+            f"## {protocol}",
+            "",
+            "| regime | estimator | gate over all axes | gate per axis | its least-squares core |",
+        ]
+        lines.append("| --- | --- | --- | --- | --- |")
+        for name in REGIMES:
+            rs = [r for r in res if r["regime"] == name and r["protocol"] == protocol]
+            if not rs:
+                continue
+            for row in ("hybrid, fine-tuned", "hybrid, sim only"):
+
+                def mean(suffix):
+                    v = [x["rmse"] for r in rs for k, x in r["rows"].items() if k.startswith(f"{row}: {suffix}")]
+                    return np.mean(v)
+
+                allx, each, core = mean("gate over all axes"), mean("gate per axis"), mean("its least-squares core")
+                best = min(allx, each)
+                lines.append(
+                    f"| {name} | {row} | {allx:.4f} ({allx / core:.2f}) | {each:.4f} ({each / core:.2f}) | "
+                    f"{core:.4f} |" + (" core ahead of both |" if core < best else "")
+                )
+        lines += ["", "In brackets: over the core's RMSE.", ""]
+    lines += [
+        "## One axis scaled (all folds, both protocols, mean RMSE on that axis over the core's)",
+        "",
+        "| estimator | axis x scale | gate over all axes | gate per axis |",
+        "| --- | --- | --- | --- |",
+    ]
+    keys = sorted({k.rsplit(" | ", 1)[0] for r in res for k in r["scaled"]})
+    for key in keys:
+        ratio = {}
+        for name in ("gate over all axes", "gate per axis"):
+            ratio[name] = np.mean([r["scaled"][f"{key} | {name}"] / r["scaled"][f"{key} | core"] for r in res])
+        est, axis = key.split(" | ")
+        lines.append(f"| {est} | {axis} | {ratio['gate over all axes']:.3f} | {ratio['gate per axis']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = console.parser(prog="python -m train.gate_check", description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", required=True, help="the regime folds' output folder (train.regime_folds run --out)")
+    ap.add_argument("--sea", default=str(DEFAULT_SEA), help="Snapir A-KIT folder")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="the folds' seeds to check")
+    ap.add_argument("--write", help="markdown file to write (e.g. docs/gate_check.md)")
+    args = ap.parse_args(argv)
+    if not (Path(args.runs) / "regimes.json").is_file():
+        return console.error(
+            "python -m train.gate_check", f"{args.runs}: no regimes.json (run train.regime_folds first)"
+        )
+    data = run(args)
+    command = "python -m train.gate_check --runs " + args.runs + " --seeds " + " ".join(map(str, args.seeds))
+    text = report(data, command + (f" --write {args.write}" if args.write else ""))
+    (Path(args.runs) / "gate_check.json").write_text(json.dumps(data, indent=1))
+    if args.write:
+        Path(args.write).write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
