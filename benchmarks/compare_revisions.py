@@ -58,11 +58,11 @@ def main(argv=None) -> int:
     if not (base / "benchmarks" / "bench_generate.py").is_file():
         print(f"compare_revisions: error: {base} has no benchmarks/bench_generate.py", file=sys.stderr)
         return 2
-    rev = {}
+    rev, dirty = {}, {}
     for name, where in (("base", base), ("this", HERE)):
-        rev[name] = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=where, capture_output=True, text=True
-        ).stdout.strip()
+        git = {"cwd": where, "capture_output": True, "text": True}
+        rev[name] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], **git).stdout.strip()
+        dirty[name] = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], **git).stdout)
     rows = {}
     for label, cfg_args in CONFIGS.items():
         scaling = "--scaling" in cfg_args
@@ -79,7 +79,8 @@ def main(argv=None) -> int:
         f"Written by `python benchmarks/compare_revisions.py --base CHECKOUT --repeats {args.repeats}"
         f"{' --write ' + args.write if args.write else ''}` on {platform.machine()}, "
         f"{len(os.sched_getaffinity(0))} cores, Python {platform.python_version()}: this checkout "
-        f"({rev['this'] or '?'}, with its uncommitted changes) against {rev['base'] or '?'}, each "
+        f"({rev['this'] or '?'}{', with uncommitted changes' if dirty['this'] else ''}) against "
+        f"{rev['base'] or '?'}{' (with uncommitted changes)' if dirty['base'] else ''}, each "
         "configuration run by the two in turn. Rates are simulated vehicle-seconds per wall second "
         "(benchmarks/bench_generate.py, the default writer; for two workers their combined rate); raw "
         "`mj_step` of the same model measured in each run, in brackets.\n",
