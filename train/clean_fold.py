@@ -7,7 +7,7 @@ the Snapir hull/rudder/fin-rate/fin-drag fit to their kinematics (auvsim.calibra
 2 x 2 x 2 x 2 grid around the full fit's values), a 40-trajectory `snapir_calibrated` set with that DVL section and
 that vehicle, then `train.crossval run` on that fold alone (seed 0, sim-only and fine-tuned CNN-LSTM
 and hybrid). The fold's test trajectories are used for nothing but the final scores, so these
-numbers are free of the tuning on Snapir 1-7 that the shared synthetic set of docs/crossval.md has.
+numbers are free of the tuning on Snapir 1-7 that a synthetic set shared by all folds has.
 """
 
 import json
