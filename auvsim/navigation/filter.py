@@ -17,7 +17,12 @@ Measurements (each a function of the state, linearised at the estimate):
     accel_update (outage mode): the estimated vdot_b as a measurement of
         (f − b_a) + C_nbᵀ g − ω × C_nbᵀ v
 Modes during a DVL outage: "ins_only" (no DVL), "bridge", "accel_update"; outside an outage
-every mode uses the DVL beams.
+every mode uses the DVL beams. Without an outage (normal operation): "dvl_aided" (beams and depth
+only) or "accel_update", which adds the estimator's vdot_b from the last DVL velocities as a
+measurement at every ping (Levy & Klein's setting), with the estimator's own σ.
+Consistency gate: a pseudo-measurement (bridge, accel_update) whose normalised innovation square
+exceeds NavConfig.innovation_gate (χ² of 3 degrees of freedom) is not applied, so an estimate the
+filter's covariance finds implausible leaves the INS as it is (counted in `rejected`).
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ import numpy as np
 
 from auvsim import frames
 
-MODES = ("ins_only", "bridge", "accel_update")
+MODES = ("ins_only", "bridge", "accel_update", "dvl_aided")
+#: χ² of 3 degrees of freedom at 99.9 %: the default consistency gate of a pseudo-measurement
+CHI2_3DOF_999 = 16.27
 I3 = np.eye(3)
 
 
@@ -69,6 +76,7 @@ class NavConfig:
     #                                    acceleration RMSE on sea data (docs/experiments.md)
     bridge_sigma_rate_truth: float = 0.002  # the same for the true acceleration (integration error only)
     accel_sigma: float = 0.03  # accel_update measurement σ [m/s²]
+    innovation_gate: float | None = CHI2_3DOF_999  # NIS above which a pseudo-measurement is refused; None: off
     p0_pos: float = 0.1
     p0_vel: float = 0.05
     p0_att: float = np.deg2rad(0.05)
@@ -134,6 +142,7 @@ class ErrorStateEKF:
         self.g = np.array([0.0, 0.0, cfg.gravity])
         self._f = None
         self._w = None
+        self.rejected = 0  # pseudo-measurements refused by the consistency gate
 
     # ------------------------------------------------------------ propagation
     def propagate(self, f0, w0, f1, w1, h: float, w_prev=None, w_next=None) -> None:
@@ -200,9 +209,15 @@ class ErrorStateEKF:
         self.P = Phi @ self.P @ Phi.T + Q
 
     # ------------------------------------------------------------ updates
-    def _update(self, r: np.ndarray, H: np.ndarray, R: np.ndarray) -> float:
-        """EKF update with innovation r; returns the innovation's normalised square (NIS)."""
+    def _update(self, r: np.ndarray, H: np.ndarray, R: np.ndarray, gate: float | None = None) -> float:
+        """EKF update with innovation r; returns the innovation's normalised square (NIS). With a
+        gate, an innovation whose NIS exceeds it is not applied (counted in `rejected`)."""
         S = H @ self.P @ H.T + R
+        if gate is not None:
+            nis = float(r @ np.linalg.solve(S, r))
+            if nis > gate:
+                self.rejected += 1
+                return nis
         K = np.linalg.solve(S, H @ self.P).T
         dx = K @ r
         IKH = np.eye(15) - K @ H
@@ -247,10 +262,12 @@ class ErrorStateEKF:
         H = np.zeros((3, 15))
         H[:, 3:6] = Ct
         H[:, 6:9] = Ct @ skew(self.v)
-        return self._update(v_b - Ct @ self.v, H, np.eye(3) * sigma**2)
+        return self._update(v_b - Ct @ self.v, H, np.eye(3) * sigma**2, self.cfg.innovation_gate)
 
     def update_vdot(self, a_b: np.ndarray, f_meas, w_meas, sigma: float) -> float:
-        """The estimated vdot_b [3] as a measurement (accel_update mode)."""
+        """The estimated vdot_b [3] as a measurement (accel_update mode). Its prediction uses one IMU
+        sample, so R adds that sample's white noise (accelerometer, and gyro times |v_b|) to the
+        estimator's σ²."""
         Ct = self.C.T
         w = w_meas - self.bg
         vb = Ct @ self.v
@@ -260,7 +277,8 @@ class ErrorStateEKF:
         H[:, 6:9] = Ct @ skew(self.g) - skew(w) @ Ct @ skew(self.v)
         H[:, 9:12] = -I3
         H[:, 12:15] = -skew(vb)
-        return self._update(a_b - pred, H, np.eye(3) * sigma**2)
+        var = sigma**2 + self.cfg.accel_noise**2 + (self.cfg.gyro_noise * np.linalg.norm(vb)) ** 2
+        return self._update(a_b - pred, H, np.eye(3) * var, self.cfg.innovation_gate)
 
 
 def mechanise(t, f, w, p0, v0, C0, gravity: float = 9.81, dtheta=None, dv=None):
@@ -302,16 +320,23 @@ def run_filter(
     window: int = 4,
     label_truth: np.ndarray | None = None,
     stop_s: float | None = None,
+    accel_sigma: float | None = None,
+    initial_error: tuple | None = None,
 ) -> dict:
     """Run the EKF over one trajectory's imu, dvl and depth groups (arrays of one vehicle).
 
     outage (start_s, end_s): no DVL data inside; mode: what replaces it (module doc).
     estimator: callable(X [M, N, 3], t [M, N], valid [M, N]) -> (a [M, 3], ok [M]) giving vdot_b
     from DVL windows (auvsim.estimation.interface interface); label_truth: [J, 3] true vdot_b at the pings
-    (the `truth` estimator). Returns time_s [K], pos_ned_m and vel_ned_mps [K, 3], the P diagonal
-    [K, 15] and the position-velocity block of P [K, 6, 6] at each IMU sample."""
+    (the `truth` estimator). accel_sigma: the σ of the estimator's vdot_b [m/s²] (its own error
+    statistics; default NavConfig.accel_sigma). initial_error (δv NED [m/s], δθ [rad], 3 each):
+    the filter starts that far from the truth, its P0 covering it. Returns time_s [K], pos_ned_m
+    and vel_ned_mps [K, 3], the P diagonal [K, 15], the position-velocity block of P [K, 6, 6] at
+    each IMU sample and the pseudo-measurements the consistency gate refused."""
     if mode not in MODES:
         raise NavigationError(f"mode {mode!r}: one of {list(MODES)}")
+    if mode == "dvl_aided" and outage is not None:
+        raise NavigationError("mode 'dvl_aided' is normal operation: give no outage")
     for g in ("imu", "dvl", "truth"):
         if g not in traj:
             raise NavigationError(f"the trajectory has no {g} group (navigation needs imu, dvl and truth)")
@@ -322,14 +347,24 @@ def run_filter(
         a, b = outage
         if not (t[0] <= a < b <= t[-1]):
             raise NavigationError(f"outage [{a:g}, {b:g}] s is not inside the run [{t[0]:g}, {t[-1]:g}] s")
-    if mode != "ins_only" and outage is not None and estimator is None and label_truth is None:
+    if mode in ("bridge", "accel_update") and estimator is None and label_truth is None:
         raise NavigationError(f"mode {mode!r} needs an estimator")
     f, w = imu["specific_force_mps2"], imu["angular_rate_radps"]
     # strapdown increments where the IMU gives them (imu.increments), else the samples
     incr = (imu["delta_angle_rad"], imu["delta_velocity_mps"]) if "delta_angle_rad" in imu else None
     k0 = int(np.searchsorted(tr["time_s"], t[0]))
     C0 = frames.quat_to_rotmat(tr["q_nb"][k0])
-    nav = ErrorStateEKF(cfg, tr["pos_ned_m"][k0], C0 @ tr["v_b_mps"][k0], C0)
+    v0 = C0 @ tr["v_b_mps"][k0]
+    if initial_error is not None:
+        dv, dth = (np.asarray(x, float) for x in initial_error)
+        cfg = dataclasses.replace(
+            cfg,
+            p0_vel=max(cfg.p0_vel, float(np.abs(dv).max())),
+            p0_att=max(cfg.p0_att, float(np.abs(dth).max())),
+        )
+        v0, C0 = v0 + dv, exp_so3(dth) @ C0
+    nav = ErrorStateEKF(cfg, tr["pos_ned_m"][k0], v0, C0)
+    sig_a = cfg.accel_sigma if accel_sigma is None else float(accel_sigma)
     td, dvl_valid = dvl["time_s"], dvl["beam_valid"].astype(bool)  # stamps: what navigation knows
     beam_v = dvl["beam_velocity_mps"]
     v_body = dvl["velocity_body_mps"]
@@ -363,6 +398,10 @@ def run_filter(
                     history_v.append(v_body[j])
                     history_t.append(td[j])
                     bridge_v = None
+                    if mode == "accel_update" and outage is None:  # normal operation: the DVL works
+                        a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window)
+                        if a_hat is not None:
+                            nav.update_vdot(a_hat, f[k + 1], w[k + 1], sig_a)
             elif mode != "ins_only":
 
                 def context(t_from, k=k):
@@ -388,7 +427,7 @@ def run_filter(
                         sig = cfg.bridge_sigma0 + bridge_rate * (td[j] - outage[0])
                         nav.update_body_velocity(bridge_v, sig)
                     else:
-                        nav.update_vdot(a_hat, f[k + 1], w[k + 1], cfg.accel_sigma)
+                        nav.update_vdot(a_hat, f[k + 1], w[k + 1], sig_a)
                     # the estimator's next window continues with the propagated velocity
                     history_v.append(history_v[-1] + a_hat * dt_ping if history_v else nav.C.T @ nav.v)
                     history_t.append(td[j])
@@ -406,6 +445,7 @@ def run_filter(
         "P_pos_vel": Ppv,
         "ba": nav.ba,
         "bg": nav.bg,
+        "rejected": nav.rejected,
     }
 
 

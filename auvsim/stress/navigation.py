@@ -2,21 +2,32 @@
 
     auvsim stress --grid navigation --out DIR [--estimator SPEC ...] [--workers 2]
 
-For each maneuver of the grid, `vehicles` trajectories are generated (the grid's
-preset with that maneuver only). On each, the EKF (auvsim.navigation.filter, tuned to the
-dataset's sensors) runs through a DVL outage of each length starting at
+For each maneuver and IMU grade of the grid (`imus`: navigation_fog, tactical,
+consumer_mems; auvsim.sensors.imu cites the figures), `vehicles` trajectories are generated
+(the grid's preset with that maneuver and IMU only). On each, the EKF (auvsim.navigation.filter,
+tuned to the dataset's sensors) runs through a DVL outage of each length starting at
 `outage_start_s`, once per navigation mode and estimator:
   ins_only       no DVL inside the outage (estimator "none")
   bridge         body velocity propagated from the filter's velocity at the outage start
                  with the estimator's acceleration, as a pseudo-measurement
   accel_update   the estimated acceleration as a filter measurement
+and, with `normal_operation`, over the first `outage_start_s` seconds without an outage, the
+filter started `initial_velocity_error_mps` and `initial_attitude_error_deg` off the truth:
+  dvl_aided      INS/DVL/depth (estimator "none")
+  accel_update   plus the estimator's vdot_b from the last DVL velocities at every ping
+Pseudo-measurements pass the filter's consistency gate unless `innovation_gate = false`.
 Estimators: zero, ls4 (least squares over 4 pings), truth (the true vdot_b at the
-pings: the upper bound of bridging) and any --estimator (auvsim.estimation.interface specs).
-Records in DIR/results.json: scenario, estimator, nav_mode, outage_s,
-pos_error_end_m (horizontal, at the end of the outage), vertical_error_end_m,
-vel_error_end_mps, pos_error_start_m, growth_m (horizontal error each second of
-the outage). Figure DIR/position_error.png: horizontal error against time in
-outage per mode and estimator (mean over scenarios), one panel per length.
+pings: the upper bound of bridging) and any --estimator (auvsim.estimation.interface specs),
+each with its σ for the filter from `accel_sigma_mps2` (a table by estimator name; default
+NavConfig.accel_sigma, truth 0.003 m/s²). Records in DIR/results.json: scenario, imu_grade,
+estimator, nav_mode, outage_s (0: normal operation), pos_error_end_m (horizontal, at the end
+of the outage or run), pos_error_pct_dt (the same in % of the horizontal distance travelled
+in the outage or run), vel_rmse_mps (over the outage or run), pos_rmse_m, vertical_error_end_m,
+vel_error_end_mps, pos_error_start_m, nees_end (position-velocity NEES at the end, 6 degrees
+of freedom), rejected (pseudo-measurements refused by the gate), convergence_s (normal
+operation: when the velocity error last rose above 0.05 m/s), growth_m (horizontal error each
+second). Figure DIR/position_error.png: horizontal error against time in outage per mode and
+estimator (mean over scenarios), one panel per length.
 """
 
 from __future__ import annotations
@@ -31,6 +42,7 @@ from auvsim import console, frames, jsonio
 from auvsim.checks import check_kinds
 from auvsim.estimation.interface import check_label, load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
+from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 from auvsim.navigation.filter import MODES, nav_config, run_filter
 
 GRID_KEYS = {
@@ -47,6 +59,12 @@ GRID_KEYS = {
     "estimators",
     "window",
     "imu",
+    "imus",
+    "normal_operation",
+    "initial_velocity_error_mps",
+    "initial_attitude_error_deg",
+    "innovation_gate",
+    "accel_sigma_mps2",
 }
 
 
@@ -69,7 +87,15 @@ KINDS = {
     "estimators": "strs",
     "window": "int",
     "imu": "str",
+    "imus": "strs",
+    "normal_operation": "bool",
+    "initial_velocity_error_mps": "number",
+    "initial_attitude_error_deg": "number",
+    "innovation_gate": "bool",
+    "accel_sigma_mps2": "table",
 }
+#: a normal-operation run has converged once its velocity error stays below this [m/s]
+CONVERGED_MPS = 0.05
 
 
 def check_grid(grid: dict) -> dict:
@@ -89,6 +115,14 @@ def check_grid(grid: dict) -> dict:
     bad = sorted(set(grid.get("modes", MODES)) - set(MODES))
     if bad:
         raise NavGridError(f"grid.modes: unknown {bad} (known: {list(MODES)})")
+    from auvsim.sensors.imu import IMU_PRESETS
+
+    grades = sorted(set(imu_grades(grid)) - set(IMU_PRESETS))
+    if grades:
+        raise NavGridError(f"grid.imus: unknown IMU grade(s) {grades} (known: {sorted(IMU_PRESETS)})")
+    for name, sigma in grid.get("accel_sigma_mps2", {}).items():
+        if not (isinstance(sigma, (int, float)) and not isinstance(sigma, bool) and sigma > 0):
+            raise NavGridError(f"grid.accel_sigma_mps2.{name}: must be a number > 0, got {sigma!r}")
     dur, start = float(grid["duration_s"]), float(grid["outage_start_s"])
     for L in grid["outages_s"]:
         if not (isinstance(L, (int, float)) and L > 0) or start + L > dur:
@@ -98,7 +132,12 @@ def check_grid(grid: dict) -> dict:
     return grid
 
 
-def _dataset(grid: dict, maneuver: str, path: Path) -> Path:
+def imu_grades(grid: dict) -> list[str]:
+    """The grid's IMU grades: `imus`, else [`imu`], else the tactical grade."""
+    return list(grid.get("imus") or [grid.get("imu", "tactical")])
+
+
+def _dataset(grid: dict, maneuver: str, grade: str, path: Path) -> Path:
     from auvsim.data.config import load_preset
     from auvsim.data.generate import generate
 
@@ -110,8 +149,7 @@ def _dataset(grid: dict, maneuver: str, path: Path) -> Path:
         seed=int(grid.get("seed", 0)),
     )
     cfg["mission"]["maneuvers"] = [maneuver]
-    if "imu" in grid:
-        cfg["imu"] = {"preset": grid["imu"]}
+    cfg["imu"] = {"preset": grade}
     cfg.setdefault("dvl", {}).pop("outages", None)
     generate(cfg, path, progress=False)
     return path
@@ -126,58 +164,104 @@ def _estimators(specs) -> dict:
     return out
 
 
+def _runs(grid: dict, ests: dict, truth_label, modes) -> list:
+    """(mode, estimator name, predict, truth label) of each filter run for these modes."""
+    runs = []
+    for mode in modes:
+        if mode in ("ins_only", "dvl_aided"):
+            runs.append((mode, "none", None, None))
+            continue
+        runs.append((mode, "truth", None, truth_label))
+        for name in grid.get("estimators", ["zero", "ls4"]) + [n for n in ests if n not in ("zero", "ls4")]:
+            if name == "truth":
+                continue
+            if name not in ests:
+                raise NavGridError(f"grid.estimators: unknown {name!r} (known: truth, {', '.join(ests)})")
+            runs.append((mode, name, ests[name].predict, None))
+    return runs
+
+
+def _errors(r: dict, tr: dict, v_true: np.ndarray, start: float, end: float) -> dict:
+    """The record's error metrics of one filter run between `start` and `end` [s]."""
+    t = r["time_s"]
+    kt = np.clip(np.searchsorted(tr["time_s"], t), 0, len(tr["time_s"]) - 1)
+    e = r["pos_ned_m"] - tr["pos_ned_m"][kt]
+    eh = np.hypot(e[:, 0], e[:, 1])
+    ev = r["vel_ned_mps"] - v_true[kt]
+    half = 0.5 * float(np.median(np.diff(t)))
+    # the last sample before the first DVL ping after the end (a ping stamped `end` is processed once
+    # the IMU reaches it, and corrects position through P's correlations)
+    k0, k1 = int(np.searchsorted(t, start - half)), int(np.searchsorted(t, end - half)) - 1
+    inside = slice(k0, k1 + 1)
+    path = tr["pos_ned_m"][kt[inside], :2]
+    travelled = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
+    x = np.r_[e[k1], ev[k1]]
+    secs = np.r_[np.searchsorted(t, start + np.arange(0, end - start, 1.0) - half), k1]
+    return {
+        "pos_error_start_m": float(eh[k0]),
+        "pos_error_end_m": float(eh[k1]),
+        "pos_error_pct_dt": float(100 * eh[k1] / travelled) if travelled > 0 else None,
+        "pos_rmse_m": float(np.sqrt(np.mean(eh[inside] ** 2))),
+        "vel_rmse_mps": float(np.sqrt(np.mean(np.sum(ev[inside] ** 2, 1)))),
+        "vertical_error_end_m": float(abs(e[k1, 2])),
+        "vel_error_end_mps": float(np.linalg.norm(ev[k1])),
+        "nees_end": float(x @ np.linalg.solve(r["P_pos_vel"][k1], x)),
+        "rejected": int(r["rejected"]),
+        "growth_m": [float(v) for v in eh[secs]],
+        "_vel_error": np.linalg.norm(ev[inside], axis=1),
+        "_t": t[inside],
+    }
+
+
 def run_scenario(args) -> list[dict]:
-    """All outages x modes x estimators on one trajectory (a worker's unit)."""
-    grid, path, tid, scenario, est_specs = args
+    """All outages x modes x estimators on one trajectory (a worker's unit), and normal operation."""
+    grid, path, tid, scenario, grade, est_specs = args
+    import dataclasses
+
     from auvsim.data.reader import open_dataset
 
     with open_dataset(path) as ds:
         cfg, traj = ds.config, ds.load(tid)
-    nc = nav_config(cfg)
+    nc = dataclasses.replace(nav_config(cfg), innovation_gate=None if grid.get("innovation_gate") is False else CHI2)
     ests = _estimators(est_specs)
+    sigmas = {"truth": 0.003, **grid.get("accel_sigma_mps2", {})}
     tr = traj["truth"]
     v_true = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
     truth_label = traj["dvl"]["vdot_b_mps2"]
     start = float(grid["outage_start_s"])
+    modes = [m for m in grid.get("modes", MODES) if m != "dvl_aided"]
+    cases = [(float(L), modes) for L in grid["outages_s"]]
+    if grid.get("normal_operation", True):
+        cases.append((0.0, ["dvl_aided", "accel_update"]))
+    err0 = (
+        np.full(3, float(grid.get("initial_velocity_error_mps", 0.2)) / np.sqrt(3)),
+        np.deg2rad(float(grid.get("initial_attitude_error_deg", 1.0))) * np.array([0.0, 0.0, 1.0]),
+    )
     rows = []
-    for L in grid["outages_s"]:
-        end = start + float(L)
-        runs = [("ins_only", "none", None, None)]
-        for mode in [m for m in grid.get("modes", MODES) if m != "ins_only"]:
-            runs.append((mode, "truth", None, truth_label))
-            for name in grid.get("estimators", ["zero", "ls4"]) + [n for n in ests if n not in ("zero", "ls4")]:
-                if name == "truth":
-                    continue
-                if name not in ests:
-                    raise NavGridError(f"grid.estimators: unknown {name!r} (known: truth, {', '.join(ests)})")
-                runs.append((mode, name, ests[name].predict, None))
-        for mode, name, est, lab in runs:
+    for L, case_modes in cases:
+        normal = L == 0.0
+        a, b = (0.0, start) if normal else (start, start + L)
+        for mode, name, est, lab in _runs(grid, ests, truth_label, case_modes):
             # each estimator gets the window length it was built for (CNN-LSTM: its training window)
             win = int(getattr(ests.get(name), "window", None) or grid.get("window", 4))
             r = run_filter(
-                traj, nc, outage=(start, end), mode=mode, estimator=est, label_truth=lab, window=win, stop_s=end + 0.5
+                traj,
+                nc,
+                outage=None if normal else (a, b),
+                mode=mode,
+                estimator=est,
+                label_truth=lab,
+                window=win,
+                stop_s=b + 0.5,
+                accel_sigma=sigmas.get(name),
+                initial_error=err0 if normal else None,
             )
-            t = r["time_s"]
-            kt = np.clip(np.searchsorted(tr["time_s"], t), 0, len(tr["time_s"]) - 1)
-            e = r["pos_ned_m"] - tr["pos_ned_m"][kt]
-            eh = np.hypot(e[:, 0], e[:, 1])
-            half = 0.5 * float(np.median(np.diff(t)))
-            # the last sample before the first DVL ping after the outage (a ping stamped `end` is
-            # processed once the IMU reaches it, and corrects position through P's correlations)
-            k0, k1 = np.searchsorted(t, start - half), np.searchsorted(t, end - half) - 1
-            secs = np.r_[np.searchsorted(t, start + np.arange(0, float(L), 1.0) - half), k1]
+            m = _errors(r, tr, v_true, a, b)
+            vel_err, t_in = m.pop("_vel_error"), m.pop("_t")
+            above = np.nonzero(vel_err > CONVERGED_MPS)[0]
+            m["convergence_s"] = (float(t_in[above[-1]] - t_in[0]) if len(above) else 0.0) if normal else None
             rows.append(
-                {
-                    "scenario": scenario,
-                    "estimator": name,
-                    "nav_mode": mode,
-                    "outage_s": float(L),
-                    "pos_error_start_m": float(eh[k0]),
-                    "pos_error_end_m": float(eh[k1]),
-                    "vertical_error_end_m": float(abs(e[k1, 2])),
-                    "vel_error_end_mps": float(np.linalg.norm(r["vel_ned_mps"][k1] - v_true[kt[k1]])),
-                    "growth_m": [float(x) for x in eh[secs]],
-                }
+                {"scenario": scenario, "imu_grade": grade, "estimator": name, "nav_mode": mode, "outage_s": L} | m
             )
     return rows
 
@@ -191,8 +275,10 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
     with tempfile.TemporaryDirectory() as d:
         jobs = []
         for m in grid["maneuvers"]:
-            p = _dataset(grid, m, Path(d) / f"{m}.h5")
-            jobs += [(grid, p, f"{i:06d}", f"{m}/{i}", list(est_specs)) for i in range(int(grid["vehicles"]))]
+            for grade in imu_grades(grid):
+                p = _dataset(grid, m, grade, Path(d) / f"{m}_{grade}.h5")
+                n = int(grid["vehicles"])
+                jobs += [(grid, p, f"{i:06d}", f"{m}/{i}", grade, list(est_specs)) for i in range(n)]
         rows = []
         if workers > 1:
             import multiprocessing as mp
@@ -213,24 +299,22 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
     return rows
 
 
-def summary(rows) -> tuple[list, list, dict]:
-    """(methods, lengths, {(method, L): mean end error}) with method = 'mode / estimator'."""
-    methods = list(dict.fromkeys(f"{r['nav_mode']} / {r['estimator']}" for r in rows))
+def _method(r: dict) -> str:
+    return f"{r['nav_mode']} / {r['estimator']}"
+
+
+def summary(rows, grade: str | None = None) -> tuple[list, list, dict]:
+    """(methods, outage lengths, {(method, L): end errors [m] over scenarios}) for one IMU grade
+    (all when None); method = 'mode / estimator'; outages only (normal operation left out)."""
+    rows = [r for r in rows if r["outage_s"] > 0 and (grade is None or r["imu_grade"] == grade)]
+    methods = list(dict.fromkeys(_method(r) for r in rows))
     lengths = sorted({r["outage_s"] for r in rows})
-    mean = {
-        (m, L): float(
-            np.mean(
-                [
-                    r["pos_error_end_m"]
-                    for r in rows
-                    if f"{r['nav_mode']} / {r['estimator']}" == m and r["outage_s"] == L
-                ]
-            )
-        )
+    errors = {
+        (m, L): [r["pos_error_end_m"] for r in rows if _method(r) == m and r["outage_s"] == L]
         for m in methods
         for L in lengths
     }
-    return methods, lengths, mean
+    return methods, lengths, errors
 
 
 def figure(rows, path: Path):
@@ -239,20 +323,29 @@ def figure(rows, path: Path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    grades = list(dict.fromkeys(r["imu_grade"] for r in rows))
     methods, lengths, _ = summary(rows)
     colours = plt.get_cmap("tab20")
-    fig, ax = plt.subplots(1, len(lengths), figsize=(5 * len(lengths) + 2, 4), squeeze=False)
-    for i, L in enumerate(lengths):
-        for k, m in enumerate(methods):
-            g = np.array(
-                [r["growth_m"] for r in rows if f"{r['nav_mode']} / {r['estimator']}" == m and r["outage_s"] == L]
+    fig, ax = plt.subplots(len(grades), len(lengths), figsize=(5 * len(lengths) + 2, 3.6 * len(grades)), squeeze=False)
+    for gi, grade in enumerate(grades):
+        for i, L in enumerate(lengths):
+            for k, m in enumerate(methods):
+                g = np.array(
+                    [r["growth_m"] for r in rows if _method(r) == m and r["outage_s"] == L and r["imu_grade"] == grade]
+                )
+                if len(g):
+                    ax[gi, i].plot(
+                        np.arange(g.shape[1]),
+                        g.mean(axis=0),
+                        ["-", "--", "-.", ":"][k % 4],
+                        color=colours(k % 20),
+                        label=m,
+                    )
+            ax[gi, i].set(
+                xlabel="time in outage [s]",
+                ylabel="horizontal position error [m] (mean)",
+                title=f"{grade}: {L:g} s DVL outage",
             )
-            ax[0, i].plot(
-                np.arange(g.shape[1]), g.mean(axis=0), ["-", "--", "-.", ":"][k % 4], color=colours(k % 20), label=m
-            )
-        ax[0, i].set(
-            xlabel="time in outage [s]", ylabel="horizontal position error [m] (mean)", title=f"{L:g} s DVL outage"
-        )
     ax[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=90, bbox_inches="tight")
@@ -260,21 +353,86 @@ def figure(rows, path: Path):
     return fig
 
 
+def nees_bounds(n: int, dof: int = 6) -> tuple[float, float]:
+    """Two-sided 95 % bounds of the mean of n NEES values of `dof` degrees of freedom."""
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(0.025, dof * n) / n), float(chi2.ppf(0.975, dof * n) / n)
+
+
 def report(rows, grid, wall, est_specs) -> str:
-    methods, lengths, mean = summary(rows)
-    head = "| mode / estimator | " + " | ".join(f"{L:g} s" for L in lengths) + " |"
+    grades = list(dict.fromkeys(r["imu_grade"] for r in rows))
+    gate = "off" if grid.get("innovation_gate") is False else f"on (NIS > {CHI2:g} refused)"
     lines = [
         f"# Navigation stress test\n\nGrid `{grid.get('name', 'navigation')}`, seed {grid.get('seed', 0)}, preset "
-        f"`{grid.get('preset', 'quick')}`, IMU `{grid.get('imu', 'preset default')}`, {grid['vehicles']} vehicles per "
-        f"maneuver ({', '.join(grid['maneuvers'])}), outages from {grid['outage_start_s']:g} s; {wall:.0f} s wall.\n",
+        f"`{grid.get('preset', 'quick')}`, IMU grades {', '.join(grades)}, {grid['vehicles']} vehicles per "
+        f"maneuver ({', '.join(grid['maneuvers'])}), outages from {grid['outage_start_s']:g} s, consistency gate "
+        f"{gate}; {wall:.0f} s wall.\n",
         f"Reproduce: `auvsim stress --grid {grid.get('name', 'navigation')} --out OUT --workers 2"
-        f"{''.join(f' --estimator {s}' for s in est_specs)}` (results.json holds the grid).\n",
-        "Horizontal position error at the end of the outage [m], mean over scenarios "
-        "(the error at the outage start is in results.json as pos_error_start_m):\n",
-        head,
-        "| --- |" + " --- |" * len(lengths),
+        f"{''.join(f' --estimator {s}' for s in est_specs)}` (results.json holds the grid and every record).\n",
     ]
-    for m in methods:
-        lines.append(f"| {m} | " + " | ".join(f"{mean[(m, L)]:.2f}" for L in lengths) + " |")
+    for grade in grades:
+        methods, lengths, err = summary(rows, grade)
+        lines += [
+            f"## {grade}: DVL outages\n",
+            "Horizontal position error at the end of the outage [m]: mean over scenarios (CEP50 / CEP95), "
+            "and the mean in % of the distance travelled in the outage.\n",
+            "| mode / estimator | " + " | ".join(f"{L:g} s" for L in lengths) + " |",
+            "| --- |" + " --- |" * len(lengths),
+        ]
+        for m in methods:
+            cells = []
+            for L in lengths:
+                e = np.array(err[(m, L)])
+                pct = [
+                    r["pos_error_pct_dt"]
+                    for r in rows
+                    if _method(r) == m
+                    and r["outage_s"] == L
+                    and r["imu_grade"] == grade
+                    and r["pos_error_pct_dt"] is not None
+                ]
+                cells.append(
+                    f"{e.mean():.2f} ({np.percentile(e, 50):.2f} / {np.percentile(e, 95):.2f}), {np.mean(pct):.2f} %"
+                )
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        normal = [r for r in rows if r["outage_s"] == 0 and r["imu_grade"] == grade]
+        if normal:
+            base = {r["scenario"]: r for r in normal if r["nav_mode"] == "dvl_aided"}
+            lines += [
+                "",
+                f"## {grade}: normal operation (0 to {grid['outage_start_s']:g} s, the filter started "
+                f"{grid.get('initial_velocity_error_mps', 0.2):g} m/s and {grid.get('initial_attitude_error_deg', 1.0):g} deg "
+                "in heading off)\n",
+                "| mode / estimator | horizontal position RMSE [m] | against dvl_aided | velocity RMSE [m/s] | "
+                "converged after [s] (mean) |",
+                "| --- | --- | --- | --- | --- |",
+            ]
+            for m in dict.fromkeys(_method(r) for r in normal):
+                rs = [r for r in normal if _method(r) == m]
+                gain = np.mean([r["pos_rmse_m"] / base[r["scenario"]]["pos_rmse_m"] - 1 for r in rs])
+                lines.append(
+                    f"| {m} | {np.mean([r['pos_rmse_m'] for r in rs]):.3f} | {100 * gain:+.1f} % | "
+                    f"{np.mean([r['vel_rmse_mps'] for r in rs]):.4f} | "
+                    f"{np.mean([r['convergence_s'] for r in rs]):.1f} |"
+                )
+        lines.append("")
+    lines += [
+        "## Consistency\n",
+        "Position-velocity NEES at the end of each run (6 degrees of freedom), mean over the runs of each mode, "
+        "with the two-sided 95 % bounds of that mean, and the pseudo-measurements the gate refused:\n",
+        "| mode | runs | mean NEES | 95 % bounds | inside | refused |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for mode in dict.fromkeys(r["nav_mode"] for r in rows):
+        rs = [r for r in rows if r["nav_mode"] == mode and r["estimator"] in ("none", "truth")]
+        if not rs:
+            continue
+        lo, hi = nees_bounds(len(rs))
+        mean = float(np.mean([r["nees_end"] for r in rs]))
+        lines.append(
+            f"| {mode} (estimators none, truth) | {len(rs)} | {mean:.2f} | {lo:.2f}–{hi:.2f} | "
+            f"{'yes' if lo <= mean <= hi else 'no'} | {sum(r['rejected'] for r in rs)} |"
+        )
     lines += ["", "![position error](position_error.png)", ""]
     return "\n".join(lines)

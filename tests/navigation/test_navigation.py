@@ -163,21 +163,95 @@ def test_navigation_grid_writes_records_and_a_figure(tmp_path):
     out = tmp_path / "out"
     assert auvsim(["stress", "--grid", str(grid), "--out", str(out)]) == 0
     rows = json.loads((out / "results.json").read_text())["rows"]
-    assert {(r["nav_mode"], r["estimator"]) for r in rows} == {
+    outage = [r for r in rows if r["outage_s"] > 0]
+    normal = [r for r in rows if r["outage_s"] == 0]
+    assert {(r["nav_mode"], r["estimator"]) for r in outage} == {
         ("ins_only", "none"),
         ("bridge", "truth"),
         ("bridge", "zero"),
     }
+    assert {(r["nav_mode"], r["estimator"]) for r in normal} == {
+        ("dvl_aided", "none"),
+        ("accel_update", "truth"),
+        ("accel_update", "zero"),
+    }
+    keys = ("scenario", "imu_grade", "outage_s", "nav_mode", "estimator", "pos_error_end_m", "pos_error_pct_dt")
     for r in rows:
-        for k in ("pos_error_end_m", "nav_mode", "outage_s", "estimator", "scenario", "vertical_error_end_m"):
+        for k in keys + ("vel_rmse_mps", "vertical_error_end_m", "nees_end", "rejected"):
             assert k in r
-        assert len(r["growth_m"]) == int(r["outage_s"]) + 1 and r["growth_m"][-1] == r["pos_error_end_m"]
+        assert r["imu_grade"] == "tactical" and r["pos_error_pct_dt"] > 0
+        assert len(r["growth_m"]) == int(r["outage_s"] or 30) + 1 and r["growth_m"][-1] == r["pos_error_end_m"]
+    assert all(r["convergence_s"] is not None for r in normal) and all(r["convergence_s"] is None for r in outage)
     assert (out / "position_error.png").stat().st_size > 10_000 and "| bridge / truth |" in (
         out / "report.md"
     ).read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(grid.read_text().replace("outages_s = [5.0, 20.0]", "outages_s = [50.0]"))
     assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o2")]) == 2
+    bad.write_text(grid.read_text().replace('imu = "tactical"', 'imus = ["tactical", "ring_laser"]'))
+    assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o3")]) == 2
+
+
+class _Constant:
+    """An estimator that always answers the same vdot_b [m/s²]."""
+
+    window = 4
+
+    def __init__(self, a):
+        self.a = np.asarray(a, float)
+
+    def predict(self, X, t, valid):
+        return np.tile(self.a, (len(X), 1)), np.ones(len(X), bool)
+
+
+def test_the_consistency_gate_refuses_an_implausible_bridge(tmp_path):
+    """An estimator answering 2 m/s² of surge throughout a 30 s outage: the gate refuses its bridged
+    velocities (the end error is INS alone's); without the gate the bridge drags the solution away."""
+    import dataclasses
+
+    p = _generate(tmp_path / "g.h5", 1, 100.0, imu="tactical")
+    with open_dataset(p) as ds:
+        nc, d = nav_config(ds.config), ds.load("000000")
+    tr = d["truth"]
+    out = (50.0, 80.0)
+
+    def end_error(cfg, mode, est=None):
+        r = run_filter(d, cfg, outage=out, mode=mode, estimator=est, stop_s=out[1] - 0.05)
+        e = r["pos_ned_m"][-1] - tr["pos_ned_m"][np.searchsorted(tr["time_s"], r["time_s"][-1])]
+        return float(np.hypot(e[0], e[1])), r["rejected"]
+
+    wild = _Constant([2.0, 0.0, 0.0]).predict
+    ins, _ = end_error(nc, "ins_only")
+    gated, refused = end_error(nc, "bridge", wild)
+    ungated, none_refused = end_error(dataclasses.replace(nc, innovation_gate=None), "bridge", wild)
+    assert refused >= 25 and none_refused == 0
+    assert gated == pytest.approx(ins, rel=0.05) and ungated > 5 * ins
+
+
+def test_the_accel_update_in_normal_operation_speeds_up_convergence(tmp_path):
+    """Started 0.2 m/s and 1 deg off, the filter with the true vdot_b as a measurement at every ping
+    (normal operation, the DVL working) has a smaller velocity error over its first 10 s than
+    INS/DVL alone; the wrong constant acceleration is refused by the gate, not trusted."""
+    p = _generate(tmp_path / "n.h5", 1, 60.0, imu="tactical")
+    with open_dataset(p) as ds:
+        nc, d = nav_config(ds.config), ds.load("000000")
+    tr = d["truth"]
+    err0 = (np.full(3, 0.2 / np.sqrt(3)), np.deg2rad([0.0, 0.0, 1.0]))
+    v_true = _v_ned(tr)
+
+    def vel_error(mode, **kw):
+        r = run_filter(d, nc, mode=mode, initial_error=err0, stop_s=40.0, **kw)
+        k = np.searchsorted(tr["time_s"], r["time_s"])
+        e = np.linalg.norm(r["vel_ned_mps"] - v_true[k], axis=1)
+        return float(np.sqrt(np.mean(e[r["time_s"] <= 10.0] ** 2))), r["rejected"]
+
+    plain, _ = vel_error("dvl_aided")
+    aided, _ = vel_error("accel_update", label_truth=d["dvl"]["vdot_b_mps2"], accel_sigma=0.003)
+    assert aided < 0.9 * plain, (aided, plain)  # measured: 0.065 against 0.074 m/s
+    _, refused = vel_error("accel_update", estimator=_Constant([1.0, 1.0, 0.0]).predict, window=4)
+    assert refused > 20
+    with pytest.raises(NavigationError, match="normal operation"):
+        run_filter(d, nc, mode="dvl_aided", outage=(10.0, 20.0))
 
 
 def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
