@@ -12,6 +12,7 @@
     auvsim evaluate --model CKPT|ls:N|zero --data FILE --split test
     auvsim experiments run|report ...                        the docs' experiments
     auvsim stress --out out/stress [--grid navigation]       stress-test harness (grids: default, overnight, navigation)
+    auvsim navigate --data X.h5 --out DIR [--estimator ls:4]  the INS/DVL EKF over a dataset with IMU data
     auvsim demo --out out/pipeline                           the main job, end to end
     auvsim render --preset quick --duration 60 --out m.mp4   mission video (MUJOCO_GL=egl)
     auvsim figures --data X.h5 --trajectory 000000 --out DIR  3-D track, beam footprints, DVL timeline
@@ -47,6 +48,7 @@ COMMANDS = {
     "calibrate": ("auvsim.calibration.dvl", ()),
     "align": ("auvsim.importers.align", ()),
     "stress": ("auvsim.stress.run", ()),
+    "navigate": ("auvsim.navigation.navigate", ()),
     "train": ("train.cli", ()),
     "evaluate": ("train.cli", ("evaluate",)),
     "experiments": ("train.experiments", ()),

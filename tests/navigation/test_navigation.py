@@ -289,3 +289,29 @@ def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
         # from the window's first stamp up to the ping being estimated (one ping after the window's last)
         assert abs(i0 - t0) < 0.011 and t1 < i1 <= t1 + 1.021 and shape == (3, 3) and np.isfinite(depth)
     assert np.isfinite(list(errs.values())).all()
+
+
+def test_navigate_runs_the_filter_over_a_dataset(tmp_path, capsys):
+    """`auvsim navigate`: INS/DVL and the accel update with least squares on every trajectory, scored
+    against the truth; with an outage, INS alone, the bridge and the accel update through it; bad
+    input named, exit 2."""
+    p = _generate(tmp_path / "d.h5", 2, 40.0, imu="tactical")
+    out = tmp_path / "nav"
+    assert auvsim(["navigate", "--data", str(p), "--out", str(out), "--estimator", "ls:4", "-q"]) == 0
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    assert {(r["trajectory"], r["nav_mode"], r["estimator"]) for r in rows} == {
+        (t, m, e) for t in ("000000", "000001") for m, e in (("dvl_aided", "none"), ("accel_update", "ls4"))
+    }
+    assert all(0 <= r["pos_error_end_m"] < 5 and r["vel_rmse_mps"] < 0.5 for r in rows)
+    assert "| 000000 | dvl_aided / none |" in capsys.readouterr().out
+    args = ["navigate", "--data", str(p), "--out", str(tmp_path / "o"), "--estimator", "zero", "--outage", "10", "30"]
+    assert auvsim(args + ["--trajectories", "000001", "-q"]) == 0
+    rows = json.loads((tmp_path / "o" / "results.json").read_text())["rows"]
+    assert {(r["nav_mode"], r["estimator"]) for r in rows} == {
+        ("ins_only", "none"),
+        ("bridge", "zero"),
+        ("accel_update", "zero"),
+    }
+    assert auvsim(args + ["--trajectories", "000009"]) == 2
+    assert "no trajectories ['000009']" in capsys.readouterr().err
+    assert auvsim(["navigate", "--data", str(tmp_path / "none.h5"), "--out", str(tmp_path / "x")]) == 2
