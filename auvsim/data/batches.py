@@ -24,12 +24,11 @@ from auvsim.data.config import (
     latency_grid_range,
     seabed_config,
 )
-from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import Seabed
 from auvsim.environment.waves import WaveConfig
-from auvsim.guidance.fleet import MissionController
+from auvsim.guidance.fly import fly
 from auvsim.guidance.maneuvers import random_mission
 from auvsim.rng import PLAN_STREAMS, SPLIT_STREAM
 from auvsim.sensors.dvl import DVL
@@ -166,9 +165,6 @@ def run_batch(cfg: dict, specs: list[TrajectorySpec]) -> RanBatch:
         wave_seed=seeds,
     )
     missions = [s.mission for s in specs]
-    MissionController.initial_state(world, missions, origin_ne_m=np.array([s.origin_ne_m for s in specs]))
-    control_every = max(1, int(round(0.1 / dt)))
-    controller = MissionController(world, missions, control_every * dt)
     dvl_cfg = dvl_config(cfg)
     dvl = DVL(
         dvl_cfg,
@@ -179,13 +175,14 @@ def run_batch(cfg: dict, specs: list[TrajectorySpec]) -> RanBatch:
     imu = IMU(imu_config(cfg), seeds, gravity=world.vehicle.hydro["hydro_gravity"])
     depth = DepthSensor(depth_config(cfg), seeds)
     try:
-        truth = run(
+        truth = fly(
             world,
+            missions,
             ds["duration_s"],
-            controller,
-            control_every=control_every,
-            record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))),
             sensors=[dvl, imu, depth],
+            control_every=max(1, int(round(0.1 / dt))),
+            record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))),
+            origin_ne_m=np.array([s.origin_ne_m for s in specs]),
             finish=False,
         )
     except SimulationDiverged as exc:  # name the trajectory, not its place in the batch

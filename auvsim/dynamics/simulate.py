@@ -14,6 +14,7 @@ import numpy as np
 
 from auvsim.dynamics.truth import GroundTruth, TruthRecorder
 from auvsim.dynamics.world import World
+from auvsim.sensors.common import Sensor
 
 Controller = Callable[[float, World], None]
 
@@ -40,6 +41,9 @@ def run(
     n_steps = int(round(duration_s / world.dt))
     if control_every < 1 or record_every < 1:
         raise ValueError("control_every and record_every must be >= 1")
+    for s in sensors:
+        if not isinstance(s, Sensor):
+            raise TypeError(f"sensor {s!r}: not an auvsim.sensors.common.Sensor (steps, sample, tap, result)")
     if compiled is None:
         compiled = world.can_advance
     rec = TruthRecorder(n_steps // record_every + 1, world.n, world.vehicle.hydro["hydro_gravity"], world.seabed)
@@ -99,7 +103,7 @@ def _compiled_loop(world, n_steps, controller, control_every, record_every, sens
     python = np.zeros(n_steps + 1, bool)
     python[n_steps] = True
     for s, (ks, _) in zip(sensors, sensor_steps):
-        tap = s.tap(world) if hasattr(s, "tap") else None
+        tap = s.tap(world)
         if tap is not None and len(tap[0]) >= len(ks):
             tapped.append(s)
             taps.append(tap)

@@ -1,13 +1,16 @@
-"""Common machinery of the sensor models: scheduling on the simulation grid and config checks.
+"""Common machinery of the sensor models: the Sensor interface, scheduling on the simulation grid
+and config checks.
 
 A sensor samples the simulation at its own rate. `run()` asks each sensor for
 the simulation steps it needs (`steps(dt, n_steps)`), captures the dynamics
-there and hands it the state (`sample`). Sensors keep their own records;
+there and hands it the state (`sample`), or lets the compiled stepper fill the
+buffers the sensor gives it (`tap`). Sensors keep their own records;
 `result()` returns them as arrays.
 """
 
 from __future__ import annotations
 
+import abc
 import math
 
 import numpy as np
@@ -15,6 +18,35 @@ import numpy as np
 
 class SensorConfigError(ValueError):
     """An impossible sensor configuration; the message names the field."""
+
+
+class Sensor(abc.ABC):
+    """A sensor on each of a world's N vehicles, as dynamics.simulate.run drives it:
+
+    steps(dt, n_steps)  the simulation steps it samples at (sorted, within 0..n_steps)
+    sample(k, world, ev, pos_ned, q_nb)  one sample at step k in Python: ev is the world's
+        evaluation there (accelerations, fluid velocity; World.last_eval), pos_ned [N, 3] m, q_nb [N, 4]
+    tap(world)  buffers the compiled stepper (World.advance) fills at those steps instead, or
+        None (then sample() is called)
+    tapped(k)  rows 0..k-1 of the tapped buffers are written
+    result()  its record {name: array} (frames and units in each sensor's FIELDS), made once at
+        the end: the noise is drawn then, each vehicle from its own stream
+    """
+
+    @abc.abstractmethod
+    def steps(self, dt: float, n_steps: int) -> np.ndarray: ...
+
+    @abc.abstractmethod
+    def sample(self, k: int, world, ev, pos_ned, q_nb) -> None: ...
+
+    def tap(self, world):
+        return None
+
+    def tapped(self, k: int) -> None:
+        pass
+
+    @abc.abstractmethod
+    def result(self) -> dict: ...
 
 
 def check_number(value, field: str, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False) -> float:

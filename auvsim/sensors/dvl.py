@@ -32,7 +32,7 @@ import numpy as np
 
 from auvsim import frames
 from auvsim.rng import generators
-from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps, steps_on_grid
+from auvsim.sensors.common import Sensor, SensorConfigError, check_number, periodic_steps, steps_on_grid
 
 
 def lstsq_stack(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -225,7 +225,7 @@ class _State:
         self.C_nb, self.v_b, self.w_b = C_nb, v_b, w_b
 
 
-class DVL:
+class DVL(Sensor):
     """A DVL on each of a world's N vehicles; seeds: one per vehicle (batch-independent).
 
     per_vehicle: optional list of N dicts overriding the error terms of PER_VEHICLE_KEYS for

@@ -28,7 +28,7 @@ import numpy as np
 from auvsim import frames
 from auvsim.frames_jit import point_specific_force
 from auvsim.rng import BlockNormals, generators
-from auvsim.sensors.common import SensorConfigError, check_number, periodic_steps
+from auvsim.sensors.common import Sensor, SensorConfigError, check_number, periodic_steps
 
 MG = 9.80665e-3  # m/s² per milli-g
 
@@ -89,7 +89,7 @@ IMU_PRESETS = {
 }
 
 
-class IMU:
+class IMU(Sensor):
     """An IMU on each of N vehicles; seeds: one per vehicle (batch-independent streams).
 
     With config.increments it also gives what strapdown IMUs output: over each interval from
@@ -254,7 +254,7 @@ class DepthSensorConfig:
         return self
 
 
-class DepthSensor:
+class DepthSensor(Sensor):
     """Depth (NED z of the sensor) on each of N vehicles."""
 
     def __init__(self, config: DepthSensorConfig, seeds):

@@ -32,6 +32,7 @@ estimator (mean over scenarios), one panel per length.
 
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -280,20 +281,22 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
                 n = int(grid["vehicles"])
                 jobs += [(grid, p, f"{i:06d}", f"{m}/{i}", grade, list(est_specs)) for i in range(n)]
         rows = []
-        if workers > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
+        with console.progress(total=len(jobs), desc="navigation", unit="scenarios") as bar:
+            if workers > 1:
+                import multiprocessing as mp
+                from concurrent.futures import ProcessPoolExecutor
 
-            with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-                for r in pool.map(run_scenario, jobs):
-                    rows += r
-        else:
-            with console.progress(total=len(jobs), desc="navigation", unit="scenarios") as bar:
+                with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+                    for r in pool.map(run_scenario, jobs):  # in order, as they finish
+                        rows += r
+                        bar.update()
+            else:
                 for job in jobs:
                     rows += run_scenario(job)
                     bar.update()
     wall = time.perf_counter() - t0
-    (out / "results.json").write_text(jsonio.dumps({"grid": grid, "wall_s": wall, "rows": rows}, indent=2))
+    data = {"grid": grid, "wall_s": wall, "estimators": list(est_specs), "rows": rows}
+    (out / "results.json").write_text(jsonio.dumps(data, indent=2))
     figure(rows, out / "position_error.png")
     (out / "report.md").write_text(report(rows, grid, wall, est_specs))
     return rows
@@ -419,20 +422,42 @@ def report(rows, grid, wall, est_specs) -> str:
         lines.append("")
     lines += [
         "## Consistency\n",
-        "Position-velocity NEES at the end of each run (6 degrees of freedom), mean over the runs of each mode, "
-        "with the two-sided 95 % bounds of that mean, and the pseudo-measurements the gate refused:\n",
-        "| mode | runs | mean NEES | 95 % bounds | inside | refused |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "Position-velocity NEES at the end of each run (6 degrees of freedom), mean over the runs of each grade and "
+        "mode (estimators none and truth), with the two-sided 95 % bounds of that mean, and the pseudo-measurements "
+        "the gate refused:\n",
+        "| IMU grade | mode | runs | mean NEES | 95 % bounds | inside | refused |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for mode in dict.fromkeys(r["nav_mode"] for r in rows):
-        rs = [r for r in rows if r["nav_mode"] == mode and r["estimator"] in ("none", "truth")]
-        if not rs:
-            continue
-        lo, hi = nees_bounds(len(rs))
-        mean = float(np.mean([r["nees_end"] for r in rs]))
-        lines.append(
-            f"| {mode} (estimators none, truth) | {len(rs)} | {mean:.2f} | {lo:.2f}–{hi:.2f} | "
-            f"{'yes' if lo <= mean <= hi else 'no'} | {sum(r['rejected'] for r in rs)} |"
-        )
+    for grade in grades:
+        for mode in dict.fromkeys(r["nav_mode"] for r in rows):
+            rs = [
+                r
+                for r in rows
+                if r["imu_grade"] == grade and r["nav_mode"] == mode and r["estimator"] in ("none", "truth")
+            ]
+            if not rs:
+                continue
+            lo, hi = nees_bounds(len(rs))
+            mean = float(np.mean([r["nees_end"] for r in rs]))
+            lines.append(
+                f"| {grade} | {mode} | {len(rs)} | {mean:.2f} | {lo:.2f}–{hi:.2f} | "
+                f"{'yes' if lo <= mean <= hi else 'no'} | {sum(r['rejected'] for r in rs)} |"
+            )
     lines += ["", "![position error](position_error.png)", ""]
     return "\n".join(lines)
+
+
+def rewrite_report(out: Path) -> str:
+    """report.md and position_error.png of a finished grid run again from its results.json."""
+    out = Path(out)
+    data = json.loads((out / "results.json").read_text())
+    figure(data["rows"], out / "position_error.png")
+    text = report(data["rows"], data["grid"], data["wall_s"], data.get("estimators", []))
+    (out / "report.md").write_text(text)
+    return text
+
+
+if __name__ == "__main__":  # python -m auvsim.stress.navigation DIR: the report again from DIR/results.json
+    import sys
+
+    print(rewrite_report(Path(sys.argv[1])))

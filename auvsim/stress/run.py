@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import console, memory
+from auvsim import console, memory, tomlio
 from auvsim.data.windows import windows_from_arrays
 from auvsim.estimation.interface import (
     PREDICT_TIMEOUT_S,
@@ -41,7 +41,7 @@ from auvsim.estimation.interface import (
     load_estimator,
 )
 from auvsim.estimation.metrics import metrics, rmse
-from auvsim.stress.grid import GridError, condition, load_grid, raw_grid
+from auvsim.stress.grid import GridError, condition, raw_grid, validate_grid
 from auvsim.stress.report import write_outputs
 from auvsim.stress.scenarios import RECORD_S, plan_simulations, scenario_name, simulate
 
@@ -175,6 +175,17 @@ def run_grid(
     return rows
 
 
+def _override(raw: dict, assignment: str) -> None:
+    """Apply one --set KEY=VALUE to a grid's TOML dict (bare words are strings)."""
+    key, sep, value = assignment.partition("=")
+    if not sep or not key.strip():
+        raise GridError(f"--set expects key=value, got {assignment!r}")
+    try:
+        raw[key.strip()] = tomlio.loads(f"v = {value}")["v"]
+    except tomlio.TOMLDecodeError:
+        raw[key.strip()] = value
+
+
 def main(argv=None) -> int:
     ap = console.parser(prog="auvsim stress", description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/stress")
@@ -190,11 +201,20 @@ def main(argv=None) -> int:
         help="extra estimator: checkpoint .pt, ls:N, zero or module:callable (repeatable)",
     )
     ap.add_argument("--seed", type=int, help="override the grid's seed")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a grid key (value in TOML syntax), e.g. innovation_gate=false or imus='[\"tactical\"]'",
+    )
     ap.add_argument("--workers", type=int, default=1, help="processes simulating the scenarios")
     add_timeout_option(ap)
     args = ap.parse_args(argv)
     try:
         raw = raw_grid(args.grid)
+        for assignment in args.set:
+            _override(raw, assignment)
         if raw.get("kind") == "navigation":
             from auvsim.stress.navigation import run_navigation_grid
 
@@ -204,7 +224,7 @@ def main(argv=None) -> int:
             print(f"{len(rows)} navigation records")
             print(f"wrote {Path(args.out) / 'report.md'}")
             return 0
-        grid = load_grid(args.grid)
+        grid = validate_grid(raw)
         if args.seed is not None:
             grid["seed"] = args.seed
         timeout_s = check_timeout(args.estimator_timeout)

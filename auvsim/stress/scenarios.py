@@ -13,11 +13,10 @@ import dataclasses
 import numpy as np
 
 from auvsim.data.labels import LABELS
-from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import SeabedConfig
-from auvsim.guidance.fleet import MissionController
+from auvsim.guidance.fly import fly
 from auvsim.rng import vehicle_seeds
 from auvsim.sensors.dvl import DVL, BurstLoss, DVLConfig, Outage
 from auvsim.stress.grid import Condition, GridError, condition
@@ -145,16 +144,8 @@ def simulate(grid: dict, sim: dict, index: int) -> list[dict]:
             f"the simulation step {world.dt} s must divide the control period {CONTROL_S} s "
             f"and the record period {RECORD_S} s"
         )
-    MissionController.initial_state(world, missions)
     dvls = [DVL(dvl_for(condition(grid, c), s, grid), seeds) for c, s in sim["dvls"]]
-    run(
-        world,
-        dur,
-        MissionController(world, missions, CONTROL_S),
-        control_every=control_every,
-        record_every=record_every,
-        sensors=dvls,
-    )
+    fly(world, missions, dur, sensors=dvls, control_every=control_every, record_every=record_every)
     label = LABELS[grid["label"]]
     out = []
     for (cond, noise), dvl in zip(sim["dvls"], dvls):

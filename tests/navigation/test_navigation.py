@@ -190,6 +190,13 @@ def test_navigation_grid_writes_records_and_a_figure(tmp_path):
     assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o2")]) == 2
     bad.write_text(grid.read_text().replace('imu = "tactical"', 'imus = ["tactical", "ring_laser"]'))
     assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o3")]) == 2
+    # a grid key overridden on the command line: the gate off, normal operation left out
+    args = ["stress", "--grid", str(grid), "--out", str(tmp_path / "o4"), "--set", "innovation_gate=false"]
+    assert auvsim(args + ["--set", "normal_operation=false", "--set", "outages_s=[5.0]"]) == 0
+    data = json.loads((tmp_path / "o4" / "results.json").read_text())
+    assert data["grid"]["innovation_gate"] is False and {r["outage_s"] for r in data["rows"]} == {5.0}
+    assert "consistency gate off" in (tmp_path / "o4" / "report.md").read_text()
+    assert auvsim(args + ["--set", "no_equals_sign"]) == 2
 
 
 class _Constant:

@@ -292,3 +292,11 @@ def test_stacked_least_squares_is_lstsq_bit_for_bit():
     nan = np.full((2, 4), np.nan)  # what lstsq does with NaN, it does too
     want = np.array([np.linalg.lstsq(A[i], nan[i], rcond=None)[0] for i in range(2)])
     np.testing.assert_array_equal(lstsq_stack(A[:2], nan), want)
+
+
+def test_run_refuses_a_sensor_that_is_not_one():
+    """dynamics.simulate.run drives sensors.common.Sensor objects only, and says so by name."""
+    from auvsim.dynamics.world import World
+
+    with pytest.raises(TypeError, match="not an auvsim.sensors.common.Sensor"):
+        run(World("remus100_fossen", n=1), 1.0, sensors=[object()])
