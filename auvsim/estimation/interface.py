@@ -9,8 +9,8 @@ with X [M, N, 3] the last N DVL velocities (body FRD, m/s, oldest first),
 t [M, N] their stamps (s) and valid [M, N] their validity. A window the
 estimator cannot handle gets available = False and NaN in `a` (an explicit
 abstention, never a silent NaN). `window` is the number of samples it reads
-(the last `window` of a longer window). Estimators may be fitted:
-`fit(X, t, valid, y)`.
+(the last `window` of a longer window). Nothing here fits an estimator: train it
+beforehand (train/ for the CNN-LSTM) and hand over the trained object.
 
 Context (optional): an estimator whose predict takes a `context` keyword receives, where the
 caller has them (the navigation filter does), the IMU samples over the window
@@ -20,18 +20,45 @@ the filter's attitude (context["C_nb"] [3, 3], body FRD -> NED) and the latest d
 above (`accepts_context`).
 
 `load_estimator(spec)` builds one from a string: "zero", "ls" or "ls:N",
-a CNN-LSTM checkpoint path (*.pt), or "package.module:callable" returning an
-estimator.
+a CNN-LSTM checkpoint path (*.pt), "package.module:callable" or "path/to/file.py:callable"
+returning an estimator. A module is imported as Python would, then, if that fails, from
+MODULE.py (or PACKAGE/MODULE.py) under the current directory, so that `auvsim stress
+--estimator myest:make` finds ./myest.py from the console script too. Both run the user's
+code by design: name only files you wrote or trust.
 """
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 import numpy as np
 
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
+
+
+def _import_module(mod: str):
+    """A module by name (as Python imports it, else MODULE.py under the current directory) or by
+    the path of its .py file."""
+    import importlib.util
+    import sys
+
+    if mod.endswith(".py"):
+        path = Path(mod)
+    else:
+        try:
+            return importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            path = Path.cwd() / (mod.replace(".", "/") + ".py")
+            if exc.name != mod.split(".")[0] or not path.is_file():
+                raise
+    if not path.is_file():
+        raise ImportError(f"no file {path}")
+    name = f"auvsim_user_estimator_{path.stem}"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # pickling by reference (stress workers) finds it
+    spec.loader.exec_module(module)
+    return module
 
 
 def accepts_context(est) -> bool:
@@ -66,10 +93,10 @@ def load_estimator(spec):
             return HybridEstimator.from_checkpoint(est)
         return est
     if ":" in s:
-        mod, _, attr = s.partition(":")
+        mod, _, attr = s.rpartition(":")
         try:
-            obj = getattr(importlib.import_module(mod), attr)
-        except (ImportError, AttributeError) as exc:
+            obj = getattr(_import_module(mod), attr)
+        except (ImportError, AttributeError, OSError, SyntaxError) as exc:
             raise ValueError(f"cannot import estimator {s!r}: {exc}") from None
         # a class or a factory is called; an instance is used as it is
         est = obj() if isinstance(obj, type) or (callable(obj) and not hasattr(obj, "predict")) else obj

@@ -70,6 +70,35 @@ def test_zero_and_plugins():
         load_estimator("missing.pt")
 
 
+USER_ESTIMATOR = """
+import numpy as np
+
+class Half:
+    window = 2
+    name = "half"
+
+    def predict(self, X, t, valid):
+        return 0.5 * (X[:, -1] - X[:, -2]), np.ones(len(X), bool)
+"""
+
+
+def test_a_users_estimator_from_a_file_or_the_current_directory(tmp_path, monkeypatch):
+    """path/to/file.py:callable, and module:callable found as ./module.py when Python's own import
+    does not find it (a console script does not put the current directory on sys.path)."""
+    (tmp_path / "myest.py").write_text(USER_ESTIMATOR)
+    X = np.zeros((1, 2, 3))
+    X[0, 1] = [2.0, 4.0, 6.0]
+    for spec in (f"{tmp_path / 'myest.py'}:Half", "myest:Half"):
+        monkeypatch.chdir(tmp_path)
+        monkeypatch.setattr("sys.path", [p for p in __import__("sys").path if p not in ("", str(tmp_path))])
+        est = load_estimator(spec)
+        assert est.name == "half" and np.allclose(est.predict(X, None, None)[0], [[1.0, 2.0, 3.0]])
+    with pytest.raises(ValueError, match="cannot import estimator .*no file"):
+        load_estimator(f"{tmp_path / 'absent.py'}:Half")
+    with pytest.raises(ValueError, match="cannot import estimator 'myest:Nope'"):
+        load_estimator("myest:Nope")
+
+
 def test_cnn_lstm_architecture_is_the_papers():
     m = CNNLSTM(CNNLSTMConfig(window=10, filters=64))
     assert m.conv.kernel_size == (3,) and m.conv.in_channels == 3 and m.conv.out_channels == 64
