@@ -59,6 +59,7 @@ def test_wheel_holds_the_vehicles_and_no_top_level_train(installed):
     assert (site / "auvsim" / "models_xml" / "remus100_fossen" / "README.md").exists()
     assert not (site / "train").exists()
     assert (site / "auvsim" / "training" / "pipeline.py").exists()
+    assert (site / "auvsim" / "guidance" / "missions" / "survey.toml").exists()
     assert (site / "bin" / "auvsim").exists()
 
 

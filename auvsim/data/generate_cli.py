@@ -11,6 +11,7 @@ from auvsim.data.config import ConfigError, apply_override, load_preset, load_to
 from auvsim.data.generate import WRITERS, generate
 from auvsim.data.plan import planned_bytes
 from auvsim.guidance.maneuvers import MissionError, load_missions, mission_duration
+from auvsim.guidance.missions import examples, mission_path
 
 LOG = console.logger("generate")
 
@@ -23,8 +24,8 @@ def build_config(args) -> dict:
     ds = cfg.setdefault("dataset", {})
     if args.mission:
         try:
-            missions = load_missions(args.mission)
-        except MissionError as exc:
+            missions = load_missions(mission_path(args.mission))
+        except (MissionError, FileNotFoundError) as exc:
             raise ConfigError(str(exc)) from None
         cfg.setdefault("mission", {})["missions"] = missions
         if args.duration is None:  # the longest mission; a shorter one holds its last segment to the end
@@ -55,7 +56,8 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--mission",
         help="a mission file (TOML: one mission, or [[missions]] flown in turn by the "
-        "trajectories) instead of random missions; --duration defaults to the longest",
+        f"trajectories), or a shipped example ({', '.join(examples())}), instead of random missions; "
+        "--duration defaults to the longest",
     )
     ap.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
     ap.add_argument(

@@ -270,3 +270,30 @@ def test_bad_mission_files_are_refused_by_name(tmp_path, text, needle):
     out = tmp_path / "m.h5"
     assert r.returncode == 2 and "Traceback" not in r.stderr and needle in r.stderr, r.stderr
     assert not out.exists() and not out.with_name("m.h5.partial").exists()
+
+
+def test_the_example_missions_fly_as_they_say(tmp_path):
+    """The shipped examples (auvsim/guidance/missions), each flown by `auvsim generate --mission NAME`
+    for its whole duration: the survey's waypoint leg brings the vehicle back near its start and its
+    lawnmower runs at the 20 m it dived to; the figure-eights hold 15 m; the dive profile reaches
+    30 m and climbs back to 8 m. A name that is neither a file nor an example is refused by name."""
+    from auvsim.data.generate_cli import main as generate_main
+    from auvsim.data.reader import open_dataset
+    from auvsim.guidance.missions import examples
+
+    assert examples() == ["dive_profile", "figure_eight", "survey"]
+    tracks = {}
+    for name in examples():
+        out = tmp_path / f"{name}.h5"
+        assert generate_main(["--mission", name, "--trajectories", "1", "--out", str(out), "-q"]) == 0
+        with open_dataset(out) as ds:
+            tr = ds.load(ds.trajectories()[0], groups=("truth",))["truth"]
+        tracks[name] = (tr["time_s"], tr["pos_ned_m"])
+    t, p = tracks["survey"]
+    assert np.hypot(*p[-1, :2]) < 30.0 and np.hypot(*p[:, :2].T).max() > 200.0
+    assert np.all(np.abs(p[(t > 150) & (t < 500), 2] - 20.0) < 1.5)
+    t, p = tracks["figure_eight"]
+    assert np.all(np.abs(p[t > 30, 2] - 15.0) < 1.0)
+    t, p = tracks["dive_profile"]
+    assert abs(p[np.searchsorted(t, 200.0), 2] - 30.0) < 1.0 and abs(p[-1, 2] - 8.0) < 1.0
+    assert generate_main(["--mission", "loop_the_loop", "--out", str(tmp_path / "x.h5"), "-q"]) == 2
