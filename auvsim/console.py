@@ -29,11 +29,29 @@ LOG_EVERY_S = 30.0
 _state = {"quiet": False}
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default once, and only when there is one to show (not None, an empty list
+    or a flag's False; not when the help text already says it)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if (
+            "default" in text
+            or not action.option_strings
+            or action.default is argparse.SUPPRESS
+            or action.default is None
+            or action.default is False
+            or action.default == []
+        ):
+            return text
+        return text + " (default: %(default)s)"
+
+
 class _Parser(argparse.ArgumentParser):
     """ArgumentParser with defaults shown in --help and -v/-q on every command and subcommand."""
 
     def __init__(self, *args, **kw):
-        kw.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
+        kw.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, **kw)
         # SUPPRESS: a subcommand's defaults must not overwrite -v/-q given before it
         self.add_argument(

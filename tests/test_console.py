@@ -1,5 +1,6 @@
 """One console for every command: -v/-q and defaults in --help everywhere, progress as log lines in a log."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -23,7 +24,27 @@ def test_every_command_has_verbosity_and_shows_defaults(cmd, capsys):
     assert exc.value.code == 0
     text = capsys.readouterr().out
     assert "-v, --verbose" in text and "-q, --quiet" in text, text
-    assert "(default:" in text, text
+    flat = " ".join(text.split())
+    # a default is shown once, and only where there is one (never None, an empty list or a flag's False)
+    for empty in ("(default: None)", "(default: [])", "(default: False)"):
+        assert empty not in flat, (empty, text)
+    assert not re.search(r"\(default[ :][^)]*\) \(default:", flat), text
+
+
+def test_help_shows_the_defaults_there_are():
+    """generate's --help names its real defaults and lists every shipped preset and example mission."""
+    import contextlib
+    import io
+
+    from auvsim.data.config import preset_names
+    from auvsim.guidance.missions import examples
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), pytest.raises(SystemExit):
+        main(["generate", "--help"])
+    flat = " ".join(out.getvalue().split())
+    assert "local worker processes (default: 1)" in flat and "(default: quick)" in flat
+    assert all(p in flat for p in preset_names()) and all(m in flat for m in examples())
 
 
 def _generate(tmp_path, *extra):

@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--preset",
         default="snapir_calibrated",
-        help="dataset preset of the synthetic data (default: the paper preset with the DVL "
+        help="dataset preset of the synthetic data (snapir_calibrated: the paper preset with the DVL "
         "calibrated to Snapir 1-7; docs/main_job.md)",
     )
     ap.add_argument("--seed", type=int, default=0, help="dataset and training seed")

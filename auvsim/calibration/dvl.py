@@ -28,7 +28,6 @@ with figures.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import math
@@ -513,11 +512,7 @@ def _round(x, n=4):
 
 
 def main(argv=None) -> int:
-    ap = console.parser(
-        prog="auvsim calibrate",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
+    ap = console.parser(prog="auvsim calibrate", description=__doc__.splitlines()[0])
     ap.add_argument("--data", required=True, help="an auvsim dataset (imported recording or generated)")
     ap.add_argument("--trajectories", default=None, help="ids, or number ranges such as 1-7 (default: all)")
     ap.add_argument("--out", required=True, help="output folder")

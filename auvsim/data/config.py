@@ -80,9 +80,14 @@ WAVES = {
 }
 
 
+def preset_names() -> list[str]:
+    """The presets shipped in auvsim/data/presets."""
+    return sorted(p.name[:-5] for p in resources.files("auvsim.data.presets").iterdir() if p.name.endswith(".toml"))
+
+
 def load_preset(name: str) -> dict:
     """The TOML preset shipped in auvsim/data/presets/NAME.toml, as a dict."""
-    names = sorted(p.name[:-5] for p in resources.files("auvsim.data.presets").iterdir() if p.name.endswith(".toml"))
+    names = preset_names()
     if name not in names:
         raise ConfigError(f"unknown preset {name!r} (known: {names})")
     return tomlio.loads(resources.files("auvsim.data.presets").joinpath(f"{name}.toml").read_text())

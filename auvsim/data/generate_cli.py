@@ -7,7 +7,15 @@ import sys
 from pathlib import Path
 
 from auvsim import console
-from auvsim.data.config import ConfigError, apply_override, load_preset, load_toml, seabed_warnings, validate_config
+from auvsim.data.config import (
+    ConfigError,
+    apply_override,
+    load_preset,
+    load_toml,
+    preset_names,
+    seabed_warnings,
+    validate_config,
+)
 from auvsim.data.generate import WRITERS, generate
 from auvsim.data.plan import planned_bytes
 from auvsim.guidance.maneuvers import MissionError, load_missions, mission_duration
@@ -46,10 +54,10 @@ def build_config(args) -> dict:
 def main(argv=None) -> int:
     ap = console.parser(prog="auvsim generate", description="Generate an auvsim HDF5 dataset.")
     src = ap.add_mutually_exclusive_group()
-    src.add_argument("--preset", default="quick", help="preset name: paper, quick, stress (default quick)")
+    src.add_argument("--preset", default="quick", help=f"preset name: {', '.join(preset_names())}")
     src.add_argument("--config", help="a full configuration in TOML")
     ap.add_argument("--out", required=True, help="output .h5 file")
-    ap.add_argument("--trajectories", type=int)
+    ap.add_argument("--trajectories", type=int, help="number of trajectories (default: the preset's)")
     ap.add_argument("--duration", type=float, help="seconds per trajectory")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--vehicle", help="a shipped vehicle's name or the path of a vehicle file")
@@ -59,7 +67,7 @@ def main(argv=None) -> int:
         f"trajectories), or a shipped example ({', '.join(examples())}), instead of random missions; "
         "--duration defaults to the longest",
     )
-    ap.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    ap.add_argument("--workers", type=int, default=1, help="local worker processes")
     ap.add_argument(
         "--writer",
         choices=("auto", *WRITERS),
