@@ -363,6 +363,17 @@ def nees_bounds(n: int, dof: int = 6) -> tuple[float, float]:
     return float(chi2.ppf(0.025, dof * n) / n), float(chi2.ppf(0.975, dof * n) / n)
 
 
+def _overrides(grid: dict) -> str:
+    """The --set options that turn the packaged grid of the same name into this one ('' if none)."""
+    from auvsim.stress.grid import packaged_grids, raw_grid
+
+    if grid.get("name") not in packaged_grids():
+        return ""
+    base = raw_grid(grid["name"])
+    changed = [k for k in grid if base.get(k) != grid[k]] + [f"{k}" for k in base if k not in grid]
+    return "".join(f" --set '{k}={json.dumps(grid[k])}'" for k in changed if k in grid)
+
+
 def report(rows, grid, wall, est_specs) -> str:
     grades = list(dict.fromkeys(r["imu_grade"] for r in rows))
     gate = "off" if grid.get("innovation_gate") is False else f"on (NIS > {CHI2:g} refused)"
@@ -371,7 +382,7 @@ def report(rows, grid, wall, est_specs) -> str:
         f"`{grid.get('preset', 'quick')}`, IMU grades {', '.join(grades)}, {grid['vehicles']} vehicles per "
         f"maneuver ({', '.join(grid['maneuvers'])}), outages from {grid['outage_start_s']:g} s, consistency gate "
         f"{gate}; {wall:.0f} s wall.\n",
-        f"Reproduce: `auvsim stress --grid {grid.get('name', 'navigation')} --out OUT --workers 2"
+        f"Reproduce: `auvsim stress --grid {grid.get('name', 'navigation')}{_overrides(grid)} --out OUT --workers 2"
         f"{''.join(f' --estimator {s}' for s in est_specs)}` (results.json holds the grid and every record).\n",
     ]
     for grade in grades:

@@ -322,3 +322,14 @@ def test_navigate_runs_the_filter_over_a_dataset(tmp_path, capsys):
     assert auvsim(args + ["--trajectories", "000009"]) == 2
     assert "no trajectories ['000009']" in capsys.readouterr().err
     assert auvsim(["navigate", "--data", str(tmp_path / "none.h5"), "--out", str(tmp_path / "x")]) == 2
+
+
+def test_the_report_names_the_overrides_of_a_packaged_grid():
+    """A report's reproduce line carries the --set options that made its grid from the packaged one."""
+    from auvsim.stress.grid import raw_grid
+    from auvsim.stress.navigation import _overrides
+
+    grid = raw_grid("navigation")
+    assert _overrides(grid) == ""
+    grid.update(innovation_gate=False, imus=["tactical"])
+    assert _overrides(grid) == " --set 'imus=[\"tactical\"]' --set 'innovation_gate=false'"
