@@ -379,8 +379,9 @@ def main(argv=None) -> int:
         "`--writer` of bench_generate.py and generate.py chooses. Not pinned (the system places the threads "
         f"and processes, and raw `mj_step` around each run); {WRITER_REPEATS} repeats, each running the writers in "
         "turn; the best repeat of each (all in brackets). The last batch's "
-        "writing overlaps no simulation: either way this process finishes and compresses it while the batch "
-        "before is written, then stores it (auvsim/data/writers.py). More batches amortise it:\n",
+        "writing overlaps no simulation: either way this process finishes it, the executor stores its first "
+        "40 % while this process compresses the rest, and this process stores the rest after it "
+        "(auvsim/data/writers.py). More batches amortise it:\n",
         "| batch | writing | end-to-end | raw mj_step (unpinned) | ratio (runs) |",
         "| --- | --- | --- | --- | --- |",
     ]
