@@ -11,10 +11,10 @@ for any other MjData does nothing.
 
 The table's address is compiled into the function. Where Linux maps the table at
 the same fixed address in every process (FIXED_TABLE_ADDRESS), the function is cached
-on disk like the other kernels; elsewhere it is compiled once per process (about half
-a second). World.step installs its
-row of the table, then the callback; results are bit-identical to the Python
-callback's (tests/dynamics/test_passive_callback.py).
+on disk like the other kernels; elsewhere it is compiled once per process (a fresh
+process's first World and step took 1.55 s compiled against 0.4 s cached, measured once
+by hand). World.step installs its row of the table, then the callback; results are
+bit-identical to the Python callback's (tests/dynamics/test_passive_callback.py).
 """
 
 from __future__ import annotations
@@ -42,9 +42,10 @@ SIZE = 30
 
 #: where the table is mapped when Linux allows (mmap with MAP_FIXED_NOREPLACE, which never replaces a
 #: mapping): the same address in every process, so the compiled callback, whose code holds the address,
-#: is cached on disk like the other kernels instead of compiled in each process (about 0.6 s, paid by
-#: every generate.py run and every worker); a page far below the 47- and 39-bit address spaces' tops
-#: where Linux places libraries and mappings, and above the executable and heap of a 64-bit process
+#: is cached on disk like the other kernels instead of compiled in each process (about 1.1 s, paid by
+#: every generate.py run and every spawned worker; measured once by hand); a page far below the 47-
+#: and 39-bit address spaces' tops where Linux places libraries and mappings, and above the
+#: executable and heap of a 64-bit process
 FIXED_TABLE_ADDRESS = 0x5A00000000
 _PAGE = 4096
 
