@@ -2,7 +2,7 @@
 
 A Writer takes a run's simulated batches one at a time (submit), finishes each (RanBatch.finish:
 the sensors' pings and noise, the truth's derived fields), compresses it and stores its
-trajectories (store.write_records); join() waits for the last. What varies is where that runs:
+trajectories (store.write_records); leaving it (a context manager) waits for the last. What varies is where that runs:
 
     inline   here, right after the batch's simulation
     thread   in a thread, while the next batch is simulated (the compiled stepping releases the GIL)
@@ -129,10 +129,6 @@ class Writer:
         """Store finished records [(index, groups)] here, now (encoded: encode_ahead's chunks)."""
         self._store(records, encoded, self.written)
 
-    def join(self) -> None:
-        """Wait for the batch in flight; its error is raised."""
-        self.executor.wait()
-
     def __enter__(self):
         self.executor.open()
         return self
@@ -237,8 +233,9 @@ class _Fork(_Inline):
 
 
 class _BatchChild:
-    """A forked child that finishes one batch (or takes finished records), stores it and exits. join() waits for it (a Ctrl-C
-    meanwhile is raised after it), counts its trajectories and raises WriteFailed with its error."""
+    """A forked child that finishes one batch (or takes finished records), stores it and exits.
+    join() waits for it (a Ctrl-C meanwhile is raised after it), counts its trajectories and raises
+    WriteFailed with its error."""
 
     def __init__(self, writer: Writer, batch):
         import multiprocessing as mp

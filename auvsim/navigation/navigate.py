@@ -21,34 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import console, frames, jsonio
+from auvsim import console, jsonio
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.interface import EstimatorError, check_label, load_estimator
 from auvsim.navigation.filter import NavigationError, nav_config, run_filter
+from auvsim.navigation.scoring import score_run
 
 LOG = console.logger("navigate")
-
-
-def _score(r: dict, tr: dict, start: float, end: float) -> dict:
-    t = r["time_s"]
-    kt = np.clip(np.searchsorted(tr["time_s"], t), 0, len(tr["time_s"]) - 1)
-    v_true = frames.apply(frames.quat_to_rotmat(tr["q_nb"][kt]), tr["v_b_mps"][kt])
-    e = r["pos_ned_m"] - tr["pos_ned_m"][kt]
-    eh = np.hypot(e[:, 0], e[:, 1])
-    ev = np.linalg.norm(r["vel_ned_mps"] - v_true, axis=1)
-    inside = (t >= start - 1e-9) & (t <= end + 1e-9)
-    k1 = int(np.nonzero(inside)[0][-1])
-    path = tr["pos_ned_m"][kt[inside], :2]
-    travelled = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
-    x = np.r_[e[k1], r["vel_ned_mps"][k1] - v_true[k1]]
-    return {
-        "pos_error_end_m": float(eh[k1]),
-        "pos_error_pct_dt": float(100 * eh[k1] / travelled) if travelled > 0 else None,
-        "pos_rmse_m": float(np.sqrt(np.mean(eh[inside] ** 2))),
-        "vel_rmse_mps": float(np.sqrt(np.mean(ev[inside] ** 2))),
-        "nees_end": float(x @ np.linalg.solve(r["P_pos_vel"][k1], x)),
-        "rejected": int(r["rejected"]),
-    }
 
 
 def navigate(data, out, estimators=(), trajectories=None, outage=None, initial_error=None) -> list[dict]:
@@ -96,7 +75,9 @@ def navigate(data, out, estimators=(), trajectories=None, outage=None, initial_e
                         window=win,
                         initial_error=err0,
                     )
-                    rows.append({"trajectory": tid, "nav_mode": mode, "estimator": name} | _score(r, tr, a, b))
+                    m = score_run(r, tr, a, b)
+                    keep = ("pos_error_end_m", "pos_error_pct_dt", "pos_rmse_m", "vel_rmse_mps", "nees_end", "rejected")
+                    rows.append({"trajectory": tid, "nav_mode": mode, "estimator": name} | {k: m[k] for k in keep})
                 bar.update()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -39,12 +39,13 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import console, frames, jsonio
+from auvsim import console, jsonio
 from auvsim.checks import check_kinds
 from auvsim.estimation.interface import check_label, load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 from auvsim.navigation.filter import MODES, nav_config, run_filter
+from auvsim.navigation.scoring import score_run
 
 GRID_KEYS = {
     "kind",
@@ -182,38 +183,6 @@ def _runs(grid: dict, ests: dict, truth_label, modes) -> list:
     return runs
 
 
-def _errors(r: dict, tr: dict, v_true: np.ndarray, start: float, end: float) -> dict:
-    """The record's error metrics of one filter run between `start` and `end` [s]."""
-    t = r["time_s"]
-    kt = np.clip(np.searchsorted(tr["time_s"], t), 0, len(tr["time_s"]) - 1)
-    e = r["pos_ned_m"] - tr["pos_ned_m"][kt]
-    eh = np.hypot(e[:, 0], e[:, 1])
-    ev = r["vel_ned_mps"] - v_true[kt]
-    half = 0.5 * float(np.median(np.diff(t)))
-    # the last sample before the first DVL ping after the end (a ping stamped `end` is processed once
-    # the IMU reaches it, and corrects position through P's correlations)
-    k0, k1 = int(np.searchsorted(t, start - half)), int(np.searchsorted(t, end - half)) - 1
-    inside = slice(k0, k1 + 1)
-    path = tr["pos_ned_m"][kt[inside], :2]
-    travelled = float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
-    x = np.r_[e[k1], ev[k1]]
-    secs = np.r_[np.searchsorted(t, start + np.arange(0, end - start, 1.0) - half), k1]
-    return {
-        "pos_error_start_m": float(eh[k0]),
-        "pos_error_end_m": float(eh[k1]),
-        "pos_error_pct_dt": float(100 * eh[k1] / travelled) if travelled > 0 else None,
-        "pos_rmse_m": float(np.sqrt(np.mean(eh[inside] ** 2))),
-        "vel_rmse_mps": float(np.sqrt(np.mean(np.sum(ev[inside] ** 2, 1)))),
-        "vertical_error_end_m": float(abs(e[k1, 2])),
-        "vel_error_end_mps": float(np.linalg.norm(ev[k1])),
-        "nees_end": float(x @ np.linalg.solve(r["P_pos_vel"][k1], x)),
-        "rejected": int(r["rejected"]),
-        "growth_m": [float(v) for v in eh[secs]],
-        "_vel_error": np.linalg.norm(ev[inside], axis=1),
-        "_t": t[inside],
-    }
-
-
 def run_scenario(args) -> list[dict]:
     """All outages x modes x estimators on one trajectory (a worker's unit), and normal operation."""
     grid, path, tid, scenario, grade, est_specs = args
@@ -227,7 +196,6 @@ def run_scenario(args) -> list[dict]:
     ests = _estimators(est_specs)
     sigmas = {"truth": 0.003, **grid.get("accel_sigma_mps2", {})}
     tr = traj["truth"]
-    v_true = frames.apply(frames.quat_to_rotmat(tr["q_nb"]), tr["v_b_mps"])
     truth_label = traj["dvl"]["vdot_b_mps2"]
     start = float(grid["outage_start_s"])
     modes = [m for m in grid.get("modes", MODES) if m != "dvl_aided"]
@@ -257,7 +225,7 @@ def run_scenario(args) -> list[dict]:
                 accel_sigma=sigmas.get(name),
                 initial_error=err0 if normal else None,
             )
-            m = _errors(r, tr, v_true, a, b)
+            m = score_run(r, tr, a, b)
             vel_err, t_in = m.pop("_vel_error"), m.pop("_t")
             above = np.nonzero(vel_err > CONVERGED_MPS)[0]
             m["convergence_s"] = (float(t_in[above[-1]] - t_in[0]) if len(above) else 0.0) if normal else None
