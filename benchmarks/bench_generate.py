@@ -28,7 +28,7 @@ from pathlib import Path
 import mujoco
 
 from auvsim.data import generate as datagen
-from auvsim.data.config import apply_override, load_preset, seabed_config, validate_config
+from auvsim.data.config import apply_override, build_config, load_preset, validate_config
 from auvsim.dynamics.world import World
 from auvsim.environment.seabed import Seabed
 
@@ -67,7 +67,7 @@ def end_to_end(cfg: dict, workers: int, writer: str | None = "inline") -> tuple[
 
 def raw_mj_step(cfg: dict, n_vehicles: int, steps: int = 2000, repeats: int = 3) -> float:
     ds = cfg["dataset"]
-    w = World(ds["vehicle"], n=n_vehicles, dt=ds["dt_s"], seabed=Seabed(seabed_config(cfg)), hydro=False)
+    w = World(ds["vehicle"], n=n_vehicles, dt=ds["dt_s"], seabed=Seabed(build_config(cfg).seabed), hydro=False)
     best = 0.0
     for _ in range(repeats):
         t0 = time.perf_counter()

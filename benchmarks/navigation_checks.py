@@ -64,7 +64,7 @@ def main() -> int:
                     )
         nees_p, nees_v = [], []
         with open_dataset(generate(Path(d) / "mc.h5", 12, 100.0, seed=3)) as ds:
-            nc = nav_config(ds.config)
+            nc = nav_config(ds.settings)
             for tid in ds.trajectories():
                 data = ds.load(tid)
                 tr = data["truth"]

@@ -31,7 +31,7 @@ from auvsim.data import batches as gen_batches
 from auvsim.data import generate as datagen
 from auvsim.data import store
 from auvsim.data import workers as gen_workers
-from auvsim.data.config import load_preset, validate_config
+from auvsim.data.config import build_config, load_preset, validate_config
 from auvsim.data.schema import open_for_writing
 
 STORAGE = [
@@ -141,21 +141,22 @@ def simulate_vs_write(cfg: dict, repeats: int = 2) -> dict:
     """Wall seconds to simulate one batch (batches.simulate_batch), to compress and write it
     (store.write_trajectory, what a writer does) and of raw mj_step of the same steps (measured
     around them); from the repeat with the best simulation bound."""
-    specs = gen_batches.plan(cfg)
+    typed = build_config(cfg)
+    specs = gen_batches.plan(typed)
     ds = cfg["dataset"]
     veh_s = len(specs) * ds["duration_s"]
     best = None
     for _ in range(repeats):
         before = raw_mj_step(cfg, len(specs), steps=1000)
         t0 = time.perf_counter()
-        results = gen_batches.simulate_batch(cfg, specs)
+        results = gen_batches.simulate_batch(typed, specs)
         sim = time.perf_counter() - t0
         by_index = {s.index: s for s in specs}
         with tempfile.TemporaryDirectory() as d, open_for_writing(Path(d) / "s.h5") as f:
             f.create_group("trajectories")
             t0 = time.perf_counter()
             for index, groups in results:  # what a writer does with a batch
-                store.write_trajectory(f, by_index[index], groups, cfg, flush=False)
+                store.write_trajectory(f, by_index[index], groups, typed, flush=False)
             f.flush()
             write = time.perf_counter() - t0
         raw_s = veh_s / (0.5 * (before + raw_mj_step(cfg, len(specs), steps=1000)))
@@ -206,11 +207,11 @@ def world_step_us(vehicle: str, n: int, how: str, steps: int = 3000, repeats: in
     """Wall time per step of n vehicles in waves with a varying current [µs], best of `repeats`:
     `python` (World.step, Python callback), `compiled` (World.step, compiled callback) or `advance`
     (World.advance: the whole run of steps in one compiled call); a truth row captured every step."""
-    from auvsim.dynamics.simulate import _NO_TAP
     from auvsim.dynamics.truth import TruthRecorder
     from auvsim.dynamics.world import World
     from auvsim.environment.current import CurrentConfig
     from auvsim.environment.waves import WaveConfig
+    from auvsim.sensors.common import NO_TAP as _NO_TAP
 
     w = World(
         vehicle,

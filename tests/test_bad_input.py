@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from auvsim import jsonio, tomlio
-from auvsim.data.config import ConfigError, load_preset, validate_config
+from auvsim.data.config import ConfigError, build_config, load_preset, validate_config
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.interface import EstimatorError, call_predict, check_label
 from auvsim.importers.csv import import_recording
@@ -479,7 +479,7 @@ def test_estimator_faults_are_named(kind, needle):
 
 
 def test_evaluate_refuses_inf_and_a_checkpoint_of_another_label(tmp_path):
-    from train.evaluate import evaluate
+    from auvsim.training.evaluate import evaluate
 
     with open_dataset(_small_dataset(tmp_path)) as ds:
         with pytest.raises(EstimatorError, match="returned NaN or infinity for 1 of"):
@@ -569,24 +569,24 @@ def test_seabed_traps_are_warned_about(tmp_path):
     from auvsim.data.config import seabed_warnings
 
     base = load_preset("quick")
-    assert seabed_warnings(validate_config(base)) == []
+    assert seabed_warnings(build_config(base)) == []
     deep = json.loads(json.dumps(base))
     deep["seabed"] = {"kind": "flat", "depth_m": 400.0, "size_m": 3000.0}
-    assert any("dvl.max_range_m" in w for w in seabed_warnings(validate_config(deep)))
+    assert any("dvl.max_range_m" in w for w in seabed_warnings(build_config(deep)))
     slope = json.loads(json.dumps(base))
     slope["seabed"] = {"kind": "sloped", "depth_m": 60.0, "slope_deg": 20.0, "size_m": 3000.0}
-    assert any("seabed.slope_deg" in w for w in seabed_warnings(validate_config(slope)))
+    assert any("seabed.slope_deg" in w for w in seabed_warnings(build_config(slope)))
     small = json.loads(json.dumps(base))
     small["seabed"] = {"kind": "flat", "depth_m": 60.0, "size_m": 100.0, "resolution_m": 5.0}
-    assert any("seabed.size_m" in w for w in seabed_warnings(validate_config(small)))
+    assert any("seabed.size_m" in w for w in seabed_warnings(build_config(small)))
     rc, _, err = cli(GEN + ["--out", str(tmp_path / "d.h5"), "--set", "seabed.depth_m=400"])
     assert rc == 0 and "warning: seabed.depth_m" in err, err
 
 
 def test_the_estimator_timeout_is_an_option_scaled_by_the_windows(tmp_path, capsys):
     from auvsim.estimation.interface import PREDICT_TIMEOUT_S, predict_limit_s
+    from auvsim.training.cli import main as train_main
     from tests.helpers_recording import write_recording
-    from train.cli import main as train_main
 
     assert PREDICT_TIMEOUT_S == 120.0  # the documented default, per 10,000 windows
     assert predict_limit_s(500, 120.0) == 120.0 and predict_limit_s(50_000, 120.0) == 600.0
@@ -628,8 +628,8 @@ def test_plans_that_do_not_fit_the_memory_are_refused_up_front(tmp_path, monkeyp
     from auvsim.data import generate as datagen
     from auvsim.stress.grid import load_grid
     from auvsim.stress.run import run_grid
+    from auvsim.training.data import train_val
     from tests.helpers_recording import write_recording
-    from train.data import train_val
 
     write_recording(tmp_path / "r.h5", {"r01": 0.0}, n=400)  # before the memory is made small
     monkeypatch.setattr(memory, "available_bytes", lambda: 200_000_000)

@@ -15,15 +15,7 @@ import dataclasses
 
 import numpy as np
 
-from auvsim.data.config import (
-    depth_config,
-    draw_dvl_errors,
-    dvl_config,
-    dvl_error_ranges,
-    imu_config,
-    latency_grid_range,
-    seabed_config,
-)
+from auvsim.data.config import DatasetConfig, draw_dvl_errors
 from auvsim.dynamics.world import SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import Seabed
@@ -65,54 +57,53 @@ def assign_splits(n: int, fractions: dict, seed: int) -> list[str]:
     return list(labels)
 
 
-def plan(cfg: dict) -> list[TrajectorySpec]:
-    """The trajectories of a validated configuration, in index order."""
-    ds, ms, cur, wv = cfg["dataset"], cfg["mission"], cfg["current"], cfg["waves"]
-    seed = ds["seed"]
-    splits = assign_splits(ds["trajectories"], ds["split"], seed)
-    ranges = dvl_error_ranges(cfg)
-    half = cfg["seabed"]["size_m"] / 2
-    reach = ms["speed_mps"][1] * ds["duration_s"] + 50.0
+def plan(cfg: DatasetConfig) -> list[TrajectorySpec]:
+    """The trajectories of a checked configuration, in index order."""
+    ds, ms, cur, wv = cfg.dataset, cfg.mission, cfg.current, cfg.waves
+    seed = ds.seed
+    splits = assign_splits(ds.trajectories, ds.split, seed)
+    half = cfg.seabed.size_m / 2
+    reach = ms.speed_mps[1] * ds.duration_s + 50.0
     box = max(0.0, half - reach)
     specs = []
-    for j in range(ds["trajectories"]):
+    for j in range(ds.trajectories):
         rng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["mission"]))
         mission_seed = int(rng.integers(2**31))  # drawn either way: the streams below do not depend on it
-        if "missions" in ms:
-            mission = ms["missions"][j % len(ms["missions"])]
+        if ms.missions:
+            mission = ms.missions[j % len(ms.missions)]
         else:
             mission = random_mission(
                 mission_seed,
-                ds["duration_s"],
-                speed_range=tuple(ms["speed_mps"]),
-                depth_range=tuple(ms["depth_m"]),
-                kinds=tuple(ms["maneuvers"]),
-                segment_s=tuple(ms["segment_s"]),
+                ds.duration_s,
+                speed_range=ms.speed_mps,
+                depth_range=ms.depth_m,
+                kinds=ms.maneuvers,
+                segment_s=ms.segment_s,
             )
         current = CurrentConfig(
-            speed_mps=float(rng.uniform(*cur["speed_mps"])),
+            speed_mps=float(rng.uniform(*cur.speed_mps)),
             direction_deg=float(rng.uniform(0, 360)),
-            sigma_mps=cur["sigma_mps"],
-            tau_s=cur["tau_s"],
+            sigma_mps=cur.sigma_mps,
+            tau_s=cur.tau_s,
         )
         origin = tuple(float(x) for x in rng.uniform(-box, box, 2))
         wrng = np.random.default_rng(
             _ss(seed, j, PLAN_STREAMS["wave_config"])
         )  # own stream: calm presets keep their draws
         waves = WaveConfig(
-            significant_height_m=float(wrng.uniform(*wv["significant_height_m"])),
-            peak_period_s=float(wrng.uniform(*wv["peak_period_s"])),
+            significant_height_m=float(wrng.uniform(*wv.significant_height_m)),
+            peak_period_s=float(wrng.uniform(*wv.peak_period_s)),
             direction_deg=float(wrng.uniform(0, 360)),
-            spread_deg=wv["spread_deg"],
-            components=wv["components"],
+            spread_deg=wv.spread_deg,
+            components=wv.components,
         )
         erng = np.random.default_rng(_ss(seed, j, PLAN_STREAMS["dvl_errors"]))
-        errors = draw_dvl_errors(ranges, erng, ds["dt_s"])
+        errors = draw_dvl_errors(cfg.dvl.error_ranges, erng, ds.dt_s)
         specs.append(TrajectorySpec(j, splits[j], mission, current, origin, seed, waves, errors))
     return specs
 
 
-def simulate_batch(cfg: dict, specs: list[TrajectorySpec]) -> list[tuple[int, dict]]:
+def simulate_batch(cfg: DatasetConfig, specs: list[TrajectorySpec]) -> list[tuple[int, dict]]:
     """Simulate trajectories together in one world; returns (index, {group: {name: array}})."""
     return run_batch(cfg, specs).finish()
 
@@ -148,44 +139,36 @@ class RanBatch:
         return out
 
 
-def run_batch(cfg: dict, specs: list[TrajectorySpec]) -> RanBatch:
+def run_batch(cfg: DatasetConfig, specs: list[TrajectorySpec]) -> RanBatch:
     """The simulation of a batch (simulate_batch without finishing it)."""
-    ds = cfg["dataset"]
-    dt = ds["dt_s"]
-    n = len(specs)
+    ds = cfg.dataset
     seeds = [_ss(s.seed_entropy, s.index, PLAN_STREAMS["vehicle"]) for s in specs]
     world = World(
-        ds["vehicle"],
-        n=n,
-        dt=dt,
+        ds.vehicle,
+        n=len(specs),
+        dt=ds.dt_s,
         currents=[s.current for s in specs],
         current_seed=seeds,
-        seabed=Seabed.shared(seabed_config(cfg)),  # the same for every batch
+        seabed=Seabed.shared(cfg.seabed),  # the same for every batch
         waves=[s.waves for s in specs],
         wave_seed=seeds,
     )
     missions = [s.mission for s in specs]
-    dvl_cfg = dvl_config(cfg)
-    dvl = DVL(
-        dvl_cfg,
-        seeds,
-        per_vehicle=[s.dvl_errors for s in specs],
-        latency_range_s=latency_grid_range(dvl_error_ranges(cfg), dvl_cfg.latency_s, dt),
-    )
-    imu = IMU(imu_config(cfg), seeds, gravity=world.vehicle.hydro["hydro_gravity"])
-    depth = DepthSensor(depth_config(cfg), seeds)
+    dvl = DVL(cfg.dvl.config, seeds, per_vehicle=[s.dvl_errors for s in specs], latency_range_s=cfg.dvl.latency_range_s)
+    imu = IMU(cfg.imu, seeds, gravity=world.vehicle.hydro["hydro_gravity"])
+    depth = DepthSensor(cfg.depth, seeds)
     try:
         truth = fly(
             world,
             missions,
-            ds["duration_s"],
+            ds.duration_s,
             sensors=[dvl, imu, depth],
-            control_every=max(1, int(round(0.1 / dt))),
-            record_every=int(round(1.0 / (ds["truth_rate_hz"] * dt))),
+            control_every=ds.control_every,
+            record_every=ds.record_every,
             origin_ne_m=np.array([s.origin_ne_m for s in specs]),
             finish=False,
         )
     except SimulationDiverged as exc:  # name the trajectory, not its place in the batch
-        label = f"trajectory {specs[exc.vehicle].index:06d} (seed {ds['seed']})"
+        label = f"trajectory {specs[exc.vehicle].index:06d} (seed {ds.seed})"
         raise SimulationDiverged(exc.vehicle, exc.detail, label) from None
     return RanBatch(list(specs), truth, dvl, imu, depth)

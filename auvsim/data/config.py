@@ -17,6 +17,12 @@ keys, wrong types and out-of-range values raise ConfigError naming the key
            axis_noise_mps with [min, max] elements: drawn per trajectory (DVL_RANGE_KEYS)
   imu      preset (navigation_fog | tactical | consumer_mems) plus any imu.IMUConfig field
   depth    the fields of imu.DepthSensorConfig
+
+build_config() checks a configuration dict (a preset, a file, --set overrides) once, at the top,
+and returns a DatasetConfig: a frozen tree of typed sections (DatasetSection, MissionSection,
+CurrentSection, WaveSection, SeabedConfig, DVLSection, IMUConfig, DepthSensorConfig) that
+generation passes down; no layer below re-reads the dict. Its `stored` dict (JSON in a dataset's
+`config` attribute) is the normalised configuration; DatasetConfig.from_stored types one read back.
 """
 
 from __future__ import annotations
@@ -78,6 +84,119 @@ WAVES = {
     "spread_deg": (float, 30.0, 0.0, 180.0),
     "components": (int, 24, 1, 1000),
 }
+
+
+@dataclasses.dataclass(frozen=True)
+class DatasetSection:
+    """[dataset]: how many trajectories, how long, which vehicle, the rates [s, Hz] and the storage."""
+
+    trajectories: int
+    duration_s: float
+    seed: int
+    vehicle: str
+    dt_s: float
+    truth_rate_hz: float
+    batch_size: int
+    split: dict  # {"train" | "val" | "test": fraction}
+    compression: str = "gzip"  # defaults: what files written before these keys existed used
+    compression_level: int = 1
+    float32: bool = False
+
+    record_every: int = dataclasses.field(init=False)  # simulation steps per stored truth sample
+    control_every: int = dataclasses.field(init=False)  # simulation steps per autopilot update (10 Hz)
+
+    def __post_init__(self):
+        object.__setattr__(self, "record_every", int(round(1.0 / (self.truth_rate_hz * self.dt_s))))
+        object.__setattr__(self, "control_every", max(1, int(round(0.1 / self.dt_s))))
+
+
+@dataclasses.dataclass(frozen=True)
+class MissionSection:
+    """[mission]: the ranges random missions draw from [m/s, m, s], or the explicit missions."""
+
+    speed_mps: tuple
+    depth_m: tuple
+    segment_s: tuple
+    maneuvers: tuple
+    missions: tuple = ()  # validated mission dicts; trajectory j flies missions[j % len]
+
+
+@dataclasses.dataclass(frozen=True)
+class CurrentSection:
+    """[current]: speed range [m/s] drawn per trajectory, its fluctuation σ [m/s] and time constant [s]."""
+
+    speed_mps: tuple
+    sigma_mps: float
+    tau_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class WaveSection:
+    """[waves]: Hs [m] and Tp [s] ranges drawn per trajectory, directional spread [deg], components."""
+
+    significant_height_m: tuple
+    peak_period_s: tuple
+    spread_deg: float
+    components: int
+
+
+@dataclasses.dataclass(frozen=True)
+class DVLSection:
+    """[dvl]: the DVL's configuration (terms given as ranges at their lower ends), the ranges drawn
+    per trajectory ({key: (lo, hi)}, DVL_RANGE_KEYS) and the latency bounds on the simulation grid [s]."""
+
+    config: DVLConfig
+    error_ranges: dict
+    latency_range_s: tuple
+
+
+@dataclasses.dataclass(frozen=True)
+class DatasetConfig:
+    """A checked dataset configuration, typed (build_config). `stored` is the normalised dict."""
+
+    name: str
+    dataset: DatasetSection
+    mission: MissionSection
+    current: CurrentSection
+    waves: WaveSection
+    seabed: SeabedConfig
+    dvl: DVLSection
+    imu: IMUConfig
+    depth: DepthSensorConfig
+    stored: dict = dataclasses.field(repr=False, compare=False)
+    stored_json: str = dataclasses.field(repr=False, compare=False)  # as in a dataset's `config` attribute
+
+    @classmethod
+    def _typed(
+        cls, cfg: dict, seabed: SeabedConfig, ranges: dict, dvl: DVLConfig, imu: IMUConfig, depth: DepthSensorConfig
+    ):
+        ds, ms = cfg["dataset"], cfg["mission"]
+        mission = MissionSection(
+            *(tuple(ms[k]) for k in ("speed_mps", "depth_m", "segment_s", "maneuvers")),
+            missions=tuple(ms.get("missions", ())),
+        )
+        return cls(
+            name=cfg["name"],
+            dataset=DatasetSection(**ds),
+            mission=mission,
+            current=CurrentSection(
+                tuple(cfg["current"]["speed_mps"]), cfg["current"]["sigma_mps"], cfg["current"]["tau_s"]
+            ),
+            waves=WaveSection(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg["waves"].items()}),
+            seabed=seabed,
+            dvl=DVLSection(dvl, ranges, latency_grid_range(ranges, dvl.latency_s, ds["dt_s"])),
+            imu=imu,
+            depth=depth,
+            stored=cfg,
+            stored_json=json.dumps(cfg, sort_keys=True),
+        )
+
+    @classmethod
+    def from_stored(cls, cfg: dict) -> DatasetConfig:
+        """The typed form of a configuration read back from a dataset (already checked when written)."""
+        ranges = dvl_error_ranges(cfg)
+        dvl, imu, depth = _dvl_config(cfg, ranges), _imu_config(cfg), _depth_config(cfg)
+        return cls._typed(cfg, SeabedConfig(**cfg["seabed"]), ranges, dvl, imu, depth)
 
 
 def preset_names() -> list[str]:
@@ -188,7 +307,15 @@ def _dataclass_section(raw: dict, cls, section: str, nested: dict | None = None,
 
 
 def validate_config(raw: dict) -> dict:
-    """Check a configuration dict and return it normalised (defaults filled in)."""
+    """Check a configuration dict and return it normalised (defaults filled in): build_config's
+    `stored` dict."""
+    return build_config(raw).stored
+
+
+def build_config(raw: dict | DatasetConfig) -> DatasetConfig:
+    """Check a configuration dict once and return it typed (a DatasetConfig is returned as it is)."""
+    if isinstance(raw, DatasetConfig):
+        return raw
     if not isinstance(raw, dict):
         raise ConfigError("configuration must be a table")
     sections = {"dataset", "mission", "current", "waves", "seabed", "dvl", "imu", "depth", "name"}
@@ -243,21 +370,25 @@ def validate_config(raw: dict) -> dict:
     try:
         sb = _dataclass_section(raw.get("seabed", {}), SeabedConfig, "seabed")
         sb.pop("seed", None)
-        cfg["seabed"] = dataclasses.asdict(SeabedConfig(**sb, seed=ds["seed"]))
+        seabed = SeabedConfig(**sb, seed=ds["seed"])
+        cfg["seabed"] = dataclasses.asdict(seabed)
         dvl = _dataclass_section(raw.get("dvl", {}), DVLConfig, "dvl", ranged=("latency_s", "scale_factor"))
         cfg["dvl"] = dvl
         ranges = dvl_error_ranges(cfg)
-        for bound in ("lo", "hi"):  # both ends of every range must be valid values
-            dvl_config(cfg, bound).validate(duration_s=ds["duration_s"])
+        dvl_lo, dvl_hi = _dvl_config(cfg, ranges, "lo"), _dvl_config(cfg, ranges, "hi")
+        for end in (dvl_lo, dvl_hi):  # both ends of every range must be valid values
+            end.validate(duration_s=ds["duration_s"])
         if "latency_s" in ranges and np.subtract(*latency_grid_range(ranges, 0.0, ds["dt_s"])) > 0:
             raise ConfigError(f"dvl.latency_s: the range {dvl['latency_s']} holds no multiple of dataset.dt_s")
         imu = _dataclass_section(raw.get("imu", {}), IMUConfig, "imu", nested={"preset": None})
         if imu.get("preset", "navigation_fog") not in IMU_PRESETS:
             raise ConfigError(f"imu.preset: unknown {imu.get('preset')!r} (known: {sorted(IMU_PRESETS)})")
         cfg["imu"] = imu
-        imu_config(cfg).validate()
+        imu_cfg = _imu_config(cfg)
+        imu_cfg.validate()
         cfg["depth"] = _dataclass_section(raw.get("depth", {}), DepthSensorConfig, "depth")
-        depth_config(cfg).validate()
+        depth_cfg = _depth_config(cfg)
+        depth_cfg.validate()
     except (SensorConfigError, ValueError, TypeError) as exc:
         if isinstance(exc, ConfigError):
             raise
@@ -274,7 +405,7 @@ def validate_config(raw: dict) -> dict:
         k = 1.0 / (rate * ds["dt_s"])
         if abs(k - round(k)) > 1e-6:
             raise ConfigError(f"{name}.rate_hz: {rate} Hz must divide the simulation rate {1 / ds['dt_s']:g} Hz")
-    return cfg
+    return DatasetConfig._typed(cfg, seabed, ranges, dvl_lo, imu_cfg, depth_cfg)
 
 
 #: DVL error terms that a configuration may give as [min, max] ranges, drawn per trajectory
@@ -294,30 +425,30 @@ def _refuse_non_finite(x, where: str) -> None:
         raise ConfigError(f"{where}: {x} is not a finite number")
 
 
-def seabed_warnings(cfg: dict) -> list[str]:
+def seabed_warnings(cfg: DatasetConfig) -> list[str]:
     """Configurations that run but give data the user may not expect (printed by generate.py)."""
     out = []
-    sb, ms, dv = cfg["seabed"], cfg["mission"], cfg["dvl"]
-    max_range = dv.get("max_range_m", 90.0)
-    reach = min(sb["size_m"] / 2, ms["speed_mps"][1] * cfg["dataset"]["duration_s"])
-    floor = sb["depth_m"] + (sb["canyon_depth_m"] if sb["kind"] == "canyon" else 0.0)
-    if floor - ms["depth_m"][0] > max_range:
+    sb, ms, ds = cfg.seabed, cfg.mission, cfg.dataset
+    max_range = cfg.dvl.config.max_range_m
+    reach = min(sb.size_m / 2, ms.speed_mps[1] * ds.duration_s)
+    floor = sb.depth_m + (sb.canyon_depth_m if sb.kind == "canyon" else 0.0)
+    if floor - ms.depth_m[0] > max_range:
         out.append(
             f"seabed.depth_m: the seabed ({floor:g} m) lies more than dvl.max_range_m = {max_range:g} m "
-            f"below the shallowest mission depth ({ms['depth_m'][0]:g} m): the DVL loses bottom lock there"
+            f"below the shallowest mission depth ({ms.depth_m[0]:g} m): the DVL loses bottom lock there"
         )
-    if sb["kind"] == "sloped":
-        shallowest = sb["depth_m"] - np.tan(np.deg2rad(abs(sb["slope_deg"]))) * reach
-        if shallowest < ms["depth_m"][1] + 2:
+    if sb.kind == "sloped":
+        shallowest = sb.depth_m - np.tan(np.deg2rad(abs(sb.slope_deg))) * reach
+        if shallowest < ms.depth_m[1] + 2:
             out.append(
-                f"seabed.slope_deg: within {reach:g} m of the start the {sb['slope_deg']:g} deg slope rises to "
-                f"{shallowest:.0f} m, above the deepest mission depth {ms['depth_m'][1]:g} m: a vehicle may "
+                f"seabed.slope_deg: within {reach:g} m of the start the {sb.slope_deg:g} deg slope rises to "
+                f"{shallowest:.0f} m, above the deepest mission depth {ms.depth_m[1]:g} m: a vehicle may "
                 "pass through the seabed (check the altitude in the data)"
             )
-    if ms["speed_mps"][1] * cfg["dataset"]["duration_s"] > sb["size_m"] / 2:
+    if ms.speed_mps[1] * ds.duration_s > sb.size_m / 2:
         out.append(
-            f"seabed.size_m: a vehicle at {ms['speed_mps'][1]:g} m/s for {cfg['dataset']['duration_s']:g} s may "
-            f"leave the {sb['size_m']:g} m seabed grid (beyond it there is no seabed: no bottom lock)"
+            f"seabed.size_m: a vehicle at {ms.speed_mps[1]:g} m/s for {ds.duration_s:g} s may "
+            f"leave the {sb.size_m:g} m seabed grid (beyond it there is no seabed: no bottom lock)"
         )
     return out
 
@@ -378,11 +509,11 @@ def latency_grid_range(ranges: dict, base_latency_s: float, dt_s: float) -> tupl
     return (math.ceil(lo / dt_s - 1e-9) * dt_s, math.floor(hi / dt_s + 1e-9) * dt_s)
 
 
-def dvl_config(cfg: dict, bound: str = "lo") -> DVLConfig:
+def _dvl_config(cfg: dict, ranges: dict, bound: str = "lo") -> DVLConfig:
     """The [dvl] section as a DVLConfig; terms given as ranges take their lower (bound="lo") or
     upper ("hi") ends (per-trajectory values come from draw_dvl_errors)."""
     d = dict(cfg["dvl"])
-    for key, (lo, hi) in dvl_error_ranges(cfg).items():
+    for key, (lo, hi) in ranges.items():
         v = lo if bound == "lo" else hi
         d[key] = v[0] if DVL_RANGE_KEYS[key] == 1 else list(v)
     try:
@@ -407,7 +538,7 @@ def dvl_config(cfg: dict, bound: str = "lo") -> DVLConfig:
     return DVLConfig(**d)
 
 
-def imu_config(cfg: dict) -> IMUConfig:
+def _imu_config(cfg: dict) -> IMUConfig:
     d = dict(cfg["imu"])
     base = IMU_PRESETS[d.pop("preset", "navigation_fog")]
     if "lever_arm_m" in d:
@@ -415,16 +546,8 @@ def imu_config(cfg: dict) -> IMUConfig:
     return dataclasses.replace(base, **d)
 
 
-def depth_config(cfg: dict) -> DepthSensorConfig:
+def _depth_config(cfg: dict) -> DepthSensorConfig:
     d = dict(cfg["depth"])
     if "lever_arm_m" in d:
         d["lever_arm_m"] = tuple(d["lever_arm_m"])
     return DepthSensorConfig(**d)
-
-
-def seabed_config(cfg: dict) -> SeabedConfig:
-    return SeabedConfig(**cfg["seabed"])
-
-
-def to_json(cfg: dict) -> str:
-    return json.dumps(cfg, sort_keys=True)

@@ -19,7 +19,7 @@ from pathlib import Path
 from auvsim import console
 from auvsim.data import batches
 from auvsim.data import workers as local_workers
-from auvsim.data.config import ConfigError, to_json, validate_config
+from auvsim.data.config import ConfigError, DatasetConfig, build_config
 from auvsim.data.plan import check_disk_space, check_memory, check_output_path
 from auvsim.data.resume import keep_verified, stamp_partial
 from auvsim.data.schema import write_root_attributes
@@ -62,7 +62,7 @@ def _batches(specs: list, size: int) -> list[list]:
 
 
 def generate(
-    cfg: dict,
+    cfg: dict | DatasetConfig,
     out: str | Path,
     workers: int = 1,
     scheduler: str | None = None,
@@ -85,7 +85,8 @@ def generate(
         raise ConfigError(
             f"writer fork: this process may not fork ({why}); use the thread writer, or set {env}=fork to fork anyway"
         )
-    cfg = validate_config(cfg)
+    if not isinstance(cfg, DatasetConfig):  # a DatasetConfig was checked when it was built
+        cfg = build_config(cfg)
     out = Path(out)
     tmp = out.with_name(out.name + ".partial")
     check_output_path(out, overwrite)
@@ -108,6 +109,7 @@ def generate(
         raise ConfigError(f"{tmp}: cannot be created ({exc})") from None
     try:
         done = _fill(output, mode, cfg, specs, workers, client, progress, writer)
+        output.complete(len(specs), out)
     except (SimulationDiverged, SensorConfigError, WriteFailed) as exc:
         raise ConfigError(f"{exc}; the trajectories finished so far are kept in {tmp} (--resume continues)") from None
     except (OSError, KeyError) as exc:
@@ -120,7 +122,6 @@ def generate(
         output.close()
         if client is not None:
             client.close()
-    os.replace(tmp, out)
     return _summary(out, specs, done, cfg, time.perf_counter() - t0)
 
 
@@ -140,18 +141,18 @@ def _fill(output: DatasetFile, mode, cfg, specs, workers, client, progress, writ
     already complete."""
     f = output.f
     if mode == "a":
-        keep_verified(f, to_json(cfg), cfg)  # config, vehicle file, format, checksums
+        keep_verified(f, cfg.stored_json, cfg.dataset.vehicle)  # config, vehicle file, format, checksums
     else:
         write_root_attributes(
-            f, to_json(cfg), cfg["dataset"]["seed"], {s.index: s.split for s in specs}, "vdot_b,a_inertial_b"
+            f, cfg.stored_json, cfg.dataset.seed, {s.index: s.split for s in specs}, "vdot_b,a_inertial_b"
         )
-        stamp_partial(f, cfg)
+        stamp_partial(f, cfg.dataset.vehicle)
         f.create_group("trajectories")
     done = {int(k) for k in f["trajectories"]}
     todo = [s for s in specs if s.index not in done]
-    bar = _Progress(len(specs), len(done), cfg["dataset"]["duration_s"], enabled=progress)
+    bar = _Progress(len(specs), len(done), cfg.dataset.duration_s, enabled=progress)
     by_index = {s.index: s for s in specs}
-    todo = _batches(todo, cfg["dataset"]["batch_size"])
+    todo = _batches(todo, cfg.dataset.batch_size)
     if workers > 1 and client is None:
         with output.lent() as path:  # the workers write into it, one at a time
             local_workers.run_local_workers(cfg, todo, workers, path, bar.update)
@@ -163,8 +164,6 @@ def _fill(output: DatasetFile, mode, cfg, specs, workers, client, progress, writ
             for j, b in enumerate(todo):
                 w.submit(batches.run_batch(cfg, b), last=j == len(todo) - 1)
     bar.close()
-    output.f.attrs["n_trajectories"] = len(specs)
-    output.f.attrs["complete"] = True
     return done
 
 
@@ -172,7 +171,7 @@ def _summary(out, specs, done, cfg, wall) -> dict:
     """What generate() did: `done` are the indices that were complete before this run."""
     nbytes = out.stat().st_size
     todo = [s for s in specs if s.index not in done]
-    sim_s = len(todo) * cfg["dataset"]["duration_s"]
+    sim_s = len(todo) * cfg.dataset.duration_s
     return {
         "file": str(out),
         "trajectories": len(specs),

@@ -9,12 +9,13 @@ from pathlib import Path
 from auvsim import console
 from auvsim.data.config import (
     ConfigError,
+    DatasetConfig,
     apply_override,
+    build_config,
     load_preset,
     load_toml,
     preset_names,
     seabed_warnings,
-    validate_config,
 )
 from auvsim.data.generate import WRITERS, generate
 from auvsim.data.plan import planned_bytes
@@ -24,7 +25,9 @@ from auvsim.guidance.missions import examples, mission_path
 LOG = console.logger("generate")
 
 
-def build_config(args) -> dict:
+def config_from_args(args) -> DatasetConfig:
+    """The run's configuration from the command line (preset or file, mission, options, --set),
+    checked once and typed."""
     if args.config:
         cfg = load_toml(args.config)
     else:
@@ -48,7 +51,7 @@ def build_config(args) -> dict:
             ds[key] = val
     for s in args.set or []:
         apply_override(cfg, s)
-    return validate_config(cfg)
+    return build_config(cfg)
 
 
 def main(argv=None) -> int:
@@ -82,12 +85,12 @@ def main(argv=None) -> int:
     ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     args = ap.parse_args(argv)
     try:
-        cfg = build_config(args)
+        cfg = config_from_args(args)
         for w in seabed_warnings(cfg):
             LOG.warning(f"warning: {w}")
-        ds = cfg["dataset"]
+        ds = cfg.dataset
         LOG.info(
-            f"{ds['trajectories']} trajectories x {ds['duration_s']:g} s of {ds['vehicle']}, "
+            f"{ds.trajectories} trajectories x {ds.duration_s:g} s of {ds.vehicle}, "
             f"about {planned_bytes(cfg) / 1e6:,.0f} MB"
         )
         summary = generate(

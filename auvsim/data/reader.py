@@ -48,6 +48,14 @@ class Dataset:
         self.file.close()
 
     @property
+    def settings(self):
+        """The generation configuration typed (data.config.DatasetConfig); None for an imported
+        recording, which has none."""
+        from auvsim.data.config import DatasetConfig
+
+        return DatasetConfig.from_stored(self.config) if "dataset" in self.config else None
+
+    @property
     def has_labels(self) -> bool:
         """False for a file of DVL data only (imported without a reference navigation)."""
         return self.file.attrs.get("labels", "vdot_b,a_inertial_b") != "none"

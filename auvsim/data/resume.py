@@ -22,14 +22,14 @@ from auvsim.vehicles.loader import resolve_vehicle_path
 LOG = console.logger("generate")
 
 
-def vehicle_sha256(cfg: dict) -> str:
+def vehicle_sha256(vehicle: str) -> str:
     """SHA-256 (hex) of the vehicle file a configuration names (dataset.vehicle)."""
-    return hashlib.sha256(resolve_vehicle_path(cfg["dataset"]["vehicle"]).read_bytes()).hexdigest()
+    return hashlib.sha256(resolve_vehicle_path(vehicle).read_bytes()).hexdigest()
 
 
-def stamp_partial(f: h5py.File, cfg: dict) -> None:
-    """Record in a new file what a resume must match besides the configuration."""
-    f.attrs["vehicle_sha256"] = vehicle_sha256(cfg)
+def stamp_partial(f: h5py.File, vehicle: str) -> None:
+    """Record in a new file what a resume must match besides the configuration (dataset.vehicle)."""
+    f.attrs["vehicle_sha256"] = vehicle_sha256(vehicle)
 
 
 def _readable(group: h5py.Group) -> str | None:
@@ -47,9 +47,10 @@ def _readable(group: h5py.Group) -> str | None:
     return bad[0] if bad else None
 
 
-def keep_verified(f: h5py.File, cfg_json: str, cfg: dict) -> list[str]:
-    """Check a .partial opened for appending against this run (module doc); remove what cannot be
-    kept. Returns the ids of the trajectories removed as damaged. Raises ConfigError by name."""
+def keep_verified(f: h5py.File, cfg_json: str, vehicle: str) -> list[str]:
+    """Check a .partial opened for appending against this run (module doc): its configuration as
+    stored (cfg_json) and its vehicle file (dataset.vehicle); remove what cannot be kept. Returns the
+    ids of the trajectories removed as damaged. Raises ConfigError by name."""
     name = f.filename
     if f.attrs.get("config") != cfg_json:
         raise ConfigError(f"{name} was started with another configuration; cannot resume it")
@@ -59,10 +60,10 @@ def keep_verified(f: h5py.File, cfg_json: str, cfg: dict) -> list[str]:
             f"{name} was written in dataset format {version}, this code writes {FORMAT_VERSION}; "
             "cannot resume it (delete it to start over)"
         )
-    have, want = f.attrs.get("vehicle_sha256"), vehicle_sha256(cfg)
+    have, want = f.attrs.get("vehicle_sha256"), vehicle_sha256(vehicle)
     if have != want:
         raise ConfigError(
-            f"{name}: the vehicle file {cfg['dataset']['vehicle']} is not the one the run started with "
+            f"{name}: the vehicle file {vehicle} is not the one the run started with "
             f"(SHA-256 {str(have)[:12]}…, now {want[:12]}…); cannot resume it (delete it to start over)"
         )
     damaged = []

@@ -14,7 +14,15 @@ import h5py
 import numpy as np
 
 from auvsim.data.chunks import create_gzip, encode_chunks, write_chunks, write_encoded
-from auvsim.data.schema import LIBVER, ScaleLinks, annotate_dataset, attach_scales_low, field_docs
+from auvsim.data.config import DatasetConfig
+from auvsim.data.schema import (
+    LIBVER,
+    ScaleLinks,
+    annotate_dataset,
+    attach_scales_low,
+    attach_time_scale,
+    field_docs,
+)
 
 _FIELD_DOCS = field_docs()
 
@@ -24,7 +32,7 @@ FLOAT32_GROUPS = ("truth", "imu")
 
 
 def write_trajectory(
-    f: h5py.File, spec, groups: dict, cfg: dict, flush: bool = True, encoded: dict | None = None
+    f: h5py.File, spec, groups: dict, cfg: DatasetConfig, flush: bool = True, encoded: dict | None = None
 ) -> int:
     """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
     flush=False: the caller flushes the file (the writers beside the simulation, once per batch).
@@ -32,20 +40,20 @@ def write_trajectory(
     name = f"trajectories/{spec.index:06d}"
     if name in f:
         del f[name]
-    ds = cfg["dataset"]
-    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
-    stored = _stored_groups(groups, ds)
+    ds = cfg.dataset
+    storage = (ds.compression, ds.compression_level)
+    stored = _stored_groups(groups, ds.float32)
     template = _trajectory_template(stored, *storage)
     f.copy(template.root, name)  # empty arrays with their attributes, the scales not yet attached
     g = f[name]
     template.links.write(g.id)
-    g.attrs["vehicle"] = ds["vehicle"]
+    g.attrs["vehicle"] = ds.vehicle
     g.attrs["mission"] = json.dumps(spec.mission, sort_keys=True)
     g.attrs["current"] = json.dumps(dataclasses.asdict(spec.current), sort_keys=True)
     g.attrs["waves"] = json.dumps(dataclasses.asdict(spec.waves), sort_keys=True)
     g.attrs["origin_ne_m"] = np.array(spec.origin_ne_m)
     g.attrs["seed"] = json.dumps({"entropy": spec.seed_entropy, "spawn_key": [spec.index]})
-    g.attrs["duration_s"] = ds["duration_s"]
+    g.attrs["duration_s"] = ds.duration_s
     g.attrs["split"] = spec.split
     if spec.dvl_errors:
         g.attrs["dvl_errors"] = json.dumps(spec.dvl_errors, sort_keys=True)
@@ -67,7 +75,7 @@ def write_trajectory(
     return nbytes
 
 
-def write_records(f: h5py.File, records: list, by_index: dict, cfg: dict, encoded=None, written=None) -> None:
+def write_records(f: h5py.File, records: list, by_index: dict, cfg: DatasetConfig, encoded=None, written=None) -> None:
     """Write a batch's trajectories, records [(index, groups)] in order, into `f` (flushed by the caller
     or when it is closed); encoded: encode_ahead's list (None, or None for a trajectory: compressed as
     it is written); written(): called after each trajectory (a progress bar's update)."""
@@ -77,19 +85,18 @@ def write_records(f: h5py.File, records: list, by_index: dict, cfg: dict, encode
             written()
 
 
-def encode_trajectory(groups: dict, cfg: dict) -> dict:
+def encode_trajectory(groups: dict, cfg: DatasetConfig) -> dict:
     """{(group, array): chunks} of a trajectory's gzip arrays, compressed as write_trajectory would
     (chunks.encode_chunks): the CPU-heavy part of writing, done before the file is touched."""
-    ds = cfg["dataset"]
-    storage = (ds.get("compression", "gzip"), ds.get("compression_level", 1))
-    stored = _stored_groups(groups, ds)
+    ds = cfg.dataset
+    storage = (ds.compression, ds.compression_level)
+    stored = _stored_groups(groups, ds.float32)
     template = _trajectory_template(stored, *storage)
     return {(g, k): encode_chunks(stored[g][k], shape, storage[1]) for (g, k), shape in template.gzip_chunks.items()}
 
 
-def _stored_groups(groups: dict, ds: dict) -> dict:
-    """{group: {name: array as stored}}: dataset.float32 narrows the float arrays of FLOAT32_GROUPS."""
-    narrow = ds.get("float32", False)
+def _stored_groups(groups: dict, narrow: bool) -> dict:
+    """{group: {name: array as stored}}: dataset.float32 (narrow) narrows the float arrays of FLOAT32_GROUPS."""
     return {
         g: {k: _stored(v, narrow and g in FLOAT32_GROUPS and k != "time_s") for k, v in arrays.items()}
         for g, arrays in groups.items()
@@ -163,7 +170,7 @@ def _trajectory_template(stored: dict, comp: str, level: int) -> _Template:
 ENCODE_AHEAD_BYTES = 128 * 2**20
 
 
-def encode_ahead(records: list, cfg: dict, budget: int = ENCODE_AHEAD_BYTES) -> list:
+def encode_ahead(records: list, cfg: DatasetConfig, budget: int = ENCODE_AHEAD_BYTES) -> list:
     """encode_trajectory's chunks of each of a batch's trajectories, in order, until `budget` bytes of
     them are held; None for the rest (compressed as they are written)."""
     out = []
@@ -172,3 +179,23 @@ def encode_ahead(records: list, cfg: dict, budget: int = ENCODE_AHEAD_BYTES) -> 
         budget -= sum(len(b) for chunks in (enc or {}).values() for _, b in chunks)
         out.append(enc)
     return out
+
+
+def write_recording(f: h5py.File, tid: str, groups: dict, attrs: dict, extra_docs: dict | None = None) -> None:
+    """One recorded trajectory (an importer's: sea data, a user's log) as group trajectories/TID: the
+    attributes `attrs`, then its groups {group: {name: array}} as given (gzip with shuffle and
+    Fletcher-32, booleans as uint8), each field documented from the generator's field docs or
+    `extra_docs` {group: {name: (unit, frame, text)}} and given its group's time scale; `complete` last."""
+    g = f.create_group(f"trajectories/{tid}")
+    for k, v in attrs.items():
+        g.attrs[k] = v
+    for gname, arrays in groups.items():
+        sub = g.create_group(gname)
+        for k, v in arrays.items():
+            v = np.asarray(v)
+            v = v.astype(np.uint8) if v.dtype == bool else v
+            d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
+            doc = _FIELD_DOCS.get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(k, ("-", "-", ""))
+            annotate_dataset(d, *doc)
+        attach_time_scale(sub)
+    g.attrs["complete"] = True

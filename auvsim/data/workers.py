@@ -14,7 +14,7 @@ import threading
 import time
 
 from auvsim.data import batches
-from auvsim.data.config import ConfigError
+from auvsim.data.config import ConfigError, DatasetConfig
 from auvsim.data.writers import DatasetFile, Writer, leave
 
 #: environment variable that sets how local workers start: fork or spawn
@@ -45,7 +45,7 @@ def process_context():
     return mp.get_context(method)
 
 
-def run_local_workers(cfg: dict, todo: list, workers: int, path: str, written) -> None:
+def run_local_workers(cfg: DatasetConfig, todo: list, workers: int, path: str, written) -> None:
     """Simulate the batches `todo` (lists of TrajectorySpec) on `workers` processes, each writing
     its own into the dataset at `path` (closed in this process meanwhile); written(): once per
     stored trajectory. On an error or Ctrl-C the batches not started are cancelled and the ones
@@ -64,7 +64,7 @@ def run_local_workers(cfg: dict, todo: list, workers: int, path: str, written) -
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
+def simulate_and_write(cfg: DatasetConfig, specs: list, path: str) -> list[int]:
     """A local worker's task: simulate a batch and store it into the dataset at `path` under the
     workers' lock (compressed before it takes the lock); returns the trajectory indices written."""
     batch = batches.run_batch(cfg, specs)
@@ -74,7 +74,7 @@ def simulate_and_write(cfg: dict, specs: list, path: str) -> list[int]:
     return [s.index for s in specs]
 
 
-def run_on_cluster(client, cfg: dict, todo: list, writer: Writer) -> None:
+def run_on_cluster(client, cfg: DatasetConfig, todo: list, writer: Writer) -> None:
     """Simulate and finish the batches on a Dask cluster; each is stored here as it comes back."""
     from distributed import as_completed
 

@@ -26,6 +26,7 @@ import os
 import sys
 from pathlib import Path
 
+from auvsim.data.config import DatasetConfig
 from auvsim.data.schema import open_for_writing
 from auvsim.data.store import encode_ahead, write_records
 
@@ -90,6 +91,14 @@ class DatasetFile:
             self.f.close()
             self.f = None
 
+    def complete(self, n_trajectories: int, out: str | Path) -> None:
+        """Mark the filled file complete (n_trajectories, complete), close it and rename it to `out`
+        (atomic: a reader finds the whole file or none)."""
+        self.f.attrs["n_trajectories"] = n_trajectories
+        self.f.attrs["complete"] = True
+        self.close()
+        os.replace(self.path, out)
+
 
 class Writer:
     """Finishes, compresses and stores simulated batches into `file` (a DatasetFile) through one
@@ -99,7 +108,9 @@ class Writer:
     (local workers sharing one file). Used as a context manager: leaving it with an error waits
     for the batch in flight, without raising the writer's error over it."""
 
-    def __init__(self, file: DatasetFile, cfg: dict, by_index: dict, executor: str = "inline", written=None, lock=None):
+    def __init__(
+        self, file: DatasetFile, cfg: DatasetConfig, by_index: dict, executor: str = "inline", written=None, lock=None
+    ):
         if executor not in EXECUTORS:
             raise ValueError(f"writer: executor must be one of {', '.join(EXECUTORS)}, got {executor!r}")
         self.file, self.cfg, self.by_index = file, cfg, by_index

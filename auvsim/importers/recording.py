@@ -14,20 +14,15 @@ Every problem raises RecordingError naming the file, column or row.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 
 from auvsim import console, frames
 from auvsim.data.labels import differentiated_labels
-from auvsim.data.schema import (
-    annotate_dataset,
-    attach_time_scale,
-    field_docs,
-    open_for_writing,
-    write_root_attributes,
-)
+from auvsim.data.schema import write_root_attributes
+from auvsim.data.store import write_recording
+from auvsim.data.writers import DatasetFile
 
 LOG = console.logger("import")
 WGS84_A = 6378137.0
@@ -193,40 +188,30 @@ def write_dataset(
     attrs: dict | None = None,
     extra_docs: dict | None = None,
 ) -> None:
-    """Write {id: arrays} with {id: split} as a complete dataset file (atomic rename). `labels`
-    (root attribute) names the labels the file holds, "none" for DVL data only; `attrs`
+    """Write {id: arrays} with {id: split} as a complete dataset file, through generation's file
+    (data.writers.DatasetFile: OUT.partial, renamed when complete) and store (store.write_recording).
+    `labels` (root attribute) names the labels the file holds, "none" for DVL data only; `attrs`
     {id: {name: value}} adds trajectory attributes; `extra_docs` {group: {name: (unit, frame, text)}}
     documents fields beyond the generator's."""
-    docs = field_docs()
     out = Path(out)
-    tmp = out.with_name(out.name + ".partial")
     out.parent.mkdir(parents=True, exist_ok=True)
-    with open_for_writing(tmp) as f:
-        write_root_attributes(f, json.dumps({"source": source}, sort_keys=True), -1, splits, labels)
+    output = DatasetFile(out.with_name(out.name + ".partial"), "w")
+    try:
+        write_root_attributes(output.f, json.dumps({"source": source}, sort_keys=True), -1, splits, labels)
         for tid, groups in trajectories.items():
-            g = f.create_group(f"trajectories/{tid}")
-            g.attrs["vehicle"] = source.get("vehicle", "unknown")
-            g.attrs["mission"] = json.dumps({"name": source.get("name", "recording"), "id": tid})
-            g.attrs["seed"] = "-1"
             t = groups["truth" if "truth" in groups else "dvl"]["time_s"]
-            g.attrs["duration_s"] = float(t[-1] - t[0])
-            g.attrs["split"] = splits[tid]
-            for k, v in (attrs or {}).get(tid, {}).items():
-                g.attrs[k] = v
-            for gname, arrays in groups.items():
-                sub = g.create_group(gname)
-                for k, v in arrays.items():
-                    v = np.asarray(v)
-                    v = v.astype(np.uint8) if v.dtype == bool else v
-                    d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
-                    annotate_dataset(
-                        d, *(docs.get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(k, ("-", "-", "")))
-                    )
-                attach_time_scale(sub)
-            g.attrs["complete"] = True
-        f.attrs["n_trajectories"] = len(trajectories)
-        f.attrs["complete"] = True
-    os.replace(tmp, out)
+            own = {
+                "vehicle": source.get("vehicle", "unknown"),
+                "mission": json.dumps({"name": source.get("name", "recording"), "id": tid}),
+                "seed": "-1",
+                "duration_s": float(t[-1] - t[0]),
+                "split": splits[tid],
+                **(attrs or {}).get(tid, {}),
+            }
+            write_recording(output.f, tid, groups, own, extra_docs)
+        output.complete(len(trajectories), out)
+    finally:
+        output.close()
 
 
 def parse_ranges(text: str) -> list[int]:

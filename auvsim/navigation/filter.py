@@ -87,16 +87,16 @@ class NavConfig:
     depth_lever_m: np.ndarray = None
 
 
-def nav_config(cfg: dict) -> NavConfig:
+def nav_config(cfg) -> NavConfig:
     """Filter tuning that matches a generated dataset's sensors: IMU white noise and biases from its
     IMU figures (auvsim.sensors.imu), DVL per-beam σ, geometry and lever arm, depth σ and lever arm,
-    gravity of its vehicle. (The filter knows the sensor classes, not the drawn errors.)"""
-    from auvsim.data.config import depth_config, dvl_config, imu_config
+    gravity of its vehicle. (The filter knows the sensor classes, not the drawn errors.) cfg: the
+    dataset's data.config.DatasetConfig (Dataset.settings)."""
     from auvsim.sensors.dvl import beam_geometry
     from auvsim.sensors.imu import MG
     from auvsim.vehicles.loader import load_vehicle
 
-    imu, dvl, dep = imu_config(cfg), dvl_config(cfg), depth_config(cfg)
+    imu, dvl, dep = cfg.imu, cfg.dvl.config, cfg.depth
     h = 1.0 / imu.rate_hz
     d2r = np.pi / 180
     if imu.ideal:
@@ -108,7 +108,7 @@ def nav_config(cfg: dict) -> NavConfig:
     tau = imu.bias_correlation_s
     beams, lever = beam_geometry(dvl)
     return NavConfig(
-        gravity=load_vehicle(cfg["dataset"]["vehicle"]).hydro["hydro_gravity"],
+        gravity=load_vehicle(cfg.dataset.vehicle).hydro["hydro_gravity"],
         accel_noise=acc_w,
         gyro_noise=gyr_w,
         accel_bias_rw=(0 if imu.ideal else imu.accel_bias_instability_mg * MG) * np.sqrt(2 / tau),

@@ -43,7 +43,7 @@ def navigate(data, out, estimators=(), trajectories=None, outage=None, initial_e
         err0 = (np.full(3, float(dv)), np.deg2rad([0.0, 0.0, float(dpsi)]))
     rows = []
     with open_dataset(data) as ds:
-        nc = nav_config(ds.config) if ds.config else None
+        nc = nav_config(ds.settings) if ds.settings else None
         if nc is None:
             raise NavigationError(
                 f"{data}: no generation config to tune the filter from (a synthetic dataset is needed)"

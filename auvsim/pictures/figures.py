@@ -121,16 +121,15 @@ def write_figures(data, trajectory: str, out) -> list[str]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with open_dataset(data) as ds:
-        cfg = ds.config
+        cfg = ds.settings
         seabed = seabed_of_dataset(ds)
         arr = ds.load(trajectory, groups=("truth", "dvl"))
     if "truth" not in arr or "dvl" not in arr:
         raise DatasetError(f"{data}: trajectory {trajectory} needs both truth and dvl groups")
     plt = _plt()
-    from auvsim.data.config import dvl_config
     from auvsim.sensors.dvl import beam_geometry
 
-    beams_b, lever_b = beam_geometry(dvl_config(cfg))
+    beams_b, lever_b = beam_geometry(cfg.dvl.config)
     made = []
     for name, fig in (
         ("track3d", track_3d(arr["truth"], seabed, f"trajectory {trajectory}: track over the seabed")),

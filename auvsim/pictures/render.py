@@ -119,7 +119,7 @@ class MissionRenderer:
         from auvsim.dynamics.world import World
 
         with open_dataset(data) as ds:
-            self.cfg = ds.config
+            self.cfg = ds.settings
             seabed = seabed_of_dataset(ds)
             if seabed is None:
                 raise RenderError(
@@ -127,7 +127,7 @@ class MissionRenderer:
                 )
             arrays = ds.load(trajectory, groups=("truth", "dvl"))
         self.truth, self.dvl = arrays["truth"], arrays["dvl"]
-        self.world = World(self.cfg["dataset"]["vehicle"], n=1, seabed=seabed, hydro=False)
+        self.world = World(self.cfg.dataset.vehicle, n=1, seabed=seabed, hydro=False)
         self.model, self.data = self.world.model, self.world.data
         self.model.vis.global_.offwidth = max(width, self.model.vis.global_.offwidth)
         self.model.vis.global_.offheight = max(height, self.model.vis.global_.offheight)
@@ -141,9 +141,7 @@ class MissionRenderer:
             self.renderer = mujoco.Renderer(self.model, height, width, max_geom=2000)
         except Exception as exc:  # mujoco raises plain Exceptions for GL failures
             raise RenderError(f"no OpenGL context for offscreen rendering ({exc}); set MUJOCO_GL=egl") from None
-        from auvsim.data.config import dvl_config
-
-        dvl = dvl_config(self.cfg)
+        dvl = self.cfg.dvl.config
         self.beams_b, self.lever_b = beam_geometry(dvl)
         self.max_range = float(dvl.max_range_m)
         self.cam = mujoco.MjvCamera()

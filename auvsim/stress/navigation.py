@@ -191,7 +191,7 @@ def run_scenario(args) -> list[dict]:
     from auvsim.data.reader import open_dataset
 
     with open_dataset(path) as ds:
-        cfg, traj = ds.config, ds.load(tid)
+        cfg, traj = ds.settings, ds.load(tid)
     nc = dataclasses.replace(nav_config(cfg), innovation_gate=None if grid.get("innovation_gate") is False else CHI2)
     ests = _estimators(est_specs)
     sigmas = {"truth": 0.003, **grid.get("accel_sigma_mps2", {})}

@@ -12,7 +12,7 @@ import pytest
 from auvsim.data import batches, store, writers
 from auvsim.data import generate as datagen
 from auvsim.data import workers as genworkers
-from auvsim.data.config import ConfigError, load_preset, validate_config
+from auvsim.data.config import ConfigError, build_config, load_preset, validate_config
 from auvsim.data.generate_cli import main as generate_main
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.data.windows import load_windows
@@ -382,7 +382,7 @@ def test_a_written_batch_is_freed_before_the_batch_after_next_is_simulated(tmp_p
 def test_chunks_compressed_beforehand_are_stored_byte_for_byte(tmp_path):
     """A worker compresses a batch before it takes the file's lock (encode_trajectory): every stored
     chunk is the one write_trajectory makes by itself."""
-    cfg = validate_config(tiny())
+    cfg = build_config(tiny())
     spec = batches.plan(cfg)[0]
     (_, groups), *_ = batches.simulate_batch(cfg, [spec])
     stored = []

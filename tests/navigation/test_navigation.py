@@ -101,7 +101,7 @@ def test_filter_is_consistent_over_monte_carlo_runs(tmp_path):
     p = _generate(tmp_path / "mc.h5", 12, 100.0, seed=3)
     nees_p, nees_v = [], []
     with open_dataset(p) as ds:
-        nc = nav_config(ds.config)
+        nc = nav_config(ds.settings)
         for tid in ds.trajectories():
             d = ds.load(tid)
             tr = d["truth"]
@@ -120,7 +120,7 @@ def test_filter_is_consistent_over_monte_carlo_runs(tmp_path):
 def test_bridging_with_the_true_acceleration_beats_ins_only(tmp_path):
     p = _generate(tmp_path / "b.h5", 1, 260.0, imu="tactical")
     with open_dataset(p) as ds:
-        nc, d = nav_config(ds.config), ds.load("000000")
+        nc, d = nav_config(ds.settings), ds.load("000000")
     tr = d["truth"]
     for L in (5.0, 30.0, 120.0):
         out = (120.0, 120.0 + L)
@@ -134,7 +134,7 @@ def test_bridging_with_the_true_acceleration_beats_ins_only(tmp_path):
 
 def test_bad_input_is_named(ideal):
     with open_dataset(ideal) as ds:
-        nc, d = nav_config(ds.config), ds.load("000000")
+        nc, d = nav_config(ds.settings), ds.load("000000")
     with pytest.raises(NavigationError, match="no imu group"):
         run_filter({"dvl": d["dvl"], "truth": d["truth"]}, nc)
     with pytest.raises(NavigationError, match=r"outage \[50, 500\] s is not inside the run"):
@@ -218,7 +218,7 @@ def test_the_consistency_gate_refuses_an_implausible_bridge(tmp_path):
 
     p = _generate(tmp_path / "g.h5", 1, 100.0, imu="tactical")
     with open_dataset(p) as ds:
-        nc, d = nav_config(ds.config), ds.load("000000")
+        nc, d = nav_config(ds.settings), ds.load("000000")
     tr = d["truth"]
     out = (50.0, 80.0)
 
@@ -241,7 +241,7 @@ def test_the_accel_update_in_normal_operation_speeds_up_convergence(tmp_path):
     INS/DVL alone; the wrong constant acceleration is refused by the gate, not trusted."""
     p = _generate(tmp_path / "n.h5", 1, 60.0, imu="tactical")
     with open_dataset(p) as ds:
-        nc, d = nav_config(ds.config), ds.load("000000")
+        nc, d = nav_config(ds.settings), ds.load("000000")
     tr = d["truth"]
     err0 = (np.full(3, 0.2 / np.sqrt(3)), np.deg2rad([0.0, 0.0, 1.0]))
     v_true = _v_ned(tr)
@@ -267,7 +267,7 @@ def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
     0.2 s, only re-feeds the INS: measured 2.0 m after 30 s against 1.26 m for INS alone.)"""
     p = _generate(tmp_path / "c.h5", 1, 200.0, imu="tactical")
     with open_dataset(p) as ds:
-        nc, d = nav_config(ds.config), ds.load("000000")
+        nc, d = nav_config(ds.settings), ds.load("000000")
     seen = []
 
     class ImuVdot:

@@ -7,7 +7,7 @@ import pytest
 
 from auvsim.cli import main as auvsim
 from auvsim.data import generate as datagen
-from auvsim.data.config import dvl_config, load_preset
+from auvsim.data.config import load_preset
 from auvsim.data.reader import open_dataset
 from auvsim.environment.seabed import seabed_of_dataset
 from auvsim.pictures.figures import beam_footprint_map, dvl_timeline, footprints, track_3d
@@ -23,12 +23,12 @@ def traj(tmp_path_factory):
     datagen.generate(cfg, p, progress=False)
     with open_dataset(p) as ds:
         arr = ds.load("000000", groups=("truth", "dvl"))
-        return p, ds.config, seabed_of_dataset(ds), arr["truth"], arr["dvl"]
+        return p, ds.settings, seabed_of_dataset(ds), arr["truth"], arr["dvl"]
 
 
 def test_footprints_lie_on_the_seabed(traj):
     _, cfg, sb, tr, dv = traj
-    pts, valid = footprints(tr, dv, *beam_geometry(dvl_config(cfg)))
+    pts, valid = footprints(tr, dv, *beam_geometry(cfg.dvl.config))
     assert valid.sum() > 20
     p = pts[valid]
     # the stored slant ranges end on the seabed model (stamps coincide with truth samples)
@@ -43,7 +43,7 @@ def test_plotted_arrays_are_the_data(traj):
     step = int(round(1.0 / np.median(np.diff(tr["time_s"]))))
     assert np.allclose(x, tr["pos_ned_m"][::step, 1]) and np.allclose(y, tr["pos_ned_m"][::step, 0])
     assert np.allclose(z, tr["pos_ned_m"][::step, 2])
-    beams_b, lever_b = beam_geometry(dvl_config(cfg))
+    beams_b, lever_b = beam_geometry(cfg.dvl.config)
     fig = beam_footprint_map(tr, dv, beams_b, lever_b, sb)
     ax = fig.axes[0]
     pts, valid = footprints(tr, dv, beams_b, lever_b)
@@ -70,7 +70,7 @@ def test_cli_writes_three_figures(traj, tmp_path):
 def test_error_tails_plot_the_sorted_absolute_errors():
     from types import SimpleNamespace
 
-    from train.evaluate import error_tails
+    from auvsim.training.evaluate import error_tails
 
     rng = np.random.default_rng(0)
     y = rng.normal(size=(200, 3))
@@ -112,7 +112,7 @@ def test_availability_figure_bars_are_the_means(tmp_path):
 def test_prediction_figure_has_a_column_per_test_trajectory():
     from types import SimpleNamespace
 
-    from train.evaluate import prediction_figure
+    from auvsim.training.evaluate import prediction_figure
 
     tid = np.array(["a"] * 5 + ["b"] * 5, dtype=object)
     t = np.tile(np.arange(5.0), 2)[:, None] * np.ones((1, 3))
