@@ -7,7 +7,9 @@ so after an edit of one of those files it would go on running the old code:
 a broken wave kernel could pass the tests through a stale `stepper.advance`.
 `depends_on(function, *callees)` records a digest of the sources involved beside
 the function's cache and empties that cache (numba's own `flush`) when the digest
-differs, so the next call compiles afresh. The check runs once, at import.
+differs, so the next call compiles afresh. The check runs once, at import. Code that numba
+compiles at once and caches under a key of its own (the passive-force cfunc, whose key holds its
+closure's values) puts `source_stamp(callee)`, a digest of the same recorded files, in its key.
 """
 
 from __future__ import annotations
@@ -70,3 +72,13 @@ def depends_on(function, *callees) -> bool:
     except OSError:  # a read-only cache folder: numba itself will not cache there either
         pass
     return True
+
+
+def source_stamp(function) -> int:
+    """A 62-bit digest of the source files `function` brings into a caller (itself and what
+    depends_on recorded for it). Raises OSError when a source cannot be read."""
+    try:
+        files = _files_of(function)
+    except TypeError as exc:  # inspect finds no file (an install without .py files)
+        raise OSError(str(exc)) from None
+    return int(digest(files)[:16], 16) >> 2

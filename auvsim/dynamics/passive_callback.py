@@ -20,10 +20,9 @@ bit-identical to the Python callback's (tests/dynamics/test_passive_callback.py)
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import inspect
 import sys
 import threading
+from collections import namedtuple
 
 import mujoco
 import numba
@@ -31,14 +30,27 @@ import numpy as np
 from numba import carray, types
 from numba.extending import intrinsic
 
+from auvsim import jitcache
 from auvsim.dynamics.kernel import forcing
 
-# table layout: flags and sizes, then one address per array argument of `forcing`
+#: forcing's input arrays, in its order (kernel.forcing): MuJoCo's qpos [7N], qvel [6N], act [3N];
+#: water velocity NED [N, 3] m/s; extra wrench FRD [N, 6]; the seven arrays of kernel.kernel_params
+#: (params, strips, d_lin, d_quad, M_rb, M_a, M_inv, munk); qfrc_passive [6N], which it adds to
+ForcingArrays = namedtuple(
+    "ForcingArrays", "qpos qvel act water wrench params strips d_lin d_quad M_rb M_a M_inv munk qfrc"
+)
+#: forcing's outputs, in its order: ν̇ [N, 6] (body FRD), C_nb [N, 3, 3], v_b, w_b, v_c_b [N, 3]
+Captured = namedtuple("Captured", "nu_dot C_nb v_b w_b v_c_b")
+
+# table layout: flags and sizes, then one address per array of ForcingArrays, of the captured
+# outputs (the stage World.advance and request_capture ask for) and of the scratch outputs (the others)
 ENABLED, DATA, N, NS, NP, CAPTURE = range(6)
-QPOS, QVEL, ACT, WATER, WRENCH, PARAMS, STRIPS, DLIN, DQUAD, MRB, MA, MINV, MUNK, QFRC = range(6, 20)
-OUT = 20  # five output arrays from here: ν̇, C_nb, v_b, w_b, v_c_b (the captured stage)
-SCRATCH = 25  # five more: where the uncaptured stages write
-SIZE = 30
+QPOS, QVEL, ACT, WATER, WRENCH, PARAMS, STRIPS, DLIN, DQUAD, MRB, MA, MINV, MUNK, QFRC = range(
+    6, 6 + len(ForcingArrays._fields)
+)
+OUT = QFRC + 1
+SCRATCH = OUT + len(Captured._fields)
+SIZE = SCRATCH + len(Captured._fields)
 
 #: where the table is mapped when Linux allows (mmap with MAP_FIXED_NOREPLACE, which never replaces a
 #: mapping): the same address in every process, so the compiled callback, whose code holds the address,
@@ -110,27 +122,12 @@ def _address(typingctx, pointer):
     return sig, codegen
 
 
-#: the modules whose code and constants the compiled callback holds (forcing and what it calls)
-INLINED_MODULES = ("auvsim.dynamics.kernel", "auvsim.frames_jit", "auvsim.dynamics.hydrodynamics")
-
-
-def kernel_stamp() -> int:
-    """A 62-bit digest of the source of INLINED_MODULES. numba keys a cached function on its own
-    file only, and the cfunc inlines forcing from auvsim.dynamics.kernel; the digest is a constant
-    of its code, hence of its cache key, so an edit of any of them recompiles it."""
-    import importlib
-
-    h = hashlib.sha256()
-    for name in INLINED_MODULES:
-        h.update(inspect.getsource(importlib.import_module(name)).encode())
-    return int.from_bytes(h.digest()[:8], "little") >> 2
-
-
 def _compile():
     table_address = TABLE.ctypes.data
-    try:
-        stamp, cache = kernel_stamp(), CACHED  # >= 0: the test below never returns; it keeps the stamp in the key
-    except (OSError, TypeError):  # no source to digest (an install without .py files): compiled here, not cached
+    try:  # numba keys a cached cfunc on its own file and its closure's values: the digest of the files
+        # forcing inlines (jitcache, as for the njit kernels) is one of them, so an edit recompiles it
+        stamp, cache = jitcache.source_stamp(forcing), CACHED  # >= 0: the test below never returns
+    except OSError:  # no source to digest (an install without .py files): compiled here, not cached
         stamp, cache = 0, False
 
     @numba.cfunc(types.void(types.voidptr, types.voidptr), cache=cache)
@@ -177,22 +174,19 @@ def compiled_callback():
     return _CFUNC
 
 
-def table_row(data, n, arrays, outputs, scratch, enabled=True) -> np.ndarray:
-    """A World's row of the table: `arrays` are forcing's inputs in order (qpos, qvel, act, water,
-    wrench, then the seven kernel_params arrays, then qfrc), `outputs` and `scratch` five arrays
-    each. Every array must be C-contiguous float64 and outlive the row (the caller keeps them)."""
+def table_row(data, n, arrays: ForcingArrays, outputs: Captured, scratch: Captured, enabled=True) -> np.ndarray:
+    """A World's row of the table: forcing's inputs, and its captured and scratch outputs. Every
+    array must be C-contiguous float64 and outlive the row (the caller keeps them)."""
+    arrays, outputs, scratch = ForcingArrays(*arrays), Captured(*outputs), Captured(*scratch)
     row = np.zeros(SIZE, np.int64)
     for a in (*arrays, *outputs, *scratch):
         if a.dtype != np.float64 or not a.flags.c_contiguous:
             raise ValueError("the compiled callback needs C-contiguous float64 arrays")
     row[ENABLED], row[DATA], row[N] = int(enabled), data._address, n
-    row[NS], row[NP] = arrays[6].shape[0], arrays[5].shape[0]
-    for k, a in enumerate(arrays):
-        row[QPOS + k] = a.ctypes.data
-    for k, a in enumerate(outputs):
-        row[OUT + k] = a.ctypes.data
-    for k, a in enumerate(scratch):
-        row[SCRATCH + k] = a.ctypes.data
+    row[NS], row[NP] = arrays.strips.shape[0], arrays.params.shape[0]
+    row[QPOS:OUT] = [a.ctypes.data for a in arrays]
+    row[OUT:SCRATCH] = [a.ctypes.data for a in outputs]
+    row[SCRATCH:SIZE] = [a.ctypes.data for a in scratch]
     return row
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from auvsim.dynamics.truth import GroundTruth, TruthRecorder
 from auvsim.dynamics.world import World
-from auvsim.sensors.common import Sensor
+from auvsim.sensors.common import NO_TAP, Sensor
 
 Controller = Callable[[float, World], None]
 
@@ -111,7 +111,7 @@ def _compiled_loop(world, n_steps, controller, control_every, record_every, sens
         else:
             python[ks] = True
     if not taps:  # numba needs one tap's type; this one is never written
-        taps, tap_rows = [_NO_TAP], [np.full(n_steps + 1, -1, np.int64)]
+        taps, tap_rows = [NO_TAP], [np.full(n_steps + 1, -1, np.int64)]
     taps, tap_rows = tuple(taps), np.array(tap_rows)
     truth_count, tap_count = np.cumsum(truth_rows >= 0), np.cumsum(tap_rows >= 0, axis=1)  # rows up to k
     control = np.zeros(n_steps + 1, bool)
@@ -133,15 +133,3 @@ def _compiled_loop(world, n_steps, controller, control_every, record_every, sens
         for m, s in enumerate(tapped):
             s.tapped(int(tap_count[m, stop - 1]))
         k = stop
-
-
-#: the evaluation tap of a run without a tapped sensor (World.advance writes no row of it)
-_NO_TAP = (
-    np.zeros(0),
-    np.zeros((0, 0, 3)),
-    np.zeros((0, 0, 6)),
-    np.zeros((0, 0, 3)),
-    np.zeros((0, 0, 3)),
-    np.zeros((0, 0, 3)),
-    np.zeros((0, 0, 3, 3)),
-)

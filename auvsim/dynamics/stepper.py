@@ -22,6 +22,7 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+from collections import namedtuple
 
 import mujoco
 import numba
@@ -73,48 +74,37 @@ def _call_mj_step(typingctx, function, model, data):
     return sig, codegen
 
 
+#: the C call of one step: addresses of MuJoCo's mj_step, the mjModel and the mjData
+StepCall = namedtuple("StepCall", "mj_step model data")
+#: MuJoCo's arrays of the vehicles (views into MjData): qpos [7N], qvel [6N], ctrl [3N], act [3N]
+MuJoCoArrays = namedtuple("MuJoCoArrays", "qpos qvel ctrl act")
+#: what stays the same for a World's life (World._advance_args): the step call, MuJoCo's arrays, the
+#: passive callback's table (passive_callback.TABLE), the wave kernel's arguments (waves.WaveStep),
+#: the fin slew per step [rad] (0: none) and the fin targets [N, 2], the step dt [s], the callback's
+#: captured outputs (passive_callback.Captured)
+StepWorld = namedtuple("StepWorld", "call mj table waves fin_step fin_target dt out")
+#: the divergence check's bounds: max speed² [m²/s²] and max rate² [rad²/s²]
+Limits = namedtuple("Limits", "max_speed2 max_rate2")
+#: the ocean current over one call (OceanCurrent.step: v = φ v + (1 − φ) v̄ + kick z): v_ned [N, 3]
+#: m/s (updated in place), whether it varies, φ [N, 1], base = (1 − φ) v̄ [N, 2], kick [N, 1], the
+#: normals z [N, block, 2] and the first of their columns to use
+CurrentStep = namedtuple("CurrentStep", "v_ned varying phi base kick normals row0")
+
+
 # error_model numpy: no check of each divisor for zero (a zero gives inf or NaN, which the
 # divergence check reports), the same bits otherwise; about 3 % off a step (docs/benchmarks.md)
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def advance(
-    calls,
-    n_steps,
-    t,
-    dt,
-    mj,
-    table,
-    current,
-    waves,
-    fins,
-    limits,
-    out,
-    truth_rows,
-    truth,
-    tap_rows,
-    taps,
-):
-    """Advance the world by up to n_steps steps of dt [s] from time t [s] (MuJoCo's d.time).
-
-    calls: (mj_step address, mjModel address, mjData address); mj: MuJoCo's (qpos, qvel, ctrl,
-    act) of the vehicles; table: passive_callback.TABLE; current: (v_ned [N,3], varying, φ [N,1],
-    base [N,2], kick [N,1], normals [N,block,2], first row); waves: (active, the arguments of
-    waves.wave_step_kernel after t_mid and half_dt); fins: (slew per step [rad], targets [N,2]);
-    limits: (max speed², max rate²); out: the callback's captured outputs (ν̇, C_nb, v_b, w_b,
-    v_c_b). Step j (0-based) is captured when truth_rows[j] or a tap_rows[., j] is >= 0 and
-    written to that row of truth (time [K], pos_ned, q_nb, v_b, w_b, v_c_b, ν̇, actuators,
-    commands) and of each tap (time [K], pos_ned, ν̇, v_b, w_b, C_nb's third row, C_nb; a field
-    of length 0 is not kept). Returns (steps done, time after them, index of a diverged vehicle or
-    -1); it stops after the step where a vehicle diverged."""
-    f_step, m_addr, d_addr = calls
-    qpos, qvel, ctrl, act = mj
-    v_ned, varying, phi, base, kick, normals, row0 = current
-    active, amp, omega, wk, dir_ne, phase, M_a, m_disp, r_b, ext, water, wrench = waves
-    fin_step, fin_target = fins
-    max_speed2, max_rate2 = limits
-    o_nd, o_C, o_vb, o_wb, o_vcb = out
-    t_time, t_pos, t_q, t_vb, t_wb, t_vcb, t_nd, t_act, t_cmd = truth
+def advance(world, limits, current, n_steps, t, truth_rows, truth, tap_rows, taps):
+    """Advance the world by up to n_steps steps from time t [s] (MuJoCo's d.time). world: StepWorld;
+    limits: Limits; current: CurrentStep. Step j (0-based) is captured when truth_rows[j] or a
+    tap_rows[., j] is >= 0 and written to that row of truth (truth.TruthRows) and of each tap
+    (sensors.common.Tap; a field of length 0 is not kept). Returns (steps done, time after them,
+    index of a diverged vehicle or -1); it stops after the step where a vehicle diverged."""
+    call, mj, ws, out = world.call, world.mj, world.waves, world.out
+    qpos, qvel, ctrl, act = mj.qpos, mj.qvel, mj.ctrl, mj.act
+    v_ned = current.v_ned
     n = v_ned.shape[0]
-    half = 0.5 * dt
+    half = 0.5 * world.dt
     act0 = np.empty(3 * n)
     for j in range(n_steps):
         rt = truth_rows[j]
@@ -124,52 +114,52 @@ def advance(
                 capture = True
                 _tap_pose(taps[m], tap_rows[m, j], t, qpos)
         if rt >= 0:  # the state before the step, as World.pose and World.controls give it
-            t_time[rt] = t
+            truth.time_s[rt] = t
             for i in range(n):
-                mj_pos_to_ned(qpos, i, t_pos[rt, i])
-                t_q[rt, i, 0] = qpos[7 * i + 3] * 1.0
-                t_q[rt, i, 1] = qpos[7 * i + 4] * 1.0
-                t_q[rt, i, 2] = qpos[7 * i + 5] * -1.0
-                t_q[rt, i, 3] = qpos[7 * i + 6] * -1.0
+                mj_pos_to_ned(qpos, i, truth.pos_ned_m[rt, i])
+                truth.q_nb[rt, i, 0] = qpos[7 * i + 3] * 1.0
+                truth.q_nb[rt, i, 1] = qpos[7 * i + 4] * 1.0
+                truth.q_nb[rt, i, 2] = qpos[7 * i + 5] * -1.0
+                truth.q_nb[rt, i, 3] = qpos[7 * i + 6] * -1.0
                 for a in range(3):
-                    t_cmd[rt, i, a] = ctrl[3 * i + a]
-                if fin_step > 0:
-                    t_cmd[rt, i, 0] = fin_target[i, 0]
-                    t_cmd[rt, i, 1] = fin_target[i, 1]
-        # OceanCurrent.step: v = φ v + (1 − φ) v̄ + kick z
-        if varying:
-            z = normals[:, row0 + j]
+                    truth.commands[rt, i, a] = ctrl[3 * i + a]
+                if world.fin_step > 0:
+                    truth.commands[rt, i, 0] = world.fin_target[i, 0]
+                    truth.commands[rt, i, 1] = world.fin_target[i, 1]
+        if current.varying:  # OceanCurrent.step
+            z = current.normals[:, current.row0 + j]
             for i in range(n):
                 for a in range(2):
-                    h = v_ned[i, a] * phi[i, 0]
-                    h += base[i, a]
-                    h += kick[i, 0] * z[i, a]
+                    h = v_ned[i, a] * current.phi[i, 0]
+                    h += current.base[i, a]
+                    h += current.kick[i, 0] * z[i, a]
                     v_ned[i, a] = h
-        if active:
+        if ws.active:
             wave_step_kernel(
-                qpos, qvel, t + half, half, amp, omega, wk, dir_ne, phase, M_a, m_disp, r_b, v_ned, ext, water, wrench
-            )
-        if fin_step > 0:
-            slew_fins(ctrl, fin_target, fin_step)
+                qpos, qvel, t + half, half, ws.amp, ws.omega, ws.k, ws.dir_ne, ws.phase, ws.M_a, ws.m_disp, ws.r_b,
+                v_ned, ws.wrench_ext, ws.water_out, ws.wrench_out,
+            )  # fmt: skip
+        if world.fin_step > 0:
+            slew_fins(ctrl, world.fin_target, world.fin_step)
         if capture:
             act0[:] = act
-            table[CAPTURE] = 1
-        _call_mj_step(f_step, m_addr, d_addr)
+            world.table[CAPTURE] = 1
+        _call_mj_step(call.mj_step, call.model, call.data)
         if rt >= 0:
             for i in range(n):
                 for a in range(3):
-                    t_vb[rt, i, a] = o_vb[i, a]
-                    t_wb[rt, i, a] = o_wb[i, a]
-                    t_vcb[rt, i, a] = o_vcb[i, a]
-                    t_act[rt, i, a] = act0[3 * i + a]
+                    truth.v_b_mps[rt, i, a] = out.v_b[i, a]
+                    truth.w_b_radps[rt, i, a] = out.w_b[i, a]
+                    truth.v_c_b[rt, i, a] = out.v_c_b[i, a]
+                    truth.actuators[rt, i, a] = act0[3 * i + a]
                 for a in range(6):
-                    t_nd[rt, i, a] = o_nd[i, a]
+                    truth.nu_dot[rt, i, a] = out.nu_dot[i, a]
         for m in range(len(taps)):
             rp = tap_rows[m, j]
             if rp >= 0:
-                _tap_evaluation(taps[m], rp, o_nd, o_vb, o_wb, o_C)
-        t = t + dt  # what MuJoCo's integrators do to d.time (World.advance checks it)
-        bad = first_bad_vehicle(qpos, qvel, max_speed2, max_rate2)
+                _tap_evaluation(taps[m], rp, out)
+        t = t + world.dt  # what MuJoCo's integrators do to d.time (World.advance checks it)
+        bad = first_bad_vehicle(qpos, qvel, limits.max_speed2, limits.max_rate2)
         if bad >= 0:
             return j + 1, t, bad
     return n_steps, t, -1
@@ -178,32 +168,30 @@ def advance(
 @numba.njit(cache=True)
 def _tap_pose(tap, row, t, qpos):
     """Time and position (before the step) into a tap's row; a position field of length 0 is skipped."""
-    p_time, p_pos = tap[0], tap[1]
-    p_time[row] = t
-    if p_pos.shape[0]:
-        for i in range(p_pos.shape[1]):
-            mj_pos_to_ned(qpos, i, p_pos[row, i])
+    tap.time[row] = t
+    if tap.pos_ned.shape[0]:
+        for i in range(tap.pos_ned.shape[1]):
+            mj_pos_to_ned(qpos, i, tap.pos_ned[row, i])
 
 
 @numba.njit(cache=True)
-def _tap_evaluation(tap, row, o_nd, o_vb, o_wb, o_C):
-    """The captured evaluation into a tap's row (fields of length 0 are skipped)."""
-    p_nd, p_v, p_w, p_down, p_C = tap[2], tap[3], tap[4], tap[5], tap[6]
-    for i in range(o_nd.shape[0]):
-        if p_C.shape[0]:
+def _tap_evaluation(tap, row, out):
+    """The captured evaluation (passive_callback.Captured) into a tap's row (fields of length 0 are skipped)."""
+    for i in range(out.nu_dot.shape[0]):
+        if tap.C_nb.shape[0]:
             for a in range(3):
                 for b in range(3):
-                    p_C[row, i, a, b] = o_C[i, a, b]
+                    tap.C_nb[row, i, a, b] = out.C_nb[i, a, b]
         for a in range(3):
-            if p_v.shape[0]:
-                p_v[row, i, a] = o_vb[i, a]
-            if p_w.shape[0]:
-                p_w[row, i, a] = o_wb[i, a]
-            if p_down.shape[0]:
-                p_down[row, i, a] = o_C[i, 2, a]
-        if p_nd.shape[0]:
+            if tap.v_b.shape[0]:
+                tap.v_b[row, i, a] = out.v_b[i, a]
+            if tap.w_b.shape[0]:
+                tap.w_b[row, i, a] = out.w_b[i, a]
+            if tap.down.shape[0]:
+                tap.down[row, i, a] = out.C_nb[i, 2, a]
+        if tap.nu_dot.shape[0]:
             for a in range(6):
-                p_nd[row, i, a] = o_nd[i, a]
+                tap.nu_dot[row, i, a] = out.nu_dot[i, a]
 
 
 # numba's cache keys advance on this file only; it inlines these functions and passive_callback's CAPTURE

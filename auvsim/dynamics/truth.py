@@ -8,6 +8,7 @@ Both accelerations come from the equations of motion at the sampled state
 from __future__ import annotations
 
 import dataclasses
+from collections import namedtuple
 
 import numpy as np
 
@@ -52,6 +53,23 @@ class GroundTruth:
         return out
 
 
+#: the raw ground truth kept per sample: name -> width (NED position m, q_nb, v_b m/s, w_b rad/s and
+#: current v_c_b m/s in body FRD, ν̇, actuators, commands); the rest is derived in result()
+RAW = {
+    "pos_ned_m": 3,
+    "q_nb": 4,
+    "v_b_mps": 3,
+    "w_b_radps": 3,
+    "v_c_b": 3,
+    "nu_dot": 6,
+    "actuators": 3,
+    "commands": 3,
+}
+#: the buffers that the compiled stepper (stepper.advance) writes a sample into: time_s [K], then
+#: RAW's arrays [K, N, width] by the same names
+TruthRows = namedtuple("TruthRows", ["time_s", *RAW])
+
+
 class TruthRecorder:
     """Preallocated buffers filled one sample at a time from a World.
 
@@ -59,16 +77,7 @@ class TruthRecorder:
     angles, both accelerations, specific force, current in NED, altitude) are
     computed for all samples at once in `result()`."""
 
-    RAW = {
-        "pos_ned_m": 3,
-        "q_nb": 4,
-        "v_b_mps": 3,
-        "w_b_radps": 3,
-        "v_c_b": 3,
-        "nu_dot": 6,
-        "actuators": 3,
-        "commands": 3,
-    }
+    RAW = RAW
 
     def __init__(self, n_samples: int, n_vehicles: int, gravity: float, seabed=None):
         self.k = 0
@@ -91,9 +100,9 @@ class TruthRecorder:
         r["commands"][k] = commands
         self.k += 1
 
-    def rows(self) -> tuple:
-        """The buffers World.advance writes samples into: (time [K], then RAW's arrays in order)."""
-        return (self.time_s, *self.raw.values())
+    def rows(self) -> TruthRows:
+        """The buffers World.advance writes samples into (TruthRows: time_s [K], then RAW's arrays)."""
+        return TruthRows(self.time_s, **self.raw)
 
     def filled(self, k: int) -> None:
         """Samples 0..k-1 are now in the buffers (written by World.advance)."""

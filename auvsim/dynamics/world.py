@@ -28,10 +28,13 @@ from auvsim import frames
 from auvsim.dynamics import passive_callback, stepper
 from auvsim.dynamics.hydrodynamics import HydroModel
 from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params, slew_fins
+from auvsim.dynamics.passive_callback import Captured, ForcingArrays
+from auvsim.dynamics.truth import TruthRows
 from auvsim.environment.current import CurrentConfig, OceanCurrent
 from auvsim.environment.seabed import Seabed, SeabedConfig
-from auvsim.environment.waves import WaveConfig, WaveField, wave_step_kernel
+from auvsim.environment.waves import WaveConfig, WaveField, WaveStep, wave_step_kernel
 from auvsim.frames_jit import mj_kinematics
+from auvsim.sensors.common import Tap
 from auvsim.vehicles.loader import Vehicle, load_vehicle
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
@@ -215,7 +218,7 @@ class World:
         if self._row is None:
             water, wrench = self._forcing_inputs()
             d, qs, vs = self.data, self._qpos_slice, self._qvel_slice
-            arrays = (d.qpos[qs], d.qvel[vs], d.act, water, wrench, *self._kparams, d.qfrc_passive[vs])
+            arrays = ForcingArrays(d.qpos[qs], d.qvel[vs], d.act, water, wrench, *self._kparams, d.qfrc_passive[vs])
             self._row = passive_callback.table_row(d, self.n, arrays, self._out, self._scratch)
         self._row[passive_callback.ENABLED] = int(self.hydro_enabled)
         return passive_callback.installed(self._row)
@@ -391,8 +394,10 @@ class World:
     # ------------------------------------------------------------ dynamics
     def _alloc_outputs(self):
         n = self.n
-        self._out = (np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)))
-        self._scratch = tuple(np.empty_like(a) for a in self._out)
+        self._out = Captured(
+            np.empty((n, 6)), np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        )
+        self._scratch = Captured(*(np.empty_like(a) for a in self._out))
 
     def _evaluation(self, time_s: float, act: np.ndarray, copy_act: bool = True) -> Evaluation:
         nu_dot, C_nb, v_b, w_b, v_c_b = (x.copy() for x in self._out)
@@ -484,15 +489,33 @@ class World:
             raise RuntimeError("World.advance runs inside World.stepping()")
         return Advancer(self, truth_rows, truth, tap_rows, taps)
 
-    def _advance_args(self) -> tuple:
+    def _advance_args(self) -> stepper.StepWorld:
         """advance's arguments that stay the same for the World's life (fixed-address arrays), built once."""
         if self._advance_static is None:
             d, f = self.data, self.waves
-            mj = (d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], d.ctrl, d.act)
-            calls = (stepper.mj_step_address(), self.model._address, d._address)
-            waves = (f.active, f.amp_m, f.omega, f.k, f.dir_ne, f.phase, self._M_a, self._m_disp, self._r_b)
-            waves = (*waves, self._external_wrench_b, self.water_ned, self._wrench_total)
-            self._advance_static = (calls, mj, waves, (self._fin_step, self._fin_target))
+            self._advance_static = stepper.StepWorld(
+                call=stepper.StepCall(stepper.mj_step_address(), self.model._address, d._address),
+                mj=stepper.MuJoCoArrays(d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], d.ctrl, d.act),
+                table=passive_callback.TABLE,
+                waves=WaveStep(
+                    f.active,
+                    f.amp_m,
+                    f.omega,
+                    f.k,
+                    f.dir_ne,
+                    f.phase,
+                    self._M_a,
+                    self._m_disp,
+                    self._r_b,
+                    self._external_wrench_b,
+                    self.water_ned,
+                    self._wrench_total,
+                ),  # fmt: skip
+                fin_step=float(self._fin_step),
+                fin_target=self._fin_target,
+                dt=float(self.dt),
+                out=self._out,
+            )
         return self._advance_static
 
     def _update_waves(self):
@@ -551,8 +574,9 @@ class Advancer:
             if top >= 0 and any(len(b) <= top or (b.ndim > 1 and b.shape[1] != world.n) for b in kept):
                 raise ValueError(f"World.advance: row {top} or {world.n} vehicles do not fit the buffers")
         self.world = world
-        self.truth_rows, self.truth, self.tap_rows, self.taps = truth_rows, truth, tap_rows, taps
-        self.calls, self.mj, self.waves, self.fins = world._advance_args()
+        self.truth_rows, self.tap_rows = truth_rows, tap_rows
+        self.truth, self.taps = TruthRows(*truth), tuple(Tap(*tap) for tap in taps)  # named for the stepper
+        self.static = world._advance_args()
 
     def __call__(self, j0: int, j1: int) -> None:
         """Steps j0..j1-1 of the plan. Raises SimulationDiverged like World.step."""
@@ -561,17 +585,17 @@ class Advancer:
         w = self.world
         d, cur = w.data, w.current
         phi, base, kick = cur.coefficients(w.dt)
-        limits = (w.max_speed_mps**2, w.max_rate_rps**2)
+        limits = stepper.Limits(w.max_speed_mps**2, w.max_rate_rps**2)
         j = j0
         while j < j1:
             if cur.varying:
                 normals, row0, k = cur.normals.rows(j1 - j)
             else:
                 normals, row0, k = _NO_NORMALS, 0, j1 - j
-            current = (cur.v_ned, cur.varying, phi, base, kick, normals, row0)
+            current = stepper.CurrentStep(cur.v_ned, cur.varying, phi, base, kick, normals, row0)
             done, t, diverged = stepper.advance(
-                self.calls, k, d.time, w.dt, self.mj, passive_callback.TABLE, current, self.waves, self.fins,
-                limits, w._out, self.truth_rows[j : j + k], self.truth, self.tap_rows[:, j : j + k], self.taps,
+                self.static, limits, current, k, d.time,
+                self.truth_rows[j : j + k], self.truth, self.tap_rows[:, j : j + k], self.taps,
             )  # fmt: skip
             if cur.varying:
                 cur.normals.take(done)

@@ -27,6 +27,7 @@ the orbital motion. Above the surface (z < 0) the field is evaluated at z = 0.
 from __future__ import annotations
 
 import dataclasses
+from collections import namedtuple
 
 import numba
 import numpy as np
@@ -155,6 +156,13 @@ def wave_wrench(C_nb, a_fluid_ned, M_a, displaced_mass_kg: float, r_b_m) -> np.n
     out[:, :3] += f_fk
     out[:, 3:] += np.cross(np.asarray(r_b_m, float), f_fk)
     return out
+
+
+#: wave_step_kernel's arguments that stay the same for a World's life, by name (the compiled stepper
+#: takes them so): whether waves are on; the WaveField's components (amp_m, omega, k, dir_ne, phase);
+#: the vehicle's added mass M_a [6, 6], displaced mass m_disp [kg] and centre of buoyancy r_b [3] m;
+#: the user's extra wrench FRD [N, 6]; the outputs water velocity NED [N, 3] and wrench [N, 6]
+WaveStep = namedtuple("WaveStep", "active amp omega k dir_ne phase M_a m_disp r_b wrench_ext water_out wrench_out")
 
 
 # error_model numpy: no check of each divisor for zero (a zero gives inf or NaN, which the

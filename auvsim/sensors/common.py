@@ -12,8 +12,22 @@ from __future__ import annotations
 
 import abc
 import math
+from collections import namedtuple
 
 import numpy as np
+
+#: An evaluation tap: the buffers the compiled stepper (dynamics/stepper.advance) fills with the
+#: dynamics at a sensor's steps, row k for the k-th of them. time [K] s; pos_ned [K, N, 3] m (before
+#: the step); nu_dot [K, N, 6] (v̇_b m/s², ω̇_b rad/s², body FRD); v_b [K, N, 3] m/s and w_b [K, N, 3]
+#: rad/s (body FRD); down [K, N, 3] (C_nb's third row: NED down in body axes); C_nb [K, N, 3, 3].
+#: A field the sensor does not need is an empty array of the same rank (NO_FIELD ...), not written.
+Tap = namedtuple("Tap", "time pos_ned nu_dot v_b w_b down C_nb")
+#: a field a tap does not keep, by rank
+NO_FIELD = np.zeros((0, 0, 3))
+NO_FIELD_6 = np.zeros((0, 0, 6))
+NO_FIELD_33 = np.zeros((0, 0, 3, 3))
+#: the tap of a run without a tapped sensor (numba needs one tap's type; no row of it is written)
+NO_TAP = Tap(np.zeros(0), NO_FIELD, NO_FIELD_6, NO_FIELD, NO_FIELD, NO_FIELD, NO_FIELD_33)
 
 
 class SensorConfigError(ValueError):
@@ -26,8 +40,8 @@ class Sensor(abc.ABC):
     steps(dt, n_steps)  the simulation steps it samples at (sorted, within 0..n_steps)
     sample(k, world, ev, pos_ned, q_nb)  one sample at step k in Python: ev is the world's
         evaluation there (accelerations, fluid velocity; World.last_eval), pos_ned [N, 3] m, q_nb [N, 4]
-    tap(world)  buffers the compiled stepper (World.advance) fills at those steps instead, or
-        None (then sample() is called)
+    tap(world)  a Tap: buffers the compiled stepper (World.advance) fills at those steps instead,
+        or None (then sample() is called)
     tapped(k)  rows 0..k-1 of the tapped buffers are written
     result()  its record {name: array} (frames and units in each sensor's FIELDS), made once at
         the end: the noise is drawn then, each vehicle from its own stream

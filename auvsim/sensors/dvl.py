@@ -32,7 +32,7 @@ import numpy as np
 
 from auvsim import frames
 from auvsim.rng import generators
-from auvsim.sensors.common import Sensor, SensorConfigError, check_number, periodic_steps, steps_on_grid
+from auvsim.sensors.common import NO_FIELD, Sensor, SensorConfigError, Tap, check_number, periodic_steps, steps_on_grid
 
 
 def lstsq_stack(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -315,14 +315,14 @@ class DVL(Sensor):
         self._world = world
         if self._buf is None:
             k, n = max(len(self._steps_run), 1), self.n
-            self._buf = (
-                np.empty(k),
-                np.empty((k, n, 3)),
-                np.empty((k, n, 6)),
-                np.empty((k, n, 3)),
-                np.empty((k, n, 3)),
-                np.zeros((0, 0, 3)),
-                np.empty((k, n, 3, 3)),
+            self._buf = Tap(
+                time=np.empty(k),
+                pos_ned=np.empty((k, n, 3)),
+                nu_dot=np.empty((k, n, 6)),
+                v_b=np.empty((k, n, 3)),
+                w_b=np.empty((k, n, 3)),
+                down=NO_FIELD,
+                C_nb=np.empty((k, n, 3, 3)),
             )
         return self._buf
 

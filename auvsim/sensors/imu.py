@@ -28,7 +28,16 @@ import numpy as np
 from auvsim import frames
 from auvsim.frames_jit import point_specific_force
 from auvsim.rng import BlockNormals, generators
-from auvsim.sensors.common import Sensor, SensorConfigError, check_number, periodic_steps
+from auvsim.sensors.common import (
+    NO_FIELD,
+    NO_FIELD_6,
+    NO_FIELD_33,
+    Sensor,
+    SensorConfigError,
+    Tap,
+    check_number,
+    periodic_steps,
+)
 
 MG = 9.80665e-3  # m/s² per milli-g
 
@@ -162,7 +171,7 @@ class IMU(Sensor):
         if self._buf is None:
             self._grow(max(self._cap, 1))
         b = self._buf
-        return (b["t"], NO_FIELD, b["nu_dot"], b["v"], b["w"], b["down"], NO_FIELD_33)
+        return Tap(b["t"], NO_FIELD, b["nu_dot"], b["v"], b["w"], b["down"], NO_FIELD_33)
 
     def tapped(self, k: int) -> None:
         self._i = k
@@ -295,7 +304,7 @@ class DepthSensor(Sensor):
         v_b or w_b, C_nb's third row [K,N,3]) preallocated for every sample. `tapped(k)`: rows 0..k-1
         are written."""
         self._buffers()
-        return (self._t, self._pos, NO_FIELD_6, NO_FIELD, NO_FIELD, self._down, NO_FIELD_33)
+        return Tap(self._t, self._pos, NO_FIELD_6, NO_FIELD, NO_FIELD, self._down, NO_FIELD_33)
 
     def tapped(self, k: int) -> None:
         self._i = k
@@ -317,12 +326,6 @@ class DepthSensor(Sensor):
         }
         self._result = out
         return out
-
-
-#: a field an evaluation tap does not keep (World.advance)
-NO_FIELD = np.zeros((0, 0, 3))
-NO_FIELD_6 = np.zeros((0, 0, 6))
-NO_FIELD_33 = np.zeros((0, 0, 3, 3))
 
 
 #: stored fields of the imu and depth groups: name -> (unit, frame, description)

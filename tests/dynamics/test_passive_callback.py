@@ -145,26 +145,34 @@ def test_the_table_is_at_its_fixed_address_and_a_second_mapping_replaces_nothing
 
 
 def test_the_cache_key_follows_the_inlined_kernels_source(monkeypatch):
-    """numba keys a cached function on its own file; the callback's key also holds a digest of the
-    modules it inlines, so an edit of the forcing kernel is never served from a stale cache."""
-    import inspect
+    """numba keys a cached cfunc on its own file and its closure; the callback's closure holds
+    jitcache's digest of the files forcing inlines (the one record of them, as for the njit kernels),
+    so an edit of the forcing kernel or of frames_jit is never served from a stale cache."""
+    from pathlib import Path
 
-    before = passive_callback.kernel_stamp()
-    real = inspect.getsource
-    monkeypatch.setattr(
-        inspect, "getsource", lambda m: real(m) + ("# edited\n" if m.__name__.endswith("kernel") else "")
-    )
-    assert passive_callback.kernel_stamp() != before >= 0
+    from auvsim import jitcache
+    from auvsim.dynamics.kernel import forcing
+
+    assert {p.name for p in jitcache._FILES[forcing]} >= {"kernel.py", "frames_jit.py"}
+    before = jitcache.source_stamp(forcing)
+    real = Path.read_bytes
+    for name in ("kernel.py", "frames_jit.py"):
+        monkeypatch.setattr(
+            Path, "read_bytes", lambda self, n=name: real(self) + (b"# edit" if self.name == n else b"")
+        )
+        assert jitcache.source_stamp(forcing) != before >= 0
+    monkeypatch.setattr(Path, "read_bytes", real)
+    assert jitcache.source_stamp(forcing) == before
 
 
 def test_without_source_to_digest_the_callback_is_compiled_uncached(monkeypatch):
     """An install without .py files gives inspect nothing to digest: the callback is then compiled in the
     process (as on other systems), never served from a cache keyed without the kernel's source."""
 
-    def no_source():
+    def no_source(function):
         raise OSError("could not get source code")
 
-    monkeypatch.setattr(passive_callback, "kernel_stamp", no_source)
+    monkeypatch.setattr(passive_callback.jitcache, "source_stamp", no_source)
     cf = passive_callback._compile()
     assert cf.address != 0 and type(cf._cache).__name__ == "NullCache"  # numba's no-cache
     usual = "FunctionCache" if passive_callback.CACHED else "NullCache"  # on disk where the table is at its address

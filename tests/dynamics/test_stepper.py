@@ -112,8 +112,8 @@ def test_compiled_kinematics_is_bit_identical_to_numpy():
 
 def test_advance_refuses_rows_outside_its_buffers():
     """The compiled loop does not check bounds; World.advance refuses what would write past a buffer."""
-    from auvsim.dynamics.simulate import _NO_TAP
     from auvsim.dynamics.truth import TruthRecorder
+    from auvsim.sensors.common import NO_TAP as _NO_TAP
 
     world = _setup()[0]
     rec = TruthRecorder(5, world.n, 9.81)
