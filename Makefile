@@ -16,7 +16,7 @@ $(STAMP): requirements.lock pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m train.pipeline --out out/pipeline
+	$(PY) -m auvsim.training.pipeline --out out/pipeline
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check auvsim train tests benchmarks generate.py

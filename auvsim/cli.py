@@ -29,16 +29,17 @@ import importlib
 import sys
 
 
-def _training(module: str):
-    """A module of the training stage: `auvsim.training` in an installed wheel, `train` in a checkout."""
-    try:
-        return importlib.import_module(f"auvsim.training.{module}")
-    except ModuleNotFoundError:
-        return importlib.import_module(f"train.{module}")
-
-
 def _run(module: str, argv, prefix=()):
-    mod = _training(module[len("train.") :]) if module.startswith("train.") else importlib.import_module(module)
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if module.startswith("experiments.") and exc.name == "experiments":
+            from auvsim import console
+
+            return console.error(
+                "auvsim", f"{module} is one of the tools that write docs/; it runs from a checkout of the repository"
+            )
+        raise
     return mod.main(list(prefix) + list(argv))
 
 
@@ -51,8 +52,8 @@ COMMANDS = {
     "navigate": ("auvsim.navigation.navigate", ()),
     "train": ("train.cli", ()),
     "evaluate": ("train.cli", ("evaluate",)),
-    "experiments": ("train.experiments", ()),
-    "statistics": ("train.statistics", ()),
+    "experiments": ("experiments.paper_split", ()),
+    "statistics": ("auvsim.data.statistics", ()),
     "demo": ("train.pipeline", ()),
     "render": ("auvsim.pictures.render", ()),
     "figures": ("auvsim.pictures.figures", ()),

@@ -4,7 +4,7 @@
 
 Prints, measured in this run on random DVL windows of the default shape
 (N = 10 samples × 3 axes, 1 Hz stamps): training throughput of the real
-training loop (`train.loop.fit`: Adam, MSE, paper batch 16, and batch 256) in
+training loop (`auvsim.training.loop.fit`: Adam, MSE, paper batch 16, and batch 256) in
 windows per second, and inference latency of `CNNLSTMEstimator.predict`
 (normalisation and de-normalisation included) per window at batch 1 and per
 batch of 1024, beside the least-squares baseline on the same windows.
@@ -21,8 +21,8 @@ import torch
 
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.estimation.least_squares import LeastSquares
-from train.data import Windows
-from train.loop import TrainConfig, fit
+from auvsim.training.data import Windows
+from auvsim.training.loop import TrainConfig, fit
 
 
 def random_split(m: int, n: int, rng) -> Windows:

@@ -1,11 +1,11 @@
 """Clean folds: the synthetic set rebuilt for each fold from that fold's training trajectories only.
 
-    python -m train.clean_fold 9-10        # one fold; writes runs/clean/f9-10/ and data/clean_9-10.h5
+    python -m experiments.clean_fold 9-10        # one fold; writes runs/clean/f9-10/ and data/clean_9-10.h5
 
 For the fold's eight training trajectories: the DVL calibration (auvsim.calibration.dvl --randomise),
 the Snapir hull/rudder/fin-rate/fin-drag fit to their kinematics (auvsim.calibration.kinematics, a
 2 x 2 x 2 x 2 grid around the full fit's values), a 40-trajectory `snapir_calibrated` set with that DVL section and
-that vehicle, then `train.crossval run` on that fold alone (seed 0, sim-only and fine-tuned CNN-LSTM
+that vehicle, then `experiments.crossval run` on that fold alone (seed 0, sim-only and fine-tuned CNN-LSTM
 and hybrid). The fold's test trajectories are used for nothing but the final scores, so these
 numbers are free of the tuning on Snapir 1-7 that a synthetic set shared by all folds has.
 """

@@ -1,14 +1,14 @@
 """Cross-validated sim-to-real experiments over the Snapir sea trajectories, with the hybrid.
 
-    python -m train.crossval run --synthetic data/snapir_calibrated.h5 --sea data/snapir.h5 \\
+    python -m experiments.crossval run --synthetic data/snapir_calibrated.h5 --sea data/snapir.h5 \\
         --out runs/cv --label vdot_b --seeds 0 1 2 [--efficiency] [--pretrained runs/exp_snapir_calibrated]
-    python -m train.crossval report --out runs/cv --write docs/crossval.md
-    python -m train.crossval amplitude --synthetic data/snapir_calibrated.h5 --out runs/cv --label vdot_b
+    python -m experiments.crossval report --out runs/cv --write docs/crossval.md
+    python -m experiments.crossval amplitude --synthetic data/snapir_calibrated.h5 --out runs/cv --label vdot_b
 
 Folds by trajectory: the sea trajectories are cut into consecutive pairs (1–2, 3–4, …, 9–10);
 each fold tests on one pair and trains on the other eight (the last 20 % of each for
 validation). Per label and seed, once: the CNN-LSTM pre-trained on the synthetic train split
-(or taken from --pretrained, the `train.experiments` run of the same data and seed) and the
+(or taken from --pretrained, the `experiments.paper_split` run of the same data and seed) and the
 hybrid's correction pre-trained on the synthetic residuals. Per fold: least squares with its
 window chosen on the fold's training trajectories, the zero predictor, the sim-only CNN-LSTM
 and hybrid (no sea data), and for n training trajectories (all eight, or with --efficiency the
@@ -34,12 +34,12 @@ from auvsim.data.windows import Windows, load_windows
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
 from auvsim.estimation.interface import load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor, select_ls_window
+from auvsim.training.data import Augmentation, train_val
+from auvsim.training.evaluate import evaluate
+from auvsim.training.hybrid import fit_hybrid
+from auvsim.training.loop import TrainConfig, fit
 
-from .data import Augmentation, train_val
-from .evaluate import evaluate
-from .experiments import finetune_by_validation, load_results
-from .hybrid import fit_hybrid
-from .loop import TrainConfig, fit
+from .paper_split import finetune_by_validation, load_results
 
 SEA_IDS = [f"snapir{k:02d}" for k in range(1, 11)]
 FOLDS = [SEA_IDS[i : i + 2] for i in range(0, 10, 2)]
@@ -208,7 +208,7 @@ def ablation(folders, names, label="vdot_b") -> str:
     ]
     runs = []
     for folder in folders:
-        rows = [r for r in load_results(folder, "train.crossval") if r["label"] == label]
+        rows = [r for r in load_results(folder, "experiments.crossval") if r["label"] == label]
         n = max(r["n_train"] for r in rows)
         runs.append([r for r in rows if r["n_train"] == n])
     # the same seeds and folds for every set: those all of them have finished
@@ -229,7 +229,7 @@ def ablation(folders, names, label="vdot_b") -> str:
 def report(args) -> str:
     folders = args.out
     out = Path(folders[0])
-    rows = load_results(out, "train.crossval")
+    rows = load_results(out, "experiments.crossval")
     names = list(dict.fromkeys(k for r in rows for k in r["rmse"]))
     lines = []
     for label in dict.fromkeys(r["label"] for r in rows):
@@ -299,9 +299,9 @@ def report(args) -> str:
     if args.write:
         Path(args.write).write_text(
             "# Cross-validated sim-to-real results\n\n"
-            f"Written by `python -m train.crossval report --out {' '.join(folders)}"
+            f"Written by `python -m experiments.crossval report --out {' '.join(folders)}"
             f"{' --names ' + ' '.join(args.names) if args.names else ''} --write {args.write}` "
-            "(see the module docstring of train/crossval.py for the protocol; the commands of each run "
+            "(see the module docstring of experiments/crossval.py for the protocol; the commands of each run "
             "are in the docs that cite this file). Vector RMSE in m/s², body FRD, on each fold's test "
             "trajectories; per-fold values are means over seeds.\n\n" + (args.preamble or "") + text + "\n"
         )
@@ -310,7 +310,7 @@ def report(args) -> str:
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train.crossval", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m experiments.crossval", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     for name in ("run", "amplitude"):
         p = sub.add_parser(name)
@@ -329,7 +329,9 @@ def main(argv=None) -> int:
         p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
         p.add_argument("--window", type=int, default=10)
         p.add_argument("--epochs", type=int, default=30)
-        p.add_argument("--pretrained", help="folder of a train.experiments run with pretrain_<label>_s<seed>/model.pt")
+        p.add_argument(
+            "--pretrained", help="folder of a experiments.paper_split run with pretrain_<label>_s<seed>/model.pt"
+        )
         if name == "amplitude":
             p.add_argument("--rough", help="a held-out rougher dataset whose windows are binned by label magnitude")
     p = sub.add_parser("report")

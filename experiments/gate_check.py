@@ -1,9 +1,9 @@
 """Does the hybrid fall back to its least-squares core out of regime? The gate over all axes at once
 against the per-axis gate, on the regime folds' own checkpoints (no retraining).
 
-    python -m train.gate_check --runs out/regimes --seeds 0 1 [--sea ../shared/data/snapir_akit] --write docs/gate_check.md
+    python -m experiments.gate_check --runs out/regimes --seeds 0 1 [--sea ../shared/data/snapir_akit] --write docs/gate_check.md
 
-For each fold of `python -m train.regime_folds run` (its OUT/sS/REGIME/{as_recorded,aligned}/
+For each fold of `python -m experiments.regime_folds run` (its OUT/sS/REGIME/{as_recorded,aligned}/
 {hybrid,hybrid_pretrained}/model.pt) the hybrid as it was trained (one amplitude edge over the
 three axes, `gate_axes` "all", the default) and the same network with the per-axis gate
 (auvsim/estimation/hybrid.py, `gate_axes` "each"), its bound and edges calibrated on the very
@@ -29,9 +29,9 @@ from auvsim.estimation.interface import load_estimator
 from auvsim.estimation.least_squares import LeastSquares
 from auvsim.importers.align import align_dataset
 from auvsim.importers.snapir import import_snapir
+from auvsim.training.data import Augmentation, train_val
+from auvsim.training.evaluate import evaluate
 
-from .data import Augmentation, train_val
-from .evaluate import evaluate
 from .regime_folds import DEFAULT_SEA, REGIMES, SEA, _spec
 
 LOG = console.logger("gate_check")
@@ -180,18 +180,20 @@ def report(data: dict, command: str) -> str:
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train.gate_check", description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", required=True, help="the regime folds' output folder (train.regime_folds run --out)")
+    ap = console.parser(prog="python -m experiments.gate_check", description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--runs", required=True, help="the regime folds' output folder (experiments.regime_folds run --out)"
+    )
     ap.add_argument("--sea", default=str(DEFAULT_SEA), help="Snapir A-KIT folder")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="the folds' seeds to check")
     ap.add_argument("--write", help="markdown file to write (e.g. docs/gate_check.md)")
     args = ap.parse_args(argv)
     if not (Path(args.runs) / "regimes.json").is_file():
         return console.error(
-            "python -m train.gate_check", f"{args.runs}: no regimes.json (run train.regime_folds first)"
+            "python -m experiments.gate_check", f"{args.runs}: no regimes.json (run experiments.regime_folds first)"
         )
     data = run(args)
-    command = "python -m train.gate_check --runs " + args.runs + " --seeds " + " ".join(map(str, args.seeds))
+    command = "python -m experiments.gate_check --runs " + args.runs + " --seeds " + " ".join(map(str, args.seeds))
     text = report(data, command + (f" --write {args.write}" if args.write else ""))
     (Path(args.runs) / "gate_check.json").write_text(json.dumps(data, indent=1))
     if args.write:

@@ -1,8 +1,8 @@
 """Reproduce the experiments of the README (synthetic, sea, data efficiency).
 
-    python -m train.experiments run --synthetic data/paper.h5 --sea data/snapir.h5 \
+    python -m experiments.paper_split run --synthetic data/paper.h5 --sea data/snapir.h5 \
         --out runs/experiments --label vdot_b --seeds 0 1 2
-    python -m train.experiments report --out runs/experiments    # markdown tables
+    python -m experiments.paper_split report --out runs/experiments    # markdown tables
 
 Datasets: `generate.py --preset paper` and `python -m auvsim.importers.snapir` (Snapir
 trajectories 1–7 train, 8–10 test). Per label and seed:
@@ -34,10 +34,9 @@ from auvsim import console, jsonio
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-
-from .data import Augmentation, train_val
-from .evaluate import evaluate
-from .loop import TrainConfig, fit, fit_best_lr
+from auvsim.training.data import Augmentation, train_val
+from auvsim.training.evaluate import evaluate
+from auvsim.training.loop import TrainConfig, finetune_by_validation, fit
 
 SEA_TRAIN = [f"snapir{k:02d}" for k in range(1, 8)]
 
@@ -53,23 +52,6 @@ def _row(res, name):
         "zero": r["zero"]["rmse"],
         "windows": res["windows"],
     }
-
-
-def finetune_by_validation(init, tr, va, seed, epochs, out=None, label=None):
-    """Fine-tune from the checkpoint `init` with the labels renormalised on the new data, the
-    learning rate chosen by validation loss (loop.fit_best_lr); saved to OUT/model.pt when out."""
-
-    def load():
-        est = CNNLSTMEstimator.load(init)
-        est.name = "fine-tuned"
-        return est
-
-    est, lr, h = fit_best_lr(load, tr, va, seed, epochs)
-    if out is not None:
-        Path(out).mkdir(parents=True, exist_ok=True)
-        est.save(Path(out) / "model.pt", history=h, label=label, init=str(init), lr=lr)
-    est.checkpoint_history = h
-    return est, lr
 
 
 def run(args):
@@ -142,7 +124,7 @@ def run(args):
     print(f"wrote {path}")
 
 
-def load_results(folder, tool: str = "train.experiments") -> list:
+def load_results(folder, tool: str = "experiments.paper_split") -> list:
     """All result rows of a run folder: its results_*.json and those of its sub-folders."""
     rows = []
     for p in sorted(Path(folder).glob("**/results_*.json")):
@@ -247,7 +229,7 @@ def report(args) -> str:
     text = "\n\n".join(parts)
     if args.write:
         cmd = (
-            "python -m train.experiments report --out "
+            "python -m experiments.paper_split report --out "
             + " ".join(folders)
             + (" --names " + " ".join(names) if args.names else "")
             + f" --write {args.write}"

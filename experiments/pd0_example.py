@@ -1,6 +1,6 @@
 """Worked example, PD0 file to trained and evaluated estimator; writes docs/real_data.md.
 
-    python -m train.pd0_example --out runs/pd0_example --write docs/real_data.md
+    python -m experiments.pd0_example --out runs/pd0_example --write docs/real_data.md
 
 A user with their own vehicle has PD0 files from the DVL and a reference
 navigation log. To show every step on files anyone can make, the example
@@ -32,7 +32,7 @@ def run(cmd: list[str], log: list) -> None:
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train.pd0_example", description=__doc__.split("\n\n")[0])
+    ap = console.parser(prog="python -m experiments.pd0_example", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="runs/pd0_example")
     ap.add_argument("--write", help="write the report (e.g. docs/real_data.md)")
     ap.add_argument("--seed", type=int, default=0)
@@ -155,7 +155,7 @@ def report(log, res, data) -> str:
     lines = [
         "# From a PD0 file to a trained and evaluated estimator",
         "",
-        "Written by `python -m train.pd0_example --out runs/pd0_example --write docs/real_data.md`",
+        "Written by `python -m experiments.pd0_example --out runs/pd0_example --write docs/real_data.md`",
         "(about a minute on 2 cores). The PD0 files and navigation logs are written from a simulated",
         "dataset so that anyone can repeat every step; with your own vehicle, start at step 3 with",
         "your files and a mapping for your navigation log (`auvsim/importers/mapping.py` documents the",

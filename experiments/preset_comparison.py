@@ -1,6 +1,6 @@
-"""Compare main-job runs over seeds: `python -m train.preset_comparison DIR... --out FILE.md`.
+"""Compare main-job runs over seeds: `python -m experiments.preset_comparison DIR... --out FILE.md`.
 
-Reads each run's OUT/report.json (from `python -m train.pipeline --out OUT --preset P --seed S`)
+Reads each run's OUT/report.json (from `python -m experiments.pipeline --out OUT --preset P --seed S`)
 and writes a markdown table of the Snapir 8-10 test RMSE (vdot_b, m/s²) per preset and scoring
 protocol (as recorded; aligned: every trajectory's DVL timing corrected by its own calibrated
 latency): mean ± std over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM and the hybrids
@@ -18,8 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import console
-
-from .recipe import ROWS, row_key
+from auvsim.training.recipe import ROWS, row_key
 
 
 def main(argv=None) -> int:
@@ -36,8 +35,8 @@ def main(argv=None) -> int:
             return 2
         r = json.loads(p.read_text())
         preset = r.get("preset", "paper")
-        cmds.append(f"python -m train.pipeline --out {d} --preset {preset} --seed {r['seed']}")
-        # a report of the two-protocol job (train/recipe.py), or an older one: as recorded only
+        cmds.append(f"python -m experiments.pipeline --out {d} --preset {preset} --seed {r['seed']}")
+        # a report of the two-protocol job (auvsim/training/recipe.py), or an older one: as recorded only
         protocols = r.get("protocols") or {"as recorded": {"sea_test": r["sea_test"]}}
         for protocol, pr in protocols.items():
             col = f"{preset}, {protocol}"
@@ -48,7 +47,7 @@ def main(argv=None) -> int:
     lines = [
         "# Main job by preset and protocol (Snapir 8-10, vdot_b RMSE m/s², mean ± std over seeds)",
         "",
-        "Made by `python -m train.preset_comparison " + " ".join(args.runs) + f" --out {args.out}` from:",
+        "Made by `python -m experiments.preset_comparison " + " ".join(args.runs) + f" --out {args.out}` from:",
         "",
     ]
     lines += [f"    {c}" for c in cmds] + [

@@ -1,18 +1,18 @@
-"""Leave-one-regime-out folds on Snapir 1-10: `python -m train.regime_folds run --out runs/regimes --seeds 0`.
+"""Leave-one-regime-out folds on Snapir 1-10: `python -m experiments.regime_folds run --out runs/regimes --seeds 0`.
 
-    python -m train.regime_folds run --out runs/regimes --seeds 0 1 2 [--sea ../shared/data/snapir_akit]
-    python -m train.regime_folds report --out runs/regimes --write docs/regime_folds.md
+    python -m experiments.regime_folds run --out runs/regimes --seeds 0 1 2 [--sea ../shared/data/snapir_akit]
+    python -m experiments.regime_folds report --out runs/regimes --write docs/regime_folds.md
 
 Regimes are defined from the recordings themselves by rules fixed in REGIMES (turning
 intensity, nearness to the surface, vertical-acceleration energy, DVL lead), each a set of
 whole 400 s trajectories; a trajectory may belong to several. Each fold tests on one regime
 and trains on every other trajectory of 1-10 (the last 20 % of each for validation), so
 the regime is unseen in training, in validation and in the synthetic set: per fold the
-synthetic set is rebuilt from the fold's training trajectories only, as train/clean_fold.py
+synthetic set is rebuilt from the fold's training trajectories only, as experiments/clean_fold.py
 does — the `snapir_calibrated` preset with its [dvl] section from `auvsim calibrate
 --randomise` of those trajectories and (unless --no-refit-vehicle) the Snapir
 hull/rudder/fin fit (auvsim.calibration.kinematics, a 2 x 2 x 2 x 2 grid, FIT_TRAJECTORIES
-simulated per candidate) to their kinematics; TRAJECTORIES x 400 s. Then the main job's recipe (train/recipe.py) for both
+simulated per candidate) to their kinematics; TRAJECTORIES x 400 s. Then the main job's recipe (auvsim/training/recipe.py) for both
 protocols side by side: as recorded, and aligned (each trajectory's DVL moved by its own
 calibrated latency, auvsim align; the synthetic set by its known latencies). Every fold
 reports zero, least squares with its window chosen on the fold's training trajectories, the
@@ -39,9 +39,8 @@ from auvsim.data.generate import generate
 from auvsim.data.reader import open_dataset
 from auvsim.importers.align import align_dataset
 from auvsim.importers.snapir import import_snapir
+from auvsim.training.recipe import PROTOCOLS, ROWS, row_key, run_protocols
 from auvsim.vehicles.loader import resolve_vehicle_path
-
-from .recipe import PROTOCOLS, ROWS, row_key, run_protocols
 
 LOG = console.logger("regimes")
 DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
@@ -56,7 +55,7 @@ REGIMES = {
     "heave": ("vdot_z_std_mps2", ">", 0.03, "vertical acceleration std above 0.03 m/s²"),
     "short DVL lead": ("dvl_lead_s", "<", 1.0, "the DVL leads its labels by less than 1 s"),
 }
-RUDDER0 = ["1.13154", "0.5", "-2.75"]  # as train/clean_fold.py
+RUDDER0 = ["1.13154", "0.5", "-2.75"]  # as experiments/clean_fold.py
 
 
 def features(sea_path, cal: dict) -> dict:
@@ -192,10 +191,10 @@ def report(args) -> int:
     lines = [
         "# Leave-one-regime-out folds on Snapir 1-10 (vdot_b RMSE, m/s², mean ± std over seeds)",
         "",
-        f"Made by `python -m train.regime_folds run --out {args.out} --seeds {' '.join(map(str, seeds))}` and "
-        f"`python -m train.regime_folds report --out {args.out} --write {args.write}`.",
+        f"Made by `python -m experiments.regime_folds run --out {args.out} --seeds {' '.join(map(str, seeds))}` and "
+        f"`python -m experiments.regime_folds report --out {args.out} --write {args.write}`.",
         "",
-        "Each fold tests on one regime's trajectories and trains on all the others (train/regime_folds.py: the "
+        "Each fold tests on one regime's trajectories and trains on all the others (experiments/regime_folds.py: the "
         "synthetic set rebuilt from the fold's training trajectories only). *As recorded*: the files as they are; "
         "*aligned*: each trajectory's DVL moved by its own calibrated latency (one number per 400 s trajectory, "
         "the test trajectories' included). The oracle window is chosen on the test trajectories themselves.",
@@ -247,7 +246,7 @@ def report(args) -> int:
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train.regime_folds", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m experiments.regime_folds", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("run", help="train and score every regime fold")
     p.add_argument("--out", required=True, help="output folder (folds already done there are kept)")

@@ -1,4 +1,4 @@
-"""What moves a training result between runs and machines: `python -m train.reproducibility --write docs/reproducibility.md`.
+"""What moves a training result between runs and machines: `python -m experiments.reproducibility --write docs/reproducibility.md`.
 
 Trains two of the main job's models, seed 0, 30 epochs, and scores them on Snapir 8-10, once
 per setting, each in a fresh process: the sea-only CNN-LSTM (Snapir 1-7, validation on the
@@ -44,11 +44,10 @@ def train_one(sea_path: str, syn_path: str, out: str, threads: int) -> dict:
     from auvsim.data.reader import open_dataset
     from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
     from auvsim.estimation.least_squares import select_ls_window
-
-    from .data import Augmentation, train_val
-    from .evaluate import evaluate
-    from .hybrid import fit_hybrid
-    from .loop import TrainConfig, fit
+    from auvsim.training.data import Augmentation, train_val
+    from auvsim.training.evaluate import evaluate
+    from auvsim.training.hybrid import fit_hybrid
+    from auvsim.training.loop import TrainConfig, fit
 
     with open_dataset(syn_path) as syn:
         tr, va = train_val(syn, 10, "vdot_b", seed=0)
@@ -70,7 +69,7 @@ def train_one(sea_path: str, syn_path: str, out: str, threads: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = console.parser(prog="python -m train.reproducibility", description=__doc__.splitlines()[0])
+    ap = console.parser(prog="python -m experiments.reproducibility", description=__doc__.splitlines()[0])
     ap.add_argument("--sea", default=str(DEFAULT_SEA), help="Snapir A-KIT folder")
     ap.add_argument("--write", help="markdown file to write (e.g. docs/reproducibility.md)")
     ap.add_argument("--one", nargs=4, metavar=("SEA_H5", "SYN_H5", "OUT", "THREADS"), help=argparse_hidden())
@@ -110,7 +109,7 @@ def main(argv=None) -> int:
     lines = [
         "# What moves a training result (sea-only CNN-LSTM, Snapir 1-7 -> 8-10, vdot_b, seed 0)",
         "",
-        f"Made by `python -m train.reproducibility --write {args.write}` (torch {rows[0][1]['torch']}, "
+        f"Made by `python -m experiments.reproducibility --write {args.write}` (torch {rows[0][1]['torch']}, "
         "each setting a fresh process).",
         "",
         "| setting | torch kernels | sea-only RMSE 8-10 [m/s²] | vs reference | its max weight difference "

@@ -42,23 +42,25 @@ LAYERS = [
     "auvsim.navigation",
     "auvsim.stress",
     "auvsim.pictures",
-    "train",
+    "auvsim.training",
     "auvsim.cli",
-    "train.pd0_example",
+    "train",  # the design card's entry to auvsim.training
+    "experiments",  # the tools that write docs/
+    "experiments.pd0_example",
 ]  # the worked example drives the auvsim command
 #: torch is imported only in these stages
-TORCH = ("auvsim.estimation", "train")
+TORCH = ("auvsim.estimation", "auvsim.training", "train", "experiments")
 
 
 def _modules():
-    for p in sorted([*(ROOT / "auvsim").rglob("*.py"), *(ROOT / "train").rglob("*.py")]):
+    for p in sorted(q for d in ("auvsim", "train", "experiments") for q in (ROOT / d).rglob("*.py")):
         rel = p.relative_to(ROOT).with_suffix("").parts
         name = ".".join(rel[:-1] if rel[-1] == "__init__" else rel)
         yield name, p
 
 
 def _imports(name: str, path: Path):
-    """(line, imported module) for every auvsim/train import of one module, relative ones resolved."""
+    """(line, imported module) for every auvsim/train/experiments import of one module, relative ones resolved."""
     pkg = name if path.name == "__init__.py" else name.rpartition(".")[0]
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):

@@ -57,7 +57,7 @@ def test_wheel_holds_the_vehicles_and_no_top_level_train(installed):
     site, elsewhere, env = installed
     assert (site / "auvsim" / "models_xml" / "snapir_a18d" / "snapir_a18d.xml").exists()
     assert (site / "auvsim" / "models_xml" / "remus100_fossen" / "README.md").exists()
-    assert not (site / "train").exists()
+    assert not (site / "train").exists() and not (site / "experiments").exists()
     assert (site / "auvsim" / "training" / "pipeline.py").exists()
     assert (site / "auvsim" / "guidance" / "missions" / "survey.toml").exists()
     assert (site / "bin" / "auvsim").exists()
@@ -91,10 +91,14 @@ def test_installed_auvsim_generates_a_dataset_from_another_directory(installed):
 
 
 def test_installed_training_runs_as_a_module_from_another_directory(installed):
-    """`python -m auvsim.training` is train/ installed: its entry imports its own package, not `train`."""
+    """`python -m auvsim.training` runs from an install; `auvsim experiments`, a tool of the checkout's
+    experiments/, says so instead of a traceback."""
     site, elsewhere, env = installed
     r = subprocess.run(
         [sys.executable, "-m", "auvsim.training", "--help"], cwd=elsewhere, env=env, capture_output=True, text=True
     )
     assert r.returncode == 0, r.stderr
     assert "pretrain" in r.stdout and "finetune" in r.stdout
+    code = "from auvsim.cli import main; raise SystemExit(main(['experiments', 'report']))"
+    r = subprocess.run([sys.executable, "-c", code], cwd=elsewhere, env=env, capture_output=True, text=True)
+    assert r.returncode == 2 and "runs from a checkout" in r.stderr and "Traceback" not in r.stderr

@@ -1,6 +1,7 @@
-"""Training and evaluation of acceleration estimators (pre-train on synthetic, fine-tune on sea data).
+"""The design card's train/: an entry to auvsim.training, where training lives (installed with the package).
 
-Training (loop, data, hybrid), evaluation and the documented experiments (experiments, crossval,
-statistics, preset_comparison, clean_fold); `pipeline` is the main job (`auvsim demo`). Installed as
-`auvsim.training`; in a checkout it is the top-level `train` package (`python -m train`).
+    python -m train pretrain|finetune|evaluate ...   # the same as python -m auvsim.training ...
+
+The tools that write the reports in docs/ (experiments, cross-validation, regime folds) are in
+experiments/.
 """

@@ -1,8 +1,7 @@
-"""python -m train {pretrain,finetune,evaluate} in a checkout, python -m auvsim.training ... when
-installed (train/ installs as auvsim.training) — see cli.py."""
+"""python -m train ...: auvsim.training's command line (auvsim/training/cli.py)."""
 
 import sys
 
-from .cli import main
+from auvsim.training.cli import main
 
 sys.exit(main())

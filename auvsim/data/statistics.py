@@ -1,6 +1,6 @@
 """Motion statistics of a dataset: speed, acceleration and turn-rate distributions.
 
-    python -m train.statistics data/paper.h5 data/snapir.h5 [--label-source central_difference]
+    python -m auvsim.data.statistics data/paper.h5 data/snapir.h5 [--label-source central_difference]
 
 Used to check that the synthetic preset covers the sea data's motion. Per
 dataset, over all trajectories, at the DVL stamps: surge speed (m/s), the two

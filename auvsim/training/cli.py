@@ -1,8 +1,8 @@
 """Command line: pretrain (train from scratch), finetune (from a checkpoint), evaluate.
 
-python -m train pretrain --data synth.h5 --out runs/NAME [--label vdot_b] [--window 10] [--seed 0]
-python -m train finetune --init runs/NAME/model.pt --data sea.h5 --out runs/NAME2 [--lr 1e-4] [--freeze]
-python -m train evaluate --model runs/NAME2/model.pt [--model ...] --data sea.h5 --split test
+python -m auvsim.training pretrain --data synth.h5 --out runs/NAME [--label vdot_b] [--window 10] [--seed 0]
+python -m auvsim.training finetune --init runs/NAME/model.pt --data sea.h5 --out runs/NAME2 [--lr 1e-4] [--freeze]
+python -m auvsim.training evaluate --model runs/NAME2/model.pt [--model ...] --data sea.h5 --split test
 """
 
 from __future__ import annotations

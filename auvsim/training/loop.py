@@ -144,3 +144,20 @@ def fit_best_lr(make, train: Windows, val: Windows, seed: int, epochs: int, lrs=
         if best is None or min(h["val_loss"]) < best[0]:
             best = (min(h["val_loss"]), est, lr, h)
     return best[1:]
+
+
+def finetune_by_validation(init, tr, va, seed, epochs, out=None, label=None):
+    """Fine-tune from the checkpoint `init` with the labels renormalised on the new data, the
+    learning rate chosen by validation loss (loop.fit_best_lr); saved to OUT/model.pt when out."""
+
+    def load():
+        est = CNNLSTMEstimator.load(init)
+        est.name = "fine-tuned"
+        return est
+
+    est, lr, h = fit_best_lr(load, tr, va, seed, epochs)
+    if out is not None:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        est.save(Path(out) / "model.pt", history=h, label=label, init=str(init), lr=lr)
+    est.checkpoint_history = h
+    return est, lr

@@ -1,6 +1,6 @@
 """The main job: synthetic data -> pre-train -> evaluate -> (Snapir found) fine-tune -> evaluate.
 
-    python -m train.pipeline --out out/pipeline [--sea ../shared/data/snapir_akit] [--trajectories 16]
+    python -m auvsim.training.pipeline --out out/pipeline [--sea ../shared/data/snapir_akit] [--trajectories 16]
 
 Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
   0. simulate the default mission and plot it (auvsim.pictures.mission_plot);
@@ -10,7 +10,7 @@ Steps, all seeded (seed 0), label d/dt of body velocity unless --label:
      its aligned copy (each trajectory's DVL moved by its known latency);
   2. if the Snapir data is found: import it (1–7 train, 8–10 test), calibrate every
      trajectory on its own (auvsim calibrate) and align each by its own latency (auvsim align);
-  3. the two protocols side by side, one process each (train/recipe.py): *as recorded* and
+  3. the two protocols side by side, one process each (auvsim/training/recipe.py): *as recorded* and
      *aligned*, each pre-training the CNN-LSTM and the hybrid on its synthetic set, evaluating
      on the synthetic test split, then (sea data found) training a sea-only model, fine-tuning
      both pre-trained models on 1–7 (learning rate by validation loss) and evaluating all of
@@ -129,7 +129,7 @@ def run(args) -> int:
     text = "\n\n".join(f"### {name}\n\n```\n{t}\n```" for name, t in tables)
     (out / "report.md").write_text(
         f"# auvsim pipeline (preset {args.preset}, seed {seed}, label {args.label})\n\n"
-        f"Made by `python -m train.pipeline --out {out} --preset {args.preset} --seed {seed}`"
+        f"Made by `python -m auvsim.training.pipeline --out {out} --preset {args.preset} --seed {seed}`"
         f" in {report['wall_s']:.0f} s.\n\n{_recipe(args, report)}\n\n{text}\n\n{_figures(out)}\n"
     )
     (out / "report.json").write_text(jsonio.dumps(report, indent=2))

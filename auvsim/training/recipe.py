@@ -29,9 +29,8 @@ from auvsim.estimation.least_squares import select_ls_window
 
 from .data import Augmentation, train_val
 from .evaluate import evaluate, save, table
-from .experiments import finetune_by_validation
 from .hybrid import fit_hybrid
-from .loop import TrainConfig, fit
+from .loop import TrainConfig, finetune_by_validation, fit
 
 #: the scoring protocols of sea data: the files as recorded, and with their DVL timing aligned
 PROTOCOLS = ("as recorded", "aligned")

@@ -1,5 +1,5 @@
 """The hybrid estimator: least squares plus a bounded correction that fades outside the
-training range (auvsim/estimation/hybrid.py), and the cross-validation report (train/crossval.py)."""
+training range (auvsim/estimation/hybrid.py), and the cross-validation report (experiments/crossval.py)."""
 
 from __future__ import annotations
 
@@ -133,7 +133,7 @@ def test_checkpoint_round_trip(tmp_path):
 
 
 def test_crossval_report_counts_folds_against_least_squares(tmp_path):
-    from train.crossval import main
+    from experiments.crossval import main
 
     rows = []
     for seed in (0, 1):

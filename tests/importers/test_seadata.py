@@ -177,7 +177,7 @@ def test_heading_rotates_body_velocity(tmp_path):
 def test_sea_heave_acceleration_lies_in_the_wave_band(sea):
     """The finding behind the README's sim-to-real analysis: most heave-acceleration power
     at sea sits at periods of 4-8 s (waves), not at the shortest periods (noise)."""
-    from train.statistics import motion_statistics
+    from auvsim.data.statistics import motion_statistics
 
     frac = motion_statistics(sea.path)["vdot_b_power_fraction"]
     assert frac["4-8 s"][2] > 0.5

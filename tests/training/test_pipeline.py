@@ -8,8 +8,8 @@ import json
 import pytest
 
 from auvsim.estimation.interface import load_estimator
+from auvsim.training.pipeline import main
 from tests.helpers_recording import write_snapir_like_folder
-from train.pipeline import main
 
 LEADS = [-1.5, -1.4, -1.5, -1.45, -0.5, -0.6, -1.5, -1.4, -1.5, -1.45]
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 
 from auvsim.calibration.dvl import calibrate
+from auvsim.training.cli import main
 from tests.helpers_recording import write_recording
-from train.cli import main
 
 LEADS = {"rec01": -2.0, "rec02": -2.0, "rec03": -2.0, "rec04": -2.0}
 SPLITS = {"rec01": "train", "rec02": "train", "rec03": "test", "rec04": "test"}

@@ -1,4 +1,4 @@
-"""Regime features of the leave-one-regime-out folds (train/regime_folds.py) against a hand-built recording."""
+"""Regime features of the leave-one-regime-out folds (experiments/regime_folds.py) against a hand-built recording."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from auvsim.calibration.dvl import calibrate
+from experiments.regime_folds import REGIMES, features, regimes
 from tests.helpers_recording import write_recording
-from train.regime_folds import REGIMES, features, regimes
 
 
 def test_features_and_regimes_of_a_hand_built_recording(tmp_path):

@@ -1,9 +1,9 @@
-"""Band-power fractions of train.statistics against sinusoids of known period."""
+"""Band-power fractions of auvsim.data.statistics against sinusoids of known period."""
 
 import numpy as np
 import pytest
 
-from train.statistics import band_power_fractions
+from auvsim.data.statistics import band_power_fractions
 
 
 def test_sinusoids_land_in_their_period_band():

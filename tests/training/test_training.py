@@ -11,10 +11,10 @@ from auvsim.data.config import load_preset
 from auvsim.data.reader import open_dataset
 from auvsim.data.windows import Windows
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from train.cli import main as train_main
-from train.data import Augmentation, train_val
-from train.evaluate import evaluate, table
-from train.loop import TrainConfig, fit
+from auvsim.training.cli import main as train_main
+from auvsim.training.data import Augmentation, train_val
+from auvsim.training.evaluate import evaluate, table
+from auvsim.training.loop import TrainConfig, fit
 
 
 @pytest.fixture(scope="module")
@@ -212,9 +212,9 @@ def test_cli_pretrain_finetune_evaluate(small, tmp_path, capsys):
 
 
 def test_bad_inputs_give_clear_errors(tmp_path, capsys):
-    from train.experiments import main as experiments_main
-    from train.pipeline import main as pipeline_main
-    from train.statistics import main as statistics_main
+    from auvsim.data.statistics import main as statistics_main
+    from auvsim.training.pipeline import main as pipeline_main
+    from experiments.paper_split import main as experiments_main
 
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"not a checkpoint")
@@ -248,7 +248,7 @@ def test_metrics_correlation_against_numpy():
 
 
 def test_mask_channel_model_estimates_across_gaps_and_abstains_on_empty_windows(small, tmp_path):
-    from train.data import drop_samples, load_windows
+    from auvsim.training.data import drop_samples, load_windows
 
     out = tmp_path / "mask"
     assert (
