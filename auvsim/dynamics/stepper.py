@@ -35,8 +35,10 @@ from auvsim import jitcache
 from auvsim.dynamics import passive_callback
 from auvsim.dynamics.kernel import first_bad_vehicle, slew_fins
 from auvsim.dynamics.passive_callback import CAPTURE
-from auvsim.environment.waves import wave_step_kernel
+from auvsim.dynamics.truth import TruthRows
+from auvsim.environment.waves import wave_step
 from auvsim.frames_jit import mj_pos_to_ned
+from auvsim.sensors.common import Tap
 
 
 def _libmujoco() -> ctypes.CDLL:
@@ -85,6 +87,7 @@ MuJoCoArrays = namedtuple("MuJoCoArrays", "qpos qvel ctrl act")
 StepWorld = namedtuple("StepWorld", "call mj table waves fin_step fin_target dt out")
 #: the divergence check's bounds: max speed² [m²/s²] and max rate² [rad²/s²]
 Limits = namedtuple("Limits", "max_speed2 max_rate2")
+_NO_NORMALS = np.zeros((0, 0, 2))  # a constant current's normals: none
 #: the ocean current over one call (OceanCurrent.step: v = φ v + (1 − φ) v̄ + kick z): v_ned [N, 3]
 #: m/s (updated in place), whether it varies, φ [N, 1], base = (1 − φ) v̄ [N, 2], kick [N, 1], the
 #: normals z [N, block, 2] and the first of their columns to use
@@ -135,10 +138,7 @@ def advance(world, limits, current, n_steps, t, truth_rows, truth, tap_rows, tap
                     h += current.kick[i, 0] * z[i, a]
                     v_ned[i, a] = h
         if ws.active:
-            wave_step_kernel(
-                qpos, qvel, t + half, half, ws.amp, ws.omega, ws.k, ws.dir_ne, ws.phase, ws.M_a, ws.m_disp, ws.r_b,
-                v_ned, ws.wrench_ext, ws.water_out, ws.wrench_out,
-            )  # fmt: skip
+            wave_step(qpos, qvel, t + half, half, ws, v_ned)
         if world.fin_step > 0:
             slew_fins(ctrl, world.fin_target, world.fin_step)
         if capture:
@@ -194,8 +194,55 @@ def _tap_evaluation(tap, row, out):
                 tap.nu_dot[row, i, a] = out.nu_dot[i, a]
 
 
+class Advancer:
+    """World.advance over a plan of steps (World.advancer): the compiled stepper's arguments and the
+    plan's rows, checked against the buffers once (compiled code does not check bounds)."""
+
+    def __init__(self, world, truth_rows, truth: tuple, tap_rows, taps: tuple):
+        truth_rows = np.asarray(truth_rows, np.int64)
+        tap_rows = np.asarray(tap_rows, np.int64).reshape(len(taps), -1)
+        if truth_rows.ndim != 1 or tap_rows.shape[1] != len(truth_rows):
+            raise ValueError(f"World.advance: need {len(truth_rows)} truth rows and {len(truth_rows)} rows per tap")
+        for rows, buffers in ((truth_rows, truth), *zip(tap_rows, taps)):
+            top = int(rows.max()) if rows.size else -1
+            kept = [b for b in buffers if len(b)]  # a tap's fields of length 0 are not written
+            if top >= 0 and any(len(b) <= top or (b.ndim > 1 and b.shape[1] != world.n) for b in kept):
+                raise ValueError(f"World.advance: row {top} or {world.n} vehicles do not fit the buffers")
+        self.world = world
+        self.truth_rows, self.tap_rows = truth_rows, tap_rows
+        self.truth, self.taps = TruthRows(*truth), tuple(Tap(*tap) for tap in taps)  # named for the stepper
+        self.static = world._advance_args()
+
+    def __call__(self, j0: int, j1: int) -> None:
+        """Steps j0..j1-1 of the plan. Raises SimulationDiverged like World.step."""
+        if not 0 <= j0 <= j1 <= len(self.truth_rows):
+            raise ValueError(f"World.advance: steps {j0}..{j1} are outside the plan's {len(self.truth_rows)}")
+        w = self.world
+        d, cur = w.data, w.current
+        phi, base, kick = cur.coefficients(w.dt)
+        limits = Limits(w.max_speed_mps**2, w.max_rate_rps**2)
+        j = j0
+        while j < j1:
+            if cur.varying:
+                normals, row0, k = cur.normals.rows(j1 - j)
+            else:
+                normals, row0, k = _NO_NORMALS, 0, j1 - j
+            current = CurrentStep(cur.v_ned, cur.varying, phi, base, kick, normals, row0)
+            done, t, diverged = advance(
+                self.static, limits, current, k, d.time,
+                self.truth_rows[j : j + k], self.truth, self.tap_rows[:, j : j + k], self.taps,
+            )  # fmt: skip
+            if cur.varying:
+                cur.normals.take(done)
+            if t != d.time:
+                raise RuntimeError(f"compiled stepping lost MuJoCo's time: {t!r} against {d.time!r}")
+            if diverged >= 0:
+                w._check()
+            j += k
+
+
 # numba's cache keys advance on this file only; it inlines these functions and passive_callback's CAPTURE
 jitcache.depends_on(_tap_pose, mj_pos_to_ned)
 jitcache.depends_on(
-    advance, _tap_pose, _tap_evaluation, first_bad_vehicle, slew_fins, wave_step_kernel, mj_pos_to_ned, passive_callback
+    advance, _tap_pose, _tap_evaluation, first_bad_vehicle, slew_fins, wave_step, mj_pos_to_ned, passive_callback
 )

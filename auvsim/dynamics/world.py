@@ -29,17 +29,14 @@ from auvsim.dynamics import passive_callback, stepper
 from auvsim.dynamics.hydrodynamics import HydroModel
 from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params, slew_fins
 from auvsim.dynamics.passive_callback import Captured, ForcingArrays
-from auvsim.dynamics.truth import TruthRows
 from auvsim.environment.current import CurrentConfig, OceanCurrent
 from auvsim.environment.seabed import Seabed, SeabedConfig
-from auvsim.environment.waves import WaveConfig, WaveField, WaveStep, wave_step_kernel
+from auvsim.environment.waves import WaveConfig, WaveField, WaveStep, wave_step
 from auvsim.frames_jit import mj_kinematics
-from auvsim.sensors.common import Tap
 from auvsim.vehicles.loader import Vehicle, load_vehicle
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
-_NO_NORMALS = np.zeros((0, 0, 2))  # World.advance with a constant current
 
 
 # MuJoCo's passive callback is process-global. The compiled one
@@ -479,7 +476,7 @@ class World:
             raise ValueError(f"World.advance: need {n_steps} truth rows and {n_steps} rows per tap")
         self.advancer(truth_rows, truth, tap_rows, taps)(0, n_steps)
 
-    def advancer(self, truth_rows, truth: tuple, tap_rows, taps: tuple) -> "Advancer":
+    def advancer(self, truth_rows, truth: tuple, tap_rows, taps: tuple) -> stepper.Advancer:
         """`advance` over a plan of steps: the rows of every step (truth_rows [K], tap_rows [taps, K])
         and the buffers, checked once; advancer(j0, j1) then steps j0..j1-1 of the plan (simulate.run
         calls it between the controller's steps, with no per-call checks to pay)."""
@@ -487,7 +484,7 @@ class World:
             raise RuntimeError("World.advance needs callback='compiled' and the forcing on")
         if not self._installed:
             raise RuntimeError("World.advance runs inside World.stepping()")
-        return Advancer(self, truth_rows, truth, tap_rows, taps)
+        return stepper.Advancer(self, truth_rows, truth, tap_rows, taps)
 
     def _advance_args(self) -> stepper.StepWorld:
         """advance's arguments that stay the same for the World's life (fixed-address arrays), built once."""
@@ -521,25 +518,9 @@ class World:
     def _update_waves(self):
         """Water velocity and wave wrench for the coming step, at its middle (see class doc);
         compiled (waves.wave_step_kernel), equal to the numpy WaveField.kinematics + wave_wrench."""
-        f, half = self.waves, 0.5 * self.dt
-        wave_step_kernel(
-            self.data.qpos[self._qpos_slice],
-            self.data.qvel[self._qvel_slice],
-            self.time + half,
-            half,
-            f.amp_m,
-            f.omega,
-            f.k,
-            f.dir_ne,
-            f.phase,
-            self._M_a,
-            self._m_disp,
-            self._r_b,
-            self.current.v_ned,
-            self.external_wrench_b,
-            self.water_ned,
-            self._wrench_total,
-        )
+        half = 0.5 * self.dt
+        qpos, qvel = self.data.qpos[self._qpos_slice], self.data.qvel[self._qvel_slice]
+        wave_step(qpos, qvel, self.time + half, half, self._advance_args().waves, self.current.v_ned)
 
     def _check(self):
         i = first_bad_vehicle(
@@ -557,50 +538,3 @@ class World:
                 f"euler_deg = {eul}, v_b = {v_b[i]} m/s, w_b = {w_b[i]} rad/s, "
                 f"actuators = {self.data.act.reshape(self.n, 3)[i]}",
             )
-
-
-class Advancer:
-    """World.advance over a plan of steps (World.advancer): the compiled stepper's arguments and the
-    plan's rows, checked against the buffers once (compiled code does not check bounds)."""
-
-    def __init__(self, world: World, truth_rows, truth: tuple, tap_rows, taps: tuple):
-        truth_rows = np.asarray(truth_rows, np.int64)
-        tap_rows = np.asarray(tap_rows, np.int64).reshape(len(taps), -1)
-        if truth_rows.ndim != 1 or tap_rows.shape[1] != len(truth_rows):
-            raise ValueError(f"World.advance: need {len(truth_rows)} truth rows and {len(truth_rows)} rows per tap")
-        for rows, buffers in ((truth_rows, truth), *zip(tap_rows, taps)):
-            top = int(rows.max()) if rows.size else -1
-            kept = [b for b in buffers if len(b)]  # a tap's fields of length 0 are not written
-            if top >= 0 and any(len(b) <= top or (b.ndim > 1 and b.shape[1] != world.n) for b in kept):
-                raise ValueError(f"World.advance: row {top} or {world.n} vehicles do not fit the buffers")
-        self.world = world
-        self.truth_rows, self.tap_rows = truth_rows, tap_rows
-        self.truth, self.taps = TruthRows(*truth), tuple(Tap(*tap) for tap in taps)  # named for the stepper
-        self.static = world._advance_args()
-
-    def __call__(self, j0: int, j1: int) -> None:
-        """Steps j0..j1-1 of the plan. Raises SimulationDiverged like World.step."""
-        if not 0 <= j0 <= j1 <= len(self.truth_rows):
-            raise ValueError(f"World.advance: steps {j0}..{j1} are outside the plan's {len(self.truth_rows)}")
-        w = self.world
-        d, cur = w.data, w.current
-        phi, base, kick = cur.coefficients(w.dt)
-        limits = stepper.Limits(w.max_speed_mps**2, w.max_rate_rps**2)
-        j = j0
-        while j < j1:
-            if cur.varying:
-                normals, row0, k = cur.normals.rows(j1 - j)
-            else:
-                normals, row0, k = _NO_NORMALS, 0, j1 - j
-            current = stepper.CurrentStep(cur.v_ned, cur.varying, phi, base, kick, normals, row0)
-            done, t, diverged = stepper.advance(
-                self.static, limits, current, k, d.time,
-                self.truth_rows[j : j + k], self.truth, self.tap_rows[:, j : j + k], self.taps,
-            )  # fmt: skip
-            if cur.varying:
-                cur.normals.take(done)
-            if t != d.time:
-                raise RuntimeError(f"compiled stepping lost MuJoCo's time: {t!r} against {d.time!r}")
-            if diverged >= 0:
-                w._check()
-            j += k

@@ -252,4 +252,14 @@ def wave_step_kernel(
         wrench_out[i, 5] += r_b[0] * f[1] - r_b[1] * f[0]
 
 
+@numba.njit(cache=True, error_model="numpy")
+def wave_step(qpos, qvel, t_mid, half_dt, ws, current_ned):
+    """wave_step_kernel with its fixed arguments by name (ws: WaveStep) and the current NED [N, 3] m/s."""
+    wave_step_kernel(
+        qpos, qvel, t_mid, half_dt, ws.amp, ws.omega, ws.k, ws.dir_ne, ws.phase, ws.M_a, ws.m_disp, ws.r_b,
+        current_ned, ws.wrench_ext, ws.water_out, ws.wrench_out,
+    )  # fmt: skip
+
+
 jitcache.depends_on(wave_step_kernel, mj_body_rotation)  # numba's cache would not see an edit of frames_jit
+jitcache.depends_on(wave_step, wave_step_kernel)
