@@ -5,6 +5,7 @@
     auvsim import snapir --out data/snapir.h5                sea data (Snapir A-KIT layout)
     auvsim import pd0 FILE.000 --out X.h5 [--reference nav.csv --mapping map.toml]   RDI PD0 DVL logs
     auvsim import csv DIR --mapping map.toml --out X.h5      CSV logs through a column mapping
+    auvsim import rosbag BAG --mapping map.toml --out X.h5   ROS 1/2 bags (DVL, Odometry, Imu, depth topics)
     auvsim validate remus100_fossen                          open-loop validation figures (JSON)
     auvsim calibrate --data data/snapir.h5 --trajectories 1-7 --out out/cal
     auvsim align --data data/snapir.h5 --calibration out/cal/calibration.json --out data/snapir_aligned.h5
@@ -20,7 +21,7 @@
 `auvsim --version` prints the version; `auvsim COMMAND --help` shows each command's options and defaults; every
 command takes -v (more messages) and -q (warnings only, no progress display).
 The `python -m` entry points (auvsim.dynamics.validate, auvsim.calibration.dvl,
-auvsim.stress, train, ...) remain as aliases.
+auvsim.stress, auvsim.training, ...) remain as aliases.
 """
 
 from __future__ import annotations
@@ -58,7 +59,12 @@ COMMANDS = {
     "render": ("auvsim.pictures.render", ()),
     "figures": ("auvsim.pictures.figures", ()),
 }
-IMPORTERS = {"snapir": "auvsim.importers.snapir", "pd0": "auvsim.importers.pd0", "csv": "auvsim.importers.csv"}
+IMPORTERS = {
+    "snapir": "auvsim.importers.snapir",
+    "pd0": "auvsim.importers.pd0",
+    "csv": "auvsim.importers.csv",
+    "rosbag": "auvsim.importers.rosbag",
+}
 
 
 def main(argv=None) -> int:
