@@ -21,8 +21,12 @@ velocity), applied here once.
 Frames. Beam coordinates go to the instrument frame (X, Y, Z) by least squares with
 the Janus geometry (PD0Reading.beam_to_instrument, RDI's transformation; 3 or 4 valid
 beams); earth coordinates (east, north, up) to the instrument frame with the
-attitude matrix dolfyn uses for RDI files (tested against its orientmat); ship
-coordinates are refused. The instrument frame goes to the DVL frame with
+attitude matrix dolfyn uses for RDI files (tested against its orientmat); ship coordinates
+(starboard, forward, up: the instrument frame turned by the heading alignment EA and, where the
+EX command's "use tilts" is set, levelled by pitch and roll) to the instrument frame with the same
+matrix for heading EA and the tilts where they were applied (tested against dolfyn's ship-to-earth
+rotation). For a DVL on an AUV the ship frame is the vehicle's when EA is the mounting's heading
+offset; the ship axes are levelled, hence the tilts undone. The instrument frame goes to the DVL frame with
 --inst-to-dvl (row-major 3x3), by default x = Y, y = X, z = −Z: beam 3 forward and
 Z up for a downward-looking instrument, RDI's convention. That mapping is an
 assumption about how the instrument sits on the vehicle: check it on a straight
@@ -79,11 +83,43 @@ def attitude_matrix(heading_deg, pitch_deg, roll_deg) -> np.ndarray:
     return np.swapaxes(H @ P @ R, -1, -2)
 
 
-def beam_validity(r: PD0Reading) -> np.ndarray:
-    """[J, 4] per-beam validity (see the module doc)."""
+#: per-beam validity rules (--beam-validity): auvsim's own, and the one dolfyn's reading implies
+VALIDITY_RULES = ("auvsim", "dolfyn")
+
+
+def beam_validity(r: PD0Reading, rule: str = "auvsim") -> np.ndarray:
+    """[J, 4] per-beam validity. "auvsim": range > 0, correlation >= the bottom-track threshold and,
+    in beam coordinates, velocity not the bad-value flag and percent good > 0 (the module doc);
+    "dolfyn": every value that is not the bad-value flag, as dolfyn keeps them (no range,
+    correlation or percent-good test)."""
+    if rule not in VALIDITY_RULES:
+        raise RecordingError(f"--beam-validity {rule!r}: not one of {list(VALIDITY_RULES)}")
+    if rule == "dolfyn":
+        return ~r.bt_velocity_bad & r.has_bottom_track[:, None]
     ok = (r.bt_range_m > 0) & (r.bt_correlation >= r.bt_corr_min[:, None]) & r.has_bottom_track[:, None]
     beam = (r.coord_sys == "beam")[:, None]
     return ok & ~(beam & (r.bt_velocity_bad | (r.bt_percent_good == 0)))
+
+
+def _dropped_by_rule(r: PD0Reading, valid: np.ndarray) -> str | None:
+    """A note on the ensembles that dolfyn's rule would solve and the rule in force does not, and why."""
+    loose = beam_validity(r, "dolfyn")  # only beam coordinates are solved from the valid beams
+    lost = (r.coord_sys == "beam") & (loose.sum(axis=1) >= 3) & (valid.sum(axis=1) < 3)
+    if not lost.any():
+        return None
+    why = []
+    for what, bad in (
+        ("range 0", r.bt_range_m <= 0),
+        ("correlation below the threshold", r.bt_correlation < r.bt_corr_min[:, None]),
+        ("percent good 0", r.bt_percent_good == 0),
+    ):
+        n = int((bad & loose)[lost].any(axis=1).sum())
+        if n:
+            why.append(f"{what} in {n}")
+    return (
+        f"{int(lost.sum())} ensemble(s) have no velocity under this rule that dolfyn's reading would keep "
+        f"({', '.join(why)}); --beam-validity dolfyn keeps them"
+    )
 
 
 def bottom_velocity_instrument(r: PD0Reading, valid: np.ndarray) -> np.ndarray:
@@ -103,11 +139,21 @@ def bottom_velocity_instrument(r: PD0Reading, valid: np.ndarray) -> np.ndarray:
     if earth.any():
         A = attitude_matrix(r.heading_deg[earth], r.pitch_deg[earth], r.roll_deg[earth])
         out[earth] = np.einsum("jab,jb->ja", A, bt[earth, :3])
+    ship = (r.coord_sys == "ship") & comp_ok
+    if ship.any():  # ship = H(EA) P R instrument with tilts applied, H(EA) instrument without
+        tilt = r.use_tilts[ship]
+        A = attitude_matrix(
+            r.heading_alignment_deg[ship], np.where(tilt, r.pitch_deg[ship], 0.0), np.where(tilt, r.roll_deg[ship], 0.0)
+        )
+        out[ship] = np.einsum("jab,jb->ja", A, bt[ship, :3])
     return out
 
 
-def dvl_arrays(r: PD0Reading, inst_to_dvl=INST_TO_DVL_DOWN, mounting_rpy_deg=(0.0, 0.0, 0.0)) -> tuple[dict, list]:
-    """The dataset's dvl arrays from a PD0 reading (module doc), and notes on what was done."""
+def dvl_arrays(
+    r: PD0Reading, inst_to_dvl=INST_TO_DVL_DOWN, mounting_rpy_deg=(0.0, 0.0, 0.0), validity: str = "auvsim"
+) -> tuple[dict, list]:
+    """The dataset's dvl arrays from a PD0 reading (module doc), and notes on what was done;
+    validity: the per-beam rule (beam_validity)."""
     notes = []
     if not r.has_bottom_track.any():
         raise PD0Error(
@@ -115,11 +161,20 @@ def dvl_arrays(r: PD0Reading, inst_to_dvl=INST_TO_DVL_DOWN, mounting_rpy_deg=(0.
             "(a water-profile-only file); auvsim needs the bottom track"
         )
     if (r.coord_sys == "ship").any():
-        raise PD0Error(
-            f"{r.path}: {int((r.coord_sys == 'ship').sum())} ensemble(s) in ship coordinates: "
-            "not supported; record or export in beam, instrument or earth coordinates"
+        ship = r.coord_sys == "ship"
+        how = (
+            "pitch and roll applied (EX use tilts): undone with the tilt sensors"
+            if r.use_tilts[ship].all()
+            else ("without tilts" if not r.use_tilts[ship].any() else "with and without tilts")
         )
-    valid = beam_validity(r)
+        notes.append(
+            f"{int(ship.sum())} ensemble(s) in ship coordinates, {how}; heading alignment EA "
+            f"{sorted(set(np.round(r.heading_alignment_deg[ship], 2).tolist()))} deg undone"
+        )
+    valid = beam_validity(r, validity)
+    lost = _dropped_by_rule(r, valid) if validity != "dolfyn" else None
+    if lost:
+        notes.append(lost)
     v_dvl = -bottom_velocity_instrument(r, valid) @ np.asarray(inst_to_dvl, float).T
     lock = np.isfinite(v_dvl).all(axis=1)
     C_bd = rotation_rpy(mounting_rpy_deg)
@@ -214,6 +269,7 @@ def import_pd0(
     overwrite=False,
     fit_latency=True,
     force=False,
+    validity="auvsim",
 ) -> dict:
     """Import PD0 files (one trajectory each, id = file stem) into a dataset; see the module doc.
     `reference`: one navigation CSV per file (or None); splits by 1-based file number as in
@@ -241,7 +297,7 @@ def import_pd0(
         if k not in splits:
             continue
         r = read_pd0(f)
-        dvl, notes = dvl_arrays(r, inst_to_dvl, mounting_rpy_deg)
+        dvl, notes = dvl_arrays(r, inst_to_dvl, mounting_rpy_deg, validity)
         notes = r.notes + notes
         if m is not None:
             truth = truth_columns(read_columns(ref, m["truth"]["fields"], (), m["encoding"], m["delimiter"]))
@@ -335,6 +391,13 @@ def main(argv=None) -> int:
     ap.add_argument("--test", default="")
     ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     ap.add_argument("--force", action="store_true", help=FORCE_HELP)
+    ap.add_argument(
+        "--beam-validity",
+        choices=VALIDITY_RULES,
+        default="auvsim",
+        help="per-beam rule in beam coordinates: auvsim (range, correlation, percent good) or dolfyn "
+        "(every value that is not the bad-value flag)",
+    )
     args = ap.parse_args(argv)
     try:
         A = INST_TO_DVL_DOWN if args.inst_to_dvl is None else _matrix(args.inst_to_dvl)
@@ -352,6 +415,7 @@ def main(argv=None) -> int:
             args.test,
             args.overwrite,
             force=args.force,
+            validity=args.beam_validity,
         )
     except (PD0Error, RecordingError, MappingError) as exc:
         return console.error("auvsim import pd0", exc)

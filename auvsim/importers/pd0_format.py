@@ -61,6 +61,8 @@ class PD0Reading:
     start_time_utc: str  # ISO time of the first ensemble ('' when the clock is unusable)
     clock_unix_s: np.ndarray  # [J] the ensemble clock as Unix time (NaN where not a valid date)
     coord_sys: np.ndarray  # [J] one of COORD_SYSTEMS
+    use_tilts: np.ndarray  # [J] bool: the EX command's "use tilts" (pitch and roll applied to ship/earth)
+    heading_alignment_deg: np.ndarray  # [J] EA: the instrument's heading alignment to the ship/vehicle
     has_bottom_track: np.ndarray  # [J] bool: the ensemble holds a bottom-track data type
     bt_velocity_mps: np.ndarray  # [J, 4] bottom relative to the instrument, file coordinates, as read
     bt_velocity_bad: np.ndarray  # [J, 4] bool: the bad-value flag (-32768 mm/s)
@@ -131,6 +133,8 @@ def _fixed(buf, fl):
     tpp = buf[fl + 22] * 60 + buf[fl + 23] + buf[fl + 24] / 100
     return {
         "coord": COORD_SYSTEMS[(buf[fl + 25] >> 3) & 3],
+        "tilts": bool((buf[fl + 25] >> 2) & 1),  # EX: pitch and roll applied (ship and earth coordinates)
+        "alignment": int.from_bytes(bytes(buf[fl + 26 : fl + 28]), "little", signed=True) / 100,  # EA [deg]
         "n_beams": buf[fl + 8],
         "pings": _u16(buf, fl + 10),
         "tpp_s": tpp,
@@ -340,6 +344,8 @@ def _assemble(path, rows, notes, skipped, bad_ck) -> PD0Reading:
         start_time_utc=start,
         clock_unix_s=clock,
         coord_sys=np.array([r["fixed"]["coord"] for r in rows]),
+        use_tilts=np.array([r["fixed"]["tilts"] for r in rows], bool),
+        heading_alignment_deg=np.array([r["fixed"]["alignment"] for r in rows], float),
         has_bottom_track=has_bt,
         bt_velocity_mps=(vel_mm * 0.001).astype(np.float32),
         bt_velocity_bad=vel_mm == BAD_VELOCITY,

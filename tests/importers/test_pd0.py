@@ -334,3 +334,92 @@ def test_adversarial_bytes_are_scanned_in_linear_time(tmp_path, pattern):
     with pytest.raises(PD0Error, match="another format"):
         read_pd0(f)
     assert time.perf_counter() - t0 < 30
+
+
+# --------------------------------------------------- every example file with bottom track
+BT_FILES = {  # file: dolfyn's reading of it (its first ensembles)
+    "RDI_withBT.000": "RDI_withBT.nc",
+    "vmdas02_os.ENR": "vmdas02_os.nc",
+    "RiverPro_test01.PD0": "RiverPro_test01.nc",
+    "winriver01.PD0": "winriver01.nc",
+    "winriver02.PD0": "winriver02.nc",
+    "winriver02_transect.PD0": "winriver02_transect.nc",
+}
+
+
+@pytest.mark.parametrize("name", sorted(BT_FILES))
+def test_every_bottom_track_file_imports_with_dolfyns_speed(tmp_path, name):
+    """Each of the six example files with bottom track imports (beam, earth and ship coordinates);
+    with dolfyn's validity rule, on every ensemble of dolfyn's reading whose values are not the
+    bad-value flag, the speed over ground |v_bt| equals dolfyn's to 1e-5 m/s (its beam data through
+    its own beam-to-instrument matrix)."""
+    out = tmp_path / "x.h5"
+    assert auvsim(["import", "pd0", str(PD0 / name), "--out", str(out), "--beam-validity", "dolfyn", "-q"]) == 0
+    with open_dataset(out) as ds:
+        (tid,) = ds.trajectories()
+        v = ds.load(tid, groups=("dvl",))["dvl"]["velocity_dvl_mps"]
+    with h5py.File(PD0 / BT_FILES[name]) as h:
+        g = h["vel_bt"][()].astype(float)  # [4, J], the file's coordinates
+        coord = h.attrs["coord_sys"]
+        coord = coord.decode() if isinstance(coord, bytes) else coord
+        flagged = np.isclose(g, -32.768)
+        if coord == "beam":
+            ok = ~flagged.any(axis=0)
+            g = h["beam2inst_orientmat"][()] @ g
+        else:
+            ok = ~flagged[:3].any(axis=0)
+    J = g.shape[1]
+    speed_dolfyn = np.linalg.norm(g[:3].T, axis=1)
+    speed = np.linalg.norm(v[:J], axis=1)
+    assert np.isfinite(speed[ok]).all()  # every ensemble dolfyn's values allow has a velocity here
+    assert np.abs(speed[ok] - speed_dolfyn[ok]).max(initial=0) < 1e-5
+    if name != "RDI_withBT.000":  # its first 100 ensembles have no bottom lock (test_frames_match_dolfyn)
+        assert ok.sum() >= 50
+
+
+def test_ship_coordinates_match_dolfyns_ship_to_earth_rotation():
+    """winriver02 (ship coordinates, pitch and roll applied, EA 0): the instrument velocity rotated to
+    earth equals dolfyn's own ship -> earth rotation of the file to float32 rounding."""
+    r = read_pd0(PD0 / "winriver02.PD0")
+    assert set(r.coord_sys) == {"ship"} and r.use_tilts.all() and (r.heading_alignment_deg == 0).all()
+    v = bottom_velocity_instrument(r, beam_validity(r))
+    with h5py.File(PD0 / "winriver02_rotate_ship2earth.nc") as h:
+        g = h["vel_bt"][()].astype(float).T[:, :3]
+    A = attitude_matrix(r.heading_deg, r.pitch_deg, r.roll_deg)[: len(g)]
+    earth = np.einsum("jba,jb->ja", A, v[: len(g)])
+    ok = np.isfinite(g).all(axis=1)
+    assert ok.sum() == len(g) == 74
+    assert np.abs(earth[ok] - g[ok]).max() < 1e-6
+
+
+def test_the_validity_rule_is_an_option_and_what_it_drops_is_noted(tmp_path):
+    """RiverPro_test01 reports percent good 0 on three beams: auvsim's rule finds no solution and says
+    why, dolfyn's keeps every ensemble."""
+    got = {}
+    for rule in ("auvsim", "dolfyn"):
+        out = tmp_path / f"{rule}.h5"
+        args = ["import", "pd0", str(PD0 / "RiverPro_test01.PD0"), "--out", str(out), "--beam-validity", rule, "-q"]
+        assert auvsim(args) == 0
+        with open_dataset(out) as ds:
+            g = ds.file["trajectories/RiverPro_test01"]
+            got[rule] = (int(g["dvl/bottom_lock"][()].sum()), g.attrs["notes"])
+    assert got["auvsim"][0] == 0 and "percent good 0 in 273" in got["auvsim"][1]
+    assert got["dolfyn"][0] == 273 and "dolfyn keeps them" not in got["dolfyn"][1]
+
+
+@pytest.mark.parametrize(
+    "name, message",
+    [
+        ("vmdas01_wh.ENX", "no bottom-track data"),
+        ("RDI_7f79.000", "no bottom-track data"),
+        ("RDI_7f79_2.000", "no bottom-track data"),
+        ("RDI_test01.000", "no bottom-track data"),
+        ("sentinelv_b5.pd0", "beam angle code 3"),
+    ],
+)
+def test_the_files_without_bottom_track_are_refused_by_name(tmp_path, capsys, name, message):
+    out = tmp_path / "x.h5"
+    assert auvsim(["import", "pd0", str(PD0 / name), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and name in err and "Traceback" not in err
+    assert not out.exists()
