@@ -2,7 +2,8 @@
 
 Per ensemble with a bottom track (auvsim.importers.pd0_format), in the dataset's dvl group:
   time_s, measured_at_s  seconds from the first ensemble (the clock, or ensemble
-                         number x ping interval when the clock is unusable)
+                         number x ping interval when the clock is unusable; --ping-interval-s
+                         gives the interval where the file's is unusable too)
   beam_valid [J, 4]      range > 0, correlation >= the bottom-track threshold, and, in
                          beam coordinates, velocity not the bad-value flag and percent good > 0
   velocity_dvl_mps       the vehicle's velocity over ground in the DVL frame (FRD: x forward,
@@ -270,6 +271,7 @@ def import_pd0(
     fit_latency=True,
     force=False,
     validity="auvsim",
+    ping_interval_s=None,
 ) -> dict:
     """Import PD0 files (one trajectory each, id = file stem) into a dataset; see the module doc.
     `reference`: one navigation CSV per file (or None); splits by 1-based file number as in
@@ -296,7 +298,7 @@ def import_pd0(
     for k, (f, ref) in enumerate(zip(files, refs), start=1):
         if k not in splits:
             continue
-        r = read_pd0(f)
+        r = read_pd0(f, ping_interval_s)
         dvl, notes = dvl_arrays(r, inst_to_dvl, mounting_rpy_deg, validity)
         notes = r.notes + notes
         if m is not None:
@@ -392,6 +394,12 @@ def main(argv=None) -> int:
     ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     ap.add_argument("--force", action="store_true", help=FORCE_HELP)
     ap.add_argument(
+        "--ping-interval-s",
+        type=float,
+        help="time the ensembles as ensemble number x this interval [s] (where the clock and the file's "
+        "ping interval are unusable; default: the clock)",
+    )
+    ap.add_argument(
         "--beam-validity",
         choices=VALIDITY_RULES,
         default="auvsim",
@@ -416,6 +424,7 @@ def main(argv=None) -> int:
             args.overwrite,
             force=args.force,
             validity=args.beam_validity,
+            ping_interval_s=args.ping_interval_s,
         )
     except (PD0Error, RecordingError, MappingError) as exc:
         return console.error("auvsim import pd0", exc)

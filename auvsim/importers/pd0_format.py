@@ -57,7 +57,7 @@ class PD0Reading:
     path: str
     number: np.ndarray  # [J] ensemble number (with its roll-over byte)
     time_s: np.ndarray  # [J] seconds from the first ensemble
-    time_source: str  # "clock" or "ensemble_number"
+    time_source: str  # "clock", "ensemble_number" (the file's ping interval) or "ping_interval" (the user's)
     start_time_utc: str  # ISO time of the first ensemble ('' when the clock is unusable)
     clock_unix_s: np.ndarray  # [J] the ensemble clock as Unix time (NaN where not a valid date)
     coord_sys: np.ndarray  # [J] one of COORD_SYSTEMS
@@ -146,7 +146,7 @@ def _fixed(buf, fl):
     }
 
 
-def read_pd0(path) -> PD0Reading:
+def read_pd0(path, ping_interval_s: float | None = None) -> PD0Reading:
     """All good ensembles of a PD0 file (see the module doc). Raises PD0Error for a file with
     none (another format, or truncated before its first complete ensemble)."""
     path = Path(path)
@@ -194,7 +194,7 @@ def read_pd0(path) -> PD0Reading:
     skipped = n - covered
     if skipped and not partial:
         notes.append(f"{skipped} byte(s) outside complete ensembles were skipped")
-    return _assemble(path, rows, notes, skipped, bad_ck)
+    return _assemble(path, rows, notes, skipped, bad_ck, ping_interval_s)
 
 
 def _scan(buf: np.ndarray):
@@ -291,7 +291,7 @@ def _ensemble(ens: bytes, length: int):
     return row
 
 
-def _assemble(path, rows, notes, skipped, bad_ck) -> PD0Reading:
+def _assemble(path, rows, notes, skipped, bad_ck, ping_interval_s=None) -> PD0Reading:
     J = len(rows)
     first = rows[0]["fixed"]
     changes = [j for j in range(1, J) if rows[j]["fixed"] != rows[j - 1]["fixed"]]
@@ -304,12 +304,25 @@ def _assemble(path, rows, notes, skipped, bad_ck) -> PD0Reading:
     number = np.array([r["number"] for r in rows], np.int64)
     clock = np.array([r["clock"] for r in rows], float)
     interval = first["tpp_s"] * max(first["pings"], 1)
-    if np.isfinite(clock).all() and np.all(np.diff(clock) >= 0):
+    if ping_interval_s is not None:  # the user's time base, whatever the clock and the file's interval say
+        if not (np.isfinite(ping_interval_s) and ping_interval_s > 0):
+            raise PD0Error(f"--ping-interval-s {ping_interval_s}: must be a positive number of seconds")
+        if np.any(np.diff(number) <= 0):
+            raise PD0Error(f"{path}: the ensemble numbers do not increase: --ping-interval-s cannot time them")
+        interval = float(ping_interval_s)
+        notes.append(f"time from the ensemble numbers x the given ping interval {interval:g} s (--ping-interval-s)")
+        ok = np.flatnonzero(np.isfinite(clock))
+        start = datetime.datetime.fromtimestamp(clock[ok[0]], datetime.timezone.utc).isoformat() if len(ok) else ""
+        time_s, source = (number - number[0]) * interval, "ping_interval"
+    elif np.isfinite(clock).all() and np.all(np.diff(clock) >= 0):
         time_s, source = clock - clock[0], "clock"
         start = datetime.datetime.fromtimestamp(clock[0], datetime.timezone.utc).isoformat()
     else:
         if interval <= 0:
-            raise PD0Error(f"{path}: the ensemble clock is unusable and the ping interval is zero: no time base")
+            raise PD0Error(
+                f"{path}: the ensemble clock is unusable and the ping interval is zero: no time base "
+                "(give one with --ping-interval-s)"
+            )
         if np.any(np.diff(number) <= 0):
             raise PD0Error(f"{path}: the ensemble clock is unusable and the ensemble numbers do not increase")
         time_s, source = (number - number[0]) * interval, "ensemble_number"

@@ -423,3 +423,21 @@ def test_the_files_without_bottom_track_are_refused_by_name(tmp_path, capsys, na
     err = capsys.readouterr().err
     assert message in err and name in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_user_given_ping_interval_times_a_file_without_a_time_base(tmp_path, capsys):
+    """Clock unusable and ping interval zero: refused, naming --ping-interval-s; with it, the
+    ensembles are timed as ensemble number x the interval given."""
+    t, _, beams, rng = _track()
+    f = tmp_path / "noclock.000"
+    f.write_bytes(pd0_bytes(t, beams, rng, bad_clock=list(range(len(t))), tpp_s=0.0))
+    out = tmp_path / "x.h5"
+    assert auvsim(["import", "pd0", str(f), "--out", str(out)]) == 2
+    assert "--ping-interval-s" in capsys.readouterr().err and not out.exists()
+    assert auvsim(["import", "pd0", str(f), "--out", str(out), "--ping-interval-s", "0.5", "-q"]) == 0
+    with open_dataset(out) as ds:
+        g = ds.file["trajectories/noclock"]
+        assert g.attrs["time_source"] == "ping_interval"
+        assert np.allclose(g["dvl/time_s"][()], 0.5 * np.arange(len(t)))
+    assert auvsim(["import", "pd0", str(f), "--out", str(tmp_path / "y.h5"), "--ping-interval-s", "-1"]) == 2
+    assert "must be a positive number" in capsys.readouterr().err
