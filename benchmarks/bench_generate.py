@@ -7,7 +7,9 @@ Prints, measured in this run: the end-to-end generation rate (simulated
 vehicle-seconds per wall second: dynamics, autopilots, guidance, waves,
 sensors, ground truth, HDF5 writing) over `--batches` batches of `--batch`
 vehicles, the raw mj_step rate of the same batched MuJoCo model with the
-forcing off (best of three, same units, same integrator), their ratio, the
+forcing off (best of three, same units, same integrator), their ratio, the ratio per core
+(`ratio_per_core`: end to end over the sum of raw mj_step measured on each core the run keeps busy:
+one per worker, plus the writer's where a thread or forked child writes beside the simulation), the
 HDF5 bytes per trajectory (scaled to the preset's duration) and the peak
 resident memory of the process and its workers. `--scaling` also runs two
 workers and prints their rate against twice one worker's. The last line is one
@@ -77,6 +79,22 @@ def raw_mj_step(cfg: dict, n_vehicles: int, steps: int = 2000, repeats: int = 3)
     return best
 
 
+def cores_used(workers: int, writer: str, cpu: int | None) -> list[int]:
+    """The CPUs a run keeps busy: one per worker, plus one where a single worker's writer (thread or
+    fork) works beside the simulation; at most those this process may use."""
+    if cpu is not None:
+        return [cpu]
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(os.cpu_count() or 1))
+    n = workers + (1 if workers == 1 and writer in ("thread", "fork") else 0)
+    return allowed[: max(1, min(n, len(allowed)))]
+
+
+def raw_on(cfg: dict, n_vehicles: int, cpu: int) -> float:
+    """raw_mj_step on one CPU (cores of a virtual machine can differ in speed)."""
+    with pinned(cpu):
+        return raw_mj_step(cfg, n_vehicles)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="paper")
@@ -119,6 +137,9 @@ def main(argv=None):
     with pinned(args.cpu):
         gen_rate, summary = end_to_end(cfg, args.workers, writer)
         raw_rate = raw_mj_step(cfg, args.batch)
+    used = cores_used(args.workers, writer or datagen.default_writer(args.batches), args.cpu)
+    raw_per_core = {c: raw_rate if args.cpu is not None else raw_on(cfg, args.batch, c) for c in used}
+    ratio_per_core = gen_rate / sum(raw_per_core.values())
     ds = cfg["dataset"]
     per_traj = summary["bytes_per_trajectory"] * full_duration / args.duration
     print(
@@ -130,6 +151,10 @@ def main(argv=None):
     print(f"end-to-end generation: {gen_rate:10,.0f} simulated vehicle-s per wall s (incl. HDF5 writing)")
     print(f"raw mj_step, same model: {raw_rate:10,.0f} simulated vehicle-s per wall s (forcing off, one process)")
     print(f"ratio generation / raw:  {gen_rate / raw_rate / args.workers:10.3f} (per worker)")
+    print(
+        f"ratio per core:          {ratio_per_core:10.3f} (over the sum of raw mj_step on the {len(used)} core(s) "
+        f"the run uses: {', '.join(f'cpu {c} {r:,.0f}' for c, r in raw_per_core.items())})"
+    )
     print(f"HDF5 per trajectory:     {per_traj / 1e6:10.2f} MB for {full_duration:g} s")
     result = {
         "preset": args.preset,
@@ -144,12 +169,18 @@ def main(argv=None):
         "end_to_end_vehicle_s_per_s": round(gen_rate, 1),
         "raw_mj_step_vehicle_s_per_s": round(raw_rate, 1),
         "ratio": round(gen_rate / raw_rate / args.workers, 4),
+        "cores": len(used),
+        "raw_mj_step_per_core": {str(c): round(r, 1) for c, r in raw_per_core.items()},
+        "ratio_per_core": round(ratio_per_core, 4),
         "bytes_per_trajectory": int(per_traj),
     }
     if args.scaling:
         two = dict(cfg, dataset=dict(ds, trajectories=2 * ds["trajectories"]))
         rate2, _ = end_to_end(two, 2)
         rate1, _ = end_to_end(cfg, 1)
+        pair = cores_used(2, "inline", None)
+        raw_pair = sum(raw_per_core.get(c) or raw_on(cfg, args.batch, c) for c in pair)
+        print(f"two workers per core:    {rate2 / raw_pair:10.3f} (over raw mj_step on cpus {pair})")
         print(
             f"two workers: {rate2:,.0f} vs one worker {rate1:,.0f} vehicle-s/s: {rate2 / (2 * rate1):.3f} "
             "of twice one worker"
@@ -158,6 +189,7 @@ def main(argv=None):
             one_worker_vehicle_s_per_s=round(rate1, 1),
             two_workers_vehicle_s_per_s=round(rate2, 1),
             two_worker_efficiency=round(rate2 / (2 * rate1), 3),
+            two_workers_ratio_per_core=round(rate2 / raw_pair, 4),
         )
     result["peak_rss_mb"] = round(peak_rss_mb(), 1)
     print(f"peak resident memory:    {result['peak_rss_mb']:10.0f} MB (this process and its workers)")
