@@ -81,6 +81,12 @@ def rotmat_to_euler(R: np.ndarray) -> np.ndarray:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
+def rpy_deg_to_rotmat(rpy_deg) -> np.ndarray:
+    """Rotation from ZYX angles [deg] (roll, pitch, yaw): a mounting or a misalignment."""
+    r, p, y = np.deg2rad(np.asarray(rpy_deg, float))
+    return euler_to_rotmat(r, p, y)
+
+
 def euler_to_quat(roll, pitch, yaw) -> np.ndarray:
     """ZYX Euler angles [rad] -> unit quaternion q_nb [..., 4] (w, x, y, z)."""
     cr, sr = np.cos(0.5 * np.asarray(roll)), np.sin(0.5 * np.asarray(roll))

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import tomlio
+from auvsim.data.errors import ConfigError  # noqa: F401  (defined there, named here too)
 from auvsim.dynamics.steady import surge_speed
 from auvsim.environment.seabed import SeabedConfig
 from auvsim.guidance.autopilot import gains_for
@@ -45,11 +46,6 @@ from auvsim.sensors.common import SensorConfigError
 from auvsim.sensors.dvl import BurstLoss, DVLConfig, Outage
 from auvsim.sensors.imu import IMU_PRESETS, DepthSensorConfig, IMUConfig
 from auvsim.vehicles.loader import VehicleConfigError, load_vehicle
-
-
-class ConfigError(ValueError):
-    """A configuration that cannot be run; the message names the key."""
-
 
 DATASET = {
     "trajectories": (int, 8, 1, 10**6),

@@ -8,9 +8,13 @@ from __future__ import annotations
 import os
 import shutil
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from auvsim import memory
-from auvsim.data.config import ConfigError, DatasetConfig
+from auvsim.data.errors import ConfigError
+
+if TYPE_CHECKING:
+    from auvsim.data.config import DatasetConfig
 
 #: rough size of the stored data per truth sample (measured: the paper preset stores about
 #: 28 kB per simulated second at 100 Hz truth rate, IMU and sensors included)

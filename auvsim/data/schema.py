@@ -182,8 +182,7 @@ def field_docs() -> dict:
     """{group: {field: (unit, frame, description)}} for every field the generator stores, taken from
     the modules that make them (truth, DVL, IMU, depth sensor)."""
     from auvsim.dynamics.truth import FIELDS as TRUTH_FIELDS
-    from auvsim.sensors.dvl import RECORD_FIELDS
-    from auvsim.sensors.imu import DEPTH_FIELDS, IMU_FIELDS
+    from auvsim.sensors.fields import DEPTH_FIELDS, IMU_FIELDS, RECORD_FIELDS
 
     return {
         "truth": {

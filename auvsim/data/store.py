@@ -6,15 +6,15 @@ is docs/FORMAT.md."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import json
 import os
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 
-from auvsim.data.chunks import create_gzip, encode_chunks, write_chunks, write_encoded
-from auvsim.data.config import DatasetConfig
 from auvsim.data.schema import (
     LIBVER,
     ScaleLinks,
@@ -24,7 +24,16 @@ from auvsim.data.schema import (
     field_docs,
 )
 
-_FIELD_DOCS = field_docs()
+if TYPE_CHECKING:
+    from auvsim.data.config import DatasetConfig
+
+
+@functools.cache
+def _field_docs() -> dict:
+    """The generator's field docs (schema.field_docs), read once; not at import, so that the importers,
+    which store through this module, do not load the simulator's sensor models and the compiled
+    chunk encoder (auvsim.data.chunks, imported where generation's arrays are written)."""
+    return field_docs()
 
 
 #: groups whose float arrays dataset.float32 narrows (time stamps stay float64)
@@ -37,6 +46,8 @@ def write_trajectory(
     """Write one trajectory group; its `complete` attribute is set last. Returns bytes stored.
     flush=False: the caller flushes the file (the writers beside the simulation, once per batch).
     encoded: its gzip arrays' chunks from encode_trajectory (the same bytes, compressed beforehand)."""
+    from auvsim.data.chunks import write_chunks, write_encoded
+
     name = f"trajectories/{spec.index:06d}"
     if name in f:
         del f[name]
@@ -88,6 +99,8 @@ def write_records(f: h5py.File, records: list, by_index: dict, cfg: DatasetConfi
 def encode_trajectory(groups: dict, cfg: DatasetConfig) -> dict:
     """{(group, array): chunks} of a trajectory's gzip arrays, compressed as write_trajectory would
     (chunks.encode_chunks): the CPU-heavy part of writing, done before the file is touched."""
+    from auvsim.data.chunks import encode_chunks
+
     ds = cfg.dataset
     storage = (ds.compression, ds.compression_level)
     stored = _stored_groups(groups, ds.float32)
@@ -134,6 +147,8 @@ _TEMPLATE_IDS = itertools.count()
 
 def _trajectory_template(stored: dict, comp: str, level: int) -> _Template:
     """The template for trajectories of these groups of stored arrays, made on first use."""
+    from auvsim.data.chunks import create_gzip
+
     key = (comp, level, tuple((g, tuple((k, v.shape, v.dtype.str) for k, v in a.items())) for g, a in stored.items()))
     if key not in _TEMPLATES:
         if len(_TEMPLATES) >= 16:  # one per duration in practice; keep it bounded
@@ -157,7 +172,7 @@ def _trajectory_template(stored: dict, comp: str, level: int) -> _Template:
                     d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype, chunks=True, **filters)
                 else:
                     d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype)
-                annotate_dataset(d, *_FIELD_DOCS.get(gname, {}).get(k, ("-", "-", "")))
+                annotate_dataset(d, *_field_docs().get(gname, {}).get(k, ("-", "-", "")))
             attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, root)
         links = ScaleLinks(root)
         links.remove_from(root)  # a copy's own are written after the copy
@@ -195,7 +210,7 @@ def write_recording(f: h5py.File, tid: str, groups: dict, attrs: dict, extra_doc
             v = np.asarray(v)
             v = v.astype(np.uint8) if v.dtype == bool else v
             d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
-            doc = _FIELD_DOCS.get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(k, ("-", "-", ""))
+            doc = _field_docs().get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(k, ("-", "-", ""))
             annotate_dataset(d, *doc)
         attach_time_scale(sub)
     g.attrs["complete"] = True

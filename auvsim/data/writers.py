@@ -25,10 +25,13 @@ import contextlib
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from auvsim.data.config import DatasetConfig
 from auvsim.data.schema import open_for_writing
 from auvsim.data.store import encode_ahead, write_records
+
+if TYPE_CHECKING:
+    from auvsim.data.config import DatasetConfig
 
 #: the executors a one-worker run may choose (generate's `writer`)
 EXECUTORS = ("inline", "thread", "fork")

@@ -25,11 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import console, frames
-from auvsim.data.config import ConfigError
+from auvsim.data.errors import ConfigError
 from auvsim.data.plan import check_output_path
 from auvsim.importers.mapping import MappingError, load_mapping
 from auvsim.importers.recording import FORCE_HELP, RecordingError, build_trajectory, parse_ranges, write_dataset
-from auvsim.sensors.dvl import rotation_rpy
 
 
 def _natural(s: str):
@@ -112,7 +111,11 @@ def dvl_record(cols: dict, frame: str, mounting_rpy_deg) -> dict:
     if "valid" in cols:
         lock &= np.nan_to_num(cols["valid"]) != 0
     v[~lock] = np.nan
-    v_body = frames.apply(np.broadcast_to(rotation_rpy(mounting_rpy_deg), (len(v), 3, 3)), v) if frame == "dvl" else v
+    v_body = (
+        frames.apply(np.broadcast_to(frames.rpy_deg_to_rotmat(mounting_rpy_deg), (len(v), 3, 3)), v)
+        if frame == "dvl"
+        else v
+    )
     return {
         "time_s": cols["time"],
         "velocity_dvl_mps": v,

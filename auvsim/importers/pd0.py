@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auvsim import console
+from auvsim import console, frames
 from auvsim.importers.csv import (
     check_output,
     labelled_trajectory,
@@ -53,7 +53,6 @@ from auvsim.importers.csv import (
 from auvsim.importers.mapping import MappingError, load_mapping
 from auvsim.importers.pd0_format import PD0Error, PD0Reading, read_pd0
 from auvsim.importers.recording import FORCE_HELP, RecordingError, write_dataset
-from auvsim.sensors.dvl import rotation_rpy
 
 #: instrument (X, Y, Z) -> DVL FRD for a downward-looking RDI head with beam 3 forward
 INST_TO_DVL_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -178,7 +177,7 @@ def dvl_arrays(
         notes.append(lost)
     v_dvl = -bottom_velocity_instrument(r, valid) @ np.asarray(inst_to_dvl, float).T
     lock = np.isfinite(v_dvl).all(axis=1)
-    C_bd = rotation_rpy(mounting_rpy_deg)
+    C_bd = frames.rpy_deg_to_rotmat(mounting_rpy_deg)
     v_body = v_dvl @ C_bd.T
     th = np.deg2rad(r.beam_angle_deg)
     rng = np.where(valid, r.bt_range_m / np.cos(th), np.nan)

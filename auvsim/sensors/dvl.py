@@ -73,8 +73,7 @@ def beam_geometry(config: "DVLConfig") -> tuple[np.ndarray, np.ndarray]:
 
 def rotation_rpy(rpy_deg) -> np.ndarray:
     """Rotation from ZYX angles [deg] (roll, pitch, yaw) — used for mounting and misalignment."""
-    r, p, y = np.deg2rad(np.asarray(rpy_deg, float))
-    return frames.euler_to_rotmat(r, p, y)
+    return frames.rpy_deg_to_rotmat(rpy_deg)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -192,25 +191,6 @@ class DVLConfig:
         H = beam_matrix(self.beam_angle_deg, self.beam_azimuths_deg)
         cov = np.linalg.inv(H.T @ H)  # per unit beam variance
         return self.horizontal_noise_mps / math.sqrt(0.5 * (cov[0, 0] + cov[1, 1]))
-
-
-#: fields of a DVL record: name -> (unit, frame, description); arrays are [pings, N, ...]
-RECORD_FIELDS = {
-    "time_s": ("s", "-", "time stamp (measurement time + latency)"),
-    "measured_at_s": ("s", "-", "simulation time the measurement refers to (time_s − latency)"),
-    "beam_velocity_mps": ("m/s", "beam", "velocity along each beam, NaN where invalid"),
-    "beam_range_m": ("m", "beam", "slant range to the seabed, NaN where invalid"),
-    "beam_valid": ("1", "beam", "per-beam validity"),
-    "velocity_dvl_mps": ("m/s", "DVL", "least-squares velocity from the valid beams, NaN with < 3"),
-    "velocity_body_mps": ("m/s", "body FRD", "velocity_dvl rotated with the nominal mounting"),
-    "bottom_lock": ("1", "-", "at least 3 valid beams"),
-    "error_velocity_mps": ("m/s", "-", "4-beam error velocity, NaN otherwise"),
-    "true_velocity_dvl_mps": ("m/s", "DVL", "true velocity of the DVL over ground at measured_at_s"),
-    "altitude_m": ("m", "-", "true vertical distance of the DVL above the seabed at measured_at_s"),
-    "vdot_b_mps2": ("m/s^2", "body FRD", "truth at time_s: d/dt of the body velocity"),
-    "a_inertial_b_mps2": ("m/s^2", "body FRD", "truth at time_s: inertial acceleration in body"),
-    "v_b_mps": ("m/s", "body FRD", "truth at time_s: velocity over ground of CO"),
-}
 
 
 #: DVL error terms that may differ per vehicle (DVL(per_vehicle=...), drawn per trajectory

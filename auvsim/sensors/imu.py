@@ -328,27 +328,6 @@ class DepthSensor(Sensor):
         return out
 
 
-#: stored fields of the imu and depth groups: name -> (unit, frame, description)
-IMU_FIELDS = {
-    "time_s": ("s", "-", "sample time"),
-    "specific_force_mps2": ("m/s^2", "body FRD", "measured specific force at the IMU"),
-    "angular_rate_radps": ("rad/s", "body FRD", "measured angular rate"),
-    "true_specific_force_mps2": ("m/s^2", "body FRD", "true specific force at the IMU"),
-    "true_angular_rate_radps": ("rad/s", "body FRD", "true angular rate"),
-    "delta_angle_rad": ("rad", "body FRD at the interval start", "rotation increment since the previous sample"),
-    "delta_velocity_mps": (
-        "m/s",
-        "body FRD at the interval start",
-        "specific-force integral since the previous sample",
-    ),
-}
-DEPTH_FIELDS = {
-    "time_s": ("s", "-", "sample time"),
-    "depth_m": ("m", "NED z", "measured depth of the sensor"),
-    "true_depth_m": ("m", "NED z", "true depth of the sensor"),
-}
-
-
 def _relative_rotvec(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     """Rotation vectors [N, 3] of q0⁻¹ ⊗ q1 ([N, 4] each, [w, x, y, z]): the rotation from frame 0 to
     frame 1 expressed in frame 0 (angles below π)."""

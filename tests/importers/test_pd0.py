@@ -441,3 +441,18 @@ def test_a_user_given_ping_interval_times_a_file_without_a_time_base(tmp_path, c
         assert np.allclose(g["dvl/time_s"][()], 0.5 * np.arange(len(t)))
     assert auvsim(["import", "pd0", str(f), "--out", str(tmp_path / "y.h5"), "--ping-interval-s", "-1"]) == 2
     assert "must be a positive number" in capsys.readouterr().err
+
+
+def test_the_importers_do_not_load_the_simulator(tmp_path):
+    """Importing a PD0 file (and importing the importers) loads neither MuJoCo, numba, scipy nor torch."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from auvsim.cli import main; import auvsim.importers.csv, auvsim.importers.rosbag;"
+        f"rc = main(['import', 'pd0', {str(PD0 / 'winriver02.PD0')!r}, '--out', {str(tmp_path / 'x.h5')!r}, '-q']);"
+        "print(rc, sorted(k for k in ('mujoco', 'numba', 'scipy', 'torch') if k in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[-2] == "0 []", out.stdout
