@@ -250,7 +250,14 @@ def render(data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s
     try:
         ts = r.times(start_s, duration_s, fps)
         t0 = time.perf_counter()
-        n = encode((r.frame(t) for t in ts), out, fps, width, height)
+        with console.progress(total=len(ts), desc="render", unit="frames") as bar:
+
+            def frames_shown():
+                for t in ts:
+                    yield r.frame(t)
+                    bar.update(1)
+
+            n = encode(frames_shown(), out, fps, width, height)
         wall = time.perf_counter() - t0
     finally:
         r.close()
