@@ -7,6 +7,7 @@
     auvsim import csv DIR --mapping map.toml --out X.h5      CSV logs through a column mapping
     auvsim import rosbag BAG --mapping map.toml --out X.h5   ROS 1/2 bags (DVL, Odometry, Imu, depth topics)
     auvsim validate remus100_fossen                          open-loop validation figures (JSON)
+    auvsim vehicle new my_auv --length-m 2.5 --diameter-m 0.3 --out vehicles/   a vehicle folder from dimensions
     auvsim calibrate --data data/snapir.h5 --trajectories 1-7 --out out/cal
     auvsim align --data data/snapir.h5 --calibration out/cal/calibration.json --out data/snapir_aligned.h5
     auvsim train pretrain|finetune ...                       CNN-LSTM training
@@ -47,6 +48,7 @@ def _run(module: str, argv, prefix=()):
 COMMANDS = {
     "generate": ("auvsim.data.generate_cli", ()),
     "validate": ("auvsim.dynamics.validate", ()),
+    "vehicle": ("auvsim.dynamics.new_vehicle", ()),
     "calibrate": ("auvsim.calibration.dvl", ()),
     "align": ("auvsim.importers.align", ()),
     "stress": ("auvsim.stress.run", ()),

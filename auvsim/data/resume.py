@@ -28,8 +28,12 @@ def vehicle_sha256(vehicle: str) -> str:
 
 
 def stamp_partial(f: h5py.File, vehicle: str) -> None:
-    """Record in a new file what a resume must match besides the configuration (dataset.vehicle)."""
-    f.attrs["vehicle_sha256"] = vehicle_sha256(vehicle)
+    """Record in a new file the vehicle file it is made with (dataset.vehicle): its text, so that the
+    dataset describes its vehicle whatever becomes of the file, and its SHA-256, which a resume must
+    match besides the configuration."""
+    path = resolve_vehicle_path(vehicle)
+    f.attrs["vehicle_sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    f.attrs["vehicle_xml"] = path.read_text()
 
 
 def _readable(group: h5py.Group) -> str | None:

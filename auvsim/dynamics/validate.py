@@ -18,6 +18,7 @@ import sys
 import numpy as np
 
 from auvsim import console
+from auvsim.dynamics.new_vehicle import vehicle_warnings
 from auvsim.dynamics.simulate import run
 from auvsim.dynamics.world import World
 from auvsim.vehicles.loader import VehicleConfigError, load_vehicle
@@ -72,13 +73,16 @@ def validation_runs(vehicle_name: str, rpm: float | None = None, dt: float = 0.0
 
 def main(argv=None) -> int:
     ap = console.parser(prog="auvsim validate", description=__doc__.splitlines()[0])
-    ap.add_argument("vehicle", help="vehicle name in models_xml/ or path to an MJCF file")
+    ap.add_argument("vehicle", help="vehicle name in models_xml/, path to an MJCF file, or a vehicle folder")
     ap.add_argument("--rpm", type=float, default=None, help="propeller command [rpm]")
     args = ap.parse_args(argv)
     try:
         figures, _ = validation_runs(args.vehicle, args.rpm)
+        figures["warnings"] = vehicle_warnings(load_vehicle(args.vehicle))
     except (VehicleConfigError, FileNotFoundError) as exc:
         return console.error("auvsim validate", exc)
+    for w in figures["warnings"]:
+        console.logger("validate").warning(f"warning: {w}")
     json.dump(figures, sys.stdout, indent=2)
     print()
     return 0

@@ -171,10 +171,16 @@ def rigid_body_mass_matrix(m: float, r_g: np.ndarray, I_g: np.ndarray) -> np.nda
 
 
 def resolve_vehicle_path(name_or_path: str | Path) -> Path:
-    """A vehicle name from models_xml/ (e.g. 'remus100_fossen') or a path to an MJCF file."""
+    """A vehicle name from models_xml/ (e.g. 'remus100_fossen'), a path to an MJCF file, or a vehicle
+    folder (menagerie style: DIR/NAME/NAME.xml, as `auvsim vehicle new` writes)."""
     p = Path(name_or_path)
     if p.suffix == ".xml" and p.exists():
         return p
+    if p.is_dir():
+        inside = p / f"{p.resolve().name}.xml"
+        if inside.is_file():
+            return inside
+        raise VehicleConfigError(f"vehicle folder {p}: no {inside.name} in it (a folder holds NAME/NAME.xml)")
     candidate = MODELS_DIR / str(name_or_path) / f"{name_or_path}.xml"
     if candidate.exists():
         return candidate
