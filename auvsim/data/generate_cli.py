@@ -21,6 +21,7 @@ from auvsim.data.generate import WRITERS, generate
 from auvsim.data.plan import planned_bytes
 from auvsim.guidance.maneuvers import MissionError, load_missions, mission_duration
 from auvsim.guidance.missions import examples, mission_path
+from auvsim.guidance.waypoint_check import closest_approaches, leg_warnings, waypoint_segments
 
 LOG = console.logger("generate")
 
@@ -93,6 +94,7 @@ def main(argv=None) -> int:
             f"{ds.trajectories} trajectories x {ds.duration_s:g} s of {ds.vehicle}, "
             f"about {planned_bytes(cfg) / 1e6:,.0f} MB"
         )
+        check_waypoints(cfg)
         summary = generate(
             cfg,
             args.out,
@@ -111,5 +113,48 @@ def main(argv=None) -> int:
         kept = f"; finished trajectories are kept in {partial} (rerun with --resume)" if partial.exists() else ""
         print(f"auvsim generate: {what}{kept}", file=sys.stderr)
         return code
+    if any(waypoint_segments(m) for m in cfg.mission.missions):
+        summary["waypoints"] = waypoint_report(cfg, Path(args.out))
     print(json.dumps(summary, indent=2))
     return 0
+
+
+def check_waypoints(cfg: DatasetConfig) -> None:
+    """Warn, before the run, about waypoint legs and turns tighter than the vehicle's turning circle."""
+    if not any(waypoint_segments(m) for m in cfg.mission.missions):
+        return
+    from auvsim.dynamics.validate import turning_diameter
+
+    d_t = turning_diameter(cfg.dataset.vehicle)
+    LOG.info(
+        f"{cfg.dataset.vehicle}: turning diameter {d_t:.1f} m at full rudder (the waypoint legs are checked against it)"
+    )
+    for j, m in enumerate(cfg.mission.missions):
+        for w in leg_warnings(m, d_t, m.get("name", f"mission {j}")):
+            LOG.warning(f"warning: {w}")
+
+
+def waypoint_report(cfg: DatasetConfig, out: Path) -> dict:
+    """Per mission with waypoints, the closest approach to each of them by the first trajectory flying it
+    (trajectory j flies missions[j % len]); points missed by more than their radius_m are warned about."""
+    from auvsim.data.reader import open_dataset
+
+    missions, report = cfg.mission.missions, {}
+    with open_dataset(out) as ds:
+        for j, m in enumerate(missions[: cfg.dataset.trajectories]):
+            if not waypoint_segments(m):
+                continue
+            tid = f"{j:06d}"
+            tr = ds.load(tid, groups=("truth",))["truth"]
+            rows = closest_approaches(
+                m, tr["pos_ned_m"], tr["time_s"], ds.file[f"trajectories/{tid}"].attrs["origin_ne_m"]
+            )
+            name = m.get("name", f"mission {j}")
+            for r in rows:
+                say = LOG.info if r["reached"] else LOG.warning
+                say(
+                    f"{'' if r['reached'] else 'warning: '}{name} (trajectory {tid}) segment {r['segment']} point "
+                    f"{r['point']}: closest approach {r['closest_m']:.1f} m (radius {r['radius_m']:g} m)"
+                )
+            report[name] = {"trajectory": tid, "points": rows}
+    return report

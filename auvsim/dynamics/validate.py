@@ -71,6 +71,22 @@ def validation_runs(vehicle_name: str, rpm: float | None = None, dt: float = 0.0
     return figures, truth
 
 
+def turning_diameter(vehicle_name, dt: float = 0.01) -> float:
+    """Steady turning diameter [m] at full rudder and full propeller speed (the tightest circle the
+    vehicle flies: 30 s straight, then 150 s at the fin limit, a circle fitted to the last 90 s)."""
+    vehicle = load_vehicle(vehicle_name)
+    world = World(vehicle, n=1, dt=dt)
+    rudder = vehicle.fin_max_rad
+
+    def controller(t, w):
+        w.set_controls(np.array([rudder if t >= 30.0 - 1e-9 else 0.0]), np.zeros(1), vehicle.max_rpm)
+
+    truth = run(world, 180.0, controller, control_every=10, record_every=10)
+    late = truth.time_s >= 90.0
+    pn = truth.pos_ned_m[late, 0]
+    return 2 * fit_circle(pn[:, 0], pn[:, 1])[2]
+
+
 def main(argv=None) -> int:
     ap = console.parser(prog="auvsim validate", description=__doc__.splitlines()[0])
     ap.add_argument("vehicle", help="vehicle name in models_xml/, path to an MJCF file, or a vehicle folder")

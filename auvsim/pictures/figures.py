@@ -71,8 +71,9 @@ def track_3d(truth: dict, seabed, title: str = ""):
     return fig
 
 
-def beam_footprint_map(truth: dict, dvl: dict, beams_b, lever_b, seabed, title: str = ""):
-    """Plan view: seabed depth, the track, and the valid beams' seabed points per beam."""
+def beam_footprint_map(truth: dict, dvl: dict, beams_b, lever_b, seabed, title: str = "", waypoints_ne=None):
+    """Plan view: seabed depth, the track, the valid beams' seabed points per beam, and the mission's
+    waypoints and legs (waypoints_ne [K, 2] NED north/east [m], absolute) where it has them."""
     plt = _plt()
     pts, valid = footprints(truth, dvl, beams_b, lever_b)
     p = truth["pos_ned_m"]
@@ -82,6 +83,9 @@ def beam_footprint_map(truth: dict, dvl: dict, beams_b, lever_b, seabed, title: 
         cs = ax.contourf(E, N, D, levels=20, cmap="copper_r")
         fig.colorbar(cs, ax=ax, label="seabed depth [m] (NED down)")
     ax.plot(p[:, 1], p[:, 0], "w-", lw=1.5, label="track")
+    if waypoints_ne is not None and len(waypoints_ne):
+        w = np.asarray(waypoints_ne, float)
+        ax.plot(w[:, 1], w[:, 0], "c--", lw=1, marker="D", ms=6, mfc="none", label=f"waypoints ({len(w)}) and legs")
     for i in range(pts.shape[1]):
         ok = valid[:, i]
         ax.scatter(pts[ok, i, 1], pts[ok, i, 0], s=6, color=f"C{i}", label=f"beam {i + 1} ({int(ok.sum())} valid)")
@@ -117,6 +121,19 @@ def dvl_timeline(dvl: dict, truth: dict | None = None, title: str = ""):
     return fig
 
 
+def _waypoints_of(attrs) -> np.ndarray | None:
+    """The absolute waypoints [K, 2] (NED north/east m) of a trajectory's mission, or None."""
+    from auvsim.guidance.waypoint_check import waypoint_segments
+
+    try:
+        mission = json.loads(attrs["mission"])
+        origin = np.asarray(attrs["origin_ne_m"], float)
+    except (KeyError, ValueError, TypeError):
+        return None
+    segs = waypoint_segments(mission) if isinstance(mission, dict) else []
+    return np.concatenate([pts + origin for _, pts, _, _ in segs]) if segs else None
+
+
 def write_figures(data, trajectory: str, out) -> list[str]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -124,6 +141,7 @@ def write_figures(data, trajectory: str, out) -> list[str]:
         cfg = ds.settings
         seabed = seabed_of_dataset(ds)
         arr = ds.load(trajectory, groups=("truth", "dvl"))
+        waypoints = _waypoints_of(ds.file[f"trajectories/{trajectory}"].attrs)
     if "truth" not in arr or "dvl" not in arr:
         raise DatasetError(f"{data}: trajectory {trajectory} needs both truth and dvl groups")
     plt = _plt()
@@ -133,7 +151,7 @@ def write_figures(data, trajectory: str, out) -> list[str]:
     made = []
     for name, fig in (
         ("track3d", track_3d(arr["truth"], seabed, f"trajectory {trajectory}: track over the seabed")),
-        ("footprints", beam_footprint_map(arr["truth"], arr["dvl"], beams_b, lever_b, seabed)),
+        ("footprints", beam_footprint_map(arr["truth"], arr["dvl"], beams_b, lever_b, seabed, waypoints_ne=waypoints)),
         ("dvl_timeline", dvl_timeline(arr["dvl"], arr["truth"], f"trajectory {trajectory}: DVL validity")),
     ):
         fig.savefig(out / f"{name}.png", dpi=90, bbox_inches="tight")

@@ -276,12 +276,14 @@ def test_the_example_missions_fly_as_they_say(tmp_path):
     """The shipped examples (auvsim/guidance/missions), each flown by `auvsim generate --mission NAME`
     for its whole duration: the survey's waypoint leg brings the vehicle back near its start and its
     lawnmower runs at the 20 m it dived to; the figure-eights hold 15 m; the dive profile reaches
-    30 m and climbs back to 8 m. A name that is neither a file nor an example is refused by name."""
+    30 m and climbs back to 8 m; the box passes within its 10 m radius of every corner, twice; the
+    descent spiral turns at 3 deg/s while it reaches 40 m and climbs back to 8 m. A name that is
+    neither a file nor an example is refused by name."""
     from auvsim.data.generate_cli import main as generate_main
     from auvsim.data.reader import open_dataset
     from auvsim.guidance.missions import examples
 
-    assert examples() == ["dive_profile", "figure_eight", "survey"]
+    assert examples() == ["box", "descent_spiral", "dive_profile", "figure_eight", "survey"]
     tracks = {}
     for name in examples():
         out = tmp_path / f"{name}.h5"
@@ -296,4 +298,11 @@ def test_the_example_missions_fly_as_they_say(tmp_path):
     assert np.all(np.abs(p[t > 30, 2] - 15.0) < 1.0)
     t, p = tracks["dive_profile"]
     assert abs(p[np.searchsorted(t, 200.0), 2] - 30.0) < 1.0 and abs(p[-1, 2] - 8.0) < 1.0
+    t, p = tracks["box"]
+    corners = np.array([[300.0, 0.0], [300.0, 200.0], [100.0, 200.0], [100.0, 0.0]])
+    for lap in (t < 540, t >= 540):  # each lap of the square passes every corner
+        d = np.hypot(p[lap, None, 0] - corners[:, 0], p[lap, None, 1] - corners[:, 1]).min(axis=0)
+        assert np.all(d < 10.0), d
+    t, p = tracks["descent_spiral"]
+    assert abs(p[np.searchsorted(t, 265.0), 2] - 40.0) < 2.0 and abs(p[-1, 2] - 8.0) < 1.5
     assert generate_main(["--mission", "loop_the_loop", "--out", str(tmp_path / "x.h5"), "-q"]) == 2

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -131,3 +133,29 @@ def test_prediction_figure_has_a_column_per_test_trajectory():
             assert len(axes[i, c].lines) == 2  # the zero predictor is not drawn
         assert name in axes[0, c].get_title() and "vdot_b" in axes[0, c].get_title()
     assert "m/s²" in axes[0, 0].get_ylabel()
+
+
+def test_the_footprint_map_draws_the_missions_waypoints(tmp_path):
+    """A waypoint mission's points (relative to the start) are drawn where they lie: origin + points."""
+    from auvsim.guidance.maneuvers import validate_mission
+    from auvsim.pictures.figures import _waypoints_of
+
+    mission = {
+        "start": {"speed_mps": 1.5, "depth_m": 10.0},
+        "segments": [{"type": "waypoints", "points": [[40.0, 0.0], [40.0, 30.0]], "duration_s": 60.0}],
+    }
+    cfg = load_preset("quick")
+    cfg["dataset"].update({"trajectories": 1, "duration_s": 60.0, "batch_size": 1})
+    cfg["mission"]["missions"] = [validate_mission(mission)]
+    p = tmp_path / "w.h5"
+    datagen.generate(cfg, p, progress=False)
+    with open_dataset(p) as ds:
+        attrs = dict(ds.file["trajectories/000000"].attrs)
+        arr = ds.load("000000", groups=("truth", "dvl"))
+        settings, sb = ds.settings, seabed_of_dataset(ds)
+    w = _waypoints_of(attrs)
+    np.testing.assert_allclose(w, np.array([[40.0, 0.0], [40.0, 30.0]]) + attrs["origin_ne_m"])
+    fig = beam_footprint_map(arr["truth"], arr["dvl"], *beam_geometry(settings.dvl.config), sb, waypoints_ne=w)
+    (line,) = [ln for ln in fig.axes[0].lines if ln.get_label().startswith("waypoints")]
+    np.testing.assert_allclose(np.column_stack(line.get_data()), w[:, ::-1])  # east on x, north on y
+    assert _waypoints_of({"mission": json.dumps({"segments": [{"type": "straight"}]}), "origin_ne_m": [0, 0]}) is None

@@ -1,6 +1,7 @@
 """Example mission files shipped with auvsim (TOML, the format of guidance.maneuvers): survey (a
-lawnmower and a waypoint return), figure_eight (a straight run, then figure-eights) and
-dive_profile (descend, zigzag at depth, climb with a speed change). `auvsim generate --mission
+lawnmower and a waypoint return), box (a square of waypoints flown twice: a waypoint loop),
+descent_spiral (a steady turn descending, then climbing), figure_eight (a straight run, then
+figure-eights) and dive_profile (descend, zigzag at depth, climb with a speed change). `auvsim generate --mission
 NAME` flies one by name; copy one as the start of your own."""
 
 from __future__ import annotations
