@@ -102,7 +102,8 @@ class World:
     default calm) with wave_seed like current_seed; hydro=False turns the forcing
     off (benchmarks); callback: "compiled" (default, a numba cfunc MuJoCo calls
     directly; one thread at a time) or "python" (a Python callable; the same kernel,
-    bit-identical, slower; use it for every World when several threads step Worlds).
+    bit-identical, slower; use it for every World when several threads step Worlds);
+    textured_seabed: a 10 m checker on the seabed for pictures (auvsim render).
 
     Within a step the water velocity and the wave wrench are held at their
     values at the middle of the step (time t + dt/2, position extrapolated by
@@ -125,7 +126,9 @@ class World:
         waves: list[WaveConfig] | WaveConfig | None = None,
         wave_seed=0,
         callback: str = "compiled",
+        textured_seabed: bool = False,
     ):
+        self._textured_seabed = bool(textured_seabed)  # a checker texture on the seabed, for pictures
         if callback not in ("compiled", "python"):
             raise ValueError(f"callback must be 'compiled' or 'python', got {callback!r}")
         self.callback = callback
@@ -247,8 +250,8 @@ class World:
         ET.SubElement(root.find("option"), "flag", contact="disable")
         wb = ET.SubElement(root, "worldbody")
         if self.seabed is not None:
-            asset_xml, geom_xml = self.seabed.mjcf()
-            ET.SubElement(root, "asset").append(ET.fromstring(asset_xml))
+            asset_xml, geom_xml = self.seabed.mjcf(textured=self._textured_seabed)
+            ET.SubElement(root, "asset").extend(ET.fromstring(f"<asset>{asset_xml}</asset>"))
             wb.append(ET.fromstring(geom_xml))
         act = ET.SubElement(root, "actuator")
         template = ET.fromstring(v.body_xml)

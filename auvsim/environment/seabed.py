@@ -101,8 +101,9 @@ class Seabed:
         return f * (rms / s) if s > 0 else f
 
     # ------------------------------------------------------------ MuJoCo
-    def mjcf(self) -> tuple[str, str]:
-        """(asset XML, worldbody XML) of the heightfield geom, in MuJoCo's NWU world."""
+    def mjcf(self, textured: bool = False) -> tuple[str, str]:
+        """(asset XML, worldbody XML) of the heightfield geom, in MuJoCo's NWU world; textured: a
+        sand-toned 10 m checker on it (for pictures; nothing physical depends on it)."""
         h = self.relief_m
         lo, hi = float(h.min()), float(h.max())
         top = max(hi - lo, 1e-3)
@@ -110,9 +111,19 @@ class Seabed:
         half, top = float(self.half), float(top)
         asset = f'<hfield name="seabed" nrow="{n}" ncol="{n}" size="{half!r} {half!r} {top!r} 1.0"/>'
         z = float(lo - self.config.depth_m)  # MuJoCo z (up) of the lowest point
+        look = 'rgba="0.45 0.4 0.3 1"'
+        if textured:
+            repeat = half / 10.0  # one checker square per 10 m
+            asset += (
+                '<texture name="seabed_sand" type="2d" builtin="checker" rgb1="0.62 0.55 0.42" '
+                'rgb2="0.5 0.44 0.33" width="64" height="64"/>'
+                f'<material name="seabed_sand" texture="seabed_sand" texrepeat="{repeat!r} {repeat!r}" '
+                'specular="0.05" reflectance="0"/>'
+            )
+            look = 'material="seabed_sand"'
         body = (
             f'<geom name="seabed" type="hfield" hfield="seabed" pos="0 0 {z!r}" '
-            f'group="{SEABED_GROUP}" contype="0" conaffinity="0" rgba="0.45 0.4 0.3 1"/>'
+            f'group="{SEABED_GROUP}" contype="0" conaffinity="0" {look}/>'
         )
         return asset, body
 

@@ -94,7 +94,8 @@ def _sphere(scene, p_ned, radius, rgba):
     scene.ngeom += 1
 
 
-def _overlay(img: np.ndarray, lines: list[str]) -> np.ndarray:
+def _overlay(img: np.ndarray, lines: list[str], key=(), scale: str = "") -> np.ndarray:
+    """The state box (top left), the colour key (top right: (rgba 0-1, label)) and a scale line (bottom)."""
     from PIL import Image, ImageDraw, ImageFont
 
     im = Image.fromarray(img)
@@ -107,13 +108,40 @@ def _overlay(img: np.ndarray, lines: list[str]) -> np.ndarray:
     draw.rectangle([8, 8, 8 + w, 8 + h], fill=(0, 0, 0, 150))
     for k, s in enumerate(lines):
         draw.text((8 + pad, 8 + pad + k * (size + 4)), s, fill=(255, 255, 255, 255), font=font)
+    if key:
+        kw = max(draw.textlength(label, font=font) for _, label in key) + 3 * pad + size
+        kh = len(key) * (size + 4) + 2 * pad
+        x0 = img.shape[1] - 8 - kw
+        draw.rectangle([x0, 8, x0 + kw, 8 + kh], fill=(0, 0, 0, 150))
+        for k, (rgba, label) in enumerate(key):
+            y = 8 + pad + k * (size + 4)
+            c = tuple(int(255 * v) for v in rgba[:3]) + (255,)
+            draw.rectangle([x0 + pad, y + 2, x0 + pad + size - 4, y + size - 2], fill=c)
+            draw.text((x0 + 2 * pad + size, y), label, fill=(255, 255, 255, 255), font=font)
+    if scale:
+        sw = draw.textlength(scale, font=font) + 2 * pad
+        y0 = img.shape[0] - 8 - size - 2 * pad
+        draw.rectangle([8, y0, 8 + sw, y0 + size + 2 * pad], fill=(0, 0, 0, 150))
+        draw.text((8 + pad, y0 + pad), scale, fill=(255, 255, 255, 255), font=font)
     return np.asarray(im)
+
+
+#: camera placements of `auvsim render --camera`
+CAMERAS = ("follow", "overview")
 
 
 class MissionRenderer:
     """Frames of one dataset trajectory (RGB uint8 [height, width, 3])."""
 
-    def __init__(self, data, trajectory: str, width: int = 1280, height: int = 720, distance_m: float = 25.0):
+    def __init__(
+        self,
+        data,
+        trajectory: str,
+        width: int = 1280,
+        height: int = 720,
+        distance_m: float = 25.0,
+        camera: str = "follow",
+    ):
         import mujoco
 
         from auvsim.dynamics.world import World
@@ -127,16 +155,20 @@ class MissionRenderer:
                 )
             arrays = ds.load(trajectory, groups=("truth", "dvl"))
         self.truth, self.dvl = arrays["truth"], arrays["dvl"]
-        self.world = World(self.cfg.dataset.vehicle, n=1, seabed=seabed, hydro=False)
+        if camera not in CAMERAS:
+            raise RenderError(f"--camera {camera!r}: one of {', '.join(CAMERAS)}")
+        self.camera = camera
+        self.world = World(self.cfg.dataset.vehicle, n=1, seabed=seabed, hydro=False, textured_seabed=True)
+        self.length_m = float(self.world.vehicle.hydro["hydro_hull_length"])
         self.model, self.data = self.world.model, self.world.data
         self.model.vis.global_.offwidth = max(width, self.model.vis.global_.offwidth)
         self.model.vis.global_.offheight = max(height, self.model.vis.global_.offheight)
-        self.model.vis.map.zfar = 40.0
         self.model.vis.headlight.ambient[:] = (0.45, 0.45, 0.5)
         self.model.vis.headlight.diffuse[:] = (0.6, 0.6, 0.6)
         self.model.vis.rgba.fog[:] = (0.05, 0.18, 0.3, 1.0)  # underwater haze
-        extent = float(self.model.stat.extent)
-        self.model.vis.map.fogstart, self.model.vis.map.fogend = 60.0 / extent, 260.0 / extent
+        extent = float(self.model.stat.extent)  # MuJoCo's clipping planes are in units of the model's extent
+        self.model.vis.map.znear, self.model.vis.map.zfar = 0.2 / extent, 2000.0 / extent  # 0.2 m to 2 km
+        self.model.vis.map.fogstart, self.model.vis.map.fogend = 40.0 / extent, 400.0 / extent
         try:
             self.renderer = mujoco.Renderer(self.model, height, width, max_geom=2000)
         except Exception as exc:  # mujoco raises plain Exceptions for GL failures
@@ -167,12 +199,17 @@ class MissionRenderer:
         heading = float(tr["euler_rad"][k, 2])
         alt = float(tr["altitude_m"][k]) if "altitude_m" in tr else float("nan")
         seen = min(alt, 60.0) if np.isfinite(alt) else 20.0
-        # frame the vehicle and its beam footprints: look at mid-altitude from far enough away
-        self.cam.lookat[:] = frames.ned_to_mj(pos + np.array([0.0, 0.0, 0.6 * seen]))
-        self.cam.distance = max(self.distance, 2.2 * seen + 10.0)
-        self.cam.elevation = -28.0
-        # behind and to port of the vehicle; MuJoCo azimuth is measured in its NWU world from +x
-        self.cam.azimuth = float(np.rad2deg(-heading)) + 150.0
+        if self.camera == "follow":  # the vehicle large in the frame: 3 hull lengths behind and above
+            self.cam.lookat[:] = frames.ned_to_mj(pos)
+            self.cam.distance = 3.0 * self.length_m
+            self.cam.elevation = -35.0  # the horizon stays out of the frame
+        else:  # overview: the vehicle and its beam footprints, looking at mid-altitude from far enough away
+            self.cam.lookat[:] = frames.ned_to_mj(pos + np.array([0.0, 0.0, 0.6 * seen]))
+            self.cam.distance = max(self.distance, 2.2 * seen + 10.0)
+            self.cam.elevation = -28.0
+        # behind and to port of the vehicle, looking ahead 30 deg to starboard of its heading: MuJoCo's
+        # azimuth is the direction the camera looks, in its NWU world from +x (north), counter-clockwise
+        self.cam.azimuth = float(np.rad2deg(-heading)) - 30.0
         self.renderer.update_scene(self.data, camera=self.cam, scene_option=self.opt)
         scene = self.renderer.scene
         scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = 1
@@ -201,6 +238,8 @@ class MissionRenderer:
                 f"bottom lock {'yes' if lock else 'NO'}",
                 f"beams valid {int(valid.sum())}/4",
             ],
+            key=[(VALID_RGBA, "valid beam"), (INVALID_RGBA, "invalid beam"), (TRACK_RGBA, "track, last 180 s")],
+            scale=f"vehicle {self.length_m:g} m long; seabed squares 10 m",
         )
 
     def close(self):
@@ -229,7 +268,9 @@ def encode(frames_iter, out: Path, fps: float, width: int, height: int) -> int:
     return n
 
 
-def render(data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s=0.0, duration_s=None) -> dict:
+def render(
+    data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s=0.0, duration_s=None, camera="follow"
+) -> dict:
     out = Path(out)
     if width % 2 or height % 2 or width < 16 or height < 16:
         raise RenderError(f"--size {width}x{height}: width and height must be even and at least 16")
@@ -237,7 +278,7 @@ def render(data, trajectory: str, out, width=1280, height=720, fps=20.0, start_s
         raise RenderError(f"--fps {fps}: between 1 and 60")
     if out.suffix.lower() not in (".mp4", ".png"):
         raise RenderError(f"--out {out}: give an .mp4 file name (or .png for one still at --start)")
-    r = MissionRenderer(data, trajectory, width, height)
+    r = MissionRenderer(data, trajectory, width, height, camera=camera)
     if out.suffix.lower() == ".png":
         try:
             r.times(start_s, None, fps)
@@ -283,6 +324,12 @@ def main(argv=None) -> int:
     ap.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT in pixels")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--out", required=True, help="output .mp4 (or .png: one still at --start)")
+    ap.add_argument(
+        "--camera",
+        choices=CAMERAS,
+        default="follow",
+        help="follow: 3 hull lengths behind and above the vehicle; overview: the vehicle and its beam footprints",
+    )
     args = ap.parse_args(argv)
     try:
         try:
@@ -293,7 +340,7 @@ def main(argv=None) -> int:
             f"{int(args.trajectory):06d}" if args.trajectory.isdigit() and len(args.trajectory) < 6 else args.trajectory
         )
         if args.data:
-            summary = render(args.data, tid, args.out, w, h, args.fps, args.start, args.duration)
+            summary = render(args.data, tid, args.out, w, h, args.fps, args.start, args.duration, args.camera)
         else:
             from auvsim.data.config import ConfigError, load_preset
             from auvsim.data.generate import generate
@@ -307,7 +354,7 @@ def main(argv=None) -> int:
                 with tempfile.TemporaryDirectory() as d:
                     p = Path(d) / "render.h5"
                     generate(cfg, p, progress=False)
-                    summary = render(p, tid, args.out, w, h, args.fps, args.start, args.duration)
+                    summary = render(p, tid, args.out, w, h, args.fps, args.start, args.duration, args.camera)
             except ConfigError as exc:
                 raise RenderError(str(exc)) from None
     except (RenderError, DatasetError) as exc:

@@ -75,6 +75,49 @@ def test_frames_are_not_blank_and_show_the_beams(renderer):
     assert VALID_RGBA != INVALID_RGBA
 
 
+def _hull_rows(r: MissionRenderer, t: float) -> float:
+    """The share of the frame's rows that show the hull: MuJoCo's segmentation render of the scene
+    the frame draws (geom ids per pixel)."""
+    import mujoco
+
+    r.frame(t)  # places the vehicle and the camera
+    r.renderer.enable_segmentation_rendering()
+    try:
+        r.renderer.update_scene(r.data, camera=r.cam, scene_option=r.opt)
+        seg = r.renderer.render()
+    finally:
+        r.renderer.disable_segmentation_rendering()
+    hull = int(r.model.body("v0").geomadr[0])  # the vehicle body's one geom
+    rows = ((seg[..., 0] == hull) & (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM))).any(axis=1)
+    return rows.mean()
+
+
+def test_the_follow_camera_shows_the_hull_large_and_the_frame_has_its_key(small):
+    """--camera follow (the default) keeps the hull at >= 10 % of the frame height (twice the 5 % asked
+    for; 20 % measured) at every time checked; the overview shows it smaller; every frame carries the
+    beam colour key (top right)."""
+    try:
+        follow = MissionRenderer(small, "000000", width=320, height=180)
+        overview = MissionRenderer(small, "000000", width=320, height=180, camera="overview")
+    except RenderError as exc:
+        pytest.skip(f"no offscreen OpenGL here: {exc}")
+    try:
+        for t in (1.0, 6.0, 11.0):
+            share = _hull_rows(follow, t)
+            assert share >= 0.10, (t, share)
+            assert _hull_rows(overview, t) < share
+        img = follow.frame(6.0)
+        key = img[:40, -120:].reshape(-1, 3).astype(int)
+        for rgba in (VALID_RGBA, INVALID_RGBA):  # the key's colour squares
+            c = np.array([int(255 * v) for v in rgba[:3]])
+            assert (np.abs(key - c).max(axis=1) < 12).sum() >= 4, rgba
+    finally:
+        follow.close()
+        overview.close()
+    with pytest.raises(RenderError, match="--camera"):
+        MissionRenderer(small, "000000", camera="orbit")
+
+
 def test_cli_writes_an_mp4_that_decodes(small, tmp_path, capsys):
     av = pytest.importorskip("av", reason="PyAV not installed (pip install 'auvsim[render]')")
     out = tmp_path / "m.mp4"
