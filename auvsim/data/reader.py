@@ -126,26 +126,34 @@ def open_dataset(path: str | Path) -> Dataset:
     return Dataset(path)
 
 
-def to_xarray(path, trajectory: str, group: str | None = "dvl"):
-    """One group of a trajectory as an xarray.Dataset with `time_s` as its coordinate (the file's
-    dimension scale), CF attributes kept; group=None gives {group: Dataset} for every group.
-    Needs xarray and h5netcdf (`pip install auvsim[xarray]`); the same as
-    xarray.open_dataset(path, group=f"trajectories/{trajectory}/{group}", engine="h5netcdf",
-    phony_dims="sort"), read into memory."""
+def to_xarray(path, trajectory: str | None = None, group: str | None = "dvl"):
+    """The file in xarray: with no trajectory, the whole file as a DataTree (trajectories/ID/GROUP
+    nodes, each with `time_s` and its labelled component axes as coordinates); with one, that
+    trajectory's group as a Dataset (group=None: {group: Dataset}), read into memory. CF attributes
+    kept. Needs xarray and h5netcdf (`pip install auvsim[xarray]`); the same as xarray.open_datatree /
+    open_dataset(path, ..., engine="h5netcdf", phony_dims="sort")."""
     try:
         import xarray as xr
     except ModuleNotFoundError:
         raise DatasetError("to_xarray needs xarray and h5netcdf: pip install 'auvsim[xarray]'") from None
     with open_dataset(path) as ds:
-        groups = list(ds._group(trajectory)) if group is None else [group]
-        if group is not None and group not in ds._group(trajectory):
+        if trajectory is None:
+            pass
+        elif group is not None and group not in ds._group(trajectory):
             raise DatasetError(
                 f"{path}: trajectory {trajectory} has no group {group!r} (has {sorted(ds._group(trajectory))})"
             )
+        groups = (
+            [k for k, v in ds._group(trajectory).items() if isinstance(v, h5py.Group)]
+            if trajectory is not None and group is None
+            else [group]
+        )
+    opts = {"engine": "h5netcdf", "phony_dims": "sort", "decode_timedelta": False}
+    if trajectory is None:
+        with xr.open_datatree(path, **opts) as tree:
+            return tree.load()
     out = {}
     for g in groups:
-        with xr.open_dataset(
-            path, group=f"trajectories/{trajectory}/{g}", engine="h5netcdf", phony_dims="sort", decode_timedelta=False
-        ) as x:
+        with xr.open_dataset(path, group=f"trajectories/{trajectory}/{g}", **opts) as x:
             out[g] = x.load()
     return out if group is None else out[group]

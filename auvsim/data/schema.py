@@ -16,8 +16,13 @@ FORMAT_NAME = "auvsim-dataset"
 #: 6: the axisN scales in each trajectory's group instead of the file's root; 7: ISA-L's streaming
 #: encoder, which runs without the GIL: some chunks' deflated bytes differ, the arrays do not;
 #: 8: each trajectory group copied whole from a template, its scales attached after (ScaleLinks): the
-#: same arrays, attributes and scales, laid out otherwise in the file)
-FORMAT_VERSION = 8
+#: same arrays, attributes and scales, laid out otherwise in the file; 9: component axes labelled by
+#: coordinate variables (ned, frd, rpy, wxyz, beam, actuator) instead of axisN indices, time stamps
+#: on the simulation grid (k / rate, not the simulation clock's sum of steps: values differ by about
+#: 1e-12 s per step), CF standard_name, flag_values/flag_meanings and Conventions)
+FORMAT_VERSION = 9
+#: the CF version whose attributes the files carry (root attribute Conventions)
+CONVENTIONS = "CF-1.10"
 
 #: HDF5 file-format bounds of every file written: 1.8 (2008) and newer. In the oldest format, the
 #: default, a dimension scale keeps the list of arrays attached to it in one 64 kB object header,
@@ -48,44 +53,109 @@ CF_UNITS = {
 }
 
 
+#: CF standard names of the stored fields that have one (CF standard name table)
+STANDARD_NAMES = {
+    "time_s": "time",
+    "depth_m": "depth",
+    "true_depth_m": "depth",
+    "altitude_m": "height_above_sea_floor",
+}
+#: CF flag variables: name -> (flag_values, flag_meanings)
+FLAGS = {
+    "bottom_lock": ([0, 1], "no_bottom_lock bottom_lock"),
+    "beam_valid": ([0, 1], "invalid valid"),
+}
+
+
 def annotate_dataset(d, unit: str, frame: str, description: str) -> None:
     """CF-style attributes of one stored array: `units` parseable by UDUNITS (a column list such as
-    'rad, rad, rpm' goes to `units_per_column` with units '1'), `long_name`, and auvsim's `frame`."""
+    'rad, rad, rpm' goes to `units_per_column` with units '1'), `long_name`, `standard_name` where CF
+    has one (STANDARD_NAMES), `flag_values`/`flag_meanings` for the validity flags (FLAGS), and
+    auvsim's `frame`."""
+    name = d.name.rsplit("/", 1)[-1]
     if "," in unit:
         d.attrs["units"], d.attrs["units_per_column"] = "1", unit
     else:
         d.attrs["units"] = CF_UNITS.get(unit, unit)
-    d.attrs["long_name"] = description or d.name.rsplit("/", 1)[-1]
+    d.attrs["long_name"] = description or name
     d.attrs["frame"] = frame
     d.attrs["description"] = description
+    if name in STANDARD_NAMES:
+        d.attrs["standard_name"] = STANDARD_NAMES[name]
+        if STANDARD_NAMES[name] == "depth":
+            d.attrs["positive"] = "down"
+        if name == "time_s":
+            d.attrs["axis"] = "T"
+    if name in FLAGS:
+        values, meanings = FLAGS[name]
+        d.attrs["flag_values"] = np.array(values, np.uint8)
+        d.attrs["flag_meanings"] = meanings
 
 
-def _axis_scale(home, n: int):
-    """The scale axisN (component index 0 … N−1) in group `home` for the other axes of [K, N] arrays of
-    its subgroups (a trajectory's own: a scale shared by the whole file lists every array attached to it,
-    and each attachment rewrites that list, so a file's writing time grew with the square of its size)."""
-    name = f"axis{n}"
-    if name not in home:
-        d = home.create_dataset(name, data=np.arange(n, dtype=np.int32))
-        d.attrs["long_name"] = f"component index of {n}-wide arrays (their `frame` attribute names the axes)"
+#: labelled component axes: scale name -> labels (a coordinate variable of that name in each trajectory)
+COMPONENTS = {
+    "ned": ("north", "east", "down"),
+    "frd": ("forward", "starboard", "down"),
+    "rpy": ("roll", "pitch", "yaw"),
+    "wxyz": ("w", "x", "y", "z"),
+    "beam": ("1", "2", "3", "4"),
+    "actuator": ("rudder", "stern_planes", "propeller"),
+}
+
+
+def component_axis(name: str, width: int, frame: str) -> str:
+    """The scale that labels the second axis of a [K, width] array, from its name and frame: ned, frd,
+    rpy, wxyz, beam, actuator (COMPONENTS), else axisN (component index)."""
+    if name == "q_nb" and width == 4:
+        return "wxyz"
+    if name == "euler_rad" and width == 3:
+        return "rpy"
+    if name in ("actuators", "commands") and width == 3:
+        return "actuator"
+    if frame == "beam" and width == 4:
+        return "beam"
+    if width == 3 and frame.startswith("NED"):
+        return "ned"
+    if width == 3 and ("FRD" in frame or frame == "DVL"):
+        return "frd"
+    return f"axis{width}"
+
+
+def _axis_scale(home, key: str, n: int):
+    """The scale `key` (COMPONENTS' labels, or axisN: the component index 0 … N−1) in group `home` for
+    the second axis of [K, N] arrays of its subgroups (a trajectory's own: a scale shared by the whole
+    file lists every array attached to it, and each attachment rewrites that list, so a file's writing
+    time grew with the square of its size)."""
+    import h5py
+
+    if key not in home:
+        if key in COMPONENTS:
+            d = home.create_dataset(key, data=np.array(COMPONENTS[key], dtype=object), dtype=h5py.string_dtype())
+            d.attrs["long_name"] = f"component: {', '.join(COMPONENTS[key])}"
+        else:
+            d = home.create_dataset(key, data=np.arange(n, dtype=np.int32))
+            d.attrs["long_name"] = f"component index of {n}-wide arrays (their `frame` attribute names the axes)"
         d.attrs["units"], d.attrs["frame"], d.attrs["description"] = "1", "-", d.attrs["long_name"]
-        d.make_scale(name)
-    return home[name]
+        d.make_scale(key)
+    return home[key]
 
 
 def attach_time_scale(group) -> None:
     """Make the group's `time_s` an HDF5 dimension scale and attach it to the first axis of every
-    array of the same length, and the axisN scales of its parent group (the trajectory) to their other
-    axes, so that xarray (engine h5netcdf) sees a real time coordinate (h5netcdf refuses labelled and
-    unlabelled axes mixed). The importers' entry; the generator, which knows the shapes, calls
-    attach_scales_low directly."""
-    attach_scales_low(group.id, {name: d.shape for name, d in group.items() if hasattr(d, "shape")}, group.parent)
+    array of the same length, and the component scales of its parent group (the trajectory:
+    component_axis) to their other axes, so that xarray (engine h5netcdf) sees a real time coordinate
+    and labelled components (h5netcdf refuses labelled and unlabelled axes mixed). The importers'
+    entry; the generator, which knows the shapes, calls attach_scales_low directly."""
+    frames = {name: str(d.attrs.get("frame", "-")) for name, d in group.items() if hasattr(d, "shape")}
+    attach_scales_low(
+        group.id, {name: d.shape for name, d in group.items() if hasattr(d, "shape")}, group.parent, frames
+    )
 
 
-def attach_scales_low(group_id, shapes: dict, home) -> None:
+def attach_scales_low(group_id, shapes: dict, home, frames: dict | None = None) -> None:
     """attach_time_scale through HDF5's low-level calls (H5DSset_scale, H5DSattach_scale; no
     high-level objects): group_id an h5py GroupID, shapes {array name: shape} of its arrays, home its
-    parent group (where the axisN scales are)."""
+    parent group (where the component scales are), frames {array name: frame attribute}."""
     import h5py
 
     if "time_s" not in shapes or len(shapes["time_s"]) != 1:
@@ -93,7 +163,7 @@ def attach_scales_low(group_id, shapes: dict, home) -> None:
     t = h5py.h5d.open(group_id, b"time_s")
     h5py.h5ds.set_scale(t, b"time_s")
     k = shapes["time_s"][0]
-    axes = {}  # width -> axisN's id
+    axes = {}  # scale name -> its id
     for name in sorted(shapes):  # HDF5's link order, as group.items() gives it
         shape = shapes[name]
         if name == "time_s" or len(shape) < 1 or shape[0] != k:
@@ -102,9 +172,10 @@ def attach_scales_low(group_id, shapes: dict, home) -> None:
         h5py.h5ds.attach_scale(d, t, 0)
         for ax in range(1, len(shape)):
             n = shape[ax]
-            if n not in axes:
-                axes[n] = _axis_scale(home, n).id
-            h5py.h5ds.attach_scale(d, axes[n], ax)
+            key = component_axis(name, n, (frames or {}).get(name, "-")) if ax == 1 else f"axis{n}"
+            if key not in axes:
+                axes[key] = _axis_scale(home, key, n).id
+            h5py.h5ds.attach_scale(d, axes[key], ax)
 
 
 class ScaleLinks:
@@ -169,6 +240,7 @@ def write_root_attributes(f, config_json: str, seed, splits: dict, labels: str) 
     creation time (UTC), {trajectory id: split} and the labels it holds ("none" for DVL data only)."""
     f.attrs["format"] = FORMAT_NAME
     f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["Conventions"] = CONVENTIONS
     f.attrs["auvsim_version"] = __version__
     f.attrs["config"] = config_json
     f.attrs["seed"] = seed

@@ -53,7 +53,7 @@ def write_trajectory(
         del f[name]
     ds = cfg.dataset
     storage = (ds.compression, ds.compression_level)
-    stored = _stored_groups(groups, ds.float32)
+    stored = _stored_groups(groups, ds.float32, ds.dt_s)
     template = _trajectory_template(stored, *storage)
     f.copy(template.root, name)  # empty arrays with their attributes, the scales not yet attached
     g = f[name]
@@ -103,15 +103,32 @@ def encode_trajectory(groups: dict, cfg: DatasetConfig) -> dict:
 
     ds = cfg.dataset
     storage = (ds.compression, ds.compression_level)
-    stored = _stored_groups(groups, ds.float32)
+    stored = _stored_groups(groups, ds.float32, ds.dt_s)
     template = _trajectory_template(stored, *storage)
     return {(g, k): encode_chunks(stored[g][k], shape, storage[1]) for (g, k), shape in template.gzip_chunks.items()}
 
 
-def _stored_groups(groups: dict, narrow: bool) -> dict:
-    """{group: {name: array as stored}}: dataset.float32 (narrow) narrows the float arrays of FLOAT32_GROUPS."""
+#: the time stamps of a trajectory's groups, stored on the simulation grid (on_grid)
+TIME_FIELDS = ("time_s", "measured_at_s")
+
+
+def on_grid(t: np.ndarray, dt: float) -> np.ndarray:
+    """Time stamps [s] as the simulation grid's k / (1/dt) when 1/dt is a whole number of steps per
+    second (k·dt otherwise): the value of the decimal time itself, so that selecting by a label such as
+    10.0 finds it (the simulation's clock, a sum of steps, drifts from it by about 1e-12 s per step)."""
+    rate = 1.0 / dt
+    k = np.round(np.asarray(t, float) / dt)
+    return k / round(rate) if abs(rate - round(rate)) < 1e-9 else k * dt
+
+
+def _stored_groups(groups: dict, narrow: bool, dt: float) -> dict:
+    """{group: {name: array as stored}}: time stamps on the simulation grid (on_grid); dataset.float32
+    (narrow) narrows the other float arrays of FLOAT32_GROUPS."""
     return {
-        g: {k: _stored(v, narrow and g in FLOAT32_GROUPS and k != "time_s") for k, v in arrays.items()}
+        g: {
+            k: on_grid(v, dt) if k in TIME_FIELDS else _stored(v, narrow and g in FLOAT32_GROUPS)
+            for k, v in arrays.items()
+        }
         for g, arrays in groups.items()
     }
 
@@ -173,7 +190,8 @@ def _trajectory_template(stored: dict, comp: str, level: int) -> _Template:
                 else:
                     d = sub.create_dataset(k, shape=v.shape, dtype=v.dtype)
                 annotate_dataset(d, *_field_docs().get(gname, {}).get(k, ("-", "-", "")))
-            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, root)
+            frames = {k: _field_docs().get(gname, {}).get(k, ("-", "-", ""))[1] for k in arrays}
+            attach_scales_low(sub.id, {k: v.shape for k, v in arrays.items()}, root, frames)
         links = ScaleLinks(root)
         links.remove_from(root)  # a copy's own are written after the copy
         _TEMPLATES[key] = _Template(mem, root, gzip_chunks, links)
@@ -204,6 +222,7 @@ def write_recording(f: h5py.File, tid: str, groups: dict, attrs: dict, extra_doc
     g = f.create_group(f"trajectories/{tid}")
     for k, v in attrs.items():
         g.attrs[k] = v
+    clock = attrs.get("start_time_utc") if attrs.get("time_source") == "clock" else None
     for gname, arrays in groups.items():
         sub = g.create_group(gname)
         for k, v in arrays.items():
@@ -212,5 +231,7 @@ def write_recording(f: h5py.File, tid: str, groups: dict, attrs: dict, extra_doc
             d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
             doc = _field_docs().get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(k, ("-", "-", ""))
             annotate_dataset(d, *doc)
+            if clock and k == "time_s":  # a recording with a real clock: CF time units (seconds since its start)
+                d.attrs["units"] = f"seconds since {clock}"
         attach_time_scale(sub)
     g.attrs["complete"] = True

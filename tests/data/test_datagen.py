@@ -447,32 +447,38 @@ def test_a_trajectory_copied_from_its_template_links_its_own_scales(reference, t
             for gname in ("truth", "dvl", "imu", "depth"):  # the generator's order (finish_batch), attached in it
                 sub, new = src[gname], dst.create_group(gname)
                 shapes = {k: d.shape for k, d in sub.items()}
+                frames = {k: str(d.attrs.get("frame", "-")) for k, d in sub.items()}
                 for k, d in sub.items():
                     new.create_dataset(k, shape=d.shape, dtype=d.dtype)
-                attach_scales_low(new.id, shapes, dst)
+                attach_scales_low(new.id, shapes, dst, frames)
             links = scale_links(src)
             assert sum(d is not None for d, _ in links.values()) > 20 and sum(r is not None for _, r in links.values())
             assert links == scale_links(dst), name
 
 
 def test_format_attributes_units_and_compression(reference):
+    from auvsim.data.schema import COMPONENTS
+
     with h5py.File(reference, "r") as f:
-        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 8
+        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 9
         assert f.attrs["complete"] and f.attrs["n_trajectories"] == 4
         cfg = json.loads(f.attrs["config"])
         assert cfg["dataset"]["trajectories"] == 4 and f.attrs["seed"] == 0 and "created" in f.attrs
         g = f["trajectories/000000"]
         for key in ("vehicle", "mission", "seed", "duration_s", "split", "complete"):
             assert key in g.attrs
-        # each trajectory has its own axisN scales (v6): attaching never rewrites a file-wide list
-        assert not any(k.startswith("axis") for k in f)
+        # each trajectory has its own component scales (v6; labelled v9): attaching never rewrites a
+        # file-wide list
+        assert not any(k.startswith("axis") or k in COMPONENTS for k in f)
         for tid in ("000000", "000003"):
             t = f[f"trajectories/{tid}"]
             assert t["truth/pos_ned_m"].dims[0][0].name == f"/trajectories/{tid}/truth/time_s"
-            assert t["truth/pos_ned_m"].dims[1][0].name == f"/trajectories/{tid}/axis3"
-            attached = [f[r].name for r, _ in t["axis3"].attrs["REFERENCE_LIST"]]
+            assert t["truth/pos_ned_m"].dims[1][0].name == f"/trajectories/{tid}/ned"
+            assert t["truth/v_b_mps"].dims[1][0].name == f"/trajectories/{tid}/frd"
+            attached = [f[r].name for r, _ in t["frd"].attrs["REFERENCE_LIST"]]
             assert len(attached) > 10 and all(name.startswith(f"/trajectories/{tid}/") for name in attached)
-        assert set(g) - {"axis3", "axis4", "axis6", "axis9"} == {"truth", "dvl", "imu", "depth"}  # and its scales
+        scales = {k for k in g if k in COMPONENTS or k.startswith("axis")}
+        assert set(g) - scales == {"truth", "dvl", "imu", "depth"} and {"ned", "frd", "wxyz", "beam"} <= scales
         n = 0
 
         def visit(name, obj):
@@ -730,7 +736,7 @@ def test_storage_options_keep_the_arrays(reference, tmp_path, opts):
             assert b.dtype == np.float32, name
             assert np.array_equal(b, a.astype(np.float32), equal_nan=True), name
         else:
-            assert b.dtype == a.dtype and np.array_equal(a, b, equal_nan=True), name
+            assert b.dtype == a.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), name
 
 
 def test_unknown_compression_is_named(tmp_path):

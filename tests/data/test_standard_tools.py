@@ -67,3 +67,55 @@ def test_seabed_rebuilt_from_the_dataset_gives_the_stored_altitudes(small):
             assert np.isfinite(alt).all()
             assert np.abs(alt - tr["altitude_m"]).max() < 1e-9
             assert np.ptp(tr["altitude_m"]) > 0.1  # a rough seabed: altitude varies along the track
+
+
+def test_the_whole_file_is_a_datatree_with_labelled_components(small):
+    """to_xarray(path): the file as a DataTree; components are labelled coordinates (NED, FRD axes,
+    quaternion components, roll/pitch/yaw, beam numbers), so selection by label works and gives the
+    stored column."""
+    tree = to_xarray(small)
+    with open_dataset(small) as ds:
+        tid = ds.trajectories()[0]
+        arrays = ds.load(tid)
+    truth = tree[f"trajectories/{tid}/truth"].to_dataset()
+    dvl = tree[f"trajectories/{tid}/dvl"].to_dataset()
+    assert list(truth["ned"].values) == ["north", "east", "down"] and list(truth["wxyz"].values) == list("wxyz")
+    assert truth["pos_ned_m"].dims == ("time_s", "ned") and truth["v_b_mps"].dims == ("time_s", "frd")
+    np.testing.assert_array_equal(truth["pos_ned_m"].sel(ned="down").values, arrays["truth"]["pos_ned_m"][:, 2])
+    np.testing.assert_array_equal(truth["euler_rad"].sel(rpy="yaw").values, arrays["truth"]["euler_rad"][:, 2])
+    np.testing.assert_array_equal(truth["q_nb"].sel(wxyz="w").values, arrays["truth"]["q_nb"][:, 0])
+    assert dvl["beam_range_m"].dims == ("time_s", "beam") and list(dvl["beam"].values) == ["1", "2", "3", "4"]
+    assert set(to_xarray(small, tid, None)) == {"truth", "dvl", "imu", "depth"}
+
+
+def test_time_stamps_are_the_decimal_times_so_label_selection_works(small):
+    """Stamps are k / rate on the simulation grid: 10.0 s is found by label in every group (the
+    simulation's own clock, a sum of 0.01 s steps, is 1e-12 s off by then)."""
+    with open_dataset(small) as ds:
+        tid = ds.trajectories()[0]
+        arrays = ds.load(tid)
+    for group, data in arrays.items():
+        t = data["time_s"]
+        assert np.array_equal(t, np.round(t * 100) / 100), group
+        x = to_xarray(small, tid, group)
+        assert float(x.sel(time_s=10.0)["time_s"]) == 10.0, group
+    m = arrays["dvl"]["measured_at_s"]
+    assert np.array_equal(m, np.round(m * 100) / 100)
+
+
+def test_cf_attributes_read_by_cf_xarray(small):
+    cfx = pytest.importorskip("cf_xarray", reason="cf_xarray not installed")
+    assert cfx
+    with h5py.File(small) as f:
+        assert f.attrs["Conventions"] == "CF-1.10"
+        tid = sorted(f["trajectories"])[0]
+        lock = f[f"trajectories/{tid}/dvl/bottom_lock"]
+        assert list(lock.attrs["flag_values"]) == [0, 1] and lock.attrs["flag_meanings"] == "no_bottom_lock bottom_lock"
+    dvl = to_xarray(small, tid, "dvl")
+    depth = to_xarray(small, tid, "depth")
+    assert dvl.cf["time"].name == "time_s"  # found by its standard_name
+    assert set(depth.cf[["depth"]].data_vars) == {"depth_m", "true_depth_m"}  # measured and true, both CF depth
+    assert depth["depth_m"].attrs["positive"] == "down"
+    assert dvl["bottom_lock"].cf.is_flag_variable
+    locked = (dvl["bottom_lock"].cf == "bottom_lock").values
+    np.testing.assert_array_equal(locked, dvl["bottom_lock"].values == 1)

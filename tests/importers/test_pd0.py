@@ -456,3 +456,19 @@ def test_the_importers_do_not_load_the_simulator(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split("\n")[-2] == "0 []", out.stdout
+
+
+def test_a_recording_with_a_real_clock_has_cf_time_units(tmp_path):
+    """The ensemble clock becomes CF time units (seconds since the first ensemble), which xarray
+    decodes to the same instants as the clock."""
+    xr = pytest.importorskip("xarray")
+    from auvsim.data.reader import to_xarray
+
+    out = tmp_path / "bt.h5"
+    assert auvsim(["import", "pd0", str(PD0 / "RDI_withBT.000"), "--out", str(out), "-q"]) == 0
+    with h5py.File(out) as f:
+        assert f["trajectories/RDI_withBT/dvl/time_s"].attrs["units"].startswith("seconds since 2017-05-24T11:50:13.4")
+    x = to_xarray(out, "RDI_withBT", "dvl")
+    r = read_pd0(PD0 / "RDI_withBT.000")
+    got = x["time_s"].values.astype("datetime64[ns]").astype(np.int64) / 1e9
+    assert np.allclose(got, r.clock_unix_s, rtol=0, atol=1e-3) and xr
