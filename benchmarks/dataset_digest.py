@@ -42,7 +42,10 @@ def digest_file(path: str) -> dict:
                 if k not in SKIPPED_ATTRS:
                     out[f"{name}@{k}"] = hashlib.sha1(repr(obj.attrs[k]).encode()).hexdigest()[:12]
             if isinstance(obj, h5py.Dataset):
-                h = hashlib.sha1(np.ascontiguousarray(obj[()]).tobytes())
+                v = obj[()]
+                # variable-length strings come back as an object array: hash its text, not its pointers
+                data = repr(v.tolist()).encode() if v.dtype == object else np.ascontiguousarray(v).tobytes()
+                h = hashlib.sha1(data)
                 h.update(f"{obj.dtype}|{obj.compression}".encode())
                 h.update(json.dumps([[d.label, *(s.name for s in d.values())] for d in obj.dims]).encode())
                 out[name] = h.hexdigest()[:12]
