@@ -19,8 +19,8 @@ demo: $(STAMP)
 	$(PY) -m auvsim.training.pipeline --out out/pipeline
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check auvsim train tests benchmarks generate.py
-	$(VENV)/bin/ruff format --check auvsim train tests benchmarks generate.py
+	$(VENV)/bin/ruff check auvsim train experiments tests benchmarks generate.py
+	$(VENV)/bin/ruff format --check auvsim train experiments tests benchmarks generate.py
 	$(PY) -m pytest -q tests
 
 validate: $(STAMP)
