@@ -189,10 +189,14 @@ class DatasetConfig:
 
     @classmethod
     def from_stored(cls, cfg: dict) -> DatasetConfig:
-        """The typed form of a configuration read back from a dataset (already checked when written)."""
-        ranges = dvl_error_ranges(cfg)
-        dvl, imu, depth = _dvl_config(cfg, ranges), _imu_config(cfg), _depth_config(cfg)
-        return cls._typed(cfg, SeabedConfig(**cfg["seabed"]), ranges, dvl, imu, depth)
+        """The typed form of a configuration read back from a dataset (already checked when written; one
+        written by an older version, which lacks a section or key, is checked again, defaults filled)."""
+        try:
+            ranges = dvl_error_ranges(cfg)
+            dvl, imu, depth = _dvl_config(cfg, ranges), _imu_config(cfg), _depth_config(cfg)
+            return cls._typed(cfg, SeabedConfig(**cfg["seabed"]), ranges, dvl, imu, depth)
+        except (KeyError, TypeError):
+            return build_config(cfg)
 
 
 def preset_names() -> list[str]:

@@ -793,3 +793,16 @@ def test_resume_simulates_a_damaged_trajectory_again(reference, tmp_path, monkey
     assert "trajectory 000001" in caplog.text and "damaged" in caplog.text
     assert summary["resumed_kept"] == 1 and summary["simulated_now"] == 3
     assert_same(arrays(reference), arrays(tmp_path / "d.h5"))
+
+
+def test_a_stored_configuration_is_typed_and_an_older_one_gets_its_defaults():
+    """DatasetConfig.from_stored types what a dataset stores; a configuration written before a section
+    existed (no [waves], no [current]) is checked again with the defaults filled in."""
+    from auvsim.data.config import DatasetConfig
+
+    stored = validate_config(load_preset("quick"))
+    typed = DatasetConfig.from_stored(stored)
+    assert typed == build_config(load_preset("quick")) and typed.stored_json == json.dumps(stored, sort_keys=True)
+    older = {k: v for k, v in stored.items() if k not in ("waves", "current")}
+    again = DatasetConfig.from_stored(older)
+    assert again.waves.significant_height_m == (0.0, 0.0) and again.current.tau_s == 600.0
