@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 from auvsim import console
@@ -33,14 +34,18 @@ def make_vehicle(d: Dimensions, out: str | Path, overwrite: bool = False) -> dic
     if xml.exists() and not overwrite:
         raise ValueError(f"{xml} exists; pass --overwrite to replace it")
     text = vehicle_xml(d)  # checks the dimensions before anything is written
+    with tempfile.TemporaryDirectory() as tmp:  # loaded as any vehicle is before it is written
+        trial = Path(tmp) / xml.name
+        trial.write_text(text)
+        v = load_vehicle(trial)
+        top = surge_speed(v, v.max_rpm)
     folder.mkdir(parents=True, exist_ok=True)
     xml.write_text(text)
-    v = load_vehicle(xml)
     summary = {
         "file": str(xml),
         "mass_kg": round(v.mass_kg, 3),
         "buoyancy_n": round(float(v.hydro["hydro_buoyancy"]), 2),
-        "top_speed_mps": round(surge_speed(v, v.max_rpm), 3),
+        "top_speed_mps": round(top, 3),
         "max_rpm": v.max_rpm,
         "warnings": vehicle_warnings(v),
     }
