@@ -90,7 +90,7 @@ def test_the_whole_file_is_a_datatree_with_labelled_components(small):
 
 def test_time_stamps_are_the_decimal_times_so_label_selection_works(small):
     """Stamps are k / rate on the simulation grid: 10.0 s is found by label in every group (the
-    simulation's own clock, a sum of 0.01 s steps, is 1e-12 s off by then)."""
+    simulation's own clock, a sum of 0.01 s steps, drifts from it by rounding)."""
     with open_dataset(small) as ds:
         tid = ds.trajectories()[0]
         arrays = ds.load(tid)
