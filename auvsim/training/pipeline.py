@@ -41,7 +41,7 @@ from auvsim.pictures import mission_plot as demo
 
 from .recipe import run_protocols
 
-DEFAULT_SEA = Path(__file__).resolve().parents[2] / "shared" / "data" / "snapir_akit"
+DEFAULT_SEA = Path(__file__).resolve().parents[3] / "shared" / "data" / "snapir_akit"
 
 LOG = console.logger("demo")
 

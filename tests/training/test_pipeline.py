@@ -34,3 +34,16 @@ def test_main_job_trains_and_scores_both_protocols(tmp_path, capsys):
     md = (out / "report.md").read_text()
     assert "one number per 400 s trajectory" in md and "LS oracle" in md
     assert not list(out.glob("**/snapir*.h5"))  # the sea import stays in a temporary folder
+
+
+def test_the_default_sea_data_is_the_shared_folder_beside_the_checkout():
+    """`make demo` reads Snapir from ../shared beside the repository, wherever the pipeline module
+    sits inside it (it moved from train/ to auvsim/training/ once, and looked in the wrong place)."""
+    from pathlib import Path
+
+    from auvsim.training import pipeline
+    from experiments import regime_folds, reproducibility
+
+    root = Path(__file__).resolve().parents[2]
+    expected = root.parent / "shared" / "data" / "snapir_akit"
+    assert pipeline.DEFAULT_SEA == regime_folds.DEFAULT_SEA == reproducibility.DEFAULT_SEA == expected
