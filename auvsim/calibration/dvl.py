@@ -40,9 +40,8 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from auvsim import console
+from auvsim import console, frames
 from auvsim.data.reader import DatasetError, open_dataset
-from auvsim.sensors.dvl import rotation_rpy
 
 #: bootstrap standard deviation beyond which a term is "not determined by the data"
 DETERMINED_LIMITS = {"latency_s": 0.25, "lever_arm_m": 0.3, "misalignment_rpy_deg": 0.5, "scale_factor": 0.01}
@@ -140,7 +139,7 @@ class Track:
 def predict(theta: np.ndarray, v: np.ndarray, w: np.ndarray, M: np.ndarray) -> np.ndarray:
     """Model DVL velocity [K, 3] for θ = [s, δ_roll, δ_pitch, δ_yaw (deg), r_x, r_y, r_z (m)]."""
     s, mis, r = theta[0], theta[1:4], theta[4:7]
-    A = (1 + s) * M @ rotation_rpy(mis).T @ M.T
+    A = (1 + s) * M @ frames.rpy_deg_to_rotmat(mis).T @ M.T
     return (v + np.cross(w, r)) @ A.T
 
 
@@ -323,7 +322,7 @@ def load_tracks(path, spec: str | None = None) -> list[Track]:
     try:
         ids = select_ids(ds.trajectories(), spec)
         mount = np.asarray(ds.config.get("dvl", {}).get("mounting_rpy_deg", [0.0, 0.0, 0.0]), float)
-        M = rotation_rpy(mount)
+        M = frames.rpy_deg_to_rotmat(mount)
         tracks = []
         for tid in ids:
             d = ds.load(tid, groups=("truth", "dvl"))

@@ -214,15 +214,17 @@ def encode_ahead(records: list, cfg: DatasetConfig, budget: int = ENCODE_AHEAD_B
     return out
 
 
-def write_recording(f: h5py.File, tid: str, groups: dict, attrs: dict, extra_docs: dict | None = None) -> None:
+def write_recording(
+    f: h5py.File, tid: str, groups: dict, attrs: dict, extra_docs: dict | None = None, time_units: str | None = None
+) -> None:
     """One recorded trajectory (an importer's: sea data, a user's log) as group trajectories/TID: the
     attributes `attrs`, then its groups {group: {name: array}} as given (gzip with shuffle and
     Fletcher-32, booleans as uint8), each field documented from the generator's field docs or
-    `extra_docs` {group: {name: (unit, frame, text)}} and given its group's time scale; `complete` last."""
+    `extra_docs` {group: {name: (unit, frame, text)}} and given its group's time scale; `complete` last.
+    time_units: the time stamps' CF units where the recording has a real clock ("seconds since ...")."""
     g = f.create_group(f"trajectories/{tid}")
     for k, v in attrs.items():
         g.attrs[k] = v
-    clock = attrs.get("start_time_utc") if attrs.get("time_source") == "clock" else None
     for gname, arrays in groups.items():
         sub = g.create_group(gname)
         for k, v in arrays.items():
@@ -231,7 +233,7 @@ def write_recording(f: h5py.File, tid: str, groups: dict, attrs: dict, extra_doc
             d = sub.create_dataset(k, data=v, compression="gzip", shuffle=True, fletcher32=True)
             doc = _field_docs().get(gname, {}).get(k) or (extra_docs or {}).get(gname, {}).get(k, ("-", "-", ""))
             annotate_dataset(d, *doc)
-            if clock and k == "time_s":  # a recording with a real clock: CF time units (seconds since its start)
-                d.attrs["units"] = f"seconds since {clock}"
+            if time_units and k == "time_s":
+                d.attrs["units"] = time_units
         attach_time_scale(sub)
     g.attrs["complete"] = True

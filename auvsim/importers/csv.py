@@ -28,7 +28,14 @@ from auvsim import console, frames
 from auvsim.data.errors import ConfigError
 from auvsim.data.plan import check_output_path
 from auvsim.importers.mapping import MappingError, load_mapping
-from auvsim.importers.recording import FORCE_HELP, RecordingError, build_trajectory, parse_ranges, write_dataset
+from auvsim.importers.recording import (
+    RecordingError,
+    add_split_options,
+    build_trajectory,
+    import_summary,
+    parse_ranges,
+    write_dataset,
+)
 
 
 def _natural(s: str):
@@ -264,13 +271,7 @@ def import_csv_recordings(
         },
         labels=labels,
     )
-    return {
-        "file": str(out),
-        "trajectories": len(trajs),
-        "labels": labels,
-        "dropouts": int(sum(int((t["dvl"]["bottom_lock"] == 0).sum()) for t in trajs.values())),
-        "splits": {s: sum(v == s for v in split_of.values()) for s in ("train", "val", "test")},
-    }
+    return import_summary(out, trajs, split_of, labels)
 
 
 def main(argv=None) -> int:
@@ -278,11 +279,7 @@ def main(argv=None) -> int:
     ap.add_argument("paths", nargs="+", help="recording folders (or a directory of them) or CSV files")
     ap.add_argument("--mapping", required=True, help="TOML mapping file, or a shipped one by name (snapir_akit)")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--train", default="", help="recordings (1-based, e.g. 1-7) for training (none given: all)")
-    ap.add_argument("--val", default="")
-    ap.add_argument("--test", default="")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
+    add_split_options(ap, "recordings")
     args = ap.parse_args(argv)
     try:
         summary = import_csv_recordings(

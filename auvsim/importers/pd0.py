@@ -52,7 +52,7 @@ from auvsim.importers.csv import (
 )
 from auvsim.importers.mapping import MappingError, load_mapping
 from auvsim.importers.pd0_format import PD0Error, PD0Reading, read_pd0
-from auvsim.importers.recording import FORCE_HELP, RecordingError, write_dataset
+from auvsim.importers.recording import RecordingError, add_split_options, write_dataset
 
 #: instrument (X, Y, Z) -> DVL FRD for a downward-looking RDI head with beam 3 forward
 INST_TO_DVL_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -338,6 +338,9 @@ def import_pd0(
         labels=labels,
         attrs=attrs,
         extra_docs=FIELD_DOCS,
+        time_units={  # a valid ensemble clock: CF time units from the first ensemble
+            tid: f"seconds since {a['start_time_utc']}" for tid, a in attrs.items() if a["time_source"] == "clock"
+        },
     )
     summary = {"file": str(out), "labels": labels, "trajectories": report}
     if m is not None and fit_latency:
@@ -387,11 +390,7 @@ def main(argv=None) -> int:
         default=(0.0, 0.0, 0.0),
         help="DVL -> body FRD mounting, ZYX roll pitch yaw in degrees",
     )
-    ap.add_argument("--train", default="", help="files (1-based, e.g. 1-4) for training (none given: all)")
-    ap.add_argument("--val", default="")
-    ap.add_argument("--test", default="")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
+    add_split_options(ap, "files")
     ap.add_argument(
         "--ping-interval-s",
         type=float,

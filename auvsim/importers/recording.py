@@ -57,6 +57,28 @@ MAX_ATTITUDE_RATE_DEGPS = 60.0
 FORCE_HELP = "import a recording whose units look implausible (accelerations, rates, speeds), with a warning"
 
 
+def add_split_options(ap, what: str, train: str = "", test: str = "") -> None:
+    """The importers' --train/--val/--test (1-based numbers of `what`), --overwrite and --force."""
+    every = " (none given: all)" if not train else ""
+    ap.add_argument("--train", default=train, help=f"{what} (1-based, e.g. 1-7) for training{every}")
+    ap.add_argument("--val", default="")
+    ap.add_argument("--test", default=test)
+    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
+
+
+def import_summary(out, trajs: dict, split_of: dict, labels: str, **more) -> dict:
+    """What an importer wrote: the file, counts, labels, dropouts (DVL pings without bottom lock), splits."""
+    return {
+        "file": str(out),
+        "trajectories": len(trajs),
+        "labels": labels,
+        **more,
+        "dropouts": int(sum(int((t["dvl"]["bottom_lock"] == 0).sum()) for t in trajs.values())),
+        "splits": {s: sum(v == s for v in split_of.values()) for s in ("train", "val", "test")},
+    }
+
+
 def _p99_rate(x: np.ndarray, t: np.ndarray) -> float:
     """99th percentile of |Δx/Δt| between consecutive rows where both are finite (x [K] or [K, n])."""
     x = np.asarray(x, float).reshape(len(t), -1)
@@ -187,11 +209,13 @@ def write_dataset(
     labels: str = "vdot_b,a_inertial_b",
     attrs: dict | None = None,
     extra_docs: dict | None = None,
+    time_units: dict | None = None,
 ) -> None:
     """Write {id: arrays} with {id: split} as a complete dataset file, through generation's file
     (data.writers.DatasetFile: OUT.partial, renamed when complete) and store (store.write_recording).
     `labels` (root attribute) names the labels the file holds, "none" for DVL data only; `attrs`
-    {id: {name: value}} adds trajectory attributes; `extra_docs` {group: {name: (unit, frame, text)}}
+    {id: {name: value}} adds trajectory attributes; `time_units` {id: CF units} the time stamps' units
+    of recordings with a real clock; `extra_docs` {group: {name: (unit, frame, text)}}
     documents fields beyond the generator's."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -208,7 +232,7 @@ def write_dataset(
                 "split": splits[tid],
                 **(attrs or {}).get(tid, {}),
             }
-            write_recording(output.f, tid, groups, own, extra_docs)
+            write_recording(output.f, tid, groups, own, extra_docs, (time_units or {}).get(tid))
         output.complete(len(trajectories), out)
     finally:
         output.close()

@@ -42,7 +42,7 @@ import numpy as np
 
 from auvsim import console, frames, tomlio
 from auvsim.importers.csv import check_output, labelled_trajectory, select_splits
-from auvsim.importers.recording import FORCE_HELP, RecordingError, write_dataset
+from auvsim.importers.recording import RecordingError, add_split_options, import_summary, write_dataset
 
 #: mapping sections: key -> default ("" : not given)
 SECTIONS = {
@@ -276,14 +276,7 @@ def import_rosbags(paths, mapping_path, out, train="", val="", test="", overwrit
         "inputs": [str(b) for b in bags],
     }
     write_dataset(out, trajs, split_of, source, labels=labels, attrs=attrs)
-    return {
-        "file": str(out),
-        "trajectories": len(trajs),
-        "labels": labels,
-        "groups": sorted({g for t in trajs.values() for g in t}),
-        "dropouts": int(sum(int((t["dvl"]["bottom_lock"] == 0).sum()) for t in trajs.values())),
-        "splits": {s: sum(v == s for v in split_of.values()) for s in ("train", "val", "test")},
-    }
+    return import_summary(out, trajs, split_of, labels, groups=sorted({g for t in trajs.values() for g in t}))
 
 
 def main(argv=None) -> int:
@@ -291,11 +284,7 @@ def main(argv=None) -> int:
     ap.add_argument("paths", nargs="+", help="ROS 2 bag folders or ROS 1 .bag files, one trajectory each")
     ap.add_argument("--mapping", required=True, help="TOML mapping of topics and frames (see the module doc)")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--train", default="", help="bags (1-based, e.g. 1-3) for training (none given: all)")
-    ap.add_argument("--val", default="")
-    ap.add_argument("--test", default="")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
+    add_split_options(ap, "bags")
     args = ap.parse_args(argv)
     try:
         summary = import_rosbags(

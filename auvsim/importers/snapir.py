@@ -16,7 +16,7 @@ from pathlib import Path
 from auvsim import console
 from auvsim.importers.csv import import_csv_recordings
 from auvsim.importers.mapping import MappingError
-from auvsim.importers.recording import FORCE_HELP, RecordingError, parse_ranges
+from auvsim.importers.recording import RecordingError, add_split_options, parse_ranges
 
 
 def import_snapir(root, out, train="1-7", val="", test="8-10", overwrite: bool = False, force: bool = False) -> dict:
@@ -48,11 +48,7 @@ def main(argv=None) -> int:
     ap = console.parser(prog="auvsim import snapir", description="Import Snapir A-KIT sea data.")
     ap.add_argument("--root", default="../shared/data/snapir_akit")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--train", default="1-7")
-    ap.add_argument("--val", default="")
-    ap.add_argument("--test", default="8-10")
-    ap.add_argument("--overwrite", action="store_true", help="replace an existing output file")
-    ap.add_argument("--force", action="store_true", help=FORCE_HELP)
+    add_split_options(ap, "trajectories", train="1-7", test="8-10")
     args = ap.parse_args(argv)
     try:
         print(

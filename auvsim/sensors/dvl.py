@@ -68,12 +68,7 @@ def beam_geometry(config: "DVLConfig") -> tuple[np.ndarray, np.ndarray]:
     """The nominal beam unit vectors in body FRD [n_beams, 3] (rows C_bd b_i) and the DVL's lever arm
     [3] (m, body FRD) of a DVLConfig; the misalignment, unknown to navigation, is not in them."""
     H = beam_matrix(config.beam_angle_deg, config.beam_azimuths_deg)
-    return H @ rotation_rpy(config.mounting_rpy_deg).T, np.asarray(config.lever_arm_m, float)
-
-
-def rotation_rpy(rpy_deg) -> np.ndarray:
-    """Rotation from ZYX angles [deg] (roll, pitch, yaw) — used for mounting and misalignment."""
-    return frames.rpy_deg_to_rotmat(rpy_deg)
+    return H @ frames.rpy_deg_to_rotmat(config.mounting_rpy_deg).T, np.asarray(config.lever_arm_m, float)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -220,7 +215,7 @@ class DVL(Sensor):
         c = config
         self.H = beam_matrix(c.beam_angle_deg, c.beam_azimuths_deg)
         self.nb = len(c.beam_azimuths_deg)
-        self.C_bd_nominal = rotation_rpy(c.mounting_rpy_deg)
+        self.C_bd_nominal = frames.rpy_deg_to_rotmat(c.mounting_rpy_deg)
         self.rngs = generators(seeds, "dvl")
         self.n = n = len(self.rngs)
         pv = per_vehicle if per_vehicle is not None else [{}] * n
@@ -238,7 +233,7 @@ class DVL(Sensor):
         ideal = c.ideal
         mis = np.zeros((n, 3)) if ideal else np.asarray(get("misalignment_rpy_deg"), float)
         #: true DVL -> body rotation per vehicle [N, 3, 3] (nominal mounting times misalignment)
-        self.C_bd_true = np.stack([self.C_bd_nominal @ rotation_rpy(m) for m in mis])
+        self.C_bd_true = np.stack([self.C_bd_nominal @ frames.rpy_deg_to_rotmat(m) for m in mis])
         self.r_dvl = np.asarray(get("lever_arm_m"), float).reshape(n, 3)
         self.sigma = c.beam_sigma()
         self.scale = np.zeros(n) if ideal else np.asarray(get("scale_factor"), float)

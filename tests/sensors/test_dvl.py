@@ -246,7 +246,7 @@ def test_scale_bias_and_misalignment_closed_forms():
     # mounting leaves an error C_bd,nom v_d − v_b = (R(mis)ᵀ − I) v_b for zero lever arm
     mis = (0.0, 0.0, 2.0)
     rec, _ = cruise(1, 5.0, DVLConfig(beam_noise_mps=0.0, misalignment_rpy_deg=mis))
-    from auvsim.sensors.dvl import rotation_rpy
+    from auvsim.frames import rpy_deg_to_rotmat as rotation_rpy
 
     v_b = rec["v_b_mps"][0, 0]
     np.testing.assert_allclose(rec["velocity_body_mps"][0, 0], rotation_rpy(mis).T @ v_b, atol=1e-12)
