@@ -98,12 +98,15 @@ class DatasetSection:
     compression_level: int = 1
     float32: bool = False
 
-    record_every: int = dataclasses.field(init=False)  # simulation steps per stored truth sample
-    control_every: int = dataclasses.field(init=False)  # simulation steps per autopilot update (10 Hz)
+    @property
+    def record_every(self) -> int:
+        """Simulation steps per stored truth sample."""
+        return int(round(1.0 / (self.truth_rate_hz * self.dt_s)))
 
-    def __post_init__(self):
-        object.__setattr__(self, "record_every", int(round(1.0 / (self.truth_rate_hz * self.dt_s))))
-        object.__setattr__(self, "control_every", max(1, int(round(0.1 / self.dt_s))))
+    @property
+    def control_every(self) -> int:
+        """Simulation steps per autopilot update (10 Hz)."""
+        return max(1, int(round(0.1 / self.dt_s)))
 
 
 @dataclasses.dataclass(frozen=True)
