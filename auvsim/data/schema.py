@@ -18,8 +18,8 @@ FORMAT_NAME = "auvsim-dataset"
 #: 8: each trajectory group copied whole from a template, its scales attached after (ScaleLinks): the
 #: same arrays, attributes and scales, laid out otherwise in the file; 9: component axes labelled by
 #: coordinate variables (ned, frd, rpy, wxyz, beam, actuator) instead of axisN indices, time stamps
-#: on the simulation grid (k / rate, not the simulation clock's sum of steps: 1.4e-11 s apart after
-#: 100 s, 5e-10 s after 720 s; every other array as in 8), CF standard_name, flags and Conventions)
+#: on the simulation grid (k / rate, not the simulation clock's sum of steps: at most 1.4e-11 s apart
+#: over 100 s, every other array as in 8: benchmarks/compare_arrays.py), CF standard_name, flags, Conventions)
 FORMAT_VERSION = 9
 #: the CF version whose attributes the files carry (root attribute Conventions)
 CONVENTIONS = "CF-1.10"

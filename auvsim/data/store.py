@@ -115,7 +115,7 @@ TIME_FIELDS = ("time_s", "measured_at_s")
 def on_grid(t: np.ndarray, dt: float) -> np.ndarray:
     """Time stamps [s] as the simulation grid's k / (1/dt) when 1/dt is a whole number of steps per
     second (k·dt otherwise): the value of the decimal time itself, so that selecting by a label such as
-    10.0 finds it (the simulation's clock, a sum of steps, drifts from it: 1.4e-11 s after 100 s at 0.01 s)."""
+    10.0 finds it (the simulation's clock, a sum of steps, drifts from it: 1.4e-11 s after 100 s at 0.01 s, benchmarks/compare_arrays.py)."""
     rate = 1.0 / dt
     k = np.round(np.asarray(t, float) / dt)
     return k / round(rate) if abs(rate - round(rate)) < 1e-9 else k * dt
