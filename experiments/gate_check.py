@@ -1,4 +1,4 @@
-"""Does the hybrid fall back to its least-squares core out of regime? The gate over all axes at once
+"""Does the hybrid fall back to its core out of regime? The gate over all axes at once
 against the per-axis gate, on the regime folds' own checkpoints (no retraining).
 
     python -m experiments.gate_check --runs out/regimes --seeds 0 1 [--sea ../shared/data/snapir_akit] --write docs/gate_check.md
@@ -9,7 +9,7 @@ three axes, `gate_axes` "all", the default) and the same network with the per-ax
 (auvsim/estimation/hybrid.py, `gate_axes` "each"), its bound and edges calibrated on the very
 windows the checkpoint was calibrated on (the fold's augmented sea training windows for the
 fine-tuned hybrid, its synthetic training windows for the sim-only one), are scored beside their
-least-squares core on the fold's test regime, and on its test windows with one axis's velocity
+core (least squares or a linear filter) on the fold's test regime, and on its test windows with one axis's velocity
 variations scaled by 2 and 4 (the label scaled with them; the DVL noise too). Sea data is imported
 into a temporary folder and removed after; nothing outside Snapir 1-10 is read.
 """
@@ -42,10 +42,14 @@ SCALES = (2.0, 4.0)
 
 
 def per_axis(h: HybridEstimator, tr) -> HybridEstimator:
-    """The same network and least-squares window with the per-axis gate, calibrated on `tr`."""
-    out = HybridEstimator.calibrate(h.ls.window, h.correction, tr.X, tr.t, tr.valid, tr.y, gate_axes="each")
+    """The same network and core with the per-axis gate, calibrated on `tr`."""
+    out = HybridEstimator.calibrate(h.core, h.correction, tr.X, tr.t, tr.valid, tr.y, gate_axes="each")
     out.name = h.name
     return out
+
+
+def core_label(core) -> str:
+    return f"least squares N={core.window}" if isinstance(core, LeastSquares) else f"linear filter, {core.lags} lags"
 
 
 def scaled(test, axis: int, s: float):
@@ -79,8 +83,8 @@ def check_fold(fold: Path, sea: Path, syn: Path, seed: int, protocol: str) -> di
                 with open_dataset(syn) as s:
                     tr, _ = train_val(s, window, "vdot_b", seed=seed, label_source="central_difference")
             each = per_axis(h, tr)
-            core = LeastSquares(h.ls.window)
-            core.name = f"{row}: its least-squares core (N={h.ls.window})"
+            core = h.core
+            core.name = f"{row}: its core ({core_label(core)})"
             res = evaluate(
                 ds,
                 [h, each, core],
@@ -135,7 +139,7 @@ def report(data: dict, command: str) -> str:
         f"Made by `{command}` from the regime folds' checkpoints (docs/regime_folds.md; seeds "
         f"{' '.join(map(str, data['seeds']))}). Each hybrid is scored with the gate it was trained with (one "
         "amplitude edge over the three axes) and with the per-axis gate calibrated on the same training windows, "
-        "beside its own least-squares core, on the same test windows. A learned estimator that degrades "
+        "beside its own core (least squares or a linear filter), on the same test windows. A learned estimator that degrades "
         "gracefully is no worse than its core where its inputs leave the training range.",
         "",
     ]
@@ -143,7 +147,7 @@ def report(data: dict, command: str) -> str:
         lines += [
             f"## {protocol}",
             "",
-            "| regime | estimator | gate over all axes | gate per axis | its least-squares core |",
+            "| regime | estimator | gate over all axes | gate per axis | its core |",
         ]
         lines.append("| --- | --- | --- | --- | --- |")
         for name in REGIMES:
@@ -156,7 +160,7 @@ def report(data: dict, command: str) -> str:
                     v = [x["rmse"] for r in rs for k, x in r["rows"].items() if k.startswith(f"{row}: {suffix}")]
                     return np.mean(v)
 
-                allx, each, core = mean("gate over all axes"), mean("gate per axis"), mean("its least-squares core")
+                allx, each, core = mean("gate over all axes"), mean("gate per axis"), mean("its core")
                 best = min(allx, each)
                 lines.append(
                     f"| {name} | {row} | {allx:.4f} ({allx / core:.2f}) | {each:.4f} ({each / core:.2f}) | "

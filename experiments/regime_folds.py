@@ -124,6 +124,18 @@ def synthetic_for_fold(
     return syn, made
 
 
+def _reusable(fold: Path, train: list[int], seed: int) -> dict | None:
+    """The earlier result of a fold whose synthetic sets can be reused by --rerun-recipe (same
+    training trajectories and seed, both files present), else None."""
+    try:
+        old = json.loads((fold / "result.json").read_text())
+    except (OSError, ValueError):
+        return None
+    same = old.get("train") == train and old.get("seed") == seed
+    files = (fold / "synthetic.h5").is_file() and (fold / "synthetic_aligned.h5").is_file()
+    return old if same and files else None
+
+
 def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -141,7 +153,8 @@ def run(args) -> int:
                 test = regs[name]
                 train = [k for k in SEA if k not in test]
                 fold = out / f"s{seed}" / name.replace(" ", "_")
-                if (fold / "result.json").exists():
+                old = _reusable(fold, train, seed) if args.rerun_recipe else None
+                if (fold / "result.json").exists() and old is None:
                     continue
                 fold.mkdir(parents=True, exist_ok=True)
                 t0 = time.perf_counter()
@@ -149,9 +162,12 @@ def run(args) -> int:
                 sea = {"as recorded": tmp / f"{fold.name}.h5", "aligned": tmp / f"{fold.name}_aligned.h5"}
                 import_snapir(args.sea, sea["as recorded"], train=_spec(train), test=_spec(test), overwrite=True)
                 align_dataset(sea["as recorded"], sea["aligned"], cal, overwrite=True)
-                syn, made = synthetic_for_fold(
-                    sea["as recorded"], train, fold, seed, args.refit_vehicle, args.trajectories, FIT_TRAJECTORIES
-                )
+                if old is not None:  # the fold's synthetic sets as its earlier run made them
+                    syn, made = fold / "synthetic.h5", old["synthetic"] | {"reused_from_earlier_run": True}
+                else:
+                    syn, made = synthetic_for_fold(
+                        sea["as recorded"], train, fold, seed, args.refit_vehicle, args.trajectories, FIT_TRAJECTORIES
+                    )
                 done = run_protocols(
                     {
                         "as recorded": (syn, sea["as recorded"]),
@@ -165,6 +181,7 @@ def run(args) -> int:
                     sea_title=f"regime {name!r} (Snapir {_spec(test)})",
                 )
                 result = {
+                    **({"earlier_wall_s": old["wall_s"]} if old else {}),  # with its synthetic sets made
                     "regime": name,
                     "seed": seed,
                     "test": test,
@@ -237,7 +254,14 @@ def report(args) -> int:
             f"| least-squares window: chosen / oracle | {windows['as recorded']} / {oracle['as recorded']} "
             f"| {windows['aligned']} / {oracle['aligned']} |"
         )
-        lines.append(f"| fold wall time [s] | {np.mean([r['wall_s'] for r in rs]):.0f} | |")
+        reused = any("earlier_wall_s" in r for r in rs)
+        walls = [r.get("earlier_wall_s", r["wall_s"]) for r in rs]
+        lines.append(f"| fold wall time [s] (synthetic sets made and both protocols) | {np.mean(walls):.0f} | |")
+        if reused:
+            lines.append(
+                f"| training and scoring again (--rerun-recipe) [s] | "
+                f"{np.mean([r['wall_s'] for r in rs if 'earlier_wall_s' in r]):.0f} | |"
+            )
     text = "\n".join(lines) + "\n"
     if args.write:
         Path(args.write).write_text(text)
@@ -260,6 +284,11 @@ def main(argv=None) -> int:
         dest="refit_vehicle",
         action="store_false",
         help="keep the Snapir vehicle fitted on 1-7 instead of refitting it on each fold's training trajectories",
+    )
+    p.add_argument(
+        "--rerun-recipe",
+        action="store_true",
+        help="for folds already run: keep their synthetic sets and vehicle fit, rerun training and scoring",
     )
     p = sub.add_parser("report", help="the markdown table of the folds run")
     p.add_argument("--out", required=True, help="the run's output folder")

@@ -1,15 +1,17 @@
-"""Hybrid estimator: least squares plus a learned correction that cannot collapse.
+"""Hybrid estimator: a linear core plus a learned correction that cannot collapse.
 
-    a = a_LS + g(amplitude) · b · tanh(c / b)
+    a = a_core + g(amplitude) · b · tanh(c / b)
 
-a_LS is the least-squares slope of the last N DVL velocities (estimators.LeastSquares),
-c the CNN-LSTM's estimate of the residual (label − a_LS) it was trained on, b a per-axis
+a_core is the core's estimate: the least-squares slope of the last N DVL velocities
+(estimators.LeastSquares; checkpoints whose hybrid entry holds `ls_window`) or a fitted
+linear prediction filter (estimation.linear_filter; entries holding `core`), c the
+CNN-LSTM's estimate of the residual (label − a_core) it was trained on, b a per-axis
 bound (a multiple of the training residual's standard deviation), and g a gate that is 1
 while the window's dynamic amplitude lies within the training range and falls linearly to 0
 at `gate_factor` times its edge. The window amplitude is the RMS of the finite-difference
 accelerations of its valid samples (m/s²): it grows with the accelerations the window holds
 (and with noise). Outside the training range the correction therefore fades and the estimate
-falls back to least squares, which is linear and follows large accelerations, instead of to
+falls back to its core, which is linear and follows large accelerations, instead of to
 the network's saturated output (near zero). `gate_axes` "all" (the default): one amplitude
 over the three axes and one edge; "each": an amplitude and an edge per axis, so that a regime
 whose heave exceeds the training data's leaves surge and sway corrected. On the regime folds'
@@ -24,6 +26,7 @@ import numpy as np
 
 from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
 from auvsim.estimation.least_squares import LeastSquares
+from auvsim.estimation.linear_filter import LinearFilter
 
 #: the correction bound b, in standard deviations of the training residual per axis
 BOUND_SIGMAS = 3.0
@@ -54,12 +57,22 @@ def window_amplitude(
         return np.where(k > 0, np.sqrt(sq / np.maximum(k, 1)), np.nan)
 
 
+def make_core(core):
+    """The hybrid's core: an int N is LeastSquares(N); a LinearFilter is used as it is."""
+    if isinstance(core, LinearFilter | LeastSquares):
+        return core
+    if isinstance(core, int | np.integer) and not isinstance(core, bool):
+        return LeastSquares(int(core))
+    raise ValueError(f"hybrid core must be a least-squares window (int >= 2) or a LinearFilter, got {core!r}")
+
+
 class HybridEstimator:
-    """Least squares (window ls_window) plus a bounded, gated CNN-LSTM correction (see module doc)."""
+    """A linear core (least squares of window N, or a linear filter) plus a bounded, gated CNN-LSTM
+    correction (see module doc)."""
 
     def __init__(
         self,
-        ls_window: int,
+        core,
         correction: CNNLSTMEstimator,
         bound: np.ndarray,
         amp_edge,
@@ -67,13 +80,13 @@ class HybridEstimator:
         name: str = "hybrid",
         gate_axes: str = "all",
     ):
-        self.ls = LeastSquares(ls_window)
+        self.core = make_core(core)
         self.correction = correction
         self.bound = np.asarray(bound, float)
         self.amp_edge = np.asarray(amp_edge, float)
         self.gate_factor = float(gate_factor)
         self.gate_axes = gate_axes
-        self.window = max(self.ls.window, correction.window)
+        self.window = max(self.core.window, correction.window)
         self.name = name
         edge_shape = (3,) if gate_axes == "each" else ()
         finite = np.isfinite([*self.bound.ravel(), *self.amp_edge.ravel(), self.gate_factor]).all()
@@ -99,33 +112,35 @@ class HybridEstimator:
         return g if g.ndim == 2 else np.repeat(g[:, None], 3, axis=1)
 
     def predict(self, X, t, valid):
-        a, ok = self.ls.predict(X, t, valid)
+        a, ok = self.core.predict(X, t, valid)
         c, ok_c = self.correction.predict(X, t, valid)
         corr = self.bound * np.tanh(np.where(ok_c[:, None], c, 0.0) / self.bound)
         return np.where(ok[:, None], a + self.gate(X, t, valid) * corr, np.nan), ok
 
     # ------------------------------------------------------------ training data
     @staticmethod
-    def residual_targets(ls_window: int, X, t, valid, y):
-        """(residual y − a_LS [M, 3], usable [M]) for training the correction."""
-        a, ok = LeastSquares(ls_window).predict(X, t, valid)
+    def residual_targets(core, X, t, valid, y):
+        """(residual y − a_core [M, 3], usable [M]) for training the correction (core: make_core)."""
+        a, ok = make_core(core).predict(X, t, valid)
         return np.where(ok[:, None], y - a, np.nan), ok & np.isfinite(y).all(1)
 
     @classmethod
-    def calibrate(cls, ls_window: int, correction: CNNLSTMEstimator, X, t, valid, y, **kw) -> "HybridEstimator":
+    def calibrate(cls, core, correction: CNNLSTMEstimator, X, t, valid, y, **kw) -> "HybridEstimator":
         """Bound and gate from training windows: b = BOUND_SIGMAS × std of the residual per axis,
         the amplitude edge = its EDGE_PERCENTILE-th percentile over the training windows (with
         gate_axes="each", per axis)."""
-        r, ok = cls.residual_targets(ls_window, X, t, valid, y)
+        core = make_core(core)
+        r, ok = cls.residual_targets(core, X, t, valid, y)
         bound = BOUND_SIGMAS * np.std(r[ok], axis=0)
         each = kw.get("gate_axes", "all") == "each"
-        amp = window_amplitude(X, t, valid, max(ls_window, correction.window), per_axis=each)
+        amp = window_amplitude(X, t, valid, max(core.window, correction.window), per_axis=each)
         edge = np.nanpercentile(amp[ok], EDGE_PERCENTILE, axis=0)
-        return cls(ls_window, correction, np.maximum(bound, 1e-6), np.maximum(edge, 1e-9), **kw)
+        return cls(core, correction, np.maximum(bound, 1e-6), np.maximum(edge, 1e-9), **kw)
 
     def hybrid_state(self) -> dict:
+        core = {"ls_window": self.core.window} if isinstance(self.core, LeastSquares) else {"core": self.core.state()}
         return {
-            "ls_window": self.ls.window,
+            **core,
             "bound": self.bound.tolist(),
             "amp_edge": self.amp_edge.tolist(),
             "gate_factor": self.gate_factor,
@@ -139,15 +154,18 @@ class HybridEstimator:
     @classmethod
     def from_checkpoint(cls, correction: CNNLSTMEstimator) -> "HybridEstimator":
         h = correction.checkpoint["hybrid"]
-        if not isinstance(h, dict) or not {"ls_window", "bound", "amp_edge", "gate_factor"} <= set(h):
+        need = {"bound", "amp_edge", "gate_factor"}
+        if not isinstance(h, dict) or not need <= set(h) or ("ls_window" in h) == ("core" in h):
             raise ValueError(
-                f"checkpoint {correction.name!r}: 'hybrid' must hold ls_window, bound, amp_edge, gate_factor"
+                f"checkpoint {correction.name!r}: 'hybrid' must hold one of ls_window or core, and bound, amp_edge, "
+                "gate_factor"
             )
-        if not isinstance(h["ls_window"], int) or h["ls_window"] < 2:
+        if "ls_window" in h and (not isinstance(h["ls_window"], int) or h["ls_window"] < 2):
             raise ValueError(f"checkpoint {correction.name!r}: hybrid ls_window must be an integer >= 2")
         try:
+            core = h["ls_window"] if "ls_window" in h else LinearFilter.from_state(h["core"], "hybrid core")
             est = cls(
-                h["ls_window"],
+                core,
                 correction,
                 h["bound"],
                 h["amp_edge"],

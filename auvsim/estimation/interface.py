@@ -20,7 +20,7 @@ the filter's attitude (context["C_nb"] [3, 3], body FRD -> NED) and the latest d
 above (`accepts_context`).
 
 `load_estimator(spec)` builds one from a string: "zero", "ls" or "ls:N",
-a CNN-LSTM checkpoint path (*.pt), "package.module:callable" or "path/to/file.py:callable"
+a CNN-LSTM or hybrid checkpoint path (*.pt), a linear filter (*.json, estimation/linear_filter.py), "package.module:callable" or "path/to/file.py:callable"
 returning an estimator. A module is imported as Python would, then, if that fails, from
 MODULE.py (or PACKAGE/MODULE.py) under the current directory, so that `auvsim stress
 --estimator myest:make` finds ./myest.py from the console script too. Both run the user's
@@ -92,6 +92,10 @@ def load_estimator(spec):
 
             return HybridEstimator.from_checkpoint(est)
         return est
+    if s.endswith(".json"):
+        from auvsim.estimation.linear_filter import LinearFilter
+
+        return LinearFilter.load(s)
     if ":" in s:
         mod, _, attr = s.rpartition(":")
         try:

@@ -1,6 +1,6 @@
 """Training the hybrid estimator (auvsim.estimation.hybrid): the correction network learns the residual
-label − a_LS (m/s², body FRD) of least squares, then bound and gate are calibrated on the
-training windows."""
+label − a_core (m/s², body FRD) of its core (least squares of a window, or a fitted linear filter),
+then bound and gate are calibrated on the training windows."""
 
 from __future__ import annotations
 
@@ -11,18 +11,19 @@ from auvsim.estimation.hybrid import HybridEstimator
 from .loop import FINETUNE_LRS, fit_best_lr
 
 
-def residual_split(s: Windows, ls_window: int) -> Windows:
-    """The windows of s with the label replaced by the least-squares residual y − a_LS."""
-    r, ok = HybridEstimator.residual_targets(ls_window, s.X, s.t, s.valid, s.y)
+def residual_split(s: Windows, core) -> Windows:
+    """The windows of s with the label replaced by the core's residual y − a_core (core: an int
+    least-squares window or a LinearFilter)."""
+    r, ok = HybridEstimator.residual_targets(core, s.X, s.t, s.valid, s.y)
     return Windows(s.X[ok], s.t[ok], s.valid[ok], r[ok], s.tid[ok], s.ping[ok])
 
 
 def fit_hybrid(
-    tr: Windows, va: Windows, ls_window: int, seed: int, epochs: int, init=None, window: int = 10, name: str = "hybrid"
+    tr: Windows, va: Windows, core, seed: int, epochs: int, init=None, window: int = 10, name: str = "hybrid"
 ) -> HybridEstimator:
     """Train the correction on residuals (from scratch at lr 1e-3, or from the checkpoint `init`
     with the learning rate chosen by validation loss) and calibrate bound and gate on `tr`."""
-    rtr, rva = residual_split(tr, ls_window), residual_split(va, ls_window)
+    rtr, rva = residual_split(tr, core), residual_split(va, core)
 
     def make():
         est = (
@@ -34,7 +35,7 @@ def fit_hybrid(
         return est
 
     est, lr, h = fit_best_lr(make, rtr, rva, seed, epochs, lrs=(1e-3,) if init is None else FINETUNE_LRS)
-    hyb = HybridEstimator.calibrate(ls_window, est, tr.X, tr.t, tr.valid, tr.y)
+    hyb = HybridEstimator.calibrate(core, est, tr.X, tr.t, tr.valid, tr.y)
     hyb.name = name
     hyb.lr, hyb.history = lr, h
     return hyb

@@ -4,15 +4,19 @@ sea file, evaluate on both test splits.
 A protocol is the pair of files it reads: *as recorded* (the synthetic set and the
 sea import as they are) or *aligned* (both with each trajectory's DVL timing
 corrected by `auvsim align`). Steps, all seeded, one torch thread:
-  1. pre-train the CNN-LSTM and the hybrid (least squares with its window chosen on the
-     synthetic train split, plus a bounded correction) on the synthetic train split;
-  2. evaluate both on the synthetic test split beside zero and least squares;
-  3. with a sea file: train a sea-only model, fine-tune the pre-trained one (learning rate
-     by validation loss), fine-tune the hybrid, and evaluate all of them and the
-     pre-trained models on the sea test split (least squares' window chosen on the sea
+  1. on the synthetic train split: fit the linear filter (estimation/linear_filter.py: lags
+     and ridge chosen on the validation split), pre-train the CNN-LSTM, and pre-train the
+     hybrid (that linear filter as its core, plus a bounded correction);
+  2. evaluate them on the synthetic test split beside zero and least squares;
+  3. with a sea file: fit a sea-only linear filter and fine-tune the synthetic one (ridge
+     towards its gains, chosen on validation windows; both without augmentation), train a
+     sea-only CNN-LSTM, fine-tune the pre-trained one (learning rate by validation loss),
+     fine-tune the hybrid on the fine-tuned filter's residuals, and evaluate all of them and
+     the pre-trained models on the sea test split (least squares' window chosen on the sea
      train split; the oracle window, chosen on the test split, beside it).
 Labels and scores: vdot_b or a_inertial_b in body FRD, RMSE in m/s².
-Checkpoints: OUT/{pretrained,hybrid_pretrained,sea_only,finetuned,hybrid}/model.pt.
+Checkpoints: OUT/{pretrained,hybrid_pretrained,sea_only,finetuned,hybrid}/model.pt and the
+linear filters OUT/{linear_pretrained,linear_sea_only,linear_finetuned}/filter.json.
 `run_recipe` takes and returns plain data, so the main job runs the protocols side by side,
 one process each.
 """
@@ -25,7 +29,7 @@ from pathlib import Path
 
 from auvsim.data.reader import open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimation.least_squares import select_ls_window
+from auvsim.estimation.linear_filter import fit_linear_filter
 
 from .data import Augmentation, train_val
 from .evaluate import evaluate, save, table
@@ -34,7 +38,16 @@ from .loop import TrainConfig, finetune_by_validation, fit
 
 #: the scoring protocols of sea data: the files as recorded, and with their DVL timing aligned
 PROTOCOLS = ("as recorded", "aligned")
-SEA_NAMES = ["pretrained (sim only)", "hybrid (sim only)", "sea-only", "pretrained + fine-tuned", "hybrid, fine-tuned"]
+SEA_NAMES = [
+    "pretrained (sim only)",
+    "hybrid (sim only)",
+    "linear filter (sim only)",
+    "sea-only",
+    "linear filter, sea only",
+    "pretrained + fine-tuned",
+    "linear filter, fine-tuned",
+    "hybrid, fine-tuned",
+]
 
 
 def run_recipe(job: dict) -> dict:
@@ -50,17 +63,26 @@ def run_recipe(job: dict) -> dict:
         report["pretrain"] = _hist(
             fit(pre, tr, va, TrainConfig(epochs=epochs, seed=seed), out / "pretrained", False, extra={"label": label})
         )
-        ls_syn = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
-        hyb_pre = fit_hybrid(tr, va, ls_syn, seed, epochs, window=window, name="hybrid (sim)")
+        lin_pre, report["linear_pretrain"] = fit_linear_filter(tr, va, name="linear filter (sim)")
+        _save_filter(lin_pre, out / "linear_pretrained", label)
+        hyb_pre = fit_hybrid(tr, va, lin_pre, seed, epochs, window=window, name="hybrid (sim)")
         (out / "hybrid_pretrained").mkdir(exist_ok=True)
         hyb_pre.save(out / "hybrid_pretrained" / "model.pt", label=label)
-        report["hybrid_pretrain"] = {"ls_window": ls_syn, **_hist(hyb_pre.history)}
-        res = evaluate(syn, [pre, hyb_pre], "test", label, label_source=job["label_source"])
+        report["hybrid_pretrain"] = _hist(hyb_pre.history)
+        res = evaluate(syn, [pre, hyb_pre, lin_pre], "test", label, label_source=job["label_source"])
         save(res, out / "eval_synthetic")
         tables.append((f"synthetic test, {job['protocol']}", table(res)))
         report["synthetic_test"] = res["results"]
     if job.get("sea"):
         with open_dataset(job["sea"]) as ds:
+            # the linear filters on the windows as they are: added noise would bias their gains to zero
+            tr0, va0 = train_val(ds, window, label, seed=seed)
+            lin_sea, report["linear_sea_only"] = fit_linear_filter(tr0, va0, name="linear filter, sea only")
+            lin_ft, report["linear_finetune"] = fit_linear_filter(
+                tr0, va0, prior=lin_pre, name="linear filter, fine-tuned"
+            )
+            _save_filter(lin_sea, out / "linear_sea_only", label)
+            _save_filter(lin_ft, out / "linear_finetuned", label)
             tr, va = train_val(ds, window, label, augmentation=Augmentation(copies=1), seed=seed)
             scratch = CNNLSTMEstimator(CNNLSTMConfig(), name="sea-only")
             report["sea_only"] = _hist(
@@ -78,14 +100,14 @@ def run_recipe(job: dict) -> dict:
                 out / "pretrained" / "model.pt", tr, va, seed, epochs, out / "finetuned", label
             )
             report["finetune"] = {"lr_chosen_by_validation": lr, **_hist(tuned.checkpoint_history)}
-            ls_sea = select_ls_window(tr.X, tr.t, tr.valid, tr.y).window
             hyb = fit_hybrid(
-                tr, va, ls_sea, seed, epochs, init=out / "hybrid_pretrained" / "model.pt", window=window, name="hybrid"
+                tr, va, lin_ft, seed, epochs, init=out / "hybrid_pretrained" / "model.pt", window=window, name="hybrid"
             )
             (out / "hybrid").mkdir(exist_ok=True)
             hyb.save(out / "hybrid" / "model.pt", label=label)
-            report["hybrid_finetune"] = {"ls_window": ls_sea, "lr_chosen_by_validation": hyb.lr, **_hist(hyb.history)}
-            res = evaluate(ds, [pre, hyb_pre, scratch, tuned, hyb], "test", label, names=SEA_NAMES)
+            report["hybrid_finetune"] = {"lr_chosen_by_validation": hyb.lr, **_hist(hyb.history)}
+            models = [pre, hyb_pre, lin_pre, scratch, lin_sea, tuned, lin_ft, hyb]
+            res = evaluate(ds, models, "test", label, names=SEA_NAMES)
             save(res, out / "eval_sea")
             title = job.get("sea_title", "Snapir test (trajectories 8-10)")
             tables.append((f"{title}, {job['protocol']}", table(res)))
@@ -93,6 +115,11 @@ def run_recipe(job: dict) -> dict:
             report["sea_ls_window"] = res["ls_window"]
             report["sea_ls_oracle_window"] = res["ls_oracle_window"]
     return {"report": report, "tables": tables}
+
+
+def _save_filter(f, folder: Path, label: str) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    f.save(folder / "filter.json", label=label)
 
 
 def run_protocols(files: dict, outs: dict, **common) -> dict:
@@ -115,8 +142,11 @@ ROWS = [
     ("least squares, oracle window (chosen on test)", "LS oracle"),
     ("sim only", "pretrained (sim only)"),
     ("hybrid, sim only", "hybrid (sim only)"),
+    ("linear filter, sim only", "linear filter (sim only)"),
     ("sea only", "sea-only"),
+    ("linear filter, sea only", "linear filter, sea only"),
     ("fine-tuned", "pretrained + fine-tuned"),
+    ("linear filter, fine-tuned", "linear filter, fine-tuned"),
     ("hybrid, fine-tuned", "hybrid, fine-tuned"),
 ]
 

@@ -92,6 +92,22 @@ def _broken(tmp_path, **change):
         ({"hybrid": {"ls_window": 4}}, "'hybrid' must hold"),
         ({"hybrid": {"ls_window": 4.5, "bound": [1, 1, 1], "amp_edge": 1, "gate_factor": 1.5}}, "integer >= 2"),
         ({"hybrid": {"ls_window": 4, "bound": [1, float("inf"), 1], "amp_edge": 1, "gate_factor": 1.5}}, "finite"),
+        (  # a linear-filter core and a least-squares window at once: which one is meant?
+            {"hybrid": {"ls_window": 4, "core": {}, "bound": [1, 1, 1], "amp_edge": 1, "gate_factor": 1.5}},
+            "one of ls_window or core",
+        ),
+        ({"hybrid": {"core": {"gains": [[1]]}, "bound": [1, 1, 1], "amp_edge": 1, "gate_factor": 1.5}}, "not a linear"),
+        (
+            {
+                "hybrid": {
+                    "core": {"format": "auvsim linear filter 1", "gains": [[1.0]] * 3, "offset": [0, "x", 0]},
+                    "bound": [1, 1, 1],
+                    "amp_edge": 1,
+                    "gate_factor": 1.5,
+                }
+            },
+            "bad hybrid entry",
+        ),
     ],
 )
 def test_malformed_contents_are_refused_by_name(tmp_path, change, message):
@@ -103,5 +119,5 @@ def test_a_hybrid_checkpoint_still_round_trips(tmp_path):
     corr = CNNLSTMEstimator(CNNLSTMConfig(), name="h")
     HybridEstimator(4, corr, np.array([0.1, 0.2, 0.3]), 0.05).save(tmp_path / "h.pt", label="vdot_b")
     back = load_estimator(str(tmp_path / "h.pt"))
-    assert isinstance(back, HybridEstimator) and back.ls.window == 4
+    assert isinstance(back, HybridEstimator) and back.core.window == 4
     np.testing.assert_array_equal(back.bound, [0.1, 0.2, 0.3])

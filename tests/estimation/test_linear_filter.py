@@ -1,0 +1,119 @@
+"""The linear prediction filter (auvsim/estimation/linear_filter.py): its closed forms, its fit, its
+file, and the hybrid built on it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from auvsim.data.windows import Windows
+from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.estimation.hybrid import HybridEstimator
+from auvsim.estimation.interface import load_estimator
+from auvsim.estimation.least_squares import LeastSquares
+from auvsim.estimation.linear_filter import LinearFilter, differences, fit_linear_filter
+
+
+def _random_windows(m=300, n=10, seed=0, dt=1.0):
+    rng = np.random.default_rng(seed)
+    t = rng.uniform(0, 100, (m, 1)) + dt * np.arange(n)[None, :]
+    X = np.cumsum(rng.normal(0, 0.05, (m, n, 3)), axis=1) + [1.5, 0.0, 0.0]
+    return X, t, np.ones((m, n), bool)
+
+
+def _split(X, t, v, y):
+    m = len(X)
+    return Windows(X, t, v, y, np.zeros(m, int), np.arange(m))
+
+
+def test_one_unit_lag_is_the_two_sample_slope():
+    X, t, v = _random_windows(dt=0.8)
+    a, ok = LinearFilter(np.ones((3, 1))).predict(X, t, v)
+    b, ok_b = LeastSquares(2).predict(X, t, v)
+    assert ok.all() and ok_b.all()
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_prediction_by_hand():
+    X = np.zeros((1, 4, 3))
+    X[0, :, 1] = [0.0, 0.1, 0.1, 0.4]  # sway differences 0.1, 0, 0.3 m/s over 1 s steps, newest last
+    t = np.array([[0.0, 1.0, 2.0, 3.0]])
+    gains = np.zeros((3, 3))
+    gains[1] = [0.5, 2.0, -1.0]  # newest lag first: 0.5·0.3 + 2·0 − 1·0.1
+    f = LinearFilter(gains, offset=[0.0, 0.01, 0.0])
+    a, ok = f.predict(X, t, np.ones((1, 4), bool))
+    assert ok[0] and a[0] == pytest.approx([0.0, 0.15 - 0.1 + 0.01, 0.0])
+    assert f.window == 4
+
+
+def test_an_invalid_sample_or_repeated_stamp_abstains():
+    X, t, v = _random_windows(m=3)
+    v[0, -2] = False
+    t[1, -1] = t[1, -2]
+    a, ok = LinearFilter(np.ones((3, 2))).predict(X, t, v)
+    assert ok.tolist() == [False, False, True]
+    assert np.isnan(a[:2]).all() and np.isfinite(a[2]).all()
+    v[2, 0] = False  # outside the filter's 3 samples: still answers
+    assert LinearFilter(np.ones((3, 2))).predict(X, t, v)[1][2]
+
+
+def test_the_fit_recovers_known_gains_and_picks_their_lags():
+    X, t, v = _random_windows(m=2000, seed=1)
+    true = np.array([[0.9, -0.2], [0.4, 0.3], [0.6, 0.0]])
+    d, _ = differences(X, t, v, 2)
+    rng = np.random.default_rng(2)
+    y = np.einsum("mjk,kj->mk", d, true) + [0.01, -0.02, 0.0] + rng.normal(0, 0.002, (len(X), 3))
+    tr, va = _split(X[:1500], t[:1500], v[:1500], y[:1500]), _split(X[1500:], t[1500:], v[1500:], y[1500:])
+    f, choice = fit_linear_filter(tr, va, lags=(1, 2, 3), ridges=(0.0, 1.0))
+    assert choice["lags"] in (2, 3) and choice["ridge"] == 0.0
+    np.testing.assert_allclose(f.gains[:, :2], true, atol=0.01)
+    np.testing.assert_allclose(f.offset, [0.01, -0.02, 0.0], atol=0.001)
+    # a prior with a heavy ridge keeps the prior's gains; its lags are kept whatever the data
+    prior = LinearFilter(np.full((3, 2), 0.25))
+    g, _ = fit_linear_filter(tr, va, prior=prior, ridges=(1e6,))
+    np.testing.assert_allclose(g.gains, prior.gains, atol=1e-3)
+    g0, c0 = fit_linear_filter(tr, va, prior=prior, ridges=(0.0, 1e6))
+    assert c0["ridge"] == 0.0 and np.allclose(g0.gains, true, atol=0.01)  # validation prefers the data
+
+
+def test_file_round_trip_and_refusals(tmp_path):
+    f = LinearFilter(np.arange(6.0).reshape(3, 2) / 10, offset=[0.1, 0.2, 0.3], name="mine")
+    f.save(tmp_path / "f.json", label="vdot_b")
+    back = load_estimator(str(tmp_path / "f.json"))
+    assert isinstance(back, LinearFilter) and back.name == "mine" and back.checkpoint["label"] == "vdot_b"
+    np.testing.assert_array_equal(back.gains, f.gains)
+    good = json.loads((tmp_path / "f.json").read_text())
+    bad = {
+        "format": ({**good, "format": "pickle"}, "not a linear filter"),
+        "shape": ({**good, "gains": [[1.0], [1.0]]}, "gains must be"),
+        "nan": ({**good, "offset": [0, "nan", 0]}, "finite"),
+        "missing": ({k: v for k, v in good.items() if k != "offset"}, "missing 'offset'"),
+    }
+    for name, (content, message) in bad.items():
+        p = tmp_path / f"{name}.json"
+        p.write_text(json.dumps(content))
+        with pytest.raises(ValueError, match=message):
+            load_estimator(str(p))
+    (tmp_path / "text.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not a linear filter file"):
+        load_estimator(str(tmp_path / "text.json"))
+
+
+def test_a_hybrid_on_a_linear_filter_adds_its_correction_and_round_trips(tmp_path):
+    X, t, v = _random_windows(m=200)
+    core = LinearFilter(np.array([[0.5, 0.1], [0.4, 0.0], [0.6, 0.2]]), offset=[0.0, 0.001, 0.0])
+    y = core.predict(X, t, v)[0] + 0.01
+    cnn = CNNLSTMEstimator(CNNLSTMConfig(window=10), name="corr", seed=0)
+    cnn.set_normalisation(X, v, y - core.predict(X, t, v)[0])
+    h = HybridEstimator.calibrate(core, cnn, X, t, v, y)
+    a, ok = h.predict(X, t, v)
+    c, _ = cnn.predict(X, t, v)
+    expect = core.predict(X, t, v)[0] + h.gate(X, t, v) * h.bound * np.tanh(c / h.bound)
+    assert ok.all()
+    np.testing.assert_allclose(a, expect, rtol=0, atol=1e-12)
+    h.save(tmp_path / "h.pt", label="vdot_b")
+    back = load_estimator(str(tmp_path / "h.pt"))
+    assert isinstance(back.core, LinearFilter)
+    np.testing.assert_allclose(back.predict(X, t, v)[0], a, rtol=0, atol=1e-9)
