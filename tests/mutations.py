@@ -1,10 +1,12 @@
-"""Scripted mutations of the hydrodynamics, sensors, labels and navigation: does the test suite catch wrong physics?
+"""Scripted mutations of the hydrodynamics, sensors, labels, navigation and the linear filter: does the test suite
+catch wrong physics?
 
     python tests/mutations.py [--only NAME ...] [--out docs/mutations.md]
 
 Each mutation edits the numpy model (auvsim/dynamics/hydrodynamics.py) and the compiled
 kernel (auvsim/dynamics/kernel.py, auvsim/environment/waves.py) alike, or a sensor or label
-(auvsim/sensors/), or the navigation filter (auvsim/navigation/), in a copy of the
+(auvsim/sensors/), the navigation filter (auvsim/navigation/) or the linear prediction filter
+(auvsim/estimation/linear_filter.py), in a copy of the
 repository in a temporary folder, and runs the physics tests there; the
 working tree is never touched. A mutation is *caught* when a test fails, and
 the first failing test is reported. An unmutated run must pass first.
@@ -26,6 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 HYD, KER, WAV = "auvsim/dynamics/hydrodynamics.py", "auvsim/dynamics/kernel.py", "auvsim/environment/waves.py"
 IMU, DVL = "auvsim/sensors/imu.py", "auvsim/sensors/dvl.py"
 INS, NAV = "auvsim/navigation/strapdown.py", "auvsim/navigation/filter.py"
+LIN = "auvsim/estimation/linear_filter.py"
 TESTS = [  # closed forms first, so that the first failing test names the closed form a mutation breaks
     "tests/dynamics/test_hydro_physics.py",
     "tests/sensors/test_closed_form_labels.py",
@@ -37,6 +40,7 @@ TESTS = [  # closed forms first, so that the first failing test names the closed
     "tests/sensors/test_imu_depth.py",
     "tests/sensors/test_dvl.py",
     "tests/navigation/test_navigation.py",
+    "tests/estimation/test_linear_filter.py",
 ]
 
 # name: [(file, old text, new text), ...]; each old text must occur exactly once
@@ -201,6 +205,16 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     ],
     "bridged velocities counted as independent": [
         (NAV, "bridge_correlated: bool = True", "bridge_correlated: bool = False")
+    ],
+    "linear filter: lags oldest first": [
+        (
+            LIN,
+            "return np.where(ok[:, None, None], d, 0.0)[:, ::-1], ok",
+            "return np.where(ok[:, None, None], d, 0.0), ok",
+        )
+    ],
+    "linear filter: ridge pulls to zero, not to the prior": [
+        (LIN, "w0 = np.zeros(n + 1) if prior is None else np.r_[0.0, prior[k]]", "w0 = np.zeros(n + 1)")
     ],
 }
 
