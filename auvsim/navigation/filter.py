@@ -302,6 +302,7 @@ def run_filter(
     initial_error: tuple | None = None,
     heading: tuple | None = None,
     bridge_sigma_rate: float | None = None,
+    bridge_sigma=None,
 ) -> dict:
     """Run the EKF over one trajectory's imu, dvl and depth groups (arrays of one vehicle).
 
@@ -310,7 +311,9 @@ def run_filter(
     from DVL windows (auvsim.estimation.interface interface); label_truth: [J, 3] true vdot_b at the pings
     (the `truth` estimator). accel_sigma: the σ of the estimator's vdot_b [m/s²] (its own error
     statistics; default NavConfig.accel_sigma); bridge_sigma_rate: the growth of the bridge's σ per
-    second of outage [m/s / s] (default NavConfig's, of an estimator or of the truth). initial_error
+    second of outage [m/s / s] (default NavConfig's, of an estimator or of the truth); bridge_sigma: a
+    callable τ [s since the outage start] -> σ [m/s] that replaces that linear growth (the
+    estimator's measured rollout error, navigation.rollout.RolloutSigma). initial_error
     (δv NED [m/s], δθ [rad], 3 each): the filter starts that far from the truth, its P0 covering
     it. heading (time_s [M], heading_rad [M], σ [rad]): a heading reference applied at its stamps
     (aiding.heading_reference), in an outage too (a compass is not the DVL). Returns time_s [K], pos_ned_m
@@ -421,7 +424,8 @@ def run_filter(
                         else:  # trapezoid over the ping interval
                             bridge_v = bridge_v + 0.5 * (a_prev + a_hat) * (td[j] - t_prev)
                         a_prev, t_prev = a_hat, td[j]
-                        sig = cfg.bridge_sigma0 + bridge_rate * (td[j] - outage[0])
+                        tau = td[j] - outage[0]
+                        sig = cfg.bridge_sigma0 + bridge_rate * tau if bridge_sigma is None else bridge_sigma(tau)
                         n_bridge += 1
                         nav.update_body_velocity(bridge_v, sig * np.sqrt(n_bridge) if cfg.bridge_correlated else sig)
                     else:

@@ -25,7 +25,9 @@ Estimators: zero, ls4 (least squares over 4 pings), truth (the true vdot_b at th
 pings: the upper bound of bridging) and any --estimator (auvsim.estimation.interface specs),
 each with its σ for the filter: its own vdot_b RMSE on a calibration set of the grid's vehicle
 and maneuvers drawn with another seed (calibrate_sigmas; `calibrate_sigma = false`:
-NavConfig's), as the σ of its accel update and the growth per second of its bridge σ;
+NavConfig's), as the σ of its accel update, and its rollout error σ(τ) (navigation.rollout: the
+estimator fed its own output, as in the bridge) as its bridge σ (`rollout_sigma = false`: a
+σ growing by the RMSE per second instead);
 `accel_sigma_mps2` (a table by estimator name) overrides the accel update's; truth 0.003 m/s².
 Records in DIR/results.json: scenario, imu_grade, heading_sigma_deg (None: no heading aid),
 estimator, estimator_sigma_mps2, nav_mode, outage_s (0: normal operation), pos_error_end_m
@@ -82,6 +84,7 @@ GRID_KEYS = {
     "heading_rate_hz",
     "bridge_correlated",
     "calibrate_sigma",
+    "rollout_sigma",
 }
 
 
@@ -115,6 +118,7 @@ KINDS = {
     "heading_rate_hz": "number",
     "bridge_correlated": "bool",
     "calibrate_sigma": "bool",
+    "rollout_sigma": "bool",
 }
 #: a normal-operation run has converged once its velocity error stays below this [m/s]
 CONVERGED_MPS = 0.05
@@ -199,28 +203,42 @@ def _estimators(specs) -> dict:
 CALIBRATION_SEED_OFFSET = 1_000_003
 
 
-def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> dict:
-    """{estimator name: vdot_b RMSE [m/s²], all axes pooled} on a calibration set of the grid's vehicle
-    and maneuvers (vehicles per maneuver, at most 200 s each) drawn with seed + CALIBRATION_SEED_OFFSET,
-    never the scenarios themselves: each estimator's own error statistics, used as the σ of its accel
-    update and the growth per second of its bridge's σ."""
+def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict]:
+    """({estimator name: vdot_b RMSE [m/s²], all axes pooled}, {estimator name: RolloutSigma}) on a
+    calibration set of the grid's vehicle and maneuvers (vehicles per maneuver) drawn with seed +
+    CALIBRATION_SEED_OFFSET, never the scenarios themselves: each estimator's own error statistics.
+    The RMSE is the σ of its accel update (and, with rollout_sigma = false, the growth per second
+    of its bridge σ); the rollout σ(τ) (navigation.rollout: the estimator fed its own output over
+    the longest outage) is its bridge σ. Trajectories of max(200 s, the longest outage + 100 s)."""
     from auvsim.data.reader import open_dataset
     from auvsim.data.windows import load_windows
+    from auvsim.navigation.rollout import rollout_sigma
 
     n = int(grid["vehicles"]) * len(grid["maneuvers"])
     seed = int(grid.get("seed", 0)) + CALIBRATION_SEED_OFFSET
-    duration = min(float(grid["duration_s"]), 200.0)
+    horizon = max([float(L) for L in grid.get("outages_s", [])], default=0.0)
+    rollouts = grid.get("rollout_sigma", True) and horizon > 0
+    duration = min(float(grid["duration_s"]), max(200.0, horizon + 100.0) if rollouts else 200.0)
     path = _dataset(grid, grid["maneuvers"], "tactical", folder / "calibration.h5", n, duration, seed)
-    out = {}
+    rmse, rollout = {}, {}
     with open_dataset(path) as ds:
+        runs = []
+        for tid in ds.trajectories():
+            d = ds.load(tid, groups=("dvl", "truth"))
+            tr, dv = d["truth"], d["dvl"]
+            v_true = np.stack([np.interp(dv["time_s"], tr["time_s"], tr["v_b_mps"][:, k]) for k in range(3)], 1)
+            runs.append((dv["time_s"], dv["velocity_body_mps"], v_true))
         for name, est in _estimators(est_specs).items():
-            w = load_windows(ds, None, int(getattr(est, "window", None) or grid.get("window", 4)), "vdot_b")
+            window = int(getattr(est, "window", None) or grid.get("window", 4))
+            w = load_windows(ds, None, window, "vdot_b")
             a, ok = est.predict(w.X, w.t, w.valid)
             ok = np.asarray(ok, bool)
             if not ok.any():
                 raise NavGridError(f"estimator {name!r} answered none of the {len(ok)} calibration windows")
-            out[name] = float(np.sqrt(np.mean((np.asarray(a)[ok] - w.y[ok]) ** 2)))
-    return out
+            rmse[name] = float(np.sqrt(np.mean((np.asarray(a)[ok] - w.y[ok]) ** 2)))
+            if rollouts:
+                rollout[name] = rollout_sigma(est.predict, runs, window, min(horizon, duration - window - 20.0))
+    return rmse, rollout
 
 
 def _runs(grid: dict, ests: dict, truth_label, modes) -> list:
@@ -242,7 +260,7 @@ def _runs(grid: dict, ests: dict, truth_label, modes) -> list:
 
 def run_scenario(args) -> list[dict]:
     """All outages x modes x estimators on one trajectory (a worker's unit), and normal operation."""
-    grid, path, tid, scenario, grade, est_specs, calibrated = args
+    grid, path, tid, scenario, grade, est_specs, calibrated, rollouts = args
     import dataclasses
 
     from auvsim.data.reader import open_dataset
@@ -292,6 +310,7 @@ def run_scenario(args) -> list[dict]:
                 stop_s=b + 0.5,
                 accel_sigma=sigmas.get(name),
                 bridge_sigma_rate=calibrated.get(name) if name != "truth" else None,
+                bridge_sigma=rollouts.get(name),
                 initial_error=err0 if normal else None,
                 heading=heading,
             )
@@ -315,13 +334,17 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
     out.mkdir(parents=True, exist_ok=True)
     seed = int(grid.get("seed", 0))
     with tempfile.TemporaryDirectory() as d:
-        calibrated = calibrate_sigmas(grid, est_specs, Path(d)) if grid.get("calibrate_sigma", True) else {}
+        calibrated, rollouts = (
+            calibrate_sigmas(grid, est_specs, Path(d)) if grid.get("calibrate_sigma", True) else ({}, {})
+        )
         jobs = []
         for m in grid["maneuvers"]:
             for grade in imu_grades(grid):
                 n = int(grid["vehicles"])
                 p = _dataset(grid, [m], grade, Path(d) / f"{m}_{grade}.h5", n, float(grid["duration_s"]), seed)
-                jobs += [(grid, p, f"{i:06d}", f"{m}/{i}", grade, list(est_specs), calibrated) for i in range(n)]
+                jobs += [
+                    (grid, p, f"{i:06d}", f"{m}/{i}", grade, list(est_specs), calibrated, rollouts) for i in range(n)
+                ]
         rows = []
         with console.progress(total=len(jobs), desc="navigation", unit="scenarios") as bar:
             if workers > 1:
@@ -342,12 +365,21 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
         "wall_s": wall,
         "estimators": list(est_specs),
         "calibrated_sigma_mps2": calibrated,
+        "rollout_sigma_mps": {k: _rollout_table(r) for k, r in rollouts.items()},
         "rows": rows,
     }
     (out / "results.json").write_text(jsonio.dumps(data, indent=2))
     figure(rows, out / "position_error.png")
-    (out / "report.md").write_text(report(rows, grid, wall, est_specs, calibrated))
+    (out / "report.md").write_text(report(rows, grid, wall, est_specs, calibrated, data["rollout_sigma_mps"]))
     return rows
+
+
+#: the times [s] since the outage start at which reports give a rollout σ
+ROLLOUT_TAUS = (5.0, 30.0, 120.0, 300.0)
+
+
+def _rollout_table(r) -> dict:
+    return {"starts": r.starts, **{f"{tau:g}": r(tau) for tau in ROLLOUT_TAUS}}
 
 
 def _method(r: dict) -> str:
@@ -429,7 +461,7 @@ def _heading_text(grid: dict, grades: list) -> str:
     return f"a heading reference at {float(grid.get('heading_rate_hz', 1.0)):g} Hz ({sig}; navigation/aiding.py)"
 
 
-def report(rows, grid, wall, est_specs, calibrated: dict | None = None) -> str:
+def report(rows, grid, wall, est_specs, calibrated: dict | None = None, rollouts: dict | None = None) -> str:
     grades = list(dict.fromkeys(r["imu_grade"] for r in rows))
     gate = "off" if grid.get("innovation_gate") is False else f"on (NIS > {CHI2:g} refused)"
     lines = [
@@ -447,6 +479,17 @@ def report(rows, grid, wall, est_specs, calibrated: dict | None = None) -> str:
             f"calibration set of the grid's vehicle and maneuvers, another seed than the scenarios' [m/s²]: {sig}; "
             "truth 0.003.\n"
         )
+    if rollouts:
+        taus = [k for k in next(iter(rollouts.values())) if k != "starts"]
+        lines += [
+            "Each estimator's bridge σ is its rollout error on the same calibration set (navigation/rollout.py: fed "
+            f"its own output from {next(iter(rollouts.values()))['starts']} starts), the RMS body-velocity error "
+            "of its bridge [m/s] at a time since the outage start:\n",
+            "| estimator | " + " | ".join(f"{k} s" for k in taus) + " |",
+            "| --- |" + " --- |" * len(taus),
+        ]
+        lines += [f"| {k} | " + " | ".join(f"{v[t]:.3f}" for t in taus) + " |" for k, v in rollouts.items()]
+        lines.append("")
     for grade in grades:
         methods, lengths, err = summary(rows, grade)
         lines += [
@@ -526,7 +569,12 @@ def rewrite_report(out: Path) -> str:
     data = json.loads((out / "results.json").read_text())
     figure(data["rows"], out / "position_error.png")
     text = report(
-        data["rows"], data["grid"], data["wall_s"], data.get("estimators", []), data.get("calibrated_sigma_mps2")
+        data["rows"],
+        data["grid"],
+        data["wall_s"],
+        data.get("estimators", []),
+        data.get("calibrated_sigma_mps2"),
+        data.get("rollout_sigma_mps"),
     )
     (out / "report.md").write_text(text)
     return text

@@ -433,7 +433,8 @@ def test_the_calibrated_sigma_is_the_estimators_rmse_on_another_seed(tmp_path):
     from auvsim.stress.navigation import CALIBRATION_SEED_OFFSET, calibrate_sigmas
 
     grid = {"seed": 5, "preset": "quick", "vehicles": 1, "duration_s": 80.0, "maneuvers": ["zigzag", "straight"]}
-    cal = calibrate_sigmas(grid, [], tmp_path)
+    cal, rollouts = calibrate_sigmas(grid, [], tmp_path)
+    assert rollouts == {}  # no outages: nothing to bridge
     with open_dataset(tmp_path / "calibration.h5") as ds:
         assert ds.settings.dataset.seed == 5 + CALIBRATION_SEED_OFFSET and len(ds.trajectories()) == 2
         y = np.concatenate([ds.load(t)["dvl"]["vdot_b_mps2"] for t in ds.trajectories()])

@@ -1,0 +1,87 @@
+"""An estimator's error when it is fed its own output: the bridge's σ by time in the outage.
+
+In a DVL outage the bridge (navigation.filter, mode "bridge") integrates an estimator's
+accelerations, and the estimator's next window holds the velocities it integrated, not
+measured ones: its errors feed back. Its acceleration RMSE on measured windows says little
+about that. `rollout_sigma` measures it the way the bridge uses it: from many starts on a
+calibration set (DVL velocities measured up to the start), the estimator is run recursively
+ping after ping (each window extended by v_last + a·Δt, as run_filter does) and the bridged
+body velocity (trapezoid, from the true velocity at the start) is compared with the true body
+velocity at each ping. The RMS over starts and the three axes at each time τ since the start is
+the σ(τ) [m/s] the filter then applies to that estimator's bridged velocity (`RolloutSigma`),
+in place of a σ growing linearly with the acceleration RMSE.
+Frames and units: body FRD, m/s, s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+#: seconds between rollout starts on each calibration trajectory
+START_EVERY_S = 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class RolloutSigma:
+    """σ(τ) [m/s] at τ = tau_s (s since the outage start, increasing); beyond the last τ it grows
+    at the rate of the last 20 % of the table; never below floor."""
+
+    tau_s: np.ndarray
+    sigma_mps: np.ndarray
+    starts: int
+    floor: float = 0.02
+
+    def __call__(self, tau: float) -> float:
+        tau_s, sig = self.tau_s, self.sigma_mps
+        if tau <= tau_s[-1]:
+            s = float(np.interp(tau, tau_s, sig))
+        else:
+            i = int(0.8 * (len(tau_s) - 1))
+            rate = (sig[-1] - sig[i]) / max(tau_s[-1] - tau_s[i], 1e-9)
+            s = float(sig[-1] + max(rate, 0.0) * (tau - tau_s[-1]))
+        return max(s, self.floor)
+
+
+def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s: float = START_EVERY_S):
+    """RolloutSigma of `predict` (X [M, N, 3], t [M, N], valid [M, N]) -> (a [M, 3], ok [M]) over
+    `trajectories`: a list of (t [J] DVL stamps, v_meas [J, 3] measured body velocity, v_true [J, 3]
+    true body velocity at the stamps). A start needs `window` measured pings before it and
+    `horizon_s` after it; where the estimator abstains, its last acceleration is held (the filter
+    would skip that ping; a close enough stand-in for σ)."""
+    X, T, V, TT = [], [], [], []
+    for t, v_meas, v_true in trajectories:
+        t = np.asarray(t, float)
+        n_h = int(np.searchsorted(t, t[0] + horizon_s)) if len(t) else 0
+        step = max(int(round(every_s / max(np.median(np.diff(t)), 1e-9))), 1) if len(t) > 1 else 1
+        for j in range(window - 1, len(t) - n_h - 1, step):
+            X.append(v_meas[j - window + 1 : j + 1])
+            T.append(t[j - window + 1 : j + 1])
+            V.append(v_true[j : j + n_h + 1])
+            TT.append(t[j : j + n_h + 1])
+    if not X:
+        raise ValueError(f"rollout: no start with {window} pings before it and {horizon_s:g} s after it")
+    h = min(len(v) for v in V)  # the same number of pings for every start
+    X, T = np.array(X, float), np.array(T, float)
+    V, TT = np.array([v[:h] for v in V]), np.array([tt[:h] for tt in TT])
+    M = len(X)
+    valid = np.ones((M, window), bool)
+    # as run_filter: at outage ping i the estimate comes from the window ending at ping i − 1, the
+    # bridge starts at the filter's velocity on the first outage ping (the truth, to the filter's σ)
+    # and then integrates the estimates by trapezoid
+    bridge, a_prev = V[:, 1].copy(), np.zeros((M, 3))
+    err = np.zeros((M, h, 3))
+    for i in range(1, h):
+        a, ok = predict(X, T, valid)
+        a = np.where(np.asarray(ok, bool)[:, None] & np.isfinite(a), a, a_prev)
+        dt = TT[:, i] - TT[:, i - 1]
+        if i > 1:
+            bridge = bridge + 0.5 * (a_prev + a) * dt[:, None]
+        err[:, i] = bridge - V[:, i]
+        X = np.concatenate([X[:, 1:], (X[:, -1] + a * dt[:, None])[:, None]], axis=1)
+        T = np.concatenate([T[:, 1:], TT[:, i, None]], axis=1)
+        a_prev = a
+    tau = np.median(TT - TT[:, :1], axis=0)
+    sigma = np.sqrt(np.mean(err**2, axis=(0, 2)))
+    return RolloutSigma(tau[1:], sigma[1:], M)

@@ -1,0 +1,66 @@
+"""The bridge's σ from an estimator fed its own output (auvsim/navigation/rollout.py), against
+closed forms and a loop written out by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
+from auvsim.navigation.rollout import RolloutSigma, rollout_sigma
+
+
+def _trajectory(v_fn, n=200):
+    t = np.arange(n, dtype=float)
+    v = v_fn(t)
+    return t, v, v.copy()
+
+
+def test_the_zero_predictor_holds_the_first_outage_velocity():
+    """err(τ_i) = v(start + i) − v(start + 1) for every start (the bridge never moves): RMS by hand."""
+    w = 2 * np.pi / 40
+
+    def v_fn(t):
+        return np.stack([1.5 + 0.1 * np.sin(w * t), 0.05 * np.cos(w * t), 0.02 * np.sin(2 * w * t)], 1)
+
+    runs = [_trajectory(v_fn)]
+    window, horizon = 4, 30.0
+    r = rollout_sigma(ZeroPredictor().predict, runs, window, horizon, every_s=10.0)
+    t, _, v = runs[0]
+    errs = []
+    for j in range(window - 1, len(t) - 30 - 1, 10):
+        errs.append(v[j + 1 : j + 31] - v[j + 1])
+    expect = np.sqrt(np.mean(np.array(errs) ** 2, axis=(0, 2)))
+    assert r.starts == len(errs)
+    assert len(r.sigma_mps) == 30  # pings 1 … 30 of each start's outage
+    np.testing.assert_allclose(r.sigma_mps, expect, atol=1e-12)
+    assert r(12.0) == pytest.approx(max(float(np.interp(12.0, r.tau_s, r.sigma_mps)), r.floor))
+
+
+class _Constant:
+    window = 4
+
+    def __init__(self, a):
+        self.a = np.asarray(a, float)
+
+    def predict(self, X, t, valid):
+        return np.repeat(self.a[None], len(X), 0), np.ones(len(X), bool)
+
+
+def test_a_constant_bias_grows_linearly_and_a_ramp_is_followed_exactly():
+    steady = [_trajectory(lambda t: np.tile([1.5, 0.0, 0.0], (len(t), 1)))]
+    b = 0.01
+    r = rollout_sigma(_Constant([b, 0.0, 0.0]).predict, steady, 4, 60.0)
+    # the bridge starts on the first outage ping (τ = 1 s) and integrates b from there
+    np.testing.assert_allclose(r.sigma_mps, b * (r.tau_s - 1.0) / np.sqrt(3), atol=1e-12)
+    assert r(200.0) == pytest.approx(b * 199.0 / np.sqrt(3), rel=0.02)  # extrapolated at the same rate
+    # a ramp: least squares of its own extrapolated velocities keeps the slope, the bridge is exact
+    ramp = [_trajectory(lambda t: np.stack([1.0 + 0.003 * t, -0.001 * t, 0.0 * t], 1))]
+    r = rollout_sigma(LeastSquares(3).predict, ramp, 3, 60.0)
+    assert r.sigma_mps.max() < 1e-9 and r(30.0) == r.floor
+
+
+def test_too_short_a_calibration_is_named():
+    with pytest.raises(ValueError, match="no start"):
+        rollout_sigma(ZeroPredictor().predict, [_trajectory(lambda t: np.zeros((len(t), 3)), n=20)], 4, 60.0)
+    assert RolloutSigma(np.array([1.0, 2.0]), np.array([0.0, 0.5]), 1)(1.5) == 0.25
