@@ -1,10 +1,10 @@
 """Compare main-job runs over seeds: `python -m experiments.preset_comparison DIR... --out FILE.md`.
 
-Reads each run's OUT/report.json (from `python -m experiments.pipeline --out OUT --preset P --seed S`)
+Reads each run's OUT/report.json (from `python -m auvsim.training.pipeline --out OUT --preset P --seed S`)
 and writes a markdown table of the Snapir 8-10 test RMSE (vdot_b, m/s²) per preset and scoring
 protocol (as recorded; aligned: every trajectory's DVL timing corrected by its own calibrated
-latency): mean ± std over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM and the hybrids
-beside zero, least squares (window chosen on 1-7) and the oracle window (chosen on 8-10) on the
+latency): mean ± std over seeds of the sim-only, sea-only and fine-tuned CNN-LSTM, linear filter
+and hybrid beside zero, least squares (window chosen on 1-7) and the oracle window (chosen on 8-10) on the
 same windows, and the job's wall time. The table names the commands that made the runs.
 """
 
@@ -35,7 +35,7 @@ def main(argv=None) -> int:
             return 2
         r = json.loads(p.read_text())
         preset = r.get("preset", "paper")
-        cmds.append(f"python -m experiments.pipeline --out {d} --preset {preset} --seed {r['seed']}")
+        cmds.append(f"python -m auvsim.training.pipeline --out {d} --preset {preset} --seed {r['seed']}")
         # a report of the two-protocol job (auvsim/training/recipe.py), or an older one: as recorded only
         protocols = r.get("protocols") or {"as recorded": {"sea_test": r["sea_test"]}}
         for protocol, pr in protocols.items():
@@ -74,6 +74,9 @@ def main(argv=None) -> int:
         "trajectory alone, then `auvsim align`; one number per trajectory, 8-10 included), models trained",
         "and selected on aligned 1-7. The oracle window is chosen on the test trajectories themselves:",
         "no estimator could choose it; it shows how much of a least-squares score is timing.",
+        "The linear filter (auvsim/estimation/linear_filter.py) is least squares with its gains and lags fitted",
+        "to the labels on the training trajectories (ridge towards the synthetic filter's gains when fine-tuned,",
+        "chosen on validation windows); the hybrid is that filter plus the bounded CNN-LSTM correction.",
     ]
     Path(args.out).write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -654,7 +654,7 @@ def test_unknown_preset_lists_dataset_presets_only():
 
     with pytest.raises(
         ConfigError,
-        match=r"known: \['paper', 'quick', 'snapir_calibrated', 'snapir_coverage', 'snapir_near_surface', 'stress'\]",
+        match=r"known: \['paper', 'quick', 'snapir_calibrated', 'snapir_coverage', 'snapir_near_surface', 'snapir_wide', 'stress'\]",
     ):
         load_preset("nope")
 
