@@ -195,7 +195,8 @@ def _estimators(specs) -> dict:
     for spec in specs:
         est = load_estimator(spec)
         check_label(est, str(spec), "vdot_b")
-        out[getattr(est, "name", str(spec))] = est
+        name = getattr(est, "name", str(spec))
+        out[str(spec) if name in out else name] = est  # two checkpoints of one name: the second by its path
     return out
 
 

@@ -450,3 +450,11 @@ def test_the_calibrated_sigma_is_the_estimators_rmse_on_another_seed(tmp_path):
     )
     with pytest.raises(NavGridError, match="answered none"):
         calibrate_sigmas(grid, [f"{mute}:Mute"], tmp_path / "again")
+
+
+def test_two_estimators_of_one_name_are_both_kept():
+    """Two checkpoints both named "hybrid" (the main job's two protocols) must not replace each other."""
+    from auvsim.stress.navigation import _estimators
+
+    ests = _estimators(["ls:3", "ls:3", "ls:5"])
+    assert list(ests) == ["zero", "ls4", "ls3", "ls:3", "ls5"]
