@@ -26,3 +26,21 @@ def test_features_and_regimes_of_a_hand_built_recording(tmp_path):
     r = regimes(f)
     assert set(r) == set(REGIMES)
     assert r["short DVL lead"] == [2] and r["hard turning"] == [] and r["heave"] == []
+
+
+def test_a_fold_is_reused_only_with_its_own_trajectories_seed_and_files(tmp_path):
+    """--rerun-recipe keeps a fold's synthetic sets only when they were made for the same training
+    trajectories and seed."""
+    import json
+
+    from experiments.regime_folds import _reusable
+
+    fold = tmp_path / "heave"
+    fold.mkdir()
+    assert _reusable(fold, [1, 2], 0) is None  # no earlier result
+    (fold / "result.json").write_text(json.dumps({"train": [1, 2], "seed": 0, "wall_s": 10.0, "synthetic": {}}))
+    assert _reusable(fold, [1, 2], 0) is None  # no synthetic sets
+    (fold / "synthetic.h5").write_bytes(b"")
+    (fold / "synthetic_aligned.h5").write_bytes(b"")
+    assert _reusable(fold, [1, 2], 0)["wall_s"] == 10.0
+    assert _reusable(fold, [1, 3], 0) is None and _reusable(fold, [1, 2], 1) is None
