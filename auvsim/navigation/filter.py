@@ -303,6 +303,7 @@ def run_filter(
     heading: tuple | None = None,
     bridge_sigma_rate: float | None = None,
     bridge_sigma=None,
+    hold_sigma=None,
 ) -> dict:
     """Run the EKF over one trajectory's imu, dvl and depth groups (arrays of one vehicle).
 
@@ -313,7 +314,10 @@ def run_filter(
     statistics; default NavConfig.accel_sigma); bridge_sigma_rate: the growth of the bridge's σ per
     second of outage [m/s / s] (default NavConfig's, of an estimator or of the truth); bridge_sigma: a
     callable τ [s since the outage start] -> σ [m/s] that replaces that linear growth (the
-    estimator's measured rollout error, navigation.rollout.RolloutSigma). initial_error
+    estimator's measured rollout error, navigation.rollout.RolloutSigma); hold_sigma: the same for
+    the velocity held from the outage start (the zero predictor's rollout error): where it is the
+    smaller at a time τ, the bridge applies the held velocity with that σ instead of the
+    estimator's integral (counted in "bridge_held"). initial_error
     (δv NED [m/s], δθ [rad], 3 each): the filter starts that far from the truth, its P0 covering
     it. heading (time_s [M], heading_rad [M], σ [rad]): a heading reference applied at its stamps
     (aiding.heading_reference), in an outage too (a compass is not the DVL). Returns time_s [K], pos_ned_m
@@ -372,7 +376,7 @@ def run_filter(
     def in_out(s):
         return outage is not None and outage[0] <= s < outage[1]
 
-    bridge_v, a_prev, t_prev, n_bridge = None, None, None, 0
+    bridge_v, a_prev, t_prev, n_bridge, n_held = None, None, None, 0, 0
     bridge_rate = cfg.bridge_sigma_rate_truth if label_truth is not None else cfg.bridge_sigma_rate
     if bridge_sigma_rate is not None:
         bridge_rate = float(bridge_sigma_rate)
@@ -421,13 +425,18 @@ def run_filter(
                     if mode == "bridge":
                         if bridge_v is None:  # start from the filter's body velocity, not one noisy ping
                             bridge_v, n_bridge = nav.C.T @ nav.v, 0
+                            held_v = bridge_v
                         else:  # trapezoid over the ping interval
                             bridge_v = bridge_v + 0.5 * (a_prev + a_hat) * (td[j] - t_prev)
                         a_prev, t_prev = a_hat, td[j]
                         tau = td[j] - outage[0]
                         sig = cfg.bridge_sigma0 + bridge_rate * tau if bridge_sigma is None else bridge_sigma(tau)
+                        v_use = bridge_v
+                        if hold_sigma is not None and hold_sigma(tau) < sig:
+                            v_use, sig = held_v, hold_sigma(tau)
+                            n_held += 1
                         n_bridge += 1
-                        nav.update_body_velocity(bridge_v, sig * np.sqrt(n_bridge) if cfg.bridge_correlated else sig)
+                        nav.update_body_velocity(v_use, sig * np.sqrt(n_bridge) if cfg.bridge_correlated else sig)
                     else:
                         nav.update_vdot(a_hat, f[k + 1], w[k + 1], sig_a)
                     # the estimator's next window continues with the propagated velocity
@@ -451,6 +460,7 @@ def run_filter(
         "ba": nav.ba,
         "bg": nav.bg,
         "rejected": nav.rejected,
+        "bridge_held": n_held,
     }
 
 

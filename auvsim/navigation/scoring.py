@@ -40,6 +40,7 @@ def score_run(r: dict, tr: dict, start: float, end: float) -> dict:
         "vel_error_end_mps": float(np.linalg.norm(ev[k1])),
         "nees_end": float(x @ np.linalg.solve(r["P_pos_vel"][k1], x)),
         "rejected": int(r["rejected"]),
+        "bridge_held": int(r.get("bridge_held", 0)),
         "growth_m": [float(v) for v in eh[secs]],
         "_vel_error": np.linalg.norm(ev[inside], axis=1),
         "_t": t[inside],

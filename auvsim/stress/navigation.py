@@ -27,14 +27,17 @@ each with its σ for the filter: its own vdot_b RMSE on a calibration set of the
 and maneuvers drawn with another seed (calibrate_sigmas; `calibrate_sigma = false`:
 NavConfig's), as the σ of its accel update, and its rollout error σ(τ) (navigation.rollout: the
 estimator fed its own output, as in the bridge) as its bridge σ (`rollout_sigma = false`: a
-σ growing by the RMSE per second instead);
+σ growing by the RMSE per second instead). Where the zero predictor's rollout σ is the smaller at a
+time in the outage, the bridge applies the velocity held from the outage start with that σ instead
+(`bridge_fallback = false`: never; records count it as bridge_held);
 `accel_sigma_mps2` (a table by estimator name) overrides the accel update's; truth 0.003 m/s².
 Records in DIR/results.json: scenario, imu_grade, heading_sigma_deg (None: no heading aid),
 estimator, estimator_sigma_mps2, nav_mode, outage_s (0: normal operation), pos_error_end_m
 (horizontal, at the end of the outage or run), pos_error_pct_dt (the same in % of the
 horizontal distance travelled in the outage or run), vel_rmse_mps (over the outage or run), pos_rmse_m, vertical_error_end_m,
 vel_error_end_mps, pos_error_start_m, nees_end (position-velocity NEES at the end, 6 degrees
-of freedom), rejected (pseudo-measurements refused by the gate), convergence_s (normal
+of freedom), rejected (pseudo-measurements refused by the gate), bridge_held (bridge updates that
+applied the held velocity), convergence_s (normal
 operation: when the velocity error last rose above 0.05 m/s), growth_m (horizontal error each
 second). Figure DIR/position_error.png: horizontal error against time in outage per mode and
 estimator (mean over scenarios), one panel per length.
@@ -85,6 +88,7 @@ GRID_KEYS = {
     "bridge_correlated",
     "calibrate_sigma",
     "rollout_sigma",
+    "bridge_fallback",
 }
 
 
@@ -119,6 +123,7 @@ KINDS = {
     "bridge_correlated": "bool",
     "calibrate_sigma": "bool",
     "rollout_sigma": "bool",
+    "bridge_fallback": "bool",
 }
 #: a normal-operation run has converged once its velocity error stays below this [m/s]
 CONVERGED_MPS = 0.05
@@ -312,6 +317,7 @@ def run_scenario(args) -> list[dict]:
                 accel_sigma=sigmas.get(name),
                 bridge_sigma_rate=calibrated.get(name) if name != "truth" else None,
                 bridge_sigma=rollouts.get(name),
+                hold_sigma=rollouts.get("zero") if grid.get("bridge_fallback", True) and name != "zero" else None,
                 initial_error=err0 if normal else None,
                 heading=heading,
             )

@@ -458,3 +458,30 @@ def test_two_estimators_of_one_name_are_both_kept():
 
     ests = _estimators(["ls:3", "ls:3", "ls:5"])
     assert list(ests) == ["zero", "ls4", "ls3", "ls:3", "ls5"]
+
+
+def test_the_bridge_holds_the_start_velocity_where_that_has_the_smaller_rollout_sigma(tmp_path):
+    """hold_sigma below bridge_sigma at every τ: a biased estimator's bridge is then exactly the zero
+    predictor's bridge with that σ (the velocity held from the outage start), and every bridge
+    update is counted as held; above it at every τ, the estimator's own bridge is unchanged."""
+    from auvsim.estimation.least_squares import ZeroPredictor
+    from auvsim.navigation.rollout import RolloutSigma
+
+    p = _generate(tmp_path / "f.h5", 1, 100.0, imu="tactical", maneuvers=["straight"])
+    with open_dataset(p) as ds:
+        nc, d = nav_config(ds.settings), ds.load("000000")
+    out = (30.0, 90.0)
+    tau = np.array([1.0, 60.0])
+    low, high = RolloutSigma(tau, np.array([0.05, 0.3]), 1), RolloutSigma(tau, np.array([0.5, 5.0]), 1)
+    biased = _Constant([0.02, 0.0, 0.0]).predict
+
+    def run(est, **kw):
+        return run_filter(d, nc, outage=out, mode="bridge", estimator=est, window=4, stop_s=out[1], **kw)
+
+    held = run(biased, bridge_sigma=high, hold_sigma=low)
+    zero = run(ZeroPredictor().predict, bridge_sigma=low)
+    np.testing.assert_allclose(held["pos_ned_m"], zero["pos_ned_m"], rtol=0, atol=1e-9)
+    assert held["bridge_held"] == 60 and zero["bridge_held"] == 0
+    own = run(biased, bridge_sigma=low, hold_sigma=high)
+    np.testing.assert_array_equal(own["pos_ned_m"], run(biased, bridge_sigma=low)["pos_ned_m"])
+    assert own["bridge_held"] == 0
