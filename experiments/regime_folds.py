@@ -229,6 +229,7 @@ def report(args) -> int:
     lines.append("| --- |" + " --- |" * len(next(iter(meta["features"].values()))))
     for tid, f in meta["features"].items():
         lines.append(f"| {tid} | " + " | ".join(f"{v:.3g}" for v in f.values()) + " |")
+    lines += summary(results)
     for name in REGIMES:
         rs = [r for r in results if r["regime"] == name]
         if not rs:
@@ -267,6 +268,50 @@ def report(args) -> int:
         Path(args.write).write_text(text)
     print(text)
     return 0
+
+
+#: the fine-tuned models and their sea-only counterparts (result names)
+FINE_TUNED = ("pretrained + fine-tuned", "linear filter, fine-tuned", "hybrid, fine-tuned")
+SEA_ONLY = ("sea-only", "linear filter, sea only")
+
+
+def _mean_rmse(rs, protocol: str, name: str) -> float:
+    v = [r["protocols"][protocol]["sea_test"][name]["rmse"] for r in rs if name in r["protocols"][protocol]["sea_test"]]
+    return float(np.mean(v)) if v else float("nan")
+
+
+def summary(results) -> list[str]:
+    """Per fold and protocol, seed means: the best fine-tuned model against least squares (window
+    chosen on the fold's training data), zero and each sea-only model, and what pre-training buys
+    each model (its fine-tuned RMSE over its sea-only one)."""
+    lines = [
+        "",
+        "## Summary (means over seeds)",
+        "",
+        "Best fine-tuned: the lowest of the fine-tuned CNN-LSTM, linear filter and hybrid. Ratios below 1: "
+        "the fine-tuned model ahead. Pre-training gain: a model's sea-only RMSE over its fine-tuned one, minus 1.",
+        "",
+        "| regime | protocol | best fine-tuned | / least squares | / zero | / sea-only CNN-LSTM | / sea-only linear "
+        "filter | pre-training gain, CNN-LSTM | pre-training gain, linear filter |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name in REGIMES:
+        rs = [r for r in results if r["regime"] == name]
+        if not rs:
+            continue
+        for protocol in PROTOCOLS:
+            ft = {k: _mean_rmse(rs, protocol, k) for k in FINE_TUNED}
+            best = min(ft, key=lambda k: ft[k] if np.isfinite(ft[k]) else np.inf)
+            res = rs[0]["protocols"][protocol]["sea_test"]
+            ls = _mean_rmse(rs, protocol, next(k for k in res if k.startswith("least squares")))
+            zero = _mean_rmse(rs, protocol, "zero")
+            cnn, lin = (_mean_rmse(rs, protocol, k) for k in SEA_ONLY)
+            b = ft[best]
+            lines.append(
+                f"| {name} | {protocol} | {best} {b:.4f} | {b / ls:.2f} | {b / zero:.2f} | {b / cnn:.2f} | {b / lin:.2f} "
+                f"| {cnn / ft['pretrained + fine-tuned'] - 1:+.0%} | {lin / ft['linear filter, fine-tuned'] - 1:+.0%} |"
+            )
+    return lines
 
 
 def main(argv=None) -> int:
