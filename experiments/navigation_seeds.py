@@ -1,18 +1,20 @@
-"""The navigation grid over seeds: is bridging ever worse than INS alone, and what counting the bridged
-velocities as correlated changes; the accel update in normal operation against INS/DVL.
+"""The navigation grid over seeds: is bridging ever worse than INS alone, and what each part of the
+bridge changes; the accel update in normal operation against INS/DVL.
 
     python -m experiments.navigation_seeds run --out out/nav_seeds --seeds 0 1 2 \
-        --estimator out/seeds/s0/hybrid/model.pt
+        --estimator out/seeds/s0/hybrid/model.pt [--variants default no_fallback linear_sigma]
     python -m experiments.navigation_seeds report --out out/nav_seeds --write docs/navigation/seeds.md
 
-`run` runs `auvsim stress --grid navigation` once per seed and per counting of the bridged
-velocities (NavConfig.bridge_correlated true, the default, and false), with the outages of 5, 30
-and 120 s over 260 s trajectories (the default grid's 300 s outage left out: six grids fit in
-about half an hour on 2 cores), into OUT/sS/correlated_{true,false}/. `report` reads them:
-per navigation mode and estimator, in how many (maneuver, IMU grade, outage) cells the mean end
-error over seeds exceeds INS alone's and by how much at worst, and the MEMS grade's 120 s end
-error against INS alone's (sums over maneuvers); then normal operation (the accel update against
-INS/DVL, position and velocity RMSE per maneuver and grade).
+`run` runs `auvsim stress --grid navigation` once per seed and per variant of the bridge (VARIANTS:
+the default, with each estimator's rollout σ and the fallback to the held velocity; without the
+fallback; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
+the last round; with the bridged velocities counted as independent), with the outages of 5, 30
+and 120 s over 260 s trajectories (the default grid's 300 s outage left out to fit the grids in
+half an hour on 2 cores), into OUT/sS/VARIANT/. `report` reads them: per variant, navigation
+mode and estimator, in how many (maneuver, IMU grade, outage) cells the mean end error over
+seeds exceeds INS alone's and by how much at worst, and the MEMS grade's 120 s end error against
+INS alone's (sums over maneuvers); then normal operation (the accel update against INS/DVL,
+position and velocity RMSE per maneuver and grade).
 """
 
 from __future__ import annotations
@@ -25,26 +27,45 @@ from pathlib import Path
 
 import numpy as np
 
-COUNTINGS = ("true", "false")
+#: variant folder -> (the grid overrides, what it is)
+VARIANTS = {
+    "default": ([], "each estimator's rollout σ, the fallback to the held velocity, correlated counting (the default)"),
+    "no_fallback": (["bridge_fallback=false"], "rollout σ without the fallback to the held velocity"),
+    "linear_sigma": (
+        ["rollout_sigma=false", "bridge_fallback=false"],
+        "σ growing by the acceleration RMSE per second, no fallback (the bridge before rollout σ)",
+    ),
+    "independent": (
+        ["bridge_correlated=false", "rollout_sigma=false", "bridge_fallback=false"],
+        "as linear_sigma with the bridged velocities counted as independent",
+    ),
+}
 OVERRIDES = ["--set", "outages_s=[5.0, 30.0, 120.0]", "--set", "duration_s=260.0"]
-ESTIMATORS = ("truth", "zero", "ls4", "hybrid")
+ESTIMATORS = ("truth", "zero", "ls4")  # then the --estimator ones, in the order the records name them
 
 
-def run(out: Path, seeds, estimators) -> None:
+def run(out: Path, seeds, estimators, variants=tuple(VARIANTS)) -> None:
     from auvsim.cli import main as auvsim
 
     for s in seeds:
-        for c in COUNTINGS:
-            args = ["stress", "--grid", "navigation", "--out", str(out / f"s{s}" / f"correlated_{c}"), "--workers", "2"]
-            args += [*OVERRIDES, "--set", f"seed={s}", "--set", f"bridge_correlated={c}", "-q"]
+        for v in variants:
+            args = ["stress", "--grid", "navigation", "--out", str(out / f"s{s}" / v), "--workers", "2"]
+            args += [*OVERRIDES, "--set", f"seed={s}", "-q"]
+            for o in VARIANTS[v][0]:
+                args += ["--set", o]
             for e in estimators:
                 args += ["--estimator", e]
             if auvsim(args) != 0:
-                raise SystemExit(f"the grid of seed {s}, bridge_correlated={c} failed")
+                raise SystemExit(f"the grid of seed {s}, variant {v} failed")
 
 
-def _rows(out: Path, counting: str) -> tuple[list, list]:
-    files = sorted(out.glob(f"s*/correlated_{counting}/results.json"))
+def _estimators(rows) -> list[str]:
+    named = dict.fromkeys(r["estimator"] for r in rows if r["estimator"] not in ("none", *ESTIMATORS))
+    return [*ESTIMATORS, *named]
+
+
+def _rows(out: Path, variant: str) -> tuple[list, list]:
+    files = sorted(out.glob(f"s*/{variant}/results.json"))
     rows = []
     for p in files:
         rows += json.loads(p.read_text())["rows"]
@@ -70,7 +91,7 @@ def outage_table(rows) -> list[str]:
         "| --- | --- | --- | --- |",
     ]
     for mode in ("bridge", "accel_update"):
-        for e in ESTIMATORS:
+        for e in _estimators(rows):
             if not any(c + (mode, e) in cell for c in cells):
                 continue
             ratio = [
@@ -88,10 +109,15 @@ def outage_table(rows) -> list[str]:
 
 def normal_table(rows) -> list[str]:
     cell = _cells(rows)
+    ests = _estimators(rows)
+    named = ests[len(ESTIMATORS) :]
     lines = [
-        "| maneuver | IMU grade | INS/DVL position RMSE [m] | accel update: truth | zero | least squares | hybrid "
-        "| INS/DVL velocity RMSE [m/s] | truth | least squares | hybrid |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| maneuver | IMU grade | INS/DVL position RMSE [m] | accel update: "
+        + " | ".join(["truth", "zero", "least squares", *named])
+        + " | INS/DVL velocity RMSE [m/s] | "
+        + " | ".join(["truth", "least squares", *named])
+        + " |",
+        "| --- | --- | --- |" + " --- |" * (2 * len(ests) - 1 + 1),
     ]
     for m in sorted(
         {k[0] for k in cell},
@@ -104,36 +130,36 @@ def normal_table(rows) -> list[str]:
             if not base:
                 continue
             bp, bv = _mean(base, "pos_rmse_m"), _mean(base, "vel_rmse_mps")
-            pos = [f"{_mean(cell[(m, g, 0.0, 'accel_update', e)], 'pos_rmse_m') / bp - 1:+.1%}" for e in ESTIMATORS]
+            pos = [f"{_mean(cell[(m, g, 0.0, 'accel_update', e)], 'pos_rmse_m') / bp - 1:+.1%}" for e in ests]
             vel = [
                 f"{_mean(cell[(m, g, 0.0, 'accel_update', e)], 'vel_rmse_mps') / bv - 1:+.1%}"
-                for e in ("truth", "ls4", "hybrid")
+                for e in ("truth", "ls4", *named)
             ]
             lines.append(f"| {m} | {g} | {bp:.3f} | " + " | ".join(pos) + f" | {bv:.4f} | " + " | ".join(vel) + " |")
     return lines
 
 
 def report(out: Path) -> str:
+    read = [str(p.parent.relative_to(out)) for v in VARIANTS for p in _rows(out, v)[1]]
     text = [
         "# Navigation grid over seeds: bridging against INS alone, and the accel update in normal operation\n",
         "Made by `python -m experiments.navigation_seeds run --out OUT --seeds 0 1 2 --estimator "
-        "out/seeds/s0/hybrid/model.pt` and `python -m experiments.navigation_seeds report --out OUT --write "
-        "docs/navigation/seeds.md`: the navigation grid (auvsim/stress/grids/navigation.toml: 3 IMU grades, "
-        "3 maneuvers, 2 vehicles each, a heading reference) with outages of 5, 30 and 120 s over 260 s, once per "
-        "seed with the bridged velocities counted as correlated (the default) and once as independent. "
-        "`hybrid`: the main job's fine-tuned hybrid of seed 0, trained on Snapir sea data and applied here to "
-        "the grid's synthetic vehicle. Means over seeds per (maneuver, IMU grade, outage) cell.\n",
-        f"Runs read: {', '.join(str(p.parent.relative_to(out)) for c in COUNTINGS for p in _rows(out, c)[1])}.\n",
+        "out/seeds/s0/hybrid/model.pt --estimator out/seeds/s0/aligned/hybrid/model.pt` (seed 0 alone for the "
+        "variants other than the default: `--seeds 0 --variants no_fallback linear_sigma`) and `python -m "
+        "experiments.navigation_seeds report --out OUT --write docs/navigation/seeds.md`: the navigation grid "
+        "(auvsim/stress/grids/navigation.toml: 3 IMU grades, 3 maneuvers, 2 vehicles each, a heading reference) "
+        "with outages of 5, 30 and 120 s over 260 s, once per seed and variant of the bridge. `hybrid`: the main "
+        "job's fine-tuned hybrid of seed 0 as recorded (trained on Snapir's DVL, which leads its labels by about "
+        "1.45 s), `out/seeds/s0/aligned/hybrid/model.pt` the aligned one (trained on DVL data on time, as the "
+        "grid's are), both applied to the grid's synthetic vehicle. Means over seeds per (maneuver, IMU grade, "
+        "outage) cell.\n",
+        f"Runs read: {', '.join(read)}.\n",
     ]
-    for c, title in (
-        ("true", "bridged velocities counted as correlated (default)"),
-        ("false", "counted as independent"),
-    ):
-        rows, files = _rows(out, c)
-        if not rows:
-            continue
-        text += [f"## DVL outages, {title} ({len(files)} seeds)\n", *outage_table(rows), ""]
-    rows, files = _rows(out, "true")
+    for v, (_, title) in VARIANTS.items():
+        rows, files = _rows(out, v)
+        if rows:
+            text += [f"## DVL outages, {v}: {title} ({len(files)} seeds)\n", *outage_table(rows), ""]
+    rows, files = _rows(out, "default")
     if rows:
         text += [
             f"## Normal operation ({len(files)} seeds): the accel update against INS/DVL\n",
@@ -152,12 +178,13 @@ def main(argv=None) -> int:
     r.add_argument("--out", required=True, type=Path)
     r.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     r.add_argument("--estimator", action="append", default=[])
+    r.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     p = sub.add_parser("report")
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("--write", type=Path)
     args = ap.parse_args(argv)
     if args.cmd == "run":
-        run(args.out, args.seeds, args.estimator)
+        run(args.out, args.seeds, args.estimator, args.variants)
         return 0
     text = report(args.out)
     if args.write:
