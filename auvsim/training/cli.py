@@ -1,8 +1,10 @@
-"""Command line: pretrain (train from scratch), finetune (from a checkpoint), evaluate.
+"""Command line: pretrain (train from scratch), finetune (from a checkpoint), linear (fit a linear
+filter), evaluate.
 
 python -m auvsim.training pretrain --data synth.h5 --out runs/NAME [--label vdot_b] [--window 10] [--seed 0]
 python -m auvsim.training finetune --init runs/NAME/model.pt --data sea.h5 --out runs/NAME2 [--lr 1e-4] [--freeze]
-python -m auvsim.training evaluate --model runs/NAME2/model.pt [--model ...] --data sea.h5 --split test
+python -m auvsim.training linear --data sea.h5 --out runs/LIN [--init runs/SYN/filter.json]
+python -m auvsim.training evaluate --model runs/NAME2/model.pt [--model runs/LIN/filter.json ...] --data sea.h5
 """
 
 from __future__ import annotations
@@ -147,6 +149,24 @@ def run_evaluate(args) -> None:
                 print(f"wrote {where / 'results.json'}, {where / 'prediction.png'} and {where / 'errors.png'}")
 
 
+def run_linear(args) -> dict:
+    """Fit a linear filter (estimation/linear_filter.py) on the training windows, lags and ridge
+    chosen on the validation windows (the dataset's val split, else the last 20 % of each training
+    trajectory), pulled towards --init's gains when given; writes OUT/filter.json."""
+    from auvsim.estimation.linear_filter import LinearFilter, fit_linear_filter
+
+    prior = LinearFilter.load(args.init) if args.init else None
+    with open_dataset(args.data) as ds:
+        tr, va = train_val(ds, 10, args.label, _tids(args), label_source=args.label_source)
+        if len(tr) == 0 or len(va) == 0:
+            raise ValueError(f"{args.data}: no training or validation windows of 10 consecutive valid DVL pings")
+        f, choice = fit_linear_filter(tr, va, prior=prior, name=Path(args.out).name or "linear filter")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    f.save(out / "filter.json", label=args.label, data=str(args.data), init=args.init, choice=choice)
+    return {"lags": choice["lags"], "ridge": choice["ridge"], "val_rmse": round(choice["val_rmse"], 5)}
+
+
 def _check_numbers(args) -> None:
     """Training options outside their meaningful range are refused by name."""
     for name, lo in (("epochs", 1), ("batch", 1), ("patience", 1), ("augment", 0)):
@@ -191,8 +211,21 @@ def main(argv=None) -> int:
         action="store_false",
         help="keep the checkpoint's input/label normalisation (default: recompute it on the new data)",
     )
+    p = sub.add_parser("linear", help="fit a linear prediction filter (least squares with fitted gains)")
+    p.add_argument("--data", required=True, help="dataset .h5")
+    p.add_argument("--out", required=True, help="output folder (OUT/filter.json)")
+    p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
+    p.add_argument("--trajectories", help="comma-separated training trajectory ids (default: the train split)")
+    p.add_argument("--init", help="a filter.json to fine-tune from (the ridge pulls towards its gains)")
+    p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES)
+    p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/filter.json")
     p = sub.add_parser("evaluate", help="table of RMSE for zero, least squares and the given models")
-    p.add_argument("--model", action="append", default=[], help="checkpoint .pt, ls:N, zero or module:callable")
+    p.add_argument(
+        "--model",
+        action="append",
+        default=[],
+        help="checkpoint .pt, linear filter .json, ls:N, zero or module:callable",
+    )
     p.add_argument("--data", required=True)
     p.add_argument("--split", default="test")
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
@@ -211,6 +244,13 @@ def main(argv=None) -> int:
             _check_numbers(args)
         if args.cmd in ("pretrain", "finetune") and (Path(args.out) / "model.pt").exists() and not args.overwrite:
             raise FileExistsError(f"{Path(args.out) / 'model.pt'} exists; choose another --out or pass --overwrite")
+        if args.cmd == "linear":
+            if (Path(args.out) / "filter.json").exists() and not args.overwrite:
+                raise FileExistsError(
+                    f"{Path(args.out) / 'filter.json'} exists; choose another --out or pass --overwrite"
+                )
+            print(json.dumps(run_linear(args)))
+            return 0
         if args.cmd == "pretrain":
             hist = run_pretrain(args)
         elif args.cmd == "finetune":

@@ -339,3 +339,28 @@ def test_the_same_seed_and_thread_count_give_the_same_checkpoint(tmp_path):
     assert a.checkpoint["history"]["val_loss"] == b.checkpoint["history"]["val_loss"]
     assert a.checkpoint["history"]["config"]["threads"] == 1
     assert not all(torch.equal(sa[k], sc[k]) for k in sa)
+
+
+def test_cli_linear_fits_fine_tunes_and_is_evaluated(small, tmp_path, capsys):
+    """`auvsim train linear` writes OUT/filter.json, --init fine-tunes from it, evaluate reads it; the
+    fitted filter beats least squares on the small set's test split; bad files exit 2, no traceback."""
+    lin, tuned = tmp_path / "lin", tmp_path / "tuned"
+    assert train_main(["linear", "--data", str(small), "--out", str(lin)]) == 0
+    choice = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert choice["lags"] >= 1 and choice["val_rmse"] > 0
+    assert train_main(["linear", "--data", str(small), "--out", str(lin)]) == 2  # never replaced silently
+    assert "exists" in capsys.readouterr().err
+    init = str(lin / "filter.json")
+    assert train_main(["linear", "--data", str(small), "--out", str(tuned), "--init", init]) == 0
+    assert json.loads((tuned / "filter.json").read_text())["init"] == init
+    capsys.readouterr()
+    assert train_main(["evaluate", "--model", init, "--data", str(small), "--out", str(tmp_path / "ev")]) == 0
+    res = json.loads((tmp_path / "ev" / "results.json").read_text())["results"]
+    ls = next(v for k, v in res.items() if k.startswith("least squares"))
+    assert res["lin"]["rmse"] < ls["rmse"]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "auvsim linear filter 1", "gains": [[1.0]], "offset": [0, 0, 0]}))
+    capsys.readouterr()
+    assert train_main(["evaluate", "--model", str(bad), "--data", str(small)]) == 2
+    err = capsys.readouterr().err
+    assert "gains must be" in err and "Traceback" not in err
