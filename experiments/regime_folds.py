@@ -209,7 +209,13 @@ def report(args) -> int:
         "# Leave-one-regime-out folds on Snapir 1-10 (vdot_b RMSE, m/s², mean ± std over seeds)",
         "",
         f"Made by `python -m experiments.regime_folds run --out {args.out} --seeds {' '.join(map(str, seeds))}` and "
-        f"`python -m experiments.regime_folds report --out {args.out} --write {args.write}`.",
+        f"`python -m experiments.regime_folds report --out {args.out} --write {args.write}`"
+        + (
+            f" (training and scoring rerun on the folds' earlier synthetic sets: `run --out {args.out} --seeds "
+            f"{' '.join(map(str, seeds))} --rerun-recipe`)."
+            if any("earlier_wall_s" in r for r in results)
+            else "."
+        ),
         "",
         "Each fold tests on one regime's trajectories and trains on all the others (experiments/regime_folds.py: the "
         "synthetic set rebuilt from the fold's training trajectories only). *As recorded*: the files as they are; "
