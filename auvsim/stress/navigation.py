@@ -317,7 +317,7 @@ def run_scenario(args) -> list[dict]:
                 accel_sigma=sigmas.get(name),
                 bridge_sigma_rate=calibrated.get(name) if name != "truth" else None,
                 bridge_sigma=rollouts.get(name),
-                hold_sigma=rollouts.get("zero") if grid.get("bridge_fallback", True) and name != "zero" else None,
+                hold_sigma=hold_sigma(grid, name, rollouts),
                 initial_error=err0 if normal else None,
                 heading=heading,
             )
@@ -331,6 +331,15 @@ def run_scenario(args) -> list[dict]:
                 | m
             )
     return rows
+
+
+def hold_sigma(grid: dict, name: str, rollouts: dict):
+    """The zero predictor's rollout σ for an estimator's bridge to fall back to (bridge_fallback), or
+    None: only an estimator with its own measured rollout σ falls back, not zero itself, not the truth
+    (whose bridge σ is its integration error, far below zero's rollout error)."""
+    if grid.get("bridge_fallback", True) is False or name in ("zero", "truth") or name not in rollouts:
+        return None
+    return rollouts.get("zero")
 
 
 def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> list[dict]:

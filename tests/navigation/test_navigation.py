@@ -485,3 +485,15 @@ def test_the_bridge_holds_the_start_velocity_where_that_has_the_smaller_rollout_
     own = run(biased, bridge_sigma=low, hold_sigma=high)
     np.testing.assert_array_equal(own["pos_ned_m"], run(biased, bridge_sigma=low)["pos_ned_m"])
     assert own["bridge_held"] == 0
+
+
+def test_only_estimators_with_their_own_rollout_sigma_fall_back():
+    """The truth's bridge never falls back to the held velocity (its σ is integration error only), nor
+    zero's to itself, nor a run with the fallback off."""
+    from auvsim.stress.navigation import hold_sigma
+
+    rollouts = {"zero": "zero's", "hybrid": "hybrid's"}
+    assert hold_sigma({}, "hybrid", rollouts) == "zero's"
+    assert hold_sigma({}, "truth", rollouts | {"truth": "x"}) is None
+    assert hold_sigma({}, "zero", rollouts) is None and hold_sigma({}, "other", rollouts) is None
+    assert hold_sigma({"bridge_fallback": False}, "hybrid", rollouts) is None
