@@ -143,16 +143,15 @@ def report(out: Path) -> str:
     read = [str(p.parent.relative_to(out)) for v in VARIANTS for p in _rows(out, v)[1]]
     text = [
         "# Navigation grid over seeds: bridging against INS alone, and the accel update in normal operation\n",
-        "Made by `python -m experiments.navigation_seeds run --out OUT --seeds 0 1 2 --estimator "
-        "out/seeds/s0/hybrid/model.pt --estimator out/seeds/s0/aligned/hybrid/model.pt` (seed 0 alone for the "
-        "variants other than the default: `--seeds 0 --variants no_fallback linear_sigma`) and `python -m "
+        "Made by `python -m experiments.navigation_seeds run --out OUT --seeds 0 1 2 --variants default "
+        "--estimator out/seeds/s0/hybrid/model.pt`, `python -m experiments.navigation_seeds run --out OUT --seeds 0 "
+        "--variants no_fallback linear_sigma --estimator out/seeds/s0/hybrid/model.pt` and `python -m "
         "experiments.navigation_seeds report --out OUT --write docs/navigation/seeds.md`: the navigation grid "
         "(auvsim/stress/grids/navigation.toml: 3 IMU grades, 3 maneuvers, 2 vehicles each, a heading reference) "
         "with outages of 5, 30 and 120 s over 260 s, once per seed and variant of the bridge. `hybrid`: the main "
-        "job's fine-tuned hybrid of seed 0 as recorded (trained on Snapir's DVL, which leads its labels by about "
-        "1.45 s), `out/seeds/s0/aligned/hybrid/model.pt` the aligned one (trained on DVL data on time, as the "
-        "grid's are), both applied to the grid's synthetic vehicle. Means over seeds per (maneuver, IMU grade, "
-        "outage) cell.\n",
+        "job's fine-tuned hybrid of seed 0 as recorded (its linear filter and correction fitted to Snapir's DVL, "
+        "which leads its labels by about 1.45 s), applied to the grid's synthetic vehicle. Means over seeds per "
+        "(maneuver, IMU grade, outage) cell.\n",
         f"Runs read: {', '.join(read)}.\n",
     ]
     for v, (_, title) in VARIANTS.items():
