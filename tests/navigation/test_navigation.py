@@ -195,6 +195,10 @@ def test_navigation_grid_writes_records_and_a_figure(tmp_path):
     assert {r["estimator_sigma_mps2"] for r in rows if r["estimator"] == "zero"} == {cal["zero"]}
     assert {r["estimator_sigma_mps2"] for r in rows if r["estimator"] == "truth"} == {0.003}
     assert f"zero {cal['zero']:.4f}" in (out / "report.md").read_text()
+    # and its bridge sigma its rollout error (navigation/rollout.py), tabled in the report
+    roll = data["rollout_sigma_mps"]
+    assert set(roll) == {"zero", "ls4"} and all(v["starts"] > 0 and v["5"] > 0 for v in roll.values())
+    assert f"| zero | {roll['zero']['5']:.3f} |" in (out / "report.md").read_text()
     bad = tmp_path / "bad.toml"
     bad.write_text(grid.read_text().replace("outages_s = [5.0, 20.0]", "outages_s = [50.0]"))
     assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o2")]) == 2
@@ -345,7 +349,7 @@ def test_navigate_runs_the_filter_over_a_dataset(tmp_path, capsys):
 def test_the_report_names_the_overrides_of_a_packaged_grid():
     """A report's reproduce line carries the --set options that made its grid from the packaged one."""
     from auvsim.stress.grid import raw_grid
-    from auvsim.stress.navigation import _overrides
+    from auvsim.stress.navigation_report import _overrides
 
     grid = raw_grid("navigation")
     assert _overrides(grid) == ""

@@ -1,0 +1,221 @@
+"""The navigation grid's report: per IMU grade the end errors of the DVL outages with CEP50/CEP95 and
+in % of the distance travelled, normal operation against INS/DVL, the estimators' sigmas, the NEES
+with its 95 % bounds, and the figure of the horizontal error against time in outage
+(auvsim.stress.navigation runs the grid; `python -m auvsim.stress.navigation_report DIR` writes
+DIR/report.md and DIR/position_error.png again from DIR/results.json).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
+
+from .navigation import heading_sigma_deg
+
+
+def _method(r: dict) -> str:
+    return f"{r['nav_mode']} / {r['estimator']}"
+
+
+def summary(rows, grade: str | None = None) -> tuple[list, list, dict]:
+    """(methods, outage lengths, {(method, L): end errors [m] over scenarios}) for one IMU grade
+    (all when None); method = 'mode / estimator'; outages only (normal operation left out)."""
+    rows = [r for r in rows if r["outage_s"] > 0 and (grade is None or r["imu_grade"] == grade)]
+    methods = list(dict.fromkeys(_method(r) for r in rows))
+    lengths = sorted({r["outage_s"] for r in rows})
+    errors = {
+        (m, L): [r["pos_error_end_m"] for r in rows if _method(r) == m and r["outage_s"] == L]
+        for m in methods
+        for L in lengths
+    }
+    return methods, lengths, errors
+
+
+def figure(rows, path: Path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grades = list(dict.fromkeys(r["imu_grade"] for r in rows))
+    methods, lengths, _ = summary(rows)
+    colours = plt.get_cmap("tab20")
+    fig, ax = plt.subplots(len(grades), len(lengths), figsize=(5 * len(lengths) + 2, 3.6 * len(grades)), squeeze=False)
+    for gi, grade in enumerate(grades):
+        for i, L in enumerate(lengths):
+            for k, m in enumerate(methods):
+                g = np.array(
+                    [r["growth_m"] for r in rows if _method(r) == m and r["outage_s"] == L and r["imu_grade"] == grade]
+                )
+                if len(g):
+                    ax[gi, i].plot(
+                        np.arange(g.shape[1]),
+                        g.mean(axis=0),
+                        ["-", "--", "-.", ":"][k % 4],
+                        color=colours(k % 20),
+                        label=m,
+                    )
+            ax[gi, i].set(
+                xlabel="time in outage [s]",
+                ylabel="horizontal position error [m] (mean)",
+                title=f"{grade}: {L:g} s DVL outage",
+            )
+    ax[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    fig.savefig(path, dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    return fig
+
+
+def nees_bounds(n: int, dof: int = 6) -> tuple[float, float]:
+    """Two-sided 95 % bounds of the mean of n NEES values of `dof` degrees of freedom."""
+    from scipy.stats import chi2
+
+    return float(chi2.ppf(0.025, dof * n) / n), float(chi2.ppf(0.975, dof * n) / n)
+
+
+def _overrides(grid: dict) -> str:
+    """The --set options that turn the packaged grid of the same name into this one ('' if none)."""
+    from auvsim.stress.grid import packaged_grids, raw_grid
+
+    if grid.get("name") not in packaged_grids():
+        return ""
+    base = raw_grid(grid["name"])
+    changed = [k for k in grid if base.get(k) != grid[k]] + [f"{k}" for k in base if k not in grid]
+    return "".join(f" --set '{k}={json.dumps(grid[k])}'" for k in changed if k in grid)
+
+
+def _heading_text(grid: dict, grades: list) -> str:
+    if grid.get("heading_aid", True) is False:
+        return "no heading reference"
+    sig = ", ".join(f"{g} {heading_sigma_deg(grid, g):g} deg" for g in grades)
+    return f"a heading reference at {float(grid.get('heading_rate_hz', 1.0)):g} Hz ({sig}; navigation/aiding.py)"
+
+
+def report(rows, grid, wall, est_specs, calibrated: dict | None = None, rollouts: dict | None = None) -> str:
+    grades = list(dict.fromkeys(r["imu_grade"] for r in rows))
+    gate = "off" if grid.get("innovation_gate") is False else f"on (NIS > {CHI2:g} refused)"
+    lines = [
+        f"# Navigation stress test\n\nGrid `{grid.get('name', 'navigation')}`, seed {grid.get('seed', 0)}, preset "
+        f"`{grid.get('preset', 'quick')}`, IMU grades {', '.join(grades)}, {grid['vehicles']} vehicles per "
+        f"maneuver ({', '.join(grid['maneuvers'])}), outages from {grid['outage_start_s']:g} s, consistency gate "
+        f"{gate}, {_heading_text(grid, grades)}; {wall:.0f} s wall.\n",
+        f"Reproduce: `auvsim stress --grid {grid.get('name', 'navigation')}{_overrides(grid)} --out OUT --workers 2"
+        f"{''.join(f' --estimator {s}' for s in est_specs)}` (results.json holds the grid and every record).\n",
+    ]
+    if calibrated:
+        sig = ", ".join(f"{k} {v:.4f}" for k, v in calibrated.items())
+        lines.append(
+            f"Each estimator's σ (its accel update's, and its bridge σ's growth per second) is its vdot_b RMSE on a "
+            f"calibration set of the grid's vehicle and maneuvers, another seed than the scenarios' [m/s²]: {sig}; "
+            "truth 0.003.\n"
+        )
+    if rollouts:
+        taus = [k for k in next(iter(rollouts.values())) if k != "starts"]
+        lines += [
+            "Each estimator's bridge σ is its rollout error on the same calibration set (navigation/rollout.py: fed "
+            f"its own output from {next(iter(rollouts.values()))['starts']} starts), the RMS body-velocity error "
+            "of its bridge [m/s] at a time since the outage start:\n",
+            "| estimator | " + " | ".join(f"{k} s" for k in taus) + " |",
+            "| --- |" + " --- |" * len(taus),
+        ]
+        lines += [f"| {k} | " + " | ".join(f"{v[t]:.3f}" for t in taus) + " |" for k, v in rollouts.items()]
+        lines.append("")
+    for grade in grades:
+        methods, lengths, err = summary(rows, grade)
+        lines += [
+            f"## {grade}: DVL outages\n",
+            "Horizontal position error at the end of the outage [m]: mean over scenarios (CEP50 / CEP95), "
+            "and the mean in % of the distance travelled in the outage.\n",
+            "| mode / estimator | " + " | ".join(f"{L:g} s" for L in lengths) + " |",
+            "| --- |" + " --- |" * len(lengths),
+        ]
+        for m in methods:
+            cells = []
+            for L in lengths:
+                e = np.array(err[(m, L)])
+                pct = [
+                    r["pos_error_pct_dt"]
+                    for r in rows
+                    if _method(r) == m
+                    and r["outage_s"] == L
+                    and r["imu_grade"] == grade
+                    and r["pos_error_pct_dt"] is not None
+                ]
+                cells.append(
+                    f"{e.mean():.2f} ({np.percentile(e, 50):.2f} / {np.percentile(e, 95):.2f}), {np.mean(pct):.2f} %"
+                )
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
+        normal = [r for r in rows if r["outage_s"] == 0 and r["imu_grade"] == grade]
+        if normal:
+            base = {r["scenario"]: r for r in normal if r["nav_mode"] == "dvl_aided"}
+            lines += [
+                "",
+                f"## {grade}: normal operation (0 to {grid['outage_start_s']:g} s, the filter started "
+                f"{grid.get('initial_velocity_error_mps', 0.2):g} m/s and {grid.get('initial_attitude_error_deg', 1.0):g} deg "
+                "in heading off)\n",
+                "| mode / estimator | horizontal position RMSE [m] | against dvl_aided | velocity RMSE [m/s] | "
+                "converged after [s] (mean) |",
+                "| --- | --- | --- | --- | --- |",
+            ]
+            for m in dict.fromkeys(_method(r) for r in normal):
+                rs = [r for r in normal if _method(r) == m]
+                gain = np.mean([r["pos_rmse_m"] / base[r["scenario"]]["pos_rmse_m"] - 1 for r in rs])
+                lines.append(
+                    f"| {m} | {np.mean([r['pos_rmse_m'] for r in rs]):.3f} | {100 * gain:+.1f} % | "
+                    f"{np.mean([r['vel_rmse_mps'] for r in rs]):.4f} | "
+                    f"{np.mean([r['convergence_s'] for r in rs]):.1f} |"
+                )
+        lines.append("")
+    lines += [
+        "## Consistency\n",
+        "Position-velocity NEES at the end of each run (6 degrees of freedom), mean over the runs of each grade and "
+        "mode (estimators none and truth), with the two-sided 95 % bounds of that mean, and the pseudo-measurements "
+        "the gate refused:\n",
+        "| IMU grade | mode | runs | mean NEES | 95 % bounds | inside | refused |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for grade in grades:
+        for mode in dict.fromkeys(r["nav_mode"] for r in rows):
+            rs = [
+                r
+                for r in rows
+                if r["imu_grade"] == grade and r["nav_mode"] == mode and r["estimator"] in ("none", "truth")
+            ]
+            if not rs:
+                continue
+            lo, hi = nees_bounds(len(rs))
+            mean = float(np.mean([r["nees_end"] for r in rs]))
+            lines.append(
+                f"| {grade} | {mode} | {len(rs)} | {mean:.2f} | {lo:.2f}–{hi:.2f} | "
+                f"{'yes' if lo <= mean <= hi else 'no'} | {sum(r['rejected'] for r in rs)} |"
+            )
+    lines += ["", "![position error](position_error.png)", ""]
+    return "\n".join(lines)
+
+
+def rewrite_report(out: Path) -> str:
+    """report.md and position_error.png of a finished grid run again from its results.json."""
+    out = Path(out)
+    data = json.loads((out / "results.json").read_text())
+    figure(data["rows"], out / "position_error.png")
+    text = report(
+        data["rows"],
+        data["grid"],
+        data["wall_s"],
+        data.get("estimators", []),
+        data.get("calibrated_sigma_mps2"),
+        data.get("rollout_sigma_mps"),
+    )
+    (out / "report.md").write_text(text)
+    return text
+
+
+if __name__ == "__main__":  # python -m auvsim.stress.navigation_report DIR: the report again from results.json
+    import sys
+
+    print(rewrite_report(Path(sys.argv[1])))
