@@ -14,8 +14,6 @@ import numpy as np
 
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 
-from .navigation import heading_sigma_deg
-
 
 def _method(r: dict) -> str:
     return f"{r['nav_mode']} / {r['estimator']}"
@@ -89,10 +87,12 @@ def _overrides(grid: dict) -> str:
     return "".join(f" --set '{k}={json.dumps(grid[k])}'" for k in changed if k in grid)
 
 
-def _heading_text(grid: dict, grades: list) -> str:
-    if grid.get("heading_aid", True) is False:
+def _heading_text(grid: dict, rows: list) -> str:
+    """The heading reference as the records give its σ per IMU grade."""
+    sigma = {r["imu_grade"]: r.get("heading_sigma_deg") for r in rows}
+    if grid.get("heading_aid", True) is False or all(v is None for v in sigma.values()):
         return "no heading reference"
-    sig = ", ".join(f"{g} {heading_sigma_deg(grid, g):g} deg" for g in grades)
+    sig = ", ".join(f"{g} {v:g} deg" for g, v in sigma.items() if v is not None)
     return f"a heading reference at {float(grid.get('heading_rate_hz', 1.0)):g} Hz ({sig}; navigation/aiding.py)"
 
 
@@ -103,7 +103,7 @@ def report(rows, grid, wall, est_specs, calibrated: dict | None = None, rollouts
         f"# Navigation stress test\n\nGrid `{grid.get('name', 'navigation')}`, seed {grid.get('seed', 0)}, preset "
         f"`{grid.get('preset', 'quick')}`, IMU grades {', '.join(grades)}, {grid['vehicles']} vehicles per "
         f"maneuver ({', '.join(grid['maneuvers'])}), outages from {grid['outage_start_s']:g} s, consistency gate "
-        f"{gate}, {_heading_text(grid, grades)}; {wall:.0f} s wall.\n",
+        f"{gate}, {_heading_text(grid, rows)}; {wall:.0f} s wall.\n",
         f"Reproduce: `auvsim stress --grid {grid.get('name', 'navigation')}{_overrides(grid)} --out OUT --workers 2"
         f"{''.join(f' --estimator {s}' for s in est_specs)}` (results.json holds the grid and every record).\n",
     ]
