@@ -31,7 +31,7 @@ from auvsim.data.reader import open_dataset
 from auvsim.data.statistics import DEPTH_BINS_M, motion_statistics
 from auvsim.importers.snapir import import_snapir
 
-from .regime_folds import DEFAULT_SEA, REGIMES, features, regimes
+from .regime_folds import DEFAULT_SEA, REGIMES, features, in_regime, regimes
 
 TRAJECTORIES = 16
 FEATURES = ("yaw_rate_p90_degps", "depth_mean_m", "vdot_z_std_mps2", "dvl_lead_s")
@@ -60,6 +60,11 @@ def _range(values) -> str:
     return f"{np.percentile(v, 5):.3g}–{np.percentile(v, 95):.3g}" if len(v) else "–"
 
 
+def _head(first: str, columns) -> list[str]:
+    """A markdown table's header and rule: a first column, then `columns`."""
+    return [f"| {first} | " + " | ".join(columns) + " |", "| --- |" + " --- |" * len(columns)]
+
+
 def report(sea: dict, sea_regimes: dict, presets: dict, stats: dict, args, wall: float) -> str:
     lines = [
         "# Regime coverage of the synthetic presets (kinematics per regime)",
@@ -71,21 +76,17 @@ def report(sea: dict, sea_regimes: dict, presets: dict, stats: dict, args, wall:
         "",
         "## Share of trajectories each regime rule selects",
         "",
-        "| regime | rule | Snapir 1-10 | " + " | ".join(presets) + " |",
-        "| --- | --- | --- |" + " --- |" * len(presets),
+        *_head("regime", ["rule", "Snapir 1-10", *presets]),
     ]
-    for name, (key, op, thr, text) in REGIMES.items():
+    for name, (_, _, _, text) in REGIMES.items():
         cells = [f"{len(sea_regimes[name])} of {len(sea)}"]
-        for feats in presets.values():
-            n = sum((f[key] > thr) if op == ">" else (f[key] < thr) for f in feats.values())
-            cells.append(f"{n} of {len(feats)}")
+        cells += [f"{sum(in_regime(f, name) for f in feats.values())} of {len(feats)}" for feats in presets.values()]
         lines.append(f"| {name} | {text} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "## Feature ranges (5th-95th percentile over trajectories)",
         "",
-        "| set | " + " | ".join(FEATURES) + " |",
-        "| --- |" + " --- |" * len(FEATURES),
+        *_head("set", FEATURES),
     ]
     for name, members in sea_regimes.items():
         rows = [sea[f"snapir{k:02d}"] for k in members]
@@ -102,8 +103,7 @@ def report(sea: dict, sea_regimes: dict, presets: dict, stats: dict, args, wall:
         "",
         "## Std of the vertical acceleration by depth [m/s²] (auvsim.data.statistics, DVL stamps)",
         "",
-        "| set | " + " | ".join(bands) + " |",
-        "| --- |" + " --- |" * len(bands),
+        *_head("set", bands),
     ]
     for name, s in stats.items():
         lines.append(f"| {name} | " + " | ".join(f"{s['vdot_b_z_std_by_depth'][b]:.3f}" for b in bands) + " |")

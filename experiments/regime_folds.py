@@ -75,13 +75,18 @@ def features(sea_path, cal: dict) -> dict:
     return out
 
 
+def in_regime(f: dict, name: str) -> bool:
+    """Whether one trajectory's features {feature: value} meet the rule of REGIMES[name]."""
+    key, op, thr, _ = REGIMES[name]
+    return f[key] > thr if op == ">" else f[key] < thr
+
+
 def regimes(feats: dict) -> dict:
     """{regime: [trajectory numbers]} by the rules of REGIMES."""
-    out = {}
-    for name, (key, op, thr, _) in REGIMES.items():
-        members = [tid for tid, f in feats.items() if (f[key] > thr if op == ">" else f[key] < thr)]
-        out[name] = sorted(int(t.removeprefix("snapir")) for t in members)
-    return out
+    return {
+        name: sorted(int(tid.removeprefix("snapir")) for tid, f in feats.items() if in_regime(f, name))
+        for name in REGIMES
+    }
 
 
 def _spec(nums) -> str:
