@@ -24,13 +24,11 @@ from pathlib import Path
 import numpy as np
 
 from auvsim import console
-from auvsim.calibration.dvl import calibrate
 from auvsim.data.reader import open_dataset
 from auvsim.estimation.linear_filter import LinearFilter, fit_linear_filter
-from auvsim.importers.align import align_dataset
-from auvsim.importers.snapir import import_snapir
 from auvsim.training.data import train_val
 from auvsim.training.evaluate import evaluate
+from auvsim.training.pipeline import sea_protocol_files
 
 from .regime_folds import DEFAULT_SEA
 
@@ -58,10 +56,7 @@ def run(args) -> int:
     results = []
     with tempfile.TemporaryDirectory(prefix="auvsim-sea-") as tmp:
         tmp = Path(tmp)
-        files = {"as recorded": tmp / "snapir.h5", "aligned": tmp / "snapir_aligned.h5"}
-        import_snapir(args.sea, files["as recorded"])
-        cal = calibrate(files["as recorded"], tmp / "cal", command="linear prior: every trajectory on its own")
-        align_dataset(files["as recorded"], files["aligned"], cal)
+        files, _ = sea_protocol_files(Path(args.sea), tmp, tmp / "cal", "linear prior: every trajectory on its own")
         for run_dir in map(Path, args.runs):
             seed = json.loads((run_dir / "report.json").read_text())["seed"]
             rng = np.random.default_rng(seed)

@@ -103,12 +103,8 @@ def run(args) -> int:
         sea_files = {"as recorded": None, "aligned": None}
         if (sea / "Trajectory1").exists():
             LOG.info("2. Snapir sea data: import (1-7 train, 8-10 test), calibrate each trajectory, align")
-            sea_files["as recorded"] = Path(tmp) / "snapir.h5"
-            import_snapir(sea, sea_files["as recorded"], overwrite=True)
-            cal = calibrate(sea_files["as recorded"], out / "sea_calibration", command="auvsim demo (step 2)")
-            sea_files["aligned"] = Path(tmp) / "snapir_aligned.h5"
-            aligned = align_dataset(sea_files["as recorded"], sea_files["aligned"], cal)
-            report["sea_latency_s"] = aligned["latency_s"]
+            sea_files, latency = sea_protocol_files(sea, Path(tmp), out / "sea_calibration", "auvsim demo (step 2)")
+            report["sea_latency_s"] = latency
         else:
             LOG.info(f"2. skipped: no Snapir data at {sea}")
         LOG.info("3. both protocols side by side: pre-train, fine-tune, evaluate (one process each)")
@@ -138,6 +134,16 @@ def run(args) -> int:
         print(f"--- {name}\n{t}\n")
     print(f"total {report['wall_s']} s; wrote {out / 'report.md'}")
     return 0
+
+
+def sea_protocol_files(sea, folder: Path, calibration_out: Path, command: str) -> tuple[dict, dict]:
+    """The Snapir folder `sea` imported (1-7 train, 8-10 test) into `folder` as recorded and aligned:
+    every trajectory calibrated on its own (auvsim calibrate, written to calibration_out) and moved
+    by its own latency (auvsim align). Returns ({protocol: path}, {trajectory: latency [s]})."""
+    files = {"as recorded": folder / "snapir.h5", "aligned": folder / "snapir_aligned.h5"}
+    import_snapir(sea, files["as recorded"], overwrite=True)
+    cal = calibrate(files["as recorded"], calibration_out, command=command)
+    return files, align_dataset(files["as recorded"], files["aligned"], cal)["latency_s"]
 
 
 def _recipe(args, report) -> str:
