@@ -16,6 +16,7 @@ stderr is a file or a pipe, so that logs stay readable.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import functools
 import logging
 import signal
@@ -86,6 +87,27 @@ def handle_sigterm() -> None:
     """From now on SIGTERM raises Terminated in the main thread (every command's parse_args calls this)."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+#: the signals that stop a command (Ctrl-C, SIGTERM)
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
+
+
+@contextlib.contextmanager
+def stop_signals_held():
+    """Ctrl-C and SIGTERM held (blocked) inside the block and raised right after it: for a fork, whose
+    at-fork hooks (logging's lock release) would swallow the exception with an "Exception ignored"
+    traceback. A forked child starts with them held: it calls release_stop_signals()."""
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+def release_stop_signals() -> None:
+    """In a child forked inside stop_signals_held: Ctrl-C and SIGTERM delivered again."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
 def stopped(exc: KeyboardInterrupt) -> tuple[str, int]:

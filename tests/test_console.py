@@ -105,3 +105,23 @@ def test_version_and_one_program_name_in_every_usage_line(capsys):
             auvsim_main([*cmd.split(), "--help"])
         usage = capsys.readouterr().out.splitlines()[0]
         assert usage.startswith("usage: auvsim "), (cmd, usage)
+
+
+def test_a_stop_signal_inside_stop_signals_held_is_raised_right_after_the_block():
+    """SIGTERM sent inside the block (as during a fork) is not raised there, but on leaving it, as the
+    command's Terminated; nothing is lost."""
+    import os
+    import signal
+
+    from auvsim import console
+
+    old = signal.signal(signal.SIGTERM, console._raise_terminated)
+    reached_end_of_block = False
+    try:
+        with pytest.raises(console.Terminated):
+            with console.stop_signals_held():
+                os.kill(os.getpid(), signal.SIGTERM)
+                reached_end_of_block = True
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert reached_end_of_block

@@ -28,6 +28,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from auvsim import console
 from auvsim.data.schema import open_for_writing
 from auvsim.data.store import encode_ahead, write_records
 
@@ -260,21 +261,15 @@ class _BatchChild:
         self.answer, child_end = ctx.Pipe(duplex=False)
         self.n = len(batch) if isinstance(batch, list) else len(batch.specs)
         self.proc = ctx.Process(target=self._life, args=(batch, child_end), name="auvsim-batch")
-        # Ctrl-C and SIGTERM held while forking: one that arrives inside the fork's at-fork hooks (logging's
-        # lock release) would be swallowed there with an "Exception ignored" traceback; held, it is raised
-        # right after, where the caller handles it
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        try:
+        with console.stop_signals_held():  # a Ctrl-C or SIGTERM during the fork is raised after it
             self.proc.start()
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         child_end.close()
 
     def _life(self, batch, answer) -> None:
         """In the child: store the batch (each trajectory's `complete` attribute last; closing the file
         flushes it), answer "done", or the error that stopped it."""
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and waits for this batch
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})  # held by the fork
+        console.release_stop_signals()  # held by the fork
         try:
             self.writer._finish_and_store(batch, None)
             del batch
