@@ -431,9 +431,9 @@ def run_filter(
                         a_prev, t_prev = a_hat, td[j]
                         tau = td[j] - outage[0]
                         sig = cfg.bridge_sigma0 + bridge_rate * tau if bridge_sigma is None else bridge_sigma(tau)
-                        v_use = bridge_v
-                        if hold_sigma is not None and hold_sigma(tau) < sig:
-                            v_use, sig = held_v, hold_sigma(tau)
+                        v_use, sig_held = bridge_v, np.inf if hold_sigma is None else hold_sigma(tau)
+                        if sig_held < sig:
+                            v_use, sig = held_v, sig_held
                             n_held += 1
                         n_bridge += 1
                         nav.update_body_velocity(v_use, sig * np.sqrt(n_bridge) if cfg.bridge_correlated else sig)
