@@ -153,14 +153,17 @@ def run_linear(args) -> dict:
     """Fit a linear filter (estimation/linear_filter.py) on the training windows, lags and ridge
     chosen on the validation windows (the dataset's val split, else the last 20 % of each training
     trajectory), pulled towards --init's gains when given; writes OUT/filter.json."""
-    from auvsim.estimation.linear_filter import LinearFilter, fit_linear_filter
+    from auvsim.estimation.linear_filter import LAGS, LinearFilter, fit_linear_filter
 
     prior = LinearFilter.load(args.init) if args.init else None
     with open_dataset(args.data) as ds:
         tr, va = train_val(ds, 10, args.label, _tids(args), label_source=args.label_source)
         if len(tr) == 0 or len(va) == 0:
             raise ValueError(f"{args.data}: no training or validation windows of 10 consecutive valid DVL pings")
-        f, choice = fit_linear_filter(tr, va, prior=prior, name=Path(args.out).name or "linear filter")
+        lags = tuple(int(n) for n in args.lags.split(",")) if args.lags else LAGS
+        if any(n < 1 or n > 9 for n in lags):
+            raise ValueError(f"--lags must be numbers of lags from 1 to 9 (windows of 10 pings), got {args.lags}")
+        f, choice = fit_linear_filter(tr, va, prior=prior, lags=lags, name=Path(args.out).name or "linear filter")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     f.save(out / "filter.json", label=args.label, data=str(args.data), init=args.init, choice=choice)
@@ -217,6 +220,9 @@ def main(argv=None) -> int:
     p.add_argument("--label", default="vdot_b", choices=sorted(LABELS))
     p.add_argument("--trajectories", help="comma-separated training trajectory ids (default: the train split)")
     p.add_argument("--init", help="a filter.json to fine-tune from (the ridge pulls towards its gains)")
+    p.add_argument(
+        "--lags", help="comma-separated numbers of lags to choose from (default 1,2,3,4,6,8; with --init, its own)"
+    )
     p.add_argument("--label-source", default=DEFAULT_LABEL_SOURCE, choices=LABEL_SOURCES)
     p.add_argument("--overwrite", action="store_true", help="replace an existing OUT/filter.json")
     p = sub.add_parser("evaluate", help="table of RMSE for zero, least squares and the given models")

@@ -351,6 +351,10 @@ def test_cli_linear_fits_fine_tunes_and_is_evaluated(small, tmp_path, capsys):
     assert train_main(["linear", "--data", str(small), "--out", str(lin)]) == 2  # never replaced silently
     assert "exists" in capsys.readouterr().err
     init = str(lin / "filter.json")
+    assert train_main(["linear", "--data", str(small), "--out", str(tmp_path / "one"), "--lags", "1"]) == 0
+    assert len(json.loads((tmp_path / "one" / "filter.json").read_text())["gains"][0]) == 1
+    assert train_main(["linear", "--data", str(small), "--out", str(tmp_path / "zero"), "--lags", "0"]) == 2
+    assert "--lags must be" in capsys.readouterr().err
     assert train_main(["linear", "--data", str(small), "--out", str(tuned), "--init", init]) == 0
     assert json.loads((tuned / "filter.json").read_text())["init"] == init
     capsys.readouterr()
