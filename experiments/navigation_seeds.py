@@ -86,6 +86,7 @@ def _mean(rs, key):
 def outage_table(rows) -> list[str]:
     cell = _cells(rows)
     cells = sorted({k[:3] for k in cell if k[2] > 0})
+    where = []
     lines = [
         "| mode / estimator | cells worse than INS alone | worst (× INS alone) | MEMS, 120 s (× INS alone) |",
         "| --- | --- | --- | --- |",
@@ -102,8 +103,23 @@ def outage_table(rows) -> list[str]:
             r120 = sum(_mean(cell[c + (mode, e)], "pos_error_end_m") for c in mems) / sum(
                 _mean(cell[c + ("ins_only", "none")], "pos_error_end_m") for c in mems
             )
-            worse = sum(r > 1 for r in ratio)
-            lines.append(f"| {mode} / {e} | {worse} of {len(cells)} | {max(ratio):.2f} | {r120:.2f} |")
+            worse = [c for c, r in zip(cells, ratio) if r > 1]
+            lines.append(f"| {mode} / {e} | {len(worse)} of {len(cells)} | {max(ratio):.2f} | {r120:.2f} |")
+            if mode == "bridge":
+                where.append((e, worse))
+    grades = sorted({c[1] for c in cells})
+    lengths = sorted({c[2] for c in cells})
+    lines += [
+        "",
+        "Where the bridge is worse than INS alone: the cells above by IMU grade and by outage length.",
+        "",
+        "| bridge / estimator | " + " | ".join(grades) + " | " + " | ".join(f"{L:g} s" for L in lengths) + " |",
+        "| --- |" + " --- |" * (len(grades) + len(lengths)),
+    ]
+    for e, worse in where:
+        by_grade = [str(sum(c[1] == g for c in worse)) for g in grades]
+        by_length = [str(sum(c[2] == L for c in worse)) for L in lengths]
+        lines.append(f"| {e} | " + " | ".join(by_grade + by_length) + " |")
     return lines
 
 
