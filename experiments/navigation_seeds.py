@@ -6,8 +6,9 @@ bridge changes; the accel update in normal operation against INS/DVL.
     python -m experiments.navigation_seeds report --out out/nav_seeds --write docs/navigation/seeds.md
 
 `run` runs `auvsim stress --grid navigation` once per seed and per variant of the bridge (VARIANTS:
-the default, with each estimator's rollout σ and the fallback to the held velocity; without the
-fallback; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
+the default, with each estimator's rollout σ, the fallback to the held velocity and the bridge as
+a change since the outage start against a clone of the filter's state there; without the
+fallback; without the clone; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
 the last round; with the bridged velocities counted as independent), with the outages of 5, 30
 and 120 s over 260 s trajectories (the default grid's 300 s outage left out to fit the grids in
 half an hour on 2 cores), into OUT/sS/VARIANT/. `report` reads them: per variant, navigation
@@ -29,11 +30,18 @@ import numpy as np
 
 #: variant folder -> (the grid overrides, what it is)
 VARIANTS = {
-    "default": ([], "each estimator's rollout σ, the fallback to the held velocity, correlated counting (the default)"),
+    "default": (
+        [],
+        "each estimator's rollout σ, the fallback to the held velocity, correlated counting, the clone (the default)",
+    ),
     "no_fallback": (["bridge_fallback=false"], "rollout σ without the fallback to the held velocity"),
     "linear_sigma": (
         ["rollout_sigma=false", "bridge_fallback=false"],
         "σ growing by the acceleration RMSE per second, no fallback (the bridge before rollout σ)",
+    ),
+    "no_clone": (
+        ["bridge_clone=false"],
+        "the bridge as an absolute velocity (the filter's own at the outage start plus the integral), no clone",
     ),
     "independent": (
         ["bridge_correlated=false", "rollout_sigma=false", "bridge_fallback=false"],

@@ -13,9 +13,11 @@ Measurements (each a function of the state, linearised at the estimate):
     DVL beam i (valid beams only, so 1-2 beams still help):  y_i = b_iᵀ C_bdᵀ (C_nbᵀ v + ω × r_dvl)
     depth:  z = p_z + (C_nb r_depth)_z
     heading (a compass or gyrocompass, where given): ψ = atan2(C_nb[1,0], C_nb[0,0])
-    bridge (outage mode): body velocity v_b propagated from the last DVL fix with an estimator's
-        acceleration, as a pseudo-measurement of C_nbᵀ v (the n-th of an outage with its σ·√n: the
-        bridged velocities share one integral's errors; NavConfig.bridge_correlated)
+    bridge (outage mode): the body velocity's change since the outage start, the integral of an
+        estimator's acceleration, as a pseudo-measurement of C_nbᵀ v − C_nb0ᵀ v0 against a stochastic
+        clone of the velocity and attitude at the start (NavConfig.bridge_clone; without it, the
+        filter's velocity at the start plus that change as a measurement of C_nbᵀ v); the n-th of an
+        outage with its σ·√n (the bridged velocities share one integral's errors; bridge_correlated)
     accel_update (outage mode): the estimated vdot_b as a measurement of
         (f − b_a) + C_nbᵀ g − ω × C_nbᵀ v
 Modes during a DVL outage: "ins_only" (no DVL), "bridge", "accel_update"; outside an outage
@@ -111,6 +113,11 @@ class NavConfig:
     #: shared: the n-th is applied with σ·√n, and all n together carry no more information than one
     #: (as for fully correlated measurements; False: each as if independent, which over-counts them)
     bridge_correlated: bool = True
+    #: the bridge as a measurement of the body velocity's change since the outage start, against a
+    #: stochastic clone of the filter's velocity and attitude errors there (ErrorStateEKF.clone_velocity):
+    #: the bridge starts from the filter's own velocity, so its error shares the filter's error at the
+    #: start, and an absolute velocity measurement (False) counts that error as new information
+    bridge_clone: bool = True
     accel_sigma: float = 0.03  # accel_update measurement σ [m/s²]
     innovation_gate: float | None = CHI2_3DOF_999  # NIS above which a pseudo-measurement is refused; None: off
     p0_pos: float = 0.1
@@ -177,6 +184,24 @@ class ErrorStateEKF:
         )
         self.g = np.array([0.0, 0.0, cfg.gravity])
         self.rejected = 0  # pseudo-measurements refused by the consistency gate
+        self.v0 = self.C0 = None  # the cloned velocity and attitude (clone_velocity), or None
+
+    # ------------------------------------------------------------ stochastic cloning
+    def clone_velocity(self) -> None:
+        """Append a copy of the velocity and attitude errors (δv, ψ) to the state: 21 states, the clones
+        fully correlated with the originals, with no dynamics and no noise (Roumeliotis & Burdick 2002).
+        Measurements of the velocity's change since now (update_velocity_change) then relate the
+        present state to the clone, and updates correct the cloned estimates too."""
+        P = self.P[:15, :15]
+        S = np.zeros((6, 15))
+        S[:, 3:9] = np.eye(6)
+        self.P = np.block([[P, P @ S.T], [S @ P, S @ P @ S.T]])
+        self.v0, self.C0 = self.v.copy(), self.C.copy()
+
+    def drop_clone(self) -> None:
+        """Back to the 15 states (marginalising the clones out of a Gaussian: drop their rows)."""
+        self.P = np.ascontiguousarray(self.P[:15, :15])
+        self.v0 = self.C0 = None
 
     # ------------------------------------------------------------ propagation
     def propagate_run(self, imu: "ImuRun", k0: int, k1: int, rec: tuple = NO_RECORD) -> None:
@@ -194,6 +219,9 @@ class ErrorStateEKF:
     def _update(self, r: np.ndarray, H: np.ndarray, R: np.ndarray, gate: float | None = None) -> float:
         """EKF update with innovation r; returns the innovation's normalised square (NIS). With a
         gate, an innovation whose NIS exceeds it is not applied (counted in `rejected`)."""
+        n = self.P.shape[0]
+        if H.shape[1] < n:  # a measurement of the 15 states only: no columns for the clones
+            H = np.hstack([H, np.zeros((H.shape[0], n - H.shape[1]))])
         S = H @ self.P @ H.T + R
         if gate is not None:
             nis = float(r @ np.linalg.solve(S, r))
@@ -202,13 +230,16 @@ class ErrorStateEKF:
                 return nis
         K = np.linalg.solve(S, H @ self.P).T
         dx = K @ r
-        IKH = np.eye(15) - K @ H
+        IKH = np.eye(n) - K @ H
         self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form
         self.p += dx[0:3]
         self.v += dx[3:6]
         self.C = reorthonormalise((I3 + skew(dx[6:9])) @ self.C)
         self.ba += dx[9:12]
         self.bg += dx[12:15]
+        if n > 15:
+            self.v0 += dx[15:18]
+            self.C0 = reorthonormalise((I3 + skew(dx[18:21])) @ self.C0)
         return float(r @ np.linalg.solve(S, r))
 
     def _body_velocity_rows(self, w_meas, lever):
@@ -252,6 +283,20 @@ class ErrorStateEKF:
         H[:, 3:6] = Ct
         H[:, 6:9] = Ct @ skew(self.v)
         return self._update(v_b - Ct @ self.v, H, np.eye(3) * sigma**2, self.cfg.innovation_gate)
+
+    def update_velocity_change(self, dv_b: np.ndarray, sigma: float) -> float:
+        """A pseudo-measurement of the change of the body-frame velocity since the clone (bridge mode):
+        dv_b = C_nbᵀ v − C_nb0ᵀ v0, linearised in both the present and the cloned errors."""
+        if self.v0 is None:
+            raise NavigationError("update_velocity_change needs a clone (clone_velocity)")
+        Ct, C0t = self.C.T, self.C0.T
+        H = np.zeros((3, 21))
+        H[:, 3:6] = Ct
+        H[:, 6:9] = Ct @ skew(self.v)
+        H[:, 15:18] = -C0t
+        H[:, 18:21] = -C0t @ skew(self.v0)
+        r = dv_b - (Ct @ self.v - C0t @ self.v0)
+        return self._update(r, H, np.eye(3) * sigma**2, self.cfg.innovation_gate)
 
     def update_vdot(self, a_b: np.ndarray, f_meas, w_meas, sigma: float) -> float:
         """The estimated vdot_b [3] as a measurement (accel_update mode). Its prediction uses one IMU
@@ -314,7 +359,8 @@ def run_filter(
     statistics; default NavConfig.accel_sigma); bridge_sigma_rate: the growth of the bridge's σ per
     second of outage [m/s / s] (default NavConfig's, of an estimator or of the truth); bridge_sigma: a
     callable τ [s since the outage start] -> σ [m/s] that replaces that linear growth (the
-    estimator's measured rollout error, navigation.rollout.RolloutSigma); hold_sigma: the same for
+    estimator's measured rollout error, navigation.rollout.RolloutSigma, whose acceleration table
+    also sets the accel update's σ in the outage: outage_accel_sigma); hold_sigma: the same for
     the velocity held from the outage start (the zero predictor's rollout error): where it is the
     smaller at a time τ, the bridge applies the held velocity with that σ instead of the
     estimator's integral (counted in "bridge_held"). initial_error
@@ -376,7 +422,18 @@ def run_filter(
     def in_out(s):
         return outage is not None and outage[0] <= s < outage[1]
 
-    bridge_v, a_prev, t_prev, n_bridge, n_held = None, None, None, 0, 0
+    bridge_v, a_prev, t_prev, n_bridge, n_held, n_accel = None, None, None, 0, 0, 0
+
+    def outage_accel_sigma(tau, n):
+        """The accel update's σ at τ into an outage, its n-th there: with a rollout table
+        (bridge_sigma.accel) the larger of σ_a(τ) and accel_sigma, counted as correlated like the
+        bridge (σ·√n, bridge_correlated): the windows hold the estimator's own output, so its
+        errors persist; without one, accel_sigma as in normal operation."""
+        s_roll = bridge_sigma.accel(tau) if hasattr(bridge_sigma, "accel") else np.nan
+        if not np.isfinite(s_roll):
+            return sig_a
+        return max(s_roll, sig_a) * (np.sqrt(n) if cfg.bridge_correlated else 1.0)
+
     bridge_rate = cfg.bridge_sigma_rate_truth if label_truth is not None else cfg.bridge_sigma_rate
     if bridge_sigma_rate is not None:
         bridge_rate = float(bridge_sigma_rate)
@@ -397,6 +454,9 @@ def run_filter(
         tk = t[k + 1]
         while j < len(td) and td[j] <= tk + 1e-9:
             if not in_out(td[j]):
+                if nav.v0 is not None:  # the outage is over: its clone goes
+                    nav.drop_clone()
+                n_accel = 0
                 nav.update_beams(beam_v[j], dvl_valid[j] & np.isfinite(beam_v[j]), w[k + 1])
                 if lock[j]:
                     history_v.append(v_body[j])
@@ -425,6 +485,9 @@ def run_filter(
                     if mode == "bridge":
                         if bridge_v is None:  # start from the filter's body velocity, not one noisy ping
                             bridge_v, n_bridge = nav.C.T @ nav.v, 0
+                            if cfg.bridge_clone:  # ... as a change since now, against a clone of now
+                                nav.clone_velocity()
+                                bridge_v = np.zeros(3)
                             held_v = bridge_v
                         else:  # trapezoid over the ping interval
                             bridge_v = bridge_v + 0.5 * (a_prev + a_hat) * (td[j] - t_prev)
@@ -436,9 +499,14 @@ def run_filter(
                             v_use, sig = held_v, sig_held
                             n_held += 1
                         n_bridge += 1
-                        nav.update_body_velocity(v_use, sig * np.sqrt(n_bridge) if cfg.bridge_correlated else sig)
+                        sig = sig * np.sqrt(n_bridge) if cfg.bridge_correlated else sig
+                        if cfg.bridge_clone:
+                            nav.update_velocity_change(v_use, sig)
+                        else:
+                            nav.update_body_velocity(v_use, sig)
                     else:
-                        nav.update_vdot(a_hat, f[k + 1], w[k + 1], sig_a)
+                        n_accel += 1
+                        nav.update_vdot(a_hat, f[k + 1], w[k + 1], outage_accel_sigma(td[j] - outage[0], n_accel))
                     # the estimator's next window continues with the propagated velocity
                     history_v.append(history_v[-1] + a_hat * dt_ping if history_v else nav.C.T @ nav.v)
                     history_t.append(td[j])
@@ -450,7 +518,7 @@ def run_filter(
         while jh < len(t_head) and t_head[jh] <= tk + 1e-9:
             nav.update_heading(heading[1][jh], heading[2])
             jh += 1
-        P[k + 1], V[k + 1], Pd[k + 1], Ppv[k + 1] = nav.p, nav.v, np.diag(nav.P), nav.P[:6, :6]
+        P[k + 1], V[k + 1], Pd[k + 1], Ppv[k + 1] = nav.p, nav.v, np.diag(nav.P)[:15], nav.P[:6, :6]
     return {
         "time_s": t[:K],
         "pos_ned_m": P,

@@ -9,7 +9,10 @@ ping after ping (each window extended by v_last + a·Δt, as run_filter does) an
 body velocity (trapezoid, from the true velocity at the start) is compared with the true body
 velocity at each ping. The RMS over starts and the three axes at each time τ since the start is
 the σ(τ) [m/s] the filter then applies to that estimator's bridged velocity (`RolloutSigma`),
-in place of a σ growing linearly with the acceleration RMSE.
+in place of a σ growing linearly with the acceleration RMSE. The same rollouts give the
+acceleration's σ_a(τ) [m/s²]: the RMS of the bridge error's change over each ping interval over
+the interval (the mean acceleration error there), the σ of that estimator's accel update in an
+outage (navigation.filter, mode "accel_update"), where its windows hold its own output too.
 Frames and units: body FRD, m/s, s.
 """
 
@@ -32,6 +35,7 @@ class RolloutSigma:
     sigma_mps: np.ndarray
     starts: int
     floor: float = 0.02
+    accel_mps2: np.ndarray | None = None  # σ_a at tau_s [m/s²] (NaN where undefined: the first ping)
 
     def __call__(self, tau: float) -> float:
         tau_s, sig = self.tau_s, self.sigma_mps
@@ -42,6 +46,13 @@ class RolloutSigma:
             rate = (sig[-1] - sig[i]) / max(tau_s[-1] - tau_s[i], 1e-9)
             s = float(sig[-1] + max(rate, 0.0) * (tau - tau_s[-1]))
         return max(s, self.floor)
+
+    def accel(self, tau: float) -> float:
+        """σ_a(τ) [m/s²]: interpolated inside the table, its last value beyond it; NaN without one."""
+        if self.accel_mps2 is None:
+            return float("nan")
+        ok = np.isfinite(self.accel_mps2)
+        return float(np.interp(tau, self.tau_s[ok], self.accel_mps2[ok])) if ok.any() else float("nan")
 
 
 def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s: float = START_EVERY_S):
@@ -84,4 +95,6 @@ def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s:
         a_prev = a
     tau = np.median(TT - TT[:, :1], axis=0)
     sigma = np.sqrt(np.mean(err**2, axis=(0, 2)))
-    return RolloutSigma(tau[1:], sigma[1:], M)
+    dt = np.diff(TT, axis=1)[:, 1:, None]  # the intervals ending at pings 2 … h − 1
+    accel = np.r_[np.nan, np.sqrt(np.mean((np.diff(err[:, 1:], axis=1) / dt) ** 2, axis=(0, 2)))]
+    return RolloutSigma(tau[1:], sigma[1:], M, accel_mps2=accel)

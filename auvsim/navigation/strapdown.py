@@ -41,7 +41,8 @@ def exp_so3(phi):
 @numba.njit(cache=True)
 def _covariance(P, C0, fn, h, noise):
     """P ← Φ P Φᵀ + Q for one interval of h seconds; fn = C0 (f − b_a) [3] in NED. noise: white
-    accelerometer and gyro σ at the IMU rate, accelerometer and gyro bias random walk densities."""
+    accelerometer and gyro σ at the IMU rate, accelerometer and gyro bias random walk densities.
+    P [15 + m, 15 + m]: the last m states are clones of earlier ones (no dynamics, no noise)."""
     F = np.zeros((15, 15))
     for a in range(3):
         F[a, 3 + a] = 1.0
@@ -53,20 +54,24 @@ def _covariance(P, C0, fn, h, noise):
             F[6 + a, 12 + b] = -C0[a, b]
     Phi = np.eye(15) + F * h + 0.5 * (F @ F) * h * h
     CC = C0 @ C0.T
-    out = Phi @ P @ Phi.T
+    out = Phi @ np.ascontiguousarray(P[:15, :15]) @ Phi.T
     for a in range(3):
         for b in range(3):
             out[3 + a, 3 + b] += CC[a, b] * (noise[0] ** 2 * h) * h
             out[6 + a, 6 + b] += CC[a, b] * (noise[1] ** 2 * h) * h
         out[9 + a, 9 + a] += noise[2] ** 2 * h
         out[12 + a, 12 + a] += noise[3] ** 2 * h
-    P[:, :] = out
+    P[:15, :15] = out
+    if P.shape[0] > 15:  # cloned states (ErrorStateEKF.clone_velocity): constant, so only their cross terms move
+        X = Phi @ np.ascontiguousarray(P[:15, 15:])
+        P[:15, 15:] = X
+        P[15:, :15] = X.T
 
 
 @numba.njit(cache=True)
 def propagate_run(k0, k1, t, f, w, dtheta, dv, increments, fourth_order, g, noise, p, v, C, ba, bg, P, rec):
-    """Mechanise from IMU sample k0 to k1 (in place: p, v [3] NED, C [3, 3] body to NED, P [15, 15];
-    biases ba, bg [3] body, read only) from the samples f, w [K, 3] or, with `increments`, from
+    """Mechanise from IMU sample k0 to k1 (in place: p, v [3] NED, C [3, 3] body to NED, P [15, 15],
+    or [15 + m, 15 + m] with m cloned states; biases ba, bg [3] body, read only) from the samples f, w [K, 3] or, with `increments`, from
     dtheta, dv [K, 3] (row k: the interval ending at sample k). fourth_order: the rotation rule with
     the neighbouring rate samples (else the trapezoid). g [3] NED gravity; noise as _covariance.
     rec = (positions, velocities [K, 3] NED, P diagonals [K, 15], position-velocity blocks [K, 6, 6],

@@ -8,9 +8,12 @@ consumer_mems; auvsim.sensors.imu cites the figures), `vehicles` trajectories ar
 tuned to the dataset's sensors) runs through a DVL outage of each length starting at
 `outage_start_s`, once per navigation mode and estimator:
   ins_only       no DVL inside the outage (estimator "none")
-  bridge         body velocity propagated from the filter's velocity at the outage start
-                 with the estimator's acceleration, as a pseudo-measurement
-  accel_update   the estimated acceleration as a filter measurement
+  bridge         the body velocity's change since the outage start, integrated from the
+                 estimator's acceleration, as a pseudo-measurement against a clone of the
+                 filter's state there (`bridge_clone = false`: the filter's velocity at the
+                 start plus that change, as an absolute velocity)
+  accel_update   the estimated acceleration as a filter measurement (in the outage with the
+                 estimator's rollout σ_a(τ), counted as correlated)
 and, with `normal_operation`, over the first `outage_start_s` seconds without an outage, the
 filter started `initial_velocity_error_mps` and `initial_attitude_error_deg` off the truth:
   dvl_aided      INS/DVL/depth (estimator "none")
@@ -85,6 +88,7 @@ GRID_KEYS = {
     "heading_sigma_deg",
     "heading_rate_hz",
     "bridge_correlated",
+    "bridge_clone",
     "calibrate_sigma",
     "rollout_sigma",
     "bridge_fallback",
@@ -120,6 +124,7 @@ KINDS = {
     "heading_sigma_deg": "table",
     "heading_rate_hz": "number",
     "bridge_correlated": "bool",
+    "bridge_clone": "bool",
     "calibrate_sigma": "bool",
     "rollout_sigma": "bool",
     "bridge_fallback": "bool",
@@ -276,6 +281,7 @@ def run_scenario(args) -> list[dict]:
         nav_config(cfg),
         innovation_gate=None if grid.get("innovation_gate") is False else CHI2,
         bridge_correlated=grid.get("bridge_correlated", True),
+        bridge_clone=grid.get("bridge_clone", True),
     )
     ests = _estimators(est_specs)
     sigmas = {"truth": 0.003, **calibrated, **grid.get("accel_sigma_mps2", {})}
