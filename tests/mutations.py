@@ -40,6 +40,8 @@ TESTS = [  # closed forms first, so that the first failing test names the closed
     "tests/sensors/test_imu_depth.py",
     "tests/sensors/test_dvl.py",
     "tests/navigation/test_navigation.py",
+    "tests/navigation/test_clone.py",
+    "tests/navigation/test_rollout.py",
     "tests/estimation/test_linear_filter.py",
 ]
 
@@ -205,6 +207,14 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     ],
     "bridged velocities counted as independent": [
         (NAV, "bridge_correlated: bool = True", "bridge_correlated: bool = False")
+    ],
+    "bridge clone: its cross-covariance not propagated": [
+        (INS, "        P[:15, 15:] = X\n", "        P[:15, 15:] = P[:15, 15:]\n"),
+        (INS, "        P[15:, :15] = X.T\n", "        P[15:, :15] = P[15:, :15]\n"),
+    ],
+    "bridge clone: sign of the cloned velocity's Jacobian": [(NAV, "H[:, 15:18] = -C0t", "H[:, 15:18] = C0t")],
+    "accel update in an outage with its normal-operation σ": [
+        (NAV, "return max(s_roll, sig_a) * (np.sqrt(n) if cfg.bridge_correlated else 1.0)", "return sig_a")
     ],
     "linear filter: lags oldest first": [
         (

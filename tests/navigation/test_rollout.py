@@ -53,11 +53,15 @@ def test_a_constant_bias_grows_linearly_and_a_ramp_is_followed_exactly():
     r = rollout_sigma(_Constant([b, 0.0, 0.0]).predict, steady, 4, 60.0)
     # the bridge starts on the first outage ping (τ = 1 s) and integrates b from there
     np.testing.assert_allclose(r.sigma_mps, b * (r.tau_s - 1.0) / np.sqrt(3), atol=1e-12)
+    # its acceleration error is b over every interval after the first outage ping
+    assert np.isnan(r.accel_mps2[0])
+    np.testing.assert_allclose(r.accel_mps2[1:], b / np.sqrt(3), rtol=1e-9)
     assert r(200.0) == pytest.approx(b * 199.0 / np.sqrt(3), rel=0.02)  # extrapolated at the same rate
     # a ramp: least squares of its own extrapolated velocities keeps the slope, the bridge is exact
     ramp = [_trajectory(lambda t: np.stack([1.0 + 0.003 * t, -0.001 * t, 0.0 * t], 1))]
     r = rollout_sigma(LeastSquares(3).predict, ramp, 3, 60.0)
     assert r.sigma_mps.max() < 1e-9 and r(30.0) == r.floor
+    assert np.nanmax(r.accel_mps2) < 1e-9
 
 
 def test_too_short_a_calibration_is_named():
