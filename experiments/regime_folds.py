@@ -101,14 +101,21 @@ def synthetic_for_fold(
     refit_vehicle: bool,
     trajectories: int = TRAJECTORIES,
     fit_trajectories: int = FIT_TRAJECTORIES,
+    preset: str = "snapir_calibrated",
 ) -> tuple[Path, dict]:
-    """A synthetic set made from the fold's training trajectories only (module doc), and its aligned copy."""
+    """A synthetic set made from the fold's training trajectories only (module doc), and its aligned
+    copy. Another preset than snapir_calibrated (snapir_wide: coverage beyond 1-10) keeps its own
+    DVL latency range where it is wider than the calibrated one; the rest of [dvl] is the fold's."""
     spec = _spec(train)
     calibrate(sea_path, out / "cal", spec, seed, randomise=True, command=f"regime fold, trajectories {spec}")
-    cfg = load_preset("snapir_calibrated")
+    cfg = load_preset(preset)
+    own = list(cfg["dvl"].get("latency_s", [0.0, 0.0]))
     cfg["dvl"].update(tomlio.loads((out / "cal" / "dvl.toml").read_text())["dvl"])
+    lat = cfg["dvl"]["latency_s"]
+    if preset != "snapir_calibrated" and own[0] <= lat[0] and own[1] >= lat[1]:
+        cfg["dvl"]["latency_s"] = own
     cfg["dataset"].update(trajectories=trajectories, duration_s=400.0, seed=seed)
-    made = {"dvl_from": spec}
+    made = {"dvl_from": spec, "preset": preset, "latency_s": cfg["dvl"]["latency_s"]}
     if refit_vehicle:
         t0 = time.perf_counter()
         grid = dict(zip(kinematics.GRID, [(1.5, 2.0), (0.9, 1.0), (5.0, 10.0), (0.5, 1.0)]))
@@ -171,7 +178,14 @@ def run(args) -> int:
                     syn, made = fold / "synthetic.h5", old["synthetic"] | {"reused_from_earlier_run": True}
                 else:
                     syn, made = synthetic_for_fold(
-                        sea["as recorded"], train, fold, seed, args.refit_vehicle, args.trajectories, FIT_TRAJECTORIES
+                        sea["as recorded"],
+                        train,
+                        fold,
+                        seed,
+                        args.refit_vehicle,
+                        args.trajectories,
+                        FIT_TRAJECTORIES,
+                        args.preset,
                     )
                 done = run_protocols(
                     {
@@ -210,10 +224,13 @@ def report(args) -> int:
         print(f"regime_folds: error: no fold results under {out}", file=sys.stderr)
         return 2
     seeds = sorted({r["seed"] for r in results})
+    presets = sorted({r["synthetic"].get("preset", "snapir_calibrated") for r in results})
+    flag = "".join(f" --preset {p}" for p in presets if p != "snapir_calibrated")
     lines = [
         "# Leave-one-regime-out folds on Snapir 1-10 (vdot_b RMSE, m/s², mean ± std over seeds)",
         "",
-        f"Made by `python -m experiments.regime_folds run --out {args.out} --seeds {' '.join(map(str, seeds))}` and "
+        f"Made by `python -m experiments.regime_folds run --out {args.out} --seeds {' '.join(map(str, seeds))}{flag}` "
+        "and "
         f"`python -m experiments.regime_folds report --out {args.out} --write {args.write}`"
         + (
             f" (training and scoring rerun on the folds' earlier synthetic sets: `run --out {args.out} --seeds "
@@ -340,6 +357,11 @@ def main(argv=None) -> int:
         dest="refit_vehicle",
         action="store_false",
         help="keep the Snapir vehicle fitted on 1-7 instead of refitting it on each fold's training trajectories",
+    )
+    p.add_argument(
+        "--preset",
+        default="snapir_calibrated",
+        help="the synthetic sets' preset (snapir_wide: depths, waves and DVL leads beyond 1-10; docs/coverage.md)",
     )
     p.add_argument(
         "--rerun-recipe",
