@@ -131,6 +131,41 @@ def outage_table(rows) -> list[str]:
     return lines
 
 
+def nees_table(rows) -> list[str]:
+    """Mean position-velocity NEES at the end (6 degrees of freedom) per mode / estimator, IMU grade and
+    outage length (0: normal operation) over every scenario and seed; * where it leaves the two-sided
+    95 % bounds of a mean of that many independent χ²(6) values."""
+    from auvsim.stress.navigation_report import nees_bounds
+
+    groups = collections.defaultdict(list)
+    for r in rows:
+        groups[(r["nav_mode"], r["estimator"], r["imu_grade"], r["outage_s"])].append(r["nees_end"])
+    cols = sorted({(k[2], k[3]) for k in groups})
+    lines = [
+        "| mode / estimator | " + " | ".join(f"{g}, {L:g} s" for g, L in cols) + " | outside the bounds |",
+        "| --- |" + " --- |" * (len(cols) + 1),
+    ]
+    for mode in ("ins_only", "dvl_aided", "bridge", "accel_update"):
+        for e in ["none", *_estimators(rows)]:
+            vals = [groups.get((mode, e, g, L)) for g, L in cols]
+            if not any(vals):
+                continue
+            cells, outside = [], 0
+            for v in vals:
+                if not v:
+                    cells.append("")
+                    continue
+                lo, hi = nees_bounds(len(v))
+                m = float(np.mean(v))
+                outside += not lo <= m <= hi
+                cells.append(f"{m:.1f}" + ("" if lo <= m <= hi else "*"))
+            lines.append(f"| {mode} / {e} | " + " | ".join(cells) + f" | {outside} of {sum(bool(v) for v in vals)} |")
+    n = sorted({len(v) for v in groups.values()})
+    lo, hi = nees_bounds(n[-1])
+    lines += ["", f"Runs per cell: {', '.join(map(str, n))}; the bounds for {n[-1]} runs: {lo:.2f}-{hi:.2f}."]
+    return lines
+
+
 def normal_table(rows) -> list[str]:
     cell = _cells(rows)
     ests = _estimators(rows)
@@ -189,6 +224,12 @@ def report(out: Path) -> str:
             "The first 120 s with the DVL working, the filter started 0.2 m/s and 1 deg in heading off; "
             "position and velocity RMSE, the accel update's as a change against INS/DVL's.\n",
             *normal_table(rows),
+            "",
+            f"## Consistency ({len(files)} seeds, default variant): NEES at the end of each run\n",
+            "Each estimator with its own stated σ (its calibrated RMSE for the accel update, its rollout σ "
+            "for the bridge and the accel update in an outage). Above the bounds: the filter claims more "
+            "than it knows; below: less.\n",
+            *nees_table(rows),
             "",
         ]
     return "\n".join(text)
