@@ -1,17 +1,20 @@
-"""Does the hybrid fall back to its core out of regime? The gate over all axes at once
-against the per-axis gate, on the regime folds' own checkpoints (no retraining).
+"""Does the hybrid fall back to its core out of regime? Its whole correction, the per-axis gate, and the
+correction scaled per axis on validation windows, on the regime folds' own checkpoints (no retraining).
 
     python -m experiments.gate_check --runs out/regimes --seeds 0 1 [--sea ../shared/data/snapir_akit] --write docs/gate_check.md
 
 For each fold of `python -m experiments.regime_folds run` (its OUT/sS/REGIME/{as_recorded,aligned}/
-{hybrid,hybrid_pretrained}/model.pt) the hybrid as it was trained (one amplitude edge over the
-three axes, `gate_axes` "all", the default) and the same network with the per-axis gate
-(auvsim/estimation/hybrid.py, `gate_axes` "each"), its bound and edges calibrated on the very
-windows the checkpoint was calibrated on (the fold's augmented sea training windows for the
-fine-tuned hybrid, its synthetic training windows for the sim-only one), are scored beside their
-core (least squares or a linear filter) on the fold's test regime, and on its test windows with one axis's velocity
-variations scaled by 2 and 4 (the label scaled with them; the DVL noise too). Sea data is imported
-into a temporary folder and removed after; nothing outside Snapir 1-10 is read.
+{hybrid,hybrid_pretrained}/model.pt) the same network three ways: with the whole correction
+(scale 1; one amplitude edge over the three axes, `gate_axes` "all"), with the per-axis gate
+(auvsim/estimation/hybrid.py, `gate_axes` "each", bound and edges calibrated on the very windows
+the checkpoint was calibrated on: the fold's augmented sea training windows for the fine-tuned
+hybrid, its synthetic training windows for the sim-only one), and with the correction's share per
+axis α fitted on the fold's validation windows (HybridEstimator.fit_scale, what training does
+since it exists: the last 20 % of each training trajectory, or the synthetic val split), scored
+beside their core (least squares or a linear filter) on the fold's test regime, and on its test
+windows with one axis's velocity variations scaled by 2 and 4 (the label scaled with them; the
+DVL noise too). Sea data is imported into a temporary folder and removed after; nothing outside
+Snapir 1-10 is read.
 """
 
 from __future__ import annotations
@@ -76,29 +79,43 @@ def check_fold(fold: Path, sea: Path, syn: Path, seed: int, protocol: str) -> di
     with open_dataset(sea) as ds:
         for folder, (row, on_sea) in HYBRIDS.items():
             h = load_estimator(str(pdir / folder / "model.pt"))
+            h.scale = np.ones(3)  # the whole correction (checkpoints from before fit_scale hold no other)
             window = h.correction.window
             if on_sea:
-                tr, _ = train_val(ds, window, "vdot_b", augmentation=Augmentation(copies=1), seed=seed)
+                tr, va = train_val(ds, window, "vdot_b", augmentation=Augmentation(copies=1), seed=seed)
             else:
                 with open_dataset(syn) as s:
-                    tr, _ = train_val(s, window, "vdot_b", seed=seed, label_source="central_difference")
+                    tr, va = train_val(s, window, "vdot_b", seed=seed, label_source="central_difference")
             each = per_axis(h, tr)
+            scaled_h = HybridEstimator.from_checkpoint(h.correction)
+            alpha = scaled_h.fit_scale(va.X, va.t, va.valid, va.y)
             core = h.core
             core.name = f"{row}: its core ({core_label(core)})"
             res = evaluate(
                 ds,
-                [h, each, core],
+                [h, each, scaled_h, core],
                 "test",
                 "vdot_b",
-                names=[f"{row}: gate over all axes", f"{row}: gate per axis", core.name],
+                names=[
+                    f"{row}: whole correction",
+                    f"{row}: gate per axis",
+                    f"{row}: scaled on validation",
+                    core.name,
+                ],
             )
             rows.update({k: {"rmse": v["rmse"], "rmse_xyz": v["rmse_xyz"]} for k, v in res["results"].items()})
+            rows[f"{row}: scaled on validation"]["scale"] = alpha.tolist()
             test = res["_test"]
             ok_all = np.ones(len(test), bool)
             for axis in range(3):
                 for s in SCALES:
                     X, y = scaled(test, axis, s)
-                    for name, est in (("gate over all axes", h), ("gate per axis", each), ("core", core)):
+                    for name, est in (
+                        ("whole correction", h),
+                        ("gate per axis", each),
+                        ("scaled on validation", scaled_h),
+                        ("core", core),
+                    ):
                         key = f"{row} | {'xyz'[axis]} x {s:g} | {name}"
                         scaled_rows[key] = axis_rmse(est, X, test.t, test.valid, y, axis, ok_all)
     return {"rows": rows, "scaled": scaled_rows}
@@ -134,22 +151,25 @@ def run(args) -> dict:
 def report(data: dict, command: str) -> str:
     res = data["results"]
     lines = [
-        "# The hybrid's gate out of regime: over all axes, or per axis (vdot_b RMSE, m/s², mean over seeds)",
+        "# The hybrid out of regime: its whole correction, the per-axis gate, the correction scaled on validation "
+        "(vdot_b RMSE, m/s², mean over seeds)",
         "",
         f"Made by `{command}` from the regime folds' checkpoints (docs/regime_folds.md; seeds "
-        f"{' '.join(map(str, data['seeds']))}). Each hybrid is scored with the gate it was trained with (one "
-        "amplitude edge over the three axes) and with the per-axis gate calibrated on the same training windows, "
-        "beside its own core (least squares or a linear filter), on the same test windows. A learned estimator that degrades "
-        "gracefully is no worse than its core where its inputs leave the training range.",
+        f"{' '.join(map(str, data['seeds']))}). Each hybrid is scored with its whole correction (one "
+        "amplitude edge over the three axes), with the per-axis gate calibrated on the same training windows, and "
+        "with the correction's share per axis α fitted on the fold's validation windows (what training now does: "
+        "HybridEstimator.fit_scale), beside its own core (least squares or a linear filter), on the same test "
+        "windows. A learned estimator that degrades gracefully is no worse than its core where its inputs leave "
+        "the training range.",
         "",
     ]
     for protocol in ("as recorded", "aligned"):
         lines += [
             f"## {protocol}",
             "",
-            "| regime | estimator | gate over all axes | gate per axis | its core |",
+            "| regime | estimator | whole correction | gate per axis | scaled on validation (α x / y / z) | its core |",
         ]
-        lines.append("| --- | --- | --- | --- | --- |")
+        lines.append("| --- | --- | --- | --- | --- | --- |")
         for name in REGIMES:
             rs = [r for r in res if r["regime"] == name and r["protocol"] == protocol]
             if not rs:
@@ -160,26 +180,34 @@ def report(data: dict, command: str) -> str:
                     v = [x["rmse"] for r in rs for k, x in r["rows"].items() if k.startswith(f"{row}: {suffix}")]
                     return np.mean(v)
 
-                allx, each, core = mean("gate over all axes"), mean("gate per axis"), mean("its core")
-                best = min(allx, each)
+                allx, each, core = mean("whole correction"), mean("gate per axis"), mean("its core")
+                sc = mean("scaled on validation")
+                alpha = np.mean(
+                    [x["scale"] for r in rs for k, x in r["rows"].items() if k == f"{row}: scaled on validation"], 0
+                )
+                best = min(allx, each, sc)
                 lines.append(
                     f"| {name} | {row} | {allx:.4f} ({allx / core:.2f}) | {each:.4f} ({each / core:.2f}) | "
-                    f"{core:.4f} |" + (" core ahead of both |" if core < best else "")
+                    f"{sc:.4f} ({sc / core:.2f}; {' / '.join(f'{a:.2f}' for a in alpha)}) | {core:.4f} |"
+                    + (" core ahead of all |" if core < best else "")
                 )
         lines += ["", "In brackets: over the core's RMSE.", ""]
     lines += [
         "## One axis scaled (all folds, both protocols, mean RMSE on that axis over the core's)",
         "",
-        "| estimator | axis x scale | gate over all axes | gate per axis |",
-        "| --- | --- | --- | --- |",
+        "| estimator | axis x scale | whole correction | gate per axis | scaled on validation |",
+        "| --- | --- | --- | --- | --- |",
     ]
     keys = sorted({k.rsplit(" | ", 1)[0] for r in res for k in r["scaled"]})
     for key in keys:
         ratio = {}
-        for name in ("gate over all axes", "gate per axis"):
+        for name in ("whole correction", "gate per axis", "scaled on validation"):
             ratio[name] = np.mean([r["scaled"][f"{key} | {name}"] / r["scaled"][f"{key} | core"] for r in res])
         est, axis = key.split(" | ")
-        lines.append(f"| {est} | {axis} | {ratio['gate over all axes']:.3f} | {ratio['gate per axis']:.3f} |")
+        lines.append(
+            f"| {est} | {axis} | {ratio['whole correction']:.3f} | {ratio['gate per axis']:.3f} | "
+            f"{ratio['scaled on validation']:.3f} |"
+        )
     return "\n".join(lines) + "\n"
 
 

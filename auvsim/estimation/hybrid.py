@@ -79,6 +79,7 @@ class HybridEstimator:
         gate_factor: float = GATE_FACTOR,
         name: str = "hybrid",
         gate_axes: str = "all",
+        scale=(1.0, 1.0, 1.0),
     ):
         self.core = make_core(core)
         self.correction = correction
@@ -86,6 +87,7 @@ class HybridEstimator:
         self.amp_edge = np.asarray(amp_edge, float)
         self.gate_factor = float(gate_factor)
         self.gate_axes = gate_axes
+        self.scale = np.asarray(scale, float)
         self.window = max(self.core.window, correction.window)
         self.name = name
         edge_shape = (3,) if gate_axes == "each" else ()
@@ -98,10 +100,13 @@ class HybridEstimator:
             or not np.all(self.bound > 0)
             or not np.all(self.amp_edge > 0)
             or self.gate_factor <= 1
+            or self.scale.shape != (3,)
+            or not np.all((self.scale >= 0) & (self.scale <= 1))
         ):
             raise ValueError(
                 "hybrid: need gate_axes 'each' (an edge per axis) or 'all' (one edge), finite bound > 0 per axis, "
-                f"amp_edge > 0, gate_factor > 1; got {gate_axes!r}, {self.bound}, {self.amp_edge}, {self.gate_factor}"
+                "amp_edge > 0, gate_factor > 1, a scale in [0, 1] per axis; got "
+                f"{gate_axes!r}, {self.bound}, {self.amp_edge}, {self.gate_factor}, {self.scale}"
             )
 
     def gate(self, X, t, valid) -> np.ndarray:
@@ -111,11 +116,27 @@ class HybridEstimator:
         g = np.clip(np.nan_to_num(g, nan=0.0), 0.0, 1.0)
         return g if g.ndim == 2 else np.repeat(g[:, None], 3, axis=1)
 
-    def predict(self, X, t, valid):
+    def terms(self, X, t, valid):
+        """(a_core [M, 3], the gated, bounded correction before `scale` [M, 3], ok [M])."""
         a, ok = self.core.predict(X, t, valid)
         c, ok_c = self.correction.predict(X, t, valid)
         corr = self.bound * np.tanh(np.where(ok_c[:, None], c, 0.0) / self.bound)
-        return np.where(ok[:, None], a + self.gate(X, t, valid) * corr, np.nan), ok
+        return a, self.gate(X, t, valid) * corr, ok
+
+    def predict(self, X, t, valid):
+        a, corr, ok = self.terms(X, t, valid)
+        return np.where(ok[:, None], a + self.scale * corr, np.nan), ok
+
+    def fit_scale(self, X, t, valid, y) -> np.ndarray:
+        """Per axis the share α in [0, 1] of the correction that minimises the squared error on these
+        windows (validation windows: α = Σ c (y − a_core) / Σ c², clipped), kept in `scale`. An axis
+        whose correction does not help there falls back to the core."""
+        a, corr, ok = self.terms(X, t, valid)
+        ok = ok & np.isfinite(y).all(1)
+        c, r = corr[ok], (y - a)[ok]
+        den = (c**2).sum(0)
+        self.scale = np.clip(np.where(den > 0, (c * r).sum(0) / np.where(den > 0, den, 1.0), 0.0), 0.0, 1.0)
+        return self.scale
 
     # ------------------------------------------------------------ training data
     @staticmethod
@@ -145,6 +166,7 @@ class HybridEstimator:
             "amp_edge": self.amp_edge.tolist(),
             "gate_factor": self.gate_factor,
             "gate_axes": self.gate_axes,
+            "scale": self.scale.tolist(),
         }
 
     def save(self, path, **extra):
@@ -172,6 +194,7 @@ class HybridEstimator:
                 h["gate_factor"],
                 name=correction.name,
                 gate_axes=h.get("gate_axes", "all"),  # checkpoints before gate_axes existed: one edge
+                scale=h.get("scale", (1.0, 1.0, 1.0)),  # before scale existed: the whole correction
             )
         except (TypeError, ValueError) as exc:
             raise ValueError(f"checkpoint {correction.name!r}: bad hybrid entry ({exc})") from None

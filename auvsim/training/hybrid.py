@@ -1,6 +1,7 @@
 """Training the hybrid estimator (auvsim.estimation.hybrid): the correction network learns the residual
 label − a_core (m/s², body FRD) of its core (least squares of a window, or a fitted linear filter),
-then bound and gate are calibrated on the training windows."""
+then bound and gate are calibrated on the training windows, and the share of the correction kept per
+axis (HybridEstimator.fit_scale) on the validation windows."""
 
 from __future__ import annotations
 
@@ -22,7 +23,8 @@ def fit_hybrid(
     tr: Windows, va: Windows, core, seed: int, epochs: int, init=None, window: int = 10, name: str = "hybrid"
 ) -> HybridEstimator:
     """Train the correction on residuals (from scratch at lr 1e-3, or from the checkpoint `init`
-    with the learning rate chosen by validation loss) and calibrate bound and gate on `tr`."""
+    with the learning rate chosen by validation loss), calibrate bound and gate on `tr` and the
+    correction's share per axis on `va`."""
     rtr, rva = residual_split(tr, core), residual_split(va, core)
 
     def make():
@@ -36,6 +38,7 @@ def fit_hybrid(
 
     est, lr, h = fit_best_lr(make, rtr, rva, seed, epochs, lrs=(1e-3,) if init is None else FINETUNE_LRS)
     hyb = HybridEstimator.calibrate(core, est, tr.X, tr.t, tr.valid, tr.y)
+    hyb.fit_scale(va.X, va.t, va.valid, va.y)  # per axis, how much of the correction the validation windows keep
     hyb.name = name
     hyb.lr, hyb.history = lr, h
     return hyb

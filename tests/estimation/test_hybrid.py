@@ -112,15 +112,34 @@ def test_one_axis_outside_the_range_falls_back_on_that_axis_only(axis):
     assert np.array_equal(g_old[:, 0], g_old[:, 1]) and np.mean(g_old[:, others] == 0) > 0.9
 
 
+def test_the_correction_share_fitted_on_validation_windows(tmp_path):
+    """fit_scale: with labels y = a_ls + s · c (c the gated, bounded correction) it recovers s per
+    axis (0.3, 0, 1 here: an axis whose correction does not help falls back to least squares), clips
+    a share outside [0, 1], predicts a_ls + α c, and the checkpoint keeps α; a bad one is refused."""
+    h, (X, t, v, _) = _hybrid()
+    a_ls, _ = LeastSquares(4).predict(X, t, v)
+    a_core, c, ok = h.terms(X, t, v)
+    assert np.allclose(a_core, a_ls) and ok.all()
+    np.testing.assert_allclose(h.fit_scale(X, t, v, a_ls + np.array([0.3, 0.0, 1.0]) * c), [0.3, 0.0, 1.0], atol=1e-9)
+    np.testing.assert_allclose(h.predict(X, t, v)[0], a_ls + np.array([0.3, 0.0, 1.0]) * c, atol=1e-12)
+    assert np.allclose(h.fit_scale(X, t, v, a_ls + np.array([2.0, -1.0, 0.5]) * c), [1.0, 0.0, 0.5])
+    h.save(tmp_path / "h.pt")
+    back = load_estimator(str(tmp_path / "h.pt"))
+    assert np.allclose(back.scale, [1.0, 0.0, 0.5])
+    assert np.allclose(back.predict(X, t, v)[0], h.predict(X, t, v)[0], atol=1e-12)
+    with pytest.raises(ValueError, match="scale"):
+        HybridEstimator(4, h.correction, h.bound, h.amp_edge, scale=[1.5, 0.0, 0.0])
+
+
 def test_a_checkpoint_without_gate_axes_keeps_its_one_edge(tmp_path):
     """A hybrid saved before gate_axes existed (one amplitude edge, no gate_axes) loads with that gate."""
     h, (X, t, v, y) = _hybrid()
     edge = float(np.percentile(window_amplitude(X, t, v, 10), EDGE_PERCENTILE))
     old = HybridEstimator(4, h.correction, h.bound, edge, gate_axes="all")
-    state = {k: v for k, v in old.hybrid_state().items() if k != "gate_axes"}
+    state = {k: v for k, v in old.hybrid_state().items() if k not in ("gate_axes", "scale")}
     h.correction.save(tmp_path / "old.pt", hybrid=state)
     back = load_estimator(str(tmp_path / "old.pt"))
-    assert back.gate_axes == "all" and back.amp_edge.shape == ()
+    assert back.gate_axes == "all" and back.amp_edge.shape == () and np.array_equal(back.scale, np.ones(3))
     assert np.allclose(back.predict(X, t, v)[0], old.predict(X, t, v)[0], atol=1e-12)
 
 
