@@ -37,6 +37,7 @@ import numpy as np
 
 from auvsim import frames
 from auvsim.navigation import strapdown
+from auvsim.navigation.rollout import RolloutSigma, window_amplitude
 
 MODES = ("ins_only", "bridge", "accel_update", "dvl_aided")
 #: χ² of 3 degrees of freedom at 99.9 %: the default consistency gate of a pseudo-measurement
@@ -359,8 +360,9 @@ def run_filter(
     statistics; default NavConfig.accel_sigma); bridge_sigma_rate: the growth of the bridge's σ per
     second of outage [m/s / s] (default NavConfig's, of an estimator or of the truth); bridge_sigma: a
     callable τ [s since the outage start] -> σ [m/s] that replaces that linear growth (the
-    estimator's measured rollout error, navigation.rollout.RolloutSigma, whose acceleration table
-    also sets the accel update's σ in the outage: outage_accel_sigma); hold_sigma: the same for
+    estimator's measured rollout error, navigation.rollout.RolloutSigma, read in the amplitude bin
+    of the last measured window before the outage, whose acceleration table also sets the accel
+    update's σ in the outage: outage_accel_sigma); hold_sigma: the same for
     the velocity held from the outage start (the zero predictor's rollout error): where it is the
     smaller at a time τ, the bridge applies the held velocity with that σ instead of the
     estimator's integral (counted in "bridge_held"). initial_error
@@ -422,14 +424,18 @@ def run_filter(
     def in_out(s):
         return outage is not None and outage[0] <= s < outage[1]
 
-    bridge_v, a_prev, t_prev, n_bridge, n_held, n_accel = None, None, None, 0, 0, 0
+    bridge_v, a_prev, t_prev, n_bridge, n_held, n_accel, amp0 = None, None, None, 0, 0, 0, None
+
+    def sigma_at(s, tau):
+        """A rollout σ at τ for the amplitude bin of the outage start (RolloutSigma), or s(τ)."""
+        return s(tau, amp0) if isinstance(s, RolloutSigma) else s(tau)
 
     def outage_accel_sigma(tau, n):
         """The accel update's σ at τ into an outage, its n-th there: with a rollout table
         (bridge_sigma.accel) the larger of σ_a(τ) and accel_sigma, counted as correlated like the
         bridge (σ·√n, bridge_correlated): the windows hold the estimator's own output, so its
         errors persist; without one, accel_sigma as in normal operation."""
-        s_roll = bridge_sigma.accel(tau) if hasattr(bridge_sigma, "accel") else np.nan
+        s_roll = bridge_sigma.accel(tau, amp0) if isinstance(bridge_sigma, RolloutSigma) else np.nan
         if not np.isfinite(s_roll):
             return sig_a
         return max(s_roll, sig_a) * (np.sqrt(n) if cfg.bridge_correlated else 1.0)
@@ -456,7 +462,7 @@ def run_filter(
             if not in_out(td[j]):
                 if nav.v0 is not None:  # the outage is over: its clone goes
                     nav.drop_clone()
-                n_accel = 0
+                n_accel, amp0 = 0, None
                 nav.update_beams(beam_v[j], dvl_valid[j] & np.isfinite(beam_v[j]), w[k + 1])
                 if lock[j]:
                     history_v.append(v_body[j])
@@ -480,6 +486,13 @@ def run_filter(
                 a_hat = _acceleration(
                     estimator, label_truth, j, history_v, history_t, window, context if takes_context else None
                 )
+                if amp0 is None:  # the dynamics the DVL saw last, before any bridged velocity
+                    n = min(max(window, 2), len(history_v))
+                    amp0 = (
+                        float(window_amplitude(np.asarray(history_v[-n:])[None], np.asarray(history_t[-n:])[None])[0])
+                        if n >= 2
+                        else np.nan
+                    )
                 if a_hat is not None:
                     dt_ping = td[j] - history_t[-1] if history_t else 1.0
                     if mode == "bridge":
@@ -493,8 +506,12 @@ def run_filter(
                             bridge_v = bridge_v + 0.5 * (a_prev + a_hat) * (td[j] - t_prev)
                         a_prev, t_prev = a_hat, td[j]
                         tau = td[j] - outage[0]
-                        sig = cfg.bridge_sigma0 + bridge_rate * tau if bridge_sigma is None else bridge_sigma(tau)
-                        v_use, sig_held = bridge_v, np.inf if hold_sigma is None else hold_sigma(tau)
+                        sig = (
+                            cfg.bridge_sigma0 + bridge_rate * tau
+                            if bridge_sigma is None
+                            else sigma_at(bridge_sigma, tau)
+                        )
+                        v_use, sig_held = bridge_v, np.inf if hold_sigma is None else sigma_at(hold_sigma, tau)
                         if sig_held < sig:
                             v_use, sig = held_v, sig_held
                             n_held += 1

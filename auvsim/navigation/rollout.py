@@ -13,6 +13,10 @@ in place of a σ growing linearly with the acceleration RMSE. The same rollouts 
 acceleration's σ_a(τ) [m/s²]: the RMS of the bridge error's change over each ping interval over
 the interval (the mean acceleration error there), the σ of that estimator's accel update in an
 outage (navigation.filter, mode "accel_update"), where its windows hold its own output too.
+The starts are also split into `bins` groups by the dynamic amplitude of their last measured
+window (window_amplitude: the RMS of its finite-difference accelerations, m/s², the three axes
+together; edges at the quantiles), each with its own tables: a vehicle that was turning hard when
+the DVL went is given the σ of starts like it, not the σ pooled over straight runs and turns.
 Frames and units: body FRD, m/s, s.
 """
 
@@ -36,8 +40,18 @@ class RolloutSigma:
     starts: int
     floor: float = 0.02
     accel_mps2: np.ndarray | None = None  # σ_a at tau_s [m/s²] (NaN where undefined: the first ping)
+    edges: np.ndarray | None = None  # amplitude edges [m/s²] between the bins (len(bins) − 1)
+    bins: tuple = ()  # a RolloutSigma per amplitude bin, or none (pooled only)
 
-    def __call__(self, tau: float) -> float:
+    def pick(self, amp: float | None) -> "RolloutSigma":
+        """The tables of the amplitude bin of `amp` [m/s²]; the pooled ones without bins or amp."""
+        if not self.bins or amp is None or not np.isfinite(amp):
+            return self
+        return self.bins[int(np.searchsorted(self.edges, amp, side="right"))]
+
+    def __call__(self, tau: float, amp: float | None = None) -> float:
+        if amp is not None and self.bins:
+            return self.pick(amp)(tau)
         tau_s, sig = self.tau_s, self.sigma_mps
         if tau <= tau_s[-1]:
             s = float(np.interp(tau, tau_s, sig))
@@ -47,20 +61,30 @@ class RolloutSigma:
             s = float(sig[-1] + max(rate, 0.0) * (tau - tau_s[-1]))
         return max(s, self.floor)
 
-    def accel(self, tau: float) -> float:
+    def accel(self, tau: float, amp: float | None = None) -> float:
         """σ_a(τ) [m/s²]: interpolated inside the table, its last value beyond it; NaN without one."""
+        if amp is not None and self.bins:
+            return self.pick(amp).accel(tau)
         if self.accel_mps2 is None:
             return float("nan")
         ok = np.isfinite(self.accel_mps2)
         return float(np.interp(tau, self.tau_s[ok], self.accel_mps2[ok])) if ok.any() else float("nan")
 
 
-def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s: float = START_EVERY_S):
+def window_amplitude(X: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """RMS over each window's intervals and the three axes together of Δv/Δt [m/s²]: X [M, N, 3] body
+    velocities at the stamps T [M, N] (all measured), N >= 2."""
+    acc = np.diff(X, axis=1) / np.diff(T, axis=1)[..., None]
+    return np.sqrt(np.mean(np.sum(acc**2, axis=2), axis=1))
+
+
+def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s: float = START_EVERY_S, bins: int = 3):
     """RolloutSigma of `predict` (X [M, N, 3], t [M, N], valid [M, N]) -> (a [M, 3], ok [M]) over
     `trajectories`: a list of (t [J] DVL stamps, v_meas [J, 3] measured body velocity, v_true [J, 3]
     true body velocity at the stamps). A start needs `window` measured pings before it and
     `horizon_s` after it; where the estimator abstains, its last acceleration is held (the filter
-    would skip that ping; a close enough stand-in for σ)."""
+    would skip that ping; a close enough stand-in for σ). bins: amplitude bins (module doc; 1: pooled
+    only; fewer where there are fewer than 10 starts a bin)."""
     X, T, V, TT = [], [], [], []
     for t, v_meas, v_true in trajectories:
         t = np.asarray(t, float)
@@ -77,6 +101,7 @@ def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s:
     X, T = np.array(X, float), np.array(T, float)
     V, TT = np.array([v[:h] for v in V]), np.array([tt[:h] for tt in TT])
     M = len(X)
+    amp = window_amplitude(X, T) if window >= 2 else np.zeros(M)
     valid = np.ones((M, window), bool)
     # as run_filter: at outage ping i the estimate comes from the window ending at ping i − 1, the
     # bridge starts at the filter's velocity on the first outage ping (the truth, to the filter's σ)
@@ -94,7 +119,21 @@ def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s:
         T = np.concatenate([T[:, 1:], TT[:, i, None]], axis=1)
         a_prev = a
     tau = np.median(TT - TT[:, :1], axis=0)
-    sigma = np.sqrt(np.mean(err**2, axis=(0, 2)))
     dt = np.diff(TT, axis=1)[:, 1:, None]  # the intervals ending at pings 2 … h − 1
-    accel = np.r_[np.nan, np.sqrt(np.mean((np.diff(err[:, 1:], axis=1) / dt) ** 2, axis=(0, 2)))]
-    return RolloutSigma(tau[1:], sigma[1:], M, accel_mps2=accel)
+    da = np.diff(err[:, 1:], axis=1) / dt
+
+    def tables(sel) -> RolloutSigma:
+        sigma = np.sqrt(np.mean(err[sel] ** 2, axis=(0, 2)))
+        accel = np.r_[np.nan, np.sqrt(np.mean(da[sel] ** 2, axis=(0, 2)))]
+        return RolloutSigma(tau[1:], sigma[1:], int(np.count_nonzero(sel)), accel_mps2=accel)
+
+    pooled = tables(np.ones(M, bool))
+    bins = max(1, min(int(bins), M // 10))
+    if bins == 1:
+        return pooled
+    edges = np.quantile(amp, np.arange(1, bins) / bins)
+    which = np.searchsorted(edges, amp, side="right")
+    if np.bincount(which, minlength=bins).min() < 10:  # ties or too few starts: pooled only
+        return pooled
+    per_bin = tuple(tables(which == b) for b in range(bins))
+    return dataclasses.replace(pooled, edges=edges, bins=per_bin)

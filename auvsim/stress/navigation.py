@@ -30,7 +30,8 @@ each with its σ for the filter: its own vdot_b RMSE on a calibration set of the
 and maneuvers drawn with another seed (calibrate_sigmas; `calibrate_sigma = false`:
 NavConfig's), as the σ of its accel update, and its rollout error σ(τ) (navigation.rollout: the
 estimator fed its own output, as in the bridge) as its bridge σ (`rollout_sigma = false`: a
-σ growing by the RMSE per second instead). Where the zero predictor's rollout σ is the smaller at a
+σ growing by the RMSE per second instead), in `rollout_bins` bins (default 3; 1: pooled) by the
+dynamic amplitude of the last window before the outage. Where the zero predictor's rollout σ is the smaller at a
 time in the outage, the bridge applies the velocity held from the outage start with that σ instead
 (`bridge_fallback = false`: never; records count it as bridge_held);
 `accel_sigma_mps2` (a table by estimator name) overrides the accel update's; truth 0.003 m/s².
@@ -91,6 +92,7 @@ GRID_KEYS = {
     "bridge_clone",
     "calibrate_sigma",
     "rollout_sigma",
+    "rollout_bins",
     "bridge_fallback",
 }
 
@@ -127,6 +129,7 @@ KINDS = {
     "bridge_clone": "bool",
     "calibrate_sigma": "bool",
     "rollout_sigma": "bool",
+    "rollout_bins": "int",
     "bridge_fallback": "bool",
 }
 #: a normal-operation run has converged once its velocity error stays below this [m/s]
@@ -139,7 +142,7 @@ def check_grid(grid: dict) -> dict:
     missing = sorted({"duration_s", "outage_start_s", "outages_s"} - set(grid))
     if missing:
         raise NavGridError(f"grid: missing key(s) {missing}")
-    for key in ("vehicles", "window"):
+    for key in ("vehicles", "window", "rollout_bins"):
         if key in grid and grid[key] < 1:
             raise NavGridError(f"grid.{key}: must be >= 1, got {grid[key]}")
     if not grid["duration_s"] > 0:
@@ -247,7 +250,10 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict]:
                 raise NavGridError(f"estimator {name!r} answered none of the {len(ok)} calibration windows")
             rmse[name] = float(np.sqrt(np.mean((np.asarray(a)[ok] - w.y[ok]) ** 2)))
             if rollouts:
-                rollout[name] = rollout_sigma(est.predict, runs, window, min(horizon, duration - window - 20.0))
+                bins = int(grid.get("rollout_bins", 3))
+                rollout[name] = rollout_sigma(
+                    est.predict, runs, window, min(horizon, duration - window - 20.0), bins=bins
+                )
     return rmse, rollout
 
 

@@ -1,5 +1,6 @@
 """The bridge against a stochastic clone of the filter's state at the outage start
-(ErrorStateEKF.clone_velocity, update_velocity_change), and the accel update's σ in an outage."""
+(ErrorStateEKF.clone_velocity, update_velocity_change), the accel update's σ in an outage, and the
+rollout σ's amplitude bin chosen at the outage start."""
 
 from __future__ import annotations
 
@@ -116,3 +117,38 @@ def test_a_biased_accel_update_in_an_outage_is_weighted_by_its_rollout_sigma(tmp
     assert weighted < 1.2 * ins + 0.5, (weighted, ins)
     assert wide.accel(0.5) == pytest.approx(0.2) and wide.accel(100.0) == pytest.approx(0.2)
     assert np.isnan(RolloutSigma(tau, np.array([0.05, 1.0]), 1).accel(5.0))
+
+
+def test_the_bridge_reads_its_sigma_in_the_amplitude_bin_of_the_outage_start(tmp_path):
+    """A biased bridge (0.02 m/s² along x on a straight run) with a rollout table of two bins, a tight
+    σ for calm starts and a wide one for lively ones: the straight run's last window (amplitude about
+    the DVL noise's, 0.03 m/s²) falls in the calm bin when the edge is 1 m/s² and the bridge drags
+    the filter off; with the edge at 1e-6 m/s² it falls in the lively bin and ends near INS alone."""
+    p = _generate(tmp_path / "c.h5", 1, 100.0, imu="tactical", maneuvers=["straight"])
+    with open_dataset(p) as ds:
+        nc, d = nav_config(ds.settings), ds.load("000000")
+    tr = d["truth"]
+    out = (30.0, 90.0)
+    tau = np.array([1.0, 60.0])
+    calm = RolloutSigma(tau, np.array([0.001, 0.002]), 10)
+    lively = RolloutSigma(tau, np.array([1.0, 50.0]), 10)
+    nc = dataclasses.replace(nc, bridge_correlated=False, innovation_gate=None)
+
+    def end_error(mode, edge=None):
+        table = None if edge is None else dataclasses.replace(calm, edges=np.array([edge]), bins=(calm, lively))
+        r = run_filter(
+            d,
+            nc,
+            outage=out,
+            mode=mode,
+            estimator=_Constant([0.02, 0.0, 0.0]).predict,
+            stop_s=89.95,
+            bridge_sigma=table,
+        )
+        e = r["pos_ned_m"][-1] - tr["pos_ned_m"][np.searchsorted(tr["time_s"], r["time_s"][-1])]
+        return float(np.hypot(e[0], e[1]))
+
+    ins = end_error("ins_only")
+    calm_start, lively_start = end_error("bridge", 1.0), end_error("bridge", 1e-6)
+    assert calm_start > 3 * ins + 2.0, (calm_start, ins)
+    assert lively_start < 1.2 * ins + 0.5, (lively_start, ins)

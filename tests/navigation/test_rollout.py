@@ -68,3 +68,26 @@ def test_too_short_a_calibration_is_named():
     with pytest.raises(ValueError, match="no start"):
         rollout_sigma(ZeroPredictor().predict, [_trajectory(lambda t: np.zeros((len(t), 3)), n=20)], 4, 60.0)
     assert RolloutSigma(np.array([1.0, 2.0]), np.array([0.0, 0.5]), 1)(1.5) == 0.25
+
+
+def test_starts_are_binned_by_the_amplitude_of_their_last_window():
+    """Calibration runs half steady, half oscillating (±0.1 m/s² in surge): the zero predictor's
+    error is 0 from a steady start and grows from an oscillating one. With 2 bins the low-amplitude
+    bin holds the steady starts (σ 0, below the floor) and the high one the oscillating ones (its
+    σ the RMS over those starts alone, by hand); the pooled σ lies between; `pick` and the calls
+    with an amplitude choose the bin, without one the pooled table."""
+    w = 2 * np.pi / 20
+    steady = [_trajectory(lambda t: np.tile([1.5, 0.0, 0.0], (len(t), 1))) for _ in range(3)]
+    wavy = [_trajectory(lambda t: np.stack([1.5 + 0.1 / w * np.sin(w * t), 0 * t, 0 * t], 1)) for _ in range(3)]
+    r = rollout_sigma(ZeroPredictor().predict, steady + wavy, 4, 30.0, every_s=5.0, bins=2)
+    one = rollout_sigma(ZeroPredictor().predict, wavy, 4, 30.0, every_s=5.0, bins=1)
+    assert len(r.bins) == 2 and r.bins[0].starts == r.bins[1].starts == r.starts // 2 and not one.bins
+    assert r.bins[0].sigma_mps.max() < 1e-12 and r.bins[0](10.0) == r.floor
+    np.testing.assert_allclose(r.bins[1].sigma_mps, one.sigma_mps, atol=1e-12)
+    np.testing.assert_allclose(r.sigma_mps, one.sigma_mps / np.sqrt(2), atol=1e-12)  # half the starts at 0
+    lo, hi = 0.5 * r.edges[0], 2 * r.edges[0]
+    assert r.pick(lo) is r.bins[0] and r.pick(hi) is r.bins[1] and r.pick(None) is r and r.pick(np.nan) is r
+    assert r(20.0, hi) == one(20.0) and r(20.0) == pytest.approx(max(one(20.0) / np.sqrt(2), r.floor))
+    assert r.accel(20.0, hi) == pytest.approx(one.accel(20.0)) and r.accel(20.0, lo) < 1e-12
+    # too few starts for a bin: pooled only
+    assert not rollout_sigma(ZeroPredictor().predict, wavy[:1], 4, 30.0, every_s=10.0, bins=3).bins
