@@ -6,9 +6,9 @@ bridge changes; the accel update in normal operation against INS/DVL.
     python -m experiments.navigation_seeds report --out out/nav_seeds --write docs/navigation/seeds.md
 
 `run` runs `auvsim stress --grid navigation` once per seed and per variant of the bridge (VARIANTS:
-the default, with each estimator's rollout σ, the fallback to the held velocity and the bridge as
-a change since the outage start against a clone of the filter's state there; without the
-fallback; without the clone; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
+the default, with each estimator's rollout σ by the amplitude before the outage, the fallback to
+the held velocity and the bridge as a change since the outage start against a clone of the
+filter's state there; with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
 the last round; with the bridged velocities counted as independent), with the outages of 5, 30
 and 120 s over 260 s trajectories (the default grid's 300 s outage left out to fit the grids in
 half an hour on 2 cores), into OUT/sS/VARIANT/. `report` reads them: per variant, navigation
@@ -32,8 +32,10 @@ import numpy as np
 VARIANTS = {
     "default": (
         [],
-        "each estimator's rollout σ, the fallback to the held velocity, correlated counting, the clone (the default)",
+        "each estimator's rollout σ by amplitude bin, the fallback to the held velocity, correlated counting, the "
+        "clone (the default)",
     ),
+    "pooled": (["rollout_bins=1"], "the rollout σ pooled over all starts, not by the amplitude before the outage"),
     "no_fallback": (["bridge_fallback=false"], "rollout σ without the fallback to the held velocity"),
     "linear_sigma": (
         ["rollout_sigma=false", "bridge_fallback=false"],
