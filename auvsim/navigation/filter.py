@@ -19,7 +19,8 @@ Measurements (each a function of the state, linearised at the estimate):
         filter's velocity at the start plus that change as a measurement of C_nbᵀ v); the n-th of an
         outage with its σ·√n (the bridged velocities share one integral's errors; bridge_correlated)
     accel_update (outage mode): the estimated vdot_b as a measurement of
-        (f − b_a) + C_nbᵀ g − ω × C_nbᵀ v
+        (f − b_a) + C_nbᵀ g − ω × C_nbᵀ v, with the estimator's rollout σ_a(τ) where it has one
+        (its windows then hold its own output), counted as correlated like the bridge
 Modes during a DVL outage: "ins_only" (no DVL), "bridge", "accel_update"; outside an outage
 every mode uses the DVL beams. Without an outage (normal operation): "dvl_aided" (beams and depth
 only) or "accel_update", which adds the estimator's vdot_b from the last DVL velocities as a
