@@ -98,23 +98,31 @@ def outage_table(rows) -> list[str]:
     cells = sorted({k[:3] for k in cell if k[2] > 0})
     where = []
     lines = [
-        "| mode / estimator | cells worse than INS alone | worst (× INS alone) | MEMS, 120 s (× INS alone) |",
-        "| --- | --- | --- | --- |",
+        "| mode / estimator | cells worse than INS alone | worst (× INS alone) | largest excess [m] "
+        "| MEMS, 120 s (× INS alone) |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for mode in ("bridge", "accel_update"):
         for e in _estimators(rows):
             if not any(c + (mode, e) in cell for c in cells):
                 continue
-            ratio = [
-                _mean(cell[c + (mode, e)], "pos_error_end_m") / _mean(cell[c + ("ins_only", "none")], "pos_error_end_m")
+            ends = [
+                (
+                    _mean(cell[c + (mode, e)], "pos_error_end_m"),
+                    _mean(cell[c + ("ins_only", "none")], "pos_error_end_m"),
+                )
                 for c in cells
             ]
+            ratio = [a / b for a, b in ends]
+            excess = max(0.0, *(a - b for a, b in ends))
             mems = [c for c in cells if c[1] == "consumer_mems" and c[2] == 120]
             r120 = sum(_mean(cell[c + (mode, e)], "pos_error_end_m") for c in mems) / sum(
                 _mean(cell[c + ("ins_only", "none")], "pos_error_end_m") for c in mems
             )
             worse = [c for c, r in zip(cells, ratio) if r > 1]
-            lines.append(f"| {mode} / {e} | {len(worse)} of {len(cells)} | {max(ratio):.2f} | {r120:.2f} |")
+            lines.append(
+                f"| {mode} / {e} | {len(worse)} of {len(cells)} | {max(ratio):.2f} | {excess:.2f} | {r120:.2f} |"
+            )
             if mode == "bridge":
                 where.append((e, worse))
     grades = sorted({c[1] for c in cells})

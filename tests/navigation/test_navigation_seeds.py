@@ -40,7 +40,8 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
         (d / "results.json").write_text(json.dumps({"rows": rows}))
     text = report(tmp_path)
     # MEMS 120 s: (6 + 15) / (20 + 10) = 0.70; one cell of two worse, by 1.50
-    assert "| bridge / hybrid | 1 of 2 | 1.50 | 0.70 |" in text
+    # the largest excess over INS alone: 15 − 10 = 5 m (the zigzag cell)
+    assert "| bridge / hybrid | 1 of 2 | 1.50 | 5.00 | 0.70 |" in text
     assert "| bridge / estimator | consumer_mems | 120 s |" in text and "| hybrid | 1 | 1 |" in text
     assert "| straight | consumer_mems | 2.000 | -25.0% | -25.0% | -25.0% | -25.0% | 0.2000 | -50.0% |" in text
     assert "## DVL outages, default" in text and "## DVL outages, no_fallback" not in text  # no runs of it
