@@ -155,9 +155,10 @@ def _recipe(args, report) -> str:
     text = (
         f"Recipe: synthetic pre-training set `{args.preset}` ({args.trajectories} x {args.duration:g} s, labels "
         f"{labels}); the paper's CNN-LSTM pre-trained on it and fine-tuned on Snapir 1-7 (learning rate by "
-        "validation loss); the hybrid (least squares with its window chosen on the training data, plus a bounded "
-        "correction that fades outside its training range) pre-trained on the synthetic residuals and fine-tuned "
-        "the same way. Least squares' window is chosen on the training trajectories; the `LS oracle` row is the "
+        "validation loss); the linear prediction filter (per-axis gains on the last DVL velocity differences, fitted "
+        "to the labels); the hybrid (that filter plus a bounded correction that fades outside its training range, "
+        "the share of the correction kept per axis fitted on validation windows) pre-trained on the synthetic "
+        "residuals and fine-tuned the same way. Least squares' window is chosen on the training trajectories; the `LS oracle` row is the "
         "window that would have been best on the test trajectories themselves (no estimator can choose it)."
     )
     if "sea_latency_s" in report:
