@@ -1,6 +1,6 @@
 """Hybrid estimator: a linear core plus a learned correction that cannot collapse.
 
-    a = a_core + g(amplitude) · b · tanh(c / b)
+    a = a_core + α · g(amplitude) · b · tanh(c / b)
 
 a_core is the core's estimate: the least-squares slope of the last N DVL velocities
 (estimators.LeastSquares; checkpoints whose hybrid entry holds `ls_window`) or a fitted
@@ -8,9 +8,10 @@ linear prediction filter (estimation.linear_filter; entries holding `core`), c t
 CNN-LSTM's estimate of the residual (label − a_core) it was trained on, b a per-axis
 bound (a multiple of the training residual's standard deviation), and g a gate that is 1
 while the window's dynamic amplitude lies within the training range and falls linearly to 0
-at `gate_factor` times its edge. The window amplitude is the RMS of the finite-difference
-accelerations of its valid samples (m/s²): it grows with the accelerations the window holds
-(and with noise). Outside the training range the correction therefore fades and the estimate
+at `gate_factor` times its edge, and α the share of the correction kept per axis, in [0, 1],
+fitted on validation windows after training (fit_scale; 1 in checkpoints from before it). The
+window amplitude is the RMS of the finite-difference accelerations of its valid samples (m/s²):
+it grows with the accelerations the window holds (and with noise). Outside the training range the correction therefore fades and the estimate
 falls back to its core, which is linear and follows large accelerations, instead of to
 the network's saturated output (near zero). `gate_axes` "all" (the default): one amplitude
 over the three axes and one edge; "each": an amplitude and an edge per axis, so that a regime
