@@ -208,14 +208,32 @@ def normal_table(rows) -> list[str]:
     return lines
 
 
+def commands(out: Path) -> list[str]:
+    """The `run` commands that made the runs under `out`: one per set of seeds, with its variants
+    and the estimators the runs' results.json name."""
+    by_seeds, specs = collections.defaultdict(list), []
+    for v in VARIANTS:
+        files = _rows(out, v)[1]
+        if files:
+            by_seeds[tuple(sorted(int(p.parent.parent.name[1:]) for p in files))].append(v)
+        for p in files:
+            specs += [e for e in json.loads(p.read_text()).get("estimators", []) if e not in specs]
+    est = "".join(f" --estimator {e}" for e in specs)
+    return [
+        f"python -m experiments.navigation_seeds run --out OUT --seeds {' '.join(map(str, seeds))} "
+        f"--variants {' '.join(vs)}{est}"
+        for seeds, vs in by_seeds.items()
+    ]
+
+
 def report(out: Path) -> str:
     read = [str(p.parent.relative_to(out)) for v in VARIANTS for p in _rows(out, v)[1]]
     text = [
         "# Navigation grid over seeds: bridging against INS alone, and the accel update in normal operation\n",
-        "Made by `python -m experiments.navigation_seeds run --out OUT --seeds 0 1 2 --variants default "
-        "--estimator out/seeds/s0/hybrid/model.pt`, `python -m experiments.navigation_seeds run --out OUT --seeds 0 "
-        "--variants no_fallback linear_sigma --estimator out/seeds/s0/hybrid/model.pt` and `python -m "
-        "experiments.navigation_seeds report --out OUT --write docs/navigation/seeds.md`: the navigation grid "
+        "Made by "
+        + ", ".join(f"`{c}`" for c in commands(out))
+        + " and `python -m experiments.navigation_seeds report --out OUT --write docs/navigation/seeds.md`: "
+        "the navigation grid "
         "(auvsim/stress/grids/navigation.toml: 3 IMU grades, 3 maneuvers, 2 vehicles each, a heading reference) "
         "with outages of 5, 30 and 120 s over 260 s, once per seed and variant of the bridge. `hybrid`: the main "
         "job's fine-tuned hybrid of seed 0 as recorded (its linear filter and correction fitted to Snapir's DVL, "

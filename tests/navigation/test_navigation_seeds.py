@@ -37,8 +37,12 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
         ]
         d = tmp_path / f"s{s}" / "default"
         d.mkdir(parents=True)
-        (d / "results.json").write_text(json.dumps({"rows": rows}))
+        (d / "results.json").write_text(json.dumps({"rows": rows, "estimators": ["out/h.pt"]}))
     text = report(tmp_path)
+    assert (
+        "Made by `python -m experiments.navigation_seeds run --out OUT --seeds 0 1 --variants default --estimator out/h.pt`"
+        in text
+    )
     # MEMS 120 s: (6 + 15) / (20 + 10) = 0.70; one cell of two worse, by 1.50
     # the largest excess over INS alone: 15 − 10 = 5 m (the zigzag cell)
     assert "| bridge / hybrid | 1 of 2 | 1.50 | 5.00 | 0.70 |" in text
