@@ -19,6 +19,7 @@ import argparse
 import contextlib
 import functools
 import logging
+import os
 import signal
 import sys
 import threading
@@ -93,21 +94,59 @@ def handle_sigterm() -> None:
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 
+#: while a stop_signals_held block is open: (the handlers it replaced, the signals it caught as
+#: [(pid, signum)], its recording handler); None otherwise
+_held = None
+
+
 @contextlib.contextmanager
 def stop_signals_held():
-    """Ctrl-C and SIGTERM held (blocked) inside the block and raised right after it: for a fork, whose
-    at-fork hooks (logging's lock release) would swallow the exception with an "Exception ignored"
-    traceback. A forked child starts with them held: it calls release_stop_signals()."""
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    """Ctrl-C and SIGTERM held inside the block and raised right after it: for a fork, whose at-fork
+    hooks (logging's lock release) would swallow the exception with an "Exception ignored" traceback.
+    Two holds, because the kernel hands a signal sent to the process to any thread that does not
+    block it: this thread's signal mask (which a forked child inherits), and, in the main thread,
+    handlers that only record a signal whichever thread took it; on leaving, the handlers and the
+    mask are restored and a recorded signal is raised again. A forked child starts with them held:
+    it calls release_stop_signals()."""
+    global _held
+    pending = []
+
+    def record(signum, frame):
+        pending.append((os.getpid(), signum))
+
+    main = threading.current_thread() is threading.main_thread()
+    saved = {s: signal.signal(s, record) for s in STOP_SIGNALS} if main else {}
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    _held = (saved, pending, record)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        _held = None
+        for s, h in saved.items():
+            signal.signal(s, h)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # one pending here reaches its restored handler now
+        _raise_recorded(pending)
+
+
+def _raise_recorded(pending) -> None:
+    """Raise again, to the handlers now in place, the stop signals recorded in this process."""
+    for pid, s in pending:
+        if pid == os.getpid():
+            signal.raise_signal(s)
 
 
 def release_stop_signals() -> None:
-    """In a child forked inside stop_signals_held: Ctrl-C and SIGTERM delivered again."""
+    """In a child forked inside stop_signals_held: its handlers back (those it has not set since) and
+    Ctrl-C and SIGTERM delivered again."""
+    held = _held
+    if held is not None:
+        saved, _, record = held
+        for s, h in saved.items():
+            if signal.getsignal(s) is record:
+                signal.signal(s, h)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+    if held is not None:
+        _raise_recorded(held[1])
 
 
 def stopped(exc: KeyboardInterrupt) -> tuple[str, int]:

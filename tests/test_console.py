@@ -107,21 +107,37 @@ def test_version_and_one_program_name_in_every_usage_line(capsys):
         assert usage.startswith("usage: auvsim "), (cmd, usage)
 
 
-def test_a_stop_signal_inside_stop_signals_held_is_raised_right_after_the_block():
+@pytest.mark.parametrize("other_thread", [False, True])
+def test_a_stop_signal_inside_stop_signals_held_is_raised_right_after_the_block(other_thread):
     """SIGTERM sent inside the block (as during a fork) is not raised there, but on leaving it, as the
-    command's Terminated; nothing is lost."""
+    command's Terminated; nothing is lost. With another thread alive (torch's, numba's, a pool's) the
+    kernel hands a process-directed signal to a thread that does not block it, so a signal mask of
+    the calling thread alone is not enough (the full suite once raised it inside the block)."""
     import os
     import signal
+    import threading
+    import time
 
     from auvsim import console
 
+    done = threading.Event()
+    helper = threading.Thread(target=done.wait, daemon=True)
+    if other_thread:
+        helper.start()
     old = signal.signal(signal.SIGTERM, console._raise_terminated)
     reached_end_of_block = False
     try:
         with pytest.raises(console.Terminated):
             with console.stop_signals_held():
                 os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # time for whichever thread the kernel chose to take it
+                for _ in range(1000):  # bytecode boundaries at which a handler would run
+                    pass
                 reached_end_of_block = True
     finally:
         signal.signal(signal.SIGTERM, old)
+        done.set()
     assert reached_end_of_block
+    assert signal.getsignal(signal.SIGTERM) is old and signal.SIGTERM not in signal.pthread_sigmask(
+        signal.SIG_BLOCK, []
+    )
