@@ -45,9 +45,11 @@ def test_the_cloned_covariance_stays_that_of_a_linear_map_of_the_15_states():
     ev = np.linalg.eigvalsh(nav.P)
     assert ev.min() > -1e-9 * ev.max() and np.all(np.abs(ev[:6]) < 1e-9 * ev.max()), ev[:7]
     assert ev[6] > 1e3 * np.abs(ev[:6]).max()  # a gap: rank 15, not a matrix that is small everywhere
-    # right after the clone a change of velocity is known exactly: zero innovation variance
+    # right after the clone the change is known exactly (H P Hᵀ = 0): no gain, P stays as it was
     nav.clone_velocity()
-    nav.update_velocity_change(np.zeros(3), 1.0)
+    before = nav.P.copy()
+    assert nav.update_velocity_change(np.zeros(3), 1.0) == 0.0
+    np.testing.assert_allclose(nav.P, before, rtol=0, atol=1e-9 * np.abs(before).max())
     nav.drop_clone()
     assert nav.P.shape == (15, 15) and nav.v0 is None
     with pytest.raises(NavigationError, match="needs a clone"):
