@@ -85,9 +85,37 @@ def _raise_terminated(signum, frame):
 
 
 def handle_sigterm() -> None:
-    """From now on SIGTERM raises Terminated in the main thread (every command's parse_args calls this)."""
+    """From now on SIGTERM raises Terminated in the main thread (every command's parse_args calls this),
+    and a stop that Python could not raise is sent again (see _stop_sent_again)."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _raise_terminated)
+        if sys.unraisablehook is not _stop_sent_again:
+            _stop_sent_again.previous = sys.unraisablehook
+            sys.unraisablehook = _stop_sent_again
+
+
+#: seconds after which a stop that a finalizer swallowed is sent again
+RESEND_AFTER_S = 0.05
+
+
+def _stop_sent_again(unraisable) -> None:
+    """sys.unraisablehook: Python runs a signal's handler at any point of the main thread, a finalizer
+    or a weakref callback included, where the KeyboardInterrupt or Terminated it raises cannot
+    propagate and would be lost behind an "Exception ignored" traceback. Such a stop is sent to the
+    main thread again by a timer thread, RESEND_AFTER_S later, so that its handler runs once the
+    finalizer has returned (a signal raised from here, or sent at once, runs its handler inside this
+    hook). Anything else goes to the hook that was in place before."""
+    exc = unraisable.exc_value
+    if isinstance(exc, KeyboardInterrupt):
+        signum = signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT
+        timer = threading.Timer(RESEND_AFTER_S, signal.pthread_kill, (threading.main_thread().ident, signum))
+        timer.daemon = True
+        timer.start()
+        return
+    _stop_sent_again.previous(unraisable)
+
+
+_stop_sent_again.previous = sys.unraisablehook
 
 
 #: the signals that stop a command (Ctrl-C, SIGTERM)

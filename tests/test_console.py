@@ -141,3 +141,49 @@ def test_a_stop_signal_inside_stop_signals_held_is_raised_right_after_the_block(
     assert signal.getsignal(signal.SIGTERM) is old and signal.SIGTERM not in signal.pthread_sigmask(
         signal.SIG_BLOCK, []
     )
+
+
+_FINALIZER_STOP = """
+import signal, sys, time, weakref
+from auvsim import console
+console.handle_sigterm()
+signal.signal(signal.SIGINT, signal.default_int_handler)
+
+class Held:
+    pass
+
+def stop_here(*_):
+    signal.raise_signal(signal.{sig})  # its handler runs here, where its exception cannot propagate
+
+try:
+    if "{where}" == "finalizer":
+        type("Stops", (), {{"__del__": stop_here}})()
+    else:
+        held = Held()
+        ref = weakref.ref(held, stop_here)
+        del held
+    for _ in range(100):
+        time.sleep(0.05)
+    print("went on")
+except KeyboardInterrupt as exc:
+    print(type(exc).__name__)
+    sys.exit(console.stopped(exc)[1])
+"""
+
+
+@pytest.mark.parametrize("where", ["finalizer", "weakref callback"])
+@pytest.mark.parametrize("sig, code, name", [("SIGTERM", 143, "Terminated"), ("SIGINT", 130, "KeyboardInterrupt")])
+def test_a_stop_that_a_finalizer_swallowed_is_raised_after_it(where, sig, code, name):
+    """Python runs a signal's handler at any bytecode boundary, a finalizer or a weakref callback
+    included (one inside WeakValueDictionary once made the SIGTERM test of generate flake); there
+    the exception is only printed as "Exception ignored". The stop must still stop the command, with
+    its exit code and no traceback."""
+    p = subprocess.run(
+        [sys.executable, "-c", _FINALIZER_STOP.format(sig=sig, where=where)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert p.returncode == code and p.stdout.strip() == name, (p.returncode, p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr and "Exception ignored" not in p.stderr, p.stderr
