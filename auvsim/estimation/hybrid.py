@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from auvsim.estimation.amplitude import window_amplitude
 from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
 from auvsim.estimation.least_squares import LeastSquares
 from auvsim.estimation.linear_filter import LinearFilter
@@ -34,28 +35,6 @@ BOUND_SIGMAS = 3.0
 #: the gate reaches 0 at this multiple of the training amplitude's edge (its 99th percentile)
 GATE_FACTOR = 1.5
 EDGE_PERCENTILE = 99.0
-
-
-def window_amplitude(
-    X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int | None = None, per_axis: bool = False
-) -> np.ndarray:
-    """RMS of the finite-difference accelerations (m/s²) between consecutive valid samples of the
-    last n samples of each window (all of it when None): [M] over the three axes' squares summed,
-    or [M, 3] per axis; NaN with fewer than 2."""
-    if n is not None:
-        X, t, valid = X[:, -n:], t[:, -n:], valid[:, -n:]
-    both = valid[:, 1:] & valid[:, :-1]
-    dt = np.diff(t, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        acc = np.diff(X, axis=1) / dt[..., None]
-    sq = np.where(both[..., None] & (dt[..., None] > 0), acc**2, 0.0).sum(1)  # [M, 3]
-    k = (both & (dt > 0)).sum(1)
-    if not per_axis:
-        sq = sq.sum(1)
-    else:
-        k = k[:, None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(k > 0, np.sqrt(sq / np.maximum(k, 1)), np.nan)
 
 
 def make_core(core):

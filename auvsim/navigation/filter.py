@@ -37,8 +37,9 @@ import dataclasses
 import numpy as np
 
 from auvsim import frames
+from auvsim.estimation.amplitude import window_amplitude
 from auvsim.navigation import strapdown
-from auvsim.navigation.rollout import RolloutSigma, window_amplitude
+from auvsim.navigation.rollout import RolloutSigma
 
 MODES = ("ins_only", "bridge", "accel_update", "dvl_aided")
 #: χ² of 3 degrees of freedom at 99.9 %: the default consistency gate of a pseudo-measurement
@@ -490,7 +491,13 @@ def run_filter(
                 if amp0 is None:  # the dynamics the DVL saw last, before any bridged velocity
                     n = min(max(window, 2), len(history_v))
                     amp0 = (
-                        float(window_amplitude(np.asarray(history_v[-n:])[None], np.asarray(history_t[-n:])[None])[0])
+                        float(
+                            window_amplitude(
+                                np.asarray(history_v[-n:])[None],
+                                np.asarray(history_t[-n:])[None],
+                                np.ones((1, n), bool),
+                            )[0]
+                        )
                         if n >= 2
                         else np.nan
                     )

@@ -14,7 +14,7 @@ acceleration's σ_a(τ) [m/s²]: the RMS of the bridge error's change over each 
 the interval (the mean acceleration error there), the σ of that estimator's accel update in an
 outage (navigation.filter, mode "accel_update"), where its windows hold its own output too.
 The starts are also split into `bins` groups by the dynamic amplitude of their last measured
-window (window_amplitude: the RMS of its finite-difference accelerations, m/s², the three axes
+window (estimation.amplitude.window_amplitude: the RMS of its finite-difference accelerations, m/s², the three axes
 together; edges at the quantiles), each with its own tables: a vehicle that was turning hard when
 the DVL went is given the σ of starts like it, not the σ pooled over straight runs and turns.
 Frames and units: body FRD, m/s, s.
@@ -25,6 +25,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+
+from auvsim.estimation.amplitude import window_amplitude
 
 #: seconds between rollout starts on each calibration trajectory
 START_EVERY_S = 10.0
@@ -71,13 +73,6 @@ class RolloutSigma:
         return float(np.interp(tau, self.tau_s[ok], self.accel_mps2[ok])) if ok.any() else float("nan")
 
 
-def window_amplitude(X: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """RMS over each window's intervals and the three axes together of Δv/Δt [m/s²]: X [M, N, 3] body
-    velocities at the stamps T [M, N] (all measured), N >= 2."""
-    acc = np.diff(X, axis=1) / np.diff(T, axis=1)[..., None]
-    return np.sqrt(np.mean(np.sum(acc**2, axis=2), axis=1))
-
-
 def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s: float = START_EVERY_S, bins: int = 3):
     """RolloutSigma of `predict` (X [M, N, 3], t [M, N], valid [M, N]) -> (a [M, 3], ok [M]) over
     `trajectories`: a list of (t [J] DVL stamps, v_meas [J, 3] measured body velocity, v_true [J, 3]
@@ -101,7 +96,7 @@ def rollout_sigma(predict, trajectories, window: int, horizon_s: float, every_s:
     X, T = np.array(X, float), np.array(T, float)
     V, TT = np.array([v[:h] for v in V]), np.array([tt[:h] for tt in TT])
     M = len(X)
-    amp = window_amplitude(X, T) if window >= 2 else np.zeros(M)
+    amp = window_amplitude(X, T, np.ones(T.shape, bool)) if window >= 2 else np.zeros(M)
     valid = np.ones((M, window), bool)
     # as run_filter: at outage ping i the estimate comes from the window ending at ping i − 1, the
     # bridge starts at the filter's velocity on the first outage ping (the truth, to the filter's σ)

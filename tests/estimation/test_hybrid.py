@@ -8,8 +8,9 @@ import json
 import numpy as np
 import pytest
 
+from auvsim.estimation.amplitude import window_amplitude
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
-from auvsim.estimation.hybrid import BOUND_SIGMAS, EDGE_PERCENTILE, HybridEstimator, window_amplitude
+from auvsim.estimation.hybrid import BOUND_SIGMAS, EDGE_PERCENTILE, HybridEstimator
 from auvsim.estimation.interface import load_estimator
 from auvsim.estimation.least_squares import LeastSquares
 
