@@ -34,8 +34,9 @@ from auvsim import console, jsonio
 from auvsim.data.labels import DEFAULT_LABEL_SOURCE, LABEL_SOURCES
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.cnn_lstm import CNNLSTMConfig, CNNLSTMEstimator
+from auvsim.importers.align import protocol
 from auvsim.training.data import Augmentation, train_val
-from auvsim.training.evaluate import evaluate
+from auvsim.training.evaluate import evaluate, oracle_name
 from auvsim.training.loop import TrainConfig, finetune_by_validation, fit
 
 SEA_TRAIN = [f"snapir{k:02d}" for k in range(1, 8)]
@@ -49,9 +50,24 @@ def _row(res, name):
         "model_xyz": r[name]["rmse_xyz"],
         "ls": r[ls]["rmse"],
         "ls_window": res["ls_window"],
+        "ls_oracle": r[oracle_name(res["ls_oracle_window"])]["rmse"],
+        "ls_oracle_window": res["ls_oracle_window"],
         "zero": r["zero"]["rmse"],
         "windows": res["windows"],
     }
+
+
+def _protocols(syn, sea) -> str:
+    """The run's protocol, from its sea file (importers.align.protocol); a synthetic set of the other
+    protocol is an error (the main job pairs the aligned sea data with the synthetic set aligned by
+    its known latencies: `auvsim align --data SYN.h5 --known-latency --out SYN_aligned.h5`)."""
+    p_sea, p_syn = protocol(sea), protocol(syn)
+    if p_sea != p_syn:
+        raise ValueError(
+            f"--sea is {p_sea} but --synthetic is {p_syn}: use both as recorded, or both aligned "
+            "(auvsim align; the synthetic set with --known-latency)"
+        )
+    return p_sea
 
 
 def run(args):
@@ -59,6 +75,7 @@ def run(args):
     out.mkdir(parents=True, exist_ok=True)
     results = []
     syn, sea = open_dataset(args.synthetic), open_dataset(args.sea)
+    sea_protocol = _protocols(syn, sea)
     for seed in args.seeds:
         tag = f"{args.label}_s{seed}"
         pre = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="pretrained", seed=seed)
@@ -119,6 +136,7 @@ def run(args):
             print(json.dumps(results[-2:]), flush=True)
     for r in results:
         r["label_source"] = args.label_source
+        r["protocol"] = sea_protocol
     path = out / f"results_{args.label}.json"
     path.write_text(jsonio.dumps(results, indent=2))
     print(f"wrote {path}")
@@ -134,6 +152,18 @@ def load_results(folder, tool: str = "experiments.paper_split") -> list:
     return rows
 
 
+def _protocol(row) -> str:
+    return row.get("protocol", "as recorded")  # runs from before the aligned protocol
+
+
+def _oracle(rs) -> str:
+    """The oracle least-squares cell of rows (mean, windows), or – for runs that did not record it."""
+    if any("ls_oracle" not in r for r in rs):
+        return "–"
+    w = sorted({r["ls_oracle_window"] for r in rs})
+    return f"{np.mean([r['ls_oracle'] for r in rs]):.4f} (N={','.join(map(str, w))})"
+
+
 def _table(rows) -> str:
     groups = {}
     for r in rows:
@@ -142,20 +172,22 @@ def _table(rows) -> str:
             if not r["experiment"].startswith("efficiency") and r.get("n_train", 7) == 7
             else f"{r['experiment'].split('/')[1]} (n={r['n_train']})",
             r["label"],
+            _protocol(r),
         )
         groups.setdefault(key, []).append(r)
     lines = [
-        "| experiment | label | CNN-LSTM RMSE | least squares | zero | seeds | test windows |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| experiment | label | protocol | CNN-LSTM RMSE | least squares | LS oracle (test-chosen) | zero | seeds "
+        "| test windows |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for (exp, label), rs in groups.items():
+    for (exp, label, prot), rs in groups.items():
         m = np.array([r["model"] for r in rs])
         ls = np.array([r["ls"] for r in rs])
         z = np.array([r["zero"] for r in rs])
         lsw = sorted({r["ls_window"] for r in rs})
         lines.append(
-            f"| {exp} | {label} | {m.mean():.4f} ± {m.std():.4f} | {ls.mean():.4f} (N={','.join(map(str, lsw))})"
-            f" | {z.mean():.4f} | {','.join(str(r['seed']) for r in rs)} | {rs[0]['windows']} |"
+            f"| {exp} | {label} | {prot} | {m.mean():.4f} ± {m.std():.4f} | {ls.mean():.4f} (N={','.join(map(str, lsw))})"
+            f" | {_oracle(rs)} | {z.mean():.4f} | {','.join(str(r['seed']) for r in rs)} | {rs[0]['windows']} |"
         )
     return "\n".join(lines)
 
@@ -175,8 +207,19 @@ def _mean_std(rows, exp, label, n=7):
 
 
 def comparison(folders, names) -> str:
-    """Before/after table: the sea results of each folder's runs side by side."""
+    """Before/after table: the sea results of each folder's runs side by side, one table per protocol
+    (least squares and zero differ between protocols, so folders are compared within one only)."""
     data = [load_results(f) for f in folders]
+    tables = []
+    for prot in ("as recorded", "aligned"):
+        keep = [(rows, n) for rows, n in zip(data, names) if any(_protocol(r) == prot for r in rows)]
+        if keep:
+            rows_p = [[r for r in rows if _protocol(r) == prot] for rows, _ in keep]
+            tables.append(f"**{prot}**\n\n" + _comparison(rows_p, [n for _, n in keep]))
+    return "\n\n".join(tables)
+
+
+def _comparison(data, names) -> str:
     lines = [
         "| label | model (Snapir 8–10) | sea trajectories | " + " | ".join(names) + " | least squares | zero |",
         "| --- | --- | --- | " + " --- |" * len(names) + " --- | --- |",

@@ -53,6 +53,12 @@ class AlignError(ValueError):
     """A calibration that does not fit the data, or data that cannot be aligned; the message names it."""
 
 
+def protocol(ds) -> str:
+    """The scoring protocol a dataset stands for (ds: reader.Dataset): "aligned" for a copy written
+    by align_dataset (root attribute `alignment`), "as recorded" otherwise."""
+    return "aligned" if "alignment" in ds.file.attrs else "as recorded"
+
+
 def shift_readings(t_s: np.ndarray, latency_s: float, arrays: dict) -> dict:
     """The DVL readings of one trajectory, moved from their stamps t_s [J] (s) to the instants they
     measured (t_s − latency_s) and read back at t_s (module doc). arrays {name: [J, ...]}: readings

@@ -368,3 +368,50 @@ def test_cli_linear_fits_fine_tunes_and_is_evaluated(small, tmp_path, capsys):
     assert train_main(["evaluate", "--model", str(bad), "--data", str(small)]) == 2
     err = capsys.readouterr().err
     assert "gains must be" in err and "Traceback" not in err
+
+
+def test_paper_split_keeps_its_protocols_apart(small, tmp_path, capsys):
+    """A run's protocol comes from its sea file (aligned: written by auvsim align); a synthetic set of
+    the other protocol is refused, and the report compares folders within one protocol only, each
+    with its own least squares, oracle window and zero predictor."""
+    import json
+
+    from auvsim.importers.align import align_dataset
+    from experiments.paper_split import comparison
+    from experiments.paper_split import main as experiments_main
+
+    aligned = tmp_path / "aligned.h5"
+    align_dataset(small, aligned, known_latency=True)
+    args = ["run", "--synthetic", str(small), "--sea", str(aligned), "--out", str(tmp_path / "e"), "--epochs", "1"]
+    assert experiments_main(args) == 2
+    assert "--sea is aligned but --synthetic is as recorded" in capsys.readouterr().err
+
+    def row(prot, model, ls, zero):
+        return {
+            "experiment": "sea/sim-only",
+            "label": "vdot_b",
+            "seed": 0,
+            "model": model,
+            "ls": ls,
+            "ls_window": 4,
+            "ls_oracle": ls - 0.001,
+            "ls_oracle_window": 3,
+            "zero": zero,
+            "windows": 10,
+            "protocol": prot,
+        }
+
+    folders = []
+    for name, rows in {
+        "rec": [row("as recorded", 0.05, 0.04, 0.08)],
+        "ali": [row("aligned", 0.03, 0.06, 0.08)],
+        "both": [row("as recorded", 0.045, 0.04, 0.08), row("aligned", 0.025, 0.06, 0.08)],
+    }.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results_vdot_b.json").write_text(json.dumps(rows))
+        folders.append(tmp_path / name)
+    text = comparison(folders, ["rec", "ali", "both"])
+    recorded, aligned_part = text.split("**aligned**")
+    assert "| rec | both | least squares" in recorded and "0.0400 (N=4)" in recorded and "0.0600" not in recorded
+    assert "| ali | both | least squares" in aligned_part and "0.0600 (N=4)" in aligned_part
+    assert "0.0500 ± 0.0000 (n=1) | 0.0450" in recorded and "0.0300 ± 0.0000 (n=1) | 0.0250" in aligned_part
