@@ -38,7 +38,7 @@ import numpy as np
 
 from auvsim import frames
 from auvsim.estimation.amplitude import window_amplitude
-from auvsim.navigation import strapdown
+from auvsim.navigation import ekf_update, strapdown
 from auvsim.navigation.rollout import RolloutSigma
 
 MODES = ("ins_only", "bridge", "accel_update", "dvl_aided")
@@ -51,6 +51,7 @@ I3 = np.eye(3)
 ROTATION_RULE = "fourth_order"
 _NONE3 = np.zeros((0, 3))
 _NONE15, _NONE66, _NONE33 = np.zeros((0, 15)), np.zeros((0, 6, 6)), np.zeros((0, 3, 3))
+_NO_CLONE_V, _NO_CLONE_C = np.zeros(3), np.zeros((3, 3))  # ekf_update.update ignores them with 15 states
 #: propagate_run's record when none is kept
 NO_RECORD = (_NONE3, _NONE3, _NONE15, _NONE66, _NONE33)
 
@@ -90,11 +91,6 @@ def heading_row(C: np.ndarray) -> tuple[float, np.ndarray]:
     attitude error ψ [3] (C_true = (I + [ψ×]) C): ψ_z − C20 (C00 ψ_x + C10 ψ_y) / (C00² + C10²)."""
     d = C[0, 0] ** 2 + C[1, 0] ** 2
     return float(np.arctan2(C[1, 0], C[0, 0])), np.array([-C[2, 0] * C[0, 0] / d, -C[2, 0] * C[1, 0] / d, 1.0])
-
-
-def reorthonormalise(C: np.ndarray) -> np.ndarray:
-    u, _, vt = np.linalg.svd(C)
-    return u @ vt
 
 
 @dataclasses.dataclass
@@ -220,30 +216,18 @@ class ErrorStateEKF:
 
     # ------------------------------------------------------------ updates
     def _update(self, r: np.ndarray, H: np.ndarray, R: np.ndarray, gate: float | None = None) -> float:
-        """EKF update with innovation r; returns the innovation's normalised square (NIS). With a
-        gate, an innovation whose NIS exceeds it is not applied (counted in `rejected`)."""
-        n = self.P.shape[0]
-        if H.shape[1] < n:  # a measurement of the 15 states only: no columns for the clones
-            H = np.hstack([H, np.zeros((H.shape[0], n - H.shape[1]))])
-        S = H @ self.P @ H.T + R
-        if gate is not None:
-            nis = float(r @ np.linalg.solve(S, r))
-            if nis > gate:
-                self.rejected += 1
-                return nis
-        K = np.linalg.solve(S, H @ self.P).T
-        dx = K @ r
-        IKH = np.eye(n) - K @ H
-        self.P = IKH @ self.P @ IKH.T + K @ R @ K.T  # Joseph form
-        self.p += dx[0:3]
-        self.v += dx[3:6]
-        self.C = reorthonormalise((I3 + skew(dx[6:9])) @ self.C)
-        self.ba += dx[9:12]
-        self.bg += dx[12:15]
-        if n > 15:
-            self.v0 += dx[15:18]
-            self.C0 = reorthonormalise((I3 + skew(dx[18:21])) @ self.C0)
-        return float(r @ np.linalg.solve(S, r))
+        """EKF update with innovation r (compiled: navigation.ekf_update); returns the innovation's
+        normalised square (NIS). With a gate, an innovation whose NIS exceeds it is not applied
+        (counted in `rejected`). H may leave out the clones' columns (a measurement of the 15 states)."""
+        clone = self.v0 is not None
+        nis, applied = ekf_update.update(
+            self.P, np.ascontiguousarray(H, float), np.ascontiguousarray(R, float), np.ascontiguousarray(r, float),
+            -1.0 if gate is None else float(gate), self.p, self.v, self.C, self.ba, self.bg,
+            self.v0 if clone else _NO_CLONE_V, self.C0 if clone else _NO_CLONE_C,
+        )  # fmt: skip
+        if not applied:
+            self.rejected += 1
+        return float(nis)
 
     def _body_velocity_rows(self, w_meas, lever):
         """v_dvl-in-body = C^T v + ω × r and its Jacobian [3, 15]."""
