@@ -49,6 +49,8 @@ estimator (mean over scenarios), one panel per length.
 
 from __future__ import annotations
 
+import contextlib
+import sys
 import tempfile
 import time
 import zlib
@@ -274,6 +276,23 @@ def _runs(grid: dict, ests: dict, truth_label, modes) -> list:
     return runs
 
 
+@contextlib.contextmanager
+def one_torch_thread():
+    """torch (where an estimator loaded it) on one intra-op thread inside the block, restored after:
+    the filter asks a learned estimator for one window at a time, where more threads only contend
+    (with two workers on two cores a single-window CNN-LSTM call took about 4 times as long)."""
+    torch = sys.modules.get("torch")
+    if torch is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def run_scenario(args) -> list[dict]:
     """All outages x modes x estimators on one trajectory (a worker's unit), and normal operation."""
     grid, path, tid, scenario, grade, est_specs, calibrated, rollouts = args
@@ -310,37 +329,38 @@ def run_scenario(args) -> list[dict]:
         )
         heading = heading_reference(tr, np.deg2rad(sigma_deg), float(grid.get("heading_rate_hz", 1.0)), rng)
     rows = []
-    for L, case_modes in cases:
-        normal = L == 0.0
-        a, b = (0.0, start) if normal else (start, start + L)
-        for mode, name, est, lab in _runs(grid, ests, truth_label, case_modes):
-            # each estimator gets the window length it was built for (CNN-LSTM: its training window)
-            win = int(getattr(ests.get(name), "window", None) or grid.get("window", 4))
-            r = run_filter(
-                traj,
-                nc,
-                outage=None if normal else (a, b),
-                mode=mode,
-                estimator=est,
-                label_truth=lab,
-                window=win,
-                stop_s=b + 0.5,
-                accel_sigma=sigmas.get(name),
-                bridge_sigma_rate=calibrated.get(name) if name != "truth" else None,
-                bridge_sigma=rollouts.get(name),
-                hold_sigma=hold_sigma(grid, name, rollouts),
-                initial_error=err0 if normal else None,
-                heading=heading,
-            )
-            m = score_run(r, tr, a, b)
-            vel_err, t_in = m.pop("_vel_error"), m.pop("_t")
-            above = np.nonzero(vel_err > CONVERGED_MPS)[0]
-            m["convergence_s"] = (float(t_in[above[-1]] - t_in[0]) if len(above) else 0.0) if normal else None
-            rows.append(
-                {"scenario": scenario, "imu_grade": grade, "estimator": name, "nav_mode": mode, "outage_s": L}
-                | {"heading_sigma_deg": sigma_deg, "estimator_sigma_mps2": sigmas.get(name)}
-                | m
-            )
+    with one_torch_thread():  # the filter asks for one window at a time
+        for L, case_modes in cases:
+            normal = L == 0.0
+            a, b = (0.0, start) if normal else (start, start + L)
+            for mode, name, est, lab in _runs(grid, ests, truth_label, case_modes):
+                # each estimator gets the window length it was built for (CNN-LSTM: its training window)
+                win = int(getattr(ests.get(name), "window", None) or grid.get("window", 4))
+                r = run_filter(
+                    traj,
+                    nc,
+                    outage=None if normal else (a, b),
+                    mode=mode,
+                    estimator=est,
+                    label_truth=lab,
+                    window=win,
+                    stop_s=b + 0.5,
+                    accel_sigma=sigmas.get(name),
+                    bridge_sigma_rate=calibrated.get(name) if name != "truth" else None,
+                    bridge_sigma=rollouts.get(name),
+                    hold_sigma=hold_sigma(grid, name, rollouts),
+                    initial_error=err0 if normal else None,
+                    heading=heading,
+                )
+                m = score_run(r, tr, a, b)
+                vel_err, t_in = m.pop("_vel_error"), m.pop("_t")
+                above = np.nonzero(vel_err > CONVERGED_MPS)[0]
+                m["convergence_s"] = (float(t_in[above[-1]] - t_in[0]) if len(above) else 0.0) if normal else None
+                rows.append(
+                    {"scenario": scenario, "imu_grade": grade, "estimator": name, "nav_mode": mode, "outage_s": L}
+                    | {"heading_sigma_deg": sigma_deg, "estimator_sigma_mps2": sigmas.get(name)}
+                    | m
+                )
     return rows
 
 

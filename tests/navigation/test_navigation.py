@@ -501,3 +501,20 @@ def test_only_estimators_with_their_own_rollout_sigma_fall_back():
     assert hold_sigma({}, "truth", rollouts | {"truth": "x"}) is None
     assert hold_sigma({}, "zero", rollouts) is None and hold_sigma({}, "other", rollouts) is None
     assert hold_sigma({"bridge_fallback": False}, "hybrid", rollouts) is None
+
+
+def test_scenarios_run_torch_on_one_thread_and_restore_it():
+    """The grid's filter asks a learned estimator for one window at a time: torch on one thread
+    there (more only contend between two workers), the process's setting back afterwards."""
+    import torch
+
+    from auvsim.stress.navigation import one_torch_thread
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        with one_torch_thread():
+            assert torch.get_num_threads() == 1
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(before)
