@@ -28,6 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 HYD, KER, WAV = "auvsim/dynamics/hydrodynamics.py", "auvsim/dynamics/kernel.py", "auvsim/environment/waves.py"
 IMU, DVL = "auvsim/sensors/imu.py", "auvsim/sensors/dvl.py"
 INS, NAV = "auvsim/navigation/strapdown.py", "auvsim/navigation/filter.py"
+EKF = "auvsim/navigation/ekf_update.py"
 LIN = "auvsim/estimation/linear_filter.py"
 TESTS = [  # closed forms first, so that the first failing test names the closed form a mutation breaks
     "tests/dynamics/test_hydro_physics.py",
@@ -42,6 +43,7 @@ TESTS = [  # closed forms first, so that the first failing test names the closed
     "tests/navigation/test_navigation.py",
     "tests/navigation/test_clone.py",
     "tests/navigation/test_rollout.py",
+    "tests/navigation/test_ekf_update.py",
     "tests/estimation/test_linear_filter.py",
 ]
 
@@ -204,6 +206,12 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     ],
     "heading update without the tilt terms of its Jacobian": [
         (NAV, "np.array([-C[2, 0] * C[0, 0] / d, -C[2, 0] * C[1, 0] / d, 1.0])", "np.array([0.0, 0.0, 1.0])"),
+    ],
+    "depth update: sign of its attitude Jacobian": [
+        (NAV, "return float(r[2]), np.array([r[1], -r[0], 0.0])", "return float(r[2]), np.array([-r[1], r[0], 0.0])")
+    ],
+    "EKF update without the Joseph form's K R Kᵀ": [
+        (EKF, "P[:, :] = IKH @ P @ IKH.T + K @ R @ K.T", "P[:, :] = IKH @ P @ IKH.T")
     ],
     "bridged velocities counted as independent": [
         (NAV, "bridge_correlated: bool = True", "bridge_correlated: bool = False")

@@ -86,6 +86,13 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
+def depth_row(C: np.ndarray, lever: np.ndarray) -> tuple[float, np.ndarray]:
+    """The depth offset (C_nb r)_z [m] of a sensor at the lever arm r (body FRD) and its derivative by
+    the attitude error ψ [3] (C_true = (I + [ψ×]) C: ψ × C r, whose z row is (C r)_y ψ_x − (C r)_x ψ_y)."""
+    r = C @ lever
+    return float(r[2]), np.array([r[1], -r[0], 0.0])
+
+
 def heading_row(C: np.ndarray) -> tuple[float, np.ndarray]:
     """The yaw [rad] of C_nb (atan2(C10, C00): from north towards east) and its derivative by the
     attitude error ψ [3] (C_true = (I + [ψ×]) C): ψ_z − C20 (C00 ψ_x + C10 ψ_y) / (C00² + C10²)."""
@@ -250,11 +257,12 @@ class ErrorStateEKF:
         return self._update(y[valid] - B @ vb, B @ Hb, np.eye(int(valid.sum())) * c.beam_sigma**2)
 
     def update_depth(self, z: float) -> float:
-        r = self.C @ self.cfg.depth_lever_m
+        """A depth sample z [m] of the sensor at depth_lever_m (body FRD)."""
+        offset, h = depth_row(self.C, self.cfg.depth_lever_m)
         H = np.zeros((1, 15))
         H[0, 2] = 1.0
-        H[0, 6:9] = -skew(r)[2]
-        return self._update(np.array([z - (self.p[2] + r[2])]), H, np.eye(1) * self.cfg.depth_sigma**2)
+        H[0, 6:9] = h
+        return self._update(np.array([z - (self.p[2] + offset)]), H, np.array([[self.cfg.depth_sigma**2]]))
 
     def update_heading(self, psi: float, sigma: float) -> float:
         """A heading reference psi [rad] (a gyrocompass or a magnetic compass) with σ [rad]."""

@@ -377,6 +377,27 @@ def test_the_heading_row_is_the_derivative_of_the_yaw():
         assert abs(h[0]) + abs(h[1]) > 1e-3  # tilted: the roll and pitch terms are there
 
 
+def test_the_depth_row_is_the_derivative_of_the_sensor_depth():
+    """depth_row's Jacobian against central differences of (C r)_z under (I + [δ×]) C, for a lever
+    arm off the centre at tilted attitudes (the depth sensor's lever arm makes the attitude matter)."""
+    from auvsim.navigation.filter import depth_row
+    from auvsim.navigation.strapdown import exp_so3
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        C = frames.rpy_deg_to_rotmat(rng.uniform([-40, -40, -180], [40, 40, 180]))
+        lever = rng.uniform(-1.0, 1.0, 3)
+        offset, h = depth_row(C, lever)
+        assert offset == pytest.approx((C @ lever)[2])
+        num = np.empty(3)
+        for a in range(3):
+            d = np.zeros(3)
+            d[a] = 1e-6
+            num[a] = (depth_row(exp_so3(d) @ C, lever)[0] - depth_row(exp_so3(-d) @ C, lever)[0]) / 2e-6
+        np.testing.assert_allclose(h, num, atol=1e-6)
+        assert np.abs(h).max() > 1e-2
+
+
 def test_a_heading_reference_bounds_the_heading_error_of_a_straight_run(tmp_path):
     """Started 1 deg off in heading on a straight run, INS/DVL alone keeps almost all of it (heading is
     observable only through horizontal accelerations); with a 0.5 deg heading reference at 1 Hz the
