@@ -25,6 +25,7 @@ the training trajectories) on identical windows.
 from __future__ import annotations
 
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -274,11 +275,12 @@ def report(args) -> str:
         cmd = (
             "python -m experiments.paper_split report --out "
             + " ".join(folders)
-            + (" --names " + " ".join(names) if args.names else "")
+            + (" --names " + " ".join(shlex.quote(n) for n in names) if args.names else "")
+            + (f" --title {shlex.quote(args.title)}" if args.title != "Experiments" else "")
             + f" --write {args.write}"
         )
         Path(args.write).write_text(
-            f"# Experiments\n\nWritten by `{cmd}` from the runs listed in "
+            f"# {args.title}\n\nWritten by `{cmd}` from the runs listed in "
             f"each folder's results_*.json. Vector RMSE in m/s², body FRD.\n\n"
             f"{args.preamble or ''}{text}\n"
         )
@@ -310,6 +312,7 @@ def main(argv=None):
     p.add_argument("--names", nargs="+", help="column names for the folders (default: folder names)")
     p.add_argument("--write", help="also write the tables to this markdown file")
     p.add_argument("--preamble", default="", help="text placed before the tables in --write")
+    p.add_argument("--title", default="Experiments", help="the heading of the --write file")
     args = ap.parse_args(argv)
     try:
         run(args) if args.cmd == "run" else report(args)
