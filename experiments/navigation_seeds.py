@@ -78,7 +78,7 @@ def _rows(out: Path, variant: str) -> tuple[list, list]:
     files = sorted(out.glob(f"s*/{variant}/results.json"))
     rows = []
     for p in files:
-        rows += json.loads(p.read_text())["rows"]
+        rows += [dict(r, seed=p.parent.parent.name) for r in json.loads(p.read_text())["rows"]]
     return rows, files
 
 
@@ -93,14 +93,30 @@ def _mean(rs, key):
     return float(np.mean([r[key] for r in rs]))
 
 
+#: a cell is worse than INS alone beyond noise when its mean paired excess exceeds this many
+#: standard errors of the paired differences (same scenario, same seed)
+BEYOND_SE = 2.0
+
+
+def beyond_noise(mode_rows, ins_rows) -> bool:
+    """Whether a cell's mode ends worse than INS alone by more than BEYOND_SE standard errors of the
+    paired differences of pos_error_end_m (rows matched by seed and scenario; the same IMU and DVL data
+    in both, so the pairing removes the scenario's own spread). One pair: its sign alone."""
+    ins = {(r.get("seed"), r["scenario"]): r["pos_error_end_m"] for r in ins_rows}
+    d = np.array([r["pos_error_end_m"] - ins[(r.get("seed"), r["scenario"])] for r in mode_rows])
+    if len(d) < 2:
+        return bool(d.size and d[0] > 0)
+    return bool(d.mean() > BEYOND_SE * d.std(ddof=1) / np.sqrt(len(d)))
+
+
 def outage_table(rows) -> list[str]:
     cell = _cells(rows)
     cells = sorted({k[:3] for k in cell if k[2] > 0})
     where = []
     lines = [
-        "| mode / estimator | cells worse than INS alone | worst (× INS alone) | largest excess [m] "
-        "| MEMS, 120 s (× INS alone) |",
-        "| --- | --- | --- | --- | --- |",
+        "| mode / estimator | cells worse than INS alone | of them beyond noise (paired, 2 s.e.) "
+        "| worst (× INS alone) | largest excess [m] | MEMS, 120 s (× INS alone) |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for mode in ("bridge", "accel_update"):
         for e in _estimators(rows):
@@ -120,8 +136,10 @@ def outage_table(rows) -> list[str]:
                 _mean(cell[c + ("ins_only", "none")], "pos_error_end_m") for c in mems
             )
             worse = [c for c, r in zip(cells, ratio) if r > 1]
+            sure = [c for c in worse if beyond_noise(cell[c + (mode, e)], cell[c + ("ins_only", "none")])]
             lines.append(
-                f"| {mode} / {e} | {len(worse)} of {len(cells)} | {max(ratio):.2f} | {excess:.2f} | {r120:.2f} |"
+                f"| {mode} / {e} | {len(worse)} of {len(cells)} | {len(sure)} | {max(ratio):.2f} | {excess:.2f} "
+                f"| {r120:.2f} |"
             )
             if mode == "bridge":
                 where.append((e, worse))

@@ -3,7 +3,7 @@ worst ratio and the MEMS 120 s ratio, from hand-made grid records (means over se
 
 import json
 
-from experiments.navigation_seeds import report
+from experiments.navigation_seeds import beyond_noise, report
 
 
 def _row(seed_scenario, grade, L, mode, est, err, rmse=1.0, vel=0.1, nees=6.0):
@@ -45,7 +45,8 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     )
     # MEMS 120 s: (6 + 15) / (20 + 10) = 0.70; one cell of two worse, by 1.50
     # the largest excess over INS alone: 15 − 10 = 5 m (the zigzag cell)
-    assert "| bridge / hybrid | 1 of 2 | 1.50 | 5.00 | 0.70 |" in text
+    # the zigzag cell is 5 m worse in both seeds: beyond noise
+    assert "| bridge / hybrid | 1 of 2 | 1 | 1.50 | 5.00 | 0.70 |" in text
     assert "| bridge / estimator | consumer_mems | 120 s |" in text and "| hybrid | 1 | 1 |" in text
     assert "| straight | consumer_mems | 2.000 | -25.0% | -25.0% | -25.0% | -25.0% | 0.2000 | -50.0% |" in text
     assert "## DVL outages, default" in text and "## DVL outages, no_fallback" not in text  # no runs of it
@@ -56,3 +57,24 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     assert "| bridge / hybrid |  | 18.0* | 1 of 1 |" in text
     assert "| accel_update / hybrid | 6.0 |  | 0 of 1 |" in text
     assert "Runs per cell: 2, 4; the bounds for 4 runs: 3.10-9.84." in text
+
+
+def test_worse_beyond_noise_pairs_runs_by_seed_and_scenario():
+    """Paired differences of the end error (mode − INS alone, same seed and scenario): worse beyond
+    noise when their mean exceeds 2 standard errors of them; a scenario's own spread cancels."""
+
+    def rows(errs, mode="bridge"):
+        return [
+            {"seed": f"s{k}", "scenario": "straight/0", "pos_error_end_m": e, "nav_mode": mode}
+            for k, e in enumerate(errs)
+        ]
+
+    ins = rows([10.0, 30.0, 20.0], "ins_only")
+    # +1, −0.8, +0.1: mean 0.1, s.e. 0.52: noise
+    assert not beyond_noise(rows([11.0, 29.2, 20.1]), ins)
+    # +1.0, +1.2, +0.9 on very different scenarios: mean 1.03, s.e. 0.09: beyond it
+    assert beyond_noise(rows([11.0, 31.2, 20.9]), ins)
+    # pairs by seed, not by order: INS runs listed in another order give the same answer ...
+    assert beyond_noise(rows([11.0, 31.2, 20.9]), list(reversed(ins)))
+    # ... and INS runs of other values per seed make the same errors noise (−19, +11.2, +10.9)
+    assert not beyond_noise(rows([11.0, 31.2, 20.9]), rows([30.0, 20.0, 10.0], "ins_only"))
