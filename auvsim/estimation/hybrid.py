@@ -37,6 +37,17 @@ GATE_FACTOR = 1.5
 EDGE_PERCENTILE = 99.0
 
 
+#: fewest usable windows of a group for HybridEstimator.fit_scale(groups=...) to fit its own share
+MIN_GROUP_WINDOWS = 20
+
+
+def _share(c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Per axis the least-squares share α = Σ c r / Σ c² of corrections c [M, 3] that best fits the
+    residuals r [M, 3], clipped to [0, 1] (0 where the corrections are all zero)."""
+    den = (c**2).sum(0)
+    return np.clip(np.where(den > 0, (c * r).sum(0) / np.where(den > 0, den, 1.0), 0.0), 0.0, 1.0)
+
+
 def make_core(core):
     """The hybrid's core: an int N is LeastSquares(N); a LinearFilter is used as it is."""
     if isinstance(core, LinearFilter | LeastSquares):
@@ -107,15 +118,23 @@ class HybridEstimator:
         a, corr, ok = self.terms(X, t, valid)
         return np.where(ok[:, None], a + self.scale * corr, np.nan), ok
 
-    def fit_scale(self, X, t, valid, y) -> np.ndarray:
+    def fit_scale(self, X, t, valid, y, groups=None) -> np.ndarray:
         """Per axis the share α in [0, 1] of the correction that minimises the squared error on these
         windows (validation windows: α = Σ c (y − a_core) / Σ c², clipped), kept in `scale`. An axis
-        whose correction does not help there falls back to the core."""
+        whose correction does not help there falls back to the core. groups [M] (e.g. the windows'
+        trajectory ids): α per group, and per axis the least of them (groups of at least
+        MIN_GROUP_WINDOWS usable windows; pooled where none has that many): the share that every
+        group supports, not only their pool."""
         a, corr, ok = self.terms(X, t, valid)
         ok = ok & np.isfinite(y).all(1)
         c, r = corr[ok], (y - a)[ok]
-        den = (c**2).sum(0)
-        self.scale = np.clip(np.where(den > 0, (c * r).sum(0) / np.where(den > 0, den, 1.0), 0.0), 0.0, 1.0)
+        alpha = _share(c, r)
+        if groups is not None:
+            g = np.asarray(groups)[ok]
+            each = [_share(c[g == k], r[g == k]) for k in np.unique(g) if (g == k).sum() >= MIN_GROUP_WINDOWS]
+            if each:
+                alpha = np.min(each, axis=0)
+        self.scale = alpha
         return self.scale
 
     # ------------------------------------------------------------ training data

@@ -132,6 +132,29 @@ def test_the_correction_share_fitted_on_validation_windows(tmp_path):
         HybridEstimator(4, h.correction, h.bound, h.amp_edge, scale=[1.5, 0.0, 0.0])
 
 
+def test_the_correction_share_every_group_supports():
+    """fit_scale(groups=...): α per group, and per axis the least of them: two halves of the windows
+    whose labels support shares (0.8, 0.2, 1) and (0.4, 0.6, 1) give (0.4, 0.2, 1), where the pool
+    gives about their mean; a group below MIN_GROUP_WINDOWS windows has no say."""
+    from auvsim.estimation.hybrid import MIN_GROUP_WINDOWS
+
+    h, (X, t, v, _) = _hybrid()
+    a_ls, _ = LeastSquares(4).predict(X, t, v)
+    _, c, _ = h.terms(X, t, v)
+    M = len(X)
+    groups = np.where(np.arange(M) < M // 2, "a", "b")
+    share = np.where((groups == "a")[:, None], [0.8, 0.2, 1.0], [0.4, 0.6, 1.0])
+    y = a_ls + share * c
+    np.testing.assert_allclose(h.fit_scale(X, t, v, y, groups=groups), [0.4, 0.2, 1.0], atol=1e-9)
+    pooled = h.fit_scale(X, t, v, y)
+    assert np.all(pooled[:2] > np.array([0.4, 0.2]) + 0.05) and np.all(pooled[:2] < np.array([0.8, 0.6]) - 0.05)
+    few = groups.copy()
+    few[: M - MIN_GROUP_WINDOWS + 1] = "b"  # group "a" keeps MIN_GROUP_WINDOWS - 1 windows
+    few[M - MIN_GROUP_WINDOWS + 1 :] = "a"
+    share = np.where((few == "a")[:, None], [0.0, 0.0, 0.0], [0.5, 0.5, 0.5])
+    np.testing.assert_allclose(h.fit_scale(X, t, v, a_ls + share * c, groups=few), [0.5, 0.5, 0.5], atol=1e-9)
+
+
 def test_a_checkpoint_without_gate_axes_keeps_its_one_edge(tmp_path):
     """A hybrid saved before gate_axes existed (one amplitude edge, no gate_axes) loads with that gate."""
     h, (X, t, v, y) = _hybrid()
