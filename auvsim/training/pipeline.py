@@ -157,7 +157,8 @@ def _recipe(args, report) -> str:
         f"{labels}); the paper's CNN-LSTM pre-trained on it and fine-tuned on Snapir 1-7 (learning rate by "
         "validation loss); the linear prediction filter (per-axis gains on the last DVL velocity differences, fitted "
         "to the labels); the hybrid (that filter plus a bounded correction that fades outside its training range, "
-        "the share of the correction kept per axis fitted on validation windows) pre-trained on the synthetic "
+        "the share of the correction kept per axis the least that any validation trajectory supports) pre-trained "
+        "on the synthetic "
         "residuals and fine-tuned the same way. Least squares' window is chosen on the training trajectories; the `LS oracle` row is the "
         "window that would have been best on the test trajectories themselves (no estimator can choose it)."
     )

@@ -198,3 +198,25 @@ def test_crossval_report_counts_folds_against_least_squares(tmp_path):
     line = next(ln for ln in text.splitlines() if ln.startswith("| model |"))
     # fold 1: 0.03 (better than 0.04), fold 2: mean(0.05, 0.06) = 0.055 (worse); mean 0.0425, worst 0.055
     assert "| 0.0300 | 0.0550 | 0.0425 | 0.0550 |" in line and "1 of 2" in line
+
+
+@pytest.mark.parametrize("scale_by", ["trajectory", "pool"])
+def test_training_fits_the_share_the_way_it_is_told(monkeypatch, scale_by):
+    """fit_hybrid hands fit_scale the validation windows' trajectory ids (scale_by "trajectory",
+    the default) or none ("pool"); anything else is refused before training."""
+    from auvsim.data.windows import Windows
+    from auvsim.training import hybrid as training_hybrid
+
+    X, t, v, y = _windows()
+    M = len(X)
+    w = Windows(X, t, v, y, np.where(np.arange(M) < M // 2, "a", "b"), np.arange(M))
+    seen = {}
+    monkeypatch.setattr(
+        HybridEstimator, "fit_scale", lambda self, X, t, valid, y, groups=None: seen.update(groups=groups)
+    )
+    training_hybrid.fit_hybrid(w, w, 4, 0, 1, scale_by=scale_by)
+    assert (seen["groups"] is None) == (scale_by == "pool")
+    if scale_by == "trajectory":
+        assert np.array_equal(seen["groups"], w.tid)
+    with pytest.raises(ValueError, match="scale_by"):
+        training_hybrid.fit_hybrid(w, w, 4, 0, 1, scale_by="median")
