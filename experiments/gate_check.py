@@ -10,7 +10,8 @@ For each fold of `python -m experiments.regime_folds run` (its OUT/sS/REGIME/{as
 the checkpoint was calibrated on: the fold's augmented sea training windows for the fine-tuned
 hybrid, its synthetic training windows for the sim-only one), and with the correction's share per
 axis α fitted on the fold's validation windows (HybridEstimator.fit_scale, what training does
-since it exists: the last 20 % of each training trajectory, or the synthetic val split), scored
+since it exists: the last 20 % of each training trajectory, or the synthetic val split), and with
+the least of the shares fitted on each validation trajectory alone (fit_scale(groups=tid)), scored
 beside their core (least squares or a linear filter) on the fold's test regime, and on its test
 windows with one axis's velocity variations scaled by 2 and 4 (the label scaled with them; the
 DVL noise too). Sea data is imported into a temporary folder and removed after; nothing outside
@@ -89,22 +90,26 @@ def check_fold(fold: Path, sea: Path, syn: Path, seed: int, protocol: str) -> di
             each = per_axis(h, tr)
             scaled_h = HybridEstimator.from_checkpoint(h.correction)
             alpha = scaled_h.fit_scale(va.X, va.t, va.valid, va.y)
+            least_h = HybridEstimator.from_checkpoint(h.correction)
+            alpha_least = least_h.fit_scale(va.X, va.t, va.valid, va.y, groups=va.tid)
             core = h.core
             core.name = f"{row}: its core ({core_label(core)})"
             res = evaluate(
                 ds,
-                [h, each, scaled_h, core],
+                [h, each, scaled_h, least_h, core],
                 "test",
                 "vdot_b",
                 names=[
                     f"{row}: whole correction",
                     f"{row}: gate per axis",
                     f"{row}: scaled on validation",
+                    f"{row}: least share over validation trajectories",
                     core.name,
                 ],
             )
             rows.update({k: {"rmse": v["rmse"], "rmse_xyz": v["rmse_xyz"]} for k, v in res["results"].items()})
             rows[f"{row}: scaled on validation"]["scale"] = alpha.tolist()
+            rows[f"{row}: least share over validation trajectories"]["scale"] = alpha_least.tolist()
             test = res["_test"]
             ok_all = np.ones(len(test), bool)
             for axis in range(3):
@@ -114,6 +119,7 @@ def check_fold(fold: Path, sea: Path, syn: Path, seed: int, protocol: str) -> di
                         ("whole correction", h),
                         ("gate per axis", each),
                         ("scaled on validation", scaled_h),
+                        ("least share", least_h),
                         ("core", core),
                     ):
                         key = f"{row} | {'xyz'[axis]} x {s:g} | {name}"
@@ -158,7 +164,9 @@ def report(data: dict, command: str) -> str:
         f"{' '.join(map(str, data['seeds']))}). Each hybrid is scored with its whole correction (one "
         "amplitude edge over the three axes), with the per-axis gate calibrated on the same training windows, and "
         "with the correction's share per axis α fitted on the fold's validation windows (what training now does: "
-        "HybridEstimator.fit_scale), beside its own core (least squares or a linear filter), on the same test "
+        "HybridEstimator.fit_scale), and with the least of the shares fitted on each validation trajectory alone "
+        "(fit_scale with groups: the share that every training trajectory's held-out end supports), beside its own "
+        "core (least squares or a linear filter), on the same test "
         "windows. A learned estimator that degrades gracefully is no worse than its core where its inputs leave "
         "the training range.",
         "",
@@ -167,9 +175,10 @@ def report(data: dict, command: str) -> str:
         lines += [
             f"## {protocol}",
             "",
-            "| regime | estimator | whole correction | gate per axis | scaled on validation (α x / y / z) | its core |",
+            "| regime | estimator | whole correction | gate per axis | scaled on validation (α x / y / z) "
+            "| least share over validation trajectories (α x / y / z) | its core |",
         ]
-        lines.append("| --- | --- | --- | --- | --- | --- |")
+        lines.append("| --- | --- | --- | --- | --- | --- | --- |")
         for name in REGIMES:
             rs = [r for r in res if r["regime"] == name and r["protocol"] == protocol]
             if not rs:
@@ -181,32 +190,42 @@ def report(data: dict, command: str) -> str:
                     return np.mean(v)
 
                 allx, each, core = mean("whole correction"), mean("gate per axis"), mean("its core")
-                sc = mean("scaled on validation")
-                alpha = np.mean(
-                    [x["scale"] for r in rs for k, x in r["rows"].items() if k == f"{row}: scaled on validation"], 0
-                )
-                best = min(allx, each, sc)
+
+                def scaled_cell(suffix):
+                    v = [x for r in rs for k, x in r["rows"].items() if k == f"{row}: {suffix}"]
+                    if not v:  # results from before this variant
+                        return "–", np.inf
+                    m, alpha = np.mean([x["rmse"] for x in v]), np.mean([x["scale"] for x in v], 0)
+                    return f"{m:.4f} ({m / core:.2f}; {' / '.join(f'{a:.2f}' for a in alpha)})", m
+
+                sc, sc_m = scaled_cell("scaled on validation")
+                least, least_m = scaled_cell("least share over validation trajectories")
+                best = min(allx, each, sc_m, least_m)
                 lines.append(
                     f"| {name} | {row} | {allx:.4f} ({allx / core:.2f}) | {each:.4f} ({each / core:.2f}) | "
-                    f"{sc:.4f} ({sc / core:.2f}; {' / '.join(f'{a:.2f}' for a in alpha)}) | {core:.4f} |"
-                    + (" core ahead of all |" if core < best else "")
+                    f"{sc} | {least} | {core:.4f} |" + (" core ahead of all |" if core < best else "")
                 )
         lines += ["", "In brackets: over the core's RMSE.", ""]
     lines += [
         "## One axis scaled (all folds, both protocols, mean RMSE on that axis over the core's)",
         "",
-        "| estimator | axis x scale | whole correction | gate per axis | scaled on validation |",
-        "| --- | --- | --- | --- | --- |",
+        "| estimator | axis x scale | whole correction | gate per axis | scaled on validation | least share |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     keys = sorted({k.rsplit(" | ", 1)[0] for r in res for k in r["scaled"]})
     for key in keys:
         ratio = {}
-        for name in ("whole correction", "gate per axis", "scaled on validation"):
-            ratio[name] = np.mean([r["scaled"][f"{key} | {name}"] / r["scaled"][f"{key} | core"] for r in res])
+        for name in ("whole correction", "gate per axis", "scaled on validation", "least share"):
+            v = [
+                r["scaled"][f"{key} | {name}"] / r["scaled"][f"{key} | core"]
+                for r in res
+                if f"{key} | {name}" in r["scaled"]
+            ]
+            ratio[name] = f"{np.mean(v):.3f}" if v else "–"
         est, axis = key.split(" | ")
         lines.append(
-            f"| {est} | {axis} | {ratio['whole correction']:.3f} | {ratio['gate per axis']:.3f} | "
-            f"{ratio['scaled on validation']:.3f} |"
+            f"| {est} | {axis} | {ratio['whole correction']} | {ratio['gate per axis']} | "
+            f"{ratio['scaled on validation']} | {ratio['least share']} |"
         )
     return "\n".join(lines) + "\n"
 
