@@ -9,7 +9,8 @@ CNN-LSTM's estimate of the residual (label − a_core) it was trained on, b a pe
 bound (a multiple of the training residual's standard deviation), and g a gate that is 1
 while the window's dynamic amplitude lies within the training range and falls linearly to 0
 at `gate_factor` times its edge, and α the share of the correction kept per axis, in [0, 1],
-fitted on validation windows after training (fit_scale; 1 in checkpoints from before it). The
+fitted on validation windows after training (fit_scale; with groups, the least share over them,
+what training does per validation trajectory; 1 in checkpoints from before it). The
 window amplitude is the RMS of the finite-difference accelerations of its valid samples (m/s²):
 it grows with the accelerations the window holds (and with noise). Outside the training range the correction therefore fades and the estimate
 falls back to its core, which is linear and follows large accelerations, instead of to
