@@ -200,7 +200,16 @@ def run(args) -> int:
                     sea_title=f"regime {name!r} (Snapir {_spec(test)})",
                 )
                 result = {
-                    **({"earlier_wall_s": old["wall_s"]} if old else {}),  # with its synthetic sets made
+                    # the wall time of the run that made its synthetic sets (an earlier rerun's keeps it);
+                    # sets_wall_known false where a rerun before this fix kept only the rerun's time
+                    **(
+                        {
+                            "earlier_wall_s": old.get("earlier_wall_s", old["wall_s"]),
+                            "sets_wall_known": old.get("sets_wall_known", True),
+                        }
+                        if old
+                        else {}
+                    ),
                     "regime": name,
                     "seed": seed,
                     "test": test,
@@ -285,7 +294,11 @@ def report(args) -> int:
         )
         reused = any("earlier_wall_s" in r for r in rs)
         walls = [r.get("earlier_wall_s", r["wall_s"]) for r in rs]
-        lines.append(f"| fold wall time [s] (synthetic sets made and both protocols) | {np.mean(walls):.0f} | |")
+        known = all(r.get("sets_wall_known", True) for r in rs)
+        lines.append(
+            "| fold wall time [s] (synthetic sets made and both protocols) | "
+            + (f"{np.mean(walls):.0f} | |" if known else "not kept (a second rerun overwrote it) | |")
+        )
         if reused:
             lines.append(
                 f"| training and scoring again (--rerun-recipe) [s] | "
