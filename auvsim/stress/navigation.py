@@ -279,8 +279,9 @@ def _runs(grid: dict, ests: dict, truth_label, modes) -> list:
 @contextlib.contextmanager
 def one_torch_thread():
     """torch (where an estimator loaded it) on one intra-op thread inside the block, restored after:
-    the filter asks a learned estimator for one window at a time, where more threads only contend
-    (with two workers on two cores a single-window CNN-LSTM call took about 4 times as long)."""
+    the filter asks a learned estimator for one window at a time, where more threads gain nothing
+    alone and contend beside a second worker (a single-window hybrid call then took about 4 times
+    as long; benchmarks/navigation_update.py times it alone)."""
     torch = sys.modules.get("torch")
     if torch is None:
         yield

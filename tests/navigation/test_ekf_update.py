@@ -1,5 +1,6 @@
-"""The compiled EKF update (auvsim/navigation/ekf_update.py) against the update written out in numpy,
-the equations of the module doc one by one, on random states with and without clones."""
+"""The compiled EKF update (auvsim/navigation/ekf_update.py) against the update written out in numpy
+(ekf_update.update_numpy: the equations of the module doc one by one, with explicit inverses), on
+random states with and without clones."""
 
 from __future__ import annotations
 
@@ -8,35 +9,6 @@ import pytest
 
 from auvsim.navigation import ekf_update
 from auvsim.navigation.strapdown import exp_so3
-
-
-def _skew(a):
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def _orth(A):
-    u, _, vt = np.linalg.svd(A)
-    return u @ vt
-
-
-def _numpy_update(P, H, R, r, gate, state):
-    """The reference: S, NIS, gate, gain, Joseph form and the state injection in numpy."""
-    n = P.shape[0]
-    H = np.hstack([H, np.zeros((H.shape[0], n - H.shape[1]))])
-    S = H @ P @ H.T + R
-    nis = float(r @ np.linalg.inv(S) @ r)
-    if gate > 0 and nis > gate:
-        return P, state, nis, False
-    K = P @ H.T @ np.linalg.inv(S)
-    dx = K @ r
-    IKH = np.eye(n) - K @ H
-    p, v, C, ba, bg, v0, C0 = (x.copy() for x in state)
-    P = IKH @ P @ IKH.T + K @ R @ K.T
-    p, v, ba, bg = p + dx[0:3], v + dx[3:6], ba + dx[9:12], bg + dx[12:15]
-    C = _orth((np.eye(3) + _skew(dx[6:9])) @ C)
-    if n > 15:
-        v0, C0 = v0 + dx[15:18], _orth((np.eye(3) + _skew(dx[18:21])) @ C0)
-    return P, (p, v, C, ba, bg, v0, C0), nis, True
 
 
 @pytest.mark.parametrize("n, m, h_cols", [(15, 1, 15), (15, 4, 15), (21, 3, 21), (21, 3, 15)])
@@ -56,7 +28,8 @@ def test_compiled_update_equals_the_numpy_equations(n, m, h_cols):
         rng.normal(size=3),
         exp_so3(rng.normal(size=3)),
     )
-    P_ref, state_ref, nis_ref, applied_ref = _numpy_update(P.copy(), H, R, r, -1.0, state)
+    P_ref, state_ref = P.copy(), tuple(x.copy() for x in state)
+    nis_ref, applied_ref = ekf_update.update_numpy(P_ref, H, R, r, -1.0, *state_ref)
     P_c, state_c = P.copy(), tuple(x.copy() for x in state)
     nis, applied = ekf_update.update(P_c, H, R, r, -1.0, *state_c)
     assert applied and applied_ref
