@@ -115,9 +115,6 @@ def _stop_sent_again(unraisable) -> None:
     _stop_sent_again.previous(unraisable)
 
 
-_stop_sent_again.previous = sys.unraisablehook
-
-
 #: the signals that stop a command (Ctrl-C, SIGTERM)
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
 

@@ -101,11 +101,12 @@ BEYOND_SE = 2.0
 def beyond_noise(mode_rows, ins_rows) -> bool:
     """Whether a cell's mode ends worse than INS alone by more than BEYOND_SE standard errors of the
     paired differences of pos_error_end_m (rows matched by seed and scenario; the same IMU and DVL data
-    in both, so the pairing removes the scenario's own spread). One pair: its sign alone."""
+    in both, so the pairing removes the scenario's own spread). Fewer than two pairs cannot be told
+    from noise: False."""
     ins = {(r.get("seed"), r["scenario"]): r["pos_error_end_m"] for r in ins_rows}
     d = np.array([r["pos_error_end_m"] - ins[(r.get("seed"), r["scenario"])] for r in mode_rows])
     if len(d) < 2:
-        return bool(d.size and d[0] > 0)
+        return False
     return bool(d.mean() > BEYOND_SE * d.std(ddof=1) / np.sqrt(len(d)))
 
 

@@ -58,7 +58,7 @@ def _row(res, name):
     }
 
 
-def _protocols(syn, sea) -> str:
+def _run_protocol(syn, sea) -> str:
     """The run's protocol, from its sea file (importers.align.protocol); a synthetic set of the other
     protocol is an error (the main job pairs the aligned sea data with the synthetic set aligned by
     its known latencies: `auvsim align --data SYN.h5 --known-latency --out SYN_aligned.h5`)."""
@@ -76,7 +76,7 @@ def run(args):
     out.mkdir(parents=True, exist_ok=True)
     results = []
     syn, sea = open_dataset(args.synthetic), open_dataset(args.sea)
-    sea_protocol = _protocols(syn, sea)
+    sea_protocol = _run_protocol(syn, sea)
     for seed in args.seeds:
         tag = f"{args.label}_s{seed}"
         pre = CNNLSTMEstimator(CNNLSTMConfig(window=args.window), name="pretrained", seed=seed)
