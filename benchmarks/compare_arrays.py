@@ -4,7 +4,9 @@
 
 For every array of every trajectory group present in both files: the time stamps (time_s,
 measured_at_s) by their largest difference [s], every other array by whether its values are equal
-(NaN equal to NaN). Prints the two and, last, a JSON line.
+(NaN equal to NaN) and, where they differ, by its largest difference against the array's largest
+magnitude (both in its unit; NaN where only one of the two is NaN, counted apart). Prints these, the
+arrays that differ most by field (over the trajectories) and, last, a JSON line.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ TIME_FIELDS = ("time_s", "measured_at_s")
 
 
 def compare(old: str, new: str) -> dict:
-    worst, differ, compared = 0.0, [], 0
+    worst, differ, compared, largest = 0.0, [], 0, {}
     with h5py.File(old, "r") as a, h5py.File(new, "r") as b:
         for tid in sorted(set(a["trajectories"]) & set(b["trajectories"])):
             for group in a[f"trajectories/{tid}"]:
@@ -33,7 +35,22 @@ def compare(old: str, new: str) -> dict:
                         worst = max(worst, float(np.nanmax(np.abs(x - y))) if x.size else 0.0)
                     elif not np.array_equal(x, y, equal_nan=x.dtype.kind == "f"):
                         differ.append(f"{tid}/{group}/{name}")
-    return {"arrays_compared": compared, "max_time_stamp_difference_s": worst, "other_arrays_differing": differ}
+                        if x.dtype.kind in "fiu" and x.shape == y.shape:
+                            xf, yf = x.astype(float), y.astype(float)
+                            both = np.isfinite(xf) & np.isfinite(yf)
+                            d = float(np.max(np.abs(xf - yf)[both])) if both.any() else 0.0
+                            size = float(np.max(np.abs(xf[both]))) if both.any() else 0.0
+                            lone = int(np.sum(np.isnan(xf) != np.isnan(yf)))
+                            old = largest.get(f"{group}/{name}", (0.0, 0.0, 0))
+                            largest[f"{group}/{name}"] = (max(old[0], d), max(old[1], size), old[2] + lone)
+    return {
+        "arrays_compared": compared,
+        "max_time_stamp_difference_s": worst,
+        "other_arrays_differing": differ,
+        "largest_difference_by_field": {
+            k: {"difference": v[0], "magnitude": v[1], "nan_in_one": v[2]} for k, v in largest.items()
+        },
+    }
 
 
 def main() -> None:
@@ -44,6 +61,11 @@ def main() -> None:
     r = compare(args.old, args.new)
     print(f"time stamps: at most {r['max_time_stamp_difference_s']:.3g} s apart")
     print(f"other arrays differing: {len(r['other_arrays_differing'])} of {r['arrays_compared']}")
+    for field, v in sorted(
+        r["largest_difference_by_field"].items(), key=lambda kv: -kv[1]["difference"] / max(kv[1]["magnitude"], 1e-300)
+    ):
+        nan = f", NaN in one file only: {v['nan_in_one']}" if v["nan_in_one"] else ""
+        print(f"  {field:40s} largest difference {v['difference']:.3g} of magnitude {v['magnitude']:.3g}{nan}")
     print(json.dumps(r))
 
 

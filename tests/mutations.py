@@ -194,6 +194,12 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     "DVL inertial-acceleration label without ω × v": [
         (DVL, "nu_dot[rs, sel, :3] + frames.cross(w[rs, sel], v[rs, sel])", "nu_dot[rs, sel, :3].copy()"),
     ],
+    "wave phases turned the wrong way between exact evaluations": [
+        (WAV, "c[j] = c0 * cd - s0 * sd", "c[j] = c0 * cd + s0 * sd"),
+    ],
+    "wave phase polynomial without its d^7 term": [
+        (WAV, "(_S7 + d2 * _S9)", "(0.0)"),
+    ],
     "sign: wave added-mass force": [
         (WAV, "out = a_b @ np.asarray(M_a)[:, :3].T", "out = -(a_b @ np.asarray(M_a)[:, :3].T)"),
         (WAV, "acc += M_a[a, b] * ab[b]", "acc -= M_a[a, b] * ab[b]"),

@@ -20,7 +20,7 @@ FORMAT_NAME = "auvsim-dataset"
 #: coordinate variables (ned, frd, rpy, wxyz, beam, actuator) instead of axisN indices, time stamps
 #: on the simulation grid (k / rate, not the simulation clock's sum of steps: at most 1.4e-11 s apart
 #: over 100 s, every other array as in 8: benchmarks/compare_arrays.py), CF standard_name, flags, Conventions)
-FORMAT_VERSION = 9
+FORMAT_VERSION = 10
 #: the CF version whose attributes the files carry (root attribute Conventions)
 CONVENTIONS = "CF-1.10"
 

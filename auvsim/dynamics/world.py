@@ -504,6 +504,7 @@ class World:
                     f.k,
                     f.dir_ne,
                     f.phase,
+                    f.tracks,
                     self._M_a,
                     self._m_disp,
                     self._r_b,

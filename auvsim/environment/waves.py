@@ -22,6 +22,11 @@ a_f (NED) adds the Froude–Krylov force ρ∇·a_f at the centre of buoyancy an
 the added-mass term M_A·[C_nbᵀ a_f, 0] (the part of M_A ν̇_r that a
 time-varying flow contributes). A neutrally buoyant vehicle therefore follows
 the orbital motion. Above the surface (z < 0) the field is evaluated at z = 0.
+
+The compiled per-step update (wave_step_kernel) does not evaluate an exponential,
+a sine and a cosine per component at every step: it keeps each vehicle's cos θ_j,
+sin θ_j and e^{−k_j z} (WaveTracks) and turns them on by the step's small Δθ_j and
+Δz with polynomials, evaluating the closed form exactly once a simulated second.
 """
 
 from __future__ import annotations
@@ -116,6 +121,7 @@ class WaveField:
             self.k[i, :mc] = w**2 / gravity
             self.dir_ne[i, :mc] = np.stack([np.cos(beta), np.sin(beta)], axis=1)
         self.active = bool(np.any(self.amp_m > 0))
+        self.tracks = start_tracks(self)
 
     def _theta(self, pos_ned, t):
         pos = np.asarray(pos_ned, float)
@@ -158,11 +164,87 @@ def wave_wrench(C_nb, a_fluid_ned, M_a, displaced_mass_kg: float, r_b_m) -> np.n
     return out
 
 
+#: the wave kernel's state along each vehicle's track (start_tracks): per component j, the constants
+#: k_j·cos β_j, k_j·sin β_j [1/m] and a_j ω_j [m/s], per vehicle the largest k_j [1/m] and ω_j [rad/s];
+#: then cos θ_j, sin θ_j and the depth decay e^{−k_j z} at the last evaluation [N, M], that evaluation's
+#: mid-step north, east [m], depth z ≥ 0 [m] and time [s] as last [N, 4], and the time [s] of the last
+#: exact evaluation anchor_t [N] (NaN: none yet)
+WaveTracks = namedtuple("WaveTracks", "k_north k_east amp_omega k_max omega_max cos_th sin_th decay last anchor_t")
+
+#: an exact evaluation (an exponential, a sine and a cosine per component) at least this often [s]; in
+#: between, each step turns the last cos θ_j, sin θ_j by the step's Δθ_j and scales the decay by
+#: e^{−k_j Δz}, with polynomials (wave_step_kernel)
+ANCHOR_S = 1.0
+#: the largest |Δθ_j| and |k_j Δz| [rad] the polynomials take (their truncation error below 3e-17 there);
+#: a longer step (a jump, a fast or short wave) is evaluated exactly
+STEP_MAX = 0.1
+
+
+def start_tracks(field) -> WaveTracks:
+    """A WaveField's kernel state before its first evaluation."""
+    n, m = field.amp_m.shape
+    return WaveTracks(
+        np.ascontiguousarray(field.k * field.dir_ne[..., 0]),
+        np.ascontiguousarray(field.k * field.dir_ne[..., 1]),
+        field.amp_m * field.omega,
+        field.k.max(axis=1),
+        np.where(field.amp_m > 0, field.omega, 0.0).max(axis=1),
+        np.zeros((n, m)),
+        np.zeros((n, m)),
+        np.zeros((n, m)),
+        np.full((n, 4), np.nan),
+        np.full(n, np.nan),
+    )
+
+
 #: wave_step_kernel's arguments that stay the same for a World's life, by name (the compiled stepper
-#: takes them so): whether waves are on; the WaveField's components (amp_m, omega, k, dir_ne, phase);
-#: the vehicle's added mass M_a [6, 6], displaced mass m_disp [kg] and centre of buoyancy r_b [3] m;
-#: the user's extra wrench FRD [N, 6]; the outputs water velocity NED [N, 3] and wrench [N, 6]
-WaveStep = namedtuple("WaveStep", "active amp omega k dir_ne phase M_a m_disp r_b wrench_ext water_out wrench_out")
+#: takes them so): whether waves are on; the WaveField's components (amp_m, omega, k, dir_ne, phase) and
+#: its kernel state (WaveTracks); the vehicle's added mass M_a [6, 6], displaced mass m_disp [kg] and
+#: centre of buoyancy r_b [3] m; the user's extra wrench FRD [N, 6]; the outputs water velocity NED [N, 3]
+#: and wrench [N, 6]
+WaveStep = namedtuple(
+    "WaveStep", "active amp omega k dir_ne phase tracks M_a m_disp r_b wrench_ext water_out wrench_out"
+)
+
+# Taylor coefficients of sin d (odd powers to d⁹), cos d (to d¹⁰) and eʸ (to y⁹); at |d|, |y| ≤ STEP_MAX
+# the first term left out is below 3e-17
+_S3, _S5, _S7, _S9 = -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0
+_C2, _C4, _C6, _C8, _C10 = -0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0
+_E2, _E3, _E4, _E5, _E6, _E7, _E8, _E9 = (1.0 / np.prod(np.arange(1.0, i + 1)) for i in range(2, 10))
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _evaluate_exactly(tr, i, p0, p1, depth, t_mid, amp, omega, k, dir_ne, phase):
+    """cos θ_j, sin θ_j and e^{−k_j z} of vehicle i from the closed form (WaveField.kinematics's terms)."""
+    for j in range(amp.shape[1]):
+        th = k[i, j] * (dir_ne[i, j, 0] * p0 + dir_ne[i, j, 1] * p1) - omega[i, j] * t_mid + phase[i, j]
+        tr.cos_th[i, j] = np.cos(th)
+        tr.sin_th[i, j] = np.sin(th)
+        tr.decay[i, j] = np.exp(-k[i, j] * depth)
+    tr.anchor_t[i] = t_mid
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _turn_phases(tr, i, omega, k, dn, de, dz, dt):
+    """Vehicle i's cos θ_j, sin θ_j and e^{−k_j z} moved on by a step of dn, de [m] north and east, dz [m]
+    in depth and dt [s]: θ_j grows by Δ = k_j (cos β_j dn + sin β_j de) − ω_j dt, so (cos, sin) turn by
+    Δ and the decay scales by e^{−k_j dz} (exact identities; the polynomials are exact to 3e-17 for
+    |Δ|, k_j |dz| ≤ STEP_MAX). No reductions, so the compiler can vectorise it across the components."""
+    kn, ke, c, s, e = tr.k_north[i], tr.k_east[i], tr.cos_th[i], tr.sin_th[i], tr.decay[i]
+    w, kk = omega[i], k[i]
+    for j in range(c.shape[0]):
+        d = kn[j] * dn + ke[j] * de - w[j] * dt
+        d2 = d * d
+        sd = d * (1.0 + d2 * (_S3 + d2 * (_S5 + d2 * (_S7 + d2 * _S9))))
+        cd = 1.0 + d2 * (_C2 + d2 * (_C4 + d2 * (_C6 + d2 * (_C8 + d2 * _C10))))
+        c0, s0 = c[j], s[j]
+        c[j] = c0 * cd - s0 * sd
+        s[j] = s0 * cd + c0 * sd
+        y = -kk[j] * dz
+        ey = 1.0 + y * (
+            1.0 + y * (_E2 + y * (_E3 + y * (_E4 + y * (_E5 + y * (_E6 + y * (_E7 + y * (_E8 + y * _E9)))))))
+        )
+        e[j] = e[j] * ey
 
 
 # error_model numpy: no check of each divisor for zero (a zero gives inf or NaN, which the
@@ -178,6 +260,7 @@ def wave_step_kernel(
     k,
     dir_ne,
     phase,
+    tr,
     M_a,
     m_disp,
     r_b,
@@ -186,10 +269,12 @@ def wave_step_kernel(
     water_out,
     wrench_out,
 ):
-    """Compiled fast path of World's per-step wave update (same result as WaveField.kinematics and
-    wave_wrench, tested to 1e-12). From MuJoCo's free-joint qpos/qvel of N vehicles at the step
-    start (world NWU, body FLU), write the mid-step water velocity NED [N,3] (m/s) into
-    water_out and the external wrench FRD at CO [N,6] (N, N m) into wrench_out."""
+    """Compiled per-step wave update of World (WaveField.kinematics and wave_wrench to within rounding:
+    1e-13 of their scale along long tracks, tests/environment/test_waves.py). From MuJoCo's free-joint qpos/qvel of N vehicles at the step start (world
+    NWU, body FLU), write the mid-step water velocity NED [N,3] (m/s) into water_out and the external
+    wrench FRD at CO [N,6] (N, N m) into wrench_out. The phases of each vehicle's components come
+    from its WaveTracks state (tr): turned on from the last evaluation (_turn_phases), or evaluated
+    exactly every ANCHOR_S of time, at the first call and after a long step."""
     n, m = amp.shape
     R = np.empty((3, 3))
     p = np.empty(3)
@@ -202,13 +287,18 @@ def wave_step_kernel(
         p[1] = -(qpos[7 * i + 1] + half_dt * qvel[6 * i + 1])
         p[2] = -(qpos[7 * i + 2] + half_dt * qvel[6 * i + 2])
         depth = max(p[2], 0.0)
+        last = tr.last[i]
+        dn, de, dz, dt = p[0] - last[0], p[1] - last[1], depth - last[2], t_mid - last[3]
+        turn = tr.k_max[i] * (abs(dn) + abs(de)) + tr.omega_max[i] * abs(dt)  # ≥ every |Δθ_j|; NaN at first
+        if abs(t_mid - tr.anchor_t[i]) < ANCHOR_S and turn <= STEP_MAX and tr.k_max[i] * abs(dz) <= STEP_MAX:
+            _turn_phases(tr, i, omega, k, dn, de, dz, dt)
+        else:
+            _evaluate_exactly(tr, i, p[0], p[1], depth, t_mid, amp, omega, k, dir_ne, phase)
+        last[0], last[1], last[2], last[3] = p[0], p[1], depth, t_mid
         vx = vy = vz = ax = ay = az = 0.0
         for j in range(m):
-            if amp[i, j] == 0.0:
-                continue
-            th = k[i, j] * (dir_ne[i, j, 0] * p[0] + dir_ne[i, j, 1] * p[1]) - omega[i, j] * t_mid + phase[i, j]
-            aw = amp[i, j] * omega[i, j] * np.exp(-k[i, j] * depth)
-            c, s = np.cos(th), np.sin(th)
+            aw = tr.amp_omega[i, j] * tr.decay[i, j]  # velocity amplitude a_j ω_j e^{−k_j z} [m/s]
+            c, s = tr.cos_th[i, j], tr.sin_th[i, j]
             vx += aw * c * dir_ne[i, j, 0]
             vy += aw * c * dir_ne[i, j, 1]
             vz -= aw * s
@@ -256,8 +346,8 @@ def wave_step_kernel(
 def wave_step(qpos, qvel, t_mid, half_dt, ws, current_ned):
     """wave_step_kernel with its fixed arguments by name (ws: WaveStep) and the current NED [N, 3] m/s."""
     wave_step_kernel(
-        qpos, qvel, t_mid, half_dt, ws.amp, ws.omega, ws.k, ws.dir_ne, ws.phase, ws.M_a, ws.m_disp, ws.r_b,
-        current_ned, ws.wrench_ext, ws.water_out, ws.wrench_out,
+        qpos, qvel, t_mid, half_dt, ws.amp, ws.omega, ws.k, ws.dir_ne, ws.phase, ws.tracks, ws.M_a, ws.m_disp,
+        ws.r_b, current_ned, ws.wrench_ext, ws.water_out, ws.wrench_out,
     )  # fmt: skip
 
 

@@ -460,7 +460,7 @@ def test_format_attributes_units_and_compression(reference):
     from auvsim.data.schema import COMPONENTS
 
     with h5py.File(reference, "r") as f:
-        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 9
+        assert f.attrs["format"] == "auvsim-dataset" and f.attrs["format_version"] == 10
         assert f.attrs["complete"] and f.attrs["n_trajectories"] == 4
         cfg = json.loads(f.attrs["config"])
         assert cfg["dataset"]["trajectories"] == 4 and f.attrs["seed"] == 0 and "created" in f.attrs

@@ -135,14 +135,31 @@ def test_a_drifting_vehicle_follows_the_orbital_motion():
     assert abs(amp[0] / amp[1] / ratio - 1) < 0.02
 
 
-def test_compiled_wave_update_equals_the_numpy_reference():
-    rng = np.random.default_rng(4)
-    n = 5
+def numpy_wave_update(w):
+    """World w's water velocity NED and wrench FRD for its coming step from the numpy reference:
+    WaveField.kinematics at the mid-step position and time, wave_wrench in the mid-step body axes."""
+    pos, _, C_nb, v_b, w_b = w.kinematics()
+    half = 0.5 * w.dt
+    v_wave, a_wave = w.waves.kinematics(pos + half * frames.apply(C_nb, v_b), w.time + half)
+    C_mid = C_nb @ frames.rotvec_to_rotmat(half * w_b)
+    hm = w.hydro_model
+    water = w.current.v_ned + v_wave
+    wrench = w.external_wrench_b + wave_wrench(C_mid, a_wave, hm.M_a, hm.B / w.vehicle.hydro["hydro_gravity"], hm.r_b)
+    return water, wrench
+
+
+def random_wave_world(rng, n=5):
     cfgs = [
         WaveConfig(significant_height_m=h, peak_period_s=5.0, direction_deg=d, components=c)
         for h, d, c in zip([0.5, 1.0, 0.0, 2.0, 0.3], rng.uniform(0, 360, n), [24, 10, 24, 5, 1])
     ]
-    w = World("snapir_a18d", n=n, waves=cfgs, wave_seed=9)
+    return World("snapir_a18d", n=n, waves=cfgs, wave_seed=9)
+
+
+def test_compiled_wave_update_equals_the_numpy_reference():
+    rng = np.random.default_rng(4)
+    n = 5
+    w = random_wave_world(rng, n)
     q = rng.normal(size=(n, 4))
     w.set_state(
         pos_ned=rng.uniform([-100, -100, 3], [100, 100, 30], (n, 3)),
@@ -153,14 +170,72 @@ def test_compiled_wave_update_equals_the_numpy_reference():
     )
     w.external_wrench_b[:] = rng.normal(size=(n, 6))
     w._update_waves()
-    # the numpy reference: WaveField.kinematics at the mid-step position and time, wave_wrench in the
-    # mid-step body axes
-    pos, _, C_nb, v_b, w_b = w.kinematics()
-    half = 0.5 * w.dt
-    v_wave, a_wave = w.waves.kinematics(pos + half * frames.apply(C_nb, v_b), w.time + half)
-    C_mid = C_nb @ frames.rotvec_to_rotmat(half * w_b)
-    hm = w.hydro_model
-    water = w.current.v_ned + v_wave
-    wrench = w.external_wrench_b + wave_wrench(C_mid, a_wave, hm.M_a, hm.B / w.vehicle.hydro["hydro_gravity"], hm.r_b)
+    water, wrench = numpy_wave_update(w)
     np.testing.assert_allclose(w.water_ned, water, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(w._wrench_total, wrench, rtol=1e-12, atol=1e-11)
+
+
+def closed_form_extended(f, pos_ned, t):
+    """WaveField f's orbital velocity and acceleration NED [N, 3] from its closed form in numpy's
+    extended precision (80-bit on x86; plain float64 where longdouble is), to judge float64 results."""
+    ld = np.longdouble
+    pos, k, om, dn = pos_ned.astype(ld), f.k.astype(ld), f.omega.astype(ld), f.dir_ne.astype(ld)
+    th = k * (dn[..., 0] * pos[:, None, 0] + dn[..., 1] * pos[:, None, 1]) - om * ld(t) + f.phase.astype(ld)
+    aw = f.amp_m.astype(ld) * om * np.exp(-k * np.maximum(pos[:, 2], 0)[:, None])
+    c, s = np.cos(th), np.sin(th)
+    v = np.stack([np.sum(aw * c * dn[..., 0], 1), np.sum(aw * c * dn[..., 1], 1), -np.sum(aw * s, 1)], 1)
+    a = np.stack([np.sum(aw * om * s * dn[..., 0], 1), np.sum(aw * om * s * dn[..., 1], 1), np.sum(aw * om * c, 1)], 1)
+    return v.astype(float), a.astype(float)
+
+
+def test_wave_phases_turned_step_by_step_stay_on_the_closed_form():
+    """The kernel turns each component's phase from step to step (waves.wave_step_kernel) and evaluates
+    it exactly only every ANCHOR_S: along 12 s of tracks (turning and climbing vehicles, one crossing
+    the surface, one with steps in phase and depth near STEP_MAX, one too fast for the polynomials, a jump and a step
+    back in time) the orbital velocity and the wave wrench stay within 1e-13 of their scale (Σ a_j ω_j,
+    and the wrench's from Σ a_j ω_j²) of the closed form evaluated in extended precision. The float64
+    closed form (WaveField.kinematics) is itself only that close: its components' terms cancel (its
+    measured error is up to 5e-15 of the scale on these tracks, the kernel's up to 4e-15)."""
+    rng = np.random.default_rng(5)
+    n, dt = 5, 0.01
+    w = random_wave_world(rng, n)
+    f, tr, hm = w.waves, w.waves.tracks, w.hydro_model
+    m_disp = hm.B / w.vehicle.hydro["hydro_gravity"]
+    v_scale = np.sum(f.amp_m * f.omega, axis=1)
+    f_scale = (m_disp + np.abs(hm.M_a).max()) * np.sum(f.amp_m * f.omega**2, axis=1) * (1 + np.abs(hm.r_b).max())
+    pos0 = rng.uniform([-100, -100, 3], [100, 100, 30], (n, 3))
+    pos0[1, 2] = 0.4  # climbs through the surface (depth clamped at 0)
+    speed = np.array([1.5, 1.0, 2.0, 40.0, 0.0])  # vehicle 3: |Δθ| > STEP_MAX each step
+    # vehicle 4 (one component) runs straight against its wave, its steps' bound on |Δθ| at 0.099, and
+    # swings in depth
+    dn, de = f.dir_ne[4, 0]
+    speed[4] = (0.099 - tr.omega_max[4] * dt) / (tr.k_max[4] * dt * (abs(dn) + abs(de)))
+    turn = rng.uniform(-0.2, 0.2, n)
+    turn[4] = 0.0
+    yaw0 = np.zeros(n)
+    yaw0[4] = np.arctan2(de, dn) + np.pi
+    climb = np.array([0.1, 0.4, -0.2, 0.0, 0.05])  # m/s up
+    t, k_steps, turned = 3.0, 1200, 0
+    for j in range(k_steps):
+        if j == 700:
+            pos0[0, :2] += 35.0  # a jump: exact again
+        if j == 900:
+            t -= 0.5  # the clock set back: exact again
+        tj = t + j * dt
+        yaw = yaw0 + turn * tj
+        v_ned = np.stack([speed * np.cos(yaw), speed * np.sin(yaw), -climb], axis=1)
+        q = np.stack([np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], axis=1)
+        v_b = np.c_[speed, 0 * speed, -climb]
+        pos = pos0 + v_ned * (tj - t)
+        pos[4, 2] = 5.0 + 3.0 * np.sin(6.0 * tj)  # up to 18 m/s in depth: k |Δz| up to 0.085 a step
+        w.set_state(pos_ned=pos, q_nb=q, v_b=v_b, w_b=np.c_[0 * turn, 0 * turn, turn], time=tj)
+        w._update_waves()
+        turned += int(tr.anchor_t[4] < w.time)
+        pos, _, C_nb, v_b, w_b = w.kinematics()
+        v_ref, a_ref = closed_form_extended(f, pos + 0.5 * dt * frames.apply(C_nb, v_b), tj + 0.5 * dt)
+        C_mid = C_nb @ frames.rotvec_to_rotmat(0.5 * dt * w_b)
+        wrench_ref = w.external_wrench_b + wave_wrench(C_mid, a_ref, hm.M_a, m_disp, hm.r_b)
+        assert np.all(np.abs(w.water_ned - w.current.v_ned - v_ref) <= 1e-13 * v_scale[:, None]), f"step {j}"
+        assert np.all(np.abs(w._wrench_total - wrench_ref) <= 1e-13 * f_scale[:, None]), f"step {j}"
+    assert turned > 0.9 * k_steps  # vehicle 4's phases were turned, not evaluated, at most steps
+    assert tr.anchor_t[3] == w.time + 0.5 * dt  # the fast one: exact at every step
