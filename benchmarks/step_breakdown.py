@@ -3,7 +3,8 @@
     python benchmarks/step_breakdown.py [--vehicles 20] [--steps 2000]
 
 Measured in one run, best of three, snapir_a18d at 1.5 m/s: raw `mj_step` of the batch with the
-forcing off (the floor), `World.advance` calm and in waves (Hs 0.6 m, 24 components), the forcing
+forcing off (the floor), the same with the MuJoCo features World disables switched back on
+(world.DISABLED_MUJOCO: what they would cost), `World.advance` calm and in waves (Hs 0.6 m, 24 components), the forcing
 kernel alone (kernel.forcing, called four times a step as RK4's stages call it, from Python: the
 call overhead included), the same kernel with 2 cross-flow strips instead of the vehicle's 40,
 and the time to store one simulated batch of 100 s trajectories (store.write_trajectory). Prints
@@ -26,7 +27,7 @@ from auvsim.data.config import build_config, load_preset
 from auvsim.data.schema import open_for_writing
 from auvsim.dynamics.kernel import forcing
 from auvsim.dynamics.truth import TruthRecorder
-from auvsim.dynamics.world import World
+from auvsim.dynamics.world import DISABLED_MUJOCO, World
 from auvsim.environment.waves import WaveConfig
 from auvsim.sensors.common import NO_TAP
 
@@ -107,9 +108,12 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=2000)
     args = ap.parse_args()
     n, k = args.vehicles, args.steps
-    w0 = World("snapir_a18d", n=n, hydro=False)
+    w0, w1 = World("snapir_a18d", n=n, hydro=False), World("snapir_a18d", n=n, hydro=False)
+    for name in DISABLED_MUJOCO:
+        w1.model.opt.disableflags &= ~int(getattr(mujoco.mjtDisableBit, f"mjDSBL_{name.upper()}"))
     us = {
         "raw_mj_step": best(lambda: [mujoco.mj_step(w0.model, w0.data) for _ in range(k)]) / k * 1e6,
+        "raw_mj_step_all_features": best(lambda: [mujoco.mj_step(w1.model, w1.data) for _ in range(k)]) / k * 1e6,
         "advance_calm": advance_s(n, k, False) / k * 1e6,
         "advance_waves": advance_s(n, k, True) / k * 1e6,
         "forcing_4_stages": forcing_s(n, k) / k * 1e6,

@@ -36,6 +36,8 @@ from auvsim.frames_jit import mj_kinematics
 from auvsim.vehicles.loader import Vehicle, load_vehicle
 
 ACTUATORS = ("rudder", "stern_planes", "propeller")
+#: MuJoCo features the world's model disables (its <option><flag> names)
+DISABLED_MUJOCO = ("contact", "constraint", "frictionloss", "damper")
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
 
 
@@ -247,7 +249,11 @@ class World:
         fin = v.fin_max_rad
         root = ET.Element("mujoco", model=f"auvsim_{v.name}_x{self.n}")
         ET.SubElement(root, "option", timestep=repr(self.dt), integrator=integrator, gravity="0 0 0")
-        ET.SubElement(root.find("option"), "flag", contact="disable")
+        # what an AUV in open water never uses, skipped: contacts, the constraint solver, joint friction
+        # loss and damping (the hydrodynamics are the passive callback's); the same trajectories to the
+        # bit without them (tests/dynamics/test_stepper.py); mj_step of 20 vehicles 45.8 µs instead of
+        # 51.6 (benchmarks/step_breakdown.py)
+        ET.SubElement(root.find("option"), "flag", **dict.fromkeys(DISABLED_MUJOCO, "disable"))
         wb = ET.SubElement(root, "worldbody")
         if self.seabed is not None:
             asset_xml, geom_xml = self.seabed.mjcf(textured=self._textured_seabed)

@@ -5,11 +5,12 @@ sensors' steps in one compiled call and records truth, the IMU and the depth sen
 inside it; every recorded array must equal, bit for bit, what the Python loop
 (compiled=False, one World.step per step) records."""
 
+import mujoco
 import numpy as np
 import pytest
 
 from auvsim.dynamics.simulate import run
-from auvsim.dynamics.world import SimulationDiverged, World
+from auvsim.dynamics.world import DISABLED_MUJOCO, SimulationDiverged, World
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import Seabed, SeabedConfig
 from auvsim.environment.waves import WaveConfig
@@ -21,7 +22,7 @@ from auvsim.sensors.imu import IMU, DepthSensor, DepthSensorConfig, IMUConfig
 SEEDS = [11, 12, 13]
 
 
-def _setup(compiled_callback=True, waves=True, increments=False):
+def _setup(compiled_callback=True, waves=True, increments=False, all_of_mujoco=False):
     n = len(SEEDS)
     world = World(
         "snapir_a18d",
@@ -33,6 +34,9 @@ def _setup(compiled_callback=True, waves=True, increments=False):
         wave_seed=SEEDS,
         seabed=Seabed(SeabedConfig(kind="rough", depth_m=40.0, size_m=1000.0)),
     )
+    if all_of_mujoco:  # the features World disables switched back on
+        for name in DISABLED_MUJOCO:
+            world.model.opt.disableflags &= ~int(getattr(mujoco.mjtDisableBit, f"mjDSBL_{name.upper()}"))
     missions = [random_mission(s, 30.0) for s in SEEDS]
     MissionController.initial_state(world, missions, origin_ne_m=np.array([[0, 0], [50, 0], [0, 50]]))
     controller = MissionController(world, missions, 0.1)
@@ -69,6 +73,17 @@ def test_compiled_stepping_records_bit_identical_arrays(waves, increments):
     lag = py["dvl/time_s"][:, None] - py["dvl/measured_at_s"]  # each vehicle's own latency
     np.testing.assert_allclose(lag, np.broadcast_to([0.23, -0.1, 0.0], lag.shape), atol=1e-9)
     assert np.isfinite(py["dvl/velocity_dvl_mps"]).mean() > 0.5
+
+
+def test_the_mujoco_features_the_world_disables_change_nothing():
+    """World's model skips contacts, the constraint solver, friction loss and joint damping
+    (DISABLED_MUJOCO, for speed); with them switched back on every recorded array is the same."""
+    assert all(getattr(mujoco.mjtDisableBit, f"mjDSBL_{n.upper()}") for n in DISABLED_MUJOCO)
+    world, _, _ = _setup()
+    assert world.model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+    lean, full = _record(True), _record(True, all_of_mujoco=True)
+    for key in lean:
+        np.testing.assert_array_equal(full[key], lean[key], err_msg=key)
 
 
 def test_run_uses_the_compiled_loop_only_where_the_world_can():
