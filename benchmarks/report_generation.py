@@ -542,6 +542,14 @@ def main(argv=None) -> int:
         "of the IMU) takes the rest of the simulate time above; writing beside the simulation, the DVL's and "
         "the IMU's part runs with the writing on the second core.",
         "",
+        f"How far half of raw `mj_step` per core is: one process in line on one core runs at {first:.3f} of raw "
+        f"`mj_step` (the storage table's default row), {step_us / first:.0f} µs of wall time per step of 20 "
+        f"vehicles against raw `mj_step`'s {step_us:.1f}. If nothing but `World.advance` cost anything, the ratio "
+        f"could not pass {step_us / step['advance']:.2f}; a ratio of 0.5 allows {2 * step_us:.0f} µs a step, "
+        f"which leaves {max(0.0, 2 * step_us - step['advance']):.0f} µs for everything outside `World.advance` "
+        f"(guidance, sensors, truth's derived fields, compression and HDF5), which take about "
+        f"{max(0.0, step_us / first - step['advance']):.0f} µs now (the profile above gives their shares).",
+        "",
         f"Report made in {time.perf_counter() - t_start:.0f} s.",
     ]
     text = "\n".join(lines) + "\n"
