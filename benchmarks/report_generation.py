@@ -16,6 +16,7 @@ import io
 import os
 import platform
 import pstats
+import re
 import sys
 import tempfile
 import time
@@ -85,6 +86,11 @@ def profile_parts(cfg: dict) -> tuple[list, float]:
     other = 0.0
     for (file, _line, func), (_cc, _nc, tt, _ct, _callers) in st.stats.items():
         where = f"{file}:{func}"
+        # a compiled function called through its entry point (stepper.compiled_entry) is a builtin named
+        # by its module: auvsim.dynamics.stepper.advance counts as auvsim/dynamics/stepper.py
+        compiled = re.fullmatch(r"<built-in method (auvsim(?:\.\w+)*)\.\w+>", func)
+        if compiled:
+            where += " " + compiled.group(1).replace(".", "/") + ".py"
         for name, keys in PARTS:
             if any(k in where for k in keys):
                 parts[name] += tt
@@ -530,7 +536,7 @@ def main(argv=None) -> int:
         f"| World.advance | {step['advance']:.1f} | {step['advance'] / step_us:.2f} |",
         f"| raw `mj_step`, forcing off | {step_us:.1f} | 1.00 |",
         "",
-        "What limits the ratio now: the physics itself. Inside `World.advance` a step costs about "
+        "Inside `World.advance` a step costs about "
         f"{step['advance'] / step_us:.1f} times raw `mj_step`: the hydrodynamic forcing at RK4's four stages "
         "(trigonometry per vehicle; its matrix products and cross-flow strip sums run vectorised across the "
         "vehicles) and the wave kernel (24 components per vehicle; each step turns every component's phase "
