@@ -191,11 +191,12 @@ def closed_form_extended(f, pos_ned, t):
 def test_wave_phases_turned_step_by_step_stay_on_the_closed_form():
     """The kernel turns each component's phase from step to step (waves.wave_step_kernel) and evaluates
     it exactly only every ANCHOR_S: along 12 s of tracks (turning and climbing vehicles, one crossing
-    the surface, one with steps in phase and depth near STEP_MAX, one too fast for the polynomials, a jump and a step
-    back in time) the orbital velocity and the wave wrench stay within 1e-13 of their scale (Σ a_j ω_j,
-    and the wrench's from Σ a_j ω_j²) of the closed form evaluated in extended precision. The float64
-    closed form (WaveField.kinematics) is itself only that close: its components' terms cancel (its
-    measured error is up to 5e-15 of the scale on these tracks, the kernel's up to 4e-15)."""
+    the surface, one with steps in phase and depth near STEP_MAX, one too fast for the polynomials, a
+    jump and a step back in time) the orbital velocity and the wave wrench stay within 1e-13 of their
+    scale (Σ a_j ω_j, and the wrench's from Σ a_j ω_j²) of the closed form evaluated in extended
+    precision. The float64 closed form (WaveField.kinematics) is itself only that close: its
+    components' terms cancel (on these tracks its velocity is up to 6.5e-15 of the scale off, the
+    kernel's up to 4.1e-15)."""
     rng = np.random.default_rng(5)
     n, dt = 5, 0.01
     w = random_wave_world(rng, n)
