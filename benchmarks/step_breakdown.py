@@ -4,11 +4,12 @@
 
 Measured in one run, best of three, snapir_a18d at 1.5 m/s: raw `mj_step` of the batch with the
 forcing off (the floor), the same with the MuJoCo features World disables switched back on
-(world.DISABLED_MUJOCO: what they would cost), `World.advance` calm and in waves (Hs 0.6 m, 24 components), the forcing
-kernel alone (kernel.forcing, called four times a step as RK4's stages call it, from Python: the
-call overhead included), the same kernel with 2 cross-flow strips instead of the vehicle's 40,
-and the time to store one simulated batch of 100 s trajectories (store.write_trajectory). Prints
-each in µs per step (per batch for the storing) and, last, a JSON line.
+(world.DISABLED_MUJOCO: what they would cost), `World.advance` calm and in waves (Hs 0.6 m, 24
+components), the forcing kernel alone (kernel.forcing, called four times a step as RK4's stages
+call it, from Python: the call overhead included), the same kernel with 2 cross-flow strips instead
+of the vehicle's 40, and the time to store one simulated batch of 100 s trajectories
+(store.write_trajectory). Prints each in µs per step (per batch for the storing) and, last, a JSON
+line.
 """
 
 from __future__ import annotations

@@ -198,7 +198,7 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         (WAV, "c[j] = c0 * cd - s0 * sd", "c[j] = c0 * cd + s0 * sd"),
     ],
     "wave phase polynomial without its d^7 term": [
-        (WAV, "(_S7 + d2 * _S9)", "(0.0)"),
+        (WAV, "(_S7 + d2 * _S9)", "(0.0 + d2 * _S9)"),
     ],
     "sign: wave added-mass force": [
         (WAV, "out = a_b @ np.asarray(M_a)[:, :3].T", "out = -(a_b @ np.asarray(M_a)[:, :3].T)"),

@@ -270,11 +270,12 @@ def wave_step_kernel(
     wrench_out,
 ):
     """Compiled per-step wave update of World (WaveField.kinematics and wave_wrench to within rounding:
-    1e-13 of their scale along long tracks, tests/environment/test_waves.py). From MuJoCo's free-joint qpos/qvel of N vehicles at the step start (world
-    NWU, body FLU), write the mid-step water velocity NED [N,3] (m/s) into water_out and the external
-    wrench FRD at CO [N,6] (N, N m) into wrench_out. The phases of each vehicle's components come
-    from its WaveTracks state (tr): turned on from the last evaluation (_turn_phases), or evaluated
-    exactly every ANCHOR_S of time, at the first call and after a long step."""
+    1e-13 of their scale along long tracks, tests/environment/test_waves.py). From MuJoCo's free-joint
+    qpos/qvel of N vehicles at the step start (world NWU, body FLU), write the mid-step water velocity
+    NED [N,3] (m/s) into water_out and the external wrench FRD at CO [N,6] (N, N m) into wrench_out.
+    The phases of each vehicle's components come from its WaveTracks state (tr): turned on from the
+    last evaluation (_turn_phases), or evaluated exactly every ANCHOR_S of time, at the first call and
+    after a long step."""
     n, m = amp.shape
     R = np.empty((3, 3))
     p = np.empty(3)
