@@ -28,7 +28,7 @@ from auvsim.data.config import build_config, load_preset
 from auvsim.data.schema import open_for_writing
 from auvsim.dynamics.kernel import forcing
 from auvsim.dynamics.truth import TruthRecorder
-from auvsim.dynamics.world import DISABLED_MUJOCO, World
+from auvsim.dynamics.world import World, disabled_mujoco_bits
 from auvsim.environment.waves import WaveConfig
 from auvsim.sensors.common import NO_TAP
 
@@ -110,8 +110,7 @@ def main() -> None:
     args = ap.parse_args()
     n, k = args.vehicles, args.steps
     w0, w1 = World("snapir_a18d", n=n, hydro=False), World("snapir_a18d", n=n, hydro=False)
-    for name in DISABLED_MUJOCO:
-        w1.model.opt.disableflags &= ~int(getattr(mujoco.mjtDisableBit, f"mjDSBL_{name.upper()}"))
+    w1.model.opt.disableflags &= ~disabled_mujoco_bits()
     us = {
         "raw_mj_step": best(lambda: [mujoco.mj_step(w0.model, w0.data) for _ in range(k)]) / k * 1e6,
         "raw_mj_step_all_features": best(lambda: [mujoco.mj_step(w1.model, w1.data) for _ in range(k)]) / k * 1e6,

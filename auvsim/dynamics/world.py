@@ -38,6 +38,13 @@ from auvsim.vehicles.loader import Vehicle, load_vehicle
 ACTUATORS = ("rudder", "stern_planes", "propeller")
 #: MuJoCo features the world's model disables (its <option><flag> names)
 DISABLED_MUJOCO = ("contact", "constraint", "frictionloss", "damper")
+
+
+def disabled_mujoco_bits() -> int:
+    """DISABLED_MUJOCO as MuJoCo's mjtDisableBit mask (what mjModel.opt.disableflags holds)."""
+    return sum(int(getattr(mujoco.mjtDisableBit, f"mjDSBL_{name.upper()}")) for name in DISABLED_MUJOCO)
+
+
 _SIGN_33 = np.outer(frames.FLIP, frames.FLIP)  # C_nb = T R_mj T elementwise
 
 

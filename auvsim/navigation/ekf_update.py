@@ -23,6 +23,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from auvsim.frames import skew
+
 
 @numba.njit(cache=True)
 def _orth_rotate(C, psi):
@@ -67,10 +69,6 @@ def update(P, H, R, r, gate, p, v, C, ba, bg, v0, C0):
     return nis, True
 
 
-def _skew(a):
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
 def _orth(A):
     u, _, vt = np.linalg.svd(A)
     return u @ vt
@@ -92,8 +90,8 @@ def update_numpy(P, H, R, r, gate, p, v, C, ba, bg, v0, C0):
     v += dx[3:6]
     ba += dx[9:12]
     bg += dx[12:15]
-    C[:, :] = _orth((np.eye(3) + _skew(dx[6:9])) @ C)
+    C[:, :] = _orth((np.eye(3) + skew(dx[6:9])) @ C)
     if n > 15:
         v0 += dx[15:18]
-        C0[:, :] = _orth((np.eye(3) + _skew(dx[18:21])) @ C0)
+        C0[:, :] = _orth((np.eye(3) + skew(dx[18:21])) @ C0)
     return nis, True

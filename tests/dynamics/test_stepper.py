@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from auvsim.dynamics.simulate import run
-from auvsim.dynamics.world import DISABLED_MUJOCO, SimulationDiverged, World
+from auvsim.dynamics.world import DISABLED_MUJOCO, SimulationDiverged, World, disabled_mujoco_bits
 from auvsim.environment.current import CurrentConfig
 from auvsim.environment.seabed import Seabed, SeabedConfig
 from auvsim.environment.waves import WaveConfig
@@ -35,8 +35,7 @@ def _setup(compiled_callback=True, waves=True, increments=False, all_of_mujoco=F
         seabed=Seabed(SeabedConfig(kind="rough", depth_m=40.0, size_m=1000.0)),
     )
     if all_of_mujoco:  # the features World disables switched back on
-        for name in DISABLED_MUJOCO:
-            world.model.opt.disableflags &= ~int(getattr(mujoco.mjtDisableBit, f"mjDSBL_{name.upper()}"))
+        world.model.opt.disableflags &= ~disabled_mujoco_bits()
     missions = [random_mission(s, 30.0) for s in SEEDS]
     MissionController.initial_state(world, missions, origin_ne_m=np.array([[0, 0], [50, 0], [0, 50]]))
     controller = MissionController(world, missions, 0.1)

@@ -136,7 +136,8 @@ def test_a_drifting_vehicle_follows_the_orbital_motion():
 
 
 def numpy_wave_update(w):
-    """World w's water velocity NED and wrench FRD for its coming step from the numpy reference:
+    """World w's water velocity NED [N, 3] (m/s) and wrench FRD at CO [N, 6] (N, N m) for its coming step
+    from the numpy reference:
     WaveField.kinematics at the mid-step position and time, wave_wrench in the mid-step body axes."""
     pos, _, C_nb, v_b, w_b = w.kinematics()
     half = 0.5 * w.dt
@@ -176,7 +177,8 @@ def test_compiled_wave_update_equals_the_numpy_reference():
 
 
 def closed_form_extended(f, pos_ned, t):
-    """WaveField f's orbital velocity and acceleration NED [N, 3] from its closed form in numpy's
+    """WaveField f's orbital velocity [m/s] and acceleration [m/s²], NED [N, 3], at pos_ned [N, 3] (m)
+    and time t [s], from its closed form in numpy's
     extended precision (80-bit on x86; plain float64 where longdouble is), to judge float64 results."""
     ld = np.longdouble
     pos, k, om, dn = pos_ned.astype(ld), f.k.astype(ld), f.omega.astype(ld), f.dir_ne.astype(ld)
@@ -196,7 +198,7 @@ def test_wave_phases_turned_step_by_step_stay_on_the_closed_form():
     scale (Σ a_j ω_j, and the wrench's from Σ a_j ω_j²) of the closed form evaluated in extended
     precision. The float64 closed form (WaveField.kinematics) is itself only that close: its
     components' terms cancel (on these tracks its velocity is up to 6.5e-15 of the scale off, the
-    kernel's up to 4.1e-15)."""
+    kernel's up to 4.1e-15: `pytest tests/environment/test_waves.py -k turned -s` prints both)."""
     rng = np.random.default_rng(5)
     n, dt = 5, 0.01
     w = random_wave_world(rng, n)
@@ -216,7 +218,7 @@ def test_wave_phases_turned_step_by_step_stay_on_the_closed_form():
     yaw0 = np.zeros(n)
     yaw0[4] = np.arctan2(de, dn) + np.pi
     climb = np.array([0.1, 0.4, -0.2, 0.0, 0.05])  # m/s up
-    t, k_steps, turned = 3.0, 1200, 0
+    t, k_steps, turned, worst, worst_64 = 3.0, 1200, 0, np.zeros(n), np.zeros(n)
     for j in range(k_steps):
         if j == 700:
             pos0[0, :2] += 35.0  # a jump: exact again
@@ -233,10 +235,16 @@ def test_wave_phases_turned_step_by_step_stay_on_the_closed_form():
         w._update_waves()
         turned += int(tr.anchor_t[4] < w.time)
         pos, _, C_nb, v_b, w_b = w.kinematics()
-        v_ref, a_ref = closed_form_extended(f, pos + 0.5 * dt * frames.apply(C_nb, v_b), tj + 0.5 * dt)
+        pm = pos + 0.5 * dt * frames.apply(C_nb, v_b)  # mid-step position NED [m]
+        v_ref, a_ref = closed_form_extended(f, pm, tj + 0.5 * dt)
         C_mid = C_nb @ frames.rotvec_to_rotmat(0.5 * dt * w_b)
         wrench_ref = w.external_wrench_b + wave_wrench(C_mid, a_ref, hm.M_a, m_disp, hm.r_b)
+        v_err = np.abs(w.water_ned - w.current.v_ned - v_ref).max(axis=1) / np.where(v_scale > 0, v_scale, 1.0)
+        v_64 = np.abs(f.kinematics(pm, tj + 0.5 * dt)[0] - v_ref).max(axis=1) / np.where(v_scale > 0, v_scale, 1.0)
+        worst, worst_64 = np.maximum(worst, v_err), np.maximum(worst_64, v_64)
         assert np.all(np.abs(w.water_ned - w.current.v_ned - v_ref) <= 1e-13 * v_scale[:, None]), f"step {j}"
         assert np.all(np.abs(w._wrench_total - wrench_ref) <= 1e-13 * f_scale[:, None]), f"step {j}"
+    print(f"largest orbital-velocity error per vehicle, of its scale: kernel {np.array2string(worst, precision=2)}")
+    print(f"  the float64 closed form (WaveField.kinematics): {np.array2string(worst_64, precision=2)}")
     assert turned > 0.9 * k_steps  # vehicle 4's phases were turned, not evaluated, at most steps
     assert tr.anchor_t[3] == w.time + 0.5 * dt  # the fast one: exact at every step
