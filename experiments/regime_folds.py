@@ -8,11 +8,11 @@ intensity, nearness to the surface, vertical-acceleration energy, DVL lead), eac
 whole 400 s trajectories; a trajectory may belong to several. Each fold tests on one regime
 and trains on every other trajectory of 1-10 (the last 20 % of each for validation), so
 the regime is unseen in training, in validation and in the synthetic set: per fold the
-synthetic set is rebuilt from the fold's training trajectories only, as experiments/clean_fold.py
-does — the `snapir_calibrated` preset with its [dvl] section from `auvsim calibrate
---randomise` of those trajectories and (unless --no-refit-vehicle) the Snapir
-hull/rudder/fin fit (auvsim.calibration.kinematics, a 2 x 2 x 2 x 2 grid, FIT_TRAJECTORIES
-simulated per candidate) to their kinematics; TRAJECTORIES x 400 s. Then the main job's recipe (auvsim/training/recipe.py) for both
+synthetic set is rebuilt from the fold's training trajectories only — the `snapir_calibrated`
+preset with its [dvl] section from `auvsim calibrate --randomise` of those trajectories and
+(unless --no-refit-vehicle) the Snapir hull/rudder/fin fit (auvsim.calibration.kinematics, a
+2 x 2 x 2 x 2 grid, FIT_TRAJECTORIES simulated per candidate) to their kinematics;
+TRAJECTORIES x 400 s. Then the main job's recipe (auvsim/training/recipe.py) for both
 protocols side by side: as recorded, and aligned (each trajectory's DVL moved by its own
 calibrated latency, auvsim align; the synthetic set by its known latencies). Every fold
 reports zero, least squares with its window chosen on the fold's training trajectories, the
@@ -55,7 +55,7 @@ REGIMES = {
     "heave": ("vdot_z_std_mps2", ">", 0.03, "vertical acceleration std above 0.03 m/s²"),
     "short DVL lead": ("dvl_lead_s", "<", 1.0, "the DVL leads its labels by less than 1 s"),
 }
-RUDDER0 = ["1.13154", "0.5", "-2.75"]  # as experiments/clean_fold.py
+RUDDER0 = ["1.13154", "0.5", "-2.75"]  # the full fit's rudder (snapir-fit-2), the grid's centre
 
 
 def features(sea_path, cal: dict) -> dict:

@@ -113,7 +113,7 @@ class NavConfig:
     depth_sigma: float = 0.05  # [m]
     bridge_sigma0: float = 0.02  # bridge pseudo-measurement σ at the outage start [m/s]
     bridge_sigma_rate: float = 0.03  # its growth per second of outage [m/s / s]: a typical estimator's
-    #                                    acceleration RMSE on sea data (docs/experiments.md)
+    #                                    acceleration RMSE on sea data (docs/main_job.md)
     bridge_sigma_rate_truth: float = 0.002  # the same for the true acceleration (integration error only)
     #: the bridged velocities of an outage are one integral of the same estimates, so their errors are
     #: shared: the n-th is applied with σ·√n, and all n together carry no more information than one

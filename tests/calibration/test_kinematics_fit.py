@@ -109,8 +109,8 @@ def test_check_report_of_a_recording_against_itself(tmp_path):
 
 
 def test_fit_cli_takes_one_grid_list_per_fitted_field(tmp_path, monkeypatch):
-    """`fit --grid` takes one comma-separated list per field of GRID, in order (experiments.clean_fold passes
-    four); a wrong count is refused by the parser (exit 2)."""
+    """`fit --grid` takes one comma-separated list per field of GRID, in order (four for the
+    per-fold refits); a wrong count is refused by the parser (exit 2)."""
     from auvsim.calibration import kinematics as km
 
     seen = {}

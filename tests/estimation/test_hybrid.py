@@ -1,9 +1,7 @@
 """The hybrid estimator: least squares plus a bounded correction that fades outside the
-training range (auvsim/estimation/hybrid.py), and the cross-validation report (experiments/crossval.py)."""
+training range (auvsim/estimation/hybrid.py)."""
 
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
@@ -173,31 +171,6 @@ def test_checkpoint_round_trip(tmp_path):
     back = load_estimator(str(tmp_path / "h.pt"))
     assert isinstance(back, HybridEstimator) and back.checkpoint["label"] == "vdot_b"
     assert np.allclose(back.predict(X, t, v)[0], h.predict(X, t, v)[0], atol=1e-12)
-
-
-def test_crossval_report_counts_folds_against_least_squares(tmp_path):
-    from experiments.crossval import main
-
-    rows = []
-    for seed in (0, 1):
-        for i, fold in enumerate(["snapir01-snapir02", "snapir03-snapir04"]):
-            rows.append(
-                {
-                    "label": "vdot_b",
-                    "seed": seed,
-                    "fold": fold,
-                    "n_train": 8,
-                    "ls_window": 4,
-                    "rmse": {"zero": 0.07, "least squares": 0.04, "model": 0.03 if i == 0 else 0.05 + 0.01 * seed},
-                    "rmse_xyz": {"zero": [0.04] * 3, "least squares": [0.02] * 3, "model": [0.01, 0.02, 0.03]},
-                }
-            )
-    (tmp_path / "results_vdot_b.json").write_text(json.dumps(rows))
-    assert main(["report", "--out", str(tmp_path), "--write", str(tmp_path / "cv.md")]) == 0
-    text = (tmp_path / "cv.md").read_text()
-    line = next(ln for ln in text.splitlines() if ln.startswith("| model |"))
-    # fold 1: 0.03 (better than 0.04), fold 2: mean(0.05, 0.06) = 0.055 (worse); mean 0.0425, worst 0.055
-    assert "| 0.0300 | 0.0550 | 0.0425 | 0.0550 |" in line and "1 of 2" in line
 
 
 @pytest.mark.parametrize("scale_by", ["trajectory", "pool"])
