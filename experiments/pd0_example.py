@@ -198,8 +198,8 @@ def report(log, res, data) -> str:
             else []
         ),
         "The CNN-LSTM here is trained on 6 simulated files only (about 2,400 windows), with no synthetic",
-        "pre-training; it shows the path, not the method's best number (docs/experiments.md and",
-        "docs/main_job.md measure that on sea data).",
+        "pre-training; it shows the path, not the method's best number (docs/main_job.md and",
+        "docs/experiments_protocols.md measure that on sea data).",
         "",
         "## Real PD0 files",
         "",
