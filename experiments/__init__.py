@@ -1,7 +1,8 @@
 """The tools that measure and write the reports in docs/ (run from a checkout; not installed).
 
 paper_split (the paper's split, 1-7 -> 8-10), regime_folds (leave-one-regime-out folds over Snapir
-1-10), headroom (how far any filter could get below the sea-only one on those folds), gate_check (the hybrid's gate out of regime), preset_comparison
-(the main job at several seeds), reproducibility (what moves a training result), pd0_example (a PD0
-file to a trained estimator). Each is `python -m experiments.NAME`; each report names its command.
+1-10), headroom (how far any filter could get below the sea-only one on those folds), gate_check
+(the hybrid's gate out of regime), preset_comparison (the main job at several seeds),
+reproducibility (what moves a training result), pd0_example (a PD0 file to a trained estimator).
+Each is `python -m experiments.NAME`; each report names its command.
 """
