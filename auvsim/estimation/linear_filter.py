@@ -8,8 +8,11 @@ n + 1 samples. With n = 1, w = 1 and c = 0 it is the two-sample least-squares sl
 its gains absorb what unit-gain least squares cannot: the noise (a gain below 1 where the
 differences are mostly noise), a velocity that moves faster on the DVL than in the labels
 (sway under yaw, measured at Snapir: gain 0.42), and the label's timing (a central difference
-needs the next sample, which lags extrapolate). It abstains when any of its samples is invalid
-or two stamps coincide.
+needs the next sample, which lags extrapolate). Where a sample of its n + 1 is missing (invalid,
+or a stamp repeated), each difference that lacks one of its two samples is replaced by the
+least-squares slope of the valid ones (`imputed_differences`): on a constant acceleration it
+answers as with every sample, and it answers wherever least squares over those samples does
+(two valid samples with distinct stamps); with fewer it abstains.
 
 Fitting (`fit_linear_filter`): ridge regression per axis on training windows, the penalty
 λ·mean(d²)·M·‖w − w₀‖² (the offset free), with (n, λ) chosen by the lowest vector RMSE on
@@ -26,6 +29,8 @@ import json
 from pathlib import Path
 
 import numpy as np
+
+from auvsim.estimation.least_squares import ls_slope
 
 #: lags tried when fitting without a prior
 LAGS = (1, 2, 3, 4, 6, 8)
@@ -45,6 +50,23 @@ def differences(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int):
     return np.where(ok[:, None, None], d, 0.0)[:, ::-1], ok
 
 
+def imputed_differences(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int):
+    """(d [M, n, 3] as `differences`, each difference that lacks one of its two samples (invalid,
+    non-finite or a repeated stamp) replaced by the least-squares slope of the valid samples among
+    the last n + 1 (least_squares.ls_slope), m/s²; ok [M]: that slope exists where one is needed)."""
+    X, t, valid = X[:, -n - 1 :], t[:, -n - 1 :], valid[:, -n - 1 :]
+    valid = valid & np.isfinite(X).all(2)
+    slope, has_slope = ls_slope(X, t, valid)
+    dt = np.diff(t, axis=1)
+    pair = valid[:, 1:] & valid[:, :-1] & (dt > 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d = np.diff(np.where(valid[..., None], X, 0.0), axis=1) / dt[..., None]
+    d = np.where(pair[..., None], d, slope[:, None, :])
+    ok = pair.all(1) | has_slope
+    d[~ok] = 0.0
+    return d[:, ::-1], ok  # newest first
+
+
 class LinearFilter:
     """The filter of the module doc: gains [3, n] (newest lag first) and offset [3] (m/s²)."""
 
@@ -62,6 +84,9 @@ class LinearFilter:
 
     def predict(self, X, t, valid):
         d, ok = differences(X, t, valid, self.lags)
+        gap = ~ok
+        if gap.any():  # windows with a sample missing: the missing differences from the slope
+            d[gap], ok[gap] = imputed_differences(X[gap], t[gap], valid[gap], self.lags)
         a = self.offset + np.einsum("mjk,kj->mk", d, self.gains)
         return np.where(ok[:, None], a, np.nan), ok
 

@@ -48,15 +48,53 @@ def test_prediction_by_hand():
     assert f.window == 4
 
 
-def test_an_invalid_sample_or_repeated_stamp_abstains():
+def test_a_missing_sample_is_bridged_by_the_slope_of_the_valid_ones():
+    """A difference that lacks a sample takes the least-squares slope of the valid samples (np.polyfit
+    here, as an independent computation); the other differences are kept."""
+    X = np.zeros((1, 4, 3))
+    X[0, :, 1] = [0.0, 0.1, 9.9, 0.4]  # the third sample is invalid (its value must not matter)
+    t = np.array([[0.0, 1.0, 2.0, 3.0]])
+    v = np.array([[True, True, False, True]])
+    gains = np.zeros((3, 3))
+    gains[1] = [0.5, 2.0, -1.0]  # newest lag first: the two newest differences lack a sample
+    slope = np.polyfit([0.0, 1.0, 3.0], [0.0, 0.1, 0.4], 1)[0]
+    a, ok = LinearFilter(gains, offset=[0.0, 0.01, 0.0]).predict(X, t, v)
+    assert ok[0] and a[0] == pytest.approx([0.0, (0.5 + 2.0) * slope - 1.0 * 0.1 + 0.01, 0.0], abs=1e-12)
+
+
+def test_on_a_constant_acceleration_missing_samples_change_nothing():
+    """v = v0 + a·t: every difference and the slope are a, so with any samples missing (two valid left)
+    the filter answers c + a·Σw, as with all of them; a repeated stamp counts as missing."""
+    rng = np.random.default_rng(3)
+    acc = np.array([0.05, -0.02, 0.01])
+    t = np.tile(np.arange(6.0), (200, 1)) + rng.uniform(-0.1, 0.1, (200, 6))
+    t.sort(axis=1)
+    X = 1.0 + acc * t[..., None]
+    f = LinearFilter(rng.normal(0, 1, (3, 5)), offset=[0.01, 0.0, -0.01])
+    full, ok_full = f.predict(X, t, np.ones(t.shape, bool))
+    assert ok_full.all()
+    valid = rng.random(t.shape) > 0.4
+    keep = valid.sum(1) >= 2
+    t2 = t.copy()
+    t2[:20, -1] = t2[:20, -2]  # repeated stamps on 20 windows (the samples on the same line)
+    a, ok = f.predict(1.0 + acc * t2[..., None], t2, valid)
+    np.testing.assert_allclose(a[ok], full[ok], rtol=1e-9, atol=1e-12)
+    assert ok[keep & (np.arange(200) >= 20)].all()
+
+
+def test_fewer_than_two_valid_samples_abstain():
     X, t, v = _random_windows(m=3)
-    v[0, -2] = False
-    t[1, -1] = t[1, -2]
+    v[0, -3:] = False  # the filter's 3 samples: none valid
+    v[1, -3:] = [False, False, True]  # one valid
+    t[2, -1] = t[2, -2]
+    v[2, -3] = False  # two valid, but with one stamp: no slope
     a, ok = LinearFilter(np.ones((3, 2))).predict(X, t, v)
-    assert ok.tolist() == [False, False, True]
-    assert np.isnan(a[:2]).all() and np.isfinite(a[2]).all()
-    v[2, 0] = False  # outside the filter's 3 samples: still answers
-    assert LinearFilter(np.ones((3, 2))).predict(X, t, v)[1][2]
+    assert ok.tolist() == [False, False, False] and np.isnan(a).all()
+    X, t, v = _random_windows(m=1)
+    v[0, 0] = False  # outside the filter's 3 samples: the plain filter
+    b, ok = LinearFilter(np.ones((3, 2))).predict(X, t, v)
+    d, _ = differences(X, t, np.ones_like(v), 2)
+    assert ok[0] and b[0] == pytest.approx(d[0].sum(0))
 
 
 def test_the_fit_recovers_known_gains_and_picks_their_lags():
