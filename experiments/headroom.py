@@ -34,7 +34,7 @@ from auvsim import console
 from auvsim.calibration.dvl import calibrate
 from auvsim.data.reader import open_dataset
 from auvsim.data.windows import Windows, load_windows
-from auvsim.estimation.linear_filter import LAGS, RIDGES, differences
+from auvsim.estimation.linear_filter import LAGS, RIDGES, differences, ridge_solve
 from auvsim.importers.align import align_dataset
 from auvsim.importers.snapir import import_snapir
 from auvsim.training.data import train_val
@@ -57,8 +57,8 @@ PAPER_SPLIT = "paper split (8-10)"
 
 def design(w: Windows, lags: int, family: str) -> tuple[list[np.ndarray], np.ndarray, int]:
     """([A_x, A_y, A_z] design matrices [M, p] of one family, their first column the offset's ones and
-    the next n_diff the finite differences (m/s²); ok [M]: the window's last lags + 1 samples valid;
-    n_diff)."""
+    the next n_diff the finite differences (body FRD, m/s²; the velocities of the quadratic family in
+    m/s); ok [M]: the window's last lags + 1 samples valid; n_diff)."""
     d, ok = differences(w.X, w.t, w.valid, lags)  # [M, lags, 3], newest first
     m = len(d)
     ones = np.ones((m, 1))
@@ -76,15 +76,14 @@ def design(w: Windows, lags: int, family: str) -> tuple[list[np.ndarray], np.nda
 
 
 def fit(As: list[np.ndarray], y: np.ndarray, ridge: float, n_diff: int) -> list[np.ndarray]:
-    """Per-axis ridge weights, the offset free: the differences' weights penalised by
-    ridge·mean(d²)·M, their mean square taken over all of them (as linear_filter's ridge without a
-    prior), every other column by ridge·mean(column²)·M."""
+    """Per-axis ridge weights (linear_filter.ridge_solve), the offset free: the differences'
+    weights penalised by ridge·mean(d²)·M, their mean square taken over all of them (as
+    linear_filter's ridge without a prior), every other column by ridge·mean(column²)·M."""
     out = []
     for k, A in enumerate(As):
         sq = np.mean(A[:, 1:] ** 2, axis=0)
-        sq[:n_diff] = np.mean(sq[:n_diff])
-        R = np.diag(np.r_[0.0, ridge * np.maximum(sq, 1e-12) * len(A)])
-        out.append(np.linalg.lstsq(A.T @ A + R, A.T @ y[:, k], rcond=None)[0])
+        sq[:n_diff] = np.mean(A[:, 1 : 1 + n_diff] ** 2)
+        out.append(ridge_solve(A, y[:, k], np.r_[0.0, ridge * np.maximum(sq, 1e-12) * len(A)]))
     return out
 
 
@@ -96,17 +95,19 @@ def _rmse(a: np.ndarray, y: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((a - y) ** 2, axis=1))))
 
 
-def _rows(As, ok, n_diff, y):
-    ok = ok & np.isfinite(y).all(1)
-    return [A[ok] for A in As], y[ok], n_diff
+def _rows(w: Windows, lags: int, family: str):
+    """(design matrices, labels, n_diff) of the windows a family can use (labels finite)."""
+    As, ok, n_diff = design(w, lags, family)
+    ok = ok & np.isfinite(w.y).all(1)
+    return [A[ok] for A in As], w.y[ok], n_diff
 
 
 def choose(train: Windows, val: Windows, family: str) -> tuple[int, float, list[np.ndarray]]:
     """(lags, ridge, weights) of the lowest validation RMSE over LAGS x RIDGES."""
     best = None
     for lags in (n for n in LAGS if n + 1 <= train.X.shape[1]):
-        At, yt, n_diff = _rows(*design(train, lags, family), train.y)
-        Av, yv, _ = _rows(*design(val, lags, family), val.y)
+        At, yt, n_diff = _rows(train, lags, family)
+        Av, yv, _ = _rows(val, lags, family)
         for ridge in RIDGES:
             w = fit(At, yt, ridge, n_diff)
             r = _rmse(predict(Av, w), yv)

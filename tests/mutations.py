@@ -238,7 +238,7 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         )
     ],
     "linear filter: ridge pulls to zero, not to the prior": [
-        (LIN, "w0 = np.zeros(n + 1) if prior is None else np.r_[0.0, prior[k]]", "w0 = np.zeros(n + 1)")
+        (LIN, "w0 = None if prior is None else np.r_[0.0, prior[k]]", "w0 = None")
     ],
 }
 

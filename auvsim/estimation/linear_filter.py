@@ -51,9 +51,10 @@ def differences(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int):
 
 
 def imputed_differences(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int):
-    """(d [M, n, 3] as `differences`, each difference that lacks one of its two samples (invalid,
-    non-finite or a repeated stamp) replaced by the least-squares slope of the valid samples among
-    the last n + 1 (least_squares.ls_slope), m/s²; ok [M]: that slope exists where one is needed)."""
+    """(d [M, n, 3] as `differences` (body FRD, m/s², newest first), each difference that lacks one
+    of its two samples (invalid, non-finite or a repeated stamp) replaced by the least-squares slope
+    of the valid samples among the last n + 1 (least_squares.ls_slope); ok [M]: that slope exists
+    where one is needed). X [M, N, 3] DVL velocities (body FRD, m/s), t [M, N] stamps (s)."""
     X, t, valid = X[:, -n - 1 :], t[:, -n - 1 :], valid[:, -n - 1 :]
     valid = valid & np.isfinite(X).all(2)
     slope, has_slope = ls_slope(X, t, valid)
@@ -122,15 +123,23 @@ class LinearFilter:
         return est
 
 
+def ridge_solve(A: np.ndarray, y: np.ndarray, penalty: np.ndarray, w0: np.ndarray | None = None) -> np.ndarray:
+    """Weights w [p] minimising ‖A w − y‖² + Σ_i penalty_i (w_i − w0_i)² (A [M, p], y [M],
+    penalty [p] ≥ 0; w0 [p], default 0)."""
+    R = np.diag(penalty)
+    w0 = np.zeros(len(penalty)) if w0 is None else w0
+    return np.linalg.lstsq(A.T @ A + R, A.T @ y + R @ w0, rcond=None)[0]
+
+
 def _ridge(d: np.ndarray, y: np.ndarray, lam: float, prior: np.ndarray | None):
     """Per-axis ridge fit of y [M, 3] on d [M, n, 3]: (gains [3, n], offset [3])."""
     m, n, _ = d.shape
     gains, offset = np.zeros((3, n)), np.zeros(3)
     for k in range(3):
         A = np.c_[np.ones(m), d[:, :, k]]
-        w0 = np.zeros(n + 1) if prior is None else np.r_[0.0, prior[k]]
-        R = lam * max(float(np.mean(d[:, :, k] ** 2)), 1e-12) * m * np.diag([0.0] + [1.0] * n)
-        w = np.linalg.lstsq(A.T @ A + R, A.T @ y[:, k] + R @ w0, rcond=None)[0]
+        w0 = None if prior is None else np.r_[0.0, prior[k]]
+        penalty = lam * max(float(np.mean(d[:, :, k] ** 2)), 1e-12) * m * np.r_[0.0, np.ones(n)]
+        w = ridge_solve(A, y[:, k], penalty, w0)
         offset[k], gains[k] = w[0], w[1:]
     return gains, offset
 
