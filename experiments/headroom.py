@@ -34,6 +34,7 @@ from auvsim import console
 from auvsim.calibration.dvl import calibrate
 from auvsim.data.reader import open_dataset
 from auvsim.data.windows import Windows, load_windows
+from auvsim.estimation.least_squares import select_ls_window
 from auvsim.estimation.linear_filter import LAGS, RIDGES, differences, ridge_solve
 from auvsim.importers.align import align_dataset
 from auvsim.importers.snapir import import_snapir
@@ -141,8 +142,9 @@ def cross_fit_mask(w: Windows, block: np.ndarray, b: int) -> np.ndarray:
 
 
 def score_fold(train: Windows, val: Windows, test: Windows) -> dict:
-    """{family: {reference: RMSE, "lags", "ridge"}} and {"zero": RMSE} on the test windows every
-    family can use (the largest lag's)."""
+    """{family: {reference: RMSE, "lags", "ridge"}}, {"zero": RMSE, "least squares": RMSE,
+    "ls_window": N} (least squares with its window chosen on the training windows) on the test
+    windows every family can use (the largest lag's)."""
     out = {}
     _, ok_all = differences(test.X, test.t, test.valid, max(LAGS))
     ok_all &= np.isfinite(test.y).all(1)
@@ -161,6 +163,8 @@ def score_fold(train: Windows, val: Windows, test: Windows) -> dict:
         row[REFERENCES[2]] = _rmse(predict(As, fit(As, test.y, 0.0, n_diff)), test.y)
         out[family] = row
     out["zero"] = _rmse(np.zeros_like(test.y), test.y)
+    ls = select_ls_window(train.X, train.t, train.valid, train.y)
+    out["least squares"], out["ls_window"] = _rmse(ls.predict(test.X, test.t, test.valid)[0], test.y), ls.window
     out["windows"] = len(test)
     return out
 
@@ -196,11 +200,11 @@ def summary(res: dict) -> list[str]:
     lines = [
         "Gain: 1 minus a same-regime cross-fit's RMSE over the sea-only linear filter's (the sea-only model the "
         "fine-tuned models tie with in docs/regime_folds.md). *Best family*: the lowest of the three on the test "
-        "windows, an optimistic choice.",
+        "windows, an optimistic choice. Least squares: its window N chosen on the fold's training windows.",
         "",
         "| fold | protocol | sea-only linear filter | linear filter, same regime (gain) "
-        "| best family, same regime (gain) | best family, in sample |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| best family, same regime (gain) | best family, in sample | least squares (N) | zero |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     gains = {}
     for (name, protocol), r in res.items():
@@ -210,7 +214,8 @@ def summary(res: dict) -> list[str]:
         gains.setdefault(protocol, []).append((lin, top))
         lines.append(
             f"| {name} | {protocol} | {sea:.4f} | {r['linear filter'][same]:.4f} ({lin:+.0%}) "
-            f"| {best} {r[best][same]:.4f} ({top:+.0%}) | {min(r[f][REFERENCES[2]] for f in FAMILIES):.4f} |"
+            f"| {best} {r[best][same]:.4f} ({top:+.0%}) | {min(r[f][REFERENCES[2]] for f in FAMILIES):.4f} "
+            f"| {r['least squares']:.4f} ({r['ls_window']}) | {r['zero']:.4f} |"
         )
     lines.append("")
     for protocol, g in gains.items():
@@ -255,7 +260,7 @@ def report(done: dict, wall: float, command: str) -> str:
             "",
             f"## {name} (test {', '.join(map(str, test))}; trained on {', '.join(map(str, train))})",
             "",
-            "| family | protocol | " + " | ".join(REFERENCES) + " | lags, ridge | zero | windows |",
+            "| family | protocol | " + " | ".join(REFERENCES) + " | lags, ridge | least squares (N) | zero | windows |",
             "| --- | --- |" + " --- |" * (len(REFERENCES) + 3),
         ]
         for protocol in ("as recorded", "aligned"):
@@ -265,7 +270,8 @@ def report(done: dict, wall: float, command: str) -> str:
                 lines.append(
                     f"| {family} | {protocol} | "
                     + " | ".join(f"{f[k]:.4f}" for k in REFERENCES)
-                    + f" | {f['lags']}, {f['ridge']:g} | {r['zero']:.4f} | {r['windows']} |"
+                    + f" | {f['lags']}, {f['ridge']:g} | {r['least squares']:.4f} ({r['ls_window']}) | {r['zero']:.4f} "
+                    f"| {r['windows']} |"
                 )
     return "\n".join(lines) + "\n"
 
