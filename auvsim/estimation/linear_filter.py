@@ -11,8 +11,9 @@ differences are mostly noise), a velocity that moves faster on the DVL than in t
 needs the next sample, which lags extrapolate). Where a sample of its n + 1 is missing (invalid,
 or a stamp repeated), each difference that lacks one of its two samples is replaced by the
 least-squares slope of the valid ones (`imputed_differences`): on a constant acceleration it
-answers as with every sample, and it answers wherever least squares over those samples does
-(two valid samples with distinct stamps); with fewer it abstains.
+answers as with every sample. It answers where its newest sample is valid and least squares over
+its samples can (two valid samples with distinct stamps); otherwise it abstains, rather than
+extrapolate stale samples into an outage.
 
 Fitting (`fit_linear_filter`): ridge regression per axis on training windows, the penalty
 λ·mean(d²)·M·‖w − w₀‖² (the offset free), with (n, λ) chosen by the lowest vector RMSE on
@@ -54,7 +55,8 @@ def imputed_differences(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int)
     """(d [M, n, 3] as `differences` (body FRD, m/s², newest first), each difference that lacks one
     of its two samples (invalid, non-finite or a repeated stamp) replaced by the least-squares slope
     of the valid samples among the last n + 1 (least_squares.ls_slope); ok [M]: that slope exists
-    where one is needed). X [M, N, 3] DVL velocities (body FRD, m/s), t [M, N] stamps (s)."""
+    where one is needed, and the newest sample is valid). X [M, N, 3] DVL velocities (body FRD,
+    m/s), t [M, N] stamps (s)."""
     X, t, valid = X[:, -n - 1 :], t[:, -n - 1 :], valid[:, -n - 1 :]
     valid = valid & np.isfinite(X).all(2)
     slope, has_slope = ls_slope(X, t, valid)
@@ -63,7 +65,7 @@ def imputed_differences(X: np.ndarray, t: np.ndarray, valid: np.ndarray, n: int)
     with np.errstate(invalid="ignore", divide="ignore"):
         d = np.diff(np.where(valid[..., None], X, 0.0), axis=1) / dt[..., None]
     d = np.where(pair[..., None], d, slope[:, None, :])
-    ok = pair.all(1) | has_slope
+    ok = (pair.all(1) | has_slope) & valid[:, -1]  # not past its newest sample: that would be stale
     d[~ok] = 0.0
     return d[:, ::-1], ok  # newest first
 

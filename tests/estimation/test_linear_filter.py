@@ -74,12 +74,23 @@ def test_on_a_constant_acceleration_missing_samples_change_nothing():
     full, ok_full = f.predict(X, t, np.ones(t.shape, bool))
     assert ok_full.all()
     valid = rng.random(t.shape) > 0.4
+    valid[:, -1] = True  # the newest sample there (test_no_answer_past_the_newest_sample)
     keep = valid.sum(1) >= 2
     t2 = t.copy()
     t2[:20, -1] = t2[:20, -2]  # repeated stamps on 20 windows (the samples on the same line)
     a, ok = f.predict(1.0 + acc * t2[..., None], t2, valid)
     np.testing.assert_allclose(a[ok], full[ok], rtol=1e-9, atol=1e-12)
     assert ok[keep & (np.arange(200) >= 20)].all()
+
+
+def test_no_answer_past_the_newest_sample():
+    """With its newest sample missing (as inside an outage) the filter abstains, however many older
+    samples are there: it does not extrapolate stale ones."""
+    X, t, v = _random_windows(m=2)
+    v[0, -1] = False
+    v[1, -2] = False  # a gap before the newest: bridged
+    a, ok = LinearFilter(np.ones((3, 4))).predict(X, t, v)
+    assert ok.tolist() == [False, True] and np.isnan(a[0]).all() and np.isfinite(a[1]).all()
 
 
 def test_fewer_than_two_valid_samples_abstain():
