@@ -9,7 +9,7 @@ bridge changes; the accel update in normal operation against INS/DVL.
 the default, with each estimator's rollout σ by the amplitude before the outage, the fallback to
 the held velocity and the bridge as a change since the outage start against a clone of the
 filter's state there; with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
-the last round; with the bridged velocities counted as independent), with the outages of 5, 30
+the last round; with every estimate applied at its ping's time, not calibrated; with the bridged velocities counted as independent), with the outages of 5, 30
 and 120 s over 260 s trajectories (the default grid's 300 s outage left out to fit the grids in
 half an hour on 2 cores), into OUT/sS/VARIANT/. `report` reads them: per variant, navigation
 mode and estimator, in how many (maneuver, IMU grade, outage) cells the mean end error over
@@ -44,6 +44,10 @@ VARIANTS = {
     "no_clone": (
         ["bridge_clone=false"],
         "the bridge as an absolute velocity (the filter's own at the outage start plus the integral), no clone",
+    ),
+    "unaligned": (
+        ["align_estimates=false"],
+        "each estimate applied as the vdot_b of its ping, not of the time it holds (navigation.timing)",
     ),
     "independent": (
         ["bridge_correlated=false", "rollout_sigma=false", "bridge_fallback=false"],
@@ -227,6 +231,31 @@ def normal_table(rows) -> list[str]:
     return lines
 
 
+def timing_table(out: Path) -> list[str]:
+    """Per estimator: its calibrated lag [s] and accel-update σ [m/s²], mean over the seeds' results.json,
+    in the default variant and the unaligned one (where run)."""
+    got = {}
+    for v in ("default", "unaligned"):
+        files = _rows(out, v)[1]
+        data = [json.loads(p.read_text()) for p in files]
+        if data:
+            got[v] = data
+    if not got:
+        return []
+    names = list(dict.fromkeys(n for ds in got.values() for d in ds for n in d.get("calibrated_sigma_mps2", {})))
+    head = "| estimator | " + " | ".join(f"{v}: lag [s] | {v}: σ [m/s²]" for v in got) + " |"
+    lines = [head, "| --- |" + " --- |" * (2 * len(got))]
+    for n in names:
+        cells = []
+        for ds in got.values():
+            timed = [d.get("calibrated_timing", {}).get(n) for d in ds]
+            lags = [x["lag_s"] for x in timed if x]
+            sig = [x["sigma_mps2"] if x else d["calibrated_sigma_mps2"][n] for x, d in zip(timed, ds)]
+            cells += [f"{np.mean(lags):.2f}" if lags else "none", f"{np.mean(sig):.4f}"]
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def commands(out: Path) -> list[str]:
     """The `run` commands that made the runs under `out`: one per set of seeds, with its variants
     and the estimators the runs' results.json name."""
@@ -262,16 +291,35 @@ def report(out: Path) -> str:
     ]
     for v, (_, title) in VARIANTS.items():
         rows, files = _rows(out, v)
+        if rows and v == "unaligned":  # the lag applies in normal operation only (navigation.filter)
+            continue
         if rows:
             text += [f"## DVL outages, {v}: {title} ({len(files)} seeds)\n", *outage_table(rows), ""]
+    timing = timing_table(out)
+    if timing:
+        text += [
+            "## When each estimate holds (calibrated per seed on the grid's calibration set)\n",
+            "The lag behind its window's newest DVL sample at which an estimator's vdot_b best matches the "
+            "true vdot_b (navigation.timing), and its RMSE there: the σ of its accel update in normal "
+            "operation. `unaligned`: each estimate taken as the vdot_b of its ping, its RMSE against that "
+            "(in both, the σ of its accel update in an outage, where its windows hold its own output). "
+            "Means over seeds.\n",
+            *timing,
+            "",
+        ]
+    for v in ("default", "unaligned"):
+        rows, files = _rows(out, v)
+        if rows:
+            text += [
+                f"## Normal operation, {v} ({len(files)} seeds): the accel update against INS/DVL\n",
+                "The first 120 s with the DVL working, the filter started 0.2 m/s and 1 deg in heading off; "
+                "position and velocity RMSE, the accel update's as a change against INS/DVL's.\n",
+                *normal_table(rows),
+                "",
+            ]
     rows, files = _rows(out, "default")
     if rows:
         text += [
-            f"## Normal operation ({len(files)} seeds): the accel update against INS/DVL\n",
-            "The first 120 s with the DVL working, the filter started 0.2 m/s and 1 deg in heading off; "
-            "position and velocity RMSE, the accel update's as a change against INS/DVL's.\n",
-            *normal_table(rows),
-            "",
             f"## Consistency ({len(files)} seeds, default variant): NEES at the end of each run\n",
             "Each estimator with its own stated σ (its calibrated RMSE for the accel update, its rollout σ "
             "for the bridge and the accel update in an outage). Above the bounds: the filter claims more "

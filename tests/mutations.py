@@ -44,6 +44,7 @@ TESTS = [  # closed forms first, so that the first failing test names the closed
     "tests/navigation/test_clone.py",
     "tests/navigation/test_rollout.py",
     "tests/navigation/test_ekf_update.py",
+    "tests/navigation/test_timing.py",
     "tests/estimation/test_linear_filter.py",
 ]
 
@@ -229,6 +230,15 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     "bridge clone: sign of the cloned velocity's Jacobian": [(NAV, "H[:, 15:18] = -C0t", "H[:, 15:18] = C0t")],
     "accel update in an outage with its normal-operation σ": [
         (NAV, "return max(s_roll, sig_a) * (np.sqrt(n) if cfg.bridge_correlated else 1.0)", "return sig_a")
+    ],
+    "accel update: a delayed estimate applied at the ping": [
+        (NAV, "kq = sample_at(t_newest - accel_lag_s, k_now) if delayed else k_now + 1", "kq = k_now + 1")
+    ],
+    "accel update: a delayed estimate predicted from the present attitude and velocity": [
+        (NAV, "past = (Cs[kq], V[kq]) if kq < k_now + 1 else (None, None)", "past = (None, None)")
+    ],
+    "lag calibration: the first lag, not the best": [
+        ("auvsim/navigation/timing.py", "i = int(np.argmin(rmse))", "i = 0")
     ],
     "linear filter: lags oldest first": [
         (

@@ -293,17 +293,21 @@ class ErrorStateEKF:
         r = dv_b - (Ct @ self.v - C0t @ self.v0)
         return self._update(r, H, np.eye(3) * sigma**2, self.cfg.innovation_gate)
 
-    def update_vdot(self, a_b: np.ndarray, f_meas, w_meas, sigma: float) -> float:
+    def update_vdot(self, a_b: np.ndarray, f_meas, w_meas, sigma: float, C=None, v=None) -> float:
         """The estimated vdot_b [3] as a measurement (accel_update mode). Its prediction uses one IMU
         sample, so R adds that sample's white noise (accelerometer, and gyro times |v_b|) to the
-        estimator's σ²."""
-        Ct = self.C.T
+        estimator's σ². C, v: the attitude C_nb and NED velocity [m/s] at that sample where it is an
+        earlier one (a delayed estimate, run_filter's accel_lag_s), else the present ones; the error
+        state is taken as unchanged since then (its tilt, bias and velocity errors vary over minutes)."""
+        C = self.C if C is None else C
+        v = self.v if v is None else v
+        Ct = C.T
         w = w_meas - self.bg
-        vb = Ct @ self.v
+        vb = Ct @ v
         pred = (f_meas - self.ba) + Ct @ self.g - np.cross(w, vb)
         H = np.zeros((3, 15))
         H[:, 3:6] = -skew(w) @ Ct
-        H[:, 6:9] = Ct @ skew(self.g) - skew(w) @ Ct @ skew(self.v)
+        H[:, 6:9] = Ct @ skew(self.g) - skew(w) @ Ct @ skew(v)
         H[:, 9:12] = -I3
         H[:, 12:15] = -skew(vb)
         var = sigma**2 + self.cfg.accel_noise**2 + (self.cfg.gyro_noise * np.linalg.norm(vb)) ** 2
@@ -344,6 +348,7 @@ def run_filter(
     bridge_sigma_rate: float | None = None,
     bridge_sigma=None,
     hold_sigma=None,
+    accel_lag_s: float | None = None,
 ) -> dict:
     """Run the EKF over one trajectory's imu, dvl and depth groups (arrays of one vehicle).
 
@@ -359,12 +364,21 @@ def run_filter(
     update's σ in the outage: outage_accel_sigma); hold_sigma: the same for
     the velocity held from the outage start (the zero predictor's rollout error): where it is the
     smaller at a time τ, the bridge applies the held velocity with that σ instead of the
-    estimator's integral (counted in "bridge_held"). initial_error
+    estimator's integral (counted in "bridge_held"). accel_lag_s: how long before its newest DVL
+    sample the estimator's vdot_b holds [s], on windows of measured velocities (least squares over N
+    pings at Δt: its window's centre, (N − 1) Δt / 2; a learned model: what its labels taught it;
+    stress.navigation calibrates it). The accel update in normal operation then predicts vdot_b from
+    the IMU sample and the filter's attitude and velocity of that time (ErrorStateEKF.update_vdot).
+    In an outage the windows hold the estimator's own output, on which such a lag does not hold,
+    and every estimate is taken as its ping's as before (its rollout σ measures that use). None:
+    each estimate as the vdot_b of its ping, in normal operation too. initial_error
     (δv NED [m/s], δθ [rad], 3 each): the filter starts that far from the truth, its P0 covering
     it. heading (time_s [M], heading_rad [M], σ [rad]): a heading reference applied at its stamps
     (aiding.heading_reference), in an outage too (a compass is not the DVL). Returns time_s [K], pos_ned_m
     and vel_ned_mps [K, 3], the P diagonal [K, 15], the position-velocity block of P [K, 6, 6] at
-    each IMU sample and the pseudo-measurements the consistency gate refused."""
+    each IMU sample, the pseudo-measurements the consistency gate refused and the normalised
+    innovation square of every accel update (accel_nis; χ² of 3 degrees of freedom where the
+    estimate's σ is right)."""
     if mode not in MODES:
         raise NavigationError(f"mode {mode!r}: one of {list(MODES)}")
     if heading is not None:
@@ -385,6 +399,8 @@ def run_filter(
             raise NavigationError(f"outage [{a:g}, {b:g}] s is not inside the run [{t[0]:g}, {t[-1]:g}] s")
     if mode in ("bridge", "accel_update") and estimator is None and label_truth is None:
         raise NavigationError(f"mode {mode!r} needs an estimator")
+    if accel_lag_s is not None and not (np.isfinite(accel_lag_s) and accel_lag_s >= 0):
+        raise NavigationError(f"accel_lag_s: must be None or a finite number >= 0, got {accel_lag_s!r}")
     f, w = imu["specific_force_mps2"], imu["angular_rate_radps"]
     # strapdown increments where the IMU gives them (imu.increments), else the samples
     incr = (imu["delta_angle_rad"], imu["delta_velocity_mps"]) if "delta_angle_rad" in imu else None
@@ -409,6 +425,30 @@ def run_filter(
     K = len(t) if stop_s is None else int(np.searchsorted(t, stop_s, side="right"))
     P, V, Pd, Ppv = np.empty((K, 3)), np.empty((K, 3)), np.empty((K, 15)), np.empty((K, 6, 6))
     P[0], V[0], Pd[0], Ppv[0] = nav.p, nav.v, np.diag(nav.P), nav.P[:6, :6]
+    delayed = mode == "accel_update" and outage is None and accel_lag_s is not None
+    Cs = np.empty((K, 3, 3)) if delayed else _NONE33  # attitudes, for delayed estimates
+    if delayed:
+        Cs[0] = nav.C
+
+    def sample_at(tq, k_now):
+        """The IMU sample nearest tq [s], at most the present one k_now + 1 (None before the run)."""
+        if tq < t[0]:
+            return None
+        kq = int(np.searchsorted(t, tq))
+        if kq > 0 and (kq >= len(t) or tq - t[kq - 1] < t[kq] - tq):
+            kq -= 1
+        return min(kq, k_now + 1)
+
+    def accel_update(a_hat, t_newest, k_now, sigma):
+        """The accel update of an estimate whose window's newest sample is at t_newest: delayed, at
+        the IMU sample nearest t_newest − accel_lag_s, with the filter's attitude and velocity
+        recorded there; else at the present sample k_now + 1."""
+        kq = sample_at(t_newest - accel_lag_s, k_now) if delayed else k_now + 1
+        if kq is None:
+            return
+        past = (Cs[kq], V[kq]) if kq < k_now + 1 else (None, None)
+        accel_nis.append(nav.update_vdot(a_hat, f[kq], w[kq], sigma, *past))
+
     j = int(np.searchsorted(td, t[0], side="right"))
     jd = 0 if dep is None else int(np.searchsorted(dep["time_s"], t[0], side="right"))
     from auvsim.estimation.interface import accepts_context
@@ -419,6 +459,7 @@ def run_filter(
         return outage is not None and outage[0] <= s < outage[1]
 
     bridge_v, a_prev, t_prev, n_bridge, n_held, n_accel, amp0 = None, None, None, 0, 0, 0, None
+    accel_nis = []  # the normalised innovation square of each accel update (refused ones too)
 
     def sigma_at(s, tau):
         """A rollout σ at τ for the amplitude bin of the outage start (RolloutSigma), or s(τ)."""
@@ -449,7 +490,7 @@ def run_filter(
         for stamps, i in ((td, j), (t_dep, jd), (t_head, jh)):
             if i < len(stamps):
                 k1 = min(k1, max(k0 + 1, int(np.searchsorted(t, stamps[i] - 1e-9))))
-        nav.propagate_run(imu_run, k0, k1, (P, V, Pd, Ppv, _NONE33))
+        nav.propagate_run(imu_run, k0, k1, (P, V, Pd, Ppv, Cs))
         k = k1 - 1  # the measurements of sample k + 1, then its row again
         tk = t[k + 1]
         while j < len(td) and td[j] <= tk + 1e-9:
@@ -465,7 +506,7 @@ def run_filter(
                     if mode == "accel_update" and outage is None:  # normal operation: the DVL works
                         a_hat = _acceleration(estimator, label_truth, j, history_v, history_t, window)
                         if a_hat is not None:
-                            nav.update_vdot(a_hat, f[k + 1], w[k + 1], sig_a)
+                            accel_update(a_hat, history_t[-1], k, sig_a)
             elif mode != "ins_only":
 
                 def context(t_from, k=k):
@@ -523,7 +564,7 @@ def run_filter(
                             nav.update_body_velocity(v_use, sig)
                     else:
                         n_accel += 1
-                        nav.update_vdot(a_hat, f[k + 1], w[k + 1], outage_accel_sigma(td[j] - outage[0], n_accel))
+                        accel_update(a_hat, td[j], k, outage_accel_sigma(td[j] - outage[0], n_accel))
                     # the estimator's next window continues with the propagated velocity
                     history_v.append(history_v[-1] + a_hat * dt_ping if history_v else nav.C.T @ nav.v)
                     history_t.append(td[j])
@@ -536,6 +577,8 @@ def run_filter(
             nav.update_heading(heading[1][jh], heading[2])
             jh += 1
         P[k + 1], V[k + 1], Pd[k + 1], Ppv[k + 1] = nav.p, nav.v, np.diag(nav.P)[:15], nav.P[:6, :6]
+        if delayed:
+            Cs[k + 1] = nav.C
     return {
         "time_s": t[:K],
         "pos_ned_m": P,
@@ -546,6 +589,7 @@ def run_filter(
         "bg": nav.bg,
         "rejected": nav.rejected,
         "bridge_held": n_held,
+        "accel_nis": np.array(accel_nis),
     }
 
 

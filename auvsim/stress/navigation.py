@@ -26,17 +26,21 @@ Every run has a heading reference (navigation.aiding: the true yaw with white no
 `heading_rate_hz`, 1 Hz) unless `heading_aid = false`; it keeps working in an outage.
 Estimators: zero, ls4 (least squares over 4 pings), truth (the true vdot_b at the
 pings: the upper bound of bridging) and any --estimator (auvsim.estimation.interface specs),
-each with its σ for the filter: its own vdot_b RMSE on a calibration set of the grid's vehicle
-and maneuvers drawn with another seed (calibrate_sigmas; `calibrate_sigma = false`:
-NavConfig's), as the σ of its accel update, and its rollout error σ(τ) (navigation.rollout: the
-estimator fed its own output, as in the bridge) as its bridge σ (`rollout_sigma = false`: a
-σ growing by the RMSE per second instead), in `rollout_bins` bins (default 3; 1: pooled) by the
+each with its timing and σ for the filter, from a calibration set of the grid's vehicle and
+maneuvers drawn with another seed (calibrate_sigmas; `calibrate_sigma = false`: NavConfig's σ,
+no timing): its vdot_b RMSE against the truth at the ping, the σ of its accel update in an
+outage; the lag behind its newest DVL sample at which its vdot_b best matches the truth
+(navigation.timing; least squares over 4 pings: about 1.5 s, its window's centre) and its RMSE
+there, with which the accel update in normal operation applies it at that time
+(`align_estimates = false`: at the ping, with the RMSE there); and its rollout error σ(τ)
+(navigation.rollout: the estimator fed its own output, as in the bridge) as its bridge σ
+(`rollout_sigma = false`: a σ growing by the RMSE per second instead), in `rollout_bins` bins (default 3; 1: pooled) by the
 dynamic amplitude of the last window before the outage. Where the zero predictor's rollout σ is the smaller at a
 time in the outage, the bridge applies the velocity held from the outage start with that σ instead
 (`bridge_fallback = false`: never; records count it as bridge_held);
 `accel_sigma_mps2` (a table by estimator name) overrides the accel update's; truth 0.003 m/s².
 Records in DIR/results.json: scenario, imu_grade, heading_sigma_deg (None: no heading aid),
-estimator, estimator_sigma_mps2, nav_mode, outage_s (0: normal operation), pos_error_end_m
+estimator, estimator_sigma_mps2, estimator_lag_s, nav_mode, outage_s (0: normal operation), pos_error_end_m
 (horizontal, at the end of the outage or run), pos_error_pct_dt (the same in % of the
 horizontal distance travelled in the outage or run), vel_rmse_mps (over the outage or run), pos_rmse_m, vertical_error_end_m,
 vel_error_end_mps, pos_error_start_m, nees_end (position-velocity NEES at the end, 6 degrees
@@ -66,6 +70,7 @@ from auvsim.navigation.aiding import HEADING_SIGMA_DEG, heading_reference
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 from auvsim.navigation.filter import MODES, nav_config, run_filter
 from auvsim.navigation.scoring import score_run
+from auvsim.navigation.timing import calibrate_lag
 
 GRID_KEYS = {
     "kind",
@@ -96,6 +101,7 @@ GRID_KEYS = {
     "rollout_sigma",
     "rollout_bins",
     "bridge_fallback",
+    "align_estimates",
 }
 
 
@@ -133,6 +139,7 @@ KINDS = {
     "rollout_sigma": "bool",
     "rollout_bins": "int",
     "bridge_fallback": "bool",
+    "align_estimates": "bool",
 }
 #: a normal-operation run has converged once its velocity error stays below this [m/s]
 CONVERGED_MPS = 0.05
@@ -218,13 +225,17 @@ def _estimators(specs) -> dict:
 CALIBRATION_SEED_OFFSET = 1_000_003
 
 
-def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict]:
-    """({estimator name: vdot_b RMSE [m/s²], all axes pooled}, {estimator name: RolloutSigma}) on a
-    calibration set of the grid's vehicle and maneuvers (vehicles per maneuver) drawn with seed +
-    CALIBRATION_SEED_OFFSET, never the scenarios themselves: each estimator's own error statistics.
-    The RMSE is the σ of its accel update (and, with rollout_sigma = false, the growth per second
-    of its bridge σ); the rollout σ(τ) (navigation.rollout: the estimator fed its own output over
-    the longest outage) is its bridge σ. Trajectories of max(200 s, the longest outage + 100 s)."""
+def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, dict]:
+    """({estimator name: vdot_b RMSE [m/s²], all axes pooled}, {estimator name: RolloutSigma},
+    {estimator name: (lag [s], RMSE there [m/s²])}) on a calibration set of the grid's vehicle and
+    maneuvers (vehicles per maneuver) drawn with seed + CALIBRATION_SEED_OFFSET, never the
+    scenarios themselves: each estimator's own error statistics. The RMSE is against the true vdot_b
+    at each window's newest ping: the σ of its accel update in an outage (with rollout_sigma =
+    false also the growth per second of its bridge σ). The lag is how long before its newest DVL
+    sample its vdot_b holds (navigation.timing.calibrate_lag; none for zero, and none with
+    align_estimates = false), the RMSE there the σ of its accel update in normal operation, applied
+    at that time. The rollout σ(τ) (navigation.rollout: the estimator fed its own output over the
+    longest outage) is its bridge σ. Trajectories of max(200 s, the longest outage + 100 s)."""
     from auvsim.data.reader import open_dataset
     from auvsim.data.windows import load_windows
     from auvsim.navigation.rollout import rollout_sigma
@@ -235,12 +246,14 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict]:
     rollouts = grid.get("rollout_sigma", True) and horizon > 0
     duration = min(float(grid["duration_s"]), max(200.0, horizon + 100.0) if rollouts else 200.0)
     path = _dataset(grid, grid["maneuvers"], "tactical", folder / "calibration.h5", n, duration, seed)
-    rmse, rollout = {}, {}
+    rmse, rollout, timing = {}, {}, {}
+    align = grid.get("align_estimates", True)
     with open_dataset(path) as ds:
-        runs = []
+        runs, truths = [], {}
         for tid in ds.trajectories():
             d = ds.load(tid, groups=("dvl", "truth"))
             tr, dv = d["truth"], d["dvl"]
+            truths[tid] = tr
             v_true = np.stack([np.interp(dv["time_s"], tr["time_s"], tr["v_b_mps"][:, k]) for k in range(3)], 1)
             runs.append((dv["time_s"], dv["velocity_body_mps"], v_true))
         for name, est in _estimators(est_specs).items():
@@ -250,13 +263,15 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict]:
             ok = np.asarray(ok, bool)
             if not ok.any():
                 raise NavGridError(f"estimator {name!r} answered none of the {len(ok)} calibration windows")
-            rmse[name] = float(np.sqrt(np.mean((np.asarray(a)[ok] - w.y[ok]) ** 2)))
+            lag, at_lag, rmse[name] = calibrate_lag(a, ok, w.t[:, -1], w.tid, truths)
+            if align and name != "zero":  # zero's estimate holds at no time in particular
+                timing[name] = (lag, at_lag)
             if rollouts:
                 bins = int(grid.get("rollout_bins", 3))
                 rollout[name] = rollout_sigma(
                     est.predict, runs, window, min(horizon, duration - window - 20.0), bins=bins
                 )
-    return rmse, rollout
+    return rmse, rollout, timing
 
 
 def _runs(grid: dict, ests: dict, truth_label, modes) -> list:
@@ -296,7 +311,7 @@ def one_torch_thread():
 
 def run_scenario(args) -> list[dict]:
     """All outages x modes x estimators on one trajectory (a worker's unit), and normal operation."""
-    grid, path, tid, scenario, grade, est_specs, calibrated, rollouts = args
+    grid, path, tid, scenario, grade, est_specs, calibrated, rollouts, timing = args
     import dataclasses
 
     from auvsim.data.reader import open_dataset
@@ -337,6 +352,9 @@ def run_scenario(args) -> list[dict]:
             for mode, name, est, lab in _runs(grid, ests, truth_label, case_modes):
                 # each estimator gets the window length it was built for (CNN-LSTM: its training window)
                 win = int(getattr(ests.get(name), "window", None) or grid.get("window", 4))
+                # normal operation: each estimate at the time it holds, with its error there
+                lag, sigma = timing[name] if normal and name in timing else (None, sigmas.get(name))
+                sigma = grid.get("accel_sigma_mps2", {}).get(name, sigma)
                 r = run_filter(
                     traj,
                     nc,
@@ -346,10 +364,11 @@ def run_scenario(args) -> list[dict]:
                     label_truth=lab,
                     window=win,
                     stop_s=b + 0.5,
-                    accel_sigma=sigmas.get(name),
+                    accel_sigma=sigma,
                     bridge_sigma_rate=calibrated.get(name) if name != "truth" else None,
                     bridge_sigma=rollouts.get(name),
                     hold_sigma=hold_sigma(grid, name, rollouts),
+                    accel_lag_s=lag,
                     initial_error=err0 if normal else None,
                     heading=heading,
                 )
@@ -359,7 +378,7 @@ def run_scenario(args) -> list[dict]:
                 m["convergence_s"] = (float(t_in[above[-1]] - t_in[0]) if len(above) else 0.0) if normal else None
                 rows.append(
                     {"scenario": scenario, "imu_grade": grade, "estimator": name, "nav_mode": mode, "outage_s": L}
-                    | {"heading_sigma_deg": sigma_deg, "estimator_sigma_mps2": sigmas.get(name)}
+                    | {"heading_sigma_deg": sigma_deg, "estimator_sigma_mps2": sigma, "estimator_lag_s": lag}
                     | m
                 )
     return rows
@@ -382,8 +401,8 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
     out.mkdir(parents=True, exist_ok=True)
     seed = int(grid.get("seed", 0))
     with tempfile.TemporaryDirectory() as d:
-        calibrated, rollouts = (
-            calibrate_sigmas(grid, est_specs, Path(d)) if grid.get("calibrate_sigma", True) else ({}, {})
+        calibrated, rollouts, timing = (
+            calibrate_sigmas(grid, est_specs, Path(d)) if grid.get("calibrate_sigma", True) else ({}, {}, {})
         )
         jobs = []
         for m in grid["maneuvers"]:
@@ -391,7 +410,8 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
                 n = int(grid["vehicles"])
                 p = _dataset(grid, [m], grade, Path(d) / f"{m}_{grade}.h5", n, float(grid["duration_s"]), seed)
                 jobs += [
-                    (grid, p, f"{i:06d}", f"{m}/{i}", grade, list(est_specs), calibrated, rollouts) for i in range(n)
+                    (grid, p, f"{i:06d}", f"{m}/{i}", grade, list(est_specs), calibrated, rollouts, timing)
+                    for i in range(n)
                 ]
         rows = []
         with console.progress(total=len(jobs), desc="navigation", unit="scenarios") as bar:
@@ -413,6 +433,7 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
         "wall_s": wall,
         "estimators": list(est_specs),
         "calibrated_sigma_mps2": calibrated,
+        "calibrated_timing": {k: {"lag_s": lag, "sigma_mps2": sig} for k, (lag, sig) in timing.items()},
         "rollout_sigma_mps": {k: _rollout_table(r) for k, r in rollouts.items()},
         "rows": rows,
     }
@@ -420,7 +441,8 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
     from .navigation_report import figure, report
 
     figure(rows, out / "position_error.png")
-    (out / "report.md").write_text(report(rows, grid, wall, est_specs, calibrated, data["rollout_sigma_mps"]))
+    text = report(rows, grid, wall, est_specs, calibrated, data["rollout_sigma_mps"], data["calibrated_timing"])
+    (out / "report.md").write_text(text)
     return rows
 
 

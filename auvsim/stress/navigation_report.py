@@ -96,7 +96,15 @@ def _heading_text(grid: dict, rows: list) -> str:
     return f"a heading reference at {float(grid.get('heading_rate_hz', 1.0)):g} Hz ({sig}; navigation/aiding.py)"
 
 
-def report(rows, grid, wall, est_specs, calibrated: dict | None = None, rollouts: dict | None = None) -> str:
+def report(
+    rows,
+    grid,
+    wall,
+    est_specs,
+    calibrated: dict | None = None,
+    rollouts: dict | None = None,
+    timing: dict | None = None,
+) -> str:
     grades = list(dict.fromkeys(r["imu_grade"] for r in rows))
     gate = "off" if grid.get("innovation_gate") is False else f"on (NIS > {CHI2:g} refused)"
     lines = [
@@ -110,9 +118,15 @@ def report(rows, grid, wall, est_specs, calibrated: dict | None = None, rollouts
     if calibrated:
         sig = ", ".join(f"{k} {v:.4f}" for k, v in calibrated.items())
         lines.append(
-            f"Each estimator's σ (its accel update's, and its bridge σ's growth per second) is its vdot_b RMSE on a "
-            f"calibration set of the grid's vehicle and maneuvers, another seed than the scenarios' [m/s²]: {sig}; "
-            "truth 0.003.\n"
+            f"Each estimator's σ (its accel update's in an outage, and its bridge σ's growth per second) is its "
+            f"vdot_b RMSE against the truth at the ping on a calibration set of the grid's vehicle and maneuvers, "
+            f"another seed than the scenarios' [m/s²]: {sig}; truth 0.003.\n"
+        )
+    if timing:
+        held = ", ".join(f"{k} {v['lag_s']:.2f} s ({v['sigma_mps2']:.4f} m/s²)" for k, v in timing.items())
+        lines.append(
+            "In normal operation each estimate is applied at the time it holds, the lag behind its window's newest "
+            f"ping at which it best matches the truth on the same set, with its RMSE there (navigation/timing.py): {held}.\n"
         )
     if rollouts:
         taus = [k for k in next(iter(rollouts.values())) if k != "starts"]
@@ -210,6 +224,7 @@ def rewrite_report(out: Path) -> str:
         data.get("estimators", []),
         data.get("calibrated_sigma_mps2"),
         data.get("rollout_sigma_mps"),
+        data.get("calibrated_timing"),
     )
     (out / "report.md").write_text(text)
     return text

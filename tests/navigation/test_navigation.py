@@ -458,8 +458,13 @@ def test_the_calibrated_sigma_is_the_estimators_rmse_on_another_seed(tmp_path):
     from auvsim.stress.navigation import CALIBRATION_SEED_OFFSET, calibrate_sigmas
 
     grid = {"seed": 5, "preset": "quick", "vehicles": 1, "duration_s": 80.0, "maneuvers": ["zigzag", "straight"]}
-    cal, rollouts = calibrate_sigmas(grid, [], tmp_path)
+    cal, rollouts, timing = calibrate_sigmas(grid, [], tmp_path)
     assert rollouts == {}  # no outages: nothing to bridge
+    # least squares over 4 pings at 1 Hz holds at its window's centre, where its error is smaller
+    # than at the ping; zero holds at no time in particular
+    assert list(timing) == ["ls4"] and timing["ls4"][0] == pytest.approx(1.5, abs=0.15)
+    assert timing["ls4"][1] < 0.7 * cal["ls4"], (timing, cal)
+    assert calibrate_sigmas(dict(grid, align_estimates=False), [], tmp_path / "unaligned")[2] == {}
     with open_dataset(tmp_path / "calibration.h5") as ds:
         assert ds.settings.dataset.seed == 5 + CALIBRATION_SEED_OFFSET and len(ds.trajectories()) == 2
         y = np.concatenate([ds.load(t)["dvl"]["vdot_b_mps2"] for t in ds.trajectories()])
