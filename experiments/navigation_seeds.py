@@ -283,7 +283,7 @@ def report(out: Path) -> str:
         + " and `python -m experiments.navigation_seeds report --out OUT --write docs/navigation/seeds.md`: "
         "the navigation grid "
         "(auvsim/stress/grids/navigation.toml: 3 IMU grades, 3 maneuvers, 2 vehicles each, a heading reference) "
-        "with outages of 5, 30 and 120 s over 260 s, once per seed and variant of the bridge. `hybrid`: the main "
+        "with outages of 5, 30 and 120 s over 260 s, once per seed and variant. `hybrid`: the main "
         "job's fine-tuned hybrid of seed 0 as recorded (its linear filter and correction fitted to Snapir's DVL, "
         "which leads its labels by about 1.45 s), applied to the grid's synthetic vehicle. Means over seeds per "
         "(maneuver, IMU grade, outage) cell.\n",
@@ -321,8 +321,9 @@ def report(out: Path) -> str:
     if rows:
         text += [
             f"## Consistency ({len(files)} seeds, default variant): NEES at the end of each run\n",
-            "Each estimator with its own stated σ (its calibrated RMSE for the accel update, its rollout σ "
-            "for the bridge and the accel update in an outage). Above the bounds: the filter claims more "
+            "Each estimator with its own stated σ (its calibrated RMSE for the accel update, in normal "
+            "operation at the time its estimate holds; its rollout σ for the bridge and the accel update in an "
+            "outage). Above the bounds: the filter claims more "
             "than it knows; below: less.\n",
             *nees_table(rows),
             "",

@@ -24,7 +24,8 @@ Measurements (each a function of the state, linearised at the estimate):
 Modes during a DVL outage: "ins_only" (no DVL), "bridge", "accel_update"; outside an outage
 every mode uses the DVL beams. Without an outage (normal operation): "dvl_aided" (beams and depth
 only) or "accel_update", which adds the estimator's vdot_b from the last DVL velocities as a
-measurement at every ping (Levy & Klein's setting), with the estimator's own σ.
+measurement at every ping (Levy & Klein's setting), with the estimator's own σ, predicted at the
+time the estimate holds where its lag is given (run_filter accel_lag_s; navigation.timing).
 Consistency gate: a pseudo-measurement (bridge, accel_update) whose normalised innovation square
 exceeds NavConfig.innovation_gate (χ² of 3 degrees of freedom) is not applied, so an estimate the
 filter's covariance finds implausible leaves the INS as it is (counted in `rejected`).
