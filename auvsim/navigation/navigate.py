@@ -1,7 +1,7 @@
 """`auvsim navigate`: the INS/DVL/depth EKF over every trajectory of a dataset with IMU data.
 
     auvsim navigate --data X.h5 --out DIR [--estimator SPEC ...] [--trajectories 000000 000003]
-        [--outage START END] [--initial-error DV_MPS DTHETA_DEG] [--heading-sigma-deg S]
+        [--outage START END] [--initial-error DV_MPS DTHETA_DEG] [--heading-sigma-deg S] [--accel-lag S]
 
 Per trajectory: INS/DVL (mode dvl_aided; with --outage, ins_only through it), and with each
 --estimator (auvsim.estimation.interface specs: ls:N, zero, a checkpoint, module:callable) the
@@ -9,7 +9,10 @@ accel update (the estimator's vdot_b at every ping as a measurement) or, with --
 bridge and the accel update through it. The filter is tuned to the dataset's sensor classes
 (navigation.filter.nav_config) and started on the truth, or --initial-error off it (velocity in
 m/s along each NED axis, heading in deg). --heading-sigma-deg: a heading reference of that σ
-at 1 Hz simulated from the truth (navigation.aiding; seeded by the trajectory id). Scored
+at 1 Hz simulated from the truth (navigation.aiding; seeded by the trajectory id). --accel-lag:
+how long before its newest DVL sample each estimator's vdot_b holds [s] (ls:N at 1 Hz: (N − 1)/2,
+its window's centre; navigation.timing), where the accel update in normal operation then applies
+it (default: at the ping). Scored
 against the file's truth: DIR/results.json
 (one record per trajectory, mode and estimator: horizontal position error at the end [m] and in
 % of the distance travelled, position and velocity RMSE, the position-velocity NEES at the end)
@@ -35,11 +38,20 @@ LOG = console.logger("navigate")
 
 
 def navigate(
-    data, out, estimators=(), trajectories=None, outage=None, initial_error=None, heading_sigma_deg=None
+    data,
+    out,
+    estimators=(),
+    trajectories=None,
+    outage=None,
+    initial_error=None,
+    heading_sigma_deg=None,
+    accel_lag_s=None,
 ) -> list[dict]:
     """Run the filter over the dataset (module doc); returns the records, also written to OUT/results.json."""
     if heading_sigma_deg is not None and not heading_sigma_deg > 0:
         raise NavigationError(f"--heading-sigma-deg: must be > 0, got {heading_sigma_deg:g}")
+    if accel_lag_s is not None and not (np.isfinite(accel_lag_s) and 0 <= accel_lag_s <= 60):
+        raise NavigationError(f"--accel-lag: must be between 0 and 60 s, got {accel_lag_s:g}")
     ests = {}
     for spec in estimators:
         est = load_estimator(spec)
@@ -87,6 +99,7 @@ def navigate(
                         window=win,
                         initial_error=err0,
                         heading=heading,
+                        accel_lag_s=None if est is None else accel_lag_s,
                     )
                     m = score_run(r, tr, a, b)
                     keep = ("pos_error_end_m", "pos_error_pct_dt", "pos_rmse_m", "vel_rmse_mps", "nees_end", "rejected")
@@ -95,7 +108,7 @@ def navigate(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     args = {"data": str(data), "estimators": list(estimators), "outage": outage, "initial_error": initial_error}
-    args["heading_sigma_deg"] = heading_sigma_deg
+    args["heading_sigma_deg"], args["accel_lag_s"] = heading_sigma_deg, accel_lag_s
     (out / "results.json").write_text(jsonio.dumps({"args": args, "rows": rows}, indent=2))
     return rows
 
@@ -117,6 +130,12 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--heading-sigma-deg", type=float, help="a heading reference of this σ [deg] at 1 Hz (default: none)"
     )
+    ap.add_argument(
+        "--accel-lag",
+        type=float,
+        metavar="S",
+        help="each estimate holds S seconds before its newest DVL sample (ls:N at 1 Hz: (N-1)/2; default: at the ping)",
+    )
     args = ap.parse_args(argv)
     try:
         rows = navigate(
@@ -127,6 +146,7 @@ def main(argv=None) -> int:
             args.outage,
             args.initial_error,
             args.heading_sigma_deg,
+            args.accel_lag,
         )
     except (NavigationError, DatasetError, EstimatorError, FileNotFoundError, ValueError) as exc:
         return console.error("auvsim navigate", exc)

@@ -344,6 +344,14 @@ def test_navigate_runs_the_filter_over_a_dataset(tmp_path, capsys):
     assert json.loads((tmp_path / "o" / "results.json").read_text())["args"]["heading_sigma_deg"] == 0.5
     assert auvsim(args + ["--heading-sigma-deg", "0"]) == 2
     assert "--heading-sigma-deg: must be > 0" in capsys.readouterr().err
+    # an estimate's lag: normal operation's accel update moves, INS/DVL does not; a bad lag is named
+    lagged = ["navigate", "--data", str(p), "--estimator", "ls:4", "--trajectories", "000000", "-q"]
+    assert auvsim(lagged + ["--out", str(tmp_path / "l0")]) == 0
+    assert auvsim(lagged + ["--out", str(tmp_path / "l1"), "--accel-lag", "1.5"]) == 0
+    r0, r1 = (json.loads((tmp_path / d / "results.json").read_text())["rows"] for d in ("l0", "l1"))
+    assert r0[0] == r1[0] and r0[1]["pos_rmse_m"] != r1[1]["pos_rmse_m"]
+    assert auvsim(lagged + ["--out", str(tmp_path / "l2"), "--accel-lag", "-1"]) == 2
+    assert "--accel-lag: must be between 0 and 60 s" in capsys.readouterr().err
 
 
 def test_the_report_names_the_overrides_of_a_packaged_grid():
