@@ -9,7 +9,7 @@ bridge changes; the accel update in normal operation against INS/DVL.
 the default, with each estimator's rollout σ by the amplitude before the outage, the fallback to
 the held velocity and the bridge as a change since the outage start against a clone of the
 filter's state there; with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
-the last round; with every estimate applied at its ping's time, not calibrated; with the bridged velocities counted as independent), with the outages of 5, 30
+the last round; with every estimate applied at its ping, with no lag; with the bridged velocities counted as independent), with the outages of 5, 30
 and 120 s over 260 s trajectories (the default grid's 300 s outage left out to fit the grids in
 half an hour on 2 cores), into OUT/sS/VARIANT/. `report` reads them: per variant, navigation
 mode and estimator, in how many (maneuver, IMU grade, outage) cells the mean end error over
