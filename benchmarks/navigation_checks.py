@@ -24,7 +24,8 @@ from auvsim import frames
 from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset
 from auvsim.data.reader import open_dataset
-from auvsim.navigation.filter import mechanise, nav_config, run_filter
+from auvsim.navigation.filter import mechanise, run_filter
+from auvsim.navigation.tuning import nav_config
 
 
 def generate(path, n, duration, seed=0, ideal=False):

@@ -7,7 +7,7 @@ Per trajectory: INS/DVL (mode dvl_aided; with --outage, ins_only through it), an
 --estimator (auvsim.estimation.interface specs: ls:N, zero, a checkpoint, module:callable) the
 accel update (the estimator's vdot_b at every ping as a measurement) or, with --outage, the
 bridge and the accel update through it. The filter is tuned to the dataset's sensor classes
-(navigation.filter.nav_config) and started on the truth, or --initial-error off it (velocity in
+(navigation.tuning.nav_config) and started on the truth, or --initial-error off it (velocity in
 m/s along each NED axis, heading in deg). --heading-sigma-deg: a heading reference of that σ
 at 1 Hz simulated from the truth (navigation.aiding; seeded by the trajectory id). --accel-lag:
 how long before its newest DVL sample each estimator's vdot_b holds [s] (ls:N at 1 Hz: (N − 1)/2,
@@ -31,8 +31,9 @@ from auvsim import console, jsonio
 from auvsim.data.reader import DatasetError, open_dataset
 from auvsim.estimation.interface import EstimatorError, check_label, load_estimator
 from auvsim.navigation.aiding import heading_reference
-from auvsim.navigation.filter import NavigationError, nav_config, run_filter
+from auvsim.navigation.filter import NavigationError, run_filter
 from auvsim.navigation.scoring import score_run
+from auvsim.navigation.tuning import nav_config
 
 LOG = console.logger("navigate")
 

@@ -68,9 +68,10 @@ from auvsim.estimation.interface import check_label, load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 from auvsim.navigation.aiding import HEADING_SIGMA_DEG, heading_reference
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
-from auvsim.navigation.filter import MODES, nav_config, run_filter
+from auvsim.navigation.filter import MODES, run_filter
 from auvsim.navigation.scoring import score_run
 from auvsim.navigation.timing import calibrate_lag
+from auvsim.navigation.tuning import nav_config
 
 GRID_KEYS = {
     "kind",

@@ -12,8 +12,9 @@ from scipy.stats import chi2
 
 from auvsim.data.reader import open_dataset
 from auvsim.navigation import strapdown
-from auvsim.navigation.filter import ErrorStateEKF, NavConfig, NavigationError, nav_config, run_filter
+from auvsim.navigation.filter import ErrorStateEKF, NavConfig, NavigationError, run_filter
 from auvsim.navigation.rollout import RolloutSigma
+from auvsim.navigation.tuning import nav_config
 
 from .test_navigation import _Constant, _generate, _v_ned
 

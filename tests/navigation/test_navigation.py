@@ -13,7 +13,8 @@ from auvsim.cli import main as auvsim
 from auvsim.data import generate as datagen
 from auvsim.data.config import ConfigError, load_preset
 from auvsim.data.reader import open_dataset
-from auvsim.navigation.filter import NavigationError, mechanise, nav_config, run_filter
+from auvsim.navigation.filter import NavigationError, mechanise, run_filter
+from auvsim.navigation.tuning import nav_config
 
 
 def _generate(path, n, duration, seed=0, imu=None, ideal=False, maneuvers=None):

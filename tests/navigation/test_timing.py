@@ -12,8 +12,9 @@ from auvsim.data import generate as datagen
 from auvsim.data.config import load_preset
 from auvsim.data.reader import open_dataset
 from auvsim.estimation.least_squares import LeastSquares
-from auvsim.navigation.filter import NavigationError, nav_config, run_filter
+from auvsim.navigation.filter import NavigationError, run_filter
 from auvsim.navigation.timing import calibrate_lag, truth_at
+from auvsim.navigation.tuning import nav_config
 
 W = 2 * np.pi / 20  # a 20 s period: turns of the size the grid's maneuvers make
 
