@@ -22,10 +22,11 @@ import numpy as np
 LAGS_S = np.round(np.arange(0.0, 3.0 + 1e-9, 0.05), 10)
 
 
-def truth_at(truth: dict, t_s: np.ndarray) -> np.ndarray:
-    """The true vdot_b [M, 3] (m/s², body FRD) at times t_s [M] (s), linear between truth samples."""
-    tt, a = truth["time_s"], truth["vdot_b_mps2"]
-    return np.stack([np.interp(t_s, tt, a[:, k]) for k in range(3)], 1)
+def truth_at(truth: dict, t_s: np.ndarray, field: str = "vdot_b_mps2") -> np.ndarray:
+    """A truth field [..., 3] at times t_s [...] (s), linear between truth samples (default the
+    true vdot_b, m/s², body FRD; "v_b_mps": the body-frame ground velocity, m/s)."""
+    tt, x = truth["time_s"], truth[field]
+    return np.stack([np.interp(t_s, tt, x[:, k]) for k in range(x.shape[1])], -1)
 
 
 def calibrate_lag(
@@ -50,9 +51,8 @@ def calibrate_lag(
     a, t_newest, tid = a[keep], t_newest[keep], tid[keep]
     sq = np.zeros(len(lags))
     for k in np.unique(tid):
-        m = tid == k
-        for i, lag in enumerate(lags):
-            sq[i] += np.sum((a[m] - truth_at(truths[k], t_newest[m] - lag)) ** 2)
+        m = tid == k  # every lag at once: the truth at [windows, lags, 3]
+        sq += np.sum((a[m][:, None] - truth_at(truths[k], t_newest[m][:, None] - lags[None])) ** 2, axis=(0, 2))
     rmse = np.sqrt(sq / a.size)
     i = int(np.argmin(rmse))
     return float(lags[i]), float(rmse[i]), float(rmse[0])

@@ -70,7 +70,7 @@ from auvsim.navigation.aiding import HEADING_SIGMA_DEG, heading_reference
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 from auvsim.navigation.filter import MODES, run_filter
 from auvsim.navigation.scoring import score_run
-from auvsim.navigation.timing import calibrate_lag
+from auvsim.navigation.timing import calibrate_lag, truth_at
 from auvsim.navigation.tuning import nav_config
 
 GRID_KEYS = {
@@ -255,8 +255,7 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
             d = ds.load(tid, groups=("dvl", "truth"))
             tr, dv = d["truth"], d["dvl"]
             truths[tid] = tr
-            v_true = np.stack([np.interp(dv["time_s"], tr["time_s"], tr["v_b_mps"][:, k]) for k in range(3)], 1)
-            runs.append((dv["time_s"], dv["velocity_body_mps"], v_true))
+            runs.append((dv["time_s"], dv["velocity_body_mps"], truth_at(tr, dv["time_s"], "v_b_mps")))
         for name, est in _estimators(est_specs).items():
             window = int(getattr(est, "window", None) or grid.get("window", 4))
             w = load_windows(ds, None, window, "vdot_b")
@@ -326,7 +325,11 @@ def run_scenario(args) -> list[dict]:
         bridge_clone=grid.get("bridge_clone", True),
     )
     ests = _estimators(est_specs)
-    sigmas = {"truth": 0.003, **calibrated, **grid.get("accel_sigma_mps2", {})}
+    override = grid.get("accel_sigma_mps2", {})
+    sigmas = {"truth": 0.003, **calibrated, **override}
+    # normal operation: each estimate at the time it holds, with its error there
+    lags = {name: lag for name, (lag, _) in timing.items()}
+    sigmas_normal = {**sigmas, **{name: sig for name, (_, sig) in timing.items()}, **override}
     tr = traj["truth"]
     truth_label = traj["dvl"]["vdot_b_mps2"]
     start = float(grid["outage_start_s"])
@@ -353,9 +356,8 @@ def run_scenario(args) -> list[dict]:
             for mode, name, est, lab in _runs(grid, ests, truth_label, case_modes):
                 # each estimator gets the window length it was built for (CNN-LSTM: its training window)
                 win = int(getattr(ests.get(name), "window", None) or grid.get("window", 4))
-                # normal operation: each estimate at the time it holds, with its error there
-                lag, sigma = timing[name] if normal and name in timing else (None, sigmas.get(name))
-                sigma = grid.get("accel_sigma_mps2", {}).get(name, sigma)
+                lag = lags.get(name) if normal else None
+                sigma = (sigmas_normal if normal else sigmas).get(name)
                 r = run_filter(
                     traj,
                     nc,
