@@ -54,6 +54,9 @@ VARIANTS = {
         "as linear_sigma with the bridged velocities counted as independent",
     ),
 }
+#: variants that change normal operation only (the lag applies there, navigation.filter): their
+#: outages are the default's, so the report gives them no outage table
+NORMAL_OPERATION_ONLY = ("unaligned",)
 OVERRIDES = ["--set", "outages_s=[5.0, 30.0, 120.0]", "--set", "duration_s=260.0"]
 ESTIMATORS = ("truth", "zero", "ls4")  # then the --estimator ones, in the order the records name them
 
@@ -291,9 +294,7 @@ def report(out: Path) -> str:
     ]
     for v, (_, title) in VARIANTS.items():
         rows, files = _rows(out, v)
-        if rows and v == "unaligned":  # the lag applies in normal operation only (navigation.filter)
-            continue
-        if rows:
+        if rows and v not in NORMAL_OPERATION_ONLY:
             text += [f"## DVL outages, {v}: {title} ({len(files)} seeds)\n", *outage_table(rows), ""]
     timing = timing_table(out)
     if timing:
@@ -307,7 +308,7 @@ def report(out: Path) -> str:
             *timing,
             "",
         ]
-    for v in ("default", "unaligned"):
+    for v in ("default", *NORMAL_OPERATION_ONLY):
         rows, files = _rows(out, v)
         if rows:
             text += [
