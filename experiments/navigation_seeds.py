@@ -6,10 +6,13 @@ bridge changes; the accel update in normal operation against INS/DVL.
     python -m experiments.navigation_seeds report --out out/nav_seeds --write docs/navigation/seeds.md
 
 `run` runs `auvsim stress --grid navigation` once per seed and per variant of the bridge (VARIANTS:
-the default, with each estimator's rollout σ by the amplitude before the outage, the fallback to
-the held velocity and the bridge as a change since the outage start against a clone of the
-filter's state there; with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the acceleration RMSE per second and no fallback, the bridge of
-the last round; with every estimate applied at its ping, with no lag; with the bridged velocities counted as independent), with the outages of 5, 30
+the default, with each estimator's rollout σ calibrated on each maneuver flown alone and binned by
+the velocity spread of the last 30 pings before the outage, the fallback to the held velocity and
+the bridge as a change since the outage start against a clone of the filter's state there; with
+the σ calibrated on random missions and binned by the last window's amplitude, the default before;
+with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the
+acceleration RMSE per second and no fallback, the bridge of an earlier round; with every estimate
+applied at its ping, with no lag; with the bridged velocities counted as independent), with the outages of 5, 30
 and 120 s over 260 s trajectories (the default grid's 300 s outage left out to fit the grids in
 half an hour on 2 cores), into OUT/sS/VARIANT/. `report` reads them: per variant, navigation
 mode and estimator, in how many (maneuver, IMU grade, outage) cells the mean end error over
@@ -34,10 +37,18 @@ from experiments.navigation_grids import results, run_grids
 VARIANTS = {
     "default": (
         [],
-        "each estimator's rollout σ by amplitude bin, the fallback to the held velocity, correlated counting, the "
-        "clone (the default)",
+        "each estimator's rollout σ calibrated on each maneuver flown alone and binned by the velocity spread of "
+        "the last 30 pings, the fallback to the held velocity, correlated counting, the clone (the default)",
     ),
-    "pooled": (["rollout_bins=1"], "the rollout σ pooled over all starts, not by the amplitude before the outage"),
+    "amplitude": (
+        ["calibration_per_maneuver=false", "rollout_regime_pings=0"],
+        "the rollout σ calibrated on random missions mixing the maneuvers and binned by the last window's "
+        "amplitude (the default before docs/navigation/recursive.md)",
+    ),
+    "pooled": (
+        ["rollout_bins=1"],
+        "the rollout σ pooled over all starts, not by the velocity spread before the outage",
+    ),
     "no_fallback": (["bridge_fallback=false"], "rollout σ without the fallback to the held velocity"),
     "linear_sigma": (
         ["rollout_sigma=false", "bridge_fallback=false"],
@@ -54,11 +65,6 @@ VARIANTS = {
     "independent": (
         ["bridge_correlated=false", "rollout_sigma=false", "bridge_fallback=false"],
         "as linear_sigma with the bridged velocities counted as independent",
-    ),
-    "regime": (
-        ["calibration_per_maneuver=true", "rollout_regime_pings=30"],
-        "the rollout σ calibrated on each maneuver flown alone and binned by the velocity spread of the last 30 "
-        "pings (docs/navigation/recursive.md)",
     ),
 }
 #: variants that change normal operation only (the lag applies there, navigation.filter): their
@@ -315,7 +321,7 @@ def report(out: Path, write=None) -> str:
                 *normal_table(rows),
                 "",
             ]
-    for v in ("default", "regime"):  # the variants whose σ tables the filter states
+    for v in ("default", "amplitude"):  # the variants whose σ tables the filter states
         rows, files = _rows(out, v)
         if not rows:
             continue

@@ -18,14 +18,16 @@ no grid seed) and trains on it:
 It scores all on the same validation starts (OUT/validation_rollout.json) and on 120 s rollouts of
 each grid maneuver flown alone (OUT/maneuver_rollout.json: where a bridge drifts), and runs the
 navigation grid's DVL outages (30 and 120 s, INS alone and the bridge; no normal operation) once
-per seed with the four models, five times: with the bridge's fallback to the held velocity (the
-grid's default), without it (`bridge_fallback = false`: each estimator's own bridge, what the
-rollout loss changes), and with the fallback and the σ tables binned by the velocity spread of the
-last 30 pings instead of the last window's amplitude (`rollout_regime_pings = 30`: a course held
-for half a minute tells itself from a maneuver, where 1 Hz finite differences are mostly noise);
-then with the rollouts calibrated on each maneuver flown alone, as the scenarios are
-(`calibration_per_maneuver = true`; the default calibration set's random missions draw all
-maneuvers and hold no long straight run), with either binning. `report` gives per IMU grade and
+per seed with the four models, five times: with the bridge's fallback to the held velocity and
+the σ tables calibrated as before this study (on random missions drawing all maneuvers, binned by
+the last window's amplitude: `calibration_per_maneuver = false`, `rollout_regime_pings = 0`),
+without the fallback (`bridge_fallback = false`: each estimator's own bridge, what the rollout loss
+changes), and with the fallback and the σ tables binned by the velocity spread of the last 30
+pings instead of the last window's amplitude (`rollout_regime_pings = 30`: a course held for half
+a minute tells itself from a maneuver, where 1 Hz finite differences are mostly noise); then with
+the rollouts calibrated on each maneuver flown alone, as the scenarios are
+(`calibration_per_maneuver = true`; random missions hold no long straight run), with either
+binning (both keys on: the navigation grid's default since). `report` gives per IMU grade and
 outage (and per maneuver at the longest) the mean end error of INS alone and each bridge as a ratio
 to it, the cells where a bridge is worse than INS alone beyond 2 standard errors of the paired
 differences, and each estimator's rollout σ at 30 and 120 s on the grid's calibration set.
@@ -52,22 +54,28 @@ DATA = [
 OVERRIDES = ["outages_s=[30.0, 120.0]", "duration_s=300.0", 'modes=["ins_only", "bridge"]', "normal_operation=false"]
 #: pings of measured velocity whose spread keys the σ bins in the "regime" condition (30 s at 1 Hz)
 REGIME_PINGS = 30
+#: the calibration before this study (the navigation grid's default now: each maneuver alone, spread bins)
+MIXED_AMPLITUDE = ["calibration_per_maneuver=false", "rollout_regime_pings=0"]
 #: condition folder -> (grid overrides, what it is)
 CONDITIONS = {
-    "fallback": ([], "with the fallback to the held velocity (the default)"),
-    "own": (["bridge_fallback=false"], "each estimator's own bridge (no fallback)"),
+    "fallback": (
+        [*MIXED_AMPLITUDE],
+        "with the fallback to the held velocity, the rollouts calibrated on random missions and binned by the last "
+        "window's amplitude",
+    ),
+    "own": ([*MIXED_AMPLITUDE, "bridge_fallback=false"], "each estimator's own bridge (no fallback)"),
     "regime": (
-        [f"rollout_regime_pings={REGIME_PINGS}"],
+        ["calibration_per_maneuver=false", f"rollout_regime_pings={REGIME_PINGS}"],
         f"with the fallback, the σ tables binned by the velocity spread of the last {REGIME_PINGS} pings",
     ),
     "per_maneuver": (
-        ["calibration_per_maneuver=true"],
+        ["calibration_per_maneuver=true", "rollout_regime_pings=0"],
         "with the fallback, the rollouts calibrated on each maneuver flown alone",
     ),
     "per_maneuver_regime": (
         ["calibration_per_maneuver=true", f"rollout_regime_pings={REGIME_PINGS}"],
         f"with the fallback, the rollouts calibrated on each maneuver flown alone and binned by the velocity "
-        f"spread of the last {REGIME_PINGS} pings",
+        f"spread of the last {REGIME_PINGS} pings (the navigation grid's default)",
     ),
 }
 ESTIMATORS = ("truth", "zero", "ls4", "onestep", "recursive", "recursive_pos", "recursive_120")

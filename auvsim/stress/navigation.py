@@ -34,10 +34,12 @@ outage; the lag behind its newest DVL sample at which its vdot_b best matches th
 there, with which the accel update in normal operation applies it at that time
 (`align_estimates = false`: at the ping, with the RMSE there); and its rollout error σ(τ)
 (navigation.rollout: the estimator fed its own output, as in the bridge) as its bridge σ
-(`rollout_sigma = false`: a σ growing by the RMSE per second instead), in `rollout_bins` bins (default 3; 1: pooled) by the
-dynamic amplitude of the last window before the outage (`rollout_regime_pings = K`: by the velocity
-spread of the last K measured pings instead, navigation.rollout; `calibration_per_maneuver = true`:
-the rollouts on a calibration set flying each maneuver alone, as the scenarios do). Where the zero predictor's rollout σ is the smaller at a
+(`rollout_sigma = false`: a σ growing by the RMSE per second instead), in `rollout_bins` bins
+(default 3; 1: pooled) by the velocity spread of the last `rollout_regime_pings` measured pings
+before the outage (navigation.rollout; the navigation grid's 30; 0 or unset: by the dynamic
+amplitude of the last window), with `calibration_per_maneuver = true` (the navigation grid's) on
+a calibration set flying each maneuver alone, as the scenarios do (false or unset: the rollouts on
+the random missions of the first set). Where the zero predictor's rollout σ is the smaller at a
 time in the outage, the bridge applies the velocity held from the outage start with that σ instead
 (`bridge_fallback = false`: never; records count it as bridge_held);
 `accel_sigma_mps2` (a table by estimator name) overrides the accel update's; truth 0.003 m/s².
@@ -169,8 +171,11 @@ def check_grid(grid: dict) -> dict:
     for key in ("vehicles", "window", "rollout_bins"):
         if key in grid and grid[key] < 1:
             raise NavGridError(f"grid.{key}: must be >= 1, got {grid[key]}")
-    if "rollout_regime_pings" in grid and grid["rollout_regime_pings"] < 2:
-        raise NavGridError(f"grid.rollout_regime_pings: must be >= 2, got {grid['rollout_regime_pings']}")
+    if grid.get("rollout_regime_pings", 0) != 0 and grid["rollout_regime_pings"] < 2:
+        raise NavGridError(
+            f"grid.rollout_regime_pings: must be 0 (bins by the last window's amplitude) or >= 2, "
+            f"got {grid['rollout_regime_pings']}"
+        )
     if not grid["duration_s"] > 0:
         raise NavGridError(f"grid.duration_s: must be > 0, got {grid['duration_s']}")
     unknown = sorted(set(grid) - GRID_KEYS)
@@ -296,7 +301,7 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
                 timing[name] = (lag, at_lag)
             if rollouts:
                 bins = int(grid.get("rollout_bins", 3))
-                pings = grid.get("rollout_regime_pings")
+                pings = grid.get("rollout_regime_pings") or None  # 0: by the last window's amplitude
                 room = duration - max(window, pings or 0) - 20.0
                 if pings is not None and room < 10.0:
                     raise NavGridError(

@@ -580,15 +580,16 @@ def test_the_grids_dvl_noise_sets_the_data_and_the_filter_and_its_scale_the_filt
 
 def test_the_grids_regime_pings_and_per_maneuver_calibration_reach_the_rollout_tables(tmp_path):
     """rollout_regime_pings: calibrate_sigmas' rollout tables are binned by the velocity spread of that
-    many pings (their regime_pings); without it by the window amplitude; below 2 refused by name."""
+    many pings (their regime_pings); without it or with 0 by the window amplitude; 1 or below 0
+    refused by name."""
     from auvsim.stress.navigation import NavGridError, calibrate_sigmas, check_grid
 
     grid = {"preset": "quick", "vehicles": 1, "maneuvers": ["straight", "zigzag"], "outage_start_s": 60.0}
     grid |= {"outages_s": [30.0], "duration_s": 200.0, "seed": 4}
-    for pings in (None, 20):
+    for pings, expect in ((None, None), (0, None), (20, 20)):  # 0: by the window amplitude, as unset
         g = grid if pings is None else dict(grid, rollout_regime_pings=pings)
         _, rollouts, _ = calibrate_sigmas(g, ["zero"], tmp_path / f"{pings}")
-        assert rollouts["zero"].regime_pings == pings
+        assert rollouts["zero"].regime_pings == expect
     # calibration_per_maneuver: the rollouts on a second set flying each maneuver alone (its files),
     # another σ from the same number of starts; the RMSE stays the first set's
     rmse, mixed, _ = calibrate_sigmas(grid, ["zero"], tmp_path / "mixed")
@@ -598,7 +599,8 @@ def test_the_grids_regime_pings_and_per_maneuver_calibration_reach_the_rollout_t
     ]  # fmt: skip
     assert rmse2 == rmse and alone["zero"].starts == mixed["zero"].starts
     assert not np.allclose(alone["zero"].sigma_mps, mixed["zero"].sigma_mps)
-    with pytest.raises(NavGridError, match="grid.rollout_regime_pings: must be >= 2"):
-        check_grid(dict(grid, kind="navigation", rollout_regime_pings=1))
+    for bad in (1, -3):
+        with pytest.raises(NavGridError, match="grid.rollout_regime_pings: must be 0 .* or >= 2"):
+            check_grid(dict(grid, kind="navigation", rollout_regime_pings=bad))
     with pytest.raises(NavGridError, match="grid.rollout_regime_pings: 500 pings .* leave no room"):
         calibrate_sigmas(dict(grid, rollout_regime_pings=500), ["zero"], tmp_path / "long")
