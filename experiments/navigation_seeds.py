@@ -164,6 +164,30 @@ def outage_table(rows) -> list[str]:
         by_grade = [str(sum(c[1] == g for c in worse)) for g in grades]
         by_length = [str(sum(c[2] == L for c in worse)) for L in lengths]
         lines.append(f"| {e} | " + " | ".join(by_grade + by_length) + " |")
+    return lines + ["", *ratio_table(cell, cells)]
+
+
+def ratio_table(cell: dict, cells: list) -> list[str]:
+    """The bridge's end error over INS alone's per IMU grade and outage length, each a ratio of sums over
+    the maneuvers of the cells' means over seeds (the MEMS 120 s column of the table above, for every
+    grade and length)."""
+    cols = sorted({c[1:] for c in cells})
+    ests = list(dict.fromkeys(k[4] for k in cell if k[3] == "bridge"))
+
+    def total(grade, L, mode, e):
+        return sum(_mean(cell[c + (mode, e)], "pos_error_end_m") for c in cells if c[1:] == (grade, L))
+
+    lines = [
+        "The bridge's end error against INS alone's (× INS alone: sums over the maneuvers) by IMU grade and "
+        "outage length:",
+        "",
+        "| bridge / estimator | " + " | ".join(f"{g}, {L:g} s" for g, L in cols) + " |",
+        "| --- |" + " --- |" * len(cols),
+        "| INS alone [m] | " + " | ".join(f"{total(g, L, 'ins_only', 'none'):.2f}" for g, L in cols) + " |",
+    ]
+    for e in ests:
+        ratios = [total(g, L, "bridge", e) / total(g, L, "ins_only", "none") for g, L in cols]
+        lines.append(f"| {e} | " + " | ".join(f"{r:.3f}" for r in ratios) + " |")
     return lines
 
 

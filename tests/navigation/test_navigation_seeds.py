@@ -48,6 +48,9 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     # the zigzag cell is 5 m worse in both seeds: beyond noise
     assert "| bridge / hybrid | 1 of 2 | 1 | 1.50 | 5.00 | 0.70 |" in text
     assert "| bridge / estimator | consumer_mems | 120 s |" in text and "| hybrid | 1 | 1 |" in text
+    # per grade and length: INS alone 20 + 10 = 30 m, the bridge (6 + 15) / 30 = 0.700
+    assert "| bridge / estimator | consumer_mems, 120 s |" in text
+    assert "| INS alone [m] | 30.00 |" in text and "| hybrid | 0.700 |" in text
     assert "| straight | consumer_mems | 2.000 | -25.0% | -25.0% | -25.0% | -25.0% | 0.2000 | -50.0% |" in text
     assert "## DVL outages, default" in text and "## DVL outages, no_fallback" not in text  # no runs of it
     # NEES over the 4 runs of a (mode, estimator, grade, outage) cell against the bounds of a mean of 4 χ²(6):
