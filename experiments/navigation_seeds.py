@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from auvsim.stress.navigation_report import nees_table
 from experiments.navigation_grids import main as main_cli
 from experiments.navigation_grids import results, run_grids
 
@@ -191,41 +192,6 @@ def ratio_table(cell: dict, cells: list) -> list[str]:
     return lines
 
 
-def nees_table(rows) -> list[str]:
-    """Mean position-velocity NEES at the end (6 degrees of freedom) per mode / estimator, IMU grade and
-    outage length (0: normal operation) over every scenario and seed; * where it leaves the two-sided
-    95 % bounds of a mean of that many independent χ²(6) values."""
-    from auvsim.stress.navigation_report import nees_bounds
-
-    groups = collections.defaultdict(list)
-    for r in rows:
-        groups[(r["nav_mode"], r["estimator"], r["imu_grade"], r["outage_s"])].append(r["nees_end"])
-    cols = sorted({(k[2], k[3]) for k in groups})
-    lines = [
-        "| mode / estimator | " + " | ".join(f"{g}, {L:g} s" for g, L in cols) + " | outside the bounds |",
-        "| --- |" + " --- |" * (len(cols) + 1),
-    ]
-    for mode in ("ins_only", "dvl_aided", "bridge", "accel_update"):
-        for e in ["none", *_estimators(rows)]:
-            vals = [groups.get((mode, e, g, L)) for g, L in cols]
-            if not any(vals):
-                continue
-            cells, outside = [], 0
-            for v in vals:
-                if not v:
-                    cells.append("")
-                    continue
-                lo, hi = nees_bounds(len(v))
-                m = float(np.mean(v))
-                outside += not lo <= m <= hi
-                cells.append(f"{m:.1f}" + ("" if lo <= m <= hi else "*"))
-            lines.append(f"| {mode} / {e} | " + " | ".join(cells) + f" | {outside} of {sum(bool(v) for v in vals)} |")
-    n = sorted({len(v) for v in groups.values()})
-    lo, hi = nees_bounds(n[-1])
-    lines += ["", f"Runs per cell: {', '.join(map(str, n))}; the bounds for {n[-1]} runs: {lo:.2f}-{hi:.2f}."]
-    return lines
-
-
 def normal_table(rows) -> list[str]:
     cell = _cells(rows)
     ests = _estimators(rows)
@@ -355,7 +321,7 @@ def report(out: Path, write=None) -> str:
             "operation at the time its estimate holds; its rollout σ for the bridge and the accel update in an "
             "outage). Above the bounds: the filter claims more "
             "than it knows; below: less.\n",
-            *nees_table(rows),
+            *nees_table(rows, ["none", *_estimators(rows)]),
             "",
         ]
     return "\n".join(text)

@@ -76,6 +76,45 @@ def nees_bounds(n: int, dof: int = 6) -> tuple[float, float]:
     return float(chi2.ppf(0.025, dof * n) / n), float(chi2.ppf(0.975, dof * n) / n)
 
 
+def nees_table(rows, estimators=None) -> list[str]:
+    """Markdown lines: the mean position-velocity NEES at the end (6 degrees of freedom) per mode /
+    estimator (rows; `estimators` gives their order, default as the records name them) and per IMU
+    grade and outage length (columns; 0 s: normal operation) over the cell's runs, * where it leaves
+    the two-sided 95 % bounds of a mean of that many independent χ²(6) values; each row's cells
+    outside and the pseudo-measurements the gate refused in its runs. One cell holds one outage
+    length, so its runs are distinct scenarios (and seeds), never one scenario's several outages."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["nav_mode"], r["estimator"], r["imu_grade"], r["outage_s"]), []).append(r)
+    cols = sorted({(k[2], k[3]) for k in groups})
+    names = estimators or list(dict.fromkeys(["none", *(r["estimator"] for r in rows)]))
+    lines = [
+        "| mode / estimator | " + " | ".join(f"{g}, {L:g} s" for g, L in cols) + " | outside the bounds | refused |",
+        "| --- |" + " --- |" * (len(cols) + 2),
+    ]
+    for mode in ("ins_only", "dvl_aided", "bridge", "accel_update"):
+        for e in names:
+            cells = [groups.get((mode, e, g, L), []) for g, L in cols]
+            if not any(cells):
+                continue
+            text, outside = [], 0
+            for rs in cells:
+                if not rs:
+                    text.append("")
+                    continue
+                lo, hi = nees_bounds(len(rs))
+                m = float(np.mean([r["nees_end"] for r in rs]))
+                outside += not lo <= m <= hi
+                text.append(f"{m:.1f}" + ("" if lo <= m <= hi else "*"))
+            refused = sum(r.get("rejected", 0) for rs in cells for r in rs)
+            lines.append(
+                f"| {mode} / {e} | " + " | ".join(text) + f" | {outside} of {sum(map(bool, cells))} | {refused} |"
+            )
+    n = sorted({len(v) for v in groups.values()})
+    lo, hi = nees_bounds(n[-1])
+    return [*lines, "", f"Runs per cell: {', '.join(map(str, n))}; the bounds for {n[-1]} runs: {lo:.2f}-{hi:.2f}."]
+
+
 def _overrides(grid: dict) -> str:
     """The --set options that turn the packaged grid of the same name into this one ('' if none)."""
     from auvsim.stress.grid import packaged_grids, raw_grid
@@ -187,27 +226,11 @@ def report(
         lines.append("")
     lines += [
         "## Consistency\n",
-        "Position-velocity NEES at the end of each run (6 degrees of freedom), mean over the runs of each grade and "
-        "mode (estimators none and truth), with the two-sided 95 % bounds of that mean, and the pseudo-measurements "
-        "the gate refused:\n",
-        "| IMU grade | mode | runs | mean NEES | 95 % bounds | inside | refused |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "Position-velocity NEES at the end of each run (6 degrees of freedom), each estimator with its own stated "
+        "σ, mean over the scenarios of each IMU grade and outage length (0 s: normal operation); * outside the "
+        "two-sided 95 % bounds of that mean (above: the filter claims more than it knows; below: less):\n",
+        *nees_table(rows),
     ]
-    for grade in grades:
-        for mode in dict.fromkeys(r["nav_mode"] for r in rows):
-            rs = [
-                r
-                for r in rows
-                if r["imu_grade"] == grade and r["nav_mode"] == mode and r["estimator"] in ("none", "truth")
-            ]
-            if not rs:
-                continue
-            lo, hi = nees_bounds(len(rs))
-            mean = float(np.mean([r["nees_end"] for r in rs]))
-            lines.append(
-                f"| {grade} | {mode} | {len(rs)} | {mean:.2f} | {lo:.2f}–{hi:.2f} | "
-                f"{'yes' if lo <= mean <= hi else 'no'} | {sum(r['rejected'] for r in rs)} |"
-            )
     lines += ["", "![position error](position_error.png)", ""]
     return "\n".join(lines)
 

@@ -200,6 +200,14 @@ def test_navigation_grid_writes_records_and_a_figure(tmp_path):
     roll = data["rollout_sigma_mps"]
     assert set(roll) == {"zero", "ls4"} and all(v["starts"] > 0 and v["5"] > 0 for v in roll.values())
     assert f"| zero | {roll['zero']['5']:.3f} |" in (out / "report.md").read_text()
+    # the NEES per estimator and outage length (one scenario each here), normal operation at 0 s
+    text = (out / "report.md").read_text()
+    assert (
+        "| mode / estimator | tactical, 0 s | tactical, 5 s | tactical, 20 s | outside the bounds | refused |" in text
+    )
+    nees = {(r["nav_mode"], r["estimator"], r["outage_s"]): r["nees_end"] for r in rows}
+    assert f"| bridge / zero |  | {nees[('bridge', 'zero', 5.0)]:.1f}" in text
+    assert f"| accel_update / zero | {nees[('accel_update', 'zero', 0.0)]:.1f}" in text
     bad = tmp_path / "bad.toml"
     bad.write_text(grid.read_text().replace("outages_s = [5.0, 20.0]", "outages_s = [50.0]"))
     assert auvsim(["stress", "--grid", str(bad), "--out", str(tmp_path / "o2")]) == 2

@@ -6,8 +6,9 @@ import json
 from experiments.navigation_seeds import beyond_noise, report
 
 
-def _row(seed_scenario, grade, L, mode, est, err, rmse=1.0, vel=0.1, nees=6.0):
+def _row(seed_scenario, grade, L, mode, est, err, rmse=1.0, vel=0.1, nees=6.0, rejected=0):
     return {
+        "rejected": rejected,
         "nees_end": nees,
         "scenario": seed_scenario,
         "imu_grade": grade,
@@ -26,7 +27,7 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     for s, ins, br in ((0, 10.0, 4.0), (1, 30.0, 8.0)):
         rows = [
             _row("straight/0", "consumer_mems", 120.0, "ins_only", "none", ins),
-            _row("straight/0", "consumer_mems", 120.0, "bridge", "hybrid", br, nees=30.0),
+            _row("straight/0", "consumer_mems", 120.0, "bridge", "hybrid", br, nees=30.0, rejected=1 + s),
             _row("zigzag/0", "consumer_mems", 120.0, "ins_only", "none", 10.0),
             _row("zigzag/0", "consumer_mems", 120.0, "bridge", "hybrid", 15.0),
             _row("straight/0", "consumer_mems", 0.0, "dvl_aided", "none", 0.0, rmse=2.0, vel=0.2),
@@ -55,10 +56,11 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     assert "## DVL outages, default" in text and "## DVL outages, no_fallback" not in text  # no runs of it
     # NEES over the 4 runs of a (mode, estimator, grade, outage) cell against the bounds of a mean of 4 χ²(6):
     # 3.10-9.84; the bridge's two cells: (30 + 6 + 30 + 6) / 4 = 18.0, outside; zero's absent
-    assert "| mode / estimator | consumer_mems, 0 s | consumer_mems, 120 s | outside the bounds |" in text
-    assert "| ins_only / none |  | 6.0 | 0 of 1 |" in text
-    assert "| bridge / hybrid |  | 18.0* | 1 of 1 |" in text
-    assert "| accel_update / hybrid | 6.0 |  | 0 of 1 |" in text
+    # and the pseudo-measurements the gate refused in the row's runs: 1 + 2 for the bridge
+    assert "| mode / estimator | consumer_mems, 0 s | consumer_mems, 120 s | outside the bounds | refused |" in text
+    assert "| ins_only / none |  | 6.0 | 0 of 1 | 0 |" in text
+    assert "| bridge / hybrid |  | 18.0* | 1 of 1 | 3 |" in text
+    assert "| accel_update / hybrid | 6.0 |  | 0 of 1 | 0 |" in text
     assert "Runs per cell: 2, 4; the bounds for 4 runs: 3.10-9.84." in text
 
 
