@@ -76,7 +76,7 @@ def measure(preset: str, batch: int, batches: int, duration: float, cpu: int) ->
     cfg = config(preset, batch, batches, duration)
     steps = batches * round(duration / cfg["dataset"]["dt_s"])
     totals: dict = {}
-    with pinned(cpu if hasattr(os, "sched_setaffinity") else None), tempfile.TemporaryDirectory() as d:
+    with pinned(cpu), tempfile.TemporaryDirectory() as d:  # pinned: a no-op where affinity is not settable
         datagen.generate(config(preset, batch, 1, 20.0), Path(d) / "w.h5", progress=False, writer="inline")
         raw_before = raw_mj_step(cfg, batch)  # vehicle-s per wall s
         undo = timed(totals)
