@@ -156,8 +156,13 @@ def report(
     ]
     if calibrated:
         sig = ", ".join(f"{k} {v:.4f}" for k, v in calibrated.items())
+        use = (
+            "its accel update's in an outage, and its bridge σ's growth per second"
+            if grid.get("rollout_sigma", True) is False
+            else "its accel update's in an outage, where the rollout's σ_a(τ) is not larger"
+        )
         lines.append(
-            f"Each estimator's σ (its accel update's in an outage, and its bridge σ's growth per second) is its "
+            f"Each estimator's σ ({use}) is its "
             f"vdot_b RMSE against the truth at the ping on a calibration set of the grid's vehicle and maneuvers, "
             f"another seed than the scenarios' [m/s²]: {sig}; truth 0.003.\n"
         )

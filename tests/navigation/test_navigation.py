@@ -196,6 +196,7 @@ def test_navigation_grid_writes_records_and_a_figure(tmp_path):
     assert {r["estimator_sigma_mps2"] for r in rows if r["estimator"] == "zero"} == {cal["zero"]}
     assert {r["estimator_sigma_mps2"] for r in rows if r["estimator"] == "truth"} == {0.003}
     assert f"zero {cal['zero']:.4f}" in (out / "report.md").read_text()
+    assert "where the rollout's σ_a(τ) is not larger" in (out / "report.md").read_text()  # not a σ growth
     # and its bridge sigma its rollout error (navigation/rollout.py), tabled in the report
     roll = data["rollout_sigma_mps"]
     assert set(roll) == {"zero", "ls4"} and all(v["starts"] > 0 and v["5"] > 0 for v in roll.values())
