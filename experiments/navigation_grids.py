@@ -3,7 +3,8 @@ OUT/sSEED/CONDITION/, the results those runs wrote, and the `run` / `report` com
 
 navigation_seeds, navigation_information and recursive_training each define their conditions (a
 folder name -> the grid overrides, `auvsim stress --set KEY=VALUE`) and their report; this module
-runs `auvsim stress --grid navigation` for them and reads the results back.
+runs `auvsim stress --grid navigation` for them and reads the results back, and gives the noise test
+their reports share (mean_se, BEYOND_SE).
 """
 
 from __future__ import annotations
@@ -11,6 +12,19 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+
+import numpy as np
+
+#: a mean change counts as beyond noise when it exceeds this many standard errors of its runs
+BEYOND_SE = 2.0
+
+
+def mean_se(d) -> tuple[float, float]:
+    """The mean of the values d and its standard error (sample standard deviation over √n; NaN for
+    fewer than two values, which no test of BEYOND_SE passes)."""
+    d = np.asarray(d, float)
+    se = d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else float("nan")
+    return float(d.mean()) if len(d) else float("nan"), float(se)
 
 
 def run_grids(out: Path, seeds, conditions: dict, names, overrides=(), estimators=()) -> None:

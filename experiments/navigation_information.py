@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.navigation_grids import BEYOND_SE, mean_se, results, run_grids
 from experiments.navigation_grids import main as main_cli
-from experiments.navigation_grids import results, run_grids
 
 #: condition folder -> (grid overrides, what it is)
 CONDITIONS = {
@@ -67,15 +67,11 @@ def table(runs: dict) -> list[str]:
     for (man, grade), c in sorted(cells.items()):
         parts = []
         for n in names:
-            d = np.asarray(c.get(n, []), float)
-            se = d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else float("nan")
-            parts.append(f"{d.mean():+.1f} ± {se:.1f} %" if len(d) else "")
+            d = c.get(n, [])
+            m, se = mean_se(d)
+            parts.append(f"{m:+.1f} ± {se:.1f} %" if len(d) else "")
         rows.append(f"| {man} | {grade} | {len(c['none'])} | {np.mean(c['none']):.3f} | " + " | ".join(parts) + " |")
     return rows
-
-
-#: a change counts as beyond noise when its mean exceeds this many standard errors
-BEYOND_SE = 2.0
 
 
 def _changes(runs: dict) -> dict:
@@ -108,13 +104,11 @@ def summary(out: Path) -> list[str]:
         for n in _names(runs):
             better, worse = [], []
             for key, cell in sorted(cells.items()):
-                d = np.asarray(cell.get(n, []), float)
-                if len(d) > 1:
-                    se = d.std(ddof=1) / np.sqrt(len(d))
-                    if d.mean() < -BEYOND_SE * se:
-                        better.append(f"{key[0]} {key[1]} {d.mean():+.1f} %")
-                    elif d.mean() > BEYOND_SE * se:
-                        worse.append(f"{key[0]} {key[1]} {d.mean():+.1f} %")
+                m, se = mean_se(cell.get(n, []))  # fewer than two runs: se NaN, neither
+                if m < -BEYOND_SE * se:
+                    better.append(f"{key[0]} {key[1]} {m:+.1f} %")
+                elif m > BEYOND_SE * se:
+                    worse.append(f"{key[0]} {key[1]} {m:+.1f} %")
             rows.append(
                 f"| {c} | {n} | {len(better)}: {', '.join(better) or '-'} | {len(worse)}: {', '.join(worse) or '-'} |"
             )

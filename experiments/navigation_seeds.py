@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from auvsim.stress.navigation_report import nees_table
+from experiments.navigation_grids import BEYOND_SE, mean_se, results, run_grids
 from experiments.navigation_grids import main as main_cli
-from experiments.navigation_grids import results, run_grids
 
 #: variant folder -> (the grid overrides, what it is)
 VARIANTS = {
@@ -101,11 +101,6 @@ def _mean(rs, key):
     return float(np.mean([r[key] for r in rs]))
 
 
-#: a cell is worse than INS alone beyond noise when its mean paired excess exceeds this many
-#: standard errors of the paired differences (same scenario, same seed)
-BEYOND_SE = 2.0
-
-
 def beyond_noise(mode_rows, ins_rows) -> bool:
     """Whether a cell's mode ends worse than INS alone by more than BEYOND_SE standard errors of the
     paired differences of pos_error_end_m (rows matched by seed and scenario; the same IMU and DVL data
@@ -115,7 +110,8 @@ def beyond_noise(mode_rows, ins_rows) -> bool:
     d = np.array([r["pos_error_end_m"] - ins[(r.get("seed"), r["scenario"])] for r in mode_rows])
     if len(d) < 2:
         return False
-    return bool(d.mean() > BEYOND_SE * d.std(ddof=1) / np.sqrt(len(d)))
+    m, se = mean_se(d)
+    return bool(m > BEYOND_SE * se)
 
 
 def outage_table(rows) -> list[str]:

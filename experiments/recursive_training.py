@@ -42,8 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.navigation_grids import BEYOND_SE, mean_se, results, run_grids
 from experiments.navigation_grids import main as main_cli
-from experiments.navigation_grids import results, run_grids
 
 #: the training set: the grid's vehicle and maneuvers, another seed than any grid's
 DATA = [
@@ -79,8 +79,6 @@ CONDITIONS = {
     ),
 }
 ESTIMATORS = ("truth", "zero", "ls4", "onestep", "recursive", "recursive_pos", "recursive_120")
-#: a bridge is worse than INS alone beyond noise when its mean paired difference exceeds this many SE
-BEYOND_SE = 2.0
 
 
 def train(out: Path) -> dict[str, Path]:
@@ -231,9 +229,8 @@ def table(runs: dict, outage_only: float | None = None) -> list[str]:
             if not len(pairs):
                 parts.append("")
                 continue
-            d = pairs[:, 0] - pairs[:, 1]
-            se = d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else float("inf")
-            star = " *" if d.mean() > BEYOND_SE * se else ""
+            m, se = mean_se(pairs[:, 0] - pairs[:, 1])
+            star = " *" if m > BEYOND_SE * se else ""
             parts.append(f"{pairs[:, 0].mean():.2f} ({pairs[:, 0].mean() / base:.2f} x){star}")
         col = f"{col:g}" if outage_only is None else col
         rows.append(f"| {grade} | {col} | {len(first)} | {base:.2f} | " + " | ".join(parts) + " |")
@@ -244,7 +241,7 @@ def nees_row(out: Path, condition: str) -> str | None:
     """A markdown row: of the (grade, outage, estimator) cells of one condition, pooled over its seeds,
     how many have a mean position-velocity NEES at the outage end (6 degrees of freedom) above and
     below its two-sided 95 % bounds (χ²(6n)/n at 2.5 and 97.5 %), the largest mean, and the cells above."""
-    from scipy.stats import chi2
+    from auvsim.stress.navigation_report import nees_bounds
 
     cells = collections.defaultdict(list)
     for _, data in results(out, condition):
@@ -256,7 +253,7 @@ def nees_row(out: Path, condition: str) -> str | None:
     above, below, worst = [], 0, 0.0
     for (grade, outage, est), v in sorted(cells.items()):
         n, m = len(v), float(np.mean(v))
-        lo, hi = chi2.ppf(0.025, 6 * n) / n, chi2.ppf(0.975, 6 * n) / n
+        lo, hi = nees_bounds(n)
         worst = max(worst, m)
         if m > hi:
             above.append(f"{grade} {outage:g} s {est} {m:.1f} (> {hi:.1f})")
