@@ -8,7 +8,9 @@ short warm-up run, with a wall-clock timer around each of the three phases of a 
 it (data.batches.run_batch: World.advance with the controller between its calls; the compiled
 stepping's own share, stepper.Advancer, also on its own), finishing it
 (RanBatch.finish: the DVL's pings, the IMU's and depth sensor's noise, the truth's derived fields)
-and storing it (store.write_trajectory: compression, checksums and HDF5). Raw `mj_step` of the same
+and storing it (store.write_trajectory: compression, checksums and HDF5), the compiled stepping
+also per batch, and after the generation the first batch's World stepped alone (no controller or
+sensor between its runs) for comparison. Raw `mj_step` of the same
 batched model with the forcing off (best of three, the same core) gives the floor. Prints each
 phase in µs per step of the batch, its share of the wall time and the ratio bound it sets (raw
 `mj_step` over that phase alone: what the end-to-end ratio could reach if everything else were
@@ -30,6 +32,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_generate import pinned, raw_mj_step  # noqa: E402
@@ -37,7 +41,10 @@ from report_generation import config  # noqa: E402
 
 from auvsim.data import batches, store  # noqa: E402
 from auvsim.data import generate as datagen  # noqa: E402
+from auvsim.data.config import build_config  # noqa: E402
 from auvsim.dynamics import stepper  # noqa: E402
+from auvsim.dynamics.truth import TruthRecorder  # noqa: E402
+from auvsim.sensors.common import NO_TAP  # noqa: E402
 
 #: (module or class, function, phase name); "advance" runs inside "simulate"
 PHASES = [
@@ -49,8 +56,9 @@ PHASES = [
 NESTED = ("advance",)
 
 
-def timed(totals: dict):
-    """Wrap each phase's function so that its wall time adds to totals[phase]; returns an undo."""
+def timed(totals: dict, by_batch: dict):
+    """Wrap each phase's function so that its wall time adds to totals[phase], the compiled
+    stepping's also to by_batch[its Advancer] (one per batch, in order); returns an undo."""
     saved = []
     for owner, name, phase in PHASES:
         f = getattr(owner, name)
@@ -61,7 +69,10 @@ def timed(totals: dict):
             try:
                 return _f(*a, **k)
             finally:
-                totals[_phase] = totals.get(_phase, 0.0) + time.perf_counter() - t0
+                dt = time.perf_counter() - t0
+                totals[_phase] = totals.get(_phase, 0.0) + dt
+                if _phase == "advance":
+                    by_batch[id(a[0])] = by_batch.get(id(a[0]), 0.0) + dt
 
         saved.append((owner, name, f))
         setattr(owner, name, g)
@@ -79,22 +90,55 @@ def measure(preset: str, batch: int, batches: int, duration: float, cpu: int) ->
     with pinned(cpu), tempfile.TemporaryDirectory() as d:  # pinned: a no-op where affinity is not settable
         datagen.generate(config(preset, batch, 1, 20.0), Path(d) / "w.h5", progress=False, writer="inline")
         raw_before = raw_mj_step(cfg, batch)  # vehicle-s per wall s
-        undo = timed(totals)
+        by_batch: dict = {}
+        undo = timed(totals, by_batch)
         try:
             t0 = time.perf_counter()
             datagen.generate(cfg, Path(d) / "p.h5", progress=False, writer="inline")
             wall = time.perf_counter() - t0
         finally:
             undo()
+        alone = advance_alone_s(cfg, steps // batches)
         raw_rate = max(raw_before, raw_mj_step(cfg, batch))
     us = {k: v / steps * 1e6 for k, v in totals.items()}
     us["other"] = wall / steps * 1e6 - sum(v for k, v in us.items() if k not in NESTED)
-    return {"raw": batch * cfg["dataset"]["dt_s"] / raw_rate * 1e6, "end_to_end": wall / steps * 1e6, **us}
+    per_batch = [v / (steps // batches) * 1e6 for v in by_batch.values()]
+    return {
+        "raw": batch * cfg["dataset"]["dt_s"] / raw_rate * 1e6,
+        "end_to_end": wall / steps * 1e6,
+        **us,
+        "advance_alone": alone / (steps // batches) * 1e6,
+        "advance_by_batch": per_batch,
+    }
+
+
+def advance_alone_s(cfg: dict, steps: int) -> float:
+    """Wall seconds of the compiled stepping alone, the best of three: the first batch's World
+    (data.batches.batch_world: its vehicles, currents, waves, seabed) at 1.5 m/s, its truth
+    recorded every step, in runs of the controller's length with no controller or sensor between
+    them: what World.advance costs inside generation if nothing around it slowed it."""
+    c = build_config(cfg)
+    specs = batches.plan(c)[: c.dataset.batch_size]
+    every = c.dataset.control_every
+    best = np.inf
+    for _ in range(3):
+        world = batches.batch_world(c, specs)
+        world.data.qvel[0::6] = 1.5
+        world.data.act[2::3] = world.data.ctrl[2::3] = 600.0  # propeller [rpm]
+        rec = TruthRecorder(steps + 1, world.n, 9.81)
+        rows, taps = np.arange(steps + 1, dtype=np.int64), np.full((1, steps + 1), -1, np.int64)
+        with world.stepping():
+            advance = world.advancer(rows, rec.rows(), taps, (NO_TAP,))
+            t0 = time.perf_counter()
+            for j in range(0, steps, every):
+                advance(j, min(j + every, steps))
+            best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def report(runs: list, args, command: str) -> str:
     """Markdown: every repeat's phases in µs per step and the ratio bound each sets alone."""
-    cols = ("raw", "end_to_end", *ORDER)
+    cols = ("raw", "end_to_end", *ORDER, "advance_alone")
     lines = [
         "# Where generation's time goes, one process on one core\n",
         f"Written by `{command}` ({platform.machine()}, {os.cpu_count()} cores, Python "
@@ -105,12 +149,28 @@ def report(runs: list, args, command: str) -> str:
         "around each call (benchmarks/batch_phases.py): `simulate` (data.batches.run_batch: World.advance and the "
         "controller between its calls), `advance` (the compiled stepping inside it, stepper.Advancer), `finish` "
         "(RanBatch.finish: DVL pings, IMU and depth noise, the truth's derived fields), `store` "
-        "(store.write_trajectory: compression, checksums, HDF5), `other` (the rest). µs per step of the batch:\n",
+        "(store.write_trajectory: compression, checksums, HDF5), `other` (the rest); `advance_alone`: the "
+        "compiled stepping of the first batch's World (data.batches.batch_world) in runs of the controller's "
+        "length with nothing between them, after the generation (best of three). µs per step of the batch:\n",
         "| repeat | " + " | ".join(cols) + " | ratio |",
         "| --- |" + " --- |" * (len(cols) + 1),
     ]
     for i, r in enumerate(runs, 1):
         lines.append(f"| {i} | " + " | ".join(f"{r[c]:.1f}" for c in cols) + f" | {r['raw'] / r['end_to_end']:.3f} |")
+    lines += [
+        "",
+        "The compiled stepping inside generation, batch by batch (µs per step; the first batch of each repeat "
+        "first), against `advance_alone`:",
+        "",
+        "| repeat | "
+        + " | ".join(f"batch {b + 1}" for b in range(len(runs[0]["advance_by_batch"])))
+        + " | advance_alone |",
+        "| --- |" + " --- |" * (len(runs[0]["advance_by_batch"]) + 1),
+    ]
+    for i, r in enumerate(runs, 1):
+        lines.append(
+            f"| {i} | " + " | ".join(f"{v:.1f}" for v in r["advance_by_batch"]) + f" | {r['advance_alone']:.1f} |"
+        )
     lines += [
         "",
         "The ratio each phase would allow if everything else took no time (raw `mj_step` over the phase; "
@@ -143,6 +203,11 @@ def main(argv=None) -> int:
             f"{args.batches} batches of {args.batch} x {args.duration:g} s ({args.preset}), in line on CPU {args.cpu}: "
             f"{r['end_to_end']:.1f} µs per step, raw mj_step {r['raw']:.1f} µs (ratio {r['raw'] / r['end_to_end']:.3f})"
         )
+        print(
+            "  the compiled stepping by batch "
+            + ", ".join(f"{v:.1f}" for v in r["advance_by_batch"])
+            + f" µs per step; alone {r['advance_alone']:.1f}"
+        )
         for k in ORDER:
             name = f"  of it {k}" if k in NESTED else k
             bound = f"{r['raw'] / r[k]:.2f}" if r[k] > 0 else "-"
@@ -153,7 +218,10 @@ def main(argv=None) -> int:
     if args.write:
         command = "python benchmarks/batch_phases.py " + " ".join(argv if argv is not None else sys.argv[1:])
         args.write.write_text(report(runs, args, command.strip()))
-    last = {f"{k}_us_per_step": round(v, 2) for k, v in runs[-1].items()}
+    last = {
+        f"{k}_us_per_step": [round(x, 2) for x in v] if isinstance(v, list) else round(v, 2)
+        for k, v in runs[-1].items()
+    }
     print(json.dumps({"preset": args.preset, "batch": args.batch, "cpu": args.cpu, "repeats": len(runs), **last}))
     return 0
 

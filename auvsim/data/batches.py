@@ -139,11 +139,16 @@ class RanBatch:
         return out
 
 
-def run_batch(cfg: DatasetConfig, specs: list[TrajectorySpec]) -> RanBatch:
-    """The simulation of a batch (simulate_batch without finishing it)."""
+def vehicle_seeds(specs: list[TrajectorySpec]) -> list[np.random.SeedSequence]:
+    """Each trajectory's vehicle stream (its current, waves and sensor noise)."""
+    return [_ss(s.seed_entropy, s.index, PLAN_STREAMS["vehicle"]) for s in specs]
+
+
+def batch_world(cfg: DatasetConfig, specs: list[TrajectorySpec]) -> World:
+    """The World a batch is simulated in: its vehicles, currents and waves, the dataset's seabed."""
     ds = cfg.dataset
-    seeds = [_ss(s.seed_entropy, s.index, PLAN_STREAMS["vehicle"]) for s in specs]
-    world = World(
+    seeds = vehicle_seeds(specs)
+    return World(
         ds.vehicle,
         n=len(specs),
         dt=ds.dt_s,
@@ -153,6 +158,13 @@ def run_batch(cfg: DatasetConfig, specs: list[TrajectorySpec]) -> RanBatch:
         waves=[s.waves for s in specs],
         wave_seed=seeds,
     )
+
+
+def run_batch(cfg: DatasetConfig, specs: list[TrajectorySpec]) -> RanBatch:
+    """The simulation of a batch (simulate_batch without finishing it)."""
+    ds = cfg.dataset
+    seeds = vehicle_seeds(specs)
+    world = batch_world(cfg, specs)
     missions = [s.mission for s in specs]
     dvl = DVL(cfg.dvl.config, seeds, per_vehicle=[s.dvl_errors for s in specs], latency_range_s=cfg.dvl.latency_range_s)
     imu = IMU(cfg.imu, seeds, gravity=world.vehicle.hydro["hydro_gravity"])
