@@ -9,7 +9,10 @@
 120 s with the DVL working, the filter started 0.2 m/s and 1 deg in heading off, 3 IMU grades x 3
 maneuvers x 2 vehicles) once per seed and per condition (CONDITIONS): the DVL's horizontal white
 noise at half, once and twice the presets' 0.02 m/s, the filter tuned to it; and the presets'
-noise with the filter's DVL σ stated three times too large (a conservatively tuned baseline). The
+noise with the filter's DVL σ stated three times too large (a conservatively tuned baseline); and
+the presets' noise with the filter started 2 deg tilted as well (a tilt leaks gravity into the
+horizontal acceleration, which an accel update measures directly: a test of faster convergence,
+also reported as each run's convergence time). The
 grid's one short outage is needed by its layout and not reported. `report` gives, per condition,
 INS/DVL's position RMSE and each estimator's accel update as a change against it: mean and
 standard error over the paired runs (same seed, scenario and IMU grade).
@@ -27,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from auvsim.stress.navigation import CONVERGED_MPS
 from experiments.navigation_grids import BEYOND_SE, mean_se, results, run_grids
 from experiments.navigation_grids import main as main_cli
 
@@ -36,6 +40,10 @@ CONDITIONS = {
     "noise_0.02": ([], "DVL noise 0.02 m/s (the presets'), the filter tuned to it"),
     "noise_0.04": (["dvl_noise_mps=0.04"], "DVL noise 0.04 m/s, the filter tuned to it"),
     "sigma_x3": (["dvl_sigma_scale=3"], "DVL noise 0.02 m/s, the filter's DVL σ stated 3 times that"),
+    "tilt_2": (
+        ["initial_tilt_error_deg=2"],
+        "DVL noise 0.02 m/s, the filter started 2 deg tilted about north and about east as well",
+    ),
 }
 #: normal operation only: a 5 s outage the grid needs, INS alone in it, trajectories cut at 130 s
 OVERRIDES = ["outages_s=[5.0]", "duration_s=130.0", 'modes=["ins_only"]']
@@ -136,6 +144,28 @@ def scaling(out: Path) -> list[str]:
     return rows
 
 
+def convergence(out: Path) -> list[str]:
+    """Markdown rows: per condition and IMU grade, the mean time until the velocity error stays below
+    stress.navigation.CONVERGED_MPS [s] over the runs, INS/DVL and each estimator's accel update."""
+    rows, names = [], None
+    for c in CONDITIONS:
+        per = collections.defaultdict(list)
+        for _, data in results(out, c):
+            for r in data["rows"]:
+                if r["outage_s"] == 0.0:
+                    per[(r["imu_grade"], r["estimator"])].append(r["convergence_s"])
+        if not per:
+            continue
+        names = names or ["none", *ESTIMATORS, *sorted({e for _, e in per} - {"none", *ESTIMATORS})]
+        for g in sorted({g for g, _ in per}):
+            cells = [f"{np.mean(per[(g, n)]):.1f}" if per.get((g, n)) else "-" for n in names]
+            rows.append(f"| {c} | {g} | " + " | ".join(cells) + " |")
+    if not rows:
+        return []
+    head = ["INS/DVL" if n == "none" else n for n in names]
+    return ["| condition | IMU grade | " + " | ".join(head) + " |", "| --- | --- |" + " --- |" * len(names), *rows]
+
+
 def report(out: Path, write=None) -> str:
     text = [
         "# What limits INS/DVL in normal operation, and what an accel update can add\n",
@@ -166,6 +196,14 @@ def report(out: Path, write=None) -> str:
             "| condition | estimator | better | worse |",
             "| --- | --- | --- | --- |",
             *rows,
+            "",
+        ]
+    conv = convergence(out)
+    if conv:
+        text += [
+            "## Convergence: the time until the velocity error stays below "
+            f"{CONVERGED_MPS:g} m/s [s], mean over maneuvers and runs\n",
+            *conv,
             "",
         ]
     for c, (_, title) in CONDITIONS.items():

@@ -15,7 +15,9 @@ tuned to the dataset's sensors) runs through a DVL outage of each length startin
   accel_update   the estimated acceleration as a filter measurement (in the outage with the
                  estimator's rollout σ_a(τ), counted as correlated)
 and, with `normal_operation`, over the first `outage_start_s` seconds without an outage, the
-filter started `initial_velocity_error_mps` and `initial_attitude_error_deg` off the truth:
+filter started `initial_velocity_error_mps` off the truth (split equally over the three axes),
+`initial_attitude_error_deg` off in heading and `initial_tilt_error_deg` (default 0) about the
+north and the east axis each, a tilt (initial_errors):
   dvl_aided      INS/DVL/depth (estimator "none")
   accel_update   plus the estimator's vdot_b from the last DVL velocities at every ping
 Pseudo-measurements pass the filter's consistency gate unless `innovation_gate = false`; the
@@ -99,6 +101,7 @@ GRID_KEYS = {
     "normal_operation",
     "initial_velocity_error_mps",
     "initial_attitude_error_deg",
+    "initial_tilt_error_deg",
     "innovation_gate",
     "accel_sigma_mps2",
     "heading_aid",
@@ -141,6 +144,7 @@ KINDS = {
     "normal_operation": "bool",
     "initial_velocity_error_mps": "number",
     "initial_attitude_error_deg": "number",
+    "initial_tilt_error_deg": "number",
     "innovation_gate": "bool",
     "accel_sigma_mps2": "table",
     "heading_aid": "bool",
@@ -196,6 +200,9 @@ def check_grid(grid: dict) -> dict:
     for key, hi in (("dvl_noise_mps", 1.0), ("dvl_sigma_scale", 100.0)):
         if key in grid and not 0 < grid[key] <= hi:
             raise NavGridError(f"grid.{key}: must be > 0 and <= {hi:g}, got {grid[key]}")
+    for key in ("initial_attitude_error_deg", "initial_tilt_error_deg"):
+        if key in grid and not abs(grid[key]) <= 30:
+            raise NavGridError(f"grid.{key}: must be within ±30 deg (a small-angle error state), got {grid[key]}")
     if not grid.get("heading_rate_hz", 1.0) > 0:
         raise NavGridError(f"grid.heading_rate_hz: must be > 0, got {grid['heading_rate_hz']}")
     dur, start = float(grid["duration_s"]), float(grid["outage_start_s"])
@@ -205,6 +212,17 @@ def check_grid(grid: dict) -> dict:
                 f"grid.outages_s: an outage of {L} s starting at {start:g} s does not fit in duration_s = {dur:g}"
             )
     return grid
+
+
+def initial_errors(grid: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The normal-operation filter's start errors: velocity [3] (m/s, NED; initial_velocity_error_mps
+    split equally over the axes) and attitude [3] (rad, a rotation vector in NED: initial_tilt_error_deg
+    about north and about east, a tilt, and initial_attitude_error_deg about down, in heading)."""
+    tilt = np.deg2rad(float(grid.get("initial_tilt_error_deg", 0.0)))
+    return (
+        np.full(3, float(grid.get("initial_velocity_error_mps", 0.2)) / np.sqrt(3)),
+        np.array([tilt, tilt, np.deg2rad(float(grid.get("initial_attitude_error_deg", 1.0)))]),
+    )
 
 
 def heading_sigma_deg(grid: dict, grade: str) -> float | None:
@@ -395,10 +413,7 @@ def run_scenario(args) -> list[dict]:
     cases = [(float(L), modes) for L in grid["outages_s"]]
     if grid.get("normal_operation", True):
         cases.append((0.0, ["dvl_aided", "accel_update"]))
-    err0 = (
-        np.full(3, float(grid.get("initial_velocity_error_mps", 0.2)) / np.sqrt(3)),
-        np.deg2rad(float(grid.get("initial_attitude_error_deg", 1.0))) * np.array([0.0, 0.0, 1.0]),
-    )
+    err0 = initial_errors(grid)
     sigma_deg = heading_sigma_deg(grid, grade)
     heading = None
     if sigma_deg is not None:  # its own stream per scenario and grade

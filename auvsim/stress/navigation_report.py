@@ -15,6 +15,13 @@ import numpy as np
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 
 
+def start_errors(grid: dict) -> str:
+    """The normal-operation filter's start errors in words (stress.navigation.initial_errors)."""
+    tilt = grid.get("initial_tilt_error_deg", 0.0)
+    words = f"{grid.get('initial_velocity_error_mps', 0.2):g} m/s and {grid.get('initial_attitude_error_deg', 1.0):g} deg in heading"
+    return words if not tilt else words.replace(" and ", ", ") + f" and {tilt:g} deg in tilt about north and about east"
+
+
 def _method(r: dict) -> str:
     return f"{r['nav_mode']} / {r['estimator']}"
 
@@ -214,8 +221,7 @@ def report(
             lines += [
                 "",
                 f"## {grade}: normal operation (0 to {grid['outage_start_s']:g} s, the filter started "
-                f"{grid.get('initial_velocity_error_mps', 0.2):g} m/s and {grid.get('initial_attitude_error_deg', 1.0):g} deg "
-                "in heading off)\n",
+                f"{start_errors(grid)} off)\n",
                 "| mode / estimator | horizontal position RMSE [m] | against dvl_aided | velocity RMSE [m/s] | "
                 "converged after [s] (mean) |",
                 "| --- | --- | --- | --- | --- |",

@@ -443,6 +443,37 @@ def test_a_heading_reference_bounds_the_heading_error_of_a_straight_run(tmp_path
         run_filter(d, nc, mode="dvl_aided", heading=(heading[0], heading[1][:-1], heading[2]))
 
 
+def test_a_tilt_at_the_start_is_observed_through_gravity_and_removed(tmp_path):
+    """initial_tilt_error_deg: the normal-operation filter starts tilted that far about north and
+    east (stress.navigation.initial_errors), its P0 covering it. A 2 deg tilt leaks g sin 2 deg =
+    0.34 m/s² into the horizontal acceleration; with the DVL the filter observes it (its roll and
+    pitch σ fall below 0.1 deg within 60 s, where the start's is 2 deg) and the velocity error of
+    the last 20 s stays below 0.03 m/s, where the INS alone would be off by metres per second."""
+    from auvsim.stress.navigation import NavGridError, check_grid, initial_errors
+    from auvsim.stress.navigation_report import start_errors
+
+    grid = {"outage_start_s": 50.0, "outages_s": [5.0], "duration_s": 100.0, "initial_tilt_error_deg": 2.0}
+    dv, dth = initial_errors(grid)
+    assert np.allclose(dth, np.deg2rad([2.0, 2.0, 1.0])) and np.linalg.norm(dv) == pytest.approx(0.2)
+    assert np.allclose(initial_errors({})[1], np.deg2rad([0.0, 0.0, 1.0]))  # unset: heading only, as before
+    assert start_errors(grid) == "0.2 m/s, 1 deg in heading and 2 deg in tilt about north and about east"
+    assert start_errors({}) == "0.2 m/s and 1 deg in heading"
+    for bad in (45.0, float("nan")):
+        with pytest.raises(NavGridError, match="grid.initial_tilt_error_deg: (must be within|expected a finite)"):
+            check_grid(dict(grid, kind="navigation", initial_tilt_error_deg=bad))
+    p = _generate(tmp_path / "t.h5", 1, 60.0, imu="tactical", maneuvers=["straight"])
+    with open_dataset(p) as ds:
+        nc, d = nav_config(ds.settings), ds.load("000000")
+    tr = d["truth"]
+    r = run_filter(d, nc, mode="dvl_aided", initial_error=(np.zeros(3), dth))
+    assert np.sqrt(r["P_diag"][0, 6:8]).min() > np.deg2rad(1.9)
+    assert np.sqrt(r["P_diag"][-1, 6:8]).max() < np.deg2rad(0.1)  # measured: 0.03 and 0.06 deg
+    k = np.minimum(np.searchsorted(tr["time_s"], r["time_s"]), len(tr["time_s"]) - 1)
+    late = r["time_s"] > r["time_s"][-1] - 20.0
+    err = np.linalg.norm(r["vel_ned_mps"][late] - _v_ned(tr)[k[late]], axis=1)
+    assert err.max() < 0.03, err.max()  # measured: 0.022 m/s (2.4 with the tilt's corrections dropped)
+
+
 def test_correlated_bridge_velocities_are_not_counted_as_independent(tmp_path):
     """A bridge from a biased estimator (0.02 m/s² along x on a straight run, where vdot_b is about 0):
     its bridged velocities share one growing error. Counted as independent (each ping a new

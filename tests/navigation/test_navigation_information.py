@@ -6,19 +6,20 @@ import json
 from experiments.navigation_information import report
 
 
-def _row(scenario, est, rmse, mode="accel_update", outage=0.0):
+def _row(scenario, est, rmse, mode="accel_update", outage=0.0, conv=None):
     return {"scenario": scenario, "imu_grade": "tactical", "estimator": est, "nav_mode": mode,
-            "outage_s": outage, "pos_rmse_m": rmse}  # fmt: skip
+            "outage_s": outage, "pos_rmse_m": rmse, "convergence_s": conv}  # fmt: skip
 
 
 def test_the_report_pairs_each_run_with_its_own_ins_dvl_run(tmp_path):
     # two seeds, one zigzag each: INS/DVL 1.0 and 2.0 m; ls4 1.1 and 1.8 (+10 %, -10 %): mean 0, SE 10;
     # truth 0.5 and 1.0 (-50 % both); the outage row (99 m) is not read, or ls4's mean would move
+    # convergence: INS/DVL 20 and 30 s, ls4 10 and 20 s, truth 5 s twice (means 25, 15, 5)
     for s, base, ls, tr in ((0, 1.0, 1.1, 0.5), (1, 2.0, 1.8, 1.0)):
         rows = [
-            _row("zigzag/0", "none", base, "dvl_aided"),
-            _row("zigzag/0", "ls4", ls),
-            _row("zigzag/0", "truth", tr),
+            _row("zigzag/0", "none", base, "dvl_aided", conv=20.0 + 10 * s),
+            _row("zigzag/0", "ls4", ls, conv=10.0 + 10 * s),
+            _row("zigzag/0", "truth", tr, conv=5.0),
             _row("zigzag/0", "ls4", 99.0, outage=5.0),
         ]
         d = tmp_path / f"s{s}" / "noise_0.02"
@@ -34,3 +35,5 @@ def test_the_report_pairs_each_run_with_its_own_ins_dvl_run(tmp_path):
     assert "| noise_0.02 | truth | 1: zigzag tactical -50.0 % | 0: - |" in text  # beyond 2 SE
     assert "| noise_0.02 | ls4 | 0: - | 0: - |" in text  # +10 and -10 %: within noise
     assert "noise_0.04" not in text and "0.04 m/s" not in text  # conditions not run are left out
+    assert "| condition | IMU grade | INS/DVL | truth | zero | ls4 |" in text
+    assert "| noise_0.02 | tactical | 25.0 | 5.0 | - | 15.0 |" in text
