@@ -40,19 +40,27 @@ def chunk_shape(shape: tuple, itemsize: int) -> tuple:
 @numba.njit(cache=True, nogil=True)
 def fletcher32(data) -> int:
     """HDF5's Fletcher-32 checksum (H5_checksum_fletcher32) of a uint8 array: 16-bit big-endian
-    words summed in blocks of 360 with 32-bit unsigned arithmetic."""
+    words summed in blocks of 360 with 32-bit unsigned arithmetic. Each block's two sums in closed
+    form (s1 += Σ w_k, s2 += t·s1 + Σ (t − k) w_k over its t words, in 64 bits, then taken mod 2³²
+    as the 32-bit sums wrap): two reductions the compiler vectorises, where the running sum
+    s2 += s1 word by word could not be."""
     n = data.size // 2
-    s1 = 0
-    s2 = 0
+    s1 = np.int64(0)
+    s2 = np.int64(0)
     i = 0
     mask = 0xFFFFFFFF
     while n > 0:
         t = 360 if n > 360 else n
         n -= t
-        for _ in range(t):
-            s1 = (s1 + ((np.int64(data[i]) << 8) | np.int64(data[i + 1]))) & mask
-            s2 = (s2 + s1) & mask
-            i += 2
+        a = np.int64(0)
+        b = np.int64(0)
+        for k in range(t):  # b <= 360 * 361 / 2 * 0xFFFF < 2**33: no 64-bit overflow
+            w = (np.int64(data[i + 2 * k]) << 8) | np.int64(data[i + 2 * k + 1])
+            a += w
+            b += (t - k) * w
+        s2 = (s2 + t * s1 + b) & mask
+        s1 = (s1 + a) & mask
+        i += 2 * t
         s1 = (s1 & 0xFFFF) + (s1 >> 16)
         s2 = (s2 & 0xFFFF) + (s2 >> 16)
     if data.size % 2:

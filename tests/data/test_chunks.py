@@ -17,7 +17,7 @@ def _hdf5_chunk(tmp_path, data, **filters):
         return d.id.read_direct_chunk((0,) * data.ndim)[1]
 
 
-@pytest.mark.parametrize("nbytes", [1, 2, 3, 719, 720, 721, 5001])
+@pytest.mark.parametrize("nbytes", [1, 2, 3, 719, 720, 721, 5001, 262145])
 @pytest.mark.parametrize("fill", ["random", "ones"])
 def test_fletcher32_equals_hdf5s(tmp_path, nbytes, fill):
     """Odd lengths, block edges (360 words) and all-0xff bytes (32-bit wrap-around) included."""
