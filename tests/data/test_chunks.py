@@ -84,10 +84,15 @@ def test_write_gzip_refuses_what_it_cannot_chunk(tmp_path):
                 chunks.write_chunks(d, wrong)
 
 
-@pytest.mark.parametrize("layout", ["contiguous", "a column of a batch", "one value per row", "an edge chunk"])
+LAYOUTS = ["contiguous", "a column of a batch", "one value per row", "an edge chunk", "an edge chunk of a column"]
+LAYOUTS += ["int64 column", "bytes", "big-endian"]
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
 def test_chunks_of_any_layout_encode_byte_for_byte_as_hdf5(tmp_path, layout):
     """encode_chunks of a contiguous array, of a strided slice like a trajectory's v[:, i] of a batch's
-    [K, N, 3] or [K, N], and of a padded edge chunk: the stored chunks are HDF5's own, byte for byte
+    [K, N, 3] or [K, N], of padded edge chunks, of 8-byte integers, of bytes and of big-endian
+    floats: the stored chunks are HDF5's own, byte for byte
     (zlib level 4: HDF5 deflates the same way)."""
     rng = np.random.default_rng(7)
     batch = rng.normal(size=(600, 5, 3)).cumsum(axis=0)
@@ -96,8 +101,12 @@ def test_chunks_of_any_layout_encode_byte_for_byte_as_hdf5(tmp_path, layout):
         "a column of a batch": batch[:, 1],
         "one value per row": batch[:, 2, 1],
         "an edge chunk": rng.normal(size=(601, 2)).astype(np.float32),
+        "an edge chunk of a column": batch[:, 3],
+        "int64 column": rng.integers(-(2**62), 2**62, (600, 5, 2))[:, 4],
+        "bytes": rng.integers(0, 256, (600, 4)).astype(np.uint8),
+        "big-endian": batch[:, 0].astype(">f8"),
     }[layout]
-    shape = (256,) + data.shape[1:] if layout == "an edge chunk" else data.shape
+    shape = (256,) + data.shape[1:] if layout.startswith("an edge chunk") else data.shape
     with h5py.File(tmp_path / "ref.h5", "w") as f:
         d = f.create_dataset(
             "x", data=data, chunks=shape, compression="gzip", compression_opts=4, shuffle=True, fletcher32=True
