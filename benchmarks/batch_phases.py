@@ -99,12 +99,14 @@ def measure(preset: str, batch: int, batches: int, duration: float, cpu: int) ->
         finally:
             undo()
         alone = advance_alone_s(cfg, steps // batches)
-        raw_rate = max(raw_before, raw_mj_step(cfg, batch))
+        raw_after = raw_mj_step(cfg, batch)
+        raw_rate = max(raw_before, raw_after)
     us = {k: v / steps * 1e6 for k, v in totals.items()}
     us["other"] = wall / steps * 1e6 - sum(v for k, v in us.items() if k not in NESTED)
     per_batch = [v / (steps // batches) * 1e6 for v in by_batch.values()]
     return {
         "raw": batch * cfg["dataset"]["dt_s"] / raw_rate * 1e6,
+        "raw_drift": raw_before / raw_after - 1,  # > 0: the machine was faster before the generation
         "end_to_end": wall / steps * 1e6,
         **us,
         "advance_alone": alone / (steps // batches) * 1e6,
@@ -145,18 +147,24 @@ def report(runs: list, args, command: str) -> str:
         f"{platform.python_version()}); every number below is from that one run. {args.batches} batches of "
         f"{args.batch} vehicles x {args.duration:g} s (`{args.preset}` preset) generated in line (no writer "
         f"beside the simulation) on CPU {args.cpu}, {len(runs)} repeats, each with raw `mj_step` of the same "
-        "batched model (forcing off) measured before and after it, the faster kept. Phases, timed by a wall clock "
+        "batched model (forcing off) measured before and after it, the faster kept (`raw drift`: the rate before "
+        "over the rate after, less one; far from 0, the machine's speed changed during the repeat and its ratio "
+        "mixes two speeds). Phases, timed by a wall clock "
         "around each call (benchmarks/batch_phases.py): `simulate` (data.batches.run_batch: World.advance and the "
         "controller between its calls), `advance` (the compiled stepping inside it, stepper.Advancer), `finish` "
         "(RanBatch.finish: DVL pings, IMU and depth noise, the truth's derived fields), `store` "
         "(store.write_trajectory: compression, checksums, HDF5), `other` (the rest); `advance_alone`: the "
         "compiled stepping of the first batch's World (data.batches.batch_world) in runs of the controller's "
         "length with nothing between them, after the generation (best of three). µs per step of the batch:\n",
-        "| repeat | " + " | ".join(cols) + " | ratio |",
-        "| --- |" + " --- |" * (len(cols) + 1),
+        "| repeat | " + " | ".join(cols) + " | raw drift | ratio |",
+        "| --- |" + " --- |" * (len(cols) + 2),
     ]
     for i, r in enumerate(runs, 1):
-        lines.append(f"| {i} | " + " | ".join(f"{r[c]:.1f}" for c in cols) + f" | {r['raw'] / r['end_to_end']:.3f} |")
+        lines.append(
+            f"| {i} | "
+            + " | ".join(f"{r[c]:.1f}" for c in cols)
+            + f" | {100 * r['raw_drift']:+.0f} % | {r['raw'] / r['end_to_end']:.3f} |"
+        )
     lines += [
         "",
         "The compiled stepping inside generation, batch by batch (µs per step; the first batch of each repeat "
@@ -219,7 +227,7 @@ def main(argv=None) -> int:
         command = "python benchmarks/batch_phases.py " + " ".join(argv if argv is not None else sys.argv[1:])
         args.write.write_text(report(runs, args, command.strip()))
     last = {
-        f"{k}_us_per_step": [round(x, 2) for x in v] if isinstance(v, list) else round(v, 2)
+        k if k == "raw_drift" else f"{k}_us_per_step": [round(x, 2) for x in v] if isinstance(v, list) else round(v, 3)
         for k, v in runs[-1].items()
     }
     print(json.dumps({"preset": args.preset, "batch": args.batch, "cpu": args.cpu, "repeats": len(runs), **last}))

@@ -7,7 +7,9 @@ Prints, measured in this run: the end-to-end generation rate (simulated
 vehicle-seconds per wall second: dynamics, autopilots, guidance, waves,
 sensors, ground truth, HDF5 writing) over `--batches` batches of `--batch`
 vehicles, the raw mj_step rate of the same batched MuJoCo model with the
-forcing off (best of three, same units, same integrator), their ratio, the ratio per core
+forcing off (best of three, same units, same integrator; measured before and after the
+generation, the faster kept, and `raw_drift` the rate before over after less one: far from 0, the
+machine's speed changed during the run), their ratio, the ratio per core
 (`ratio_per_core`: end to end over the sum of raw mj_step measured on each core the run keeps busy:
 one per worker, plus the writer's where a thread or forked child writes beside the simulation), the
 HDF5 bytes per trajectory (scaled to the preset's duration) and the peak
@@ -135,8 +137,10 @@ def main(argv=None):
     if args.cpu is not None and (args.workers > 1 or writer != "inline"):
         ap.error("--cpu pins one thread of work: use it with --workers 1 --writer inline")
     with pinned(args.cpu):
+        raw_before = raw_mj_step(cfg, args.batch)
         gen_rate, summary = end_to_end(cfg, args.workers, writer)
-        raw_rate = raw_mj_step(cfg, args.batch)
+        raw_after = raw_mj_step(cfg, args.batch)
+    raw_rate = max(raw_before, raw_after)  # the faster: a ratio that errs low
     used = cores_used(args.workers, writer or datagen.default_writer(args.batches), args.cpu)
     raw_per_core = {c: raw_rate if args.cpu is not None else raw_on(cfg, args.batch, c) for c in used}
     ratio_per_core = gen_rate / sum(raw_per_core.values())
@@ -149,7 +153,10 @@ def main(argv=None):
         f"float32 {ds['float32']}, truth {ds['truth_rate_hz']:g} Hz"
     )
     print(f"end-to-end generation: {gen_rate:10,.0f} simulated vehicle-s per wall s (incl. HDF5 writing)")
-    print(f"raw mj_step, same model: {raw_rate:10,.0f} simulated vehicle-s per wall s (forcing off, one process)")
+    print(
+        f"raw mj_step, same model: {raw_rate:10,.0f} simulated vehicle-s per wall s (forcing off, one process; "
+        f"the faster of {raw_before:,.0f} before and {raw_after:,.0f} after the generation)"
+    )
     print(f"ratio generation / raw:  {gen_rate / raw_rate / args.workers:10.3f} (per worker)")
     print(
         f"ratio per core:          {ratio_per_core:10.3f} (over the sum of raw mj_step on the {len(used)} core(s) "
@@ -168,6 +175,7 @@ def main(argv=None):
         "float32": ds["float32"],
         "end_to_end_vehicle_s_per_s": round(gen_rate, 1),
         "raw_mj_step_vehicle_s_per_s": round(raw_rate, 1),
+        "raw_drift": round(raw_before / raw_after - 1, 4),
         "ratio": round(gen_rate / raw_rate / args.workers, 4),
         "cores": len(used),
         "raw_mj_step_per_core": {str(c): round(r, 1) for c, r in raw_per_core.items()},
