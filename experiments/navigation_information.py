@@ -19,7 +19,9 @@ standard error over the paired runs (same seed, scenario and IMU grade).
 
 The question it answers: if INS/DVL's position error is set by the DVL's own noise, an
 acceleration computed from those DVL velocities carries no information the filter lacks, while an
-independent one (the true acceleration) does.
+independent one (the true acceleration) does. `run` also writes each maneuver's turn rate and each
+IMU grade's sample noise (write_information_inputs), from which the report predicts the most any
+accel update of a given σ can change position RMSE (predicted_change) beside what it measured.
 """
 
 from __future__ import annotations
@@ -52,6 +54,56 @@ ESTIMATORS = ("truth", "zero", "ls4")
 
 def run(out: Path, seeds, conditions=tuple(CONDITIONS), estimators=()) -> None:
     run_grids(out, seeds, CONDITIONS, conditions, OVERRIDES, estimators)
+    write_information_inputs(out)
+
+
+#: what predicted_change needs beside the records, written by `run` (write_information_inputs)
+INPUTS = "information_inputs.json"
+
+
+def write_information_inputs(out: Path, vehicles: int = 2) -> dict:
+    """OUT/information_inputs.json: each maneuver's RMS angular rate |ω| and speed over the normal
+    operation (the grid's preset, seed 0, `vehicles` trajectories of the grid's first 120 s) and each
+    IMU grade's white noise per sample as the filter states it (navigation.tuning.nav_config): what
+    predicted_change needs."""
+    import json
+    import tempfile
+
+    from auvsim.data.config import build_config, load_preset
+    from auvsim.data.reader import open_dataset
+    from auvsim.navigation.tuning import nav_config
+    from auvsim.stress.grid import raw_grid
+    from auvsim.stress.navigation import _dataset, check_grid, imu_grades
+
+    grid = check_grid(raw_grid("navigation"))
+    start = float(grid["outage_start_s"])
+    rates, speeds, imu = {}, {}, {}
+    with tempfile.TemporaryDirectory() as d:
+        for m in grid["maneuvers"]:
+            p = _dataset(grid, [m], "tactical", Path(d) / f"{m}.h5", vehicles, start, 0)
+            with open_dataset(p) as ds:
+                w = np.concatenate([ds.load(t)["truth"]["w_b_radps"] for t in ds.trajectories()])
+                v = np.concatenate([ds.load(t)["truth"]["v_b_mps"] for t in ds.trajectories()])
+            rates[m] = float(np.sqrt(np.mean(np.sum(w**2, axis=1))))
+            speeds[m] = float(np.sqrt(np.mean(np.sum(v**2, axis=1))))
+    for g in imu_grades(grid):
+        raw = load_preset(grid.get("preset", "quick"))
+        raw["imu"] = {"preset": g}
+        nc = nav_config(build_config(raw))
+        imu[g] = {"accel_noise_mps2": nc.accel_noise, "gyro_noise_radps": nc.gyro_noise}
+    inputs = {"turn_rate_rms_radps": rates, "speed_rms_mps": speeds, "imu_sample_sigma": imu}
+    (out / INPUTS).write_text(json.dumps(inputs, indent=1))
+    return inputs
+
+
+def predicted_change(turn_rate: float, sigma_v: float, sigma_a: float) -> float:
+    """The change of position RMSE [%] an accel update of total σ sigma_a [m/s²] would bring, were
+    the error the DVL's white velocity noise sigma_v [m/s per horizontal axis] integrated and the
+    update's errors independent of it: its information on the horizontal velocity enters through
+    the term ω × v_b of vdot_b = f_b + C_bnᵀ g − ω × v_b, so per ping it measures v_b with σ
+    sigma_a / |ω| beside the DVL's sigma_v, and the velocity error's σ falls by
+    1 / sqrt(1 + (|ω| sigma_v / sigma_a)²). A straight run (ω = 0) gains nothing."""
+    return 100.0 * (1.0 / np.sqrt(1.0 + (turn_rate * sigma_v / sigma_a) ** 2) - 1.0)
 
 
 def _runs(out: Path, condition: str) -> tuple[dict, list]:
@@ -166,6 +218,61 @@ def convergence(out: Path) -> list[str]:
     return ["| condition | IMU grade | " + " | ".join(head) + " |", "| --- | --- |" + " --- |" * len(names), *rows]
 
 
+#: the DVL's horizontal white noise [m/s] of the conditions predicted_table compares
+NOISE = {"noise_0.01": 0.01, "noise_0.02": 0.02, "noise_0.04": 0.04}
+
+
+def _sigmas(out: Path, condition: str) -> dict:
+    """{(maneuver, grade, estimator): mean σ of its accel update in normal operation [m/s²]}."""
+    per = collections.defaultdict(list)
+    for _, data in results(out, condition):
+        for r in data["rows"]:
+            if r["outage_s"] == 0.0 and r.get("estimator_sigma_mps2") is not None:
+                per[(r["scenario"].split("/")[0], r["imu_grade"], r["estimator"])].append(r["estimator_sigma_mps2"])
+    return {k: float(np.mean(v)) for k, v in per.items()}
+
+
+def predicted_table(out: Path) -> list[str]:
+    """Markdown rows: per DVL-noise condition, maneuver and IMU grade, predicted_change with each
+    estimator's own σ (with the IMU sample's noise the update adds: accelerometer, gyro times the
+    speed; NavConfig's figures) beside its measured change (mean ± standard error)."""
+    import json
+
+    path = out / INPUTS
+    if not path.is_file():
+        return []
+    inputs = json.loads(path.read_text())
+    names = None
+    rows = []
+    for c, sigma_v in NOISE.items():
+        runs, _ = _runs(out, c)
+        if not runs:
+            continue
+        names = names or _names(runs)
+        cells, sig = _changes(runs), _sigmas(out, c)
+        for (man, grade), cell in sorted(cells.items()):
+            w, v = inputs["turn_rate_rms_radps"][man], inputs["speed_rms_mps"][man]
+            imu = inputs["imu_sample_sigma"][grade]
+            parts = []
+            for n in names:
+                if (man, grade, n) not in sig or not cell.get(n):
+                    parts.append("")
+                    continue
+                total = np.sqrt(
+                    sig[(man, grade, n)] ** 2 + imu["accel_noise_mps2"] ** 2 + (imu["gyro_noise_radps"] * v) ** 2
+                )
+                m, se = mean_se(cell[n])
+                parts.append(f"{predicted_change(w, sigma_v, total):+.1f} % / {m:+.1f} ± {se:.1f} %")
+            rows.append(f"| {c} | {man} | {grade} | {w:.3f} | " + " | ".join(parts) + " |")
+    if not rows:
+        return []
+    return [
+        "| condition | maneuver | IMU grade | RMS turn rate [rad/s] | " + " | ".join(names) + " |",
+        "| --- | --- | --- | --- | " + " | ".join("---" for _ in names) + " |",
+        *rows,
+    ]
+
+
 def report(out: Path, write=None) -> str:
     text = [
         "# What limits INS/DVL in normal operation, and what an accel update can add\n",
@@ -196,6 +303,20 @@ def report(out: Path, write=None) -> str:
             "| condition | estimator | better | worse |",
             "| --- | --- | --- | --- |",
             *rows,
+            "",
+        ]
+    pred = predicted_table(out)
+    if pred:
+        text += [
+            "## What the measurement can carry: predicted against measured\n",
+            "An accel update's information on the velocity enters through ω × v_b (vdot_b = f_b + C_bnᵀ g − "
+            "ω × v_b): per ping it measures the horizontal velocity with σ_a / |ω| beside the DVL's σ_v, so where "
+            "the DVL's white noise sets the error (the FOG grade above) position RMSE can fall at most by "
+            "1 / sqrt(1 + (|ω| σ_v / σ_a)²) − 1, and not at all on a straight run; σ_a is the estimator's own σ "
+            "with the IMU sample's noise the update adds (`predicted_change`; turn rates and IMU figures in "
+            f"OUT/{INPUTS}). A DVL-based estimate's errors are not independent of the DVL's, so for it this is "
+            "a bound. Each cell: predicted / measured.\n",
+            *pred,
             "",
         ]
     conv = convergence(out)
