@@ -106,15 +106,17 @@ def predicted_change(turn_rate: float, sigma_v: float, sigma_a: float) -> float:
     return 100.0 * (1.0 / np.sqrt(1.0 + (turn_rate * sigma_v / sigma_a) ** 2) - 1.0)
 
 
+def _normal(out: Path, condition: str) -> tuple[list, list]:
+    """The normal-operation records of every seed's run of a condition (each with its seed), the seeds."""
+    found = results(out, condition)
+    rows = [dict(r, seed=seed) for seed, data in found for r in data["rows"] if r["outage_s"] == 0.0]
+    return rows, [seed for seed, _ in found]
+
+
 def _runs(out: Path, condition: str) -> tuple[dict, list]:
     """{(seed, scenario, grade, estimator): pos_rmse_m} of normal operation ('none': INS/DVL), the seeds."""
-    found = results(out, condition)
-    runs = {}
-    for seed, data in found:
-        for r in data["rows"]:
-            if r["outage_s"] == 0.0:
-                runs[(seed, r["scenario"], r["imu_grade"], r["estimator"])] = r["pos_rmse_m"]
-    return runs, [seed for seed, _ in found]
+    rows, seeds = _normal(out, condition)
+    return {(r["seed"], r["scenario"], r["imu_grade"], r["estimator"]): r["pos_rmse_m"] for r in rows}, seeds
 
 
 def table(runs: dict) -> list[str]:
@@ -202,10 +204,8 @@ def convergence(out: Path) -> list[str]:
     rows, names = [], None
     for c in CONDITIONS:
         per = collections.defaultdict(list)
-        for _, data in results(out, c):
-            for r in data["rows"]:
-                if r["outage_s"] == 0.0:
-                    per[(r["imu_grade"], r["estimator"])].append(r["convergence_s"])
+        for r in _normal(out, c)[0]:
+            per[(r["imu_grade"], r["estimator"])].append(r["convergence_s"])
         if not per:
             continue
         names = names or ["none", *ESTIMATORS, *sorted({e for _, e in per} - {"none", *ESTIMATORS})]
@@ -225,10 +225,9 @@ NOISE = {"noise_0.01": 0.01, "noise_0.02": 0.02, "noise_0.04": 0.04}
 def _sigmas(out: Path, condition: str) -> dict:
     """{(maneuver, grade, estimator): mean σ of its accel update in normal operation [m/s²]}."""
     per = collections.defaultdict(list)
-    for _, data in results(out, condition):
-        for r in data["rows"]:
-            if r["outage_s"] == 0.0 and r.get("estimator_sigma_mps2") is not None:
-                per[(r["scenario"].split("/")[0], r["imu_grade"], r["estimator"])].append(r["estimator_sigma_mps2"])
+    for r in _normal(out, condition)[0]:
+        if r.get("estimator_sigma_mps2") is not None:
+            per[(r["scenario"].split("/")[0], r["imu_grade"], r["estimator"])].append(r["estimator_sigma_mps2"])
     return {k: float(np.mean(v)) for k, v in per.items()}
 
 

@@ -17,9 +17,13 @@ from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 
 def start_errors(grid: dict) -> str:
     """The normal-operation filter's start errors in words (stress.navigation.initial_errors)."""
-    tilt = grid.get("initial_tilt_error_deg", 0.0)
-    words = f"{grid.get('initial_velocity_error_mps', 0.2):g} m/s and {grid.get('initial_attitude_error_deg', 1.0):g} deg in heading"
-    return words if not tilt else words.replace(" and ", ", ") + f" and {tilt:g} deg in tilt about north and about east"
+    parts = [
+        f"{grid.get('initial_velocity_error_mps', 0.2):g} m/s",
+        f"{grid.get('initial_attitude_error_deg', 1.0):g} deg in heading",
+    ]
+    if grid.get("initial_tilt_error_deg", 0.0):
+        parts.append(f"{grid['initial_tilt_error_deg']:g} deg in tilt about north and about east")
+    return ", ".join(parts[:-1]) + " and " + parts[-1]
 
 
 def _method(r: dict) -> str:
