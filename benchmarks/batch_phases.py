@@ -30,6 +30,7 @@ import platform
 import sys
 import tempfile
 import time
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -56,9 +57,11 @@ PHASES = [
 NESTED = ("advance",)
 
 
-def timed(totals: dict, by_batch: dict):
+def timed(totals: dict, by_batch: list):
     """Wrap each phase's function so that its wall time adds to totals[phase], the compiled
-    stepping's also to by_batch[its Advancer] (one per batch, in order); returns an undo."""
+    stepping's also to by_batch's last entry, a new one for each new Advancer (one per batch; known
+    by a weak reference, not by id, which a freed Advancer's successor may take); returns an undo."""
+    last = [lambda: None]
     saved = []
     for owner, name, phase in PHASES:
         f = getattr(owner, name)
@@ -72,7 +75,10 @@ def timed(totals: dict, by_batch: dict):
                 dt = time.perf_counter() - t0
                 totals[_phase] = totals.get(_phase, 0.0) + dt
                 if _phase == "advance":
-                    by_batch[id(a[0])] = by_batch.get(id(a[0]), 0.0) + dt
+                    if a[0] is not last[0]():
+                        last[0] = weakref.ref(a[0])
+                        by_batch.append(0.0)
+                    by_batch[-1] += dt
 
         saved.append((owner, name, f))
         setattr(owner, name, g)
@@ -90,7 +96,7 @@ def measure(preset: str, batch: int, batches: int, duration: float, cpu: int) ->
     with pinned(cpu), tempfile.TemporaryDirectory() as d:  # pinned: a no-op where affinity is not settable
         datagen.generate(config(preset, batch, 1, 20.0), Path(d) / "w.h5", progress=False, writer="inline")
         raw_before = raw_mj_step(cfg, batch)  # vehicle-s per wall s
-        by_batch: dict = {}
+        by_batch: list = []
         undo = timed(totals, by_batch)
         try:
             t0 = time.perf_counter()
@@ -103,7 +109,7 @@ def measure(preset: str, batch: int, batches: int, duration: float, cpu: int) ->
         raw_rate = max(raw_before, raw_after)
     us = {k: v / steps * 1e6 for k, v in totals.items()}
     us["other"] = wall / steps * 1e6 - sum(v for k, v in us.items() if k not in NESTED)
-    per_batch = [v / (steps // batches) * 1e6 for v in by_batch.values()]
+    per_batch = [v / (steps // batches) * 1e6 for v in by_batch]
     return {
         "raw": batch * cfg["dataset"]["dt_s"] / raw_rate * 1e6,
         "raw_drift": raw_before / raw_after - 1,  # > 0: the machine was faster before the generation
