@@ -62,9 +62,10 @@ INPUTS = "information_inputs.json"
 
 
 def write_information_inputs(out: Path, vehicles: int = 2) -> dict:
-    """OUT/information_inputs.json: each maneuver's RMS angular rate |ω| and speed over the normal
-    operation (the grid's preset, seed 0, `vehicles` trajectories of the grid's first 120 s) and each
-    IMU grade's white noise per sample as the filter states it (navigation.tuning.nav_config): what
+    """OUT/information_inputs.json: each maneuver's RMS body angular rate |ω_b| [rad/s] and body
+    speed |v_b| [m/s] (FRD) over the normal operation (the grid's preset, seed 0, `vehicles`
+    trajectories of the grid's first 120 s) and each IMU grade's white noise per sample as the filter
+    states it (navigation.tuning.nav_config: accelerometer [m/s²], gyro [rad/s]): what
     predicted_change needs."""
     import json
     import tempfile
