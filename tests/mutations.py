@@ -193,7 +193,7 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         ),
     ],
     "DVL inertial-acceleration label without ω × v": [
-        (DVL, "nu_dot[rs, sel, :3] + frames.cross(w[rs, sel], v[rs, sel])", "nu_dot[rs, sel, :3].copy()"),
+        (DVL, "nu_dot[rs, vs, :3] + frames.cross(w[rs, vs], v[rs, vs])", "nu_dot[rs, vs, :3].copy()"),
     ],
     "wave phases turned the wrong way between exact evaluations": [
         (WAV, "c[j] = c0 * cd - s0 * sd", "c[j] = c0 * cd + s0 * sd"),

@@ -16,6 +16,7 @@ LAYERS = [
     "auvsim.jitcache",
     "auvsim.frames",
     "auvsim.frames_jit",
+    "auvsim.mujoco_c",  # MuJoCo's C functions for compiled code (the stepper, the DVL's beams)
     "auvsim.rng",
     "auvsim.jsonio",
     "auvsim.tomlio",

@@ -5,7 +5,7 @@ update, the fin slew limit, `mj_step` (whose passive-force callback is already
 compiled, see passive_callback.py), the divergence check and, where the step is
 recorded, a copy of the captured dynamics. For 20 vehicles that Python costs about as
 much as MuJoCo's own step. `advance` below does the same work for a run of steps in one
-compiled call: it calls MuJoCo's C `mj_step` directly (its address from libmujoco, the
+compiled call: it calls MuJoCo's C `mj_step` directly (auvsim/mujoco_c.py: its address in the
 library the Python bindings load) and writes the recorded rows straight into the
 ground-truth recorder's arrays and the evaluation taps (the IMU's, the depth sensor's and
 the DVL's buffers). `simulate.run`
@@ -19,19 +19,12 @@ Frames: MuJoCo's raw arrays (world NWU, body FLU) in; recorded rows in NED/FRD a
 
 from __future__ import annotations
 
-import ctypes
-import glob
-import os
 from collections import namedtuple
 
-import mujoco
 import numba
 import numpy as np
-from llvmlite import ir
-from numba import types
-from numba.extending import intrinsic
 
-from auvsim import jitcache
+from auvsim import jitcache, mujoco_c
 from auvsim.dynamics import passive_callback
 from auvsim.dynamics.kernel import first_bad_vehicle, slew_fins
 from auvsim.dynamics.passive_callback import CAPTURE
@@ -41,39 +34,9 @@ from auvsim.frames_jit import mj_pos_to_ned
 from auvsim.sensors.common import Tap
 
 
-def _libmujoco() -> ctypes.CDLL:
-    """The shared library the mujoco bindings loaded (the same instance: same path)."""
-    here = os.path.dirname(mujoco.__file__)
-    found = sorted(glob.glob(os.path.join(here, "libmujoco.so*")) + glob.glob(os.path.join(here, "libmujoco*.dylib")))
-    if not found:
-        raise ImportError(f"libmujoco not found beside the mujoco bindings in {here}")
-    return ctypes.CDLL(found[0])
-
-
-_MJ_STEP = None
-
-
 def mj_step_address() -> int:
     """Address of MuJoCo's C function mj_step(const mjModel*, mjData*)."""
-    global _MJ_STEP
-    if _MJ_STEP is None:
-        _MJ_STEP = ctypes.cast(_libmujoco().mj_step, ctypes.c_void_p).value
-    return _MJ_STEP
-
-
-@intrinsic
-def _call_mj_step(typingctx, function, model, data):
-    """Call the C function at address `function` with two pointers given as int64 addresses."""
-    sig = types.void(types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        vp = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.VoidType(), [vp, vp])
-        fn = builder.inttoptr(args[0], fnty.as_pointer())
-        builder.call(fn, [builder.inttoptr(args[1], vp), builder.inttoptr(args[2], vp)])
-        return context.get_dummy_value()
-
-    return sig, codegen
+    return mujoco_c.address("mj_step")
 
 
 #: the C call of one step: addresses of MuJoCo's mj_step, the mjModel and the mjData
@@ -144,7 +107,7 @@ def advance(world, limits, current, n_steps, t, j0, truth_rows, truth, tap_rows,
         if capture:
             act0[:] = act
             world.table[CAPTURE] = 1
-        _call_mj_step(call.mj_step, call.model, call.data)
+        mujoco_c.call_mj_step(call.mj_step, call.model, call.data)
         if rt >= 0:
             for i in range(n):
                 for a in range(3):
@@ -268,8 +231,17 @@ def compiled_entry(dispatcher, args: tuple):
         return dispatcher
 
 
-# numba's cache keys advance on this file only; it inlines these functions and passive_callback's CAPTURE
+# numba's cache keys advance on this file only; it inlines these functions, passive_callback's CAPTURE and
+# mujoco_c's call of mj_step
 jitcache.depends_on(_tap_pose, mj_pos_to_ned)
 jitcache.depends_on(
-    advance, _tap_pose, _tap_evaluation, first_bad_vehicle, slew_fins, wave_step, mj_pos_to_ned, passive_callback
+    advance,
+    _tap_pose,
+    _tap_evaluation,
+    first_bad_vehicle,
+    slew_fins,
+    wave_step,
+    mj_pos_to_ned,
+    passive_callback,
+    mujoco_c,
 )

@@ -27,10 +27,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import mujoco
+import numba
 import numpy as np
 
-from auvsim import frames
+from auvsim import frames, jitcache, mujoco_c
 from auvsim.rng import generators
 from auvsim.sensors.common import NO_FIELD, Sensor, SensorConfigError, Tap, check_number, periodic_steps, steps_on_grid
 
@@ -51,6 +51,35 @@ def lstsq_stack(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     with np.errstate(call=_lstsq_failed, invalid="call", over="ignore", divide="ignore", under="ignore"):
         x = _umath_linalg.lstsq(A, b[..., None], rcond, signature="ddd->ddid")[0]
     return x[..., 0].copy()
+
+
+@numba.njit(cache=True)
+def cast_beams(ray_hfield, model, data, geom, origins, dirs, ranges, incidence_deg) -> None:
+    """Ray-cast beams against the seabed heightfield: MuJoCo's mj_rayHfield (its address ray_hfield,
+    mujoco_c) on the mjModel and mjData at addresses model and data, heightfield geom `geom`, from
+    origins [K, 3] along unit directions dirs [K, nb, 3] (MuJoCo world frame); where a ray hits,
+    ranges [K, nb] gets its slant range [m] and incidence_deg [K, nb] the angle between the beam and
+    the seabed normal [deg] (left as they are where it misses)."""
+    pnt, vec, normal = np.empty(3), np.empty(3), np.empty(3)
+    for k in range(origins.shape[0]):
+        for a in range(3):
+            pnt[a] = origins[k, a]
+        for b in range(dirs.shape[1]):
+            for a in range(3):
+                vec[a] = dirs[k, b, a]
+            normal[0] = np.nan
+            dist = mujoco_c.call_mj_ray_hfield(
+                ray_hfield, model, data, geom, pnt.ctypes.data, vec.ctypes.data, normal.ctypes.data
+            )
+            if dist >= 0:
+                if np.isnan(normal[0]):  # a MuJoCo whose mj_rayHfield has no normal argument
+                    raise RuntimeError("mj_rayHfield wrote no surface normal: this MuJoCo is too old for auvsim")
+                ranges[k, b] = dist
+                cosi = abs(normal[0] * vec[0] + normal[1] * vec[1] + normal[2] * vec[2])
+                incidence_deg[k, b] = math.degrees(math.acos(min(1.0, cosi)))
+
+
+jitcache.depends_on(cast_beams, mujoco_c)  # it inlines mujoco_c's call of mj_rayHfield
 
 
 def _lstsq_failed(err, flag):
@@ -255,7 +284,7 @@ class DVL(Sensor):
             self.err_vec = nvec * np.sign(nvec[0]) / math.cos(math.radians(c.beam_angle_deg))
         else:
             self.err_vec = None
-        self._records: list[dict] | None = None  # all vehicles' pings, once made
+        self._records: dict | None = None  # all vehicles' pings, once made
         self._buf, self._i, self._world = None, 0, None
 
     # -------------------------------------------------------------- schedule
@@ -317,120 +346,133 @@ class DVL(Sensor):
     def tapped(self, k: int) -> None:
         self._i = k
 
-    def _pings(self, sel: np.ndarray) -> list[dict]:
+    def _pings(self, sel: np.ndarray) -> dict:
         """The pings of the vehicles `sel` (indices) whose steps were all sampled, from the kept states,
-        in stamp order; arrays [len(sel), ...]. Each vehicle's noise is drawn as its pings are made."""
+        in stamp order: time_s [pings], the other arrays [pings, len(sel), ...] ({} when none). Each
+        vehicle's noise is drawn ping by ping from its own stream."""
         if self._buf is None or self._i == 0:
-            return []
+            return {}
         t, pos, nu_dot, v, w, _, C = self._buf
         sampled = self._steps_run[: self._i]  # sorted
-        every = np.arange(self.n)
-        records = []
-        for p, ks in enumerate(self.k_stamp):
-            steps = np.append(self.k_meas[p], ks)  # each vehicle's measurement step, then the stamp
-            rows = np.minimum(np.searchsorted(sampled, steps), len(sampled) - 1)
-            if not np.array_equal(sampled[rows], steps):
-                continue  # a step of this ping was not reached (by any vehicle: the same pings for all)
-            km, rm, rs = self.k_meas[p][sel], rows[:-1], rows[-1]
-            ev = _State(C[rm, every], v[rm, every], w[rm, every])
-            rec = self._measure(self._world, ev, pos[rm, every], ks * self.dt, km * self.dt, sel)
-            rec["vdot_b_mps2"] = nu_dot[rs, sel, :3]  # the truth labels at the stamp (copies: fancy index)
-            rec["a_inertial_b_mps2"] = nu_dot[rs, sel, :3] + frames.cross(w[rs, sel], v[rs, sel])
-            rec["v_b_mps"] = v[rs, sel]
-            records.append(rec)
-        return records
+        steps = np.concatenate(
+            [self.k_meas, self.k_stamp[:, None]], axis=1
+        )  # each vehicle's measurement step, then the stamp
+        rows = np.minimum(np.searchsorted(sampled, steps), len(sampled) - 1)
+        whole = np.all(
+            sampled[rows] == steps, axis=1
+        )  # every step of the ping reached (the same pings for all vehicles)
+        if not whole.any():
+            return {}
+        vs = np.asarray(sel)[None, :]
+        rm, rs = rows[whole, :-1][:, sel], rows[whole, -1][:, None]  # [pings, len(sel)] and [pings, 1]
+        ev = _State(C[rm, vs], v[rm, vs], w[rm, vs])
+        stamps = self.k_stamp[whole] * self.dt
+        rec = self._measure(self._world, ev, pos[rm, vs], stamps, self.k_meas[whole][:, sel] * self.dt, sel)
+        rec["vdot_b_mps2"] = nu_dot[rs, vs, :3]  # the truth labels at the stamp (copies: fancy index)
+        rec["a_inertial_b_mps2"] = nu_dot[rs, vs, :3] + frames.cross(w[rs, vs], v[rs, vs])
+        rec["v_b_mps"] = v[rs, vs]
+        return rec
 
-    def _measure(self, world, ev, pos_ned, stamp, t_meas, sel) -> dict:
-        """Measurements of the vehicles `sel` (indices) in the state `ev` (C_nb, v_b, w_b) and pos_ned,
-        stamped `stamp` and measured at t_meas [s] (a number or one per vehicle); arrays [len(sel), ...]."""
+    def _measure(self, world, ev, pos_ned, stamps, t_meas, sel) -> dict:
+        """Measurements of the vehicles `sel` (indices) at P pings: the states `ev` (C_nb [P, M, 3, 3],
+        v_b, w_b [P, M, 3]) and pos_ned [P, M, 3] of its M = len(sel) vehicles, stamped stamps [P] and
+        measured at t_meas [P, M] [s]; time_s [P], the other arrays [P, M, ...]. Elementwise products
+        throughout (frames.apply): a vehicle's numbers depend neither on its batch nor on the pings
+        computed with it."""
         if world.seabed is None:
             raise SensorConfigError("dvl: the world has no seabed to bottom-track (World(seabed=...))")
         c, nb = self.config, self.nb
-        m_sel = len(sel)
-        C_nb = ev.C_nb[sel]
+        C_nb = ev.C_nb
+        n_p, m_sel = C_nb.shape[:2]
         C_bd = self.C_bd_true[sel]
         r_dvl = self.r_dvl[sel]
-        pos = pos_ned[sel]
-        v_point = ev.v_b[sel] + frames.cross(ev.w_b[sel], r_dvl)
-        # elementwise products throughout: a vehicle's numbers never depend on its batch
+        v_point = ev.v_b + frames.cross(ev.w_b, r_dvl)
         v_d = frames.apply_T(C_bd, v_point)
-        beam_true = np.stack([v_d[:, 0] * h[0] + v_d[:, 1] * h[1] + v_d[:, 2] * h[2] for h in self.H], axis=1)
-        origin_ned = pos + frames.apply(C_nb, r_dvl)
-        # beam directions in body FRD, then NED [m, nb, 3]
+        beam_true = np.stack([v_d[..., 0] * h[0] + v_d[..., 1] * h[1] + v_d[..., 2] * h[2] for h in self.H], axis=-1)
+        origin_ned = pos_ned + frames.apply(C_nb, r_dvl)
+        # beam directions in body FRD, then NED [P, M, nb, 3]
         dirs_ned = np.stack(
-            [frames.apply(C_nb, frames.apply(C_bd, np.broadcast_to(h, (m_sel, 3)))) for h in self.H], axis=1
+            [frames.apply(C_nb, frames.apply(C_bd, np.broadcast_to(h, (m_sel, 3)))) for h in self.H], axis=-2
         )
-        ranges = np.full((m_sel, nb), np.nan)
-        incid = np.full((m_sel, nb), np.nan)
-        m, d, gid = world.model, world.data, world.seabed_geom
-        normal = np.zeros(3)
-        pnts = frames.ned_to_mj(origin_ned)  # [m, 3] and [m, nb, 3], MuJoCo world frame
-        dirs_mj = frames.ned_to_mj(dirs_ned)
-        for i in range(m_sel):
-            pnt = pnts[i]
-            for b in range(nb):
-                dist = mujoco.mj_rayHfield(m, d, gid, pnt, dirs_mj[i, b], normal)
-                if dist >= 0:
-                    ranges[i, b] = dist
-                    cosi = abs(float(normal @ dirs_mj[i, b]))
-                    incid[i, b] = math.degrees(math.acos(min(1.0, cosi)))
+        ranges = np.full((n_p * m_sel, nb), np.nan)
+        incid = np.full((n_p * m_sel, nb), np.nan)
+        cast_beams(
+            mujoco_c.address("mj_rayHfield"),
+            world.model._address,
+            world.data._address,
+            world.seabed_geom,
+            np.ascontiguousarray(frames.ned_to_mj(origin_ned).reshape(-1, 3)),  # MuJoCo world frame
+            np.ascontiguousarray(frames.ned_to_mj(dirs_ned).reshape(-1, nb, 3)),
+            ranges,
+            incid,
+        )
+        ranges, incid = ranges.reshape(n_p, m_sel, nb), incid.reshape(n_p, m_sel, nb)
         valid = (ranges >= c.min_range_m) & (ranges <= c.max_range_m) & (incid <= c.max_incidence_deg)
         y = (1 + self.scale[sel, None]) * beam_true + self.bias
-        # losses and noise, per vehicle from its own stream
+        # losses and noise, per vehicle from its own stream, ping after ping
         phi = math.exp(-1.0 / (c.rate_hz * c.axis_noise_tau_s)) if c.axis_noise_tau_s > 0 else 0.0
+        axis_noise = self.axis_sigma[sel].any(axis=1)
+        white_only = c.ideal or not (c.loss_probability > 0 or c.burst is not None or c.outlier_probability > 0)
         for i, v in enumerate(sel):
             g = self.rngs[v]
-            if self.sigma > 0:
-                y[i] += self.sigma * g.standard_normal(nb)
-            if c.ideal:
+            if white_only and not axis_noise[i]:  # one draw for all pings: the same numbers as one per ping
+                if self.sigma > 0:
+                    y[:, i] += self.sigma * g.standard_normal((n_p, nb))
                 continue
-            lost = np.zeros(nb, bool)
-            if c.loss_probability > 0:
-                lost |= g.random(nb) < c.loss_probability
-            if c.burst is not None:
-                bst = c.burst
-                u = g.random(nb)
-                bad = self.burst_bad[v]
-                self.burst_bad[v] = np.where(bad, u >= bst.p_bad_to_good, u < bst.p_good_to_bad)
-                p_loss = np.where(self.burst_bad[v], bst.loss_in_bad, bst.loss_in_good)
-                lost |= g.random(nb) < p_loss
-            if c.outlier_probability > 0:
-                spikes = g.random(nb) < c.outlier_probability
-                y[i] += spikes * c.outlier_sigma_mps * g.standard_normal(nb)
-            if self.axis_sigma[v].any():
-                # per-axis noise in the DVL frame (white, or first-order Gauss–Markov with
-                # correlation time axis_noise_tau_s), seen by every beam along its direction
-                w = g.standard_normal(3)
-                self.axis_state[v] = phi * self.axis_state[v] + math.sqrt(1 - phi * phi) * self.axis_sigma[v] * w
-                y[i] += self.H @ self.axis_state[v]
-            valid[i] &= ~lost
+            for p in range(n_p):
+                yp = y[p, i]
+                if self.sigma > 0:
+                    yp += self.sigma * g.standard_normal(nb)
+                if c.ideal:
+                    continue
+                lost = np.zeros(nb, bool)
+                if c.loss_probability > 0:
+                    lost |= g.random(nb) < c.loss_probability
+                if c.burst is not None:
+                    bst = c.burst
+                    u = g.random(nb)
+                    bad = self.burst_bad[v]
+                    self.burst_bad[v] = np.where(bad, u >= bst.p_bad_to_good, u < bst.p_good_to_bad)
+                    p_loss = np.where(self.burst_bad[v], bst.loss_in_bad, bst.loss_in_good)
+                    lost |= g.random(nb) < p_loss
+                if c.outlier_probability > 0:
+                    spikes = g.random(nb) < c.outlier_probability
+                    yp += spikes * c.outlier_sigma_mps * g.standard_normal(nb)
+                if axis_noise[i]:
+                    # per-axis noise in the DVL frame (white, or first-order Gauss–Markov with
+                    # correlation time axis_noise_tau_s), seen by every beam along its direction
+                    w = g.standard_normal(3)
+                    self.axis_state[v] = phi * self.axis_state[v] + math.sqrt(1 - phi * phi) * self.axis_sigma[v] * w
+                    yp += self.H @ self.axis_state[v]
+                valid[p, i] &= ~lost
         for o in c.outages:
-            if o.start_s - 1e-9 <= stamp < o.end_s - 1e-9:
-                if o.beams == "all":
-                    valid[:] = False
-                else:
-                    valid[:, [b - 1 for b in o.beams]] = False
-        v_hat = np.full((m_sel, 3), np.nan)
-        err = np.full(m_sel, np.nan)
-        counts = valid.sum(1)
-        for m_valid in range(3, nb + 1):  # the vehicles with m_valid beams, solved together
-            rows = np.flatnonzero(counts == m_valid)
-            if rows.size:
-                Hs = np.broadcast_to(self.H, (rows.size, nb, 3))[valid[rows]].reshape(rows.size, m_valid, 3)
-                v_hat[rows] = lstsq_stack(Hs, y[rows][valid[rows]].reshape(rows.size, m_valid))
+            during = (o.start_s - 1e-9 <= stamps) & (stamps < o.end_s - 1e-9)
+            beams = slice(None) if o.beams == "all" else [b - 1 for b in o.beams]
+            hit = valid[during]
+            hit[..., beams] = False
+            valid[during] = hit
+        v_hat = np.full((n_p, m_sel, 3), np.nan)
+        err = np.full((n_p, m_sel), np.nan)
+        counts = valid.sum(-1)
+        for m_valid in range(3, nb + 1):  # the pings with m_valid beams, solved together
+            at = np.nonzero(counts == m_valid)
+            if at[0].size:
+                k = at[0].size
+                Hs = np.broadcast_to(self.H, (k, nb, 3))[valid[at]].reshape(k, m_valid, 3)
+                v_hat[at] = lstsq_stack(Hs, y[at][valid[at]].reshape(k, m_valid))
         if self.err_vec is not None:
-            for i in np.flatnonzero(counts == nb) if nb >= 3 else ():
-                err[i] = self.err_vec @ y[i]
+            for p, i in zip(*np.nonzero(counts == nb)):  # one product at a time: the bits of err_vec @ y
+                err[p, i] = self.err_vec @ y[p, i]
         altitude = world.seabed.altitude(origin_ned)
         return {
-            "time_s": np.full(m_sel, stamp),
-            "measured_at_s": np.broadcast_to(np.asarray(t_meas, float), (m_sel,)).copy(),
+            "time_s": np.array(stamps, float),
+            "measured_at_s": np.array(np.broadcast_to(np.asarray(t_meas, float), (n_p, m_sel))),
             "beam_velocity_mps": np.where(valid, y, np.nan),
             "beam_range_m": np.where(valid, ranges, np.nan),
             "beam_valid": valid,
             "velocity_dvl_mps": v_hat,
             "velocity_body_mps": frames.apply(np.broadcast_to(self.C_bd_nominal, C_nb.shape), v_hat),
-            "bottom_lock": valid.sum(1) >= 3,
+            "bottom_lock": counts >= 3,
             "error_velocity_mps": err,
             "true_velocity_dvl_mps": v_d,
             "altitude_m": altitude,
@@ -442,9 +484,4 @@ class DVL(Sensor):
         first call and kept."""
         if self._records is None:
             self._records = self._pings(np.arange(self.n))
-        records = self._records
-        if not records:
-            return {}
-        out = {k: np.stack([r[k] for r in records]) for k in records[0]}
-        out["time_s"] = out["time_s"][:, 0]
-        return out
+        return {k: v.copy() for k, v in self._records.items()}

@@ -202,6 +202,39 @@ def test_attitude_and_steep_terrain_lose_beams():
     assert lost[30.0] > 0.01 and lost[30.0] > 2 * lost[89.0]
 
 
+def test_compiled_beams_are_mujocos_ray_cast_through_the_bindings():
+    """cast_beams (mj_rayHfield called from compiled code) gives the bindings' ranges and, from their
+    normals, the same incidence angles, on a canyon's walls and floor, for rays that miss as well
+    (upwards, off the grid) and for a vehicle at a random attitude."""
+    import mujoco
+
+    from auvsim import mujoco_c
+    from auvsim.sensors.dvl import cast_beams
+
+    w = World("snapir_a18d", n=1, seabed=SeabedConfig(kind="canyon", depth_m=40.0, size_m=500, seed=4))
+    m, d, gid = w.model, w.data, w.seabed_geom
+    rng = np.random.default_rng(1)
+    origins = np.column_stack([rng.uniform(-300, 300, (200, 2)), rng.uniform(-35, -5, 200)])  # MuJoCo world (z up)
+    dirs = rng.standard_normal((200, 4, 3))
+    dirs[:, :3, 2] = -np.abs(dirs[:, :3, 2]) - 0.3  # three beams downwards, the fourth any way (some miss)
+    dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+    ranges, incid = np.full((200, 4), np.nan), np.full((200, 4), np.nan)
+    cast_beams(mujoco_c.address("mj_rayHfield"), m._address, d._address, gid, origins, dirs, ranges, incid)
+    want_r, want_i = np.full((200, 4), np.nan), np.full((200, 4), np.nan)
+    normal = np.zeros(3)
+    for k in range(200):
+        for b in range(4):
+            dist = mujoco.mj_rayHfield(m, d, gid, origins[k], dirs[k, b], normal)
+            if dist >= 0:
+                want_r[k, b] = dist
+                want_i[k, b] = math.degrees(math.acos(min(1.0, abs(float(normal @ dirs[k, b])))))
+    hit = ~np.isnan(want_r)
+    assert 0.5 < hit.mean() < 0.95 and (want_i[hit] > 30).any()  # misses, and steep walls among the hits
+    np.testing.assert_array_equal(np.isnan(ranges), ~hit)
+    np.testing.assert_array_equal(ranges[hit], want_r[hit])
+    np.testing.assert_allclose(incid[hit], want_i[hit], rtol=0, atol=1e-9)
+
+
 @pytest.mark.parametrize(
     "kwargs,field",
     [
