@@ -354,13 +354,10 @@ class DVL(Sensor):
             return {}
         t, pos, nu_dot, v, w, _, C = self._buf
         sampled = self._steps_run[: self._i]  # sorted
-        steps = np.concatenate(
-            [self.k_meas, self.k_stamp[:, None]], axis=1
-        )  # each vehicle's measurement step, then the stamp
+        # per ping: each vehicle's measurement step, then the stamp; a ping is made when all were reached
+        steps = np.concatenate([self.k_meas, self.k_stamp[:, None]], axis=1)
         rows = np.minimum(np.searchsorted(sampled, steps), len(sampled) - 1)
-        whole = np.all(
-            sampled[rows] == steps, axis=1
-        )  # every step of the ping reached (the same pings for all vehicles)
+        whole = np.all(sampled[rows] == steps, axis=1)  # (the same pings for all vehicles)
         if not whole.any():
             return {}
         vs = np.asarray(sel)[None, :]
@@ -423,9 +420,7 @@ class DVL(Sensor):
                 yp = y[p, i]
                 if self.sigma > 0:
                     yp += self.sigma * g.standard_normal(nb)
-                if c.ideal:
-                    continue
-                lost = np.zeros(nb, bool)
+                lost = np.zeros(nb, bool)  # (not ideal here: an ideal DVL draws nothing more)
                 if c.loss_probability > 0:
                     lost |= g.random(nb) < c.loss_probability
                 if c.burst is not None:
