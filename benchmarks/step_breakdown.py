@@ -7,9 +7,10 @@ forcing off (the floor), the same with the MuJoCo features World disables switch
 (world.DISABLED_MUJOCO: what they would cost), `World.advance` calm and in waves (Hs 0.6 m, 24
 components), the forcing kernel alone (kernel.forcing, called four times a step as RK4's stages
 call it, from Python: the call overhead included), the same kernel with 2 cross-flow strips instead
-of the vehicle's 40, and the time to store one simulated batch of 100 s trajectories
-(store.write_trajectory). Prints each in µs per step (per batch for the storing) and, last, a JSON
-line.
+of the vehicle's 40, and the times to store one simulated batch of 100 s trajectories
+(store.write_trajectory) and to finish one (RanBatch.finish: the sensors' records; of it the
+DVL's pings). Prints each in µs per step (seconds per batch for storing and finishing) and, last,
+a JSON line.
 """
 
 from __future__ import annotations
@@ -103,6 +104,26 @@ def store_batch_s(n: int) -> float:
     return best(write)
 
 
+def finish_batch_s(n: int) -> tuple[float, float]:
+    """(finish, of it the DVL's pings) [s] of one simulated batch of n 100 s trajectories (paper preset):
+    RanBatch.finish and, on another run of the same batch, DVL.result alone; best of three each."""
+    raw = load_preset("paper")
+    raw["dataset"].update(trajectories=n, batch_size=n, duration_s=100.0)
+    cfg = build_config(raw)
+    specs = batches.plan(cfg)
+    finish = dvl = np.inf
+    for _ in range(3):
+        ran = batches.run_batch(cfg, specs)
+        t0 = time.perf_counter()
+        ran.finish()
+        finish = min(finish, time.perf_counter() - t0)
+        ran = batches.run_batch(cfg, specs)
+        t0 = time.perf_counter()
+        ran.dvl.result()
+        dvl = min(dvl, time.perf_counter() - t0)
+    return finish, dvl
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicles", type=int, default=20)
@@ -125,12 +146,17 @@ def main() -> None:
     print(f"{'waves, per component':28s} {waves:8.1f} ns per vehicle per step")
     write = store_batch_s(n)
     print(f"{'store one batch':28s} {write:8.3f} s for {n} trajectories of 100 s (store.write_records)")
+    fin, dvl = finish_batch_s(n)
+    print(f"{'finish one batch':28s} {fin:8.3f} s for {n} trajectories of 100 s (RanBatch.finish)")
+    print(f"{'  of it the DVL':28s} {dvl:8.3f} s (DVL.result: ray casts, noise, least squares)")
     print(
         json.dumps(
             {
                 **{k2: round(v, 2) for k2, v in us.items()},
                 "wave_ns_per_component": round(waves, 1),
                 "store_batch_s": round(write, 3),
+                "finish_batch_s": round(fin, 3),
+                "dvl_batch_s": round(dvl, 4),
             }
         )
     )
