@@ -58,7 +58,7 @@ PARTS = [
     ("waves and current outside compiled stepping", ("waves.py", "current.py")),
     ("guidance and autopilots", ("maneuvers.py", "fleet.py", "autopilot.py")),
     (
-        "DVL pings computed after the run (ray casts, noise, least squares per vehicle)",
+        "DVL pings computed after the run (ray casts, noise, least squares)",
         ("sensors/dvl.py", "mj_rayHfield", "lstsq"),
     ),
     ("IMU and depth sensors (noise and bias for all samples)", ("sensors/imu.py", "_linear_filter")),
@@ -544,9 +544,9 @@ def main(argv=None) -> int:
         "evaluate them exactly once a simulated second; within rounding of the closed form, "
         "tests/environment/test_waves.py). Both are compiled; the forcing is kept bit-identical to the "
         "numpy reference model. The Python left per batch (the "
-        "controller's numpy every 0.1 s, the DVL at 1 Hz with its per-vehicle ray casts and noise, the noise "
-        "of the IMU) takes the rest of the simulate time above; writing beside the simulation, the DVL's and "
-        "the IMU's part runs with the writing on the second core.",
+        "controller's numpy every 0.1 s; after the run the DVL's pings, all at once with compiled ray casts, "
+        "and the noise of the IMU) takes the rest of the simulate time above; writing beside the simulation, "
+        "the DVL's and the IMU's part runs with the writing on the second core.",
         "",
         f"How far half of raw `mj_step` per core is: one process in line on one core runs at {first:.3f} of raw "
         f"`mj_step` (the storage table's default row), {step_us / first:.0f} µs of wall time per step of 20 "
