@@ -33,12 +33,6 @@ from auvsim.environment.waves import wave_step
 from auvsim.frames_jit import mj_pos_to_ned
 from auvsim.sensors.common import Tap
 
-
-def mj_step_address() -> int:
-    """Address of MuJoCo's C function mj_step(const mjModel*, mjData*)."""
-    return mujoco_c.address("mj_step")
-
-
 #: the C call of one step: addresses of MuJoCo's mj_step, the mjModel and the mjData
 StepCall = namedtuple("StepCall", "mj_step model data")
 #: MuJoCo's arrays of the vehicles (views into MjData): qpos [7N], qvel [6N], ctrl [3N], act [3N]

@@ -24,7 +24,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
-from auvsim import frames
+from auvsim import frames, mujoco_c
 from auvsim.dynamics import passive_callback, stepper
 from auvsim.dynamics.hydrodynamics import HydroModel
 from auvsim.dynamics.kernel import first_bad_vehicle, forcing, kernel_params, slew_fins
@@ -507,7 +507,7 @@ class World:
         if self._advance_static is None:
             d, f = self.data, self.waves
             self._advance_static = stepper.StepWorld(
-                call=stepper.StepCall(stepper.mj_step_address(), self.model._address, d._address),
+                call=stepper.StepCall(mujoco_c.address("mj_step"), self.model._address, d._address),
                 mj=stepper.MuJoCoArrays(d.qpos[self._qpos_slice], d.qvel[self._qvel_slice], d.ctrl, d.act),
                 table=passive_callback.TABLE,
                 waves=WaveStep(
