@@ -371,9 +371,10 @@ class DVL(Sensor):
         return rec
 
     def _measure(self, world, ev, pos_ned, stamps, t_meas, sel) -> dict:
-        """Measurements of the vehicles `sel` (indices) at P pings: the states `ev` (C_nb [P, M, 3, 3],
-        v_b, w_b [P, M, 3]) and pos_ned [P, M, 3] of its M = len(sel) vehicles, stamped stamps [P] and
-        measured at t_meas [P, M] [s]; time_s [P], the other arrays [P, M, ...]. Elementwise products
+        """Measurements of the vehicles `sel` (indices) at P pings: the states `ev` (C_nb [P, M, 3, 3] body
+        FRD -> NED, v_b [m/s] and w_b [rad/s] [P, M, 3] body FRD) and pos_ned [P, M, 3] (m, NED) of its
+        M = len(sel) vehicles, stamped stamps [P] and measured at t_meas [P, M] [s]; time_s [P], the
+        other arrays [P, M, ...] (fields.RECORD_FIELDS: units and frames). Elementwise products
         throughout (frames.apply): a vehicle's numbers depend neither on its batch nor on the pings
         computed with it."""
         if world.seabed is None:
