@@ -9,7 +9,8 @@ bridge changes; the accel update in normal operation against INS/DVL.
 the default, with each estimator's rollout σ calibrated on each maneuver flown alone and binned by
 the velocity spread of the last 30 pings before the outage, the fallback to the held velocity and
 the bridge as a change since the outage start against a clone of the filter's state there; with
-the σ calibrated on random missions and binned by the last window's amplitude, the default before;
+the σ calibrated on 2 vehicles per maneuver, as many as the scenarios fly (the default before); with
+the σ calibrated on random missions and binned by the last window's amplitude, an earlier default;
 with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the
 acceleration RMSE per second and no fallback, the bridge of an earlier round; with every estimate
 applied at its ping, with no lag; with the bridged velocities counted as independent), with the outages of 5, 30
@@ -45,6 +46,10 @@ VARIANTS = {
         ["calibration_per_maneuver=false", "rollout_regime_pings=0"],
         "the rollout σ calibrated on random missions mixing the maneuvers and binned by the last window's "
         "amplitude (the default before docs/navigation/recursive.md)",
+    ),
+    "few_calibration": (
+        ["calibration_vehicles=2"],
+        "the rollout σ calibrated on 2 vehicles per maneuver, as many as the scenarios fly (the default before)",
     ),
     "pooled": (
         ["rollout_bins=1"],
@@ -101,13 +106,17 @@ def _mean(rs, key):
     return float(np.mean([r[key] for r in rs]))
 
 
+def paired(mode_rows, ins_rows) -> np.ndarray:
+    """pos_error_end_m of a cell's mode minus INS alone's [m], rows matched by seed and scenario (the
+    same IMU and DVL data in both, so the pairing removes the scenario's own spread)."""
+    ins = {(r.get("seed"), r["scenario"]): r["pos_error_end_m"] for r in ins_rows}
+    return np.array([r["pos_error_end_m"] - ins[(r.get("seed"), r["scenario"])] for r in mode_rows])
+
+
 def beyond_noise(mode_rows, ins_rows) -> bool:
     """Whether a cell's mode ends worse than INS alone by more than BEYOND_SE standard errors of the
-    paired differences of pos_error_end_m (rows matched by seed and scenario; the same IMU and DVL data
-    in both, so the pairing removes the scenario's own spread). Fewer than two pairs cannot be told
-    from noise: False."""
-    ins = {(r.get("seed"), r["scenario"]): r["pos_error_end_m"] for r in ins_rows}
-    d = np.array([r["pos_error_end_m"] - ins[(r.get("seed"), r["scenario"])] for r in mode_rows])
+    paired differences (paired). Fewer than two pairs cannot be told from noise: False."""
+    d = paired(mode_rows, ins_rows)
     if len(d) < 2:
         return False
     m, se = mean_se(d)
@@ -120,8 +129,9 @@ def outage_table(rows) -> list[str]:
     where = []
     lines = [
         "| mode / estimator | cells worse than INS alone | of them beyond noise (paired, 2 s.e.) "
-        "| worst (× INS alone) | largest excess [m] | MEMS, 120 s (× INS alone) |",
-        "| --- | --- | --- | --- | --- | --- |",
+        "| worst (× INS alone) | the worst cell: paired excess [m], runs worse | largest excess [m] "
+        "| MEMS, 120 s (× INS alone) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for mode in ("bridge", "accel_update"):
         for e in _estimators(rows):
@@ -142,9 +152,13 @@ def outage_table(rows) -> list[str]:
             )
             worse = [c for c, r in zip(cells, ratio) if r > 1]
             sure = [c for c in worse if beyond_noise(cell[c + (mode, e)], cell[c + ("ins_only", "none")])]
+            c = cells[int(np.argmax(ratio))]
+            d = paired(cell[c + (mode, e)], cell[c + ("ins_only", "none")])
+            m, se = mean_se(d)
+            name = f"{c[0]} {c[1]} {c[2]:g} s: {m:+.3f} ± {se:.3f}, {int(np.sum(d > 0))} of {len(d)}"
             lines.append(
-                f"| {mode} / {e} | {len(worse)} of {len(cells)} | {len(sure)} | {max(ratio):.2f} | {excess:.2f} "
-                f"| {r120:.2f} |"
+                f"| {mode} / {e} | {len(worse)} of {len(cells)} | {len(sure)} | {max(ratio):.2f} | {name} "
+                f"| {excess:.2f} | {r120:.2f} |"
             )
             if mode == "bridge":
                 where.append((e, worse))
@@ -307,7 +321,7 @@ def report(out: Path, write=None) -> str:
                 *normal_table(rows),
                 "",
             ]
-    for v in ("default", "amplitude"):  # the variants whose σ tables the filter states
+    for v in ("default", "few_calibration", "amplitude"):  # the variants whose σ tables the filter states
         rows, files = _rows(out, v)
         if not rows:
             continue

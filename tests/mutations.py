@@ -228,6 +228,9 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
         (INS, "        P[15:, :15] = X.T\n", "        P[15:, :15] = P[15:, :15]\n"),
     ],
     "bridge clone: sign of the cloned velocity's Jacobian": [(NAV, "H[:, 15:18] = -C0t", "H[:, 15:18] = C0t")],
+    "bridge σ read at the time since the outage start, not the last measured ping": [
+        (NAV, "tau = td[j] - t_meas", "tau = td[j] - outage[0]")
+    ],
     "accel update in an outage with its normal-operation σ": [
         (NAV, "return max(s_roll, sig_a) * (np.sqrt(n) if cfg.bridge_correlated else 1.0)", "return sig_a")
     ],

@@ -322,7 +322,8 @@ def run_filter(
     (the `truth` estimator). accel_sigma: the σ of the estimator's vdot_b [m/s²] (its own error
     statistics; default NavConfig.accel_sigma); bridge_sigma_rate: the growth of the bridge's σ per
     second of outage [m/s / s] (default NavConfig's, of an estimator or of the truth); bridge_sigma: a
-    callable τ [s since the outage start] -> σ [m/s] that replaces that linear growth (the
+    callable τ [s since the last measured ping before the outage, as the rollout's starts count it]
+    -> σ [m/s] that replaces that linear growth (the
     estimator's measured rollout error, navigation.rollout.RolloutSigma, read in the amplitude bin
     of the last measured window before the outage, whose acceleration table also sets the accel
     update's σ in the outage: outage_accel_sigma); hold_sigma: the same for
@@ -422,7 +423,7 @@ def run_filter(
     def in_out(s):
         return outage is not None and outage[0] <= s < outage[1]
 
-    bridge_v, a_prev, t_prev, n_bridge, n_held, n_accel, amp0 = None, None, None, 0, 0, 0, None
+    bridge_v, a_prev, t_prev, n_bridge, n_held, n_accel, amp0, t_meas = None, None, None, 0, 0, 0, None, None
     accel_nis = []  # the normalised innovation square of each accel update (refused ones too)
 
     def sigma_at(s, tau):
@@ -488,6 +489,8 @@ def run_filter(
                 if amp0 is None:  # the dynamics the DVL saw last, before any bridged velocity
                     pings = getattr(bridge_sigma, "regime_pings", None)
                     amp0 = regime_feature(history_v, history_t, window, pings)
+                    # τ of the rollout tables counts from the last measured ping, not the outage start
+                    t_meas = history_t[-1] if history_t else outage[0]
                 if a_hat is not None:
                     dt_ping = td[j] - history_t[-1] if history_t else 1.0
                     if mode == "bridge":
@@ -500,7 +503,7 @@ def run_filter(
                         else:  # trapezoid over the ping interval
                             bridge_v = bridge_v + 0.5 * (a_prev + a_hat) * (td[j] - t_prev)
                         a_prev, t_prev = a_hat, td[j]
-                        tau = td[j] - outage[0]
+                        tau = td[j] - t_meas
                         sig = (
                             cfg.bridge_sigma0 + bridge_rate * tau
                             if bridge_sigma is None
@@ -518,7 +521,7 @@ def run_filter(
                             nav.update_body_velocity(v_use, sig)
                     else:
                         n_accel += 1
-                        accel_update(a_hat, td[j], k, outage_accel_sigma(td[j] - outage[0], n_accel))
+                        accel_update(a_hat, td[j], k, outage_accel_sigma(td[j] - t_meas, n_accel))
                     # the estimator's next window continues with the propagated velocity
                     history_v.append(history_v[-1] + a_hat * dt_ping if history_v else nav.C.T @ nav.v)
                     history_t.append(td[j])

@@ -38,7 +38,8 @@ START_EVERY_S = 10.0
 
 @dataclasses.dataclass(frozen=True)
 class RolloutSigma:
-    """σ(τ) [m/s] at τ = tau_s (s since the outage start, increasing); beyond the last τ it grows
+    """σ(τ) [m/s] at τ = tau_s (s since the start, the last measured ping before the outage: the
+    filter reads it so too; increasing); beyond the last τ it grows
     at the rate of the last 20 % of the table; never below floor."""
 
     tau_s: np.ndarray

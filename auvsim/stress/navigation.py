@@ -29,7 +29,8 @@ Every run has a heading reference (navigation.aiding: the true yaw with white no
 Estimators: zero, ls4 (least squares over 4 pings), truth (the true vdot_b at the
 pings: the upper bound of bridging) and any --estimator (auvsim.estimation.interface specs),
 each with its timing and σ for the filter, from a calibration set of the grid's vehicle and
-maneuvers drawn with another seed (calibrate_sigmas; `calibrate_sigma = false`: NavConfig's σ,
+maneuvers drawn with another seed, `calibration_vehicles` per maneuver (default `vehicles`; the
+navigation grid's 8) (calibrate_sigmas; `calibrate_sigma = false`: NavConfig's σ,
 no timing): its vdot_b RMSE against the truth at the ping, the σ of its accel update in an
 outage; the lag behind its newest DVL sample at which its vdot_b best matches the truth
 (navigation.timing; least squares over 4 pings: about 1.5 s, its window's centre) and its RMSE
@@ -114,6 +115,7 @@ GRID_KEYS = {
     "rollout_bins",
     "rollout_regime_pings",
     "calibration_per_maneuver",
+    "calibration_vehicles",
     "bridge_fallback",
     "align_estimates",
     "dvl_sigma_scale",
@@ -157,6 +159,7 @@ KINDS = {
     "rollout_bins": "int",
     "rollout_regime_pings": "int",
     "calibration_per_maneuver": "bool",
+    "calibration_vehicles": "int",
     "bridge_fallback": "bool",
     "align_estimates": "bool",
     "dvl_sigma_scale": "number",
@@ -172,7 +175,7 @@ def check_grid(grid: dict) -> dict:
     missing = sorted({"duration_s", "outage_start_s", "outages_s"} - set(grid))
     if missing:
         raise NavGridError(f"grid: missing key(s) {missing}")
-    for key in ("vehicles", "window", "rollout_bins"):
+    for key in ("vehicles", "calibration_vehicles", "window", "rollout_bins"):
         if key in grid and grid[key] < 1:
             raise NavGridError(f"grid.{key}: must be >= 1, got {grid[key]}")
     if grid.get("rollout_regime_pings", 0) != 0 and grid["rollout_regime_pings"] < 2:
@@ -274,7 +277,8 @@ CALIBRATION_SEED_OFFSET = 1_000_003
 def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, dict]:
     """({estimator name: vdot_b RMSE [m/s²], all axes pooled}, {estimator name: RolloutSigma},
     {estimator name: (lag [s], RMSE there [m/s²])}) on a calibration set of the grid's vehicle and
-    maneuvers (vehicles per maneuver) drawn with seed + CALIBRATION_SEED_OFFSET, never the
+    maneuvers (calibration_vehicles per maneuver, default vehicles) drawn with seed +
+    CALIBRATION_SEED_OFFSET, never the
     scenarios themselves: each estimator's own error statistics. The RMSE is against the true vdot_b
     at each window's newest ping: the σ of its accel update in an outage (with rollout_sigma =
     false also the growth per second of its bridge σ). The lag is how long before its newest DVL
@@ -282,14 +286,15 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
     align_estimates = false), the RMSE there the σ of its accel update in normal operation, applied
     at that time. The rollout σ(τ) (navigation.rollout: the estimator fed its own output over the
     longest outage) is its bridge σ, on the same set, or with calibration_per_maneuver on a second
-    one that flies each maneuver alone, as the scenarios do (vehicles per maneuver, seeds after the
+    one that flies each maneuver alone, as the scenarios do (as many per maneuver, seeds after the
     first set's): random missions drawing all maneuvers hold no long straight run. Trajectories of
     max(200 s, the longest outage + 100 s)."""
     from auvsim.data.reader import open_dataset
     from auvsim.data.windows import load_windows
     from auvsim.navigation.rollout import rollout_sigma
 
-    n = int(grid["vehicles"]) * len(grid["maneuvers"])
+    per_maneuver = int(grid.get("calibration_vehicles", grid["vehicles"]))
+    n = per_maneuver * len(grid["maneuvers"])
     seed = int(grid.get("seed", 0)) + CALIBRATION_SEED_OFFSET
     horizon = max([float(L) for L in grid.get("outages_s", [])], default=0.0)
     rollouts = grid.get("rollout_sigma", True) and horizon > 0
@@ -304,7 +309,7 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
             roll_runs = []
             for i, m in enumerate(grid["maneuvers"]):
                 p = folder / f"calibration_{m}.h5"
-                _dataset(grid, [m], "tactical", p, int(grid["vehicles"]), duration, seed + 1 + i)
+                _dataset(grid, [m], "tactical", p, per_maneuver, duration, seed + 1 + i)
                 with open_dataset(p) as dm:
                     roll_runs += _truth_runs(dm)[0]
         for name, est in _estimators(est_specs).items():
@@ -522,7 +527,7 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
     return rows
 
 
-#: the times [s] since the outage start at which reports give a rollout σ
+#: the times [s] since the last measured ping before the outage at which reports give a rollout σ
 ROLLOUT_TAUS = (5.0, 30.0, 120.0, 300.0)
 
 

@@ -188,7 +188,7 @@ def report(
         lines += [
             "Each estimator's bridge σ is its rollout error on the same calibration set (navigation/rollout.py: fed "
             f"its own output from {next(iter(rollouts.values()))['starts']} starts), the RMS body-velocity error "
-            "of its bridge [m/s] at a time since the outage start:\n",
+            "of its bridge [m/s] at a time since the last measured ping before the outage:\n",
             "| estimator | " + " | ".join(f"{k} s" for k in taus) + " |",
             "| --- |" + " --- |" * len(taus),
         ]

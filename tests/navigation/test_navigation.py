@@ -644,3 +644,51 @@ def test_the_grids_regime_pings_and_per_maneuver_calibration_reach_the_rollout_t
             check_grid(dict(grid, kind="navigation", rollout_regime_pings=bad))
     with pytest.raises(NavGridError, match="grid.rollout_regime_pings: 500 pings .* leave no room"):
         calibrate_sigmas(dict(grid, rollout_regime_pings=500), ["zero"], tmp_path / "long")
+
+
+def test_the_rollout_sigma_is_read_at_the_time_since_the_last_measured_ping(tmp_path, monkeypatch):
+    """The rollout tables count τ from each start's last measured ping (navigation.rollout), so the
+    filter reads them so: with σ(τ) = 0.1 τ, the n-th bridge update of an outage that starts between
+    two pings is applied with 0.1 (t_n − t_last measured) √n, not 0.1 (t_n − outage start) √n (up to
+    one ping interval too early, where σ grows fastest)."""
+    from auvsim.navigation import filter as nav_filter
+    from auvsim.navigation.rollout import RolloutSigma
+
+    p = _generate(tmp_path / "f.h5", 1, 60.0, imu="tactical", maneuvers=["straight"])
+    with open_dataset(p) as ds:
+        nc, d = nav_config(ds.settings), ds.load("000000")
+    td = d["dvl"]["time_s"][d["dvl"]["bottom_lock"].astype(bool)]
+    out = (float(td[29] + 0.6 * (td[30] - td[29])), float(td[40]))  # 60 % of the way to the next ping
+    seen = []
+    update = nav_filter.ErrorStateEKF.update_velocity_change
+
+    def spy(self, dv_b, sigma):
+        seen.append(sigma)
+        return update(self, dv_b, sigma)
+
+    monkeypatch.setattr(nav_filter.ErrorStateEKF, "update_velocity_change", spy)
+    tau = np.array([1.0, 20.0])
+    table = RolloutSigma(tau, 0.1 * tau, 1, floor=1e-6)
+    run_filter(d, nc, outage=out, mode="bridge", estimator=_Constant([0.0, 0.0, 0.0]).predict, window=4,
+               stop_s=out[1], bridge_sigma=table)  # fmt: skip
+    t_out = td[(td >= out[0]) & (td < out[1])]
+    n = np.arange(1, len(t_out) + 1)
+    assert len(seen) == len(t_out) == 10
+    np.testing.assert_allclose(seen, 0.1 * (t_out - td[29]) * np.sqrt(n), rtol=1e-9)
+
+
+def test_the_calibration_flies_calibration_vehicles_per_maneuver(tmp_path):
+    """calibration_vehicles sets how many vehicles per maneuver the calibration sets fly (the first,
+    mixed set and the per-maneuver ones), independently of the scenarios' `vehicles`; below 1 refused."""
+    from auvsim.stress.navigation import NavGridError, calibrate_sigmas, check_grid
+
+    grid = {"preset": "quick", "vehicles": 1, "maneuvers": ["straight", "zigzag"], "outage_start_s": 60.0}
+    grid |= {"outages_s": [20.0], "duration_s": 200.0, "seed": 4, "calibration_per_maneuver": True}
+    _, one, _ = calibrate_sigmas(grid, ["zero"], tmp_path / "one")
+    _, three, _ = calibrate_sigmas(dict(grid, calibration_vehicles=3), ["zero"], tmp_path / "three")
+    for name, n in (("calibration.h5", 6), ("calibration_straight.h5", 3), ("calibration_zigzag.h5", 3)):
+        with open_dataset(tmp_path / "three" / name) as ds:
+            assert len(ds.trajectories()) == n, name
+    assert three["zero"].starts == 3 * one["zero"].starts
+    with pytest.raises(NavGridError, match="grid.calibration_vehicles: must be >= 1"):
+        check_grid(dict(grid, kind="navigation", calibration_vehicles=0))

@@ -47,7 +47,11 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     # MEMS 120 s: (6 + 15) / (20 + 10) = 0.70; one cell of two worse, by 1.50
     # the largest excess over INS alone: 15 − 10 = 5 m (the zigzag cell)
     # the zigzag cell is 5 m worse in both seeds: beyond noise
-    assert "| bridge / hybrid | 1 of 2 | 1 | 1.50 | 5.00 | 0.70 |" in text
+    # the worst cell named, with its paired excess: +5 m in both seeds, both runs worse
+    assert (
+        "| bridge / hybrid | 1 of 2 | 1 | 1.50 | zigzag consumer_mems 120 s: +5.000 ± 0.000, 2 of 2 | 5.00 | 0.70 |"
+        in text
+    )
     assert "| bridge / estimator | consumer_mems | 120 s |" in text and "| hybrid | 1 | 1 |" in text
     # per grade and length: INS alone 20 + 10 = 30 m, the bridge (6 + 15) / 30 = 0.700
     assert "| bridge / estimator | consumer_mems, 120 s |" in text
