@@ -45,7 +45,7 @@ VARIANTS = {
     "amplitude": (
         ["calibration_per_maneuver=false", "rollout_regime_pings=0"],
         "the rollout σ calibrated on random missions mixing the maneuvers and binned by the last window's "
-        "amplitude (the default before docs/navigation/recursive.md)",
+        "amplitude (the default before docs/navigation/recursive.md; here on the default's vehicles per maneuver)",
     ),
     "few_calibration": (
         ["calibration_vehicles=2"],
