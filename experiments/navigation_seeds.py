@@ -234,6 +234,25 @@ def normal_table(rows) -> list[str]:
     return lines
 
 
+def z2_table(rows) -> list[str]:
+    """Markdown lines: the mean bridge_z2 (navigation.scoring: the bridged velocities' squared error
+    over their stated σ², per axis; 1 where σ is right) per bridge estimator, maneuver and outage
+    length over a variant's runs (all grades); none where no record carries it (older runs)."""
+    rs = [r for r in rows if r["nav_mode"] == "bridge" and r.get("bridge_z2") is not None]
+    if not rs:
+        return []
+    cols = sorted({(r["scenario"].split("/")[0], r["outage_s"]) for r in rs})
+    lines = [
+        "| bridge / estimator | " + " | ".join(f"{m}, {L:g} s" for m, L in cols) + " |",
+        "| --- |" + " --- |" * len(cols),
+    ]
+    for e in _estimators(rs):
+        mine = [r for r in rs if r["estimator"] == e]
+        cells = [[r["bridge_z2"] for r in mine if (r["scenario"].split("/")[0], r["outage_s"]) == c] for c in cols]
+        lines.append(f"| {e} | " + " | ".join(f"{np.mean(v):.2f}" if v else "" for v in cells) + " |")
+    return lines
+
+
 def timing_table(out: Path) -> list[str]:
     """Per estimator: its calibrated lag [s] and accel-update σ [m/s²], mean over the seeds' results.json,
     in the default variant and the unaligned one (where run)."""
@@ -299,6 +318,19 @@ def report(out: Path, write=None) -> str:
         rows, files = _rows(out, v)
         if rows and v not in NORMAL_OPERATION_ONLY:
             text += [f"## DVL outages, {v}: {title} ({len(files)} seeds)\n", *outage_table(rows), ""]
+    for v in ("default", "few_calibration", "amplitude"):
+        z2 = z2_table(_rows(out, v)[0])
+        if z2:
+            text += [
+                f"## The bridge's σ against its errors, {v}\n",
+                "Each bridge update's error (its bridged velocity change against the true one since the "
+                "first outage ping) squared over its stated σ(τ)² per axis, before the √n of correlated "
+                "counting (navigation.scoring.bridge_z2), mean over the updates of a run and over the "
+                "runs (seeds, vehicles, IMU grades): 1 where σ is the errors' RMS, above 1 where the "
+                "bridge claims more than it knows.\n",
+                *z2,
+                "",
+            ]
     timing = timing_table(out)
     if timing:
         text += [

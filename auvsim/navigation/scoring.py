@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from auvsim import frames
+from auvsim.navigation.timing import truth_at
 
 
 def score_run(r: dict, tr: dict, start: float, end: float) -> dict:
@@ -45,3 +46,20 @@ def score_run(r: dict, tr: dict, start: float, end: float) -> dict:
         "_vel_error": np.linalg.norm(ev[inside], axis=1),
         "_t": t[inside],
     }
+
+
+def bridge_z2(r: dict, tr: dict, clone: bool = True) -> float | None:
+    """How well a run's bridge σ stated its errors: the mean over its bridge updates (run_filter's
+    bridge_log) of |applied − true|² / (3 σ(τ)²), the true body velocity (its change since the first
+    outage ping, with the clone; the first update, zero by construction there, left out) from the
+    truth group `tr` at the updates' stamps [m/s, body FRD]. About 1 where σ(τ) is the error's RMS
+    per axis, above 1 where the bridge claims more than it knows; None without updates to score."""
+    log = np.asarray(r.get("bridge_log", np.zeros((0, 5))), float).reshape(-1, 5)
+    first = 1 if clone else 0
+    if len(log) <= first:
+        return None
+    v_true = truth_at(tr, log[:, 0], "v_b_mps")
+    if clone:
+        v_true = v_true - v_true[0]
+    err = log[first:, 1:4] - v_true[first:]
+    return float(np.mean(np.sum(err**2, axis=1) / (3.0 * log[first:, 4] ** 2)))

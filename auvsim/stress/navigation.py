@@ -55,7 +55,9 @@ estimator, estimator_sigma_mps2, estimator_lag_s, nav_mode, outage_s (0: normal 
 horizontal distance travelled in the outage or run), vel_rmse_mps (over the outage or run), pos_rmse_m, vertical_error_end_m,
 vel_error_end_mps, pos_error_start_m, nees_end (position-velocity NEES at the end, 6 degrees
 of freedom), rejected (pseudo-measurements refused by the gate), bridge_held (bridge updates that
-applied the held velocity), convergence_s (normal
+applied the held velocity), bridge_z2 (bridge runs: the mean squared error of its bridged
+velocities over their stated σ², per axis; about 1 where the σ is right: navigation.scoring),
+convergence_s (normal
 operation: when the velocity error last rose above 0.05 m/s), growth_m (horizontal error each
 second). Figure DIR/position_error.png: horizontal error against time in outage per mode and
 estimator (mean over scenarios), one panel per length.
@@ -80,7 +82,7 @@ from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 from auvsim.navigation.aiding import HEADING_SIGMA_DEG, heading_reference
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 from auvsim.navigation.filter import MODES, run_filter
-from auvsim.navigation.scoring import score_run
+from auvsim.navigation.scoring import bridge_z2, score_run
 from auvsim.navigation.timing import calibrate_lag, truth_at
 from auvsim.navigation.tuning import nav_config
 
@@ -454,6 +456,7 @@ def run_scenario(args) -> list[dict]:
                     heading=heading,
                 )
                 m = score_run(r, tr, a, b)
+                m["bridge_z2"] = bridge_z2(r, tr, nc.bridge_clone) if mode == "bridge" else None
                 vel_err, t_in = m.pop("_vel_error"), m.pop("_t")
                 above = np.nonzero(vel_err > CONVERGED_MPS)[0]
                 m["convergence_s"] = (float(t_in[above[-1]] - t_in[0]) if len(above) else 0.0) if normal else None

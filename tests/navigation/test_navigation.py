@@ -186,6 +186,9 @@ def test_navigation_grid_writes_records_and_a_figure(tmp_path):
         assert r["heading_sigma_deg"] == 0.5  # the tactical grade's heading reference (aiding.py)
         assert len(r["growth_m"]) == int(r["outage_s"] or 30) + 1 and r["growth_m"][-1] == r["pos_error_end_m"]
     assert all(r["convergence_s"] is not None for r in normal) and all(r["convergence_s"] is None for r in outage)
+    # the bridge's σ scored against its errors in bridge runs only (navigation.scoring.bridge_z2)
+    assert all((r["bridge_z2"] is not None) == (r["nav_mode"] == "bridge") for r in rows)
+    assert all(r["bridge_z2"] > 0 for r in rows if r["nav_mode"] == "bridge")
     assert (out / "position_error.png").stat().st_size > 10_000 and "| bridge / truth |" in (
         out / "report.md"
     ).read_text()
@@ -692,3 +695,23 @@ def test_the_calibration_flies_calibration_vehicles_per_maneuver(tmp_path):
     assert three["zero"].starts == 3 * one["zero"].starts
     with pytest.raises(NavGridError, match="grid.calibration_vehicles: must be >= 1"):
         check_grid(dict(grid, kind="navigation", calibration_vehicles=0))
+
+
+def test_bridge_z2_scores_the_bridged_velocities_against_the_truth():
+    """bridge_z2: mean |applied − true|² / (3 σ²) over the bridge updates, the truth a body velocity
+    ramping 0.1 m/s² in surge: against its change since the first update with the clone (that
+    update, zero by construction, left out), against the velocity itself without; None without
+    updates to score."""
+    from auvsim.navigation.scoring import bridge_z2
+
+    t = np.arange(0.0, 10.0001, 0.01)
+    tr = {"time_s": t, "v_b_mps": np.c_[1.0 + 0.1 * t, np.zeros_like(t), np.zeros_like(t)]}
+    # updates at 2, 3, 4 s: true change 0, 0.1, 0.2 m/s; errors (0.02, 0.02, 0.02) and (0.04, 0, 0)
+    change = [[2.0, 0.0, 0.0, 0.0, 0.02], [3.0, 0.12, 0.02, 0.02, 0.02], [4.0, 0.24, 0.0, 0.0, 0.02]]
+    assert bridge_z2({"bridge_log": np.array(change)}, tr) == pytest.approx((1.0 + 4.0 / 3.0) / 2)
+    # absolute velocities 1.2, 1.3, 1.4 m/s, the first 0.02 off in surge with σ 0.02: 1/3 more to average
+    absolute = [[2.0, 1.22, 0.0, 0.0, 0.02], [3.0, 1.32, 0.02, 0.02, 0.02], [4.0, 1.44, 0.0, 0.0, 0.02]]
+    assert bridge_z2({"bridge_log": np.array(absolute)}, tr, clone=False) == pytest.approx(
+        (1.0 / 3.0 + 1.0 + 4.0 / 3.0) / 3
+    )
+    assert bridge_z2({"bridge_log": np.array(change[:1])}, tr) is None and bridge_z2({}, tr, clone=False) is None

@@ -6,8 +6,9 @@ import json
 from experiments.navigation_seeds import beyond_noise, report
 
 
-def _row(seed_scenario, grade, L, mode, est, err, rmse=1.0, vel=0.1, nees=6.0, rejected=0):
+def _row(seed_scenario, grade, L, mode, est, err, rmse=1.0, vel=0.1, nees=6.0, rejected=0, z2=None):
     return {
+        "bridge_z2": z2,
         "rejected": rejected,
         "nees_end": nees,
         "scenario": seed_scenario,
@@ -27,9 +28,11 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     for s, ins, br in ((0, 10.0, 4.0), (1, 30.0, 8.0)):
         rows = [
             _row("straight/0", "consumer_mems", 120.0, "ins_only", "none", ins),
-            _row("straight/0", "consumer_mems", 120.0, "bridge", "hybrid", br, nees=30.0, rejected=1 + s),
+            _row(
+                "straight/0", "consumer_mems", 120.0, "bridge", "hybrid", br, nees=30.0, rejected=1 + s, z2=2.0 + 2 * s
+            ),
             _row("zigzag/0", "consumer_mems", 120.0, "ins_only", "none", 10.0),
-            _row("zigzag/0", "consumer_mems", 120.0, "bridge", "hybrid", 15.0),
+            _row("zigzag/0", "consumer_mems", 120.0, "bridge", "hybrid", 15.0, z2=1.0),
             _row("straight/0", "consumer_mems", 0.0, "dvl_aided", "none", 0.0, rmse=2.0, vel=0.2),
             *(
                 _row("straight/0", "consumer_mems", 0.0, "accel_update", e, 0.0, rmse=1.5, vel=0.1)
@@ -66,6 +69,9 @@ def test_the_report_counts_cells_against_ins_alone_over_seeds(tmp_path):
     assert "| bridge / hybrid |  | 18.0* | 1 of 1 | 3 |" in text
     assert "| accel_update / hybrid | 6.0 |  | 0 of 1 | 0 |" in text
     assert "Runs per cell: 2, 4; the bounds for 4 runs: 3.10-9.84." in text
+    # the bridge's σ against its errors: straight (2 + 4) / 2, zigzag 1 in both seeds
+    assert "## The bridge's σ against its errors, default" in text
+    assert "| bridge / estimator | straight, 120 s | zigzag, 120 s |" in text and "| hybrid | 3.00 | 1.00 |" in text
 
 
 def test_worse_beyond_noise_pairs_runs_by_seed_and_scenario():
