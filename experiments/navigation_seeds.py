@@ -11,7 +11,7 @@ the velocity spread of the last 30 pings before the outage, the fallback to the 
 the bridge as a change since the outage start against a clone of the filter's state there; with
 the σ calibrated on 2 vehicles per maneuver, as many as the scenarios fly (the default before); with
 the σ calibrated on random missions and binned by the last window's amplitude, an earlier default;
-with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the
+with 5 velocity-spread bins instead of 3; with the rollout σ pooled; without the fallback; without the clone; with the σ growing by the
 acceleration RMSE per second and no fallback, the bridge of an earlier round; with every estimate
 applied at its ping, with no lag; with the bridged velocities counted as independent), with the outages of 5, 30
 and 120 s over 260 s trajectories (the default grid's 300 s outage left out to fit the grids in
@@ -50,6 +50,10 @@ VARIANTS = {
     "few_calibration": (
         ["calibration_vehicles=2"],
         "the rollout σ calibrated on 2 vehicles per maneuver, as many as the scenarios fly (the default before)",
+    ),
+    "bins_5": (
+        ["rollout_bins=5"],
+        "the rollout σ in 5 velocity-spread bins instead of 3",
     ),
     "pooled": (
         ["rollout_bins=1"],
@@ -318,7 +322,7 @@ def report(out: Path, write=None) -> str:
         rows, files = _rows(out, v)
         if rows and v not in NORMAL_OPERATION_ONLY:
             text += [f"## DVL outages, {v}: {title} ({len(files)} seeds)\n", *outage_table(rows), ""]
-    for v in ("default", "few_calibration", "amplitude"):
+    for v in ("default", "few_calibration", "bins_5", "amplitude"):
         z2 = z2_table(_rows(out, v)[0])
         if z2:
             text += [
@@ -353,7 +357,7 @@ def report(out: Path, write=None) -> str:
                 *normal_table(rows),
                 "",
             ]
-    for v in ("default", "few_calibration", "amplitude"):  # the variants whose σ tables the filter states
+    for v in ("default", "few_calibration", "bins_5", "amplitude"):  # the variants whose σ tables the filter states
         rows, files = _rows(out, v)
         if not rows:
             continue
