@@ -80,6 +80,8 @@ VARIANTS = {
 #: variants that change normal operation only (the lag applies there, navigation.filter): their
 #: outages are the default's, so the report gives them no outage table
 NORMAL_OPERATION_ONLY = ("unaligned",)
+#: variants whose bridge σ calibrations the report compares: their σ against the errors, and the NEES
+STATED_SIGMA = ("default", "few_calibration", "bins_5", "amplitude")
 OVERRIDES = ["outages_s=[5.0, 30.0, 120.0]", "duration_s=260.0"]
 ESTIMATORS = ("truth", "zero", "ls4")  # then the --estimator ones, in the order the records name them
 
@@ -322,7 +324,7 @@ def report(out: Path, write=None) -> str:
         rows, files = _rows(out, v)
         if rows and v not in NORMAL_OPERATION_ONLY:
             text += [f"## DVL outages, {v}: {title} ({len(files)} seeds)\n", *outage_table(rows), ""]
-    for v in ("default", "few_calibration", "bins_5", "amplitude"):
+    for v in STATED_SIGMA:
         z2 = z2_table(_rows(out, v)[0])
         if z2:
             text += [
@@ -357,7 +359,7 @@ def report(out: Path, write=None) -> str:
                 *normal_table(rows),
                 "",
             ]
-    for v in ("default", "few_calibration", "bins_5", "amplitude"):  # the variants whose σ tables the filter states
+    for v in STATED_SIGMA:
         rows, files = _rows(out, v)
         if not rows:
             continue

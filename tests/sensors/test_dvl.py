@@ -204,8 +204,8 @@ def test_attitude_and_steep_terrain_lose_beams():
 
 def test_compiled_beams_are_mujocos_ray_cast_through_the_bindings():
     """cast_beams (mj_rayHfield called from compiled code) gives the bindings' ranges and, from their
-    normals, the same incidence angles, on a canyon's walls and floor, for rays that miss as well
-    (upwards, off the grid) and for a vehicle at a random attitude."""
+    normals, the same incidence angles, on a canyon's walls and floor, for rays in random directions
+    (MuJoCo world frame, z up), some of which miss (upwards, off the grid)."""
     import mujoco
 
     from auvsim import mujoco_c
