@@ -343,7 +343,7 @@ def run_filter(
     and vel_ned_mps [K, 3], the P diagonal [K, 15], the position-velocity block of P [K, 6, 6] at
     each IMU sample, the pseudo-measurements the consistency gate refused and the normalised
     innovation square of every accel update (accel_nis; χ² of 3 degrees of freedom where the
-    estimate's σ is right) and each bridge update's DVL stamp [s], the body velocity (its change
+    estimate's σ is right) and each bridge update's DVL stamp [s], the body FRD velocity (its change
     since the clone, with bridge_clone) it applied [m/s, 3] and its σ(τ) before the √n of
     correlated counting [m/s] (bridge_log [n, 5]; navigation.scoring.bridge_z2 scores it)."""
     if mode not in MODES:
@@ -427,7 +427,7 @@ def run_filter(
 
     bridge_v, a_prev, t_prev, n_bridge, n_held, n_accel, amp0, t_meas = None, None, None, 0, 0, 0, None, None
     accel_nis = []  # the normalised innovation square of each accel update (refused ones too)
-    bridge_log = []  # each bridge update: its stamp [s], bridged velocity [3] and σ(τ) [m/s] before √n
+    bridge_log = []  # each bridge update: stamp [s], bridged body FRD velocity [m/s, 3], σ(τ) [m/s] before √n
 
     def sigma_at(s, tau):
         """A rollout σ at τ for the amplitude bin of the outage start (RolloutSigma), or s(τ)."""
