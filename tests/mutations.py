@@ -30,6 +30,7 @@ IMU, DVL = "auvsim/sensors/imu.py", "auvsim/sensors/dvl.py"
 INS, NAV = "auvsim/navigation/strapdown.py", "auvsim/navigation/filter.py"
 EKF = "auvsim/navigation/ekf_update.py"
 LIN = "auvsim/estimation/linear_filter.py"
+CUR = "auvsim/estimation/current_model.py"
 TESTS = [  # closed forms first, so that the first failing test names the closed form a mutation breaks
     "tests/dynamics/test_hydro_physics.py",
     "tests/sensors/test_closed_form_labels.py",
@@ -46,6 +47,7 @@ TESTS = [  # closed forms first, so that the first failing test names the closed
     "tests/navigation/test_ekf_update.py",
     "tests/navigation/test_timing.py",
     "tests/estimation/test_linear_filter.py",
+    "tests/estimation/test_current_model.py",
 ]
 
 # name: [(file, old text, new text), ...]; each old text must occur exactly once
@@ -230,6 +232,15 @@ MUTATIONS: dict[str, list[tuple[str, str, str]]] = {
     "bridge clone: sign of the cloned velocity's Jacobian": [(NAV, "H[:, 15:18] = -C0t", "H[:, 15:18] = C0t")],
     "bridge σ read at the time since the outage start, not the last measured ping": [
         (NAV, "tau = td[j] - t_meas", "tau = td[j] - outage[0]")
+    ],
+    "current model: the current turned against the heading's change": [
+        (CUR, "c[0] * np.cos(dpsi) + c[1] * np.sin(dpsi)", "c[0] * np.cos(dpsi) - c[1] * np.sin(dpsi)")
+    ],
+    "current model: the heading integrated from the body yaw rate, not the rate about NED down": [
+        (CUR, "rate = np.asarray(w_imu, float) @ np.asarray(C_now, float)[2]", "rate = np.asarray(w_imu, float)[:, 2]")
+    ],
+    "current model: the filter's gyro bias estimate left in the rates": [
+        (CUR, '- np.asarray(context.get("gyro_bias_radps", np.zeros(3)))', "+ 0.0")
     ],
     "accel update in an outage with its normal-operation σ": [
         (NAV, "return max(s_roll, sig_a) * (np.sqrt(n) if cfg.bridge_correlated else 1.0)", "return sig_a")

@@ -15,11 +15,15 @@ beforehand (train/ for the CNN-LSTM) and hand over the trained object.
 Context (optional): an estimator whose predict takes a `context` keyword receives, where the
 caller has them (the navigation filter does), the IMU samples over the window
 (context["imu"]: time_s [K], specific_force_mps2 [K, 3], angular_rate_radps [K, 3], body FRD),
-the filter's attitude (context["C_nb"] [3, 3], body FRD -> NED) and the latest depth
-(context["depth_m"], NED z, m), for one window (M = 1). Estimators without it are called as
-above (`accepts_context`).
+the filter's attitude (context["C_nb"] [3, 3], body FRD -> NED), the latest depth
+(context["depth_m"], NED z, m) and the filter's estimates of the IMU's biases, which the samples
+still hold (context["gyro_bias_radps"], context["accel_bias_mps2"] [3], body FRD; subtract them
+from the samples), for one window (M = 1). Estimators without it are called as
+above (`accepts_context`). One that answers only with a context (the zero predictor's 0 without
+it) says so by `needs_context = True`; the navigation grid then calibrates no lag for it.
 
-`load_estimator(spec)` builds one from a string: "zero", "ls" or "ls:N",
+`load_estimator(spec)` builds one from a string: "zero", "ls" or "ls:N", "current" or
+"current:N" (estimation/current_model.py: the current and sideslip model over N pings),
 a CNN-LSTM or hybrid checkpoint path (*.pt), a linear filter (*.json, estimation/linear_filter.py), "package.module:callable" or "path/to/file.py:callable"
 returning an estimator. A module is imported as Python would, then, if that fails, from
 MODULE.py (or PACKAGE/MODULE.py) under the current directory, so that `auvsim stress
@@ -80,7 +84,11 @@ def load_estimator(spec):
     if s == "zero":
         return ZeroPredictor()
     if s == "ls" or s.startswith("ls:"):
-        return LeastSquares(int(s.split(":")[1]) if ":" in s else 4)
+        return LeastSquares(_pings(s, 4))
+    if s == "current" or s.startswith("current:"):
+        from auvsim.estimation.current_model import CurrentSideslip
+
+        return CurrentSideslip(_pings(s, 60))
     if s.endswith(".pt"):
         from auvsim.estimation.cnn_lstm import CNNLSTMEstimator
 
@@ -111,7 +119,17 @@ def load_estimator(spec):
         if not hasattr(est, "name"):
             est.name = attr
         return est
-    raise ValueError(f"unknown estimator spec {s!r} (zero, ls[:N], PATH.pt or module:callable)")
+    raise ValueError(f"unknown estimator spec {s!r} (zero, ls[:N], current[:N], PATH.pt or module:callable)")
+
+
+def _pings(spec: str, default: int) -> int:
+    """The N of a "name:N" spec (a window in pings), default without one."""
+    if ":" not in spec:
+        return default
+    n = spec.split(":", 1)[1]
+    if not n.isdigit():
+        raise ValueError(f"estimator spec {spec!r}: N must be a whole number of pings, got {n!r}")
+    return int(n)
 
 
 class EstimatorError(ValueError):

@@ -484,6 +484,8 @@ def run_filter(
                         "imu": {"time_s": t[sel], "specific_force_mps2": f[sel], "angular_rate_radps": w[sel]},
                         "C_nb": nav.C.copy(),
                         "depth_m": last,
+                        "gyro_bias_radps": nav.bg.copy(),
+                        "accel_bias_mps2": nav.ba.copy(),
                     }
 
                 a_hat = _acceleration(

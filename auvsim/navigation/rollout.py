@@ -93,15 +93,17 @@ def regime_feature(v_hist, t_hist, window: int, regime_pings: int | None = None)
     return float(window_amplitude(v_hist[None, -n:], t_hist[None, -n:], np.ones((1, n), bool))[0])
 
 
-def rollout_starts(trajectories, window: int, horizon_s: float, every_s: float = START_EVERY_S):
+def rollout_starts(trajectories, window: int, horizon_s: float, every_s: float = START_EVERY_S, origin: bool = False):
     """The rollout starts of `trajectories` (a list of (t [J] DVL stamps, v_meas [J, 3] measured body
     velocity, v_true [J, 3] true body velocity at the stamps)), one every `every_s` on each: (X [M,
     window, 3] the measured window up to the start, T [M, window] its stamps, V [M, h, 3] the true
     velocity at the start's ping and the h − 1 after it, TT [M, h] their stamps), h the same for every
     start (the fewest pings `horizon_s` holds on any trajectory). A start needs `window` measured
-    pings before it and `horizon_s` after it. ValueError where none has."""
-    X, T, V, TT = [], [], [], []
-    for t, v_meas, v_true in trajectories:
+    pings before it and `horizon_s` after it. ValueError where none has. origin: also the index of
+    each start's trajectory [M]. A trajectory's entries after the third (a context source) are
+    not read here."""
+    X, T, V, TT, run = [], [], [], [], []
+    for r, (t, v_meas, v_true, *_) in enumerate(trajectories):
         t = np.asarray(t, float)
         n_h = int(np.searchsorted(t, t[0] + horizon_s)) if len(t) else 0
         step = max(int(round(every_s / max(np.median(np.diff(t)), 1e-9))), 1) if len(t) > 1 else 1
@@ -110,25 +112,35 @@ def rollout_starts(trajectories, window: int, horizon_s: float, every_s: float =
             T.append(t[j - window + 1 : j + 1])
             V.append(v_true[j : j + n_h + 1])
             TT.append(t[j : j + n_h + 1])
+            run.append(r)
     if not X:
         raise ValueError(f"rollout: no start with {window} pings before it and {horizon_s:g} s after it")
     h = min(len(v) for v in V)  # the same number of pings for every start
     X, T = np.array(X, float), np.array(T, float)
-    return X, T, np.array([v[:h] for v in V]), np.array([tt[:h] for tt in TT])
+    out = (X, T, np.array([v[:h] for v in V]), np.array([tt[:h] for tt in TT]))
+    return (*out, np.array(run, np.int64)) if origin else out
 
 
-def rollout_errors(predict, X, T, V, TT) -> np.ndarray:
+def rollout_errors(predict, X, T, V, TT, context=None) -> np.ndarray:
     """err [M, h, 3] [m/s]: the bridged body velocity minus the truth at each start's pings (rollout_starts'
     X, T, V, TT; err[:, 0] = err[:, 1] = 0), `predict` fed its own output. As run_filter: at outage ping i
     the estimate comes from the window ending at ping i − 1, the bridge starts at the filter's velocity
     on the first outage ping (the truth, to the filter's σ) and then integrates the estimates by
-    trapezoid; where the estimator abstains its last acceleration is held."""
+    trapezoid; where the estimator abstains its last acceleration is held. context: for an estimator
+    that takes the filter's context (estimation.interface), context(m, t_from, t_now) gives start m's
+    from its window's oldest stamp to ping i, and predict is called one window at a time."""
     M, h, window = len(X), V.shape[1], X.shape[1]
     valid = np.ones((M, window), bool)
     bridge, a_prev = V[:, 1].copy(), np.zeros((M, 3))
     err = np.zeros((M, h, 3))
     for i in range(1, h):
-        a, ok = predict(X, T, valid)
+        if context is None:
+            a, ok = predict(X, T, valid)
+        else:
+            a, ok = np.empty((M, 3)), np.empty(M, bool)
+            for m in range(M):
+                am, okm = predict(X[m : m + 1], T[m : m + 1], valid[:1], context=context(m, T[m, 0], TT[m, i]))
+                a[m], ok[m] = np.asarray(am)[0], bool(np.asarray(okm)[0])
         a = np.where(np.asarray(ok, bool)[:, None] & np.isfinite(a), a, a_prev)
         dt = TT[:, i] - TT[:, i - 1]
         if i > 1:
@@ -140,6 +152,34 @@ def rollout_errors(predict, X, T, V, TT) -> np.ndarray:
     return err
 
 
+class ImuContext:
+    """The navigation filter's context (estimation.interface) on a recorded trajectory, for the
+    rollouts: its IMU samples (t [K] s, specific force f [K, 3] m/s², rate w [K, 3] rad/s, body FRD)
+    from t_from to the first sample at or after t_now, and the true attitude C_nb there (the filter's
+    own estimate in a run; with a heading reference close to it); no depth, and no bias estimates
+    (0: the samples keep the recorded IMU's biases, which a filter would partly remove)."""
+
+    def __init__(self, t, f, w, t_truth, q_nb):
+        from auvsim import frames
+
+        self.t, self.f, self.w = (np.asarray(a, float) for a in (t, f, w))
+        self.t_truth, self.C = np.asarray(t_truth, float), frames.quat_to_rotmat(np.asarray(q_nb, float))
+
+    def __call__(self, t_from: float, t_now: float) -> dict:
+        a = int(np.searchsorted(self.t, t_from))
+        b = min(int(np.searchsorted(self.t, t_now - 1e-9)) + 1, len(self.t))
+        k = min(int(np.searchsorted(self.t_truth, self.t[b - 1] - 1e-9)), len(self.t_truth) - 1)
+        imu = {"time_s": self.t[a:b], "specific_force_mps2": self.f[a:b], "angular_rate_radps": self.w[a:b]}
+        zero = np.zeros(3)
+        return {
+            "imu": imu,
+            "C_nb": self.C[k].copy(),
+            "depth_m": None,
+            "gyro_bias_radps": zero,
+            "accel_bias_mps2": zero.copy(),
+        }
+
+
 def rollout_sigma(
     predict,
     trajectories,
@@ -148,6 +188,7 @@ def rollout_sigma(
     every_s: float = START_EVERY_S,
     bins: int = 3,
     regime_pings: int | None = None,
+    context: bool = False,
 ):
     """RolloutSigma of `predict` (X [M, N, 3], t [M, N], valid [M, N]) -> (a [M, 3], ok [M]) over
     `trajectories` (rollout_starts: its starts, one every `every_s`; rollout_errors: its recursion);
@@ -155,18 +196,24 @@ def rollout_sigma(
     close enough stand-in for σ). bins:
     amplitude bins (module doc; 1: pooled only; fewer where there are fewer than 10 starts a bin).
     regime_pings: bin by the velocity spread of that many measured pings before each start instead
-    (each start then needs that many; regime_feature: the same key in the filter)."""
+    (each start then needs that many; regime_feature: the same key in the filter). context: the
+    estimator takes the filter's context, which each trajectory's fourth entry gives (an ImuContext)."""
     k = None if regime_pings is None else int(regime_pings)
     if k is not None and k < 2:
         raise ValueError(f"rollout: regime_pings must be >= 2, got {regime_pings}")
-    X, T, V, TT = rollout_starts(trajectories, max(window, k or 0), horizon_s, every_s)
+    X, T, V, TT, run = rollout_starts(trajectories, max(window, k or 0), horizon_s, every_s, origin=True)
     M = len(X)
     if k is not None:  # the key needs k pings before each start, the estimator its window
         amp = velocity_spread(X[:, -k:], np.ones((M, k), bool))
     else:
         amp = window_amplitude(X, T, np.ones(T.shape, bool)) if window >= 2 else np.zeros(M)
     X, T = X[:, -window:], T[:, -window:]
-    err = rollout_errors(predict, X, T, V, TT)
+    sources = [tr[3] for tr in trajectories] if context else None
+
+    def start_context(m, t_from, t_now):  # start m's context, from its trajectory's source
+        return sources[run[m]](t_from, t_now)
+
+    err = rollout_errors(predict, X, T, V, TT, start_context if context else None)
     tau = np.median(TT - TT[:, :1], axis=0)
     dt = np.diff(TT, axis=1)[:, 1:, None]  # the intervals ending at pings 2 … h − 1
     da = np.diff(err[:, 1:], axis=1) / dt

@@ -77,7 +77,7 @@ import numpy as np
 
 from auvsim import console, jsonio
 from auvsim.checks import check_kinds
-from auvsim.estimation.interface import check_label, load_estimator
+from auvsim.estimation.interface import accepts_context, check_label, load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
 from auvsim.navigation.aiding import HEADING_SIGMA_DEG, heading_reference
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
@@ -322,7 +322,8 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
             if not ok.any():
                 raise NavGridError(f"estimator {name!r} answered none of the {len(ok)} calibration windows")
             lag, at_lag, rmse[name] = calibrate_lag(a, ok, w.t[:, -1], w.tid, truths)
-            if align and name != "zero":  # zero's estimate holds at no time in particular
+            # zero's estimate holds at no time in particular, nor one that answers 0 without a context
+            if align and name != "zero" and not getattr(est, "needs_context", False):
                 timing[name] = (lag, at_lag)
             if rollouts:
                 bins = int(grid.get("rollout_bins", 3))
@@ -334,20 +335,31 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
                         f"rollout on the {duration:g} s calibration trajectories"
                     )
                 rollout[name] = rollout_sigma(
-                    est.predict, roll_runs, window, min(horizon, room), bins=bins, regime_pings=pings
+                    est.predict,
+                    roll_runs,
+                    window,
+                    min(horizon, room),
+                    bins=bins,
+                    regime_pings=pings,
+                    context=accepts_context(est),
                 )
     return rmse, rollout, timing
 
 
 def _truth_runs(ds) -> tuple[list, dict]:
-    """([(DVL stamps, measured body velocity, true body velocity at the stamps)] per trajectory of an
-    open dataset, {tid: truth group})."""
+    """([(DVL stamps, measured body velocity, true body velocity at the stamps, the filter's context
+    on it: rollout.ImuContext)] per trajectory of an open dataset, {tid: truth group})."""
+    from auvsim.navigation.rollout import ImuContext
+
     runs, truths = [], {}
     for tid in ds.trajectories():
-        d = ds.load(tid, groups=("dvl", "truth"))
-        tr, dv = d["truth"], d["dvl"]
+        d = ds.load(tid, groups=("dvl", "truth", "imu"))
+        tr, dv, imu = d["truth"], d["dvl"], d["imu"]
         truths[tid] = tr
-        runs.append((dv["time_s"], dv["velocity_body_mps"], truth_at(tr, dv["time_s"], "v_b_mps")))
+        context = ImuContext(
+            imu["time_s"], imu["specific_force_mps2"], imu["angular_rate_radps"], tr["time_s"], tr["q_nb"]
+        )
+        runs.append((dv["time_s"], dv["velocity_body_mps"], truth_at(tr, dv["time_s"], "v_b_mps"), context))
     return runs, truths
 
 
