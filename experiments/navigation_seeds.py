@@ -320,6 +320,12 @@ def report(out: Path, write=None) -> str:
         "(maneuver, IMU grade, outage) cell.\n",
         f"Runs read: {', '.join(read)}.\n",
     ]
+    if any(r["estimator"].startswith("current") for v in VARIANTS for r in _rows(out, v)[0]):
+        text[1] = text[1].rstrip("\n") + (
+            " `currentN`: the current-and-sideslip model over N pings (auvsim/estimation/current_model.py; "
+            "a bridge estimate only: it answers 0 without the filter's IMU context, so in normal operation it "
+            "is the zero predictor).\n"
+        )
     for v, (_, title) in VARIANTS.items():
         rows, files = _rows(out, v)
         if rows and v not in NORMAL_OPERATION_ONLY:
