@@ -72,6 +72,12 @@ VARIANTS = {
         ["align_estimates=false"],
         "each estimate applied as the vdot_b of its ping, not of the time it holds (navigation.timing)",
     ),
+    "mixed": (
+        ['maneuvers=["mixed"]', "vehicles=4"],
+        "random missions mixing every maneuver of a default mission segment after segment (speed changes, "
+        "dives and climbs included) instead of one maneuver at one speed per trajectory, 4 vehicles per IMU "
+        "grade, the rollout σ calibrated on the same kind of missions",
+    ),
     "independent": (
         ["bridge_correlated=false", "rollout_sigma=false", "bridge_fallback=false"],
         "as linear_sigma with the bridged velocities counted as independent",
@@ -81,7 +87,7 @@ VARIANTS = {
 #: outages are the default's, so the report gives them no outage table
 NORMAL_OPERATION_ONLY = ("unaligned",)
 #: variants whose bridge σ calibrations the report compares: their σ against the errors, and the NEES
-STATED_SIGMA = ("default", "few_calibration", "bins_5", "amplitude")
+STATED_SIGMA = ("default", "few_calibration", "bins_5", "amplitude", "mixed")
 OVERRIDES = ["outages_s=[5.0, 30.0, 120.0]", "duration_s=260.0"]
 ESTIMATORS = ("truth", "zero", "ls4")  # then the --estimator ones, in the order the records name them
 
@@ -355,7 +361,7 @@ def report(out: Path, write=None) -> str:
             *timing,
             "",
         ]
-    for v in ("default", *NORMAL_OPERATION_ONLY):
+    for v in ("default", *NORMAL_OPERATION_ONLY, "mixed"):
         rows, files = _rows(out, v)
         if rows:
             text += [

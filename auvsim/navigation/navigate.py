@@ -118,7 +118,9 @@ def main(argv=None) -> int:
     ap = console.parser(prog="auvsim navigate", description=__doc__.splitlines()[0])
     ap.add_argument("--data", required=True, help="a dataset with imu, dvl and truth groups (auvsim generate)")
     ap.add_argument("--out", required=True, help="output folder (results.json)")
-    ap.add_argument("--estimator", action="append", default=[], help="estimator spec (ls:N, zero, current:N, CKPT.pt, mod:fn)")
+    ap.add_argument(
+        "--estimator", action="append", default=[], help="estimator spec (ls:N, zero, current:N, CKPT.pt, mod:fn)"
+    )
     ap.add_argument("--trajectories", nargs="+", help="trajectory ids (default: all)")
     ap.add_argument("--outage", nargs=2, type=float, metavar=("START_S", "END_S"), help="a DVL outage [s]")
     ap.add_argument(

@@ -30,6 +30,7 @@ import dataclasses
 
 import numpy as np
 
+from auvsim import frames
 from auvsim.estimation.amplitude import velocity_spread, window_amplitude
 
 #: seconds between rollout starts on each calibration trajectory
@@ -160,8 +161,6 @@ class ImuContext:
     (0: the samples keep the recorded IMU's biases, which a filter would partly remove)."""
 
     def __init__(self, t, f, w, t_truth, q_nb):
-        from auvsim import frames
-
         self.t, self.f, self.w = (np.asarray(a, float) for a in (t, f, w))
         self.t_truth, self.C = np.asarray(t_truth, float), frames.quat_to_rotmat(np.asarray(q_nb, float))
 

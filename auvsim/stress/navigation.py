@@ -4,7 +4,9 @@
 
 For each maneuver and IMU grade of the grid (`imus`: navigation_fog, tactical,
 consumer_mems; auvsim.sensors.imu cites the figures), `vehicles` trajectories are generated
-(the grid's preset with that maneuver and IMU only). On each, the EKF (auvsim.navigation.filter,
+(the grid's preset with that maneuver and IMU only; an entry "a+b+c" flies random missions
+mixing those maneuvers, segment after segment, and "mixed" every maneuver of a default random
+mission, speed changes, dives and climbs included). On each, the EKF (auvsim.navigation.filter,
 tuned to the dataset's sensors) runs through a DVL outage of each length starting at
 `outage_start_s`, once per navigation mode and estimator:
   ins_only       no DVL inside the outage (estimator "none")
@@ -243,6 +245,16 @@ def imu_grades(grid: dict) -> list[str]:
     return list(grid.get("imus") or [grid.get("imu", "tactical")])
 
 
+def _kinds(maneuver: str) -> list[str]:
+    """The library maneuvers a grid's maneuver entry flies: "zigzag" one, "a+b+c" a mix, "mixed"
+    every maneuver a default random mission draws (auvsim.guidance.maneuvers.random_kinds)."""
+    from auvsim.guidance.maneuvers import random_kinds
+
+    if str(maneuver) == "mixed":
+        return random_kinds(default_only=True)
+    return [k.strip() for k in str(maneuver).split("+")]
+
+
 def _dataset(
     grid: dict, maneuvers: list, grade: str, path: Path, trajectories: int, duration_s: float, seed: int
 ) -> Path:
@@ -301,7 +313,8 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
     horizon = max([float(L) for L in grid.get("outages_s", [])], default=0.0)
     rollouts = grid.get("rollout_sigma", True) and horizon > 0
     duration = min(float(grid["duration_s"]), max(200.0, horizon + 100.0) if rollouts else 200.0)
-    path = _dataset(grid, grid["maneuvers"], "tactical", folder / "calibration.h5", n, duration, seed)
+    kinds = sorted({k for m in grid["maneuvers"] for k in _kinds(m)})
+    path = _dataset(grid, kinds, "tactical", folder / "calibration.h5", n, duration, seed)
     rmse, rollout, timing = {}, {}, {}
     align = grid.get("align_estimates", True)
     with open_dataset(path) as ds:
@@ -311,7 +324,7 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
             roll_runs = []
             for i, m in enumerate(grid["maneuvers"]):
                 p = folder / f"calibration_{m}.h5"
-                _dataset(grid, [m], "tactical", p, per_maneuver, duration, seed + 1 + i)
+                _dataset(grid, _kinds(m), "tactical", p, per_maneuver, duration, seed + 1 + i)
                 with open_dataset(p) as dm:
                     roll_runs += _truth_runs(dm)[0]
         for name, est in _estimators(est_specs).items():
@@ -504,7 +517,7 @@ def run_navigation_grid(grid: dict, est_specs, out: Path, workers: int = 1) -> l
         for m in grid["maneuvers"]:
             for grade in imu_grades(grid):
                 n = int(grid["vehicles"])
-                p = _dataset(grid, [m], grade, Path(d) / f"{m}_{grade}.h5", n, float(grid["duration_s"]), seed)
+                p = _dataset(grid, _kinds(m), grade, Path(d) / f"{m}_{grade}.h5", n, float(grid["duration_s"]), seed)
                 jobs += [
                     (grid, p, f"{i:06d}", f"{m}/{i}", grade, list(est_specs), calibrated, rollouts, timing)
                     for i in range(n)

@@ -715,3 +715,23 @@ def test_bridge_z2_scores_the_bridged_velocities_against_the_truth():
         (1.0 / 3.0 + 1.0 + 4.0 / 3.0) / 3
     )
     assert bridge_z2({"bridge_log": np.array(change[:1])}, tr) is None and bridge_z2({}, tr, clone=False) is None
+
+
+def test_a_grid_maneuver_entry_can_mix_maneuvers_segment_after_segment(tmp_path):
+    """ "a+b" flies random missions mixing a and b (so the speed changes where b is speed_change),
+    "mixed" every maneuver of a default random mission; an unknown one in a mix is named (exit 2)."""
+    from auvsim.guidance.maneuvers import random_kinds
+    from auvsim.stress.grid import raw_grid
+    from auvsim.stress.navigation import _dataset, _kinds
+
+    assert _kinds("zigzag") == ["zigzag"] and _kinds("straight+speed_change") == ["straight", "speed_change"]
+    assert _kinds("mixed") == random_kinds(default_only=True) and "speed_change" in _kinds("mixed")
+    spread = {}
+    for entry in ("straight", "straight+speed_change"):
+        p = _dataset(raw_grid("navigation"), _kinds(entry), "tactical", tmp_path / f"{entry}.h5", 2, 150.0, 3)
+        with open_dataset(p) as ds:
+            surge = [ds.load(t, groups=("truth",))["truth"]["v_b_mps"][:, 0] for t in ds.trajectories()]
+        spread[entry] = max(float(np.ptp(u[1000:])) for u in surge)  # after the first 10 s
+    assert spread["straight"] < 0.1 < spread["straight+speed_change"], spread
+    out = tmp_path / "bad"
+    assert auvsim(["stress", "--grid", "navigation", "--set", 'maneuvers=["zigzag+loop"]', "--out", str(out)]) == 2
