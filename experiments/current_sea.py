@@ -31,7 +31,7 @@ from auvsim import frames
 from auvsim.data.reader import open_dataset
 from auvsim.estimation.interface import accepts_context, load_estimator
 from auvsim.importers.snapir import import_snapir
-from auvsim.navigation.rollout import ImuContext, rollout_errors, rollout_starts
+from auvsim.navigation.rollout import ImuContext, rollout_errors, rollout_starts, start_contexts
 
 from .regime_folds import DEFAULT_SEA
 
@@ -89,12 +89,7 @@ def bridge_errors(est, runs: list) -> tuple[np.ndarray, np.ndarray]:
     X, T, V, TT, run = rollout_starts(runs, WINDOW, HORIZON_S, START_EVERY_S, origin=True)
     n = int(getattr(est, "window", WINDOW))
     X, T = X[:, -n:], T[:, -n:]
-    context = None
-    if accepts_context(est):
-
-        def context(m, t_from, t_now):
-            return runs[run[m]][3](t_from, t_now)
-
+    context = start_contexts(runs, run) if accepts_context(est) else None
     return rollout_errors(est.predict, X, T, V, TT, context), TT
 
 

@@ -68,15 +68,16 @@ class CurrentSideslip:
         # the filter's gyro bias estimate off the samples (a consumer MEMS turn-on bias, 1000 deg/h,
         # would turn the current by 50 deg over a window and an outage)
         w = np.asarray(imu["angular_rate_radps"], float) - np.asarray(context.get("gyro_bias_radps", np.zeros(3)))
-        sol = fit_current_sideslip(
-            X[0, -self.window :], t[0, -self.window :], valid[0, -self.window :], imu["time_s"], w, context["C_nb"]
-        )
+        t_imu, C_now = imu["time_s"], context["C_nb"]
+        track = gyro_track(t_imu, w, C_now)  # integrated once for the fit and the model
+        n = self.window
+        sol = fit_current_sideslip(X[0, -n:], t[0, -n:], valid[0, -n:], t_imu, w, C_now, track)
         if sol is None:
             return np.full((1, 3), np.nan), np.zeros(1, bool)
-        t_new, t_now = float(t[0, -1]), float(imu["time_s"][-1])
+        t_new, t_now = float(t[0, -1]), float(t_imu[-1])
         if t_now <= t_new:  # no IMU sample after the window: no interval to give a change over
             return a, np.ones(1, bool)
-        v = model_velocity(sol, imu["time_s"], w, context["C_nb"], [t_new, t_now])
+        v = model_velocity(sol, t_imu, w, C_now, [t_new, t_now], track)
         a[0] = (v[1] - v[0]) / (t_now - t_new)
         return a, np.ones(1, bool)
 
@@ -89,27 +90,36 @@ def _heading_change(t_imu, w_imu, C_now):
     return -np.r_[np.cumsum(steps[::-1])[::-1], 0.0]
 
 
-def _yaw_rate(t_imu, w_imu, tq):
-    """The gyro's body-z rate [rad/s] at times tq: its mean over the AVERAGE_S before each (the same
-    trailing mean at every time, the last ping included, which has no samples after it)."""
-    c = np.r_[0.0, np.cumsum(w_imu[:, 2])]
+def gyro_track(t_imu, w_imu, C_now):
+    """The gyro over a window as the fit and the model read it, integrated once: (t_imu [K] s,
+    ψ − ψ_now at those stamps [rad] (_heading_change), the running sum of the body-z rate [K + 1]
+    rad/s)."""
+    t_imu, w_imu = np.asarray(t_imu, float), np.asarray(w_imu, float)
+    return t_imu, _heading_change(t_imu, w_imu, C_now), np.r_[0.0, np.cumsum(w_imu[:, 2])]
+
+
+def _gyro_at(track, tq):
+    """(ψ − ψ_now [rad], the body-z rate [rad/s]) of a gyro_track at times tq: the rate its mean over
+    the AVERAGE_S before each (the same trailing mean at every time, the last ping included, which
+    has no samples after it)."""
+    t_imu, psi, c = track
     hi = np.clip(np.searchsorted(t_imu, tq + 1e-9, side="right"), 1, len(t_imu))
     lo = np.minimum(np.searchsorted(t_imu, tq - AVERAGE_S + 1e-9), hi - 1)
-    return (c[hi] - c[lo]) / (hi - lo)
+    return np.interp(tq, t_imu, psi), (c[hi] - c[lo]) / (hi - lo)
 
 
-def fit_current_sideslip(X, t, valid, t_imu, w_imu, C_now):
-    """(v_w [3], c [3] NED with c_d = 0, k) of the module doc's model fitted to one window (X [N, 3]
-    body velocities at t [N], valid [N]) given the IMU's stamps t_imu [K] and rates w_imu [K, 3]
-    over it and the attitude now C_now [3, 3]; None with fewer than 10 valid pings or IMU samples
-    that do not cover the window."""
-    t_imu, w_imu = np.asarray(t_imu, float), np.asarray(w_imu, float)
+def fit_current_sideslip(X, t, valid, t_imu, w_imu, C_now, track=None):
+    """(v_w [3] body FRD m/s, c [3] NED m/s with c_d = 0, k [m/s per rad/s]) of the module doc's model
+    fitted to one window (X [N, 3] body velocities at t [N], valid [N]) given the IMU's stamps t_imu
+    [K] and rates w_imu [K, 3] (body FRD, rad/s) over it and the attitude now C_now [3, 3] (track: their
+    gyro_track, where the caller has it); None with fewer than 10 valid pings or IMU samples that do
+    not cover the window."""
+    t_imu = np.asarray(t_imu, float)
     ok = valid & np.isfinite(X).all(1)
     if ok.sum() < 10 or len(t_imu) < 2 or t_imu[0] > t[ok][0] + 0.5 or t_imu[-1] < t[ok][-1] - 1e-9:
         return None
     ti, y = t[ok], X[ok]
-    dpsi = np.interp(ti, t_imu, _heading_change(t_imu, w_imu, C_now))
-    r = _yaw_rate(t_imu, w_imu, ti)
+    dpsi, r = _gyro_at(track or gyro_track(t_imu, w_imu, C_now), ti)
     n = len(ti)
     Ct = np.asarray(C_now, float).T
     # C(t_i)ᵀ c = C_nowᵀ Rz(Δψ_i)ᵀ c: the columns of c_n and c_e
@@ -127,15 +137,16 @@ def fit_current_sideslip(X, t, valid, t_imu, w_imu, C_now):
     return x[:3], np.array([x[3], x[4], 0.0]), float(x[5])
 
 
-def model_velocity(sol, t_imu, w_imu, C_now, tq) -> np.ndarray:
-    """v_b [len(tq), 3] m/s of a fitted model (fit_current_sideslip) at times tq inside the IMU
-    samples t_imu [K], rates w_imu [K, 3] (module doc's model, heading from the gyro as in the fit)."""
+def model_velocity(sol, t_imu, w_imu, C_now, tq, track=None) -> np.ndarray:
+    """v_b [len(tq), 3] body FRD m/s of a fitted model (fit_current_sideslip) at times tq inside the
+    IMU samples t_imu [K], rates w_imu [K, 3] (module doc's model, heading from the gyro as in the
+    fit; track: their gyro_track, where the caller has it)."""
     v_w, c, k = sol
     tq = np.atleast_1d(np.asarray(tq, float))
-    dpsi = np.interp(tq, t_imu, _heading_change(t_imu, w_imu, C_now))
+    dpsi, r = _gyro_at(track or gyro_track(t_imu, w_imu, C_now), tq)
     rot = np.stack(
         [c[0] * np.cos(dpsi) + c[1] * np.sin(dpsi), -c[0] * np.sin(dpsi) + c[1] * np.cos(dpsi), np.zeros(len(tq))], -1
     )
     v = v_w + rot @ np.asarray(C_now, float)  # C_nowᵀ Rz(Δψ)ᵀ c, row by row
-    v[:, 1] += k * _yaw_rate(t_imu, w_imu, tq)
+    v[:, 1] += k * r
     return v

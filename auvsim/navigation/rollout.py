@@ -153,6 +153,16 @@ def rollout_errors(predict, X, T, V, TT, context=None) -> np.ndarray:
     return err
 
 
+def start_contexts(trajectories, run):
+    """rollout_errors' context(m, t_from, t_now): start m's from its trajectory's fourth entry (an
+    ImuContext), run [M] the trajectory of each start (rollout_starts with origin)."""
+
+    def context(m, t_from, t_now):
+        return trajectories[run[m]][3](t_from, t_now)
+
+    return context
+
+
 class ImuContext:
     """The navigation filter's context (estimation.interface) on a recorded trajectory, for the
     rollouts: its IMU samples (t [K] s, specific force f [K, 3] m/s², rate w [K, 3] rad/s, body FRD)
@@ -207,12 +217,7 @@ def rollout_sigma(
     else:
         amp = window_amplitude(X, T, np.ones(T.shape, bool)) if window >= 2 else np.zeros(M)
     X, T = X[:, -window:], T[:, -window:]
-    sources = [tr[3] for tr in trajectories] if context else None
-
-    def start_context(m, t_from, t_now):  # start m's context, from its trajectory's source
-        return sources[run[m]](t_from, t_now)
-
-    err = rollout_errors(predict, X, T, V, TT, start_context if context else None)
+    err = rollout_errors(predict, X, T, V, TT, start_contexts(trajectories, run) if context else None)
     tau = np.median(TT - TT[:, :1], axis=0)
     dt = np.diff(TT, axis=1)[:, 1:, None]  # the intervals ending at pings 2 … h − 1
     da = np.diff(err[:, 1:], axis=1) / dt

@@ -81,6 +81,7 @@ from auvsim import console, jsonio
 from auvsim.checks import check_kinds
 from auvsim.estimation.interface import accepts_context, check_label, load_estimator
 from auvsim.estimation.least_squares import LeastSquares, ZeroPredictor
+from auvsim.guidance.maneuvers import random_kinds
 from auvsim.navigation.aiding import HEADING_SIGMA_DEG, heading_reference
 from auvsim.navigation.filter import CHI2_3DOF_999 as CHI2
 from auvsim.navigation.filter import MODES, run_filter
@@ -248,8 +249,6 @@ def imu_grades(grid: dict) -> list[str]:
 def _kinds(maneuver: str) -> list[str]:
     """The library maneuvers a grid's maneuver entry flies: "zigzag" one, "a+b+c" a mix, "mixed"
     every maneuver a default random mission draws (auvsim.guidance.maneuvers.random_kinds)."""
-    from auvsim.guidance.maneuvers import random_kinds
-
     if str(maneuver) == "mixed":
         return random_kinds(default_only=True)
     return [k.strip() for k in str(maneuver).split("+")]

@@ -10,7 +10,7 @@ import pytest
 from auvsim import frames
 from auvsim.estimation.current_model import CurrentSideslip, fit_current_sideslip
 from auvsim.estimation.interface import load_estimator
-from auvsim.navigation.rollout import ImuContext, rollout_errors, rollout_starts
+from auvsim.navigation.rollout import ImuContext, rollout_errors, rollout_starts, start_contexts
 
 CURRENT = np.array([0.15, -0.2, 0.0])  # NED [m/s]
 V_WATER = np.array([1.5, 0.03, 0.01])  # body FRD [m/s]
@@ -102,7 +102,7 @@ def test_a_bridge_of_its_estimates_follows_the_turn_where_holding_the_velocity_d
     runs = [(t_dvl, v[k], v[k], ImuContext(t_imu, np.zeros_like(w_b), w_b, t_imu, q))]
     X, T, V, TT, run = rollout_starts(runs, 60, 60.0, every_s=20.0, origin=True)
     est = CurrentSideslip(60)
-    err = rollout_errors(est.predict, X, T, V, TT, lambda m, a, b: runs[run[m]][3](a, b))
+    err = rollout_errors(est.predict, X, T, V, TT, start_contexts(runs, run))
     held = V - V[:, 1:2]
     assert np.sqrt(np.mean(held**2)) > 0.1  # holding the velocity is off by a tenth of a m/s
     # each estimate is the mean acceleration over its ping interval, Δv_j / Δt, to 3e-4 m/s² (above);
