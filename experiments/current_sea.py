@@ -13,7 +13,9 @@ turned into body rates by the Euler kinematics, as a FOG gyro with its bias remo
 with `LAGS_S` the attitude is also taken that much later than the DVL's stamp (the DVL leads its
 labels by about 1.45 s: docs/real_data.md). The current model has no parameter fitted to sea data
 (its priors and window were set on synthetic data before this was run), so the test split 8-10 is
-only scored; rows per split. Frames and units: body FRD, m/s, m, s.
+only scored; rows per split. `--synthetic PATH`: the same on a generated dataset (its IMU samples
+and true attitude; e.g. the main job's out/pipeline/synthetic.h5). Frames and units: body FRD,
+m/s, m, s.
 """
 
 from __future__ import annotations
@@ -29,9 +31,11 @@ from scipy.interpolate import CubicSpline
 
 from auvsim import frames
 from auvsim.data.reader import open_dataset
+from auvsim.estimation.current_model import fit_current_sideslip
 from auvsim.estimation.interface import accepts_context, load_estimator
 from auvsim.importers.snapir import import_snapir
 from auvsim.navigation.rollout import ImuContext, rollout_errors, rollout_starts, start_contexts
+from auvsim.stress.navigation import truth_runs
 
 from .regime_folds import DEFAULT_SEA
 
@@ -104,34 +108,73 @@ def scores(err, TT) -> dict:
     return out
 
 
-def report(root: Path, specs) -> str:
+def bridge_table(groups: dict, ests) -> list[str]:
+    """Markdown rows: each estimator's bridge scores (scores) per group {name: trajectories}, the
+    displacement error also as a multiple of the first estimator's (the zero predictor's)."""
+    cols = [f"{s:g} s" for s in TAUS_S]
+    lines = [
+        "| data | estimator | starts | "
+        + " | ".join(f"velocity error at {c} [m/s]" for c in cols)
+        + f" | displacement error at {HORIZON_S:g} s [m] | × zero's |",
+        "| --- | --- | --- | " + " | ".join("---" for _ in cols) + " | --- | --- |",
+    ]
+    for group, runs in groups.items():
+        base = None
+        for est in ests:
+            err, TT = bridge_errors(est, runs)
+            s = scores(err, TT)
+            base = s["displacement"] if base is None else base
+            lines.append(
+                f"| {group} | {est.name} | {len(err)} | "
+                + " | ".join(f"{s[c]:.3f}" for c in cols)
+                + f" | {s['displacement']:.2f} | {s['displacement'] / base:.2f} |"
+            )
+    return lines + [""]
+
+
+def fitted_currents(runs: list, every: int = 20) -> np.ndarray:
+    """[trajectory, (median, largest)] of the current's magnitude [m/s] the model fits to the measured
+    windows of each trajectory (one window every `every` pings, no outage)."""
+    out = []
+    for t, v, _, ctx in runs:
+        c = []
+        for j in range(WINDOW, len(t) + 1, every):
+            g = ctx(t[j - WINDOW], t[j - 1])
+            sol = fit_current_sideslip(
+                v[j - WINDOW : j], t[j - WINDOW : j], np.ones(WINDOW, bool),
+                g["imu"]["time_s"], g["imu"]["angular_rate_radps"], g["C_nb"],
+            )  # fmt: skip
+            if sol is not None:
+                c.append(float(np.hypot(*sol[1][:2])))
+        out.append((np.median(c), np.max(c)))
+    return np.array(out)
+
+
+def report(root: Path, specs, synthetic: Path | None = None) -> str:
     t0 = time.time()
     ests = [load_estimator(s) for s in ["zero", "ls:4", "current", *specs]]
-    cols = [f"{s:g} s" for s in TAUS_S]
     lines = []
     for lag in LAGS_S:
         runs = sea_runs(root, lag)
+        lines += [f"## The attitude {lag:g} s after the DVL's stamp\n"]
+        lines += bridge_table({split: [runs[k] for k in ids if k in runs] for split, ids in SPLITS.items()}, ests)
+        if lag == 0.0:
+            c = fitted_currents([runs[k] for k in SPLITS["train (1-7)"]])
+            lines += [
+                "The current the model fits to the measured windows of 1-7 (one every 20 pings): per trajectory "
+                f"its median {c[:, 0].min():.2f}-{c[:, 0].max():.2f} m/s, its largest "
+                f"{c[:, 1].min():.2f}-{c[:, 1].max():.2f} m/s.\n",
+            ]
+    if synthetic is not None:
+        with open_dataset(synthetic) as ds:
+            runs = truth_runs(ds)[0]
         lines += [
-            f"## The attitude {lag:g} s after the DVL's stamp\n",
-            "| split | estimator | starts | "
-            + " | ".join(f"velocity error at {c} [m/s]" for c in cols)
-            + f" | displacement error at {HORIZON_S:g} s [m] | × zero's |",
-            "| --- | --- | --- | " + " | ".join("---" for _ in cols) + " | --- | --- |",
+            f"## A generated dataset: {synthetic}\n",
+            "Its own IMU samples and true attitude (navigation.rollout.ImuContext), its recorded DVL against "
+            "the true body velocity.\n",
+            *bridge_table({Path(synthetic).name: runs}, ests),
         ]
-        for split, ids in SPLITS.items():
-            chosen = [runs[k] for k in ids if k in runs]
-            base = None
-            for est in ests:
-                err, TT = bridge_errors(est, chosen)
-                s = scores(err, TT)
-                base = s["displacement"] if base is None else base
-                lines.append(
-                    f"| {split} | {est.name} | {len(err)} | "
-                    + " | ".join(f"{s[c]:.3f}" for c in cols)
-                    + f" | {s['displacement']:.2f} | {s['displacement'] / base:.2f} |"
-                )
-        lines.append("")
-    args = " ".join(f"--estimator {s}" for s in specs)
+    args = " ".join([*(f"--estimator {s}" for s in specs), *([f"--synthetic {synthetic}"] if synthetic else [])])
     head = [
         "# The current-and-sideslip bridge on Snapir sea data\n",
         f"Made by `python -m experiments.current_sea {args} --write docs/navigation/current_sea.md` "
@@ -150,9 +193,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m experiments.current_sea", description=__doc__.split("\n")[0])
     ap.add_argument("--root", type=Path, default=DEFAULT_SEA)
     ap.add_argument("--estimator", action="append", default=[])
+    ap.add_argument("--synthetic", type=Path, default=None, help="also bridge a generated dataset (with IMU)")
     ap.add_argument("--write", type=Path, default=None)
     args = ap.parse_args(argv)
-    text = report(args.root, args.estimator)
+    text = report(args.root, args.estimator, args.synthetic)
     print(text)
     if args.write:
         args.write.write_text(text + "\n")

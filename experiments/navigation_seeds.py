@@ -211,6 +211,25 @@ def ratio_table(cell: dict, cells: list) -> list[str]:
     for e in ests:
         ratios = [total(g, L, "bridge", e) / total(g, L, "ins_only", "none") for g, L in cols]
         lines.append(f"| {e} | " + " | ".join(f"{r:.3f}" for r in ratios) + " |")
+    maneuvers = sorted({c[0] for c in cells})
+    if len(maneuvers) < 2:
+        return lines
+    # the same per maneuver, summed over the IMU grades
+    cols = [(m, L) for m in maneuvers for L in sorted({c[2] for c in cells})]
+
+    def by_maneuver(m, L, mode, e):
+        return sum(_mean(cell[c + (mode, e)], "pos_error_end_m") for c in cells if (c[0], c[2]) == (m, L))
+
+    lines += [
+        "",
+        "The same per maneuver (× INS alone: sums over the IMU grades):",
+        "",
+        "| bridge / estimator | " + " | ".join(f"{m}, {L:g} s" for m, L in cols) + " |",
+        "| --- |" + " --- |" * len(cols),
+    ]
+    for e in ests:
+        ratios = [by_maneuver(m, L, "bridge", e) / by_maneuver(m, L, "ins_only", "none") for m, L in cols]
+        lines.append(f"| {e} | " + " | ".join(f"{r:.3f}" for r in ratios) + " |")
     return lines
 
 
@@ -246,10 +265,10 @@ def normal_table(rows) -> list[str]:
     return lines
 
 
-def z2_table(rows) -> list[str]:
-    """Markdown lines: the mean bridge_z2 (navigation.scoring: the bridged velocities' squared error
-    over their stated σ², per axis; 1 where σ is right) per bridge estimator, maneuver and outage
-    length over a variant's runs (all grades); none where no record carries it (older runs)."""
+def z2_table(rows, stat=np.mean) -> list[str]:
+    """Markdown lines: the mean (or another `stat`) bridge_z2 (navigation.scoring: the bridged velocities'
+    squared error over their stated σ², per axis; 1 where σ is right) per bridge estimator, maneuver and
+    outage length over a variant's runs (all grades); none where no record carries it (older runs)."""
     rs = [r for r in rows if r["nav_mode"] == "bridge" and r.get("bridge_z2") is not None]
     if not rs:
         return []
@@ -261,7 +280,7 @@ def z2_table(rows) -> list[str]:
     for e in _estimators(rs):
         mine = [r for r in rs if r["estimator"] == e]
         cells = [[r["bridge_z2"] for r in mine if (r["scenario"].split("/")[0], r["outage_s"]) == c] for c in cols]
-        lines.append(f"| {e} | " + " | ".join(f"{np.mean(v):.2f}" if v else "" for v in cells) + " |")
+        lines.append(f"| {e} | " + " | ".join(f"{stat(v):.2f}" if v else "" for v in cells) + " |")
     return lines
 
 
@@ -347,6 +366,9 @@ def report(out: Path, write=None) -> str:
                 "runs (seeds, vehicles, IMU grades): 1 where σ is the errors' RMS, above 1 where the "
                 "bridge claims more than it knows.\n",
                 *z2,
+                "",
+                "The medians over the runs (far below the means where a few runs carry them):\n",
+                *z2_table(_rows(out, v)[0], np.median),
                 "",
             ]
     timing = timing_table(out)

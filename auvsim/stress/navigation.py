@@ -317,7 +317,7 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
     rmse, rollout, timing = {}, {}, {}
     align = grid.get("align_estimates", True)
     with open_dataset(path) as ds:
-        runs, truths = _truth_runs(ds)
+        runs, truths = truth_runs(ds)
         roll_runs = runs
         if rollouts and grid.get("calibration_per_maneuver", False):  # each maneuver alone, as the scenarios
             roll_runs = []
@@ -325,7 +325,7 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
                 p = folder / f"calibration_{m}.h5"
                 _dataset(grid, _kinds(m), "tactical", p, per_maneuver, duration, seed + 1 + i)
                 with open_dataset(p) as dm:
-                    roll_runs += _truth_runs(dm)[0]
+                    roll_runs += truth_runs(dm)[0]
         for name, est in _estimators(est_specs).items():
             window = int(getattr(est, "window", None) or grid.get("window", 4))
             w = load_windows(ds, None, window, "vdot_b")
@@ -358,7 +358,7 @@ def calibrate_sigmas(grid: dict, est_specs, folder: Path) -> tuple[dict, dict, d
     return rmse, rollout, timing
 
 
-def _truth_runs(ds) -> tuple[list, dict]:
+def truth_runs(ds) -> tuple[list, dict]:
     """([(DVL stamps, measured body velocity, true body velocity at the stamps, the filter's context
     on it: rollout.ImuContext)] per trajectory of an open dataset, {tid: truth group})."""
     from auvsim.navigation.rollout import ImuContext
