@@ -293,12 +293,12 @@ def test_the_accel_update_in_normal_operation_speeds_up_convergence(tmp_path):
 
 def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
     """A fusion-style estimator (predict(..., context=...)) sees the IMU samples of its window, the
-    filter's attitude and the latest depth. (This one, vdot_b = f + C_nbᵀ g − ω × v_b over the last
+    filter's attitude, the latest depth and the filter's IMU bias estimates. (This one, vdot_b = f + C_nbᵀ g − ω × v_b over the last
     0.2 s, only re-feeds the INS: measured 2.0 m after 30 s against 1.26 m for INS alone.)"""
     p = _generate(tmp_path / "c.h5", 1, 200.0, imu="tactical")
     with open_dataset(p) as ds:
         nc, d = nav_config(ds.settings), ds.load("000000")
-    seen = []
+    seen, biases = [], []
 
     class ImuVdot:
         name, window = "imu_vdot", 3
@@ -308,6 +308,7 @@ def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
             seen.append(
                 (t[0, 0], t[0, -1], imu["time_s"][0], imu["time_s"][-1], context["C_nb"].shape, context["depth_m"])
             )
+            biases.append(np.r_[context["gyro_bias_radps"], context["accel_bias_mps2"]])
             n = max(1, int(round(0.2 / np.median(np.diff(imu["time_s"])))))
             f, w = imu["specific_force_mps2"][-n:].mean(0), imu["angular_rate_radps"][-n:].mean(0)
             g = np.array([0.0, 0.0, nc.gravity])
@@ -326,6 +327,9 @@ def test_estimators_that_take_context_get_imu_attitude_and_depth(tmp_path):
         # from the window's first stamp up to the ping being estimated (one ping after the window's last)
         assert abs(i0 - t0) < 0.011 and t1 < i1 <= t1 + 1.021 and shape == (3, 3) and np.isfinite(depth)
     assert np.isfinite(list(errs.values())).all()
+    # the filter's gyro and accelerometer bias estimates [rad/s, m/s²], body FRD: estimated by then, not 0
+    biases = np.array(biases)
+    assert biases.shape == (30, 6) and np.isfinite(biases).all() and np.abs(biases[:, :3]).max() > 0
 
 
 def test_navigate_runs_the_filter_over_a_dataset(tmp_path, capsys):
