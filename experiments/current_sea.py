@@ -196,6 +196,10 @@ def main(argv=None) -> int:
     ap.add_argument("--synthetic", type=Path, default=None, help="also bridge a generated dataset (with IMU)")
     ap.add_argument("--write", type=Path, default=None)
     args = ap.parse_args(argv)
+    if not args.root.is_dir():
+        ap.error(f"--root {args.root}: no such directory (the Snapir A-KIT folders)")
+    if args.synthetic is not None and not args.synthetic.is_file():
+        ap.error(f"--synthetic {args.synthetic}: no such file")
     text = report(args.root, args.estimator, args.synthetic)
     print(text)
     if args.write:
